@@ -5,6 +5,7 @@ from __future__ import annotations
 __all__ = [
     "BgcraneError",
     "CausalityError",
+    "EngineError",
     "InputError",
     "ModelFileError",
     "ModelStructureError",
@@ -45,8 +46,9 @@ class ModelFileError(BgcraneError):
         value: the offending value, or None.
     """
 
-    def __init__(self, path: object, message: str, *, element: str | None = None,
-                 value: object = None):
+    def __init__(
+        self, path: object, message: str, *, element: str | None = None, value: object = None
+    ):
         self.path = str(path)
         self.element = element
         self.value = value
@@ -80,6 +82,21 @@ class NumericalError(BgcraneError):
         if state is not None:
             text += f", state = {state}"
         super().__init__(text)
+
+
+class EngineError(BgcraneError):
+    """A reference engine (Pinocchio, MuJoCo) refused a model or failed; wraps its message.
+
+    Attributes:
+        engine: ``'pinocchio'`` or ``'mujoco'``.
+        path: the model file, or None.
+    """
+
+    def __init__(self, engine: str, message: str, *, path: object = None):
+        self.engine = engine
+        self.path = None if path is None else str(path)
+        where = f"{self.path}: " if self.path else ""
+        super().__init__(f"{where}{engine}: {message}")
 
 
 class CausalityError(BgcraneError):

@@ -1,0 +1,88 @@
+"""bgcrane: bond-graph / Lagrange models of a pendulum, a two-link arm and a knuckle-boom crane."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .errors import (
+    BgcraneError,
+    CausalityError,
+    EngineError,
+    InputError,
+    ModelFileError,
+    ModelStructureError,
+    NumericalError,
+    ReportError,
+)
+from .model import STANDARD_GRAVITY_M_S2, Model, load_model
+from .urdf import Chain, load_chain
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "MODELS_DIR",
+    "SHIPPED_MODELS",
+    "STANDARD_GRAVITY_M_S2",
+    "BgcraneError",
+    "CausalityError",
+    "Chain",
+    "EngineError",
+    "InputError",
+    "Model",
+    "ModelFileError",
+    "ModelStructureError",
+    "NumericalError",
+    "ReportError",
+    "__version__",
+    "load",
+    "load_chain",
+    "load_model",
+    "model_path",
+]
+
+#: The shipped model files (``models/`` at the top of the repository).
+MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
+#: Names accepted by :func:`load`, with their tip frames.
+SHIPPED_MODELS = {"pendulum": "tip", "arm": "tip", "crane": "jib_tip"}
+
+
+def model_path(name: str, kind: str = "urdf") -> Path:
+    """Path of a shipped model file.
+
+    Args:
+        name: ``'pendulum'``, ``'arm'`` or ``'crane'``.
+        kind: ``'urdf'`` or ``'mjcf'``.
+
+    Returns:
+        ``models/urdf/NAME.urdf`` or ``models/mjcf/NAME.xml``.
+
+    Raises:
+        InputError: unknown name or kind.
+    """
+    if name not in SHIPPED_MODELS:
+        raise InputError("name", f"one of {sorted(SHIPPED_MODELS)} or a URDF path", repr(name))
+    if kind == "urdf":
+        return MODELS_DIR / "urdf" / f"{name}.urdf"
+    if kind == "mjcf":
+        return MODELS_DIR / "mjcf" / f"{name}.xml"
+    raise InputError("kind", "'urdf' or 'mjcf'", repr(kind))
+
+
+def load(name_or_path: str | Path, *, tip_frame: str | None = None) -> Model:
+    """Load a shipped model by name, or any URDF serial chain by path.
+
+    Args:
+        name_or_path: ``'pendulum'``, ``'arm'``, ``'crane'``, or the path of a URDF file.
+        tip_frame: the tip frame (default: the shipped model's, else the chain's leaf frame).
+
+    Returns:
+        The native :class:`Model`.
+
+    Raises:
+        ModelFileError: the file is missing or bad.
+        ModelStructureError: the file is not a fixed-base serial chain.
+    """
+    key = str(name_or_path)
+    if key in SHIPPED_MODELS:
+        return load_model(model_path(key), name=key, tip_frame=tip_frame or SHIPPED_MODELS[key])
+    return load_model(Path(name_or_path), tip_frame=tip_frame)

@@ -1,0 +1,341 @@
+"""The seed's three systems in closed form (sections 2.2, 2.3, 4), derived here, not copied.
+
+Each ``*_params`` function reads the parameters from a loaded chain and checks that the chain
+fits the assumptions of the closed form (joint axes, centres of mass on the link axes, principal
+axes aligned with the link frames); each ``*_dynamics`` function returns M, C, g and V for a
+batch of states. They are checked against the generic builder of :mod:`bgcrane.model`.
+
+Angle conventions (those of the shipped URDF files):
+
+* pendulum: θ = 0 hangs straight down, hinge axis horizontal (+y);
+* arm: θ₁ from the horizontal +x axis, positive upward (axis −y); θ₂ relative to link 1;
+* crane: θ₁ slew about +z; θ₂ boom elevation above the horizontal (axis −y); θ₃ jib angle
+  relative to the boom (axis −y).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import InputError
+from .model import STANDARD_GRAVITY_M_S2
+from .urdf import Chain
+
+__all__ = [
+    "ArmParams",
+    "ClosedForm",
+    "CraneParams",
+    "PendulumParams",
+    "arm_dynamics",
+    "arm_params",
+    "crane_dynamics",
+    "crane_params",
+    "pendulum_dynamics",
+    "pendulum_params",
+]
+
+_G = STANDARD_GRAVITY_M_S2
+_TOL = 1e-12
+
+
+@dataclass(frozen=True)
+class ClosedForm:
+    """Closed-form dynamics at a batch of states.
+
+    Attributes:
+        M: mass matrix, shape (batch, n, n).
+        C: Christoffel Coriolis matrix, shape (batch, n, n).
+        g: generalized gravity, shape (batch, n).
+        V: gravity potential energy [J] with Pinocchio's zero, shape (batch,).
+    """
+
+    M: np.ndarray
+    C: np.ndarray
+    g: np.ndarray
+    V: np.ndarray
+
+
+def _require(cond: bool, chain: Chain, what: str) -> None:
+    if not cond:
+        raise InputError("chain", f"a chain where {what}", f"{chain.path}")
+
+
+def _axis_is(joint, axis) -> bool:
+    return bool(
+        np.allclose(joint.axis, axis, atol=_TOL)
+        and np.allclose(joint.origin[:3, :3], np.eye(3), atol=_TOL)
+    )
+
+
+def _diag(body) -> np.ndarray:
+    return np.diag(body.inertia_com)
+
+
+def _is_diag(body) -> bool:
+    i = body.inertia_com
+    return bool(np.allclose(i - np.diag(np.diag(i)), 0.0, atol=_TOL * max(1.0, np.abs(i).max())))
+
+
+def _batch(*arrays):
+    return [np.atleast_2d(np.asarray(a, dtype=float)) for a in arrays]
+
+
+# ---------------------------------------------------------------------------- pendulum
+@dataclass(frozen=True)
+class PendulumParams:
+    """Hinged link (seed 2.2): mass m [kg], COM distance from the hinge lc [m], inertia about
+    the COM around the hinge axis I [kg m^2], hinge height z0 [m]. The uniform rod of the seed
+    has lc = l/2, I = m l²/12."""
+
+    m: float
+    lc: float
+    I: float
+    z0: float
+
+
+def pendulum_params(chain: Chain) -> PendulumParams:
+    """Read :class:`PendulumParams` from a one-joint chain with a horizontal +y hinge and the
+    centre of mass straight below the hinge at θ = 0."""
+    _require(chain.dof == 1 and chain.joints[0].is_revolute, chain, "one revolute joint")
+    j, b = chain.joints[0], chain.bodies[0]
+    _require(_axis_is(j, (0, 1, 0)), chain, "the hinge axis is +y")
+    _require(
+        abs(b.com_m[0]) < _TOL and abs(b.com_m[1]) < _TOL and b.com_m[2] < 0,
+        chain,
+        "the COM lies on the -z axis of the link",
+    )
+    return PendulumParams(m=b.mass_kg, lc=-b.com_m[2], I=b.inertia_com[1, 1], z0=j.origin[2, 3])
+
+
+def pendulum_dynamics(p: PendulumParams, q, v) -> ClosedForm:
+    """(I + m lc²) θ̈ + m g lc sin θ = τ; V = m g (z0 − lc cos θ).
+
+    Args:
+        p: parameters.
+        q: angle θ [rad], shape (batch, 1) or (1,).
+        v: rate θ̇ [rad/s], same shape.
+    """
+    q, v = _batch(q, v)
+    th = q[:, 0]
+    jm = p.I + p.m * p.lc**2
+    M = np.full((q.shape[0], 1, 1), jm)
+    C = np.zeros((q.shape[0], 1, 1))
+    g = (p.m * _G * p.lc * np.sin(th))[:, None]
+    V = p.m * _G * (p.z0 - p.lc * np.cos(th))
+    return ClosedForm(M, C, g, V)
+
+
+# ---------------------------------------------------------------------------- arm
+@dataclass(frozen=True)
+class ArmParams:
+    """Two-link planar arm (seed 2.3): link lengths l1 [m], COM distances r1, r2 [m] from each
+    link's joint, masses m1, m2 [kg], inertias about the COMs around the joint axis I1, I2
+    [kg m^2], shoulder height z0 [m]."""
+
+    l1: float
+    r1: float
+    r2: float
+    m1: float
+    m2: float
+    I1: float
+    I2: float
+    z0: float
+
+
+def arm_params(chain: Chain) -> ArmParams:
+    """Read :class:`ArmParams` from a two-joint planar chain (axes −y, links along +x)."""
+    _require(chain.dof == 2, chain, "two joints")
+    j1, j2 = chain.joints
+    b1, b2 = chain.bodies
+    for j in (j1, j2):
+        _require(j.is_revolute and _axis_is(j, (0, -1, 0)), chain, "both axes are -y")
+    for b in (b1, b2):
+        _require(np.allclose(b.com_m[1:], 0.0, atol=_TOL), chain, "COMs lie on the link x axes")
+    _require(
+        np.allclose(j2.origin[:3, 3][1:], 0.0, atol=_TOL),
+        chain,
+        "the elbow lies on the x axis of link 1",
+    )
+    return ArmParams(
+        l1=j2.origin[0, 3],
+        r1=b1.com_m[0],
+        r2=b2.com_m[0],
+        m1=b1.mass_kg,
+        m2=b2.mass_kg,
+        I1=b1.inertia_com[1, 1],
+        I2=b2.inertia_com[1, 1],
+        z0=j1.origin[2, 3],
+    )
+
+
+def arm_dynamics(p: ArmParams, q, v) -> ClosedForm:
+    """The two-link arm, derived from T = ½Σ(mᵢ|vᵢ|² + Iᵢωᵢ²), V = Σ mᵢ g zᵢ.
+
+    M11 = m1 r1² + I1 + m2 (l1² + r2² + 2 l1 r2 c2) + I2, M12 = m2 (r2² + l1 r2 c2) + I2,
+    M22 = m2 r2² + I2; with h = m2 l1 r2 s2, C = [[−h θ̇2, −h (θ̇1 + θ̇2)], [h θ̇1, 0]];
+    g1 = (m1 r1 + m2 l1) g c1 + m2 g r2 c12, g2 = m2 g r2 c12.
+
+    Args:
+        p: parameters.
+        q: (θ1, θ2) [rad], shape (batch, 2) or (2,).
+        v: rates [rad/s], same shape.
+    """
+    q, v = _batch(q, v)
+    t1, t2 = q[:, 0], q[:, 1]
+    d1, d2 = v[:, 0], v[:, 1]
+    c1, c2, s1, s2 = np.cos(t1), np.cos(t2), np.sin(t1), np.sin(t2)
+    c12, s12 = np.cos(t1 + t2), np.sin(t1 + t2)
+    b = q.shape[0]
+    M = np.empty((b, 2, 2))
+    M[:, 0, 0] = p.m1 * p.r1**2 + p.I1 + p.m2 * (p.l1**2 + p.r2**2 + 2 * p.l1 * p.r2 * c2) + p.I2
+    M[:, 0, 1] = M[:, 1, 0] = p.m2 * (p.r2**2 + p.l1 * p.r2 * c2) + p.I2
+    M[:, 1, 1] = p.m2 * p.r2**2 + p.I2
+    h = p.m2 * p.l1 * p.r2 * s2
+    C = np.empty((b, 2, 2))
+    C[:, 0, 0] = -h * d2
+    C[:, 0, 1] = -h * (d1 + d2)
+    C[:, 1, 0] = h * d1
+    C[:, 1, 1] = 0.0
+    g = np.stack(
+        [(p.m1 * p.r1 + p.m2 * p.l1) * _G * c1 + p.m2 * _G * p.r2 * c12, p.m2 * _G * p.r2 * c12],
+        axis=1,
+    )
+    V = _G * (p.m1 * (p.z0 + p.r1 * s1) + p.m2 * (p.z0 + p.l1 * s1 + p.r2 * s12))
+    return ClosedForm(M, C, g, V)
+
+
+# ---------------------------------------------------------------------------- crane
+@dataclass(frozen=True)
+class CraneParams:
+    """Knuckle-boom crane (seed 4). Lengths [m]: boom l1 (luff to knuckle), COM distances r1
+    (boom) and r2 (jib) along the link axes, luff height h above the world origin. Masses
+    [kg]: m2 boom, m3 jib (the column's mass does not enter, its COM being on the slew axis).
+    Principal inertias about the COMs [kg m^2]: Iz1 of the column about the slew axis; for the
+    boom and jib, Ia (axial, along the link), In (about the joint axis), Ip (the third axis).
+    The seed writes Iy (axial), Ix (joint axis), Iz (third) for these."""
+
+    l1: float
+    r1: float
+    r2: float
+    h: float
+    m2: float
+    m3: float
+    Iz1: float
+    Ia2: float
+    In2: float
+    Ip2: float
+    Ia3: float
+    In3: float
+    Ip3: float
+    z_column_com: float
+    m1: float
+
+
+def crane_params(chain: Chain) -> CraneParams:
+    """Read :class:`CraneParams` from a slew + luff + knuckle chain that fits the seed's
+    assumptions (luff on the slew axis, COMs on link axes, principal axes = link axes)."""
+    _require(chain.dof == 3, chain, "three joints")
+    j1, j2, j3 = chain.joints
+    b1, b2, b3 = chain.bodies
+    _require(
+        _axis_is(j1, (0, 0, 1)) and np.allclose(j1.origin[:2, 3], 0, atol=_TOL),
+        chain,
+        "the slew axis is the world z axis",
+    )
+    _require(
+        _axis_is(j2, (0, -1, 0)) and _axis_is(j3, (0, -1, 0)), chain, "luff and knuckle axes are -y"
+    )
+    _require(np.allclose(j2.origin[:2, 3], 0, atol=_TOL), chain, "the luff lies on the slew axis")
+    _require(
+        np.allclose(j3.origin[1:3, 3], 0, atol=_TOL), chain, "the knuckle lies on the boom x axis"
+    )
+    _require(np.allclose(b1.com_m[:2], 0, atol=_TOL), chain, "the column COM is on the slew axis")
+    for b in (b2, b3):
+        _require(np.allclose(b.com_m[1:], 0, atol=_TOL), chain, "COMs lie on the link x axes")
+    for b in (b1, b2, b3):
+        _require(_is_diag(b), chain, "principal axes are the link axes")
+    d1, d2, d3 = _diag(b1), _diag(b2), _diag(b3)
+    return CraneParams(
+        l1=j3.origin[0, 3],
+        r1=b2.com_m[0],
+        r2=b3.com_m[0],
+        h=j1.origin[2, 3] + j2.origin[2, 3],
+        m2=b2.mass_kg,
+        m3=b3.mass_kg,
+        Iz1=d1[2],
+        Ia2=d2[0],
+        In2=d2[1],
+        Ip2=d2[2],
+        Ia3=d3[0],
+        In3=d3[1],
+        Ip3=d3[2],
+        z_column_com=j1.origin[2, 3] + b1.com_m[2],
+        m1=b1.mass_kg,
+    )
+
+
+def crane_dynamics(p: CraneParams, q, v) -> ClosedForm:
+    """The 3-DOF crane, derived from T = ½Σ(mᵢ|vᵢ|² + ωᵢᵀ Iᵢ ωᵢ) in the link frames.
+
+    With the boom angular velocity (θ̇1 s2, θ̇2, θ̇1 c2) in (axial, joint, third) axes, and the
+    same for the jib with θ2 + θ3:
+
+    M11 = Iz1 + Ia2 s2² + Ip2 c2² + m2 r1² c2² + Ia3 s23² + Ip3 c23² + m3 (l1 c2 + r2 c23)²,
+    M22 = In2 + In3 + m2 r1² + m3 (l1² + r2² + 2 l1 r2 c3),
+    M23 = In3 + m3 (r2² + l1 r2 c3), M33 = In3 + m3 r2², M12 = M13 = 0.
+
+    C from the Christoffel symbols of this M; g2 = (m2 r1 + m3 l1) g c2 + m3 g r2 c23,
+    g3 = m3 g r2 c23, g1 = 0.
+
+    Args:
+        p: parameters.
+        q: (θ1, θ2, θ3) [rad], shape (batch, 3) or (3,).
+        v: rates [rad/s], same shape.
+    """
+    q, v = _batch(q, v)
+    t2, t3 = q[:, 1], q[:, 2]
+    d1, d2, d3 = v[:, 0], v[:, 1], v[:, 2]
+    c2, s2, c3, s3 = np.cos(t2), np.sin(t2), np.cos(t3), np.sin(t3)
+    c23, s23 = np.cos(t2 + t3), np.sin(t2 + t3)
+    b = q.shape[0]
+    x = p.l1 * c2 + p.r2 * c23  # horizontal reach of the jib COM
+    M = np.zeros((b, 3, 3))
+    M[:, 0, 0] = (
+        p.Iz1
+        + p.Ia2 * s2**2
+        + p.Ip2 * c2**2
+        + p.m2 * p.r1**2 * c2**2
+        + p.Ia3 * s23**2
+        + p.Ip3 * c23**2
+        + p.m3 * x**2
+    )
+    M[:, 1, 1] = p.In2 + p.In3 + p.m2 * p.r1**2 + p.m3 * (p.l1**2 + p.r2**2 + 2 * p.l1 * p.r2 * c3)
+    M[:, 1, 2] = M[:, 2, 1] = p.In3 + p.m3 * (p.r2**2 + p.l1 * p.r2 * c3)
+    M[:, 2, 2] = p.In3 + p.m3 * p.r2**2
+    # Partial derivatives of M11 and of the (2,3) block; Christoffel symbols follow.
+    a = (
+        (p.Ia2 - p.Ip2 - p.m2 * p.r1**2) * s2 * c2
+        + (p.Ia3 - p.Ip3) * s23 * c23
+        - p.m3 * x * (p.l1 * s2 + p.r2 * s23)
+    )  # = ½ ∂M11/∂θ2
+    bb = (p.Ia3 - p.Ip3) * s23 * c23 - p.m3 * x * p.r2 * s23  # = ½ ∂M11/∂θ3
+    e = p.m3 * p.l1 * p.r2 * s3  # = −½ ∂M22/∂θ3 = −∂M23/∂θ3
+    C = np.zeros((b, 3, 3))
+    C[:, 0, 0] = a * d2 + bb * d3
+    C[:, 0, 1] = a * d1
+    C[:, 0, 2] = bb * d1
+    C[:, 1, 0] = -a * d1
+    C[:, 1, 1] = -e * d3
+    C[:, 1, 2] = -e * (d2 + d3)
+    C[:, 2, 0] = -bb * d1
+    C[:, 2, 1] = e * d2
+    C[:, 2, 2] = 0.0
+    g = np.zeros((b, 3))
+    g[:, 1] = (p.m2 * p.r1 + p.m3 * p.l1) * _G * c2 + p.m3 * _G * p.r2 * c23
+    g[:, 2] = p.m3 * _G * p.r2 * c23
+    V = _G * (
+        p.m1 * p.z_column_com + p.m2 * (p.h + p.r1 * s2) + p.m3 * (p.h + p.l1 * s2 + p.r2 * s23)
+    )
+    return ClosedForm(M, C, g, V)

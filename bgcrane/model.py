@@ -1,0 +1,499 @@
+"""Native Lagrange dynamics of a serial chain: M(q), analytic dM/dq, Christoffel C, g, energies."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError, ModelStructureError, NumericalError
+from .spatial import axis_rotation, crf, crm, spatial_inertia_world
+from .urdf import Chain, load_chain
+
+__all__ = ["STANDARD_GRAVITY_M_S2", "Kinematics", "Model", "load_model"]
+
+#: Standard gravity [m/s^2], acting along -z as in Pinocchio.
+STANDARD_GRAVITY_M_S2 = 9.81
+
+
+class Kinematics:
+    """World poses and joint motion subspaces of a chain at a batch of configurations.
+
+    Attributes:
+        rotation: body rotations in the world, shape (batch, n, 3, 3).
+        position: body frame origins in the world [m], shape (batch, n, 3).
+        axis: joint axes in world coordinates, shape (batch, n, 3).
+        S: joint motion subspaces in the world frame at the world origin, (v, ω) order,
+            shape (batch, n, 6).
+        com: body centres of mass in the world [m], shape (batch, n, 3).
+        inertia: body spatial inertias about the world origin in world axes, shape
+            (batch, n, 6, 6).
+        composite: ``composite[:, i] = Σ_{l ≥ i} inertia[:, l]``, shape (batch, n, 6, 6).
+    """
+
+    def __init__(self, chain: Chain, q: np.ndarray):
+        n = chain.dof
+        batch = q.shape[0]
+        self.rotation = np.empty((batch, n, 3, 3))
+        self.position = np.empty((batch, n, 3))
+        self.axis = np.empty((batch, n, 3))
+        self.S = np.empty((batch, n, 6))
+        self.com = np.empty((batch, n, 3))
+        self.inertia = np.empty((batch, n, 6, 6))
+        rot = np.broadcast_to(np.eye(3), (batch, 3, 3))
+        pos = np.zeros((batch, 3))
+        for i, (joint, body) in enumerate(zip(chain.joints, chain.bodies, strict=True)):
+            r0 = joint.origin[:3, :3]
+            pos = pos + rot @ joint.origin[:3, 3]
+            rot = rot @ r0
+            axis_w = rot @ joint.axis
+            if joint.is_revolute:
+                rot = rot @ axis_rotation(joint.axis, q[:, i])
+                self.S[:, i, :3] = np.cross(pos, axis_w)
+                self.S[:, i, 3:] = axis_w
+            else:
+                pos = pos + axis_w * q[:, i, None]
+                self.S[:, i, :3] = axis_w
+                self.S[:, i, 3:] = 0.0
+            self.rotation[:, i] = rot
+            self.position[:, i] = pos
+            self.axis[:, i] = axis_w
+            self.com[:, i] = pos + rot @ body.com_m
+            i_world = rot @ body.inertia_com @ np.swapaxes(rot, -1, -2)
+            self.inertia[:, i] = spatial_inertia_world(body.mass_kg, self.com[:, i], i_world)
+        self.composite = np.cumsum(self.inertia[:, ::-1], axis=1)[:, ::-1]
+
+
+class Model:
+    """A serial chain's rigid-body dynamics, the seed's way (Lagrange, M = Σ Jᵢᵀ Mᵢ Jᵢ).
+
+    Conventions are Pinocchio's, so that every quantity compares one to one: fixed base,
+    gravity 9.81 m/s² along −z, ``M(q) q̈ + C(q, q̇) q̇ + g(q) = τ`` with C in Christoffel form,
+    potential energy ``V = −Σ mᵢ g·cᵢ`` (zero at the world origin), Jacobians
+    ``LOCAL_WORLD_ALIGNED`` with rows (linear; angular).
+
+    Every method takes a single configuration, shape (n,), or a batch, shape (batch, n), and
+    returns results with the same leading dimension.
+
+    Args:
+        chain: the kinematic description (from :func:`bgcrane.urdf.load_chain`).
+        name: a name for messages and reports (defaults to the robot name).
+        tip_frame: frame used as the tip (defaults to the chain's leaf frame).
+    """
+
+    def __init__(self, chain: Chain, *, name: str | None = None, tip_frame: str | None = None):
+        self.chain = chain
+        self.name = name or chain.name
+        self.tip_frame = tip_frame or chain.leaf_frame
+        if self.tip_frame not in chain.frames:
+            raise InputError("tip_frame", f"one of {sorted(chain.frames)}", self.tip_frame)
+        self.gravity_m_s2 = np.array([0.0, 0.0, -STANDARD_GRAVITY_M_S2])
+        self._masses = np.array([b.mass_kg for b in chain.bodies])
+        self._check_not_singular()
+
+    # ------------------------------------------------------------------ description
+    @property
+    def dof(self) -> int:
+        """Number of degrees of freedom n."""
+        return self.chain.dof
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """Joint names from base to tip, length n."""
+        return self.chain.joint_names
+
+    @property
+    def urdf_path(self) -> Path:
+        """The URDF file the model was read from."""
+        return Path(self.chain.path)
+
+    def __repr__(self) -> str:
+        return f"Model({self.name!r}, dof={self.dof}, joints={list(self.joint_names)})"
+
+    def _check_not_singular(self) -> None:
+        """A moving body whose whole subtree is massless leaves M singular at every q."""
+        rng = np.random.default_rng(0)
+        for trial in range(3):
+            q = np.zeros(self.dof) if trial == 0 else rng.uniform(-np.pi, np.pi, self.dof)
+            m = self.mass_matrix(q)
+            eig = np.linalg.eigvalsh(m)
+            if eig[0] > 1e-12 * max(eig[-1], 1e-300):
+                return
+        diag = np.diag(self.mass_matrix(np.zeros(self.dof)))
+        bad = [self.joint_names[i] for i in np.flatnonzero(diag <= 1e-12 * max(diag.max(), 1e-300))]
+        raise ModelStructureError(
+            self.chain.path,
+            "the mass matrix is singular: nothing with mass or inertia moves "
+            f"with joint(s) {bad or list(self.joint_names)}; give the moved links an <inertial>",
+            element=f"joint '{(bad or self.joint_names)[0]}'",
+        )
+
+    # ------------------------------------------------------------------ argument handling
+    def _batch(self, name: str, x) -> np.ndarray:
+        try:
+            arr = np.asarray(x, dtype=float)
+        except (TypeError, ValueError):
+            raise InputError(name, "an array of numbers", type(x).__name__) from None
+        if arr.ndim not in (1, 2) or arr.shape[-1] != self.dof:
+            raise InputError(
+                name, f"shape (n,) or (batch, n) with n = {self.dof}", f"shape {arr.shape}"
+            )
+        if not np.all(np.isfinite(arr)):
+            raise InputError(name, "finite numbers", "NaN or Inf")
+        return np.atleast_2d(arr)
+
+    def _args(self, q, *others):
+        qb = self._batch("q", q)
+        rest = []
+        for nm, x in others:
+            xb = self._batch(nm, x)
+            if xb.shape[0] != qb.shape[0]:
+                if xb.shape[0] == 1:
+                    xb = np.broadcast_to(xb, qb.shape)
+                elif qb.shape[0] == 1:
+                    qb = np.broadcast_to(qb, xb.shape)
+                else:
+                    raise InputError(nm, f"batch size {qb.shape[0]}", xb.shape[0])
+            rest.append(xb)
+        single = np.asarray(q).ndim == 1 and all(np.asarray(x).ndim == 1 for _, x in others)
+        return single, qb, rest
+
+    @staticmethod
+    def _out(single: bool, x: np.ndarray) -> np.ndarray:
+        return x[0] if single else x
+
+    def kinematics(self, q) -> Kinematics:
+        """Body poses, joint motion subspaces and inertias at q, shape (batch, n) or (n,)."""
+        return Kinematics(self.chain, self._batch("q", q))
+
+    # ------------------------------------------------------------------ frames
+    def _frame(self, frame: str):
+        try:
+            return self.chain.frames[frame]
+        except KeyError:
+            raise InputError("frame", f"one of {sorted(self.chain.frames)}", repr(frame)) from None
+
+    def _body_pose(self, kin: Kinematics, body: int, batch: int):
+        if body < 0:
+            return np.broadcast_to(np.eye(3), (batch, 3, 3)), np.zeros((batch, 3))
+        return kin.rotation[:, body], kin.position[:, body]
+
+    def point_position(self, q, link: str, point_m=(0.0, 0.0, 0.0)) -> np.ndarray:
+        """World position of a point fixed in a link [m].
+
+        Args:
+            q: configuration, shape (n,) or (batch, n).
+            link: URDF link (or fixed frame) name.
+            point_m: the point in that link's frame [m], shape (3,).
+
+        Returns:
+            Position, shape (3,) or (batch, 3).
+        """
+        single, qb, _ = self._args(q)
+        kin = Kinematics(self.chain, qb)
+        return self._out(single, self._point(kin, qb.shape[0], link, point_m))
+
+    def _point(self, kin, batch, link, point_m):
+        fr = self._frame(link)
+        rot, pos = self._body_pose(kin, fr.body, batch)
+        local = fr.placement[:3, :3] @ np.asarray(point_m, dtype=float) + fr.placement[:3, 3]
+        return pos + rot @ local
+
+    def point_jacobian(self, q, link: str, point_m=(0.0, 0.0, 0.0)) -> np.ndarray:
+        """Jacobian of the world velocity of a point fixed in a link.
+
+        Args:
+            q: configuration, shape (n,) or (batch, n).
+            link: URDF link (or fixed frame) name.
+            point_m: the point in that link's frame [m], shape (3,).
+
+        Returns:
+            ``J`` with ``ṗ = J q̇``, shape (3, n) or (batch, 3, n).
+        """
+        single, qb, _ = self._args(q)
+        kin = Kinematics(self.chain, qb)
+        batch = qb.shape[0]
+        p = self._point(kin, batch, link, point_m)
+        return self._out(single, self._linear_jacobian(kin, batch, self._frame(link).body, p))
+
+    def _linear_jacobian(self, kin, batch, body, p):
+        jac = np.zeros((batch, 3, self.dof))
+        for j in range(body + 1):
+            # Velocity of the point = v_O + ω × p with (v_O, ω) the column S_j.
+            jac[:, :, j] = kin.S[:, j, :3] + np.cross(kin.S[:, j, 3:], p)
+        return jac
+
+    def frame_position(self, q, frame: str) -> np.ndarray:
+        """World position of a frame's origin [m], shape (3,) or (batch, 3)."""
+        return self.point_position(q, frame)
+
+    def frame_placement(self, q, frame: str) -> np.ndarray:
+        """World pose of a frame, homogeneous, shape (4, 4) or (batch, 4, 4)."""
+        single, qb, _ = self._args(q)
+        kin = Kinematics(self.chain, qb)
+        fr = self._frame(frame)
+        rot, pos = self._body_pose(kin, fr.body, qb.shape[0])
+        out = np.zeros((qb.shape[0], 4, 4))
+        out[:, :3, :3] = rot @ fr.placement[:3, :3]
+        out[:, :3, 3] = pos + rot @ fr.placement[:3, 3]
+        out[:, 3, 3] = 1.0
+        return self._out(single, out)
+
+    def frame_jacobian(self, q, frame: str | None = None) -> np.ndarray:
+        """Frame Jacobian in Pinocchio's ``LOCAL_WORLD_ALIGNED`` convention.
+
+        Args:
+            q: configuration, shape (n,) or (batch, n).
+            frame: frame name (default: :attr:`tip_frame`).
+
+        Returns:
+            ``J`` with rows (velocity of the frame origin; angular velocity), world axes,
+            shape (6, n) or (batch, 6, n).
+        """
+        frame = self.tip_frame if frame is None else frame
+        single, qb, _ = self._args(q)
+        kin = Kinematics(self.chain, qb)
+        batch = qb.shape[0]
+        fr = self._frame(frame)
+        p = self._point(kin, batch, frame, (0.0, 0.0, 0.0))
+        jac = np.zeros((batch, 6, self.dof))
+        jac[:, :3] = self._linear_jacobian(kin, batch, fr.body, p)
+        for j in range(fr.body + 1):
+            jac[:, 3:, j] = kin.S[:, j, 3:]
+        return self._out(single, jac)
+
+    def tip_jacobian(self, q) -> np.ndarray:
+        """Linear velocity Jacobian of the tip frame (the seed's J(θ) of section 6), (3, n)."""
+        return self.point_jacobian(q, self.tip_frame)
+
+    def com_jacobians(self, q) -> np.ndarray:
+        """Linear Jacobians of every body's centre of mass, shape (n, 3, n) or (batch, n, 3, n).
+
+        ``com_jacobians(q)[i]`` is the seed's Jᵢ(θ) (translational part) of section 4.
+        """
+        single, qb, _ = self._args(q)
+        kin = Kinematics(self.chain, qb)
+        out = np.stack(
+            [self._linear_jacobian(kin, qb.shape[0], i, kin.com[:, i]) for i in range(self.dof)],
+            axis=1,
+        )
+        return self._out(single, out)
+
+    # ------------------------------------------------------------------ dynamics
+    def mass_matrix(self, q) -> np.ndarray:
+        """Joint-space inertia matrix M(q) = Σᵢ Jᵢᵀ Mᵢ Jᵢ (as Pinocchio's ``crba``).
+
+        Args:
+            q: configuration [rad or m], shape (n,) or (batch, n).
+
+        Returns:
+            M [kg m² / kg m / kg], shape (n, n) or (batch, n, n), symmetric positive definite.
+        """
+        single, qb, _ = self._args(q)
+        return self._out(single, self._mass_matrix(Kinematics(self.chain, qb)))
+
+    def _mass_matrix(self, kin: Kinematics) -> np.ndarray:
+        n = self.dof
+        idx = np.maximum.outer(np.arange(n), np.arange(n))
+        ic = kin.composite[:, idx]  # (batch, n, n, 6, 6): composite of body max(a, b)
+        return np.einsum("zax,zabxy,zby->zab", kin.S, ic, kin.S)
+
+    def mass_matrix_derivative(self, q) -> np.ndarray:
+        """Exact partial derivatives of M, from spatial algebra (no finite differences).
+
+        Args:
+            q: configuration, shape (n,) or (batch, n).
+
+        Returns:
+            ``dM`` with ``dM[k, i, j] = ∂M_ij/∂q_k``, shape (n, n, n) or (batch, n, n, n).
+        """
+        single, qb, _ = self._args(q)
+        return self._out(single, self._mass_matrix_derivative(Kinematics(self.chain, qb)))
+
+    def _mass_matrix_derivative(self, kin: Kinematics) -> np.ndarray:
+        n = self.dof
+        batch = kin.S.shape[0]
+        S, ic = kin.S, kin.composite
+        crm_s = crm(S)  # (batch, n, 6, 6)
+        crf_s = crf(S)
+        dm = np.zeros((batch, n, n, n))
+        for k in range(n):
+            # ∂S_a/∂q_k = S_k × S_a for a > k; ∂Ic_m/∂q_k = S_k ×* Ic - Ic S_k × with
+            # Ic the composite of body max(k, m).
+            dS = np.zeros_like(S)
+            dS[:, k + 1 :] = np.einsum("bxy,bay->bax", crm_s[:, k], S[:, k + 1 :])
+            d_ic = np.empty_like(ic)
+            for m in range(n):
+                c = ic[:, max(k, m)]
+                d_ic[:, m] = crf_s[:, k] @ c - c @ crm_s[:, k]
+            idx = np.maximum.outer(np.arange(n), np.arange(n))
+            icm = ic[:, idx]
+            dicm = d_ic[:, idx]
+            term = np.einsum("zax,zabxy,zby->zab", dS, icm, S)
+            dm[:, k] = term + np.swapaxes(term, 1, 2) + np.einsum("zax,zabxy,zby->zab", S, dicm, S)
+        return dm
+
+    @staticmethod
+    def _christoffel(dm: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """C_ij = Σ_k ½(∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i) v_k, shape (batch, n, n)."""
+        a = np.einsum("bkij,bk->bij", dm, v)
+        b = np.einsum("bjik,bk->bij", dm, v)
+        c = np.einsum("bijk,bk->bij", dm, v)
+        return 0.5 * (a + b - c)
+
+    def coriolis_matrix(self, q, v) -> np.ndarray:
+        """Coriolis/centrifugal matrix in Christoffel form (as ``computeCoriolisMatrix``).
+
+        Args:
+            q: configuration, shape (n,) or (batch, n).
+            v: joint velocities [rad/s or m/s], same shape.
+
+        Returns:
+            C(q, v) with ``Ṁ − 2C`` skew-symmetric, shape (n, n) or (batch, n, n).
+        """
+        single, qb, (vb,) = self._args(q, ("v", v))
+        dm = self._mass_matrix_derivative(Kinematics(self.chain, qb))
+        return self._out(single, self._christoffel(dm, vb))
+
+    def gravity_torque(self, q) -> np.ndarray:
+        """Generalized gravity g(q) = ∂V/∂q (as ``computeGeneralizedGravity``).
+
+        Args:
+            q: configuration, shape (n,) or (batch, n).
+
+        Returns:
+            g [N m or N], shape (n,) or (batch, n).
+        """
+        single, qb, _ = self._args(q)
+        return self._out(single, self._gravity(Kinematics(self.chain, qb)))
+
+    def _gravity(self, kin: Kinematics) -> np.ndarray:
+        grav = self.gravity_m_s2
+        # Gravity wrench on body l about the world origin: (m g, c × m g); g_a = −S_aᵀ Σ_{l≥a}.
+        f = np.zeros((kin.S.shape[0], self.dof, 6))
+        f[:, :, :3] = self._masses[None, :, None] * grav
+        f[:, :, 3:] = np.cross(kin.com, f[:, :, :3])
+        f_sub = np.cumsum(f[:, ::-1], axis=1)[:, ::-1]
+        return -np.einsum("bax,bax->ba", kin.S, f_sub)
+
+    def nonlinear_effects(self, q, v) -> np.ndarray:
+        """C(q, v) v + g(q) (as ``nonLinearEffects``), shape (n,) or (batch, n)."""
+        single, qb, (vb,) = self._args(q, ("v", v))
+        kin = Kinematics(self.chain, qb)
+        c = self._christoffel(self._mass_matrix_derivative(kin), vb)
+        return self._out(single, np.einsum("bij,bj->bi", c, vb) + self._gravity(kin))
+
+    def kinetic_energy(self, q, v) -> np.ndarray:
+        """T = ½ vᵀ M(q) v [J], shape () or (batch,)."""
+        single, qb, (vb,) = self._args(q, ("v", v))
+        m = self._mass_matrix(Kinematics(self.chain, qb))
+        return self._out(single, 0.5 * np.einsum("bi,bij,bj->b", vb, m, vb))
+
+    def potential_energy(self, q) -> np.ndarray:
+        """Gravity potential V = −Σ mᵢ g·cᵢ [J] (Pinocchio's zero), shape () or (batch,)."""
+        single, qb, _ = self._args(q)
+        kin = Kinematics(self.chain, qb)
+        return self._out(single, -np.einsum("i,bi->b", self._masses, kin.com @ self.gravity_m_s2))
+
+    def forward_dynamics(self, q, v, tau) -> np.ndarray:
+        """Joint accelerations q̈ = M⁻¹(τ − C v − g) (as ``aba``).
+
+        Args:
+            q: configuration, shape (n,) or (batch, n).
+            v: velocities, same shape.
+            tau: joint efforts [N m or N], same shape.
+
+        Returns:
+            q̈, shape (n,) or (batch, n).
+
+        Raises:
+            NumericalError: M is singular at q.
+        """
+        single, qb, (vb, tb) = self._args(q, ("v", v), ("tau", tau))
+        kin = Kinematics(self.chain, qb)
+        m = self._mass_matrix(kin)
+        c = self._christoffel(self._mass_matrix_derivative(kin), vb)
+        rhs = tb - np.einsum("bij,bj->bi", c, vb) - self._gravity(kin)
+        return self._out(single, _solve_spd(m, rhs))
+
+    def inverse_dynamics(self, q, v, a) -> np.ndarray:
+        """τ = M a + C v + g (as ``rnea``), shape (n,) or (batch, n)."""
+        single, qb, (vb, ab) = self._args(q, ("v", v), ("a", a))
+        kin = Kinematics(self.chain, qb)
+        m = self._mass_matrix(kin)
+        c = self._christoffel(self._mass_matrix_derivative(kin), vb)
+        tau = np.einsum("bij,bj->bi", m, ab) + np.einsum("bij,bj->bi", c, vb) + self._gravity(kin)
+        return self._out(single, tau)
+
+    # ------------------------------------------------------------------ IC-field form
+    def ic_field_rhs(self, q, p, E) -> tuple[np.ndarray, np.ndarray]:
+        """The seed's IC-field (Hamiltonian form of Lagrange's equations, section 3.1).
+
+        State (q, p) with the generalized momenta p = ∂L/∂q̇ = M(q) q̇; then
+        ``q̇ = M⁻¹ p`` and ``ṗ = ∂L/∂q + E = ½ q̇ᵀ (∂M/∂q) q̇ − g(q) + E``.
+
+        Args:
+            q: configuration, shape (n,) or (batch, n).
+            p: generalized momenta [N m s or N s], same shape.
+            E: external generalized forces [N m or N], same shape.
+
+        Returns:
+            (q̇, ṗ), each with the shape of q.
+        """
+        single, qb, (pb, eb) = self._args(q, ("p", p), ("E", E))
+        kin = Kinematics(self.chain, qb)
+        m = self._mass_matrix(kin)
+        v = _solve_spd(m, pb)
+        dm = self._mass_matrix_derivative(kin)
+        dl_dq = 0.5 * np.einsum("bi,bkij,bj->bk", v, dm, v) - self._gravity(kin)
+        return self._out(single, v), self._out(single, dl_dq + eb)
+
+    def momentum(self, q, v) -> np.ndarray:
+        """Generalized momenta p = M(q) v, shape (n,) or (batch, n)."""
+        single, qb, (vb,) = self._args(q, ("v", v))
+        m = self._mass_matrix(Kinematics(self.chain, qb))
+        return self._out(single, np.einsum("bij,bj->bi", m, vb))
+
+    def random_state(
+        self,
+        rng: np.random.Generator,
+        size: int,
+        *,
+        speed_rad_s: float = 2.0,
+        effort_scale: float | None = None,
+    ):
+        """Random (q, v, τ) for cross-checks: angles in [−π, π], prismatic in [−1, 1] m.
+
+        Args:
+            rng: the random generator (seeded by the caller).
+            size: number of samples.
+            speed_rad_s: half-width of the uniform joint velocities.
+            effort_scale: half-width of the uniform efforts; default: the gravity scale of
+                the model (the largest |g| over a few samples).
+
+        Returns:
+            (q, v, tau), each shape (size, n).
+        """
+        n = self.dof
+        q = rng.uniform(-np.pi, np.pi, (size, n))
+        for i, j in enumerate(self.chain.joints):
+            if not j.is_revolute:
+                q[:, i] = rng.uniform(-1.0, 1.0, size)
+        v = rng.uniform(-speed_rad_s, speed_rad_s, (size, n))
+        if effort_scale is None:
+            effort_scale = float(np.max(np.abs(self.gravity_torque(q[: min(size, 16)])))) or 1.0
+        tau = rng.uniform(-effort_scale, effort_scale, (size, n))
+        return q, v, tau
+
+
+def _solve_spd(m: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """Solve M x = rhs for a batch of SPD matrices, with a clear error when M is singular."""
+    try:
+        return np.linalg.solve(m, rhs[..., None])[..., 0]
+    except np.linalg.LinAlgError:
+        raise NumericalError("the mass matrix is singular") from None
+
+
+def load_model(path: str | Path, *, name: str | None = None, tip_frame: str | None = None) -> Model:
+    """Load a URDF file into a :class:`Model` (see :func:`bgcrane.load` for shipped names)."""
+    return Model(load_chain(path), name=name, tip_frame=tip_frame)

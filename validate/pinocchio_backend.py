@@ -1,0 +1,148 @@
+"""Pinocchio as a reference: the same URDF through ``pin.buildModelFromUrdf``, batched calls."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from bgcrane.errors import EngineError, InputError
+
+__all__ = ["PinocchioModel"]
+
+
+class PinocchioModel:
+    """A fixed-base Pinocchio model of a URDF, called with bgcrane's joint coordinates.
+
+    Conventions applied explicitly:
+
+    * fixed base (``buildModelFromUrdf`` without a root joint); fixed joints are merged into
+      their parent body and kept as frames, as bgcrane does;
+    * joint order: Pinocchio's depth-first order, checked equal to ``joint_names``;
+    * configuration: a continuous joint has nq = 2 in Pinocchio, (cos θ, sin θ); bgcrane
+      uses θ. :meth:`to_pin_q` converts; velocities and efforts are the same (nv = 1);
+    * gravity: Pinocchio's default, 9.81 m/s² along −z;
+    * Jacobians: ``LOCAL_WORLD_ALIGNED``, rows (linear; angular).
+
+    Args:
+        urdf_path: the URDF file.
+        joint_names: the native joint order, to check against Pinocchio's.
+
+    Raises:
+        EngineError: Pinocchio cannot build the model, or its joints differ.
+    """
+
+    def __init__(self, urdf_path: str | Path, joint_names: tuple[str, ...] | None = None):
+        import pinocchio as pin
+
+        self._pin = pin
+        self.path = Path(urdf_path)
+        try:
+            self.model = pin.buildModelFromUrdf(str(self.path))
+        except (RuntimeError, ValueError) as exc:
+            raise EngineError(
+                "pinocchio", f"buildModelFromUrdf failed: {exc}", path=self.path
+            ) from None
+        self.data = self.model.createData()
+        names = tuple(self.model.names[1:])
+        if joint_names is not None and names != tuple(joint_names):
+            raise EngineError(
+                "pinocchio",
+                f"joint order {names} differs from bgcrane's {tuple(joint_names)}",
+                path=self.path,
+            )
+        self.joint_names = names
+        self.nv = self.model.nv
+        self._idx_q = [self.model.joints[i].idx_q for i in range(1, self.model.njoints)]
+        self._nq = [self.model.joints[i].nq for i in range(1, self.model.njoints)]
+        self.gravity_m_s2 = np.array(self.model.gravity.linear)
+
+    def to_pin_q(self, q: np.ndarray) -> np.ndarray:
+        """bgcrane's q (n,) to Pinocchio's configuration (nq,): (cos, sin) for continuous."""
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.nv,):
+            raise InputError("q", f"shape ({self.nv},)", f"shape {q.shape}")
+        out = np.empty(self.model.nq)
+        for i, (iq, nq) in enumerate(zip(self._idx_q, self._nq, strict=True)):
+            if nq == 1:
+                out[iq] = q[i]
+            else:
+                out[iq], out[iq + 1] = np.cos(q[i]), np.sin(q[i])
+        return out
+
+    def _map(self, fn, *arrays):
+        arrays = [np.asarray(a, dtype=float) for a in arrays]
+        single = arrays[0].ndim == 1
+        batch = [np.atleast_2d(a) for a in arrays]
+        out = np.array([fn(self.to_pin_q(row[0]), *row[1:]) for row in zip(*batch, strict=True)])
+        return out[0] if single else out
+
+    def mass_matrix(self, q) -> np.ndarray:
+        """``crba`` (fully symmetric in Pinocchio >= 4), shape (n, n) or (batch, n, n)."""
+        pin, model, data = self._pin, self.model, self.data
+        return self._map(lambda qp: pin.crba(model, data, qp).reshape(model.nv, model.nv), q)
+
+    def coriolis_matrix(self, q, v) -> np.ndarray:
+        """``computeCoriolisMatrix``, shape (n, n) or (batch, n, n)."""
+        pin, model, data = self._pin, self.model, self.data
+        return self._map(
+            lambda qp, vv: pin.computeCoriolisMatrix(model, data, qp, vv).reshape(
+                model.nv, model.nv
+            ),
+            q,
+            v,
+        )
+
+    def gravity_torque(self, q) -> np.ndarray:
+        """``computeGeneralizedGravity``, shape (n,) or (batch, n)."""
+        pin, model, data = self._pin, self.model, self.data
+        return self._map(lambda qp: pin.computeGeneralizedGravity(model, data, qp).copy(), q)
+
+    def nonlinear_effects(self, q, v) -> np.ndarray:
+        """``nonLinearEffects`` = C v + g, shape (n,) or (batch, n)."""
+        pin, model, data = self._pin, self.model, self.data
+        return self._map(lambda qp, vv: pin.nonLinearEffects(model, data, qp, vv).copy(), q, v)
+
+    def inverse_dynamics(self, q, v, a) -> np.ndarray:
+        """``rnea``, shape (n,) or (batch, n)."""
+        pin, model, data = self._pin, self.model, self.data
+        return self._map(lambda qp, vv, aa: pin.rnea(model, data, qp, vv, aa).copy(), q, v, a)
+
+    def forward_dynamics(self, q, v, tau) -> np.ndarray:
+        """``aba`` (argument order q, v, τ), shape (n,) or (batch, n)."""
+        pin, model, data = self._pin, self.model, self.data
+        return self._map(lambda qp, vv, tt: pin.aba(model, data, qp, vv, tt).copy(), q, v, tau)
+
+    def kinetic_energy(self, q, v) -> np.ndarray:
+        """``computeKineticEnergy`` [J], shape () or (batch,)."""
+        pin, model, data = self._pin, self.model, self.data
+        return self._map(lambda qp, vv: pin.computeKineticEnergy(model, data, qp, vv), q, v)
+
+    def potential_energy(self, q) -> np.ndarray:
+        """``computePotentialEnergy`` [J], shape () or (batch,)."""
+        pin, model, data = self._pin, self.model, self.data
+        return self._map(lambda qp: pin.computePotentialEnergy(model, data, qp), q)
+
+    def frame_jacobian(self, q, frame: str) -> np.ndarray:
+        """``computeFrameJacobian`` in ``LOCAL_WORLD_ALIGNED``, shape (6, n) or (batch, 6, n)."""
+        pin, model, data = self._pin, self.model, self.data
+        if not model.existFrame(frame):
+            raise InputError("frame", "a frame of the Pinocchio model", repr(frame))
+        fid = model.getFrameId(frame)
+        return self._map(
+            lambda qp: pin.computeFrameJacobian(
+                model, data, qp, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+            ).reshape(6, model.nv),
+            q,
+        )
+
+    def frame_position(self, q, frame: str) -> np.ndarray:
+        """World position of a frame [m], shape (3,) or (batch, 3)."""
+        pin, model, data = self._pin, self.model, self.data
+        fid = model.getFrameId(frame)
+
+        def one(qp):
+            pin.framesForwardKinematics(model, data, qp)
+            return data.oMf[fid].translation.copy()
+
+        return self._map(one, q)
