@@ -1,0 +1,412 @@
+"""MuJoCo as a reference engine: load the shipped MJCF, read its geometry, run scenarios."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from bgcrane.errors import InputError, ModelFileError, NumericalError
+
+__all__ = [
+    "INTEGRATORS",
+    "MujocoSystem",
+    "actuator_moment_dense",
+    "load_model",
+    "mjcf_path",
+    "simulate",
+    "warning_counts",
+]
+
+#: Integrator names accepted by :func:`simulate`, and MuJoCo's enum member for each.
+INTEGRATORS = {"rk4": "mjINT_RK4", "euler": "mjINT_EULER", "implicitfast": "mjINT_IMPLICITFAST"}
+#: The shipped MJCF files, beside models/urdf.
+MJCF_DIR = Path(__file__).resolve().parents[1] / "models" / "mjcf"
+#: Name of the payload body and its free joint in models/mjcf/crane.xml.
+PAYLOAD_BODY = "payload"
+#: Largest payload angular velocity accepted as round-off [rad/s]: the wire acts through the
+#: ball's centre, so MuJoCo's moment arm is zero up to round-off (seen: 1e-30 rad/s).
+PAYLOAD_SPIN_TOL_RAD_S = 1e-9
+
+
+def mjcf_path(name: str | os.PathLike) -> Path:
+    """The MJCF file of a shipped model name (``'pendulum'``, ``'arm'``, ``'crane'``) or a path."""
+    text = str(name)
+    if text in ("pendulum", "arm", "crane"):
+        return MJCF_DIR / f"{text}.xml"
+    return Path(text)
+
+
+def load_model(name: str | os.PathLike, *, without_payload: bool = False):
+    """Compile a shipped or given MJCF file.
+
+    Args:
+        name: shipped model name or MJCF path.
+        without_payload: drop the ``payload`` body, the ``wire`` tendon and the keyframes (which
+            hold the payload's coordinates), leaving the bare three-joint crane of the URDF.
+
+    Returns:
+        ``mujoco.MjModel``.
+
+    Raises:
+        ModelFileError: the file is missing or MuJoCo rejects it.
+    """
+    import mujoco
+
+    path = mjcf_path(name)
+    if not path.is_file():
+        raise ModelFileError(path, "MJCF file not found")
+    try:
+        spec = mujoco.MjSpec.from_file(str(path))
+        if without_payload:
+            body = spec.body(PAYLOAD_BODY)
+            if body is None:
+                raise ModelFileError(path, "no payload body to remove", element=PAYLOAD_BODY)
+            for tendon in list(spec.tendons):
+                if tendon.name == "wire":
+                    spec.delete(tendon)
+            spec.delete(body)
+            for key in list(spec.keys):
+                spec.delete(key)
+        return spec.compile()
+    except ValueError as exc:  # MuJoCo's parse and compile errors
+        raise ModelFileError(path, f"MuJoCo cannot compile the model: {exc}") from None
+
+
+def actuator_moment_dense(model, data) -> np.ndarray:
+    """Actuator moment arms expanded from MuJoCo's sparse storage.
+
+    Needs ``mj_forward`` (or ``mj_fwdActuation``'s predecessors) to have run on ``data``.
+
+    Returns:
+        ``moment[i, j] = d(length of actuator i)/d(qvel j)``, shape (nu, nv).
+    """
+    out = np.zeros((model.nu, model.nv))
+    for i in range(model.nu):
+        adr, nnz = int(data.moment_rowadr[i]), int(data.moment_rownnz[i])
+        cols = data.moment_colind[adr : adr + nnz]
+        out[i, cols] = data.actuator_moment[adr : adr + nnz]
+    return out
+
+
+def warning_counts(data) -> dict[str, int]:
+    """MuJoCo's warning counters by name (``mjWARN_*`` without the prefix), only those > 0."""
+    import mujoco
+
+    out = {}
+    for name, member in mujoco.mjtWarning.__members__.items():
+        if name == "mjNWARNING":
+            continue
+        n = int(data.warning[int(member)].number)
+        if n:
+            out[name.removeprefix("mjWARN_")] = n
+    return out
+
+
+@dataclass
+class MujocoSystem:
+    """A compiled MJCF model with the map between MuJoCo's state and bgcrane's coordinates.
+
+    bgcrane's coordinates are the hinge angles in MJCF joint order, then, if the model has a
+    free-floating payload, its centre's world position (x, y, z). MuJoCo's free joint also has
+    three rotational dofs: the wire acts through the ball's centre, so nothing turns the ball and
+    they keep zero velocity up to round-off (checked by :meth:`get_state`).
+
+    Attributes:
+        model: ``mujoco.MjModel``.
+        data: ``mujoco.MjData``.
+        coordinate_names: names of bgcrane's coordinates, length n.
+        qpos_index: MuJoCo qpos index of each coordinate, shape (n,).
+        dof_index: MuJoCo qvel index of each coordinate, shape (n,).
+    """
+
+    model: object
+    data: object
+    coordinate_names: tuple[str, ...] = ()
+    qpos_index: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+    dof_index: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+    free_joint: int = -1
+
+    @classmethod
+    def from_model(cls, model) -> MujocoSystem:
+        """Build the coordinate map of a compiled model (hinges and at most one free joint)."""
+        import mujoco
+
+        names, qidx, didx, free = [], [], [], -1
+        for j in range(model.njnt):
+            jtype = int(model.jnt_type[j])
+            name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j)
+            if jtype == int(mujoco.mjtJoint.mjJNT_HINGE):
+                names.append(name)
+                qidx.append(int(model.jnt_qposadr[j]))
+                didx.append(int(model.jnt_dofadr[j]))
+            elif jtype == int(mujoco.mjtJoint.mjJNT_FREE) and free < 0:
+                free = j
+            else:
+                raise ModelFileError(
+                    "<compiled MJCF>",
+                    "only hinge joints and one free joint are supported",
+                    element=f"joint '{name}'",
+                    value=jtype,
+                )
+        if free >= 0:
+            qa, da = int(model.jnt_qposadr[free]), int(model.jnt_dofadr[free])
+            names += ["payload_x", "payload_y", "payload_z"]
+            qidx += [qa, qa + 1, qa + 2]
+            didx += [da, da + 1, da + 2]
+        return cls(
+            model=model,
+            data=mujoco.MjData(model),
+            coordinate_names=tuple(names),
+            qpos_index=np.array(qidx, int),
+            dof_index=np.array(didx, int),
+            free_joint=free,
+        )
+
+    @property
+    def n(self) -> int:
+        """Number of bgcrane coordinates."""
+        return len(self.coordinate_names)
+
+    def set_state(self, q: np.ndarray, v: np.ndarray, *, time_s: float = 0.0) -> None:
+        """Write bgcrane's (q, v), shapes (n,), into MuJoCo's state (payload unrotated, at rest
+        in rotation), and run ``mj_forward``."""
+        import mujoco
+
+        m, d = self.model, self.data
+        q = np.asarray(q, dtype=float)
+        v = np.asarray(v, dtype=float)
+        if q.shape != (self.n,) or v.shape != (self.n,):
+            raise InputError("q, v", f"shape ({self.n},)", (q.shape, v.shape))
+        d.qpos[:] = m.qpos0
+        d.qvel[:] = 0.0
+        d.act[:] = 0.0
+        d.qpos[self.qpos_index] = q
+        d.qvel[self.dof_index] = v
+        if self.free_joint >= 0:
+            qa = int(m.jnt_qposadr[self.free_joint])
+            d.qpos[qa + 3 : qa + 7] = (1.0, 0.0, 0.0, 0.0)
+        d.time = time_s
+        mujoco.mj_forward(m, d)
+
+    def get_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """bgcrane's (q, v), shapes (n,), from MuJoCo's state.
+
+        Raises:
+            NumericalError: the payload's angular velocity exceeds
+                :data:`PAYLOAD_SPIN_TOL_RAD_S` (only round-off, ~1e-30 rad/s, is expected: the
+                wire acts through the ball's centre).
+        """
+        d = self.data
+        if self.free_joint >= 0:
+            da = int(self.model.jnt_dofadr[self.free_joint])
+            w = d.qvel[da + 3 : da + 6]
+            if np.any(np.abs(w) > PAYLOAD_SPIN_TOL_RAD_S):
+                raise NumericalError(
+                    "the payload started to spin", time_s=float(d.time), state=w.copy()
+                )
+        return d.qpos[self.qpos_index].copy(), d.qvel[self.dof_index].copy()
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """MuJoCo's joint-space inertia ``mj_fullM`` restricted to bgcrane's coordinates.
+
+        Args:
+            q: coordinates, shape (n,).
+
+        Returns:
+            M [kg m^2, kg m, kg], shape (n, n).
+        """
+        import mujoco
+
+        self.set_state(q, np.zeros(self.n))
+        full = np.zeros((self.model.nv, self.model.nv))
+        mujoco.mj_fullM(self.model, self.data, full)
+        return full[np.ix_(self.dof_index, self.dof_index)]
+
+    def actuator_moments(self, q: np.ndarray) -> np.ndarray:
+        """Actuator moment arms on bgcrane's coordinates, shape (nu, n) [m or 1]."""
+        self.set_state(q, np.zeros(self.n))
+        return actuator_moment_dense(self.model, self.data)[:, self.dof_index]
+
+    def actuator_lengths(self) -> np.ndarray:
+        """Current actuator lengths (joint angle or cylinder length), shape (nu,) [rad or m]."""
+        return self.data.actuator_length.copy()
+
+    def actuator_ids(self, names: Sequence[str]) -> np.ndarray:
+        """MuJoCo actuator indices of the given actuator names, shape (len(names),)."""
+        import mujoco
+
+        ids = []
+        for name in names:
+            i = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
+            if i < 0:
+                raise InputError("actuators", "names of actuators in the MJCF", name)
+            ids.append(i)
+        return np.array(ids, int)
+
+    def energies(self) -> dict[str, float]:
+        """Energies of the current state, computed after ``mj_forward`` from MuJoCo's quantities.
+
+        ``kinetic`` is ½ vᵀ M v with ``mj_fullM``; ``gravity`` is −Σ m_b g·c_b over the bodies
+        that move (static bodies such as the pedestal are left out, as Pinocchio merges them
+        into the fixed base), ``tendon`` the spring energy of the tendons with their dead band.
+        ``mujoco_total`` is MuJoCo's own ``data.energy`` sum (with the static bodies' constant).
+
+        Returns:
+            dict of floats [J].
+        """
+        import mujoco
+
+        m, d = self.model, self.data
+        mujoco.mj_forward(m, d)
+        full = np.zeros((m.nv, m.nv))
+        mujoco.mj_fullM(m, d, full)
+        kinetic = 0.5 * float(d.qvel @ full @ d.qvel)
+        moving = m.body_weldid != 0
+        gravity = -float(np.sum(m.body_mass[moving] * (d.xipos[moving] @ m.opt.gravity)))
+        tendon = 0.0
+        for t in range(m.ntendon):
+            k = float(m.tendon_stiffness[t])
+            if k == 0.0:
+                continue
+            lo, hi = m.tendon_lengthspring[t]
+            length = float(d.ten_length[t])
+            stretch = length - hi if length > hi else (length - lo if length < lo else 0.0)
+            tendon += 0.5 * k * stretch * stretch
+        return {
+            "kinetic": kinetic,
+            "gravity": gravity,
+            "tendon": tendon,
+            "total": kinetic + gravity + tendon,
+            "mujoco_total": float(d.energy[0] + d.energy[1]),
+        }
+
+
+def simulate(
+    model_name: str,
+    q0: np.ndarray,
+    v0: np.ndarray,
+    *,
+    duration_s: float,
+    dt: float,
+    integrator: str = "rk4",
+    controller: Callable[[float, np.ndarray, np.ndarray], np.ndarray] | None = None,
+    actuators: Sequence[str] = (),
+    damping_n_m_s: Sequence[float] | None = None,
+    joint_limits: bool = False,
+    without_payload: bool = False,
+) -> dict[str, object]:
+    """Run one scenario in MuJoCo with controls held constant over each step.
+
+    At step k the controller sees (t_k, q_k, v_k) in bgcrane's coordinates, its output is written
+    to ``ctrl`` and ``mj_step`` advances one step of ``dt``. Energies are computed afterwards,
+    state by state, after ``mj_forward`` (``mjData.energy`` after ``mj_step`` belongs to an
+    earlier stage of the step).
+
+    Args:
+        model_name: shipped MJCF model name or path.
+        q0, v0: initial coordinates and velocities, shapes (n,).
+        duration_s: simulated time [s]; the number of steps is round(duration_s / dt).
+        dt: time step [s].
+        integrator: a key of :data:`INTEGRATORS`.
+        controller: u = controller(t, q, v), shape (len(actuators),) [N m or N]; None: no input.
+        actuators: MJCF actuator names, in the controller's output order.
+        damping_n_m_s: viscous damping of each hinge [N m s/rad], shape (number of hinges,);
+            None keeps the MJCF's (zero).
+        joint_limits: keep MuJoCo's joint-limit constraints (the native model has none; a
+            scenario that keeps them must stay inside the limits, and ``limit_active`` says
+            whether it did).
+        without_payload: see :func:`load_model`.
+
+    Returns:
+        dict with ``t`` (steps+1,), ``q``, ``v`` (steps+1, n), ``u`` (steps, nu), actuator
+        ``lengths`` (steps+1, nu), ``energy`` (dict of (steps+1,) arrays), ``tendon_length``
+        and ``tendon_velocity`` (steps+1, ntendon), ``warnings`` (dict), ``limit_active``
+        (bool), ``wall_s`` (float), ``coordinate_names``.
+
+    Raises:
+        InputError: an unknown integrator, a bad dt or shape.
+        NumericalError: the state became NaN or Inf, or MuJoCo raised a warning mid-run.
+    """
+    import time
+
+    import mujoco
+
+    if integrator not in INTEGRATORS:
+        raise InputError("integrator", f"one of {sorted(INTEGRATORS)}", integrator)
+    if not (dt > 0.0 and np.isfinite(dt)):
+        raise InputError("dt", "a positive time step [s]", dt)
+    steps = round(duration_s / dt)
+    model = load_model(model_name, without_payload=without_payload)
+    model.opt.timestep = dt
+    model.opt.integrator = int(getattr(mujoco.mjtIntegrator, INTEGRATORS[integrator]))
+    if not joint_limits:
+        model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_LIMIT)
+    sys = MujocoSystem.from_model(model)
+    hinge_dofs = sys.dof_index[: sys.n - (3 if sys.free_joint >= 0 else 0)]
+    if damping_n_m_s is not None:
+        damping = np.asarray(damping_n_m_s, dtype=float)
+        if damping.shape != hinge_dofs.shape:
+            raise InputError("damping_n_m_s", f"shape {hinge_dofs.shape}", damping.shape)
+        model.dof_damping[hinge_dofs] = damping
+    ids = sys.actuator_ids(actuators)
+    m, d = sys.model, sys.data
+    sys.set_state(np.asarray(q0, float), np.asarray(v0, float))
+    n, nu = sys.n, len(ids)
+    t = np.arange(steps + 1) * dt
+    qs = np.zeros((steps + 1, n))
+    vs = np.zeros((steps + 1, n))
+    us = np.zeros((steps, nu))
+    qpos = np.zeros((steps + 1, m.nq))
+    qvel = np.zeros((steps + 1, m.nv))
+    limit_active = False
+    start = time.perf_counter()
+    for k in range(steps + 1):
+        q, v = sys.get_state()
+        qs[k], vs[k] = q, v
+        qpos[k], qvel[k] = d.qpos, d.qvel
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            raise NumericalError("MuJoCo state is not finite", time_s=float(d.time), state=q)
+        if k == steps:
+            break
+        if nu:
+            u = np.asarray(controller(float(t[k]), q, v), dtype=float)
+            us[k] = u
+            d.ctrl[:] = 0.0
+            d.ctrl[ids] = u
+        mujoco.mj_step(m, d)
+        limit_active |= d.nefc > 0
+        if warning_counts(d):
+            raise NumericalError(f"MuJoCo warning {warning_counts(d)}", time_s=float(d.time))
+    wall = time.perf_counter() - start
+    # Energies, actuator and tendon lengths of every stored state, each after mj_forward.
+    names = ("kinetic", "gravity", "tendon", "total", "mujoco_total")
+    energy = {key: np.zeros(steps + 1) for key in names}
+    lengths = np.zeros((steps + 1, nu))
+    ten_len = np.zeros((steps + 1, m.ntendon))
+    ten_vel = np.zeros((steps + 1, m.ntendon))
+    for k in range(steps + 1):
+        d.qpos[:], d.qvel[:] = qpos[k], qvel[k]
+        e = sys.energies()
+        for key in names:
+            energy[key][k] = e[key]
+        lengths[k] = d.actuator_length[ids]
+        ten_len[k] = d.ten_length
+        ten_vel[k] = d.ten_velocity
+    return {
+        "t": t,
+        "q": qs,
+        "v": vs,
+        "u": us,
+        "lengths": lengths,
+        "energy": energy,
+        "tendon_length": ten_len,
+        "tendon_velocity": ten_vel,
+        "warnings": warning_counts(d),
+        "limit_active": bool(limit_active),
+        "wall_s": wall,
+        "coordinate_names": sys.coordinate_names,
+    }
