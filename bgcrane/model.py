@@ -381,13 +381,13 @@ class Model:
         single, qb, (vb,) = self._args(q, ("v", v))
         kin = Kinematics(self.chain, qb)
         c = self._christoffel(self._mass_matrix_derivative(kin), vb)
-        return self._out(single, np.einsum("bij,bj->bi", c, vb) + self._gravity(kin))
+        return self._out(single, _mv(c, vb) + self._gravity(kin))
 
     def kinetic_energy(self, q, v) -> np.ndarray:
         """T = ½ vᵀ M(q) v [J], shape () or (batch,)."""
         single, qb, (vb,) = self._args(q, ("v", v))
         m = self._mass_matrix(Kinematics(self.chain, qb))
-        return self._out(single, 0.5 * np.einsum("bi,bij,bj->b", vb, m, vb))
+        return self._out(single, 0.5 * np.sum(vb * _mv(m, vb), axis=-1))
 
     def potential_energy(self, q) -> np.ndarray:
         """Gravity potential V = −Σ mᵢ g·cᵢ [J] (Pinocchio's zero), shape () or (batch,)."""
@@ -413,7 +413,7 @@ class Model:
         kin = Kinematics(self.chain, qb)
         m = self._mass_matrix(kin)
         c = self._christoffel(self._mass_matrix_derivative(kin), vb)
-        rhs = tb - np.einsum("bij,bj->bi", c, vb) - self._gravity(kin)
+        rhs = tb - _mv(c, vb) - self._gravity(kin)
         return self._out(single, _solve_spd(m, rhs))
 
     def inverse_dynamics(self, q, v, a) -> np.ndarray:
@@ -422,7 +422,7 @@ class Model:
         kin = Kinematics(self.chain, qb)
         m = self._mass_matrix(kin)
         c = self._christoffel(self._mass_matrix_derivative(kin), vb)
-        tau = np.einsum("bij,bj->bi", m, ab) + np.einsum("bij,bj->bi", c, vb) + self._gravity(kin)
+        tau = _mv(m, ab) + _mv(c, vb) + self._gravity(kin)
         return self._out(single, tau)
 
     # ------------------------------------------------------------------ IC-field form
@@ -452,7 +452,7 @@ class Model:
         """Generalized momenta p = M(q) v, shape (n,) or (batch, n)."""
         single, qb, (vb,) = self._args(q, ("v", v))
         m = self._mass_matrix(Kinematics(self.chain, qb))
-        return self._out(single, np.einsum("bij,bj->bi", m, vb))
+        return self._out(single, _mv(m, vb))
 
     def random_state(
         self,
@@ -484,6 +484,11 @@ class Model:
             effort_scale = float(np.max(np.abs(self.gravity_torque(q[: min(size, 16)])))) or 1.0
         tau = rng.uniform(-effort_scale, effort_scale, (size, n))
         return q, v, tau
+
+
+def _mv(m: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Batched matrix-vector product, shape (batch, n); the same arithmetic for any batch."""
+    return (m @ v[..., None])[..., 0]
 
 
 def _solve_spd(m: np.ndarray, rhs: np.ndarray) -> np.ndarray:

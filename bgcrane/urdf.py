@@ -413,7 +413,7 @@ def load_chain(path: str | os.PathLike) -> Chain:
         visited.add(name)
         order.append(name)
         body_idx, pose = owner[name]
-        for j in reversed(children[name]):
+        for j in children[name]:
             origin = np.eye(4) if j.origin is None else np.asarray(j.origin, dtype=float)
             if j.type == "fixed":
                 owner[j.child] = (body_idx, pose @ origin)
@@ -429,7 +429,7 @@ def load_chain(path: str | os.PathLike) -> Chain:
                 body_of_moving_parent[body_idx] = j.name
                 moving.append((j, pose @ origin))
                 owner[j.child] = (len(moving) - 1, np.eye(4))
-            stack.append(j.child)
+        stack.extend(j.child for j in reversed(children[name]))
     if len(visited) != len(links):
         raise ModelStructureError(
             path, "some links are not connected to the root", value=sorted(set(links) - visited)

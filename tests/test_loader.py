@@ -1,0 +1,105 @@
+"""The URDF loader: what it accepts (fixed branches, massless frames, missing meshes) and what
+it refuses with a BgcraneError naming the element."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import bgcrane
+from bgcrane.errors import BgcraneError, ModelStructureError
+
+LINK = (
+    '<link name="{n}"><inertial><mass value="1"/>'
+    '<inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial></link>'
+)
+
+
+def joint(name, parent, child, jtype="revolute", xyz="0 0 0.5"):
+    """A joint element with an axis along y."""
+    return (
+        f'<joint name="{name}" type="{jtype}"><parent link="{parent}"/>'
+        f'<child link="{child}"/><origin xyz="{xyz}"/><axis xyz="0 1 0"/>'
+        '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
+    )
+
+
+def write(tmp_path, body, name="m.urdf"):
+    """Write a robot with the given body."""
+    p = tmp_path / name
+    p.write_text(f'<?xml version="1.0"?><robot name="r"><link name="base"/>{body}</robot>')
+    return p
+
+
+def test_fixed_branches_and_massless_frames_load(tmp_path):
+    """Fixed-only branches merge into their parent; a link without <inertial> is massless."""
+    body = (
+        LINK.format(n="a")
+        + joint("j1", "base", "a")
+        + '<link name="frame_only"/>'
+        + joint("f1", "a", "frame_only", "fixed")
+        + LINK.format(n="sensor")
+        + joint("f2", "a", "sensor", "fixed", xyz="0.2 0 0")
+        + LINK.format(n="b")
+        + joint("j2", "a", "b")
+    )
+    m = bgcrane.load(write(tmp_path, body))
+    assert m.joint_names == ("j1", "j2")
+    assert m.chain.bodies[0].mass_kg == 2.0  # a + sensor
+    assert set(m.chain.bodies[0].links) == {"a", "frame_only", "sensor"}
+    # merged COM: a at the origin, sensor at x = 0.2 m, equal masses
+    np.testing.assert_allclose(m.chain.bodies[0].com_m, [0.1, 0, 0], atol=1e-15)
+
+
+def test_missing_meshes_do_not_matter(tmp_path):
+    """A URDF whose mesh files do not exist still loads: meshes are irrelevant to dynamics."""
+    body = (
+        '<link name="a"><visual><geometry><mesh filename="package://nowhere/a.stl"/>'
+        '</geometry></visual><inertial><mass value="1"/><inertia ixx="0.1" ixy="0" '
+        'ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial></link>' + joint("j1", "base", "a")
+    )
+    assert bgcrane.load(write(tmp_path, body)).dof == 1
+
+
+@pytest.mark.parametrize(
+    ("body", "fragment"),
+    [
+        (
+            LINK.format(n="a")
+            + LINK.format(n="b")
+            + joint("j1", "base", "a")
+            + joint("j2", "base", "b"),
+            "joint 'j2'",
+        ),
+        (
+            LINK.format(n="a")
+            + LINK.format(n="b")
+            + joint("j1", "base", "a")
+            + joint("j2", "a", "b")
+            + joint("j3", "b", "a"),
+            "joint 'j3'",
+        ),
+        (LINK.format(n="a") + joint("j1", "base", "a", "floating"), "joint 'j1'"),
+        (LINK.format(n="a") + joint("j1", "base", "a", "planar"), "joint 'j1'"),
+    ],
+    ids=["branch", "loop", "floating", "planar"],
+)
+def test_unsupported_structures_name_the_element(tmp_path, body, fragment):
+    """Branching moving joints, a loop, a floating or planar joint: ModelStructureError."""
+    with pytest.raises(ModelStructureError) as info:
+        bgcrane.load(write(tmp_path, body))
+    assert fragment in str(info.value)
+    assert "m.urdf" in str(info.value)
+
+
+def test_massless_moving_link_is_refused(tmp_path):
+    """A moving link with nothing massive after it leaves M singular: refused at load."""
+    body = '<link name="a"/>' + joint("j1", "base", "a")
+    with pytest.raises(BgcraneError, match="singular"):
+        bgcrane.load(write(tmp_path, body))
+
+
+def test_unknown_name_is_refused():
+    """A name that is neither a shipped model nor a file says what is accepted."""
+    with pytest.raises(BgcraneError, match="not found"):
+        bgcrane.load("no_such_model")

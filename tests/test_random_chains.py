@@ -1,0 +1,71 @@
+"""Random serial chains (1 to 7 DOF, every joint type, fixed links, full inertias) vs Pinocchio."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import bgcrane
+from validate.pinocchio_backend import PinocchioModel
+from validate.static_check import relative_errors, run_static_check
+
+from .chains import random_chain_urdf
+
+#: 5 chains of each size 1..7 (35 chains), 60 states each: every quantity on every chain.
+CHAINS = [(dof, seed) for dof in range(1, 8) for seed in range(5)]
+
+
+@pytest.fixture(scope="module")
+def chain_results(tmp_path_factory):
+    """Static cross-check results of every random chain, computed once."""
+    out = {}
+    folder = tmp_path_factory.mktemp("chains")
+    for dof, seed in CHAINS:
+        rng = np.random.default_rng(1000 * dof + seed)
+        text, tip = random_chain_urdf(rng, dof)
+        path = folder / f"chain_{dof}_{seed}.urdf"
+        path.write_text(text)
+        model = bgcrane.load(path, tip_frame=tip)
+        ref = PinocchioModel(path, model.joint_names)
+        out[(dof, seed)] = (
+            model,
+            ref,
+            run_static_check(model, samples=60, seed=seed, reference=ref),
+        )
+    return out
+
+
+@pytest.mark.parametrize(("dof", "seed"), CHAINS, ids=[f"dof{d}-seed{s}" for d, s in CHAINS])
+def test_random_chain_matches_pinocchio(chain_results, dof, seed):
+    """Every static quantity and property of a random chain agrees with Pinocchio / holds.
+
+    Tolerance 1e-10 relative (validate.tolerances 'static'); the random chains have M with
+    condition numbers up to ~1e5, so aba keeps ~1e-11 accuracy.
+    """
+    model, _, results = chain_results[(dof, seed)]
+    assert model.dof == dof
+    bad = [f"{r.name}: {r.error:.2e} > {r.tolerance:.0e}" for r in results if not r.passed]
+    assert not bad, bad
+
+
+def test_random_chains_cover_every_joint_type_and_fixed_links(chain_results):
+    """The generator really produces the cases it claims: all joint types and merged links."""
+    types = set()
+    merged = 0
+    for model, _, _ in chain_results.values():
+        types |= {j.type for j in model.chain.joints}
+        merged += sum(len(b.links) > 1 for b in model.chain.bodies)
+    assert types == {"revolute", "continuous", "prismatic"}
+    assert merged > 10
+
+
+def test_continuous_joint_configuration_is_converted(chain_results):
+    """Pinocchio's (cos, sin) configuration of continuous joints is built from the angle."""
+    for model, ref, _ in chain_results.values():
+        if any(j.type == "continuous" for j in model.chain.joints):
+            q = np.linspace(-3.0, 3.0, model.dof)
+            assert ref.model.nq > ref.model.nv
+            err, _ = relative_errors(model.mass_matrix(q)[None], ref.mass_matrix(q)[None])
+            assert err < 1e-10
+            return
+    pytest.fail("no chain with a continuous joint")

@@ -1,0 +1,127 @@
+"""Native dynamics against Pinocchio on the shipped models (the core issue's cross-check)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from validate.static_check import closed_form_for
+from validate.tolerances import TOLERANCES
+
+from .conftest import SHIPPED, STATIC_SAMPLES
+
+QUANTITIES = (
+    "M (crba)",
+    "C (computeCoriolisMatrix)",
+    "C q̇",
+    "g (computeGeneralizedGravity)",
+    "C q̇ + g (nonLinearEffects)",
+    "q̈ (aba)",
+    "τ (rnea)",
+    "kinetic energy",
+    "potential energy",
+    "tip Jacobian",
+)
+CLOSED = ("M", "C", "g", "V")
+PROPERTIES = ("M symmetric", "M positive definite", "Ṁ − 2C skew-symmetric", "rnea(aba(τ)) = τ")
+
+
+def _find(results, fragment):
+    hits = [r for r in results if fragment in r.name + " "]
+    assert len(hits) == 1, [r.name for r in results]
+    return hits[0]
+
+
+@pytest.mark.parametrize("quantity", QUANTITIES)
+def test_quantity_matches_pinocchio(static_results, model_name, quantity):
+    """Each native quantity equals Pinocchio's to 1e-10 of the reference norm over 1000 states."""
+    r = _find(
+        static_results[model_name],
+        f"/{quantity} v" if quantity != "tip Jacobian" else f"/{quantity} (",
+    )
+    assert len(r.samples) == STATIC_SAMPLES
+    assert r.tolerance == TOLERANCES["static"].value == 1e-10
+    assert r.error <= 1e-10, f"{r.name}: {r.error:.3e}"
+
+
+@pytest.mark.parametrize("quantity", CLOSED)
+def test_closed_form_matches_generic(static_results, model_name, quantity):
+    """The hand-derived closed form of each seed system equals the generic builder to 1e-10."""
+    r = _find(static_results[model_name], f"closed-form {quantity} ")
+    assert r.error <= 1e-10, f"{r.name}: {r.error:.3e}"
+
+
+@pytest.mark.parametrize("prop", PROPERTIES)
+def test_property_holds(static_results, model_name, prop):
+    """M is symmetric positive definite, Ṁ − 2C is skew, and rnea inverts aba."""
+    r = _find(static_results[model_name], f"/{prop}")
+    assert r.passed, f"{r.name}: {r.error:.3e} > {r.tolerance:.0e}"
+
+
+def test_every_shipped_model_has_a_closed_form(native_models):
+    """The seed's three systems are recognised by their closed forms (none silently missing)."""
+    for name in SHIPPED:
+        assert closed_form_for(native_models[name]) is not None, name
+
+
+def test_batch_equals_single_calls(native_models, rng):
+    """Batched calls return exactly the numbers of the single calls, for every function."""
+    for m in native_models.values():
+        q, v, tau = m.random_state(rng, 7)
+        fns = {
+            "mass_matrix": lambda q, v, t, m=m: m.mass_matrix(q),
+            "mass_matrix_derivative": lambda q, v, t, m=m: m.mass_matrix_derivative(q),
+            "coriolis_matrix": lambda q, v, t, m=m: m.coriolis_matrix(q, v),
+            "gravity_torque": lambda q, v, t, m=m: m.gravity_torque(q),
+            "kinetic_energy": lambda q, v, t, m=m: m.kinetic_energy(q, v),
+            "potential_energy": lambda q, v, t, m=m: m.potential_energy(q),
+            "forward_dynamics": lambda q, v, t, m=m: m.forward_dynamics(q, v, t),
+            "inverse_dynamics": lambda q, v, t, m=m: m.inverse_dynamics(q, v, t),
+            "frame_jacobian": lambda q, v, t, m=m: m.frame_jacobian(q),
+            "ic_field_rhs": lambda q, v, t, m=m: np.concatenate(m.ic_field_rhs(q, v, t), -1),
+        }
+        for name, fn in fns.items():
+            batch = fn(q, v, tau)
+            for i in range(len(q)):
+                single = fn(q[i], v[i], tau[i])
+                np.testing.assert_array_equal(batch[i], single, err_msg=f"{m.name}.{name}")
+
+
+def test_mass_matrix_derivative_matches_finite_differences(native_models, rng):
+    """The analytic ∂M/∂q equals a central difference (step 1e-6: error ~1e-11 relative)."""
+    for m in native_models.values():
+        q, _, _ = m.random_state(rng, 20)
+        dm = m.mass_matrix_derivative(q)
+        h = 1e-6
+        for k in range(m.dof):
+            e = np.zeros(m.dof)
+            e[k] = h
+            fd = (m.mass_matrix(q + e) - m.mass_matrix(q - e)) / (2 * h)
+            scale = np.abs(m.mass_matrix(q)).max()
+            assert np.abs(dm[:, k] - fd).max() / scale < 1e-8, (m.name, k)
+
+
+def test_ic_field_equals_lagrange_form(native_models, rng):
+    """The IC-field state form (θ, p) gives the same motion as M q̈ + C q̇ + g = τ."""
+    for m in native_models.values():
+        q, v, tau = m.random_state(rng, 50)
+        p = m.momentum(q, v)
+        qdot, pdot = m.ic_field_rhs(q, p, tau)
+        np.testing.assert_allclose(qdot, v, rtol=0, atol=1e-12 * np.abs(v).max())
+        # ṗ = d(M q̇)/dt = Ṁ q̇ + M q̈
+        qdd = m.forward_dynamics(q, v, tau)
+        mdot = np.einsum("bkij,bk->bij", m.mass_matrix_derivative(q), v)
+        expected = np.einsum("bij,bj->bi", mdot, v) + np.einsum("bij,bj->bi", m.mass_matrix(q), qdd)
+        scale = np.abs(expected).max()
+        assert np.abs(pdot - expected).max() / scale < 1e-12
+
+
+def test_pendulum_closed_form_is_the_textbook_equation(native_models):
+    """The uniform rod: (m l²/3) θ̈ + (m g l/2) sin θ = 0, with m = 2 kg, l = 1 m (seed 2.2)."""
+    m = native_models["pendulum"]
+    theta = np.array([0.7])
+    qdd = m.forward_dynamics(theta, np.zeros(1), np.zeros(1))
+    mass, length = 2.0, 1.0
+    expected = -(mass * 9.81 * length / 2 * np.sin(0.7)) / (mass * length**2 / 3)
+    # The URDF adds nothing else about the hinge axis; 1e-12 relative is round-off.
+    assert abs(qdd[0] - expected) <= 1e-12 * abs(expected)

@@ -1,0 +1,269 @@
+"""The static cross-check: native M, C, g, energies, dynamics and Jacobian against Pinocchio."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from bgcrane import closed_form
+from bgcrane.model import Model
+
+from .pinocchio_backend import PinocchioModel
+from .tolerances import tolerance
+
+__all__ = ["CheckResult", "closed_form_for", "relative_errors", "run_static_check"]
+
+
+@dataclass
+class CheckResult:
+    """One check: a measured error against a tolerance.
+
+    Attributes:
+        name: short identifier, e.g. ``'crane/M vs pinocchio'``.
+        group: the report section (``'static'``, ``'closed_form'``, ``'property'``, ...).
+        error: the measured error (relative unless ``unit`` says otherwise).
+        tolerance: the bound.
+        reason: why the bound has that size.
+        passed: ``error <= tolerance`` (and the check ran).
+        samples: per-sample errors, for the report's distributions, shape (samples,).
+        note: a line of context (e.g. what failed).
+    """
+
+    name: str
+    group: str
+    error: float
+    tolerance: float
+    reason: str
+    passed: bool
+    samples: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
+    note: str = ""
+
+    def as_dict(self) -> dict:
+        """JSON-ready summary (no per-sample arrays)."""
+        return {
+            "name": self.name,
+            "group": self.group,
+            "error": float(self.error),
+            "tolerance": float(self.tolerance),
+            "passed": bool(self.passed),
+            "reason": self.reason,
+            "note": self.note,
+        }
+
+
+def relative_errors(
+    native: np.ndarray, reference: np.ndarray, *, fallback_scale: float | None = None
+) -> tuple[float, np.ndarray]:
+    """Errors relative to the reference's largest norm over the samples.
+
+    Args:
+        native: values, shape (samples, ...).
+        reference: values, same shape.
+        fallback_scale: a physical scale of the quantity, used as a floor of the scale, so
+            that a reference that is zero up to round-off (C of a one-joint chain) is not
+            compared relative to its round-off.
+
+    Returns:
+        (max error, per-sample errors of shape (samples,)), both divided by the scale
+        ``max(max_s ||reference_s||_∞, fallback_scale)``.
+    """
+    native = np.asarray(native, dtype=float)
+    reference = np.asarray(reference, dtype=float)
+    flat_d = np.abs(native - reference).reshape(native.shape[0], -1)
+    flat_r = np.abs(reference).reshape(reference.shape[0], -1)
+    scale = max(float(flat_r.max()) if flat_r.size else 0.0, float(fallback_scale or 0.0))
+    if scale == 0.0:
+        scale = 1.0
+    per = flat_d.max(axis=1) / scale
+    if not np.all(np.isfinite(per)):
+        return float("inf"), per
+    return float(per.max()), per
+
+
+def closed_form_for(model: Model):
+    """The closed form matching a model, by its structure, or None.
+
+    Returns:
+        A function ``(q, v) -> ClosedForm`` or None when no closed form fits.
+    """
+    for params, dyn in (
+        (closed_form.pendulum_params, closed_form.pendulum_dynamics),
+        (closed_form.arm_params, closed_form.arm_dynamics),
+        (closed_form.crane_params, closed_form.crane_dynamics),
+    ):
+        try:
+            p = params(model.chain)
+        except Exception:
+            continue
+        return lambda q, v, p=p, dyn=dyn: dyn(p, q, v)
+    return None
+
+
+def run_static_check(
+    model: Model, *, samples: int = 1000, seed: int = 0, reference: PinocchioModel | None = None
+) -> list[CheckResult]:
+    """Compare native quantities with Pinocchio's at seeded random (q, q̇, τ).
+
+    Args:
+        model: the native model.
+        samples: number of random states.
+        seed: seed of ``numpy.random.default_rng``.
+        reference: a Pinocchio model of the same URDF (built if None).
+
+    Returns:
+        One :class:`CheckResult` per quantity, then the closed-form and property checks.
+    """
+    ref = reference or PinocchioModel(model.urdf_path, model.joint_names)
+    rng = np.random.default_rng(seed)
+    q, v, tau = model.random_state(rng, samples)
+    tol = tolerance("static")
+    name = model.name
+    results: list[CheckResult] = []
+
+    m_nat, m_ref = model.mass_matrix(q), ref.mass_matrix(q)
+    m_scale = float(np.abs(m_ref).max())
+    v_scale = float(np.abs(v).max())
+    c_nat, c_ref = model.coriolis_matrix(q, v), ref.coriolis_matrix(q, v)
+    cv_nat = np.einsum("bij,bj->bi", c_nat, v)
+    cv_ref = np.einsum("bij,bj->bi", c_ref, v)
+    g_ref = ref.gravity_torque(q)
+    pairs = [
+        ("M (crba)", m_nat, m_ref, None),
+        ("C (computeCoriolisMatrix)", c_nat, c_ref, m_scale * v_scale),
+        ("C q̇", cv_nat, cv_ref, m_scale * v_scale**2),
+        ("g (computeGeneralizedGravity)", model.gravity_torque(q), g_ref, None),
+        (
+            "C q̇ + g (nonLinearEffects)",
+            model.nonlinear_effects(q, v),
+            ref.nonlinear_effects(q, v),
+            None,
+        ),
+        ("q̈ (aba)", model.forward_dynamics(q, v, tau), ref.forward_dynamics(q, v, tau), None),
+        ("τ (rnea)", model.inverse_dynamics(q, v, tau), ref.inverse_dynamics(q, v, tau), None),
+        (
+            "kinetic energy",
+            model.kinetic_energy(q, v)[:, None],
+            ref.kinetic_energy(q, v)[:, None],
+            None,
+        ),
+        (
+            "potential energy",
+            model.potential_energy(q)[:, None],
+            ref.potential_energy(q)[:, None],
+            None,
+        ),
+        (
+            f"tip Jacobian ({model.tip_frame})",
+            model.frame_jacobian(q, model.tip_frame),
+            ref.frame_jacobian(q, model.tip_frame),
+            None,
+        ),
+    ]
+    for label, nat, rf, fallback in pairs:
+        err, per = relative_errors(nat, rf, fallback_scale=fallback)
+        results.append(
+            CheckResult(
+                f"{name}/{label} vs pinocchio",
+                "static",
+                err,
+                tol.value,
+                tol.reason,
+                err <= tol.value,
+                per,
+            )
+        )
+
+    cf = closed_form_for(model)
+    if cf is not None:
+        tol_cf = tolerance("closed_form")
+        r = cf(q, v)
+        for label, a, b, fallback in (
+            ("M", r.M, m_nat, None),
+            ("C", r.C, c_nat, m_scale * v_scale),
+            ("g", r.g, model.gravity_torque(q), None),
+            ("V", r.V[:, None], model.potential_energy(q)[:, None], None),
+        ):
+            err, per = relative_errors(a, b, fallback_scale=fallback)
+            results.append(
+                CheckResult(
+                    f"{name}/closed-form {label} vs generic",
+                    "closed_form",
+                    err,
+                    tol_cf.value,
+                    tol_cf.reason,
+                    err <= tol_cf.value,
+                    per,
+                )
+            )
+
+    results.extend(property_checks(model, q, v, tau))
+    return results
+
+
+def property_checks(
+    model: Model, q: np.ndarray, v: np.ndarray, tau: np.ndarray
+) -> list[CheckResult]:
+    """M symmetric positive definite, Ṁ − 2C skew, rnea(aba(τ)) = τ, on the native model."""
+    name = model.name
+    out = []
+    m = model.mass_matrix(q)
+    scale = np.abs(m).reshape(len(q), -1).max(axis=1)
+    sym = np.abs(m - np.swapaxes(m, 1, 2)).reshape(len(q), -1).max(axis=1) / scale
+    t = tolerance("symmetry")
+    out.append(
+        CheckResult(
+            f"{name}/M symmetric",
+            "property",
+            float(sym.max()),
+            t.value,
+            t.reason,
+            bool(sym.max() <= t.value),
+            sym,
+        )
+    )
+    eig = np.linalg.eigvalsh(m)
+    ratio = eig[:, 0] / eig[:, -1]
+    out.append(
+        CheckResult(
+            f"{name}/M positive definite",
+            "property",
+            float(max(0.0, -ratio.min())),
+            0.0,
+            "Error is max(0, -λmin/λmax): any non-positive eigenvalue fails.",
+            bool(ratio.min() > 0.0),
+            np.maximum(0.0, -ratio),
+            note=f"smallest λmin/λmax = {ratio.min():.3g}",
+        )
+    )
+    # Ṁ by a central difference along the unit direction u = q̇/|q̇| with a step of h [rad]:
+    # Ṁ = |q̇| dM/ds, so the error relative to |M||q̇| is ~ ε/h + h², whatever |q̇|.
+    h = 1e-5
+    speed = np.maximum(np.linalg.norm(v, axis=1), 1e-300)
+    u = v / speed[:, None]
+    mdot = (model.mass_matrix(q + h * u) - model.mass_matrix(q - h * u)) / (2 * h)
+    mdot = mdot * speed[:, None, None]
+    n_mat = mdot - 2 * model.coriolis_matrix(q, v)
+    skew = np.abs(n_mat + np.swapaxes(n_mat, 1, 2)).reshape(len(q), -1).max(axis=1)
+    skew = skew / (scale * speed)
+    t = tolerance("skew")
+    out.append(
+        CheckResult(
+            f"{name}/Ṁ − 2C skew-symmetric",
+            "property",
+            float(skew.max()),
+            t.value,
+            t.reason,
+            bool(skew.max() <= t.value),
+            skew,
+        )
+    )
+    back = model.inverse_dynamics(q, v, model.forward_dynamics(q, v, tau))
+    err, per = relative_errors(back, tau)
+    t = tolerance("rnea_aba")
+    out.append(
+        CheckResult(
+            f"{name}/rnea(aba(τ)) = τ", "property", err, t.value, t.reason, err <= t.value, per
+        )
+    )
+    return out
