@@ -1,0 +1,614 @@
+"""Bond-graph elements, bonds, junctions and the graph that holds them."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from bgcrane.errors import InputError, ModelStructureError
+
+__all__ = [
+    "MSE",
+    "MSF",
+    "MTF",
+    "TF",
+    "Bond",
+    "BondGraph",
+    "C",
+    "Df",
+    "Element",
+    "Env",
+    "I",
+    "ICField",
+    "OneJunction",
+    "Port",
+    "R",
+    "Se",
+    "Sf",
+    "ZeroJunction",
+]
+
+#: A modulating function: takes the :class:`Env` of the graph, returns an array.
+Modulation = Callable[["Env"], Any]
+
+
+class Env:
+    """What a modulating function may read: the states of the storage elements, inputs, time.
+
+    Attributes:
+        t: time [s].
+    """
+
+    def __init__(
+        self,
+        states: dict[str, np.ndarray],
+        inputs: dict[str, np.ndarray],
+        t: float,
+        elements: dict[str, Element],
+    ):
+        self._states = states
+        self._inputs = inputs
+        self._elements = elements
+        self.t = t
+
+    def state(self, name: str) -> np.ndarray:
+        """The whole state vector of the storage element ``name`` (an IC-field gives (θ, p))."""
+        try:
+            return self._states[name]
+        except KeyError:
+            raise InputError(
+                "name", f"a storage element among {sorted(self._states)}", name
+            ) from None
+
+    def displacement(self, name: str) -> np.ndarray:
+        """The displacement state of ``name``: θ of an IC-field, q of a C, ∫f of a Df."""
+        x = self.state(name)
+        el = self._elements[name]
+        if isinstance(el, ICField):
+            return x[: el.dof]
+        return x
+
+    def momentum(self, name: str) -> np.ndarray:
+        """The momentum state of ``name``: p of an IC-field or of an I."""
+        x = self.state(name)
+        el = self._elements[name]
+        if isinstance(el, ICField):
+            return x[el.dof :]
+        return x
+
+    def input(self, name: str) -> np.ndarray:
+        """The input signal ``name`` given to the state function (e.g. a joint torque)."""
+        try:
+            return self._inputs[name]
+        except KeyError:
+            raise InputError(
+                "u", f"a mapping with the input {name!r}", sorted(self._inputs)
+            ) from None
+
+
+def _call(value: Any, env: Env) -> np.ndarray:
+    return np.atleast_1d(np.asarray(value(env) if callable(value) else value, dtype=float))
+
+
+# ---------------------------------------------------------------------------------------------
+# Elements
+# ---------------------------------------------------------------------------------------------
+
+
+class Element:
+    """Base of every bond-graph element.
+
+    Attributes:
+        name: unique name in its graph; used in every report.
+        kind: the bond-graph symbol ('Se', 'MSe', 'Sf', 'MSf', 'R', 'C', 'I', 'TF', 'MTF',
+            'IC', 'Df', '0', '1').
+    """
+
+    kind = "?"
+    #: names of the ports and their dimensions; junctions have none (ports grow with bonds).
+    ports: dict[str, int]
+    #: size of the state vector, 0 for non-storage elements.
+    state_size = 0
+
+    def __init__(self, name: str):
+        if not isinstance(name, str) or not name:
+            raise InputError("name", "a non-empty string", name)
+        self.name = name
+        self.ports = {}
+
+    def __repr__(self) -> str:
+        return f"{self.kind}:{self.name}"
+
+    @property
+    def label(self) -> str:
+        """The text drawn in a diagram: 'kind:name'."""
+        return f"{self.kind}:{self.name}"
+
+
+class _OnePort(Element):
+    def __init__(self, name: str, dim: int):
+        super().__init__(name)
+        if not isinstance(dim, int | np.integer) or dim < 1:
+            raise InputError("dim", "a positive integer", dim)
+        self.ports = {"": int(dim)}
+
+    @property
+    def dim(self) -> int:
+        """Dimension of the (multi)bond."""
+        return self.ports[""]
+
+
+class Se(_OnePort):
+    """Effort source: imposes a constant effort (dim,) on its bond.
+
+    Args:
+        name: element name.
+        effort: the effort, scalar or (dim,) [N, N m, V, ...].
+    """
+
+    kind = "Se"
+
+    def __init__(self, name: str, effort: Any):
+        self.effort = np.atleast_1d(np.asarray(effort, dtype=float))
+        super().__init__(name, self.effort.size)
+
+    def value(self, env: Env) -> np.ndarray:
+        """The effort (dim,)."""
+        return self.effort
+
+
+class MSE(_OnePort):
+    """Modulated effort source: effort = fn(env), shape (dim,)."""
+
+    kind = "MSe"
+
+    def __init__(self, name: str, fn: Modulation, *, dim: int = 1):
+        super().__init__(name, dim)
+        self.fn = fn
+
+    def value(self, env: Env) -> np.ndarray:
+        """The effort (dim,)."""
+        return _call(self.fn, env)
+
+
+class Sf(_OnePort):
+    """Flow source: imposes a constant flow (dim,) on its bond [m/s, rad/s, A, ...]."""
+
+    kind = "Sf"
+
+    def __init__(self, name: str, flow: Any):
+        self.flow = np.atleast_1d(np.asarray(flow, dtype=float))
+        super().__init__(name, self.flow.size)
+
+    def value(self, env: Env) -> np.ndarray:
+        """The flow (dim,)."""
+        return self.flow
+
+
+class MSF(_OnePort):
+    """Modulated flow source: flow = fn(env), shape (dim,)."""
+
+    kind = "MSf"
+
+    def __init__(self, name: str, fn: Modulation, *, dim: int = 1):
+        super().__init__(name, dim)
+        self.fn = fn
+
+    def value(self, env: Env) -> np.ndarray:
+        """The flow (dim,)."""
+        return _call(self.fn, env)
+
+
+class R(_OnePort):
+    """Resistor (dissipator), linear in its flow: e = R f.
+
+    Args:
+        name: element name.
+        resistance: scalar, (dim, dim) matrix, or a modulating function of the env returning
+            one (a modulated R) [N s/m, N m s/rad, ohm].
+        dim: bond dimension.
+        invertible: whether the conductance causality f = R⁻¹ e is allowed; False for a
+            singular or modulated R that may be singular (it is then given resistance causality
+            from the start, like a source).
+    """
+
+    kind = "R"
+
+    def __init__(self, name: str, resistance: Any, *, dim: int = 1, invertible: bool = True):
+        super().__init__(name, dim)
+        self.resistance = resistance
+        self.invertible = bool(invertible)
+
+    def matrix(self, env: Env) -> np.ndarray:
+        """The resistance matrix (dim, dim)."""
+        r = np.asarray(
+            self.resistance(env) if callable(self.resistance) else self.resistance, dtype=float
+        )
+        if r.size == 1:
+            return float(r.reshape(())) * np.eye(self.dim)
+        return r.reshape(self.dim, self.dim)
+
+
+class C(_OnePort):
+    """Capacitor (compliance, spring) with displacement state q (dim,).
+
+    Either linear, e = q / capacitance (scalar or (dim, dim) compliance matrix: e = C⁻¹ q), or
+    nonlinear with ``effort_fn(q) -> e`` and ``energy_fn(q) -> stored energy [J]``.
+    """
+
+    kind = "C"
+
+    def __init__(
+        self,
+        name: str,
+        capacitance: Any = None,
+        *,
+        dim: int = 1,
+        effort_fn: Callable[[np.ndarray], np.ndarray] | None = None,
+        energy_fn: Callable[[np.ndarray], float] | None = None,
+    ):
+        super().__init__(name, dim)
+        if (capacitance is None) == (effort_fn is None):
+            raise InputError(
+                "capacitance/effort_fn", "exactly one of them", (capacitance, effort_fn)
+            )
+        if capacitance is not None:
+            cm = np.asarray(capacitance, dtype=float)
+            cm = cm * np.eye(dim) if cm.size == 1 else cm.reshape(dim, dim)
+            self._stiffness = np.linalg.inv(cm)
+        else:
+            self._stiffness = None
+        self.effort_fn = effort_fn
+        self.energy_fn = energy_fn
+        self.state_size = dim
+
+    def effort(self, q: np.ndarray) -> np.ndarray:
+        """The effort (dim,) at displacement q (dim,)."""
+        if self._stiffness is not None:
+            return self._stiffness @ q
+        return np.atleast_1d(np.asarray(self.effort_fn(q), dtype=float))
+
+    def energy(self, q: np.ndarray) -> float:
+        """Stored energy [J]."""
+        if self._stiffness is not None:
+            return 0.5 * float(q @ self._stiffness @ q)
+        if self.energy_fn is None:
+            raise InputError("energy_fn", "a function for a nonlinear C's energy", None)
+        return float(self.energy_fn(q))
+
+
+class I(_OnePort):
+    """Inertia with momentum state p (dim,): f = M⁻¹ p, M a scalar or (dim, dim) [kg, kg m^2]."""
+
+    kind = "I"
+
+    def __init__(self, name: str, inertia: Any, *, dim: int = 1):
+        super().__init__(name, dim)
+        m = np.asarray(inertia, dtype=float)
+        self.mass = m * np.eye(dim) if m.size == 1 else m.reshape(dim, dim)
+        self._inv = np.linalg.inv(self.mass)
+        self.state_size = dim
+
+    def flow(self, p: np.ndarray) -> np.ndarray:
+        """The flow (dim,) at momentum p (dim,)."""
+        return self._inv @ p
+
+    def energy(self, p: np.ndarray) -> float:
+        """Stored kinetic energy ½ pᵀ M⁻¹ p [J]."""
+        return 0.5 * float(p @ self._inv @ p)
+
+
+class Df(_OnePort):
+    """Flow detector: imposes zero effort and integrates its flow into a displacement state.
+
+    Used where a modulated element needs a displacement that no storage element holds, e.g. a
+    body angle in a Newton-Euler graph.
+    """
+
+    kind = "Df"
+
+    def __init__(self, name: str, *, dim: int = 1):
+        super().__init__(name, dim)
+        self.state_size = dim
+
+
+class MTF(Element):
+    """(Modulated, multiport) transformer between port 'a' (dim_a,) and port 'b' (dim_b,).
+
+    Flow relation f_b = T f_a with T of shape (dim_b, dim_a); the effort relation follows from
+    power conservation: e_a = ±Tᵀ e_b (+ when power passes through, one bond in and one out).
+
+    Args:
+        name: element name.
+        modulus: a (dim_b, dim_a) matrix (or scalar), or a modulating function of the env.
+        dims: (dim_a, dim_b).
+        invertible: whether the inverse causality (flow into b, effort into a) is allowed; by
+            default True only for a constant, square, non-singular modulus.
+    """
+
+    kind = "MTF"
+
+    def __init__(
+        self,
+        name: str,
+        modulus: Any,
+        *,
+        dims: tuple[int, int] = (1, 1),
+        invertible: bool | None = None,
+    ):
+        super().__init__(name)
+        da, db = (int(d) for d in dims)
+        if da < 1 or db < 1:
+            raise InputError("dims", "two positive integers", dims)
+        self.ports = {"a": da, "b": db}
+        self.modulus = modulus
+        if invertible is None:
+            invertible = (
+                not callable(modulus) and da == db and abs(np.linalg.det(self.matrix(None))) > 0
+            )
+        if invertible and da != db:
+            raise InputError("invertible", "False for a non-square modulus", invertible)
+        self.invertible = bool(invertible)
+
+    def matrix(self, env: Env | None) -> np.ndarray:
+        """The modulus T (dim_b, dim_a)."""
+        t = np.asarray(self.modulus(env) if callable(self.modulus) else self.modulus, dtype=float)
+        da, db = self.ports["a"], self.ports["b"]
+        if t.size == 1 and da == db:
+            return float(t.reshape(())) * np.eye(da)
+        if t.shape != (db, da):
+            raise InputError(f"modulus of {self.name}", f"shape ({db}, {da})", t.shape)
+        return t
+
+
+class TF(MTF):
+    """Constant scalar transformer: f_b = n f_a, e_a = ±n e_b."""
+
+    kind = "TF"
+
+    def __init__(self, name: str, ratio: float):
+        super().__init__(name, float(ratio), dims=(1, 1))
+
+
+class ICField(Element):
+    """The IC-field of seed section 3.1: a two-port field storing the kinetic co-energy.
+
+    Port 'p' is the inertial port (state p = M(θ) θ̇, flow out θ̇ = M⁻¹ p); port 'q' the
+    capacitive port (state θ, effort out ∂H/∂θ = -½ θ̇ᵀ (∂M/∂θ_k) θ̇). Both ports sit on one
+    1-junction with the generalized forces E, which gives ṗ = ∂L/∂θ + E (Lagrange in
+    Hamiltonian form). Gravity stays outside, as an Se/MTF pair.
+
+    Args:
+        name: element name.
+        system: an object with ``dof``, ``mass_matrix(q)`` (n, n) [kg m^2] and
+            ``mass_matrix_derivative(q)`` (n, n, n), [k, i, j] = ∂M_ij/∂q_k.
+
+    State: (θ, p), shape (2n,).
+    """
+
+    kind = "IC"
+
+    def __init__(self, name: str, system: Any):
+        super().__init__(name)
+        self.system = system
+        self.dof = int(system.dof)
+        self.ports = {"p": self.dof, "q": self.dof}
+        self.state_size = 2 * self.dof
+
+    def velocity(self, x: np.ndarray) -> np.ndarray:
+        """θ̇ = M(θ)⁻¹ p (n,) from the state (θ, p)."""
+        n = self.dof
+        return np.linalg.solve(self.system.mass_matrix(x[:n]), x[n:])
+
+    def effort_q(self, x: np.ndarray) -> np.ndarray:
+        """∂H/∂θ (n,) = -½ θ̇ᵀ (∂M/∂θ_k) θ̇ at the state (θ, p)."""
+        n = self.dof
+        v = self.velocity(x)
+        dm = np.asarray(self.system.mass_matrix_derivative(x[:n]))
+        return -0.5 * np.einsum("kij,i,j->k", dm, v, v)
+
+    def energy(self, x: np.ndarray) -> float:
+        """Stored kinetic energy H = ½ pᵀ M⁻¹ p [J]."""
+        return 0.5 * float(x[self.dof :] @ self.velocity(x))
+
+
+class _Junction(Element):
+    def __init__(self, name: str):
+        super().__init__(name)
+
+
+class ZeroJunction(_Junction):
+    """0-junction: common effort, flows sum to zero (signed by power direction)."""
+
+    kind = "0"
+
+
+class OneJunction(_Junction):
+    """1-junction: common flow, efforts sum to zero (signed by power direction)."""
+
+    kind = "1"
+
+
+# ---------------------------------------------------------------------------------------------
+# Bonds and the graph
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Port:
+    """One end of a bond: an element and the name of its port ('' for one-ports/junctions)."""
+
+    element: Element
+    name: str = ""
+
+    def __str__(self) -> str:
+        return f"{self.element.name}.{self.name}" if self.name else self.element.name
+
+
+@dataclass(eq=False)
+class Bond:
+    """A power bond; the half-arrow points from ``tail`` to ``head`` (positive power).
+
+    Attributes:
+        index: position in the graph's bond list.
+        name: bond name (default 'b<index>').
+        tail: the port power leaves.
+        head: the port power enters.
+        dim: dimension of the (multi)bond.
+    """
+
+    index: int
+    name: str
+    tail: Port
+    head: Port
+    dim: int
+    meta: dict = field(default_factory=dict)
+
+    def __str__(self) -> str:
+        return f"{self.name}: {self.tail} -> {self.head}"
+
+    def end(self, element: Element) -> str:
+        """'head' or 'tail': the end of this bond that is at ``element``."""
+        if self.head.element is element:
+            return "head"
+        if self.tail.element is element:
+            return "tail"
+        raise InputError("element", f"an end of bond {self.name}", element.name)
+
+    def port_at(self, element: Element) -> Port:
+        """The port of this bond at ``element``."""
+        return self.head if self.end(element) == "head" else self.tail
+
+
+class BondGraph:
+    """A bond graph: named elements joined by power bonds.
+
+    Args:
+        name: the graph's name (used in reports and file names).
+        description: one line saying what it models (e.g. the seed figure).
+
+    Example:
+        >>> g = BondGraph("rc")
+        >>> j = g.add(OneJunction("1"))
+        >>> _ = g.connect(g.add(Se("u", 1.0)), j)
+        >>> _ = g.connect(j, g.add(R("R", 2.0)))
+    """
+
+    def __init__(self, name: str, *, description: str = ""):
+        self.name = name
+        self.description = description
+        self.elements: dict[str, Element] = {}
+        self.bonds: list[Bond] = []
+        self.positions: dict[str, tuple[float, float]] = {}
+
+    def add(self, element: Element, *, at: tuple[float, float] | None = None) -> Any:
+        """Add ``element`` (drawn at ``at`` = (x, y) in a diagram) and return it."""
+        if not isinstance(element, Element):
+            raise InputError("element", "a bond-graph Element", type(element).__name__)
+        if element.name in self.elements:
+            raise InputError("element", "a name not yet in the graph", element.name)
+        self.elements[element.name] = element
+        if at is not None:
+            self.positions[element.name] = (float(at[0]), float(at[1]))
+        return element
+
+    def _port(self, end: Any, which: str) -> Port:
+        el, pname = end if isinstance(end, tuple) else (end, "")
+        if isinstance(el, str):
+            el = self.elements.get(el)
+        if el is None or self.elements.get(el.name) is not el:
+            raise InputError(which, "an element of this graph", end)
+        if isinstance(el, _Junction):
+            if pname:
+                raise InputError(which, "a junction without a port name", end)
+            return Port(el, "")
+        if pname not in el.ports:
+            raise InputError(which, f"a port of {el.name} among {sorted(el.ports)}", pname)
+        if any(
+            str(b.tail) == str(Port(el, pname)) or str(b.head) == str(Port(el, pname))
+            for b in self.bonds
+        ):
+            raise InputError(which, "a port not yet bonded", str(Port(el, pname)))
+        return Port(el, pname)
+
+    def connect(self, tail: Any, head: Any, *, name: str | None = None) -> Bond:
+        """Add a bond with power from ``tail`` to ``head`` and return it.
+
+        Args:
+            tail: an element (or its name), or (element, port name) for a multi-port element
+                ('a'/'b' of an MTF, 'p'/'q' of an IC-field).
+            head: likewise.
+            name: bond name; default 'b<index>'.
+        """
+        t = self._port(tail, "tail")
+        h = self._port(head, "head")
+        dims = {p.element.ports[p.name] for p in (t, h) if not isinstance(p.element, _Junction)}
+        if len(dims) > 1:
+            raise ModelStructureError(
+                self.name,
+                f"bond {t} -> {h} joins ports of different dimensions",
+                value=sorted(dims),
+            )
+        if not dims:
+            dims = {self._junction_dim(t.element) or self._junction_dim(h.element) or 1}
+        dim = dims.pop()
+        for p in (t, h):
+            if isinstance(p.element, _Junction):
+                jd = self._junction_dim(p.element)
+                if jd is not None and jd != dim:
+                    raise ModelStructureError(
+                        self.name,
+                        f"junction {p.element.name} has bonds "
+                        f"of dimension {jd}; cannot add one of {dim}",
+                        element=p.element.name,
+                        value=dim,
+                    )
+        bond = Bond(len(self.bonds), name or f"b{len(self.bonds)}", t, h, dim)
+        if any(b.name == bond.name for b in self.bonds):
+            raise InputError("name", "a bond name not yet used", bond.name)
+        self.bonds.append(bond)
+        return bond
+
+    def _junction_dim(self, junction: Element) -> int | None:
+        for b in self.bonds_of(junction):
+            return b.dim
+        return None
+
+    def bonds_of(self, element: Element) -> list[Bond]:
+        """The bonds at ``element``, in the order they were added."""
+        return [b for b in self.bonds if b.head.element is element or b.tail.element is element]
+
+    def bond_at(self, element: Element, port: str) -> Bond:
+        """The bond on port ``port`` of ``element``."""
+        for b in self.bonds_of(element):
+            if b.port_at(element).name == port:
+                return b
+        raise ModelStructureError(
+            self.name, f"port {element.name}.{port} is not bonded", element=element.name
+        )
+
+    def check(self) -> None:
+        """Raise ModelStructureError unless every port is bonded and storage bonds point in."""
+        for el in self.elements.values():
+            if isinstance(el, _Junction):
+                if len(self.bonds_of(el)) < 2:
+                    raise ModelStructureError(
+                        self.name, "a junction needs two bonds or more", element=el.name
+                    )
+                continue
+            for pname in el.ports:
+                b = self.bond_at(el, pname)
+                if isinstance(el, R | C | I | ICField) and b.end(el) != "head":
+                    raise ModelStructureError(
+                        self.name,
+                        "the bond of an R, C, I or IC port must point into it (power in)",
+                        element=f"{el.name}.{pname}",
+                    )
+
+    @property
+    def storage_elements(self) -> list[Element]:
+        """Elements with a state (C, I, IC, Df), in the order added."""
+        return [e for e in self.elements.values() if e.state_size]

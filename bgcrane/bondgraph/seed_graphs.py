@@ -1,0 +1,371 @@
+"""The seed's bond graphs (Figures 6, 8, 10, 11 and 14) built from bgcrane.bondgraph elements."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from bgcrane.bondgraph.core import (
+    MSE,
+    MTF,
+    BondGraph,
+    C,
+    Df,
+    I,
+    ICField,
+    OneJunction,
+    R,
+    Se,
+    Sf,
+    ZeroJunction,
+)
+from bgcrane.errors import InputError, ModelStructureError
+
+__all__ = [
+    "GRAPHS_BY_MODEL",
+    "add_gravity",
+    "add_ic_field",
+    "arm_ic",
+    "arm_plain",
+    "crane_ic",
+    "crane_with_wire",
+    "pendulum_actuated",
+    "pendulum_ic",
+    "seed_graphs",
+    "wire_force",
+]
+
+
+def _load(model: Any, name: str) -> Any:
+    if model is None:
+        import bgcrane
+
+        return bgcrane.load(name)
+    return model
+
+
+def add_ic_field(
+    g: BondGraph, model: Any, *, at: tuple[float, float] = (0.0, 0.0)
+) -> tuple[ICField, OneJunction]:
+    """Add the IC-field 'IC' of ``model`` and its 1-junction '1_qd' (common flow θ̇).
+
+    Returns:
+        (the IC-field, the 1-junction) — generalized forces are bonded onto the junction.
+    """
+    x, y = at
+    ic = g.add(ICField("IC", model), at=(x, y - 2.0))
+    j = g.add(OneJunction("1_qd"), at=(x, y))
+    g.connect(j, (ic, "p"), name="qd_p")
+    g.connect(j, (ic, "q"), name="qd_q")
+    return ic, j
+
+
+def add_gravity(
+    g: BondGraph, model: Any, junction: OneJunction, *, at: tuple[float, float] = (0.0, 2.0)
+) -> MTF:
+    """Bond gravity onto the θ̇ junction as the seed's Se/MTF pair.
+
+    The Se 'g' holds |g| [m/s²]; the MTF 'T_g' maps θ̇ to its flow with the (1, n) modulus
+    −g(θ)ᵀ/|g| (g(θ) = ∂V/∂θ, the model's gravity_torque), so its effort on the junction is
+    −g(θ): its flow is the downward momentum rate of the bodies, Σ mᵢ (−ḣᵢ) [kg m/s].
+    """
+    n = model.dof
+    gmag = float(np.linalg.norm(model.gravity_m_s2))
+    x, y = at
+    se = g.add(Se("g", gmag), at=(x, y + 2.0))
+    tg = g.add(
+        MTF(
+            "T_g",
+            lambda env: -model.gravity_torque(env.displacement("IC"))[None, :] / gmag,
+            dims=(n, 1),
+        ),
+        at=(x, y),
+    )
+    g.connect(se, (tg, "b"), name="g_Tg")
+    g.connect((tg, "a"), junction, name="Tg_qd")
+    return tg
+
+
+def _joint_damping(
+    g: BondGraph, junction: OneJunction, n: int, damping: float, at: tuple[float, float]
+) -> None:
+    if damping < 0:
+        raise InputError("joint_damping_n_m_s", "a damping >= 0", damping)
+    r = g.add(R("R_joint", damping * np.eye(n), dim=n), at=at)
+    g.connect(junction, r, name="qd_R")
+
+
+def pendulum_ic(model: Any = None, *, joint_damping_n_m_s: float = 0.1) -> BondGraph:
+    """Seed Figure 6: the pendulum link as an IC-field, gravity Se/MTF, joint friction R.
+
+    State (θ, p); E = −g(θ) − b θ̇.
+
+    Args:
+        model: the pendulum Model (default ``bgcrane.load('pendulum')``).
+        joint_damping_n_m_s: viscous joint friction b [N m s/rad].
+    """
+    model = _load(model, "pendulum")
+    g = BondGraph("pendulum_ic", description="seed Fig. 6: pendulum link with an IC-field")
+    _, j = add_ic_field(g, model)
+    add_gravity(g, model, j, at=(-2.5, 0.0))
+    _joint_damping(g, j, model.dof, joint_damping_n_m_s, at=(2.5, 0.0))
+    return g
+
+
+def pendulum_actuated(model: Any = None, *, joint_damping_n_m_s: float = 0.1) -> BondGraph:
+    """Seed Figure 8: the pendulum with a joint torque and a force on the link tip.
+
+    Inputs: ``tau`` (n,) joint torque [N m]; ``F_tip`` (3,) world force at the tip frame [N],
+    through the MTF 'J_tip' (modulus: the tip's linear Jacobian (3, n)).
+    """
+    model = _load(model, "pendulum")
+    n = model.dof
+    g = BondGraph("pendulum_actuated", description="seed Fig. 8: pendulum with actuators")
+    _, j = add_ic_field(g, model)
+    add_gravity(g, model, j, at=(-2.5, 0.0))
+    _joint_damping(g, j, n, joint_damping_n_m_s, at=(2.5, -1.5))
+    tau = g.add(MSE("tau", lambda env: env.input("tau"), dim=n), at=(0.0, 2.5))
+    g.connect(tau, j, name="tau_qd")
+    f = g.add(MSE("F_tip", lambda env: env.input("F_tip"), dim=3), at=(5.0, 1.5))
+    jt = g.add(
+        MTF(
+            "J_tip",
+            lambda env: model.point_jacobian(env.displacement("IC"), model.tip_frame),
+            dims=(n, 3),
+        ),
+        at=(2.5, 1.5),
+    )
+    g.connect(f, (jt, "b"), name="F_J")
+    g.connect((jt, "a"), j, name="J_qd")
+    return g
+
+
+def arm_ic(model: Any = None, *, joint_damping_n_m_s: float = 0.1) -> BondGraph:
+    """Seed Figure 11 (section 3.3): the 2-DOF arm as an IC-field with gravity, friction and
+    joint torques (input ``tau`` (2,) [N m])."""
+    model = _load(model, "arm")
+    n = model.dof
+    g = BondGraph("arm_ic", description="seed Fig. 11: 2-DOF arm with an IC-field")
+    _, j = add_ic_field(g, model)
+    add_gravity(g, model, j, at=(-2.5, 0.0))
+    _joint_damping(g, j, n, joint_damping_n_m_s, at=(2.5, 0.0))
+    tau = g.add(MSE("tau", lambda env: env.input("tau"), dim=n), at=(0.0, 2.5))
+    g.connect(tau, j, name="tau_qd")
+    return g
+
+
+def _rot2(phi: float) -> np.ndarray:
+    c, s = np.cos(phi), np.sin(phi)
+    return np.array([[c, -s], [s, c]])
+
+
+def arm_plain(model: Any = None) -> BondGraph:
+    """Seed Figure 10: the 2-DOF arm as a plain graph of rigid bodies with ideal pin joints.
+
+    Each body i has its centre-of-mass velocity (x, z) on a 1-junction 'v_i' with the
+    translational inertia 'I_mi' (2-dim, mᵢ·1) and its weight 'Se_gi', and its angular velocity
+    on a 1-junction 'w_i' with the rotational inertia 'I_Ji' and a detector 'phi_i' that
+    integrates the body angle for the MTFs. A joint is a 0-junction per body adding the
+    velocity of the joint point, v_c + ω × r ('T_A1', 'T_B1', 'T_B2', modulated by the body
+    angle); the shoulder is held by the flow source 'Sf_A' (zero velocity), the elbow joins the
+    two bodies' joint points. With ideal joints the four translational inertias depend on the
+    two rotations: SCAP must report derivative causality (seed section 3.3).
+    """
+    model = _load(model, "arm")
+    chain = model.chain
+    if chain.dof != 2 or any(not np.allclose(j.axis, [0.0, -1.0, 0.0]) for j in chain.joints):
+        raise ModelStructureError(
+            chain.path, "arm_plain needs a planar 2-joint chain with axes -y (the shipped arm)"
+        )
+    gz = float(model.gravity_m_s2[2])
+    b1, b2 = chain.bodies
+    com1 = b1.com_m[[0, 2]]
+    com2 = b2.com_m[[0, 2]]
+    elbow = chain.joints[1].origin[[0, 2], 3]
+    # joint points relative to the COM, in each body frame (x, z)
+    r_a1, r_b1, r_b2 = -com1, elbow - com1, -com2
+    jrot = np.array([[0.0, -1.0], [1.0, 0.0]])
+
+    def lever(r: np.ndarray, phi_name: str):
+        return lambda env: (jrot @ _rot2(float(env.displacement(phi_name)[0])) @ r)[:, None]
+
+    g = BondGraph("arm_plain", description="seed Fig. 10: 2-DOF arm, rigid bodies, ideal joints")
+    for k, (body, x0, side) in enumerate(((b1, 0.0, -1.0), (b2, 10.0, 1.0)), start=1):
+        v = g.add(OneJunction(f"v{k}"), at=(x0, 0.0))
+        w = g.add(OneJunction(f"w{k}"), at=(x0, -4.0))
+        g.connect(v, g.add(I(f"I_m{k}", body.mass_kg, dim=2), at=(x0 + 2.0 * side, 1.0)))
+        g.connect(g.add(Se(f"Se_g{k}", [0.0, body.mass_kg * gz]), at=(x0 + 2.0 * side, -1.0)), v)
+        g.connect(w, g.add(I(f"I_J{k}", body.inertia_com[1, 1]), at=(x0 + 2.0 * side, -3.3)))
+        g.connect(w, g.add(Df(f"phi{k}"), at=(x0 + 2.0 * side, -4.7)))
+    v1, v2 = g.elements["v1"], g.elements["v2"]
+    w1, w2 = g.elements["w1"], g.elements["w2"]
+    za = g.add(ZeroJunction("A1"), at=(1.5, 2.5))
+    ta = g.add(MTF("T_A1", lever(r_a1, "phi1"), dims=(1, 2)), at=(1.5, -2.0))
+    g.connect(v1, za)
+    g.connect(w1, (ta, "a"))
+    g.connect((ta, "b"), za)
+    g.connect(za, g.add(Sf("Sf_A", [0.0, 0.0]), at=(1.5, 4.5)))
+    zb1 = g.add(ZeroJunction("B1"), at=(4.0, 0.0))
+    tb1 = g.add(MTF("T_B1", lever(r_b1, "phi1"), dims=(1, 2)), at=(4.0, -2.5))
+    g.connect(v1, zb1)
+    g.connect(w1, (tb1, "a"))
+    g.connect((tb1, "b"), zb1)
+    zb2 = g.add(ZeroJunction("B2"), at=(7.0, 0.0))
+    tb2 = g.add(MTF("T_B2", lever(r_b2, "phi2"), dims=(1, 2)), at=(7.0, -2.5))
+    g.connect(zb1, zb2, name="elbow")
+    g.connect(zb2, v2)
+    g.connect(zb2, (tb2, "b"))
+    g.connect((tb2, "a"), w2)
+    return g
+
+
+def crane_ic(model: Any = None) -> BondGraph:
+    """Seed Figure 11 (section 4): the 3-DOF crane as an IC-field with gravity and joint
+    torques (input ``tau`` (3,) [N m])."""
+    model = _load(model, "crane")
+    g = BondGraph("crane_ic", description="seed §4 Fig. 11: 3-DOF crane with an IC-field")
+    _, j = add_ic_field(g, model)
+    add_gravity(g, model, j, at=(-2.5, 0.0))
+    tau = g.add(MSE("tau", lambda env: env.input("tau"), dim=model.dof), at=(2.5, 0.0))
+    g.connect(tau, j, name="tau_qd")
+    return g
+
+
+def wire_force(
+    r_m: np.ndarray,
+    rdot_m_s: np.ndarray,
+    *,
+    stiffness_n_m: float,
+    damping_n_s_m: float,
+    length_m: float,
+    slack_damping: bool = False,
+) -> np.ndarray:
+    """Force of the tension-only wire on the payload [N], shape (3,).
+
+    r is the vector from the wire's upper end to the payload (3,) [m], ṙ its rate [m/s]. With
+    ℓ = |r|, û = r/ℓ: F = −(k (ℓ − l₀) + c_d û·ṙ) û when ℓ > l₀; when slack, no spring force
+    and (unless ``slack_damping``) no damping.
+    """
+    ell = float(np.linalg.norm(r_m))
+    u = r_m / ell
+    taut = ell > length_m
+    spring = stiffness_n_m * (ell - length_m) if taut else 0.0
+    damp = damping_n_s_m * float(u @ rdot_m_s) if (taut or slack_damping) else 0.0
+    return -(spring + damp) * u
+
+
+def crane_with_wire(
+    model: Any = None, equipment: Any = None, *, slack_damping: bool = False
+) -> BondGraph:
+    """Seed Figure 14: the crane with its cylinders and slew motor, the wire and the payload.
+
+    Actuators: the MSe 'F_act' (input ``F_act`` (1 + ncyl,): slew torque [N m], cylinder forces
+    [N]) through the MTF 'T_act' whose modulus is the seed's T(θ)ᵀ (row 0 the slew joint, then
+    dL/dθ of each cylinder). The MTF 'J_tip' maps θ̇ to the velocity of the wire's upper end;
+    the 0-junction '0_tip' adds the wire's stretch rate ṙ to it to give the payload velocity
+    (junction '1_load': inertia 'I_load' (3-dim, m·1), weight 'Se_load'). The wire is the
+    1-junction '1_wire' with the C-field 'C_wire' (state r, the vector from the sheave to the
+    payload [m]; tension-only spring) and the R 'R_wire' (damping c_d ûûᵀ along the wire,
+    modulated by r).
+
+    States: θ (3), p (3), r (3), payload momentum P (3) [N s].
+
+    Args:
+        model: the crane Model (default ``bgcrane.load('crane')``).
+        equipment: the crane's equipment (default ``bgcrane.equipment.load_equipment()``).
+        slack_damping: keep the wire damper when the wire is slack (MuJoCo's tendon damping
+            does); default False.
+    """
+    from bgcrane.cylinders import transformer_matrix
+    from bgcrane.equipment import load_equipment
+
+    model = _load(model, "crane")
+    eq = load_equipment() if equipment is None else equipment
+    n = model.dof
+    na = 1 + len(eq.cylinders)
+    k = eq.wire.stiffness_n_m
+    cd = eq.wire_damping_n_s_m
+    l0 = eq.wire.unstretched_length_m
+    mass = eq.payload.mass_kg
+    link, point = eq.wire.link, np.asarray(eq.wire.point_m, dtype=float)
+
+    g = BondGraph(
+        "crane_with_wire",
+        description="seed Fig. 14: crane, cylinders, slew motor, wire and payload",
+    )
+    _, j = add_ic_field(g, model)
+    add_gravity(g, model, j, at=(-2.5, 0.0))
+    act = g.add(MSE("F_act", lambda env: env.input("F_act"), dim=na), at=(0.0, 4.5))
+    tact = g.add(
+        MTF(
+            "T_act",
+            lambda env: transformer_matrix(model, eq, env.displacement("IC"), method="general").T,
+            dims=(n, na),
+        ),
+        at=(0.0, 2.5),
+    )
+    g.connect(act, (tact, "b"), name="F_T")
+    g.connect((tact, "a"), j, name="T_qd")
+    jt = g.add(
+        MTF(
+            "J_tip",
+            lambda env: model.point_jacobian(env.displacement("IC"), link, point),
+            dims=(n, 3),
+        ),
+        at=(2.5, 0.0),
+    )
+    g.connect(j, (jt, "a"), name="qd_J")
+    z = g.add(ZeroJunction("0_tip"), at=(5.0, 0.0))
+    g.connect((jt, "b"), z, name="J_tip")
+    jw = g.add(OneJunction("1_wire"), at=(5.0, -2.5))
+    g.connect(jw, z, name="wire_tip")
+
+    def spring(r: np.ndarray) -> np.ndarray:
+        ell = float(np.linalg.norm(r))
+        return k * max(ell - l0, 0.0) * r / ell
+
+    def energy(r: np.ndarray) -> float:
+        return 0.5 * k * max(float(np.linalg.norm(r)) - l0, 0.0) ** 2
+
+    def damping(env) -> np.ndarray:
+        r = env.displacement("C_wire")
+        ell = float(np.linalg.norm(r))
+        if ell <= l0 and not slack_damping:
+            return np.zeros((3, 3))
+        u = r / ell
+        return cd * np.outer(u, u)
+
+    g.connect(
+        jw,
+        g.add(C("C_wire", effort_fn=spring, energy_fn=energy, dim=3), at=(3.5, -4.5)),
+        name="wire_C",
+    )
+    g.connect(
+        jw, g.add(R("R_wire", damping, dim=3, invertible=False), at=(6.5, -4.5)), name="wire_R"
+    )
+    jl = g.add(OneJunction("1_load"), at=(7.5, 0.0))
+    g.connect(z, jl, name="tip_load")
+    g.connect(
+        g.add(Se("Se_load", mass * np.asarray(model.gravity_m_s2)), at=(7.5, 2.0)),
+        jl,
+        name="weight",
+    )
+    g.connect(jl, g.add(I("I_load", mass, dim=3), at=(9.5, 0.0)), name="load_I")
+    return g
+
+
+#: The seed graphs of each shipped model, in seed order.
+GRAPHS_BY_MODEL = {
+    "pendulum": (pendulum_ic, pendulum_actuated),
+    "arm": (arm_plain, arm_ic),
+    "crane": (crane_ic, crane_with_wire),
+}
+
+
+def seed_graphs(model_name: str, model: Any = None) -> list[BondGraph]:
+    """Build every seed graph of a shipped model ('pendulum', 'arm', 'crane')."""
+    if model_name not in GRAPHS_BY_MODEL:
+        raise InputError("model_name", f"one of {sorted(GRAPHS_BY_MODEL)}", model_name)
+    model = _load(model, model_name)
+    return [build(model) for build in GRAPHS_BY_MODEL[model_name]]
