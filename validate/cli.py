@@ -3,41 +3,128 @@
 from __future__ import annotations
 
 import argparse
+import datetime as _dt
+import json
 import sys
+from pathlib import Path
 
 __all__ = ["build_parser", "main"]
 
 MODELS = ("pendulum", "arm", "crane")
+INTEGRATORS = ("rk4", "euler")
+#: Version of the JSON results layout (README, "JSON results").
+SCHEMA_VERSION = 1
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return value
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected at least 1, got {text!r}")
+    return value
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of ``validate`` (kept import-light: no engine is imported here)."""
+    """The argument parser of ``validate`` (import-light: no engine is imported here)."""
     p = argparse.ArgumentParser(
         prog="validate",
-        description="Cross-check bgcrane's native bond-graph/Lagrange models against Pinocchio "
-        "(mass matrix, Coriolis, gravity, dynamics, Jacobians) and report the errors against "
-        "stated tolerances. Exit status: 0 every check passed, 1 a check failed, 2 a usage or "
-        "input error.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description=(
+            "Cross-check bgcrane's native bond-graph/Lagrange models against Pinocchio (mass\n"
+            "matrix, Coriolis, gravity, dynamics, Jacobians) and MuJoCo (rollouts, energy,\n"
+            "cylinder transmission), analyse the bond graphs' causality, and write an HTML/PNG\n"
+            "report with every error against its stated tolerance.\n\n"
+            "  validate --model crane          the main job\n"
+            "  validate --model all --json r.json\n"
+            "  validate --urdf my_arm.urdf --mjcf my_arm.xml\n"
+            "  validate audit                  check the seed report's printed formulas"
+        ),
+        epilog="Exit status: 0 every check passed, 1 a check failed, 2 a usage or input error.",
     )
     src = p.add_mutually_exclusive_group()
     src.add_argument(
         "--model",
         choices=(*MODELS, "all"),
         default=None,
-        help="a shipped model, or 'all' (default: crane, unless --urdf is given)",
+        help="a shipped model, or 'all' of them (default: crane)",
     )
-    src.add_argument("--urdf", metavar="FILE", help="a URDF serial chain of your own")
+    src.add_argument(
+        "--urdf",
+        metavar="FILE",
+        help="your own URDF serial chain: static cross-check with Pinocchio, "
+        "and rollouts when --mjcf is given",
+    )
+    p.add_argument(
+        "--mjcf",
+        metavar="FILE",
+        help="the MJCF of the same machine as --urdf, for the MuJoCo rollouts",
+    )
+    p.add_argument(
+        "--out",
+        metavar="DIR",
+        type=Path,
+        help="report folder (default: a new folder reports/NAME-DATE); never "
+        "overwritten unless --force",
+    )
+    p.add_argument(
+        "--force", action="store_true", help="replace an existing --out folder or --json file"
+    )
+    p.add_argument(
+        "--duration",
+        type=_positive_float,
+        metavar="S",
+        default=None,
+        help="simulated time of each scenario [s] (default: each scenario's own, 10 s or more)",
+    )
+    p.add_argument(
+        "--dt",
+        type=_positive_float,
+        metavar="S",
+        default=1e-3,
+        help="time step of the native-vs-MuJoCo comparison [s] (default: 0.001)",
+    )
+    p.add_argument(
+        "--integrator",
+        choices=INTEGRATORS,
+        default="rk4",
+        help="integrator of the native-vs-MuJoCo comparison, the same on both sides (default: rk4)",
+    )
     p.add_argument(
         "--samples",
-        type=int,
-        default=1000,
+        type=_positive_int,
         metavar="N",
-        help="random (q, q̇, τ) samples for the static cross-check (default: 1000)",
+        default=1000,
+        help="random (q, q̇, τ) states of the static cross-check (default: 1000)",
     )
     p.add_argument(
-        "--seed", type=int, default=0, metavar="S", help="seed of the random samples (default: 0)"
+        "--seed", type=int, metavar="S", default=0, help="seed of every random draw (default: 0)"
     )
-    p.add_argument("--quiet", action="store_true", help="print only failures and the verdict")
+    p.add_argument(
+        "--json",
+        metavar="FILE",
+        type=Path,
+        help="also write the machine-readable results here (schema: README)",
+    )
+    p.add_argument(
+        "--no-report", action="store_true", help="write no HTML report (the table and --json only)"
+    )
+    p.add_argument(
+        "--quiet",
+        action="store_true",
+        help="no progress on stderr; print only failed checks and the verdict",
+    )
     p.add_argument(
         "--debug",
         action="store_true",
@@ -46,50 +133,156 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _print_table(results, *, quiet: bool, out=sys.stdout) -> None:
-    width = max(len(r.name) for r in results)
+def _print_table(checks, *, quiet: bool, out=sys.stdout) -> None:
+    if not checks:
+        return
+    width = max(len(c.name) for c in checks)
     if not quiet:
         print(f"{'check':<{width}}  {'error':>9}  {'tolerance':>9}  verdict", file=out)
-    for r in results:
-        if quiet and r.passed:
+    for c in checks:
+        if quiet and c.passed:
             continue
-        verdict = "pass" if r.passed else "FAIL"
-        print(f"{r.name:<{width}}  {r.error:9.2e}  {r.tolerance:9.0e}  {verdict}", file=out)
+        verdict = "pass" if c.passed else "FAIL"
+        print(f"{c.name:<{width}}  {c.error:9.2e}  {c.tolerance:9.1e}  {verdict}", file=out)
+
+
+def _default_out(label: str) -> Path:
+    stamp = _dt.datetime.now(_dt.UTC).strftime("%Y%m%d-%H%M%S")
+    base = Path("reports") / f"{label}-{stamp}"
+    out, k = base, 1
+    while out.exists():
+        k += 1
+        out = Path(f"{base}-{k}")
+    return out
+
+
+def results_document(runs, opts) -> dict:
+    """The deterministic JSON results of a run (same command and seed → same bytes)."""
+    from .provenance import environment
+
+    checks = [c for r in runs for c in r.checks]
+    failed = sum(not c.passed for c in checks)
+    return {
+        "schema_version": SCHEMA_VERSION,
+        "tool": "bgcrane validate",
+        "passed": all(r.passed for r in runs),
+        "options": {
+            "samples": opts.samples,
+            "seed": opts.seed,
+            "duration_s": opts.duration_s,
+            "dt_s": opts.dt_s,
+            "integrator": opts.integrator,
+        },
+        "summary": {
+            "checks": len(checks),
+            "passed": len(checks) - failed,
+            "failed": failed,
+            "stage_failures": sum(len(r.failures) for r in runs),
+        },
+        "environment": environment(),
+        "models": [r.as_dict() for r in runs],
+    }
+
+
+def _dumps(doc: dict) -> str:
+    return (
+        json.dumps(
+            doc, indent=2, sort_keys=False, ensure_ascii=False, allow_nan=False, default=float
+        )
+        + "\n"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
     """Run ``validate``; returns the exit status (0 pass, 1 a check failed, 2 bad input)."""
-    from bgcrane.errors import BgcraneError
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] == "audit":
+        from .audit import main_audit
 
+        return main_audit(argv[1:])
     parser = build_parser()
     args = parser.parse_args(argv)
-    if args.samples < 1:
-        parser.error(f"--samples must be at least 1, got {args.samples}")
-    try:
-        import bgcrane
-        from validate.static_check import run_static_check
+    if args.mjcf and not args.urdf:
+        parser.error("--mjcf goes with --urdf (the shipped models bring their own MJCF)")
 
-        if args.urdf:
-            models = [bgcrane.load(args.urdf)]
-        else:
-            names = MODELS if args.model == "all" else (args.model or "crane",)
-            models = [bgcrane.load(n) for n in names]
-        results = []
-        for m in models:
-            print(
-                f"validate: {m.name}: static cross-check with Pinocchio, {args.samples} samples",
-                file=sys.stderr,
-            )
-            results.extend(run_static_check(m, samples=args.samples, seed=args.seed))
+    from bgcrane.errors import BgcraneError
+
+    try:
+        return _run(args, argv)
     except BgcraneError as exc:
         if args.debug:
             raise
         print(f"validate: error: {exc}", file=sys.stderr)
         return 2
-    _print_table(results, quiet=args.quiet)
-    failed = [r for r in results if not r.passed]
-    print(f"{len(results) - len(failed)} passed, {len(failed)} failed")
-    return 1 if failed else 0
+
+
+def _run(args, argv: list[str]) -> int:
+    import bgcrane
+
+    from .atomic import _refuse_existing, write_dir_atomically, write_file_atomically
+    from .runner import RunOptions, run_model
+
+    opts = RunOptions(
+        samples=args.samples,
+        seed=args.seed,
+        duration_s=args.duration,
+        dt_s=args.dt,
+        integrator=args.integrator,
+        quiet=args.quiet,
+        figures=not args.no_report,
+    )
+    if args.urdf:
+        model = bgcrane.load(args.urdf)
+        if args.mjcf and not Path(args.mjcf).is_file():
+            raise bgcrane.ModelFileError(args.mjcf, "MJCF file not found")
+        targets = [(model, args.mjcf)]
+        label = Path(args.urdf).stem
+    else:
+        names = MODELS if args.model == "all" else (args.model or "crane",)
+        targets = [(bgcrane.load(n), str(bgcrane.model_path(n, "mjcf"))) for n in names]
+        label = args.model or "crane"
+    out = None if args.no_report else (args.out or _default_out(label))
+    # Refuse before spending minutes: an earlier report or JSON is never overwritten unasked.
+    if out is not None:
+        _refuse_existing(out, args.force)
+    if args.json is not None:
+        _refuse_existing(args.json, args.force)
+
+    runs = []
+
+    def fill(folder: Path | None) -> None:
+        from .provenance import provenance
+        from .report_builder import write_report_files
+
+        for model, mjcf in targets:
+            runs.append(run_model(model, mjcf=mjcf, opts=opts, fig_dir=folder))
+        if folder is not None:
+            doc = results_document(runs, opts)
+            prov = provenance(argv, seed=opts.seed)
+            prov["timings_s"] = {r.name: r.timings_s for r in runs}
+            write_report_files(folder, runs, doc, prov, opts)
+
+    if out is None:
+        fill(None)
+    else:
+        write_dir_atomically(out, fill, force=args.force)
+    doc = results_document(runs, opts)
+    if args.json is not None:
+        write_file_atomically(args.json, _dumps(doc), force=args.force)
+    checks = [c for r in runs for c in r.checks]
+    _print_table(checks, quiet=args.quiet)
+    for r in runs:
+        for f in r.failures:
+            print(f"{r.name}: stage '{f['stage']}' FAILED: {f['message']}")
+    failed = sum(not c.passed for c in checks)
+    stage_failures = sum(len(r.failures) for r in runs)
+    print(
+        f"{len(checks) - failed} passed, {failed} failed"
+        + (f" ({stage_failures} stage(s) could not finish)" if stage_failures else "")
+    )
+    if out is not None:
+        print(f"report: {out / 'index.html'}")
+    return 0 if doc["passed"] else 1
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -1,0 +1,55 @@
+"""The report's figures (matplotlib, Agg backend, PNG/GIF written to a given folder)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["plt", "save", "static_error_figure"]
+
+
+def plt():
+    """matplotlib.pyplot with the headless Agg backend (imported on first use)."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as pyplot
+
+    return pyplot
+
+
+def save(fig, path: Path) -> Path:
+    """Save and close a figure (fixed dpi and metadata, so files repeat byte for byte)."""
+    fig.savefig(path, dpi=110, bbox_inches="tight", metadata={"Software": None})
+    plt().close(fig)
+    return path
+
+
+def static_error_figure(checks, path: Path, *, title: str) -> Path:
+    """Distributions of the per-sample static errors (M, C q̇, g, ...) against Pinocchio.
+
+    Args:
+        checks: CheckResults of group 'static' with per-sample errors.
+        path: the PNG to write.
+        title: figure title.
+    """
+    pyplot = plt()
+    keep = [c for c in checks if c.group == "static" and len(c.samples)]
+    fig, ax = pyplot.subplots(figsize=(8.5, 0.42 * len(keep) + 1.6))
+    floor = 1e-18
+    data = [np.log10(np.maximum(c.samples, floor)) for c in keep]
+    labels = [c.name.split("/", 1)[1].replace(" vs pinocchio", "") for c in keep]
+    ax.boxplot(data, vert=False, whis=(0, 100), widths=0.6)
+    ax.set_yticks(range(1, len(keep) + 1), labels)
+    tol = keep[0].tolerance if keep else 1e-10
+    ax.axvline(np.log10(tol), color="tab:red", ls="--", label=f"tolerance {tol:.0e}")
+    ax.axvline(np.log10(np.finfo(float).eps), color="0.5", ls=":", label="machine ε")
+    ax.set_xlabel(
+        "log10 of the error relative to Pinocchio's norm (one point per state; "
+        "whiskers: min and max)"
+    )
+    ax.set_title(title)
+    ax.legend(loc="lower right", fontsize=8)
+    ax.invert_yaxis()
+    return save(fig, path)

@@ -1,0 +1,125 @@
+"""The HTML report: sections of paragraphs, tables and figures, every text HTML-escaped."""
+
+from __future__ import annotations
+
+import html
+from dataclasses import dataclass, field
+
+__all__ = ["Figure", "Paragraph", "Section", "Table", "render_html"]
+
+
+@dataclass
+class Paragraph:
+    """Plain text (escaped when rendered; no markup from any input can pass)."""
+
+    text: str
+    css: str = ""
+
+
+@dataclass
+class Table:
+    """A table of plain-text cells; ``status`` per row marks 'pass'/'fail' rows."""
+
+    headers: list[str]
+    rows: list[list[object]]
+    status: list[str] | None = None
+    caption: str = ""
+
+
+@dataclass
+class Figure:
+    """An image file in the report folder, with a caption."""
+
+    filename: str
+    caption: str
+    alt: str = ""
+
+
+@dataclass
+class Section:
+    """A report section."""
+
+    id: str
+    title: str
+    blocks: list[object] = field(default_factory=list)
+
+
+_CSS = """
+body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;margin:0 auto;max-width:1100px;
+padding:1.5em;color:#1b1f24;line-height:1.45}
+h1{margin-bottom:.2em}h2{border-bottom:2px solid #d0d7de;padding-bottom:.2em;margin-top:2em}
+table{border-collapse:collapse;margin:.8em 0;font-size:.9em;width:100%}
+th,td{border:1px solid #d0d7de;padding:.3em .5em;text-align:left;vertical-align:top}
+th{background:#f6f8fa}tr.fail td{background:#ffebe9}tr.pass td.v{color:#1a7f37;font-weight:600}
+tr.fail td.v{color:#cf222e;font-weight:700}
+td.num{font-family:ui-monospace,monospace;white-space:nowrap}
+.verdict{display:inline-block;padding:.3em .8em;border-radius:6px;font-weight:700;color:#fff}
+.verdict.pass{background:#1a7f37}.verdict.fail{background:#cf222e}
+figure{margin:1em 0}figure img{max-width:100%;border:1px solid #d0d7de}
+figcaption{font-size:.88em;color:#57606a}nav a{margin-right:1em}p.note{color:#57606a}
+p.warn{background:#fff8c5;border:1px solid #d4a72c;padding:.5em}
+"""
+
+
+def _cell(value: object) -> tuple[str, str]:
+    if isinstance(value, float):
+        return f"{value:.3g}", "num"
+    if isinstance(value, bool):
+        return ("pass" if value else "FAIL"), "v"
+    return str(value), ""
+
+
+def _render_block(block) -> str:
+    e = html.escape
+    if isinstance(block, Paragraph):
+        cls = f' class="{e(block.css)}"' if block.css else ""
+        return f"<p{cls}>{e(block.text)}</p>"
+    if isinstance(block, Table):
+        head = "".join(f"<th>{e(h)}</th>" for h in block.headers)
+        body = []
+        for i, row in enumerate(block.rows):
+            status = block.status[i] if block.status else ""
+            cells = []
+            for v in row:
+                text, cls = _cell(v)
+                cells.append(f'<td class="{cls}">{e(text)}</td>' if cls else f"<td>{e(text)}</td>")
+            body.append(f'<tr class="{e(status)}">{"".join(cells)}</tr>')
+        cap = f"<caption>{e(block.caption)}</caption>" if block.caption else ""
+        return f"<table>{cap}<thead><tr>{head}</tr></thead><tbody>{''.join(body)}</tbody></table>"
+    if isinstance(block, Figure):
+        return (
+            f'<figure><img src="{e(block.filename)}" alt="{e(block.alt or block.caption)}">'
+            f"<figcaption>{e(block.caption)}</figcaption></figure>"
+        )
+    raise TypeError(f"unknown report block {type(block).__name__}")
+
+
+def render_html(*, title: str, passed: bool, subtitle: str, sections: list[Section]) -> str:
+    """The whole report as one HTML page (no script, nothing fetched from the network).
+
+    Args:
+        title: page title.
+        passed: the overall verdict.
+        subtitle: a line under the title.
+        sections: the sections in order.
+    """
+    e = html.escape
+    verdict = (
+        '<span class="verdict pass">ALL CHECKS PASS</span>'
+        if passed
+        else '<span class="verdict fail">SOME CHECKS FAIL</span>'
+    )
+    nav = "".join(f'<a href="#{e(s.id)}">{e(s.title)}</a>' for s in sections)
+    parts = [
+        "<!DOCTYPE html>",
+        '<html lang="en"><head><meta charset="utf-8">',
+        '<meta name="viewport" content="width=device-width, initial-scale=1">',
+        f"<title>{e(title)}</title><style>{_CSS}</style></head><body>",
+        f"<h1>{e(title)}</h1><p>{verdict} {e(subtitle)}</p><nav>{nav}</nav>",
+    ]
+    for s in sections:
+        parts.append(f'<section id="{e(s.id)}"><h2>{e(s.title)}</h2>')
+        parts.extend(_render_block(b) for b in s.blocks)
+        parts.append("</section>")
+    parts.append("</body></html>")
+    return "\n".join(parts) + "\n"
