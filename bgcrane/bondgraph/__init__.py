@@ -33,6 +33,7 @@ from bgcrane.bondgraph.equations import (
 )
 from bgcrane.bondgraph.seed_graphs import (
     GRAPHS_BY_MODEL,
+    WIRE_SEMANTICS,
     add_gravity,
     add_ic_field,
     arm_ic,
@@ -42,7 +43,6 @@ from bgcrane.bondgraph.seed_graphs import (
     pendulum_actuated,
     pendulum_ic,
     seed_graphs,
-    wire_force,
 )
 from bgcrane.bondgraph.summary import summaries
 
@@ -52,6 +52,7 @@ __all__ = [
     "MSF",
     "MTF",
     "TF",
+    "WIRE_SEMANTICS",
     "Bond",
     "BondGraph",
     "C",
@@ -86,5 +87,4 @@ __all__ = [
     "save_diagrams",
     "seed_graphs",
     "summaries",
-    "wire_force",
 ]

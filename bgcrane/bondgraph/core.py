@@ -52,7 +52,14 @@ class Env:
         self._states = states
         self._inputs = inputs
         self._elements = elements
+        self._memo: dict[Any, Any] = {}
         self.t = t
+
+    def memo(self, key: Any, compute: Callable[[], Any]) -> Any:
+        """``compute()`` once per Env (one evaluation of the graph), cached under ``key``."""
+        if key not in self._memo:
+            self._memo[key] = compute()
+        return self._memo[key]
 
     def state(self, name: str) -> np.ndarray:
         """The whole state vector of the storage element ``name`` (an IC-field gives (θ, p))."""
@@ -203,33 +210,54 @@ class MSF(_OnePort):
 
 
 class R(_OnePort):
-    """Resistor (dissipator), linear in its flow: e = R f.
+    """Resistor (dissipator): linear, e = R f, or nonlinear, e = effort_fn(f, env).
 
     Args:
         name: element name.
         resistance: scalar, (dim, dim) matrix, or a modulating function of the env returning
-            one (a modulated R) [N s/m, N m s/rad, ohm].
+            one (a modulated R) [N s/m, N m s/rad, ohm]; None with ``effort_fn``.
         dim: bond dimension.
         invertible: whether the conductance causality f = R⁻¹ e is allowed; False for a
             singular or modulated R that may be singular (it is then given resistance causality
             from the start, like a source).
+        effort_fn: a nonlinear resistance law ``(f (dim,), env) -> e (dim,)``; such an R only
+            takes resistance causality.
     """
 
     kind = "R"
 
-    def __init__(self, name: str, resistance: Any, *, dim: int = 1, invertible: bool = True):
+    def __init__(
+        self,
+        name: str,
+        resistance: Any = None,
+        *,
+        dim: int = 1,
+        invertible: bool = True,
+        effort_fn: Callable[[np.ndarray, Env], np.ndarray] | None = None,
+    ):
         super().__init__(name, dim)
+        if (resistance is None) == (effort_fn is None):
+            raise InputError("resistance/effort_fn", "exactly one of them", (resistance, effort_fn))
         self.resistance = resistance
-        self.invertible = bool(invertible)
+        self.effort_fn = effort_fn
+        self.invertible = bool(invertible) and effort_fn is None
 
     def matrix(self, env: Env) -> np.ndarray:
-        """The resistance matrix (dim, dim)."""
+        """The resistance matrix (dim, dim) of a linear R."""
+        if self.effort_fn is not None:
+            raise InputError("R", "a linear R for matrix()", self.name)
         r = np.asarray(
             self.resistance(env) if callable(self.resistance) else self.resistance, dtype=float
         )
         if r.size == 1:
             return float(r.reshape(())) * np.eye(self.dim)
         return r.reshape(self.dim, self.dim)
+
+    def effort(self, f: np.ndarray, env: Env) -> np.ndarray:
+        """The effort (dim,) for the flow f (dim,) (resistance causality)."""
+        if self.effort_fn is not None:
+            return np.atleast_1d(np.asarray(self.effort_fn(f, env), dtype=float))
+        return self.matrix(env) @ f
 
 
 class C(_OnePort):
@@ -354,7 +382,12 @@ class MTF(Element):
         self.invertible = bool(invertible)
 
     def matrix(self, env: Env | None) -> np.ndarray:
-        """The modulus T (dim_b, dim_a)."""
+        """The modulus T (dim_b, dim_a), computed once per evaluation of the graph."""
+        if env is not None and callable(self.modulus):
+            return env.memo(("MTF", self.name), lambda: self._matrix(env))
+        return self._matrix(env)
+
+    def _matrix(self, env: Env | None) -> np.ndarray:
         t = np.asarray(self.modulus(env) if callable(self.modulus) else self.modulus, dtype=float)
         da, db = self.ports["a"], self.ports["b"]
         if t.size == 1 and da == db:
@@ -409,6 +442,18 @@ class ICField(Element):
         v = self.velocity(x)
         dm = np.asarray(self.system.mass_matrix_derivative(x[:n]))
         return -0.5 * np.einsum("kij,i,j->k", dm, v, v)
+
+    def outputs(self, env: Env) -> tuple[np.ndarray, np.ndarray]:
+        """(θ̇, ∂H/∂θ) at the IC-field's state in ``env``, computed once per evaluation."""
+
+        def compute() -> tuple[np.ndarray, np.ndarray]:
+            x = env.state(self.name)
+            n = self.dof
+            v = np.linalg.solve(self.system.mass_matrix(x[:n]), x[n:])
+            dm = np.asarray(self.system.mass_matrix_derivative(x[:n]))
+            return v, -0.5 * np.einsum("kij,i,j->k", dm, v, v)
+
+        return env.memo(("IC", self.name), compute)
 
     def energy(self, x: np.ndarray) -> float:
         """Stored kinetic energy H = ½ pᵀ M⁻¹ p [J]."""

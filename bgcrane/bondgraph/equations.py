@@ -152,7 +152,7 @@ def build_equations(graph: BondGraph, analysis: CausalAnalysis) -> tuple[list[Eq
                         name,
                         (b.index, "e"),
                         [(b.index, "f")],
-                        lambda v, env, el=el: el.matrix(env) @ v[0],
+                        lambda v, env, el=el: el.effort(v[0], env),
                     )
                 )
             else:
@@ -194,7 +194,7 @@ def build_equations(graph: BondGraph, analysis: CausalAnalysis) -> tuple[list[Eq
                         name,
                         (bp.index, "f"),
                         [],
-                        lambda v, env, el=el: el.velocity(env.state(el.name)),
+                        lambda v, env, el=el: el.outputs(env)[0],
                     )
                 )
             else:
@@ -205,7 +205,7 @@ def build_equations(graph: BondGraph, analysis: CausalAnalysis) -> tuple[list[Eq
                         name,
                         (bq.index, "e"),
                         [],
-                        lambda v, env, el=el: el.effort_q(env.state(el.name)),
+                        lambda v, env, el=el: el.outputs(env)[1],
                     )
                 )
             else:

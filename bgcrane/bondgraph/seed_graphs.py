@@ -22,8 +22,14 @@ from bgcrane.bondgraph.core import (
 )
 from bgcrane.errors import InputError, ModelStructureError
 
+#: How the wire behaves, as in bgcrane.crane_system: ``'physical'``: a slack wire (l ≤ l₀)
+#: carries nothing and a taut one only pulls, F = max(0, k Δl + c_d l̇); ``'mujoco'``: MuJoCo's
+#: tendon, F = k max(0, Δl) + c_d l̇, its damper acting (and maybe pushing) even when slack.
+WIRE_SEMANTICS = ("physical", "mujoco")
+
 __all__ = [
     "GRAPHS_BY_MODEL",
+    "WIRE_SEMANTICS",
     "add_gravity",
     "add_ic_field",
     "arm_ic",
@@ -33,7 +39,6 @@ __all__ = [
     "pendulum_actuated",
     "pendulum_ic",
     "seed_graphs",
-    "wire_force",
 ]
 
 
@@ -232,31 +237,8 @@ def crane_ic(model: Any = None) -> BondGraph:
     return g
 
 
-def wire_force(
-    r_m: np.ndarray,
-    rdot_m_s: np.ndarray,
-    *,
-    stiffness_n_m: float,
-    damping_n_s_m: float,
-    length_m: float,
-    slack_damping: bool = False,
-) -> np.ndarray:
-    """Force of the tension-only wire on the payload [N], shape (3,).
-
-    r is the vector from the wire's upper end to the payload (3,) [m], ṙ its rate [m/s]. With
-    ℓ = |r|, û = r/ℓ: F = −(k (ℓ − l₀) + c_d û·ṙ) û when ℓ > l₀; when slack, no spring force
-    and (unless ``slack_damping``) no damping.
-    """
-    ell = float(np.linalg.norm(r_m))
-    u = r_m / ell
-    taut = ell > length_m
-    spring = stiffness_n_m * (ell - length_m) if taut else 0.0
-    damp = damping_n_s_m * float(u @ rdot_m_s) if (taut or slack_damping) else 0.0
-    return -(spring + damp) * u
-
-
 def crane_with_wire(
-    model: Any = None, equipment: Any = None, *, slack_damping: bool = False
+    model: Any = None, equipment: Any = None, *, wire_semantics: str = "physical"
 ) -> BondGraph:
     """Seed Figure 14: the crane with its cylinders and slew motor, the wire and the payload.
 
@@ -266,7 +248,8 @@ def crane_with_wire(
     the 0-junction '0_tip' adds the wire's stretch rate ṙ to it to give the payload velocity
     (junction '1_load': inertia 'I_load' (3-dim, m·1), weight 'Se_load'). The wire is the
     1-junction '1_wire' with the C-field 'C_wire' (state r, the vector from the sheave to the
-    payload [m]; tension-only spring) and the R 'R_wire' (damping c_d ûûᵀ along the wire,
+    payload [m]; tension-only spring k max(0, |r| − l₀) û) and the R 'R_wire' (the damper along
+    the wire, modulated by r; with 'physical' semantics clipped so that the wire never pushes;
     modulated by r).
 
     States: θ (3), p (3), r (3), payload momentum P (3) [N s].
@@ -274,11 +257,13 @@ def crane_with_wire(
     Args:
         model: the crane Model (default ``bgcrane.load('crane')``).
         equipment: the crane's equipment (default ``bgcrane.equipment.load_equipment()``).
-        slack_damping: keep the wire damper when the wire is slack (MuJoCo's tendon damping
-            does); default False.
+        wire_semantics: one of :data:`WIRE_SEMANTICS`.
     """
     from bgcrane.cylinders import transformer_matrix
     from bgcrane.equipment import load_equipment
+
+    if wire_semantics not in WIRE_SEMANTICS:
+        raise InputError("wire_semantics", f"one of {WIRE_SEMANTICS}", wire_semantics)
 
     model = _load(model, "crane")
     eq = load_equipment() if equipment is None else equipment
@@ -328,22 +313,24 @@ def crane_with_wire(
     def energy(r: np.ndarray) -> float:
         return 0.5 * k * max(float(np.linalg.norm(r)) - l0, 0.0) ** 2
 
-    def damping(env) -> np.ndarray:
+    def damper(f: np.ndarray, env) -> np.ndarray:
         r = env.displacement("C_wire")
         ell = float(np.linalg.norm(r))
-        if ell <= l0 and not slack_damping:
-            return np.zeros((3, 3))
         u = r / ell
-        return cd * np.outer(u, u)
+        rate = float(u @ f)
+        if wire_semantics == "mujoco":
+            return cd * rate * u
+        if ell <= l0:
+            return np.zeros(3)
+        # F = max(0, k Δl + c_d l̇): the damper's part is max(c_d l̇, −k Δl)
+        return max(cd * rate, -k * (ell - l0)) * u
 
     g.connect(
         jw,
         g.add(C("C_wire", effort_fn=spring, energy_fn=energy, dim=3), at=(3.5, -4.5)),
         name="wire_C",
     )
-    g.connect(
-        jw, g.add(R("R_wire", damping, dim=3, invertible=False), at=(6.5, -4.5)), name="wire_R"
-    )
+    g.connect(jw, g.add(R("R_wire", effort_fn=damper, dim=3), at=(6.5, -4.5)), name="wire_R")
     jl = g.add(OneJunction("1_load"), at=(7.5, 0.0))
     g.connect(z, jl, name="tip_load")
     g.connect(
