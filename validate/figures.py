@@ -40,7 +40,7 @@ def static_error_figure(checks, path: Path, *, title: str) -> Path:
     floor = 1e-18
     data = [np.log10(np.maximum(c.samples, floor)) for c in keep]
     labels = [c.name.split("/", 1)[1].replace(" vs pinocchio", "") for c in keep]
-    ax.boxplot(data, vert=False, whis=(0, 100), widths=0.6)
+    ax.boxplot(data, orientation="horizontal", whis=(0, 100), widths=0.6)
     ax.set_yticks(range(1, len(keep) + 1), labels)
     tol = keep[0].tolerance if keep else 1e-10
     ax.axvline(np.log10(tol), color="tab:red", ls="--", label=f"tolerance {tol:.0e}")

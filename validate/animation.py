@@ -1,0 +1,95 @@
+"""A headless 3D animation of the crane lift with its swinging payload (the seed's Figure 15)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .figures import plt
+
+__all__ = ["crane_lift_animation"]
+
+
+def crane_lift_animation(
+    model,
+    equipment,
+    t: np.ndarray,
+    q: np.ndarray,
+    payload_m: np.ndarray,
+    path: Path,
+    *,
+    frames: int = 60,
+    fps: int = 10,
+) -> Path:
+    """Draw the crane (pedestal, column, boom, jib, cylinders), wire and ball into a GIF.
+
+    Args:
+        model: the native crane :class:`bgcrane.Model`.
+        equipment: :class:`bgcrane.equipment.Equipment` (cylinder mounts, wire, payload).
+        t: times [s], shape (T,).
+        q: crane joint angles [rad], shape (T, 3).
+        payload_m: payload centre positions [m], shape (T, 3).
+        path: the GIF to write.
+        frames: number of frames drawn (evenly spaced over t).
+        fps: frames per second of the GIF.
+    """
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    pyplot = plt()
+    idx = np.linspace(0, len(t) - 1, frames).round().astype(int)
+    qs = q[idx]
+    chain_pts = np.stack(
+        [
+            np.zeros((len(idx), 3)),
+            model.point_position(qs, "column"),
+            model.point_position(qs, "boom"),
+            model.point_position(qs, "jib"),
+            model.point_position(qs, "jib_tip"),
+        ],
+        axis=1,
+    )  # (frames, 5, 3): deck, slew bearing, luff hinge, knuckle, tip
+    cyl = [
+        np.stack(
+            [
+                model.point_position(qs, c.base_link, c.base_point_m),
+                model.point_position(qs, c.rod_link, c.rod_point_m),
+            ],
+            axis=1,
+        )
+        for c in equipment.cylinders
+    ]
+    pay = payload_m[idx]
+    allp = np.concatenate([chain_pts.reshape(-1, 3), pay], axis=0)
+    lo, hi = allp.min(axis=0), allp.max(axis=0)
+    centre, half = (lo + hi) / 2, (hi - lo).max() / 2 + 1.0
+
+    fig = pyplot.figure(figsize=(6.4, 5.6))
+    ax = fig.add_subplot(projection="3d")
+    trail = payload_m[:: max(1, len(t) // 400)]
+
+    def draw(k: int):
+        ax.cla()
+        ax.set_xlim(centre[0] - half, centre[0] + half)
+        ax.set_ylim(centre[1] - half, centre[1] + half)
+        ax.set_zlim(0.0, 2 * half)
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.set_zlabel("z [m]")
+        p = chain_pts[k]
+        ax.plot(*p[:2].T, color="0.35", lw=6)  # pedestal
+        ax.plot(*p[1:3].T, color="tab:blue", lw=5)  # column
+        ax.plot(*p[2:4].T, color="tab:orange", lw=4)  # boom
+        ax.plot(*p[3:5].T, color="tab:green", lw=3)  # jib
+        for c in cyl:
+            ax.plot(*c[k].T, color="tab:red", lw=2)
+        ax.plot(*np.stack([p[4], pay[k]]).T, color="k", lw=0.8)  # wire
+        ax.scatter(*pay[k], s=120, color="tab:purple")
+        ax.plot(*trail.T, color="tab:purple", lw=0.5, alpha=0.4)
+        ax.set_title(f"crane lift, t = {t[idx[k]]:5.2f} s")
+        return []
+
+    anim = FuncAnimation(fig, draw, frames=len(idx), blit=False)
+    anim.save(path, writer=PillowWriter(fps=fps))
+    pyplot.close(fig)
+    return path
