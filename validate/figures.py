@@ -6,7 +6,15 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["plt", "save", "static_error_figure"]
+__all__ = ["plt", "save", "slug", "static_error_figure"]
+
+
+def slug(name: str) -> str:
+    """A file-name-safe form of a model or check name (letters, digits, '-', '_' only)."""
+    import re
+
+    out = re.sub(r"[^A-Za-z0-9_-]+", "-", name).strip("-")
+    return out[:60] or "model"
 
 
 def plt():

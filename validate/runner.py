@@ -28,6 +28,7 @@ class RunOptions:
         integrator: integrator of the native-vs-MuJoCo comparison ('rk4', 'euler').
         quiet: no progress on stderr.
         figures: draw figures (False for JSON-only runs).
+        debug: let a stage's exception propagate instead of recording it.
     """
 
     samples: int = 1000
@@ -37,6 +38,7 @@ class RunOptions:
     integrator: str = "rk4"
     quiet: bool = False
     figures: bool = True
+    debug: bool = False
 
 
 @dataclass
@@ -89,7 +91,7 @@ def _progress(opts: RunOptions, text: str) -> None:
 
 def static_stage(run: ModelRun, model, opts: RunOptions, fig_dir: Path | None) -> None:
     """Static cross-check with Pinocchio, closed forms and properties."""
-    from .figures import static_error_figure
+    from .figures import slug, static_error_figure
     from .static_check import run_static_check
     from .tolerances import tolerance
 
@@ -104,7 +106,7 @@ def static_stage(run: ModelRun, model, opts: RunOptions, fig_dir: Path | None) -
         )
     ]
     if fig_dir is not None:
-        fname = f"{run.name}_static_errors.png"
+        fname = f"{slug(run.name)}_static_errors.png"
         static_error_figure(
             checks,
             fig_dir / fname,
@@ -148,6 +150,8 @@ def run_model(model, *, mjcf: str | None, opts: RunOptions, fig_dir: Path | None
         try:
             stage(run, model, opts, fig_dir)
         except BgcraneError as exc:
+            if opts.debug:
+                raise
             entry = {"stage": name, "message": str(exc)}
             for attr in ("time_s", "state"):
                 val = getattr(exc, attr, None)
@@ -162,6 +166,8 @@ def run_model(model, *, mjcf: str | None, opts: RunOptions, fig_dir: Path | None
                 )
             )
         except Exception as exc:  # a bug, not bad input: keep the other results, show it
+            if opts.debug:
+                raise
             run.failures.append(
                 {
                     "stage": name,

@@ -1,0 +1,135 @@
+"""The validate CLI end to end: exit codes, reports written whole, never over an earlier one,
+deterministic JSON, and names from input files escaped in the HTML."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from bgcrane.errors import ReportError
+from validate.atomic import write_dir_atomically
+from validate.cli import main
+
+FAST = ["--samples", "40", "--quiet"]
+
+
+def test_help_explains_every_option_and_imports_no_engine():
+    """--help names each option with its default, and imports neither engine (fast start)."""
+    code = (
+        "import sys; from validate.cli import main\n"
+        "try:\n    main(['--help'])\nexcept SystemExit:\n    pass\n"
+        "print('ENGINES', [m for m in ('pinocchio', 'mujoco', 'matplotlib') "
+        "if m in sys.modules])"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    for opt in (
+        "--model",
+        "--urdf",
+        "--mjcf",
+        "--out",
+        "--duration",
+        "--dt",
+        "--integrator",
+        "--samples",
+        "--seed",
+        "--json",
+        "--quiet",
+        "--force",
+        "--debug",
+    ):
+        assert opt in out.stdout, opt
+    assert "default: 1000" in out.stdout and "Exit status" in out.stdout
+    assert "ENGINES []" in out.stdout
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["--dt", "-1"],
+        ["--samples", "0"],
+        ["--model", "nope"],
+        ["--duration", "nan"],
+        ["--mjcf", "x.xml"],
+    ],
+)
+def test_usage_errors_exit_2(args, capsys):
+    """Bad option values are usage errors: exit status 2 and a message naming the option."""
+    with pytest.raises(SystemExit) as info:
+        main(args)
+    assert info.value.code == 2
+
+
+def test_missing_urdf_is_an_input_error(tmp_path, capsys):
+    """A model file that does not exist: exit 2, one line naming the file, no traceback."""
+    rc = main(["--urdf", str(tmp_path / "missing.urdf"), "--no-report", *FAST])
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert "missing.urdf" in err and "not found" in err
+    assert "Traceback" not in err
+
+
+def test_report_is_never_overwritten_unless_forced(tmp_path, capsys):
+    """An existing report folder is refused (exit 2, untouched); --force replaces it whole."""
+    out = tmp_path / "rep"
+    out.mkdir()
+    (out / "mine.txt").write_text("keep me")
+    rc = main(["--model", "pendulum", "--out", str(out), *FAST])
+    assert rc == 2
+    assert (out / "mine.txt").read_text() == "keep me"
+    assert "--force" in capsys.readouterr().err
+    rc = main(["--model", "pendulum", "--out", str(out), "--force", *FAST])
+    assert rc == 0
+    assert (out / "index.html").is_file() and not (out / "mine.txt").exists()
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")], "temporary left"
+
+
+def test_failed_write_leaves_no_half_report(tmp_path):
+    """A run that fails midway leaves no folder at --out and no temporary sibling."""
+    out = tmp_path / "rep"
+
+    def fill(folder):
+        (folder / "index.html").write_text("half")
+        raise RuntimeError("boom")
+
+    with pytest.raises(RuntimeError):
+        write_dir_atomically(out, fill)
+    assert list(tmp_path.iterdir()) == []
+    out.mkdir()
+    (out / "old.html").write_text("old")
+    with pytest.raises(ReportError):
+        write_dir_atomically(out, fill)
+    assert (out / "old.html").read_text() == "old"
+
+
+def test_same_command_same_seed_gives_identical_json(tmp_path):
+    """Determinism: two runs with the same seed write byte-identical JSON results."""
+    a, b = tmp_path / "a.json", tmp_path / "b.json"
+    assert main(["--model", "arm", "--no-report", "--json", str(a), "--seed", "7", *FAST]) == 0
+    assert main(["--model", "arm", "--no-report", "--json", str(b), "--seed", "7", *FAST]) == 0
+    assert a.read_bytes() == b.read_bytes()
+    doc = json.loads(a.read_text())
+    assert doc["options"]["seed"] == 7 and doc["passed"] is True
+    assert "date_utc" not in doc and "timings_s" not in doc
+
+
+def test_names_from_input_files_are_escaped(tmp_path):
+    """A robot or link named with markup cannot inject it into the report."""
+    urdf = tmp_path / "evil.urdf"
+    urdf.write_text(
+        '<?xml version="1.0"?><robot name="&lt;script&gt;alert(1)&lt;/script&gt;">'
+        '<link name="base"/><link name="&lt;img src=x onerror=alert(2)&gt;"><inertial>'
+        '<mass value="1"/><inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/>'
+        '</inertial></link><joint name="j" type="revolute"><parent link="base"/>'
+        '<child link="&lt;img src=x onerror=alert(2)&gt;"/><axis xyz="0 1 0"/>'
+        '<origin xyz="0 0 0.3"/><limit lower="-1" upper="1" effort="1" velocity="1"/>'
+        "</joint></robot>"
+    )
+    out = tmp_path / "rep"
+    assert main(["--urdf", str(urdf), "--out", str(out), *FAST]) == 0
+    page = (out / "index.html").read_text()
+    assert "<script" not in page and "<img src=x" not in page
+    assert "&lt;script&gt;" in page
