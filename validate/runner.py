@@ -130,8 +130,77 @@ def static_stage(run: ModelRun, model, opts: RunOptions, fig_dir: Path | None) -
     run.sections.append(Section(f"{run.name}-static", f"{run.name}: static cross-check", blocks))
 
 
+#: What the seed says of each graph's causality: the plain rigid-body arm of Figure 10 "cannot
+#: be solved explicitly as derivative causality exists"; every IC-field graph is explicit.
+SEED_DERIVATIVE_CAUSALITY = {"arm_plain": True}
+
+
+def bond_graph_stage(run: ModelRun, model, opts: RunOptions, fig_dir: Path | None) -> None:
+    """The seed's bond graphs of a shipped model: causality, states, diagrams."""
+    import bgcrane
+    from bgcrane.bondgraph import save_diagrams, summaries
+
+    if run.name not in bgcrane.SHIPPED_MODELS:
+        return
+    entries = summaries(run.name, model=model)
+    keep = ("name", "states", "derivative_causality", "algebraic_loops", "description")
+    run.data["bond_graphs"] = [{k: e[k] for k in keep} for e in entries]
+    rows, status = [], []
+    for e in entries:
+        expect = SEED_DERIVATIVE_CAUSALITY.get(e["name"], False)
+        got = bool(e["derivative_causality"])
+        ok = got == expect and not e["algebraic_loops"]
+        run.checks.append(
+            CheckResult(
+                f"{run.name}/bond graph {e['name']}: causality as the seed states",
+                "bond_graph",
+                0.0 if ok else 1.0,
+                0.0,
+                "The seed says Figure 10 (plain rigid-body arm) has derivative causality and every "
+                "IC-field graph is explicit; error 1 means the analysis disagrees.",
+                ok,
+                note=f"derivative causality: {e['derivative_causality'] or 'none'}",
+            )
+        )
+        rows.append(
+            [
+                e["name"],
+                e["states"],
+                ", ".join(e["derivative_causality"]) or "none",
+                ", ".join(e["algebraic_loops"]) or "none",
+                e["description"],
+            ]
+        )
+        status.append("pass" if ok else "fail")
+    blocks: list[object] = [
+        Paragraph(
+            "Each graph is built from elements (Se/MSe, Sf/MSf, R, C, I, TF/MTF, 0/1 "
+            "junctions and the IC-field of seed section 3.1) and given causality by the "
+            "sequential causality assignment procedure with preferred integral "
+            "causality. Its state equations are assembled numerically from the graph and "
+            "checked in the test suite against the direct Lagrange/IC-field right-hand "
+            "side to 1e-12."
+        ),
+        Table(
+            ["graph", "states", "derivative causality", "algebraic loops", "what it is"],
+            rows,
+            status,
+        ),
+    ]
+    if fig_dir is not None:
+        paths = save_diagrams(run.name, fig_dir / "bond_graphs", model=model, dpi=90)
+        for path in paths:
+            blocks.append(
+                Figure(
+                    f"bond_graphs/{path.name}",
+                    f"{path.stem}: bonds with half-arrows (power direction) and causal strokes.",
+                )
+            )
+    run.sections.append(Section(f"{run.name}-bond-graphs", f"{run.name}: bond graphs", blocks))
+
+
 #: The stages, in order; each takes (run, model, options, figure folder or None).
-STAGES = [("static", static_stage)]
+STAGES = [("static", static_stage), ("bond_graphs", bond_graph_stage)]
 
 
 def run_model(model, *, mjcf: str | None, opts: RunOptions, fig_dir: Path | None) -> ModelRun:
