@@ -324,7 +324,9 @@ def simulate(
     Returns:
         dict with ``t`` (steps+1,), ``q``, ``v`` (steps+1, n), ``u`` (steps, nu), actuator
         ``lengths`` (steps+1, nu), ``energy`` (dict of (steps+1,) arrays), ``tendon_length``
-        and ``tendon_velocity`` (steps+1, ntendon), ``warnings`` (dict), ``limit_active``
+        and ``tendon_velocity`` (steps+1, ntendon), ``dissipation_w`` (steps+1,) the power
+        −qfrc_damperᵀ qvel lost in joint and tendon dampers [W], ``warnings`` (dict),
+        ``limit_active``
         (bool), ``wall_s`` (float), ``coordinate_names``.
 
     Raises:
@@ -388,11 +390,13 @@ def simulate(
     lengths = np.zeros((steps + 1, nu))
     ten_len = np.zeros((steps + 1, m.ntendon))
     ten_vel = np.zeros((steps + 1, m.ntendon))
+    dissipation = np.zeros(steps + 1)
     for k in range(steps + 1):
         d.qpos[:], d.qvel[:] = qpos[k], qvel[k]
         e = sys.energies()
         for key in names:
             energy[key][k] = e[key]
+        dissipation[k] = -float(d.qfrc_damper @ d.qvel)
         lengths[k] = d.actuator_length[ids]
         ten_len[k] = d.ten_length
         ten_vel[k] = d.ten_velocity
@@ -405,6 +409,7 @@ def simulate(
         "energy": energy,
         "tendon_length": ten_len,
         "tendon_velocity": ten_vel,
+        "dissipation_w": dissipation,
         "warnings": warning_counts(d),
         "limit_active": bool(limit_active),
         "wall_s": wall,

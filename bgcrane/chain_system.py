@@ -1,0 +1,134 @@
+"""A serial chain with viscous joint damping and joint torque motors, as an integrable system."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from . import closed_form as cf
+from .errors import InputError
+
+__all__ = ["DYNAMICS", "ChainSystem"]
+
+#: Ways to evaluate M, C, g: the closed forms of :mod:`bgcrane.closed_form` (fast, shipped
+#: models only) or the generic :class:`bgcrane.Model` (any chain).
+DYNAMICS = ("closed_form", "model")
+
+
+class ClosedFormTerms:
+    """M(q), C(q, v) v + g(q) and V(q) of a shipped chain from its closed form."""
+
+    def __init__(self, model):
+        name = model.name
+        if name not in ("pendulum", "arm", "crane"):
+            raise InputError("dynamics", "'model' for a chain without a closed form", name)
+        self._params = getattr(cf, f"{name}_params")(model.chain)
+        self._dynamics = getattr(cf, f"{name}_dynamics")
+
+    def terms(self, q: np.ndarray, v: np.ndarray):
+        """(M (n, n), C v + g (n,), V [J]) at one state."""
+        r = self._dynamics(self._params, q, v)
+        return r.M[0], r.C[0] @ v + r.g[0], float(r.V[0])
+
+    def batch_energy_terms(self, q: np.ndarray, v: np.ndarray):
+        """(M (b, n, n), V (b,)) at a batch of states."""
+        r = self._dynamics(self._params, q, v)
+        return r.M, r.V
+
+
+class ModelTerms:
+    """The same terms from the generic model."""
+
+    def __init__(self, model):
+        self._model = model
+
+    def terms(self, q: np.ndarray, v: np.ndarray):
+        """(M (n, n), C v + g (n,), V [J]) at one state."""
+        m = self._model
+        return m.mass_matrix(q), m.nonlinear_effects(q, v), float(m.potential_energy(q))
+
+    def batch_energy_terms(self, q: np.ndarray, v: np.ndarray):
+        """(M (b, n, n), V (b,)) at a batch of states."""
+        return self._model.mass_matrix(q), self._model.potential_energy(q)
+
+
+def make_terms(model, dynamics: str):
+    """The evaluator of M, C v + g, V named by ``dynamics`` (one of :data:`DYNAMICS`)."""
+    if dynamics == "closed_form":
+        return ClosedFormTerms(model)
+    if dynamics == "model":
+        return ModelTerms(model)
+    raise InputError("dynamics", f"one of {DYNAMICS}", dynamics)
+
+
+class ChainSystem:
+    """M q̈ + C q̇ + g + D q̇ = B u: a chain with joint damping D = diag(d) and torque motors.
+
+    Attributes:
+        model: the :class:`bgcrane.Model`.
+        n: number of coordinates (the joints).
+        nu: number of motors.
+        coordinate_names: joint names, length n.
+        actuator_joints: index of the joint each motor drives, length nu.
+        damping_n_m_s: d, viscous damping of each joint [N m s/rad], shape (n,).
+    """
+
+    def __init__(
+        self,
+        model,
+        *,
+        damping_n_m_s: Sequence[float] | None = None,
+        actuated_joints: Sequence[str] = (),
+        dynamics: str = "closed_form",
+    ):
+        self.model = model
+        self.n = model.dof
+        self.coordinate_names = tuple(model.joint_names)
+        d = np.zeros(self.n) if damping_n_m_s is None else np.asarray(damping_n_m_s, float)
+        if d.shape != (self.n,) or np.any(d < 0) or not np.all(np.isfinite(d)):
+            raise InputError("damping_n_m_s", f"{self.n} non-negative numbers", damping_n_m_s)
+        self.damping_n_m_s = d
+        idx = []
+        for name in actuated_joints:
+            if name not in self.coordinate_names:
+                raise InputError("actuated_joints", f"joints of {model.name}", name)
+            idx.append(self.coordinate_names.index(name))
+        self.actuator_joints = tuple(idx)
+        self.nu = len(idx)
+        self._b = np.zeros((self.n, self.nu))
+        self._b[idx, np.arange(self.nu)] = 1.0
+        self._terms = make_terms(model, dynamics)
+
+    def generalized_force(self, q: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """B u [N m], shape (n,)."""
+        return self._b @ u
+
+    def acceleration(self, q, v, u, *, implicit_dt: float = 0.0) -> np.ndarray:
+        """q̈ = (M + h D)⁻¹ (B u − C v − g − D v), h = ``implicit_dt`` (0: explicit), (n,)."""
+        m, h_term, _ = self._terms.terms(q, v)
+        f = self._b @ u - h_term - self.damping_n_m_s * v
+        if implicit_dt:
+            m = m + implicit_dt * np.diag(self.damping_n_m_s)
+        return np.linalg.solve(m, f)
+
+    def energies(self, q, v) -> dict[str, float]:
+        """Kinetic ½ vᵀ M v and gravity V (Pinocchio's zero) energies [J], and their total."""
+        m, _, pot = self._terms.terms(q, v)
+        kin = 0.5 * float(v @ m @ v)
+        return {"kinetic": kin, "gravity": pot, "wire": 0.0, "total": kin + pot}
+
+    def batch_energies(self, q: np.ndarray, v: np.ndarray) -> dict[str, np.ndarray]:
+        """:meth:`energies` at a batch of states, q and v of shape (b, n); arrays (b,)."""
+        m, pot = self._terms.batch_energy_terms(q, v)
+        kin = 0.5 * np.einsum("bi,bij,bj->b", v, m, v)
+        return {"kinetic": kin, "gravity": pot, "wire": np.zeros(len(q)), "total": kin + pot}
+
+    def dissipation_power(self, q, v) -> float | np.ndarray:
+        """Power lost in the joint dampers, Σ dᵢ q̇ᵢ² [W]; v of shape (n,) or (b, n)."""
+        return np.sum(self.damping_n_m_s * np.asarray(v) ** 2, axis=-1)
+
+    def actuator_lengths(self, q) -> np.ndarray:
+        """Motor 'lengths' (the driven joint angles) [rad], shape (nu,) or (b, nu): the work
+        of a held torque u over a step is u · Δ(length)."""
+        return np.asarray(q, float)[..., list(self.actuator_joints)]

@@ -1,0 +1,319 @@
+"""The crane with its lifting wire and ball payload (seed sections 5 and 6) as one system."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from .chain_system import make_terms
+from .cylinders import planar_triangle
+from .equipment import Equipment, load_equipment
+from .errors import InputError
+
+__all__ = ["ACTUATORS", "WIRE_SEMANTICS", "CraneSystem"]
+
+#: Actuator efforts, in order: slew torque [N m], boom and jib cylinder forces [N] (these names
+#: are those of models/mjcf/crane.xml).
+ACTUATORS = ("slew_motor", "boom_cylinder_force", "jib_cylinder_force")
+#: ``'physical'``: a slack wire (l ≤ l₀) carries no force and a taut wire only pulls,
+#: F = max(0, k Δl + c_d l̇). ``'mujoco'``: MuJoCo's tendon, F = k max(0, Δl) + c_d l̇, whose
+#: damper acts (and may push) whether the wire is slack or not.
+WIRE_SEMANTICS = ("physical", "mujoco")
+
+
+class ScalarCraneTerms:
+    """M(θ), C(θ, θ̇) θ̇ + g(θ) and V(θ) of the crane for one state, in plain floats.
+
+    The same expressions as :func:`bgcrane.closed_form.crane_dynamics` (whose batch arrays cost
+    ~50 µs a call), written out for a single state so a 10 s rollout at 1 ms takes seconds;
+    tests check both against the generic :class:`bgcrane.Model`.
+    """
+
+    def __init__(self, model):
+        from . import closed_form as cf
+
+        self._p = cf.crane_params(model.chain)
+        self._g = float(-np.asarray(model.gravity_m_s2, float)[2])
+        self._batch = cf.crane_dynamics
+
+    def terms(self, q: np.ndarray, v: np.ndarray):
+        """(M (3, 3), C v + g (3,), V [J]) at one state."""
+        p, g = self._p, self._g
+        t2, t3 = float(q[1]), float(q[2])
+        d1, d2, d3 = float(v[0]), float(v[1]), float(v[2])
+        c2, s2, c3, s3 = math.cos(t2), math.sin(t2), math.cos(t3), math.sin(t3)
+        c23, s23 = math.cos(t2 + t3), math.sin(t2 + t3)
+        x = p.l1 * c2 + p.r2 * c23
+        m11 = (
+            p.Iz1
+            + p.Ia2 * s2 * s2
+            + p.Ip2 * c2 * c2
+            + p.m2 * p.r1**2 * c2 * c2
+            + p.Ia3 * s23 * s23
+            + p.Ip3 * c23 * c23
+            + p.m3 * x * x
+        )
+        m22 = p.In2 + p.In3 + p.m2 * p.r1**2 + p.m3 * (p.l1**2 + p.r2**2 + 2 * p.l1 * p.r2 * c3)
+        m23 = p.In3 + p.m3 * (p.r2**2 + p.l1 * p.r2 * c3)
+        m33 = p.In3 + p.m3 * p.r2**2
+        a = (
+            (p.Ia2 - p.Ip2 - p.m2 * p.r1**2) * s2 * c2
+            + (p.Ia3 - p.Ip3) * s23 * c23
+            - p.m3 * x * (p.l1 * s2 + p.r2 * s23)
+        )
+        b = (p.Ia3 - p.Ip3) * s23 * c23 - p.m3 * x * p.r2 * s23
+        e = p.m3 * p.l1 * p.r2 * s3
+        g2 = (p.m2 * p.r1 + p.m3 * p.l1) * g * c2 + p.m3 * g * p.r2 * c23
+        g3 = p.m3 * g * p.r2 * c23
+        # C v from the Christoffel matrix of closed_form.crane_dynamics.
+        cv1 = (a * d2 + b * d3) * d1 + a * d1 * d2 + b * d1 * d3
+        cv2 = -a * d1 * d1 - e * d3 * d2 - e * (d2 + d3) * d3
+        cv3 = -b * d1 * d1 + e * d2 * d2
+        m = np.array([[m11, 0.0, 0.0], [0.0, m22, m23], [0.0, m23, m33]])
+        pot = g * (
+            p.m1 * p.z_column_com + p.m2 * (p.h + p.r1 * s2) + p.m3 * (p.h + p.l1 * s2 + p.r2 * s23)
+        )
+        return m, np.array([cv1, cv2 + g2, cv3 + g3]), pot
+
+    def batch_energy_terms(self, q: np.ndarray, v: np.ndarray):
+        """(M (b, 3, 3), V (b,)) at a batch of states."""
+        r = self._batch(self._p, q, v)
+        return r.M, r.V
+
+
+class CraneSystem:
+    """Crane joints θ = (slew, luff, knuckle) and payload centre x = (x, y, z), q = (θ, x).
+
+    The wire runs from the sheave at the jib tip to the payload's centre: with d = x − p_tip(θ),
+    l = |d|, e = d / l and l̇ = eᵀ (ẋ − J(θ) θ̇), its tension F pulls the payload by −F e and
+    the tip by +F e, which the tip Jacobian J (the MTF of seed section 6) maps to the joint
+    torques Jᵀ F e. Cylinder forces and the slew torque enter through τ = T(θ) u (seed 6).
+
+        M(θ) θ̈ + C θ̇ + g(θ) + D θ̇ = T(θ) u + Jᵀ F e,    m ẍ = m g⃗ − F e.
+
+    The ball's rotation is left out: the wire acts through its centre, so nothing turns it.
+
+    Attributes:
+        model: the crane's :class:`bgcrane.Model`.
+        equipment: the crane's equipment.
+        n: 6. nu: 3.
+        coordinate_names: ``('slew', 'luff', 'knuckle', 'payload_x', 'payload_y', 'payload_z')``.
+        actuator_names: :data:`ACTUATORS`.
+        wire_semantics: one of :data:`WIRE_SEMANTICS`.
+        stiffness_n_m, damping_n_s_m, rest_length_m: the wire's k, c_d, l₀.
+        mass_kg: the payload's mass.
+        damping_n_m_s: viscous damping of the three joints [N m s/rad], shape (3,).
+    """
+
+    n = 6
+    nu = 3
+    actuator_names = ACTUATORS
+
+    def __init__(
+        self,
+        model=None,
+        equipment: Equipment | None = None,
+        *,
+        wire_semantics: str = "physical",
+        damping_n_m_s: Sequence[float] | None = None,
+        dynamics: str = "closed_form",
+    ):
+        if model is None:
+            from . import load
+
+            model = load("crane")
+        if model.dof != 3:
+            raise InputError("model", "the three-joint crane", model.dof)
+        if wire_semantics not in WIRE_SEMANTICS:
+            raise InputError("wire_semantics", f"one of {WIRE_SEMANTICS}", wire_semantics)
+        self.model = model
+        self.equipment = load_equipment() if equipment is None else equipment
+        eq = self.equipment
+        self.wire_semantics = wire_semantics
+        self.coordinate_names = (*model.joint_names, "payload_x", "payload_y", "payload_z")
+        self.stiffness_n_m = eq.wire.stiffness_n_m
+        self.damping_n_s_m = eq.wire_damping_n_s_m
+        self.rest_length_m = eq.wire.unstretched_length_m
+        self.mass_kg = eq.payload.mass_kg
+        self.gravity_m_s2 = np.asarray(model.gravity_m_s2, float)
+        d = np.zeros(3) if damping_n_m_s is None else np.asarray(damping_n_m_s, float)
+        if d.shape != (3,) or np.any(d < 0) or not np.all(np.isfinite(d)):
+            raise InputError("damping_n_m_s", "3 non-negative numbers", damping_n_m_s)
+        self.damping_n_m_s = d
+        self._terms = (
+            ScalarCraneTerms(model) if dynamics == "closed_form" else make_terms(model, dynamics)
+        )
+        self._motor_joint = model.joint_names.index(eq.slew_motor.joint)
+        self._triangles = [planar_triangle(model.chain, c) for c in eq.cylinders.values()]
+        self._tip = self._closed_form_tip() if dynamics == "closed_form" else None
+
+    # ------------------------------------------------------------------ kinematics
+    def _closed_form_tip(self):
+        """(h, l1, l2) of p_tip = (ρ c1, ρ s1, h + l1 s2 + l2 s23), ρ = l1 c2 + l2 c23, if the
+        sheave lies on the jib axis of a crane that fits the closed form; else None."""
+        from . import closed_form as cf
+
+        chain, wire = self.model.chain, self.equipment.wire
+        p = cf.crane_params(chain)
+        fr = chain.frames[wire.link]
+        local = fr.placement[:3, :3] @ wire.point_m + fr.placement[:3, 3]
+        if fr.body != 2 or abs(local[1]) > 1e-12 or abs(local[2]) > 1e-12:
+            return None
+        return float(p.h), float(p.l1), float(local[0])
+
+    def tip(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """World position of the sheave [m], shape (3,), and its Jacobian J(θ), shape (3, 3)."""
+        if self._tip is None:
+            wire = self.equipment.wire
+            return (
+                self.model.point_position(theta, wire.link, wire.point_m),
+                self.model.point_jacobian(theta, wire.link, wire.point_m),
+            )
+        h, l1, l2 = self._tip
+        c1, s1 = np.cos(theta[0]), np.sin(theta[0])
+        c2, s2 = np.cos(theta[1]), np.sin(theta[1])
+        c23, s23 = np.cos(theta[1] + theta[2]), np.sin(theta[1] + theta[2])
+        rho = l1 * c2 + l2 * c23
+        up = l1 * s2 + l2 * s23
+        pos = np.array([rho * c1, rho * s1, h + up])
+        jac = np.array(
+            [
+                [-rho * s1, -up * c1, -l2 * s23 * c1],
+                [rho * c1, -up * s1, -l2 * s23 * s1],
+                [0.0, rho, l2 * c23],
+            ]
+        )
+        return pos, jac
+
+    def wire_state(self, q: np.ndarray, v: np.ndarray) -> dict[str, object]:
+        """Wire geometry and force at a state.
+
+        Returns:
+            dict with ``length`` l [m], ``rate`` l̇ [m/s], ``direction`` e (3,) from the tip to
+            the payload, ``stretch`` max(0, l − l₀) [m], ``tension`` F [N] (per
+            :attr:`wire_semantics`), ``tip`` (3,) and ``jacobian`` (3, 3).
+        """
+        theta, x = q[:3], q[3:]
+        p_tip, jac = self.tip(theta)
+        d = x - p_tip
+        length = math.sqrt(float(d @ d))
+        e = d / length
+        rate = float(e @ (v[3:] - jac @ v[:3]))
+        stretch = max(0.0, length - self.rest_length_m)
+        spring = self.stiffness_n_m * stretch
+        damper = self.damping_n_s_m * rate
+        if self.wire_semantics == "mujoco":
+            tension = spring + damper
+        else:
+            tension = max(0.0, spring + damper) if stretch > 0.0 else 0.0
+        return {
+            "length": length,
+            "rate": rate,
+            "direction": e,
+            "stretch": stretch,
+            "tension": tension,
+            "tip": p_tip,
+            "jacobian": jac,
+        }
+
+    # ------------------------------------------------------------------ actuators
+    def transformer(self, theta: np.ndarray) -> np.ndarray:
+        """T(θ), shape (3, 3): joint torques τ = T(θ) u from u = (slew torque, cylinder forces)."""
+        t = np.zeros((3, 3))
+        t[self._motor_joint, 0] = 1.0
+        for c, tri in enumerate(self._triangles):
+            ang = float(theta[tri.joint_index]) + tri.offset_rad
+            ab = tri.a_m * tri.b_m
+            length = math.sqrt(tri.a_m**2 + tri.b_m**2 - 2.0 * ab * math.cos(ang))
+            t[tri.joint_index, 1 + c] = ab * math.sin(ang) / length
+        return t
+
+    def actuator_lengths(self, q: np.ndarray) -> np.ndarray:
+        """(slew angle [rad], cylinder lengths [m]), shape (3,): the work of efforts u held over
+        a step is exactly u · Δ(lengths), since T = d(lengths)/dθ."""
+        out = [float(q[self._motor_joint])]
+        out += [float(tri.length(q[tri.joint_index])) for tri in self._triangles]
+        return np.array(out)
+
+    def generalized_force(self, q: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """T(θ) u on the joints, zero on the payload, shape (6,)."""
+        out = np.zeros(6)
+        out[:3] = self.transformer(q[:3]) @ u
+        return out
+
+    # ------------------------------------------------------------------ dynamics
+    def acceleration(self, q, v, u, *, implicit_dt: float = 0.0) -> np.ndarray:
+        """q̈, shape (6,). With ``implicit_dt`` h > 0 the joint damping is implicit (M + h D),
+        as in MuJoCo's Euler; the wire's damper stays explicit."""
+        q = np.asarray(q, float)
+        v = np.asarray(v, float)
+        w = self.wire_state(q, v)
+        fe = w["tension"] * w["direction"]
+        m, h_term, _ = self._terms.terms(q[:3], v[:3])
+        tau = (
+            self.transformer(q[:3]) @ u - h_term - self.damping_n_m_s * v[:3] + w["jacobian"].T @ fe
+        )
+        if implicit_dt:
+            m = m + implicit_dt * np.diag(self.damping_n_m_s)
+        out = np.empty(6)
+        out[:3] = np.linalg.solve(m, tau)
+        out[3:] = self.gravity_m_s2 - fe / self.mass_kg
+        return out
+
+    def energies(self, q, v) -> dict[str, float]:
+        """Kinetic, gravity (Pinocchio's zero: −Σ m g·c, payload included) and wire spring
+        ½ k max(0, l − l₀)² energies [J], and their total."""
+        q = np.asarray(q, float)
+        v = np.asarray(v, float)
+        m, _, pot = self._terms.terms(q[:3], v[:3])
+        kin = 0.5 * float(v[:3] @ m @ v[:3]) + 0.5 * self.mass_kg * float(v[3:] @ v[3:])
+        grav = pot - self.mass_kg * float(self.gravity_m_s2 @ q[3:])
+        stretch = self.wire_state(q, v)["stretch"]
+        wire = 0.5 * self.stiffness_n_m * stretch * stretch
+        return {"kinetic": kin, "gravity": grav, "wire": wire, "total": kin + grav + wire}
+
+    def batch_energies(self, q: np.ndarray, v: np.ndarray) -> dict[str, np.ndarray]:
+        """:meth:`energies` at a batch of states, q and v of shape (b, 6); arrays (b,)."""
+        m, pot = self._terms.batch_energy_terms(q[:, :3], v[:, :3])
+        kin = 0.5 * np.einsum("bi,bij,bj->b", v[:, :3], m, v[:, :3])
+        kin = kin + 0.5 * self.mass_kg * np.sum(v[:, 3:] ** 2, axis=1)
+        grav = pot - self.mass_kg * (q[:, 3:] @ self.gravity_m_s2)
+        if self._tip is None:
+            wire = self.equipment.wire
+            tip = self.model.point_position(q[:, :3], wire.link, wire.point_m)
+        else:
+            h, l1, l2 = self._tip
+            t1, t2, t23 = q[:, 0], q[:, 1], q[:, 1] + q[:, 2]
+            rho = l1 * np.cos(t2) + l2 * np.cos(t23)
+            tip = np.stack(
+                [rho * np.cos(t1), rho * np.sin(t1), h + l1 * np.sin(t2) + l2 * np.sin(t23)], axis=1
+            )
+        length = np.linalg.norm(q[:, 3:] - tip, axis=1)
+        stretch = np.maximum(0.0, length - self.rest_length_m)
+        spring = 0.5 * self.stiffness_n_m * stretch**2
+        return {
+            "kinetic": kin,
+            "gravity": grav,
+            "wire": spring,
+            "total": kin + grav + spring,
+            "wire_length": length,
+        }
+
+    def dissipation_power(self, q, v) -> float:
+        """Power lost in the joint dampers and the wire [W]: Σ dᵢ θ̇ᵢ² + (F − k Δl₊) l̇, the
+        wire's part being c_d l̇² while it is taut (always, with MuJoCo's semantics)."""
+        w = self.wire_state(np.asarray(q, float), np.asarray(v, float))
+        wire = (w["tension"] - self.stiffness_n_m * w["stretch"]) * w["rate"]
+        return float(np.sum(self.damping_n_m_s * v[:3] ** 2)) + wire
+
+    def hanging_state(self, theta: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+        """(q, v) with the crane at rest at θ and the payload at rest at static equilibrium
+        under the tip (wire stretched by m g / k)."""
+        theta = np.asarray(theta, float)
+        p_tip, _ = self.tip(theta)
+        g = float(np.linalg.norm(self.gravity_m_s2))
+        drop = self.rest_length_m + self.mass_kg * g / self.stiffness_n_m
+        x = p_tip + drop * self.gravity_m_s2 / g
+        return np.concatenate([theta, x]), np.zeros(6)

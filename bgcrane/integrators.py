@@ -1,0 +1,216 @@
+"""Integrators with MuJoCo's step semantics (RK4, semi-implicit Euler) and a DOP853 reference."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Protocol
+
+import numpy as np
+
+from .errors import InputError, NumericalError
+
+__all__ = [
+    "METHODS",
+    "Controller",
+    "System",
+    "euler_step",
+    "integrate",
+    "rk4_step",
+    "solve_reference",
+]
+
+#: Fixed-step methods accepted by :func:`integrate`.
+METHODS = ("rk4", "euler")
+
+#: u = controller(t [s], q, v): actuator efforts, shape (nu,).
+Controller = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
+
+
+class System(Protocol):
+    """What the integrators need of a mechanical system with coordinates q and velocities v."""
+
+    n: int
+    nu: int
+
+    def acceleration(
+        self, q: np.ndarray, v: np.ndarray, u: np.ndarray, *, implicit_dt: float = 0.0
+    ) -> np.ndarray:
+        """q̈, shape (n,); with ``implicit_dt`` = h > 0 the viscous damping D is taken
+        implicitly, q̈ = (M + h D)⁻¹ f(q, v, u), as MuJoCo's Euler does."""
+        ...
+
+
+def rk4_step(system: System, q: np.ndarray, v: np.ndarray, u: np.ndarray, dt: float):
+    """One classical Runge-Kutta step of (q̇, v̇) = (v, q̈(q, v, u)) with u held constant.
+
+    The stages are MuJoCo's ``mj_RungeKutta`` (Butcher tableau c = (0, ½, ½, 1),
+    b = (⅙, ⅓, ⅓, ⅙)): four evaluations of the acceleration, ``ctrl`` unchanged across them.
+
+    Args:
+        system: the system.
+        q, v: state at the step start, shapes (n,).
+        u: actuator efforts held over the step, shape (nu,).
+        dt: step [s].
+
+    Returns:
+        (q, v) at the step end, shapes (n,).
+    """
+    a1 = system.acceleration(q, v, u)
+    q2, v2 = q + 0.5 * dt * v, v + 0.5 * dt * a1
+    a2 = system.acceleration(q2, v2, u)
+    q3, v3 = q + 0.5 * dt * v2, v + 0.5 * dt * a2
+    a3 = system.acceleration(q3, v3, u)
+    q4, v4 = q + dt * v3, v + dt * a3
+    a4 = system.acceleration(q4, v4, u)
+    q_new = q + dt / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4)
+    v_new = v + dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+    return q_new, v_new
+
+
+def euler_step(system: System, q: np.ndarray, v: np.ndarray, u: np.ndarray, dt: float):
+    """One semi-implicit Euler step, MuJoCo's ``mj_Euler``.
+
+    v⁺ = v + h q̈ with q̈ = (M + h D)⁻¹ f(q, v, u) (viscous damping implicit, MuJoCo's default
+    ``eulerdamp``), then q⁺ = q + h v⁺ (positions with the new velocity).
+
+    Args and returns: as :func:`rk4_step`.
+    """
+    a = system.acceleration(q, v, u, implicit_dt=dt)
+    v_new = v + dt * a
+    return q + dt * v_new, v_new
+
+
+_STEPS = {"rk4": rk4_step, "euler": euler_step}
+
+
+def _check_state(system: System, q0, v0) -> tuple[np.ndarray, np.ndarray]:
+    q = np.array(q0, dtype=float)
+    v = np.array(v0, dtype=float)
+    if q.shape != (system.n,) or v.shape != (system.n,):
+        raise InputError("q0, v0", f"shape ({system.n},)", (q.shape, v.shape))
+    return q, v
+
+
+def _controls(system: System, controller: Controller | None, t: float, q, v) -> np.ndarray:
+    if controller is None:
+        return np.zeros(system.nu)
+    u = np.asarray(controller(t, q, v), dtype=float)
+    if u.shape != (system.nu,):
+        raise InputError("controller(t, q, v)", f"shape ({system.nu},)", u.shape)
+    return u
+
+
+def integrate(
+    system: System,
+    q0: np.ndarray,
+    v0: np.ndarray,
+    *,
+    dt: float,
+    duration_s: float,
+    method: str = "rk4",
+    controller: Controller | None = None,
+) -> dict[str, object]:
+    """Fixed-step integration with controls held over each step (MuJoCo's ``ctrl`` semantics).
+
+    At step k the controller sees (t_k, q_k, v_k); its output is held while the step runs.
+
+    Args:
+        system: the system.
+        q0, v0: initial state, shapes (n,).
+        dt: step [s].
+        duration_s: simulated time [s]; the number of steps is round(duration_s / dt).
+        method: ``'rk4'`` or ``'euler'``.
+        controller: u = controller(t, q, v), shape (nu,); None applies zero.
+
+    Returns:
+        dict with ``t`` (steps+1,), ``q``, ``v`` (steps+1, n), ``u`` (steps, nu), ``wall_s``.
+
+    Raises:
+        InputError: bad method, step or shapes.
+        NumericalError: the state became NaN or Inf.
+    """
+    if method not in _STEPS:
+        raise InputError("method", f"one of {METHODS}", method)
+    if not (dt > 0.0 and np.isfinite(dt)):
+        raise InputError("dt", "a positive step [s]", dt)
+    step = _STEPS[method]
+    q, v = _check_state(system, q0, v0)
+    steps = round(duration_s / dt)
+    t = np.arange(steps + 1) * dt
+    qs = np.zeros((steps + 1, system.n))
+    vs = np.zeros((steps + 1, system.n))
+    us = np.zeros((steps, system.nu))
+    qs[0], vs[0] = q, v
+    start = time.perf_counter()
+    for k in range(steps):
+        u = _controls(system, controller, float(t[k]), q, v)
+        us[k] = u
+        q, v = step(system, q, v, u, dt)
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            raise NumericalError("the state is not finite", time_s=float(t[k + 1]), state=q)
+        qs[k + 1], vs[k + 1] = q, v
+    return {"t": t, "q": qs, "v": vs, "u": us, "wall_s": time.perf_counter() - start}
+
+
+def solve_reference(
+    system: System,
+    q0: np.ndarray,
+    v0: np.ndarray,
+    *,
+    duration_s: float,
+    t_eval: np.ndarray | None = None,
+    controller: Controller | None = None,
+    rtol: float = 1e-12,
+    atol: float = 1e-12,
+) -> dict[str, object]:
+    """Adaptive high-order reference: scipy ``solve_ivp`` with DOP853 at tight tolerances.
+
+    The controller, if any, is evaluated continuously (no hold), so for an actuated system this
+    is the continuous-time limit of :func:`integrate`, not the same discrete system.
+
+    Args:
+        system: the system.
+        q0, v0: initial state, shapes (n,).
+        duration_s: simulated time [s].
+        t_eval: output times [s], shape (m,); default the 1 ms grid.
+        controller: as in :func:`integrate`.
+        rtol, atol: solver tolerances.
+
+    Returns:
+        dict with ``t`` (m,), ``q``, ``v`` (m, n), ``nfev``, ``wall_s``.
+
+    Raises:
+        NumericalError: the solver failed.
+    """
+    from scipy.integrate import solve_ivp
+
+    q, v = _check_state(system, q0, v0)
+    n = system.n
+    if t_eval is None:
+        t_eval = np.arange(round(duration_s / 1e-3) + 1) * 1e-3
+
+    def rhs(t, x):
+        qq, vv = x[:n], x[n:]
+        u = _controls(system, controller, float(t), qq, vv)
+        return np.concatenate([vv, system.acceleration(qq, vv, u)])
+
+    start = time.perf_counter()
+    sol = solve_ivp(
+        rhs,
+        (0.0, float(t_eval[-1])),
+        np.concatenate([q, v]),
+        method="DOP853",
+        t_eval=t_eval,
+        rtol=rtol,
+        atol=atol,
+    )
+    if not sol.success:
+        raise NumericalError(f"DOP853 failed: {sol.message}", time_s=float(sol.t[-1]))
+    return {
+        "t": sol.t,
+        "q": sol.y[:n].T.copy(),
+        "v": sol.y[n:].T.copy(),
+        "nfev": int(sol.nfev),
+        "wall_s": time.perf_counter() - start,
+    }

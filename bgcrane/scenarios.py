@@ -1,0 +1,289 @@
+"""Simulation scenarios, defined once for every engine: initial state, duration, controls."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from functools import cache
+
+import numpy as np
+
+from .errors import InputError
+
+__all__ = ["SCENARIOS", "Scenario", "get_scenario", "scenario_names", "smoothstep"]
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One simulation, run identically by bgcrane and by MuJoCo.
+
+    Attributes:
+        name: identifier.
+        model: shipped model (``'pendulum'``, ``'arm'``, ``'crane'``).
+        payload: the crane with wire and ball payload (coordinates (θ, x, y, z)); else the bare
+            chain.
+        q0, v0: initial coordinates [rad, m] and rates, length n.
+        duration_s: simulated time [s].
+        damping_n_m_s: viscous damping of each joint [N m s/rad] (MuJoCo joint ``damping``).
+        actuators: MJCF actuator names, in the order of the controller's output.
+        controller: u = controller(t [s], q, v), a pure function of time and measured state,
+            shape (len(actuators),) [N m or N]; None for an unactuated run.
+        joint_limits: MuJoCo keeps its joint-limit constraints (the scenario stays inside).
+        description: one sentence, with the seed figure it reproduces.
+    """
+
+    name: str
+    model: str
+    q0: tuple[float, ...]
+    v0: tuple[float, ...]
+    duration_s: float
+    payload: bool = False
+    damping_n_m_s: tuple[float, ...] | None = None
+    actuators: tuple[str, ...] = ()
+    controller: Callable[[float, np.ndarray, np.ndarray], np.ndarray] | None = None
+    joint_limits: bool = False
+    description: str = ""
+
+    @property
+    def conservative(self) -> bool:
+        """No damping, no actuation, no wire: the total energy must stay constant."""
+        damped = self.damping_n_m_s is not None and any(d > 0 for d in self.damping_n_m_s)
+        return not (damped or self.actuators or self.payload)
+
+    def native_system(self, *, wire_semantics: str = "mujoco", dynamics: str = "closed_form"):
+        """The bgcrane system that runs this scenario (a ChainSystem or a CraneSystem).
+
+        Args:
+            wire_semantics: ``'mujoco'`` (the comparison's) or ``'physical'``; see
+                :data:`bgcrane.crane_system.WIRE_SEMANTICS`.
+            dynamics: ``'closed_form'`` or ``'model'``; see :data:`bgcrane.chain_system.DYNAMICS`.
+        """
+        from . import load
+        from .chain_system import ChainSystem
+        from .crane_system import CraneSystem
+
+        model = load(self.model)
+        if self.payload:
+            return CraneSystem(
+                model,
+                wire_semantics=wire_semantics,
+                dynamics=dynamics,
+                damping_n_m_s=self.damping_n_m_s,
+            )
+        joints = [a.removesuffix("_motor") for a in self.actuators]
+        return ChainSystem(
+            model, damping_n_m_s=self.damping_n_m_s, actuated_joints=joints, dynamics=dynamics
+        )
+
+
+def smoothstep(t, t0: float, t1: float):
+    """Quintic rest-to-rest profile s(t) from 0 at t0 to 1 at t1, and ṡ, s̈ [1/s, 1/s²]."""
+    tau = np.clip((np.asarray(t, float) - t0) / (t1 - t0), 0.0, 1.0)
+    s = tau**3 * (10 - 15 * tau + 6 * tau**2)
+    ds = 30 * tau**2 * (1 - tau) ** 2 / (t1 - t0)
+    dds = 60 * tau * (1 - tau) * (1 - 2 * tau) / (t1 - t0) ** 2
+    return s, ds, dds
+
+
+# ------------------------------------------------------------------ controllers
+def _pendulum_torque(t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Figures 8-9: a slow alternating push, 2 N m at 3 rad/s, near the 3.8 rad/s resonance."""
+    return np.array([2.0 * math.sin(3.0 * t)])
+
+
+#: Lift trajectory (Figures 14-15): (joint, start [rad], end [rad], t0 [s], t1 [s]) -- luff the
+#: boom up, slew, then lower the payload by folding the jib, each a quintic rest-to-rest move.
+LIFT_MOVES = (
+    (1, 0.5, 0.8, 1.0, 6.0),
+    (0, 0.0, 0.6, 3.0, 10.0),
+    (2, -0.6, -1.0, 9.0, 14.0),
+)
+#: Start of the lift: slew, luff, knuckle [rad].
+LIFT_START = (0.0, 0.5, -0.6)
+#: Closed-loop natural frequency [rad/s] and damping ratio of the lift's joint PD loops.
+LIFT_OMEGA_RAD_S = 2.0
+LIFT_ZETA = 1.0
+
+
+def lift_reference(t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """θ_ref(t), θ̇_ref, θ̈_ref of the lift [rad, rad/s, rad/s²], shapes (3,)."""
+    th = np.array(LIFT_START, float)
+    dth, ddth = np.zeros(3), np.zeros(3)
+    for j, a, b, t0, t1 in LIFT_MOVES:
+        s, ds, dds = smoothstep(t, t0, t1)
+        th[j] += (b - a) * s
+        dth[j] += (b - a) * ds
+        ddth[j] += (b - a) * dds
+    return th, dth, ddth
+
+
+@cache
+def _lift_plant():
+    from .crane_system import CraneSystem
+
+    return CraneSystem(wire_semantics="mujoco")
+
+
+class LiftController:
+    """Gravity-compensated PD tracking of :func:`lift_reference`, mapped to the slew torque and
+    the cylinder forces through T(θ) (seed section 6).
+
+    τ = g(θ) − Jᵀ m g⃗ + M₀ (θ̈_ref + K_d (θ̇_ref − θ̇) + K_p (θ_ref − θ)), with the static
+    payload weight m g⃗ hanging from the tip, M₀ the crane's mass matrix (payload as a point
+    mass at the tip) at the start, K_p = ω², K_d = 2ζω; then u = T(θ)⁻¹ τ (T is diagonal),
+    clipped to the actuator limits. A pure function of (t, measured state).
+    """
+
+    def __init__(self):
+        plant = _lift_plant()
+        self._plant = plant
+        theta0 = np.array(LIFT_START, float)
+        m0, _, _ = plant._terms.terms(theta0, np.zeros(3))
+        _, jac = plant.tip(theta0)
+        self._m0 = m0 + plant.mass_kg * jac.T @ jac
+        self._kp = LIFT_OMEGA_RAD_S**2
+        self._kd = 2.0 * LIFT_ZETA * LIFT_OMEGA_RAD_S
+        eq = plant.equipment
+        self._limits = np.array(
+            [eq.slew_motor.max_torque_n_m, *(c.max_force_n for c in eq.cylinders.values())]
+        )
+
+    def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        plant = self._plant
+        theta, dtheta = q[:3], v[:3]
+        ref, dref, ddref = lift_reference(t)
+        _, h_term, _ = plant._terms.terms(theta, np.zeros(3))  # g(θ) (zero velocity)
+        _, jac = plant.tip(theta)
+        hold = h_term - jac.T @ (plant.mass_kg * plant.gravity_m_s2)
+        tau = hold + self._m0 @ (ddref + self._kd * (dref - dtheta) + self._kp * (ref - theta))
+        t_mat = plant.transformer(theta)
+        u = tau / np.diag(t_mat)
+        return np.clip(u, -self._limits, self._limits)
+
+
+class HoldController(LiftController):
+    """The lift controller with the reference frozen at the start (used by the slack test)."""
+
+    def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        return super().__call__(0.0, q, v)
+
+
+# ------------------------------------------------------------------ the scenarios
+def _crane_scenarios() -> list[Scenario]:
+    plant = _lift_plant()
+    q_lift, v_lift = plant.hanging_state(LIFT_START)
+    v_slack = v_lift.copy()
+    v_slack[5] = 6.0  # the ball thrown up at 6 m/s: the wire goes slack for about 0.65 s
+    actuators = plant.actuator_names
+    return [
+        Scenario(
+            name="crane_free",
+            model="crane",
+            q0=(0.0, -1.0, -0.5),
+            v0=(0.25, 0.0, 0.3),
+            duration_s=10.0,
+            description="Unactuated, undamped crane swinging about its hanging pose while "
+            "slewing (no wire, no payload, joint limits off).",
+        ),
+        Scenario(
+            name="crane_lift",
+            model="crane",
+            payload=True,
+            q0=tuple(q_lift),
+            v0=tuple(v_lift),
+            duration_s=16.0,
+            actuators=actuators,
+            controller=LiftController(),
+            joint_limits=True,
+            description="Figures 14-15: luff up, slew and lower with gravity-compensated PD "
+            "on slew torque and cylinder forces; the ball swings on the wire.",
+        ),
+        Scenario(
+            name="crane_slack",
+            model="crane",
+            payload=True,
+            q0=tuple(q_lift),
+            v0=tuple(v_slack),
+            duration_s=10.0,
+            actuators=actuators,
+            controller=HoldController(),
+            joint_limits=True,
+            description="The crane holds still while the ball, thrown up, slackens the wire "
+            "and snaps it taut again.",
+        ),
+    ]
+
+
+@cache
+def _all() -> dict[str, Scenario]:
+    items = [
+        Scenario(
+            name="pendulum_free",
+            model="pendulum",
+            q0=(math.pi / 3,),
+            v0=(0.0,),
+            duration_s=10.0,
+            description="Figure 7, without friction: free swing from 60 degrees.",
+        ),
+        Scenario(
+            name="pendulum_damped",
+            model="pendulum",
+            q0=(math.pi / 3,),
+            v0=(0.0,),
+            duration_s=10.0,
+            damping_n_m_s=(0.5,),
+            description="Figure 7, with joint friction modelled as viscous damping "
+            "0.5 N m s/rad (damping ratio about 0.1).",
+        ),
+        Scenario(
+            name="pendulum_torque",
+            model="pendulum",
+            q0=(0.0,),
+            v0=(0.0,),
+            duration_s=10.0,
+            actuators=("hinge_motor",),
+            controller=_pendulum_torque,
+            description="Figures 8-9: the hinge driven by a torque 2 sin(3 t) N m.",
+        ),
+        Scenario(
+            name="arm_damped",
+            model="arm",
+            q0=(0.0, 0.0),
+            v0=(0.0, 0.0),
+            duration_s=10.0,
+            damping_n_m_s=(2.0, 1.0),
+            description="Figure 12: the arm released horizontal under gravity, damped joints.",
+        ),
+        *_crane_scenarios(),
+    ]
+    return {s.name: s for s in items}
+
+
+def scenario_names() -> tuple[str, ...]:
+    """Names of the defined scenarios."""
+    return tuple(_all())
+
+
+def get_scenario(name: str) -> Scenario:
+    """The scenario called ``name``.
+
+    Raises:
+        InputError: unknown name.
+    """
+    try:
+        return _all()[name]
+    except KeyError:
+        raise InputError("name", f"one of {scenario_names()}", name) from None
+
+
+#: Scenario names (the scenarios are built on first use by :func:`get_scenario`).
+SCENARIOS = (
+    "pendulum_free",
+    "pendulum_damped",
+    "pendulum_torque",
+    "arm_damped",
+    "crane_free",
+    "crane_lift",
+    "crane_slack",
+)

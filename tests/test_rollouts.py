@@ -1,0 +1,182 @@
+"""bgcrane and MuJoCo run the same scenarios to the same trajectories and energy budgets."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from bgcrane.integrators import integrate
+from bgcrane.scenarios import SCENARIOS, get_scenario
+
+pytest.importorskip("mujoco")
+from validate import rollouts
+
+#: Tolerances, each with its reason.
+TOL = {
+    # Same integrator, same step, same held controls, same stage evaluations: the trajectories
+    # differ by round-off only (seen: 1e-14 rad); the issue's bound.
+    "joint_rad": 1e-8,
+    # The lift and slack runs: the closed loop (PD poles at -2 rad/s, wire damping) contracts
+    # differences, so they stay at accumulated round-off, ~N·ε·|q| = 1e4·1e-16·20 m ≈ 2e-11 m
+    # (seen: 1e-14); 1e-10 rad and 1e-8 m leave margin, while a wrong wire or cylinder term
+    # (a missing damper, a wrong moment arm) shows at 1e-3 or more.
+    "lift_joint_rad": 1e-10,
+    "lift_payload_m": 1e-8,
+    # Energy drift of RK4 at 1 ms over 10 s in the undamped, unactuated runs (issue bound).
+    "rk4_drift_rel": 1e-6,
+    # DOP853 at rtol = atol = 1e-12 (issue bound).
+    "reference_drift_rel": 1e-9,
+    # Energy budget E − E0 − W_act + W_diss of RK4 at 1 ms relative to the largest energy that
+    # moves: RK4's local error O(dt⁵ ω⁵) over 1e4 steps on smooth dynamics (seen: 1e-11 for the
+    # chains, 2e-8 for the lift whose stiff wire has ω·dt ≈ 0.05); 1e-6 is two decades above.
+    "budget_rel": 1e-6,
+    # The slack wire's force has a kink at l = l0, where RK4 drops to low order for the steps
+    # that straddle it (seen: 7e-5 with three slack/taut transitions); 1e-3.
+    "slack_budget_rel": 1e-3,
+    # Native and MuJoCo energy functions on the same state: round-off of ~10 terms of up to
+    # 2e6 J, so 1e-12 relative to the total's size.
+    "energy_cross_rel": 1e-12,
+}
+
+
+@pytest.fixture(scope="module")
+def runs():
+    """Every scenario on both sides, RK4 at 1 ms, computed once."""
+    return {name: rollouts.compare(name) for name in SCENARIOS}
+
+
+@pytest.fixture(scope="module")
+def euler_runs():
+    """The damped chains with semi-implicit Euler at 1 ms on both sides."""
+    return {
+        name: rollouts.compare(name, method="euler") for name in ("pendulum_damped", "arm_damped")
+    }
+
+
+@pytest.fixture(scope="module")
+def references():
+    """DOP853 references (rtol = atol = 1e-12) of the conservative scenarios."""
+    return {
+        name: rollouts.run_reference(name) for name in SCENARIOS if get_scenario(name).conservative
+    }
+
+
+CHAINS = ("pendulum_free", "pendulum_damped", "pendulum_torque", "arm_damped", "crane_free")
+
+
+@pytest.mark.parametrize("name", CHAINS)
+def test_rk4_trajectories_agree(runs, name):
+    """Pendulum, arm and free crane: native RK4 and MuJoCo RK4 at 1 ms agree to 1e-8 rad on
+    every joint over the whole run (at least 10 s)."""
+    r = runs[name]
+    assert r["native"]["t"][-1] >= 10.0
+    assert max(r["errors"]["joint_max_rad"]) < TOL["joint_rad"]
+
+
+@pytest.mark.parametrize("name", ["crane_lift", "crane_slack"])
+def test_payload_trajectories_agree(runs, name):
+    """Crane with wire and ball (lift, slack wire): joints agree to 1e-10 rad and the payload
+    centre to 1e-8 m, MuJoCo's wire semantics on both sides."""
+    e = runs[name]["errors"]
+    assert max(e["joint_max_rad"]) < TOL["lift_joint_rad"]
+    assert e["payload_max_m"] < TOL["lift_payload_m"]
+
+
+@pytest.mark.parametrize("name", [n for n in SCENARIOS if get_scenario(n).conservative])
+def test_energy_drift_conservative(runs, references, name):
+    """Undamped, unactuated runs: native RK4 drift over 10 s at 1 ms is below 1e-6 of the
+    largest kinetic energy and within 10x MuJoCo's RK4 drift (plus 1e-13, so that two runs
+    both at round-off level compare); DOP853's drift is below 1e-9."""
+    native, mj = runs[name]["energy_native"], runs[name]["energy_mujoco"]
+    assert native["drift_rel"] < TOL["rk4_drift_rel"]
+    assert native["drift_rel"] <= 10.0 * mj["drift_rel"] + 1e-13
+    ref = rollouts.energy_metrics(references[name])
+    assert ref["drift_rel"] < TOL["reference_drift_rel"]
+
+
+@pytest.mark.parametrize("name", [n for n in SCENARIOS if get_scenario(n).conservative])
+def test_reference_close_to_rk4(runs, references, name):
+    """The DOP853 reference and native RK4 (global error O(dt⁴) ≈ 1e-12·|q⁽⁵⁾|) agree to
+    1e-7 rad, so the reference is a reference for the same dynamics."""
+    err = rollouts.trajectory_errors(
+        runs[name]["native"], references[name], joints=len(get_scenario(name).q0)
+    )
+    assert max(err["joint_max_rad"]) < 1e-7
+
+
+@pytest.mark.parametrize("name", [n for n in SCENARIOS if not get_scenario(n).conservative])
+def test_energy_budget_closes(runs, name):
+    """Damped and actuated runs: E(t) − E(0) − W_act(t) + W_diss(t) stays below 1e-6 of the
+    largest energy that moves (1e-3 for the slack wire's kink), on both sides."""
+    tol = TOL["slack_budget_rel"] if name == "crane_slack" else TOL["budget_rel"]
+    for side in ("energy_native", "energy_mujoco"):
+        assert runs[name][side]["budget_rel"] < tol, side
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_energy_functions_agree(runs, name):
+    """bgcrane's E = T + V_gravity + V_wire evaluated on MuJoCo's states equals MuJoCo's
+    (computed after mj_forward) to 1e-12 of |E|; MuJoCo's own mjData.energy differs from it
+    by a constant only (the welded pedestal's potential, which Pinocchio's zero leaves out)."""
+    r = runs[name]
+    e = r["mujoco"]["energy"]
+    size = np.max(np.abs(e["total"])) + np.max(e["kinetic"])
+    assert r["energy_cross_j"] < TOL["energy_cross_rel"] * size
+    offset = e["mujoco_total"] - e["total"]
+    np.testing.assert_allclose(offset, offset[0], rtol=0, atol=TOL["energy_cross_rel"] * size)
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_no_mujoco_warnings(runs, name):
+    """Every scenario simulates with no MuJoCo warning and, where limits are kept, never
+    touches a joint limit (so MuJoCo and bgcrane integrate the same unconstrained ODE)."""
+    r = runs[name]["mujoco"]
+    assert r["warnings"] == {}
+    assert not r["limit_active"]
+
+
+@pytest.mark.parametrize("name", ["pendulum_damped", "arm_damped"])
+def test_euler_trajectories_agree(euler_runs, name):
+    """Semi-implicit Euler with implicit joint damping: native and MuJoCo agree to 1e-8 rad."""
+    assert max(euler_runs[name]["errors"]["joint_max_rad"]) < TOL["joint_rad"]
+
+
+def test_lift_tracks_and_swings(runs):
+    """The lift does what it says: the joints end within 0.1 rad of the reference's end (the
+    swinging ball, which the static gravity compensation ignores, pulls them off by up to
+    0.06 rad), the payload moves (more than 5 m) and swings (wire off vertical by > 0.1 rad)."""
+    from bgcrane.scenarios import lift_reference
+
+    nat = runs["crane_lift"]["native"]
+    ref_end, _, _ = lift_reference(nat["t"][-1])
+    assert np.abs(nat["q"][-1, :3] - ref_end).max() < 0.1
+    assert np.linalg.norm(nat["q"][-1, 3:] - nat["q"][0, 3:]) > 5.0
+    system = get_scenario("crane_lift").native_system()
+    angles = [
+        np.arccos(-system.wire_state(q, v)["direction"][2])
+        for q, v in zip(nat["q"][::100], nat["v"][::100], strict=True)
+    ]
+    assert max(angles) > 0.1
+
+
+def test_slack_wire_semantics(runs):
+    """The thrown ball slackens the wire (l < l0) and no side crashes; with MuJoCo's semantics
+    the damper still acts while slack, so the physical wire (no force when slack) lets the ball
+    rise higher: the two native semantics differ by more than 0.3 m of payload height (seen:
+    0.63 m in the first second)."""
+    s = get_scenario("crane_slack")
+    nat = runs["crane_slack"]["native"]
+    rest = s.native_system().rest_length_m
+    assert nat["wire_length"].min() < rest
+    assert runs["crane_slack"]["mujoco"]["tendon_length"][:, 0].min() < rest
+    physical = integrate(
+        s.native_system(wire_semantics="physical"),
+        np.array(s.q0),
+        np.array(s.v0),
+        dt=1e-3,
+        duration_s=1.0,
+        controller=s.controller,
+    )
+    z_phys = physical["q"][:, 5].max()
+    z_mj = nat["q"][:1001, 5].max()
+    assert z_phys - z_mj > 0.3

@@ -1,0 +1,241 @@
+"""Run a scenario in bgcrane and in MuJoCo and measure trajectory and energy agreement."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bgcrane.integrators import integrate, solve_reference
+from bgcrane.scenarios import Scenario, get_scenario
+
+__all__ = [
+    "budget",
+    "compare",
+    "energy_metrics",
+    "run_mujoco",
+    "run_native",
+    "run_reference",
+    "trajectory_errors",
+]
+
+
+def _scenario(s: Scenario | str) -> Scenario:
+    return get_scenario(s) if isinstance(s, str) else s
+
+
+def _cumulative(t: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """∫₀ᵗ y dt on the samples, composite Simpson where possible (scipy), shape (m,)."""
+    from scipy.integrate import cumulative_simpson
+
+    if len(t) < 3:
+        return np.concatenate([[0.0], np.cumsum(0.5 * np.diff(t) * (y[1:] + y[:-1]))])
+    return cumulative_simpson(y, x=t, initial=0.0)
+
+
+def budget(traj: dict) -> dict[str, np.ndarray]:
+    """Energy budget of a stored trajectory with ``energy``, ``u``, ``lengths``, ``dissipation_w``.
+
+    W_act(t_k) = Σ_{i<k} u_i · (y(t_{i+1}) − y(t_i)) is exact for efforts held over each step
+    (y the actuator lengths: joint angle, cylinder length); W_diss is the Simpson integral of
+    the damper power on the stored samples. The residual E(t) − E(0) − W_act + W_diss is zero
+    for the exact solution of the held-control system, so it measures integration error (plus
+    the quadrature error of W_diss, O(dt⁴) between control switches).
+
+    Returns:
+        dict of (m,) arrays [J]: ``work_actuators``, ``work_dissipated``, ``residual``.
+    """
+    t = np.asarray(traj["t"])
+    total = np.asarray(traj["energy"]["total"])
+    u, lengths = np.asarray(traj["u"]), np.asarray(traj["lengths"])
+    if u.size:
+        per_step = np.sum(u * np.diff(lengths, axis=0), axis=1)
+        w_act = np.concatenate([[0.0], np.cumsum(per_step)])
+    else:
+        w_act = np.zeros_like(t)
+    w_diss = _cumulative(t, np.asarray(traj["dissipation_w"]))
+    return {
+        "work_actuators": w_act,
+        "work_dissipated": w_diss,
+        "residual": total - total[0] - w_act + w_diss,
+    }
+
+
+def _native_post(system, traj: dict) -> dict:
+    q, v = np.asarray(traj["q"]), np.asarray(traj["v"])
+    energy = system.batch_energies(q, v)
+    if "wire_length" in energy:
+        traj["wire_length"] = energy.pop("wire_length")
+    traj["energy"] = energy
+    traj["dissipation_w"] = np.array(
+        [system.dissipation_power(a, b) for a, b in zip(q, v, strict=True)]
+    )
+    traj["lengths"] = np.array([system.actuator_lengths(a) for a in q]).reshape(len(q), -1)
+    traj["coordinate_names"] = tuple(system.coordinate_names)
+    return traj
+
+
+def run_native(
+    scenario: Scenario | str,
+    *,
+    method: str = "rk4",
+    dt: float = 1e-3,
+    wire_semantics: str = "mujoco",
+    dynamics: str = "closed_form",
+) -> dict:
+    """Integrate a scenario with bgcrane's fixed-step integrator.
+
+    Returns:
+        dict with ``t``, ``q``, ``v``, ``u``, ``energy`` (dict of arrays: kinetic, gravity,
+        wire, total [J]), ``dissipation_w``, ``lengths``, ``wall_s`` and, with a payload,
+        ``wire_length`` [m].
+    """
+    s = _scenario(scenario)
+    system = s.native_system(wire_semantics=wire_semantics, dynamics=dynamics)
+    traj = integrate(
+        system,
+        np.array(s.q0),
+        np.array(s.v0),
+        dt=dt,
+        duration_s=s.duration_s,
+        method=method,
+        controller=s.controller,
+    )
+    return _native_post(system, traj)
+
+
+def run_reference(
+    scenario: Scenario | str,
+    *,
+    rtol: float = 1e-12,
+    atol: float = 1e-12,
+    dynamics: str = "closed_form",
+    wire_semantics: str = "mujoco",
+) -> dict:
+    """The DOP853 reference of a scenario on the 1 ms grid (controls evaluated continuously).
+
+    Returns:
+        as :func:`run_native` (``u`` empty: the controls are not held), plus ``nfev``.
+    """
+    s = _scenario(scenario)
+    system = s.native_system(wire_semantics=wire_semantics, dynamics=dynamics)
+    traj = solve_reference(
+        system,
+        np.array(s.q0),
+        np.array(s.v0),
+        duration_s=s.duration_s,
+        controller=s.controller,
+        rtol=rtol,
+        atol=atol,
+    )
+    traj["u"] = np.zeros((0, system.nu))
+    return _native_post(system, traj)
+
+
+def run_mujoco(scenario: Scenario | str, *, integrator: str = "rk4", dt: float = 1e-3) -> dict:
+    """Run a scenario in MuJoCo (see :func:`validate.mujoco_backend.simulate`); the energy dict
+    gets ``wire`` (the tendon spring energy) for symmetry with :func:`run_native`."""
+    from . import mujoco_backend
+
+    s = _scenario(scenario)
+    traj = mujoco_backend.simulate(
+        s.model,
+        np.array(s.q0),
+        np.array(s.v0),
+        duration_s=s.duration_s,
+        dt=dt,
+        integrator=integrator,
+        controller=s.controller,
+        actuators=s.actuators,
+        damping_n_m_s=s.damping_n_m_s,
+        joint_limits=s.joint_limits,
+        without_payload=(s.model == "crane" and not s.payload),
+    )
+    traj["energy"]["wire"] = traj["energy"]["tendon"]
+    return traj
+
+
+def trajectory_errors(a: dict, b: dict, *, joints: int) -> dict[str, object]:
+    """Errors of trajectory ``a`` against ``b`` on the same time grid.
+
+    Args:
+        a, b: trajectories with ``t``, ``q`` (m, n).
+        joints: the first ``joints`` coordinates are joint angles; the rest, if three, the
+            payload position.
+
+    Returns:
+        dict: ``joint_max_rad`` and ``joint_rms_rad`` (per joint, lists of floats),
+        ``joint_error_rad`` ((m, joints) array against time), and with a payload
+        ``payload_max_m``, ``payload_rms_m`` (floats) and ``payload_error_m`` ((m,) array of
+        the distance between the two payload centres).
+    """
+    if len(a["t"]) != len(b["t"]) or np.max(np.abs(a["t"] - b["t"])) > 1e-9:
+        raise ValueError("trajectories are not on the same time grid")
+    err = a["q"][:, :joints] - b["q"][:, :joints]
+    out: dict[str, object] = {
+        "joint_max_rad": np.max(np.abs(err), axis=0).tolist(),
+        "joint_rms_rad": np.sqrt(np.mean(err**2, axis=0)).tolist(),
+        "joint_error_rad": err,
+    }
+    if a["q"].shape[1] == joints + 3:
+        dist = np.linalg.norm(a["q"][:, joints:] - b["q"][:, joints:], axis=1)
+        out.update(
+            payload_max_m=float(dist.max()),
+            payload_rms_m=float(np.sqrt(np.mean(dist**2))),
+            payload_error_m=dist,
+        )
+    return out
+
+
+def energy_metrics(traj: dict) -> dict[str, float]:
+    """Energy drift and budget residual of one trajectory.
+
+    The scale is the largest energy that moves in the run, max_t max(T, |W_act|, W_diss),
+    which does not depend on the zero of the potential.
+
+    Returns:
+        dict of floats: ``scale_j``, ``drift_j`` = max |E − E₀|, ``drift_rel`` = drift / scale,
+        ``budget_j`` = max |residual|, ``budget_rel`` = budget / scale.
+    """
+    total = np.asarray(traj["energy"]["total"])
+    b = budget(traj) if "dissipation_w" in traj else None
+    scale = float(np.max(traj["energy"]["kinetic"]))
+    if b is not None:
+        scale = max(
+            scale, float(np.max(np.abs(b["work_actuators"]))), float(np.max(b["work_dissipated"]))
+        )
+    drift = float(np.max(np.abs(total - total[0])))
+    out = {"scale_j": scale, "drift_j": drift, "drift_rel": drift / scale}
+    if b is not None and (len(traj["u"]) or "work_actuators" in b):
+        res = float(np.max(np.abs(b["residual"])))
+        out.update(budget_j=res, budget_rel=res / scale)
+    return out
+
+
+def compare(scenario: Scenario | str, *, method: str = "rk4", dt: float = 1e-3) -> dict:
+    """Run a scenario on both sides with the same integrator and step and measure.
+
+    Returns:
+        dict: ``scenario``, ``native`` and ``mujoco`` (the trajectories), ``errors``
+        (:func:`trajectory_errors` of native against MuJoCo), ``energy_native`` and
+        ``energy_mujoco`` (:func:`energy_metrics`), ``energy_cross_j`` (max |E_native(state) −
+        E_mujoco(state)| on MuJoCo's own states: the two energy functions agree), and
+        ``wall_s`` of each side.
+    """
+    s = _scenario(scenario)
+    native = run_native(s, method=method, dt=dt)
+    mj = run_mujoco(s, integrator=method, dt=dt)
+    system = s.native_system()
+    cross = max(
+        abs(system.energies(q, v)["total"] - e)
+        for q, v, e in zip(mj["q"][::50], mj["v"][::50], mj["energy"]["total"][::50], strict=True)
+    )
+    joints = len(s.q0) - (3 if s.payload else 0)
+    return {
+        "scenario": s.name,
+        "native": native,
+        "mujoco": mj,
+        "errors": trajectory_errors(native, mj, joints=joints),
+        "energy_native": energy_metrics(native),
+        "energy_mujoco": energy_metrics(mj),
+        "energy_cross_j": float(cross),
+        "wall_s": {"native": native["wall_s"], "mujoco": mj["wall_s"]},
+    }
