@@ -5,6 +5,7 @@ from __future__ import annotations
 import io
 import math
 import os
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -12,7 +13,15 @@ import numpy as np
 
 from .errors import ModelFileError, ModelStructureError
 
-__all__ = ["Body", "Chain", "Frame", "Joint", "load_chain", "parse_xml_safely"]
+__all__ = [
+    "Body",
+    "Chain",
+    "Frame",
+    "Joint",
+    "check_mjcf_tree",
+    "load_chain",
+    "parse_xml_safely",
+]
 
 #: Largest model file read [bytes]; a URDF of a serial chain is a few kB.
 MAX_FILE_BYTES = 8 * 1024 * 1024
@@ -20,6 +29,55 @@ MAX_FILE_BYTES = 8 * 1024 * 1024
 MOVING_TYPES = ("revolute", "continuous", "prismatic")
 #: Joint types that URDF defines but a fixed-base serial chain cannot hold.
 UNSUPPORTED_TYPES = ("floating", "planar")
+#: Most moving joints accepted: serial arms have up to ~10, and the batched dM/dq of the static
+#: check grows as n^3 (1000 samples x 32^3 doubles = 260 MB), so a file cannot ask for more.
+MAX_DOF = 32
+#: Most links accepted: bounds the loader's time and memory whatever the file holds.
+MAX_LINKS = 4096
+#: Largest magnitude accepted for a number that enters the dynamics (masses [kg], inertias
+#: [kg m^2], lengths [m], limits): far beyond any machine in SI units, yet small enough that
+#: products such as m |c|^2 over a chain of MAX_LINKS links stay finite in float64.
+MAX_ABS_NUMBER = 1e50
+#: A decimal number as URDF and MJCF write it (no hex, no underscores, no Unicode digits).
+_NUMBER = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
+#: Characters that separate numbers in an attribute (XML whitespace).
+_SEPARATORS = re.compile(r"[ \t\n\r]+")
+#: Numeric attributes of the URDF elements below <link>, <joint> and <material>, with the count
+#: of numbers each holds (None: any count); every one must be finite even if bgcrane ignores it.
+URDF_NUMERIC_ATTRIBUTES = {
+    "xyz": 3,
+    "rpy": 3,
+    "value": 1,
+    "ixx": 1,
+    "ixy": 1,
+    "ixz": 1,
+    "iyy": 1,
+    "iyz": 1,
+    "izz": 1,
+    "size": 3,
+    "radius": 1,
+    "length": 1,
+    "scale": None,  # mesh scale: one or three numbers in the wild
+    "rgba": 4,
+    "rising": 1,
+    "falling": 1,
+    "damping": 1,
+    "friction": 1,
+    "lower": 1,
+    "upper": 1,
+    "effort": 1,
+    "velocity": 1,
+    "multiplier": 1,
+    "offset": 1,
+    "soft_lower_limit": 1,
+    "soft_upper_limit": 1,
+    "k_position": 1,
+    "k_velocity": 1,
+}
+#: MJCF attributes that hold names or words, never numbers (checked for NaN/Inf otherwise).
+_MJCF_TEXT_ATTRIBUTES = frozenset(
+    {"name", "class", "childclass", "model", "prefix", "content_type"}
+)
 
 
 @dataclass(frozen=True)
@@ -130,7 +188,8 @@ def parse_xml_safely(path: str | os.PathLike, *, kind: str = "URDF"):
 
     No DTD is loaded, no entity is expanded, nothing outside the file is read, and the size is
     bounded, so an entity bomb, an external entity (XXE) or a huge file gives an error, not a
-    hang or a leak.
+    hang or a leak. With ``kind='MJCF'`` the tree is also checked for what MuJoCo would read
+    or accept unseen (see :func:`check_mjcf_tree`): this must run before MuJoCo sees the file.
 
     Args:
         path: the file.
@@ -140,7 +199,8 @@ def parse_xml_safely(path: str | os.PathLike, *, kind: str = "URDF"):
         (root element, the bytes read).
 
     Raises:
-        ModelFileError: missing, unreadable, too large, not XML, truncated, or with a DTD.
+        ModelFileError: missing, unreadable, too large, not XML, truncated, or with a DTD; for
+            MJCF also the checks of :func:`check_mjcf_tree`.
     """
     from lxml import etree
 
@@ -148,7 +208,7 @@ def parse_xml_safely(path: str | os.PathLike, *, kind: str = "URDF"):
     try:
         size = path.stat().st_size
     except FileNotFoundError:
-        raise ModelFileError(path, f"{kind} file not found") from None
+        raise ModelFileError(path, f"{kind} file not found; check the path") from None
     except OSError as exc:
         raise ModelFileError(path, f"cannot read {kind} file: {exc.strerror}") from None
     if not path.is_file():
@@ -156,9 +216,20 @@ def parse_xml_safely(path: str | os.PathLike, *, kind: str = "URDF"):
     if size > MAX_FILE_BYTES:
         raise ModelFileError(path, f"{kind} file is larger than {MAX_FILE_BYTES} bytes", value=size)
     try:
-        data = path.read_bytes()
+        with path.open("rb") as stream:
+            data = stream.read(MAX_FILE_BYTES + 1)  # bounded even if the file grows meanwhile
     except OSError as exc:
-        raise ModelFileError(path, f"cannot read {kind} file: {exc.strerror}") from None
+        raise ModelFileError(
+            path, f"cannot read {kind} file: {exc.strerror or exc}; check its permissions"
+        ) from None
+    if len(data) > MAX_FILE_BYTES:
+        raise ModelFileError(path, f"{kind} file is larger than {MAX_FILE_BYTES} bytes")
+    doctype_error = ModelFileError(
+        path,
+        "a DOCTYPE (DTD or entity declarations) is not allowed in a model file: entities can "
+        "expand without bound or read other files; write the values out and delete the DOCTYPE",
+        element="<!DOCTYPE>",
+    )
     parser = etree.XMLParser(
         resolve_entities=False,
         no_network=True,
@@ -166,42 +237,206 @@ def parse_xml_safely(path: str | os.PathLike, *, kind: str = "URDF"):
         dtd_validation=False,
         huge_tree=False,
         remove_comments=True,
+        remove_pis=True,
     )
     try:
         root = etree.fromstring(data, parser=parser)
     except etree.XMLSyntaxError as exc:
+        if b"<!DOCTYPE" in data:  # an entity bomb or XXE trips the parser before our check
+            raise doctype_error from None
         raise ModelFileError(
-            path, f"not well-formed XML: {exc.msg}", element=f"line {exc.lineno}"
+            path,
+            f"not well-formed XML ({exc.msg}); the file may be truncated or not {kind}",
+            element=f"line {exc.lineno}",
         ) from None
-    except ValueError as exc:
+    except (etree.LxmlError, ValueError, LookupError) as exc:
         raise ModelFileError(path, f"not XML: {exc}") from None
     if root is None:
         raise ModelFileError(path, f"not XML: empty {kind} file")
     doc = root.getroottree().docinfo
     if doc.doctype or doc.internalDTD is not None:
-        raise ModelFileError(
-            path,
-            "a DOCTYPE (DTD or entity declarations) is not allowed in a model file",
-            element="<!DOCTYPE>",
-        )
+        raise doctype_error
+    if kind == "MJCF":
+        check_mjcf_tree(path, root)
     return root, data
 
 
-def _numbers(path, element: str, text: str | None, count: int, *, default: str) -> np.ndarray:
-    raw = default if text is None else text
-    try:
-        values = [float(t) for t in raw.split()]
-    except ValueError:
+def check_mjcf_tree(path: str | os.PathLike, root) -> None:
+    """Refuse what MuJoCo would read from elsewhere or accept without complaint in an MJCF tree.
+
+    MuJoCo's own parser follows ``<include file=...>`` and asset ``file`` attributes to any
+    path, and compiles NaN and Inf (with a printed warning at most). So: the root must be
+    ``<mujoco>``; ``<include>`` is refused (bgcrane checks one self-contained file); an asset
+    file (``file``, ``fileback``, ..., and the compiler's ``meshdir``, ``texturedir``,
+    ``assetdir``) must be a relative path that stays inside the model's directory; and no
+    attribute holding numbers may hold NaN or Inf (or a number that overflows to Inf).
+
+    Args:
+        path: the MJCF file (for messages and for resolving asset files).
+        root: its parsed root element (from :func:`parse_xml_safely`).
+
+    Raises:
+        ModelFileError: the first violation, naming the element and the value.
+    """
+    path = Path(path)
+    if root.tag != "mujoco":
         raise ModelFileError(
-            path, f"expected {count} numbers", element=element, value=raw
-        ) from None
-    if len(values) != count:
-        raise ModelFileError(path, f"expected {count} numbers", element=element, value=raw)
-    if not all(math.isfinite(v) for v in values):
-        raise ModelFileError(
-            path, "numbers must be finite (no NaN or Inf)", element=element, value=raw
+            path, "the root element of an MJCF file must be <mujoco>", element=f"<{root.tag}>"
         )
-    return np.array(values)
+    names = {v for el in root.iter() if isinstance(el.tag, str) for v in [el.get("name")] if v}
+    base = path.resolve().parent
+    for el in root.iter():
+        if not isinstance(el.tag, str):
+            continue
+        where = _mjcf_where(el)
+        if el.tag == "include":
+            raise ModelFileError(
+                path,
+                "<include> is not allowed: bgcrane checks one self-contained MJCF file and will "
+                "not read other files; paste the included file's content in its place",
+                element=where,
+                value=el.get("file"),
+            )
+        for key, text in el.attrib.items():
+            if key.startswith("file") or key in ("meshdir", "texturedir", "assetdir"):
+                target = Path(text)
+                if target.is_absolute() or not (base / target).resolve().is_relative_to(base):
+                    raise ModelFileError(
+                        path,
+                        "a file reference must be a relative path inside the model's directory",
+                        element=f"{where} / {key}",
+                        value=text,
+                    )
+                continue
+            if key in _MJCF_TEXT_ATTRIBUTES or (el.tag == "text" and key == "data"):
+                continue
+            if text in names:  # a reference to an object that happens to be named 'inf'
+                continue
+            tokens = _tokens(text)
+            if tokens and any(_is_non_finite_word(t) for t in tokens):
+                raise ModelFileError(
+                    path,
+                    "numbers must be finite (no NaN or Inf); write the actual value",
+                    element=f"{where} / {key}",
+                    value=text,
+                )
+
+
+def _mjcf_where(el) -> str:
+    """``worldbody / body 'boom' / joint 'luff'``: an MJCF element and its named ancestors."""
+    parts = []
+    while el is not None and el.getparent() is not None:
+        name = el.get("name")
+        parts.append(f"{el.tag} '{name}'" if name else el.tag)
+        el = el.getparent()
+    return " / ".join(reversed(parts)) or f"<{el.tag}>"
+
+
+def _tokens(text: str) -> list[str]:
+    stripped = text.strip(" \t\n\r")
+    return _SEPARATORS.split(stripped) if stripped else []
+
+
+def _is_non_finite_word(token: str) -> bool:
+    """True for what C's strtod or Python's float reads as NaN or Inf (``nan``, ``-Infinity``,
+    ``1e400``)."""
+    try:
+        return not math.isfinite(float(token))
+    except ValueError:
+        return False
+
+
+def _numbers(
+    path, element: str, text: str | None, count: int | None, *, default: str, bound: bool = True
+) -> np.ndarray:
+    """Parse an attribute holding ``count`` decimal numbers (any count if None), strictly.
+
+    Raises:
+        ModelFileError: not decimal numbers, the wrong count, NaN/Inf, or (``bound``) a
+            magnitude above :data:`MAX_ABS_NUMBER`.
+    """
+    raw = default if text is None else text
+    tokens = _tokens(raw)
+    want = "numbers" if count is None else f"{count} number{'s' if count != 1 else ''}"
+    if any(_is_non_finite_word(t) for t in tokens):
+        raise ModelFileError(
+            path,
+            "numbers must be finite (no NaN or Inf); write the actual value",
+            element=element,
+            value=raw,
+        )
+    if not all(_NUMBER.fullmatch(t) for t in tokens):
+        raise ModelFileError(
+            path,
+            f"expected {want} in decimal notation, separated by spaces",
+            element=element,
+            value=raw,
+        )
+    if count is not None and len(tokens) != count:
+        raise ModelFileError(
+            path, f"expected {want}, found {len(tokens)}", element=element, value=raw
+        )
+    values = np.array([float(t) for t in tokens])
+    if bound and np.any(np.abs(values) > MAX_ABS_NUMBER):
+        raise ModelFileError(
+            path,
+            f"a magnitude above {MAX_ABS_NUMBER:g} is outside any physical range in SI units "
+            "and would overflow the dynamics; check the units",
+            element=element,
+            value=raw,
+        )
+    return values
+
+
+def _element_path(el, top) -> str:
+    """``link 'a' / visual / geometry / box`` for an element below a named ``top`` element."""
+    parts = []
+    while el is not None and el is not top:
+        parts.append(el.tag)
+        el = el.getparent()
+    name = top.get("name")
+    head = f"{top.tag} '{name}'" if name else top.tag
+    return " / ".join([head, *reversed(parts)])
+
+
+def _check_every_number(path, root) -> None:
+    """Every numeric attribute below <link>, <joint> and <material> is finite and well written,
+    including those bgcrane does not use (visual geometry, dynamics, mimic, colours): a file
+    holding NaN anywhere is not trusted. Extension elements (<gazebo>, <transmission>) are
+    left alone."""
+    for top in root:
+        if top.tag not in ("link", "joint", "material"):
+            continue
+        for el in top.iter():
+            if not isinstance(el.tag, str):
+                continue
+            for key, text in el.attrib.items():
+                if key in URDF_NUMERIC_ATTRIBUTES:
+                    where = f"{_element_path(el, top)} / {key}"
+                    count = URDF_NUMERIC_ATTRIBUTES[key]
+                    _numbers(path, where, text, count, default="", bound=False)
+
+
+def _find_cycle(path, parent_joint: dict, start: str) -> ModelStructureError:
+    """The error for the kinematic loop met by walking up parent joints from ``start``."""
+    seen: list[str] = []
+    link = start
+    while link in parent_joint and link not in seen:
+        seen.append(link)
+        link = parent_joint[link].parent
+    if link in seen:
+        cycle = seen[seen.index(link) :]
+        joints = [parent_joint[x].name for x in cycle]
+        return ModelStructureError(
+            path,
+            "a kinematic loop through links "
+            + " -> ".join(f"'{x}'" for x in [*reversed(cycle), cycle[-1]])
+            + f" (joints {joints}); a URDF must be a tree: remove one of these joints",
+            element=f"joint '{joints[0]}'",
+        )
+    return ModelStructureError(
+        path, "some links are not connected to the root", element=f"link '{start}'"
+    )
 
 
 def _check_raw_tree(path, root) -> None:
@@ -210,10 +445,28 @@ def _check_raw_tree(path, root) -> None:
         raise ModelFileError(
             path, "the root element of a URDF must be <robot>", element=f"<{root.tag}>"
         )
-    for link in root.iter("link"):
+    if not root.get("name"):
+        raise ModelFileError(path, "the <robot> element needs a name attribute", element="<robot>")
+    links = root.findall("link")
+    if len(links) > MAX_LINKS:
+        raise ModelStructureError(
+            path,
+            f"more than {MAX_LINKS} links; not a serial chain bgcrane can check",
+            value=len(links),
+        )
+    seen: set[str] = set()
+    for link in links:
         lname = link.get("name")
         if not lname:
             raise ModelFileError(path, "a <link> has no name", element="link")
+        if lname in seen:
+            raise ModelFileError(
+                path, "two links have the same name; rename one", element=f"link '{lname}'"
+            )
+        seen.add(lname)
+    _check_every_number(path, root)
+    for link in links:
+        lname = link.get("name")
         for inertial in link.findall("inertial"):
             where = f"link '{lname}' / inertial"
             mass = inertial.find("mass")
@@ -222,7 +475,10 @@ def _check_raw_tree(path, root) -> None:
             m = _numbers(path, f"{where} / mass", mass.get("value"), 1, default="0")[0]
             if m < 0:
                 raise ModelFileError(
-                    path, "mass must not be negative", element=f"{where} / mass", value=m
+                    path,
+                    "mass must not be negative; a massless frame has no <inertial> at all",
+                    element=f"{where} / mass",
+                    value=float(m),
                 )
             inertia = inertial.find("inertia")
             if inertia is None:
@@ -239,11 +495,17 @@ def _check_raw_tree(path, root) -> None:
             if origin is not None:
                 _numbers(path, f"{where} / origin / xyz", origin.get("xyz"), 3, default="0 0 0")
                 _numbers(path, f"{where} / origin / rpy", origin.get("rpy"), 3, default="0 0 0")
-    for joint in root.iter("joint"):
+    seen = set()
+    joints = root.findall("joint")
+    moving = 0
+    for joint in joints:
         jname = joint.get("name")
         if not jname:
             raise ModelFileError(path, "a <joint> has no name", element="joint")
         where = f"joint '{jname}'"
+        if jname in seen:
+            raise ModelFileError(path, "two joints have the same name; rename one", element=where)
+        seen.add(jname)
         jtype = joint.get("type")
         if jtype in UNSUPPORTED_TYPES:
             raise ModelStructureError(
@@ -279,15 +541,43 @@ def _check_raw_tree(path, root) -> None:
             if np.linalg.norm(axis) < 1e-9:
                 raise ModelFileError(
                     path,
-                    "the joint axis has zero length",
+                    "the joint axis has zero length; give the direction it turns or slides "
+                    'about, e.g. <axis xyz="0 0 1"/>',
                     element=f"{where} / axis",
                     value=axis_el.get("xyz"),
                 )
+        if jtype in MOVING_TYPES:
+            moving += 1
+            if moving > MAX_DOF:
+                raise ModelStructureError(
+                    path,
+                    f"more than {MAX_DOF} moving joints; bgcrane checks chains of at most "
+                    f"{MAX_DOF} degrees of freedom",
+                    element=where,
+                )
         limit = joint.find("limit")
         if limit is not None:
+            lim = {}
             for key in ("lower", "upper", "effort", "velocity"):
                 if limit.get(key) is not None:
-                    _numbers(path, f"{where} / limit / {key}", limit.get(key), 1, default="0")
+                    lim[key] = _numbers(
+                        path, f"{where} / limit / {key}", limit.get(key), 1, default="0"
+                    )[0]
+            for key in ("effort", "velocity"):
+                if lim.get(key, 0.0) < 0.0:
+                    raise ModelFileError(
+                        path,
+                        f"the {key} limit must not be negative",
+                        element=f"{where} / limit / {key}",
+                        value=limit.get(key),
+                    )
+            if jtype != "continuous" and lim.get("lower", 0.0) > lim.get("upper", 0.0):
+                raise ModelFileError(
+                    path,
+                    "the lower limit is above the upper limit; swap them",
+                    element=f"{where} / limit",
+                    value=f"lower={limit.get('lower', '0')} upper={limit.get('upper', '0')}",
+                )
 
 
 def _check_inertia(path, link: str, mass: float, inertia: np.ndarray) -> None:
@@ -295,27 +585,43 @@ def _check_inertia(path, link: str, mass: float, inertia: np.ndarray) -> None:
     if not np.allclose(inertia, inertia.T):
         raise ModelFileError(path, "inertia tensor is not symmetric", element=where)
     eig = np.linalg.eigvalsh(inertia)
-    scale = max(float(np.max(np.abs(eig))), 1e-300)
-    tol = 1e-12 * scale
+    largest = float(np.max(np.abs(eig)))
+    tol = 1e-12 * largest
     if eig[0] < -tol:
         raise ModelFileError(
             path,
             "inertia tensor is not positive semi-definite (principal moments "
-            f"{np.array2string(eig, precision=6)})",
+            f"{np.array2string(eig, precision=6)}): no rigid body has this inertia; check "
+            "the signs of ixy, ixz, iyz (tensor entries, -∫xy dm, not products of inertia)",
             element=where,
+            value=_inertia_text(inertia),
         )
     a, b, c = eig
     if a + b < c - tol:
         raise ModelFileError(
             path,
             "principal moments violate the triangle inequality I1 + I2 >= I3 "
-            f"({a:.6g} + {b:.6g} < {c:.6g}): no rigid body has this inertia",
+            f"({a:.6g} + {b:.6g} < {c:.6g}): no rigid body has this inertia; check the "
+            "values and their units",
             element=where,
+            value=_inertia_text(inertia),
         )
-    if mass == 0.0 and scale > 0.0:
+    if mass == 0.0 and largest > 0.0:
         raise ModelFileError(
-            path, "a link with zero mass has non-zero rotational inertia", element=where
+            path,
+            "a link with zero mass has non-zero rotational inertia; give it its mass, or "
+            "remove the <inertial> to make it a massless frame",
+            element=where,
+            value=_inertia_text(inertia),
         )
+
+
+def _inertia_text(inertia: np.ndarray) -> str:
+    i = inertia
+    return (
+        f"ixx={i[0, 0]:g} ixy={i[0, 1]:g} ixz={i[0, 2]:g} "
+        f"iyy={i[1, 1]:g} iyz={i[1, 2]:g} izz={i[2, 2]:g}"
+    )
 
 
 def _merge(
@@ -351,11 +657,11 @@ def load_chain(path: str | os.PathLike) -> Chain:
         ModelStructureError: branching moving joints, a loop, several roots, or a floating or
             planar joint.
     """
-    import yourdfpy
-
     path = str(path)
     root, data = parse_xml_safely(path)
     _check_raw_tree(path, root)
+    import yourdfpy  # after the checks: a bad file is refused without the slow import
+
     try:
         urdf = yourdfpy.URDF.load(
             io.BytesIO(data),
@@ -385,14 +691,14 @@ def load_chain(path: str | os.PathLike) -> Chain:
             raise ModelStructureError(
                 path,
                 f"link '{j.child}' is the child of two joints ('{joints_by_child[j.child].name}'"
-                f" and '{j.name}'): a kinematic loop",
+                f" and '{j.name}'): a kinematic loop; a URDF must be a tree, remove one of them",
                 element=f"joint '{j.name}'",
             )
         joints_by_child[j.child] = j
         children[j.parent].append(j)
     roots = [name for name in links if name not in joints_by_child]
     if not roots:
-        raise ModelStructureError(path, "every link is some joint's child: a kinematic loop")
+        raise _find_cycle(path, joints_by_child, next(iter(links)))
     if len(roots) > 1:
         raise ModelStructureError(
             path, "the links do not form one tree (several roots)", value=roots
@@ -431,9 +737,7 @@ def load_chain(path: str | os.PathLike) -> Chain:
                 owner[j.child] = (len(moving) - 1, np.eye(4))
         stack.extend(j.child for j in reversed(children[name]))
     if len(visited) != len(links):
-        raise ModelStructureError(
-            path, "some links are not connected to the root", value=sorted(set(links) - visited)
-        )
+        raise _find_cycle(path, joints_by_child, min(set(links) - visited))
 
     # The order of `moving` is the order joints were met; for a chain each body has at most
     # one moving child, so the parent of moving joint i is the body of joint i-1 (or the base).
