@@ -16,6 +16,7 @@ Angle conventions (those of the shipped URDF files):
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -27,11 +28,14 @@ __all__ = [
     "ArmParams",
     "ClosedForm",
     "CraneParams",
+    "CraneTerms",
     "PendulumParams",
     "arm_dynamics",
     "arm_params",
+    "crane_coriolis_times_v",
     "crane_dynamics",
     "crane_params",
+    "crane_terms",
     "pendulum_dynamics",
     "pendulum_params",
 ]
@@ -276,18 +280,91 @@ def crane_params(chain: Chain) -> CraneParams:
     )
 
 
-def crane_dynamics(p: CraneParams, q, v) -> ClosedForm:
-    """The 3-DOF crane, derived from T = ½Σ(mᵢ|vᵢ|² + ωᵢᵀ Iᵢ ωᵢ) in the link frames.
+class CraneTerms(NamedTuple):
+    """The crane's closed-form entries, scalars or arrays alike (see :func:`crane_terms`)."""
+
+    M11: Any
+    M22: Any
+    M23: Any
+    M33: Any
+    a: Any  # ½ ∂M11/∂θ2
+    b: Any  # ½ ∂M11/∂θ3
+    e: Any  # −∂M23/∂θ3 = −½ ∂M22/∂θ3
+    g2: Any
+    g3: Any
+    V: Any
+
+
+def crane_terms(p: CraneParams, t2, t3, *, cos=np.cos, sin=np.sin) -> CraneTerms:
+    """The one source of the crane's closed form: every entry of M, the Christoffel factors,
+    g and V, as elementwise expressions of (θ2, θ3).
+
+    They work on floats (``cos=math.cos``: the scalar fast path of rollouts) and on arrays
+    (``numpy``: the batched path) alike, so no formula is written twice.
 
     With the boom angular velocity (θ̇1 s2, θ̇2, θ̇1 c2) in (axial, joint, third) axes, and the
     same for the jib with θ2 + θ3:
 
     M11 = Iz1 + Ia2 s2² + Ip2 c2² + m2 r1² c2² + Ia3 s23² + Ip3 c23² + m3 (l1 c2 + r2 c23)²,
     M22 = In2 + In3 + m2 r1² + m3 (l1² + r2² + 2 l1 r2 c3),
-    M23 = In3 + m3 (r2² + l1 r2 c3), M33 = In3 + m3 r2², M12 = M13 = 0.
+    M23 = In3 + m3 (r2² + l1 r2 c3), M33 = In3 + m3 r2², M12 = M13 = 0;
+    g2 = (m2 r1 + m3 l1) g c2 + m3 g r2 c23, g3 = m3 g r2 c23, g1 = 0.
 
-    C from the Christoffel symbols of this M; g2 = (m2 r1 + m3 l1) g c2 + m3 g r2 c23,
-    g3 = m3 g r2 c23, g1 = 0.
+    Args:
+        p: parameters.
+        t2, t3: θ2, θ3 [rad], floats or arrays of one shape.
+        cos, sin: the functions to use (``math`` or ``numpy``).
+    """
+    c2, s2, c3, s3 = cos(t2), sin(t2), cos(t3), sin(t3)
+    c23, s23 = cos(t2 + t3), sin(t2 + t3)
+    x = p.l1 * c2 + p.r2 * c23  # horizontal reach of the jib COM
+    return CraneTerms(
+        M11=(
+            p.Iz1
+            + p.Ia2 * s2 * s2
+            + p.Ip2 * c2 * c2
+            + p.m2 * p.r1**2 * c2 * c2
+            + p.Ia3 * s23 * s23
+            + p.Ip3 * c23 * c23
+            + p.m3 * x * x
+        ),
+        M22=p.In2 + p.In3 + p.m2 * p.r1**2 + p.m3 * (p.l1**2 + p.r2**2 + 2 * p.l1 * p.r2 * c3),
+        M23=p.In3 + p.m3 * (p.r2**2 + p.l1 * p.r2 * c3),
+        M33=p.In3 + p.m3 * p.r2**2 + 0.0 * c3,
+        a=(
+            (p.Ia2 - p.Ip2 - p.m2 * p.r1**2) * s2 * c2
+            + (p.Ia3 - p.Ip3) * s23 * c23
+            - p.m3 * x * (p.l1 * s2 + p.r2 * s23)
+        ),
+        b=(p.Ia3 - p.Ip3) * s23 * c23 - p.m3 * x * p.r2 * s23,
+        e=p.m3 * p.l1 * p.r2 * s3,
+        g2=(p.m2 * p.r1 + p.m3 * p.l1) * _G * c2 + p.m3 * _G * p.r2 * c23,
+        g3=p.m3 * _G * p.r2 * c23,
+        V=_G
+        * (
+            p.m1 * p.z_column_com + p.m2 * (p.h + p.r1 * s2) + p.m3 * (p.h + p.l1 * s2 + p.r2 * s23)
+        ),
+    )
+
+
+def crane_coriolis_times_v(t: CraneTerms, d1, d2, d3):
+    """C(θ, θ̇) θ̇ from the Christoffel factors of :func:`crane_terms` (floats or arrays).
+
+    Returns:
+        (C v)₁, (C v)₂, (C v)₃.
+    """
+    return (
+        2 * t.a * d1 * d2 + 2 * t.b * d1 * d3,
+        -t.a * d1 * d1 - t.e * d3 * (2 * d2 + d3),
+        -t.b * d1 * d1 + t.e * d2 * d2,
+    )
+
+
+def crane_dynamics(p: CraneParams, q, v) -> ClosedForm:
+    """The 3-DOF crane, derived from T = ½Σ(mᵢ|vᵢ|² + ωᵢᵀ Iᵢ ωᵢ) in the link frames.
+
+    M, g and V from :func:`crane_terms`; C from the Christoffel symbols of that M:
+    C = [[a θ̇2 + b θ̇3, a θ̇1, b θ̇1], [−a θ̇1, −e θ̇3, −e (θ̇2 + θ̇3)], [−b θ̇1, e θ̇2, 0]].
 
     Args:
         p: parameters.
@@ -295,47 +372,24 @@ def crane_dynamics(p: CraneParams, q, v) -> ClosedForm:
         v: rates [rad/s], same shape.
     """
     q, v = _batch(q, v)
-    t2, t3 = q[:, 1], q[:, 2]
     d1, d2, d3 = v[:, 0], v[:, 1], v[:, 2]
-    c2, s2, c3, s3 = np.cos(t2), np.sin(t2), np.cos(t3), np.sin(t3)
-    c23, s23 = np.cos(t2 + t3), np.sin(t2 + t3)
+    t = crane_terms(p, q[:, 1], q[:, 2])
     b = q.shape[0]
-    x = p.l1 * c2 + p.r2 * c23  # horizontal reach of the jib COM
     M = np.zeros((b, 3, 3))
-    M[:, 0, 0] = (
-        p.Iz1
-        + p.Ia2 * s2**2
-        + p.Ip2 * c2**2
-        + p.m2 * p.r1**2 * c2**2
-        + p.Ia3 * s23**2
-        + p.Ip3 * c23**2
-        + p.m3 * x**2
-    )
-    M[:, 1, 1] = p.In2 + p.In3 + p.m2 * p.r1**2 + p.m3 * (p.l1**2 + p.r2**2 + 2 * p.l1 * p.r2 * c3)
-    M[:, 1, 2] = M[:, 2, 1] = p.In3 + p.m3 * (p.r2**2 + p.l1 * p.r2 * c3)
-    M[:, 2, 2] = p.In3 + p.m3 * p.r2**2
-    # Partial derivatives of M11 and of the (2,3) block; Christoffel symbols follow.
-    a = (
-        (p.Ia2 - p.Ip2 - p.m2 * p.r1**2) * s2 * c2
-        + (p.Ia3 - p.Ip3) * s23 * c23
-        - p.m3 * x * (p.l1 * s2 + p.r2 * s23)
-    )  # = ½ ∂M11/∂θ2
-    bb = (p.Ia3 - p.Ip3) * s23 * c23 - p.m3 * x * p.r2 * s23  # = ½ ∂M11/∂θ3
-    e = p.m3 * p.l1 * p.r2 * s3  # = −½ ∂M22/∂θ3 = −∂M23/∂θ3
+    M[:, 0, 0] = t.M11
+    M[:, 1, 1] = t.M22
+    M[:, 1, 2] = M[:, 2, 1] = t.M23
+    M[:, 2, 2] = t.M33
     C = np.zeros((b, 3, 3))
-    C[:, 0, 0] = a * d2 + bb * d3
-    C[:, 0, 1] = a * d1
-    C[:, 0, 2] = bb * d1
-    C[:, 1, 0] = -a * d1
-    C[:, 1, 1] = -e * d3
-    C[:, 1, 2] = -e * (d2 + d3)
-    C[:, 2, 0] = -bb * d1
-    C[:, 2, 1] = e * d2
-    C[:, 2, 2] = 0.0
+    C[:, 0, 0] = t.a * d2 + t.b * d3
+    C[:, 0, 1] = t.a * d1
+    C[:, 0, 2] = t.b * d1
+    C[:, 1, 0] = -t.a * d1
+    C[:, 1, 1] = -t.e * d3
+    C[:, 1, 2] = -t.e * (d2 + d3)
+    C[:, 2, 0] = -t.b * d1
+    C[:, 2, 1] = t.e * d2
     g = np.zeros((b, 3))
-    g[:, 1] = (p.m2 * p.r1 + p.m3 * p.l1) * _G * c2 + p.m3 * _G * p.r2 * c23
-    g[:, 2] = p.m3 * _G * p.r2 * c23
-    V = _G * (
-        p.m1 * p.z_column_com + p.m2 * (p.h + p.r1 * s2) + p.m3 * (p.h + p.l1 * s2 + p.r2 * s23)
-    )
-    return ClosedForm(M, C, g, V)
+    g[:, 1] = t.g2
+    g[:, 2] = t.g3
+    return ClosedForm(M, C, g, np.asarray(t.V, dtype=float))

@@ -26,56 +26,25 @@ WIRE_SEMANTICS = ("physical", "mujoco")
 class ScalarCraneTerms:
     """M(θ), C(θ, θ̇) θ̇ + g(θ) and V(θ) of the crane for one state, in plain floats.
 
-    The same expressions as :func:`bgcrane.closed_form.crane_dynamics` (whose batch arrays cost
-    ~50 µs a call), written out for a single state so a 10 s rollout at 1 ms takes seconds;
-    tests check both against the generic :class:`bgcrane.Model`.
+    Evaluates :func:`bgcrane.closed_form.crane_terms` (the one source of the crane's closed
+    form) on floats with ``math`` functions, which is ~10x faster than the batched numpy path
+    for one state, so a 10 s rollout at 1 ms takes seconds.
     """
 
     def __init__(self, model):
         from . import closed_form as cf
 
         self._p = cf.crane_params(model.chain)
-        self._g = float(-np.asarray(model.gravity_m_s2, float)[2])
         self._batch = cf.crane_dynamics
 
     def terms(self, q: np.ndarray, v: np.ndarray):
         """(M (3, 3), C v + g (3,), V [J]) at one state."""
-        p, g = self._p, self._g
-        t2, t3 = float(q[1]), float(q[2])
-        d1, d2, d3 = float(v[0]), float(v[1]), float(v[2])
-        c2, s2, c3, s3 = math.cos(t2), math.sin(t2), math.cos(t3), math.sin(t3)
-        c23, s23 = math.cos(t2 + t3), math.sin(t2 + t3)
-        x = p.l1 * c2 + p.r2 * c23
-        m11 = (
-            p.Iz1
-            + p.Ia2 * s2 * s2
-            + p.Ip2 * c2 * c2
-            + p.m2 * p.r1**2 * c2 * c2
-            + p.Ia3 * s23 * s23
-            + p.Ip3 * c23 * c23
-            + p.m3 * x * x
-        )
-        m22 = p.In2 + p.In3 + p.m2 * p.r1**2 + p.m3 * (p.l1**2 + p.r2**2 + 2 * p.l1 * p.r2 * c3)
-        m23 = p.In3 + p.m3 * (p.r2**2 + p.l1 * p.r2 * c3)
-        m33 = p.In3 + p.m3 * p.r2**2
-        a = (
-            (p.Ia2 - p.Ip2 - p.m2 * p.r1**2) * s2 * c2
-            + (p.Ia3 - p.Ip3) * s23 * c23
-            - p.m3 * x * (p.l1 * s2 + p.r2 * s23)
-        )
-        b = (p.Ia3 - p.Ip3) * s23 * c23 - p.m3 * x * p.r2 * s23
-        e = p.m3 * p.l1 * p.r2 * s3
-        g2 = (p.m2 * p.r1 + p.m3 * p.l1) * g * c2 + p.m3 * g * p.r2 * c23
-        g3 = p.m3 * g * p.r2 * c23
-        # C v from the Christoffel matrix of closed_form.crane_dynamics.
-        cv1 = (a * d2 + b * d3) * d1 + a * d1 * d2 + b * d1 * d3
-        cv2 = -a * d1 * d1 - e * d3 * d2 - e * (d2 + d3) * d3
-        cv3 = -b * d1 * d1 + e * d2 * d2
-        m = np.array([[m11, 0.0, 0.0], [0.0, m22, m23], [0.0, m23, m33]])
-        pot = g * (
-            p.m1 * p.z_column_com + p.m2 * (p.h + p.r1 * s2) + p.m3 * (p.h + p.l1 * s2 + p.r2 * s23)
-        )
-        return m, np.array([cv1, cv2 + g2, cv3 + g3]), pot
+        from .closed_form import crane_coriolis_times_v, crane_terms
+
+        t = crane_terms(self._p, float(q[1]), float(q[2]), cos=math.cos, sin=math.sin)
+        cv1, cv2, cv3 = crane_coriolis_times_v(t, float(v[0]), float(v[1]), float(v[2]))
+        m = np.array([[t.M11, 0.0, 0.0], [0.0, t.M22, t.M23], [0.0, t.M23, t.M33]])
+        return m, np.array([cv1, cv2 + t.g2, cv3 + t.g3]), t.V
 
     def batch_energy_terms(self, q: np.ndarray, v: np.ndarray):
         """(M (b, 3, 3), V (b,)) at a batch of states."""

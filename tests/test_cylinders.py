@@ -108,11 +108,11 @@ def test_transformer_equals_mujoco_actuator_moment(crane, eq, qs):
 
 
 def test_shipped_signs(crane, eq, qs):
-    """Over the joint ranges the boom cylinder pushes the boom up (T > 0) while the shipped jib
-    cylinder mounts give T < 0: holding the jib against gravity takes a pulling force."""
+    """Over the joint ranges both cylinders push their link up (T > 0), as the hydraulic
+    cylinders of a knuckle-boom crane do, and stay clear of their dead points (|T| > 0.3 m)."""
     t = cy.transformer_matrix(crane.chain, eq, qs)
-    assert np.all(t[:, 1, 1] > 0.0)
-    assert np.all(t[:, 2, 2] < 0.0)
+    assert np.all(t[:, 1, 1] > 0.3)
+    assert np.all(t[:, 2, 2] > 0.3)
 
 
 def test_off_plane_mount_is_rejected(crane, eq):

@@ -20,7 +20,7 @@ def test_shipped_values():
     assert eq.wire.stiffness_n_m == pytest.approx(k, rel=1e-15)
     assert eq.wire_damping_n_s_m == pytest.approx(0.25 * 2 * math.sqrt(20000.0 * k), rel=1e-15)
     assert list(eq.cylinders) == ["boom_cylinder", "jib_cylinder"]
-    np.testing.assert_array_equal(eq.cylinders["jib_cylinder"].rod_point_m, [-1.08, 0.0, 0.89])
+    np.testing.assert_array_equal(eq.cylinders["jib_cylinder"].rod_point_m, [1.4, 0.0, -0.5])
     assert eq.slew_motor.joint == "slew"
     assert eq.payload.inertia_kg_m2 == pytest.approx(0.4 * 20000 * 0.8**2, rel=1e-15)
 

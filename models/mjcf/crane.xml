@@ -28,12 +28,12 @@
           <joint name="luff" type="hinge" axis="0 -1 0" range="-0.1 1.2"/>
           <geom name="boom" type="box" pos="6 0 0" size="6 0.4 0.5"/>
           <site name="boom_cylinder_rod" pos="3.8 0 -0.7"/>
-          <site name="jib_cylinder_base" pos="8 0 0.7"/>
+          <site name="jib_cylinder_base" pos="8 0 -0.7"/>
           <body name="jib" pos="12 0 0">
             <inertial pos="4.5 0 0" mass="5000" diaginertia="470 41870 42030"/>
             <joint name="knuckle" type="hinge" axis="0 -1 0" range="-2.3 0.2"/>
             <geom name="jib" type="box" pos="5 0 0" size="5 0.3 0.4"/>
-            <site name="jib_cylinder_rod" pos="-1.08 0 0.89"/>
+            <site name="jib_cylinder_rod" pos="1.4 0 -0.5"/>
             <!-- The sheave at the jib tip (URDF link jib_tip): the wire's upper end. -->
             <site name="jib_tip" pos="10 0 0"/>
           </body>

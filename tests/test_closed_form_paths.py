@@ -1,0 +1,38 @@
+"""The fast closed-form paths used by rollouts equal the generic builder (one source, checked)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bgcrane.chain_system import ChainSystem
+from bgcrane.crane_system import ScalarCraneTerms
+
+
+def test_scalar_crane_terms_equal_generic_model(native_models, rng):
+    """The float-only crane path (math.cos) gives M, C q̇ + g and V of the generic Model to
+    1e-13 relative (round-off of sums of ~1e6-sized terms)."""
+    m = native_models["crane"]
+    terms = ScalarCraneTerms(m)
+    q, v, _ = m.random_state(rng, 200)
+    scale_m = np.abs(m.mass_matrix(q)).max()
+    scale_f = np.abs(m.nonlinear_effects(q, v)).max()
+    scale_v = np.abs(m.potential_energy(q)).max()
+    for i in range(len(q)):
+        mm, cvg, pot = terms.terms(q[i], v[i])
+        assert np.abs(mm - m.mass_matrix(q[i])).max() <= 1e-13 * scale_m
+        assert np.abs(cvg - m.nonlinear_effects(q[i], v[i])).max() <= 1e-13 * scale_f
+        assert abs(pot - m.potential_energy(q[i])) <= 1e-13 * scale_v
+
+
+def test_chain_systems_closed_form_equal_model(native_models, rng):
+    """Pendulum and arm rollouts' closed-form dynamics equal the generic Model's accelerations."""
+    for name in ("pendulum", "arm"):
+        m = native_models[name]
+        fast = ChainSystem(m, dynamics="closed_form")
+        slow = ChainSystem(m, dynamics="model")
+        q, v, _ = m.random_state(rng, 50)
+        u = np.zeros((0,))
+        for i in range(len(q)):
+            a = fast.acceleration(q[i], v[i], u)
+            b = slow.acceleration(q[i], v[i], u)
+            assert np.abs(a - b).max() <= 1e-12 * max(np.abs(b).max(), 1.0), name
