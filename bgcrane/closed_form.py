@@ -26,18 +26,22 @@ from .urdf import Chain
 
 __all__ = [
     "ArmParams",
+    "ArmTerms",
     "ClosedForm",
     "CraneParams",
     "CraneTerms",
     "PendulumParams",
+    "arm_coriolis_times_v",
     "arm_dynamics",
     "arm_params",
+    "arm_terms",
     "crane_coriolis_times_v",
     "crane_dynamics",
     "crane_params",
     "crane_terms",
     "pendulum_dynamics",
     "pendulum_params",
+    "pendulum_terms",
 ]
 
 _G = STANDARD_GRAVITY_M_S2
@@ -113,6 +117,19 @@ def pendulum_params(chain: Chain) -> PendulumParams:
     return PendulumParams(m=b.mass_kg, lc=-b.com_m[2], I=b.inertia_com[1, 1], z0=j.origin[2, 3])
 
 
+def pendulum_terms(p: PendulumParams, th, *, cos=np.cos, sin=np.sin):
+    """The one source of the pendulum's closed form, for floats or arrays alike.
+
+    Returns:
+        (M, g, V): (I + m lc²), m g lc sin θ, m g (z0 − lc cos θ).
+    """
+    return (
+        p.I + p.m * p.lc**2 + 0.0 * th,
+        p.m * _G * p.lc * sin(th),
+        p.m * _G * (p.z0 - p.lc * cos(th)),
+    )
+
+
 def pendulum_dynamics(p: PendulumParams, q, v) -> ClosedForm:
     """(I + m lc²) θ̈ + m g lc sin θ = τ; V = m g (z0 − lc cos θ).
 
@@ -122,13 +139,9 @@ def pendulum_dynamics(p: PendulumParams, q, v) -> ClosedForm:
         v: rate θ̇ [rad/s], same shape.
     """
     q, v = _batch(q, v)
-    th = q[:, 0]
-    jm = p.I + p.m * p.lc**2
-    M = np.full((q.shape[0], 1, 1), jm)
-    C = np.zeros((q.shape[0], 1, 1))
-    g = (p.m * _G * p.lc * np.sin(th))[:, None]
-    V = p.m * _G * (p.z0 - p.lc * np.cos(th))
-    return ClosedForm(M, C, g, V)
+    m, g, V = pendulum_terms(p, q[:, 0])
+    b = q.shape[0]
+    return ClosedForm(m.reshape(b, 1, 1), np.zeros((b, 1, 1)), g[:, None], V)
 
 
 # ---------------------------------------------------------------------------- arm
@@ -174,12 +187,48 @@ def arm_params(chain: Chain) -> ArmParams:
     )
 
 
+class ArmTerms(NamedTuple):
+    """The arm's closed-form entries, scalars or arrays alike (see :func:`arm_terms`)."""
+
+    M11: Any
+    M12: Any
+    M22: Any
+    h: Any  # m2 l1 r2 s2 = −∂M12/∂θ2
+    g1: Any
+    g2: Any
+    V: Any
+
+
+def arm_terms(p: ArmParams, t1, t2, *, cos=np.cos, sin=np.sin) -> ArmTerms:
+    """The one source of the arm's closed form, for floats (``math``) or arrays (``numpy``).
+
+    M11 = m1 r1² + I1 + m2 (l1² + r2² + 2 l1 r2 c2) + I2, M12 = m2 (r2² + l1 r2 c2) + I2,
+    M22 = m2 r2² + I2; h = m2 l1 r2 s2; g1 = (m1 r1 + m2 l1) g c1 + m2 g r2 c12,
+    g2 = m2 g r2 c12; V = g (m1 (z0 + r1 s1) + m2 (z0 + l1 s1 + r2 s12)).
+    """
+    c1, c2, s1, s2 = cos(t1), cos(t2), sin(t1), sin(t2)
+    c12, s12 = cos(t1 + t2), sin(t1 + t2)
+    return ArmTerms(
+        M11=p.m1 * p.r1**2 + p.I1 + p.m2 * (p.l1**2 + p.r2**2 + 2 * p.l1 * p.r2 * c2) + p.I2,
+        M12=p.m2 * (p.r2**2 + p.l1 * p.r2 * c2) + p.I2,
+        M22=p.m2 * p.r2**2 + p.I2 + 0.0 * c2,
+        h=p.m2 * p.l1 * p.r2 * s2,
+        g1=(p.m1 * p.r1 + p.m2 * p.l1) * _G * c1 + p.m2 * _G * p.r2 * c12,
+        g2=p.m2 * _G * p.r2 * c12,
+        V=_G * (p.m1 * (p.z0 + p.r1 * s1) + p.m2 * (p.z0 + p.l1 * s1 + p.r2 * s12)),
+    )
+
+
+def arm_coriolis_times_v(t: ArmTerms, d1, d2):
+    """C(θ, θ̇) θ̇ of the arm: (−h (2 θ̇1 θ̇2 + θ̇2²), h θ̇1²), floats or arrays."""
+    return -t.h * (2 * d1 * d2 + d2 * d2), t.h * d1 * d1
+
+
 def arm_dynamics(p: ArmParams, q, v) -> ClosedForm:
     """The two-link arm, derived from T = ½Σ(mᵢ|vᵢ|² + Iᵢωᵢ²), V = Σ mᵢ g zᵢ.
 
-    M11 = m1 r1² + I1 + m2 (l1² + r2² + 2 l1 r2 c2) + I2, M12 = m2 (r2² + l1 r2 c2) + I2,
-    M22 = m2 r2² + I2; with h = m2 l1 r2 s2, C = [[−h θ̇2, −h (θ̇1 + θ̇2)], [h θ̇1, 0]];
-    g1 = (m1 r1 + m2 l1) g c1 + m2 g r2 c12, g2 = m2 g r2 c12.
+    M, g and V from :func:`arm_terms`; with h = m2 l1 r2 s2 the Christoffel matrix is
+    C = [[−h θ̇2, −h (θ̇1 + θ̇2)], [h θ̇1, 0]].
 
     Args:
         p: parameters.
@@ -187,27 +236,20 @@ def arm_dynamics(p: ArmParams, q, v) -> ClosedForm:
         v: rates [rad/s], same shape.
     """
     q, v = _batch(q, v)
-    t1, t2 = q[:, 0], q[:, 1]
     d1, d2 = v[:, 0], v[:, 1]
-    c1, c2, s1, s2 = np.cos(t1), np.cos(t2), np.sin(t1), np.sin(t2)
-    c12, s12 = np.cos(t1 + t2), np.sin(t1 + t2)
+    t = arm_terms(p, q[:, 0], q[:, 1])
     b = q.shape[0]
     M = np.empty((b, 2, 2))
-    M[:, 0, 0] = p.m1 * p.r1**2 + p.I1 + p.m2 * (p.l1**2 + p.r2**2 + 2 * p.l1 * p.r2 * c2) + p.I2
-    M[:, 0, 1] = M[:, 1, 0] = p.m2 * (p.r2**2 + p.l1 * p.r2 * c2) + p.I2
-    M[:, 1, 1] = p.m2 * p.r2**2 + p.I2
-    h = p.m2 * p.l1 * p.r2 * s2
+    M[:, 0, 0] = t.M11
+    M[:, 0, 1] = M[:, 1, 0] = t.M12
+    M[:, 1, 1] = t.M22
     C = np.empty((b, 2, 2))
-    C[:, 0, 0] = -h * d2
-    C[:, 0, 1] = -h * (d1 + d2)
-    C[:, 1, 0] = h * d1
+    C[:, 0, 0] = -t.h * d2
+    C[:, 0, 1] = -t.h * (d1 + d2)
+    C[:, 1, 0] = t.h * d1
     C[:, 1, 1] = 0.0
-    g = np.stack(
-        [(p.m1 * p.r1 + p.m2 * p.l1) * _G * c1 + p.m2 * _G * p.r2 * c12, p.m2 * _G * p.r2 * c12],
-        axis=1,
-    )
-    V = _G * (p.m1 * (p.z0 + p.r1 * s1) + p.m2 * (p.z0 + p.l1 * s1 + p.r2 * s12))
-    return ClosedForm(M, C, g, V)
+    g = np.stack([t.g1, t.g2], axis=1)
+    return ClosedForm(M, C, g, t.V)
 
 
 # ---------------------------------------------------------------------------- crane

@@ -200,7 +200,13 @@ def bond_graph_stage(run: ModelRun, model, opts: RunOptions, fig_dir: Path | Non
 
 
 #: The stages, in order; each takes (run, model, options, figure folder or None).
-STAGES = [("static", static_stage), ("bond_graphs", bond_graph_stage)]
+def _rollouts(run, model, opts, fig_dir):
+    from .rollout_stage import rollout_stage
+
+    rollout_stage(run, model, opts, fig_dir)
+
+
+STAGES = [("static", static_stage), ("rollouts", _rollouts), ("bond_graphs", bond_graph_stage)]
 
 
 def run_model(model, *, mjcf: str | None, opts: RunOptions, fig_dir: Path | None) -> ModelRun:

@@ -50,6 +50,53 @@ TOLERANCES: dict[str, Tolerance] = {
         "|rnea(q, v, aba(q, v, τ)) - τ| / |τ|: a solve with a well-conditioned M (cond < 1e6 "
         "here) loses at most ~1e-10 relative.",
     ),
+    "trajectory": Tolerance(
+        1e-8,
+        "Max joint-angle difference [rad] between native and MuJoCo over the run, same "
+        "integrator and step: both take the same stage evaluations of the same equations, so "
+        "they differ by round-off amplified by the motion's sensitivity (measured ~1e-14 rad "
+        "over 10 s); 1e-8 rad is the issue's bound and still catches any modelling change.",
+    ),
+    "trajectory_lift": Tolerance(
+        1e-10,
+        "Max joint-angle difference [rad] in the closed-loop crane runs (lift, slack wire): the "
+        "PD loop contracts differences, so only round-off accumulates (measured ~1e-15 rad); "
+        "1e-10 rad leaves four orders of margin.",
+    ),
+    "payload": Tolerance(
+        1e-8,
+        "Max distance [m] between the native and MuJoCo payload centres: the payload hangs "
+        "~25 m from the pedestal, so 1e-8 m is the joint bound times the lever arm with "
+        "margin (measured ~1e-14 m).",
+    ),
+    "energy_drift": Tolerance(
+        1e-6,
+        "max |E(t) − E(0)| / max T over 10 s of an undamped, unactuated run with RK4 at "
+        "dt = 1e-3 s: RK4's O(dt⁴) energy error for these smooth motions is ~1e-12 (measured "
+        "~7e-13); 1e-6 is the issue's bound.",
+    ),
+    "drift_ratio": Tolerance(
+        10.0,
+        "Native energy drift divided by MuJoCo's on the same scenario, integrator and step: "
+        "the same method should drift alike; a ratio above 10 means the native integrator "
+        "is worse than MuJoCo's (the issue's bound).",
+    ),
+    "reference_drift": Tolerance(
+        1e-9,
+        "Energy drift of the adaptive DOP853 reference (rtol = atol = 1e-12) relative to the "
+        "largest kinetic energy: ~1e-11 measured; 1e-9 is the issue's bound.",
+    ),
+    "budget": Tolerance(
+        1e-6,
+        "max |E(t) − E(0) − W_act(t) + W_diss(t)| / energy scale with RK4 at 1e-3 s: zero "
+        "for the exact solution of the held-control system, so it is integration plus "
+        "quadrature error, O(dt⁴) (measured 1e-12 .. 2e-8).",
+    ),
+    "budget_slack": Tolerance(
+        1e-3,
+        "The energy budget when the wire goes slack: the wire force has a kink at l = l0 "
+        "that RK4 steps across, dropping to first order for those steps (measured 7e-5).",
+    ),
 }
 
 

@@ -1,0 +1,215 @@
+"""The rollout stage: every scenario of a model run natively and in MuJoCo, with figures."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+
+from .figures import plt, save, slug
+from .report import Figure, Paragraph, Section, Table
+from .static_check import CheckResult
+from .tolerances import tolerance
+
+__all__ = ["rollout_stage", "scenario_figure"]
+
+
+def _check(
+    run, name: str, error: float, tol_key: str, *, note: str = "", bound: float | None = None
+) -> CheckResult:
+    t = tolerance(tol_key)
+    value = t.value if bound is None else bound
+    ok = bool(np.isfinite(error) and error <= value)
+    c = CheckResult(f"{run.name}/{name}", "rollout", float(error), value, t.reason, ok, note=note)
+    run.checks.append(c)
+    return c
+
+
+def scenario_figure(res: dict, path: Path, *, title: str) -> Path:
+    """Trajectories (native over MuJoCo), their error against time (log), and the energy.
+
+    Args:
+        res: the result of :func:`validate.rollouts.compare`.
+        path: the PNG to write.
+        title: figure title.
+    """
+    pyplot = plt()
+    nat, mj = res["native"], res["mujoco"]
+    t = nat["t"]
+    names = list(nat.get("coordinate_names") or [f"q{i}" for i in range(nat["q"].shape[1])])
+    joints = res["errors"]["joint_error_rad"].shape[1]
+    fig, axes = pyplot.subplots(3, 1, figsize=(9, 9.5), sharex=True)
+    ax = axes[0]
+    for i in range(joints):
+        ax.plot(t, nat["q"][:, i], lw=1.6, label=f"{names[i]} native")
+        ax.plot(t, mj["q"][:, i], lw=1.0, ls="--", color="k", alpha=0.7)
+    ax.plot([], [], ls="--", color="k", label="MuJoCo (dashed)")
+    ax.set_ylabel("joint angle [rad]")
+    ax.legend(fontsize=8, ncol=4, loc="upper right")
+    ax.set_title(title)
+    ax = axes[1]
+    tiny = 1e-18
+    for i in range(joints):
+        ax.semilogy(
+            t,
+            np.maximum(np.abs(res["errors"]["joint_error_rad"][:, i]), tiny),
+            lw=1.0,
+            label=f"{names[i]} [rad]",
+        )
+    if "payload_error_m" in res["errors"]:
+        ax.semilogy(
+            t,
+            np.maximum(res["errors"]["payload_error_m"], tiny),
+            lw=1.0,
+            color="k",
+            label="payload [m]",
+        )
+    ax.set_ylabel("|native − MuJoCo|")
+    ax.set_ylim(bottom=tiny)
+    ax.legend(fontsize=8, ncol=4, loc="upper left")
+    ax = axes[2]
+    for traj, label, ls in ((nat, "native", "-"), (mj, "MuJoCo", "--")):
+        e = np.asarray(traj["energy"]["total"])
+        ax.plot(t, e - e[0], ls=ls, label=f"E(t) − E(0), {label}")
+    if "budget" in res:
+        ax.plot(
+            t,
+            res["budget"]["work_actuators"] - res["budget"]["work_dissipated"],
+            lw=0.8,
+            color="0.4",
+            label="W_act − W_diss (native)",
+        )
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("energy [J]")
+    ax.legend(fontsize=8, loc="best")
+    return save(fig, path)
+
+
+def rollout_stage(run, model, opts, fig_dir: Path | None) -> None:
+    """Run each scenario of a shipped model on both sides; check trajectories and energy."""
+    import bgcrane
+    from bgcrane.scenarios import get_scenario, scenario_names
+
+    from .rollouts import budget, compare, run_reference
+
+    if run.name not in bgcrane.SHIPPED_MODELS or run.mjcf is None:
+        return
+    names = [n for n in scenario_names() if get_scenario(n).model == run.name]
+    rows, status, blocks, data = [], [], [], []
+    blocks.append(
+        Paragraph(
+            f"Each scenario runs natively (bgcrane) and in MuJoCo with the same integrator "
+            f"({opts.integrator}) and step ({opts.dt_s:g} s), controls held over each step. "
+            "Energies are computed by each side from its own states (MuJoCo's after mj_forward). "
+            "The wire is compared with MuJoCo's tendon semantics (its damper acts also when "
+            "slack, unlike a real wire; bgcrane also offers the physical one)."
+        )
+    )
+    for name in names:
+        s = get_scenario(name)
+        if opts.duration_s is not None:
+            s = dataclasses.replace(s, duration_s=opts.duration_s)
+        res = compare(s, method=opts.integrator, dt=opts.dt_s)
+        err = res["errors"]
+        en, em = res["energy_native"], res["energy_mujoco"]
+        res["budget"] = budget(res["native"])
+        entry = {
+            "name": name,
+            "description": s.description,
+            "duration_s": s.duration_s,
+            "dt_s": opts.dt_s,
+            "integrator": opts.integrator,
+            "joint_max_error_rad": err["joint_max_rad"],
+            "joint_rms_error_rad": err["joint_rms_rad"],
+            "energy_native": {k: float(v) for k, v in en.items()},
+            "energy_mujoco": {k: float(v) for k, v in em.items()},
+            "energy_cross_j": res["energy_cross_j"],
+        }
+        closed_loop = s.controller is not None and s.payload
+        jerr = max(err["joint_max_rad"])
+        checks = [
+            _check(
+                run,
+                f"{name}: joints native vs MuJoCo [rad]",
+                jerr,
+                "trajectory_lift" if closed_loop else "trajectory",
+            )
+        ]
+        if "payload_max_m" in err:
+            entry["payload_max_error_m"] = err["payload_max_m"]
+            entry["payload_rms_error_m"] = err["payload_rms_m"]
+            checks.append(
+                _check(
+                    run, f"{name}: payload native vs MuJoCo [m]", err["payload_max_m"], "payload"
+                )
+            )
+        if s.conservative:
+            if opts.integrator == "rk4":
+                checks.append(
+                    _check(
+                        run, f"{name}: native energy drift (RK4)", en["drift_rel"], "energy_drift"
+                    )
+                )
+            ratio = en["drift_rel"] / max(em["drift_rel"], 1e-300)
+            checks.append(
+                _check(
+                    run,
+                    f"{name}: native drift / MuJoCo drift",
+                    ratio,
+                    "drift_ratio",
+                    note=f"MuJoCo drift {em['drift_rel']:.2e}",
+                )
+            )
+            ref = run_reference(s)
+            e_ref = np.asarray(ref["energy"]["total"])
+            ref_drift = float(np.max(np.abs(e_ref - e_ref[0])) / np.max(ref["energy"]["kinetic"]))
+            entry["reference_drift_rel"] = ref_drift
+            checks.append(
+                _check(run, f"{name}: DOP853 reference energy drift", ref_drift, "reference_drift")
+            )
+        elif "budget_rel" in en and opts.integrator == "rk4":
+            key = "budget_slack" if "slack" in name else "budget"
+            checks.append(
+                _check(run, f"{name}: energy budget residual (RK4)", en["budget_rel"], key)
+            )
+        data.append(entry)
+        for c in checks:
+            rows.append([c.name.split("/", 1)[1], c.error, c.tolerance, c.passed])
+            status.append("pass" if c.passed else "fail")
+        if fig_dir is not None:
+            fname = f"{slug(run.name)}_{slug(name)}.png"
+            scenario_figure(res, fig_dir / fname, title=f"{name}: {s.description}")
+            blocks.append(
+                Figure(
+                    fname,
+                    f"{name} ({s.duration_s:g} s): {s.description} "
+                    "Top: trajectories, native (solid) over MuJoCo (dashed). "
+                    "Middle: their difference against time. Bottom: energy.",
+                )
+            )
+        if name == "crane_lift" and fig_dir is not None:
+            from bgcrane.equipment import load_equipment
+
+            from .animation import crane_lift_animation
+
+            nat = res["native"]
+            gif = f"{slug(run.name)}_lift_animation.gif"
+            crane_lift_animation(
+                model, load_equipment(), nat["t"], nat["q"][:, :3], nat["q"][:, 3:6], fig_dir / gif
+            )
+            blocks.append(
+                Figure(
+                    gif,
+                    "The crane lift in 3D (seed Figure 15): boom, jib, "
+                    "cylinders (red), wire and the swinging 20 t ball, from "
+                    "the native trajectory; rendered headless.",
+                )
+            )
+    run.data["scenarios"] = data
+    blocks.insert(1, Table(["check", "error", "tolerance", "verdict"], rows, status))
+    run.sections.append(
+        Section(
+            f"{run.name}-rollouts", f"{run.name}: trajectories and energy against MuJoCo", blocks
+        )
+    )
