@@ -1,0 +1,532 @@
+"""Fast batched paths: the crane's M, C q̇, g over many states, and RK4 rollouts with the payload.
+
+Both paths evaluate the closed form of :func:`bgcrane.closed_form.crane_dynamics` with the same
+parameters (:func:`bgcrane.closed_form.crane_params`), rearranged for throughput with plain
+numpy: one pass of trigonometry per batch (cos θ₂₃ and sin θ₂₃ from the angle-sum products),
+C q̇ formed directly instead of C, arrays laid out component-major (one contiguous row per
+quantity) so that every operation is a single vectorized ufunc call.
+
+* :func:`crane_static_terms`: M (batch, 3, 3), C q̇ (batch, 3), g (batch, 3) for a batch of
+  states, processed in cache-sized chunks.
+* :class:`CraneRollout`: the right-hand side of :class:`bgcrane.crane_system.CraneSystem`
+  (crane, lifting wire, ball payload, cylinders, slew motor, joint damping) for a batch of
+  states, and fixed-step RK4 rollouts of it with MuJoCo's ``mj_RungeKutta`` semantics
+  (controls held over each step), the same arithmetic as :func:`bgcrane.integrators.rk4_step`.
+
+The tests (``tests/test_fast_paths.py``) check both against the reference paths: the static
+terms against ``closed_form.crane_dynamics`` and the generic :class:`bgcrane.Model`, the
+right-hand side against ``CraneSystem.acceleration``, and rollouts against
+``integrators.integrate`` and against MuJoCo.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import closed_form as cf
+from .cylinders import planar_triangle
+from .errors import InputError, NumericalError
+
+__all__ = ["CraneRollout", "StaticTerms", "crane_static_terms"]
+
+#: States per chunk of :func:`crane_static_terms`: about 40 temporaries of this length stay in
+#: a 2 MiB cache.
+STATIC_CHUNK = 4096
+
+
+class _Constants:
+    """Named constants; :meth:`filled` turns every number into an array of one length.
+
+    numpy multiplies two arrays of a few hundred numbers faster than a Python float and an
+    array (the scalar is converted on every call), so the rollout's kernels take their
+    constants as arrays the length of the batch; the static path keeps floats.
+    """
+
+    def filled(self, n: int):
+        """A copy with each float an array of shape (n,) (nested constants too)."""
+        out = object.__new__(type(self))
+        for key, value in vars(self).items():
+            if isinstance(value, float):
+                value = np.full(n, value)
+            elif isinstance(value, _Constants):
+                value = value.filled(n)
+            elif isinstance(value, tuple) and value and isinstance(value[0], _Constants):
+                value = tuple(c.filled(n) for c in value)
+            out.__dict__[key] = value
+        return out
+
+
+class _Coefficients(_Constants):
+    """The constant coefficients of the crane's closed form, from :class:`CraneParams`.
+
+    With s² = 1 − c², M11 = m11_0 + m11_c2 c2² + m11_c23 c23² + m3 x², x = l1 c2 + r2 c23,
+    which is the closed form's M11 term by term; the Christoffel terms a = ½ ∂M11/∂θ2,
+    b = ½ ∂M11/∂θ3 and e = m3 l1 r2 (times s3) are those of ``closed_form.crane_dynamics``.
+    """
+
+    def __init__(self, p: cf.CraneParams):
+        g = cf.STANDARD_GRAVITY_M_S2
+        self.l1, self.r2, self.m3 = float(p.l1), float(p.r2), float(p.m3)
+        self.m11_0 = float(p.Iz1 + p.Ia2 + p.Ia3)
+        self.m11_c2 = float(p.Ip2 - p.Ia2 + p.m2 * p.r1**2)
+        self.m11_c23 = float(p.Ip3 - p.Ia3)
+        self.m22_0 = float(p.In2 + p.In3 + p.m2 * p.r1**2 + p.m3 * (p.l1**2 + p.r2**2))
+        self.m23_0 = float(p.In3 + p.m3 * p.r2**2)
+        self.m33 = float(p.In3 + p.m3 * p.r2**2)
+        self.e = float(p.m3 * p.l1 * p.r2)  # M22 = m22_0 + 2 e c3, M23 = m23_0 + e c3
+        self.e2 = 2.0 * self.e
+        self.g2 = float((p.m2 * p.r1 + p.m3 * p.l1) * g)
+        self.g23 = float(p.m3 * p.r2 * g)
+        self.one = 1.0
+
+
+def _cos_sin(theta: np.ndarray, half, one) -> tuple[np.ndarray, np.ndarray]:
+    """(cos θ, sin θ) from t = tan(θ/2): c = (1 − t²)/(1 + t²), s = 2t/(1 + t²).
+
+    numpy's float64 ``tan`` is vectorized (SIMD) where ``cos`` and ``sin`` are not, which makes
+    this several times faster; both results are within 3e-16 of ``cos``/``sin`` (checked in
+    the tests over |θ| ≤ 100 rad, and at θ = ±π where t is 1.6e16 and t² still finite).
+    ``half`` and ``one`` are 0.5 and 1, as floats or as arrays shaped like θ (numpy broadcasts
+    slowly, so the rollout passes full arrays).
+    """
+    t = np.tan(half * theta)
+    t2 = t * t
+    inv = one / (one + t2)
+    return (one - t2) * inv, (t + t) * inv
+
+
+def _crane_terms(k: _Coefficients, c2, s2, c3, s3, c23, s23, l1c2, l1s2, d1, d2, d3):
+    """The crane's M, C q̇ and g from the sines and cosines of a batch of states.
+
+    Args:
+        k: the coefficients (floats, or arrays of the batch's length).
+        c2, s2, c3, s3, c23, s23: cos and sin of θ2, θ3, θ2 + θ3, shape (batch,).
+        l1c2, l1s2: l1 cos θ2 and l1 sin θ2 [m].
+        d1, d2, d3: the joint rates [rad/s].
+
+    Returns:
+        (M11, M22, M23, −(C q̇)1, (C q̇)2, (C q̇)3, g2, g3); M33 is k.m33, M12 = M13 = 0 and
+        g1 = 0.
+    """
+    xr = l1c2 + k.r2 * c23  # horizontal reach of the jib COM
+    w = k.m3 * xr
+    m11 = k.m11_0 + k.m11_c2 * (c2 * c2) + k.m11_c23 * (c23 * c23) + w * xr
+    m22 = k.m22_0 + k.e2 * c3
+    m23 = k.m23_0 + k.e * c3
+    nb = k.m11_c23 * (s23 * c23) + (k.r2 * s23) * w  # −½ ∂M11/∂θ3
+    na = nb + (k.m11_c2 * (s2 * c2) + l1s2 * w)  # −½ ∂M11/∂θ2
+    es3 = k.e * s3
+    d11 = d1 * d1
+    ncv1 = (d1 + d1) * (na * d2 + nb * d3)
+    cv2 = na * d11 - es3 * d3 * (d2 + d2 + d3)
+    cv3 = es3 * (d2 * d2) + nb * d11
+    g3 = k.g23 * c23
+    g2 = k.g2 * c2 + g3
+    return m11, m22, m23, ncv1, cv2, cv3, g2, g3
+
+
+@dataclass(frozen=True)
+class StaticTerms:
+    """The crane's static terms at a batch of states.
+
+    Attributes:
+        M: mass matrix [kg m²], shape (batch, 3, 3).
+        Cv: Coriolis and centrifugal torques C(q, q̇) q̇ [N m], shape (batch, 3).
+        g: generalized gravity [N m], shape (batch, 3).
+    """
+
+    M: np.ndarray
+    Cv: np.ndarray
+    g: np.ndarray
+
+
+def _states(name: str, x, n: int) -> np.ndarray:
+    arr = np.asarray(x, dtype=float)
+    if arr.ndim not in (1, 2) or arr.shape[-1] != n:
+        raise InputError(name, f"shape ({n},) or (batch, {n})", f"shape {arr.shape}")
+    return np.atleast_2d(arr)
+
+
+def crane_static_terms(params: cf.CraneParams, q, v, *, chunk: int = STATIC_CHUNK) -> StaticTerms:
+    """M, C q̇ and g of the crane's closed form at a batch of states, fast.
+
+    Equal to ``closed_form.crane_dynamics(params, q, v)``'s ``M``, ``C @ v`` and ``g`` up to
+    round-off (the tests bound the difference by 1e-13 of the largest entry).
+
+    Args:
+        params: from :func:`bgcrane.closed_form.crane_params`.
+        q: joint angles (slew, luff, knuckle) [rad], shape (batch, 3) or (3,).
+        v: joint rates [rad/s], same shape.
+        chunk: states processed per pass (keeps the temporaries in cache).
+
+    Returns:
+        :class:`StaticTerms` with a leading batch dimension (1 for a single state).
+
+    Raises:
+        InputError: bad shapes or chunk.
+    """
+    qb, vb = _states("q", q, 3), _states("v", v, 3)
+    if qb.shape != vb.shape:
+        raise InputError("v", f"shape {qb.shape} like q", f"shape {vb.shape}")
+    if int(chunk) < 1:
+        raise InputError("chunk", "a positive number of states", chunk)
+    k = _Coefficients(params)
+    n = qb.shape[0]
+    M = np.zeros((n, 3, 3))
+    Cv = np.empty((n, 3))
+    g = np.zeros((n, 3))
+    M[:, 2, 2] = k.m33
+    chunk = int(chunk)
+    for lo in range(0, n, chunk):
+        s = slice(lo, min(n, lo + chunk))
+        qs, vs = qb[s], vb[s]
+        t2, t3 = qs[:, 1], qs[:, 2]
+        c2, s2 = _cos_sin(t2, 0.5, 1.0)
+        c3, s3 = _cos_sin(t3, 0.5, 1.0)
+        c23 = c2 * c3 - s2 * s3
+        s23 = s2 * c3 + c2 * s3
+        m11, m22, m23, ncv1, cv2, cv3, g2, g3 = _crane_terms(
+            k, c2, s2, c3, s3, c23, s23, k.l1 * c2, k.l1 * s2, vs[:, 0], vs[:, 1], vs[:, 2]
+        )
+        Ms = M[s]
+        Ms[:, 0, 0] = m11
+        Ms[:, 1, 1] = m22
+        Ms[:, 1, 2] = m23
+        Ms[:, 2, 1] = m23
+        np.negative(ncv1, out=Cv[s, 0])
+        Cv[s, 1], Cv[s, 2] = cv2, cv3
+        g[s, 1], g[s, 2] = g2, g3
+    return StaticTerms(M=M, Cv=Cv, g=g)
+
+
+def _cos_sin_off(tri) -> tuple[float, float]:
+    return float(np.cos(tri.offset_rad)), float(np.sin(tri.offset_rad))
+
+
+class CraneRollout:
+    """Batched right-hand side and RK4 rollouts of the crane with its wire and payload.
+
+    The equations are those of :class:`bgcrane.crane_system.CraneSystem` (read from the given
+    system: wire stiffness, damping, rest length and semantics, payload mass, joint damping,
+    cylinder triangles, slew motor):
+
+        M(θ) θ̈ + C θ̇ + g(θ) + D θ̇ = T(θ) u + Jᵀ F e,    m ẍ = m g⃗ − F e,
+
+    or, with ``payload=False``, the bare three-joint crane M θ̈ + C θ̇ + g + D θ̇ = T(θ) u (the
+    MJCF without its payload body and wire). M is block diagonal (M12 = M13 = 0), so
+    θ̈1 = τ1 / M11 and the (luff, knuckle) block is inverted in closed form.
+
+    The sheave must lie on the jib axis (as in the shipped crane) so that its position has the
+    closed form p = (ρ c1, ρ s1, h + l1 s2 + l2 s23), ρ = l1 c2 + l2 c23.
+
+    Args:
+        system: a :class:`bgcrane.crane_system.CraneSystem` (default: the shipped crane with
+            MuJoCo's wire semantics, the one the MuJoCo comparison runs).
+        payload: include the wire and payload (coordinates (θ, x), n = 6), or not (n = 3).
+
+    Attributes:
+        n: number of coordinates (6 or 3). nu: 3 (slew torque [N m], cylinder forces [N]).
+        system: the system the parameters were read from.
+
+    Raises:
+        InputError: the crane does not fit the closed form, or its sheave is off the jib axis.
+    """
+
+    nu = 3
+
+    def __init__(self, system=None, *, payload: bool = True):
+        if system is None:
+            from .crane_system import CraneSystem
+
+            system = CraneSystem(wire_semantics="mujoco")
+        self.system = system
+        self.payload = bool(payload)
+        self.n = 6 if self.payload else 3
+        chain = system.model.chain
+        params = cf.crane_params(chain)
+        k = _Coefficients(params)
+        eq = system.equipment
+        self._motor = system.model.joint_names.index(eq.slew_motor.joint)
+        # The cylinders' triangles (L² = a² + b² − 2ab cos θ', T = ab sin θ' / L), stacked:
+        # one row per cylinder, computed together.
+        tris = [planar_triangle(chain, cyl) for cyl in eq.cylinders.values()]
+        joints = [t.joint_index for t in tris]
+        self._cyl_joints = tuple(joints)
+        contiguous = joints == list(range(joints[0], joints[0] + len(joints))) if joints else True
+        self._cyl_rows = slice(joints[0], joints[0] + len(joints)) if contiguous else joints
+        self._cyl_table = np.array(
+            [
+                (t.a_m**2 + t.b_m**2, 2.0 * t.a_m * t.b_m, t.a_m * t.b_m, *_cos_sin_off(t))
+                for t in tris
+            ]
+        ).reshape(len(tris), 5)
+        k.damping = tuple(float(d) for d in system.damping_n_m_s)
+        k.d1, k.d2, k.d3 = k.damping
+        k.h = float(params.h)
+        self._l1 = k.l1
+        self._h = k.h
+        k.l2 = self._sheave_on_jib_axis(system)
+        self._mujoco_wire = system.wire_semantics == "mujoco"
+        k.stiffness = float(system.stiffness_n_m)
+        k.wire_damping = float(system.damping_n_s_m)
+        k.rest = float(system.rest_length_m)
+        k.inv_mass = 1.0 / float(system.mass_kg)
+        k.gx, k.gy, k.gz = (float(x) for x in system.gravity_m_s2)
+        k.zero = 0.0
+        self._k = k
+        self._filled: dict[int, _Coefficients] = {}
+
+    def _constants(self, batch: int) -> _Coefficients:
+        """The constants as arrays of the batch's length (cached per length)."""
+        k = self._filled.get(batch)
+        if k is None:
+            if len(self._filled) > 8:
+                self._filled.clear()
+            k = self._filled[batch] = self._k.filled(batch)
+            k.half3, k.one3 = np.full((3, batch), 0.5), np.ones((3, batch))
+            rows = [np.repeat(col[:, None], batch, axis=1) for col in self._cyl_table.T]
+            k.cyl_a2b2, k.cyl_two_ab, k.cyl_ab, k.cyl_c_off, k.cyl_s_off = rows
+        return k
+
+    def _sheave_on_jib_axis(self, system) -> float:
+        """l2, the sheave's distance along the jib axis, checked at random angles [m]."""
+        pos0, _ = system.tip(np.zeros(3))
+        l2 = float(pos0[0]) - self._l1
+        rng = np.random.default_rng(0)
+        for theta in rng.uniform(-np.pi, np.pi, (4, 3)):
+            pos, _ = system.tip(theta)
+            c1, s1, c2, s2 = np.cos(theta[0]), np.sin(theta[0]), np.cos(theta[1]), np.sin(theta[1])
+            t23 = theta[1] + theta[2]
+            rho = self._l1 * c2 + l2 * np.cos(t23)
+            mine = np.array([rho * c1, rho * s1, self._h + self._l1 * s2 + l2 * np.sin(t23)])
+            if np.max(np.abs(mine - pos)) > 1e-9 * (1.0 + np.max(np.abs(pos))):
+                raise InputError(
+                    "system", "a crane whose sheave lies on the jib axis", system.equipment.wire
+                )
+        return l2
+
+    # ------------------------------------------------------------------ right-hand side
+    def _accel(self, q, v, u, out):
+        """q̈ into ``out``; q, v, out shape (n, batch) component-major, u (3, batch) or None.
+
+        The order of operations is chosen for speed (array-by-array products, no negations);
+        the tests hold the result to ``CraneSystem.acceleration`` within 1e-12.
+        """
+        k = self._constants(q.shape[1])
+        trig_c, trig_s = _cos_sin(q[:3], k.half3, k.one3)
+        c1, c2, c3 = trig_c
+        s1, s2, s3 = trig_s
+        c23 = c2 * c3 - s2 * s3
+        s23 = s2 * c3 + c2 * s3
+        l1c2, l1s2 = k.l1 * c2, k.l1 * s2
+        d1, d2, d3 = v[0], v[1], v[2]
+        m11, m22, m23, tau1, cv2, cv3, g2, g3 = _crane_terms(
+            k, c2, s2, c3, s3, c23, s23, l1c2, l1s2, d1, d2, d3
+        )
+        # τ = T u + Jᵀ F e − C q̇ − g − D q̇, collected as τ1 and h2, h3 = (C q̇ + g + D q̇)2,3.
+        h2, h3 = cv2 + g2, cv3 + g3
+        damping = self._k.damping
+        if damping[0] != 0.0:
+            tau1 = tau1 - k.d1 * d1
+        if damping[1] != 0.0:
+            h2 = h2 + k.d2 * d2
+        if damping[2] != 0.0:
+            h3 = h3 + k.d3 * d3
+        drive = [None, None, None]  # T u, by joint
+        if u is not None:
+            drive[self._motor] = u[0]
+            if self._cyl_joints:
+                cj, sj = trig_c[self._cyl_rows], trig_s[self._cyl_rows]
+                cos_t = cj * k.cyl_c_off - sj * k.cyl_s_off  # cos(θ + θ'₀), (ncyl, batch)
+                sin_t = sj * k.cyl_c_off + cj * k.cyl_s_off
+                arm = k.cyl_ab * sin_t / np.sqrt(k.cyl_a2b2 - k.cyl_two_ab * cos_t)  # dL/dθ
+                forces = arm * u[1 : 1 + len(self._cyl_joints)]
+                for i, j in enumerate(self._cyl_joints):
+                    drive[j] = forces[i] if drive[j] is None else drive[j] + forces[i]
+        if self.payload:
+            l2s23, l2c23 = k.l2 * s23, k.l2 * c23
+            rho = l1c2 + l2c23
+            up = l1s2 + l2s23
+            px, py = rho * c1, rho * s1
+            dx, dy, dz = q[3] - px, q[4] - py, (q[5] - k.h) - up
+            length = np.sqrt(dx * dx + dy * dy + dz * dz)
+            inv_l = k.one / length
+            # Payload velocity relative to the tip, v_x − J θ̇ (with ρ̇ = −w).
+            w = up * d2 + l2s23 * d3
+            rx = (v[3] + py * d1) + c1 * w
+            ry = (v[4] - px * d1) + s1 * w
+            rz = v[5] - (rho * d2 + l2c23 * d3)
+            rate = (dx * rx + dy * ry + dz * rz) * inv_l
+            stretch = np.maximum(length - k.rest, k.zero)
+            tension = k.stiffness * stretch + k.wire_damping * rate
+            if not self._mujoco_wire:
+                tension = np.where(stretch > 0.0, np.maximum(tension, k.zero), k.zero)
+            sc = tension * inv_l  # F e = sc d
+            fx, fy, fz = sc * dx, sc * dy, sc * dz
+            fr = c1 * fx + s1 * fy  # radial component
+            tau1 = tau1 + (px * fy - py * fx)
+            h2 = h2 - (rho * fz - up * fr)
+            h3 = h3 - (l2c23 * fz - l2s23 * fr)
+            np.subtract(k.gx, k.inv_mass * fx, out=out[3])
+            np.subtract(k.gy, k.inv_mass * fy, out=out[4])
+            np.subtract(k.gz, k.inv_mass * fz, out=out[5])
+        tau2 = -h2 if drive[1] is None else drive[1] - h2
+        tau3 = -h3 if drive[2] is None else drive[2] - h3
+        if drive[0] is not None:
+            tau1 = tau1 + drive[0]
+        np.divide(tau1, m11, out=out[0])
+        inv_det = k.one / (m22 * k.m33 - m23 * m23)
+        np.multiply(k.m33 * tau2 - m23 * tau3, inv_det, out=out[1])
+        np.multiply(m22 * tau3 - m23 * tau2, inv_det, out=out[2])
+        return out
+
+    def _batch(self, name, x, batch=None) -> np.ndarray:
+        arr = np.asarray(x, dtype=float)
+        if arr.ndim not in (1, 2) or arr.shape[-1] != self.n:
+            raise InputError(name, f"shape ({self.n},) or (batch, {self.n})", f"shape {arr.shape}")
+        arr = np.atleast_2d(arr)
+        if batch is not None and arr.shape[0] != batch:
+            raise InputError(name, f"batch size {batch}", arr.shape[0])
+        return arr
+
+    def _controls(self, control, batch: int, steps: int):
+        """None, or (u (3, batch) held for every step) or (u (steps, 3, batch), per step)."""
+        if control is None:
+            return None, False
+        u = np.asarray(control, dtype=float)
+        if u.shape in ((self.nu,), (batch, self.nu)):
+            return np.ascontiguousarray(np.broadcast_to(u, (batch, self.nu)).T), False
+        if u.shape == (batch, steps, self.nu):
+            return np.ascontiguousarray(np.transpose(u, (1, 2, 0))), True
+        raise InputError(
+            "control",
+            f"shape ({self.nu},), ({batch}, {self.nu}) or ({batch}, {steps}, {self.nu})",
+            f"shape {u.shape}",
+        )
+
+    def acceleration(self, q, v, u=None) -> np.ndarray:
+        """q̈ at a batch of states.
+
+        Args:
+            q: coordinates (θ [rad], payload centre x [m] if ``payload``), shape (batch, n)
+                or (n,).
+            v: velocities [rad/s, m/s], same shape.
+            u: efforts (slew torque [N m], boom and jib cylinder forces [N]), shape
+                (batch, 3) or (3,); None applies none.
+
+        Returns:
+            q̈, shape (batch, n) (or (n,) for a single state).
+        """
+        single = np.asarray(q).ndim == 1
+        qb = self._batch("q", q)
+        vb = self._batch("v", v, qb.shape[0])
+        ub, _ = self._controls(u, qb.shape[0], 1)
+        out = np.empty((self.n, qb.shape[0]))
+        self._accel(np.ascontiguousarray(qb.T), np.ascontiguousarray(vb.T), ub, out)
+        return out[:, 0] if single else out.T.copy()
+
+    # ------------------------------------------------------------------ rollouts
+    def rollout(
+        self,
+        q0,
+        v0,
+        *,
+        dt: float,
+        steps: int,
+        control=None,
+        record: bool = True,
+    ) -> dict[str, object]:
+        """Fixed-step RK4 from a batch of initial states, controls held over each step.
+
+        Each step is :func:`bgcrane.integrators.rk4_step` (MuJoCo's ``mj_RungeKutta``: c = (0,
+        ½, ½, 1), b = (⅙, ⅓, ⅓, ⅙), ``ctrl`` constant over the step) on every state at once.
+
+        Args:
+            q0, v0: initial states, shape (batch, n) or (n,).
+            dt: step [s].
+            steps: number of steps.
+            control: None (no effort), efforts held for the whole run, shape (3,) or
+                (batch, 3), or one row per step as ``mujoco.rollout``'s ``control``, shape
+                (batch, steps, 3).
+            record: keep every state (else only the last).
+
+        Returns:
+            dict with ``q`` and ``v``, shape (batch, steps + 1, n) if ``record`` else
+            (batch, n), ``t`` (steps + 1,) [s] or the end time, and ``wall_s`` the wall-clock
+            time of the stepping [s].
+
+        Raises:
+            InputError: bad shapes, step or count.
+            NumericalError: a state became NaN or Inf.
+        """
+        if not (dt > 0.0 and np.isfinite(dt)):
+            raise InputError("dt", "a positive step [s]", dt)
+        if int(steps) != steps or steps < 0:
+            raise InputError("steps", "a non-negative integer", steps)
+        steps = int(steps)
+        qb = self._batch("q0", q0)
+        batch = qb.shape[0]
+        vb = self._batch("v0", v0, batch)
+        u_all, per_step = self._controls(control, batch, steps)
+        n = self.n
+        y = np.empty((2 * n, batch))
+        y[:n], y[n:] = qb.T, vb.T
+        f1, f2, f3, f4 = (np.empty((2 * n, batch)) for _ in range(4))
+        y2, y3, y4 = (np.empty((2 * n, batch)) for _ in range(3))
+        tmp = np.empty((2 * n, batch))
+        hist = np.empty((steps + 1, 2 * n, batch)) if record else None
+        if record:
+            hist[0] = y
+        half, sixth = 0.5 * dt, dt / 6.0
+        accel = self._accel
+        start = time.perf_counter()
+        for step in range(steps):
+            u = None if u_all is None else (u_all[step] if per_step else u_all)
+            # Stage derivatives f = (v, q̈); the stage states as integrators.rk4_step forms them.
+            f1[:n] = y[n:]
+            accel(y[:n], y[n:], u, f1[n:])
+            np.multiply(f1, half, out=tmp)
+            np.add(y, tmp, out=y2)
+            f2[:n] = y2[n:]
+            accel(y2[:n], y2[n:], u, f2[n:])
+            np.multiply(f2, half, out=tmp)
+            np.add(y, tmp, out=y3)
+            f3[:n] = y3[n:]
+            accel(y3[:n], y3[n:], u, f3[n:])
+            np.multiply(f3, dt, out=tmp)
+            np.add(y, tmp, out=y4)
+            f4[:n] = y4[n:]
+            accel(y4[:n], y4[n:], u, f4[n:])
+            # y + dt/6 (f1 + 2 f2 + 2 f3 + f4), in rk4_step's order of operations.
+            np.multiply(f2, 2.0, out=tmp)
+            np.add(f1, tmp, out=tmp)
+            np.multiply(f3, 2.0, out=y2)
+            np.add(tmp, y2, out=tmp)
+            np.add(tmp, f4, out=tmp)
+            np.multiply(tmp, sixth, out=tmp)
+            np.add(y, tmp, out=y)
+            if record:
+                hist[step + 1] = y
+        wall = time.perf_counter() - start
+        if not np.all(np.isfinite(y)):
+            bad = -1
+            if record:
+                finite = np.all(np.isfinite(hist), axis=(1, 2))
+                bad = int(np.argmin(finite))
+            raise NumericalError(
+                "the rollout state is not finite",
+                time_s=(bad * dt if bad >= 0 else steps * dt),
+                state=None,
+            )
+        if record:
+            states = np.transpose(hist, (2, 0, 1))
+            return {
+                "q": states[:, :, :n].copy(),
+                "v": states[:, :, n:].copy(),
+                "t": np.arange(steps + 1) * dt,
+                "wall_s": wall,
+            }
+        return {"q": y[:n].T.copy(), "v": y[n:].T.copy(), "t": steps * dt, "wall_s": wall}
