@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import errno
 import os
+import re
 import resource
 import subprocess
 import sys
@@ -598,8 +599,9 @@ def _backend():
 
 NEEDS_PREPARSE = pytest.mark.xfail(
     strict=True,
-    reason="needs validate/mujoco_backend.py load_model to call "
-    "bgcrane.urdf.parse_xml_safely(path, kind='MJCF') first (patch in the issue-7 report)",
+    reason="needs the issue-7 patch of validate/mujoco_backend.py load_model: call "
+    "bgcrane.urdf.parse_xml_safely(path, kind='MJCF') before MuJoCo, and put MuJoCo's "
+    "message on one line",
 )
 
 
@@ -687,10 +689,22 @@ def test_mjcf_missing_joint_is_named(tmp_path):
     p = _mjcf(
         tmp_path,
         "crane.xml",
-        lambda t: t.replace(
-            '<joint name="knuckle" type="hinge" axis="0 -1 0" range="-2.3 0.2"/>', ""
+        lambda t: re.sub(  # the keyframe's qpos would no longer fit: drop it too
+            "<keyframe>.*</keyframe>",
+            "",
+            t.replace('<joint name="knuckle" type="hinge" axis="0 -1 0" range="-2.3 0.2"/>', ""),
+            flags=re.S,
         ),
         source="crane",
     )
     with pytest.raises(ModelMismatchError, match="knuckle"):
         mb.check_mirrors_urdf(p, bgcrane.model_path("crane"))
+
+
+@NEEDS_PREPARSE
+def test_mujoco_compile_error_is_one_line(tmp_path):
+    """An MJCF that passes the pre-parse but that MuJoCo rejects (an unknown attribute) gives a
+    ModelFileError on one line (MuJoCo's own message spans several), so the CLI prints one."""
+    mb = _backend()
+    p = _mjcf(tmp_path, "bad_attr.xml", lambda t: t.replace('mass="2"', 'mass="2" heft="3"'))
+    refused(p, ModelFileError, "MuJoCo cannot compile", "heft", loader=mb.load_model)
