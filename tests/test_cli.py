@@ -133,3 +133,39 @@ def test_names_from_input_files_are_escaped(tmp_path):
     page = (out / "index.html").read_text()
     assert "<script" not in page and "<img src=x" not in page
     assert "&lt;script&gt;" in page
+
+
+def test_broken_mjcf_fails_and_the_report_says_where(tmp_path, capsys):
+    """An MJCF whose rod is 1 % too heavy: exit 1, and the report and JSON name the failing
+    checks (body mass, mass matrix) with their measured error."""
+    import bgcrane
+
+    text = bgcrane.model_path("pendulum", "mjcf").read_text()
+    assert 'mass="2"' in text
+    broken = tmp_path / "broken.xml"
+    broken.write_text(text.replace('mass="2"', 'mass="2.02"', 1))
+    out, js = tmp_path / "rep", tmp_path / "r.json"
+    rc = main(
+        [
+            "--urdf",
+            str(bgcrane.model_path("pendulum")),
+            "--mjcf",
+            str(broken),
+            "--out",
+            str(out),
+            "--json",
+            str(js),
+            "--duration",
+            "0.2",
+            *FAST,
+        ]
+    )
+    assert rc == 1
+    doc = json.loads(js.read_text())
+    failed = {c["name"]: c for c in doc["models"][0]["checks"] if not c["passed"]}
+    mass = failed["pendulum/MJCF = URDF: body mass [kg]"]
+    assert mass["error"] == pytest.approx(0.01, rel=1e-9)  # (2.02 − 2) / 2
+    assert "rod" in mass["note"]
+    assert "pendulum/MJCF = URDF: mass matrix (mj_fullM)" in failed
+    page = (out / "index.html").read_text()
+    assert "SOME CHECKS FAIL" in page and "body mass" in page and "rod" in page

@@ -57,7 +57,7 @@ def crane_lift_animation(
             ],
             axis=1,
         )
-        for c in equipment.cylinders
+        for c in equipment.cylinders.values()
     ]
     pay = payload_m[idx]
     allp = np.concatenate([chain_pts.reshape(-1, 3), pay], axis=0)

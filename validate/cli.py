@@ -235,11 +235,11 @@ def _run(args, argv: list[str]) -> int:
         model = bgcrane.load(args.urdf)
         if args.mjcf and not Path(args.mjcf).is_file():
             raise bgcrane.ModelFileError(args.mjcf, "MJCF file not found")
-        targets = [(model, args.mjcf)]
+        targets = [(model, args.mjcf, False)]
         label = Path(args.urdf).stem
     else:
         names = MODELS if args.model == "all" else (args.model or "crane",)
-        targets = [(bgcrane.load(n), str(bgcrane.model_path(n, "mjcf"))) for n in names]
+        targets = [(bgcrane.load(n), str(bgcrane.model_path(n, "mjcf")), True) for n in names]
         label = args.model or "crane"
     out = None if args.no_report else (args.out or _default_out(label))
     # Refuse before spending minutes: an earlier report or JSON is never overwritten unasked.
@@ -254,8 +254,8 @@ def _run(args, argv: list[str]) -> int:
         from .provenance import provenance
         from .report_builder import write_report_files
 
-        for model, mjcf in targets:
-            runs.append(run_model(model, mjcf=mjcf, opts=opts, fig_dir=folder))
+        for model, mjcf, shipped in targets:
+            runs.append(run_model(model, mjcf=mjcf, opts=opts, fig_dir=folder, shipped=shipped))
         if folder is not None:
             doc = results_document(runs, opts)
             prov = provenance(argv, seed=opts.seed)

@@ -139,7 +139,7 @@ class MujocoSystem:
         for j in range(model.njnt):
             jtype = int(model.jnt_type[j])
             name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j)
-            if jtype == int(mujoco.mjtJoint.mjJNT_HINGE):
+            if jtype in (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)):
                 names.append(name)
                 qidx.append(int(model.jnt_qposadr[j]))
                 didx.append(int(model.jnt_dofadr[j]))
@@ -148,7 +148,7 @@ class MujocoSystem:
             else:
                 raise ModelFileError(
                     "<compiled MJCF>",
-                    "only hinge joints and one free joint are supported",
+                    "only hinge and slide joints and one free joint are supported",
                     element=f"joint '{name}'",
                     value=jtype,
                 )

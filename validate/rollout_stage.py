@@ -86,14 +86,99 @@ def scenario_figure(res: dict, path: Path, *, title: str) -> Path:
     return save(fig, path)
 
 
+#: Simulated time of the free-motion rollout of a user's own chain [s] (the generic builder
+#: costs ~1 ms per RK4 step, so 2 s keep the run short).
+USER_DURATION_S = 2.0
+
+
+def user_rollout(run, model, opts, fig_dir: Path | None) -> None:
+    """A user's URDF + MJCF: free motion from a seeded random state, both sides, same step."""
+    from bgcrane.chain_system import ChainSystem
+    from bgcrane.integrators import integrate
+
+    from . import mujoco_backend
+    from .rollouts import _native_post, energy_metrics, trajectory_errors
+
+    rng = np.random.default_rng(opts.seed)
+    q0 = rng.uniform(-0.5, 0.5, model.dof)
+    v0 = np.zeros(model.dof)
+    duration = opts.duration_s or USER_DURATION_S
+    system = ChainSystem(model, dynamics="model")
+    nat = _native_post(
+        system, integrate(system, q0, v0, dt=opts.dt_s, duration_s=duration, method=opts.integrator)
+    )
+    mj = mujoco_backend.simulate(
+        run.mjcf, q0, v0, duration_s=duration, dt=opts.dt_s, integrator=opts.integrator
+    )
+    mj["energy"]["wire"] = mj["energy"]["tendon"]
+    err = trajectory_errors(nat, mj, joints=model.dof)
+    en, em = energy_metrics(nat), energy_metrics(mj)
+    name = "free_motion"
+    checks = [
+        _check(
+            run, f"{name}: joints native vs MuJoCo [rad]", max(err["joint_max_rad"]), "trajectory"
+        )
+    ]
+    ratio = en["drift_rel"] / max(em["drift_rel"], 1e-300)
+    checks.append(
+        _check(
+            run,
+            f"{name}: native drift / MuJoCo drift",
+            ratio,
+            "drift_ratio",
+            note=f"MuJoCo drift {em['drift_rel']:.2e}",
+        )
+    )
+    run.data["scenarios"] = [
+        {
+            "name": name,
+            "description": "free motion from a seeded random state",
+            "duration_s": duration,
+            "dt_s": opts.dt_s,
+            "integrator": opts.integrator,
+            "joint_max_error_rad": err["joint_max_rad"],
+            "joint_rms_error_rad": err["joint_rms_rad"],
+            "energy_native": {k: float(v) for k, v in en.items()},
+            "energy_mujoco": {k: float(v) for k, v in em.items()},
+        }
+    ]
+    blocks: list[object] = [
+        Paragraph(
+            f"Free motion of {run.name} for {duration:g} s from a seeded random state "
+            f"(seed {opts.seed}), natively (generic builder) and in MuJoCo, with "
+            f"{opts.integrator} at {opts.dt_s:g} s."
+        ),
+        Table(
+            ["check", "error", "tolerance", "verdict"],
+            [[c.name.split("/", 1)[1], c.error, c.tolerance, c.passed] for c in checks],
+            ["pass" if c.passed else "fail" for c in checks],
+        ),
+    ]
+    if fig_dir is not None:
+        fname = f"{slug(run.name)}_{name}.png"
+        scenario_figure(
+            {"native": nat, "mujoco": mj, "errors": err},
+            fig_dir / fname,
+            title=f"{run.name}: free motion",
+        )
+        blocks.append(
+            Figure(fname, "Native (solid) over MuJoCo (dashed), their difference and the energy.")
+        )
+    run.sections.append(
+        Section(f"{slug(run.name)}-rollouts", f"{run.name}: trajectories against MuJoCo", blocks)
+    )
+
+
 def rollout_stage(run, model, opts, fig_dir: Path | None) -> None:
     """Run each scenario of a shipped model on both sides; check trajectories and energy."""
-    import bgcrane
     from bgcrane.scenarios import get_scenario, scenario_names
 
     from .rollouts import budget, compare, run_reference
 
-    if run.name not in bgcrane.SHIPPED_MODELS or run.mjcf is None:
+    if run.mjcf is None:
+        return
+    if not run.shipped:
+        user_rollout(run, model, opts, fig_dir)
         return
     names = [n for n in scenario_names() if get_scenario(n).model == run.name]
     rows, status, blocks, data = [], [], [], []

@@ -189,7 +189,8 @@ def energy_metrics(traj: dict) -> dict[str, float]:
     """Energy drift and budget residual of one trajectory.
 
     The scale is the largest energy that moves in the run, max_t max(T, |W_act|, W_diss),
-    which does not depend on the zero of the potential.
+    which does not depend on the zero of the potential, floored at 1e-6 max |E| so that a run
+    in which nothing moves is not judged relative to zero.
 
     Returns:
         dict of floats: ``scale_j``, ``drift_j`` = max |E − E₀|, ``drift_rel`` = drift / scale,
@@ -202,6 +203,9 @@ def energy_metrics(traj: dict) -> dict[str, float]:
         scale = max(
             scale, float(np.max(np.abs(b["work_actuators"]))), float(np.max(b["work_dissipated"]))
         )
+    # Floor: a run in which nothing moves (a held crane) is not judged relative to zero; a
+    # millionth of the energy's magnitude is far above its round-off (~1e-16 of it).
+    scale = max(scale, 1e-6 * float(np.max(np.abs(total))))
     drift = float(np.max(np.abs(total - total[0])))
     out = {"scale_j": scale, "drift_j": drift, "drift_rel": drift / scale}
     if b is not None and (len(traj["u"]) or "work_actuators" in b):

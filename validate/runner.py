@@ -54,11 +54,14 @@ class ModelRun:
         failures: stages that could not finish: ``stage``, ``message``, and ``time_s``,
             ``state`` for numerical faults.
         timings_s: wall time of each stage [s] (kept apart from the deterministic results).
+        shipped: a shipped model loaded by name (its scenarios, bond graphs and equipment
+            apply); False for a user's own URDF, whatever its robot name.
     """
 
     name: str
     urdf: str
     mjcf: str | None
+    shipped: bool = False
     checks: list[CheckResult] = field(default_factory=list)
     sections: list[Section] = field(default_factory=list)
     data: dict[str, object] = field(default_factory=dict)
@@ -137,10 +140,9 @@ SEED_DERIVATIVE_CAUSALITY = {"arm_plain": True}
 
 def bond_graph_stage(run: ModelRun, model, opts: RunOptions, fig_dir: Path | None) -> None:
     """The seed's bond graphs of a shipped model: causality, states, diagrams."""
-    import bgcrane
     from bgcrane.bondgraph import save_diagrams, summaries
 
-    if run.name not in bgcrane.SHIPPED_MODELS:
+    if not run.shipped:
         return
     entries = summaries(run.name, model=model)
     keep = ("name", "states", "derivative_causality", "algebraic_loops", "description")
@@ -206,10 +208,30 @@ def _rollouts(run, model, opts, fig_dir):
     rollout_stage(run, model, opts, fig_dir)
 
 
-STAGES = [("static", static_stage), ("rollouts", _rollouts), ("bond_graphs", bond_graph_stage)]
+def _geometry(run, model, opts, fig_dir):
+    from .geometry_stage import geometry_stage
+
+    geometry_stage(run, model, opts, fig_dir)
 
 
-def run_model(model, *, mjcf: str | None, opts: RunOptions, fig_dir: Path | None) -> ModelRun:
+def _cylinders(run, model, opts, fig_dir):
+    from .geometry_stage import cylinder_stage
+
+    cylinder_stage(run, model, opts, fig_dir)
+
+
+STAGES = [
+    ("static", static_stage),
+    ("geometry", _geometry),
+    ("cylinders", _cylinders),
+    ("rollouts", _rollouts),
+    ("bond_graphs", bond_graph_stage),
+]
+
+
+def run_model(
+    model, *, mjcf: str | None, opts: RunOptions, fig_dir: Path | None, shipped: bool = False
+) -> ModelRun:
     """Run every stage on one model; a stage that fails is recorded, the others still run.
 
     Args:
@@ -217,8 +239,9 @@ def run_model(model, *, mjcf: str | None, opts: RunOptions, fig_dir: Path | None
         mjcf: the MJCF file of the same machine, or None (no rollouts).
         opts: run options.
         fig_dir: where figures go (None: no figures).
+        shipped: the model is a shipped one, loaded by name.
     """
-    run = ModelRun(model.name, str(model.urdf_path), mjcf)
+    run = ModelRun(model.name, str(model.urdf_path), mjcf, shipped=shipped)
     for name, stage in STAGES:
         _progress(opts, f"{run.name}: {name}")
         start = time.perf_counter()

@@ -1,0 +1,294 @@
+"""MJCF against URDF: the same bodies, inertias, joints and mass matrix; cylinder transmission."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .report import Paragraph, Section, Table
+from .static_check import CheckResult
+
+__all__ = ["cylinder_stage", "geometry_checks", "geometry_stage"]
+
+#: Relative bound of every MJCF-vs-URDF comparison.
+GEOMETRY_TOL = 1e-12
+GEOMETRY_REASON = (
+    "Relative to the largest value of the quantity. Both files hold the same doubles and "
+    "MuJoCo composes a few rotations, so agreement is a few ulps (~1e-16); 1e-12 is the issue's "
+    "bound, and any typo in a mass, inertia, axis or origin is far above it."
+)
+CYLINDER_TOL = 1e-10
+CYLINDER_REASON = (
+    "Native T(θ) (from the 3D mount points through the native point Jacobians) against "
+    "MuJoCo's actuator moment arm of the cylinder tendon, [m]: both are exact, so they agree to "
+    "round-off (~1e-15); 1e-10 is the issue's bound."
+)
+VIRTUAL_WORK_TOL = 1e-8
+VIRTUAL_WORK_REASON = (
+    "T(θ) against dL/dθ from a central difference of the cylinder length (step 1e-5 rad): "
+    "truncation ~1e-10 m and round-off ~1e-11 m; 1e-8 m leaves two orders of margin."
+)
+
+
+def _welded_subtree(m, body: int) -> list[int]:
+    """The body and its descendants attached to it without any joint."""
+    out = [body]
+    for child in range(m.nbody):
+        if child != body and m.body_parentid[child] in out and m.body_jntnum[child] == 0:
+            out.append(child)
+    return out
+
+
+def _mujoco_body(m, d, body: int):
+    """(mass, world COM, world inertia about the COM) of a MuJoCo body and its welded children."""
+    parts = []
+    for b in _welded_subtree(m, body):
+        mass = float(m.body_mass[b])
+        if mass == 0.0:
+            continue
+        rot = d.ximat[b].reshape(3, 3)
+        parts.append((mass, d.xipos[b].copy(), rot @ np.diag(m.body_inertia[b]) @ rot.T))
+    total = sum(p[0] for p in parts)
+    if total == 0.0:
+        return 0.0, np.zeros(3), np.zeros((3, 3))
+    com = sum(p[0] * p[1] for p in parts) / total
+    inertia = np.zeros((3, 3))
+    for mass, c, i_c in parts:
+        dd = c - com
+        inertia += i_c + mass * (dd @ dd * np.eye(3) - np.outer(dd, dd))
+    return total, com, inertia
+
+
+def geometry_checks(
+    model, mjcf: str, *, samples: int = 20, seed: int = 0
+) -> tuple[list[CheckResult], list[list[object]]]:
+    """Compare a compiled MJCF with the native (URDF) model.
+
+    Per moving body (by link name): mass, world COM and world inertia about the COM at random
+    configurations; per joint: world axis and anchor; and ``mj_fullM`` against native M.
+
+    Args:
+        model: the native :class:`bgcrane.Model`.
+        mjcf: the MJCF file of the same machine.
+        samples: random configurations.
+        seed: their seed.
+
+    Returns:
+        (checks, table rows [quantity, worst element, error, tolerance, verdict]).
+
+    Raises:
+        ModelFileError: the MJCF lacks a body or joint of the URDF (named).
+    """
+    import mujoco
+
+    from bgcrane.errors import ModelFileError
+
+    from . import mujoco_backend as mb
+
+    mj = mb.load_model(mjcf)
+    system = mb.MujocoSystem.from_model(mj)
+    m, d = system.model, system.data
+    n = model.dof
+    names = system.coordinate_names[:n]
+    if tuple(names) != model.joint_names:
+        raise ModelFileError(
+            mjcf,
+            "the MJCF's joints differ from the URDF's",
+            element="joints",
+            value=f"{list(names)} vs {list(model.joint_names)}",
+        )
+    bodies = []
+    for b in model.chain.bodies:
+        bid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, b.name)
+        if bid < 0:
+            raise ModelFileError(
+                mjcf, "the MJCF has no body for a URDF link", element=f"body '{b.name}'"
+            )
+        bodies.append(bid)
+    joints = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j) for j in model.joint_names]
+    rng = np.random.default_rng(seed)
+    worst: dict[str, tuple[float, str]] = {}
+
+    def note(key: str, err: float, where: str) -> None:
+        if key not in worst or err > worst[key][0]:
+            worst[key] = (err, where)
+
+    mass_scale = max(b.mass_kg for b in model.chain.bodies)
+    for i, b in enumerate(model.chain.bodies):
+        m_mj = _mujoco_body(m, d, bodies[i])[0]
+        note(
+            "body mass [kg]",
+            abs(m_mj - b.mass_kg) / mass_scale,
+            f"body '{b.name}': MJCF {m_mj:.17g} kg, URDF {b.mass_kg:.17g} kg",
+        )
+    q_rand, _, _ = model.random_state(rng, samples)
+    full = np.zeros((m.nv, m.nv))
+    for q in q_rand:
+        x = np.zeros(system.n)
+        x[:n] = q
+        system.set_state(x, np.zeros(system.n))
+        kin = model.kinematics(q)
+        m_nat = model.mass_matrix(q)
+        mujoco.mj_fullM(m, d, full)
+        m_mj = full[np.ix_(system.dof_index[:n], system.dof_index[:n])]
+        note(
+            "mass matrix (mj_fullM)",
+            float(np.abs(m_mj - m_nat).max() / np.abs(m_nat).max()),
+            "worst entry",
+        )
+        length = max(float(np.abs(kin.position[0]).max()), 1.0)
+        inertia_scale = max(float(np.abs(kin.inertia[0, :, 3:, 3:]).max()), 1e-300)
+        for i, b in enumerate(model.chain.bodies):
+            _, com, inertia = _mujoco_body(m, d, bodies[i])
+            if b.mass_kg > 0:
+                note(
+                    "body COM in the world [m]",
+                    float(np.abs(com - kin.com[0, i]).max() / length),
+                    f"body '{b.name}'",
+                )
+                rot = kin.rotation[0, i]
+                i_nat = rot @ b.inertia_com @ rot.T
+                note(
+                    "body inertia about its COM, world axes",
+                    float(np.abs(inertia - i_nat).max() / inertia_scale),
+                    f"body '{b.name}'",
+                )
+            j = joints[i]
+            axis = np.asarray(d.xaxis[j])
+            note(
+                "joint axis in the world",
+                float(np.abs(axis - kin.axis[0, i]).max()),
+                f"joint '{model.joint_names[i]}'",
+            )
+            note(
+                "joint anchor in the world [m]",
+                float(np.abs(d.xanchor[j] - kin.position[0, i]).max() / length),
+                f"joint '{model.joint_names[i]}'",
+            )
+    checks, rows = [], []
+    for key, (err, where) in worst.items():
+        ok = err <= GEOMETRY_TOL
+        checks.append(
+            CheckResult(
+                f"{model.name}/MJCF = URDF: {key}",
+                "geometry",
+                err,
+                GEOMETRY_TOL,
+                GEOMETRY_REASON,
+                ok,
+                note=where,
+            )
+        )
+        rows.append([key, where, err, GEOMETRY_TOL, ok])
+    return checks, rows
+
+
+def geometry_stage(run, model, opts, fig_dir) -> None:
+    """The MJCF describes the same machine as the URDF (bodies, inertias, joints, M)."""
+    if run.mjcf is None:
+        return
+    checks, rows = geometry_checks(model, run.mjcf, samples=20, seed=opts.seed)
+    run.checks.extend(checks)
+    run.sections.append(
+        Section(
+            f"{run.name}-geometry",
+            f"{run.name}: MJCF against URDF",
+            [
+                Paragraph(
+                    "After compilation, MuJoCo's bodies (with their welded children) must have "
+                    "the URDF's masses, centres of mass and inertias about the same point and "
+                    "axes, its joints the same world axes and anchors, and mj_fullM must equal "
+                    "the native M, at 20 random configurations. " + GEOMETRY_REASON
+                ),
+                Table(
+                    ["quantity", "worst element", "error", "tolerance", "verdict"],
+                    rows,
+                    ["pass" if r[-1] else "fail" for r in rows],
+                ),
+            ],
+        )
+    )
+
+
+def cylinder_stage(run, model, opts, fig_dir) -> None:
+    """The crane's cylinder transmission T(θ): native vs MuJoCo and vs virtual work."""
+    if not (run.shipped and run.name == "crane") or run.mjcf is None:
+        return
+    from bgcrane import cylinders as cy
+    from bgcrane.equipment import load_equipment
+
+    from . import mujoco_backend as mb
+
+    eq = load_equipment()
+    system = mb.MujocoSystem.from_model(mb.load_model(run.mjcf))
+    names = ["slew_motor", *(f"{c}_force" for c in eq.cylinders)]
+    ids = system.actuator_ids(names)
+    rng = np.random.default_rng(opts.seed)
+    lo = np.array([j.lower if j.lower is not None else -np.pi for j in model.chain.joints])
+    hi = np.array([j.upper if j.upper is not None else np.pi for j in model.chain.joints])
+    qs = rng.uniform(lo, hi, (100, 3))
+    err_mj, err_vw, err_tri = 0.0, 0.0, 0.0
+    h = 1e-5
+    for q in qs:
+        x = np.concatenate([q, model.frame_position(q, "jib_tip") - [0, 0, 15.0]])
+        moment = system.actuator_moments(x)[ids][:, :3]
+        t_3d = cy.transformer_matrix(model, eq, q, method="general")
+        t_tri = cy.transformer_matrix(model.chain, eq, q)
+        err_mj = max(err_mj, float(np.abs(moment.T - t_3d).max()))
+        err_tri = max(err_tri, float(np.abs(t_tri - t_3d).max()))
+        for k, cyl in enumerate(eq.cylinders.values(), start=1):
+            for j in range(3):
+                e = np.zeros(3)
+                e[j] = h
+                dl = (
+                    cy.cylinder_length(model, cyl, q + e) - cy.cylinder_length(model, cyl, q - e)
+                ) / (2 * h)
+                err_vw = max(err_vw, abs(float(dl) - float(t_3d[j, k])))
+    checks = [
+        CheckResult(
+            "crane/cylinders: native T(θ) vs MuJoCo actuator moment [m]",
+            "cylinders",
+            err_mj,
+            CYLINDER_TOL,
+            CYLINDER_REASON,
+            err_mj <= CYLINDER_TOL,
+        ),
+        CheckResult(
+            "crane/cylinders: seed triangle form vs 3D form [m]",
+            "cylinders",
+            err_tri,
+            CYLINDER_TOL,
+            "The seed's planar triangle (L = √(a'² + b'² − 2a'b' cos θ'), "
+            "T = a'b' sin θ'/L) against the 3D mount points: exact both, round-off "
+            "only.",
+            err_tri <= CYLINDER_TOL,
+        ),
+        CheckResult(
+            "crane/cylinders: T(θ) = dL/dθ (virtual work) [m]",
+            "cylinders",
+            err_vw,
+            VIRTUAL_WORK_TOL,
+            VIRTUAL_WORK_REASON,
+            err_vw <= VIRTUAL_WORK_TOL,
+        ),
+    ]
+    run.checks.extend(checks)
+    run.sections.append(
+        Section(
+            "crane-cylinders",
+            "crane: hydraulic cylinder transmission",
+            [
+                Paragraph(
+                    "The boom and jib cylinders push between their mount points (seed section "
+                    "6, Figure 13); the joint torques are τ = T(θ) F with T the modulated "
+                    "transformer of the bond graph. MuJoCo computes the same transmission "
+                    "independently, as the moment arm of a spatial tendon between the mount "
+                    "sites, at 100 random configurations within the joint ranges."
+                ),
+                Table(
+                    ["check", "error", "tolerance", "verdict"],
+                    [[c.name.split("/", 1)[1], c.error, c.tolerance, c.passed] for c in checks],
+                    ["pass" if c.passed else "fail" for c in checks],
+                ),
+            ],
+        )
+    )
