@@ -1,22 +1,30 @@
 """Fast batched paths: the crane's M, C q̇, g over many states, and RK4 rollouts with the payload.
 
-Both paths evaluate the closed form of :func:`bgcrane.closed_form.crane_dynamics` with the same
-parameters (:func:`bgcrane.closed_form.crane_params`), rearranged for throughput with plain
-numpy: one pass of trigonometry per batch (cos θ₂₃ and sin θ₂₃ from the angle-sum products),
-C q̇ formed directly instead of C, arrays laid out component-major (one contiguous row per
-quantity) so that every operation is a single vectorized ufunc call.
+Both paths evaluate :func:`bgcrane.closed_form.crane_terms` and
+:func:`bgcrane.closed_form.crane_coriolis_times_v`, the one source of the crane's closed form,
+on whole batches with plain numpy. What makes them fast is around that source, not a copy of it:
+
+* the trigonometry is done once per batch, cos and sin from t = tan(θ/2) (numpy's float64
+  ``tan`` is vectorized, its ``cos`` and ``sin`` are not), and the angles reach
+  ``crane_terms`` as :class:`_Angle` values that carry (cos, sin) and add by the angle-sum
+  formulas, so cos θ₂₃ and sin θ₂₃ cost four products;
+* C q̇ is formed directly instead of C;
+* the rollout's arrays are component-major (one contiguous row per quantity, every operation
+  one ufunc call on a row), its constants are arrays of the batch's length (numpy multiplies
+  two arrays faster than a float and an array), and the 3x3 solve is closed-form (M12 = M13 =
+  0: θ̈1 = τ1 / M11 and the inverse of the (luff, knuckle) block).
 
 * :func:`crane_static_terms`: M (batch, 3, 3), C q̇ (batch, 3), g (batch, 3) for a batch of
   states, processed in cache-sized chunks.
 * :class:`CraneRollout`: the right-hand side of :class:`bgcrane.crane_system.CraneSystem`
   (crane, lifting wire, ball payload, cylinders, slew motor, joint damping) for a batch of
   states, and fixed-step RK4 rollouts of it with MuJoCo's ``mj_RungeKutta`` semantics
-  (controls held over each step), the same arithmetic as :func:`bgcrane.integrators.rk4_step`.
+  (controls held over each step), the arithmetic of :func:`bgcrane.integrators.rk4_step`.
 
 The tests (``tests/test_fast_paths.py``) check both against the reference paths: the static
 terms against ``closed_form.crane_dynamics`` and the generic :class:`bgcrane.Model`, the
-right-hand side against ``CraneSystem.acceleration``, and rollouts against
-``integrators.integrate`` and against MuJoCo.
+right-hand side against ``CraneSystem.acceleration`` (whose tip and wire formulas the rollout
+evaluates in batched form), and rollouts against ``integrators.integrate`` and MuJoCo.
 """
 
 from __future__ import annotations
@@ -59,30 +67,6 @@ class _Constants:
         return out
 
 
-class _Coefficients(_Constants):
-    """The constant coefficients of the crane's closed form, from :class:`CraneParams`.
-
-    With s² = 1 − c², M11 = m11_0 + m11_c2 c2² + m11_c23 c23² + m3 x², x = l1 c2 + r2 c23,
-    which is the closed form's M11 term by term; the Christoffel terms a = ½ ∂M11/∂θ2,
-    b = ½ ∂M11/∂θ3 and e = m3 l1 r2 (times s3) are those of ``closed_form.crane_dynamics``.
-    """
-
-    def __init__(self, p: cf.CraneParams):
-        g = cf.STANDARD_GRAVITY_M_S2
-        self.l1, self.r2, self.m3 = float(p.l1), float(p.r2), float(p.m3)
-        self.m11_0 = float(p.Iz1 + p.Ia2 + p.Ia3)
-        self.m11_c2 = float(p.Ip2 - p.Ia2 + p.m2 * p.r1**2)
-        self.m11_c23 = float(p.Ip3 - p.Ia3)
-        self.m22_0 = float(p.In2 + p.In3 + p.m2 * p.r1**2 + p.m3 * (p.l1**2 + p.r2**2))
-        self.m23_0 = float(p.In3 + p.m3 * p.r2**2)
-        self.m33 = float(p.In3 + p.m3 * p.r2**2)
-        self.e = float(p.m3 * p.l1 * p.r2)  # M22 = m22_0 + 2 e c3, M23 = m23_0 + e c3
-        self.e2 = 2.0 * self.e
-        self.g2 = float((p.m2 * p.r1 + p.m3 * p.l1) * g)
-        self.g23 = float(p.m3 * p.r2 * g)
-        self.one = 1.0
-
-
 def _cos_sin(theta: np.ndarray, half, one) -> tuple[np.ndarray, np.ndarray]:
     """(cos θ, sin θ) from t = tan(θ/2): c = (1 − t²)/(1 + t²), s = 2t/(1 + t²).
 
@@ -98,34 +82,40 @@ def _cos_sin(theta: np.ndarray, half, one) -> tuple[np.ndarray, np.ndarray]:
     return (one - t2) * inv, (t + t) * inv
 
 
-def _crane_terms(k: _Coefficients, c2, s2, c3, s3, c23, s23, l1c2, l1s2, d1, d2, d3):
-    """The crane's M, C q̇ and g from the sines and cosines of a batch of states.
+class _Angle:
+    """An angle carried as its (cos, sin), arrays of one shape; ``+`` is the angle sum.
 
-    Args:
-        k: the coefficients (floats, or arrays of the batch's length).
-        c2, s2, c3, s3, c23, s23: cos and sin of θ2, θ3, θ2 + θ3, shape (batch,).
-        l1c2, l1s2: l1 cos θ2 and l1 sin θ2 [m].
-        d1, d2, d3: the joint rates [rad/s].
-
-    Returns:
-        (M11, M22, M23, −(C q̇)1, (C q̇)2, (C q̇)3, g2, g3); M33 is k.m33, M12 = M13 = 0 and
-        g1 = 0.
+    :func:`bgcrane.closed_form.crane_terms` only takes cos and sin of θ2, θ3 and θ2 + θ3, so
+    it accepts these with ``cos=_cos, sin=_sin``. The last sum is kept, as ``crane_terms``
+    forms ``t2 + t3`` once for the cosine and once for the sine.
     """
-    xr = l1c2 + k.r2 * c23  # horizontal reach of the jib COM
-    w = k.m3 * xr
-    m11 = k.m11_0 + k.m11_c2 * (c2 * c2) + k.m11_c23 * (c23 * c23) + w * xr
-    m22 = k.m22_0 + k.e2 * c3
-    m23 = k.m23_0 + k.e * c3
-    nb = k.m11_c23 * (s23 * c23) + (k.r2 * s23) * w  # −½ ∂M11/∂θ3
-    na = nb + (k.m11_c2 * (s2 * c2) + l1s2 * w)  # −½ ∂M11/∂θ2
-    es3 = k.e * s3
-    d11 = d1 * d1
-    ncv1 = (d1 + d1) * (na * d2 + nb * d3)
-    cv2 = na * d11 - es3 * d3 * (d2 + d2 + d3)
-    cv3 = es3 * (d2 * d2) + nb * d11
-    g3 = k.g23 * c23
-    g2 = k.g2 * c2 + g3
-    return m11, m22, m23, ncv1, cv2, cv3, g2, g3
+
+    __slots__ = ("_sum", "c", "s")
+
+    def __init__(self, c, s):
+        self.c, self.s = c, s
+        self._sum = None
+
+    def __add__(self, other: _Angle) -> _Angle:
+        if self._sum is not None and self._sum[0] is other:
+            return self._sum[1]
+        out = _Angle(self.c * other.c - self.s * other.s, self.s * other.c + self.c * other.s)
+        self._sum = (other, out)
+        return out
+
+
+def _cos(angle: _Angle):
+    return angle.c
+
+
+def _sin(angle: _Angle):
+    return angle.s
+
+
+def _terms(params: cf.CraneParams, a2: _Angle, a3: _Angle, d1, d2, d3):
+    """``crane_terms`` and C q̇ = ``crane_coriolis_times_v`` at angles θ2, θ3 and rates."""
+    t = cf.crane_terms(params, a2, a3, cos=_cos, sin=_sin)
+    return t, cf.crane_coriolis_times_v(t, d1, d2, d3)
 
 
 @dataclass(frozen=True)
@@ -173,32 +163,25 @@ def crane_static_terms(params: cf.CraneParams, q, v, *, chunk: int = STATIC_CHUN
         raise InputError("v", f"shape {qb.shape} like q", f"shape {vb.shape}")
     if int(chunk) < 1:
         raise InputError("chunk", "a positive number of states", chunk)
-    k = _Coefficients(params)
     n = qb.shape[0]
     M = np.zeros((n, 3, 3))
     Cv = np.empty((n, 3))
     g = np.zeros((n, 3))
-    M[:, 2, 2] = k.m33
     chunk = int(chunk)
     for lo in range(0, n, chunk):
         s = slice(lo, min(n, lo + chunk))
         qs, vs = qb[s], vb[s]
-        t2, t3 = qs[:, 1], qs[:, 2]
-        c2, s2 = _cos_sin(t2, 0.5, 1.0)
-        c3, s3 = _cos_sin(t3, 0.5, 1.0)
-        c23 = c2 * c3 - s2 * s3
-        s23 = s2 * c3 + c2 * s3
-        m11, m22, m23, ncv1, cv2, cv3, g2, g3 = _crane_terms(
-            k, c2, s2, c3, s3, c23, s23, k.l1 * c2, k.l1 * s2, vs[:, 0], vs[:, 1], vs[:, 2]
-        )
+        c2, s2 = _cos_sin(qs[:, 1], 0.5, 1.0)
+        c3, s3 = _cos_sin(qs[:, 2], 0.5, 1.0)
+        t, cv = _terms(params, _Angle(c2, s2), _Angle(c3, s3), vs[:, 0], vs[:, 1], vs[:, 2])
         Ms = M[s]
-        Ms[:, 0, 0] = m11
-        Ms[:, 1, 1] = m22
-        Ms[:, 1, 2] = m23
-        Ms[:, 2, 1] = m23
-        np.negative(ncv1, out=Cv[s, 0])
-        Cv[s, 1], Cv[s, 2] = cv2, cv3
-        g[s, 1], g[s, 2] = g2, g3
+        Ms[:, 0, 0] = t.M11
+        Ms[:, 1, 1] = t.M22
+        Ms[:, 1, 2] = t.M23
+        Ms[:, 2, 1] = t.M23
+        Ms[:, 2, 2] = t.M33
+        Cv[s, 0], Cv[s, 1], Cv[s, 2] = cv
+        g[s, 1], g[s, 2] = t.g2, t.g3
     return StaticTerms(M=M, Cv=Cv, g=g)
 
 
@@ -247,7 +230,9 @@ class CraneRollout:
         self.n = 6 if self.payload else 3
         chain = system.model.chain
         params = cf.crane_params(chain)
-        k = _Coefficients(params)
+        self._params = params
+        k = _Constants()
+        k.l1, k.one = float(params.l1), 1.0
         eq = system.equipment
         self._motor = system.model.joint_names.index(eq.slew_motor.joint)
         # The cylinders' triangles (L² = a² + b² − 2ab cos θ', T = ab sin θ' / L), stacked:
@@ -277,9 +262,9 @@ class CraneRollout:
         k.gx, k.gy, k.gz = (float(x) for x in system.gravity_m_s2)
         k.zero = 0.0
         self._k = k
-        self._filled: dict[int, _Coefficients] = {}
+        self._filled: dict[int, _Constants] = {}
 
-    def _constants(self, batch: int) -> _Coefficients:
+    def _constants(self, batch: int) -> _Constants:
         """The constants as arrays of the batch's length (cached per length)."""
         k = self._filled.get(batch)
         if k is None:
@@ -312,25 +297,25 @@ class CraneRollout:
     def _accel(self, q, v, u, out):
         """q̈ into ``out``; q, v, out shape (n, batch) component-major, u (3, batch) or None.
 
-        The order of operations is chosen for speed (array-by-array products, no negations);
-        the tests hold the result to ``CraneSystem.acceleration`` within 1e-12.
+        M, C q̇ and g come from ``closed_form.crane_terms``; the tip, wire and cylinder terms
+        are the batched form of ``CraneSystem.tip``, ``wire_state`` and ``transformer``, held
+        to ``CraneSystem.acceleration`` within 1e-12 by the tests.
         """
         k = self._constants(q.shape[1])
         trig_c, trig_s = _cos_sin(q[:3], k.half3, k.one3)
         c1, c2, c3 = trig_c
         s1, s2, s3 = trig_s
-        c23 = c2 * c3 - s2 * s3
-        s23 = s2 * c3 + c2 * s3
-        l1c2, l1s2 = k.l1 * c2, k.l1 * s2
+        a2, a3 = _Angle(c2, s2), _Angle(c3, s3)
+        a23 = a2 + a3  # kept by a2: crane_terms reuses it
+        c23, s23 = a23.c, a23.s
         d1, d2, d3 = v[0], v[1], v[2]
-        m11, m22, m23, tau1, cv2, cv3, g2, g3 = _crane_terms(
-            k, c2, s2, c3, s3, c23, s23, l1c2, l1s2, d1, d2, d3
-        )
-        # τ = T u + Jᵀ F e − C q̇ − g − D q̇, collected as τ1 and h2, h3 = (C q̇ + g + D q̇)2,3.
-        h2, h3 = cv2 + g2, cv3 + g3
+        t, (cv1, cv2, cv3) = _terms(self._params, a2, a3, d1, d2, d3)
+        # τ = T u + Jᵀ F e − C q̇ − g − D q̇, collected as h = (C q̇ + g + D q̇) − Jᵀ F e, so
+        # that τ = T u − h.
+        h1, h2, h3 = cv1, cv2 + t.g2, cv3 + t.g3
         damping = self._k.damping
         if damping[0] != 0.0:
-            tau1 = tau1 - k.d1 * d1
+            h1 = h1 + k.d1 * d1
         if damping[1] != 0.0:
             h2 = h2 + k.d2 * d2
         if damping[2] != 0.0:
@@ -348,8 +333,8 @@ class CraneRollout:
                     drive[j] = forces[i] if drive[j] is None else drive[j] + forces[i]
         if self.payload:
             l2s23, l2c23 = k.l2 * s23, k.l2 * c23
-            rho = l1c2 + l2c23
-            up = l1s2 + l2s23
+            rho = k.l1 * c2 + l2c23
+            up = k.l1 * s2 + l2s23
             px, py = rho * c1, rho * s1
             dx, dy, dz = q[3] - px, q[4] - py, (q[5] - k.h) - up
             length = np.sqrt(dx * dx + dy * dy + dz * dz)
@@ -367,19 +352,19 @@ class CraneRollout:
             sc = tension * inv_l  # F e = sc d
             fx, fy, fz = sc * dx, sc * dy, sc * dz
             fr = c1 * fx + s1 * fy  # radial component
-            tau1 = tau1 + (px * fy - py * fx)
+            h1 = h1 - (px * fy - py * fx)
             h2 = h2 - (rho * fz - up * fr)
             h3 = h3 - (l2c23 * fz - l2s23 * fr)
             np.subtract(k.gx, k.inv_mass * fx, out=out[3])
             np.subtract(k.gy, k.inv_mass * fy, out=out[4])
             np.subtract(k.gz, k.inv_mass * fz, out=out[5])
-        tau2 = -h2 if drive[1] is None else drive[1] - h2
-        tau3 = -h3 if drive[2] is None else drive[2] - h3
-        if drive[0] is not None:
-            tau1 = tau1 + drive[0]
-        np.divide(tau1, m11, out=out[0])
-        inv_det = k.one / (m22 * k.m33 - m23 * m23)
-        np.multiply(k.m33 * tau2 - m23 * tau3, inv_det, out=out[1])
+        tau1, tau2, tau3 = (
+            -h if f is None else f - h for f, h in zip(drive, (h1, h2, h3), strict=True)
+        )
+        m22, m23, m33 = t.M22, t.M23, t.M33
+        np.divide(tau1, t.M11, out=out[0])
+        inv_det = k.one / (m22 * m33 - m23 * m23)
+        np.multiply(m33 * tau2 - m23 * tau3, inv_det, out=out[1])
         np.multiply(m22 * tau3 - m23 * tau2, inv_det, out=out[2])
         return out
 

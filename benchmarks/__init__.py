@@ -1,0 +1,1 @@
+"""Benchmarks of bgcrane against Pinocchio and MuJoCo (run: python -m benchmarks.run)."""

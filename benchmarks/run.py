@@ -1,0 +1,555 @@
+"""Benchmarks of bgcrane's fast paths against Pinocchio and MuJoCo, and of the validate job.
+
+Each goal of the performance issue is a ratio measured side by side in this one process (or,
+for the ``validate`` command, by subprocess from it):
+
+1. static terms: :func:`bgcrane.fast.crane_static_terms` (M, C q̇, g) over a batch of crane
+   configurations against Pinocchio's Python per-call loop over the same configurations;
+2. rollouts: :class:`bgcrane.fast.CraneRollout` (RK4, crane with wire and payload) against
+   ``mujoco.rollout`` with the same thread count, dt, model and initial states, with the
+   trajectories compared;
+3. the whole job: ``validate --model all`` (wall time, peak memory) and ``validate --help``.
+
+Run ``python -m benchmarks.run`` from the repository root (``--quick`` for a run of under a
+minute, ``--json FILE`` to write the results). :func:`run` returns the same dict that
+``--json`` writes; :func:`read_results` reads such a file back.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["KEYS", "format_table", "main", "read_results", "run"]
+
+#: Top-level keys of the results, each a number.
+KEYS = (
+    "static_speedup_vs_pinocchio",
+    "rollout_speedup_vs_mujoco",
+    "validate_all_seconds",
+    "help_seconds",
+    "peak_memory_mib",
+)
+#: The issue's goals: (key, comparison, bound).
+GOALS = {
+    "static_speedup_vs_pinocchio": (">=", 20.0),
+    "rollout_speedup_vs_mujoco": (">=", 3.0),
+    "validate_all_seconds": ("<", 20.0),
+    "help_seconds": ("<", 0.5),
+    "peak_memory_mib": ("<", 1024.0),
+}
+#: Trajectory agreement required of the benchmark's rollouts (the MuJoCo comparison's bounds,
+#: tests/test_rollouts.py): joints 1e-8 rad over 10 s without payload; with payload, joints
+#: 1e-10 rad and payload centre 1e-8 m (both sides evaluate the same equations with RK4, so
+#: they differ by round-off only).
+AGREEMENT = {"bare_joint_rad": 1e-8, "payload_joint_rad": 1e-10, "payload_centre_m": 1e-8}
+REPO = Path(__file__).resolve().parents[1]
+DT_S = 1e-3
+
+
+# ---------------------------------------------------------------------------- helpers
+def _median_time(fn, repeats: int) -> float:
+    """Median wall time of ``fn()`` over ``repeats`` calls [s]."""
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
+def machine() -> dict[str, object]:
+    """The machine and library versions the numbers were measured with."""
+    import mujoco
+    import pinocchio
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    return {
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "mujoco": mujoco.__version__,
+        "pinocchio": pinocchio.__version__,
+        "load_average_1min": os.getloadavg()[0] if hasattr(os, "getloadavg") else None,
+    }
+
+
+# ---------------------------------------------------------------------------- goal 1
+def bench_static(*, batch: int = 100_000, repeats: int = 3, seed: int = 0) -> dict[str, object]:
+    """M, C q̇, g of the crane over ``batch`` random states: native fast path vs Pinocchio.
+
+    The Pinocchio peer is its Python per-call loop over the same configurations (converted to
+    Pinocchio's (cos, sin) form of the continuous slew joint beforehand, untimed), storing each
+    result: ``crba``, ``computeCoriolisMatrix`` and ``computeGeneralizedGravity`` per
+    configuration, then C q̇ formed vectorized; the faster alternative loop ``crba``,
+    ``nonLinearEffects``, ``computeGeneralizedGravity`` (C q̇ = nle − g) is timed too, and the
+    speedup is taken against the faster of the two. The native results are checked against
+    Pinocchio's (max relative difference reported).
+    """
+    import pinocchio as pin
+
+    import bgcrane
+    from bgcrane import closed_form as cf
+    from bgcrane import fast
+
+    model = bgcrane.load("crane")
+    params = cf.crane_params(model.chain)
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(-np.pi, np.pi, (batch, 3))
+    v = rng.uniform(-2.0, 2.0, (batch, 3))
+    pm = pin.buildModelFromUrdf(str(model.urdf_path))
+    pd = pm.createData()
+    qp = np.empty((batch, pm.nq))
+    for i in range(1, pm.njoints):
+        j = pm.joints[i]
+        if j.nq == 1:
+            qp[:, j.idx_q] = q[:, i - 1]
+        else:
+            qp[:, j.idx_q], qp[:, j.idx_q + 1] = np.cos(q[:, i - 1]), np.sin(q[:, i - 1])
+    qp_rows, v_rows = list(qp), list(v)
+
+    def pin_coriolis_loop():
+        m_out = np.empty((batch, 3, 3))
+        c_out = np.empty((batch, 3, 3))
+        g_out = np.empty((batch, 3))
+        for i, (qi, vi) in enumerate(zip(qp_rows, v_rows, strict=True)):
+            m_out[i] = pin.crba(pm, pd, qi)
+            c_out[i] = pin.computeCoriolisMatrix(pm, pd, qi, vi)
+            g_out[i] = pin.computeGeneralizedGravity(pm, pd, qi)
+        return m_out, np.einsum("bij,bj->bi", c_out, v), g_out
+
+    def pin_nle_loop():
+        m_out = np.empty((batch, 3, 3))
+        n_out = np.empty((batch, 3))
+        g_out = np.empty((batch, 3))
+        for i, (qi, vi) in enumerate(zip(qp_rows, v_rows, strict=True)):
+            m_out[i] = pin.crba(pm, pd, qi)
+            n_out[i] = pin.nonLinearEffects(pm, pd, qi, vi)
+            g_out[i] = pin.computeGeneralizedGravity(pm, pd, qi)
+        return m_out, n_out - g_out, g_out
+
+    def native():
+        return fast.crane_static_terms(params, q, v)
+
+    def closed_form():
+        return cf.crane_dynamics(params, q, v)
+
+    native()  # warm up
+    t_native, t_coriolis, t_nle, t_closed = [], [], [], []
+    for _ in range(repeats):  # interleaved, so that a load change hits every contender
+        t_native.append(_median_time(native, 5))
+        t_coriolis.append(_median_time(pin_coriolis_loop, 1))
+        t_nle.append(_median_time(pin_nle_loop, 1))
+        t_closed.append(_median_time(closed_form, 1))
+    ours = native()
+    ref_m, ref_cv, ref_g = pin_coriolis_loop()
+
+    def rel(a, b):
+        return float(np.max(np.abs(a - b)) / np.max(np.abs(b)))
+
+    tn, tc, tl, tcf = (statistics.median(t) for t in (t_native, t_coriolis, t_nle, t_closed))
+    peer = min(tc, tl)
+    return {
+        "batch": batch,
+        "native_ns_per_config": tn / batch * 1e9,
+        "closed_form_ns_per_config": tcf / batch * 1e9,
+        "pinocchio_coriolis_loop_ns_per_config": tc / batch * 1e9,
+        "pinocchio_nle_loop_ns_per_config": tl / batch * 1e9,
+        "speedup": peer / tn,
+        "agreement_rel": max(rel(ours.M, ref_m), rel(ours.Cv, ref_cv), rel(ours.g, ref_g)),
+    }
+
+
+# ---------------------------------------------------------------------------- goal 2
+def _initial_states(system, batch: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Random crane poses inside the joint ranges, the payload displaced from equilibrium
+    under the tip by up to 1 m, small random velocities. Shapes (batch, 6)."""
+    rng = np.random.default_rng(seed)
+    theta = np.column_stack(
+        [
+            rng.uniform(-np.pi, np.pi, batch),
+            rng.uniform(0.0, 1.0, batch),
+            rng.uniform(-1.5, 0.0, batch),
+        ]
+    )
+    q0 = np.array([system.hanging_state(t)[0] for t in theta])
+    q0[:, 3:] += rng.uniform(-1.0, 1.0, (batch, 3))
+    v0 = np.concatenate(
+        [rng.uniform(-0.2, 0.2, (batch, 3)), rng.uniform(-1.0, 1.0, (batch, 3))], axis=1
+    )
+    return q0, v0
+
+
+def _mujoco_model(*, payload: bool):
+    import mujoco
+
+    from validate.mujoco_backend import MujocoSystem, load_model
+
+    model = load_model("crane", without_payload=not payload)
+    model.opt.timestep = DT_S
+    model.opt.integrator = int(mujoco.mjtIntegrator.mjINT_RK4)
+    model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_LIMIT)  # native has no limits
+    return model, MujocoSystem.from_model(model)
+
+
+def _mujoco_states(model, msys, q0, v0) -> np.ndarray:
+    import mujoco
+
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    out = np.empty((q0.shape[0], mujoco.mj_stateSize(model, spec)))
+    for i in range(q0.shape[0]):
+        msys.set_state(q0[i], v0[i])
+        mujoco.mj_getState(model, msys.data, out[i], spec)
+    return out
+
+
+class _MujocoStepper:
+    """``mujoco.rollout`` with a persistent pool, advanced chunk by chunk (each chunk's full
+    state history stays small); the last state of a chunk starts the next."""
+
+    def __init__(self, model, msys, init: np.ndarray, nthread: int):
+        import mujoco
+        from mujoco import rollout
+
+        self.model, self.nthread = model, nthread
+        self.datas = [mujoco.MjData(model) for _ in range(max(1, nthread))]
+        self.pool = rollout.Rollout(nthread=nthread)
+        self.state = init
+        self.qpos = 1 + msys.qpos_index  # the full-physics state is (time, qpos, qvel, ...)
+        self.wall_s = 0.0
+        self.cpu_s = 0.0
+
+    def advance(self, steps: int) -> np.ndarray:
+        """Run ``steps`` steps; the coordinates after each, shape (batch, steps, n)."""
+        ctrl = np.zeros((self.state.shape[0], steps, self.model.nu))
+        wall, cpu = time.perf_counter(), time.process_time()
+        hist, _ = self.pool.rollout(self.model, self.datas, self.state, ctrl)
+        self.wall_s += time.perf_counter() - wall
+        self.cpu_s += time.process_time() - cpu
+        self.state = hist[:, -1]
+        return hist[:, :, self.qpos]
+
+    def close(self) -> None:
+        """Stop the thread pool."""
+        self.pool.close()
+
+
+class _NativeStepper:
+    """The native rollout in the same chunks, zero efforts given (so T(θ) u is evaluated)."""
+
+    def __init__(self, fast_rollout, q0: np.ndarray, v0: np.ndarray):
+        self.fast, self.q, self.v = fast_rollout, q0, v0
+        self.wall_s = 0.0
+        self.cpu_s = 0.0
+
+    def advance(self, steps: int) -> np.ndarray:
+        """Run ``steps`` steps; the coordinates after each, shape (batch, steps, n)."""
+        u = np.zeros((self.q.shape[0], 3))
+        wall, cpu = time.perf_counter(), time.process_time()
+        out = self.fast.rollout(self.q, self.v, dt=DT_S, steps=steps, control=u)
+        self.wall_s += time.perf_counter() - wall
+        self.cpu_s += time.process_time() - cpu
+        self.q, self.v = out["q"][:, -1], out["v"][:, -1]
+        return out["q"][:, 1:]
+
+
+def bench_rollout(
+    *,
+    batch: int = 256,
+    steps: int = 10_000,
+    chunk: int = 500,
+    threads: tuple[int, ...] = (1, 2),
+    bare_batch: int = 8,
+    bare_steps: int = 10_000,
+    seed: int = 0,
+) -> dict[str, object]:
+    """RK4 rollouts of the crane with wire and payload: native vs ``mujoco.rollout``.
+
+    Same model (MJCF of the shipped crane, joint limits off as the native model has none),
+    dt = 1 ms, RK4, the same ``batch`` initial states, zero efforts, ``steps`` steps, the
+    state history kept on both sides. The contenders run interleaved, chunk by chunk, so that
+    a change of the machine's load hits each alike. The speedup is native env-steps/s on one
+    thread over MuJoCo's with ``nthread = 1``; MuJoCo with more threads is reported beside
+    it, as are the ratios of CPU time. Trajectory agreement is the largest difference over
+    every state of every rollout (MuJoCo's first thread count); the bare crane (no payload) is
+    compared too, on ``bare_batch`` states for ``bare_steps`` steps.
+    """
+    from bgcrane.crane_system import CraneSystem
+    from bgcrane.fast import CraneRollout
+
+    system = CraneSystem(wire_semantics="mujoco")
+    fast = CraneRollout(system)
+    q0, v0 = _initial_states(system, batch, seed)
+    model, msys = _mujoco_model(payload=True)
+    init = _mujoco_states(model, msys, q0, v0)
+    fast.rollout(q0, v0, dt=DT_S, steps=2)  # warm up (the constants of this batch size)
+    native = _NativeStepper(fast, q0, v0)
+    engines = {n: _MujocoStepper(model, msys, init, n) for n in threads}
+    joint_err = centre_err = 0.0
+    done = 0
+    try:
+        while done < steps:
+            k = min(chunk, steps - done)
+            q_native = native.advance(k)
+            q_mj = None
+            for engine in engines.values():
+                hist = engine.advance(k)
+                q_mj = hist if q_mj is None else q_mj
+            diff = np.abs(q_native - q_mj)
+            joint_err = max(joint_err, float(np.max(diff[:, :, :3])))
+            centre_err = max(centre_err, float(np.max(diff[:, :, 3:])))
+            done += k
+    finally:
+        for engine in engines.values():
+            engine.close()
+
+    # The bare crane: the MuJoCo issue's 1e-8 rad over 10 s.
+    bare = CraneRollout(system, payload=False)
+    bmodel, bsys = _mujoco_model(payload=False)
+    bq0, bv0 = q0[:bare_batch, :3], v0[:bare_batch, :3]
+    b_native = _NativeStepper(bare, bq0, bv0)
+    b_mj = _MujocoStepper(bmodel, bsys, _mujoco_states(bmodel, bsys, bq0, bv0), 1)
+    bare_err = 0.0
+    try:
+        done = 0
+        while done < bare_steps:
+            k = min(chunk, bare_steps - done)
+            bare_err = max(bare_err, float(np.max(np.abs(b_native.advance(k) - b_mj.advance(k)))))
+            done += k
+    finally:
+        b_mj.close()
+
+    env_steps = batch * steps
+    native_rate = env_steps / native.wall_s
+    mj_rate = {str(n): env_steps / e.wall_s for n, e in engines.items()}
+    out = {
+        "batch": batch,
+        "steps": steps,
+        "dt_s": DT_S,
+        "native_threads": 1,
+        "native_env_steps_per_s": native_rate,
+        "mujoco_env_steps_per_s": mj_rate,
+        "speedup": native_rate / mj_rate["1"] if "1" in mj_rate else float("nan"),
+        "speedup_vs_mujoco_threads": {n: native_rate / r for n, r in mj_rate.items()},
+        "speedup_cpu_time_vs_mujoco_1_thread": (
+            engines[1].cpu_s / native.cpu_s if 1 in engines else float("nan")
+        ),
+        "payload_joint_max_rad": joint_err,
+        "payload_centre_max_m": centre_err,
+        "bare_batch": bare_batch,
+        "bare_steps": bare_steps,
+        "bare_joint_max_rad": bare_err,
+    }
+    out["agreement_ok"] = bool(
+        joint_err < AGREEMENT["payload_joint_rad"]
+        and centre_err < AGREEMENT["payload_centre_m"]
+        and bare_err < AGREEMENT["bare_joint_rad"]
+    )
+    return out
+
+
+# ---------------------------------------------------------------------------- goal 3
+def validate_command() -> list[str]:
+    """The ``validate`` script beside this interpreter, or ``python -m validate.cli``."""
+    script = Path(sys.executable).with_name("validate")
+    if script.is_file() and os.access(script, os.X_OK):
+        return [str(script)]
+    return [sys.executable, "-m", "validate.cli"]
+
+
+def _timed_child(args: list[str], cwd: Path) -> tuple[float, int, float]:
+    """Run a command; (wall time [s], exit status, its peak resident memory [MiB]).
+
+    The peak memory is the child's own ``ru_maxrss`` (``os.wait4`` gives the resource usage of
+    that one child, the same figure ``getrusage(RUSAGE_CHILDREN)`` reports when it is the
+    only child), in KiB on Linux.
+    """
+    start = time.perf_counter()
+    proc = subprocess.Popen(args, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - start
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    if proc.stderr is not None:
+        proc.stderr.close()
+    return wall, proc.returncode, usage.ru_maxrss / 1024.0
+
+
+def bench_validate(*, repeats: int = 1, help_repeats: int = 5) -> dict[str, object]:
+    """``validate --model all`` (into a temporary report folder) and ``validate --help``."""
+    cmd = validate_command()
+    helps = [_timed_child([*cmd, "--help"], REPO) for _ in range(help_repeats)]
+    runs = []
+    with tempfile.TemporaryDirectory(prefix="bgcrane-bench-") as tmp:
+        for i in range(repeats):
+            out = Path(tmp) / f"report-{i}"
+            runs.append(_timed_child([*cmd, "--model", "all", "--out", str(out), "--quiet"], REPO))
+    return {
+        "command": " ".join(["validate", *cmd[1:]] if len(cmd) == 1 else ["python", *cmd[1:]]),
+        "help_seconds": statistics.median(h[0] for h in helps),
+        "help_status": max(h[1] for h in helps),
+        "validate_all_seconds": statistics.median(r[0] for r in runs),
+        "validate_all_status": max(r[1] for r in runs),
+        "peak_memory_mib": max(r[2] for r in runs),
+    }
+
+
+# ---------------------------------------------------------------------------- all
+def run(*, quick: bool = False, seed: int = 0) -> dict[str, object]:
+    """Measure every goal; the dict that ``--json`` writes.
+
+    Args:
+        quick: smaller runs (1 s rollouts, 2 s of the bare crane, one repeat) for under a
+            minute in all; the full run takes the issue's sizes (256 × 10 000 steps).
+        seed: seed of the random states.
+
+    Returns:
+        dict with the :data:`KEYS` (numbers), ``goals`` (each key's bound and whether it is
+        met), ``static``, ``rollout``, ``validate`` (details) and ``machine``.
+    """
+    started = time.perf_counter()
+    static = bench_static(repeats=3 if quick else 5, seed=seed)
+    roll = bench_rollout(
+        steps=1000 if quick else 10_000,
+        bare_steps=2000 if quick else 10_000,
+        seed=seed,
+    )
+    val = bench_validate(repeats=1, help_repeats=3 if quick else 5)
+    results: dict[str, object] = {
+        "static_speedup_vs_pinocchio": static["speedup"],
+        "rollout_speedup_vs_mujoco": roll["speedup"],
+        "validate_all_seconds": val["validate_all_seconds"],
+        "help_seconds": val["help_seconds"],
+        "peak_memory_mib": val["peak_memory_mib"],
+    }
+    goals = {}
+    for key, (op, bound) in GOALS.items():
+        value = results[key]
+        met = value >= bound if op == ">=" else value < bound
+        if key == "rollout_speedup_vs_mujoco":
+            met = met and roll["agreement_ok"]
+        if key == "validate_all_seconds":
+            met = met and val["validate_all_status"] == 0
+        goals[key] = {"bound": f"{op} {bound:g}", "met": bool(met)}
+    results.update(
+        goals=goals,
+        quick=quick,
+        static=static,
+        rollout=roll,
+        validate=val,
+        machine=machine(),
+        benchmark_seconds=time.perf_counter() - started,
+    )
+    return results
+
+
+def read_results(path: str | os.PathLike) -> dict[str, object]:
+    """Read a ``--json`` file back, checking that it holds the :data:`KEYS`.
+
+    Raises:
+        bgcrane.errors.ReportError: the file is missing, not JSON, or lacks a key.
+    """
+    from bgcrane.errors import ReportError
+
+    try:
+        with open(path, encoding="utf-8") as fh:
+            data = json.load(fh)
+    except (OSError, json.JSONDecodeError) as exc:
+        raise ReportError(f"{path}: cannot read benchmark results: {exc}") from None
+    missing = [k for k in KEYS if not isinstance(data.get(k), int | float)]
+    if missing:
+        raise ReportError(f"{path}: benchmark results lack {missing}")
+    return data
+
+
+def format_table(results: dict[str, object]) -> str:
+    """The results as a plain-text table (the one benchmarks/README.md shows)."""
+    s, r, v, m = results["static"], results["rollout"], results["validate"], results["machine"]
+    goals = results["goals"]
+
+    def verdict(key):
+        return "met" if goals[key]["met"] else "NOT MET"
+
+    mj = r["mujoco_env_steps_per_s"]
+    lines = [
+        f"machine: {m['cpu']}, {m['cores']} cores, load {m['load_average_1min']:.2f}; "
+        f"python {m['python']}, numpy {m['numpy']}, mujoco {m['mujoco']}, "
+        f"pinocchio {m['pinocchio']}{' (quick run)' if results['quick'] else ''}",
+        "",
+        f"1. static M, C q̇, g of the crane, batch {s['batch']}:",
+        f"   native bgcrane.fast               {s['native_ns_per_config']:9.1f} ns/config",
+        f"   closed_form.crane_dynamics (M,C,g){s['closed_form_ns_per_config']:9.1f} ns/config",
+        "   pinocchio loop crba+Coriolis+grav "
+        f"{s['pinocchio_coriolis_loop_ns_per_config']:9.1f} ns/config",
+        "   pinocchio loop crba+nle+grav      "
+        f"{s['pinocchio_nle_loop_ns_per_config']:9.1f} ns/config",
+        f"   speedup vs the faster Pinocchio loop: {s['speedup']:.1f}x (goal >= 20x: "
+        f"{verdict('static_speedup_vs_pinocchio')}); max rel. difference "
+        f"{s['agreement_rel']:.1e}",
+        "",
+        f"2. RK4 rollouts, crane + wire + payload, {r['batch']} states x {r['steps']} steps, "
+        f"dt {r['dt_s'] * 1e3:g} ms:",
+        f"   native bgcrane.fast, 1 thread     {r['native_env_steps_per_s']:12,.0f} env-steps/s",
+    ]
+    for k, rate in mj.items():
+        lines.append(
+            f"   mujoco.rollout, {k} thread(s)      {rate:12,.0f} env-steps/s "
+            f"(native {r['speedup_vs_mujoco_threads'][k]:.1f}x)"
+        )
+    lines += [
+        f"   speedup at the same thread count (1): {r['speedup']:.1f}x (goal >= 3x: "
+        f"{verdict('rollout_speedup_vs_mujoco')}); in CPU time "
+        f"{r['speedup_cpu_time_vs_mujoco_1_thread']:.1f}x",
+        f"   agreement with MuJoCo over every state: joints {r['payload_joint_max_rad']:.1e} rad "
+        f"(bound {AGREEMENT['payload_joint_rad']:.0e}), payload {r['payload_centre_max_m']:.1e} m "
+        f"(bound {AGREEMENT['payload_centre_m']:.0e}); bare crane {r['bare_batch']} states x "
+        f"{r['bare_steps']} steps: {r['bare_joint_max_rad']:.1e} rad "
+        f"(bound {AGREEMENT['bare_joint_rad']:.0e})",
+        "",
+        "3. the whole job:",
+        f"   validate --model all              {v['validate_all_seconds']:9.2f} s "
+        f"(exit {v['validate_all_status']}; goal < 20 s: {verdict('validate_all_seconds')})",
+        f"   validate --help                   {v['help_seconds']:9.3f} s "
+        f"(goal < 0.5 s: {verdict('help_seconds')})",
+        f"   peak memory of validate --model all {v['peak_memory_mib']:7.0f} MiB "
+        f"(goal < 1024 MiB: {verdict('peak_memory_mib')})",
+    ]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmarks, print the table; exit status 0 when every goal is met, else 1."""
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.run", description=__doc__)
+    parser.add_argument("--quick", action="store_true", help="a run of under a minute")
+    parser.add_argument("--json", metavar="FILE", help="also write the results here")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the random states")
+    args = parser.parse_args(argv)
+    results = run(quick=args.quick, seed=args.seed)
+    print(format_table(results))
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as fh:
+            json.dump(results, fh, indent=2, sort_keys=True)
+            fh.write("\n")
+    return 0 if all(g["met"] for g in results["goals"].values()) else 1
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
