@@ -8,7 +8,6 @@ __all__ = [
     "EngineError",
     "InputError",
     "ModelFileError",
-    "ModelMismatchError",
     "ModelStructureError",
     "NumericalError",
     "ReportError",
@@ -64,32 +63,6 @@ class ModelFileError(BgcraneError):
 
 class ModelStructureError(ModelFileError):
     """A model's kinematic structure is not a supported serial chain (branch, loop, floating)."""
-
-
-class ModelMismatchError(ModelFileError):
-    """Two files meant to describe the same machine (an MJCF mirror and its URDF) differ.
-
-    Attributes:
-        body: the body (or joint) that differs, e.g. ``'jib'``.
-        quantity: what differs, e.g. ``'mass [kg]'``, ``'world COM [m]'``.
-        difference: the size of the difference, in the quantity's unit (a norm for vectors and
-            tensors), or None when an element is missing altogether.
-    """
-
-    def __init__(
-        self,
-        path: object,
-        message: str,
-        *,
-        body: str,
-        quantity: str,
-        difference: float | None = None,
-        value: object = None,
-    ):
-        self.body = body
-        self.quantity = quantity
-        self.difference = difference
-        super().__init__(path, message, element=f"body '{body}' / {quantity}", value=value)
 
 
 class NumericalError(BgcraneError):

@@ -17,12 +17,7 @@ import pytest
 
 import bgcrane
 from bgcrane import errors
-from bgcrane.errors import (
-    BgcraneError,
-    ModelFileError,
-    ModelMismatchError,
-    ModelStructureError,
-)
+from bgcrane.errors import BgcraneError, ModelFileError, ModelStructureError
 from bgcrane.urdf import MAX_DOF, MAX_LINKS, load_chain, parse_xml_safely
 
 #: Wall-clock bound for refusing one bad file [s]. The issue asks for "well under a second";
@@ -96,7 +91,6 @@ def test_every_error_is_a_bgcrane_error():
     for name in errors.__all__:
         assert issubclass(getattr(errors, name), BgcraneError), name
     assert issubclass(ModelStructureError, ModelFileError)
-    assert issubclass(ModelMismatchError, ModelFileError)
 
 
 # ------------------------------------------------------------------ not XML, truncated, missing
@@ -619,73 +613,71 @@ def test_mujoco_backend_pre_parses(tmp_path, case):
     refused(p, ModelFileError, *fragments, loader=mb.load_model)
 
 
-NEEDS_COMPARE = pytest.mark.xfail(
-    strict=True,
-    reason="needs validate.mujoco_backend.check_mirrors_urdf (patch in the issue-7 report)",
-)
+def _geometry_failures(mjcf, name="crane"):
+    """The failing MJCF-vs-URDF checks of validate.geometry_stage, by quantity."""
+    from validate.geometry_stage import geometry_checks
+
+    checks, _ = geometry_checks(bgcrane.load(name), str(mjcf), samples=3, seed=0)
+    return {c.name.split(": ", 1)[1]: c for c in checks if not c.passed}
 
 
-@NEEDS_COMPARE
 @pytest.mark.parametrize("name", ["pendulum", "arm", "crane"])
 def test_shipped_mjcf_mirrors_urdf(name):
-    """The shipped MJCF files pass the body-by-body comparison with their URDF."""
-    mb = _backend()
-    mb.check_mirrors_urdf(bgcrane.model_path(name, "mjcf"), bgcrane.model_path(name))
+    """The shipped MJCF files pass every body-by-body comparison with their URDF."""
+    _backend()
+    assert _geometry_failures(bgcrane.model_path(name, "mjcf"), name) == {}
 
 
 MISMATCHES = {
-    # (transform of crane.xml, body, quantity fragment, expected difference, tolerance of it)
-    "mass": (
-        lambda t: t.replace('mass="5000"', 'mass="5050"'),
-        "jib",
-        "mass",
-        50.0,
-    ),
+    # transform of crane.xml, the failing quantity, the body or joint it must name
+    "mass": (lambda t: t.replace('mass="5000"', 'mass="5050"'), "body mass [kg]", "body 'jib'"),
     "com": (
         lambda t: t.replace('<inertial pos="5.5 0 0"', '<inertial pos="5.5 0 0.25"'),
-        "boom",
-        "COM",
-        0.25,
+        "body COM in the world [m]",
+        "body 'boom'",
     ),
     "inertia": (
         lambda t: t.replace('diaginertia="470 41870 42030"', 'diaginertia="470 41870 42130"'),
-        "jib",
-        "inertia",
-        100.0,
+        "body inertia about its COM, world axes",
+        "body 'jib'",
     ),
     "joint_anchor": (
         lambda t: t.replace('<body name="jib" pos="12 0 0">', '<body name="jib" pos="12.5 0 0">'),
-        "jib",
-        "",
-        0.5,
+        "joint anchor in the world [m]",
+        "joint 'knuckle'",
+    ),
+    "joint_axis": (
+        lambda t: t.replace(
+            'name="knuckle" type="hinge" axis="0 -1 0"', 'name="knuckle" type="hinge" axis="0 1 0"'
+        ),
+        "joint axis in the world",
+        "joint 'knuckle'",
     ),
 }
 
 
-@NEEDS_COMPARE
 @pytest.mark.parametrize("case", sorted(MISMATCHES))
 def test_mjcf_body_differs_from_urdf(tmp_path, case):
-    """An MJCF whose bodies differ from the URDF's is refused with a ModelMismatchError naming
-    the body, the quantity and the size of the difference (in its unit: 50 kg, 0.25 m, 100
-    kg m^2, 0.5 m), which is also in the message."""
-    mb = _backend()
-    transform, body, quantity, size = MISMATCHES[case]
-    p = _mjcf(tmp_path, "crane.xml", transform, source="crane")
-    with pytest.raises(ModelMismatchError) as info:
-        mb.check_mirrors_urdf(p, bgcrane.model_path("crane"))
-    e = info.value
-    assert e.body == body
-    assert quantity in e.quantity
-    # the edit is exact in the file; MuJoCo's world-frame composition adds round-off only
-    assert e.difference == pytest.approx(size, rel=1e-9)
-    assert f"'{body}'" in str(e) and f"{size:g}" in str(e)
-    assert "crane.xml" in str(e) and "crane.urdf" in str(e)
+    """An MJCF whose bodies differ from the URDF's (mass +50 kg, COM +0.25 m, inertia +100
+    kg m^2, joint anchor +0.5 m, axis flipped) fails the geometry check of that quantity,
+    which names the body or joint and gives the size of the difference; the mass check's
+    relative error is exactly 50 kg over the largest moving mass (the 12000 kg column)."""
+    _backend()
+    transform, quantity, where = MISMATCHES[case]
+    failed = _geometry_failures(_mjcf(tmp_path, "crane.xml", transform, source="crane"))
+    assert quantity in failed, sorted(failed)
+    check = failed[quantity]
+    assert where in check.note
+    assert check.error > 1e3 * check.tolerance  # an edit of a number, far above round-off
+    if case == "mass":
+        # the edit is exact in the file, so only the division rounds
+        assert check.error == pytest.approx(50.0 / 12000.0, rel=1e-12)
+        assert "5050" in check.note and "5000" in check.note
 
 
-@NEEDS_COMPARE
 def test_mjcf_missing_joint_is_named(tmp_path):
-    """An MJCF lacking one of the URDF's joints is refused naming that joint."""
-    mb = _backend()
+    """An MJCF lacking one of the URDF's joints is refused with a ModelFileError naming it."""
+    _backend()
     p = _mjcf(
         tmp_path,
         "crane.xml",
@@ -697,8 +689,10 @@ def test_mjcf_missing_joint_is_named(tmp_path):
         ),
         source="crane",
     )
-    with pytest.raises(ModelMismatchError, match="knuckle"):
-        mb.check_mirrors_urdf(p, bgcrane.model_path("crane"))
+    from validate.geometry_stage import geometry_checks
+
+    with pytest.raises(ModelFileError, match="knuckle"):
+        geometry_checks(bgcrane.load("crane"), str(p), samples=1)
 
 
 @NEEDS_PREPARSE
