@@ -116,6 +116,11 @@ class Model:
         for trial in range(3):
             q = np.zeros(self.dof) if trial == 0 else rng.uniform(-np.pi, np.pi, self.dof)
             m = self.mass_matrix(q)
+            if not np.all(np.isfinite(m)):
+                raise NumericalError(
+                    f"{self.chain.path}: the mass matrix is not finite; a mass, inertia or "
+                    "length is too large for float64 (check the units)"
+                )
             eig = np.linalg.eigvalsh(m)
             if eig[0] > 1e-12 * max(eig[-1], 1e-300):
                 return

@@ -591,15 +591,8 @@ def _backend():
     return pytest.importorskip("validate.mujoco_backend")
 
 
-NEEDS_PREPARSE = pytest.mark.xfail(
-    strict=True,
-    reason="needs the issue-7 patch of validate/mujoco_backend.py load_model: call "
-    "bgcrane.urdf.parse_xml_safely(path, kind='MJCF') before MuJoCo, and put MuJoCo's "
-    "message on one line",
-)
 
 
-@NEEDS_PREPARSE
 @pytest.mark.parametrize("case", ["doctype", "include", "nan_pos", "inf_mass"])
 def test_mujoco_backend_pre_parses(tmp_path, case):
     """validate.mujoco_backend.load_model refuses the same files as the pre-parse, with the
@@ -695,7 +688,6 @@ def test_mjcf_missing_joint_is_named(tmp_path):
         geometry_checks(bgcrane.load("crane"), str(p), samples=1)
 
 
-@NEEDS_PREPARSE
 def test_mujoco_compile_error_is_one_line(tmp_path):
     """An MJCF that passes the pre-parse but that MuJoCo rejects (an unknown attribute) gives a
     ModelFileError on one line (MuJoCo's own message spans several), so the CLI prints one."""

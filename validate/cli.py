@@ -5,7 +5,9 @@ from __future__ import annotations
 import argparse
 import datetime as _dt
 import json
+import os
 import sys
+import time
 from pathlib import Path
 
 __all__ = ["build_parser", "main"]
@@ -121,6 +123,19 @@ def build_parser() -> argparse.ArgumentParser:
         "--no-report", action="store_true", help="write no HTML report (the table and --json only)"
     )
     p.add_argument(
+        "--jobs",
+        type=_positive_int,
+        metavar="N",
+        default=min(4, os.cpu_count() or 1),
+        help="worker processes for scenarios and the audit; results do not depend on it "
+        "(default: the number of CPUs, at most 4)",
+    )
+    p.add_argument(
+        "--no-audit",
+        action="store_true",
+        help="skip the seed-formula audit section (about 15 s)",
+    )
+    p.add_argument(
         "--quiet",
         action="store_true",
         help="no progress on stderr; print only failed checks and the verdict",
@@ -156,7 +171,7 @@ def _default_out(label: str) -> Path:
     return out
 
 
-def results_document(runs, opts) -> dict:
+def results_document(runs, opts, audit: list[dict] | None = None) -> dict:
     """The deterministic JSON results of a run (same command and seed → same bytes)."""
     from .provenance import environment
 
@@ -181,6 +196,7 @@ def results_document(runs, opts) -> dict:
         },
         "environment": environment(),
         "models": [r.as_dict() for r in runs],
+        "audit": audit,
     }
 
 
@@ -220,7 +236,7 @@ def _run(args, argv: list[str]) -> int:
     import bgcrane
 
     from .atomic import _refuse_existing, write_dir_atomically, write_file_atomically
-    from .runner import RunOptions, run_model
+    from .runner import RunOptions
 
     opts = RunOptions(
         samples=args.samples,
@@ -230,6 +246,8 @@ def _run(args, argv: list[str]) -> int:
         integrator=args.integrator,
         quiet=args.quiet,
         figures=not args.no_report,
+        debug=args.debug,
+        jobs=args.jobs,
     )
     if args.urdf:
         model = bgcrane.load(args.urdf)
@@ -249,24 +267,31 @@ def _run(args, argv: list[str]) -> int:
         _refuse_existing(args.json, args.force)
 
     runs = []
+    audit: dict[str, object] = {"rows": None, "paths": []}
 
     def fill(folder: Path | None) -> None:
         from .provenance import provenance
         from .report_builder import write_report_files
+        from .runner import run_all
 
-        for model, mjcf, shipped in targets:
-            runs.append(run_model(model, mjcf=mjcf, opts=opts, fig_dir=folder, shipped=shipped))
+        start = time.perf_counter()
+        done, audit["rows"], audit["paths"] = run_all(
+            targets, opts, folder, audit=not args.no_audit
+        )
+        runs.extend(done)
         if folder is not None:
-            doc = results_document(runs, opts)
+            doc = results_document(runs, opts, audit["rows"])
             prov = provenance(argv, seed=opts.seed)
             prov["timings_s"] = {r.name: r.timings_s for r in runs}
-            write_report_files(folder, runs, doc, prov, opts)
+            prov["wall_s"] = time.perf_counter() - start
+            prov["jobs"] = opts.jobs
+            write_report_files(folder, runs, doc, prov, opts, audit=audit)
 
     if out is None:
         fill(None)
     else:
         write_dir_atomically(out, fill, force=args.force)
-    doc = results_document(runs, opts)
+    doc = results_document(runs, opts, audit["rows"])
     if args.json is not None:
         write_file_atomically(args.json, _dumps(doc), force=args.force)
     checks = [c for r in runs for c in r.checks]

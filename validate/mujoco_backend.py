@@ -52,13 +52,18 @@ def load_model(name: str | os.PathLike, *, without_payload: bool = False):
         ``mujoco.MjModel``.
 
     Raises:
-        ModelFileError: the file is missing or MuJoCo rejects it.
+        ModelFileError: the file is missing, fails :func:`bgcrane.urdf.parse_xml_safely`
+            (DOCTYPE, ``<include>``, a file outside the model's directory, NaN/Inf), or
+            MuJoCo rejects it.
     """
     import mujoco
 
+    from bgcrane.urdf import parse_xml_safely
+
     path = mjcf_path(name)
-    if not path.is_file():
-        raise ModelFileError(path, "MJCF file not found")
+    # Before MuJoCo reads it: no DOCTYPE/entities, no <include>, no file outside the model's
+    # directory, no NaN/Inf (MuJoCo would follow the files and compile NaN).
+    parse_xml_safely(path, kind="MJCF")
     try:
         spec = mujoco.MjSpec.from_file(str(path))
         if without_payload:
@@ -72,8 +77,9 @@ def load_model(name: str | os.PathLike, *, without_payload: bool = False):
             for key in list(spec.keys):
                 spec.delete(key)
         return spec.compile()
-    except ValueError as exc:  # MuJoCo's parse and compile errors
-        raise ModelFileError(path, f"MuJoCo cannot compile the model: {exc}") from None
+    except ValueError as exc:  # MuJoCo's parse and compile errors, on one line
+        text = " ".join(str(exc).split())
+        raise ModelFileError(path, f"MuJoCo cannot compile the model: {text}") from None
 
 
 def actuator_moment_dense(model, data) -> np.ndarray:

@@ -52,13 +52,19 @@ def provenance_section(prov: dict) -> Section:
     )
 
 
-def write_report_files(folder: Path, runs, doc: dict, prov: dict, opts) -> None:
+def write_report_files(
+    folder: Path, runs, doc: dict, prov: dict, opts, *, audit: dict | None = None
+) -> None:
     """Write index.html, results.json and provenance.json into ``folder`` (figures are there)."""
     passed = doc["passed"]
     names = ", ".join(r.name for r in runs)
     sections = [summary_section(runs)]
     for r in runs:
         sections.extend(r.sections)
+    if audit and audit.get("rows") is not None:
+        from .audit_section import audit_section
+
+        sections.append(audit_section(audit["rows"], audit["paths"]))
     sections.append(provenance_section(prov))
     page = render_html(
         title=f"bgcrane validation: {names}",

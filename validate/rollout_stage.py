@@ -169,9 +169,37 @@ def user_rollout(run, model, opts, fig_dir: Path | None) -> None:
     )
 
 
-def rollout_stage(run, model, opts, fig_dir: Path | None) -> None:
-    """Run each scenario of a shipped model on both sides; check trajectories and energy."""
+#: The paragraph that opens a model's rollout sections.
+INTRO = (
+    "Each scenario runs natively (bgcrane) and in MuJoCo with the same integrator and step, "
+    "controls held over each step (the controller is a pure function of time and measured "
+    "state). Energies are computed by each side from its own states (MuJoCo's after "
+    "mj_forward). The wire is compared with MuJoCo's tendon semantics: its damper acts also "
+    "when the wire is slack, unlike a real wire, whose force is zero then; bgcrane offers both "
+    "(CraneSystem(wire_semantics='physical' | 'mujoco'))."
+)
+
+
+def model_scenarios(name: str) -> list[str]:
+    """Names of the scenarios of a shipped model, in their order."""
     from bgcrane.scenarios import get_scenario, scenario_names
+
+    return [n for n in scenario_names() if get_scenario(n).model == name]
+
+
+def rollout_stage(
+    run, model, opts, fig_dir: Path | None, *, scenarios: list[str] | None = None
+) -> None:
+    """Run scenarios of a shipped model on both sides; check trajectories and energy.
+
+    Args:
+        run: the ModelRun to fill (one section per scenario).
+        model: the native model.
+        opts: run options.
+        fig_dir: figure folder or None.
+        scenarios: the scenario names (default: all of the model's).
+    """
+    from bgcrane.scenarios import get_scenario
 
     from .rollouts import budget, compare, run_reference
 
@@ -180,18 +208,19 @@ def rollout_stage(run, model, opts, fig_dir: Path | None) -> None:
     if not run.shipped:
         user_rollout(run, model, opts, fig_dir)
         return
-    names = [n for n in scenario_names() if get_scenario(n).model == run.name]
-    rows, status, blocks, data = [], [], [], []
-    blocks.append(
-        Paragraph(
-            f"Each scenario runs natively (bgcrane) and in MuJoCo with the same integrator "
-            f"({opts.integrator}) and step ({opts.dt_s:g} s), controls held over each step. "
-            "Energies are computed by each side from its own states (MuJoCo's after mj_forward). "
-            "The wire is compared with MuJoCo's tendon semantics (its damper acts also when "
-            "slack, unlike a real wire; bgcrane also offers the physical one)."
-        )
-    )
+    names = model_scenarios(run.name) if scenarios is None else scenarios
+    data = []
     for name in names:
+        rows, status = [], []
+        blocks: list[object] = []
+        if name == model_scenarios(run.name)[0]:
+            blocks.append(Paragraph(INTRO))
+        blocks.append(
+            Paragraph(
+                f"{name} ({opts.integrator}, dt = {opts.dt_s:g} s): "
+                f"{get_scenario(name).description}"
+            )
+        )
         s = get_scenario(name)
         if opts.duration_s is not None:
             s = dataclasses.replace(s, duration_s=opts.duration_s)
@@ -291,10 +320,11 @@ def rollout_stage(run, model, opts, fig_dir: Path | None) -> None:
                     "the native trajectory; rendered headless.",
                 )
             )
-    run.data["scenarios"] = data
-    blocks.insert(1, Table(["check", "error", "tolerance", "verdict"], rows, status))
-    run.sections.append(
-        Section(
-            f"{run.name}-rollouts", f"{run.name}: trajectories and energy against MuJoCo", blocks
+        blocks.insert(
+            len(blocks) - len([b for b in blocks if isinstance(b, Figure)]),
+            Table(["check", "error", "tolerance", "verdict"], rows, status),
         )
-    )
+        run.sections.append(
+            Section(f"{slug(run.name)}-{slug(name)}", f"{run.name}: {name} against MuJoCo", blocks)
+        )
+    run.data.setdefault("scenarios", []).extend(data)

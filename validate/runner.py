@@ -8,12 +8,14 @@ import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from bgcrane.errors import BgcraneError
 
 from .report import Figure, Paragraph, Section, Table
 from .static_check import CheckResult
 
-__all__ = ["ModelRun", "RunOptions", "run_model"]
+__all__ = ["ModelRun", "RunOptions", "run_all", "run_model"]
 
 
 @dataclass
@@ -29,6 +31,8 @@ class RunOptions:
         quiet: no progress on stderr.
         figures: draw figures (False for JSON-only runs).
         debug: let a stage's exception propagate instead of recording it.
+        jobs: worker processes for the independent pieces (scenarios, audit); 1 runs all
+            in this process. Results do not depend on it.
     """
 
     samples: int = 1000
@@ -39,6 +43,7 @@ class RunOptions:
     quiet: bool = False
     figures: bool = True
     debug: bool = False
+    jobs: int = 1
 
 
 @dataclass
@@ -202,10 +207,10 @@ def bond_graph_stage(run: ModelRun, model, opts: RunOptions, fig_dir: Path | Non
 
 
 #: The stages, in order; each takes (run, model, options, figure folder or None).
-def _rollouts(run, model, opts, fig_dir):
+def _rollouts(run, model, opts, fig_dir, scenarios=None):
     from .rollout_stage import rollout_stage
 
-    rollout_stage(run, model, opts, fig_dir)
+    rollout_stage(run, model, opts, fig_dir, scenarios=scenarios)
 
 
 def _geometry(run, model, opts, fig_dir):
@@ -229,10 +234,54 @@ STAGES = [
 ]
 
 
+def _run_stage(run: ModelRun, name: str, fn, model, opts: RunOptions, fig_dir: Path | None) -> None:
+    """Run one stage into ``run``; a failure is recorded and shown, the others still run."""
+    _progress(opts, f"{run.name}: {name}")
+    start = time.perf_counter()
+    try:
+        fn(run, model, opts, fig_dir)
+    except BgcraneError as exc:
+        if opts.debug:
+            raise
+        entry = {"stage": name, "message": str(exc)}
+        time_s = getattr(exc, "time_s", None)
+        state = getattr(exc, "state", None)
+        if time_s is not None:
+            entry["time_s"] = float(time_s)
+        if state is not None:
+            entry["state"] = [float(x) for x in np.ravel(state)]
+        run.failures.append(entry)
+        run.sections.append(
+            Section(
+                f"{run.name}-{name}-failure",
+                f"{run.name}: {name} FAILED",
+                [Paragraph(str(exc), "warn")],
+            )
+        )
+    except Exception as exc:  # a bug, not bad input: keep the other results, show it
+        if opts.debug:
+            raise
+        run.failures.append(
+            {
+                "stage": name,
+                "message": f"internal error: {exc!r}",
+                "traceback": traceback.format_exc(limit=5),
+            }
+        )
+        run.sections.append(
+            Section(
+                f"{run.name}-{name}-failure",
+                f"{run.name}: {name} FAILED (internal error)",
+                [Paragraph(repr(exc), "warn")],
+            )
+        )
+    run.timings_s[name] = time.perf_counter() - start
+
+
 def run_model(
     model, *, mjcf: str | None, opts: RunOptions, fig_dir: Path | None, shipped: bool = False
 ) -> ModelRun:
-    """Run every stage on one model; a stage that fails is recorded, the others still run.
+    """Run every stage on one model, in this process (see :func:`run_all` for several).
 
     Args:
         model: the native :class:`bgcrane.Model`.
@@ -243,42 +292,98 @@ def run_model(
     """
     run = ModelRun(model.name, str(model.urdf_path), mjcf, shipped=shipped)
     for name, stage in STAGES:
-        _progress(opts, f"{run.name}: {name}")
-        start = time.perf_counter()
-        try:
-            stage(run, model, opts, fig_dir)
-        except BgcraneError as exc:
-            if opts.debug:
-                raise
-            entry = {"stage": name, "message": str(exc)}
-            for attr in ("time_s", "state"):
-                val = getattr(exc, attr, None)
-                if val is not None:
-                    entry[attr] = val if attr == "time_s" else [float(x) for x in val]
-            run.failures.append(entry)
-            run.sections.append(
-                Section(
-                    f"{run.name}-{name}-failure",
-                    f"{run.name}: {name} FAILED",
-                    [Paragraph(str(exc), "warn")],
-                )
-            )
-        except Exception as exc:  # a bug, not bad input: keep the other results, show it
-            if opts.debug:
-                raise
-            run.failures.append(
-                {
-                    "stage": name,
-                    "message": f"internal error: {exc!r}",
-                    "traceback": traceback.format_exc(limit=5),
-                }
-            )
-            run.sections.append(
-                Section(
-                    f"{run.name}-{name}-failure",
-                    f"{run.name}: {name} FAILED (internal error)",
-                    [Paragraph(repr(exc), "warn")],
-                )
-            )
-        run.timings_s[name] = time.perf_counter() - start
+        _run_stage(run, name, stage, model, opts, fig_dir)
     return run
+
+
+# ---------------------------------------------------------------------------- jobs
+_JOB_CONTEXT: dict[str, object] = {}
+
+
+def _jobs_for(targets, opts: RunOptions) -> list[tuple]:
+    """Independent pieces of work: (target index, stage, scenario or None, cost estimate)."""
+    from .rollout_stage import model_scenarios
+
+    jobs = []
+    for i, (model, mjcf, shipped) in enumerate(targets):
+        for name, _ in STAGES:
+            if name == "rollouts" and shipped and mjcf is not None:
+                for sc in model_scenarios(model.name):
+                    cost = 10.0 if sc.startswith("crane_l") else 4.0
+                    jobs.append((i, name, sc, cost))
+            else:
+                jobs.append((i, name, None, 3.0 if name == "rollouts" else 1.0))
+    return jobs
+
+
+def _run_job(job: tuple):
+    """Run one job on a fresh partial ModelRun (in a worker or in this process)."""
+    i, name, scenario, _ = job
+    targets, opts, fig_dir = (_JOB_CONTEXT[k] for k in ("targets", "opts", "fig_dir"))
+    if name == "audit":
+        from .audit_section import run_report_audit
+
+        _progress(opts, "seed-formula audit")
+        return job, run_report_audit(seed=opts.seed, folder=fig_dir)
+    model, mjcf, shipped = targets[i]
+    part = ModelRun(model.name, str(model.urdf_path), mjcf, shipped=shipped)
+    fn = dict(STAGES)[name]
+    if scenario is not None:
+        label = f"rollouts/{scenario}"
+
+        def fn(run, m, o, f, _sc=scenario):
+            _rollouts(run, m, o, f, scenarios=[_sc])
+    else:
+        label = name
+    _run_stage(part, label, fn, model, opts, fig_dir)
+    return job, part
+
+
+def _merge(into: ModelRun, part: ModelRun) -> None:
+    into.checks.extend(part.checks)
+    into.sections.extend(part.sections)
+    into.failures.extend(part.failures)
+    into.timings_s.update(part.timings_s)
+    for key, value in part.data.items():
+        if isinstance(value, list) and isinstance(into.data.get(key), list):
+            into.data[key].extend(value)
+        else:
+            into.data[key] = value
+
+
+def run_all(targets, opts: RunOptions, fig_dir: Path | None, *, audit: bool):
+    """Run every stage of every target, the independent pieces in ``opts.jobs`` processes.
+
+    Args:
+        targets: (model, mjcf path or None, shipped) triples.
+        opts: run options.
+        fig_dir: where figures go (None: no figures).
+        audit: also run the seed-formula audit.
+
+    Returns:
+        (ModelRuns in target order, audit rows or None, audit figure paths). The results are
+        the same for any number of jobs: pieces are merged in a fixed order.
+    """
+    jobs = _jobs_for(targets, opts)
+    if audit:
+        jobs.append((-1, "audit", None, 12.0))
+    _JOB_CONTEXT.update(targets=targets, opts=opts, fig_dir=fig_dir)
+    workers = max(1, min(opts.jobs, len(jobs)))
+    if workers == 1 or opts.debug:
+        done = [_run_job(j) for j in jobs]
+    else:
+        import multiprocessing
+
+        # fork: the workers inherit the loaded models; heaviest pieces first for balance.
+        order = sorted(jobs, key=lambda j: -j[3])
+        with multiprocessing.get_context("fork").Pool(workers) as pool:
+            done = list(pool.imap_unordered(_run_job, order, chunksize=1))
+    by_job = {j: r for j, r in done}
+    runs = [ModelRun(m.name, str(m.urdf_path), mjcf, shipped=sh) for m, mjcf, sh in targets]
+    audit_rows, audit_paths = None, []
+    for j in jobs:
+        if j[1] == "audit":
+            audit_rows, audit_paths = by_job[j]
+        else:
+            _merge(runs[j[0]], by_job[j])
+    return runs, audit_rows, audit_paths
