@@ -225,11 +225,18 @@ def _cylinders(run, model, opts, fig_dir):
     cylinder_stage(run, model, opts, fig_dir)
 
 
+def _speed_accuracy(run, model, opts, fig_dir):
+    from .speed_accuracy import speed_accuracy_stage
+
+    speed_accuracy_stage(run, model, opts, fig_dir)
+
+
 STAGES = [
     ("static", static_stage),
     ("geometry", _geometry),
     ("cylinders", _cylinders),
     ("rollouts", _rollouts),
+    ("speed_accuracy", _speed_accuracy),
     ("bond_graphs", bond_graph_stage),
 ]
 
@@ -312,7 +319,8 @@ def _jobs_for(targets, opts: RunOptions) -> list[tuple]:
                     cost = 10.0 if sc.startswith("crane_l") else 4.0
                     jobs.append((i, name, sc, cost))
             else:
-                jobs.append((i, name, None, 3.0 if name == "rollouts" else 1.0))
+                cost = {"rollouts": 3.0, "speed_accuracy": 8.0}.get(name, 1.0)
+                jobs.append((i, name, None, cost))
     return jobs
 
 
