@@ -6,9 +6,11 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
+import validate
 from bgcrane.errors import ReportError
 from validate.atomic import write_dir_atomically
 from validate.cli import main
@@ -169,3 +171,41 @@ def test_broken_mjcf_fails_and_the_report_says_where(tmp_path, capsys):
     assert "pendulum/MJCF = URDF: mass matrix (mj_fullM)" in failed
     page = (out / "index.html").read_text()
     assert "SOME CHECKS FAIL" in page and "body mass" in page and "rod" in page
+
+
+def test_json_results_follow_the_documented_schema(tmp_path):
+    """The --json output of a full run (all stages and the audit) validates against
+    validate/results.schema.json, the schema the README documents."""
+    import jsonschema
+
+    schema = json.loads((Path(validate.__file__).parent / "results.schema.json").read_text())
+    js = tmp_path / "r.json"
+    rc = main(
+        [
+            "--model",
+            "pendulum",
+            "--no-report",
+            "--json",
+            str(js),
+            "--duration",
+            "0.5",
+            "--samples",
+            "40",
+            "--quiet",
+        ]
+    )
+    assert rc == 0
+    doc = json.loads(js.read_text())
+    jsonschema.validate(doc, schema)
+    model = doc["models"][0]
+    assert {s["name"] for s in model["scenarios"]} == {
+        "pendulum_free",
+        "pendulum_damped",
+        "pendulum_torque",
+    }
+    assert [g["name"] for g in model["bond_graphs"]] == ["pendulum_ic", "pendulum_actuated"]
+    assert doc["audit"] and {r["verdict"] for r in doc["audit"]} <= {
+        "agrees",
+        "disagrees",
+        "incomplete",
+    }

@@ -82,6 +82,7 @@ class ModelRun:
         """The deterministic, JSON-ready results (no timings)."""
         out = {
             "name": self.name,
+            "shipped": self.shipped,
             "urdf": self.urdf,
             "mjcf": self.mjcf,
             "passed": self.passed,

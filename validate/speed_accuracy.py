@@ -139,7 +139,14 @@ def speed_accuracy_stage(run, model, opts, fig_dir) -> None:
     if not run.shipped or run.mjcf is None:
         return
     result = sweep(run.name)
-    run.data["speed_accuracy"] = result
+    # Wall times change from run to run: they go to the timings (provenance.json), not to the
+    # deterministic results.
+    run.data["speed_accuracy"] = {
+        **result,
+        "runs": [{k: v for k, v in r.items() if k != "wall_s"} for r in result["runs"]],
+    }
+    for r in result["runs"]:
+        run.timings_s[f"sweep/{r['engine']}/{r['integrator']}/dt={r['dt_s']:g}"] = r["wall_s"]
     blocks: list[object] = [
         Paragraph(
             f"{result['scenario']} ({result['description']}) for {result['duration_s']:g} s at "
