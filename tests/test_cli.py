@@ -15,7 +15,7 @@ from bgcrane.errors import ReportError
 from validate.atomic import write_dir_atomically
 from validate.cli import main
 
-FAST = ["--samples", "40", "--quiet", "--no-audit"]
+FAST = ["--samples", "40", "--quiet", "--no-audit", "--duration", "0.5"]
 
 
 def test_help_explains_every_option_and_imports_no_engine():

@@ -88,7 +88,8 @@ def build_parser() -> argparse.ArgumentParser:
         type=_positive_float,
         metavar="S",
         default=None,
-        help="simulated time of each scenario [s] (default: each scenario's own, 10 s or more)",
+        help="simulated time of each scenario [s] (default: each scenario's own, 10 s or more; "
+        "the speed-accuracy sweep runs at most 5 s)",
     )
     p.add_argument(
         "--dt",

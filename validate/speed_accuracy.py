@@ -47,7 +47,7 @@ def sweep_scenario(model_name: str):
     )
 
 
-def sweep(model_name: str) -> dict:
+def sweep(model_name: str, *, duration_s: float = SWEEP_DURATION_S) -> dict:
     """Run every (engine, integrator, dt) on the model's conservative scenario.
 
     Returns:
@@ -57,7 +57,7 @@ def sweep(model_name: str) -> dict:
     """
     from .rollouts import run_mujoco, run_native, run_reference
 
-    s = dataclasses.replace(sweep_scenario(model_name), duration_s=SWEEP_DURATION_S)
+    s = dataclasses.replace(sweep_scenario(model_name), duration_s=duration_s)
     ref = run_reference(s)
     stride_ref = round(GRID_S / 1e-3)
     q_ref = ref["q"][::stride_ref]
@@ -138,7 +138,10 @@ def speed_accuracy_stage(run, model, opts, fig_dir) -> None:
 
     if not run.shipped or run.mjcf is None:
         return
-    result = sweep(run.name)
+    duration = (
+        SWEEP_DURATION_S if opts.duration_s is None else min(opts.duration_s, SWEEP_DURATION_S)
+    )
+    result = sweep(run.name, duration_s=duration)
     # Wall times change from run to run: they go to the timings (provenance.json), not to the
     # deterministic results.
     run.data["speed_accuracy"] = {
