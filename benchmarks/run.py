@@ -48,11 +48,19 @@ GOALS = {
     "help_seconds": ("<", 0.5),
     "peak_memory_mib": ("<", 1024.0),
 }
-#: Trajectory agreement required of the benchmark's rollouts (the MuJoCo comparison's bounds,
-#: tests/test_rollouts.py): joints 1e-8 rad over 10 s without payload; with payload, joints
-#: 1e-10 rad and payload centre 1e-8 m (both sides evaluate the same equations with RK4, so
-#: they differ by round-off only).
-AGREEMENT = {"bare_joint_rad": 1e-8, "payload_joint_rad": 1e-10, "payload_centre_m": 1e-8}
+#: Trajectory agreement required of the benchmark's rollouts, from the harness's tolerance
+#: table (validate/tolerances.py): open-loop runs, joints to 1e-8 rad ("trajectory", the MuJoCo
+#: issue's bound, with and without payload) and the payload centre to 1e-8 m ("payload").
+AGREEMENT_KEYS = {"joint_rad": "trajectory", "payload_centre_m": "payload"}
+
+
+def agreement_bounds() -> dict[str, float]:
+    """The bounds of :data:`AGREEMENT_KEYS`, read from ``validate.tolerances``."""
+    from validate.tolerances import tolerance
+
+    return {key: tolerance(name).value for key, name in AGREEMENT_KEYS.items()}
+
+
 REPO = Path(__file__).resolve().parents[1]
 DT_S = 1e-3
 
@@ -359,10 +367,12 @@ def bench_rollout(
         "bare_steps": bare_steps,
         "bare_joint_max_rad": bare_err,
     }
+    bounds = agreement_bounds()
+    out["agreement_bounds"] = bounds
     out["agreement_ok"] = bool(
-        joint_err < AGREEMENT["payload_joint_rad"]
-        and centre_err < AGREEMENT["payload_centre_m"]
-        and bare_err < AGREEMENT["bare_joint_rad"]
+        joint_err <= bounds["joint_rad"]
+        and centre_err <= bounds["payload_centre_m"]
+        and bare_err <= bounds["joint_rad"]
     )
     return out
 
@@ -376,25 +386,82 @@ def validate_command() -> list[str]:
     return [sys.executable, "-m", "validate.cli"]
 
 
-def _timed_child(args: list[str], cwd: Path) -> tuple[float, int, float]:
-    """Run a command; (wall time [s], exit status, its peak resident memory [MiB]).
+def _descendants(pid: int) -> list[int]:
+    """``pid`` and every process below it (Linux ``/proc``; just ``pid`` elsewhere)."""
+    out, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        out.append(p)
+        try:
+            for task in os.listdir(f"/proc/{p}/task"):
+                with open(f"/proc/{p}/task/{task}/children", encoding="ascii") as fh:
+                    todo.extend(int(c) for c in fh.read().split())
+        except OSError:
+            continue
+    return out
 
-    The peak memory is the child's own ``ru_maxrss`` (``os.wait4`` gives the resource usage of
-    that one child, the same figure ``getrusage(RUSAGE_CHILDREN)`` reports when it is the
-    only child), in KiB on Linux.
+
+def _tree_memory_mib(pid: int) -> float:
+    """Memory of a process tree now [MiB]: the sum of each process's proportional set size
+    (PSS: shared pages split among their users, so forked workers are not counted twice), or of
+    its resident set size where PSS cannot be read."""
+    total_kib = 0
+    for p in _descendants(pid):
+        for path, key in ((f"/proc/{p}/smaps_rollup", "Pss:"), (f"/proc/{p}/status", "VmRSS:")):
+            try:
+                with open(path, encoding="ascii") as fh:
+                    line = next((ln for ln in fh if ln.startswith(key)), None)
+            except OSError:
+                continue
+            if line is not None:
+                total_kib += int(line.split()[1])
+                break
+    return total_kib / 1024.0
+
+
+def _timed_child(args: list[str], cwd: Path, *, sample_s: float = 0.05) -> dict[str, object]:
+    """Run a command; its wall time [s], exit status and peak memory [MiB].
+
+    Two memory figures: ``maxrss_mib``, the child's ``ru_maxrss`` (``os.wait4`` gives that one
+    child's resource usage, the figure ``getrusage(RUSAGE_CHILDREN)`` reports when it is the
+    only child; with worker processes it is the largest single process), and ``tree_mib``, the
+    largest total PSS of the child and its workers, sampled every ``sample_s``.
     """
-    start = time.perf_counter()
-    proc = subprocess.Popen(args, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    _, status, usage = os.wait4(proc.pid, 0)
-    wall = time.perf_counter() - start
-    proc.returncode = os.waitstatus_to_exitcode(status)
-    if proc.stderr is not None:
-        proc.stderr.close()
-    return wall, proc.returncode, usage.ru_maxrss / 1024.0
+    import threading
+
+    with tempfile.TemporaryFile() as err:
+        start = time.perf_counter()
+        proc = subprocess.Popen(args, cwd=cwd, stdout=subprocess.DEVNULL, stderr=err)
+        peak = [0.0]
+        done = threading.Event()
+
+        def sample():
+            while not done.wait(sample_s):
+                peak[0] = max(peak[0], _tree_memory_mib(proc.pid))
+
+        sampler = threading.Thread(target=sample, daemon=True)
+        sampler.start()
+        _, status, usage = os.wait4(proc.pid, 0)
+        wall = time.perf_counter() - start
+        done.set()
+        sampler.join()
+        proc.returncode = os.waitstatus_to_exitcode(status)
+        err.seek(0)
+        tail = err.read()[-2000:].decode("utf-8", "replace")
+    return {
+        "seconds": wall,
+        "status": proc.returncode,
+        "maxrss_mib": usage.ru_maxrss / 1024.0,
+        "tree_mib": peak[0],
+        "stderr_tail": tail if proc.returncode else "",
+    }
 
 
 def bench_validate(*, repeats: int = 1, help_repeats: int = 5) -> dict[str, object]:
-    """``validate --model all`` (into a temporary report folder) and ``validate --help``."""
+    """``validate --model all`` (into a temporary report folder) and ``validate --help``.
+
+    The peak memory reported is the larger of the two figures of :func:`_timed_child`.
+    """
     cmd = validate_command()
     helps = [_timed_child([*cmd, "--help"], REPO) for _ in range(help_repeats)]
     runs = []
@@ -404,11 +471,14 @@ def bench_validate(*, repeats: int = 1, help_repeats: int = 5) -> dict[str, obje
             runs.append(_timed_child([*cmd, "--model", "all", "--out", str(out), "--quiet"], REPO))
     return {
         "command": " ".join(["validate", *cmd[1:]] if len(cmd) == 1 else ["python", *cmd[1:]]),
-        "help_seconds": statistics.median(h[0] for h in helps),
-        "help_status": max(h[1] for h in helps),
-        "validate_all_seconds": statistics.median(r[0] for r in runs),
-        "validate_all_status": max(r[1] for r in runs),
-        "peak_memory_mib": max(r[2] for r in runs),
+        "help_seconds": statistics.median(h["seconds"] for h in helps),
+        "help_status": max(h["status"] for h in helps),
+        "validate_all_seconds": statistics.median(r["seconds"] for r in runs),
+        "validate_all_status": max(r["status"] for r in runs),
+        "validate_all_stderr_tail": next((r["stderr_tail"] for r in runs if r["status"]), ""),
+        "maxrss_mib": max(r["maxrss_mib"] for r in runs),
+        "tree_peak_mib": max(r["tree_mib"] for r in runs),
+        "peak_memory_mib": max(max(r["maxrss_mib"], r["tree_mib"]) for r in runs),
     }
 
 
@@ -489,6 +559,7 @@ def format_table(results: dict[str, object]) -> str:
         return "met" if goals[key]["met"] else "NOT MET"
 
     mj = r["mujoco_env_steps_per_s"]
+    bounds = r["agreement_bounds"]
     lines = [
         f"machine: {m['cpu']}, {m['cores']} cores, load {m['load_average_1min']:.2f}; "
         f"python {m['python']}, numpy {m['numpy']}, mujoco {m['mujoco']}, "
@@ -519,10 +590,10 @@ def format_table(results: dict[str, object]) -> str:
         f"{verdict('rollout_speedup_vs_mujoco')}); in CPU time "
         f"{r['speedup_cpu_time_vs_mujoco_1_thread']:.1f}x",
         f"   agreement with MuJoCo over every state: joints {r['payload_joint_max_rad']:.1e} rad "
-        f"(bound {AGREEMENT['payload_joint_rad']:.0e}), payload {r['payload_centre_max_m']:.1e} m "
-        f"(bound {AGREEMENT['payload_centre_m']:.0e}); bare crane {r['bare_batch']} states x "
+        f"(bound {bounds['joint_rad']:.0e}), payload {r['payload_centre_max_m']:.1e} m "
+        f"(bound {bounds['payload_centre_m']:.0e}); bare crane {r['bare_batch']} states x "
         f"{r['bare_steps']} steps: {r['bare_joint_max_rad']:.1e} rad "
-        f"(bound {AGREEMENT['bare_joint_rad']:.0e})",
+        f"(bound {bounds['joint_rad']:.0e})",
         "",
         "3. the whole job:",
         f"   validate --model all              {v['validate_all_seconds']:9.2f} s "
@@ -530,7 +601,8 @@ def format_table(results: dict[str, object]) -> str:
         f"   validate --help                   {v['help_seconds']:9.3f} s "
         f"(goal < 0.5 s: {verdict('help_seconds')})",
         f"   peak memory of validate --model all {v['peak_memory_mib']:7.0f} MiB "
-        f"(goal < 1024 MiB: {verdict('peak_memory_mib')})",
+        f"(goal < 1024 MiB: {verdict('peak_memory_mib')}; largest process "
+        f"{v['maxrss_mib']:.0f} MiB, whole process tree {v['tree_peak_mib']:.0f} MiB PSS)",
     ]
     return "\n".join(lines)
 

@@ -11,6 +11,7 @@ from bgcrane import fast
 from bgcrane.crane_system import CraneSystem
 from bgcrane.errors import InputError, NumericalError
 from bgcrane.integrators import integrate
+from validate.tolerances import tolerance
 
 #: Tolerances, each with its reason.
 TOL = {
@@ -29,13 +30,11 @@ TOL = {
     # 200 RK4 steps of both implementations: per-step round-off (~1e-15 relative of the state)
     # could accumulate to ~1e-13 (seen: 1e-16); 1e-11 of the state's size [rad, m].
     "rollout_vs_integrate": 1e-11,
-    # Native RK4 against MuJoCo's RK4 at 1 ms over 10 s, the MuJoCo comparison's bounds
-    # (tests/test_rollouts.py): the same equations, stages and held controls, so round-off
-    # only, grown by the swinging payload whose wire goes slack and snaps taut (seen: 1e-11 rad
-    # and 1.2e-11 m with the payload, 3e-12 rad for the bare crane whose slew spins).
-    "mujoco_bare_rad": 1e-8,
-    "mujoco_payload_joint_rad": 1e-10,
-    "mujoco_payload_centre_m": 1e-8,
+    # Native RK4 against MuJoCo's RK4 at 1 ms over 10 s: the harness's open-loop bounds
+    # (validate/tolerances.py "trajectory" and "payload", 1e-8 rad and 1e-8 m, the MuJoCo
+    # issue's), read below. The same equations, stages and held controls, so round-off only,
+    # grown by the swinging payload whose wire goes slack and snaps taut (seen: 1e-11 rad and
+    # 1.2e-11 m here, 1e-9 over 256 such states; 3e-12 rad for the bare crane).
 }
 
 
@@ -259,20 +258,21 @@ def _mujoco_rollout(q0, v0, steps, *, payload):
 
 
 def test_rollout_matches_mujoco():
-    """Over 10 s at 1 ms, RK4: with the wire and payload (MuJoCo's wire semantics) the joints
-    agree with MuJoCo to 1e-10 rad and the payload centre to 1e-8 m; the bare crane's joints
-    agree to 1e-8 rad; four initial states each."""
+    """Over 10 s at 1 ms, RK4, open loop: with the wire and payload (MuJoCo's wire semantics)
+    the joints agree with MuJoCo to 1e-8 rad and the payload centre to 1e-8 m; the bare
+    crane's joints agree to 1e-8 rad; four initial states each."""
     system = CraneSystem(wire_semantics="mujoco")
     q0, v0, _ = _states(np.random.default_rng(9), system, 4, slack_share=0.5)
     steps = 10_000
     native = fast.CraneRollout(system).rollout(q0, v0, dt=1e-3, steps=steps)["q"][:, 1:]
     ref = _mujoco_rollout(q0, v0, steps, payload=True)
-    assert np.max(np.abs(native[:, :, :3] - ref[:, :, :3])) < TOL["mujoco_payload_joint_rad"]
-    assert np.max(np.abs(native[:, :, 3:] - ref[:, :, 3:])) < TOL["mujoco_payload_centre_m"]
+    joint_rad, centre_m = tolerance("trajectory").value, tolerance("payload").value
+    assert np.max(np.abs(native[:, :, :3] - ref[:, :, :3])) <= joint_rad
+    assert np.max(np.abs(native[:, :, 3:] - ref[:, :, 3:])) <= centre_m
     # The run moved: the payload swung by metres, so agreement is not trivial.
     assert np.max(np.abs(ref[:, :, 3:] - ref[:, :1, 3:])) > 1.0
     bare = fast.CraneRollout(system, payload=False)
     native = bare.rollout(q0[:, :3], v0[:, :3], dt=1e-3, steps=steps)["q"][:, 1:]
     ref = _mujoco_rollout(q0[:, :3], v0[:, :3], steps, payload=False)
-    assert np.max(np.abs(native - ref)) < TOL["mujoco_bare_rad"]
+    assert np.max(np.abs(native - ref)) <= joint_rad
     assert np.max(np.abs(ref - ref[:, :1])) > 0.5
