@@ -143,14 +143,49 @@ def integrate(
     us = np.zeros((steps, system.nu))
     qs[0], vs[0] = q, v
     start = time.perf_counter()
-    for k in range(steps):
-        u = _controls(system, controller, float(t[k]), q, v)
-        us[k] = u
-        q, v = step(system, q, v, u, dt)
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
-            raise NumericalError("the state is not finite", time_s=float(t[k + 1]), state=q)
-        qs[k + 1], vs[k + 1] = q, v
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        for k in range(steps):
+            u = _controls(system, controller, float(t[k]), q, v)
+            if not np.all(np.isfinite(u)):
+                raise NumericalError(
+                    f"the controller returned a non-finite input {u}",
+                    time_s=float(t[k]),
+                    state=np.concatenate([q, v]),
+                )
+            us[k] = u
+            try:
+                q, v = step(system, q, v, u, dt)
+            except (NumericalError, np.linalg.LinAlgError) as exc:
+                # e.g. a singular mass matrix: say when and where
+                raise NumericalError(
+                    f"the step failed: {exc}",
+                    time_s=float(t[k]),
+                    state=np.concatenate(qs[k : k + 1].tolist() + vs[k : k + 1].tolist()),
+                ) from None
+            _check_step(q, v, float(t[k + 1]), dt)
+            qs[k + 1], vs[k + 1] = q, v
     return {"t": t, "q": qs, "v": vs, "u": us, "wall_s": time.perf_counter() - start}
+
+
+#: A coordinate or rate beyond this [rad, m, rad/s, m/s] means the rollout has diverged (a
+#: crane joint turning at 1e6 rad/s is no physical state); caught at once, before Inf/NaN.
+DIVERGENCE_LIMIT = 1e6
+
+
+def _check_step(q: np.ndarray, v: np.ndarray, time_s: float, dt: float) -> None:
+    """Raise at the first step whose state is not finite or has diverged."""
+    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+        raise NumericalError(
+            "the state is not finite (NaN or Inf)", time_s=time_s, state=np.concatenate([q, v])
+        )
+    if max(float(np.max(np.abs(q))), float(np.max(np.abs(v)))) > DIVERGENCE_LIMIT:
+        raise NumericalError(
+            f"the rollout diverges (a coordinate or rate exceeds {DIVERGENCE_LIMIT:g}); the "
+            f"step dt = {dt:g} s is probably too large for the stiffest element (such as the "
+            "crane's wire): try a smaller step",
+            time_s=time_s,
+            state=np.concatenate([q, v]),
+        )
 
 
 def solve_reference(

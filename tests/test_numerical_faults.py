@@ -1,0 +1,94 @@
+"""Numerical faults in a rollout are caught at once and reported with the time and state; the
+validate run keeps every other result, shows the failure and exits 1."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from bgcrane.errors import NumericalError
+from bgcrane.integrators import DIVERGENCE_LIMIT, integrate
+from bgcrane.scenarios import get_scenario
+from validate.cli import main
+from validate.rollouts import run_native
+
+
+class _Stub:
+    """A 1-DOF oscillator whose mass matrix turns singular (LinAlgError) once q > 0.5 rad."""
+
+    n, nu = 1, 0
+
+    def acceleration(self, q, v, u, *, implicit_dt=0.0):
+        if q[0] > 0.5:
+            np.linalg.solve(np.zeros((1, 1)), np.ones(1))  # raises LinAlgError
+        return -q
+
+
+def test_too_large_a_step_is_caught_when_it_diverges():
+    """The crane lift at dt = 0.1 s (the wire makes it stiff) diverges; the error comes at
+    the first step past the divergence bound, with its time and the state."""
+    s = dataclasses.replace(get_scenario("crane_lift"), duration_s=5.0)
+    with pytest.raises(NumericalError, match="diverges") as info:
+        run_native(s, dt=0.1)
+    err = info.value
+    assert 0.0 < err.time_s < 5.0
+    assert len(err.state) == 12  # (q, v) of crane + payload
+    assert np.max(np.abs(err.state)) > DIVERGENCE_LIMIT
+
+
+def test_nan_from_the_controller_is_reported_at_its_time():
+    """A controller that returns NaN from t = 0.25 s stops the rollout there, at once."""
+    s = get_scenario("pendulum_torque")
+    system = s.native_system()
+
+    def controller(t, q, v):
+        return np.array([np.nan if t >= 0.25 else 1.0])
+
+    with pytest.raises(NumericalError, match="non-finite input") as info:
+        integrate(system, np.zeros(1), np.zeros(1), dt=1e-3, duration_s=1.0, controller=controller)
+    assert info.value.time_s == pytest.approx(0.25)
+
+
+def test_singular_mass_matrix_mid_rollout_is_reported_with_time_and_state():
+    """A mass matrix that turns singular mid-run: NumericalError naming when and where."""
+    with pytest.raises(NumericalError, match="step failed") as info:
+        integrate(_Stub(), np.zeros(1), np.ones(1), dt=1e-2, duration_s=5.0)
+    assert 0.4 < info.value.time_s < 0.7
+    assert info.value.state[0] == pytest.approx(0.5, abs=0.02)
+
+
+def test_validate_keeps_other_results_and_exits_1(tmp_path):
+    """validate --model crane with too large a step: the wire scenarios fail with time and
+    state in the JSON and the report, every other check still runs, exit status 1."""
+    js, out = tmp_path / "r.json", tmp_path / "rep"
+    rc = main(
+        [
+            "--model",
+            "crane",
+            "--dt",
+            "0.1",
+            "--duration",
+            "3",
+            "--samples",
+            "40",
+            "--no-audit",
+            "--json",
+            str(js),
+            "--out",
+            str(out),
+            "--quiet",
+        ]
+    )
+    assert rc == 1
+    model = json.loads(js.read_text())["models"][0]
+    failed = {f["stage"]: f for f in model["failures"]}
+    assert {"rollouts/crane_lift", "rollouts/crane_slack"} <= set(failed)
+    for f in failed.values():
+        assert f["time_s"] > 0 and f["state"]
+    groups = {c["group"] for c in model["checks"]}
+    assert {"static", "geometry", "cylinders", "bond_graph"} <= groups
+    page = (out / "index.html").read_text()
+    assert "crane_lift FAILED" in page and "diverges" in page
