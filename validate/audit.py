@@ -1405,7 +1405,12 @@ SIM_DURATION_S = {"pendulum": 4.0, "arm": 3.0, "crane": 3.0}
 
 
 def simulate_consequence(
-    formula_id: str, system: str, *, duration_s: float | None = None, dt: float = 2e-3
+    formula_id: str,
+    system: str,
+    *,
+    duration_s: float | None = None,
+    dt: float = 2e-3,
+    cache: dict | None = None,
 ) -> dict[str, np.ndarray] | None:
     """Free motion of a model whose equations use one printed formula, beside the engines.
 
@@ -1413,6 +1418,14 @@ def simulate_consequence(
     or supplies a term of the IC-field ṗ = ∂L/∂θ + E (:data:`ROLES`); the rest of the
     equations are the model's. The same start is run in Pinocchio (``aba``, RK45 in scipy) and
     in MuJoCo (RK4, ``dt``).
+
+    Args:
+        formula_id: the printed formula.
+        system: 'pendulum', 'arm' or 'crane'.
+        duration_s: simulated time [s] (default: the system's).
+        dt: output and MuJoCo step [s].
+        cache: a dict shared between calls: the engines' runs, which do not depend on the
+            formula, are computed once per (system, duration, dt).
 
     Returns:
         dict with ``t``, ``printed``, ``pinocchio``, ``mujoco`` (each (steps, n) joint angles;
@@ -1449,12 +1462,18 @@ def simulate_consequence(
     out: dict[str, np.ndarray] = {"t": t}
     with np.errstate(all="ignore"):
         try:
-            sol = solve_ivp(f_printed, (0, T), x0, t_eval=t, rtol=1e-8, atol=1e-10, events=blow_up)
+            # 1e-6 is ample for a figure of a wrong equation (it departs by O(1) from the
+            # engines); each evaluation of the printed formula costs milliseconds.
+            sol = solve_ivp(f_printed, (0, T), x0, t_eval=t, rtol=1e-6, atol=1e-8, events=blow_up)
             out["printed"] = sol.y[:n].T
             out["t_printed"] = sol.t
         except (np.linalg.LinAlgError, BgcraneError, ValueError):
             out["printed"] = np.zeros((0, n))
             out["t_printed"] = np.zeros(0)
+    key = (system, T, dt)
+    if cache is not None and key in cache:
+        out.update(cache[key])
+        return out
     ref = solve_ivp(f_engine, (0, T), x0, t_eval=t, rtol=1e-10, atol=1e-12)
     out["pinocchio"] = ref.y[:n].T
     try:
@@ -1471,6 +1490,8 @@ def simulate_consequence(
         out["t_mujoco"] = np.asarray(mj["t"])
     except BgcraneError:
         pass
+    if cache is not None:
+        cache[key] = {k: out[k] for k in ("pinocchio", "mujoco", "t_mujoco") if k in out}
     return out
 
 
@@ -1498,13 +1519,14 @@ def audit_figures(results: Sequence[dict], out_dir: str | Path) -> list[Path]:
     except OSError as exc:
         raise ReportError(f"cannot create {out}: {exc}") from None
     paths = []
+    engine_runs: dict = {}
     for r in results:
         f = FORMULAS[r["formula_id"]]
         if r["verdict"] != "disagrees" or not (f.eom or f.id in ROLES):
             continue
         if r["system"] not in SIM_START:
             continue
-        sim = simulate_consequence(f.id, r["system"])
+        sim = simulate_consequence(f.id, r["system"], cache=engine_runs)
         if sim is None:
             continue
         n = sim["pinocchio"].shape[1]

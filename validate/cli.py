@@ -89,7 +89,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="S",
         default=None,
         help="simulated time of each scenario [s] (default: each scenario's own, 10 s or more; "
-        "the speed-accuracy sweep runs at most 5 s)",
+        "the speed-accuracy sweep runs at most 3 s)",
     )
     p.add_argument(
         "--dt",
