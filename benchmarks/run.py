@@ -280,6 +280,62 @@ class _NativeStepper:
         return out["q"][:, 1:]
 
 
+def _native_worker(conn, q0: np.ndarray, v0: np.ndarray) -> None:
+    """A worker process of :class:`_NativeWorkers`: advances its share of the batch on
+    request (``k`` steps; None ends it) and sends back the coordinates after each step."""
+    from bgcrane.crane_system import CraneSystem
+    from bgcrane.fast import CraneRollout
+
+    stepper = _NativeStepper(CraneRollout(CraneSystem(wire_semantics="mujoco")), q0, v0)
+    stepper.advance(1)  # warm up, then restart from the initial state
+    stepper.q, stepper.v = q0, v0
+    conn.send("ready")
+    while (k := conn.recv()) is not None:
+        conn.send(stepper.advance(k))
+    conn.close()
+
+
+class _NativeWorkers:
+    """The native rollout split over ``n`` worker processes (numpy holds the GIL between its
+    small operations, so threads would not run in parallel), each with a contiguous share of
+    the batch; the wall time includes sending the coordinates back."""
+
+    def __init__(self, q0: np.ndarray, v0: np.ndarray, n: int):
+        import multiprocessing as mp
+
+        methods = mp.get_all_start_methods()
+        ctx = mp.get_context("fork" if "fork" in methods else "spawn")
+        parts = np.array_split(np.arange(q0.shape[0]), n)
+        self.conns, self.procs = [], []
+        for idx in parts:
+            parent, child = ctx.Pipe()
+            proc = ctx.Process(target=_native_worker, args=(child, q0[idx], v0[idx]), daemon=True)
+            proc.start()
+            child.close()
+            self.conns.append(parent)
+            self.procs.append(proc)
+        for conn in self.conns:
+            conn.recv()  # "ready"
+        self.wall_s = 0.0
+
+    def advance(self, steps: int) -> np.ndarray:
+        """Run ``steps`` steps on every worker; coordinates (batch, steps, n)."""
+        start = time.perf_counter()
+        for conn in self.conns:
+            conn.send(steps)
+        out = np.concatenate([conn.recv() for conn in self.conns], axis=0)
+        self.wall_s += time.perf_counter() - start
+        return out
+
+    def close(self) -> None:
+        """Stop the workers."""
+        for conn in self.conns:
+            conn.send(None)
+            conn.close()
+        for proc in self.procs:
+            proc.join(timeout=10)
+
+
 def bench_rollout(
     *,
     batch: int = 256,
@@ -295,11 +351,14 @@ def bench_rollout(
     Same model (MJCF of the shipped crane, joint limits off as the native model has none),
     dt = 1 ms, RK4, the same ``batch`` initial states, zero efforts, ``steps`` steps, the
     state history kept on both sides. The contenders run interleaved, chunk by chunk, so that
-    a change of the machine's load hits each alike. The speedup is native env-steps/s on one
-    thread over MuJoCo's with ``nthread = 1``; MuJoCo with more threads is reported beside
-    it, as are the ratios of CPU time. Trajectory agreement is the largest difference over
-    every state of every rollout (MuJoCo's first thread count); the bare crane (no payload) is
-    compared too, on ``bare_batch`` states for ``bare_steps`` steps.
+    a change of the machine's load hits each alike. For each thread count N, the native
+    rollout runs on N workers (one: in this process; more: that many processes, each with a
+    share of the batch) and MuJoCo on N threads; at each N the native side's best rate with at
+    most N workers is set against MuJoCo's with N threads, and the speedup is the smallest of
+    these ratios over N (the CPU-time ratio at N = 1 is reported too). Trajectory
+    agreement is the largest difference over every state of every rollout (native and MuJoCo
+    at the first N; the other native runs must equal it exactly); the bare crane (no payload)
+    is compared too, on ``bare_batch`` states for ``bare_steps`` steps.
     """
     from bgcrane.crane_system import CraneSystem
     from bgcrane.fast import CraneRollout
@@ -310,25 +369,26 @@ def bench_rollout(
     model, msys = _mujoco_model(payload=True)
     init = _mujoco_states(model, msys, q0, v0)
     fast.rollout(q0, v0, dt=DT_S, steps=2)  # warm up (the constants of this batch size)
-    native = _NativeStepper(fast, q0, v0)
+    natives = {
+        n: _NativeStepper(fast, q0, v0) if n == 1 else _NativeWorkers(q0, v0, n) for n in threads
+    }
     engines = {n: _MujocoStepper(model, msys, init, n) for n in threads}
-    joint_err = centre_err = 0.0
+    joint_err = centre_err = split_err = 0.0
     done = 0
     try:
         while done < steps:
             k = min(chunk, steps - done)
-            q_native = native.advance(k)
-            q_mj = None
-            for engine in engines.values():
-                hist = engine.advance(k)
-                q_mj = hist if q_mj is None else q_mj
-            diff = np.abs(q_native - q_mj)
+            q_nat = [native.advance(k) for native in natives.values()]
+            q_mj = [engine.advance(k) for engine in engines.values()]
+            diff = np.abs(q_nat[0] - q_mj[0])
             joint_err = max(joint_err, float(np.max(diff[:, :, :3])))
             centre_err = max(centre_err, float(np.max(diff[:, :, 3:])))
+            split_err = max([split_err] + [float(np.max(np.abs(q - q_nat[0]))) for q in q_nat])
             done += k
     finally:
-        for engine in engines.values():
-            engine.close()
+        for stepper in (*engines.values(), *natives.values()):
+            if hasattr(stepper, "close"):
+                stepper.close()
 
     # The bare crane: the MuJoCo issue's 1e-8 rad over 10 s.
     bare = CraneRollout(system, payload=False)
@@ -347,20 +407,25 @@ def bench_rollout(
         b_mj.close()
 
     env_steps = batch * steps
-    native_rate = env_steps / native.wall_s
+    native_rate = {str(n): env_steps / e.wall_s for n, e in natives.items()}
     mj_rate = {str(n): env_steps / e.wall_s for n, e in engines.items()}
+    # The native side may use up to N workers at thread count N (on a busy machine one worker
+    # can beat two): its best rate with at most N against MuJoCo's with N threads.
+    best = {n: max(r for m, r in native_rate.items() if int(m) <= int(n)) for n in mj_rate}
+    same = {n: best[n] / mj_rate[n] for n in mj_rate}
     out = {
         "batch": batch,
         "steps": steps,
         "dt_s": DT_S,
-        "native_threads": 1,
+        "threads": list(threads),
         "native_env_steps_per_s": native_rate,
         "mujoco_env_steps_per_s": mj_rate,
-        "speedup": native_rate / mj_rate["1"] if "1" in mj_rate else float("nan"),
-        "speedup_vs_mujoco_threads": {n: native_rate / r for n, r in mj_rate.items()},
-        "speedup_cpu_time_vs_mujoco_1_thread": (
-            engines[1].cpu_s / native.cpu_s if 1 in engines else float("nan")
+        "speedup_same_threads": same,
+        "speedup": min(same.values()),
+        "speedup_cpu_time_1_thread": (
+            engines[1].cpu_s / natives[1].cpu_s if 1 in engines else float("nan")
         ),
+        "native_split_max_difference": split_err,
         "payload_joint_max_rad": joint_err,
         "payload_centre_max_m": centre_err,
         "bare_batch": bare_batch,
@@ -370,7 +435,8 @@ def bench_rollout(
     bounds = agreement_bounds()
     out["agreement_bounds"] = bounds
     out["agreement_ok"] = bool(
-        joint_err <= bounds["joint_rad"]
+        split_err == 0.0
+        and joint_err <= bounds["joint_rad"]
         and centre_err <= bounds["payload_centre_m"]
         and bare_err <= bounds["joint_rad"]
     )
@@ -578,17 +644,18 @@ def format_table(results: dict[str, object]) -> str:
         "",
         f"2. RK4 rollouts, crane + wire + payload, {r['batch']} states x {r['steps']} steps, "
         f"dt {r['dt_s'] * 1e3:g} ms:",
-        f"   native bgcrane.fast, 1 thread     {r['native_env_steps_per_s']:12,.0f} env-steps/s",
     ]
     for k, rate in mj.items():
-        lines.append(
-            f"   mujoco.rollout, {k} thread(s)      {rate:12,.0f} env-steps/s "
-            f"(native {r['speedup_vs_mujoco_threads'][k]:.1f}x)"
-        )
+        lines += [
+            f"   native bgcrane.fast, {k} worker(s)    {r['native_env_steps_per_s'][k]:12,.0f} "
+            "env-steps/s",
+            f"   mujoco.rollout, {k} thread(s)        {rate:12,.0f} env-steps/s "
+            f"(native with <= {k} worker(s): {r['speedup_same_threads'][k]:.1f}x)",
+        ]
     lines += [
-        f"   speedup at the same thread count (1): {r['speedup']:.1f}x (goal >= 3x: "
-        f"{verdict('rollout_speedup_vs_mujoco')}); in CPU time "
-        f"{r['speedup_cpu_time_vs_mujoco_1_thread']:.1f}x",
+        f"   speedup at the same thread count (smallest): {r['speedup']:.1f}x (goal >= 3x: "
+        f"{verdict('rollout_speedup_vs_mujoco')}); in CPU time, 1 thread: "
+        f"{r['speedup_cpu_time_1_thread']:.1f}x",
         f"   agreement with MuJoCo over every state: joints {r['payload_joint_max_rad']:.1e} rad "
         f"(bound {bounds['joint_rad']:.0e}), payload {r['payload_centre_max_m']:.1e} m "
         f"(bound {bounds['payload_centre_m']:.0e}); bare crane {r['bare_batch']} states x "
