@@ -14,7 +14,7 @@ from .report import Figure, Paragraph, Section, Table
 __all__ = ["DTS_S", "SWEEP_DURATION_S", "speed_accuracy_figure", "sweep"]
 
 #: Time steps of the sweep [s]; each divides the 10 ms comparison grid.
-DTS_S = (4e-3, 2e-3, 1e-3, 5e-4)
+DTS_S = (5e-3, 2e-3, 1e-3, 5e-4)
 #: Simulated time of each sweep run [s] (shorter than the scenarios, to keep the sweep cheap).
 SWEEP_DURATION_S = 3.0
 #: Spacing of the comparison grid [s].
@@ -70,6 +70,8 @@ def sweep(model_name: str, *, duration_s: float = SWEEP_DURATION_S) -> dict:
                 else run_native(s, method=method, dt=dt)
             )
             stride = round(GRID_S / dt)
+            if abs(stride * dt - GRID_S) > 1e-12:
+                raise ValueError(f"the step {dt} s does not divide the {GRID_S} s grid")
             q = traj["q"][::stride]
             e = np.asarray(traj["energy"]["total"])
             scale = float(np.max(traj["energy"]["kinetic"]))
