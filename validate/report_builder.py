@@ -10,20 +10,87 @@ from .report import Paragraph, Section, Table, render_html
 __all__ = ["summary_section", "write_report_files"]
 
 
+GROUP_TITLES = {
+    "static": "static terms vs Pinocchio",
+    "closed_form": "closed forms vs generic builder",
+    "property": "properties (M SPD, Ṁ − 2C skew, rnea∘aba)",
+    "geometry": "MJCF = URDF",
+    "cylinders": "cylinder transmission vs MuJoCo",
+    "rollout": "trajectories and energy vs MuJoCo",
+    "bond_graph": "bond-graph causality",
+}
+
+INTRO = (
+    "bgcrane's native bond-graph/Lagrange models are checked against two engines on the same "
+    "geometry: Pinocchio for the static terms (mass matrix, Coriolis, gravity, dynamics, "
+    "Jacobian) at random states, MuJoCo for the compiled geometry, the cylinder transmission "
+    "and rollouts of each scenario (trajectories, energy). Every check states its measured "
+    "error, its tolerance and why the tolerance has that size; a check passes when the error "
+    "is at most the tolerance. 'margin' is error / tolerance: the closer to 1, the nearer to "
+    "failing."
+)
+
+
 def summary_section(runs) -> Section:
-    """The table of every check: measured error, tolerance, why, verdict."""
+    """At a glance (per model and group), then every check, then why each tolerance."""
+    blocks: list[object] = [Paragraph(INTRO)]
+    for r in runs:
+        for f in r.failures:
+            where = f" at t = {f['time_s']:.6g} s" if "time_s" in f else ""
+            blocks.append(
+                Paragraph(
+                    f"{r.name}: stage '{f['stage']}' could not finish{where}: {f['message']}",
+                    "warn",
+                )
+            )
+    glance, glance_status = [], []
+    for r in runs:
+        groups: dict[str, list] = {}
+        for c in r.checks:
+            groups.setdefault(c.group, []).append(c)
+        for g, checks in groups.items():
+            ok = all(c.passed for c in checks)
+            margins = [c.error / c.tolerance for c in checks if c.tolerance > 0]
+            glance.append(
+                [
+                    r.name,
+                    GROUP_TITLES.get(g, g),
+                    f"{sum(c.passed for c in checks)} / {len(checks)}",
+                    max(margins) if margins else 0.0,
+                    ok,
+                ]
+            )
+            glance_status.append("pass" if ok else "fail")
+    blocks.append(
+        Table(
+            ["model", "what", "passed", "worst margin", "verdict"],
+            glance,
+            glance_status,
+            caption="At a glance",
+        )
+    )
+    reasons: dict[str, int] = {}
     rows, status = [], []
     for r in runs:
         for c in r.checks:
-            rows.append([c.name, c.error, c.tolerance, c.passed, c.reason])
+            k = reasons.setdefault(c.reason, len(reasons) + 1)
+            rows.append([c.name, c.error, c.tolerance, c.passed, f"[{k}]", c.note])
             status.append("pass" if c.passed else "fail")
-    blocks: list[object] = [
-        Table(["check", "error", "tolerance", "verdict", "why this tolerance"], rows, status)
-    ]
-    for r in runs:
-        for f in r.failures:
-            text = f"{r.name}: stage '{f['stage']}' could not finish: {f['message']}"
-            blocks.insert(0, Paragraph(text, "warn"))
+    blocks.append(
+        Table(
+            ["check", "error", "tolerance", "verdict", "why", "note"],
+            rows,
+            status,
+            caption="Every check",
+        )
+    )
+    blocks.append(
+        Table(
+            ["", "why the tolerance has that size"],
+            [[f"[{k}]", text] for text, k in reasons.items()],
+            caption="Why each tolerance",
+        )
+    )
     return Section("summary", "Summary", blocks)
 
 
