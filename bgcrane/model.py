@@ -298,10 +298,9 @@ class Model:
         return self._out(single, self._mass_matrix(Kinematics(self.chain, qb)))
 
     def _mass_matrix(self, kin: Kinematics) -> np.ndarray:
-        n = self.dof
-        idx = np.maximum.outer(np.arange(n), np.arange(n))
-        ic = kin.composite[:, idx]  # (batch, n, n, 6, 6): composite of body max(a, b)
-        return np.einsum("zax,zabxy,zby->zab", kin.S, ic, kin.S)
+        # M_ab = S_aᵀ Ic_max(a,b) S_b. With F_b = Ic_b S_b, M_ab = S_a · F_b for a ≤ b, and
+        # M is symmetric: no (batch, n, n, 6, 6) gather of composites.
+        return _sym_from_upper(kin.S @ np.swapaxes(_mv(kin.composite, kin.S), 1, 2))
 
     def mass_matrix_derivative(self, q) -> np.ndarray:
         """Exact partial derivatives of M, from spatial algebra (no finite differences).
@@ -321,21 +320,20 @@ class Model:
         S, ic = kin.S, kin.composite
         crm_s = crm(S)  # (batch, n, 6, 6)
         crf_s = crf(S)
+        st = np.swapaxes(S, 1, 2)
+        f_t = np.swapaxes(_mv(ic, S), 1, 2)  # columns F_b = Ic_b S_b
         dm = np.zeros((batch, n, n, n))
         for k in range(n):
             # ∂S_a/∂q_k = S_k × S_a for a > k; ∂Ic_m/∂q_k = S_k ×* Ic - Ic S_k × with
             # Ic the composite of body max(k, m).
             dS = np.zeros_like(S)
             dS[:, k + 1 :] = np.einsum("bxy,bay->bax", crm_s[:, k], S[:, k + 1 :])
-            d_ic = np.empty_like(ic)
-            for m in range(n):
-                c = ic[:, max(k, m)]
-                d_ic[:, m] = crf_s[:, k] @ c - c @ crm_s[:, k]
-            idx = np.maximum.outer(np.arange(n), np.arange(n))
-            icm = ic[:, idx]
-            dicm = d_ic[:, idx]
-            term = np.einsum("zax,zabxy,zby->zab", dS, icm, S)
-            dm[:, k] = term + np.swapaxes(term, 1, 2) + np.einsum("zax,zabxy,zby->zab", S, dicm, S)
+            # dS_aᵀ Ic_max(a,b) S_b: dS_a · F_b for a ≤ b, (Ic_a dS_a) · S_b for a > b.
+            term = np.triu(dS @ f_t) + np.tril(_mv(ic, dS) @ st, -1)
+            c = ic[:, np.maximum(k, np.arange(n))]
+            d_ic = crf_s[:, k, None] @ c - c @ crm_s[:, k, None]  # symmetric, like Ic
+            term2 = _sym_from_upper(S @ np.swapaxes(_mv(d_ic, S), 1, 2))
+            dm[:, k] = term + np.swapaxes(term, 1, 2) + term2
         return dm
 
     @staticmethod
@@ -494,6 +492,11 @@ class Model:
 def _mv(m: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Batched matrix-vector product, shape (batch, n); the same arithmetic for any batch."""
     return (m @ v[..., None])[..., 0]
+
+
+def _sym_from_upper(g: np.ndarray) -> np.ndarray:
+    """The symmetric matrices whose upper triangles are those of g, shape (batch, n, n)."""
+    return np.triu(g) + np.swapaxes(np.triu(g, 1), 1, 2)
 
 
 def _solve_spd(m: np.ndarray, rhs: np.ndarray) -> np.ndarray:
