@@ -34,7 +34,7 @@ def crane_lift_animation(
         frames: number of frames drawn (evenly spaced over t).
         fps: frames per second of the GIF.
     """
-    from matplotlib.animation import FuncAnimation, PillowWriter
+    from PIL import Image
 
     pyplot = plt()
     idx = np.linspace(0, len(t) - 1, frames).round().astype(int)
@@ -64,32 +64,52 @@ def crane_lift_animation(
     lo, hi = allp.min(axis=0), allp.max(axis=0)
     centre, half = (lo + hi) / 2, (hi - lo).max() / 2 + 1.0
 
-    fig = pyplot.figure(figsize=(6.4, 5.6))
+    fig = pyplot.figure(figsize=(5.6, 4.9))
     ax = fig.add_subplot(projection="3d")
-    trail = payload_m[:: max(1, len(t) // 400)]
-
-    def draw(k: int):
-        ax.cla()
-        ax.set_xlim(centre[0] - half, centre[0] + half)
-        ax.set_ylim(centre[1] - half, centre[1] + half)
-        ax.set_zlim(0.0, 2 * half)
-        ax.set_xlabel("x [m]")
-        ax.set_ylabel("y [m]")
-        ax.set_zlabel("z [m]")
+    ax.set_xlim(centre[0] - half, centre[0] + half)
+    ax.set_ylim(centre[1] - half, centre[1] + half)
+    ax.set_zlim(0.0, 2 * half)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    ax.plot(*payload_m[:: max(1, len(t) // 400)].T, color="tab:purple", lw=0.5, alpha=0.4)
+    # The artists are made once and updated per frame (drawing a 3D axes from scratch per
+    # frame, as FuncAnimation.save does twice, costs ~10x more).
+    lines = {
+        "pedestal": ax.plot([], [], [], color="0.35", lw=6)[0],
+        "column": ax.plot([], [], [], color="tab:blue", lw=5)[0],
+        "boom": ax.plot([], [], [], color="tab:orange", lw=4)[0],
+        "jib": ax.plot([], [], [], color="tab:green", lw=3)[0],
+        "wire": ax.plot([], [], [], color="k", lw=0.8)[0],
+        "ball": ax.plot([], [], [], "o", color="tab:purple", ms=9)[0],
+    }
+    cyl_lines = [ax.plot([], [], [], color="tab:red", lw=2)[0] for _ in cyl]
+    title = ax.set_title("")
+    images = []
+    for k in range(len(idx)):
         p = chain_pts[k]
-        ax.plot(*p[:2].T, color="0.35", lw=6)  # pedestal
-        ax.plot(*p[1:3].T, color="tab:blue", lw=5)  # column
-        ax.plot(*p[2:4].T, color="tab:orange", lw=4)  # boom
-        ax.plot(*p[3:5].T, color="tab:green", lw=3)  # jib
-        for c in cyl:
-            ax.plot(*c[k].T, color="tab:red", lw=2)
-        ax.plot(*np.stack([p[4], pay[k]]).T, color="k", lw=0.8)  # wire
-        ax.scatter(*pay[k], s=120, color="tab:purple")
-        ax.plot(*trail.T, color="tab:purple", lw=0.5, alpha=0.4)
-        ax.set_title(f"crane lift, t = {t[idx[k]]:5.2f} s")
-        return []
-
-    anim = FuncAnimation(fig, draw, frames=len(idx), blit=False)
-    anim.save(path, writer=PillowWriter(fps=fps))
+        for key, seg in (
+            ("pedestal", p[:2]),
+            ("column", p[1:3]),
+            ("boom", p[2:4]),
+            ("jib", p[3:5]),
+            ("wire", np.stack([p[4], pay[k]])),
+            ("ball", pay[k][None]),
+        ):
+            lines[key].set_data_3d(*seg.T)
+        for line, c in zip(cyl_lines, cyl, strict=True):
+            line.set_data_3d(*c[k].T)
+        title.set_text(f"crane lift, t = {t[idx[k]]:5.2f} s")
+        fig.canvas.draw()
+        rgba = np.asarray(fig.canvas.buffer_rgba())
+        images.append(Image.fromarray(rgba[..., :3].copy()).convert("P", palette=Image.ADAPTIVE))
     pyplot.close(fig)
+    images[0].save(
+        path,
+        save_all=True,
+        append_images=images[1:],
+        duration=int(1000 / fps),
+        loop=0,
+        optimize=False,
+    )
     return path
