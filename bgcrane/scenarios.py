@@ -78,8 +78,15 @@ class Scenario:
 
 
 def smoothstep(t, t0: float, t1: float):
-    """Quintic rest-to-rest profile s(t) from 0 at t0 to 1 at t1, and ṡ, s̈ [1/s, 1/s²]."""
-    tau = np.clip((np.asarray(t, float) - t0) / (t1 - t0), 0.0, 1.0)
+    """Quintic rest-to-rest profile s(t) from 0 at t0 to 1 at t1, and ṡ, s̈ [1/s, 1/s²].
+
+    ``t`` may be a float (the controllers' per-step path, kept free of numpy overhead) or an
+    array; both give the same numbers.
+    """
+    if isinstance(t, float | int):
+        tau = min(max((float(t) - t0) / (t1 - t0), 0.0), 1.0)
+    else:
+        tau = np.clip((np.asarray(t, float) - t0) / (t1 - t0), 0.0, 1.0)
     s = tau**3 * (10 - 15 * tau + 6 * tau**2)
     ds = 30 * tau**2 * (1 - tau) ** 2 / (t1 - t0)
     dds = 60 * tau * (1 - tau) * (1 - 2 * tau) / (t1 - t0) ** 2
