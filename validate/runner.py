@@ -232,6 +232,12 @@ def _speed_accuracy(run, model, opts, fig_dir):
     speed_accuracy_stage(run, model, opts, fig_dir)
 
 
+def _performance(run, model, opts, fig_dir):
+    from .performance import performance_stage
+
+    performance_stage(run, model, opts, fig_dir)
+
+
 STAGES = [
     ("static", static_stage),
     ("geometry", _geometry),
@@ -239,6 +245,7 @@ STAGES = [
     ("rollouts", _rollouts),
     ("speed_accuracy", _speed_accuracy),
     ("bond_graphs", bond_graph_stage),
+    ("performance", _performance),
 ]
 
 
@@ -320,7 +327,7 @@ def _jobs_for(targets, opts: RunOptions) -> list[tuple]:
                     cost = 10.0 if sc.startswith("crane_l") else 4.0
                     jobs.append((i, name, sc, cost))
             else:
-                cost = {"rollouts": 3.0, "speed_accuracy": 8.0}.get(name, 1.0)
+                cost = {"rollouts": 3.0, "speed_accuracy": 8.0, "performance": 5.0}.get(name, 1.0)
                 jobs.append((i, name, None, cost))
     return jobs
 

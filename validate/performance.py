@@ -1,0 +1,762 @@
+"""Performance of bgcrane's fast paths against Pinocchio and MuJoCo, and of the validate job.
+
+Each goal of the performance issue is a ratio measured side by side in this one process (or,
+for the ``validate`` command, by subprocess from it):
+
+1. static terms: :func:`bgcrane.fast.crane_static_terms` (M, C q̇, g) over a batch of crane
+   configurations against Pinocchio's Python per-call loop over the same configurations;
+2. rollouts: :class:`bgcrane.fast.CraneRollout` (RK4, crane with wire and payload) against
+   ``mujoco.rollout`` with the same thread count, dt, model and initial states, with the
+   trajectories compared;
+3. the whole job: ``validate --model all`` (wall time, peak memory) and ``validate --help``.
+
+Run ``python -m benchmarks.run`` from the repository root (``--quick`` for a run of under a
+minute, ``--json FILE`` to write the results). :func:`run` returns the same dict that
+``--json`` writes; :func:`read_results` reads such a file back. The report's performance
+section runs :func:`bench_static` and :func:`bench_rollout` at small sizes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["KEYS", "format_table", "main", "read_results", "run"]
+
+#: Top-level keys of the results, each a number.
+KEYS = (
+    "static_speedup_vs_pinocchio",
+    "rollout_speedup_vs_mujoco",
+    "validate_all_seconds",
+    "help_seconds",
+    "peak_memory_mib",
+)
+#: The issue's goals: (key, comparison, bound).
+GOALS = {
+    "static_speedup_vs_pinocchio": (">=", 20.0),
+    "rollout_speedup_vs_mujoco": (">=", 3.0),
+    "validate_all_seconds": ("<", 20.0),
+    "help_seconds": ("<", 0.5),
+    "peak_memory_mib": ("<", 1024.0),
+}
+#: Trajectory agreement required of the benchmark's rollouts, from the harness's tolerance
+#: table (validate/tolerances.py): open-loop runs, joints to 1e-8 rad ("trajectory", the MuJoCo
+#: issue's bound, with and without payload) and the payload centre to 1e-8 m ("payload").
+AGREEMENT_KEYS = {"joint_rad": "trajectory", "payload_centre_m": "payload"}
+
+
+def agreement_bounds() -> dict[str, float]:
+    """The bounds of :data:`AGREEMENT_KEYS`, read from ``validate.tolerances``."""
+    from validate.tolerances import tolerance
+
+    return {key: tolerance(name).value for key, name in AGREEMENT_KEYS.items()}
+
+
+REPO = Path(__file__).resolve().parents[1]
+DT_S = 1e-3
+
+
+# ---------------------------------------------------------------------------- helpers
+def _median_time(fn, repeats: int) -> float:
+    """Median wall time of ``fn()`` over ``repeats`` calls [s]."""
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
+def machine() -> dict[str, object]:
+    """The machine and library versions the numbers were measured with."""
+    import mujoco
+    import pinocchio
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    return {
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "mujoco": mujoco.__version__,
+        "pinocchio": pinocchio.__version__,
+        "load_average_1min": os.getloadavg()[0] if hasattr(os, "getloadavg") else None,
+    }
+
+
+# ---------------------------------------------------------------------------- goal 1
+def bench_static(*, batch: int = 100_000, repeats: int = 3, seed: int = 0) -> dict[str, object]:
+    """M, C q̇, g of the crane over ``batch`` random states: native fast path vs Pinocchio.
+
+    The Pinocchio peer is its Python per-call loop over the same configurations (converted to
+    Pinocchio's (cos, sin) form of the continuous slew joint beforehand, untimed), storing each
+    result: ``crba``, ``computeCoriolisMatrix`` and ``computeGeneralizedGravity`` per
+    configuration, then C q̇ formed vectorized; the faster alternative loop ``crba``,
+    ``nonLinearEffects``, ``computeGeneralizedGravity`` (C q̇ = nle − g) is timed too, and the
+    speedup is taken against the faster of the two. The native results are checked against
+    Pinocchio's (max relative difference reported).
+    """
+    import pinocchio as pin
+
+    import bgcrane
+    from bgcrane import closed_form as cf
+    from bgcrane import fast
+
+    model = bgcrane.load("crane")
+    params = cf.crane_params(model.chain)
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(-np.pi, np.pi, (batch, 3))
+    v = rng.uniform(-2.0, 2.0, (batch, 3))
+    pm = pin.buildModelFromUrdf(str(model.urdf_path))
+    pd = pm.createData()
+    qp = np.empty((batch, pm.nq))
+    for i in range(1, pm.njoints):
+        j = pm.joints[i]
+        if j.nq == 1:
+            qp[:, j.idx_q] = q[:, i - 1]
+        else:
+            qp[:, j.idx_q], qp[:, j.idx_q + 1] = np.cos(q[:, i - 1]), np.sin(q[:, i - 1])
+    qp_rows, v_rows = list(qp), list(v)
+
+    def pin_coriolis_loop():
+        m_out = np.empty((batch, 3, 3))
+        c_out = np.empty((batch, 3, 3))
+        g_out = np.empty((batch, 3))
+        for i, (qi, vi) in enumerate(zip(qp_rows, v_rows, strict=True)):
+            m_out[i] = pin.crba(pm, pd, qi)
+            c_out[i] = pin.computeCoriolisMatrix(pm, pd, qi, vi)
+            g_out[i] = pin.computeGeneralizedGravity(pm, pd, qi)
+        return m_out, np.einsum("bij,bj->bi", c_out, v), g_out
+
+    def pin_nle_loop():
+        m_out = np.empty((batch, 3, 3))
+        n_out = np.empty((batch, 3))
+        g_out = np.empty((batch, 3))
+        for i, (qi, vi) in enumerate(zip(qp_rows, v_rows, strict=True)):
+            m_out[i] = pin.crba(pm, pd, qi)
+            n_out[i] = pin.nonLinearEffects(pm, pd, qi, vi)
+            g_out[i] = pin.computeGeneralizedGravity(pm, pd, qi)
+        return m_out, n_out - g_out, g_out
+
+    def native():
+        return fast.crane_static_terms(params, q, v)
+
+    def closed_form():
+        return cf.crane_dynamics(params, q, v)
+
+    native()  # warm up
+    t_native, t_coriolis, t_nle, t_closed = [], [], [], []
+    for _ in range(repeats):  # interleaved, so that a load change hits every contender
+        t_native.append(_median_time(native, 5))
+        t_coriolis.append(_median_time(pin_coriolis_loop, 1))
+        t_nle.append(_median_time(pin_nle_loop, 1))
+        t_closed.append(_median_time(closed_form, 1))
+    ours = native()
+    ref_m, ref_cv, ref_g = pin_coriolis_loop()
+
+    def rel(a, b):
+        return float(np.max(np.abs(a - b)) / np.max(np.abs(b)))
+
+    tn, tc, tl, tcf = (statistics.median(t) for t in (t_native, t_coriolis, t_nle, t_closed))
+    peer = min(tc, tl)
+    return {
+        "batch": batch,
+        "native_ns_per_config": tn / batch * 1e9,
+        "closed_form_ns_per_config": tcf / batch * 1e9,
+        "pinocchio_coriolis_loop_ns_per_config": tc / batch * 1e9,
+        "pinocchio_nle_loop_ns_per_config": tl / batch * 1e9,
+        "speedup": peer / tn,
+        "agreement_rel": max(rel(ours.M, ref_m), rel(ours.Cv, ref_cv), rel(ours.g, ref_g)),
+    }
+
+
+# ---------------------------------------------------------------------------- goal 2
+def _initial_states(system, batch: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Random crane poses inside the joint ranges, the payload displaced from equilibrium
+    under the tip by up to 1 m, small random velocities. Shapes (batch, 6)."""
+    rng = np.random.default_rng(seed)
+    theta = np.column_stack(
+        [
+            rng.uniform(-np.pi, np.pi, batch),
+            rng.uniform(0.0, 1.0, batch),
+            rng.uniform(-1.5, 0.0, batch),
+        ]
+    )
+    q0 = np.array([system.hanging_state(t)[0] for t in theta])
+    q0[:, 3:] += rng.uniform(-1.0, 1.0, (batch, 3))
+    v0 = np.concatenate(
+        [rng.uniform(-0.2, 0.2, (batch, 3)), rng.uniform(-1.0, 1.0, (batch, 3))], axis=1
+    )
+    return q0, v0
+
+
+def _mujoco_model(*, payload: bool):
+    import mujoco
+
+    from validate.mujoco_backend import MujocoSystem, load_model
+
+    model = load_model("crane", without_payload=not payload)
+    model.opt.timestep = DT_S
+    model.opt.integrator = int(mujoco.mjtIntegrator.mjINT_RK4)
+    model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_LIMIT)  # native has no limits
+    return model, MujocoSystem.from_model(model)
+
+
+def _mujoco_states(model, msys, q0, v0) -> np.ndarray:
+    import mujoco
+
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    out = np.empty((q0.shape[0], mujoco.mj_stateSize(model, spec)))
+    for i in range(q0.shape[0]):
+        msys.set_state(q0[i], v0[i])
+        mujoco.mj_getState(model, msys.data, out[i], spec)
+    return out
+
+
+class _MujocoStepper:
+    """``mujoco.rollout`` with a persistent pool, advanced chunk by chunk (each chunk's full
+    state history stays small); the last state of a chunk starts the next."""
+
+    def __init__(self, model, msys, init: np.ndarray, nthread: int):
+        import mujoco
+        from mujoco import rollout
+
+        self.model, self.nthread = model, nthread
+        self.datas = [mujoco.MjData(model) for _ in range(max(1, nthread))]
+        self.pool = rollout.Rollout(nthread=nthread)
+        self.state = init
+        self.qpos = 1 + msys.qpos_index  # the full-physics state is (time, qpos, qvel, ...)
+        self.wall_s = 0.0
+        self.cpu_s = 0.0
+
+    def advance(self, steps: int) -> np.ndarray:
+        """Run ``steps`` steps; the coordinates after each, shape (batch, steps, n)."""
+        ctrl = np.zeros((self.state.shape[0], steps, self.model.nu))
+        wall, cpu = time.perf_counter(), time.process_time()
+        hist, _ = self.pool.rollout(self.model, self.datas, self.state, ctrl)
+        self.wall_s += time.perf_counter() - wall
+        self.cpu_s += time.process_time() - cpu
+        self.state = hist[:, -1]
+        return hist[:, :, self.qpos]
+
+    def close(self) -> None:
+        """Stop the thread pool."""
+        self.pool.close()
+
+
+class _NativeStepper:
+    """The native rollout in the same chunks, zero efforts given (so T(θ) u is evaluated)."""
+
+    def __init__(self, fast_rollout, q0: np.ndarray, v0: np.ndarray):
+        self.fast, self.q, self.v = fast_rollout, q0, v0
+        self.wall_s = 0.0
+        self.cpu_s = 0.0
+
+    def advance(self, steps: int) -> np.ndarray:
+        """Run ``steps`` steps; the coordinates after each, shape (batch, steps, n)."""
+        u = np.zeros((self.q.shape[0], 3))
+        wall, cpu = time.perf_counter(), time.process_time()
+        out = self.fast.rollout(self.q, self.v, dt=DT_S, steps=steps, control=u)
+        self.wall_s += time.perf_counter() - wall
+        self.cpu_s += time.process_time() - cpu
+        self.q, self.v = out["q"][:, -1], out["v"][:, -1]
+        return out["q"][:, 1:]
+
+
+def _native_worker(conn, q0: np.ndarray, v0: np.ndarray) -> None:
+    """A worker process of :class:`_NativeWorkers`: advances its share of the batch on
+    request (``k`` steps; None ends it) and sends back the coordinates after each step."""
+    from bgcrane.crane_system import CraneSystem
+    from bgcrane.fast import CraneRollout
+
+    stepper = _NativeStepper(CraneRollout(CraneSystem(wire_semantics="mujoco")), q0, v0)
+    stepper.advance(1)  # warm up, then restart from the initial state
+    stepper.q, stepper.v = q0, v0
+    conn.send("ready")
+    while (k := conn.recv()) is not None:
+        conn.send(stepper.advance(k))
+    conn.close()
+
+
+class _NativeWorkers:
+    """The native rollout split over ``n`` worker processes (numpy holds the GIL between its
+    small operations, so threads would not run in parallel), each with a contiguous share of
+    the batch; the wall time includes sending the coordinates back."""
+
+    def __init__(self, q0: np.ndarray, v0: np.ndarray, n: int):
+        import multiprocessing as mp
+
+        methods = mp.get_all_start_methods()
+        ctx = mp.get_context("fork" if "fork" in methods else "spawn")
+        parts = np.array_split(np.arange(q0.shape[0]), n)
+        self.conns, self.procs = [], []
+        for idx in parts:
+            parent, child = ctx.Pipe()
+            proc = ctx.Process(target=_native_worker, args=(child, q0[idx], v0[idx]), daemon=True)
+            proc.start()
+            child.close()
+            self.conns.append(parent)
+            self.procs.append(proc)
+        for conn in self.conns:
+            conn.recv()  # "ready"
+        self.wall_s = 0.0
+
+    def advance(self, steps: int) -> np.ndarray:
+        """Run ``steps`` steps on every worker; coordinates (batch, steps, n)."""
+        start = time.perf_counter()
+        for conn in self.conns:
+            conn.send(steps)
+        out = np.concatenate([conn.recv() for conn in self.conns], axis=0)
+        self.wall_s += time.perf_counter() - start
+        return out
+
+    def close(self) -> None:
+        """Stop the workers."""
+        for conn in self.conns:
+            conn.send(None)
+            conn.close()
+        for proc in self.procs:
+            proc.join(timeout=10)
+
+
+def bench_rollout(
+    *,
+    batch: int = 256,
+    steps: int = 10_000,
+    chunk: int = 500,
+    threads: tuple[int, ...] = (1, 2),
+    bare_batch: int = 8,
+    bare_steps: int = 10_000,
+    seed: int = 0,
+) -> dict[str, object]:
+    """RK4 rollouts of the crane with wire and payload: native vs ``mujoco.rollout``.
+
+    Same model (MJCF of the shipped crane, joint limits off as the native model has none),
+    dt = 1 ms, RK4, the same ``batch`` initial states, zero efforts, ``steps`` steps, the
+    state history kept on both sides. The contenders run interleaved, chunk by chunk, so that
+    a change of the machine's load hits each alike. For each thread count N, the native
+    rollout runs on N workers (one: in this process; more: that many processes, each with a
+    share of the batch) and MuJoCo on N threads; at each N the native side's best rate with at
+    most N workers is set against MuJoCo's with N threads, and the speedup is the smallest of
+    these ratios over N (the CPU-time ratio at N = 1 is reported too). Trajectory
+    agreement is the largest difference over every state of every rollout (native and MuJoCo
+    at the first N; the other native runs must equal it exactly); the bare crane (no payload)
+    is compared too, on ``bare_batch`` states for ``bare_steps`` steps.
+    """
+    from bgcrane.crane_system import CraneSystem
+    from bgcrane.fast import CraneRollout
+
+    system = CraneSystem(wire_semantics="mujoco")
+    fast = CraneRollout(system)
+    q0, v0 = _initial_states(system, batch, seed)
+    model, msys = _mujoco_model(payload=True)
+    init = _mujoco_states(model, msys, q0, v0)
+    fast.rollout(q0, v0, dt=DT_S, steps=2)  # warm up (the constants of this batch size)
+    natives = {
+        n: _NativeStepper(fast, q0, v0) if n == 1 else _NativeWorkers(q0, v0, n) for n in threads
+    }
+    engines = {n: _MujocoStepper(model, msys, init, n) for n in threads}
+    joint_err = centre_err = split_err = 0.0
+    done = 0
+    try:
+        while done < steps:
+            k = min(chunk, steps - done)
+            q_nat = [native.advance(k) for native in natives.values()]
+            q_mj = [engine.advance(k) for engine in engines.values()]
+            diff = np.abs(q_nat[0] - q_mj[0])
+            joint_err = max(joint_err, float(np.max(diff[:, :, :3])))
+            centre_err = max(centre_err, float(np.max(diff[:, :, 3:])))
+            split_err = max([split_err] + [float(np.max(np.abs(q - q_nat[0]))) for q in q_nat])
+            done += k
+    finally:
+        for stepper in (*engines.values(), *natives.values()):
+            if hasattr(stepper, "close"):
+                stepper.close()
+
+    # The bare crane: the MuJoCo issue's 1e-8 rad over 10 s.
+    bare = CraneRollout(system, payload=False)
+    bmodel, bsys = _mujoco_model(payload=False)
+    bq0, bv0 = q0[:bare_batch, :3], v0[:bare_batch, :3]
+    b_native = _NativeStepper(bare, bq0, bv0)
+    b_mj = _MujocoStepper(bmodel, bsys, _mujoco_states(bmodel, bsys, bq0, bv0), 1)
+    bare_err = 0.0
+    try:
+        done = 0
+        while done < bare_steps:
+            k = min(chunk, bare_steps - done)
+            bare_err = max(bare_err, float(np.max(np.abs(b_native.advance(k) - b_mj.advance(k)))))
+            done += k
+    finally:
+        b_mj.close()
+
+    env_steps = batch * steps
+    native_rate = {str(n): env_steps / e.wall_s for n, e in natives.items()}
+    mj_rate = {str(n): env_steps / e.wall_s for n, e in engines.items()}
+    # The native side may use up to N workers at thread count N (on a busy machine one worker
+    # can beat two): its best rate with at most N against MuJoCo's with N threads.
+    best = {n: max(r for m, r in native_rate.items() if int(m) <= int(n)) for n in mj_rate}
+    same = {n: best[n] / mj_rate[n] for n in mj_rate}
+    out = {
+        "batch": batch,
+        "steps": steps,
+        "dt_s": DT_S,
+        "threads": list(threads),
+        "native_env_steps_per_s": native_rate,
+        "mujoco_env_steps_per_s": mj_rate,
+        "speedup_same_threads": same,
+        "speedup": min(same.values()),
+        "speedup_cpu_time_1_thread": (
+            engines[1].cpu_s / natives[1].cpu_s if 1 in engines else float("nan")
+        ),
+        "native_split_max_difference": split_err,
+        "payload_joint_max_rad": joint_err,
+        "payload_centre_max_m": centre_err,
+        "bare_batch": bare_batch,
+        "bare_steps": bare_steps,
+        "bare_joint_max_rad": bare_err,
+    }
+    bounds = agreement_bounds()
+    out["agreement_bounds"] = bounds
+    out["agreement_ok"] = bool(
+        split_err == 0.0
+        and joint_err <= bounds["joint_rad"]
+        and centre_err <= bounds["payload_centre_m"]
+        and bare_err <= bounds["joint_rad"]
+    )
+    return out
+
+
+# ---------------------------------------------------------------------------- goal 3
+def validate_command() -> list[str]:
+    """The ``validate`` script beside this interpreter, or ``python -m validate.cli``."""
+    script = Path(sys.executable).with_name("validate")
+    if script.is_file() and os.access(script, os.X_OK):
+        return [str(script)]
+    return [sys.executable, "-m", "validate.cli"]
+
+
+def _descendants(pid: int) -> list[int]:
+    """``pid`` and every process below it (Linux ``/proc``; just ``pid`` elsewhere)."""
+    out, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        out.append(p)
+        try:
+            for task in os.listdir(f"/proc/{p}/task"):
+                with open(f"/proc/{p}/task/{task}/children", encoding="ascii") as fh:
+                    todo.extend(int(c) for c in fh.read().split())
+        except OSError:
+            continue
+    return out
+
+
+def _tree_memory_mib(pid: int) -> float:
+    """Memory of a process tree now [MiB]: the sum of each process's proportional set size
+    (PSS: shared pages split among their users, so forked workers are not counted twice), or of
+    its resident set size where PSS cannot be read."""
+    total_kib = 0
+    for p in _descendants(pid):
+        for path, key in ((f"/proc/{p}/smaps_rollup", "Pss:"), (f"/proc/{p}/status", "VmRSS:")):
+            try:
+                with open(path, encoding="ascii") as fh:
+                    line = next((ln for ln in fh if ln.startswith(key)), None)
+            except OSError:
+                continue
+            if line is not None:
+                total_kib += int(line.split()[1])
+                break
+    return total_kib / 1024.0
+
+
+def _timed_child(args: list[str], cwd: Path, *, sample_s: float = 0.05) -> dict[str, object]:
+    """Run a command; its wall time [s], exit status and peak memory [MiB].
+
+    Two memory figures: ``maxrss_mib``, the child's ``ru_maxrss`` (``os.wait4`` gives that one
+    child's resource usage, the figure ``getrusage(RUSAGE_CHILDREN)`` reports when it is the
+    only child; with worker processes it is the largest single process), and ``tree_mib``, the
+    largest total PSS of the child and its workers, sampled every ``sample_s``.
+    """
+    import threading
+
+    with tempfile.TemporaryFile() as err:
+        start = time.perf_counter()
+        proc = subprocess.Popen(args, cwd=cwd, stdout=subprocess.DEVNULL, stderr=err)
+        peak = [0.0]
+        done = threading.Event()
+
+        def sample():
+            while not done.wait(sample_s):
+                peak[0] = max(peak[0], _tree_memory_mib(proc.pid))
+
+        sampler = threading.Thread(target=sample, daemon=True)
+        sampler.start()
+        _, status, usage = os.wait4(proc.pid, 0)
+        wall = time.perf_counter() - start
+        done.set()
+        sampler.join()
+        proc.returncode = os.waitstatus_to_exitcode(status)
+        err.seek(0)
+        tail = err.read()[-2000:].decode("utf-8", "replace")
+    return {
+        "seconds": wall,
+        "status": proc.returncode,
+        "maxrss_mib": usage.ru_maxrss / 1024.0,
+        "tree_mib": peak[0],
+        "stderr_tail": tail if proc.returncode else "",
+    }
+
+
+def bench_validate(*, repeats: int = 1, help_repeats: int = 5) -> dict[str, object]:
+    """``validate --model all`` (into a temporary report folder) and ``validate --help``.
+
+    The peak memory reported is the larger of the two figures of :func:`_timed_child`.
+    """
+    cmd = validate_command()
+    helps = [_timed_child([*cmd, "--help"], REPO) for _ in range(help_repeats)]
+    runs = []
+    with tempfile.TemporaryDirectory(prefix="bgcrane-bench-") as tmp:
+        for i in range(repeats):
+            out = Path(tmp) / f"report-{i}"
+            runs.append(_timed_child([*cmd, "--model", "all", "--out", str(out), "--quiet"], REPO))
+    return {
+        "command": " ".join(["validate", *cmd[1:]] if len(cmd) == 1 else ["python", *cmd[1:]]),
+        "help_seconds": statistics.median(h["seconds"] for h in helps),
+        "help_status": max(h["status"] for h in helps),
+        "validate_all_seconds": statistics.median(r["seconds"] for r in runs),
+        "validate_all_status": max(r["status"] for r in runs),
+        "validate_all_stderr_tail": next((r["stderr_tail"] for r in runs if r["status"]), ""),
+        "maxrss_mib": max(r["maxrss_mib"] for r in runs),
+        "tree_peak_mib": max(r["tree_mib"] for r in runs),
+        "peak_memory_mib": max(max(r["maxrss_mib"], r["tree_mib"]) for r in runs),
+    }
+
+
+# ---------------------------------------------------------------------------- all
+def run(*, quick: bool = False, seed: int = 0) -> dict[str, object]:
+    """Measure every goal; the dict that ``--json`` writes.
+
+    Args:
+        quick: smaller runs (1 s rollouts, 2 s of the bare crane, one repeat) for under a
+            minute in all; the full run takes the issue's sizes (256 × 10 000 steps).
+        seed: seed of the random states.
+
+    Returns:
+        dict with the :data:`KEYS` (numbers), ``goals`` (each key's bound and whether it is
+        met), ``static``, ``rollout``, ``validate`` (details) and ``machine``.
+    """
+    started = time.perf_counter()
+    static = bench_static(repeats=3 if quick else 5, seed=seed)
+    roll = bench_rollout(
+        steps=1000 if quick else 10_000,
+        bare_steps=2000 if quick else 10_000,
+        seed=seed,
+    )
+    val = bench_validate(repeats=1, help_repeats=3 if quick else 5)
+    results: dict[str, object] = {
+        "static_speedup_vs_pinocchio": static["speedup"],
+        "rollout_speedup_vs_mujoco": roll["speedup"],
+        "validate_all_seconds": val["validate_all_seconds"],
+        "help_seconds": val["help_seconds"],
+        "peak_memory_mib": val["peak_memory_mib"],
+    }
+    goals = {}
+    for key, (op, bound) in GOALS.items():
+        value = results[key]
+        met = value >= bound if op == ">=" else value < bound
+        if key == "rollout_speedup_vs_mujoco":
+            met = met and roll["agreement_ok"]
+        if key == "validate_all_seconds":
+            met = met and val["validate_all_status"] == 0
+        goals[key] = {"bound": f"{op} {bound:g}", "met": bool(met)}
+    results.update(
+        goals=goals,
+        quick=quick,
+        static=static,
+        rollout=roll,
+        validate=val,
+        machine=machine(),
+        benchmark_seconds=time.perf_counter() - started,
+    )
+    return results
+
+
+def read_results(path: str | os.PathLike) -> dict[str, object]:
+    """Read a ``--json`` file back, checking that it holds the :data:`KEYS`.
+
+    Raises:
+        bgcrane.errors.ReportError: the file is missing, not JSON, or lacks a key.
+    """
+    from bgcrane.errors import ReportError
+
+    try:
+        with open(path, encoding="utf-8") as fh:
+            data = json.load(fh)
+    except (OSError, json.JSONDecodeError) as exc:
+        raise ReportError(f"{path}: cannot read benchmark results: {exc}") from None
+    missing = [k for k in KEYS if not isinstance(data.get(k), int | float)]
+    if missing:
+        raise ReportError(f"{path}: benchmark results lack {missing}")
+    return data
+
+
+def format_table(results: dict[str, object]) -> str:
+    """The results as a plain-text table (the one benchmarks/README.md shows)."""
+    s, r, v, m = results["static"], results["rollout"], results["validate"], results["machine"]
+    goals = results["goals"]
+
+    def verdict(key):
+        return "met" if goals[key]["met"] else "NOT MET"
+
+    mj = r["mujoco_env_steps_per_s"]
+    bounds = r["agreement_bounds"]
+    lines = [
+        f"machine: {m['cpu']}, {m['cores']} cores, load {m['load_average_1min']:.2f}; "
+        f"python {m['python']}, numpy {m['numpy']}, mujoco {m['mujoco']}, "
+        f"pinocchio {m['pinocchio']}{' (quick run)' if results['quick'] else ''}",
+        "",
+        f"1. static M, C q̇, g of the crane, batch {s['batch']}:",
+        f"   native bgcrane.fast               {s['native_ns_per_config']:9.1f} ns/config",
+        f"   closed_form.crane_dynamics (M,C,g){s['closed_form_ns_per_config']:9.1f} ns/config",
+        "   pinocchio loop crba+Coriolis+grav "
+        f"{s['pinocchio_coriolis_loop_ns_per_config']:9.1f} ns/config",
+        "   pinocchio loop crba+nle+grav      "
+        f"{s['pinocchio_nle_loop_ns_per_config']:9.1f} ns/config",
+        f"   speedup vs the faster Pinocchio loop: {s['speedup']:.1f}x (goal >= 20x: "
+        f"{verdict('static_speedup_vs_pinocchio')}); max rel. difference "
+        f"{s['agreement_rel']:.1e}",
+        "",
+        f"2. RK4 rollouts, crane + wire + payload, {r['batch']} states x {r['steps']} steps, "
+        f"dt {r['dt_s'] * 1e3:g} ms:",
+    ]
+    for k, rate in mj.items():
+        lines += [
+            f"   native bgcrane.fast, {k} worker(s)    {r['native_env_steps_per_s'][k]:12,.0f} "
+            "env-steps/s",
+            f"   mujoco.rollout, {k} thread(s)        {rate:12,.0f} env-steps/s "
+            f"(native with <= {k} worker(s): {r['speedup_same_threads'][k]:.1f}x)",
+        ]
+    lines += [
+        f"   speedup at the same thread count (smallest): {r['speedup']:.1f}x (goal >= 3x: "
+        f"{verdict('rollout_speedup_vs_mujoco')}); in CPU time, 1 thread: "
+        f"{r['speedup_cpu_time_1_thread']:.1f}x",
+        f"   agreement with MuJoCo over every state: joints {r['payload_joint_max_rad']:.1e} rad "
+        f"(bound {bounds['joint_rad']:.0e}), payload {r['payload_centre_max_m']:.1e} m "
+        f"(bound {bounds['payload_centre_m']:.0e}); bare crane {r['bare_batch']} states x "
+        f"{r['bare_steps']} steps: {r['bare_joint_max_rad']:.1e} rad "
+        f"(bound {bounds['joint_rad']:.0e})",
+        "",
+        "3. the whole job:",
+        f"   validate --model all              {v['validate_all_seconds']:9.2f} s "
+        f"(exit {v['validate_all_status']}; goal < 20 s: {verdict('validate_all_seconds')})",
+        f"   validate --help                   {v['help_seconds']:9.3f} s "
+        f"(goal < 0.5 s: {verdict('help_seconds')})",
+        f"   peak memory of validate --model all {v['peak_memory_mib']:7.0f} MiB "
+        f"(goal < 1024 MiB: {verdict('peak_memory_mib')}; largest process "
+        f"{v['maxrss_mib']:.0f} MiB, whole process tree {v['tree_peak_mib']:.0f} MiB PSS)",
+    ]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmarks, print the table; exit status 0 when every goal is met, else 1."""
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.run", description=__doc__)
+    parser.add_argument("--quick", action="store_true", help="a run of under a minute")
+    parser.add_argument("--json", metavar="FILE", help="also write the results here")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the random states")
+    args = parser.parse_args(argv)
+    results = run(quick=args.quick, seed=args.seed)
+    print(format_table(results))
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as fh:
+            json.dump(results, fh, indent=2, sort_keys=True)
+            fh.write("\n")
+    return 0 if all(g["met"] for g in results["goals"].values()) else 1
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
+
+
+# ---------------------------------------------------------------------------- report
+#: Sizes of the report's quick measurement (the full benchmark: python -m benchmarks.run).
+REPORT_STATIC_BATCH = 20_000
+REPORT_ROLLOUT = {
+    "batch": 256,
+    "steps": 500,
+    "chunk": 500,
+    "threads": (1,),
+    "bare_batch": 2,
+    "bare_steps": 500,
+}
+
+
+def performance_stage(run, model, opts, fig_dir) -> None:
+    """A quick measurement of goals 1 and 2 for the crane's report (wall-clock figures: they
+    go to provenance.json's timings, not to the deterministic results)."""
+    from .report import Paragraph, Section, Table
+
+    if not (run.shipped and run.name == "crane") or run.mjcf is None:
+        return
+    st = bench_static(batch=REPORT_STATIC_BATCH, repeats=1, seed=opts.seed)
+    ro = bench_rollout(seed=opts.seed, **REPORT_ROLLOUT)
+    run.timings_s["perf/static_speedup_vs_pinocchio"] = st["speedup"]
+    run.timings_s["perf/rollout_speedup_vs_mujoco"] = ro["speedup"]
+    pin_ns = min(
+        st["pinocchio_coriolis_loop_ns_per_config"], st["pinocchio_nle_loop_ns_per_config"]
+    )
+    agree = (
+        f"joints {ro['payload_joint_max_rad']:.1e} rad, payload {ro['payload_centre_max_m']:.1e} m"
+    )
+    rows = [
+        [
+            "M, C q̇, g of the crane (bgcrane.fast.crane_static_terms), "
+            f"{st['batch']} configurations",
+            f"{st['native_ns_per_config']:.0f} ns/config",
+            f"Pinocchio per-call loop {pin_ns:.0f} ns/config",
+            f"{st['speedup']:.1f}x",
+            f"max rel. diff {st['agreement_rel']:.1e}",
+        ],
+        [
+            f"RK4 rollouts, crane + wire + payload, {ro['batch']} states x {ro['steps']} steps, "
+            "dt 1 ms, 1 thread (bgcrane.fast.CraneRollout)",
+            f"{ro['native_env_steps_per_s']['1']:.0f} env-steps/s",
+            f"mujoco.rollout {ro['mujoco_env_steps_per_s']['1']:.0f} env-steps/s",
+            f"{ro['speedup']:.1f}x",
+            agree,
+        ],
+    ]
+    run.sections.append(
+        Section(
+            "crane-performance",
+            "crane: performance",
+            [
+                Paragraph(
+                    "Measured in this run, side by side in one process, at small sizes; wall "
+                    "clock, so they vary with the machine's load. The full benchmark (100 000 "
+                    "configurations; 256 states x 10 000 steps on 1 and 2 threads; the whole "
+                    "validate job, --help and peak memory) is python -m benchmarks.run, whose "
+                    "last table is in benchmarks/README.md. The trajectories of the rollout "
+                    "agree with MuJoCo's as shown."
+                ),
+                Table(["what", "bgcrane", "peer", "speedup", "agreement"], rows),
+            ],
+        )
+    )
