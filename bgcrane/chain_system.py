@@ -20,8 +20,8 @@ DYNAMICS = ("closed_form", "model")
 class ClosedFormTerms:
     """M(q), C(q, v) v + g(q) and V(q) of a shipped chain from its closed form."""
 
-    def __init__(self, model):
-        name = model.name
+    def __init__(self, model, *, kind: str | None = None):
+        name = kind or model.name
         if name not in ("pendulum", "arm", "crane"):
             raise InputError("dynamics", "'model' for a chain without a closed form", name)
         self._name = name

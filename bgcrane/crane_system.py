@@ -7,7 +7,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .chain_system import make_terms
+from .chain_system import ClosedFormTerms, make_terms
 from .cylinders import planar_triangle
 from .equipment import Equipment, load_equipment
 from .errors import InputError
@@ -23,33 +23,17 @@ ACTUATORS = ("slew_motor", "boom_cylinder_force", "jib_cylinder_force")
 WIRE_SEMANTICS = ("physical", "mujoco")
 
 
-class ScalarCraneTerms:
+class ScalarCraneTerms(ClosedFormTerms):
     """M(θ), C(θ, θ̇) θ̇ + g(θ) and V(θ) of the crane for one state, in plain floats.
 
-    Evaluates :func:`bgcrane.closed_form.crane_terms` (the one source of the crane's closed
-    form) on floats with ``math`` functions, which is ~10x faster than the batched numpy path
-    for one state, so a 10 s rollout at 1 ms takes seconds.
+    The crane case of :class:`bgcrane.chain_system.ClosedFormTerms`, whatever the robot's
+    name: it evaluates :func:`bgcrane.closed_form.crane_terms` (the one source of the crane's
+    closed form) on floats with ``math`` functions, ~10x faster than the batched numpy path for
+    one state, so a 10 s rollout at 1 ms takes seconds.
     """
 
     def __init__(self, model):
-        from . import closed_form as cf
-
-        self._p = cf.crane_params(model.chain)
-        self._batch = cf.crane_dynamics
-
-    def terms(self, q: np.ndarray, v: np.ndarray):
-        """(M (3, 3), C v + g (3,), V [J]) at one state."""
-        from .closed_form import crane_coriolis_times_v, crane_terms
-
-        t = crane_terms(self._p, float(q[1]), float(q[2]), cos=math.cos, sin=math.sin)
-        cv1, cv2, cv3 = crane_coriolis_times_v(t, float(v[0]), float(v[1]), float(v[2]))
-        m = np.array([[t.M11, 0.0, 0.0], [0.0, t.M22, t.M23], [0.0, t.M23, t.M33]])
-        return m, np.array([cv1, cv2 + t.g2, cv3 + t.g3]), t.V
-
-    def batch_energy_terms(self, q: np.ndarray, v: np.ndarray):
-        """(M (b, 3, 3), V (b,)) at a batch of states."""
-        r = self._batch(self._p, q, v)
-        return r.M, r.V
+        super().__init__(model, kind="crane")
 
 
 class CraneSystem:

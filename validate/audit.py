@@ -62,6 +62,17 @@ __all__ = [
 #: ~1e-10 relative); 1e-7 leaves three orders of margin, while every error found in the seed is
 #: above 1e-3.
 AGREE_TOL = 1e-7
+#: The keys of each formula's entry in the audit's JSON (``--json`` and the report's results).
+JSON_KEYS = (
+    "section",
+    "quantity",
+    "formula_id",
+    "system",
+    "verdict",
+    "error",
+    "explanation",
+    "correction",
+)
 #: Finite-difference step for the references built from Pinocchio's energies [rad, rad/s].
 FD_STEP = 1e-6
 #: Pairs of symbols the correction search may exchange (one occurrence, or all of them).
@@ -1612,16 +1623,7 @@ def main_audit(argv: Sequence[str] | None = None) -> int:
         return 2
     print(format_table(results))
     if args.json:
-        keep = (
-            "section",
-            "quantity",
-            "formula_id",
-            "system",
-            "verdict",
-            "error",
-            "explanation",
-            "correction",
-        )
+        keep = JSON_KEYS
         try:
             Path(args.json).write_text(
                 json.dumps(

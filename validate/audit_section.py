@@ -4,23 +4,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from .audit import JSON_KEYS as AUDIT_KEYS
 from .report import Figure, Paragraph, Section, Table
 
 __all__ = ["AUDIT_KEYS", "AUDIT_SAMPLES", "audit_section", "run_report_audit"]
 
 #: Random states per system of the report's audit (``validate audit`` uses 24 by default).
 AUDIT_SAMPLES = 8
-#: The keys of each audit row in the JSON results.
-AUDIT_KEYS = (
-    "section",
-    "quantity",
-    "formula_id",
-    "system",
-    "verdict",
-    "error",
-    "explanation",
-    "correction",
-)
 
 
 def run_report_audit(*, seed: int, folder: Path | None) -> tuple[list[dict], list[Path]]:

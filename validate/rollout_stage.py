@@ -26,6 +26,18 @@ def _check(
     return c
 
 
+def _drift_ratio_check(run, name: str, en: dict, em: dict) -> CheckResult:
+    """Native energy drift over MuJoCo's on the same scenario, integrator and step."""
+    ratio = en["drift_rel"] / max(em["drift_rel"], 1e-300)
+    return _check(
+        run,
+        f"{name}: native drift / MuJoCo drift",
+        ratio,
+        "drift_ratio",
+        note=f"MuJoCo drift {em['drift_rel']:.2e}",
+    )
+
+
 def scenario_figure(res: dict, path: Path, *, title: str) -> Path:
     """Trajectories (native over MuJoCo), their error against time (log), and the energy.
 
@@ -119,16 +131,7 @@ def user_rollout(run, model, opts, fig_dir: Path | None) -> None:
             run, f"{name}: joints native vs MuJoCo [rad]", max(err["joint_max_rad"]), "trajectory"
         )
     ]
-    ratio = en["drift_rel"] / max(em["drift_rel"], 1e-300)
-    checks.append(
-        _check(
-            run,
-            f"{name}: native drift / MuJoCo drift",
-            ratio,
-            "drift_ratio",
-            note=f"MuJoCo drift {em['drift_rel']:.2e}",
-        )
-    )
+    checks.append(_drift_ratio_check(run, name, en, em))
     run.data["scenarios"] = [
         {
             "name": name,
@@ -265,16 +268,7 @@ def rollout_stage(
                         run, f"{name}: native energy drift (RK4)", en["drift_rel"], "energy_drift"
                     )
                 )
-            ratio = en["drift_rel"] / max(em["drift_rel"], 1e-300)
-            checks.append(
-                _check(
-                    run,
-                    f"{name}: native drift / MuJoCo drift",
-                    ratio,
-                    "drift_ratio",
-                    note=f"MuJoCo drift {em['drift_rel']:.2e}",
-                )
-            )
+            checks.append(_drift_ratio_check(run, name, en, em))
             ref = run_reference(s)
             e_ref = np.asarray(ref["energy"]["total"])
             ref_drift = float(np.max(np.abs(e_ref - e_ref[0])) / np.max(ref["energy"]["kinetic"]))
