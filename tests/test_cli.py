@@ -108,10 +108,23 @@ def test_failed_write_leaves_no_half_report(tmp_path):
 
 
 def test_same_command_same_seed_gives_identical_json(tmp_path):
-    """Determinism: two runs with the same seed write byte-identical JSON results."""
+    """Determinism: two runs with the same seed (every stage and the audit, two worker
+    processes against one) write byte-identical JSON results."""
     a, b = tmp_path / "a.json", tmp_path / "b.json"
-    assert main(["--model", "arm", "--no-report", "--json", str(a), "--seed", "7", *FAST]) == 0
-    assert main(["--model", "arm", "--no-report", "--json", str(b), "--seed", "7", *FAST]) == 0
+    args = [
+        "--model",
+        "arm",
+        "--no-report",
+        "--seed",
+        "7",
+        "--samples",
+        "40",
+        "--quiet",
+        "--duration",
+        "0.5",
+    ]
+    assert main([*args, "--json", str(a), "--jobs", "2"]) == 0
+    assert main([*args, "--json", str(b), "--jobs", "1"]) == 0
     assert a.read_bytes() == b.read_bytes()
     doc = json.loads(a.read_text())
     assert doc["options"]["seed"] == 7 and doc["passed"] is True
@@ -209,3 +222,38 @@ def test_json_results_follow_the_documented_schema(tmp_path):
         "disagrees",
         "incomplete",
     }
+
+
+def test_crane_report_holds_every_section(tmp_path):
+    """validate --model crane --out TMP: exit 0, and index.html holds every section the
+    report promises (summary, static, geometry, cylinders, each scenario, speed-accuracy,
+    bond graphs, animation, audit, performance, provenance) with every image present."""
+    import re
+
+    out = tmp_path / "rep"
+    assert main(["--model", "crane", "--out", str(out), "--samples", "100", "--quiet"]) == 0
+    page = (out / "index.html").read_text()
+    titles = re.findall(r"<h2>(.*?)</h2>", page)
+    for expected in (
+        "Summary",
+        "crane: static cross-check",
+        "crane: MJCF against URDF",
+        "crane: hydraulic cylinder transmission",
+        "crane: crane_free against MuJoCo",
+        "crane: crane_lift against MuJoCo",
+        "crane: crane_slack against MuJoCo",
+        "crane: speed against accuracy",
+        "crane: bond graphs",
+        "crane: performance",
+        "Seed-formula audit",
+        "Provenance",
+    ):
+        assert expected in titles, (expected, titles)
+    images = re.findall(r'<img src="([^"]+)"', page)
+    assert "crane_lift_animation.gif" in images
+    assert any(i.startswith("audit/") for i in images)
+    assert any(i.startswith("bond_graphs/") for i in images)
+    for i in images:
+        assert (out / i).stat().st_size > 1000, i
+    for key in ("git_revision", "command", "date_utc", "versions"):
+        assert key in json.loads((out / "provenance.json").read_text())
