@@ -588,9 +588,9 @@ def test_mjcf_pre_parse_accepts_shipped_and_names_like_inf(tmp_path):
 
 
 def _backend():
-    return pytest.importorskip("validate.mujoco_backend")
+    from validate import mujoco_backend
 
-
+    return mujoco_backend
 
 
 @pytest.mark.parametrize("case", ["doctype", "include", "nan_pos", "inf_mass"])

@@ -88,7 +88,8 @@ def test_transformer_equals_mujoco_actuator_moment(crane, eq, qs):
     """Native T(θ) (triangle) equals MuJoCo's actuator moment (sparse actuator_moment expanded)
     of the slew motor and the two tendon-driven cylinders, to 1e-10, and the payload dofs get
     no moment; MuJoCo's tendon lengths equal the triangle's L."""
-    mujoco = pytest.importorskip("mujoco")
+    import mujoco
+
     from validate import mujoco_backend as mb
 
     sys = mb.MujocoSystem.from_model(mb.load_model("crane"))

@@ -193,7 +193,6 @@ def workdir(tmp_path_factory):
     errors)."""
     d = tmp_path_factory.mktemp("fuzz")
     bgcrane.load("pendulum")  # pay the one-off imports (yourdfpy ~0.8 s) outside the timing
-    pytest.importorskip("mujoco")
     old = os.getcwd()
     os.chdir(d)
     yield d

@@ -4,15 +4,14 @@ from __future__ import annotations
 
 import math
 
+import mujoco
 import numpy as np
 import pytest
 
 from bgcrane.errors import InputError, NumericalError
 from bgcrane.integrators import euler_step, integrate, rk4_step, solve_reference
 from bgcrane.scenarios import get_scenario
-
-mujoco = pytest.importorskip("mujoco")
-from validate import mujoco_backend as mb  # noqa: E402
+from validate import mujoco_backend as mb
 
 SEED = 20261205
 #: One step from the same state by the same formulas differs only by the order of floating

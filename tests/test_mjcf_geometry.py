@@ -4,16 +4,14 @@ from __future__ import annotations
 
 import math
 
+import mujoco
 import numpy as np
 import pytest
+import yourdfpy
 
 import bgcrane
 from bgcrane.equipment import load_equipment
-
-mujoco = pytest.importorskip("mujoco")
-yourdfpy = pytest.importorskip("yourdfpy")
-
-from validate import mujoco_backend as mb  # noqa: E402
+from validate import mujoco_backend as mb
 
 MODELS = ("pendulum", "arm", "crane")
 #: Relative tolerance of the geometry comparisons: both files hold the same doubles and MuJoCo

@@ -7,8 +7,6 @@ import pytest
 
 from bgcrane.integrators import integrate
 from bgcrane.scenarios import SCENARIOS, get_scenario
-
-pytest.importorskip("mujoco")
 from validate import rollouts
 
 #: Tolerances, each with its reason.
