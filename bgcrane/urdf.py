@@ -556,6 +556,16 @@ def _check_raw_tree(path, root) -> None:
                     element=where,
                 )
         limit = joint.find("limit")
+        if jtype in ("revolute", "prismatic") and (
+            limit is None or limit.get("effort") is None or limit.get("velocity") is None
+        ):
+            raise ModelFileError(
+                path,
+                f"a {jtype} joint needs <limit effort=... velocity=...> (the URDF specification "
+                "requires it, and Pinocchio's parser refuses the file without it); use a "
+                "'continuous' joint for an unlimited revolute",
+                element=f"{where} / limit",
+            )
         if limit is not None:
             lim = {}
             for key in ("lower", "upper", "effort", "velocity"):

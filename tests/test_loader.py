@@ -103,3 +103,15 @@ def test_unknown_name_is_refused():
     """A name that is neither a shipped model nor a file says what is accepted."""
     with pytest.raises(BgcraneError, match="not found"):
         bgcrane.load("no_such_model")
+
+
+@pytest.mark.parametrize("jtype", ["revolute", "prismatic"])
+def test_limited_joint_without_limit_is_refused(tmp_path, jtype):
+    """A revolute or prismatic joint without <limit effort velocity> is not valid URDF (and
+    Pinocchio refuses it): a ModelFileError naming the joint, not a one-sided comparison."""
+    body = (
+        LINK.format(n="a") + f'<joint name="j1" type="{jtype}"><parent link="base"/>'
+        '<child link="a"/><axis xyz="0 1 0"/></joint>'
+    )
+    with pytest.raises(bgcrane.ModelFileError, match="joint 'j1' / limit"):
+        bgcrane.load(write(tmp_path, body))
