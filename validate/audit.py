@@ -1606,6 +1606,7 @@ def main_audit(argv: Sequence[str] | None = None) -> int:
         help="random states per system (default: 24)",
     )
     p.add_argument("--seed", type=int, default=0, metavar="S", help="seed (default: 0)")
+    p.add_argument("--force", action="store_true", help="replace an existing --json file")
     try:
         args = p.parse_args(list(argv) if argv is not None else None)
     except SystemExit as exc:
@@ -1616,22 +1617,26 @@ def main_audit(argv: Sequence[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 2
+    from .atomic import _refuse_existing, write_file_atomically
+
     try:
+        if args.json:  # refuse before the work: an earlier file is never replaced unasked
+            _refuse_existing(Path(args.json), args.force)
         results = run_audit(samples=args.samples, seed=args.seed)
     except BgcraneError as exc:
         print(f"validate audit: error: {exc}", file=sys.stderr)
         return 2
     print(format_table(results))
     if args.json:
-        keep = JSON_KEYS
-        try:
-            Path(args.json).write_text(
-                json.dumps(
-                    [{k: r[k] for k in keep} for r in results], indent=2, ensure_ascii=False
-                ),
-                encoding="utf-8",
+        text = (
+            json.dumps(
+                [{k: r[k] for k in JSON_KEYS} for r in results], indent=2, ensure_ascii=False
             )
-        except OSError as exc:
-            print(f"validate audit: error: cannot write {args.json}: {exc}", file=sys.stderr)
+            + "\n"
+        )
+        try:
+            write_file_atomically(args.json, text, force=args.force)
+        except BgcraneError as exc:
+            print(f"validate audit: error: {exc}", file=sys.stderr)
             return 2
     return 0
