@@ -281,6 +281,19 @@ def rollout_stage(
             checks.append(
                 _check(run, f"{name}: energy budget residual (RK4)", en["budget_rel"], key)
             )
+        elif "budget_rel" in en:
+            # A first-order method's budget residual is large by nature: judge it against
+            # MuJoCo's with the same method and step, as the drift of a conservative run.
+            ratio = en["budget_rel"] / max(em.get("budget_rel", 0.0), 1e-300)
+            checks.append(
+                _check(
+                    run,
+                    f"{name}: native budget residual / MuJoCo's",
+                    ratio,
+                    "budget_ratio",
+                    note=f"MuJoCo residual {em.get('budget_rel', 0.0):.2e}",
+                )
+            )
         data.append(entry)
         for c in checks:
             rows.append([c.name.split("/", 1)[1], c.error, c.tolerance, c.passed])

@@ -81,6 +81,12 @@ TOLERANCES: dict[str, Tolerance] = {
         "the same method should drift alike; a ratio above 10 means the native integrator "
         "is worse than MuJoCo's (the issue's bound).",
     ),
+    "budget_ratio": Tolerance(
+        10.0,
+        "Native energy-budget residual divided by MuJoCo's, same scenario, integrator and step "
+        "(used for Euler, whose residual is first order and large by nature): the same "
+        "method should leave the same residual; above 10 the native one is worse.",
+    ),
     "reference_drift": Tolerance(
         1e-9,
         "Energy drift of the adaptive DOP853 reference (rtol = atol = 1e-12) relative to the "
