@@ -8,29 +8,18 @@ import pytest
 from bgcrane.integrators import integrate
 from bgcrane.scenarios import SCENARIOS, get_scenario
 from validate import rollouts
+from validate.tolerances import tolerance
 
-#: Tolerances, each with its reason.
+#: Tolerances: the harness's own (validate/tolerances.py, each with its reason there), so that
+#: the suite and the report judge by one table; plus one that only the tests use.
 TOL = {
-    # Same integrator, same step, same held controls, same stage evaluations: the trajectories
-    # differ by round-off only (seen: 1e-14 rad); the issue's bound.
-    "joint_rad": 1e-8,
-    # The lift and slack runs: the closed loop (PD poles at -2 rad/s, wire damping) contracts
-    # differences, so they stay at accumulated round-off, ~N·ε·|q| = 1e4·1e-16·20 m ≈ 2e-11 m
-    # (seen: 1e-14); 1e-10 rad and 1e-8 m leave margin, while a wrong wire or cylinder term
-    # (a missing damper, a wrong moment arm) shows at 1e-3 or more.
-    "lift_joint_rad": 1e-10,
-    "lift_payload_m": 1e-8,
-    # Energy drift of RK4 at 1 ms over 10 s in the undamped, unactuated runs (issue bound).
-    "rk4_drift_rel": 1e-6,
-    # DOP853 at rtol = atol = 1e-12 (issue bound).
-    "reference_drift_rel": 1e-9,
-    # Energy budget E − E0 − W_act + W_diss of RK4 at 1 ms relative to the largest energy that
-    # moves: RK4's local error O(dt⁵ ω⁵) over 1e4 steps on smooth dynamics (seen: 1e-11 for the
-    # chains, 2e-8 for the lift whose stiff wire has ω·dt ≈ 0.05); 1e-6 is two decades above.
-    "budget_rel": 1e-6,
-    # The slack wire's force has a kink at l = l0, where RK4 drops to low order for the steps
-    # that straddle it (seen: 7e-5 with three slack/taut transitions); 1e-3.
-    "slack_budget_rel": 1e-3,
+    "joint_rad": tolerance("trajectory").value,
+    "lift_joint_rad": tolerance("trajectory_lift").value,
+    "lift_payload_m": tolerance("payload").value,
+    "rk4_drift_rel": tolerance("energy_drift").value,
+    "reference_drift_rel": tolerance("reference_drift").value,
+    "budget_rel": tolerance("budget").value,
+    "slack_budget_rel": tolerance("budget_slack").value,
     # Native and MuJoCo energy functions on the same state: round-off of ~10 terms of up to
     # 2e6 J, so 1e-12 relative to the total's size.
     "energy_cross_rel": 1e-12,
