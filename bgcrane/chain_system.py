@@ -8,13 +8,56 @@ from collections.abc import Sequence
 import numpy as np
 
 from . import closed_form as cf
-from .errors import InputError
+from .errors import InputError, NumericalError
 
-__all__ = ["DYNAMICS", "ChainSystem"]
+__all__ = ["DYNAMICS", "ChainSystem", "solve_small"]
 
 #: Ways to evaluate M, C, g: the closed forms of :mod:`bgcrane.closed_form` (fast, shipped
 #: models only) or the generic :class:`bgcrane.Model` (any chain).
 DYNAMICS = ("closed_form", "model")
+
+
+def solve_small(m: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """x = M⁻¹ f for one SPD matrix M, shape (n, n), by the adjugate for n ≤ 3.
+
+    A rollout solves M x = f four times a step; for n ≤ 3 the explicit inverse costs ~1 µs
+    against ~15 µs of ``numpy.linalg.solve``'s call overhead, and for the well-conditioned mass
+    matrices here (cond(M) < 1e3) it agrees with LAPACK to round-off (tested).
+
+    Raises:
+        NumericalError: M is singular.
+    """
+    n = m.shape[0]
+    if n == 1:
+        det = float(m[0, 0])
+        if det == 0.0:
+            raise NumericalError("the mass matrix is singular")
+        return f / det
+    if n == 2:
+        a, b, c, d = float(m[0, 0]), float(m[0, 1]), float(m[1, 0]), float(m[1, 1])
+        det = a * d - b * c
+        if det == 0.0:
+            raise NumericalError("the mass matrix is singular")
+        f0, f1 = float(f[0]), float(f[1])
+        return np.array([(d * f0 - b * f1) / det, (a * f1 - c * f0) / det])
+    if n == 3:
+        (a, b, c), (d, e, g), (h, i, k) = m.tolist()
+        co0, co1, co2 = e * k - g * i, g * h - d * k, d * i - e * h
+        det = a * co0 + b * co1 + c * co2
+        if det == 0.0:
+            raise NumericalError("the mass matrix is singular")
+        f0, f1, f2 = float(f[0]), float(f[1]), float(f[2])
+        return np.array(
+            [
+                (co0 * f0 + (c * i - b * k) * f1 + (b * g - c * e) * f2) / det,
+                (co1 * f0 + (a * k - c * h) * f1 + (c * d - a * g) * f2) / det,
+                (co2 * f0 + (b * h - a * i) * f1 + (a * e - b * d) * f2) / det,
+            ]
+        )
+    try:
+        return np.linalg.solve(m, f)
+    except np.linalg.LinAlgError:
+        raise NumericalError("the mass matrix is singular") from None
 
 
 class ClosedFormTerms:
@@ -124,7 +167,7 @@ class ChainSystem:
         f = self._b @ u - h_term - self.damping_n_m_s * v
         if implicit_dt:
             m = m + implicit_dt * np.diag(self.damping_n_m_s)
-        return np.linalg.solve(m, f)
+        return solve_small(m, f)
 
     def energies(self, q, v) -> dict[str, float]:
         """Kinetic ½ vᵀ M v and gravity V (Pinocchio's zero) energies [J], and their total."""

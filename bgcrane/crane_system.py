@@ -7,7 +7,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .chain_system import ClosedFormTerms, make_terms
+from .chain_system import ClosedFormTerms, make_terms, solve_small
 from .cylinders import planar_triangle
 from .equipment import Equipment, load_equipment
 from .errors import InputError
@@ -211,7 +211,7 @@ class CraneSystem:
         if implicit_dt:
             m = m + implicit_dt * np.diag(self.damping_n_m_s)
         out = np.empty(6)
-        out[:3] = np.linalg.solve(m, tau)
+        out[:3] = solve_small(m, tau)
         out[3:] = self.gravity_m_s2 - fe / self.mass_kg
         return out
 

@@ -146,7 +146,7 @@ def integrate(
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         for k in range(steps):
             u = _controls(system, controller, float(t[k]), q, v)
-            if not np.all(np.isfinite(u)):
+            if u.size and not np.isfinite(u).all():
                 raise NumericalError(
                     f"the controller returned a non-finite input {u}",
                     time_s=float(t[k]),
@@ -174,6 +174,9 @@ DIVERGENCE_LIMIT = 1e6
 
 def _check_step(q: np.ndarray, v: np.ndarray, time_s: float, dt: float) -> None:
     """Raise at the first step whose state is not finite or has diverged."""
+    # One comparison catches all three: NaN compares False, Inf and divergence exceed.
+    if float(np.max(np.abs(q))) <= DIVERGENCE_LIMIT >= float(np.max(np.abs(v))):
+        return
     if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
         raise NumericalError(
             "the state is not finite (NaN or Inf)", time_s=time_s, state=np.concatenate([q, v])

@@ -36,3 +36,18 @@ def test_chain_systems_closed_form_equal_model(native_models, rng):
             a = fast.acceleration(q[i], v[i], u)
             b = slow.acceleration(q[i], v[i], u)
             assert np.abs(a - b).max() <= 1e-12 * max(np.abs(b).max(), 1.0), name
+
+
+def test_small_solver_equals_lapack():
+    """solve_small (the adjugate for n <= 3, used by the rollouts) equals numpy.linalg.solve to
+    1e-13 relative on 3000 random SPD matrices with condition numbers up to ~1e3."""
+    from bgcrane.chain_system import solve_small
+
+    rng = np.random.default_rng(7)
+    for n in (1, 2, 3):
+        for _ in range(1000):
+            a = rng.normal(size=(n, n))
+            m = a @ a.T + 0.05 * np.eye(n)
+            f = rng.normal(size=n)
+            ref = np.linalg.solve(m, f)
+            assert np.abs(solve_small(m, f) - ref).max() <= 1e-13 * max(np.abs(ref).max(), 1.0)

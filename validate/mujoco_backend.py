@@ -102,6 +102,8 @@ def warning_counts(data) -> dict[str, int]:
     """MuJoCo's warning counters by name (``mjWARN_*`` without the prefix), only those > 0."""
     import mujoco
 
+    if not data.warning.number.any():  # the per-step fast path (~2 us instead of ~10 us)
+        return {}
     out = {}
     for name, member in mujoco.mjtWarning.__members__.items():
         if name == "mjNWARNING":
