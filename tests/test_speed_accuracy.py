@@ -37,8 +37,8 @@ def test_rk4_is_fourth_order_and_euler_first_order(arm_sweep):
             / _err(arm_sweep, engine, "rk4", 1e-3)["error_rad"]
         )
         eu = (
-            _err(arm_sweep, engine, "euler", 1e-3)["error_rad"]
-            / _err(arm_sweep, engine, "euler", 5e-4)["error_rad"]
+            _err(arm_sweep, engine, "euler", 2e-3)["error_rad"]
+            / _err(arm_sweep, engine, "euler", 1e-3)["error_rad"]
         )
         assert 8 < rk < 32, (engine, rk)
         assert 1.5 < eu < 3, (engine, eu)

@@ -19,8 +19,8 @@ def crane_lift_animation(
     payload_m: np.ndarray,
     path: Path,
     *,
-    frames: int = 60,
-    fps: int = 10,
+    frames: int = 48,
+    fps: int = 6,
 ) -> Path:
     """Draw the crane (pedestal, column, boom, jib, cylinders), wire and ball into a GIF.
 

@@ -700,11 +700,11 @@ if __name__ == "__main__":  # pragma: no cover
 REPORT_STATIC_BATCH = 20_000
 REPORT_ROLLOUT = {
     "batch": 256,
-    "steps": 500,
-    "chunk": 500,
+    "steps": 200,
+    "chunk": 200,
     "threads": (1,),
     "bare_batch": 2,
-    "bare_steps": 500,
+    "bare_steps": 200,
 }
 
 

@@ -14,7 +14,7 @@ from .report import Figure, Paragraph, Section, Table
 __all__ = ["DTS_S", "SWEEP_DURATION_S", "speed_accuracy_figure", "sweep"]
 
 #: Time steps of the sweep [s]; each divides the 10 ms comparison grid.
-DTS_S = (5e-3, 2e-3, 1e-3, 5e-4)
+DTS_S = (1e-2, 5e-3, 2e-3, 1e-3)
 #: Simulated time of each sweep run [s] (shorter than the scenarios, to keep the sweep cheap).
 SWEEP_DURATION_S = 3.0
 #: Spacing of the comparison grid [s].
