@@ -340,7 +340,9 @@ def _run_job(job: tuple):
         from .audit_section import run_report_audit
 
         _progress(opts, "seed-formula audit")
-        return job, run_report_audit(seed=opts.seed, folder=fig_dir)
+        start = time.perf_counter()
+        rows, paths = run_report_audit(seed=opts.seed, folder=fig_dir)
+        return job, (rows, paths, time.perf_counter() - start)
     model, mjcf, shipped = targets[i]
     part = ModelRun(model.name, str(model.urdf_path), mjcf, shipped=shipped)
     fn = dict(STAGES)[name]
@@ -367,6 +369,17 @@ def _merge(into: ModelRun, part: ModelRun) -> None:
             into.data[key] = value
 
 
+def _preload() -> None:
+    """Import what every worker needs before the workers are forked."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot
+    import mujoco  # noqa: F401
+    import pinocchio  # noqa: F401
+    import scipy.integrate  # noqa: F401
+
+
 def run_all(targets, opts: RunOptions, fig_dir: Path | None, *, audit: bool):
     """Run every stage of every target, the independent pieces in ``opts.jobs`` processes.
 
@@ -390,7 +403,9 @@ def run_all(targets, opts: RunOptions, fig_dir: Path | None, *, audit: bool):
     else:
         import multiprocessing
 
-        # fork: the workers inherit the loaded models; heaviest pieces first for balance.
+        _preload()
+        # fork: the workers inherit the loaded models and the imported engines (each would
+        # otherwise import them again, ~1-2 s); heaviest pieces first for balance.
         order = sorted(jobs, key=lambda j: -j[3])
         with multiprocessing.get_context("fork").Pool(workers) as pool:
             done = list(pool.imap_unordered(_run_job, order, chunksize=1))
@@ -399,7 +414,9 @@ def run_all(targets, opts: RunOptions, fig_dir: Path | None, *, audit: bool):
     audit_rows, audit_paths = None, []
     for j in jobs:
         if j[1] == "audit":
-            audit_rows, audit_paths = by_job[j]
+            audit_rows, audit_paths, seconds = by_job[j]
+            if runs:
+                runs[0].timings_s["audit (whole report)"] = seconds
         else:
             _merge(runs[j[0]], by_job[j])
     return runs, audit_rows, audit_paths
