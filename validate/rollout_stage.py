@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -38,20 +39,46 @@ def _drift_ratio_check(run, name: str, en: dict, em: dict) -> CheckResult:
     )
 
 
-def scenario_figure(res: dict, path: Path, *, title: str) -> Path:
-    """Trajectories (native over MuJoCo), their error against time (log), and the energy.
+def _sway_deg(q: np.ndarray, tip_m: np.ndarray) -> np.ndarray:
+    """Angle of the wire from the vertical [deg], from the payload centre q[:, 3:6] and the
+    sheave positions, shapes (T, 3)."""
+    d = q[:, 3:6] - tip_m
+    return np.degrees(np.arctan2(np.hypot(d[:, 0], d[:, 1]), -d[:, 2]))
+
+
+def scenario_figure(res: dict, path: Path, *, title: str, tip=None) -> Path:
+    """Trajectories (native over MuJoCo), their error against time (log), and the energy;
+    with a payload also the wire's sway from the vertical.
 
     Args:
         res: the result of :func:`validate.rollouts.compare`.
         path: the PNG to write.
         title: figure title.
+        tip: with a payload, a function from joint angles (T, 3) to the sheave's world
+            positions (T, 3) [m].
     """
     pyplot = plt()
     nat, mj = res["native"], res["mujoco"]
     t = nat["t"]
     names = list(nat.get("coordinate_names") or [f"q{i}" for i in range(nat["q"].shape[1])])
     joints = res["errors"]["joint_error_rad"].shape[1]
-    fig, axes = pyplot.subplots(3, 1, figsize=(9, 9.5), sharex=True)
+    sway = tip is not None and nat["q"].shape[1] == joints + 3
+    rows = 4 if sway else 3
+    fig, axes = pyplot.subplots(rows, 1, figsize=(9, 3.1 * rows + 0.2), sharex=True)
+    if sway:
+        ax = axes[3]
+        ax.plot(t, _sway_deg(nat["q"], tip(nat["q"][:, :joints])), lw=1.6, label="native")
+        ax.plot(
+            t,
+            _sway_deg(mj["q"], tip(mj["q"][:, :joints])),
+            lw=1.0,
+            ls="--",
+            color="k",
+            label="MuJoCo",
+        )
+        ax.set_ylabel("wire from vertical [deg]")
+        ax.set_xlabel("t [s]")
+        ax.legend(fontsize=8, loc="upper right")
     ax = axes[0]
     for i in range(joints):
         ax.plot(t, nat["q"][:, i], lw=1.6, label=f"{names[i]} native")
@@ -59,7 +86,7 @@ def scenario_figure(res: dict, path: Path, *, title: str) -> Path:
     ax.plot([], [], ls="--", color="k", label="MuJoCo (dashed)")
     ax.set_ylabel("joint angle [rad]")
     ax.legend(fontsize=8, ncol=4, loc="upper right")
-    ax.set_title(title)
+    ax.set_title(textwrap.fill(title, 95), fontsize=10)
     ax = axes[1]
     tiny = 1e-18
     for i in range(joints):
@@ -92,7 +119,8 @@ def scenario_figure(res: dict, path: Path, *, title: str) -> Path:
             color="0.4",
             label="W_act − W_diss (native)",
         )
-    ax.set_xlabel("t [s]")
+    if not sway:
+        ax.set_xlabel("t [s]")
     ax.set_ylabel("energy [J]")
     ax.legend(fontsize=8, loc="best")
     return save(fig, path)
@@ -300,13 +328,19 @@ def rollout_stage(
             status.append("pass" if c.passed else "fail")
         if fig_dir is not None:
             fname = f"{slug(run.name)}_{slug(name)}.png"
-            scenario_figure(res, fig_dir / fname, title=f"{name}: {s.description}")
+            scenario_figure(
+                res,
+                fig_dir / fname,
+                title=f"{name}: {s.description}",
+                tip=lambda th: model.frame_position(th, model.tip_frame),
+            )
             blocks.append(
                 Figure(
                     fname,
                     f"{name} ({s.duration_s:g} s): {s.description} "
                     "Top: trajectories, native (solid) over MuJoCo (dashed). "
-                    "Middle: their difference against time. Bottom: energy.",
+                    "Then: their difference against time; the energy"
+                    + ("; the wire's sway from the vertical." if s.payload else "."),
                 )
             )
         if name == "crane_lift" and fig_dir is not None:
