@@ -1,0 +1,22 @@
+"""The README's Python example runs as written and its shapes are the ones it claims."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+README = Path(__file__).resolve().parent.parent / "README.md"
+
+
+def test_readme_api_example_runs():
+    """Every ```python block of the README executes, and the printed shapes hold."""
+    blocks = re.findall(r"```python\n(.*?)```", README.read_text(encoding="utf-8"), re.S)
+    assert blocks, "the README has no Python example"
+    for code in blocks:
+        namespace: dict = {}
+        exec(compile(code, "README.md", "exec"), namespace)
+    ns = namespace
+    assert ns["M"].shape == (3, 3) and ns["C"].shape == (3, 3) and ns["g"].shape == (3,)
+    assert ns["J"].shape == (6, 3) and ns["dM"].shape == (3, 3, 3)
+    assert ns["m"].mass_matrix(ns["Q"]).shape == (1000, 3, 3)
+    assert ns["m"].joint_names == ("slew", "luff", "knuckle")
