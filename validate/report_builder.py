@@ -35,6 +35,15 @@ def summary_section(runs) -> Section:
     """At a glance (per model and group), then every check, then why each tolerance."""
     blocks: list[object] = [Paragraph(INTRO)]
     for r in runs:
+        if r.mjcf is None:
+            blocks.append(
+                Paragraph(
+                    f"{r.name}: no MJCF was given (--mjcf), so nothing of this model was compared "
+                    "with MuJoCo (geometry, rollouts, energy): only the static cross-check with "
+                    "Pinocchio ran.",
+                    "warn",
+                )
+            )
         for f in r.failures:
             where = f" at t = {f['time_s']:.6g} s" if "time_s" in f else ""
             blocks.append(
