@@ -300,6 +300,8 @@ def _run(args, argv: list[str]) -> int:
     for r in runs:
         for f in r.failures:
             print(f"{r.name}: stage '{f['stage']}' FAILED: {f['message']}")
+    if args.urdf and not args.mjcf:
+        print("note: no --mjcf given: nothing was compared with MuJoCo (static checks only)")
     failed = sum(not c.passed for c in checks)
     stage_failures = sum(len(r.failures) for r in runs)
     print(
