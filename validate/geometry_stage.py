@@ -130,39 +130,37 @@ def geometry_checks(
         m_nat = model.mass_matrix(q)
         mujoco.mj_fullM(m, d, full)
         m_mj = full[np.ix_(system.dof_index[:n], system.dof_index[:n])]
+        dm = np.abs(m_mj - m_nat)
+        a, b_ = np.unravel_index(int(np.argmax(dm)), dm.shape)
         note(
             "mass matrix (mj_fullM)",
-            float(np.abs(m_mj - m_nat).max() / np.abs(m_nat).max()),
-            "worst entry",
+            float(dm.max() / np.abs(m_nat).max()),
+            f"entry ({a}, {b_}) off by {dm[a, b_]:.3g}",
         )
         length = max(float(np.abs(kin.position[0]).max()), 1.0)
         inertia_scale = max(float(np.abs(kin.inertia[0, :, 3:, 3:]).max()), 1e-300)
         for i, b in enumerate(model.chain.bodies):
             _, com, inertia = _mujoco_body(m, d, bodies[i])
             if b.mass_kg > 0:
-                note(
-                    "body COM in the world [m]",
-                    float(np.abs(com - kin.com[0, i]).max() / length),
-                    f"body '{b.name}'",
-                )
+                dc = float(np.abs(com - kin.com[0, i]).max())
+                note("body COM in the world [m]", dc / length, f"body '{b.name}' off by {dc:.3g} m")
                 rot = kin.rotation[0, i]
                 i_nat = rot @ b.inertia_com @ rot.T
+                di = float(np.abs(inertia - i_nat).max())
                 note(
                     "body inertia about its COM, world axes",
-                    float(np.abs(inertia - i_nat).max() / inertia_scale),
-                    f"body '{b.name}'",
+                    di / inertia_scale,
+                    f"body '{b.name}' off by {di:.3g} kg m^2",
                 )
             j = joints[i]
             axis = np.asarray(d.xaxis[j])
-            note(
-                "joint axis in the world",
-                float(np.abs(axis - kin.axis[0, i]).max()),
-                f"joint '{model.joint_names[i]}'",
-            )
+            da = float(np.abs(axis - kin.axis[0, i]).max())
+            note("joint axis in the world", da, f"joint '{model.joint_names[i]}' off by {da:.3g}")
+            dp = float(np.abs(d.xanchor[j] - kin.position[0, i]).max())
             note(
                 "joint anchor in the world [m]",
-                float(np.abs(d.xanchor[j] - kin.position[0, i]).max() / length),
-                f"joint '{model.joint_names[i]}'",
+                dp / length,
+                f"joint '{model.joint_names[i]}' off by {dp:.3g} m",
             )
     checks, rows = [], []
     for key, (err, where) in worst.items():
