@@ -27,6 +27,23 @@ def _check(
     return c
 
 
+def _entry(
+    name: str, description: str, duration_s: float, opts, err: dict, en: dict, em: dict
+) -> dict:
+    """The JSON-ready summary of one scenario run (README, "JSON results")."""
+    return {
+        "name": name,
+        "description": description,
+        "duration_s": duration_s,
+        "dt_s": opts.dt_s,
+        "integrator": opts.integrator,
+        "joint_max_error_rad": err["joint_max_rad"],
+        "joint_rms_error_rad": err["joint_rms_rad"],
+        "energy_native": {k: float(v) for k, v in en.items()},
+        "energy_mujoco": {k: float(v) for k, v in em.items()},
+    }
+
+
 def _drift_ratio_check(run, name: str, en: dict, em: dict) -> CheckResult:
     """Native energy drift over MuJoCo's on the same scenario, integrator and step."""
     ratio = en["drift_rel"] / max(em["drift_rel"], 1e-300)
@@ -161,17 +178,7 @@ def user_rollout(run, model, opts, fig_dir: Path | None) -> None:
     ]
     checks.append(_drift_ratio_check(run, name, en, em))
     run.data["scenarios"] = [
-        {
-            "name": name,
-            "description": "free motion from a seeded random state",
-            "duration_s": duration,
-            "dt_s": opts.dt_s,
-            "integrator": opts.integrator,
-            "joint_max_error_rad": err["joint_max_rad"],
-            "joint_rms_error_rad": err["joint_rms_rad"],
-            "energy_native": {k: float(v) for k, v in en.items()},
-            "energy_mujoco": {k: float(v) for k, v in em.items()},
-        }
+        _entry(name, "free motion from a seeded random state", duration, opts, err, en, em)
     ]
     blocks: list[object] = [
         Paragraph(
@@ -259,18 +266,8 @@ def rollout_stage(
         err = res["errors"]
         en, em = res["energy_native"], res["energy_mujoco"]
         res["budget"] = budget(res["native"])
-        entry = {
-            "name": name,
-            "description": s.description,
-            "duration_s": s.duration_s,
-            "dt_s": opts.dt_s,
-            "integrator": opts.integrator,
-            "joint_max_error_rad": err["joint_max_rad"],
-            "joint_rms_error_rad": err["joint_rms_rad"],
-            "energy_native": {k: float(v) for k, v in en.items()},
-            "energy_mujoco": {k: float(v) for k, v in em.items()},
-            "energy_cross_j": res["energy_cross_j"],
-        }
+        entry = _entry(name, s.description, s.duration_s, opts, err, en, em)
+        entry["energy_cross_j"] = res["energy_cross_j"]
         closed_loop = s.controller is not None and s.payload
         jerr = max(err["joint_max_rad"])
         checks = [
