@@ -125,3 +125,18 @@ def test_pendulum_closed_form_is_the_textbook_equation(native_models):
     expected = -(mass * 9.81 * length / 2 * np.sin(0.7)) / (mass * length**2 / 3)
     # The URDF adds nothing else about the hinge axis; 1e-12 relative is round-off.
     assert abs(qdd[0] - expected) <= 1e-12 * abs(expected)
+
+
+def test_tip_and_com_jacobians_are_velocity_maps(native_models, rng):
+    """tip_jacobian is the linear block of frame_jacobian, and each COM Jacobian (the seed's
+    Jᵢ(θ) of section 4) maps q̇ to the COM velocity of a central difference (step 1e-6:
+    error ~1e-10 relative); M equals Σ Jᵢᵀ mᵢ Jᵢ plus the rotational terms, so a wrong Jᵢ
+    would also break the Pinocchio comparison."""
+    for m in native_models.values():
+        q, v, _ = m.random_state(rng, 10)
+        np.testing.assert_array_equal(m.tip_jacobian(q), m.frame_jacobian(q)[:, :3])
+        h = 1e-6
+        com = lambda x, m=m: m.kinematics(x).com  # noqa: E731
+        fd = (com(q + h * v) - com(q - h * v)) / (2 * h)
+        jv = np.einsum("bkij,bj->bki", m.com_jacobians(q), v)
+        assert np.abs(jv - fd).max() <= 1e-8 * max(np.abs(fd).max(), 1.0), m.name

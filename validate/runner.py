@@ -15,7 +15,7 @@ from bgcrane.errors import BgcraneError
 from .report import Figure, Paragraph, Section, Table
 from .static_check import CheckResult
 
-__all__ = ["ModelRun", "RunOptions", "run_all", "run_model"]
+__all__ = ["ModelRun", "RunOptions", "run_all"]
 
 
 @dataclass
@@ -291,24 +291,6 @@ def _run_stage(run: ModelRun, name: str, fn, model, opts: RunOptions, fig_dir: P
             )
         )
     run.timings_s[name] = time.perf_counter() - start
-
-
-def run_model(
-    model, *, mjcf: str | None, opts: RunOptions, fig_dir: Path | None, shipped: bool = False
-) -> ModelRun:
-    """Run every stage on one model, in this process (see :func:`run_all` for several).
-
-    Args:
-        model: the native :class:`bgcrane.Model`.
-        mjcf: the MJCF file of the same machine, or None (no rollouts).
-        opts: run options.
-        fig_dir: where figures go (None: no figures).
-        shipped: the model is a shipped one, loaded by name.
-    """
-    run = ModelRun(model.name, str(model.urdf_path), mjcf, shipped=shipped)
-    for name, stage in STAGES:
-        _run_stage(run, name, stage, model, opts, fig_dir)
-    return run
 
 
 # ---------------------------------------------------------------------------- jobs
