@@ -216,3 +216,45 @@ def test_main_audit_usage_and_json(tmp_path, monkeypatch, capsys):
     data = json.loads(out.read_text(encoding="utf-8"))
     assert set(data[0]) >= {"section", "quantity", "verdict", "error", "explanation"}
     assert "2.2.inertia" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    "fid,system", [("2.3.equation_of_motion", "arm"), ("6.gravity_transformer", "crane")]
+)
+def test_memoized_evaluation_equals_eval_of_the_edited_source(cases, fid, system):
+    """The search evaluates edited trees by reusing the printed subtrees' values; every single
+    edit and a spread of pairs must give exactly (bit for bit) what ``eval`` of the compiled
+    edited expression gives, errors included."""
+    import itertools
+
+    from bgcrane.seed_published import HELPERS
+
+    f = FORMULAS[fid]
+    case = cases[(fid, system)]
+    matrices = [k for k, v in case.symbols.items() if isinstance(v, np.ndarray) and v.ndim >= 3]
+    edits = audit.candidate_edits(
+        f.expr,
+        available=list(case.symbols),
+        extra_terms=case.extra_terms,
+        matrix_symbols=matrices,
+    )
+    prep = audit._Prepared(f.expr)
+    names = {**HELPERS, **case.symbols}
+    memo: dict = {}
+    combos = [[e] for e in edits] + [
+        list(c) for c in itertools.islice(itertools.combinations(edits, 2), 0, None, 7)
+    ]
+    assert len(combos) > 50
+    compared = 0
+    with np.errstate(all="ignore"):
+        for combo in [[], *combos]:
+            try:
+                want = eval(prep.code(combo), {"__builtins__": {}}, names)
+            except Exception as exc:  # the memoized path must fail the same way
+                with pytest.raises(type(exc)):
+                    prep.value(combo, names, memo)
+                continue
+            got = prep.value(combo, names, memo)
+            np.testing.assert_array_equal(np.asarray(got, float), np.asarray(want, float))
+            compared += 1
+    assert compared > 50

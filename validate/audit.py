@@ -26,6 +26,7 @@ import copy
 import itertools
 import json
 import math
+import operator
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -295,8 +296,12 @@ class _Prepared:
             if isinstance(node, ast.Name):
                 self.names.setdefault(node.id, []).append(i)
 
-    def edited(self, edits: Sequence[Edit]) -> ast.AST:
-        """The edited expression body (inner edits before the outer ones)."""
+    def edited(self, edits: Sequence[Edit], *, locate: bool = True) -> ast.AST:
+        """The edited expression body (inner edits before the outer ones).
+
+        ``locate=False`` leaves the new nodes without source locations and shares the renamed
+        symbols' nodes: enough for :func:`_eval_node`, not for ``compile``.
+        """
         local: dict[int, list[Edit]] = {}
         rename: dict[str, ast.AST] = {}
         for e in edits:
@@ -323,8 +328,10 @@ class _Prepared:
             i = getattr(node, "_idx", None)
             if i is None or not has_mark(i):
                 return node
-            new = copy.copy(node)
-            for fname, value in ast.iter_fields(node):
+            new = type(node).__new__(type(node))  # a shallow copy, without copy.copy's detour
+            new.__dict__.update(node.__dict__)
+            for fname in node._fields:
+                value = getattr(node, fname, None)
                 if isinstance(value, list):
                     setattr(
                         new, fname, [rebuild(v) if isinstance(v, ast.AST) else v for v in value]
@@ -332,9 +339,11 @@ class _Prepared:
                 elif isinstance(value, ast.AST):
                     setattr(new, fname, rebuild(value))
             if isinstance(new, ast.Name) and new.id in rename:
-                new = _locate(copy.deepcopy(rename[new.id]), node)
+                new = rename[new.id]
+                new = _locate(copy.deepcopy(new), node) if locate else new
             for e in local.get(i, ()):
-                new = _locate(_edit_node(e, new), node)
+                new = _edit_node(e, new)
+                new = _locate(new, node) if locate else new
             return new
 
         return rebuild(self.tree.body)
@@ -344,9 +353,68 @@ class _Prepared:
         body = self.edited(edits)
         return compile(ast.Expression(body), "<edited>", "eval")
 
+    def value(self, edits: Sequence[Edit], names: dict[str, object], memo: dict):
+        """The edited expression's value, as ``eval`` of :meth:`code` would give it.
+
+        The search's trials share the unchanged subtrees of the printed expression, and so
+        their values: ``memo`` (one dict per set of ``names``) keeps the value of each
+        original node once computed, and only the nodes on the path from an edit to the root
+        are evaluated again. Each node is evaluated by the operation ``eval`` applies (same
+        operands, same order), so the values are the same to the bit.
+
+        Raises:
+            NameError: an unknown name; whatever the operations raise.
+        """
+        return _eval_node(self.edited(edits, locate=False), names, memo)
+
     def source(self, edits: Sequence[Edit]) -> str:
         """Python source of the edited expression."""
         return ast.unparse(self.edited(edits))
+
+
+_BINARY = {
+    ast.Add: operator.add,
+    ast.Sub: operator.sub,
+    ast.Mult: operator.mul,
+    ast.Div: operator.truediv,
+    ast.Pow: operator.pow,
+    ast.MatMult: operator.matmul,
+}
+_UNARY = {ast.USub: operator.neg, ast.UAdd: operator.pos}
+
+
+def _eval_node(node: ast.AST, names: dict[str, object], memo: dict):
+    """Value of an expression node; original nodes (with ``_idx``) are memoized."""
+    original = hasattr(node, "_idx")
+    if original:
+        try:
+            return memo[node]
+        except KeyError:
+            pass
+    kind = type(node)
+    if kind is ast.BinOp and type(node.op) in _BINARY:
+        left = _eval_node(node.left, names, memo)
+        out = _BINARY[type(node.op)](left, _eval_node(node.right, names, memo))
+    elif kind is ast.UnaryOp and type(node.op) in _UNARY:
+        out = _UNARY[type(node.op)](_eval_node(node.operand, names, memo))
+    elif kind is ast.Constant:
+        out = node.value
+    elif kind is ast.Name:
+        try:
+            out = names[node.id]
+        except KeyError:
+            raise NameError(f"name '{node.id}' is not defined", name=node.id) from None
+    elif kind is ast.List:
+        out = [_eval_node(e, names, memo) for e in node.elts]
+    elif kind is ast.Call and not node.keywords:
+        func = _eval_node(node.func, names, memo)
+        out = func(*[_eval_node(a, names, memo) for a in node.args])
+    else:  # anything else: Python's own evaluation of this subtree
+        expr = ast.fix_missing_locations(ast.Expression(node))
+        out = eval(compile(expr, "<edited>", "eval"), {"__builtins__": {}}, names)
+    if original:
+        memo[node] = out
+    return out
 
 
 def _locate(new: ast.AST, like: ast.AST) -> ast.AST:
@@ -543,15 +611,15 @@ def search_correction(
     edits = [e for e in edits if e is not whole]
     names = dict(HELPERS)
     names.update(case.symbols)
-    env = {"__builtins__": {}}
     budget = [max_evaluations]
     hits: list[tuple[int, list[Edit]]] = []
     single_err: dict[int, float] = {}
+    memo: dict = {}  # values of the printed expression's subtrees
 
     def trial(combo: Sequence[Edit]) -> None:
         budget[0] -= 1
         try:
-            value = np.asarray(eval(prep.code(combo), env, names), dtype=float)
+            value = np.asarray(prep.value(combo, names, memo), dtype=float)
             err = _error(value, case)
             err_neg = _error(-value, case) if case.kind != "residual" else math.inf
         except (BgcraneError, ValueError, TypeError, ZeroDivisionError, IndexError):
