@@ -89,6 +89,7 @@ class Model:
             raise InputError("tip_frame", f"one of {sorted(chain.frames)}", self.tip_frame)
         self.gravity_m_s2 = np.array([0.0, 0.0, -STANDARD_GRAVITY_M_S2])
         self._masses = np.array([b.mass_kg for b in chain.bodies])
+        self._last_kinematics: tuple | None = None
         self._check_not_singular()
 
     # ------------------------------------------------------------------ description
@@ -167,6 +168,21 @@ class Model:
     def _out(single: bool, x: np.ndarray) -> np.ndarray:
         return x[0] if single else x
 
+    def _kinematics(self, qb: np.ndarray) -> Kinematics:
+        """Kinematics at a batch qb (batch, n), kept for the last batch seen.
+
+        Callers ask for several quantities at one state (M, C, g, energies); the kinematics
+        are a pure function of q, so the last result is reused when q's values repeat. The
+        object is shared: nothing may write into it.
+        """
+        key = (qb.shape, qb.tobytes())
+        last = self._last_kinematics
+        if last is not None and last[0] == key:
+            return last[1]
+        kin = Kinematics(self.chain, qb)
+        self._last_kinematics = (key, kin)
+        return kin
+
     def kinematics(self, q) -> Kinematics:
         """Body poses, joint motion subspaces and inertias at q, shape (batch, n) or (n,)."""
         return Kinematics(self.chain, self._batch("q", q))
@@ -195,7 +211,7 @@ class Model:
             Position, shape (3,) or (batch, 3).
         """
         single, qb, _ = self._args(q)
-        kin = Kinematics(self.chain, qb)
+        kin = self._kinematics(qb)
         return self._out(single, self._point(kin, qb.shape[0], link, point_m))
 
     def _point(self, kin, batch, link, point_m):
@@ -216,7 +232,7 @@ class Model:
             ``J`` with ``ṗ = J q̇``, shape (3, n) or (batch, 3, n).
         """
         single, qb, _ = self._args(q)
-        kin = Kinematics(self.chain, qb)
+        kin = self._kinematics(qb)
         batch = qb.shape[0]
         p = self._point(kin, batch, link, point_m)
         return self._out(single, self._linear_jacobian(kin, batch, self._frame(link).body, p))
@@ -235,7 +251,7 @@ class Model:
     def frame_placement(self, q, frame: str) -> np.ndarray:
         """World pose of a frame, homogeneous, shape (4, 4) or (batch, 4, 4)."""
         single, qb, _ = self._args(q)
-        kin = Kinematics(self.chain, qb)
+        kin = self._kinematics(qb)
         fr = self._frame(frame)
         rot, pos = self._body_pose(kin, fr.body, qb.shape[0])
         out = np.zeros((qb.shape[0], 4, 4))
@@ -257,7 +273,7 @@ class Model:
         """
         frame = self.tip_frame if frame is None else frame
         single, qb, _ = self._args(q)
-        kin = Kinematics(self.chain, qb)
+        kin = self._kinematics(qb)
         batch = qb.shape[0]
         fr = self._frame(frame)
         p = self._point(kin, batch, frame, (0.0, 0.0, 0.0))
@@ -277,7 +293,7 @@ class Model:
         ``com_jacobians(q)[i]`` is the seed's Jᵢ(θ) (translational part) of section 4.
         """
         single, qb, _ = self._args(q)
-        kin = Kinematics(self.chain, qb)
+        kin = self._kinematics(qb)
         out = np.stack(
             [self._linear_jacobian(kin, qb.shape[0], i, kin.com[:, i]) for i in range(self.dof)],
             axis=1,
@@ -295,7 +311,7 @@ class Model:
             M [kg m² / kg m / kg], shape (n, n) or (batch, n, n), symmetric positive definite.
         """
         single, qb, _ = self._args(q)
-        return self._out(single, self._mass_matrix(Kinematics(self.chain, qb)))
+        return self._out(single, self._mass_matrix(self._kinematics(qb)))
 
     def _mass_matrix(self, kin: Kinematics) -> np.ndarray:
         # M_ab = S_aᵀ Ic_max(a,b) S_b. With F_b = Ic_b S_b, M_ab = S_a · F_b for a ≤ b, and
@@ -312,7 +328,7 @@ class Model:
             ``dM`` with ``dM[k, i, j] = ∂M_ij/∂q_k``, shape (n, n, n) or (batch, n, n, n).
         """
         single, qb, _ = self._args(q)
-        return self._out(single, self._mass_matrix_derivative(Kinematics(self.chain, qb)))
+        return self._out(single, self._mass_matrix_derivative(self._kinematics(qb)))
 
     def _mass_matrix_derivative(self, kin: Kinematics) -> np.ndarray:
         n = self.dof
@@ -355,7 +371,7 @@ class Model:
             C(q, v) with ``Ṁ − 2C`` skew-symmetric, shape (n, n) or (batch, n, n).
         """
         single, qb, (vb,) = self._args(q, ("v", v))
-        dm = self._mass_matrix_derivative(Kinematics(self.chain, qb))
+        dm = self._mass_matrix_derivative(self._kinematics(qb))
         return self._out(single, self._christoffel(dm, vb))
 
     def gravity_torque(self, q) -> np.ndarray:
@@ -368,7 +384,7 @@ class Model:
             g [N m or N], shape (n,) or (batch, n).
         """
         single, qb, _ = self._args(q)
-        return self._out(single, self._gravity(Kinematics(self.chain, qb)))
+        return self._out(single, self._gravity(self._kinematics(qb)))
 
     def _gravity(self, kin: Kinematics) -> np.ndarray:
         grav = self.gravity_m_s2
@@ -382,20 +398,20 @@ class Model:
     def nonlinear_effects(self, q, v) -> np.ndarray:
         """C(q, v) v + g(q) (as ``nonLinearEffects``), shape (n,) or (batch, n)."""
         single, qb, (vb,) = self._args(q, ("v", v))
-        kin = Kinematics(self.chain, qb)
+        kin = self._kinematics(qb)
         c = self._christoffel(self._mass_matrix_derivative(kin), vb)
         return self._out(single, _mv(c, vb) + self._gravity(kin))
 
     def kinetic_energy(self, q, v) -> np.ndarray:
         """T = ½ vᵀ M(q) v [J], shape () or (batch,)."""
         single, qb, (vb,) = self._args(q, ("v", v))
-        m = self._mass_matrix(Kinematics(self.chain, qb))
+        m = self._mass_matrix(self._kinematics(qb))
         return self._out(single, 0.5 * np.sum(vb * _mv(m, vb), axis=-1))
 
     def potential_energy(self, q) -> np.ndarray:
         """Gravity potential V = −Σ mᵢ g·cᵢ [J] (Pinocchio's zero), shape () or (batch,)."""
         single, qb, _ = self._args(q)
-        kin = Kinematics(self.chain, qb)
+        kin = self._kinematics(qb)
         return self._out(single, -np.einsum("i,bi->b", self._masses, kin.com @ self.gravity_m_s2))
 
     def forward_dynamics(self, q, v, tau) -> np.ndarray:
@@ -413,7 +429,7 @@ class Model:
             NumericalError: M is singular at q.
         """
         single, qb, (vb, tb) = self._args(q, ("v", v), ("tau", tau))
-        kin = Kinematics(self.chain, qb)
+        kin = self._kinematics(qb)
         m = self._mass_matrix(kin)
         c = self._christoffel(self._mass_matrix_derivative(kin), vb)
         rhs = tb - _mv(c, vb) - self._gravity(kin)
@@ -422,7 +438,7 @@ class Model:
     def inverse_dynamics(self, q, v, a) -> np.ndarray:
         """τ = M a + C v + g (as ``rnea``), shape (n,) or (batch, n)."""
         single, qb, (vb, ab) = self._args(q, ("v", v), ("a", a))
-        kin = Kinematics(self.chain, qb)
+        kin = self._kinematics(qb)
         m = self._mass_matrix(kin)
         c = self._christoffel(self._mass_matrix_derivative(kin), vb)
         tau = _mv(m, ab) + _mv(c, vb) + self._gravity(kin)
@@ -444,7 +460,7 @@ class Model:
             (q̇, ṗ), each with the shape of q.
         """
         single, qb, (pb, eb) = self._args(q, ("p", p), ("E", E))
-        kin = Kinematics(self.chain, qb)
+        kin = self._kinematics(qb)
         m = self._mass_matrix(kin)
         v = _solve_spd(m, pb)
         dm = self._mass_matrix_derivative(kin)
@@ -454,7 +470,7 @@ class Model:
     def momentum(self, q, v) -> np.ndarray:
         """Generalized momenta p = M(q) v, shape (n,) or (batch, n)."""
         single, qb, (vb,) = self._args(q, ("v", v))
-        m = self._mass_matrix(Kinematics(self.chain, qb))
+        m = self._mass_matrix(self._kinematics(qb))
         return self._out(single, _mv(m, vb))
 
     def random_state(

@@ -87,6 +87,25 @@ def test_batch_equals_single_calls(native_models, rng):
                 np.testing.assert_array_equal(batch[i], single, err_msg=f"{m.name}.{name}")
 
 
+def test_reused_kinematics_never_go_stale(native_models, rng):
+    """The model reuses the kinematics of the last batch of configurations: any other q, the
+    same q again, and an array changed in place after a call must all give the numbers of a
+    model that never saw an earlier call."""
+    import bgcrane
+
+    for name, m in native_models.items():
+        fresh = lambda name=name: bgcrane.load(name)  # noqa: E731
+        q1, v1, _ = m.random_state(rng, 3)
+        q2, _, _ = m.random_state(rng, 3)
+        for q in (q1, q2, q1, q1[:2], q1):
+            np.testing.assert_array_equal(m.mass_matrix(q), fresh().mass_matrix(q))
+            np.testing.assert_array_equal(m.gravity_torque(q), fresh().gravity_torque(q))
+        q = q1.copy()
+        m.coriolis_matrix(q, v1)
+        q[0, 0] += 0.3  # same object, new values
+        np.testing.assert_array_equal(m.coriolis_matrix(q, v1), fresh().coriolis_matrix(q, v1))
+
+
 def test_mass_matrix_derivative_matches_finite_differences(native_models, rng):
     """The analytic ∂M/∂q equals a central difference (step 1e-6: error ~1e-11 relative)."""
     for m in native_models.values():
