@@ -84,7 +84,16 @@ def crane_lift_animation(
         "ball": ax.plot([], [], [], "o", color="tab:purple", ms=9)[0],
     }
     cyl_lines = [ax.plot([], [], [], color="tab:red", lw=2)[0] for _ in cyl]
-    title = ax.set_title("")
+    stamp = ax.text2D(0.02, 0.97, "", transform=ax.transAxes, ha="left", va="top")
+    moving = [*lines.values(), *cyl_lines, stamp]
+    for artist in moving:
+        artist.set_animated(True)
+    ax.set_title("crane lift")
+    # Blitting: the axes, panes, ticks and the payload path are drawn once (that draw also
+    # fixes the projection the moving artists use: the view never changes); each frame
+    # restores that background and draws only the crane, wire, ball and time stamp on it.
+    fig.canvas.draw()
+    background = fig.canvas.copy_from_bbox(fig.bbox)
     images = []
     for k in range(len(idx)):
         p = chain_pts[k]
@@ -99,10 +108,13 @@ def crane_lift_animation(
             lines[key].set_data_3d(*seg.T)
         for line, c in zip(cyl_lines, cyl, strict=True):
             line.set_data_3d(*c[k].T)
-        title.set_text(f"crane lift, t = {t[idx[k]]:5.2f} s")
-        fig.canvas.draw()
+        stamp.set_text(f"t = {t[idx[k]]:5.2f} s")
+        fig.canvas.restore_region(background)
+        for artist in moving:
+            ax.draw_artist(artist)
         rgba = np.asarray(fig.canvas.buffer_rgba())
-        images.append(Image.fromarray(rgba[..., :3].copy()).convert("P", palette=Image.ADAPTIVE))
+        frame = Image.fromarray(rgba[..., :3].copy())
+        images.append(frame.quantize(colors=256, method=Image.Quantize.FASTOCTREE))
     pyplot.close(fig)
     images[0].save(
         path,
