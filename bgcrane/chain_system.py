@@ -88,6 +88,13 @@ class ClosedFormTerms:
         m = np.array([[t.M11, 0.0, 0.0], [0.0, t.M22, t.M23], [0.0, t.M23, t.M33]])
         return m, np.array([cv1, cv2 + t.g2, cv3 + t.g3]), t.V
 
+    def crane_floats(self, theta2: float, theta3: float, d1: float, d2: float, d3: float):
+        """The crane's entries as Python floats: (M11, M22, M23, M33, h1, h2, h3), h = C θ̇ + g
+        (M12 = M13 = 0 in the closed form), from the same source as :meth:`terms`."""
+        t = cf.crane_terms(self._params, theta2, theta3, cos=math.cos, sin=math.sin)
+        cv1, cv2, cv3 = cf.crane_coriolis_times_v(t, d1, d2, d3)
+        return t.M11, t.M22, t.M23, t.M33, cv1, cv2 + t.g2, cv3 + t.g3
+
     def batch_energy_terms(self, q: np.ndarray, v: np.ndarray):
         """(M (b, n, n), V (b,)) at a batch of states."""
         r = self._dynamics(self._params, q, v)

@@ -10,7 +10,7 @@ import numpy as np
 from .chain_system import ClosedFormTerms, make_terms, solve_small
 from .cylinders import planar_triangle
 from .equipment import Equipment, load_equipment
-from .errors import InputError
+from .errors import InputError, NumericalError
 
 __all__ = ["ACTUATORS", "WIRE_SEMANTICS", "CraneSystem"]
 
@@ -124,21 +124,33 @@ class CraneSystem:
                 self.model.point_position(theta, wire.link, wire.point_m),
                 self.model.point_jacobian(theta, wire.link, wire.point_m),
             )
+        pos, jac = self._tip_floats(float(theta[0]), float(theta[1]), float(theta[2]))
+        return np.array(pos), np.array(jac)
+
+    def _tip_floats(self, t1: float, t2: float, t3: float):
+        """The closed-form sheave position (3 floats) and Jacobian (3 rows of 3 floats)."""
         h, l1, l2 = self._tip
-        c1, s1 = np.cos(theta[0]), np.sin(theta[0])
-        c2, s2 = np.cos(theta[1]), np.sin(theta[1])
-        c23, s23 = np.cos(theta[1] + theta[2]), np.sin(theta[1] + theta[2])
+        c1, s1 = math.cos(t1), math.sin(t1)
+        c2, s2 = math.cos(t2), math.sin(t2)
+        c23, s23 = math.cos(t2 + t3), math.sin(t2 + t3)
         rho = l1 * c2 + l2 * c23
         up = l1 * s2 + l2 * s23
-        pos = np.array([rho * c1, rho * s1, h + up])
-        jac = np.array(
-            [
-                [-rho * s1, -up * c1, -l2 * s23 * c1],
-                [rho * c1, -up * s1, -l2 * s23 * s1],
-                [0.0, rho, l2 * c23],
-            ]
+        pos = (rho * c1, rho * s1, h + up)
+        jac = (
+            (-rho * s1, -up * c1, -l2 * s23 * c1),
+            (rho * c1, -up * s1, -l2 * s23 * s1),
+            (0.0, rho, l2 * c23),
         )
         return pos, jac
+
+    def _tension(self, length: float, rate: float) -> tuple[float, float]:
+        """(stretch max(0, l − l₀) [m], tension F [N]) per :attr:`wire_semantics`."""
+        stretch = max(0.0, length - self.rest_length_m)
+        spring = self.stiffness_n_m * stretch
+        damper = self.damping_n_s_m * rate
+        if self.wire_semantics == "mujoco":
+            return stretch, spring + damper
+        return stretch, (max(0.0, spring + damper) if stretch > 0.0 else 0.0)
 
     def wire_state(self, q: np.ndarray, v: np.ndarray) -> dict[str, object]:
         """Wire geometry and force at a state.
@@ -154,13 +166,7 @@ class CraneSystem:
         length = math.sqrt(float(d @ d))
         e = d / length
         rate = float(e @ (v[3:] - jac @ v[:3]))
-        stretch = max(0.0, length - self.rest_length_m)
-        spring = self.stiffness_n_m * stretch
-        damper = self.damping_n_s_m * rate
-        if self.wire_semantics == "mujoco":
-            tension = spring + damper
-        else:
-            tension = max(0.0, spring + damper) if stretch > 0.0 else 0.0
+        stretch, tension = self._tension(length, rate)
         return {
             "length": length,
             "rate": rate,
@@ -175,13 +181,20 @@ class CraneSystem:
     def transformer(self, theta: np.ndarray) -> np.ndarray:
         """T(θ), shape (3, 3): joint torques τ = T(θ) u from u = (slew torque, cylinder forces)."""
         t = np.zeros((3, 3))
-        t[self._motor_joint, 0] = 1.0
+        for row, col, value in self._transformer_entries(theta):
+            t[row, col] = value
+        return t
+
+    def _transformer_entries(self, theta) -> list[tuple[int, int, float]]:
+        """The non-zero entries (joint, actuator, value) of T(θ): the slew motor's 1 and each
+        cylinder's moment arm dL/dθ = a b sin θ' / L [m]."""
+        out = [(self._motor_joint, 0, 1.0)]
         for c, tri in enumerate(self._triangles):
             ang = float(theta[tri.joint_index]) + tri.offset_rad
             ab = tri.a_m * tri.b_m
             length = math.sqrt(tri.a_m**2 + tri.b_m**2 - 2.0 * ab * math.cos(ang))
-            t[tri.joint_index, 1 + c] = ab * math.sin(ang) / length
-        return t
+            out.append((tri.joint_index, 1 + c, ab * math.sin(ang) / length))
+        return out
 
     def actuator_lengths(self, q: np.ndarray) -> np.ndarray:
         """(slew angle [rad], cylinder lengths [m]), shape (3,): the work of efforts u held over
@@ -202,6 +215,8 @@ class CraneSystem:
         as in MuJoCo's Euler; the wire's damper stays explicit."""
         q = np.asarray(q, float)
         v = np.asarray(v, float)
+        if self._tip is not None and isinstance(self._terms, ScalarCraneTerms):
+            return self._acceleration_floats(q, v, u, implicit_dt)
         w = self.wire_state(q, v)
         fe = w["tension"] * w["direction"]
         m, h_term, _ = self._terms.terms(q[:3], v[:3])
@@ -214,6 +229,53 @@ class CraneSystem:
         out[:3] = solve_small(m, tau)
         out[3:] = self.gravity_m_s2 - fe / self.mass_kg
         return out
+
+    def _acceleration_floats(self, q, v, u, implicit_dt: float) -> np.ndarray:
+        """:meth:`acceleration` of the closed-form crane in Python floats (a rollout step does
+        four; numpy's per-call cost on 3-vectors is most of the array version's time). The
+        same sources: :meth:`_tip_floats`, :meth:`_tension`, :meth:`_transformer_entries`,
+        ``crane_terms``; the tests hold it to the array path."""
+        t1, t2, t3, x, y, z = q.tolist()
+        w1, w2, w3, vx, vy, vz = v.tolist()
+        (px, py, pz), (ja, jb, jc) = self._tip_floats(t1, t2, t3)
+        dx, dy, dz = x - px, y - py, z - pz
+        length = math.sqrt(dx * dx + dy * dy + dz * dz)
+        ex, ey, ez = dx / length, dy / length, dz / length
+        rate = (
+            ex * (vx - (ja[0] * w1 + ja[1] * w2 + ja[2] * w3))
+            + ey * (vy - (jb[0] * w1 + jb[1] * w2 + jb[2] * w3))
+            + ez * (vz - (jc[0] * w1 + jc[1] * w2 + jc[2] * w3))
+        )
+        _, tension = self._tension(length, rate)
+        fx, fy, fz = tension * ex, tension * ey, tension * ez
+        m11, m22, m23, m33, h1, h2, h3 = self._terms.crane_floats(t2, t3, w1, w2, w3)
+        d1, d2, d3 = self.damping_n_m_s.tolist()
+        tau = [
+            ja[0] * fx + jb[0] * fy + jc[0] * fz - h1 - d1 * w1,
+            ja[1] * fx + jb[1] * fy + jc[1] * fz - h2 - d2 * w2,
+            ja[2] * fx + jb[2] * fy + jc[2] * fz - h3 - d3 * w3,
+        ]
+        uu = u.tolist() if isinstance(u, np.ndarray) else list(u)
+        for row, col, value in self._transformer_entries((t1, t2, t3)):
+            tau[row] += value * uu[col]
+        if implicit_dt:
+            m11, m22, m33 = m11 + implicit_dt * d1, m22 + implicit_dt * d2, m33 + implicit_dt * d3
+        # M = [[m11, 0, 0], [0, m22, m23], [0, m23, m33]] (M12 = M13 = 0 in the closed form).
+        det = m22 * m33 - m23 * m23
+        if m11 == 0.0 or det == 0.0:
+            raise NumericalError("the mass matrix is singular")
+        m = self.mass_kg
+        gx, gy, gz = self.gravity_m_s2.tolist()
+        return np.array(
+            [
+                tau[0] / m11,
+                (m33 * tau[1] - m23 * tau[2]) / det,
+                (m22 * tau[2] - m23 * tau[1]) / det,
+                gx - fx / m,
+                gy - fy / m,
+                gz - fz / m,
+            ]
+        )
 
     def energies(self, q, v) -> dict[str, float]:
         """Kinetic, gravity (Pinocchio's zero: −Σ m g·c, payload included) and wire spring

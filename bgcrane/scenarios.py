@@ -159,14 +159,25 @@ class LiftController:
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         plant = self._plant
         theta, dtheta = q[:3], v[:3]
+        t1, t2, t3 = theta.tolist()
         ref, dref, ddref = lift_reference(t)
-        _, h_term, _ = plant._terms.terms(theta, np.zeros(3))  # g(θ) (zero velocity)
-        _, jac = plant.tip(theta)
-        hold = h_term - jac.T @ (plant.mass_kg * plant.gravity_m_s2)
+        # g(θ) (the closed form at zero velocity) and Jᵀ of the static payload weight, in
+        # floats: numpy's per-call cost on 3-vectors was most of this function's time.
+        *_, g1, g2, g3 = plant._terms.crane_floats(t2, t3, 0.0, 0.0, 0.0)
+        _, jac = plant._tip_floats(t1, t2, t3)
+        wx, wy, wz = (plant.mass_kg * plant.gravity_m_s2).tolist()
+        hold = np.array(
+            [
+                g - (ja * wx + jb * wy + jc * wz)
+                for g, ja, jb, jc in zip((g1, g2, g3), *jac, strict=True)
+            ]
+        )
         tau = hold + self._m0 @ (ddref + self._kd * (dref - dtheta) + self._kp * (ref - theta))
-        t_mat = plant.transformer(theta)
-        u = tau / np.diag(t_mat)
-        return np.clip(u, -self._limits, self._limits)
+        diag = np.zeros(3)  # T is diagonal: the slew motor on joint 0, a cylinder on each other
+        for row, col, value in plant._transformer_entries((t1, t2, t3)):
+            if row == col:
+                diag[row] = value
+        return np.clip(tau / diag, -self._limits, self._limits)
 
 
 class HoldController(LiftController):

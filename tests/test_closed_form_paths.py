@@ -51,3 +51,28 @@ def test_small_solver_equals_lapack():
             f = rng.normal(size=n)
             ref = np.linalg.solve(m, f)
             assert np.abs(solve_small(m, f) - ref).max() <= 1e-13 * max(np.abs(ref).max(), 1.0)
+
+
+def test_crane_system_float_path_equals_generic_model(native_models, rng):
+    """CraneSystem's float-only acceleration (closed-form crane and tip) equals the array
+    path on the generic Model (point Jacobian of the sheave, dict of wire_state, T(θ) as a
+    matrix, LAPACK-free solve), with either wire semantics, efforts, joint damping and the
+    implicit-damping form of the Euler step: 1e-12 of the largest entry (round-off of the
+    ~1e5-sized forces)."""
+    from bgcrane.crane_system import CraneSystem
+
+    m = native_models["crane"]
+    for semantics in ("physical", "mujoco"):
+        kw = dict(wire_semantics=semantics, damping_n_m_s=[2.0e5, 4.0e5, 1.0e5])
+        fast = CraneSystem(m, dynamics="closed_form", **kw)
+        slow = CraneSystem(m, dynamics="model", **kw)
+        assert fast._tip is not None and slow._tip is None
+        for _ in range(100):
+            q, _ = fast.hanging_state(rng.uniform(-2.0, 2.0, 3))
+            q[3:] += rng.normal(0.0, 0.5, 3)  # taut or slack
+            v = rng.normal(0.0, 0.5, 6)
+            u = rng.normal(0.0, 2.0e5, 3)
+            for h in (0.0, 1e-3):
+                a = fast.acceleration(q, v, u, implicit_dt=h)
+                b = slow.acceleration(q, v, u, implicit_dt=h)
+                assert np.abs(a - b).max() <= 1e-12 * max(np.abs(b).max(), 1.0), (semantics, h)
