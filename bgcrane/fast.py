@@ -20,6 +20,13 @@ on whole batches with plain numpy. What makes them fast is around that source, n
   (crane, lifting wire, ball payload, cylinders, slew motor, joint damping) for a batch of
   states, and fixed-step RK4 rollouts of it with MuJoCo's ``mj_RungeKutta`` semantics
   (controls held over each step), the arithmetic of :func:`bgcrane.integrators.rk4_step`.
+  Two backends evaluate the same source, :meth:`CraneRollout._rhs`: numpy over the whole
+  batch (above), or, with numba installed (the ``jit`` extra), a compiled kernel: ``_rhs`` is
+  traced once into straight-line scalar source (:mod:`bgcrane.codegen`, constants written
+  exactly by ``repr``), which numba compiles with IEEE semantics together with the RK4 loop,
+  one state at a time, the batch shared by threads (the loop releases the GIL). numpy's
+  per-call overhead, not its arithmetic, bounds the numpy rollout; the compiled one does
+  the ~1000 floating-point operations of a step without it.
 
 The tests (``tests/test_fast_paths.py``) check both against the reference paths: the static
 terms against ``closed_form.crane_dynamics`` and the generic :class:`bgcrane.Model`, the
@@ -29,16 +36,22 @@ evaluates in batched form), and rollouts against ``integrators.integrate`` and M
 
 from __future__ import annotations
 
+import os
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 
 from . import closed_form as cf
+from . import codegen
 from .cylinders import planar_triangle
 from .errors import InputError, NumericalError
 
-__all__ = ["CraneRollout", "StaticTerms", "crane_static_terms"]
+__all__ = ["BACKENDS", "CraneRollout", "StaticTerms", "crane_static_terms"]
+
+#: Backends of :class:`CraneRollout`.
+BACKENDS = ("auto", "numba", "numpy")
 
 #: States per chunk of :func:`crane_static_terms`: about 40 temporaries of this length stay in
 #: a 2 MiB cache.
@@ -67,16 +80,17 @@ class _Constants:
         return out
 
 
-def _cos_sin(theta: np.ndarray, half, one) -> tuple[np.ndarray, np.ndarray]:
+def _cos_sin(theta: np.ndarray, half, one, *, tan=np.tan) -> tuple[np.ndarray, np.ndarray]:
     """(cos θ, sin θ) from t = tan(θ/2): c = (1 − t²)/(1 + t²), s = 2t/(1 + t²).
 
     numpy's float64 ``tan`` is vectorized (SIMD) where ``cos`` and ``sin`` are not, which makes
     this several times faster; both results are within 3e-16 of ``cos``/``sin`` (checked in
     the tests over |θ| ≤ 100 rad, and at θ = ±π where t is 1.6e16 and t² still finite).
     ``half`` and ``one`` are 0.5 and 1, as floats or as arrays shaped like θ (numpy broadcasts
-    slowly, so the rollout passes full arrays).
+    slowly, so the rollout passes full arrays). ``tan`` is the function to use (numpy's, or
+    a tracer's for the compiled path).
     """
-    t = np.tan(half * theta)
+    t = tan(half * theta)
     t2 = t * t
     inv = one / (one + t2)
     return (one - t2) * inv, (t + t) * inv
@@ -209,18 +223,39 @@ class CraneRollout:
         system: a :class:`bgcrane.crane_system.CraneSystem` (default: the shipped crane with
             MuJoCo's wire semantics, the one the MuJoCo comparison runs).
         payload: include the wire and payload (coordinates (θ, x), n = 6), or not (n = 3).
+        backend: ``"numba"`` (the right-hand side traced from :meth:`_rhs` into scalar source,
+            :meth:`kernel_source`, compiled by numba with a fixed-step RK4 loop; needs numba,
+            the ``jit`` extra), ``"numpy"`` (the batch at once, component-major arrays; no
+            compiler) or ``"auto"`` (numba if it imports, else numpy).
 
     Attributes:
         n: number of coordinates (6 or 3). nu: 3 (slew torque [N m], cylinder forces [N]).
         system: the system the parameters were read from.
+        backend: ``"numba"`` or ``"numpy"``, the one in use.
+        compile_seconds: wall time this object spent waiting for numba compiles [s] (0 when
+            the kernels were compiled before in this process, or with numpy).
 
     Raises:
-        InputError: the crane does not fit the closed form, or its sheave is off the jib axis.
+        InputError: the crane does not fit the closed form, or its sheave is off the jib axis;
+            an unknown backend, or ``"numba"`` without numba installed.
     """
 
     nu = 3
 
-    def __init__(self, system=None, *, payload: bool = True):
+    def __init__(self, system=None, *, payload: bool = True, backend: str = "auto"):
+        if backend not in BACKENDS:
+            raise InputError("backend", f"one of {BACKENDS}", repr(backend))
+        if backend == "auto":
+            try:
+                codegen.import_numba()
+                backend = "numba"
+            except InputError:
+                backend = "numpy"
+        elif backend == "numba":
+            codegen.import_numba()
+        self.backend = backend
+        self.compile_seconds = 0.0
+        self._kernels: dict[bool, dict[str, object]] = {}
         if system is None:
             from .crane_system import CraneSystem
 
@@ -295,14 +330,27 @@ class CraneRollout:
 
     # ------------------------------------------------------------------ right-hand side
     def _accel(self, q, v, u, out):
-        """q̈ into ``out``; q, v, out shape (n, batch) component-major, u (3, batch) or None.
+        """q̈ into ``out``; q, v, out shape (n, batch) component-major, u (3, batch) or None."""
+        return self._rhs(self._constants(q.shape[1]), np, q, v, u, out)
+
+    def _rhs(self, k, ops, q, v, u, out):
+        """The right-hand side, elementwise: q̈ into ``out[0] ... out[n - 1]``.
+
+        The one source of the rollout's equations, for both backends. The numpy path calls it
+        with ``ops = numpy``, q, v, out component-major arrays (n, batch), u (3, batch) or
+        None, and ``k`` the constants as arrays of the batch's length; the compiled path
+        traces it once with :data:`bgcrane.codegen.TRACE_OPS`, q, v, u as
+        :class:`bgcrane.codegen.Vec` of tracers and ``k`` the constants as floats, into the
+        scalar source numba compiles (:meth:`kernel_source`). So it may only do arithmetic,
+        compare, index rows, and call ``ops.tan``, ``sqrt``, ``maximum``, ``where``,
+        ``subtract``, ``multiply``, ``divide``; its branches depend on the system, not on
+        the state.
 
         M, C q̇ and g come from ``closed_form.crane_terms``; the tip, wire and cylinder terms
         are the batched form of ``CraneSystem.tip``, ``wire_state`` and ``transformer``, held
         to ``CraneSystem.acceleration`` within 1e-12 by the tests.
         """
-        k = self._constants(q.shape[1])
-        trig_c, trig_s = _cos_sin(q[:3], k.half3, k.one3)
+        trig_c, trig_s = _cos_sin(q[:3], k.half3, k.one3, tan=ops.tan)
         c1, c2, c3 = trig_c
         s1, s2, s3 = trig_s
         a2, a3 = _Angle(c2, s2), _Angle(c3, s3)
@@ -327,7 +375,7 @@ class CraneRollout:
                 cj, sj = trig_c[self._cyl_rows], trig_s[self._cyl_rows]
                 cos_t = cj * k.cyl_c_off - sj * k.cyl_s_off  # cos(θ + θ'₀), (ncyl, batch)
                 sin_t = sj * k.cyl_c_off + cj * k.cyl_s_off
-                arm = k.cyl_ab * sin_t / np.sqrt(k.cyl_a2b2 - k.cyl_two_ab * cos_t)  # dL/dθ
+                arm = k.cyl_ab * sin_t / ops.sqrt(k.cyl_a2b2 - k.cyl_two_ab * cos_t)  # dL/dθ
                 forces = arm * u[1 : 1 + len(self._cyl_joints)]
                 for i, j in enumerate(self._cyl_joints):
                     drive[j] = forces[i] if drive[j] is None else drive[j] + forces[i]
@@ -337,7 +385,7 @@ class CraneRollout:
             up = k.l1 * s2 + l2s23
             px, py = rho * c1, rho * s1
             dx, dy, dz = q[3] - px, q[4] - py, (q[5] - k.h) - up
-            length = np.sqrt(dx * dx + dy * dy + dz * dz)
+            length = ops.sqrt(dx * dx + dy * dy + dz * dz)
             inv_l = k.one / length
             # Payload velocity relative to the tip, v_x − J θ̇ (with ρ̇ = −w).
             w = up * d2 + l2s23 * d3
@@ -345,27 +393,27 @@ class CraneRollout:
             ry = (v[4] - px * d1) + s1 * w
             rz = v[5] - (rho * d2 + l2c23 * d3)
             rate = (dx * rx + dy * ry + dz * rz) * inv_l
-            stretch = np.maximum(length - k.rest, k.zero)
+            stretch = ops.maximum(length - k.rest, k.zero)
             tension = k.stiffness * stretch + k.wire_damping * rate
             if not self._mujoco_wire:
-                tension = np.where(stretch > 0.0, np.maximum(tension, k.zero), k.zero)
+                tension = ops.where(stretch > 0.0, ops.maximum(tension, k.zero), k.zero)
             sc = tension * inv_l  # F e = sc d
             fx, fy, fz = sc * dx, sc * dy, sc * dz
             fr = c1 * fx + s1 * fy  # radial component
             h1 = h1 - (px * fy - py * fx)
             h2 = h2 - (rho * fz - up * fr)
             h3 = h3 - (l2c23 * fz - l2s23 * fr)
-            np.subtract(k.gx, k.inv_mass * fx, out=out[3])
-            np.subtract(k.gy, k.inv_mass * fy, out=out[4])
-            np.subtract(k.gz, k.inv_mass * fz, out=out[5])
+            ops.subtract(k.gx, k.inv_mass * fx, out=out[3])
+            ops.subtract(k.gy, k.inv_mass * fy, out=out[4])
+            ops.subtract(k.gz, k.inv_mass * fz, out=out[5])
         tau1, tau2, tau3 = (
             -h if f is None else f - h for f, h in zip(drive, (h1, h2, h3), strict=True)
         )
         m22, m23, m33 = t.M22, t.M23, t.M33
-        np.divide(tau1, t.M11, out=out[0])
+        ops.divide(tau1, t.M11, out=out[0])
         inv_det = k.one / (m22 * m33 - m23 * m23)
-        np.multiply(m33 * tau2 - m23 * tau3, inv_det, out=out[1])
-        np.multiply(m22 * tau3 - m23 * tau2, inv_det, out=out[2])
+        ops.multiply(m33 * tau2 - m23 * tau3, inv_det, out=out[1])
+        ops.multiply(m22 * tau3 - m23 * tau2, inv_det, out=out[2])
         return out
 
     def _batch(self, name, x, batch=None) -> np.ndarray:
@@ -377,20 +425,79 @@ class CraneRollout:
             raise InputError(name, f"batch size {batch}", arr.shape[0])
         return arr
 
-    def _controls(self, control, batch: int, steps: int):
-        """None, or (u (3, batch) held for every step) or (u (steps, 3, batch), per step)."""
+    def _control_rows(self, control, batch: int, steps: int):
+        """None, or (u (batch, 1, 3) held for every step) or (u (batch, steps, 3), per step);
+        C-contiguous, with a flag telling which."""
         if control is None:
             return None, False
         u = np.asarray(control, dtype=float)
         if u.shape in ((self.nu,), (batch, self.nu)):
-            return np.ascontiguousarray(np.broadcast_to(u, (batch, self.nu)).T), False
+            held = np.broadcast_to(u, (batch, self.nu))[:, None, :]
+            return np.array(held, order="C"), False
         if u.shape == (batch, steps, self.nu):
-            return np.ascontiguousarray(np.transpose(u, (1, 2, 0))), True
+            return np.require(u, requirements=["C_CONTIGUOUS", "WRITEABLE"]), True
         raise InputError(
             "control",
             f"shape ({self.nu},), ({batch}, {self.nu}) or ({batch}, {steps}, {self.nu})",
             f"shape {u.shape}",
         )
+
+    def _controls(self, control, batch: int, steps: int):
+        """None, or (u (3, batch) held for every step) or (u (steps, 3, batch), per step)."""
+        u, per_step = self._control_rows(control, batch, steps)
+        if u is None:
+            return None, False
+        if per_step:
+            return np.ascontiguousarray(np.transpose(u, (1, 2, 0))), True
+        return np.ascontiguousarray(u[:, 0].T), False
+
+    # ------------------------------------------------------------------ compiled kernel
+    def _trace_constants(self) -> _Constants:
+        """The constants for tracing: floats (written into the source by ``repr``), the
+        stacked cylinder rows as :class:`bgcrane.codegen.Vec` of floats."""
+        k = object.__new__(_Constants)
+        k.__dict__.update(vars(self._k))
+        k.half3, k.one3 = 0.5, 1.0
+        cols = [codegen.Vec(float(x) for x in col) for col in self._cyl_table.T]
+        k.cyl_a2b2, k.cyl_two_ab, k.cyl_ab, k.cyl_c_off, k.cyl_s_off = cols
+        return k
+
+    def kernel_source(self, *, control: bool = True) -> str:
+        """Python source of the compiled backend's module: :meth:`_rhs` traced into scalar
+        code (``rhs``), and the loops of :func:`bgcrane.codegen.rk4_module_source`.
+
+        Args:
+            control: whether the right-hand side takes the efforts (T(θ) u evaluated) or
+                none are applied.
+        """
+        trace = codegen.Trace()
+        q = codegen.Vec(trace.var(f"q{i}") for i in range(self.n))
+        v = codegen.Vec(trace.var(f"v{i}") for i in range(self.n))
+        u = codegen.Vec(trace.var(f"u{i}") for i in range(self.nu)) if control else None
+        out = codegen.Outputs(self.n)
+        self._rhs(self._trace_constants(), codegen.TRACE_OPS, q, v, u, out)
+        return codegen.rk4_module_source(
+            trace.lines, out.values(), n=self.n, nu=self.nu, control=control
+        )
+
+    def _kernel(self, control: bool) -> dict[str, object]:
+        """The compiled functions (``accel``, ``rollout``, ``rhs``) of :meth:`kernel_source`."""
+        funcs = self._kernels.get(control)
+        if funcs is None:
+            funcs, seconds = codegen.compile_module(self.kernel_source(control=control))
+            self.compile_seconds += seconds
+            self._kernels[control] = funcs
+        return funcs
+
+    def compile(self) -> float:
+        """Compile both kernels (with and without efforts) now; the compile time [s] (0 if this
+        process compiled them before, or with the numpy backend)."""
+        if self.backend != "numba":
+            return 0.0
+        before = self.compile_seconds
+        for control in (True, False):
+            self._kernel(control)
+        return self.compile_seconds - before
 
     def acceleration(self, q, v, u=None) -> np.ndarray:
         """q̈ at a batch of states.
@@ -408,6 +515,15 @@ class CraneRollout:
         single = np.asarray(q).ndim == 1
         qb = self._batch("q", q)
         vb = self._batch("v", v, qb.shape[0])
+        if self.backend == "numba":
+            ub, _ = self._control_rows(u, qb.shape[0], 1)
+            out = np.empty((qb.shape[0], self.n))
+            control = ub is not None
+            u2 = ub[:, 0] if control else np.zeros((qb.shape[0], self.nu))
+            self._kernel(control)["accel"](
+                np.ascontiguousarray(qb), np.ascontiguousarray(vb), u2, out
+            )
+            return out[0] if single else out
         ub, _ = self._controls(u, qb.shape[0], 1)
         out = np.empty((self.n, qb.shape[0]))
         self._accel(np.ascontiguousarray(qb.T), np.ascontiguousarray(vb.T), ub, out)
@@ -423,11 +539,13 @@ class CraneRollout:
         steps: int,
         control=None,
         record: bool = True,
+        threads: int | None = None,
     ) -> dict[str, object]:
         """Fixed-step RK4 from a batch of initial states, controls held over each step.
 
         Each step is :func:`bgcrane.integrators.rk4_step` (MuJoCo's ``mj_RungeKutta``: c = (0,
-        ½, ½, 1), b = (⅙, ⅓, ⅓, ⅙), ``ctrl`` constant over the step) on every state at once.
+        ½, ½, 1), b = (⅙, ⅓, ⅓, ⅙), ``ctrl`` constant over the step) on every state, in the
+        same order of operations with either backend.
 
         Args:
             q0, v0: initial states, shape (batch, n) or (n,).
@@ -437,14 +555,19 @@ class CraneRollout:
                 (batch, 3), or one row per step as ``mujoco.rollout``'s ``control``, shape
                 (batch, steps, 3).
             record: keep every state (else only the last).
+            threads: with the numba backend, the threads sharing the batch (each a contiguous
+                part of it; the compiled loop releases the GIL); None: one per available core,
+                at most one per state. The result does not depend on it (each state's
+                trajectory is computed alone). The numpy backend runs on one: None or 1.
 
         Returns:
             dict with ``q`` and ``v``, shape (batch, steps + 1, n) if ``record`` else
-            (batch, n), ``t`` (steps + 1,) [s] or the end time, and ``wall_s`` the wall-clock
-            time of the stepping [s].
+            (batch, n), ``t`` (steps + 1,) [s] or the end time, ``wall_s`` the wall-clock
+            time of the stepping [s] (not counting a first compile, which goes to
+            :attr:`compile_seconds`), and ``threads`` the number of threads used.
 
         Raises:
-            InputError: bad shapes, step or count.
+            InputError: bad shapes, step, count or thread count.
             NumericalError: a state became NaN or Inf.
         """
         if not (dt > 0.0 and np.isfinite(dt)):
@@ -455,7 +578,78 @@ class CraneRollout:
         qb = self._batch("q0", q0)
         batch = qb.shape[0]
         vb = self._batch("v0", v0, batch)
-        u_all, per_step = self._controls(control, batch, steps)
+        nthreads = self._threads(threads, batch)
+        if self.backend == "numba":
+            u_rows, per_step = self._control_rows(control, batch, steps)
+            q, v, wall = self._rollout_numba(qb, vb, u_rows, per_step, dt, steps, record, nthreads)
+        else:
+            u_all, per_step = self._controls(control, batch, steps)
+            q, v, wall = self._rollout_numpy(qb, vb, u_all, per_step, dt, steps, record)
+        last = (q[:, -1], v[:, -1]) if record else (q, v)
+        if not (np.all(np.isfinite(last[0])) and np.all(np.isfinite(last[1]))):
+            bad = -1
+            if record:
+                finite = np.all(np.isfinite(q), axis=(0, 2)) & np.all(np.isfinite(v), axis=(0, 2))
+                bad = int(np.argmin(finite))
+            raise NumericalError(
+                "the rollout state is not finite",
+                time_s=(bad * dt if bad >= 0 else steps * dt),
+                state=None,
+            )
+        return {
+            "q": q,
+            "v": v,
+            "t": np.arange(steps + 1) * dt if record else steps * dt,
+            "wall_s": wall,
+            "threads": nthreads,
+        }
+
+    def _threads(self, threads, batch: int) -> int:
+        """The thread count to use (see :meth:`rollout`)."""
+        if self.backend != "numba":
+            if threads not in (None, 1):
+                raise InputError("threads", "None or 1 with the numpy backend", threads)
+            return 1
+        if threads is None:
+            cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None
+            return max(1, min(cores or os.cpu_count() or 1, batch))
+        if isinstance(threads, bool) or int(threads) != threads or threads < 1:
+            raise InputError("threads", "a positive integer or None", threads)
+        return max(1, min(int(threads), batch))
+
+    def _rollout_numba(self, qb, vb, u_rows, per_step, dt, steps, record, threads):
+        """The compiled rollout: (q, v, wall time [s]), as :meth:`rollout` returns them."""
+        n, batch = self.n, qb.shape[0]
+        control = u_rows is not None
+        loop = self._kernel(control)["rollout"]
+        if not control:
+            u_rows = np.zeros((batch, 1, self.nu))
+        y0 = np.ascontiguousarray(np.concatenate([qb, vb], axis=1))
+        depth = steps + 1 if record else 1
+        q_hist, v_hist = np.empty((batch, depth, n)), np.empty((batch, depth, n))
+        y_end = np.empty((batch, 2 * n))
+        half, sixth = 0.5 * dt, dt / 6.0
+        parts = [p for p in np.array_split(np.arange(batch), threads) if p.size]
+
+        def run(part) -> None:
+            s = slice(int(part[0]), int(part[-1]) + 1)
+            loop(y0[s], u_rows[s], per_step, half, dt, sixth, steps, record,
+                 q_hist[s], v_hist[s], y_end[s])  # fmt: skip
+
+        start = time.perf_counter()
+        if len(parts) == 1:
+            run(parts[0])
+        else:
+            with ThreadPoolExecutor(len(parts)) as pool:
+                list(pool.map(run, parts))
+        wall = time.perf_counter() - start
+        if record:
+            return q_hist, v_hist, wall
+        return y_end[:, :n].copy(), y_end[:, n:].copy(), wall
+
+    def _rollout_numpy(self, qb, vb, u_all, per_step, dt, steps, record):
+        """The numpy rollout: (q, v, wall time [s]), as :meth:`rollout` returns them."""
+        batch = qb.shape[0]
         n = self.n
         y = np.empty((2 * n, batch))
         y[:n], y[n:] = qb.T, vb.T
@@ -496,22 +690,7 @@ class CraneRollout:
             if record:
                 hist[step + 1] = y
         wall = time.perf_counter() - start
-        if not np.all(np.isfinite(y)):
-            bad = -1
-            if record:
-                finite = np.all(np.isfinite(hist), axis=(1, 2))
-                bad = int(np.argmin(finite))
-            raise NumericalError(
-                "the rollout state is not finite",
-                time_s=(bad * dt if bad >= 0 else steps * dt),
-                state=None,
-            )
         if record:
             states = np.transpose(hist, (2, 0, 1))
-            return {
-                "q": states[:, :, :n].copy(),
-                "v": states[:, :, n:].copy(),
-                "t": np.arange(steps + 1) * dt,
-                "wall_s": wall,
-            }
-        return {"q": y[:n].T.copy(), "v": y[n:].T.copy(), "t": steps * dt, "wall_s": wall}
+            return states[:, :, :n].copy(), states[:, :, n:].copy(), wall
+        return y[:n].T.copy(), y[n:].T.copy(), wall

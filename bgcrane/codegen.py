@@ -1,0 +1,480 @@
+"""Straight-line Python source traced from elementwise numpy code, for a compiled kernel.
+
+An elementwise function (one that takes scalars or arrays and only adds, multiplies, compares
+and calls the math hooks it is given) is evaluated once on :class:`Var` tracers instead of
+arrays. Each operation appends one line ``tN = a op b`` to a :class:`Trace`; Python floats met
+on the way (the model's parameters, folded where the function combines them in Python) are
+written by ``repr``, which reads back as the same double. The result is the function's body as
+scalar source, with the operations in the order and grouping the numpy evaluation uses, so a
+compiler that keeps IEEE semantics (no fast-math) computes what numpy computes, up to the
+math library's last bit in the hooks (``tan``, ``sqrt``).
+
+:class:`Vec` stands for a stack of rows (numpy's (k, batch) arrays, one ufunc call for k
+quantities): the same operations, applied element by element.
+
+A traced function must not branch on a traced value (``if x > 0`` with ``x`` a tracer raises
+:class:`bgcrane.errors.InputError`): branches are decided by Python values only (the model's
+structure), and value-dependent choices go through the ``where``/``maximum`` hooks.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import threading
+import time
+
+import numpy as np
+
+from .errors import InputError
+
+__all__ = [
+    "MAXIMUM_SOURCE",
+    "TRACE_OPS",
+    "Outputs",
+    "Trace",
+    "Var",
+    "Vec",
+    "compile_module",
+    "import_numba",
+    "literal",
+    "rk4_module_source",
+]
+
+
+def literal(x) -> str:
+    """Python source of a constant: a float by ``repr`` (exact), parenthesized if negative.
+
+    Raises:
+        InputError: not a real number, or not finite.
+    """
+    if isinstance(x, bool) or not isinstance(x, int | float):
+        raise InputError("constant", "a float or int", type(x).__name__)
+    x = float(x)
+    if not math.isfinite(x):
+        raise InputError("constant", "a finite number", x)
+    text = repr(x)
+    return f"({text})" if text.startswith("-") else text
+
+
+class Trace:
+    """The recorded lines of one traced function.
+
+    Attributes:
+        lines: the body, one assignment per operation.
+    """
+
+    def __init__(self):
+        self.lines: list[str] = []
+
+    def var(self, name: str) -> Var:
+        """An input of the traced function, named ``name`` in the source."""
+        return Var(self, name)
+
+    def emit(self, expr: str) -> Var:
+        """Record ``tN = expr``; the new variable."""
+        name = f"t{len(self.lines)}"
+        self.lines.append(f"{name} = {expr}")
+        return Var(self, name)
+
+
+def _operand(x) -> str:
+    return x.name if isinstance(x, Var) else literal(x)
+
+
+def _trace_of(*xs) -> Trace:
+    for x in xs:
+        if isinstance(x, Var):
+            return x.trace
+    raise InputError("operands", "at least one traced value", xs)
+
+
+def _binary(op: str, a, b):
+    if isinstance(a, Vec) or isinstance(b, Vec):
+        return Vec.map2(lambda x, y: _binary(op, x, y), a, b)
+    if not isinstance(a, Var) and not isinstance(b, Var):
+        return _PY_BINARY[op](a, b)
+    return _trace_of(a, b).emit(f"{_operand(a)} {op} {_operand(b)}")
+
+
+_PY_BINARY = {
+    "+": lambda a, b: a + b,
+    "-": lambda a, b: a - b,
+    "*": lambda a, b: a * b,
+    "/": lambda a, b: a / b,
+    ">": lambda a, b: a > b,
+    "<": lambda a, b: a < b,
+    ">=": lambda a, b: a >= b,
+    "<=": lambda a, b: a <= b,
+}
+
+
+class Var:
+    """One traced scalar: a name in the emitted source.
+
+    Arithmetic with another :class:`Var` or a Python number records one line.
+    """
+
+    __slots__ = ("name", "trace")
+
+    def __init__(self, trace: Trace, name: str):
+        self.trace, self.name = trace, name
+
+    def __add__(self, other):
+        return _binary("+", self, other)
+
+    def __radd__(self, other):
+        return _binary("+", other, self)
+
+    def __sub__(self, other):
+        return _binary("-", self, other)
+
+    def __rsub__(self, other):
+        return _binary("-", other, self)
+
+    def __mul__(self, other):
+        return _binary("*", self, other)
+
+    def __rmul__(self, other):
+        return _binary("*", other, self)
+
+    def __truediv__(self, other):
+        return _binary("/", self, other)
+
+    def __rtruediv__(self, other):
+        return _binary("/", other, self)
+
+    def __neg__(self):
+        return self.trace.emit(f"-{self.name}")
+
+    def __gt__(self, other):
+        return _binary(">", self, other)
+
+    def __lt__(self, other):
+        return _binary("<", self, other)
+
+    def __ge__(self, other):
+        return _binary(">=", self, other)
+
+    def __le__(self, other):
+        return _binary("<=", self, other)
+
+    def __bool__(self):
+        raise InputError(
+            "traced function", "no branch on a traced value (use the where hook)", self.name
+        )
+
+    def __repr__(self):
+        return f"Var({self.name})"
+
+
+class Vec:
+    """A stack of traced scalars (or numbers) standing for numpy's (k, batch) rows.
+
+    Indexing by an int gives an element; by a slice or a list of ints, a :class:`Vec`.
+    Arithmetic is element by element, a scalar or :class:`Var` broadcast.
+    """
+
+    __slots__ = ("items",)
+
+    def __init__(self, items):
+        self.items = list(items)
+
+    @staticmethod
+    def map2(fn, a, b) -> Vec:
+        """``fn`` element by element over ``a`` and ``b`` (either may be a scalar)."""
+        n = len(a.items) if isinstance(a, Vec) else len(b.items)
+        xs = a.items if isinstance(a, Vec) else [a] * n
+        ys = b.items if isinstance(b, Vec) else [b] * n
+        if len(xs) != len(ys):
+            raise InputError("Vec operands", f"{len(xs)} elements each", len(ys))
+        return Vec(fn(x, y) for x, y in zip(xs, ys, strict=True))
+
+    def map(self, fn) -> Vec:
+        """``fn`` applied to each element."""
+        return Vec(fn(x) for x in self.items)
+
+    def __len__(self):
+        return len(self.items)
+
+    def __iter__(self):
+        return iter(self.items)
+
+    def __getitem__(self, index):
+        if isinstance(index, slice):
+            return Vec(self.items[index])
+        if isinstance(index, list | tuple):
+            return Vec(self.items[i] for i in index)
+        return self.items[index]
+
+    def __add__(self, other):
+        return _binary("+", self, other)
+
+    def __radd__(self, other):
+        return _binary("+", other, self)
+
+    def __sub__(self, other):
+        return _binary("-", self, other)
+
+    def __rsub__(self, other):
+        return _binary("-", other, self)
+
+    def __mul__(self, other):
+        return _binary("*", self, other)
+
+    def __rmul__(self, other):
+        return _binary("*", other, self)
+
+    def __truediv__(self, other):
+        return _binary("/", self, other)
+
+    def __rtruediv__(self, other):
+        return _binary("/", other, self)
+
+    def __neg__(self):
+        return self.map(lambda x: -x)
+
+
+class Slot:
+    """One output of a traced function: what a numpy hook would write with ``out=``."""
+
+    __slots__ = ("value",)
+
+    def __init__(self):
+        self.value = None
+
+
+class Outputs:
+    """The ``out`` argument of a traced function: ``out[i]`` is a :class:`Slot`."""
+
+    def __init__(self, n: int):
+        self.slots = [Slot() for _ in range(n)]
+
+    def __getitem__(self, i: int) -> Slot:
+        return self.slots[i]
+
+    def values(self) -> list:
+        """The values written, in order.
+
+        Raises:
+            InputError: an output was never written.
+        """
+        missing = [i for i, s in enumerate(self.slots) if s.value is None]
+        if missing:
+            raise InputError("traced function", "every output written", f"unset {missing}")
+        return [s.value for s in self.slots]
+
+
+def _unary_hook(fname: str):
+    def hook(x):
+        if isinstance(x, Vec):
+            return x.map(hook)
+        if not isinstance(x, Var):
+            raise InputError(fname, "a traced value", x)
+        return x.trace.emit(f"{fname}({x.name})")
+
+    return hook
+
+
+def _store(fn):
+    def hook(a, b, out=None):
+        value = fn(a, b)
+        if out is not None:
+            out.value = value
+        return value
+
+    return hook
+
+
+def _maximum(a, b):
+    if isinstance(a, Vec) or isinstance(b, Vec):
+        return Vec.map2(_maximum, a, b)
+    return _trace_of(a, b).emit(f"_maximum({_operand(a)}, {_operand(b)})")
+
+
+def _where(cond, a, b):
+    if isinstance(cond, Vec):
+        return Vec(_where(c, x, y) for c, x, y in zip(cond, a, b, strict=True))
+    return _trace_of(cond, a, b).emit(f"{_operand(a)} if {_operand(cond)} else {_operand(b)}")
+
+
+class _Ops:
+    """The math hooks of a traced function, with numpy's names and ``out=`` signatures."""
+
+    tan = staticmethod(_unary_hook("np.tan"))
+    sqrt = staticmethod(_unary_hook("np.sqrt"))
+    maximum = staticmethod(_maximum)  # numpy's: NaN if either is NaN (see MAXIMUM_SOURCE)
+    where = staticmethod(_where)
+    add = staticmethod(_store(lambda a, b: a + b))
+    subtract = staticmethod(_store(lambda a, b: a - b))
+    multiply = staticmethod(_store(lambda a, b: a * b))
+    divide = staticmethod(_store(lambda a, b: a / b))
+
+
+#: The hooks for tracing (numpy's are the ``numpy`` module itself).
+TRACE_OPS = _Ops()
+
+#: Source of the ``_maximum`` helper the traced lines call: numpy's ``maximum`` for floats
+#: (the first argument when it is NaN or not smaller, else the second, so NaN propagates).
+MAXIMUM_SOURCE = "def _maximum(a, b):\n    return a if (a >= b or a != a) else b\n"
+
+
+# ---------------------------------------------------------------------------- the module
+
+
+def _join(names) -> str:
+    return ", ".join(names)
+
+
+def rk4_module_source(lines: list[str], outputs: list, *, n: int, nu: int, control: bool) -> str:
+    """Python source of a module with the traced right-hand side and RK4 loops over a batch.
+
+    The module defines ``_maximum`` (:data:`MAXIMUM_SOURCE`), ``rhs(q0.., v0.., [u0..])``
+    returning the ``n`` accelerations (the traced ``lines`` and ``outputs``), and two loops
+    over the states of a batch, one state at a time:
+
+    * ``accel(q, v, u, out)``: q, v, out (batch, n), u (batch, nu) [unused without control];
+    * ``rollout(y0, u, per_step, half, dt, sixth, steps, record, q_hist, v_hist, y_end)``:
+      fixed-step RK4 from y0 (batch, 2n) = (q, v), controls u (batch, S, nu) (row ``step``
+      if ``per_step`` else row 0) held over each step, the stage states and the update in
+      the order of :func:`bgcrane.integrators.rk4_step` and of the numpy rollout:
+      y + h/2 f1, y + h/2 f2, y + h f3, then y + (((f1 + f2 2) + f3 2) + f4) (h/6), with
+      ``half`` = 0.5 h and ``sixth`` = h / 6. States after each step go to
+      q_hist, v_hist (batch, steps + 1, n) at index step + 1 if ``record`` (index 0 is the
+      initial state, always written); the last state to y_end (batch, 2n).
+
+    Args:
+        lines: the traced body (:attr:`Trace.lines`) over inputs ``q0..``, ``v0..``, ``u0..``.
+        outputs: the n values of q̈ (:class:`Var` or numbers).
+        n: coordinates. nu: controls. control: whether ``rhs`` takes the controls.
+    """
+    qs = [f"q{i}" for i in range(n)]
+    vs = [f"v{i}" for i in range(n)]
+    us = [f"u{i}" for i in range(nu)] if control else []
+    rhs = [MAXIMUM_SOURCE, f"def rhs({_join(qs + vs + us)}):"]
+    rhs += [f"    {line}" for line in lines]
+    rhs.append(f"    return ({_join(_operand(x) for x in outputs)},)")
+    acc = [f"a{i}" for i in range(n)]
+    accel = [
+        "def accel(q, v, u, out):",
+        "    for b in range(q.shape[0]):",
+        f"        {_join(acc)}, = rhs("
+        + _join(
+            [f"q[b, {i}]" for i in range(n)]
+            + [f"v[b, {i}]" for i in range(n)]
+            + [f"u[b, {i}]" for i in range(len(us))]
+        )
+        + ")",
+        *(f"        out[b, {i}] = a{i}" for i in range(n)),
+    ]
+    m = 2 * n
+
+    def stage(dst: str, f: str, h: str) -> list[str]:
+        # dst_j = y_j + f_j * h, f_j the stage derivative (v of the stage state, then q̈).
+        return [f"            {dst}{j} = y{j} + {f}{j} * {h}" for j in range(m)]
+
+    def call(k: str, src: str) -> list[str]:
+        # k_j = v_j of the stage state (j < n), k_j = q̈ (j ≥ n).
+        args = [f"{src}{j}" for j in range(m)] + us
+        out = [f"            {k}{j} = {src}{n + j}" for j in range(n)]
+        out.append(f"            {_join(f'{k}{n + j}' for j in range(n))}, = rhs({_join(args)})")
+        return out
+
+    roll = [
+        "def rollout(y_init, u, per_step, half, dt, sixth, steps, record, q_hist, v_hist, y_end):",
+        "    for b in range(y_init.shape[0]):",
+        *(f"        y{j} = y_init[b, {j}]" for j in range(m)),
+        *(f"        q_hist[b, 0, {j}] = y{j}" for j in range(n)),
+        *(f"        v_hist[b, 0, {j}] = y{n + j}" for j in range(n)),
+        "        for step in range(steps):",
+    ]
+    if control:
+        roll.append("            s = step if per_step else 0")
+        roll += [f"            u{i} = u[b, s, {i}]" for i in range(nu)]
+    roll += call("f", "y")
+    roll += stage("ya", "f", "half")
+    roll += call("g", "ya")
+    roll += stage("yb", "g", "half")
+    roll += call("p", "yb")
+    roll += stage("yc", "p", "dt")
+    roll += call("r", "yc")
+    roll += [
+        f"            y{j} = y{j} + ((((f{j} + g{j} * 2.0) + p{j} * 2.0) + r{j}) * sixth)"
+        for j in range(m)
+    ]
+    roll.append("            if record:")
+    roll += [f"                q_hist[b, step + 1, {j}] = y{j}" for j in range(n)]
+    roll += [f"                v_hist[b, step + 1, {j}] = y{n + j}" for j in range(n)]
+    roll += [f"        y_end[b, {j}] = y{j}" for j in range(m)]
+    header = [
+        f'"""RK4 kernel generated by bgcrane.codegen (n = {n}, nu = {nu}, control = {control})."""',
+        "",
+        "import numpy as np",
+        "",
+    ]
+    return "\n".join([*header, *rhs, "", *accel, "", *roll, ""])
+
+
+def import_numba():
+    """The numba module.
+
+    Raises:
+        InputError: numba is not installed (or does not import).
+    """
+    try:
+        import numba
+    except ImportError as exc:
+        raise InputError(
+            "backend",
+            "'numba' with numba installed: pip install numba, or the jit extra "
+            "(pip install -e '.[jit]')",
+            f"numba not importable ({exc})",
+        ) from None
+    return numba
+
+
+#: Compiled modules by source, so that one process compiles each kernel once.
+_COMPILED: dict[str, dict[str, object]] = {}
+_COMPILE_LOCK = threading.Lock()
+
+#: numba signatures of the generated loops (C-contiguous float64 arrays).
+_SIGNATURES = {
+    "accel": "void(f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1])",
+    "rollout": (
+        "void(f8[:, ::1], f8[:, :, ::1], b1, f8, f8, f8, i8, b1, f8[:, :, ::1], f8[:, :, ::1],"
+        " f8[:, ::1])"
+    ),
+}
+
+
+def compile_module(source: str) -> tuple[dict[str, object], float]:
+    """The functions of a :func:`rk4_module_source` module compiled by numba, and the compile
+    time [s] (0 when this process compiled the same source before).
+
+    Compiled eagerly for the signatures of :data:`_SIGNATURES`, with IEEE semantics
+    (``fastmath`` off, numpy's error model: x / 0 gives inf or NaN as in numpy) and
+    ``nogil``, so that threads run the loops on separate parts of a batch in parallel.
+
+    Raises:
+        InputError: numba is not installed.
+    """
+    with _COMPILE_LOCK:
+        hit = _COMPILED.get(source)
+        if hit is not None:
+            return hit, 0.0
+        numba = import_numba()
+        start = time.perf_counter()
+        digest = hashlib.sha256(source.encode()).hexdigest()[:16]
+        namespace: dict[str, object] = {"np": np}
+        exec(compile(source, f"<bgcrane kernel {digest}>", "exec"), namespace)
+        opts = {"nogil": True, "error_model": "numpy", "fastmath": False}
+        # Called, not inlined by numba (LLVM still inlines them): inlining in numba's IR
+        # doubled the compile time and ran slower.
+        for name in ("_maximum", "rhs"):
+            namespace[name] = numba.njit(**opts)(namespace[name])
+        funcs = {
+            name: numba.njit(sig, **opts)(namespace[name]) for name, sig in _SIGNATURES.items()
+        }
+        funcs["rhs"] = namespace["rhs"]
+        _COMPILED[source] = funcs
+        return funcs, time.perf_counter() - start
