@@ -30,7 +30,9 @@ from .errors import InputError
 
 __all__ = [
     "MAXIMUM_SOURCE",
+    "SIGNATURES",
     "TRACE_OPS",
+    "CompiledModule",
     "Outputs",
     "Trace",
     "Var",
@@ -433,12 +435,8 @@ def import_numba():
     return numba
 
 
-#: Compiled modules by source, so that one process compiles each kernel once.
-_COMPILED: dict[str, dict[str, object]] = {}
-_COMPILE_LOCK = threading.Lock()
-
 #: numba signatures of the generated loops (C-contiguous float64 arrays).
-_SIGNATURES = {
+SIGNATURES = {
     "accel": "void(f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1])",
     "rollout": (
         "void(f8[:, ::1], f8[:, :, ::1], b1, f8, f8, f8, i8, b1, f8[:, :, ::1], f8[:, :, ::1],"
@@ -447,34 +445,64 @@ _SIGNATURES = {
 }
 
 
-def compile_module(source: str) -> tuple[dict[str, object], float]:
-    """The functions of a :func:`rk4_module_source` module compiled by numba, and the compile
-    time [s] (0 when this process compiled the same source before).
+class CompiledModule:
+    """A :func:`rk4_module_source` module whose loops numba compiles on first use.
 
-    Compiled eagerly for the signatures of :data:`_SIGNATURES`, with IEEE semantics
-    (``fastmath`` off, numpy's error model: x / 0 gives inf or NaN as in numpy) and
-    ``nogil``, so that threads run the loops on separate parts of a batch in parallel.
+    Each loop is compiled eagerly for its signature in :data:`SIGNATURES` the first time
+    :meth:`function` asks for it, with IEEE semantics (``fastmath`` off; numpy's error model,
+    so x / 0 gives inf or NaN as numpy does) and ``nogil``, so that threads run it on separate
+    parts of a batch in parallel.
+
+    Attributes:
+        source: the module's source.
+        seconds: total compile time so far [s].
+    """
+
+    def __init__(self, source: str):
+        numba = import_numba()
+        self.source = source
+        self.seconds = 0.0
+        self._numba = numba
+        self._lock = threading.Lock()
+        self._funcs: dict[str, object] = {}
+        digest = hashlib.sha256(source.encode()).hexdigest()[:16]
+        namespace: dict[str, object] = {"np": np}
+        exec(compile(source, f"<bgcrane kernel {digest}>", "exec"), namespace)
+        self._opts = {"nogil": True, "error_model": "numpy", "fastmath": False}
+        # Called, not inlined by numba (LLVM still inlines them): inlining in numba's IR
+        # doubled the compile time and ran slower.
+        for name in ("_maximum", "rhs"):
+            namespace[name] = numba.njit(**self._opts)(namespace[name])
+        self._namespace = namespace
+
+    def function(self, name: str) -> tuple[object, float]:
+        """The compiled loop ``name`` (a key of :data:`SIGNATURES`), and the seconds this call
+        spent compiling it (0 if it was compiled before)."""
+        with self._lock:
+            fn = self._funcs.get(name)
+            if fn is not None:
+                return fn, 0.0
+            start = time.perf_counter()
+            fn = self._numba.njit(SIGNATURES[name], **self._opts)(self._namespace[name])
+            seconds = time.perf_counter() - start
+            self.seconds += seconds
+            self._funcs[name] = fn
+            return fn, seconds
+
+
+#: Compiled modules by source, so that one process compiles each kernel once.
+_MODULES: dict[str, CompiledModule] = {}
+_MODULES_LOCK = threading.Lock()
+
+
+def compile_module(source: str) -> CompiledModule:
+    """The :class:`CompiledModule` of ``source``, one per source in this process.
 
     Raises:
         InputError: numba is not installed.
     """
-    with _COMPILE_LOCK:
-        hit = _COMPILED.get(source)
-        if hit is not None:
-            return hit, 0.0
-        numba = import_numba()
-        start = time.perf_counter()
-        digest = hashlib.sha256(source.encode()).hexdigest()[:16]
-        namespace: dict[str, object] = {"np": np}
-        exec(compile(source, f"<bgcrane kernel {digest}>", "exec"), namespace)
-        opts = {"nogil": True, "error_model": "numpy", "fastmath": False}
-        # Called, not inlined by numba (LLVM still inlines them): inlining in numba's IR
-        # doubled the compile time and ran slower.
-        for name in ("_maximum", "rhs"):
-            namespace[name] = numba.njit(**opts)(namespace[name])
-        funcs = {
-            name: numba.njit(sig, **opts)(namespace[name]) for name, sig in _SIGNATURES.items()
-        }
-        funcs["rhs"] = namespace["rhs"]
-        _COMPILED[source] = funcs
-        return funcs, time.perf_counter() - start
+    with _MODULES_LOCK:
+        module = _MODULES.get(source)
+        if module is None:
+            module = _MODULES[source] = CompiledModule(source)
+        return module

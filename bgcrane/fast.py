@@ -255,7 +255,7 @@ class CraneRollout:
             codegen.import_numba()
         self.backend = backend
         self.compile_seconds = 0.0
-        self._kernels: dict[bool, dict[str, object]] = {}
+        self._kernels: dict[bool, codegen.CompiledModule] = {}
         if system is None:
             from .crane_system import CraneSystem
 
@@ -480,23 +480,31 @@ class CraneRollout:
             trace.lines, out.values(), n=self.n, nu=self.nu, control=control
         )
 
-    def _kernel(self, control: bool) -> dict[str, object]:
-        """The compiled functions (``accel``, ``rollout``, ``rhs``) of :meth:`kernel_source`."""
-        funcs = self._kernels.get(control)
-        if funcs is None:
-            funcs, seconds = codegen.compile_module(self.kernel_source(control=control))
-            self.compile_seconds += seconds
-            self._kernels[control] = funcs
-        return funcs
+    def _kernel(self, control: bool, name: str):
+        """The compiled loop ``name`` (``"accel"`` or ``"rollout"``) of :meth:`kernel_source`,
+        compiled on first use in this process (the time added to :attr:`compile_seconds`)."""
+        module = self._kernels.get(control)
+        if module is None:
+            module = self._kernels[control] = codegen.compile_module(
+                self.kernel_source(control=control)
+            )
+        fn, seconds = module.function(name)
+        self.compile_seconds += seconds
+        return fn
 
-    def compile(self) -> float:
-        """Compile both kernels (with and without efforts) now; the compile time [s] (0 if this
-        process compiled them before, or with the numpy backend)."""
+    def compile(self, *, control: bool = True, names=("rollout",)) -> float:
+        """Compile the kernels now (else the first call does); the compile time [s] (0 if this
+        process compiled them before, or with the numpy backend).
+
+        Args:
+            control: the kernel with efforts (True) or without (False).
+            names: which loops: ``"rollout"``, ``"accel"``.
+        """
         if self.backend != "numba":
             return 0.0
         before = self.compile_seconds
-        for control in (True, False):
-            self._kernel(control)
+        for name in names:
+            self._kernel(control, name)
         return self.compile_seconds - before
 
     def acceleration(self, q, v, u=None) -> np.ndarray:
@@ -520,7 +528,7 @@ class CraneRollout:
             out = np.empty((qb.shape[0], self.n))
             control = ub is not None
             u2 = ub[:, 0] if control else np.zeros((qb.shape[0], self.nu))
-            self._kernel(control)["accel"](
+            self._kernel(control, "accel")(
                 np.ascontiguousarray(qb), np.ascontiguousarray(vb), u2, out
             )
             return out[0] if single else out
@@ -621,7 +629,7 @@ class CraneRollout:
         """The compiled rollout: (q, v, wall time [s]), as :meth:`rollout` returns them."""
         n, batch = self.n, qb.shape[0]
         control = u_rows is not None
-        loop = self._kernel(control)["rollout"]
+        loop = self._kernel(control, "rollout")
         if not control:
             u_rows = np.zeros((batch, 1, self.nu))
         y0 = np.ascontiguousarray(np.concatenate([qb, vb], axis=1))

@@ -1,4 +1,8 @@
-"""The fast paths of bgcrane.fast equal the reference paths they stand in for, and MuJoCo."""
+"""The fast paths of bgcrane.fast equal the reference paths they stand in for, and MuJoCo.
+
+The rollout tests run both backends of CraneRollout (numpy, and the numba kernel generated
+from the same source); tests/test_jit.py holds the compiled kernel to the numpy path.
+"""
 
 from __future__ import annotations
 
@@ -48,6 +52,10 @@ def crane() -> bgcrane.Model:
 def params(crane) -> cf.CraneParams:
     """Its closed-form parameters."""
     return cf.crane_params(crane.chain)
+
+
+#: The backends of CraneRollout under test (numba is in the test extra: imported outright).
+BACKENDS = ["numpy", "numba"]
 
 
 @pytest.fixture(scope="module")
@@ -148,13 +156,15 @@ def test_static_terms_single_state_and_bad_input(params):
 
 
 # ---------------------------------------------------------------------------- right-hand side
+@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("semantics", ["mujoco", "physical"])
-def test_rhs_equals_crane_system(systems, semantics):
+def test_rhs_equals_crane_system(systems, semantics, backend):
     """The batched right-hand side equals CraneSystem.acceleration (damped joints, efforts on
     all three actuators, taut and slack wires) to 1e-12 of each component's largest value,
     at 400 random states."""
     system = systems[semantics]
-    roll = fast.CraneRollout(system)
+    roll = fast.CraneRollout(system, backend=backend)
+    assert roll.backend == backend
     q, v, u = _states(np.random.default_rng(5), system, 400)
     ref = np.array([system.acceleration(q[i], v[i], u[i]) for i in range(len(q))])
     got = roll.acceleration(q, v, u)
@@ -177,11 +187,12 @@ def test_slack_states_were_drawn(systems):
     assert 50 <= sum(s == 0.0 for s in stretch) <= 350
 
 
-def test_bare_rhs_equals_generic_forward_dynamics(crane, systems):
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_bare_rhs_equals_generic_forward_dynamics(crane, systems, backend):
     """Without the payload the right-hand side is the bare crane's M⁻¹(T u − C q̇ − g − D q̇),
     equal to the generic model's forward dynamics to 1e-12."""
     system = systems["mujoco"]
-    roll = fast.CraneRollout(system, payload=False)
+    roll = fast.CraneRollout(system, payload=False, backend=backend)
     q, v, u = _states(np.random.default_rng(6), system, 200)
     q, v = q[:, :3], v[:, :3]
     tau = np.array([system.transformer(q[i]) @ u[i] for i in range(len(q))])
@@ -192,11 +203,12 @@ def test_bare_rhs_equals_generic_forward_dynamics(crane, systems):
 
 
 # ---------------------------------------------------------------------------- rollouts
-def test_rollout_equals_integrate(systems):
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_rollout_equals_integrate(systems, backend):
     """A batched rollout equals integrators.integrate (RK4, efforts held) state by state to
     1e-11 of the state's size over 200 steps, for each of three initial states."""
     system = systems["physical"]
-    roll = fast.CraneRollout(system)
+    roll = fast.CraneRollout(system, backend=backend)
     q0, v0, u = _states(np.random.default_rng(7), system, 3)
     out = roll.rollout(q0, v0, dt=1e-3, steps=200, control=u)
     assert out["q"].shape == out["v"].shape == (3, 201, 6)
@@ -209,11 +221,12 @@ def test_rollout_equals_integrate(systems):
         assert np.max(np.abs(out["v"][i] - ref["v"])) <= TOL["rollout_vs_integrate"] * scale
 
 
-def test_rollout_controls_and_record(systems):
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_rollout_controls_and_record(systems, backend):
     """Per-step efforts equal to held ones give the same run; record=False returns the last
     recorded state; bad shapes and steps raise InputError; a NaN state raises NumericalError."""
     system = systems["mujoco"]
-    roll = fast.CraneRollout(system)
+    roll = fast.CraneRollout(system, backend=backend)
     q0, v0, u = _states(np.random.default_rng(8), system, 4)
     held = roll.rollout(q0, v0, dt=1e-3, steps=20, control=u)
     per_step = roll.rollout(q0, v0, dt=1e-3, steps=20, control=np.repeat(u[:, None], 20, 1))
@@ -257,22 +270,39 @@ def _mujoco_rollout(q0, v0, steps, *, payload):
     return state[:, :, 1 + msys.qpos_index]
 
 
-def test_rollout_matches_mujoco():
-    """Over 10 s at 1 ms, RK4, open loop: with the wire and payload (MuJoCo's wire semantics)
-    the joints agree with MuJoCo to 1e-8 rad and the payload centre to 1e-8 m; the bare
-    crane's joints agree to 1e-8 rad; four initial states each."""
+@pytest.fixture(scope="module")
+def mujoco_runs():
+    """MuJoCo's runs of test_rollout_matches_mujoco, computed once for both backends."""
     system = CraneSystem(wire_semantics="mujoco")
     q0, v0, _ = _states(np.random.default_rng(9), system, 4, slack_share=0.5)
     steps = 10_000
-    native = fast.CraneRollout(system).rollout(q0, v0, dt=1e-3, steps=steps)["q"][:, 1:]
-    ref = _mujoco_rollout(q0, v0, steps, payload=True)
+    return {
+        "system": system,
+        "q0": q0,
+        "v0": v0,
+        "steps": steps,
+        "payload": _mujoco_rollout(q0, v0, steps, payload=True),
+        "bare": _mujoco_rollout(q0[:, :3], v0[:, :3], steps, payload=False),
+    }
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_rollout_matches_mujoco(mujoco_runs, backend):
+    """Over 10 s at 1 ms, RK4, open loop: with the wire and payload (MuJoCo's wire semantics)
+    the joints agree with MuJoCo to 1e-8 rad and the payload centre to 1e-8 m; the bare
+    crane's joints agree to 1e-8 rad; four initial states each."""
+    runs = mujoco_runs
+    system, q0, v0, steps = runs["system"], runs["q0"], runs["v0"], runs["steps"]
+    roll = fast.CraneRollout(system, backend=backend)
+    native = roll.rollout(q0, v0, dt=1e-3, steps=steps)["q"][:, 1:]
+    ref = runs["payload"]
     joint_rad, centre_m = tolerance("trajectory").value, tolerance("payload").value
     assert np.max(np.abs(native[:, :, :3] - ref[:, :, :3])) <= joint_rad
     assert np.max(np.abs(native[:, :, 3:] - ref[:, :, 3:])) <= centre_m
     # The run moved: the payload swung by metres, so agreement is not trivial.
     assert np.max(np.abs(ref[:, :, 3:] - ref[:, :1, 3:])) > 1.0
-    bare = fast.CraneRollout(system, payload=False)
+    bare = fast.CraneRollout(system, payload=False, backend=backend)
     native = bare.rollout(q0[:, :3], v0[:, :3], dt=1e-3, steps=steps)["q"][:, 1:]
-    ref = _mujoco_rollout(q0[:, :3], v0[:, :3], steps, payload=False)
+    ref = runs["bare"]
     assert np.max(np.abs(native - ref)) <= joint_rad
     assert np.max(np.abs(ref - ref[:, :1])) > 0.5

@@ -1,0 +1,234 @@
+"""The compiled backend of CraneRollout equals the numpy path it is generated from.
+
+numba is in the test extra, so it is imported outright (no skip). Compiling one loop of one
+kernel takes ~0.5-1 s here; the fixtures build each system's CraneRollout once per module and
+the kernels are cached per source within the process.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+
+import numba  # noqa: F401  (the test extra has it: a missing numba fails here, not skips)
+import numpy as np
+import pytest
+
+from bgcrane import closed_form as cf
+from bgcrane import codegen, fast
+from bgcrane.crane_system import CraneSystem
+from bgcrane.errors import InputError, NumericalError
+
+#: Tolerances, each with its reason.
+TOL = {
+    # The compiled right-hand side does the numpy path's operations in the same order and
+    # grouping, with IEEE semantics (no fast-math, no contraction into FMA); only the math
+    # library's tan and sqrt may round differently in the last bit (seen: 98% of the entries
+    # bitwise equal, the rest within 4e-15 of the component's largest value); 1e-13 leaves
+    # a decade, while any changed formula shows at 1e-6 or more.
+    "rhs_rel": 1e-13,
+    # 300 RK4 steps of both: those last-bit differences grow through the stiff wire
+    # (k = 4e6 N/m, the payload's period ~10 ms) and the slack/taut switches (seen: 4e-15 m
+    # and 1.4e-14 m/s after 500 steps); 1e-12 of the state's size [rad, m, rad/s, m/s].
+    "rollout_rel": 1e-12,
+    # Against CraneSystem.acceleration, as in test_fast_paths.py.
+    "crane_system_rel": 1e-12,
+}
+
+
+def _states(rng, system, n, *, slack_share=0.3):
+    """Crane poses in the joint ranges, rates up to 0.5 rad/s, the payload up to 1.5 m off its
+    hanging equilibrium (some pulled up, wire slack), random efforts. Shapes (n, 6), (n, 3)."""
+    theta = np.column_stack(
+        [rng.uniform(-np.pi, np.pi, n), rng.uniform(-0.1, 1.2, n), rng.uniform(-2.3, 0.2, n)]
+    )
+    q = np.array([system.hanging_state(t)[0] for t in theta])
+    q[:, 3:] += rng.uniform(-1.5, 1.5, (n, 3))
+    slack = rng.random(n) < slack_share
+    q[slack, 5] += rng.uniform(0.5, 2.0, int(slack.sum())) + 1.5
+    v = np.concatenate([rng.uniform(-0.5, 0.5, (n, 3)), rng.uniform(-2.0, 2.0, (n, 3))], axis=1)
+    u = rng.uniform(-1.0, 1.0, (n, 3)) * np.array([2.0e6, 8.0e6, 6.0e6])
+    return q, v, u
+
+
+@pytest.fixture(scope="module")
+def pairs() -> dict[str, tuple[fast.CraneRollout, fast.CraneRollout]]:
+    """(compiled, numpy) CraneRollouts of the damped crane with each wire semantics and of the
+    bare crane."""
+    out = {}
+    for sem in ("mujoco", "physical"):
+        system = CraneSystem(wire_semantics=sem, damping_n_m_s=[2.0e5, 4.0e5, 1.0e5])
+        out[sem] = tuple(fast.CraneRollout(system, backend=b) for b in ("numba", "numpy"))
+        if sem == "mujoco":
+            out["bare"] = tuple(
+                fast.CraneRollout(system, payload=False, backend=b) for b in ("numba", "numpy")
+            )
+    return out
+
+
+def _rel(a, b) -> float:
+    return float(np.max(np.abs(a - b) / np.max(np.abs(b), axis=0)))
+
+
+# ---------------------------------------------------------------------------- right-hand side
+@pytest.mark.parametrize("case", ["mujoco", "physical", "bare"])
+def test_compiled_rhs_equals_numpy_and_crane_system(pairs, case):
+    """The compiled right-hand side equals the numpy one to 1e-13 of each component's largest
+    value (with and without efforts), and CraneSystem.acceleration to 1e-12, at 300 states."""
+    jit, ref = pairs[case]
+    system = jit.system
+    q, v, u = _states(np.random.default_rng(11), system, 300)
+    q, v = q[:, : jit.n], v[:, : jit.n]
+    got = jit.acceleration(q, v, u)
+    assert got.shape == (300, jit.n)
+    assert _rel(got, ref.acceleration(q, v, u)) <= TOL["rhs_rel"]
+    assert _rel(jit.acceleration(q, v), ref.acceleration(q, v)) <= TOL["rhs_rel"]
+    if case != "bare":
+        want = np.array([system.acceleration(q[i], v[i], u[i]) for i in range(len(q))])
+        assert _rel(got, want) <= TOL["crane_system_rel"]
+    np.testing.assert_array_equal(jit.acceleration(q[3], v[3], u[3]), got[3])
+
+
+# ---------------------------------------------------------------------------- rollouts
+@pytest.mark.parametrize("case", ["mujoco", "physical", "bare"])
+def test_compiled_rollout_equals_numpy(pairs, case):
+    """300 RK4 steps with efforts changing every step (and, for the payload cases, with none
+    and held ones): the compiled rollout equals the numpy one to 1e-12 of the state's size."""
+    jit, ref = pairs[case]
+    rng = np.random.default_rng(12)
+    q0, v0, u = _states(rng, jit.system, 6, slack_share=0.5)
+    q0, v0 = q0[:, : jit.n], v0[:, : jit.n]
+    per_step = u[:, None, :] * rng.uniform(-1.0, 1.0, (6, 300, 3))
+    controls = [per_step] if case == "bare" else [per_step, None, u]
+    for control in controls:
+        a = jit.rollout(q0, v0, dt=1e-3, steps=300, control=control)
+        b = ref.rollout(q0, v0, dt=1e-3, steps=300, control=control)
+        assert a["q"].shape == b["q"].shape == (6, 301, jit.n)
+        np.testing.assert_array_equal(a["t"], b["t"])
+        scale = np.max(np.abs(b["q"])) + np.max(np.abs(b["v"]))
+        assert np.max(np.abs(a["q"] - b["q"])) <= TOL["rollout_rel"] * scale
+        assert np.max(np.abs(a["v"] - b["v"])) <= TOL["rollout_rel"] * scale
+    # The payload moved by metres: agreement is not trivial.
+    if case != "bare":
+        assert np.max(np.abs(b["q"][:, :, 3:] - b["q"][:, :1, 3:])) > 0.1
+
+
+def test_thread_count_does_not_change_the_result(pairs):
+    """Each state's trajectory is computed alone: 1, 2 and 3 threads (uneven shares of 7
+    states), recorded or not, give bitwise the same states."""
+    jit, _ = pairs["physical"]
+    q0, v0, u = _states(np.random.default_rng(13), jit.system, 7, slack_share=0.5)
+    runs = [jit.rollout(q0, v0, dt=1e-3, steps=200, control=u, threads=t) for t in (1, 2, 3)]
+    assert [r["threads"] for r in runs] == [1, 2, 3]
+    for r in runs[1:]:
+        np.testing.assert_array_equal(r["q"], runs[0]["q"])
+        np.testing.assert_array_equal(r["v"], runs[0]["v"])
+    last = jit.rollout(q0, v0, dt=1e-3, steps=200, control=u, threads=2, record=False)
+    np.testing.assert_array_equal(last["q"], runs[0]["q"][:, -1])
+    np.testing.assert_array_equal(last["v"], runs[0]["v"][:, -1])
+    # More threads than states: one per state.
+    assert jit.rollout(q0[:2], v0[:2], dt=1e-3, steps=1, threads=16)["threads"] == 2
+
+
+def test_compiled_rollout_detects_nan(pairs):
+    """A state that becomes NaN mid-run raises NumericalError at the same time as the numpy
+    path reports, recorded or not."""
+    jit, ref = pairs["mujoco"]
+    q0, v0, u = _states(np.random.default_rng(14), jit.system, 3)
+    v0[1, 4] = np.nan  # finite q at t = 0; NaN from the first step on
+    for record in (True, False):
+        errors = []
+        for roll in (jit, ref):
+            with pytest.raises(NumericalError) as info:
+                roll.rollout(q0, v0, dt=1e-3, steps=10, control=u, record=record)
+            errors.append(info.value.time_s)
+        assert errors[0] == errors[1]
+
+
+def test_threads_and_backend_are_checked(pairs, monkeypatch):
+    """Bad thread counts and backends raise InputError naming the argument; backend='numba'
+    without numba says how to install it, and 'auto' falls back to numpy."""
+    jit, ref = pairs["mujoco"]
+    q0, v0, _ = _states(np.random.default_rng(15), jit.system, 2)
+    for bad in (0, -1, 1.5, True):
+        with pytest.raises(InputError, match="threads"):
+            jit.rollout(q0, v0, dt=1e-3, steps=1, threads=bad)
+    with pytest.raises(InputError, match="threads"):
+        ref.rollout(q0, v0, dt=1e-3, steps=1, threads=2)
+    assert ref.rollout(q0, v0, dt=1e-3, steps=1, threads=1)["threads"] == 1
+    with pytest.raises(InputError, match="backend"):
+        fast.CraneRollout(jit.system, backend="cuda")
+    monkeypatch.setitem(sys.modules, "numba", None)  # `import numba` raises ImportError
+    with pytest.raises(InputError, match="pip install"):
+        fast.CraneRollout(jit.system, backend="numba")
+    assert fast.CraneRollout(jit.system, backend="auto").backend == "numpy"
+    assert jit.backend == "numba" and ref.backend == "numpy"
+
+
+def test_compile_time_is_counted_once(pairs):
+    """A second CraneRollout of the same system reuses the compiled kernel (no compile time),
+    while the first one's compile time was recorded."""
+    jit, _ = pairs["mujoco"]
+    assert jit.compile_seconds > 0.0
+    again = fast.CraneRollout(jit.system, backend="numba")
+    assert again.compile(names=("rollout", "accel")) == 0.0
+    assert fast.CraneRollout(jit.system, backend="numpy").compile() == 0.0
+
+
+# ---------------------------------------------------------------------------- generated source
+def _python_rhs(source: str):
+    """The generated ``rhs`` run as plain Python (no compiler)."""
+    namespace = {"np": np}
+    exec(source, namespace)
+    return namespace["rhs"]
+
+
+def test_kernel_is_generated_from_crane_terms(pairs, monkeypatch):
+    """The kernel follows closed_form.crane_terms, not a copy of it: with crane_terms patched
+    (M11 + 1000 kg m²) and with a parameter changed (m3 + 1 %), the regenerated source
+    changes, and run as Python it equals the numpy path under the same change."""
+    jit, _ = pairs["mujoco"]
+    system = jit.system
+    q, v, u = _states(np.random.default_rng(16), system, 20)
+    plain = jit.kernel_source()
+
+    def check(roll) -> str:
+        src = roll.kernel_source()
+        rhs = _python_rhs(src)
+        got = np.array([rhs(*q[i], *v[i], *u[i]) for i in range(len(q))])
+        want = fast.CraneRollout(system, backend="numpy")
+        want._params = roll._params
+        assert _rel(got, want.acceleration(q, v, u)) <= TOL["rhs_rel"]
+        return src
+
+    assert check(jit) == plain
+    original = cf.crane_terms
+
+    def heavier_slew(*args, **kwargs):
+        t = original(*args, **kwargs)
+        return t._replace(M11=t.M11 + 1000.0)
+
+    monkeypatch.setattr(cf, "crane_terms", heavier_slew)
+    patched = check(fast.CraneRollout(system, backend="numba"))
+    assert patched != plain and "1000.0" in patched
+    monkeypatch.undo()
+    heavier = fast.CraneRollout(system, backend="numba")
+    heavier._params = dataclasses.replace(heavier._params, m3=heavier._params.m3 * 1.01)
+    assert check(heavier) != plain
+
+
+def test_tracer_writes_exact_constants_and_refuses_branches():
+    """Constants are written by repr (read back bitwise), negatives parenthesized, non-finite
+    ones refused; a branch on a traced value raises InputError."""
+    for x in (0.1, -1.0 / 3.0, 5e-324, 1.7976931348623157e308, 2):
+        assert float(eval(codegen.literal(x))) == float(x)
+    assert codegen.literal(-2.5) == "(-2.5)"
+    with pytest.raises(InputError):
+        codegen.literal(float("nan"))
+    trace = codegen.Trace()
+    x = trace.var("x")
+    y = (2.0 * x - 1.0) / x
+    assert trace.lines == ["t0 = 2.0 * x", "t1 = t0 - 1.0", "t2 = t1 / x"]
+    assert y.name == "t2"
+    with pytest.raises(InputError, match="branch"):
+        bool(x > 0.0)
