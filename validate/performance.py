@@ -263,10 +263,12 @@ class _MujocoStepper:
 
 
 class _NativeStepper:
-    """The native rollout in the same chunks, zero efforts given (so T(θ) u is evaluated)."""
+    """The native rollout in the same chunks, zero efforts given (so T(θ) u is evaluated), on
+    ``threads`` threads (the compiled backend; the numpy one runs on one)."""
 
-    def __init__(self, fast_rollout, q0: np.ndarray, v0: np.ndarray):
+    def __init__(self, fast_rollout, q0: np.ndarray, v0: np.ndarray, threads: int = 1):
         self.fast, self.q, self.v = fast_rollout, q0, v0
+        self.threads = threads
         self.wall_s = 0.0
         self.cpu_s = 0.0
 
@@ -274,67 +276,13 @@ class _NativeStepper:
         """Run ``steps`` steps; the coordinates after each, shape (batch, steps, n)."""
         u = np.zeros((self.q.shape[0], 3))
         wall, cpu = time.perf_counter(), time.process_time()
-        out = self.fast.rollout(self.q, self.v, dt=DT_S, steps=steps, control=u)
+        out = self.fast.rollout(
+            self.q, self.v, dt=DT_S, steps=steps, control=u, threads=self.threads
+        )
         self.wall_s += time.perf_counter() - wall
         self.cpu_s += time.process_time() - cpu
         self.q, self.v = out["q"][:, -1], out["v"][:, -1]
         return out["q"][:, 1:]
-
-
-def _native_worker(conn, q0: np.ndarray, v0: np.ndarray) -> None:
-    """A worker process of :class:`_NativeWorkers`: advances its share of the batch on
-    request (``k`` steps; None ends it) and sends back the coordinates after each step."""
-    from bgcrane.crane_system import CraneSystem
-    from bgcrane.fast import CraneRollout
-
-    stepper = _NativeStepper(CraneRollout(CraneSystem(wire_semantics="mujoco")), q0, v0)
-    stepper.advance(1)  # warm up, then restart from the initial state
-    stepper.q, stepper.v = q0, v0
-    conn.send("ready")
-    while (k := conn.recv()) is not None:
-        conn.send(stepper.advance(k))
-    conn.close()
-
-
-class _NativeWorkers:
-    """The native rollout split over ``n`` worker processes (numpy holds the GIL between its
-    small operations, so threads would not run in parallel), each with a contiguous share of
-    the batch; the wall time includes sending the coordinates back."""
-
-    def __init__(self, q0: np.ndarray, v0: np.ndarray, n: int):
-        import multiprocessing as mp
-
-        methods = mp.get_all_start_methods()
-        ctx = mp.get_context("fork" if "fork" in methods else "spawn")
-        parts = np.array_split(np.arange(q0.shape[0]), n)
-        self.conns, self.procs = [], []
-        for idx in parts:
-            parent, child = ctx.Pipe()
-            proc = ctx.Process(target=_native_worker, args=(child, q0[idx], v0[idx]), daemon=True)
-            proc.start()
-            child.close()
-            self.conns.append(parent)
-            self.procs.append(proc)
-        for conn in self.conns:
-            conn.recv()  # "ready"
-        self.wall_s = 0.0
-
-    def advance(self, steps: int) -> np.ndarray:
-        """Run ``steps`` steps on every worker; coordinates (batch, steps, n)."""
-        start = time.perf_counter()
-        for conn in self.conns:
-            conn.send(steps)
-        out = np.concatenate([conn.recv() for conn in self.conns], axis=0)
-        self.wall_s += time.perf_counter() - start
-        return out
-
-    def close(self) -> None:
-        """Stop the workers."""
-        for conn in self.conns:
-            conn.send(None)
-            conn.close()
-        for proc in self.procs:
-            proc.join(timeout=10)
 
 
 def bench_rollout(
@@ -346,53 +294,66 @@ def bench_rollout(
     bare_batch: int = 8,
     bare_steps: int = 10_000,
     seed: int = 0,
+    backend: str = "auto",
 ) -> dict[str, object]:
     """RK4 rollouts of the crane with wire and payload: native vs ``mujoco.rollout``.
 
     Same model (MJCF of the shipped crane, joint limits off as the native model has none),
     dt = 1 ms, RK4, the same ``batch`` initial states, zero efforts, ``steps`` steps, the
-    state history kept on both sides. The contenders run interleaved, chunk by chunk, so that
-    a change of the machine's load hits each alike. For each thread count N, the native
-    rollout runs on N workers (one: in this process; more: that many processes, each with a
-    share of the batch) and MuJoCo on N threads; at each N the native side's best rate with at
-    most N workers is set against MuJoCo's with N threads, and the speedup is the smallest of
-    these ratios over N (the CPU-time ratio at N = 1 is reported too). Trajectory
-    agreement is the largest difference over every state of every rollout (native and MuJoCo
-    at the first N; the other native runs must equal it exactly); the bare crane (no payload)
-    is compared too, on ``bare_batch`` states for ``bare_steps`` steps.
+    state history kept on both sides. At each thread count N, :class:`CraneRollout` (the
+    compiled backend with ``backend="auto"`` and numba installed) runs on N threads and MuJoCo
+    on N threads, and the speedup is the smallest ratio of their rates over N (the CPU-time
+    ratio at N = 1 is reported too). The numpy backend (the fallback without numba) runs on
+    one thread beside them, for its rate. Every contender runs interleaved with the others,
+    chunk by chunk, so that a change of the machine's load hits each alike; rates are taken
+    after warm-up, the compile time (like MuJoCo's model compile) is reported apart.
+
+    Trajectory agreement is the largest difference over every state of every rollout: native
+    (first N) and numpy against MuJoCo (first N), the native runs at other N against the first
+    (they must be bitwise equal), and compiled against numpy; the bare crane (no payload) is
+    compared too, on ``bare_batch`` states for ``bare_steps`` steps.
     """
     from bgcrane.crane_system import CraneSystem
     from bgcrane.fast import CraneRollout
 
     system = CraneSystem(wire_semantics="mujoco")
-    fast = CraneRollout(system)
+    fast = CraneRollout(system, backend=backend)
+    compile_s = fast.compile()
+    numpy_path = CraneRollout(system, backend="numpy")
+    threads = tuple(threads) if fast.backend == "numba" else (1,)
     q0, v0 = _initial_states(system, batch, seed)
     model, msys = _mujoco_model(payload=True)
     init = _mujoco_states(model, msys, q0, v0)
-    fast.rollout(q0, v0, dt=DT_S, steps=2)  # warm up (the constants of this batch size)
-    natives = {
-        n: _NativeStepper(fast, q0, v0) if n == 1 else _NativeWorkers(q0, v0, n) for n in threads
-    }
+    for roll in (fast, numpy_path):  # warm up (the constants of this batch size, the pools)
+        roll.rollout(q0, v0, dt=DT_S, steps=2, control=np.zeros(3))
+    natives = {n: _NativeStepper(fast, q0, v0, n) for n in threads}
+    slow = _NativeStepper(numpy_path, q0, v0) if fast.backend != "numpy" else None
     engines = {n: _MujocoStepper(model, msys, init, n) for n in threads}
-    joint_err = centre_err = split_err = 0.0
+    err = dict.fromkeys(("joint", "centre", "split", "np_joint", "np_centre", "vs_np"), 0.0)
     done = 0
     try:
         while done < steps:
             k = min(chunk, steps - done)
             q_nat = [native.advance(k) for native in natives.values()]
+            q_np = slow.advance(k) if slow is not None else q_nat[0]
             q_mj = [engine.advance(k) for engine in engines.values()]
             diff = np.abs(q_nat[0] - q_mj[0])
-            joint_err = max(joint_err, float(np.max(diff[:, :, :3])))
-            centre_err = max(centre_err, float(np.max(diff[:, :, 3:])))
-            split_err = max([split_err] + [float(np.max(np.abs(q - q_nat[0]))) for q in q_nat])
+            err["joint"] = max(err["joint"], float(np.max(diff[:, :, :3])))
+            err["centre"] = max(err["centre"], float(np.max(diff[:, :, 3:])))
+            diff = np.abs(q_np - q_mj[0])
+            err["np_joint"] = max(err["np_joint"], float(np.max(diff[:, :, :3])))
+            err["np_centre"] = max(err["np_centre"], float(np.max(diff[:, :, 3:])))
+            err["vs_np"] = max(err["vs_np"], float(np.max(np.abs(q_nat[0] - q_np))))
+            err["split"] = max(
+                [err["split"]] + [float(np.max(np.abs(q - q_nat[0]))) for q in q_nat]
+            )
             done += k
     finally:
-        for stepper in (*engines.values(), *natives.values()):
-            if hasattr(stepper, "close"):
-                stepper.close()
+        for engine in engines.values():
+            engine.close()
 
     # The bare crane: the MuJoCo issue's 1e-8 rad over 10 s.
-    bare = CraneRollout(system, payload=False)
+    bare = CraneRollout(system, payload=False, backend=fast.backend)
     bmodel, bsys = _mujoco_model(payload=False)
     bq0, bv0 = q0[:bare_batch, :3], v0[:bare_batch, :3]
     b_native = _NativeStepper(bare, bq0, bv0)
@@ -410,25 +371,30 @@ def bench_rollout(
     env_steps = batch * steps
     native_rate = {str(n): env_steps / e.wall_s for n, e in natives.items()}
     mj_rate = {str(n): env_steps / e.wall_s for n, e in engines.items()}
-    # The native side may use up to N workers at thread count N (on a busy machine one worker
-    # can beat two): its best rate with at most N against MuJoCo's with N threads.
-    best = {n: max(r for m, r in native_rate.items() if int(m) <= int(n)) for n in mj_rate}
-    same = {n: best[n] / mj_rate[n] for n in mj_rate}
+    numpy_rate = env_steps / (slow or natives[1]).wall_s
+    same = {n: native_rate[n] / mj_rate[n] for n in mj_rate}
     out = {
         "batch": batch,
         "steps": steps,
         "dt_s": DT_S,
         "threads": list(threads),
+        "backend": fast.backend,
+        "compile_seconds": compile_s,
         "native_env_steps_per_s": native_rate,
+        "numpy_env_steps_per_s": numpy_rate,
         "mujoco_env_steps_per_s": mj_rate,
         "speedup_same_threads": same,
         "speedup": min(same.values()),
+        "numpy_speedup_1_thread": numpy_rate / mj_rate["1"] if "1" in mj_rate else float("nan"),
         "speedup_cpu_time_1_thread": (
             engines[1].cpu_s / natives[1].cpu_s if 1 in engines else float("nan")
         ),
-        "native_split_max_difference": split_err,
-        "payload_joint_max_rad": joint_err,
-        "payload_centre_max_m": centre_err,
+        "native_split_max_difference": err["split"],
+        "native_vs_numpy_max_difference": err["vs_np"],
+        "payload_joint_max_rad": err["joint"],
+        "payload_centre_max_m": err["centre"],
+        "numpy_joint_max_rad": err["np_joint"],
+        "numpy_centre_max_m": err["np_centre"],
         "bare_batch": bare_batch,
         "bare_steps": bare_steps,
         "bare_joint_max_rad": bare_err,
@@ -436,10 +402,9 @@ def bench_rollout(
     bounds = agreement_bounds()
     out["agreement_bounds"] = bounds
     out["agreement_ok"] = bool(
-        split_err == 0.0
-        and joint_err <= bounds["joint_rad"]
-        and centre_err <= bounds["payload_centre_m"]
-        and bare_err <= bounds["joint_rad"]
+        err["split"] == 0.0
+        and max(err["joint"], err["np_joint"], bare_err) <= bounds["joint_rad"]
+        and max(err["centre"], err["np_centre"]) <= bounds["payload_centre_m"]
     )
     return out
 
@@ -646,22 +611,38 @@ def format_table(results: dict[str, object]) -> str:
         f"2. RK4 rollouts, crane + wire + payload, {r['batch']} states x {r['steps']} steps, "
         f"dt {r['dt_s'] * 1e3:g} ms:",
     ]
+    backend = r.get("backend", "numpy")
+    if backend == "numba":
+        lines.append(
+            f"   numba compile of the kernel (once per process; not in the rates) "
+            f"{r['compile_seconds']:6.2f} s"
+        )
     for k, rate in mj.items():
         lines += [
-            f"   native bgcrane.fast, {k} worker(s)    {r['native_env_steps_per_s'][k]:12,.0f} "
-            "env-steps/s",
-            f"   mujoco.rollout, {k} thread(s)        {rate:12,.0f} env-steps/s "
-            f"(native with <= {k} worker(s): {r['speedup_same_threads'][k]:.1f}x)",
+            f"   native bgcrane.fast ({backend}), {k} thread(s) "
+            f"{r['native_env_steps_per_s'][k]:12,.0f} env-steps/s",
+            f"   mujoco.rollout, {k} thread(s)             {rate:12,.0f} env-steps/s "
+            f"(native on {k} thread(s): {r['speedup_same_threads'][k]:.1f}x)",
         ]
+    if backend == "numba":
+        lines.append(
+            f"   native bgcrane.fast (numpy), 1 thread   {r['numpy_env_steps_per_s']:12,.0f} "
+            "env-steps/s (the fallback; vs mujoco.rollout on 1: "
+            f"{r['numpy_speedup_1_thread']:.1f}x)"
+        )
     lines += [
         f"   speedup at the same thread count (smallest): {r['speedup']:.1f}x (goal >= 3x: "
         f"{verdict('rollout_speedup_vs_mujoco')}); in CPU time, 1 thread: "
         f"{r['speedup_cpu_time_1_thread']:.1f}x",
         f"   agreement with MuJoCo over every state: joints {r['payload_joint_max_rad']:.1e} rad "
         f"(bound {bounds['joint_rad']:.0e}), payload {r['payload_centre_max_m']:.1e} m "
-        f"(bound {bounds['payload_centre_m']:.0e}); bare crane {r['bare_batch']} states x "
+        f"(bound {bounds['payload_centre_m']:.0e}); numpy path {r['numpy_joint_max_rad']:.1e} "
+        f"rad, {r['numpy_centre_max_m']:.1e} m; bare crane {r['bare_batch']} states x "
         f"{r['bare_steps']} steps: {r['bare_joint_max_rad']:.1e} rad "
         f"(bound {bounds['joint_rad']:.0e})",
+        f"   native vs numpy path: {r['native_vs_numpy_max_difference']:.1e} (rad, m); "
+        f"native on {' and '.join(str(t) for t in r['threads'])} thread(s): largest "
+        f"difference {r['native_split_max_difference']:.0e} (must be 0)",
         "",
         "3. the whole job:",
         f"   validate --model all              {v['validate_all_seconds']:9.2f} s "
@@ -736,7 +717,7 @@ def performance_stage(run, model, opts, fig_dir) -> None:
         ],
         [
             f"RK4 rollouts, crane + wire + payload, {ro['batch']} states x {ro['steps']} steps, "
-            "dt 1 ms, 1 thread (bgcrane.fast.CraneRollout)",
+            f"dt 1 ms, 1 thread (bgcrane.fast.CraneRollout, {ro['backend']} backend)",
             f"{ro['native_env_steps_per_s']['1']:.0f} env-steps/s",
             f"mujoco.rollout {ro['mujoco_env_steps_per_s']['1']:.0f} env-steps/s",
             f"{ro['speedup']:.1f}x",
