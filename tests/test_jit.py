@@ -165,14 +165,14 @@ def test_threads_and_backend_are_checked(pairs, monkeypatch):
     assert jit.backend == "numba" and ref.backend == "numpy"
 
 
-def test_compile_time_is_counted_once(pairs):
-    """A second CraneRollout of the same system reuses the compiled kernel (no compile time),
-    while the first one's compile time was recorded."""
-    jit, _ = pairs["mujoco"]
-    assert jit.compile_seconds > 0.0
-    again = fast.CraneRollout(jit.system, backend="numba")
-    assert again.compile(names=("rollout", "accel")) == 0.0
-    assert fast.CraneRollout(jit.system, backend="numpy").compile() == 0.0
+def test_compile_time_is_counted_once():
+    """The first CraneRollout of a system (here: one no other test builds) records its compile
+    time; a second one of the same system reuses the compiled kernel (no compile time)."""
+    system = CraneSystem(wire_semantics="mujoco", damping_n_m_s=[1.0e5, 3.0e5, 7.0e4])
+    first = fast.CraneRollout(system, backend="numba")
+    assert first.compile() > 0.0 and first.compile_seconds > 0.0
+    assert fast.CraneRollout(system, backend="numba").compile() == 0.0
+    assert fast.CraneRollout(system, backend="numpy").compile() == 0.0
 
 
 # ---------------------------------------------------------------------------- generated source
