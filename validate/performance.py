@@ -77,6 +77,16 @@ def _median_time(fn, repeats: int) -> float:
     return statistics.median(times)
 
 
+def _numba_version() -> str | None:
+    """numba's version, or None when it is not installed."""
+    from importlib import metadata
+
+    try:
+        return metadata.version("numba")
+    except metadata.PackageNotFoundError:
+        return None
+
+
 def machine() -> dict[str, object]:
     """The machine and library versions the numbers were measured with."""
     import mujoco
@@ -98,6 +108,7 @@ def machine() -> dict[str, object]:
         "numpy": np.__version__,
         "mujoco": mujoco.__version__,
         "pinocchio": pinocchio.__version__,
+        "numba": _numba_version(),
         "load_average_1min": os.getloadavg()[0] if hasattr(os, "getloadavg") else None,
     }
 
@@ -595,7 +606,8 @@ def format_table(results: dict[str, object]) -> str:
     lines = [
         f"machine: {m['cpu']}, {m['cores']} cores, load {m['load_average_1min']:.2f}; "
         f"python {m['python']}, numpy {m['numpy']}, mujoco {m['mujoco']}, "
-        f"pinocchio {m['pinocchio']}{' (quick run)' if results['quick'] else ''}",
+        f"pinocchio {m['pinocchio']}, numba {m.get('numba')}"
+        f"{' (quick run)' if results['quick'] else ''}",
         "",
         f"1. static M, C q̇, g of the crane, batch {s['batch']}:",
         f"   native bgcrane.fast               {s['native_ns_per_config']:9.1f} ns/config",
