@@ -296,12 +296,9 @@ class _Prepared:
             if isinstance(node, ast.Name):
                 self.names.setdefault(node.id, []).append(i)
 
-    def edited(self, edits: Sequence[Edit], *, locate: bool = True) -> ast.AST:
-        """The edited expression body (inner edits before the outer ones).
-
-        ``locate=False`` leaves the new nodes without source locations and shares the renamed
-        symbols' nodes: enough for :func:`_eval_node`, not for ``compile``.
-        """
+    def _plan(self, edits: Sequence[Edit]):
+        """(edits by target node, renamed symbols, has_mark): ``has_mark(i)`` says whether
+        node i or a node under it is edited."""
         local: dict[int, list[Edit]] = {}
         rename: dict[str, ast.AST] = {}
         for e in edits:
@@ -319,10 +316,16 @@ class _Prepared:
         for name in rename:
             touched.update(self.names.get(name, ()))
         marks = sorted(touched)
+        size = self.size
 
         def has_mark(i: int) -> bool:
             k = bisect.bisect_left(marks, i)
-            return k < len(marks) and marks[k] < i + self.size[i]
+            return k < len(marks) and marks[k] < i + size[i]
+
+        return local, rename, has_mark
+
+    def _rebuild(self, node: ast.AST, plan, locate: bool) -> ast.AST:
+        local, rename, has_mark = plan
 
         def rebuild(node: ast.AST) -> ast.AST:
             i = getattr(node, "_idx", None)
@@ -346,7 +349,15 @@ class _Prepared:
                 new = _locate(new, node) if locate else new
             return new
 
-        return rebuild(self.tree.body)
+        return rebuild(node)
+
+    def edited(self, edits: Sequence[Edit], *, locate: bool = True) -> ast.AST:
+        """The edited expression body (inner edits before the outer ones).
+
+        ``locate=False`` leaves the new nodes without source locations and shares the renamed
+        symbols' nodes: enough for :func:`_eval_node`, not for ``compile``.
+        """
+        return self._rebuild(self.tree.body, self._plan(edits), locate)
 
     def code(self, edits: Sequence[Edit]):
         """Compiled code of the edited expression."""
@@ -358,14 +369,38 @@ class _Prepared:
 
         The search's trials share the unchanged subtrees of the printed expression, and so
         their values: ``memo`` (one dict per set of ``names``) keeps the value of each
-        original node once computed, and only the nodes on the path from an edit to the root
-        are evaluated again. Each node is evaluated by the operation ``eval`` applies (same
-        operands, same order), so the values are the same to the bit.
+        original node once computed. Above the edits nothing is copied: a node with an edit
+        below it applies its own operation to its children's values; only the subtree of an
+        edited node is rebuilt (an edit may look at the shape of what it edits). Each node is
+        evaluated by the operation ``eval`` applies (same operands, same order), so the values
+        are the same to the bit.
 
         Raises:
             NameError: an unknown name; whatever the operations raise.
         """
-        return _eval_node(self.edited(edits, locate=False), names, memo)
+        plan = self._plan(edits)
+        local, _, has_mark = plan
+
+        def ev(node: ast.AST):
+            i = node._idx  # type: ignore[attr-defined]
+            if not has_mark(i):
+                return _eval_node(node, names, memo)
+            kind = type(node)
+            if i in local or kind not in _PASS_THROUGH:
+                return _eval_node(self._rebuild(node, plan, False), names, memo)
+            if kind is ast.BinOp and type(node.op) in _BINARY:
+                left = ev(node.left)
+                return _BINARY[type(node.op)](left, ev(node.right))
+            if kind is ast.UnaryOp and type(node.op) in _UNARY:
+                return _UNARY[type(node.op)](ev(node.operand))
+            if kind is ast.List:
+                return [ev(e) for e in node.elts]
+            if kind is ast.Call and not node.keywords:
+                func = ev(node.func)
+                return func(*[ev(a) for a in node.args])
+            return _eval_node(self._rebuild(node, plan, False), names, memo)
+
+        return ev(self.tree.body)
 
     def source(self, edits: Sequence[Edit]) -> str:
         """Python source of the edited expression."""
@@ -381,6 +416,9 @@ _BINARY = {
     ast.MatMult: operator.matmul,
 }
 _UNARY = {ast.USub: operator.neg, ast.UAdd: operator.pos}
+#: Node types :meth:`_Prepared.value` evaluates from their children's values when only a
+#: descendant is edited (a renamed Name is rebuilt: its value changes).
+_PASS_THROUGH = (ast.BinOp, ast.UnaryOp, ast.List, ast.Call)
 
 
 def _eval_node(node: ast.AST, names: dict[str, object], memo: dict):
@@ -524,7 +562,17 @@ class Outcome:
     corrected_expr: str | None = None
 
 
-def _error(value: np.ndarray, case: Case) -> float:
+def _scale(case: Case) -> float:
+    """What :func:`_error` divides by: the case's scale, else max |reference| (1 for angles)."""
+    if case.scale is not None:
+        return case.scale
+    scale = float(np.max(np.abs(case.reference))) if case.kind != "angle" else 1.0
+    return scale if scale > 0.0 else 1.0
+
+
+def _error(value: np.ndarray, case: Case, scale: float | None = None) -> float:
+    """Largest error of ``value`` against the case's reference over the samples, divided by
+    ``scale`` (default :func:`_scale`; the search passes it once computed)."""
     ref = np.asarray(case.reference, dtype=float)
     try:
         value = np.broadcast_to(np.asarray(value, dtype=float), ref.shape)
@@ -537,10 +585,8 @@ def _error(value: np.ndarray, case: Case) -> float:
         diff = (diff + np.pi) % (2.0 * np.pi) - np.pi
     if case.up_to_constant:
         diff = diff - diff.mean(axis=0, keepdims=True)
-    scale = case.scale
     if scale is None:
-        scale = float(np.max(np.abs(ref))) if case.kind != "angle" else 1.0
-        scale = scale if scale > 0.0 else 1.0
+        scale = _scale(case)
     err = float(np.max(np.abs(diff))) / scale if diff.size else 0.0
     return err if math.isfinite(err) else math.inf
 
@@ -615,13 +661,14 @@ def search_correction(
     hits: list[tuple[int, list[Edit]]] = []
     single_err: dict[int, float] = {}
     memo: dict = {}  # values of the printed expression's subtrees
+    scale = _scale(case)
 
     def trial(combo: Sequence[Edit]) -> None:
         budget[0] -= 1
         try:
             value = np.asarray(prep.value(combo, names, memo), dtype=float)
-            err = _error(value, case)
-            err_neg = _error(-value, case) if case.kind != "residual" else math.inf
+            err = _error(value, case, scale)
+            err_neg = _error(-value, case, scale) if case.kind != "residual" else math.inf
         except (BgcraneError, ValueError, TypeError, ZeroDivisionError, IndexError):
             return
         if len(combo) == 1:
