@@ -20,15 +20,21 @@ structure), and value-dependent choices go through the ``where``/``maximum`` hoo
 from __future__ import annotations
 
 import hashlib
+import importlib.util
 import math
+import os
+import sys
+import tempfile
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 
 from .errors import InputError
 
 __all__ = [
+    "CACHE_ENV",
     "MAXIMUM_SOURCE",
     "SIGNATURES",
     "TRACE_OPS",
@@ -39,6 +45,7 @@ __all__ = [
     "Vec",
     "compile_module",
     "import_numba",
+    "kernel_cache_dir",
     "literal",
     "rk4_module_source",
 ]
@@ -445,6 +452,53 @@ SIGNATURES = {
 }
 
 
+#: Environment variable with the folder of the compiled-kernel cache; empty, ``0`` or ``off``
+#: turns the cache off. Unset: ``$XDG_CACHE_HOME/bgcrane/kernels`` (``~/.cache/...``).
+CACHE_ENV = "BGCRANE_KERNEL_CACHE"
+
+
+def kernel_cache_dir() -> Path | None:
+    """The folder of the on-disk kernel cache, or None when it is turned off (:data:`CACHE_ENV`).
+
+    Each generated module is written there once as ``kernel_<sha256>.py`` (the name is the
+    hash of the content, so a kernel is never overwritten by another) and numba keeps its
+    compiled code in the ``__pycache__`` beside it (``cache=True``): a later process loads
+    the machine code instead of compiling (~1.4 s for the crane with its payload). Deleting
+    the folder is always safe.
+    """
+    value = os.environ.get(CACHE_ENV)
+    if value is not None:
+        return None if value.strip().lower() in ("", "0", "off") else Path(value)
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "bgcrane" / "kernels"
+
+
+def _cached_namespace(source: str, digest: str) -> dict[str, object] | None:
+    """The generated module imported from its file in the cache (written if missing), or None
+    if the cache is off or cannot be written (the caller then compiles in memory)."""
+    folder = kernel_cache_dir()
+    if folder is None:
+        return None
+    text = "import numpy as np\n\n" + source
+    path = folder / f"kernel_{hashlib.sha256(text.encode()).hexdigest()[:32]}.py"
+    try:
+        if not (path.is_file() and path.read_text(encoding="utf-8") == text):
+            folder.mkdir(parents=True, exist_ok=True)
+            # Written whole or not at all: a process that reads it never sees half a file.
+            fd, tmp = tempfile.mkstemp(dir=folder, prefix=".kernel-", suffix=".tmp")
+            with os.fdopen(fd, "w", encoding="utf-8") as f:
+                f.write(text)
+            os.replace(tmp, path)
+        name = f"bgcrane_kernel_{digest}"
+        spec = importlib.util.spec_from_file_location(name, path)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)  # type: ignore[union-attr]
+    except OSError:
+        return None
+    sys.modules.setdefault(name, module)  # numba's cache finds functions by their module
+    return module.__dict__
+
+
 class CompiledModule:
     """A :func:`rk4_module_source` module whose loops numba compiles on first use.
 
@@ -455,7 +509,9 @@ class CompiledModule:
 
     Attributes:
         source: the module's source.
-        seconds: total compile time so far [s].
+        seconds: total compile time so far [s] (with a warm on-disk cache: the time to load
+            the cached machine code).
+        cached: numba's on-disk cache is used (:func:`kernel_cache_dir`).
     """
 
     def __init__(self, source: str):
@@ -466,9 +522,17 @@ class CompiledModule:
         self._lock = threading.Lock()
         self._funcs: dict[str, object] = {}
         digest = hashlib.sha256(source.encode()).hexdigest()[:16]
-        namespace: dict[str, object] = {"np": np}
-        exec(compile(source, f"<bgcrane kernel {digest}>", "exec"), namespace)
-        self._opts = {"nogil": True, "error_model": "numpy", "fastmath": False}
+        namespace = _cached_namespace(source, digest)
+        self.cached = namespace is not None
+        if namespace is None:
+            namespace = {"np": np}
+            exec(compile(source, f"<bgcrane kernel {digest}>", "exec"), namespace)
+        self._opts = {
+            "nogil": True,
+            "error_model": "numpy",
+            "fastmath": False,
+            "cache": self.cached,
+        }
         # Called, not inlined by numba (LLVM still inlines them): inlining in numba's IR
         # doubled the compile time and ran slower.
         for name in ("_maximum", "rhs"):

@@ -2,14 +2,31 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 
 import bgcrane
+from bgcrane.codegen import CACHE_ENV
 
 SHIPPED = ("pendulum", "arm", "crane")
 #: Samples of the static cross-check, as the core issue asks (at least 1000).
 STATIC_SAMPLES = 1000
+
+
+@pytest.fixture(scope="session", autouse=True)
+def kernel_cache(tmp_path_factory):
+    """A fresh on-disk kernel cache for the session (the CLI's subprocesses inherit it), so the
+    suite neither reads nor writes the user's cache and always compiles once from cold."""
+    folder = tmp_path_factory.mktemp("kernels")
+    before = os.environ.get(CACHE_ENV)
+    os.environ[CACHE_ENV] = str(folder)
+    yield folder
+    if before is None:
+        os.environ.pop(CACHE_ENV, None)
+    else:
+        os.environ[CACHE_ENV] = before
 
 
 @pytest.fixture(scope="session", params=SHIPPED)

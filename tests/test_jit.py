@@ -8,6 +8,7 @@ the kernels are cached per source within the process.
 from __future__ import annotations
 
 import dataclasses
+import os
 import sys
 
 import numba  # noqa: F401  (the test extra has it: a missing numba fails here, not skips)
@@ -173,6 +174,49 @@ def test_compile_time_is_counted_once():
     assert first.compile() > 0.0 and first.compile_seconds > 0.0
     assert fast.CraneRollout(system, backend="numba").compile() == 0.0
     assert fast.CraneRollout(system, backend="numpy").compile() == 0.0
+
+
+_CACHE_CHILD = """
+import json, sys
+import numpy as np
+from bgcrane import fast
+from bgcrane.crane_system import CraneSystem
+roll = fast.CraneRollout(CraneSystem(wire_semantics="mujoco", damping_n_m_s=[{d}]),
+                         backend="numba")
+seconds = roll.compile()
+q0, v0 = roll.system.hanging_state((0.2, 0.6, -0.7))
+out = roll.rollout(q0, v0 + 0.1, dt=1e-3, steps=300, control=(1e4, 2e5, -1e5), record=False)
+print(json.dumps({{"seconds": seconds, "cached": roll._kernels[True].cached,
+                  "q": out["q"].tolist(), "v": out["v"].tolist()}}))
+"""
+
+
+def test_kernel_cache_is_reused_by_a_later_process(tmp_path):
+    """With the on-disk cache, a second process loads the machine code the first compiled
+    (its compile step is a small fraction of the first's) and computes the same numbers bit
+    for bit; with the cache off the kernel is compiled in memory and writes nothing."""
+    import json
+    import subprocess
+
+    from bgcrane.codegen import CACHE_ENV
+
+    code = _CACHE_CHILD.format(d="3.0e5, 1.0e5, 2.0e4")  # a system no other test builds
+
+    def child(cache: str) -> dict:
+        env = {**os.environ, CACHE_ENV: cache}
+        done = subprocess.run(
+            [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
+        )
+        return json.loads(done.stdout.strip().splitlines()[-1])
+
+    folder = tmp_path / "kernels"
+    cold, warm = child(str(folder)), child(str(folder))
+    assert cold["cached"] and warm["cached"]
+    assert warm["seconds"] < 0.25 * cold["seconds"], (cold["seconds"], warm["seconds"])
+    assert warm["q"] == cold["q"] and warm["v"] == cold["v"]
+    assert list(folder.glob("kernel_*.py")) and list(folder.glob("__pycache__/*.nbc"))
+    off = child("off")
+    assert not off["cached"] and off["q"] == cold["q"] and off["v"] == cold["v"]
 
 
 # ---------------------------------------------------------------------------- generated source
