@@ -175,7 +175,7 @@ DIVERGENCE_LIMIT = 1e6
 def _check_step(q: np.ndarray, v: np.ndarray, time_s: float, dt: float) -> None:
     """Raise at the first step whose state is not finite or has diverged."""
     # One comparison catches all three: NaN compares False, Inf and divergence exceed.
-    if float(np.max(np.abs(q))) <= DIVERGENCE_LIMIT >= float(np.max(np.abs(v))):
+    if abs(q).max() <= DIVERGENCE_LIMIT >= abs(v).max():
         return
     if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
         raise NumericalError(

@@ -92,3 +92,22 @@ def test_validate_keeps_other_results_and_exits_1(tmp_path):
     assert {"static", "geometry", "cylinders", "bond_graph"} <= groups
     page = (out / "index.html").read_text()
     assert "crane_lift FAILED" in page and "diverges" in page
+
+
+def test_mujoco_warning_in_an_uncontrolled_run_is_reported_at_its_step():
+    """An uncontrolled MuJoCo run steps in mujoco.rollout; when the history shows a warning the
+    run is redone step by step, so the error still names the step where MuJoCo warned
+    (arm at dt = 0.8 s with 1000x its velocities: BADQACC at the first step)."""
+    from validate.mujoco_backend import simulate
+
+    s = get_scenario("arm_damped")
+    with pytest.raises(NumericalError, match="MuJoCo warning") as info:
+        simulate(
+            s.model,
+            np.array(s.q0),
+            np.array(s.v0) * 1e3,
+            duration_s=20.0,
+            dt=0.8,
+            integrator="rk4",
+        )
+    assert info.value.time_s == pytest.approx(0.8)

@@ -167,3 +167,30 @@ def test_slack_wire_semantics(runs):
     z_phys = physical["q"][:, 5].max()
     z_mj = nat["q"][:1001, 5].max()
     assert z_phys - z_mj > 0.3
+
+
+@pytest.mark.parametrize(
+    "name,integrator",
+    [("pendulum_damped", "rk4"), ("arm_damped", "euler"), ("crane_free", "implicitfast")],
+)
+def test_uncontrolled_mujoco_runs_equal_the_step_by_step_loop(monkeypatch, name, integrator):
+    """Runs without a controller step inside mujoco.rollout; every stored array (states,
+    energies, lengths, dissipation) equals the Python step-by-step loop's bit for bit."""
+    import dataclasses
+
+    from validate import mujoco_backend
+
+    s = dataclasses.replace(get_scenario(name), duration_s=1.0)
+    used = []
+    in_c = mujoco_backend._rollout_in_c
+    monkeypatch.setattr(
+        mujoco_backend, "_rollout_in_c", lambda *a: used.append(in_c(*a)) or used[-1]
+    )
+    fast = rollouts.run_mujoco(s, integrator=integrator)
+    assert used == [True]  # the run did go through mujoco.rollout
+    monkeypatch.setattr(mujoco_backend, "_rollout_in_c", lambda *a: False)
+    slow = rollouts.run_mujoco(s, integrator=integrator)
+    for key in ("t", "q", "v", "lengths", "tendon_length", "tendon_velocity", "dissipation_w"):
+        np.testing.assert_array_equal(fast[key], slow[key], err_msg=key)
+    for key in slow["energy"]:
+        np.testing.assert_array_equal(fast["energy"][key], slow["energy"][key], err_msg=key)

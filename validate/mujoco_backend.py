@@ -293,6 +293,38 @@ class MujocoSystem:
         }
 
 
+def _rollout_in_c(sys: MujocoSystem, steps: int, qpos: np.ndarray, qvel: np.ndarray) -> bool:
+    """Step the current state ``steps`` times with ``mujoco.rollout`` (no control), writing
+    the states into qpos (steps+1, nq) and qvel (steps+1, nv); True if every state is finite,
+    the payload does not spin and MuJoCo raised no warning. False leaves ``sys.data`` at the
+    initial state, for the step-by-step loop to redo the run and report where it failed."""
+    import mujoco
+    from mujoco import rollout
+
+    m, d = sys.model, sys.data
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    init = np.zeros(mujoco.mj_stateSize(m, spec))
+    mujoco.mj_getState(m, d, init, spec)
+    qpos[0], qvel[0] = d.qpos, d.qvel
+    before = d.warning.number.copy()
+    hist, _ = rollout.rollout(m, d, init[None], nstep=steps)
+    hist = hist[0]
+    ok = bool(np.all(np.isfinite(hist))) and np.array_equal(d.warning.number, before)
+    if ok and sys.free_joint >= 0:
+        da = int(m.jnt_dofadr[sys.free_joint])
+        ok = not np.any(
+            np.abs(hist[:, 1 + m.nq + da + 3 : 1 + m.nq + da + 6]) > PAYLOAD_SPIN_TOL_RAD_S
+        )
+    # The full-physics state is (time, qpos, qvel, act, ...); hist holds the states after
+    # each step.
+    qpos[1:] = hist[:, 1 : 1 + m.nq]
+    qvel[1:] = hist[:, 1 + m.nq : 1 + m.nq + m.nv]
+    mujoco.mj_setState(m, d, hist[-1] if ok else init, spec)
+    if not ok:
+        mujoco.mj_forward(m, d)
+    return ok
+
+
 def simulate(
     model_name: str,
     q0: np.ndarray,
@@ -374,7 +406,15 @@ def simulate(
     qvel = np.zeros((steps + 1, m.nv))
     limit_active = False
     start = time.perf_counter()
-    for k in range(steps + 1):
+    if nu == 0 and not joint_limits and steps > 0 and _rollout_in_c(sys, steps, qpos, qvel):
+        # Nothing to compute between steps: MuJoCo's own loop (mujoco.rollout, the same
+        # mj_step on the same data) stepped it, and the checks run on the history after.
+        qs[:] = qpos[:, sys.qpos_index]
+        vs[:] = qvel[:, sys.dof_index]
+        steps_done = steps + 1
+    else:
+        steps_done = 0
+    for k in range(steps_done, steps + 1):
         q, v = sys.get_state()
         qs[k], vs[k] = q, v
         qpos[k], qvel[k] = d.qpos, d.qvel
