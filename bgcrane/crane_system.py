@@ -143,6 +143,23 @@ class CraneSystem:
         )
         return pos, jac
 
+    def _wire_floats(self, q: list[float], v: list[float]):
+        """((e, J), l, l̇) of the closed-form crane in floats, q and v as lists of 6: the unit
+        vector e from the sheave to the payload (3 floats), the tip Jacobian (3 rows), the
+        wire length [m] and its rate [m/s], l̇ = eᵀ (ẋ − J θ̇), as :meth:`wire_state`."""
+        t1, t2, t3, x, y, z = q
+        w1, w2, w3, vx, vy, vz = v
+        (px, py, pz), (ja, jb, jc) = self._tip_floats(t1, t2, t3)
+        dx, dy, dz = x - px, y - py, z - pz
+        length = math.sqrt(dx * dx + dy * dy + dz * dz)
+        ex, ey, ez = dx / length, dy / length, dz / length
+        rate = (
+            ex * (vx - (ja[0] * w1 + ja[1] * w2 + ja[2] * w3))
+            + ey * (vy - (jb[0] * w1 + jb[1] * w2 + jb[2] * w3))
+            + ez * (vz - (jc[0] * w1 + jc[1] * w2 + jc[2] * w3))
+        )
+        return ((ex, ey, ez), (ja, jb, jc)), length, rate
+
     def _tension(self, length: float, rate: float) -> tuple[float, float]:
         """(stretch max(0, l − l₀) [m], tension F [N]) per :attr:`wire_semantics`."""
         stretch = max(0.0, length - self.rest_length_m)
@@ -197,11 +214,13 @@ class CraneSystem:
         return out
 
     def actuator_lengths(self, q: np.ndarray) -> np.ndarray:
-        """(slew angle [rad], cylinder lengths [m]), shape (3,): the work of efforts u held over
-        a step is exactly u · Δ(lengths), since T = d(lengths)/dθ."""
-        out = [float(q[self._motor_joint])]
-        out += [float(tri.length(q[tri.joint_index])) for tri in self._triangles]
-        return np.array(out)
+        """(slew angle [rad], cylinder lengths [m]), shape (3,) for q (6,), or (b, 3) for a
+        batch (b, 6): the work of efforts u held over a step is exactly u · Δ(lengths), since
+        T = d(lengths)/dθ."""
+        q = np.asarray(q, float)
+        cols = [q[..., self._motor_joint]]
+        cols += [np.asarray(tri.length(q[..., tri.joint_index])) for tri in self._triangles]
+        return np.stack(cols, axis=-1)
 
     def generalized_force(self, q: np.ndarray, u: np.ndarray) -> np.ndarray:
         """T(θ) u on the joints, zero on the payload, shape (6,)."""
@@ -235,17 +254,10 @@ class CraneSystem:
         four; numpy's per-call cost on 3-vectors is most of the array version's time). The
         same sources: :meth:`_tip_floats`, :meth:`_tension`, :meth:`_transformer_entries`,
         ``crane_terms``; the tests hold it to the array path."""
-        t1, t2, t3, x, y, z = q.tolist()
-        w1, w2, w3, vx, vy, vz = v.tolist()
-        (px, py, pz), (ja, jb, jc) = self._tip_floats(t1, t2, t3)
-        dx, dy, dz = x - px, y - py, z - pz
-        length = math.sqrt(dx * dx + dy * dy + dz * dz)
-        ex, ey, ez = dx / length, dy / length, dz / length
-        rate = (
-            ex * (vx - (ja[0] * w1 + ja[1] * w2 + ja[2] * w3))
-            + ey * (vy - (jb[0] * w1 + jb[1] * w2 + jb[2] * w3))
-            + ez * (vz - (jc[0] * w1 + jc[1] * w2 + jc[2] * w3))
-        )
+        ql, vl = q.tolist(), v.tolist()
+        t1, t2, t3 = ql[:3]
+        w1, w2, w3 = vl[:3]
+        ((ex, ey, ez), (ja, jb, jc)), length, rate = self._wire_floats(ql, vl)
         _, tension = self._tension(length, rate)
         fx, fy, fz = tension * ex, tension * ey, tension * ez
         m11, m22, m23, m33, h1, h2, h3 = self._terms.crane_floats(t2, t3, w1, w2, w3)
@@ -316,11 +328,20 @@ class CraneSystem:
             "wire_length": length,
         }
 
-    def dissipation_power(self, q, v) -> float:
+    def dissipation_power(self, q, v) -> float | np.ndarray:
         """Power lost in the joint dampers and the wire [W]: Σ dᵢ θ̇ᵢ² + (F − k Δl₊) l̇, the
-        wire's part being c_d l̇² while it is taut (always, with MuJoCo's semantics)."""
-        w = self.wire_state(np.asarray(q, float), np.asarray(v, float))
-        wire = (w["tension"] - self.stiffness_n_m * w["stretch"]) * w["rate"]
+        wire's part being c_d l̇² while it is taut (always, with MuJoCo's semantics).
+        q, v of shape (6,) (a float) or (b, 6) (an array (b,))."""
+        q, v = np.asarray(q, float), np.asarray(v, float)
+        if q.ndim == 2:
+            return np.array([self.dissipation_power(a, b) for a, b in zip(q, v, strict=True)])
+        if self._tip is not None:
+            _, length, rate = self._wire_floats(q.tolist(), v.tolist())
+            stretch, tension = self._tension(length, rate)
+        else:
+            w = self.wire_state(q, v)
+            stretch, tension, rate = w["stretch"], w["tension"], w["rate"]
+        wire = (tension - self.stiffness_n_m * stretch) * rate
         return float(np.sum(self.damping_n_m_s * v[:3] ** 2)) + wire
 
     def hanging_state(self, theta: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:

@@ -76,3 +76,31 @@ def test_crane_system_float_path_equals_generic_model(native_models, rng):
                 a = fast.acceleration(q, v, u, implicit_dt=h)
                 b = slow.acceleration(q, v, u, implicit_dt=h)
                 assert np.abs(a - b).max() <= 1e-12 * max(np.abs(b).max(), 1.0), (semantics, h)
+
+
+def test_crane_dissipation_and_lengths_float_and_batch_paths(native_models, rng):
+    """dissipation_power (float wire geometry of the closed-form tip) equals the generic
+    wire_state path to 1e-12 relative, and both it and actuator_lengths give on a batch
+    exactly the numbers of the single-state calls (lengths to the last bit of numpy's cos on
+    arrays against scalars: 1e-15 m)."""
+    from bgcrane.crane_system import CraneSystem
+
+    m = native_models["crane"]
+    for semantics in ("physical", "mujoco"):
+        kw = dict(wire_semantics=semantics, damping_n_m_s=[2.0e5, 4.0e5, 1.0e5])
+        fast = CraneSystem(m, dynamics="closed_form", **kw)
+        slow = CraneSystem(m, dynamics="model", **kw)
+        qs, vs = [], []
+        for _ in range(40):
+            q, _ = fast.hanging_state(rng.uniform(-2.0, 2.0, 3))
+            q[3:] += rng.normal(0.0, 0.5, 3)
+            qs.append(q)
+            vs.append(rng.normal(0.0, 0.5, 6))
+        q, v = np.array(qs), np.array(vs)
+        single = np.array([fast.dissipation_power(a, b) for a, b in zip(q, v, strict=True)])
+        generic = np.array([slow.dissipation_power(a, b) for a, b in zip(q, v, strict=True)])
+        assert np.abs(single - generic).max() <= 1e-12 * np.abs(generic).max()
+        np.testing.assert_array_equal(fast.dissipation_power(q, v), single)
+        lengths = np.array([fast.actuator_lengths(a) for a in q])
+        assert lengths.shape == (40, 3)
+        assert np.abs(fast.actuator_lengths(q) - lengths).max() <= 1e-15 * 10.0

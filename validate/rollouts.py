@@ -65,10 +65,8 @@ def _native_post(system, traj: dict) -> dict:
     if "wire_length" in energy:
         traj["wire_length"] = energy.pop("wire_length")
     traj["energy"] = energy
-    traj["dissipation_w"] = np.array(
-        [system.dissipation_power(a, b) for a, b in zip(q, v, strict=True)]
-    )
-    traj["lengths"] = np.array([system.actuator_lengths(a) for a in q]).reshape(len(q), -1)
+    traj["dissipation_w"] = np.asarray(system.dissipation_power(q, v), float)  # (T,)
+    traj["lengths"] = np.asarray(system.actuator_lengths(q), float).reshape(len(q), -1)
     traj["coordinate_names"] = tuple(system.coordinate_names)
     return traj
 
