@@ -689,12 +689,13 @@ if __name__ == "__main__":  # pragma: no cover
 
 
 # ---------------------------------------------------------------------------- report
-#: Sizes of the report's quick measurement (the full benchmark: python -m benchmarks.run).
+#: Sizes of the report's quick measurement (the full benchmark: python -m benchmarks.run):
+#: the issue's 256 states, 100 steps (MuJoCo's 25 600 env-steps take ~0.3 s).
 REPORT_STATIC_BATCH = 20_000
 REPORT_ROLLOUT = {
     "batch": 256,
-    "steps": 200,
-    "chunk": 200,
+    "steps": 100,
+    "chunk": 100,
     "threads": (1,),
     "bare_batch": 2,
     "bare_steps": 200,
