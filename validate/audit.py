@@ -21,8 +21,8 @@ from __future__ import annotations
 
 import argparse
 import ast
-import bisect
 import copy
+import functools
 import itertools
 import json
 import math
@@ -290,6 +290,16 @@ class _Prepared:
         self.tree = _parse(expr)
         self.size: dict[int, int] = {}
         self.names: dict[str, list[int]] = {}
+        #: The node and its ancestors, by node index (what an edit of the node marks).
+        self.path: dict[int, tuple[int, ...]] = {}
+
+        def visit(node: ast.AST, above: tuple[int, ...]) -> None:
+            i = node._idx  # type: ignore[attr-defined]
+            self.path[i] = (*above, i)
+            for child in ast.iter_child_nodes(node):
+                visit(child, self.path[i])
+
+        visit(self.tree.body, ())
         for node in _preorder(self.tree.body):
             i = node._idx  # type: ignore[attr-defined]
             self.size[i] = sum(1 for _ in _preorder(node))
@@ -315,14 +325,10 @@ class _Prepared:
         touched = set(local)
         for name in rename:
             touched.update(self.names.get(name, ()))
-        marks = sorted(touched)
-        size = self.size
-
-        def has_mark(i: int) -> bool:
-            k = bisect.bisect_left(marks, i)
-            return k < len(marks) and marks[k] < i + size[i]
-
-        return local, rename, has_mark
+        marked: set[int] = set()
+        for i in touched:
+            marked.update(self.path[i])
+        return local, rename, marked.__contains__
 
     def _rebuild(self, node: ast.AST, plan, locate: bool) -> ast.AST:
         local, rename, has_mark = plan
@@ -333,6 +339,7 @@ class _Prepared:
                 return node
             new = type(node).__new__(type(node))  # a shallow copy, without copy.copy's detour
             new.__dict__.update(node.__dict__)
+            del new._idx  # a copy is no printed node: _eval_node must not memoize it
             for fname in node._fields:
                 value = getattr(node, fname, None)
                 if isinstance(value, list):
@@ -464,6 +471,12 @@ def _locate(new: ast.AST, like: ast.AST) -> ast.AST:
     return new
 
 
+@functools.lru_cache(maxsize=64)
+def _factor_node(text: str) -> ast.AST:
+    """The parsed factor of a ``factor`` edit (shared between trees: nothing writes to it)."""
+    return ast.parse(text, mode="eval").body
+
+
 def _edit_node(e: Edit, node: ast.AST) -> ast.AST:
     if e.kind == "sign":
         if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
@@ -472,7 +485,7 @@ def _edit_node(e: Edit, node: ast.AST) -> ast.AST:
     if e.kind == "drop":
         return ast.Constant(0.0)
     if e.kind == "factor":
-        return ast.BinOp(node, ast.Mult(), ast.parse(str(e.arg), mode="eval").body)
+        return ast.BinOp(node, ast.Mult(), _factor_node(str(e.arg)))
     if e.kind == "subst":
         return ast.Name(str(e.arg), ast.Load())
     if e.kind == "ones" and isinstance(node, ast.Call):
