@@ -297,6 +297,12 @@ def _run_stage(run: ModelRun, name: str, fn, model, opts: RunOptions, fig_dir: P
 _JOB_CONTEXT: dict[str, object] = {}
 
 
+#: Seconds a piece takes (measured on the project's 2-core machine): the pool starts the
+#: longest first, so that the two workers finish together. Only the order depends on them.
+_SCENARIO_COST_S = {"crane_lift": 4.6, "crane_slack": 2.5, "crane_free": 2.2}
+_AUDIT_COST_S = 6.0
+
+
 def _jobs_for(targets, opts: RunOptions) -> list[tuple]:
     """Independent pieces of work: (target index, stage, scenario or None, cost estimate)."""
     from .rollout_stage import model_scenarios
@@ -306,10 +312,9 @@ def _jobs_for(targets, opts: RunOptions) -> list[tuple]:
         for name, _ in STAGES:
             if name == "rollouts" and shipped and mjcf is not None:
                 for sc in model_scenarios(model.name):
-                    cost = 10.0 if sc.startswith("crane_l") else 4.0
-                    jobs.append((i, name, sc, cost))
+                    jobs.append((i, name, sc, _SCENARIO_COST_S.get(sc, 1.0)))
             else:
-                cost = {"rollouts": 3.0, "speed_accuracy": 8.0, "performance": 5.0}.get(name, 1.0)
+                cost = {"rollouts": 1.0, "speed_accuracy": 1.5, "performance": 1.0}.get(name, 0.3)
                 jobs.append((i, name, None, cost))
     return jobs
 
@@ -377,7 +382,7 @@ def run_all(targets, opts: RunOptions, fig_dir: Path | None, *, audit: bool):
     """
     jobs = _jobs_for(targets, opts)
     if audit:
-        jobs.append((-1, "audit", None, 12.0))
+        jobs.append((-1, "audit", None, _AUDIT_COST_S))
     _JOB_CONTEXT.update(targets=targets, opts=opts, fig_dir=fig_dir)
     workers = max(1, min(opts.jobs, len(jobs)))
     if workers == 1 or opts.debug:
