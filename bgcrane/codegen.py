@@ -118,16 +118,10 @@ _PY_BINARY = {
 }
 
 
-class Var:
-    """One traced scalar: a name in the emitted source.
+class _Arithmetic:
+    """+, -, *, / of traced values, each recorded by :func:`_binary` (both operand orders)."""
 
-    Arithmetic with another :class:`Var` or a Python number records one line.
-    """
-
-    __slots__ = ("name", "trace")
-
-    def __init__(self, trace: Trace, name: str):
-        self.trace, self.name = trace, name
+    __slots__ = ()
 
     def __add__(self, other):
         return _binary("+", self, other)
@@ -153,6 +147,18 @@ class Var:
     def __rtruediv__(self, other):
         return _binary("/", other, self)
 
+
+class Var(_Arithmetic):
+    """One traced scalar: a name in the emitted source.
+
+    Arithmetic with another :class:`Var` or a Python number records one line.
+    """
+
+    __slots__ = ("name", "trace")
+
+    def __init__(self, trace: Trace, name: str):
+        self.trace, self.name = trace, name
+
     def __neg__(self):
         return self.trace.emit(f"-{self.name}")
 
@@ -177,7 +183,7 @@ class Var:
         return f"Var({self.name})"
 
 
-class Vec:
+class Vec(_Arithmetic):
     """A stack of traced scalars (or numbers) standing for numpy's (k, batch) rows.
 
     Indexing by an int gives an element; by a slice or a list of ints, a :class:`Vec`.
@@ -215,30 +221,6 @@ class Vec:
         if isinstance(index, list | tuple):
             return Vec(self.items[i] for i in index)
         return self.items[index]
-
-    def __add__(self, other):
-        return _binary("+", self, other)
-
-    def __radd__(self, other):
-        return _binary("+", other, self)
-
-    def __sub__(self, other):
-        return _binary("-", self, other)
-
-    def __rsub__(self, other):
-        return _binary("-", other, self)
-
-    def __mul__(self, other):
-        return _binary("*", self, other)
-
-    def __rmul__(self, other):
-        return _binary("*", other, self)
-
-    def __truediv__(self, other):
-        return _binary("/", self, other)
-
-    def __rtruediv__(self, other):
-        return _binary("/", other, self)
 
     def __neg__(self):
         return self.map(lambda x: -x)

@@ -20,6 +20,8 @@ from bgcrane import codegen, fast
 from bgcrane.crane_system import CraneSystem
 from bgcrane.errors import InputError, NumericalError
 
+from .test_fast_paths import _states  # the same random crane states
+
 #: Tolerances, each with its reason.
 TOL = {
     # The compiled right-hand side does the numpy path's operations in the same order and
@@ -35,21 +37,6 @@ TOL = {
     # Against CraneSystem.acceleration, as in test_fast_paths.py.
     "crane_system_rel": 1e-12,
 }
-
-
-def _states(rng, system, n, *, slack_share=0.3):
-    """Crane poses in the joint ranges, rates up to 0.5 rad/s, the payload up to 1.5 m off its
-    hanging equilibrium (some pulled up, wire slack), random efforts. Shapes (n, 6), (n, 3)."""
-    theta = np.column_stack(
-        [rng.uniform(-np.pi, np.pi, n), rng.uniform(-0.1, 1.2, n), rng.uniform(-2.3, 0.2, n)]
-    )
-    q = np.array([system.hanging_state(t)[0] for t in theta])
-    q[:, 3:] += rng.uniform(-1.5, 1.5, (n, 3))
-    slack = rng.random(n) < slack_share
-    q[slack, 5] += rng.uniform(0.5, 2.0, int(slack.sum())) + 1.5
-    v = np.concatenate([rng.uniform(-0.5, 0.5, (n, 3)), rng.uniform(-2.0, 2.0, (n, 3))], axis=1)
-    u = rng.uniform(-1.0, 1.0, (n, 3)) * np.array([2.0e6, 8.0e6, 6.0e6])
-    return q, v, u
 
 
 @pytest.fixture(scope="module")
