@@ -462,13 +462,15 @@ def _tree_memory_mib(pid: int) -> float:
     return total_kib / 1024.0
 
 
-def _timed_child(args: list[str], cwd: Path, *, sample_s: float = 0.05) -> dict[str, object]:
+def _timed_child(args: list[str], cwd: Path, *, sample_s: float | None = 0.05) -> dict[str, object]:
     """Run a command; its wall time [s], exit status and peak memory [MiB].
 
     Two memory figures: ``maxrss_mib``, the child's ``ru_maxrss`` (``os.wait4`` gives that one
     child's resource usage, the figure ``getrusage(RUSAGE_CHILDREN)`` reports when it is the
     only child; with worker processes it is the largest single process), and ``tree_mib``, the
-    largest total PSS of the child and its workers, sampled every ``sample_s``.
+    largest total PSS of the child and its workers, sampled every ``sample_s`` (None: not
+    sampled, 0.0; reading a large process's PSS takes milliseconds of a core, which a timed
+    run should not pay).
     """
     import threading
 
@@ -483,11 +485,13 @@ def _timed_child(args: list[str], cwd: Path, *, sample_s: float = 0.05) -> dict[
                 peak[0] = max(peak[0], _tree_memory_mib(proc.pid))
 
         sampler = threading.Thread(target=sample, daemon=True)
-        sampler.start()
+        if sample_s is not None:
+            sampler.start()
         _, status, usage = os.wait4(proc.pid, 0)
         wall = time.perf_counter() - start
         done.set()
-        sampler.join()
+        if sample_s is not None:
+            sampler.join()
         proc.returncode = os.waitstatus_to_exitcode(status)
         err.seek(0)
         tail = err.read()[-2000:].decode("utf-8", "replace")
@@ -503,25 +507,33 @@ def _timed_child(args: list[str], cwd: Path, *, sample_s: float = 0.05) -> dict[
 def bench_validate(*, repeats: int = 1, help_repeats: int = 5) -> dict[str, object]:
     """``validate --model all`` (into a temporary report folder) and ``validate --help``.
 
-    The peak memory reported is the larger of the two figures of :func:`_timed_child`.
+    The ``repeats`` timed runs are not watched (the PSS sampler would take CPU from the job);
+    one more run, after them, samples the process tree's memory. The peak memory reported is
+    the larger of the two figures of :func:`_timed_child` over all runs.
     """
     cmd = validate_command()
-    helps = [_timed_child([*cmd, "--help"], REPO) for _ in range(help_repeats)]
+    helps = [_timed_child([*cmd, "--help"], REPO, sample_s=None) for _ in range(help_repeats)]
     runs = []
     with tempfile.TemporaryDirectory(prefix="bgcrane-bench-") as tmp:
-        for i in range(repeats):
+        for i in range(repeats + 1):
             out = Path(tmp) / f"report-{i}"
-            runs.append(_timed_child([*cmd, "--model", "all", "--out", str(out), "--quiet"], REPO))
+            args = [*cmd, "--model", "all", "--out", str(out), "--quiet"]
+            runs.append(_timed_child(args, REPO, sample_s=None if i < repeats else 0.05))
+    memory_run = runs.pop()
     return {
         "command": " ".join(["validate", *cmd[1:]] if len(cmd) == 1 else ["python", *cmd[1:]]),
         "help_seconds": statistics.median(h["seconds"] for h in helps),
         "help_status": max(h["status"] for h in helps),
         "validate_all_seconds": statistics.median(r["seconds"] for r in runs),
-        "validate_all_status": max(r["status"] for r in runs),
-        "validate_all_stderr_tail": next((r["stderr_tail"] for r in runs if r["status"]), ""),
-        "maxrss_mib": max(r["maxrss_mib"] for r in runs),
-        "tree_peak_mib": max(r["tree_mib"] for r in runs),
-        "peak_memory_mib": max(max(r["maxrss_mib"], r["tree_mib"]) for r in runs),
+        "validate_all_status": max(r["status"] for r in (*runs, memory_run)),
+        "validate_all_stderr_tail": next(
+            (r["stderr_tail"] for r in (*runs, memory_run) if r["status"]), ""
+        ),
+        "validate_all_runs_seconds": [r["seconds"] for r in runs],
+        "memory_run_seconds": memory_run["seconds"],
+        "maxrss_mib": max(r["maxrss_mib"] for r in (*runs, memory_run)),
+        "tree_peak_mib": memory_run["tree_mib"],
+        "peak_memory_mib": max(max(r["maxrss_mib"], r["tree_mib"]) for r in (*runs, memory_run)),
     }
 
 
@@ -545,7 +557,7 @@ def run(*, quick: bool = False, seed: int = 0) -> dict[str, object]:
         bare_steps=2000 if quick else 10_000,
         seed=seed,
     )
-    val = bench_validate(repeats=1, help_repeats=3 if quick else 5)
+    val = bench_validate(repeats=1 if quick else 3, help_repeats=3 if quick else 5)
     results: dict[str, object] = {
         "static_speedup_vs_pinocchio": static["speedup"],
         "rollout_speedup_vs_mujoco": roll["speedup"],
@@ -658,7 +670,13 @@ def format_table(results: dict[str, object]) -> str:
         "",
         "3. the whole job:",
         f"   validate --model all              {v['validate_all_seconds']:9.2f} s "
-        f"(exit {v['validate_all_status']}; goal < 20 s: {verdict('validate_all_seconds')})",
+        f"(exit {v['validate_all_status']}; goal < 20 s: {verdict('validate_all_seconds')}; "
+        + (
+            "median of " + ", ".join(f"{x:.2f}" for x in v["validate_all_runs_seconds"]) + " s; "
+            if len(v.get("validate_all_runs_seconds", ())) > 1
+            else ""
+        )
+        + f"unwatched; the memory-sampled run: {v.get('memory_run_seconds', float('nan')):.2f} s)",
         f"   validate --help                   {v['help_seconds']:9.3f} s "
         f"(goal < 0.5 s: {verdict('help_seconds')})",
         f"   peak memory of validate --model all {v['peak_memory_mib']:7.0f} MiB "
