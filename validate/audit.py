@@ -1601,9 +1601,11 @@ def simulate_consequence(
     out: dict[str, np.ndarray] = {"t": t}
     with np.errstate(all="ignore"):
         try:
-            # 1e-6 is ample for a figure of a wrong equation (it departs by O(1) from the
-            # engines); each evaluation of the printed formula costs milliseconds.
-            sol = solve_ivp(f_printed, (0, T), x0, t_eval=t, rtol=1e-6, atol=1e-8, events=blow_up)
+            # A figure of a wrong equation (it departs by O(1) from the engines): rtol 1e-4
+            # moves its curves by at most 2e-3 rad against rtol 1e-6 (measured on every
+            # figure; under a pixel), at 2.4x fewer evaluations of the printed formula, each
+            # costing a millisecond.
+            sol = solve_ivp(f_printed, (0, T), x0, t_eval=t, rtol=1e-4, atol=1e-6, events=blow_up)
             out["printed"] = sol.y[:n].T
             out["t_printed"] = sol.t
         except (np.linalg.LinAlgError, BgcraneError, ValueError):
