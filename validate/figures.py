@@ -27,9 +27,36 @@ def plt():
     return pyplot
 
 
+#: Resolution of the report's PNG figures [dots per inch] and the margin kept around the
+#: drawn content [in] (matplotlib's ``savefig.pad_inches``).
+DPI = 110
+PAD_IN = 0.1
+
+
 def save(fig, path: Path) -> Path:
-    """Save and close a figure (fixed dpi and metadata, so files repeat byte for byte)."""
-    fig.savefig(path, dpi=110, bbox_inches="tight", metadata={"Software": None})
+    """Save and close a figure as PNG, cropped to what is drawn plus :data:`PAD_IN`.
+
+    What ``savefig(bbox_inches="tight")`` gives, at half its cost: that draws the figure once
+    to measure it and once more to render it; here it is rendered once at :data:`DPI` and the
+    pixels are cropped to the tight box. If something is drawn outside the figure (which only
+    the two-pass form can include), it falls back to that. PIL writes no time stamp, so files
+    repeat byte for byte.
+    """
+    from PIL import Image
+
+    fig.set_dpi(DPI)
+    canvas = fig.canvas
+    canvas.draw()
+    box = fig.get_tightbbox(canvas.get_renderer()).padded(PAD_IN)
+    height_in = fig.get_size_inches()[1]
+    rgba = np.asarray(canvas.buffer_rgba())
+    rows, cols = rgba.shape[:2]
+    x0, x1 = round(box.x0 * DPI), round(box.x1 * DPI)
+    y0, y1 = round((height_in - box.y1) * DPI), round((height_in - box.y0) * DPI)
+    if x0 < 0 or y0 < 0 or x1 > cols or y1 > rows:
+        fig.savefig(path, dpi=DPI, bbox_inches="tight", metadata={"Software": None})
+    else:
+        Image.fromarray(rgba[y0:y1, x0:x1]).save(path, format="PNG")
     plt().close(fig)
     return path
 
