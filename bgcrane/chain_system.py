@@ -17,6 +17,38 @@ __all__ = ["DYNAMICS", "ChainSystem", "solve_small"]
 DYNAMICS = ("closed_form", "model")
 
 
+def _solve_floats(m: list[list[float]], f: list[float]) -> list[float]:
+    """:func:`solve_small` on Python floats: M as n ≤ 3 rows, f as n floats.
+
+    Raises:
+        NumericalError: M is singular.
+    """
+    n = len(f)
+    if n == 1:
+        det = m[0][0]
+        if det == 0.0:
+            raise NumericalError("the mass matrix is singular")
+        return [f[0] / det]
+    if n == 2:
+        (a, b), (c, d) = m
+        det = a * d - b * c
+        if det == 0.0:
+            raise NumericalError("the mass matrix is singular")
+        f0, f1 = f
+        return [(d * f0 - b * f1) / det, (a * f1 - c * f0) / det]
+    (a, b, c), (d, e, g), (h, i, k) = m
+    co0, co1, co2 = e * k - g * i, g * h - d * k, d * i - e * h
+    det = a * co0 + b * co1 + c * co2
+    if det == 0.0:
+        raise NumericalError("the mass matrix is singular")
+    f0, f1, f2 = f
+    return [
+        (co0 * f0 + (c * i - b * k) * f1 + (b * g - c * e) * f2) / det,
+        (co1 * f0 + (a * k - c * h) * f1 + (c * d - a * g) * f2) / det,
+        (co2 * f0 + (b * h - a * i) * f1 + (a * e - b * d) * f2) / det,
+    ]
+
+
 def solve_small(m: np.ndarray, f: np.ndarray) -> np.ndarray:
     """x = M⁻¹ f for one SPD matrix M, shape (n, n), by the adjugate for n ≤ 3.
 
@@ -28,32 +60,8 @@ def solve_small(m: np.ndarray, f: np.ndarray) -> np.ndarray:
         NumericalError: M is singular.
     """
     n = m.shape[0]
-    if n == 1:
-        det = float(m[0, 0])
-        if det == 0.0:
-            raise NumericalError("the mass matrix is singular")
-        return f / det
-    if n == 2:
-        a, b, c, d = float(m[0, 0]), float(m[0, 1]), float(m[1, 0]), float(m[1, 1])
-        det = a * d - b * c
-        if det == 0.0:
-            raise NumericalError("the mass matrix is singular")
-        f0, f1 = float(f[0]), float(f[1])
-        return np.array([(d * f0 - b * f1) / det, (a * f1 - c * f0) / det])
-    if n == 3:
-        (a, b, c), (d, e, g), (h, i, k) = m.tolist()
-        co0, co1, co2 = e * k - g * i, g * h - d * k, d * i - e * h
-        det = a * co0 + b * co1 + c * co2
-        if det == 0.0:
-            raise NumericalError("the mass matrix is singular")
-        f0, f1, f2 = float(f[0]), float(f[1]), float(f[2])
-        return np.array(
-            [
-                (co0 * f0 + (c * i - b * k) * f1 + (b * g - c * e) * f2) / det,
-                (co1 * f0 + (a * k - c * h) * f1 + (c * d - a * g) * f2) / det,
-                (co2 * f0 + (b * h - a * i) * f1 + (a * e - b * d) * f2) / det,
-            ]
-        )
+    if n <= 3:
+        return np.array(_solve_floats(m.tolist(), np.asarray(f, float).tolist()))
     try:
         return np.linalg.solve(m, f)
     except np.linalg.LinAlgError:
@@ -74,25 +82,31 @@ class ClosedFormTerms:
     def terms(self, q: np.ndarray, v: np.ndarray):
         """(M (n, n), C v + g (n,), V [J]) at one state, on floats (``math``): the same
         closed-form source as the batched path, ~10x faster for a single state."""
+        m, h, pot = self.floats(np.asarray(q, float).tolist(), np.asarray(v, float).tolist())
+        return np.array(m), np.array(h), pot
+
+    def floats(self, q: list[float], v: list[float]):
+        """(M as n rows of floats, C v + g as n floats, V [J]) at one state given as lists."""
         p, name = self._params, self._name
         if name == "pendulum":
-            m, g, pot = cf.pendulum_terms(p, float(q[0]), cos=math.cos, sin=math.sin)
-            return np.array([[m]]), np.array([g]), pot
+            m, g, pot = cf.pendulum_terms(p, q[0], cos=math.cos, sin=math.sin)
+            return [[m]], [g], pot
         if name == "arm":
-            t = cf.arm_terms(p, float(q[0]), float(q[1]), cos=math.cos, sin=math.sin)
-            cv1, cv2 = cf.arm_coriolis_times_v(t, float(v[0]), float(v[1]))
-            m = np.array([[t.M11, t.M12], [t.M12, t.M22]])
-            return m, np.array([cv1 + t.g1, cv2 + t.g2]), t.V
-        t = cf.crane_terms(p, float(q[1]), float(q[2]), cos=math.cos, sin=math.sin)
-        cv1, cv2, cv3 = cf.crane_coriolis_times_v(t, float(v[0]), float(v[1]), float(v[2]))
-        m = np.array([[t.M11, 0.0, 0.0], [0.0, t.M22, t.M23], [0.0, t.M23, t.M33]])
-        return m, np.array([cv1, cv2 + t.g2, cv3 + t.g3]), t.V
+            t = cf.arm_terms(p, q[0], q[1], cos=math.cos, sin=math.sin)
+            cv1, cv2 = cf.arm_coriolis_times_v(t, v[0], v[1])
+            return [[t.M11, t.M12], [t.M12, t.M22]], [cv1 + t.g1, cv2 + t.g2], t.V
+        t, (cv1, cv2, cv3) = self._crane(q[1], q[2], v[0], v[1], v[2])
+        m = [[t.M11, 0.0, 0.0], [0.0, t.M22, t.M23], [0.0, t.M23, t.M33]]
+        return m, [cv1, cv2 + t.g2, cv3 + t.g3], t.V
+
+    def _crane(self, theta2: float, theta3: float, d1: float, d2: float, d3: float):
+        t = cf.crane_terms(self._params, theta2, theta3, cos=math.cos, sin=math.sin)
+        return t, cf.crane_coriolis_times_v(t, d1, d2, d3)
 
     def crane_floats(self, theta2: float, theta3: float, d1: float, d2: float, d3: float):
         """The crane's entries as Python floats: (M11, M22, M23, M33, h1, h2, h3), h = C θ̇ + g
         (M12 = M13 = 0 in the closed form), from the same source as :meth:`terms`."""
-        t = cf.crane_terms(self._params, theta2, theta3, cos=math.cos, sin=math.sin)
-        cv1, cv2, cv3 = cf.crane_coriolis_times_v(t, d1, d2, d3)
+        t, (cv1, cv2, cv3) = self._crane(theta2, theta3, d1, d2, d3)
         return t.M11, t.M22, t.M23, t.M33, cv1, cv2 + t.g2, cv3 + t.g3
 
     def batch_energy_terms(self, q: np.ndarray, v: np.ndarray):
@@ -170,6 +184,19 @@ class ChainSystem:
 
     def acceleration(self, q, v, u, *, implicit_dt: float = 0.0) -> np.ndarray:
         """q̈ = (M + h D)⁻¹ (B u − C v − g − D v), h = ``implicit_dt`` (0: explicit), (n,)."""
+        if isinstance(self._terms, ClosedFormTerms) and self.n <= 3:
+            # In Python floats: numpy's per-call cost on 1-3-vectors was most of the time.
+            vl = np.asarray(v, float).tolist()
+            m, h_term, _ = self._terms.floats(np.asarray(q, float).tolist(), vl)
+            d = self.damping_n_m_s.tolist()
+            bu = [0.0] * self.n  # B u
+            for k, uk in enumerate(np.asarray(u, float).tolist()):
+                bu[self.actuator_joints[k]] += uk
+            f = [b - hi - di * vi for b, hi, di, vi in zip(bu, h_term, d, vl, strict=True)]
+            if implicit_dt:
+                for i in range(self.n):
+                    m[i][i] += implicit_dt * d[i]
+            return np.array(_solve_floats(m, f))
         m, h_term, _ = self._terms.terms(q, v)
         f = self._b @ u - h_term - self.damping_n_m_s * v
         if implicit_dt:

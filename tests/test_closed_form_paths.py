@@ -104,3 +104,20 @@ def test_crane_dissipation_and_lengths_float_and_batch_paths(native_models, rng)
         lengths = np.array([fast.actuator_lengths(a) for a in q])
         assert lengths.shape == (40, 3)
         assert np.abs(fast.actuator_lengths(q) - lengths).max() <= 1e-15 * 10.0
+
+
+def test_chain_system_float_path_with_motors_damping_and_implicit_step(native_models, rng):
+    """The float path of ChainSystem.acceleration (closed form, n <= 3) equals the array path
+    of the generic Model with motors on every joint, joint damping and the implicit-damping
+    form of the Euler step: 1e-12 of the largest entry."""
+    for name in ("pendulum", "arm", "crane"):
+        m = native_models[name]
+        kw = dict(damping_n_m_s=rng.uniform(0.5, 5.0, m.dof), actuated_joints=m.joint_names)
+        fast = ChainSystem(m, dynamics="closed_form", **kw)
+        slow = ChainSystem(m, dynamics="model", **kw)
+        q, v, tau = m.random_state(rng, 30)
+        for i in range(len(q)):
+            for h in (0.0, 1e-2):
+                a = fast.acceleration(q[i], v[i], tau[i], implicit_dt=h)
+                b = slow.acceleration(q[i], v[i], tau[i], implicit_dt=h)
+                assert np.abs(a - b).max() <= 1e-12 * max(np.abs(b).max(), 1.0), (name, h)
