@@ -258,7 +258,7 @@ class MujocoSystem:
     def energies(self) -> dict[str, float]:
         """Energies of the current state, computed after ``mj_forward`` from MuJoCo's quantities.
 
-        ``kinetic`` is ½ vᵀ M v with ``mj_fullM``; ``gravity`` is −Σ m_b g·c_b over the bodies
+        ``kinetic`` is ½ vᵀ M v (``mj_mulM``); ``gravity`` is −Σ m_b g·c_b over the bodies
         that move (static bodies such as the pedestal are left out, as Pinocchio merges them
         into the fixed base), ``tendon`` the spring energy of the tendons with their dead band.
         ``mujoco_total`` is MuJoCo's own ``data.energy`` sum (with the static bodies' constant).
@@ -268,28 +268,67 @@ class MujocoSystem:
         """
         import mujoco
 
-        m, d = self.model, self.data
-        mujoco.mj_forward(m, d)
-        full = np.zeros((m.nv, m.nv))
-        mujoco.mj_fullM(m, d, full)
-        kinetic = 0.5 * float(d.qvel @ full @ d.qvel)
+        mujoco.mj_forward(self.model, self.data)
+        rec = self._recorder(1)
+        rec.store(0)
+        return {key: float(value[0]) for key, value in rec.energies().items()}
+
+    def _recorder(self, count: int) -> _Recorder:
+        return _Recorder(self, count)
+
+
+class _Recorder:
+    """MuJoCo quantities of ``count`` states, stored one by one after ``mj_forward`` (a few
+    copies each), and the energies computed from them all at once (numpy over the batch)."""
+
+    def __init__(self, sys: MujocoSystem, count: int):
+        m = sys.model
+        self.sys = sys
+        self.qvel = np.zeros((count, m.nv))
+        self.mv = np.zeros((count, m.nv))  # M(q) v
+        self.xipos = np.zeros((count, m.nbody, 3))
+        self.ten_length = np.zeros((count, m.ntendon))
+        self.ten_velocity = np.zeros((count, m.ntendon))
+        self.damper = np.zeros((count, m.nv))  # qfrc_damper
+        self.actuator_length = np.zeros((count, m.nu))
+        self.energy = np.zeros((count, 2))
+
+    def store(self, k: int) -> None:
+        """Keep the current (forwarded) state's quantities as state ``k``."""
+        import mujoco
+
+        m, d = self.sys.model, self.sys.data
+        self.qvel[k] = d.qvel
+        mujoco.mj_mulM(m, d, self.mv[k], d.qvel)
+        self.xipos[k] = d.xipos
+        self.ten_length[k] = d.ten_length
+        self.ten_velocity[k] = d.ten_velocity
+        self.damper[k] = d.qfrc_damper
+        self.actuator_length[k] = d.actuator_length
+        self.energy[k] = d.energy
+
+    def energies(self) -> dict[str, np.ndarray]:
+        """:meth:`MujocoSystem.energies` of every stored state, arrays (count,) [J]."""
+        m = self.sys.model
+        kinetic = 0.5 * np.einsum("ki,ki->k", self.qvel, self.mv)
         moving = m.body_weldid != 0
-        gravity = -float(np.sum(m.body_mass[moving] * (d.xipos[moving] @ m.opt.gravity)))
-        tendon = 0.0
+        weight = m.body_mass[moving, None] * m.opt.gravity  # (moving bodies, 3) [N]
+        gravity = -np.einsum("kbj,bj->k", self.xipos[:, moving], weight)
+        tendon = np.zeros(len(kinetic))
         for t in range(m.ntendon):
             k = float(m.tendon_stiffness[t])
             if k == 0.0:
                 continue
             lo, hi = m.tendon_lengthspring[t]
-            length = float(d.ten_length[t])
-            stretch = length - hi if length > hi else (length - lo if length < lo else 0.0)
+            length = self.ten_length[:, t]
+            stretch = np.where(length > hi, length - hi, np.where(length < lo, length - lo, 0.0))
             tendon += 0.5 * k * stretch * stretch
         return {
             "kinetic": kinetic,
             "gravity": gravity,
             "tendon": tendon,
             "total": kinetic + gravity + tendon,
-            "mujoco_total": float(d.energy[0] + d.energy[1]),
+            "mujoco_total": self.energy[:, 0] + self.energy[:, 1],
         }
 
 
@@ -433,21 +472,15 @@ def simulate(
             raise NumericalError(f"MuJoCo warning {warning_counts(d)}", time_s=float(d.time))
     wall = time.perf_counter() - start
     # Energies, actuator and tendon lengths of every stored state, each after mj_forward.
-    names = ("kinetic", "gravity", "tendon", "total", "mujoco_total")
-    energy = {key: np.zeros(steps + 1) for key in names}
-    lengths = np.zeros((steps + 1, nu))
-    ten_len = np.zeros((steps + 1, m.ntendon))
-    ten_vel = np.zeros((steps + 1, m.ntendon))
-    dissipation = np.zeros(steps + 1)
+    rec = sys._recorder(steps + 1)
     for k in range(steps + 1):
         d.qpos[:], d.qvel[:] = qpos[k], qvel[k]
-        e = sys.energies()
-        for key in names:
-            energy[key][k] = e[key]
-        dissipation[k] = -float(d.qfrc_damper @ d.qvel)
-        lengths[k] = d.actuator_length[ids]
-        ten_len[k] = d.ten_length
-        ten_vel[k] = d.ten_velocity
+        mujoco.mj_forward(m, d)
+        rec.store(k)
+    energy = rec.energies()
+    dissipation = -np.einsum("ki,ki->k", rec.damper, rec.qvel)
+    lengths = rec.actuator_length[:, ids]
+    ten_len, ten_vel = rec.ten_length, rec.ten_velocity
     return {
         "t": t,
         "q": qs,
