@@ -47,16 +47,27 @@ def save(fig, path: Path) -> Path:
     fig.set_dpi(DPI)
     canvas = fig.canvas
     canvas.draw()
-    box = fig.get_tightbbox(canvas.get_renderer()).padded(PAD_IN)
+    tight = fig.get_tightbbox(canvas.get_renderer())
     height_in = fig.get_size_inches()[1]
     rgba = np.asarray(canvas.buffer_rgba())
     rows, cols = rgba.shape[:2]
-    x0, x1 = round(box.x0 * DPI), round(box.x1 * DPI)
-    y0, y1 = round((height_in - box.y1) * DPI), round((height_in - box.y0) * DPI)
-    if x0 < 0 or y0 < 0 or x1 > cols or y1 > rows:
+
+    def pixels(box):  # (left, top, right, bottom) in the canvas's pixels
+        x0, x1 = round(box.x0 * DPI), round(box.x1 * DPI)
+        return x0, round((height_in - box.y1) * DPI), x1, round((height_in - box.y0) * DPI)
+
+    c0, r0, c1, r1 = pixels(tight)
+    if c0 < 0 or r0 < 0 or c1 > cols or r1 > rows:  # drawn outside the figure
         fig.savefig(path, dpi=DPI, bbox_inches="tight", metadata={"Software": None})
     else:
-        Image.fromarray(rgba[y0:y1, x0:x1]).save(path, format="PNG")
+        # The padding may reach past the canvas (savefig adds that margin in the figure's
+        # face colour): the image is the padded box, the canvas pasted into it.
+        x0, y0, x1, y1 = pixels(tight.padded(PAD_IN))
+        face = tuple(round(255 * c) for c in fig.get_facecolor())
+        out = Image.new("RGBA", (x1 - x0, y1 - y0), face)
+        part = rgba[max(y0, 0) : min(y1, rows), max(x0, 0) : min(x1, cols)]
+        out.paste(Image.fromarray(part), (max(-x0, 0), max(-y0, 0)))
+        out.save(path, format="PNG")
     plt().close(fig)
     return path
 
