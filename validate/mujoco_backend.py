@@ -477,6 +477,7 @@ def simulate(
         d.qpos[:], d.qvel[:] = qpos[k], qvel[k]
         mujoco.mj_forward(m, d)
         rec.store(k)
+        limit_active |= d.nefc > 0  # (what the stepping loop sees too; mujoco.rollout does not)
     energy = rec.energies()
     dissipation = -np.einsum("ki,ki->k", rec.damper, rec.qvel)
     lengths = rec.actuator_length[:, ids]
