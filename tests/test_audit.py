@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ast
 import json
 
 import numpy as np
@@ -249,7 +250,8 @@ def test_memoized_evaluation_equals_eval_of_the_edited_source(cases, fid, system
     with np.errstate(all="ignore"):
         for combo in [[], *combos]:
             try:
-                want = eval(prep.code(combo), {"__builtins__": {}}, names)
+                code = compile(ast.Expression(prep.edited(combo)), "<edited>", "eval")
+                want = eval(code, {"__builtins__": {}}, names)
             except Exception as exc:  # the memoized path must fail the same way
                 with pytest.raises(type(exc)):
                     prep.value(combo, names, memo)

@@ -366,13 +366,9 @@ class _Prepared:
         """
         return self._rebuild(self.tree.body, self._plan(edits), locate)
 
-    def code(self, edits: Sequence[Edit]):
-        """Compiled code of the edited expression."""
-        body = self.edited(edits)
-        return compile(ast.Expression(body), "<edited>", "eval")
-
     def value(self, edits: Sequence[Edit], names: dict[str, object], memo: dict):
-        """The edited expression's value, as ``eval`` of :meth:`code` would give it.
+        """The edited expression's value, as ``eval`` of the compiled :meth:`edited` tree would
+        give it.
 
         The search's trials share the unchanged subtrees of the printed expression, and so
         their values: ``memo`` (one dict per set of ``names``) keeps the value of each

@@ -269,12 +269,9 @@ class MujocoSystem:
         import mujoco
 
         mujoco.mj_forward(self.model, self.data)
-        rec = self._recorder(1)
+        rec = _Recorder(self, 1)
         rec.store(0)
         return {key: float(value[0]) for key, value in rec.energies().items()}
-
-    def _recorder(self, count: int) -> _Recorder:
-        return _Recorder(self, count)
 
 
 class _Recorder:
@@ -472,7 +469,7 @@ def simulate(
             raise NumericalError(f"MuJoCo warning {warning_counts(d)}", time_s=float(d.time))
     wall = time.perf_counter() - start
     # Energies, actuator and tendon lengths of every stored state, each after mj_forward.
-    rec = sys._recorder(steps + 1)
+    rec = _Recorder(sys, steps + 1)
     for k in range(steps + 1):
         d.qpos[:], d.qvel[:] = qpos[k], qvel[k]
         mujoco.mj_forward(m, d)

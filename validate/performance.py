@@ -638,7 +638,7 @@ def format_table(results: dict[str, object]) -> str:
     backend = r.get("backend", "numpy")
     if backend == "numba":
         lines.append(
-            f"   numba compile of the kernel (once per process; not in the rates) "
+            f"   numba compile of the kernel (or its load from the cache; not in the rates) "
             f"{r['compile_seconds']:6.2f} s"
         )
     for k, rate in mj.items():
