@@ -203,6 +203,27 @@ class ChainSystem:
             m = m + implicit_dt * np.diag(self.damping_n_m_s)
         return solve_small(m, f)
 
+    def force_parts(self, q, v, u) -> dict[str, np.ndarray]:
+        """The generalized forces by origin at one state, each shape (n,) [N m]: so that
+        M q̈ = actuators + wire + damping + constraints − gravity − bias.
+
+        ``actuators`` B u, ``wire`` zero, ``damping`` −D v, ``constraints`` zero, ``gravity``
+        g(q) and ``bias`` C(q, v) v (the sides' split of MuJoCo's ``qfrc_bias``), for the
+        harness's diagnosis of a trajectory that departs from an engine's.
+        """
+        q, v = np.asarray(q, float), np.asarray(v, float)
+        _, h_term, _ = self._terms.terms(q, v)
+        _, g_term, _ = self._terms.terms(q, np.zeros_like(v))
+        zero = np.zeros(self.n)
+        return {
+            "actuators": self._b @ np.asarray(u, float) if self.nu else zero,
+            "wire": zero,
+            "damping": -self.damping_n_m_s * v,
+            "constraints": zero,
+            "gravity": np.asarray(g_term, float),
+            "bias": np.asarray(h_term, float) - np.asarray(g_term, float),
+        }
+
     def energies(self, q, v) -> dict[str, float]:
         """Kinetic ½ vᵀ M v and gravity V (Pinocchio's zero) energies [J], and their total."""
         m, _, pot = self._terms.terms(q, v)

@@ -11,16 +11,19 @@ from .chain_system import ClosedFormTerms, make_terms, solve_small
 from .cylinders import planar_triangle
 from .equipment import Equipment, load_equipment
 from .errors import InputError, NumericalError
+from .wire import WIRE_LAWS, check_law
+from .wire import tension as wire_tension
 
 __all__ = ["ACTUATORS", "WIRE_SEMANTICS", "CraneSystem"]
 
 #: Actuator efforts, in order: slew torque [N m], boom and jib cylinder forces [N] (these names
 #: are those of models/mjcf/crane.xml).
 ACTUATORS = ("slew_motor", "boom_cylinder_force", "jib_cylinder_force")
-#: ``'physical'``: a slack wire (l ≤ l₀) carries no force and a taut wire only pulls,
-#: F = max(0, k Δl + c_d l̇). ``'mujoco'``: MuJoCo's tendon, F = k max(0, Δl) + c_d l̇, whose
-#: damper acts (and may push) whether the wire is slack or not.
-WIRE_SEMANTICS = ("physical", "mujoco")
+#: The wire laws of :mod:`bgcrane.wire`: ``'physical'`` (a real wire: no force when slack,
+#: F = max(0, k Δl + c_d l̇) when taut), ``'smooth_cable'`` (MuJoCo >= 4.1's cable: a smooth
+#: pull-only combination of spring and damper) and ``'slack_damped'`` (MuJoCo < 4.1's tendon,
+#: F = k max(0, Δl) + c_d l̇, whose damper acts, and may push, slack or not).
+WIRE_SEMANTICS = WIRE_LAWS
 
 
 class ScalarCraneTerms(ClosedFormTerms):
@@ -79,8 +82,7 @@ class CraneSystem:
             model = load("crane")
         if model.dof != 3:
             raise InputError("model", "the three-joint crane", model.dof)
-        if wire_semantics not in WIRE_SEMANTICS:
-            raise InputError("wire_semantics", f"one of {WIRE_SEMANTICS}", wire_semantics)
+        check_law(wire_semantics)
         self.model = model
         self.equipment = load_equipment() if equipment is None else equipment
         eq = self.equipment
@@ -163,11 +165,8 @@ class CraneSystem:
     def _tension(self, length: float, rate: float) -> tuple[float, float]:
         """(stretch max(0, l − l₀) [m], tension F [N]) per :attr:`wire_semantics`."""
         stretch = max(0.0, length - self.rest_length_m)
-        spring = self.stiffness_n_m * stretch
-        damper = self.damping_n_s_m * rate
-        if self.wire_semantics == "mujoco":
-            return stretch, spring + damper
-        return stretch, (max(0.0, spring + damper) if stretch > 0.0 else 0.0)
+        law = self.wire_semantics
+        return stretch, wire_tension(stretch, rate, self.stiffness_n_m, self.damping_n_s_m, law)
 
     def wire_state(self, q: np.ndarray, v: np.ndarray) -> dict[str, object]:
         """Wire geometry and force at a state.
@@ -193,6 +192,21 @@ class CraneSystem:
             "tip": p_tip,
             "jacobian": jac,
         }
+
+    def wire_series(self, q: np.ndarray, v: np.ndarray) -> dict[str, np.ndarray]:
+        """:meth:`wire_state`'s ``length`` [m], ``rate`` [m/s], ``stretch`` [m] and
+        ``tension`` [N] along a trajectory, q and v of shape (T, 6); arrays (T,)."""
+        q, v = np.asarray(q, float), np.asarray(v, float)
+        out = np.zeros((4, len(q)))
+        for i, (qi, vi) in enumerate(zip(q, v, strict=True)):
+            if self._tip is not None:
+                _, length, rate = self._wire_floats(qi.tolist(), vi.tolist())
+            else:
+                w = self.wire_state(qi, vi)
+                length, rate = w["length"], w["rate"]
+            stretch, tension = self._tension(length, rate)
+            out[:, i] = length, rate, stretch, tension
+        return dict(zip(("length", "rate", "stretch", "tension"), out, strict=True))
 
     # ------------------------------------------------------------------ actuators
     def transformer(self, theta: np.ndarray) -> np.ndarray:
@@ -289,6 +303,28 @@ class CraneSystem:
             ]
         )
 
+    def force_parts(self, q, v, u) -> dict[str, np.ndarray]:
+        """The generalized forces by origin at one state, each shape (6,) [N m on the joints,
+        N on the payload]: M q̈ = actuators + wire + damping + constraints − gravity − bias.
+
+        ``actuators`` T(θ) u; ``wire`` (Jᵀ F e, −F e); ``damping`` (−D θ̇, 0); ``constraints``
+        zero; ``gravity`` (g(θ), −m g⃗); ``bias`` (C(θ, θ̇) θ̇, 0). For the harness's diagnosis
+        of a trajectory that departs from an engine's.
+        """
+        q, v = np.asarray(q, float), np.asarray(v, float)
+        w = self.wire_state(q, v)
+        fe = w["tension"] * w["direction"]
+        _, h_term, _ = self._terms.terms(q[:3], v[:3])
+        _, g_term, _ = self._terms.terms(q[:3], np.zeros(3))
+        parts = {key: np.zeros(6) for key in ("wire", "damping", "constraints", "gravity")}
+        parts["actuators"] = self.generalized_force(q, np.asarray(u, float))
+        parts["wire"][:3], parts["wire"][3:] = w["jacobian"].T @ fe, -fe
+        parts["damping"][:3] = -self.damping_n_m_s * v[:3]
+        parts["gravity"][:3] = g_term
+        parts["gravity"][3:] = -self.mass_kg * self.gravity_m_s2
+        parts["bias"] = np.concatenate([np.asarray(h_term, float) - g_term, np.zeros(3)])
+        return parts
+
     def energies(self, q, v) -> dict[str, float]:
         """Kinetic, gravity (Pinocchio's zero: −Σ m g·c, payload included) and wire spring
         ½ k max(0, l − l₀)² energies [J], and their total."""
@@ -330,7 +366,8 @@ class CraneSystem:
 
     def dissipation_power(self, q, v) -> float | np.ndarray:
         """Power lost in the joint dampers and the wire [W]: Σ dᵢ θ̇ᵢ² + (F − k Δl₊) l̇, the
-        wire's part being c_d l̇² while it is taut (always, with MuJoCo's semantics).
+        wire's part being what its law adds to the spring, times l̇ (``'physical'``: c_d l̇²
+        while taut and pulling, zero when slack; ``'slack_damped'``: c_d l̇² always).
         q, v of shape (6,) (a float) or (b, 6) (an array (b,))."""
         q, v = np.asarray(q, float), np.asarray(v, float)
         if q.ndim == 2:

@@ -47,6 +47,7 @@ from . import closed_form as cf
 from . import codegen
 from .cylinders import planar_triangle
 from .errors import InputError, NumericalError
+from .wire import tension as wire_tension
 
 __all__ = ["BACKENDS", "CraneRollout", "StaticTerms", "crane_static_terms"]
 
@@ -221,7 +222,7 @@ class CraneRollout:
 
     Args:
         system: a :class:`bgcrane.crane_system.CraneSystem` (default: the shipped crane with
-            MuJoCo's wire semantics, the one the MuJoCo comparison runs).
+            the ``'smooth_cable'`` wire, MuJoCo >= 4.1's cable law).
         payload: include the wire and payload (coordinates (θ, x), n = 6), or not (n = 3).
         backend: ``"numba"`` (the right-hand side traced from :meth:`_rhs` into scalar source,
             :meth:`kernel_source`, compiled by numba with a fixed-step RK4 loop; needs numba,
@@ -259,7 +260,7 @@ class CraneRollout:
         if system is None:
             from .crane_system import CraneSystem
 
-            system = CraneSystem(wire_semantics="mujoco")
+            system = CraneSystem(wire_semantics="smooth_cable")
         self.system = system
         self.payload = bool(payload)
         self.n = 6 if self.payload else 3
@@ -289,7 +290,7 @@ class CraneRollout:
         self._l1 = k.l1
         self._h = k.h
         k.l2 = self._sheave_on_jib_axis(system)
-        self._mujoco_wire = system.wire_semantics == "mujoco"
+        self._law = system.wire_semantics
         k.stiffness = float(system.stiffness_n_m)
         k.wire_damping = float(system.damping_n_s_m)
         k.rest = float(system.rest_length_m)
@@ -394,9 +395,7 @@ class CraneRollout:
             rz = v[5] - (rho * d2 + l2c23 * d3)
             rate = (dx * rx + dy * ry + dz * rz) * inv_l
             stretch = ops.maximum(length - k.rest, k.zero)
-            tension = k.stiffness * stretch + k.wire_damping * rate
-            if not self._mujoco_wire:
-                tension = ops.where(stretch > 0.0, ops.maximum(tension, k.zero), k.zero)
+            tension = wire_tension(stretch, rate, k.stiffness, k.wire_damping, self._law, ops)
             sc = tension * inv_l  # F e = sc d
             fx, fy, fz = sc * dx, sc * dy, sc * dz
             fr = c1 * fx + s1 * fy  # radial component

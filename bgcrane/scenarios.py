@@ -51,12 +51,14 @@ class Scenario:
         damped = self.damping_n_m_s is not None and any(d > 0 for d in self.damping_n_m_s)
         return not (damped or self.actuators or self.payload)
 
-    def native_system(self, *, wire_semantics: str = "mujoco", dynamics: str = "closed_form"):
+    def native_system(self, *, wire_semantics: str = "smooth_cable", dynamics: str = "closed_form"):
         """The bgcrane system that runs this scenario (a ChainSystem or a CraneSystem).
 
         Args:
-            wire_semantics: ``'mujoco'`` (the comparison's) or ``'physical'``; see
-                :data:`bgcrane.crane_system.WIRE_SEMANTICS`.
+            wire_semantics: the wire law, one of :data:`bgcrane.wire.WIRE_LAWS`. The
+                default, ``'smooth_cable'``, is the law the shipped MJCF's cable
+                (``springlength="0 L"``) follows on MuJoCo >= 4.1; the harness passes the law
+                it measured on the installed engine (``validate.engine_probes``).
             dynamics: ``'closed_form'`` or ``'model'``; see :data:`bgcrane.chain_system.DYNAMICS`.
         """
         from . import load
@@ -129,7 +131,7 @@ def lift_reference(t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def _lift_plant():
     from .crane_system import CraneSystem
 
-    return CraneSystem(wire_semantics="mujoco")
+    return CraneSystem()  # kinematics and M, g only: the wire law plays no part
 
 
 class LiftController:

@@ -168,10 +168,19 @@ def _wire_reference(m, eq_data, x, u, semantics):
     ell = np.linalg.norm(r)
     e = r / ell
     rate = e @ rdot
-    if semantics == "mujoco":
-        tension = k * max(0.0, ell - l0) + cd * rate
+    # The three laws written out here, apart from bgcrane.wire (MuJoCo's computation
+    # chapter, "Cables", for the smooth cable).
+    spring, damper = k * max(0.0, ell - l0), cd * rate
+    if semantics == "slack_damped":
+        tension = spring + damper
+    elif semantics == "physical":
+        tension = max(0.0, spring + damper) if ell > l0 else 0.0
+    elif ell <= l0:
+        tension = 0.0
+    elif damper <= 0.0:
+        tension = spring * (1.0 + damper / np.sqrt(spring**2 + damper**2))
     else:
-        tension = max(0.0, k * (ell - l0) + cd * rate) if ell > l0 else 0.0
+        tension = spring * (1.0 + 2.0 * damper / np.sqrt(4.0 * spring**2 + damper**2))
     big_e = transformer_matrix(m, eq_data, th, method="triangle") @ u + jac.T @ (tension * e)
     thd, pd = m.ic_field_rhs(th, p, big_e)
     return np.concatenate([thd, pd, rdot, mass * m.gravity_m_s2 - tension * e])
@@ -194,10 +203,10 @@ def _wire_states(m, eq_data, rng, count):
     return out
 
 
-@pytest.mark.parametrize("semantics", ["physical", "mujoco"])
+@pytest.mark.parametrize("semantics", ["physical", "smooth_cable", "slack_damped"])
 def test_crane_with_wire_rhs_equals_direct(models, equipment, semantics):
     """Figure 14 graph: ẋ equals the direct Lagrange form (IC-field + wire + payload) per
-    state block to 1e-12 relative, taut and slack, both wire semantics."""
+    state block to 1e-12 relative, taut and slack, each wire law."""
     m = models["crane"]
     g = crane_with_wire(m, equipment, wire_semantics=semantics)
     eq = StateEquations(g, assign_causality(g))

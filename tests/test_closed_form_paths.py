@@ -6,6 +6,7 @@ import numpy as np
 
 from bgcrane.chain_system import ChainSystem
 from bgcrane.crane_system import ScalarCraneTerms
+from bgcrane.wire import WIRE_LAWS
 
 
 def test_scalar_crane_terms_equal_generic_model(native_models, rng):
@@ -62,7 +63,7 @@ def test_crane_system_float_path_equals_generic_model(native_models, rng):
     from bgcrane.crane_system import CraneSystem
 
     m = native_models["crane"]
-    for semantics in ("physical", "mujoco"):
+    for semantics in WIRE_LAWS:
         kw = dict(wire_semantics=semantics, damping_n_m_s=[2.0e5, 4.0e5, 1.0e5])
         fast = CraneSystem(m, dynamics="closed_form", **kw)
         slow = CraneSystem(m, dynamics="model", **kw)
@@ -86,7 +87,7 @@ def test_crane_dissipation_and_lengths_float_and_batch_paths(native_models, rng)
     from bgcrane.crane_system import CraneSystem
 
     m = native_models["crane"]
-    for semantics in ("physical", "mujoco"):
+    for semantics in WIRE_LAWS:
         kw = dict(wire_semantics=semantics, damping_n_m_s=[2.0e5, 4.0e5, 1.0e5])
         fast = CraneSystem(m, dynamics="closed_form", **kw)
         slow = CraneSystem(m, dynamics="model", **kw)

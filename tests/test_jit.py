@@ -19,6 +19,7 @@ from bgcrane import closed_form as cf
 from bgcrane import codegen, fast
 from bgcrane.crane_system import CraneSystem
 from bgcrane.errors import InputError, NumericalError
+from bgcrane.wire import WIRE_LAWS
 
 from .test_fast_paths import _states  # the same random crane states
 
@@ -44,10 +45,10 @@ def pairs() -> dict[str, tuple[fast.CraneRollout, fast.CraneRollout]]:
     """(compiled, numpy) CraneRollouts of the damped crane with each wire semantics and of the
     bare crane."""
     out = {}
-    for sem in ("mujoco", "physical"):
+    for sem in WIRE_LAWS:
         system = CraneSystem(wire_semantics=sem, damping_n_m_s=[2.0e5, 4.0e5, 1.0e5])
         out[sem] = tuple(fast.CraneRollout(system, backend=b) for b in ("numba", "numpy"))
-        if sem == "mujoco":
+        if sem == "smooth_cable":
             out["bare"] = tuple(
                 fast.CraneRollout(system, payload=False, backend=b) for b in ("numba", "numpy")
             )
@@ -59,7 +60,7 @@ def _rel(a, b) -> float:
 
 
 # ---------------------------------------------------------------------------- right-hand side
-@pytest.mark.parametrize("case", ["mujoco", "physical", "bare"])
+@pytest.mark.parametrize("case", [*WIRE_LAWS, "bare"])
 def test_compiled_rhs_equals_numpy_and_crane_system(pairs, case):
     """The compiled right-hand side equals the numpy one to 1e-13 of each component's largest
     value (with and without efforts), and CraneSystem.acceleration to 1e-12, at 300 states."""
@@ -78,7 +79,7 @@ def test_compiled_rhs_equals_numpy_and_crane_system(pairs, case):
 
 
 # ---------------------------------------------------------------------------- rollouts
-@pytest.mark.parametrize("case", ["mujoco", "physical", "bare"])
+@pytest.mark.parametrize("case", [*WIRE_LAWS, "bare"])
 def test_compiled_rollout_equals_numpy(pairs, case):
     """300 RK4 steps with efforts changing every step (and, for the payload cases, with none
     and held ones): the compiled rollout equals the numpy one to 1e-12 of the state's size."""
@@ -121,7 +122,7 @@ def test_thread_count_does_not_change_the_result(pairs):
 def test_compiled_rollout_detects_nan(pairs):
     """A state that becomes NaN mid-run raises NumericalError at the same time as the numpy
     path reports, recorded or not."""
-    jit, ref = pairs["mujoco"]
+    jit, ref = pairs["smooth_cable"]
     q0, v0, u = _states(np.random.default_rng(14), jit.system, 3)
     v0[1, 4] = np.nan  # finite q at t = 0; NaN from the first step on
     for record in (True, False):
@@ -136,7 +137,7 @@ def test_compiled_rollout_detects_nan(pairs):
 def test_threads_and_backend_are_checked(pairs, monkeypatch):
     """Bad thread counts and backends raise InputError naming the argument; backend='numba'
     without numba says how to install it, and 'auto' falls back to numpy."""
-    jit, ref = pairs["mujoco"]
+    jit, ref = pairs["smooth_cable"]
     q0, v0, _ = _states(np.random.default_rng(15), jit.system, 2)
     for bad in (0, -1, 1.5, True):
         with pytest.raises(InputError, match="threads"):
@@ -156,7 +157,7 @@ def test_threads_and_backend_are_checked(pairs, monkeypatch):
 def test_compile_time_is_counted_once():
     """The first CraneRollout of a system (here: one no other test builds) records its compile
     time; a second one of the same system reuses the compiled kernel (no compile time)."""
-    system = CraneSystem(wire_semantics="mujoco", damping_n_m_s=[1.0e5, 3.0e5, 7.0e4])
+    system = CraneSystem(wire_semantics="smooth_cable", damping_n_m_s=[1.0e5, 3.0e5, 7.0e4])
     first = fast.CraneRollout(system, backend="numba")
     assert first.compile() > 0.0 and first.compile_seconds > 0.0
     assert fast.CraneRollout(system, backend="numba").compile() == 0.0
@@ -168,7 +169,7 @@ import json, sys
 import numpy as np
 from bgcrane import fast
 from bgcrane.crane_system import CraneSystem
-roll = fast.CraneRollout(CraneSystem(wire_semantics="mujoco", damping_n_m_s=[{d}]),
+roll = fast.CraneRollout(CraneSystem(wire_semantics="smooth_cable", damping_n_m_s=[{d}]),
                          backend="numba")
 seconds = roll.compile()
 q0, v0 = roll.system.hanging_state((0.2, 0.6, -0.7))
@@ -218,7 +219,7 @@ def test_kernel_is_generated_from_crane_terms(pairs, monkeypatch):
     """The kernel follows closed_form.crane_terms, not a copy of it: with crane_terms patched
     (M11 + 1000 kg m²) and with a parameter changed (m3 + 1 %), the regenerated source
     changes, and run as Python it equals the numpy path under the same change."""
-    jit, _ = pairs["mujoco"]
+    jit, _ = pairs["smooth_cable"]
     system = jit.system
     q, v, u = _states(np.random.default_rng(16), system, 20)
     plain = jit.kernel_source()

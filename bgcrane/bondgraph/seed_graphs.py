@@ -21,11 +21,10 @@ from bgcrane.bondgraph.core import (
     ZeroJunction,
 )
 from bgcrane.errors import InputError, ModelStructureError
+from bgcrane.wire import WIRE_LAWS, check_law, damper_force
 
-#: How the wire behaves, as in bgcrane.crane_system: ``'physical'``: a slack wire (l ≤ l₀)
-#: carries nothing and a taut one only pulls, F = max(0, k Δl + c_d l̇); ``'mujoco'``: MuJoCo's
-#: tendon, F = k max(0, Δl) + c_d l̇, its damper acting (and maybe pushing) even when slack.
-WIRE_SEMANTICS = ("physical", "mujoco")
+#: How the wire behaves, as in bgcrane.crane_system: the laws of :mod:`bgcrane.wire`.
+WIRE_SEMANTICS = WIRE_LAWS
 
 __all__ = [
     "GRAPHS_BY_MODEL",
@@ -249,7 +248,7 @@ def crane_with_wire(
     (junction '1_load': inertia 'I_load' (3-dim, m·1), weight 'Se_load'). The wire is the
     1-junction '1_wire' with the C-field 'C_wire' (state r, the vector from the sheave to the
     payload [m]; tension-only spring k max(0, |r| − l₀) û) and the R 'R_wire' (the damper along
-    the wire, modulated by r; with 'physical' semantics clipped so that the wire never pushes;
+    the wire: the tension of the wire law, ``bgcrane.wire.tension``, less the spring's;
     modulated by r).
 
     States: θ (3), p (3), r (3), payload momentum P (3) [N s].
@@ -262,9 +261,7 @@ def crane_with_wire(
     from bgcrane.cylinders import transformer_matrix
     from bgcrane.equipment import load_equipment
 
-    if wire_semantics not in WIRE_SEMANTICS:
-        raise InputError("wire_semantics", f"one of {WIRE_SEMANTICS}", wire_semantics)
-
+    check_law(wire_semantics)
     model = _load(model, "crane")
     eq = load_equipment() if equipment is None else equipment
     n = model.dof
@@ -314,16 +311,12 @@ def crane_with_wire(
         return 0.5 * k * max(float(np.linalg.norm(r)) - l0, 0.0) ** 2
 
     def damper(f: np.ndarray, env) -> np.ndarray:
+        # The wire law's tension less the spring's (bgcrane.wire.damper_force), along û.
         r = env.displacement("C_wire")
         ell = float(np.linalg.norm(r))
         u = r / ell
         rate = float(u @ f)
-        if wire_semantics == "mujoco":
-            return cd * rate * u
-        if ell <= l0:
-            return np.zeros(3)
-        # F = max(0, k Δl + c_d l̇): the damper's part is max(c_d l̇, −k Δl)
-        return max(cd * rate, -k * (ell - l0)) * u
+        return damper_force(max(ell - l0, 0.0), rate, k, cd, wire_semantics) * u
 
     g.connect(
         jw,
