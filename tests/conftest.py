@@ -15,6 +15,18 @@ SHIPPED = ("pendulum", "arm", "crane")
 STATIC_SAMPLES = 1000
 
 
+def pytest_report_header(config):
+    """The engines this run tests against, and the wire law the installed MuJoCo applies."""
+    from importlib.metadata import version
+
+    from validate.engine_probes import engine_wire_law as probe
+
+    return (
+        f"engines: mujoco {version('mujoco')}, pin {version('pin')}; MuJoCo's wire law "
+        f"(probed): {probe('crane').law}"
+    )
+
+
 @pytest.fixture(scope="session", autouse=True)
 def kernel_cache(tmp_path_factory):
     """A fresh on-disk kernel cache for the session (the CLI's subprocesses inherit it), so the
@@ -27,6 +39,15 @@ def kernel_cache(tmp_path_factory):
         os.environ.pop(CACHE_ENV, None)
     else:
         os.environ[CACHE_ENV] = before
+
+
+@pytest.fixture(scope="session")
+def engine_wire_law() -> str:
+    """The wire law the installed MuJoCo applies to the shipped crane's wire, probed
+    (validate.engine_probes): the law a native run compared with MuJoCo must use."""
+    from validate.engine_probes import engine_wire_law as probe
+
+    return probe("crane").law
 
 
 @pytest.fixture(scope="session", params=SHIPPED)

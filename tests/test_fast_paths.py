@@ -15,6 +15,7 @@ from bgcrane import fast
 from bgcrane.crane_system import CraneSystem
 from bgcrane.errors import InputError, NumericalError
 from bgcrane.integrators import integrate
+from bgcrane.wire import WIRE_LAWS
 from validate.tolerances import tolerance
 
 #: Tolerances, each with its reason.
@@ -60,10 +61,10 @@ BACKENDS = ["numpy", "numba"]
 
 @pytest.fixture(scope="module")
 def systems() -> dict[str, CraneSystem]:
-    """The crane system with each wire semantics, damped joints."""
+    """The crane system with each wire law, damped joints."""
     return {
         sem: CraneSystem(wire_semantics=sem, damping_n_m_s=[2.0e5, 4.0e5, 1.0e5])
-        for sem in ("mujoco", "physical")
+        for sem in WIRE_LAWS
     }
 
 
@@ -157,7 +158,7 @@ def test_static_terms_single_state_and_bad_input(params):
 
 # ---------------------------------------------------------------------------- right-hand side
 @pytest.mark.parametrize("backend", BACKENDS)
-@pytest.mark.parametrize("semantics", ["mujoco", "physical"])
+@pytest.mark.parametrize("semantics", WIRE_LAWS)
 def test_rhs_equals_crane_system(systems, semantics, backend):
     """The batched right-hand side equals CraneSystem.acceleration (damped joints, efforts on
     all three actuators, taut and slack wires) to 1e-12 of each component's largest value,
@@ -180,7 +181,7 @@ def test_rhs_equals_crane_system(systems, semantics, backend):
 
 def test_slack_states_were_drawn(systems):
     """The states of the right-hand-side test include slack wires (no spring force), so the
-    physical semantics' branch is exercised."""
+    laws' slack branches are exercised."""
     system = systems["physical"]
     q, v, _ = _states(np.random.default_rng(5), system, 400)
     stretch = [system.wire_state(q[i], v[i])["stretch"] for i in range(len(q))]
@@ -191,7 +192,7 @@ def test_slack_states_were_drawn(systems):
 def test_bare_rhs_equals_generic_forward_dynamics(crane, systems, backend):
     """Without the payload the right-hand side is the bare crane's M⁻¹(T u − C q̇ − g − D q̇),
     equal to the generic model's forward dynamics to 1e-12."""
-    system = systems["mujoco"]
+    system = systems["smooth_cable"]
     roll = fast.CraneRollout(system, payload=False, backend=backend)
     q, v, u = _states(np.random.default_rng(6), system, 200)
     q, v = q[:, :3], v[:, :3]
@@ -225,7 +226,7 @@ def test_rollout_equals_integrate(systems, backend):
 def test_rollout_controls_and_record(systems, backend):
     """Per-step efforts equal to held ones give the same run; record=False returns the last
     recorded state; bad shapes and steps raise InputError; a NaN state raises NumericalError."""
-    system = systems["mujoco"]
+    system = systems["smooth_cable"]
     roll = fast.CraneRollout(system, backend=backend)
     q0, v0, u = _states(np.random.default_rng(8), system, 4)
     held = roll.rollout(q0, v0, dt=1e-3, steps=20, control=u)
@@ -271,9 +272,10 @@ def _mujoco_rollout(q0, v0, steps, *, payload):
 
 
 @pytest.fixture(scope="module")
-def mujoco_runs():
-    """MuJoCo's runs of test_rollout_matches_mujoco, computed once for both backends."""
-    system = CraneSystem(wire_semantics="mujoco")
+def mujoco_runs(engine_wire_law):
+    """MuJoCo's runs of test_rollout_matches_mujoco, computed once for both backends; the
+    native system has the wire law the installed MuJoCo applies (probed)."""
+    system = CraneSystem(wire_semantics=engine_wire_law)
     q0, v0, _ = _states(np.random.default_rng(9), system, 4, slack_share=0.5)
     steps = 10_000
     return {
@@ -288,7 +290,7 @@ def mujoco_runs():
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_rollout_matches_mujoco(mujoco_runs, backend):
-    """Over 10 s at 1 ms, RK4, open loop: with the wire and payload (MuJoCo's wire semantics)
+    """Over 10 s at 1 ms, RK4, open loop: with the wire and payload (the engine's wire law)
     the joints agree with MuJoCo to 1e-8 rad and the payload centre to 1e-8 m; the bare
     crane's joints agree to 1e-8 rad; four initial states each."""
     runs = mujoco_runs

@@ -35,12 +35,13 @@ def _mujoco_step(name, q, v, u, dt, integrator, *, damping=None, without_payload
 
 @pytest.mark.parametrize("integrator", ["rk4", "euler"])
 @pytest.mark.parametrize("name", ["pendulum_damped", "arm_damped", "crane_free", "crane_slack"])
-def test_one_step_equals_mujoco(name, integrator):
+def test_one_step_equals_mujoco(name, integrator, engine_wire_law):
     """From random states, one native step (RK4, or semi-implicit Euler with implicit joint
     damping) equals one mj_step of the same integrator with the same held ctrl; for the crane
-    with payload this includes the wire, whose damper MuJoCo's Euler keeps explicit."""
+    with payload this includes the wire (the law the engine applies, probed), whose damper
+    MuJoCo's Euler keeps explicit."""
     s = get_scenario(name)
-    system = s.native_system()
+    system = s.native_system(wire_semantics=engine_wire_law)
     rng = np.random.default_rng(SEED)
     step = rk4_step if integrator == "rk4" else euler_step
     for _ in range(3):

@@ -61,8 +61,11 @@ def test_singular_mass_matrix_mid_rollout_is_reported_with_time_and_state():
 
 
 def test_validate_keeps_other_results_and_exits_1(tmp_path):
-    """validate --model crane with too large a step: the wire scenarios fail with time and
-    state in the JSON and the report, every other check still runs, exit status 1."""
+    """validate --model crane with too large a step: the slack-wire run diverges and fails
+    with time and state in the JSON and the report; the lift either diverges too (with the
+    slack-damped law of MuJoCo < 4.1) or, its cable tension bounded by 3 S (MuJoCo >= 4.1),
+    runs to the end and fails its checks with a diagnosis; every other check still runs,
+    exit status 1."""
     js, out = tmp_path / "r.json", tmp_path / "rep"
     rc = main(
         [
@@ -85,13 +88,17 @@ def test_validate_keeps_other_results_and_exits_1(tmp_path):
     assert rc == 1
     model = json.loads(js.read_text())["models"][0]
     failed = {f["stage"]: f for f in model["failures"]}
-    assert {"rollouts/crane_lift", "rollouts/crane_slack"} <= set(failed)
+    assert "rollouts/crane_slack" in failed
     for f in failed.values():
         assert f["time_s"] > 0 and f["state"]
+    page = (out / "index.html").read_text()
+    assert "crane_slack FAILED" in page and "diverges" in page
+    if "rollouts/crane_lift" not in failed:
+        lift = next(e for e in model["scenarios"] if e["name"] == "crane_lift")
+        assert lift["diagnosis"]["first_step"] >= 1
+        assert any(not c["passed"] for c in model["checks"] if "crane_lift" in c["name"])
     groups = {c["group"] for c in model["checks"]}
     assert {"static", "geometry", "cylinders", "bond_graph"} <= groups
-    page = (out / "index.html").read_text()
-    assert "crane_lift FAILED" in page and "diverges" in page
 
 
 def test_mujoco_warning_in_an_uncontrolled_run_is_reported_at_its_step():

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bgcrane.integrators import integrate
+import bgcrane
 from bgcrane.scenarios import SCENARIOS, get_scenario
 from validate import rollouts
 from validate.tolerances import tolerance
@@ -146,27 +146,66 @@ def test_lift_tracks_and_swings(runs):
     assert max(angles) > 0.1
 
 
-def test_slack_wire_semantics(runs):
-    """The thrown ball slackens the wire (l < l0) and no side crashes; with MuJoCo's semantics
-    the damper still acts while slack, so the physical wire (no force when slack) lets the ball
-    rise higher: the two native semantics differ by more than 0.3 m of payload height (seen:
-    0.63 m in the first second)."""
-    s = get_scenario("crane_slack")
-    nat = runs["crane_slack"]["native"]
-    rest = s.native_system().rest_length_m
-    assert nat["wire_length"].min() < rest
-    assert runs["crane_slack"]["mujoco"]["tendon_length"][:, 0].min() < rest
-    physical = integrate(
-        s.native_system(wire_semantics="physical"),
-        np.array(s.q0),
-        np.array(s.v0),
-        dt=1e-3,
-        duration_s=1.0,
-        controller=s.controller,
+@pytest.fixture(scope="module")
+def law_runs(runs):
+    """The slack-wire run natively with each wire law (RK4, 1 ms)."""
+    from validate.wire_laws import wire_law_runs
+
+    res = runs["crane_slack"]
+    return wire_law_runs(
+        "crane_slack", method="rk4", dt=1e-3, known={res["wire_law"]: res["native"]}
     )
-    z_phys = physical["q"][:, 5].max()
-    z_mj = nat["q"][:1001, 5].max()
-    assert z_phys - z_mj > 0.3
+
+
+def _ballistic_error(traj, t0: float, t1: float) -> float:
+    """Largest distance [m] between the payload and a free flight under gravity from its
+    state at t0, over [t0, t1]: zero (RK4 integrates x'' = g exactly) if no force acts."""
+    t, q, v = traj["t"], traj["q"], traj["v"]
+    window = (t >= t0) & (t <= t1)
+    k = int(np.flatnonzero(window)[0])
+    dt = t[window] - t[k]
+    g = np.array([0.0, 0.0, -bgcrane.STANDARD_GRAVITY_M_S2])
+    flight = q[k, 3:] + np.outer(dt, v[k, 3:]) + 0.5 * np.outer(dt**2, g)
+    return float(np.max(np.linalg.norm(q[window, 3:] - flight, axis=1)))
+
+
+def test_slack_wire_laws(runs, law_runs):
+    """The thrown ball slackens the wire (l < l0) on both sides. A slack wire that carries no
+    force leaves the ball in free flight: with the physical and the smooth-cable laws the
+    payload follows the parabola from where the wire went slack to within 1e-9 m until it is
+    taut again (round-off: ~1e-13 m), and their tension is never negative; the slack-damped
+    law (MuJoCo < 4.1's tendon) drags the slack ball off the parabola by more than 1 cm and
+    pushes it at the throw (seen: -660 kN). The cable's tension stays within 3 S (MuJoCo's
+    bound), so it snaps taut softer than the physical wire (seen: 378 vs 508 kN)."""
+    s = get_scenario("crane_slack")
+    rest = s.native_system().rest_length_m
+    assert runs["crane_slack"]["native"]["wire_length"].min() < rest
+    assert runs["crane_slack"]["mujoco"]["tendon_length"][:, 0].min() < rest
+    system = s.native_system()
+    for law, (traj, _, m) in law_runs.items():
+        assert m["slack_time_s"] > 0.5, law
+        # the first slack interval, one step inside at each end (the kink is stepped across)
+        t0, t1 = m["first_slack_s"] + 1e-3, m["retaut_s"] - 2e-3
+        off_parabola = _ballistic_error(traj, t0, t1)
+        if law == "slack_damped":
+            assert off_parabola > 1e-2
+            assert m["min_tension_n"] < -1e5
+        else:
+            assert off_parabola < 1e-9, law
+            assert m["min_tension_n"] >= 0.0
+    series = law_runs["smooth_cable"][1]
+    spring = system.stiffness_n_m * series["stretch"]
+    assert np.all(series["tension"] <= 3.0 * spring * (1 + 1e-12))
+    assert np.max(series["tension"] / np.maximum(spring, 1e-300)) > 1.5  # the cap mattered
+    assert law_runs["physical"][2]["snap_tension_n"] > law_runs["smooth_cable"][2]["snap_tension_n"]
+
+
+def test_the_comparison_uses_the_probed_law(runs, engine_wire_law):
+    """Every payload scenario compared with MuJoCo ran the native wire law the probe found."""
+    for name, res in runs.items():
+        if get_scenario(name).payload:
+            assert res["wire_law"] == engine_wire_law
+            assert res["engine_probe"]["law"] == engine_wire_law
 
 
 @pytest.mark.parametrize(

@@ -1,12 +1,21 @@
 #!/usr/bin/env bash
 # Set up a fresh machine and run the test suite: the README's test command, which CI runs too.
-# 1. a virtual environment with the project and its test extras;
+# 1. a virtual environment with the project and its test extras, for each engine range:
+#    "newest": the newest releases pyproject.toml allows (.venv, upgraded eagerly);
+#    "oldest": the floors pyproject.toml claims, pinned in constraints/oldest.txt (.venv-oldest);
+#    BGCRANE_ENGINES=newest|oldest|both picks (default: both in CI, where CI=true; else newest);
 # 2. Chromium from the Debian packages for the report's browser test (when root or sudo);
-# 3. pytest, with any arguments passed through.
+# 3. pytest in each environment, with any arguments passed through.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-python3 -m venv .venv
-.venv/bin/pip install -e '.[test]'
+if [ "${CI:-}" = "true" ]; then default=both; else default=newest; fi
+engines="${BGCRANE_ENGINES:-$default}"
+case "$engines" in
+  newest) ranges=(newest) ;;
+  oldest) ranges=(oldest) ;;
+  both) ranges=(newest oldest) ;;
+  *) echo "tools/test.sh: BGCRANE_ENGINES must be newest, oldest or both, got '$engines'" >&2; exit 2 ;;
+esac
 if ! command -v chromium >/dev/null 2>&1; then
   if [ "$(id -u)" = "0" ]; then
     apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium
@@ -20,4 +29,16 @@ fi
 if [ "${CI:-}" = "true" ]; then
   export BGCRANE_REQUIRE_BROWSER=1
 fi
-exec .venv/bin/python -m pytest "$@"
+for range in "${ranges[@]}"; do
+  if [ "$range" = "newest" ]; then
+    venv=.venv
+    python3 -m venv "$venv"
+    "$venv/bin/pip" install --upgrade --upgrade-strategy eager -e '.[test]'
+  else
+    venv=.venv-oldest
+    python3 -m venv "$venv"
+    "$venv/bin/pip" install -e '.[test]' -c constraints/oldest.txt
+  fi
+  echo "tools/test.sh: the $range engines" >&2
+  "$venv/bin/python" -m pytest "$@"
+done

@@ -254,6 +254,10 @@ def _run(args, argv: list[str]) -> int:
         model = bgcrane.load(args.urdf)
         if args.mjcf and not Path(args.mjcf).is_file():
             raise bgcrane.ModelFileError(args.mjcf, "MJCF file not found")
+        if args.mjcf:
+            from .mujoco_backend import load_model
+
+            load_model(args.mjcf)  # a file MuJoCo refuses or warns about is bad input: exit 2
         targets = [(model, args.mjcf, False)]
         label = Path(args.urdf).stem
     else:

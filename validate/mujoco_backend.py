@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -17,6 +18,7 @@ __all__ = [
     "actuator_moment_dense",
     "load_model",
     "mjcf_path",
+    "prepare_system",
     "simulate",
     "warning_counts",
 ]
@@ -53,8 +55,9 @@ def load_model(name: str | os.PathLike, *, without_payload: bool = False):
 
     Raises:
         ModelFileError: the file is missing, fails :func:`bgcrane.urdf.parse_xml_safely`
-            (DOCTYPE, ``<include>``, a file outside the model's directory, NaN/Inf), or
-            MuJoCo rejects it.
+            (DOCTYPE, ``<include>``, a file outside the model's directory, NaN/Inf), MuJoCo
+            rejects it or warns while compiling it, or it has a damped cable without
+            stiffness (:func:`validate.engine_probes.check_cables`).
     """
     import mujoco
 
@@ -76,10 +79,21 @@ def load_model(name: str | os.PathLike, *, without_payload: bool = False):
             spec.delete(body)
             for key in list(spec.keys):
                 spec.delete(key)
-        return spec.compile()
+        with warnings.catch_warnings(record=True) as seen:
+            warnings.simplefilter("always")
+            model = spec.compile()
     except ValueError as exc:  # MuJoCo's parse and compile errors, on one line
         text = " ".join(str(exc).split())
         raise ModelFileError(path, f"MuJoCo cannot compile the model: {text}") from None
+    from .engine_probes import check_cables
+
+    # Our own, version-independent check first (it names the tendon and the numbers), then
+    # any warning of MuJoCo's compiler: a model the engine warns about is not compared.
+    check_cables(model, path)
+    if seen:
+        text = " ".join(str(seen[0].message).split())
+        raise ModelFileError(path, f"MuJoCo warns when compiling the model: {text}")
+    return model
 
 
 def actuator_moment_dense(model, data) -> np.ndarray:
@@ -255,6 +269,43 @@ class MujocoSystem:
             ids.append(i)
         return np.array(ids, int)
 
+    def force_parts(
+        self, q: np.ndarray, v: np.ndarray, ctrl: dict[int, float] | None = None
+    ) -> dict[str, np.ndarray]:
+        """MuJoCo's generalized forces by origin at a state, on bgcrane's coordinates, each
+        shape (n,): M q̈ = actuators + wire + damping + constraints − gravity − bias.
+
+        After ``mj_forward``: ``actuators`` qfrc_actuator; ``damping`` −dof_damping ⊙ qvel
+        (MuJoCo's joint damper); ``wire`` the rest of qfrc_passive (tendon spring and damper);
+        ``constraints`` qfrc_constraint; ``gravity`` qfrc_bias at zero velocity (a second
+        ``MjData``); ``bias`` qfrc_bias less gravity (Coriolis and centrifugal).
+
+        Args:
+            q, v: bgcrane's coordinates and rates, shapes (n,).
+            ctrl: actuator index → control value; the others are zero.
+        """
+        import mujoco
+
+        m, d = self.model, self.data
+        d.ctrl[:] = 0.0
+        for i, value in (ctrl or {}).items():
+            d.ctrl[i] = value
+        self.set_state(q, v)
+        idx = self.dof_index
+        damping = -m.dof_damping * d.qvel
+        parts = {
+            "actuators": d.qfrc_actuator[idx].copy(),
+            "wire": (d.qfrc_passive - damping)[idx],
+            "damping": damping[idx],
+            "constraints": d.qfrc_constraint[idx].copy(),
+        }
+        rest = mujoco.MjData(m)
+        rest.qpos[:] = d.qpos
+        mujoco.mj_forward(m, rest)
+        parts["gravity"] = rest.qfrc_bias[idx].copy()
+        parts["bias"] = (d.qfrc_bias - rest.qfrc_bias)[idx]
+        return parts
+
     def energies(self) -> dict[str, float]:
         """Energies of the current state, computed after ``mj_forward`` from MuJoCo's quantities.
 
@@ -361,6 +412,43 @@ def _rollout_in_c(sys: MujocoSystem, steps: int, qpos: np.ndarray, qvel: np.ndar
     return ok
 
 
+def prepare_system(
+    model_name: str,
+    *,
+    dt: float,
+    integrator: str = "rk4",
+    damping_n_m_s: Sequence[float] | None = None,
+    joint_limits: bool = False,
+    without_payload: bool = False,
+) -> MujocoSystem:
+    """The compiled model set up as :func:`simulate` runs it (step, integrator, joint
+    damping, limits on or off, payload or not); arguments as there.
+
+    Raises:
+        InputError: an unknown integrator, a bad dt, a damping of the wrong shape.
+        ModelFileError: see :func:`load_model`.
+    """
+    import mujoco
+
+    if integrator not in INTEGRATORS:
+        raise InputError("integrator", f"one of {sorted(INTEGRATORS)}", integrator)
+    if not (dt > 0.0 and np.isfinite(dt)):
+        raise InputError("dt", "a positive time step [s]", dt)
+    model = load_model(model_name, without_payload=without_payload)
+    model.opt.timestep = dt
+    model.opt.integrator = int(getattr(mujoco.mjtIntegrator, INTEGRATORS[integrator]))
+    if not joint_limits:
+        model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_LIMIT)
+    sys = MujocoSystem.from_model(model)
+    hinge_dofs = sys.dof_index[: sys.n - (3 if sys.free_joint >= 0 else 0)]
+    if damping_n_m_s is not None:
+        damping = np.asarray(damping_n_m_s, dtype=float)
+        if damping.shape != hinge_dofs.shape:
+            raise InputError("damping_n_m_s", f"shape {hinge_dofs.shape}", damping.shape)
+        model.dof_damping[hinge_dofs] = damping
+    return sys
+
+
 def simulate(
     model_name: str,
     q0: np.ndarray,
@@ -413,23 +501,15 @@ def simulate(
 
     import mujoco
 
-    if integrator not in INTEGRATORS:
-        raise InputError("integrator", f"one of {sorted(INTEGRATORS)}", integrator)
-    if not (dt > 0.0 and np.isfinite(dt)):
-        raise InputError("dt", "a positive time step [s]", dt)
     steps = round(duration_s / dt)
-    model = load_model(model_name, without_payload=without_payload)
-    model.opt.timestep = dt
-    model.opt.integrator = int(getattr(mujoco.mjtIntegrator, INTEGRATORS[integrator]))
-    if not joint_limits:
-        model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_LIMIT)
-    sys = MujocoSystem.from_model(model)
-    hinge_dofs = sys.dof_index[: sys.n - (3 if sys.free_joint >= 0 else 0)]
-    if damping_n_m_s is not None:
-        damping = np.asarray(damping_n_m_s, dtype=float)
-        if damping.shape != hinge_dofs.shape:
-            raise InputError("damping_n_m_s", f"shape {hinge_dofs.shape}", damping.shape)
-        model.dof_damping[hinge_dofs] = damping
+    sys = prepare_system(
+        model_name,
+        dt=dt,
+        integrator=integrator,
+        damping_n_m_s=damping_n_m_s,
+        joint_limits=joint_limits,
+        without_payload=without_payload,
+    )
     ids = sys.actuator_ids(actuators)
     m, d = sys.model, sys.data
     sys.set_state(np.asarray(q0, float), np.asarray(v0, float))

@@ -327,7 +327,10 @@ def bench_rollout(
     from bgcrane.crane_system import CraneSystem
     from bgcrane.fast import CraneRollout
 
-    system = CraneSystem(wire_semantics="mujoco")
+    from .engine_probes import engine_wire_law
+
+    # The law the installed MuJoCo applies to the wire (probed), so that like meets like.
+    system = CraneSystem(wire_semantics=engine_wire_law("crane").law)
     fast = CraneRollout(system, backend=backend)
     compile_s = fast.compile()
     numpy_path = CraneRollout(system, backend="numpy")

@@ -212,9 +212,12 @@ INTRO = (
     "Each scenario runs natively (bgcrane) and in MuJoCo with the same integrator and step, "
     "controls held over each step (the controller is a pure function of time and measured "
     "state). Energies are computed by each side from its own states (MuJoCo's after "
-    "mj_forward). The wire is compared with MuJoCo's tendon semantics: its damper acts also "
-    "when the wire is slack, unlike a real wire, whose force is zero then; bgcrane offers both "
-    "(CraneSystem(wire_semantics='physical' | 'mujoco'))."
+    "mj_forward). The wire is compared like with like: before the runs, a probe measures "
+    "which wire law the installed MuJoCo applies to the wire tendon (validate.engine_probes), "
+    "and the native side runs that law (bgcrane.wire: 'physical', 'smooth_cable', "
+    "'slack_damped'). When a trajectory check fails, the report names the first step at "
+    "which the two sides differ beyond round-off and the generalized-force part that "
+    "differs most there."
 )
 
 
@@ -249,7 +252,7 @@ def rollout_stage(
     names = model_scenarios(run.name) if scenarios is None else scenarios
     data = []
     for name in names:
-        rows, status = [], []
+        rows, status, after = [], [], []
         blocks: list[object] = []
         if name == model_scenarios(run.name)[0]:
             blocks.append(Paragraph(INTRO))
@@ -268,6 +271,13 @@ def rollout_stage(
         res["budget"] = budget(res["native"])
         entry = _entry(name, s.description, s.duration_s, opts, err, en, em)
         entry["energy_cross_j"] = res["energy_cross_j"]
+        if s.payload:
+            from .engine_probes import engine_wire_law
+
+            probe = engine_wire_law(s.model)
+            entry["wire_law"] = {"native": res["wire_law"], "engine": probe.law}
+            run.data["engine_probes"] = {"wire": probe.as_dict()}
+            blocks.append(Paragraph(probe.summary()))
         closed_loop = s.controller is not None and s.payload
         jerr = max(err["joint_max_rad"])
         checks = [
@@ -319,6 +329,33 @@ def rollout_stage(
                     note=f"MuJoCo residual {em.get('budget_rel', 0.0):.2e}",
                 )
             )
+        if not all(c.passed for c in checks if "native vs MuJoCo" in c.name):
+            from .diagnosis import describe
+            from .rollouts import diagnose_run
+
+            diag = diagnose_run(res, s, method=opts.integrator, dt=opts.dt_s)
+            if diag is not None:
+                entry["diagnosis"] = diag
+                names = res["native"].get("coordinate_names") or ()
+                blocks.append(Paragraph(describe(diag, coordinate_names=names), "warn"))
+        if name == "crane_slack":
+            from .engine_probes import engine_wire_law
+            from .wire_laws import wire_law_blocks, wire_law_runs
+
+            runs = wire_law_runs(
+                s, method=opts.integrator, dt=opts.dt_s, known={res["wire_law"]: res["native"]}
+            )
+            more, rows_json = wire_law_blocks(
+                runs, engine_wire_law(s.model), run_name=run.name, fig_dir=fig_dir
+            )
+            run.data["wire_laws"] = {"scenario": name, "laws": rows_json}
+            after.append(
+                Section(
+                    f"{slug(run.name)}-wire-laws",
+                    f"{run.name}: the wire laws in the slack-wire run",
+                    more,
+                )
+            )
         data.append(entry)
         for c in checks:
             rows.append([c.name.split("/", 1)[1], c.error, c.tolerance, c.passed])
@@ -365,4 +402,5 @@ def rollout_stage(
         run.sections.append(
             Section(f"{slug(run.name)}-{slug(name)}", f"{run.name}: {name} against MuJoCo", blocks)
         )
+        run.sections.extend(after)
     run.data.setdefault("scenarios", []).extend(data)

@@ -10,7 +10,9 @@ from bgcrane.scenarios import Scenario, get_scenario
 __all__ = [
     "budget",
     "compare",
+    "diagnose_run",
     "energy_metrics",
+    "engine_law",
     "run_mujoco",
     "run_native",
     "run_reference",
@@ -59,6 +61,17 @@ def budget(traj: dict) -> dict[str, np.ndarray]:
     }
 
 
+def engine_law(scenario: Scenario) -> str:
+    """The wire law the installed MuJoCo applies to a scenario's wire
+    (:func:`validate.engine_probes.engine_wire_law`); ``'physical'`` for a scenario without
+    one (the law is then unused)."""
+    if not scenario.payload:
+        return "physical"
+    from .engine_probes import engine_wire_law
+
+    return engine_wire_law(scenario.model).law
+
+
 def _native_post(system, traj: dict) -> dict:
     q, v = np.asarray(traj["q"]), np.asarray(traj["v"])
     energy = system.batch_energies(q, v)
@@ -76,10 +89,13 @@ def run_native(
     *,
     method: str = "rk4",
     dt: float = 1e-3,
-    wire_semantics: str = "mujoco",
+    wire_semantics: str | None = None,
     dynamics: str = "closed_form",
 ) -> dict:
     """Integrate a scenario with bgcrane's fixed-step integrator.
+
+    ``wire_semantics`` None takes the law the installed MuJoCo applies (:func:`engine_law`),
+    so that the run compares like with like.
 
     Returns:
         dict with ``t``, ``q``, ``v``, ``u``, ``energy`` (dict of arrays: kinetic, gravity,
@@ -87,7 +103,8 @@ def run_native(
         ``wire_length`` [m].
     """
     s = _scenario(scenario)
-    system = s.native_system(wire_semantics=wire_semantics, dynamics=dynamics)
+    law = engine_law(s) if wire_semantics is None else wire_semantics
+    system = s.native_system(wire_semantics=law, dynamics=dynamics)
     traj = integrate(
         system,
         np.array(s.q0),
@@ -106,15 +123,17 @@ def run_reference(
     rtol: float = 1e-12,
     atol: float = 1e-12,
     dynamics: str = "closed_form",
-    wire_semantics: str = "mujoco",
+    wire_semantics: str | None = None,
 ) -> dict:
-    """The DOP853 reference of a scenario on the 1 ms grid (controls evaluated continuously).
+    """The DOP853 reference of a scenario on the 1 ms grid (controls evaluated continuously);
+    ``wire_semantics`` as in :func:`run_native`.
 
     Returns:
         as :func:`run_native` (``u`` empty: the controls are not held), plus ``nfev``.
     """
     s = _scenario(scenario)
-    system = s.native_system(wire_semantics=wire_semantics, dynamics=dynamics)
+    law = engine_law(s) if wire_semantics is None else wire_semantics
+    system = s.native_system(wire_semantics=law, dynamics=dynamics)
     traj = solve_reference(
         system,
         np.array(s.q0),
@@ -212,20 +231,34 @@ def energy_metrics(traj: dict) -> dict[str, float]:
     return out
 
 
-def compare(scenario: Scenario | str, *, method: str = "rk4", dt: float = 1e-3) -> dict:
+def compare(
+    scenario: Scenario | str,
+    *,
+    method: str = "rk4",
+    dt: float = 1e-3,
+    wire_semantics: str | None = None,
+) -> dict:
     """Run a scenario on both sides with the same integrator and step and measure.
+
+    Args:
+        scenario: a Scenario or its name.
+        method, dt: integrator and step of both sides.
+        wire_semantics: the native wire law; None (the comparison) takes the one the installed
+            MuJoCo applies, found by :func:`validate.engine_probes.engine_wire_law`.
 
     Returns:
         dict: ``scenario``, ``native`` and ``mujoco`` (the trajectories), ``errors``
         (:func:`trajectory_errors` of native against MuJoCo), ``energy_native`` and
         ``energy_mujoco`` (:func:`energy_metrics`), ``energy_cross_j`` (max |E_native(state) −
-        E_mujoco(state)| on MuJoCo's own states: the two energy functions agree), and
-        ``wall_s`` of each side.
+        E_mujoco(state)| on MuJoCo's own states: the two energy functions agree), ``wall_s``
+        of each side, ``wire_law`` (the native law) and, with a payload, ``engine_probe``
+        (the probe's :meth:`~validate.engine_probes.WireLawProbe.as_dict`).
     """
     s = _scenario(scenario)
-    native = run_native(s, method=method, dt=dt)
+    law = engine_law(s) if wire_semantics is None else wire_semantics
+    native = run_native(s, method=method, dt=dt, wire_semantics=law)
     mj = run_mujoco(s, integrator=method, dt=dt)
-    system = s.native_system()
+    system = s.native_system(wire_semantics=law)
     cross = max(
         abs(system.energies(q, v)["total"] - e)
         for q, v, e in zip(mj["q"][::50], mj["v"][::50], mj["energy"]["total"][::50], strict=True)
@@ -240,4 +273,31 @@ def compare(scenario: Scenario | str, *, method: str = "rk4", dt: float = 1e-3) 
         "energy_mujoco": energy_metrics(mj),
         "energy_cross_j": float(cross),
         "wall_s": {"native": native["wall_s"], "mujoco": mj["wall_s"]},
+        "wire_law": law,
+        **({"engine_probe": _probe(s).as_dict()} if s.payload else {}),
     }
+
+
+def _probe(s: Scenario):
+    from .engine_probes import engine_wire_law
+
+    return engine_wire_law(s.model)
+
+
+def diagnose_run(res: dict, scenario: Scenario | str, *, method: str, dt: float) -> dict | None:
+    """:func:`validate.diagnosis.diagnose` of a :func:`compare` result: where native and
+    MuJoCo part, and which generalized-force part differs most there (None if never)."""
+    from .diagnosis import diagnose
+    from .mujoco_backend import prepare_system
+
+    s = _scenario(scenario)
+    engine = prepare_system(
+        s.model,
+        dt=dt,
+        integrator=method,
+        damping_n_m_s=s.damping_n_m_s,
+        joint_limits=s.joint_limits,
+        without_payload=(s.model == "crane" and not s.payload),
+    )
+    native_system = s.native_system(wire_semantics=res["wire_law"])
+    return diagnose(s, native_system, engine, res["native"], res["mujoco"])

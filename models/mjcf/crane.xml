@@ -51,8 +51,9 @@
   </worldbody>
   <tendon>
     <!-- Lifting wire, seed section 5: k = E A / l with A = 0.6 pi d^2 / 4 [N/m], c_d = 0.25 * 2
-         sqrt(m k) [N s/m]; springlength "0 L0" is a dead band, so no spring force when slack.
-         MuJoCo's tendon damping acts even when the wire is slack. -->
+         sqrt(m k) [N s/m]; springlength "0 L0": no spring force when slack. MuJoCo >= 4.1
+         makes this a cable (smooth pull-only tension, no damping when slack); older MuJoCo
+         damps it slack or taut. validate probes which law the installed engine applies. -->
     <spatial name="wire" stiffness="4071504.0790523714" damping="142679.78271381638" springlength="0 15" width="0.02">
       <site site="jib_tip"/>
       <site site="payload_hook"/>
