@@ -68,7 +68,7 @@ def static_results(native_models):
     from validate.static_check import run_static_check
 
     return {
-        name: run_static_check(m, samples=STATIC_SAMPLES, seed=0)
+        name: run_static_check(m, samples=STATIC_SAMPLES, seed=0, shipped=True)
         for name, m in native_models.items()
     }
 

@@ -291,14 +291,16 @@ def mujoco_runs(engine_wire_law):
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_rollout_matches_mujoco(mujoco_runs, backend):
     """Over 10 s at 1 ms, RK4, open loop: with the wire and payload (the engine's wire law)
-    the joints agree with MuJoCo to 1e-8 rad and the payload centre to 1e-8 m; the bare
-    crane's joints agree to 1e-8 rad; four initial states each."""
+    the joints and the payload centre agree with MuJoCo within the shipped bounds of random
+    rollouts (1.1e-9 rad, 1.4e-9 m: 100 x the measured); the bare crane's joints within the
+    scenarios' trajectory bound; four initial states each."""
     runs = mujoco_runs
     system, q0, v0, steps = runs["system"], runs["q0"], runs["v0"], runs["steps"]
     roll = fast.CraneRollout(system, backend=backend)
     native = roll.rollout(q0, v0, dt=1e-3, steps=steps)["q"][:, 1:]
     ref = runs["payload"]
-    joint_rad, centre_m = tolerance("trajectory").value, tolerance("payload").value
+    joint_rad = tolerance("trajectory_random").shipped
+    centre_m = tolerance("payload_random").shipped
     assert np.max(np.abs(native[:, :, :3] - ref[:, :, :3])) <= joint_rad
     assert np.max(np.abs(native[:, :, 3:] - ref[:, :, 3:])) <= centre_m
     # The run moved: the payload swung by metres, so agreement is not trivial.
@@ -306,5 +308,5 @@ def test_rollout_matches_mujoco(mujoco_runs, backend):
     bare = fast.CraneRollout(system, payload=False, backend=backend)
     native = bare.rollout(q0[:, :3], v0[:, :3], dt=1e-3, steps=steps)["q"][:, 1:]
     ref = runs["bare"]
-    assert np.max(np.abs(native - ref)) <= joint_rad
+    assert np.max(np.abs(native - ref)) <= tolerance("trajectory").shipped
     assert np.max(np.abs(ref - ref[:, :1])) > 0.5

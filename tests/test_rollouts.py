@@ -13,13 +13,13 @@ from validate.tolerances import tolerance
 #: Tolerances: the harness's own (validate/tolerances.py, each with its reason there), so that
 #: the suite and the report judge by one table; plus one that only the tests use.
 TOL = {
-    "joint_rad": tolerance("trajectory").value,
-    "lift_joint_rad": tolerance("trajectory_lift").value,
-    "lift_payload_m": tolerance("payload").value,
-    "rk4_drift_rel": tolerance("energy_drift").value,
-    "reference_drift_rel": tolerance("reference_drift").value,
-    "budget_rel": tolerance("budget").value,
-    "slack_budget_rel": tolerance("budget_slack").value,
+    # The shipped bounds: measured errors times a stated margin (validate/tolerances.py).
+    "joint_rad": tolerance("trajectory").shipped,
+    "lift_joint_rad": tolerance("trajectory_lift").shipped,
+    "lift_payload_m": tolerance("payload").shipped,
+    "rk4_drift_rel": tolerance("energy_drift").shipped,
+    "reference_drift_rel": tolerance("reference_drift").shipped,
+    "slack_budget_rel": tolerance("budget_slack").shipped,
     # Native and MuJoCo energy functions on the same state: round-off of ~10 terms of up to
     # 2e6 J, so 1e-12 relative to the total's size.
     "energy_cross_rel": 1e-12,
@@ -93,9 +93,12 @@ def test_reference_close_to_rk4(runs, references, name):
 
 @pytest.mark.parametrize("name", [n for n in SCENARIOS if not get_scenario(n).conservative])
 def test_energy_budget_closes(runs, name):
-    """Damped and actuated runs: E(t) − E(0) − W_act(t) + W_diss(t) stays below 1e-6 of the
-    largest energy that moves (1e-3 for the slack wire's kink), on both sides."""
-    tol = TOL["slack_budget_rel"] if name == "crane_slack" else TOL["budget_rel"]
+    """Damped and actuated runs: E(t) − E(0) − W_act(t) + W_diss(t) stays within the
+    scenario's own shipped bound (10 x its measured residual: 9e-11 for the damped pendulum,
+    2.1e-7 for the lift; 7e-4 for the slack wire's kink), on both sides."""
+    tol = (
+        TOL["slack_budget_rel"] if name == "crane_slack" else tolerance("budget").bound(True, name)
+    )
     for side in ("energy_native", "energy_mujoco"):
         assert runs[name][side]["budget_rel"] < tol, side
 

@@ -23,7 +23,9 @@ QUANTITIES = (
     "tip Jacobian",
 )
 CLOSED = ("M", "C", "g", "V")
-PROPERTIES = ("M symmetric", "M positive definite", "Ṁ − 2C skew-symmetric", "rnea(aba(τ)) = τ")
+PROPERTIES = ("M positive definite", "Ṁ − 2C skew-symmetric", "pinocchio rnea(native aba(τ)) = τ")
+#: What vanishes identically for a model whose M does not depend on q (the pendulum).
+ZERO_FOR = {"pendulum": {"C (computeCoriolisMatrix)", "C q̇", "closed-form C", "Ṁ − 2C skew"}}
 
 
 def _find(results, fragment):
@@ -32,30 +34,81 @@ def _find(results, fragment):
     return hits[0]
 
 
+def _left_out(results, model_name, label) -> bool:
+    """True (after asserting that no check of it was made) when ``label`` vanishes
+    identically for the model: it is left out, not passed."""
+    if label not in ZERO_FOR.get(model_name, ()):
+        return False
+    names = [r.name.split("/", 1)[1] for r in results]
+    assert not any(n.startswith((f"{label} vs", f"{label}-")) for n in names), label
+    return True
+
+
 @pytest.mark.parametrize("quantity", QUANTITIES)
 def test_quantity_matches_pinocchio(static_results, model_name, quantity):
-    """Each native quantity equals Pinocchio's to 1e-10 of the reference norm over 1000 states."""
+    """Each native quantity equals Pinocchio's over 1000 states, within the shipped bound
+    derived from the measured round-off (validate/tolerances.py: 100 x 1.04e-14)."""
+    if _left_out(static_results[model_name], model_name, quantity):
+        return
     r = _find(
         static_results[model_name],
         f"/{quantity} v" if quantity != "tip Jacobian" else f"/{quantity} (",
     )
     assert len(r.samples) == STATIC_SAMPLES
-    assert r.tolerance == TOLERANCES["static"].value == 1e-10
-    assert r.error <= 1e-10, f"{r.name}: {r.error:.3e}"
+    bound = TOLERANCES["static"].shipped
+    assert r.tolerance == bound <= 1.1e-12
+    assert r.error <= bound, f"{r.name}: {r.error:.3e}"
 
 
 @pytest.mark.parametrize("quantity", CLOSED)
 def test_closed_form_matches_generic(static_results, model_name, quantity):
-    """The hand-derived closed form of each seed system equals the generic builder to 1e-10."""
+    """The hand-derived closed form of each seed system equals the generic builder within
+    the shipped bound (100 x the measured 2.8e-15)."""
+    if _left_out(static_results[model_name], model_name, f"closed-form {quantity}"):
+        return
     r = _find(static_results[model_name], f"closed-form {quantity} ")
-    assert r.error <= 1e-10, f"{r.name}: {r.error:.3e}"
+    assert r.error <= TOLERANCES["closed_form"].shipped, f"{r.name}: {r.error:.3e}"
 
 
 @pytest.mark.parametrize("prop", PROPERTIES)
 def test_property_holds(static_results, model_name, prop):
-    """M is symmetric positive definite, Ṁ − 2C is skew, and rnea inverts aba."""
+    """M is positive definite, Ṁ − 2C is skew, and Pinocchio's rnea inverts the native aba,
+    each within its shipped bound."""
+    label = "Ṁ − 2C skew" if prop.startswith("Ṁ") else prop
+    if _left_out(static_results[model_name], model_name, label):
+        return
     r = _find(static_results[model_name], f"/{prop}")
     assert r.passed, f"{r.name}: {r.error:.3e} > {r.tolerance:.0e}"
+
+
+def test_identically_zero_quantities_are_not_checks(static_results, native_models):
+    """A quantity that is zero by the model's structure (C for the pendulum, whose M does not
+    depend on q) is left out rather than reported as a pass; the arm and crane keep all."""
+    for name, results in static_results.items():
+        names = {r.name.split("/", 1)[1] for r in results}
+        has_c = any(n.startswith("C (computeCoriolisMatrix)") for n in names)
+        assert has_c == (name != "pendulum"), name
+        assert not any("M symmetric" in n for n in names)  # symmetric by construction
+
+
+def test_round_trip_through_pinocchio_catches_a_transposed_c(native_models, rng):
+    """Pinocchio's rnea of the native aba gives τ back; with C replaced by Cᵀ in the native
+    forward dynamics it does not (while a native rnea∘aba would still close: same C both
+    ways)."""
+    from validate.pinocchio_backend import PinocchioModel
+
+    m = native_models["arm"]
+    ref = PinocchioModel(m.urdf_path, m.joint_names)
+    q, v, tau = m.random_state(rng, 50)
+    mm, c, g = m.mass_matrix(q), m.coriolis_matrix(q, v), m.gravity_torque(q)
+    wrong = np.linalg.solve(mm, (tau - np.einsum("bji,bj->bi", c, v) - g)[..., None])[..., 0]
+    right = m.forward_dynamics(q, v, tau)
+    scale = np.abs(tau).max()
+    assert np.abs(ref.inverse_dynamics(q, v, right) - tau).max() <= 1e-12 * scale
+    assert np.abs(ref.inverse_dynamics(q, v, wrong) - tau).max() > 1e-6 * scale
+    # ... and the native round trip of the wrong one would hide it:
+    back = np.einsum("bij,bj->bi", mm, wrong) + np.einsum("bji,bj->bi", c, v) + g
+    assert np.abs(back - tau).max() <= 1e-12 * scale
 
 
 def test_every_shipped_model_has_a_closed_form(native_models):

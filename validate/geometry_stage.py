@@ -6,27 +6,9 @@ import numpy as np
 
 from .report import Paragraph, Section, Table
 from .static_check import CheckResult
+from .tolerances import tolerance
 
 __all__ = ["cylinder_stage", "geometry_checks", "geometry_stage"]
-
-#: Relative bound of every MJCF-vs-URDF comparison.
-GEOMETRY_TOL = 1e-12
-GEOMETRY_REASON = (
-    "Relative to the largest value of the quantity. Both files hold the same doubles and "
-    "MuJoCo composes a few rotations, so agreement is a few ulps (~1e-16); 1e-12 is the issue's "
-    "bound, and any typo in a mass, inertia, axis or origin is far above it."
-)
-CYLINDER_TOL = 1e-10
-CYLINDER_REASON = (
-    "Native T(θ) (from the 3D mount points through the native point Jacobians) against "
-    "MuJoCo's actuator moment arm of the cylinder tendon, [m]: both are exact, so they agree to "
-    "round-off (~1e-15); 1e-10 is the issue's bound."
-)
-VIRTUAL_WORK_TOL = 1e-8
-VIRTUAL_WORK_REASON = (
-    "T(θ) against dL/dθ from a central difference of the cylinder length (step 1e-5 rad): "
-    "truncation ~1e-10 m and round-off ~1e-11 m; 1e-8 m leaves two orders of margin."
-)
 
 
 def _welded_subtree(m, body: int) -> list[int]:
@@ -59,7 +41,7 @@ def _mujoco_body(m, d, body: int):
 
 
 def geometry_checks(
-    model, mjcf: str, *, samples: int = 20, seed: int = 0
+    model, mjcf: str, *, samples: int = 20, seed: int = 0, shipped: bool = False
 ) -> tuple[list[CheckResult], list[list[object]]]:
     """Compare a compiled MJCF with the native (URDF) model.
 
@@ -163,20 +145,22 @@ def geometry_checks(
                 f"joint '{model.joint_names[i]}' off by {dp:.3g} m",
             )
     checks, rows = [], []
+    tol = tolerance("geometry")
+    bound = tol.bound(shipped)
     for key, (err, where) in worst.items():
-        ok = err <= GEOMETRY_TOL
+        ok = err <= bound
         checks.append(
             CheckResult(
                 f"{model.name}/MJCF = URDF: {key}",
                 "geometry",
                 err,
-                GEOMETRY_TOL,
-                GEOMETRY_REASON,
+                bound,
+                tol.reason,
                 ok,
                 note=where,
             )
         )
-        rows.append([key, where, err, GEOMETRY_TOL, ok])
+        rows.append([key, where, err, bound, ok])
     return checks, rows
 
 
@@ -184,7 +168,7 @@ def geometry_stage(run, model, opts, fig_dir) -> None:
     """The MJCF describes the same machine as the URDF (bodies, inertias, joints, M)."""
     if run.mjcf is None:
         return
-    checks, rows = geometry_checks(model, run.mjcf, samples=20, seed=opts.seed)
+    checks, rows = geometry_checks(model, run.mjcf, samples=20, seed=opts.seed, shipped=run.shipped)
     run.checks.extend(checks)
     run.sections.append(
         Section(
@@ -195,7 +179,7 @@ def geometry_stage(run, model, opts, fig_dir) -> None:
                     "After compilation, MuJoCo's bodies (with their welded children) must have "
                     "the URDF's masses, centres of mass and inertias about the same point and "
                     "axes, its joints the same world axes and anchors, and mj_fullM must equal "
-                    "the native M, at 20 random configurations. " + GEOMETRY_REASON
+                    "the native M, at 20 random configurations. " + tolerance("geometry").reason
                 ),
                 Table(
                     ["quantity", "worst element", "error", "tolerance", "verdict"],
@@ -241,32 +225,34 @@ def cylinder_stage(run, model, opts, fig_dir) -> None:
                     cy.cylinder_length(model, cyl, q + e) - cy.cylinder_length(model, cyl, q - e)
                 ) / (2 * h)
                 err_vw = max(err_vw, abs(float(dl) - float(t_3d[j, k])))
+    cyl, vw = tolerance("cylinder"), tolerance("virtual_work")
+    b_cyl, b_vw = cyl.bound(True), vw.bound(True)  # the shipped crane only
     checks = [
         CheckResult(
             "crane/cylinders: native T(θ) vs MuJoCo actuator moment [m]",
             "cylinders",
             err_mj,
-            CYLINDER_TOL,
-            CYLINDER_REASON,
-            err_mj <= CYLINDER_TOL,
+            b_cyl,
+            cyl.reason,
+            err_mj <= b_cyl,
         ),
         CheckResult(
             "crane/cylinders: seed triangle form vs 3D form [m]",
             "cylinders",
             err_tri,
-            CYLINDER_TOL,
+            b_cyl,
             "The seed's planar triangle (L = √(a'² + b'² − 2a'b' cos θ'), "
             "T = a'b' sin θ'/L) against the 3D mount points: exact both, round-off "
-            "only.",
-            err_tri <= CYLINDER_TOL,
+            "only. " + cyl.reason,
+            err_tri <= b_cyl,
         ),
         CheckResult(
             "crane/cylinders: T(θ) = dL/dθ (virtual work) [m]",
             "cylinders",
             err_vw,
-            VIRTUAL_WORK_TOL,
-            VIRTUAL_WORK_REASON,
-            err_vw <= VIRTUAL_WORK_TOL,
+            b_vw,
+            vw.reason,
+            err_vw <= b_vw,
         ),
     ]
     run.checks.extend(checks)

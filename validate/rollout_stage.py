@@ -16,11 +16,23 @@ from .tolerances import tolerance
 __all__ = ["rollout_stage", "scenario_figure"]
 
 
+#: The conditions under which the shipped models' errors were measured
+#: (validate.tolerances.MEASURED_BY): the default step and durations.
+MEASURED_DT_S = 1e-3
+
+
+def measured_conditions(run, opts) -> bool:
+    """True when a run of a shipped model is under the measured conditions, so that the
+    shipped bounds apply (:meth:`validate.tolerances.Tolerance.bound`); a user's model, or
+    another step or duration, is judged by the general bounds."""
+    return bool(run.shipped and opts.dt_s == MEASURED_DT_S and opts.duration_s is None)
+
+
 def _check(
-    run, name: str, error: float, tol_key: str, *, note: str = "", bound: float | None = None
+    run, name: str, error: float, tol_key: str, *, tight: bool, note: str = ""
 ) -> CheckResult:
     t = tolerance(tol_key)
-    value = t.value if bound is None else bound
+    value = t.bound(tight, case=name.split(":", 1)[0])
     ok = bool(np.isfinite(error) and error <= value)
     c = CheckResult(f"{run.name}/{name}", "rollout", float(error), value, t.reason, ok, note=note)
     run.checks.append(c)
@@ -44,7 +56,7 @@ def _entry(
     }
 
 
-def _drift_ratio_check(run, name: str, en: dict, em: dict) -> CheckResult:
+def _drift_ratio_check(run, name: str, en: dict, em: dict, *, tight: bool) -> CheckResult:
     """Native energy drift over MuJoCo's on the same scenario, integrator and step."""
     ratio = en["drift_rel"] / max(em["drift_rel"], 1e-300)
     return _check(
@@ -52,6 +64,7 @@ def _drift_ratio_check(run, name: str, en: dict, em: dict) -> CheckResult:
         f"{name}: native drift / MuJoCo drift",
         ratio,
         "drift_ratio",
+        tight=tight,
         note=f"MuJoCo drift {em['drift_rel']:.2e}",
     )
 
@@ -173,10 +186,14 @@ def user_rollout(run, model, opts, fig_dir: Path | None) -> None:
     name = "free_motion"
     checks = [
         _check(
-            run, f"{name}: joints native vs MuJoCo [rad]", max(err["joint_max_rad"]), "trajectory"
+            run,
+            f"{name}: joints native vs MuJoCo [rad]",
+            max(err["joint_max_rad"]),
+            "trajectory",
+            tight=False,
         )
     ]
-    checks.append(_drift_ratio_check(run, name, en, em))
+    checks.append(_drift_ratio_check(run, name, en, em, tight=False))
     run.data["scenarios"] = [
         _entry(name, "free motion from a seeded random state", duration, opts, err, en, em)
     ]
@@ -250,6 +267,7 @@ def rollout_stage(
         user_rollout(run, model, opts, fig_dir)
         return
     names = model_scenarios(run.name) if scenarios is None else scenarios
+    tight = measured_conditions(run, opts)
     data = []
     for name in names:
         rows, status, after = [], [], []
@@ -286,6 +304,7 @@ def rollout_stage(
                 f"{name}: joints native vs MuJoCo [rad]",
                 jerr,
                 "trajectory_lift" if closed_loop else "trajectory",
+                tight=tight,
             )
         ]
         if "payload_max_m" in err:
@@ -293,28 +312,44 @@ def rollout_stage(
             entry["payload_rms_error_m"] = err["payload_rms_m"]
             checks.append(
                 _check(
-                    run, f"{name}: payload native vs MuJoCo [m]", err["payload_max_m"], "payload"
+                    run,
+                    f"{name}: payload native vs MuJoCo [m]",
+                    err["payload_max_m"],
+                    "payload",
+                    tight=tight,
                 )
             )
         if s.conservative:
             if opts.integrator == "rk4":
                 checks.append(
                     _check(
-                        run, f"{name}: native energy drift (RK4)", en["drift_rel"], "energy_drift"
+                        run,
+                        f"{name}: native energy drift (RK4)",
+                        en["drift_rel"],
+                        "energy_drift",
+                        tight=tight,
                     )
                 )
-            checks.append(_drift_ratio_check(run, name, en, em))
+            checks.append(_drift_ratio_check(run, name, en, em, tight=tight))
             ref = run_reference(s)
             e_ref = np.asarray(ref["energy"]["total"])
             ref_drift = float(np.max(np.abs(e_ref - e_ref[0])) / np.max(ref["energy"]["kinetic"]))
             entry["reference_drift_rel"] = ref_drift
             checks.append(
-                _check(run, f"{name}: DOP853 reference energy drift", ref_drift, "reference_drift")
+                _check(
+                    run,
+                    f"{name}: DOP853 reference energy drift",
+                    ref_drift,
+                    "reference_drift",
+                    tight=tight,
+                )
             )
         elif "budget_rel" in en and opts.integrator == "rk4":
             key = "budget_slack" if "slack" in name else "budget"
             checks.append(
-                _check(run, f"{name}: energy budget residual (RK4)", en["budget_rel"], key)
+                _check(
+                    run, f"{name}: energy budget residual (RK4)", en["budget_rel"], key, tight=tight
+                )
             )
         elif "budget_rel" in en:
             # A first-order method's budget residual is large by nature: judge it against
@@ -326,6 +361,7 @@ def rollout_stage(
                     f"{name}: native budget residual / MuJoCo's",
                     ratio,
                     "budget_ratio",
+                    tight=tight,
                     note=f"MuJoCo residual {em.get('budget_rel', 0.0):.2e}",
                 )
             )
@@ -338,13 +374,39 @@ def rollout_stage(
                 entry["diagnosis"] = diag
                 names = res["native"].get("coordinate_names") or ()
                 blocks.append(Paragraph(describe(diag, coordinate_names=names), "warn"))
-        if name == "crane_slack":
-            from .engine_probes import engine_wire_law
-            from .wire_laws import wire_law_blocks, wire_law_runs
+        if s.payload and opts.integrator == "rk4":
+            # The physical wire (no engine has it) gets its own energy budget; in the
+            # slack-wire run every law does, beside the engine's.
+            from .rollouts import energy_metrics, run_native
+            from .wire_laws import wire_law_runs
 
-            runs = wire_law_runs(
-                s, method=opts.integrator, dt=opts.dt_s, known={res["wire_law"]: res["native"]}
-            )
+            if name == "crane_slack":
+                law_runs = wire_law_runs(
+                    s, method=opts.integrator, dt=opts.dt_s, known={res["wire_law"]: res["native"]}
+                )
+            else:
+                law_runs = {
+                    "physical": (run_native(s, dt=opts.dt_s, wire_semantics="physical"), None)
+                }
+            for law, (traj, *_) in law_runs.items():
+                if law == res["wire_law"]:
+                    continue
+                key = {"physical": "budget_physical"}.get(law, "budget_slack")
+                key = key if name == "crane_slack" else "budget"
+                checks.append(
+                    _check(
+                        run,
+                        f"{name}: energy budget residual, {law} wire (RK4)",
+                        energy_metrics(traj)["budget_rel"],
+                        key,
+                        tight=tight,
+                    )
+                )
+        if name == "crane_slack" and opts.integrator == "rk4":
+            from .engine_probes import engine_wire_law
+            from .wire_laws import wire_law_blocks
+
+            runs = law_runs
             more, rows_json = wire_law_blocks(
                 runs, engine_wire_law(s.model), run_name=run.name, fig_dir=fig_dir
             )

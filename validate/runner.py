@@ -104,7 +104,10 @@ def static_stage(run: ModelRun, model, opts: RunOptions, fig_dir: Path | None) -
     from .static_check import run_static_check
     from .tolerances import tolerance
 
-    checks = run_static_check(model, samples=opts.samples, seed=opts.seed)
+    skipped: list[str] = []
+    checks = run_static_check(
+        model, samples=opts.samples, seed=opts.seed, shipped=run.shipped, skipped=skipped
+    )
     run.checks.extend(checks)
     blocks: list[object] = [
         Paragraph(
@@ -136,6 +139,21 @@ def static_stage(run: ModelRun, model, opts: RunOptions, fig_dir: Path | None) -
             ["pass" if c.passed else "fail" for c in checks],
         )
     )
+    blocks.append(
+        Paragraph(
+            "Not checks: M's symmetry (the builder forms the upper triangle and mirrors it, so "
+            "it is symmetric by construction; both triangles are compared with Pinocchio's "
+            "full crba above)"
+            + (
+                f"; {', '.join(skipped)}, which vanish identically because M does not depend "
+                "on q for this model (a comparison of zero with zero)."
+                if skipped
+                else "."
+            )
+        )
+    )
+    if skipped:
+        run.data["not_checked"] = skipped
     run.sections.append(Section(f"{run.name}-static", f"{run.name}: static cross-check", blocks))
 
 

@@ -12,7 +12,14 @@ from bgcrane.model import Model
 from .pinocchio_backend import PinocchioModel
 from .tolerances import tolerance
 
-__all__ = ["CheckResult", "closed_form_for", "relative_errors", "run_static_check"]
+__all__ = [
+    "ZERO_WHEN_M_CONSTANT",
+    "CheckResult",
+    "closed_form_for",
+    "m_is_constant",
+    "relative_errors",
+    "run_static_check",
+]
 
 
 @dataclass
@@ -100,8 +107,27 @@ def closed_form_for(model: Model):
     return None
 
 
+#: Quantities that vanish identically when M does not depend on q (a one-joint chain about a
+#: fixed axis, a prismatic chain): C, C q̇, Ṁ − 2C and the closed-form C compare zero with
+#: zero there, so they are left out and the report says so instead of showing a "pass".
+ZERO_WHEN_M_CONSTANT = ("C (computeCoriolisMatrix)", "C q̇", "closed-form C", "Ṁ − 2C skew")
+
+
+def m_is_constant(model: Model, q: np.ndarray) -> bool:
+    """True when ∂M/∂q vanishes at every sample (to 1e-14 of |M|: the derivative is exact,
+    so any dependence shows at O(1) of |M|)."""
+    dm = model.mass_matrix_derivative(q)
+    return bool(np.max(np.abs(dm)) <= 1e-14 * float(np.abs(model.mass_matrix(q)).max()))
+
+
 def run_static_check(
-    model: Model, *, samples: int = 1000, seed: int = 0, reference: PinocchioModel | None = None
+    model: Model,
+    *,
+    samples: int = 1000,
+    seed: int = 0,
+    reference: PinocchioModel | None = None,
+    shipped: bool = False,
+    skipped: list[str] | None = None,
 ) -> list[CheckResult]:
     """Compare native quantities with Pinocchio's at seeded random (q, q̇, τ).
 
@@ -110,6 +136,10 @@ def run_static_check(
         samples: number of random states.
         seed: seed of ``numpy.random.default_rng``.
         reference: a Pinocchio model of the same URDF (built if None).
+        shipped: judge by the bounds measured on the shipped models
+            (:meth:`validate.tolerances.Tolerance.bound`), else by the general ones.
+        skipped: if given, receives the names of the quantities left out because they vanish
+            identically for this model (:data:`ZERO_WHEN_M_CONSTANT`).
 
     Returns:
         One :class:`CheckResult` per quantity, then the closed-form and property checks.
@@ -120,6 +150,9 @@ def run_static_check(
     tol = tolerance("static")
     name = model.name
     results: list[CheckResult] = []
+    zero = set(ZERO_WHEN_M_CONSTANT) if m_is_constant(model, q) else set()
+    if skipped is not None:
+        skipped.extend(sorted(zero))
 
     m_nat, m_ref = model.mass_matrix(q), ref.mass_matrix(q)
     m_scale = float(np.abs(m_ref).max())
@@ -160,23 +193,21 @@ def run_static_check(
             None,
         ),
     ]
+    bound = tol.bound(shipped)
     for label, nat, rf, fallback in pairs:
+        if label in zero:
+            continue
         err, per = relative_errors(nat, rf, fallback_scale=fallback)
         results.append(
             CheckResult(
-                f"{name}/{label} vs pinocchio",
-                "static",
-                err,
-                tol.value,
-                tol.reason,
-                err <= tol.value,
-                per,
+                f"{name}/{label} vs pinocchio", "static", err, bound, tol.reason, err <= bound, per
             )
         )
 
     cf = closed_form_for(model)
     if cf is not None:
         tol_cf = tolerance("closed_form")
+        bound_cf = tol_cf.bound(shipped)
         r = cf(q, v)
         for label, a, b, fallback in (
             ("M", r.M, m_nat, None),
@@ -184,44 +215,51 @@ def run_static_check(
             ("g", r.g, model.gravity_torque(q), None),
             ("V", r.V[:, None], model.potential_energy(q)[:, None], None),
         ):
+            if f"closed-form {label}" in zero:
+                continue
             err, per = relative_errors(a, b, fallback_scale=fallback)
             results.append(
                 CheckResult(
                     f"{name}/closed-form {label} vs generic",
                     "closed_form",
                     err,
-                    tol_cf.value,
+                    bound_cf,
                     tol_cf.reason,
-                    err <= tol_cf.value,
+                    err <= bound_cf,
                     per,
                 )
             )
 
-    results.extend(property_checks(model, q, v, tau))
+    results.extend(
+        property_checks(
+            model, q, v, tau, reference=ref, shipped=shipped, skew="Ṁ − 2C skew" not in zero
+        )
+    )
     return results
 
 
 def property_checks(
-    model: Model, q: np.ndarray, v: np.ndarray, tau: np.ndarray
+    model: Model,
+    q: np.ndarray,
+    v: np.ndarray,
+    tau: np.ndarray,
+    *,
+    reference: PinocchioModel,
+    shipped: bool = False,
+    skew: bool = True,
 ) -> list[CheckResult]:
-    """M symmetric positive definite, Ṁ − 2C skew, rnea(aba(τ)) = τ, on the native model."""
+    """M positive definite and Ṁ − 2C skew on the native model; Pinocchio's rnea of the
+    native aba(τ) gives τ back.
+
+    M's symmetry is not a check: the generic builder forms the upper triangle and mirrors it,
+    so it is symmetric by construction; both triangles are compared with Pinocchio's full
+    ``crba`` instead. The round trip uses the native forward dynamics and Pinocchio's inverse
+    dynamics, so a C replaced by Cᵀ (which a native rnea∘aba would hide) fails it.
+    """
     name = model.name
     out = []
     m = model.mass_matrix(q)
     scale = np.abs(m).reshape(len(q), -1).max(axis=1)
-    sym = np.abs(m - np.swapaxes(m, 1, 2)).reshape(len(q), -1).max(axis=1) / scale
-    t = tolerance("symmetry")
-    out.append(
-        CheckResult(
-            f"{name}/M symmetric",
-            "property",
-            float(sym.max()),
-            t.value,
-            t.reason,
-            bool(sym.max() <= t.value),
-            sym,
-        )
-    )
     eig = np.linalg.eigvalsh(m)
     ratio = eig[:, 0] / eig[:, -1]
     out.append(
@@ -236,34 +274,43 @@ def property_checks(
             note=f"smallest λmin/λmax = {ratio.min():.3g}",
         )
     )
-    # Ṁ by a central difference along the unit direction u = q̇/|q̇| with a step of h [rad]:
-    # Ṁ = |q̇| dM/ds, so the error relative to |M||q̇| is ~ ε/h + h², whatever |q̇|.
-    h = 1e-5
-    speed = np.maximum(np.linalg.norm(v, axis=1), 1e-300)
-    u = v / speed[:, None]
-    mdot = (model.mass_matrix(q + h * u) - model.mass_matrix(q - h * u)) / (2 * h)
-    mdot = mdot * speed[:, None, None]
-    n_mat = mdot - 2 * model.coriolis_matrix(q, v)
-    skew = np.abs(n_mat + np.swapaxes(n_mat, 1, 2)).reshape(len(q), -1).max(axis=1)
-    skew = skew / (scale * speed)
-    t = tolerance("skew")
-    out.append(
-        CheckResult(
-            f"{name}/Ṁ − 2C skew-symmetric",
-            "property",
-            float(skew.max()),
-            t.value,
-            t.reason,
-            bool(skew.max() <= t.value),
-            skew,
+    if skew:
+        # Ṁ by a central difference along the unit direction u = q̇/|q̇| with a step of h
+        # [rad]: Ṁ = |q̇| dM/ds, so the error relative to |M||q̇| is ~ ε/h + h², whatever |q̇|.
+        h = 1e-5
+        speed = np.maximum(np.linalg.norm(v, axis=1), 1e-300)
+        u = v / speed[:, None]
+        mdot = (model.mass_matrix(q + h * u) - model.mass_matrix(q - h * u)) / (2 * h)
+        mdot = mdot * speed[:, None, None]
+        n_mat = mdot - 2 * model.coriolis_matrix(q, v)
+        sk = np.abs(n_mat + np.swapaxes(n_mat, 1, 2)).reshape(len(q), -1).max(axis=1)
+        sk = sk / (scale * speed)
+        t = tolerance("skew")
+        bound = t.bound(shipped)
+        out.append(
+            CheckResult(
+                f"{name}/Ṁ − 2C skew-symmetric",
+                "property",
+                float(sk.max()),
+                bound,
+                t.reason,
+                bool(sk.max() <= bound),
+                sk,
+            )
         )
-    )
-    back = model.inverse_dynamics(q, v, model.forward_dynamics(q, v, tau))
+    back = reference.inverse_dynamics(q, v, model.forward_dynamics(q, v, tau))
     err, per = relative_errors(back, tau)
     t = tolerance("rnea_aba")
+    bound = t.bound(shipped)
     out.append(
         CheckResult(
-            f"{name}/rnea(aba(τ)) = τ", "property", err, t.value, t.reason, err <= t.value, per
+            f"{name}/pinocchio rnea(native aba(τ)) = τ",
+            "property",
+            err,
+            bound,
+            t.reason,
+            err <= bound,
+            per,
         )
     )
     return out

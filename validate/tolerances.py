@@ -1,10 +1,43 @@
-"""Every tolerance the harness applies, in one table, each with the reason for its size."""
+"""Every tolerance the harness applies, in one table, each derived and with its derivation.
+
+Each row has two bounds:
+
+* ``value``: the bound for a model the harness has never seen (``validate --urdf``): a
+  round-off or truncation estimate that holds for any well-conditioned model.
+* ``shipped``: the bound for the shipped models, which the report applies to them and the
+  test suite asserts. It is derived from the largest error measured over seeds 0-2, both
+  integrators and both engine ranges CI tests (mujoco 4.0.0 and 4.1.0, pin 4.0.0 and 4.1.0),
+  times a stated margin, rounded up to two significant digits: ×100 where the error is
+  round-off (it moves with the platform's last bits), ×10 where it is an integrator's
+  truncation error (deterministic arithmetic, the same on every platform up to round-off).
+  A row may hold per-case measurements (the energy budget of each scenario): each case gets
+  its own bound.
+
+``basis`` says which derivation sets ``value``: ``'round-off'`` (ε × the number of operations
+× a condition number), ``'order'`` (the method's error order at this step) or ``'measured'``.
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 
-__all__ = ["TOLERANCES", "Tolerance", "tolerance"]
+__all__ = ["TOLERANCES", "Tolerance", "round_up", "tolerance"]
+
+#: Where the measurements come from (the README's commands, run for each engine range).
+MEASURED_BY = (
+    "validate --model all --seed S --no-audit --json F, S = 0, 1, 2, and with --integrator "
+    "euler, on mujoco 4.0.0 + pin 4.0.0 and mujoco 4.1.0 + pin 4.1.0 (2026-12-16)"
+)
+
+
+def round_up(x: float) -> float:
+    """x rounded up to two significant digits (2.013e-7 → 2.1e-7; 1.14 → 1.2; 1e-7 stays)."""
+    if x <= 0.0:
+        return 0.0
+    e = math.floor(math.log10(x)) - 1
+    d = math.ceil(x / 10.0**e - 1e-9)
+    return float(f"{d}e{e}")
 
 
 @dataclass(frozen=True)
@@ -12,96 +45,202 @@ class Tolerance:
     """A tolerance and why it has that size.
 
     Attributes:
-        value: the bound (relative unless the reason says otherwise).
-        reason: one sentence a reviewer can check.
+        value: the general bound (relative unless the reason says otherwise).
+        reason: the derivation, one or two sentences a reviewer can check.
+        basis: ``'round-off'``, ``'order'`` or ``'measured'``: what sets ``value``.
+        measured: the largest error seen on the shipped models (see :data:`MEASURED_BY`).
+        margin: the factor between ``measured`` and the shipped bound.
+        per_case: measured errors by case (scenario name), each bounded on its own.
     """
 
     value: float
     reason: str
+    basis: str
+    measured: float
+    margin: float = 100.0
+    per_case: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def shipped(self) -> float:
+        """The bound for the shipped models: margin × measured, rounded up, at most value."""
+        return min(self.value, round_up(self.margin * self.measured))
+
+    def bound(self, shipped: bool, case: str | None = None) -> float:
+        """The bound to apply: the shipped one (of ``case`` if it has its own) or ``value``."""
+        if not shipped:
+            return self.value
+        if case is not None and case in self.per_case:
+            return min(self.value, round_up(self.margin * self.per_case[case]))
+        return self.shipped
 
 
 TOLERANCES: dict[str, Tolerance] = {
     "static": Tolerance(
         1e-10,
-        "Relative to the reference's largest norm over the samples. Both sides evaluate the "
-        "same sums in double precision (round-off ~1e-15 x the number of terms); 1e-10 leaves "
-        "four orders of margin while a wrong digit in any mass, inertia, axis or origin of the "
-        "URDF shows at 1e-6 or above.",
+        "Relative to the reference's largest norm over the samples. Both sides evaluate sums "
+        "of ~n² products in double precision, so round-off is ~n² ε ≈ 1e-15 for n = 3, times "
+        "cond(M) (≤ 200 on the shipped models) for aba: measured ≤ 1.1e-14. A user's chain "
+        "(up to 32 joints, cond(M) up to ~1e5) stays below 1e-10.",
+        "round-off",
+        1.04e-14,
     ),
     "closed_form": Tolerance(
         1e-10,
-        "Closed form against the generic builder, same reasoning as 'static': both are exact "
-        "expressions of the same Lagrangian, differing only by round-off.",
-    ),
-    "symmetry": Tolerance(
-        1e-12,
-        "max |M - Mᵀ| / max |M|: the generic builder forms M from one composite inertia per "
-        "pair, so asymmetry is pure round-off (~1e-16).",
+        "Closed form against the generic builder: two exact expressions of the same "
+        "Lagrangian, differing by round-off of a few dozen operations (~1e-15).",
+        "round-off",
+        2.83e-15,
     ),
     "skew": Tolerance(
         1e-7,
         "|(Ṁ - 2C) + (Ṁ - 2C)ᵀ| / (|M| |q̇|) with Ṁ from an independent central difference "
-        "of M along the direction of q̇ (step 1e-5 rad): truncation O(h²) ~ 1e-10 and "
-        "round-off O(ε/h) ~ 1e-11 relative; 1e-7 leaves three orders of margin, while a "
-        "wrong C term is O(1).",
+        "of M along q̇ (step h = 1e-5 rad): truncation h² |M'''| / 6 ~ 1e-10 plus round-off "
+        "ε/h ~ 1e-11; a wrong C term is O(1).",
+        "order",
+        4.0e-10,
+        margin=10.0,
     ),
     "rnea_aba": Tolerance(
         1e-10,
-        "|rnea(q, v, aba(q, v, τ)) - τ| / |τ|: a solve with a well-conditioned M (cond < 1e6 "
-        "here) loses at most ~1e-10 relative.",
+        "|rnea_pinocchio(q, v, aba_native(q, v, τ)) − τ| / |τ|: the native forward dynamics "
+        "through Pinocchio's inverse dynamics; a solve with cond(M) < 1e6 loses at most "
+        "~1e-10 relative, the shipped models (cond ≤ 200) ~1e-14.",
+        "round-off",
+        1.1e-14,
+    ),
+    "geometry": Tolerance(
+        1e-12,
+        "MJCF against URDF (masses, world COM, inertia, joint axes and anchors, mj_fullM), "
+        "relative: MuJoCo composes a few rotations, so agreement is a few ulps (~1e-15).",
+        "round-off",
+        2.5e-15,
+    ),
+    "cylinder": Tolerance(
+        1e-10,
+        "Cylinder moment arms [m]: native T(θ) against MuJoCo's actuator moment and against "
+        "the 3D form, a few trigonometric operations each (round-off ~1e-15 m).",
+        "round-off",
+        3.33e-15,
+    ),
+    "virtual_work": Tolerance(
+        1e-8,
+        "T = dL/dθ [m] with dL/dθ from a central difference (step 1e-5 rad): truncation "
+        "~1e-10 m, round-off ~1e-11 m.",
+        "order",
+        2.22e-10,
+        margin=10.0,
     ),
     "trajectory": Tolerance(
         1e-8,
-        "Max joint-angle difference [rad] between native and MuJoCo over the run, same "
-        "integrator and step: both take the same stage evaluations of the same equations, so "
-        "they differ by round-off amplified by the motion's sensitivity (measured ~1e-14 rad "
-        "over 10 s); 1e-8 rad is the issue's bound and still catches any modelling change.",
+        "Max joint-angle difference [rad] between native and MuJoCo, same integrator and "
+        "step: the same stage evaluations of the same equations, so round-off (~1e-16 per "
+        "step) amplified by the motion's sensitivity over 10^4 steps; a user's chain gets "
+        "1e-8 rad. Any change to a model term shows above 1e-10 rad.",
+        "round-off",
+        4.26e-14,
     ),
     "trajectory_lift": Tolerance(
         1e-10,
-        "Max joint-angle difference [rad] in the closed-loop crane runs (lift, slack wire): the "
-        "PD loop contracts differences, so only round-off accumulates (measured ~1e-15 rad); "
-        "1e-10 rad leaves four orders of margin.",
+        "Max joint-angle difference [rad] in the closed-loop crane runs (lift, slack wire): "
+        "the PD loop contracts differences, so only round-off accumulates.",
+        "round-off",
+        1.78e-15,
     ),
     "payload": Tolerance(
         1e-8,
-        "Max distance [m] between the native and MuJoCo payload centres: the payload hangs "
-        "~25 m from the pedestal, so 1e-8 m is the joint bound times the lever arm with "
-        "margin (measured ~1e-14 m).",
+        "Max distance [m] between the native and MuJoCo payload centres: ~25 m of lever arm "
+        "times the joints' round-off, plus the wire's (its stretch is a difference of two "
+        "~15 m lengths).",
+        "round-off",
+        1.59e-14,
+    ),
+    "trajectory_random": Tolerance(
+        1e-8,
+        "Max joint-angle difference [rad] of open-loop crane rollouts with wire and payload "
+        "from random states (tests, benchmarks: 10 s at 1 ms, RK4, half the wires slack): "
+        "the stiff wire's snaps amplify round-off more than a scenario's smooth motion "
+        "(measured 1.05e-11 rad over 4 states, ~1e-9 over 256 in the benchmark).",
+        "round-off",
+        1.05e-11,
+    ),
+    "payload_random": Tolerance(
+        1e-8,
+        "Max payload-centre distance [m] in the same random open-loop rollouts (measured "
+        "1.34e-11 m over 4 states).",
+        "round-off",
+        1.34e-11,
     ),
     "energy_drift": Tolerance(
         1e-6,
         "max |E(t) − E(0)| / max T over 10 s of an undamped, unactuated run with RK4 at "
-        "dt = 1e-3 s: RK4's O(dt⁴) energy error for these smooth motions is ~1e-12 (measured "
-        "~7e-13); 1e-6 is the issue's bound.",
+        "dt = 1e-3 s: RK4's energy error is O((ω dt)⁴) per unit time, ~1e-12 for these "
+        "motions (ω ≲ 5 rad/s).",
+        "order",
+        7.36e-13,
+        margin=10.0,
     ),
     "drift_ratio": Tolerance(
         10.0,
         "Native energy drift divided by MuJoCo's on the same scenario, integrator and step: "
-        "the same method should drift alike; a ratio above 10 means the native integrator "
-        "is worse than MuJoCo's (the issue's bound).",
+        "the same method on the same equations drifts alike (ratio 0.9986 to 1 measured), "
+        "so the shipped bound is 1 + 100 × the largest deviation, 1.14 → 1.2; above it the "
+        "native integrator is worse than MuJoCo's.",
+        "measured",
+        1.14,
+        margin=1.0,
     ),
     "budget_ratio": Tolerance(
         10.0,
         "Native energy-budget residual divided by MuJoCo's, same scenario, integrator and step "
-        "(used for Euler, whose residual is first order and large by nature): the same "
-        "method should leave the same residual; above 10 the native one is worse.",
+        "(Euler, whose residual is first order and large by nature): the same method leaves "
+        "the same residual (ratio 1 measured to 6 digits); 1.2 as for the drift ratio.",
+        "measured",
+        1.14,
+        margin=1.0,
     ),
     "reference_drift": Tolerance(
         1e-9,
         "Energy drift of the adaptive DOP853 reference (rtol = atol = 1e-12) relative to the "
-        "largest kinetic energy: ~1e-11 measured; 1e-9 is the issue's bound.",
+        "largest kinetic energy: the local tolerance times the number of accepted steps.",
+        "order",
+        8.97e-12,
+        margin=10.0,
     ),
     "budget": Tolerance(
         1e-6,
-        "max |E(t) − E(0) − W_act(t) + W_diss(t)| / energy scale with RK4 at 1e-3 s: zero "
-        "for the exact solution of the held-control system, so it is integration plus "
-        "quadrature error, O(dt⁴) (measured 1e-12 .. 2e-8).",
+        "max |E(t) − E(0) − W_act(t) + W_diss(t)| / energy scale with RK4 at 1e-3 s: zero for "
+        "the exact solution of the held-control system, so RK4's truncation O((ω dt)⁴) plus "
+        "Simpson's O(dt⁴) on W_diss, per scenario (the crane's wire, ω ≈ 14 rad/s, dominates "
+        "the lift).",
+        "order",
+        2.013e-8,
+        margin=10.0,
+        per_case={
+            "pendulum_damped": 8.93e-12,
+            "pendulum_torque": 9.18e-13,
+            "arm_damped": 3.14e-11,
+            "crane_lift": 2.013e-8,
+        },
     ),
     "budget_slack": Tolerance(
         1e-3,
-        "The energy budget when the wire goes slack: the wire force has a kink at l = l0 "
-        "that RK4 steps across, dropping to first order for those steps (measured 7e-5).",
+        "The energy budget when the wire goes slack and snaps taut: a smooth law (cable) or a "
+        "continuous one (slack-damped) has a kink at l = l0 that RK4 steps across, so those "
+        "steps are first order: ~c l̇ Δl per crossing (measured 2.9e-5 cable, 6.9e-5 "
+        "slack-damped).",
+        "order",
+        6.91e-5,
+        margin=10.0,
+    ),
+    "budget_physical": Tolerance(
+        1e-2,
+        "The physical wire's budget in the slack-wire run: its tension jumps from 0 to c l̇ when "
+        "it goes taut moving (the damper acts at once), a discontinuity RK4 and Simpson's rule "
+        "step across with an error of at most one step's dissipation jump, c l̇² dt, per "
+        "snap (c l̇² dt / scale = 1e-2 here; measured 1.57e-3, and 7.2e-4 at dt/4).",
+        "order",
+        1.572e-3,
+        margin=10.0,
     ),
 }
 
