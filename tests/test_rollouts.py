@@ -203,6 +203,32 @@ def test_slack_wire_laws(runs, law_runs):
     assert law_runs["physical"][2]["snap_tension_n"] > law_runs["smooth_cable"][2]["snap_tension_n"]
 
 
+@pytest.fixture(scope="module")
+def physical_lift():
+    """The lift natively with the physical wire (RK4, 1 ms)."""
+    return rollouts.run_native("crane_lift", wire_semantics="physical")
+
+
+def test_physical_wire_energy_budget(law_runs, physical_lift):
+    """The physical wire (no engine has it) closes its own energy budget: in the lift, where
+    it never goes slack, within the lift's shipped bound (10 x the measured 2.0e-8); in the
+    slack-wire run within one step's dissipation jump at the snap, c l̇² dt over the energy
+    scale, computed here from the run itself (the tension jumps from 0 to c l̇ when the wire
+    goes taut while lengthening; seen 1.6e-3 against ~1e-2)."""
+    lift = rollouts.energy_metrics(physical_lift)
+    assert lift["budget_rel"] <= tolerance("budget").bound(True, "crane_lift")
+    traj, series, _ = law_runs["physical"]
+    slack = rollouts.energy_metrics(traj)
+    system = get_scenario("crane_slack").native_system(wire_semantics="physical")
+    taut = series["stretch"] > 0.0
+    snaps = np.flatnonzero(taut[1:] & ~taut[:-1]) + 1  # slack at k-1, taut at k
+    assert len(snaps) >= 1
+    rate = np.max(np.abs(series["rate"][snaps]))
+    jump_bound = len(snaps) * system.damping_n_s_m * rate**2 * 1e-3 / slack["scale_j"]
+    assert 1e-4 < slack["budget_rel"] <= jump_bound
+    assert jump_bound <= tolerance("budget_physical").value
+
+
 def test_the_comparison_uses_the_probed_law(runs, engine_wire_law):
     """Every payload scenario compared with MuJoCo ran the native wire law the probe found."""
     for name, res in runs.items():

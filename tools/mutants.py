@@ -1,0 +1,284 @@
+"""A curated mutation check: small wrong versions of the core formulas that the suite must kill.
+
+Each mutant is one textual edit of one source file (a sign, a factor, a stage, a branch). For
+each, the repository's tracked files are copied to a temporary folder, the edit is applied
+there (never to the working tree), and the tests that should notice run against the copy
+(``PYTHONPATH`` first, so the copy is what imports). A mutant is *killed* when those tests
+fail. Before any mutant, the same tests run on the unmutated copy and must pass, so a kill is
+never a test that was failing anyway.
+
+Usage: ``python tools/mutants.py [--only ID ...] [--list]``; ``bash tools/mutants.sh`` sets up
+the environment first. The last line printed is ``N killed of M``; the exit status is 0 only
+when every mutant is killed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@dataclass(frozen=True)
+class Mutant:
+    """One edit and the tests that must kill it.
+
+    Attributes:
+        id: short name.
+        path: the file, relative to the repository.
+        old: the exact text replaced (it must occur once).
+        new: its replacement.
+        tests: pytest arguments (files, node ids, ``-k`` expressions).
+        what: what the edit breaks, in words.
+    """
+
+    id: str
+    path: str
+    old: str
+    new: str
+    tests: tuple[str, ...]
+    what: str
+
+
+MUTANTS = (
+    Mutant(
+        "christoffel_transposed",
+        "bgcrane/model.py",
+        "return 0.5 * (a + b - c)",
+        "return 0.5 * (a - b + c)",
+        ("tests/test_static_pinocchio.py",),
+        "the Christoffel symbols give Cᵀ instead of C",
+    ),
+    Mutant(
+        "cylinder_arm_1e-6",
+        "bgcrane/crane_system.py",
+        "out.append((tri.joint_index, 1 + c, ab * math.sin(ang) / length))",
+        "out.append((tri.joint_index, 1 + c, ab * math.sin(ang) / length * (1 + 1e-6)))",
+        ("tests/test_rollouts.py", "-k", "budget"),
+        "the cylinders' moment arm dL/dθ is 1e-6 too large (the energy budget must see it)",
+    ),
+    Mutant(
+        "physical_wire_dissipates_when_slack",
+        "bgcrane/crane_system.py",
+        "        wire = (tension - self.stiffness_n_m * stretch) * rate\n",
+        "        wire = (tension - self.stiffness_n_m * stretch) * rate\n"
+        '        if self.wire_semantics == "physical":\n'
+        "            wire = self.damping_n_s_m * rate * rate\n",
+        ("tests/test_rollouts.py", "-k", "physical"),
+        "the physical wire's dissipation is c l̇² whether or not it is slack",
+    ),
+    Mutant(
+        "cable_law_factor",
+        "bgcrane/wire.py",
+        "ops.where(pull, 4.0 * s2, s2)",
+        "ops.where(pull, s2, s2)",
+        ("tests/test_bondgraph_seed.py", "-k", "wire"),
+        "the smooth cable's lengthening branch uses √(S² + D²) instead of √(4S² + D²)",
+    ),
+    Mutant(
+        "physical_wire_pulls_when_slack",
+        "bgcrane/wire.py",
+        "return ops.where(stretch > 0.0, ops.maximum(spring + damper, 0.0), 0.0)",
+        "return ops.maximum(spring + damper, 0.0)",
+        ("tests/test_rollouts.py", "-k", "slack_wire_laws"),
+        "the physical wire's damper pulls a slack wire",
+    ),
+    Mutant(
+        "slack_damped_damper_1e-3",
+        "bgcrane/wire.py",
+        '    if law == "slack_damped":\n        return spring + damper\n',
+        '    if law == "slack_damped":\n        return spring + 0.999 * damper\n',
+        ("tests/test_bondgraph_seed.py", "-k", "wire"),
+        "the slack-damped law's damper is 0.1 % weak",
+    ),
+    Mutant(
+        "closed_form_gravity_sign",
+        "bgcrane/closed_form.py",
+        "g2=(p.m2 * p.r1 + p.m3 * p.l1) * _G * c2 + p.m3 * _G * p.r2 * c23,",
+        "g2=(p.m2 * p.r1 + p.m3 * p.l1) * _G * c2 - p.m3 * _G * p.r2 * c23,",
+        ("tests/test_static_pinocchio.py", "-k", "closed_form"),
+        "one term of the crane's closed-form g₂ has the wrong sign",
+    ),
+    Mutant(
+        "generic_gravity_sign",
+        "bgcrane/model.py",
+        'return -np.einsum("bax,bax->ba", kin.S, f_sub)',
+        'return np.einsum("bax,bax->ba", kin.S, f_sub)',
+        ("tests/test_static_pinocchio.py",),
+        "the generic builder's gravity torque has the wrong sign",
+    ),
+    Mutant(
+        "rk4_third_stage",
+        "bgcrane/integrators.py",
+        "q3, v3 = q + 0.5 * dt * v2, v + 0.5 * dt * a2",
+        "q3, v3 = q + 0.5 * dt * v2, v + 0.5 * dt * a1",
+        ("tests/test_integrators.py",),
+        "RK4's third stage uses the first stage's acceleration",
+    ),
+    Mutant(
+        "compiled_rk4_weight",
+        "bgcrane/codegen.py",
+        'f"            y{j} = y{j} + ((((f{j} + g{j} * 2.0) + p{j} * 2.0) + r{j}) * sixth)"',
+        'f"            y{j} = y{j} + ((((f{j} + g{j} * 2.0) + p{j} * 2.0) + r{j}'
+        ' * 1.0000001) * sixth)"',
+        ("tests/test_jit.py", "-k", "rollout"),
+        "the compiled RK4's last stage weight is 1e-7 off",
+    ),
+    Mutant(
+        "euler_explicit_damping",
+        "bgcrane/integrators.py",
+        "a = system.acceleration(q, v, u, implicit_dt=dt)",
+        "a = system.acceleration(q, v, u)",
+        ("tests/test_integrators.py",),
+        "Euler treats the joint damping explicitly (MuJoCo's is implicit)",
+    ),
+    Mutant(
+        "budget_work_sign",
+        "validate/rollouts.py",
+        '"residual": total - total[0] - w_act + w_diss,',
+        '"residual": total - total[0] + w_act + w_diss,',
+        ("tests/test_rollouts.py", "-k", "budget"),
+        "the energy budget adds the actuators' work instead of subtracting it",
+    ),
+    Mutant(
+        "budget_dissipation_trapezoid_half",
+        "validate/rollouts.py",
+        'w_diss = _cumulative(t, np.asarray(traj["dissipation_w"]))',
+        'w_diss = 0.5 * _cumulative(t, np.asarray(traj["dissipation_w"]))',
+        ("tests/test_rollouts.py", "-k", "budget"),
+        "the energy budget counts half the dissipated work",
+    ),
+    Mutant(
+        "tip_jacobian_sign",
+        "bgcrane/crane_system.py",
+        "(-rho * s1, -up * c1, -l2 * s23 * c1),",
+        "(-rho * s1, up * c1, -l2 * s23 * c1),",
+        ("tests/test_closed_form_paths.py",),
+        "one entry of the sheave's closed-form Jacobian has the wrong sign",
+    ),
+    Mutant(
+        "wire_spring_energy_double",
+        "bgcrane/crane_system.py",
+        "        wire = 0.5 * self.stiffness_n_m * stretch * stretch\n",
+        "        wire = self.stiffness_n_m * stretch * stretch\n",
+        ("tests/test_rollouts.py", "-k", "energy_functions"),
+        "the wire's spring energy is k x² instead of ½ k x²",
+    ),
+    Mutant(
+        "probe_trusts_the_version",
+        "validate/engine_probes.py",
+        "    matches = tuple(law for law in _PREFERENCE if mismatch[law] <= MATCH_RTOL)\n",
+        "    matches = ('slack_damped',)\n",
+        ("tests/test_engine_probes.py", "tests/test_rollouts.py", "-k", "probe or slack"),
+        "the probe names the pre-4.1 law whatever the engine does",
+    ),
+)
+
+
+def _copy_repo(dest: Path) -> None:
+    """The tracked files of the repository (and the untracked ones not ignored) into dest."""
+    out = subprocess.run(
+        ["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
+        cwd=REPO,
+        capture_output=True,
+        check=True,
+    ).stdout
+    for rel in filter(None, out.decode().split("\0")):
+        src = REPO / rel
+        if src.is_file():
+            target = dest / rel
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(src, target)
+
+
+def _apply(root: Path, m: Mutant) -> None:
+    path = root / m.path
+    text = path.read_text(encoding="utf-8")
+    n = text.count(m.old)
+    if n != 1:
+        raise SystemExit(f"mutant {m.id}: the text to replace occurs {n} times in {m.path}")
+    path.write_text(text.replace(m.old, m.new), encoding="utf-8")
+
+
+def _pytest(root: Path, args: tuple[str, ...]) -> tuple[bool, str, float]:
+    """Run pytest in ``root`` on ``args``; (passed, first failing test, seconds)."""
+    env = dict(os.environ, PYTHONPATH=str(root), PYTHONDONTWRITEBYTECODE="1")
+    start = time.perf_counter()
+    proc = subprocess.run(
+        [sys.executable, "-m", "pytest", "-x", "-q", "-rf", "-p", "no:cacheprovider", *args],
+        cwd=root,
+        env=env,
+        capture_output=True,
+        text=True,
+    )
+    seconds = time.perf_counter() - start
+    failed = re.findall(r"^(?:FAILED|ERROR) (\S+)", proc.stdout, re.M)
+    return proc.returncode == 0, (failed[0] if failed else proc.stdout[-300:]), seconds
+
+
+def _imports_from(root: Path) -> str:
+    env = dict(os.environ, PYTHONPATH=str(root))
+    return subprocess.run(
+        [sys.executable, "-c", "import bgcrane, validate; print(bgcrane.__file__)"],
+        cwd=root,
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.strip()
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--only", nargs="*", default=None, help="run these mutant ids only")
+    parser.add_argument("--list", action="store_true", help="list the mutants and exit")
+    args = parser.parse_args(argv)
+    chosen = [m for m in MUTANTS if args.only is None or m.id in args.only]
+    if args.list:
+        for m in chosen:
+            print(f"{m.id:38s} {m.path}: {m.what}")
+        return 0
+    if args.only and len(chosen) != len(args.only):
+        unknown = set(args.only) - {m.id for m in MUTANTS}
+        print(f"unknown mutant ids: {sorted(unknown)}", file=sys.stderr)
+        return 2
+    with tempfile.TemporaryDirectory(prefix="bgcrane-mutants-") as tmp:
+        base = Path(tmp) / "base"
+        _copy_repo(base)
+        where = _imports_from(base)
+        if not where.startswith(str(base)):
+            print(f"the copy does not import itself (bgcrane from {where})", file=sys.stderr)
+            return 2
+        # The unmutated code must pass every selection, or a "kill" would mean nothing.
+        for args_ in dict.fromkeys(m.tests for m in chosen):
+            ok, first, seconds = _pytest(base, args_)
+            if not ok:
+                print(f"baseline fails ({' '.join(args_)}): {first}", file=sys.stderr)
+                return 2
+            print(f"baseline passes  {' '.join(args_)}  ({seconds:.0f} s)", flush=True)
+        killed = 0
+        for m in chosen:
+            root = Path(tmp) / m.id
+            shutil.copytree(base, root)
+            _apply(root, m)
+            ok, first, seconds = _pytest(root, m.tests)
+            verdict = "SURVIVED" if ok else "killed  "
+            killed += not ok
+            by = "" if ok else f" by {first}"
+            print(f"{verdict} {m.id}: {m.what}{by} ({seconds:.0f} s)", flush=True)
+            shutil.rmtree(root, ignore_errors=True)
+    print(f"{killed} killed of {len(chosen)}")
+    return 0 if killed == len(chosen) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
