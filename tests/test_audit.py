@@ -260,3 +260,54 @@ def test_memoized_evaluation_equals_eval_of_the_edited_source(cases, fid, system
             np.testing.assert_array_equal(np.asarray(got, float), np.asarray(want, float))
             compared += 1
     assert compared > 50
+
+
+@pytest.fixture(scope="module")
+def full_audit():
+    """The audit as `validate audit` runs it (24 samples, seed 0, search depth 3)."""
+    return audit.run_audit()
+
+
+def test_full_audit_verdict_counts_are_the_readmes(full_audit):
+    """The full audit gives the README's counts: of 81 (formula, system) pairs, 57 agree, 15
+    disagree and 9 are incomplete (the same with mujoco 4.0 and 4.1: the wire-force reference
+    is taken where every MuJoCo wire law is k Δz + c ż)."""
+    counts = {v: sum(r["verdict"] == v for r in full_audit) for v in ("agrees", "disagrees")}
+    counts["incomplete"] = sum(r["verdict"] == "incomplete" for r in full_audit)
+    assert len(full_audit) == 81
+    assert counts == {"agrees": 57, "disagrees": 15, "incomplete": 9}
+
+
+def _row(rows, fid, system):
+    hits = [r for r in rows if r["formula_id"] == fid and r["system"] == system]
+    assert len(hits) == 1, (fid, system)
+    return hits[0]
+
+
+@pytest.mark.parametrize(
+    ("fid", "system", "verdict", "correction"),
+    [
+        # the pendulum's equation of motion has a sign error (it swings about the upright)
+        ("2.2.equation_of_motion", "pendulum", "disagrees", "flip the sign of the term"),
+        # the arm's M11 has r1 where r2 belongs
+        ("2.3.M11", "arm", "disagrees", "replace one `r1` by `r2`"),
+        # the IC-field's e' is defined as dL/dqdot instead of dL/dq
+        ("3.1.generalised_force", "pendulum", "disagrees", "replace one `dL_dqdot` by `dL_dq`"),
+        ("3.1.generalised_force", "arm", "disagrees", "replace one `dL_dqdot` by `dL_dq`"),
+        ("3.1.generalised_force", "crane", "disagrees", "replace one `dL_dqdot` by `dL_dq`"),
+        # the gravity terms of sections 4 and 6 miss a g
+        ("4.dV_dtheta", "crane", "disagrees", "multiply the term `m3 * r2 * c23` by g"),
+        ("6.gravity_transformer", "crane", "disagrees", "multiply the term `m3 * r2 * c23` by g"),
+        # the tip Jacobian exchanges l1 and l2
+        ("6.tip_jacobian", "crane", "disagrees", "exchange `l1` and `l2` everywhere"),
+        # the wire's force law is the engines' (taut)
+        ("5.force", "wire", "agrees", ""),
+    ],
+)
+def test_full_audit_findings_the_readme_quotes(full_audit, fid, system, verdict, correction):
+    """Each finding the README quotes, with its smallest correction, from the full audit."""
+    r = _row(full_audit, fid, system)
+    assert r["verdict"] == verdict, r
+    assert r["correction"].startswith(correction) if correction else not r["correction"]
+    if verdict == "agrees":
+        assert r["error"] <= audit.AGREE_TOL

@@ -49,20 +49,79 @@ def test_help_explains_every_option_and_imports_no_engine():
 
 
 @pytest.mark.parametrize(
-    "args",
+    "args,option",
     [
-        ["--dt", "-1"],
-        ["--samples", "0"],
-        ["--model", "nope"],
-        ["--duration", "nan"],
-        ["--mjcf", "x.xml"],
+        (["--dt", "-1"], "--dt"),
+        (["--samples", "0"], "--samples"),
+        (["--model", "nope"], "--model"),
+        (["--duration", "nan"], "--duration"),
+        (["--mjcf", "x.xml"], "--mjcf"),
     ],
 )
-def test_usage_errors_exit_2(args, capsys):
-    """Bad option values are usage errors: exit status 2 and a message naming the option."""
+def test_usage_errors_exit_2(args, option, capsys):
+    """Bad option values are usage errors: exit status 2 and a message naming the option
+    and, where there is one, the value given."""
     with pytest.raises(SystemExit) as info:
         main(args)
     assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert option in err, err
+    if option != "--mjcf":
+        assert args[1] in err, err
+
+
+def test_existing_json_is_never_overwritten_unless_forced(tmp_path, capsys):
+    """An existing --json file is refused (exit 2, untouched, the message names --force);
+    with --force it is replaced by the results."""
+    js = tmp_path / "r.json"
+    js.write_text("mine")
+    rc = main(["--model", "pendulum", "--no-report", "--json", str(js), *FAST])
+    assert rc == 2
+    assert js.read_text() == "mine"
+    assert "--force" in capsys.readouterr().err
+    assert main(["--model", "pendulum", "--no-report", "--json", str(js), "--force", *FAST]) == 0
+    assert json.loads(js.read_text())["passed"] is True
+
+
+def test_euler_through_the_cli_judges_budgets_against_mujoco(tmp_path):
+    """--integrator euler: the damped and actuated runs' budget residual is judged as a ratio
+    to MuJoCo's with the same method (a first-order residual is large by nature), and the
+    ratio is ~1 (same method, same step; bound 1.2 for the shipped models)."""
+    js = tmp_path / "e.json"
+    rc = main(
+        [
+            *("--model", "pendulum", "--integrator", "euler", "--no-report", "--json", str(js)),
+            *("--samples", "40", "--quiet", "--no-audit"),
+        ]
+    )
+    assert rc == 0
+    doc = json.loads(js.read_text())
+    assert doc["options"]["integrator"] == "euler"
+    ratios = [c for c in doc["models"][0]["checks"] if "budget residual / MuJoCo's" in c["name"]]
+    assert {c["name"].split("/")[1].split(":")[0] for c in ratios} == {
+        "pendulum_damped",
+        "pendulum_torque",
+    }
+    for c in ratios:
+        assert abs(c["error"] - 1.0) < 1e-3 and c["tolerance"] == 1.2 and c["passed"]
+    assert not any("(RK4)" in c["name"] for c in doc["models"][0]["checks"])
+
+
+def test_model_all_runs_every_model_into_one_report(tmp_path):
+    """--model all: the three models in one JSON and one report, each with its checks; the
+    summary counts are those of the checks listed."""
+    js, out = tmp_path / "all.json", tmp_path / "rep"
+    rc = main(["--model", "all", "--json", str(js), "--out", str(out), *FAST])
+    assert rc == 0
+    doc = json.loads(js.read_text())
+    assert [m["name"] for m in doc["models"]] == ["pendulum", "arm", "crane"]
+    checks = [c for m in doc["models"] for c in m["checks"]]
+    assert doc["summary"]["checks"] == len(checks)
+    assert doc["summary"]["passed"] == sum(c["passed"] for c in checks) == len(checks)
+    assert doc["summary"]["failed"] == 0 and doc["passed"] is True
+    page = (out / "index.html").read_text()
+    for name in ("pendulum", "arm", "crane"):
+        assert f"{name}: static cross-check" in page
 
 
 def test_missing_urdf_is_an_input_error(tmp_path, capsys):
@@ -182,6 +241,11 @@ def test_broken_mjcf_fails_and_the_report_says_where(tmp_path, capsys):
     assert mass["error"] == pytest.approx(0.01, rel=1e-9)  # (2.02 − 2) / 2
     assert "rod" in mass["note"]
     assert "pendulum/MJCF = URDF: mass matrix (mj_fullM)" in failed
+    checks = doc["models"][0]["checks"]
+    assert doc["passed"] is False and doc["models"][0]["passed"] is False
+    assert doc["summary"]["checks"] == len(checks)
+    assert doc["summary"]["failed"] == len(failed) >= 2
+    assert doc["summary"]["passed"] == len(checks) - len(failed)
     page = (out / "index.html").read_text()
     assert "SOME CHECKS FAIL" in page and "body mass" in page and "rod" in page
 
@@ -242,6 +306,7 @@ def test_crane_report_holds_every_section(tmp_path):
         "crane: crane_free against MuJoCo",
         "crane: crane_lift against MuJoCo",
         "crane: crane_slack against MuJoCo",
+        "crane: the wire laws in the slack-wire run",
         "crane: speed against accuracy",
         "crane: bond graphs",
         "crane: performance",
@@ -257,3 +322,17 @@ def test_crane_report_holds_every_section(tmp_path):
         assert (out / i).stat().st_size > 1000, i
     for key in ("git_revision", "command", "date_utc", "versions"):
         assert key in json.loads((out / "provenance.json").read_text())
+    # Every check row of the report's table carries the numbers of results.json.
+    doc = json.loads((out / "results.json").read_text())
+    table = page[page.index("Every check") :]
+    rows = re.findall(r"<tr[^>]*>(.*?)</tr>", table, re.S)
+    cells = [re.findall(r"<td[^>]*>(.*?)</td>", r, re.S) for r in rows]
+    by_name = {c[0]: c for c in cells if c}
+    for c in doc["models"][0]["checks"]:
+        html_row = by_name[c["name"].replace("&", "&amp;")]
+        assert html_row[1] == f"{c['error']:.3g}", c["name"]
+        assert html_row[2] == f"{c['tolerance']:.3g}", c["name"]
+        assert html_row[3] == ("pass" if c["passed"] else "FAIL"), c["name"]
+    # The wire-law section shows the numbers of results.json's wire_laws.
+    for law in doc["models"][0]["wire_laws"]["laws"]:
+        assert f"{law['slack_time_s']:.3f}" in page and f"{law['rise_m']:.3f}" in page

@@ -1326,6 +1326,14 @@ def _wire_cases(samples: int, rng: np.random.Generator) -> dict[str, Case]:
         pos = tip + direction * (l0 + stretch)
         state_q = np.concatenate([qc, pos])
         state_v = rng.uniform(-0.3, 0.3, 6)
+        # The stretch rate set so that the damper force is at most 1e-3 of the spring's:
+        # there every wire law MuJoCo has had is the seed's F = k Δz + c ż, a cable
+        # (MuJoCo >= 4.1) up to its cubic term (D/S)³/2 ≤ 5e-10 of F, far below the
+        # audit's 1e-7, while the damping term (~1e-3 of F) is still seen.
+        jac = crane.point_jacobian(qc, wire.link, wire.point_m)
+        rate = rng.uniform(-1.0, 1.0) * 1e-3 * k_mj * stretch / c_mj
+        rel = state_v[3:] - jac @ state_v[:3]
+        state_v[3:] += (rate - float(rel @ direction)) * direction
         mj.set_state(state_q, state_v)
         hook = d.xpos[m.jnt_bodyid[mj.free_joint]]
         unit = (hook - tip) / np.linalg.norm(hook - tip)
