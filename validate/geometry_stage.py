@@ -155,7 +155,7 @@ def geometry_checks(
                 "geometry",
                 err,
                 bound,
-                tol.reason,
+                tol.why,
                 ok,
                 note=where,
             )
@@ -179,7 +179,7 @@ def geometry_stage(run, model, opts, fig_dir) -> None:
                     "After compilation, MuJoCo's bodies (with their welded children) must have "
                     "the URDF's masses, centres of mass and inertias about the same point and "
                     "axes, its joints the same world axes and anchors, and mj_fullM must equal "
-                    "the native M, at 20 random configurations. " + tolerance("geometry").reason
+                    "the native M, at 20 random configurations. " + tolerance("geometry").why
                 ),
                 Table(
                     ["quantity", "worst element", "error", "tolerance", "verdict"],
@@ -233,7 +233,7 @@ def cylinder_stage(run, model, opts, fig_dir) -> None:
             "cylinders",
             err_mj,
             b_cyl,
-            cyl.reason,
+            cyl.why,
             err_mj <= b_cyl,
         ),
         CheckResult(
@@ -243,7 +243,7 @@ def cylinder_stage(run, model, opts, fig_dir) -> None:
             b_cyl,
             "The seed's planar triangle (L = √(a'² + b'² − 2a'b' cos θ'), "
             "T = a'b' sin θ'/L) against the 3D mount points: exact both, round-off "
-            "only. " + cyl.reason,
+            "only. " + cyl.why,
             err_tri <= b_cyl,
         ),
         CheckResult(
@@ -251,7 +251,7 @@ def cylinder_stage(run, model, opts, fig_dir) -> None:
             "cylinders",
             err_vw,
             b_vw,
-            vw.reason,
+            vw.why,
             err_vw <= b_vw,
         ),
     ]

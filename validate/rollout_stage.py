@@ -34,7 +34,7 @@ def _check(
     t = tolerance(tol_key)
     value = t.bound(tight, case=name.split(":", 1)[0])
     ok = bool(np.isfinite(error) and error <= value)
-    c = CheckResult(f"{run.name}/{name}", "rollout", float(error), value, t.reason, ok, note=note)
+    c = CheckResult(f"{run.name}/{name}", "rollout", float(error), value, t.why, ok, note=note)
     run.checks.append(c)
     return c
 

@@ -114,7 +114,7 @@ def static_stage(run: ModelRun, model, opts: RunOptions, fig_dir: Path | None) -
             f"{opts.samples} seeded random states (q, q̇, τ) (seed {opts.seed}); angles uniform in "
             "[−π, π], rates in [−2, 2] rad/s, efforts up to the model's gravity torque. Each error "
             "is the largest difference over the samples divided by the largest norm of Pinocchio's "
-            "value. " + tolerance("static").reason
+            "value. " + tolerance("static").why
         )
     ]
     if fig_dir is not None:

@@ -200,7 +200,7 @@ def run_static_check(
         err, per = relative_errors(nat, rf, fallback_scale=fallback)
         results.append(
             CheckResult(
-                f"{name}/{label} vs pinocchio", "static", err, bound, tol.reason, err <= bound, per
+                f"{name}/{label} vs pinocchio", "static", err, bound, tol.why, err <= bound, per
             )
         )
 
@@ -224,7 +224,7 @@ def run_static_check(
                     "closed_form",
                     err,
                     bound_cf,
-                    tol_cf.reason,
+                    tol_cf.why,
                     err <= bound_cf,
                     per,
                 )
@@ -293,7 +293,7 @@ def property_checks(
                 "property",
                 float(sk.max()),
                 bound,
-                t.reason,
+                t.why,
                 bool(sk.max() <= bound),
                 sk,
             )
@@ -308,7 +308,7 @@ def property_checks(
             "property",
             err,
             bound,
-            t.reason,
+            t.why,
             err <= bound,
             per,
         )

@@ -65,6 +65,17 @@ class Tolerance:
         """The bound for the shipped models: margin × measured, rounded up, at most value."""
         return min(self.value, round_up(self.margin * self.measured))
 
+    @property
+    def why(self) -> str:
+        """The reason and the shipped bound's derivation, for the report."""
+        each = ", ".join(f"{k} {self.bound(True, k):.2g}" for k in self.per_case)
+        cases = f"; each scenario its own: {each}" if self.per_case else ""
+        return (
+            f"{self.reason} General bound {self.value:.2g} ({self.basis}); shipped models: "
+            f"{self.margin:g} × the largest measured {self.measured:.3g}, rounded up: "
+            f"{self.shipped:.2g}{cases}."
+        )
+
     def bound(self, shipped: bool, case: str | None = None) -> float:
         """The bound to apply: the shipped one (of ``case`` if it has its own) or ``value``."""
         if not shipped:
