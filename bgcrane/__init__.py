@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from .base import BaseState
 from .errors import (
     BgcraneError,
     CausalityError,
@@ -23,6 +24,7 @@ __all__ = [
     "MODELS_DIR",
     "SHIPPED_MODELS",
     "STANDARD_GRAVITY_M_S2",
+    "BaseState",
     "BgcraneError",
     "CausalityError",
     "Chain",

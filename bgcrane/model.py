@@ -414,13 +414,17 @@ class Model:
         kin = self._kinematics(qb)
         return self._out(single, -np.einsum("i,bi->b", self._masses, kin.com @ self.gravity_m_s2))
 
-    def forward_dynamics(self, q, v, tau) -> np.ndarray:
-        """Joint accelerations q̈ = M⁻¹(τ − C v − g) (as ``aba``).
+    def forward_dynamics(self, q, v, tau, *, base=None) -> np.ndarray:
+        """Joint accelerations q̈ = M⁻¹(τ − C v − g) (as ``aba``), or on a moving base.
 
         Args:
             q: configuration, shape (n,) or (batch, n).
             v: velocities, same shape.
             tau: joint efforts [N m or N], same shape.
+            base: a :class:`bgcrane.BaseState` (the root frame's motion in the world; a
+                single one or one per state), or None for the fixed base. Then q̈ =
+                M⁻¹(τ − b) with b the bias of :meth:`base_bias` (gravity in the root frame,
+                Coriolis, centrifugal and Euler terms of the moving frame, exactly).
 
         Returns:
             q̈, shape (n,) or (batch, n).
@@ -431,18 +435,61 @@ class Model:
         single, qb, (vb, tb) = self._args(q, ("v", v), ("tau", tau))
         kin = self._kinematics(qb)
         m = self._mass_matrix(kin)
+        if base is not None:
+            return self._out(single, _solve_spd(m, tb - self._rnea_bias(kin, vb, base)))
         c = self._christoffel(self._mass_matrix_derivative(kin), vb)
         rhs = tb - _mv(c, vb) - self._gravity(kin)
         return self._out(single, _solve_spd(m, rhs))
 
-    def inverse_dynamics(self, q, v, a) -> np.ndarray:
-        """τ = M a + C v + g (as ``rnea``), shape (n,) or (batch, n)."""
+    def inverse_dynamics(self, q, v, a, *, base=None) -> np.ndarray:
+        """τ = M a + C v + g (as ``rnea``), or M a + b on a moving ``base`` (see
+        :meth:`forward_dynamics`); shape (n,) or (batch, n)."""
         single, qb, (vb, ab) = self._args(q, ("v", v), ("a", a))
         kin = self._kinematics(qb)
         m = self._mass_matrix(kin)
+        if base is not None:
+            return self._out(single, _mv(m, ab) + self._rnea_bias(kin, vb, base))
         c = self._christoffel(self._mass_matrix_derivative(kin), vb)
         tau = _mv(m, ab) + _mv(c, vb) + self._gravity(kin)
         return self._out(single, tau)
+
+    def base_bias(self, q, v, base) -> np.ndarray:
+        """The joint efforts that hold q̈ = 0 on a moving base, b(q, v, base) [N m or N].
+
+        Newton-Euler in the root frame: the root's twist V₀ and spatial acceleration V̇₀
+        (:meth:`bgcrane.BaseState.in_root_frame`), gravity as the root accelerating by −g
+        (in root axes, Rᵀ g), V_i = V_{i−1} + S_i v_i, A_i = A_{i−1} + V_{i−1} × S_i v_i,
+        F_i = I_i A_i + V_i ×* I_i V_i, b_i = S_iᵀ Σ_{l≥i} F_l. With the base at rest it is
+        C v + g; the base enters through V₀ (Coriolis and centrifugal terms of the moving
+        frame) and V̇₀ (its linear and Euler accelerations).
+
+        Args:
+            q, v: shapes (n,) or (batch, n).
+            base: a :class:`bgcrane.BaseState`.
+
+        Returns:
+            b, shape (n,) or (batch, n).
+        """
+        single, qb, (vb,) = self._args(q, ("v", v))
+        return self._out(single, self._rnea_bias(self._kinematics(qb), vb, base))
+
+    def _rnea_bias(self, kin: Kinematics, v: np.ndarray, base) -> np.ndarray:
+        batch = v.shape[0]
+        v0, a0, rt = base.in_root_frame()
+        g_root = (rt @ self.gravity_m_s2[:, None])[..., 0]
+        vel = np.broadcast_to(v0, (batch, 6)).copy()
+        acc = np.broadcast_to(a0, (batch, 6)).copy()
+        acc[:, :3] -= g_root
+        forces = np.empty((batch, self.dof, 6))
+        for i in range(self.dof):
+            s = kin.S[:, i]
+            sv = s * v[:, i, None]
+            acc = acc + _mv(crm(vel), sv)
+            vel = vel + sv
+            inertia = kin.inertia[:, i]
+            forces[:, i] = _mv(inertia, acc) + _mv(crf(vel), _mv(inertia, vel))
+        total = np.cumsum(forces[:, ::-1], axis=1)[:, ::-1]
+        return np.einsum("bix,bix->bi", kin.S, total)
 
     # ------------------------------------------------------------------ IC-field form
     def ic_field_rhs(self, q, p, E) -> tuple[np.ndarray, np.ndarray]:

@@ -8,7 +8,7 @@ import numpy as np
 
 from bgcrane.errors import EngineError, InputError
 
-__all__ = ["PinocchioModel"]
+__all__ = ["FloatingPinocchioModel", "PinocchioModel"]
 
 
 class PinocchioModel:
@@ -146,3 +146,75 @@ class PinocchioModel:
             return data.oMf[fid].translation.copy()
 
         return self._map(one, q)
+
+
+class FloatingPinocchioModel:
+    """Pinocchio's model of a URDF on a free-flyer root, to judge moving-base dynamics.
+
+    Pinocchio's free flyer has q = (p, quaternion (x, y, z, w), joints) and v = (Rᵀ ṗ, Rᵀ ω,
+    joint rates): the root's velocity in its **local** frame (a continuous joint again has
+    (cos, sin) in q). A prescribed root motion in world coordinates (a
+    :class:`bgcrane.BaseState`) becomes the local twist (Rᵀ ṗ, Rᵀ ω) and the local
+    acceleration (Rᵀ p̈ − ω_l × v_l, Rᵀ ω̇); ``rnea`` with it gives the joint efforts.
+
+    Args:
+        urdf_path: the URDF file.
+        joint_names: the native joint order, checked against Pinocchio's (after the root).
+    """
+
+    def __init__(self, urdf_path, joint_names: tuple[str, ...] | None = None):
+        import pinocchio as pin
+
+        self._pin = pin
+        try:
+            self.model = pin.buildModelFromUrdf(str(urdf_path), pin.JointModelFreeFlyer())
+        except (RuntimeError, ValueError) as exc:
+            raise EngineError(
+                "pinocchio", f"buildModelFromUrdf failed: {exc}", path=urdf_path
+            ) from None
+        self.data = self.model.createData()
+        self._fixed = PinocchioModel(urdf_path, joint_names)
+
+    def _root(self, base, k: int):
+        """(q, v, a) of the free-flyer root for state ``k`` of a (possibly batched) base."""
+        pin = self._pin
+
+        def pick(x):  # a (3,) vector shared by the batch, or row k of (batch, 3)
+            return x if x.ndim == 1 else x[k]
+
+        rot = base.rotation if base.rotation.ndim == 2 else base.rotation[k]
+        rt = rot.T
+        v_l = rt @ pick(base.linear_velocity)
+        w_l = rt @ pick(base.angular_velocity)
+        a_l = rt @ pick(base.linear_acceleration) - np.cross(w_l, v_l)
+        al_l = rt @ pick(base.angular_acceleration)
+        q_root = np.concatenate([pick(base.position), pin.Quaternion(rot).coeffs()])
+        return q_root, np.concatenate([v_l, w_l]), np.concatenate([a_l, al_l])
+
+    def inverse_dynamics(self, q, v, a, base) -> np.ndarray:
+        """Joint efforts of ``rnea`` with the root moving as ``base``, shape (batch, n)."""
+        pin = self._pin
+        q, v, a = (np.atleast_2d(np.asarray(x, float)) for x in (q, v, a))
+        out = np.empty_like(q)
+        for k in range(len(q)):
+            qr, vr, ar = self._root(base, k)
+            qp = np.concatenate([qr, self._fixed.to_pin_q(q[k])])
+            vp = np.concatenate([vr, v[k]])
+            ap = np.concatenate([ar, a[k]])
+            out[k] = pin.rnea(self.model, self.data, qp, vp, ap)[6:]
+        return out
+
+    def forward_dynamics(self, q, v, tau, base) -> np.ndarray:
+        """Joint accelerations with the root's motion prescribed: crba's joint block M_jj and
+        ``rnea`` at zero joint acceleration, M_jj q̈ = τ − rnea(q, v, (a_root, 0))_j."""
+        pin = self._pin
+        q, v, tau = (np.atleast_2d(np.asarray(x, float)) for x in (q, v, tau))
+        out = np.empty_like(q)
+        for k in range(len(q)):
+            qr, vr, ar = self._root(base, k)
+            qp = np.concatenate([qr, self._fixed.to_pin_q(q[k])])
+            vp = np.concatenate([vr, v[k]])
+            bias = pin.rnea(self.model, self.data, qp, vp, np.concatenate([ar, 0 * v[k]]))[6:]
+            m = pin.crba(self.model, self.data, qp)[6:, 6:]
+            out[k] = np.linalg.solve(m, tau[k] - bias)
+        return out

@@ -119,6 +119,15 @@ TOLERANCES: dict[str, Tolerance] = {
         "round-off",
         1.1e-14,
     ),
+    "moving_base": Tolerance(
+        1e-10,
+        "Joint efforts and accelerations on a moving root (bgcrane.BaseState) against "
+        "Pinocchio's free flyer with the root's motion prescribed, relative to the "
+        "reference's largest value: Newton-Euler both, ~n² products each, round-off "
+        "(measured 2.6e-15 on the shipped models at random joint and root states).",
+        "round-off",
+        2.61e-15,
+    ),
     "geometry": Tolerance(
         1e-12,
         "MJCF against URDF (masses, world COM, inertia, joint axes and anchors, mj_fullM), "
