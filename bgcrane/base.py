@@ -8,7 +8,18 @@ import numpy as np
 
 from .errors import InputError
 
-__all__ = ["BaseState"]
+__all__ = ["BaseState", "cross3"]
+
+
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b over the last axis (3,), as numpy's cross without its axis bookkeeping."""
+    if a.ndim == 1 and b.ndim == 1:  # one state: in floats (the rollouts' per-stage path)
+        a0, a1, a2 = a.tolist()
+        b0, b1, b2 = b.tolist()
+        return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
 def _vec(name: str, x, batch: int | None) -> np.ndarray:
@@ -62,6 +73,26 @@ class BaseState:
         object.__setattr__(self, "rotation", r)
 
     @classmethod
+    def trusted(cls, position, rotation, linear_velocity, angular_velocity, lin_acc, ang_acc):
+        """A BaseState from arrays known to be valid (a vessel motion's own output): no
+        checks, for the per-stage path of a rollout. Arguments as the fields."""
+        out = object.__new__(cls)
+        for name, value in zip(
+            (
+                "position",
+                "rotation",
+                "linear_velocity",
+                "angular_velocity",
+                "linear_acceleration",
+                "angular_acceleration",
+            ),
+            (position, rotation, linear_velocity, angular_velocity, lin_acc, ang_acc),
+            strict=True,
+        ):
+            object.__setattr__(out, name, value)
+        return out
+
+    @classmethod
     def fixed(cls) -> BaseState:
         """The root at rest at the world origin (today's fixed base)."""
         z = np.zeros(3)
@@ -80,6 +111,6 @@ class BaseState:
         rt = np.swapaxes(self.rotation, -1, -2)
         v_b = (rt @ self.linear_velocity[..., None])[..., 0]
         w_b = (rt @ self.angular_velocity[..., None])[..., 0]
-        a_b = (rt @ self.linear_acceleration[..., None])[..., 0] - np.cross(w_b, v_b)
+        a_b = (rt @ self.linear_acceleration[..., None])[..., 0] - cross3(w_b, v_b)
         al_b = (rt @ self.angular_acceleration[..., None])[..., 0]
         return np.concatenate([v_b, w_b], -1), np.concatenate([a_b, al_b], -1), rt

@@ -7,6 +7,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from .base import cross3
 from .chain_system import ClosedFormTerms, make_terms, solve_small
 from .cylinders import planar_triangle
 from .equipment import Equipment, load_equipment
@@ -75,6 +76,7 @@ class CraneSystem:
         wire_semantics: str = "physical",
         damping_n_m_s: Sequence[float] | None = None,
         dynamics: str = "closed_form",
+        vessel=None,
     ):
         if model is None:
             from . import load
@@ -103,6 +105,10 @@ class CraneSystem:
         self._motor_joint = model.joint_names.index(eq.slew_motor.joint)
         self._triangles = [planar_triangle(model.chain, c) for c in eq.cylinders.values()]
         self._tip = self._closed_form_tip() if dynamics == "closed_form" else None
+        #: The root's motion (an object with ``.at(t) -> BaseState``, such as
+        #: :class:`bgcrane.vessel.RegularMotion`), or None for a fixed base.
+        self.vessel = vessel
+        self.time_dependent = vessel is not None
 
     # ------------------------------------------------------------------ kinematics
     def _closed_form_tip(self):
@@ -243,11 +249,66 @@ class CraneSystem:
         return out
 
     # ------------------------------------------------------------------ dynamics
-    def acceleration(self, q, v, u, *, implicit_dt: float = 0.0) -> np.ndarray:
+    def wire_on_vessel(self, q, v, base) -> dict[str, object]:
+        """:meth:`wire_state` with the root moving as ``base`` (a :class:`bgcrane.BaseState`):
+        the payload centre q[3:] and its velocity are in world coordinates, the joints are
+        relative to the root. The sheave is at p + R p_tip(θ) moving with
+        ṗ + ω × R p_tip + R J θ̇.
+
+        Returns:
+            as :meth:`wire_state`, with ``tip`` in the world and ``jacobian`` the sheave's in
+            root axes.
+        """
+        theta, x = q[:3], q[3:]
+        p_tip, jac = self.tip(theta)
+        rot = base.rotation
+        r = rot @ p_tip
+        tip_w = base.position + r
+        v_tip = base.linear_velocity + cross3(base.angular_velocity, r) + rot @ (jac @ v[:3])
+        d = x - tip_w
+        length = math.sqrt(float(d @ d))
+        e = d / length
+        rate = float(e @ (v[3:] - v_tip))
+        stretch, tension = self._tension(length, rate)
+        return {
+            "length": length,
+            "rate": rate,
+            "direction": e,
+            "stretch": stretch,
+            "tension": tension,
+            "tip": tip_w,
+            "jacobian": jac,
+        }
+
+    def _acceleration_on_vessel(self, q, v, u, t: float, implicit_dt: float) -> np.ndarray:
+        """q̈ with the root moving as ``self.vessel.at(t)``: the crane by Newton-Euler in the
+        root frame (:meth:`bgcrane.Model.base_bias`), the payload in the world,
+        m ẍ = m g⃗ − F e, the wire's pull F e on the sheave mapped by Jᵀ Rᵀ."""
+        base = self.vessel.at(t)
+        theta, dtheta = q[:3], v[:3]
+        w = self.wire_on_vessel(q, v, base)
+        fe = w["tension"] * w["direction"]
+        tau = (
+            self.transformer(theta) @ np.asarray(u, float)
+            - self.damping_n_m_s * dtheta
+            + w["jacobian"].T @ (base.rotation.T @ fe)
+        )
+        m = self.model.mass_matrix(theta)
+        if implicit_dt:
+            m = m + implicit_dt * np.diag(self.damping_n_m_s)
+        out = np.empty(6)
+        out[:3] = solve_small(m, tau - self.model.base_bias(theta, dtheta, base))
+        out[3:] = self.gravity_m_s2 - fe / self.mass_kg
+        return out
+
+    def acceleration(self, q, v, u, *, implicit_dt: float = 0.0, t: float = 0.0) -> np.ndarray:
         """q̈, shape (6,). With ``implicit_dt`` h > 0 the joint damping is implicit (M + h D),
-        as in MuJoCo's Euler; the wire's damper stays explicit."""
+        as in MuJoCo's Euler; the wire's damper stays explicit. ``t`` [s] is the time of the
+        vessel's motion (used only with a vessel)."""
         q = np.asarray(q, float)
         v = np.asarray(v, float)
+        if self.vessel is not None:
+            return self._acceleration_on_vessel(q, v, u, t, implicit_dt)
         if self._tip is not None and isinstance(self._terms, ScalarCraneTerms):
             return self._acceleration_floats(q, v, u, implicit_dt)
         w = self.wire_state(q, v)

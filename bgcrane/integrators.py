@@ -41,7 +41,9 @@ class System(Protocol):
         ...
 
 
-def rk4_step(system: System, q: np.ndarray, v: np.ndarray, u: np.ndarray, dt: float):
+def rk4_step(
+    system: System, q: np.ndarray, v: np.ndarray, u: np.ndarray, dt: float, t: float = 0.0
+):
     """One classical Runge-Kutta step of (q̇, v̇) = (v, q̈(q, v, u)) with u held constant.
 
     The stages are MuJoCo's ``mj_RungeKutta`` (Butcher tableau c = (0, ½, ½, 1),
@@ -52,23 +54,38 @@ def rk4_step(system: System, q: np.ndarray, v: np.ndarray, u: np.ndarray, dt: fl
         q, v: state at the step start, shapes (n,).
         u: actuator efforts held over the step, shape (nu,).
         dt: step [s].
+        t: time at the step start [s]; a system with ``time_dependent = True`` (a crane on
+            a moving vessel) is called with ``t=`` the stage's time.
 
     Returns:
         (q, v) at the step end, shapes (n,).
     """
-    a1 = system.acceleration(q, v, u)
+    if getattr(system, "time_dependent", False):  # a moving base: stages at t, t + h/2, t + h
+        th = t + 0.5 * dt
+
+        def acc(qs, vs, ts):
+            return system.acceleration(qs, vs, u, t=ts)
+    else:
+        th = t
+
+        def acc(qs, vs, ts):
+            return system.acceleration(qs, vs, u)
+
+    a1 = acc(q, v, t)
     q2, v2 = q + 0.5 * dt * v, v + 0.5 * dt * a1
-    a2 = system.acceleration(q2, v2, u)
+    a2 = acc(q2, v2, th)
     q3, v3 = q + 0.5 * dt * v2, v + 0.5 * dt * a2
-    a3 = system.acceleration(q3, v3, u)
+    a3 = acc(q3, v3, th)
     q4, v4 = q + dt * v3, v + dt * a3
-    a4 = system.acceleration(q4, v4, u)
+    a4 = acc(q4, v4, t + dt)
     q_new = q + dt / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4)
     v_new = v + dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
     return q_new, v_new
 
 
-def euler_step(system: System, q: np.ndarray, v: np.ndarray, u: np.ndarray, dt: float):
+def euler_step(
+    system: System, q: np.ndarray, v: np.ndarray, u: np.ndarray, dt: float, t: float = 0.0
+):
     """One semi-implicit Euler step, MuJoCo's ``mj_Euler``.
 
     v⁺ = v + h q̈ with q̈ = (M + h D)⁻¹ f(q, v, u) (viscous damping implicit, MuJoCo's default
@@ -76,7 +93,10 @@ def euler_step(system: System, q: np.ndarray, v: np.ndarray, u: np.ndarray, dt: 
 
     Args and returns: as :func:`rk4_step`.
     """
-    a = system.acceleration(q, v, u, implicit_dt=dt)
+    if getattr(system, "time_dependent", False):
+        a = system.acceleration(q, v, u, implicit_dt=dt, t=t)
+    else:
+        a = system.acceleration(q, v, u, implicit_dt=dt)
     v_new = v + dt * a
     return q + dt * v_new, v_new
 
@@ -154,7 +174,7 @@ def integrate(
                 )
             us[k] = u
             try:
-                q, v = step(system, q, v, u, dt)
+                q, v = step(system, q, v, u, dt, float(t[k]))
             except (NumericalError, np.linalg.LinAlgError) as exc:
                 # e.g. a singular mass matrix: say when and where
                 raise NumericalError(
@@ -231,6 +251,8 @@ def solve_reference(
     def rhs(t, x):
         qq, vv = x[:n], x[n:]
         u = _controls(system, controller, float(t), qq, vv)
+        if getattr(system, "time_dependent", False):
+            return np.concatenate([vv, system.acceleration(qq, vv, u, t=float(t))])
         return np.concatenate([vv, system.acceleration(qq, vv, u)])
 
     start = time.perf_counter()

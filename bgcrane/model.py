@@ -475,6 +475,8 @@ class Model:
 
     def _rnea_bias(self, kin: Kinematics, v: np.ndarray, base) -> np.ndarray:
         batch = v.shape[0]
+        if batch == 1 and base.rotation.ndim == 2:
+            return _rnea_bias_floats(kin, v[0], base, self.gravity_m_s2)[None]
         v0, a0, rt = base.in_root_frame()
         g_root = (rt @ self.gravity_m_s2[:, None])[..., 0]
         vel = np.broadcast_to(v0, (batch, 6)).copy()
@@ -550,6 +552,41 @@ class Model:
             effort_scale = float(np.max(np.abs(self.gravity_torque(q[: min(size, 16)])))) or 1.0
         tau = rng.uniform(-effort_scale, effort_scale, (size, n))
         return q, v, tau
+
+
+def _cross(a, b):
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _rnea_bias_floats(kin: Kinematics, v: np.ndarray, base, gravity) -> np.ndarray:
+    """:meth:`Model.base_bias` of one state: the velocity and acceleration recursion in
+    Python floats (numpy's per-call cost on 6-vectors was most of the batched path's time for
+    one state), the body forces and their sums in numpy, once over all bodies."""
+    v0, a0, rt = base.in_root_frame()
+    g = (rt @ gravity).tolist()
+    vel = v0.tolist()
+    acc = a0.tolist()
+    acc[0] -= g[0]
+    acc[1] -= g[1]
+    acc[2] -= g[2]
+    s_all = kin.S[0]
+    vels, accs = [], []
+    for s, qd in zip(s_all.tolist(), v.tolist(), strict=True):
+        sv = [x * qd for x in s]
+        # acc += crm(vel) sv: (ω × sv_v + v × sv_ω, ω × sv_ω)
+        w, lin = vel[3:], vel[:3]
+        c1, c2, c3 = _cross(w, sv[:3]), _cross(lin, sv[3:]), _cross(w, sv[3:])
+        acc = [acc[0] + c1[0] + c2[0], acc[1] + c1[1] + c2[1], acc[2] + c1[2] + c2[2],
+               acc[3] + c3[0], acc[4] + c3[1], acc[5] + c3[2]]  # fmt: skip
+        vel = [a + b for a, b in zip(vel, sv, strict=True)]
+        vels.append(vel)
+        accs.append(acc)
+    vel_a, acc_a = np.array(vels), np.array(accs)
+    inertia = kin.inertia[0]
+    iv = _mv(inertia, vel_a)
+    forces = _mv(inertia, acc_a) + _mv(crf(vel_a), iv)
+    total = np.cumsum(forces[::-1], axis=0)[::-1]
+    return np.einsum("ix,ix->i", s_all, total)
 
 
 def _mv(m: np.ndarray, v: np.ndarray) -> np.ndarray:

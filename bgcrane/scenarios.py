@@ -11,7 +11,16 @@ import numpy as np
 
 from .errors import InputError
 
-__all__ = ["SCENARIOS", "Scenario", "get_scenario", "scenario_names", "smoothstep"]
+__all__ = [
+    "SCENARIOS",
+    "VESSEL_SCENARIOS",
+    "Scenario",
+    "get_scenario",
+    "on_vessel",
+    "scenario_names",
+    "smoothstep",
+    "vessel_regular_motion",
+]
 
 
 @dataclass(frozen=True)
@@ -31,6 +40,9 @@ class Scenario:
             shape (len(actuators),) [N m or N]; None for an unactuated run.
         joint_limits: MuJoCo keeps its joint-limit constraints (the scenario stays inside).
         description: one sentence, with the seed figure it reproduces.
+        vessel: the crane's root motion (``.at(t) -> BaseState``, e.g.
+            :class:`bgcrane.vessel.RegularMotion`), or None for fixed ground; with a vessel
+            the payload centre in q is in world coordinates.
     """
 
     name: str
@@ -44,6 +56,7 @@ class Scenario:
     controller: Callable[[float, np.ndarray, np.ndarray], np.ndarray] | None = None
     joint_limits: bool = False
     description: str = ""
+    vessel: object | None = None
 
     @property
     def conservative(self) -> bool:
@@ -72,6 +85,7 @@ class Scenario:
                 wire_semantics=wire_semantics,
                 dynamics=dynamics,
                 damping_n_m_s=self.damping_n_m_s,
+                vessel=self.vessel,
             )
         joints = [a.removesuffix("_motor") for a in self.actuators]
         return ChainSystem(
@@ -190,6 +204,58 @@ class HoldController(LiftController):
 
 
 # ------------------------------------------------------------------ the scenarios
+#: The crane's mount on the supply vessel [m], in the ship frame (x forward, y port, z up,
+#: from the reference point): 20 m aft, 6 m to port, on a 4.5 m high deck.
+VESSEL_MOUNT_M = (-20.0, 6.0, 4.5)
+
+
+def vessel_regular_motion():
+    """The regular sea of ``vessel_regular``: heave 1.5 m at 8 s and roll 0.05 rad (2.9°) at
+    7.5 s, a quarter period apart, the crane on :data:`VESSEL_MOUNT_M`."""
+    from .vessel import Mount, RegularMotion
+
+    return RegularMotion(
+        amplitude=(0.0, 0.0, 1.5, 0.05, 0.0, 0.0),
+        period_s=(0.0, 0.0, 8.0, 7.5, 0.0, 0.0),
+        phase_rad=(0.0, 0.0, 0.0, math.pi / 2, 0.0, 0.0),
+        mount=Mount(np.array(VESSEL_MOUNT_M)),
+    )
+
+
+def on_vessel(motion, q_root, v_root=None) -> tuple[np.ndarray, np.ndarray]:
+    """A crane state given on the deck (joints, and the payload centre in the root frame at
+    rest relative to it) as the state of a crane on the moving vessel at t = 0: the payload
+    centre and its velocity in the world (moving with the deck point it sits at)."""
+    base = motion.at(0.0)
+    q, v = np.array(q_root, float), np.zeros(6) if v_root is None else np.array(v_root, float)
+    r = base.rotation @ q[3:]
+    q[3:] = base.position + r
+    v[3:] = base.rotation @ v[3:] + base.linear_velocity + np.cross(base.angular_velocity, r)
+    return q, v
+
+
+def _vessel_scenarios() -> list[Scenario]:
+    plant = _lift_plant()
+    motion = vessel_regular_motion()
+    q0, v0 = on_vessel(motion, *plant.hanging_state(LIFT_START))
+    return [
+        Scenario(
+            name="vessel_regular",
+            model="crane",
+            payload=True,
+            q0=tuple(float(x) for x in q0),
+            v0=tuple(float(x) for x in v0),
+            duration_s=4.0,
+            actuators=plant.actuator_names,
+            controller=HoldController(),
+            vessel=motion,
+            description="The crane on the supply vessel in a regular sea (heave 1.5 m at 8 s, "
+            "roll 2.9° at 7.5 s), holding the 20 t ball: the deck carries the crane, the ball "
+            "swings and heaves on the wire.",
+        )
+    ]
+
+
 def _crane_scenarios() -> list[Scenario]:
     plant = _lift_plant()
     q_lift, v_lift = plant.hanging_state(LIFT_START)
@@ -276,6 +342,7 @@ def _all() -> dict[str, Scenario]:
             description="Figure 12: the arm released horizontal under gravity, damped joints.",
         ),
         *_crane_scenarios(),
+        *_vessel_scenarios(),
     ]
     return {s.name: s for s in items}
 
@@ -307,3 +374,5 @@ SCENARIOS = (
     "crane_lift",
     "crane_slack",
 )
+#: The scenarios of a crane on a moving vessel (their own stage: validate.vessel_stage).
+VESSEL_SCENARIOS = ("vessel_regular",)

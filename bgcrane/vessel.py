@@ -8,13 +8,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .base import BaseState
+from .base import BaseState, cross3
 from .errors import InputError
 
 __all__ = ["DOF_NAMES", "Mount", "RegularMotion", "euler_zyx"]
 
 #: The vessel's degrees of freedom, in order: surge, sway, heave [m]; roll, pitch, yaw [rad].
 DOF_NAMES = ("surge", "sway", "heave", "roll", "pitch", "yaw")
+
+
+def _cross3f(a, b) -> tuple[float, float, float]:
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
 def euler_zyx(roll: float, pitch: float, yaw: float) -> np.ndarray:
@@ -59,12 +63,12 @@ class Mount:
         p = p_s + r, R = R_s R_m, v = v_s + ω × r, a = a_s + α × r + ω × (ω × r)."""
         r = ship.rotation @ self.position_m
         w, al = ship.angular_velocity, ship.angular_acceleration
-        return BaseState(
+        return BaseState.trusted(
             ship.position + r,
             ship.rotation @ self.rotation,
-            ship.linear_velocity + np.cross(w, r),
+            ship.linear_velocity + cross3(w, r),
             w,
-            ship.linear_acceleration + np.cross(al, r) + np.cross(w, np.cross(w, r)),
+            ship.linear_acceleration + cross3(al, r) + cross3(w, cross3(w, r)),
             al,
         )
 
@@ -118,25 +122,30 @@ class RegularMotion:
 
     def ship(self, t: float) -> BaseState:
         """The ship's reference frame at time t [s]."""
-        x, xd, xdd = self.dofs(t)
+        x, xd, xdd = (a.tolist() for a in self.dofs(t))
         roll, pitch, yaw = x[3:]
         dr, dp, dy = xd[3:]
         ddr, ddp, ddy = xdd[3:]
-        z = np.array([0.0, 0.0, 1.0])
-        rz = euler_zyx(0.0, 0.0, yaw)
-        rzy = euler_zyx(0.0, pitch, yaw)
-        y_axis = rz[:, 1]  # R_z ŷ
-        x_axis = rzy[:, 0]  # R_z R_y x̂
-        w_zy = dy * z + dp * y_axis  # angular velocity of the R_z R_y frame
-        omega = w_zy + dr * x_axis
-        alpha = (
-            ddy * z
-            + ddp * y_axis
-            + dp * np.cross(dy * z, y_axis)
-            + ddr * x_axis
-            + dr * np.cross(w_zy, x_axis)
+        cp, sp = math.cos(pitch), math.sin(pitch)
+        cy, sy = math.cos(yaw), math.sin(yaw)
+        y_axis = (-sy, cy, 0.0)  # R_z ŷ
+        x_axis = (cy * cp, sy * cp, -sp)  # R_z R_y x̂
+        w_zy = (dp * y_axis[0], dp * y_axis[1], dy)  # ψ̇ ẑ + θ̇ R_z ŷ, the R_z R_y frame's
+        omega = [w_zy[k] + dr * x_axis[k] for k in range(3)]
+        a1 = _cross3f((0.0, 0.0, dy), y_axis)  # ẑ ψ̇ × R_z ŷ
+        a2 = _cross3f(w_zy, x_axis)
+        alpha = [
+            (ddy if k == 2 else 0.0) + ddp * y_axis[k] + dp * a1[k] + ddr * x_axis[k] + dr * a2[k]
+            for k in range(3)
+        ]
+        return BaseState.trusted(
+            np.array(x[:3]),
+            euler_zyx(roll, pitch, yaw),
+            np.array(xd[:3]),
+            np.array(omega),
+            np.array(xdd[:3]),
+            np.array(alpha),
         )
-        return BaseState(x[:3], euler_zyx(roll, pitch, yaw), xd[:3], omega, xdd[:3], alpha)
 
     def at(self, t: float) -> BaseState:
         """The crane's root frame at time t [s] (the ship's motion carried to the mount)."""

@@ -307,6 +307,7 @@ def test_crane_report_holds_every_section(tmp_path):
         "crane: crane_lift against MuJoCo",
         "crane: crane_slack against MuJoCo",
         "crane: the wire laws in the slack-wire run",
+        "crane: vessel_regular on the vessel",
         "crane: speed against accuracy",
         "crane: bond graphs",
         "crane: performance",

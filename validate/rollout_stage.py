@@ -242,7 +242,11 @@ def model_scenarios(name: str) -> list[str]:
     """Names of the scenarios of a shipped model, in their order."""
     from bgcrane.scenarios import get_scenario, scenario_names
 
-    return [n for n in scenario_names() if get_scenario(n).model == name]
+    return [
+        n
+        for n in scenario_names()
+        if get_scenario(n).model == name and get_scenario(n).vessel is None
+    ]
 
 
 def rollout_stage(

@@ -250,6 +250,12 @@ def _speed_accuracy(run, model, opts, fig_dir):
     speed_accuracy_stage(run, model, opts, fig_dir)
 
 
+def _vessel(run, model, opts, fig_dir):
+    from .vessel_stage import vessel_stage
+
+    vessel_stage(run, model, opts, fig_dir)
+
+
 def _performance(run, model, opts, fig_dir):
     from .performance import performance_stage
 
@@ -261,6 +267,7 @@ STAGES = [
     ("geometry", _geometry),
     ("cylinders", _cylinders),
     ("rollouts", _rollouts),
+    ("vessel", _vessel),
     ("speed_accuracy", _speed_accuracy),
     ("bond_graphs", bond_graph_stage),
     ("performance", _performance),
@@ -333,6 +340,8 @@ def _jobs_for(targets, opts: RunOptions) -> list[tuple]:
                     jobs.append((i, name, sc, _SCENARIO_COST_S.get(sc, 1.0)))
             else:
                 cost = {"rollouts": 1.0, "speed_accuracy": 1.5, "performance": 1.0}.get(name, 0.3)
+                if name == "vessel":
+                    cost = 8.0 if model.name == "crane" and shipped else 0.1
                 jobs.append((i, name, None, cost))
     return jobs
 

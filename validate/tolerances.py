@@ -128,6 +128,22 @@ TOLERANCES: dict[str, Tolerance] = {
         "round-off",
         2.61e-15,
     ),
+    "vessel_trajectory": Tolerance(
+        1e-10,
+        "Max joint-angle difference [rad] of the crane on a moving vessel, native Newton-Euler "
+        "in the root frame against MuJoCo's mass matrix and forces on the prescribed vessel "
+        "motion, the same RK4 stages: round-off of the closed-loop lift (measured "
+        "6.7e-16 rad over 6 s).",
+        "round-off",
+        6.7e-16,
+    ),
+    "vessel_payload": Tolerance(
+        1e-8,
+        "Max payload-centre distance [m] in the same runs: the lift's round-off over ~25 m of "
+        "lever arm (measured 1.1e-14 m).",
+        "round-off",
+        1.07e-14,
+    ),
     "geometry": Tolerance(
         1e-12,
         "MJCF against URDF (masses, world COM, inertia, joint axes and anchors, mj_fullM), "

@@ -1,0 +1,79 @@
+"""The crane with wire and payload on a moving vessel: native against MuJoCo on the deck."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from bgcrane.integrators import integrate
+from bgcrane.scenarios import get_scenario
+from bgcrane.vessel import RegularMotion
+from validate.tolerances import tolerance
+from validate.vessel_backend import VesselRig
+from validate.vessel_stage import vessel_compare, wire_statistics
+
+
+@pytest.fixture(scope="module")
+def regular():
+    """vessel_regular (4 s, RK4 at 1 ms) on both sides."""
+    return vessel_compare("vessel_regular", dt=1e-3)
+
+
+def test_crane_on_a_rolling_heaving_deck_agrees_with_mujoco(regular):
+    """Native Newton-Euler in the moving root frame and MuJoCo's own mass matrix and forces
+    on the prescribed vessel motion, the same RK4 stages: joints and payload agree within
+    the shipped bounds (100 x the measured 6.7e-16 rad and 1.1e-14 m), while the deck heaved
+    the payload by more than a metre."""
+    err = regular["errors"]
+    assert max(err["joint_max_rad"]) <= tolerance("vessel_trajectory").shipped
+    assert err["payload_max_m"] <= tolerance("vessel_payload").shipped
+    z = regular["native"]["q"][:, 5]
+    assert z.max() - z.min() > 1.0
+
+
+def test_the_sea_loads_the_wire(regular):
+    """The deck's heave accelerates the payload through the wire: the crane's root heaves
+    with A ω² = 1.5 m (2π / 8 s)² = 0.93 m/s² (9 % of g) at its peak, a quarter period in,
+    so the tension dips below 95 % of the static m g (it starts there: DAF ≥ 1); the wire
+    stays taut, and the ball swings."""
+    st = regular["statistics"]
+    assert st["daf"] >= 1.0 and st["tension_min_n"] < 0.95 * st["static_tension_n"]
+    assert st["slack_intervals"] == 0 and st["snaps"] == 0
+    assert np.max(regular["series"]["sway_deg"]) > 1.0
+
+
+def test_payload_does_not_spin_on_the_rig():
+    """The wire acts through the ball's centre, so MuJoCo's payload rotation stays at rest:
+    its angular acceleration is zero to round-off at a moving-deck state."""
+    s = get_scenario("vessel_regular")
+    rig = VesselRig(s.vessel, actuators=s.actuators)
+    u = s.controller(0.0, np.array(s.q0), np.array(s.v0))
+    assert rig.payload_spin(np.array(s.q0), np.array(s.v0), u, 0.7) < 1e-9
+
+
+def test_a_vessel_at_rest_is_fixed_ground():
+    """A vessel with zero motion (root at the origin, level) gives the fixed-base crane: the
+    generic Newton-Euler path equals the closed-form path over 1 s to round-off, on the
+    native side and on the MuJoCo rig against MuJoCo's own fixed-base step."""
+    still = RegularMotion((0.0,) * 6, (0.0,) * 6)
+    s = dataclasses.replace(get_scenario("crane_lift"), duration_s=1.0)
+    kw = dict(dt=1e-3, duration_s=1.0, controller=s.controller)
+    q0, v0 = np.array(s.q0), np.array(s.v0)
+    on_deck = integrate(s.native_system(), q0, v0, **kw)
+    still_s = dataclasses.replace(s, vessel=still)
+    moving_path = integrate(still_s.native_system(), q0, v0, **kw)
+    assert np.abs(on_deck["q"] - moving_path["q"]).max() < 1e-11
+    rig = integrate(VesselRig(still, actuators=s.actuators), q0, v0, **kw)
+    assert np.abs(rig["q"] - on_deck["q"]).max() < 1e-11
+
+
+def test_wire_statistics_count_slack_and_snaps():
+    """Slack intervals and snaps are counted from the stretch (a made-up series: taut,
+    slack, taut, slack, taut: 2 slack intervals, 2 snaps), DAF = max / static."""
+    stretch = np.array([0.1, 0.1, 0.0, 0.0, 0.1, 0.0, 0.1])
+    tension = np.array([1.0, 2.0, 0.0, 0.0, 3.0, 0.0, 1.5])
+    st = wire_statistics(np.arange(7.0), {"stretch": stretch, "tension": tension}, 2.0)
+    assert (st["slack_intervals"], st["snaps"]) == (2, 2)
+    assert st["daf"] == 1.5 and st["tension_max_n"] == 3.0
