@@ -1,0 +1,191 @@
+"""Sea states and vessel response: the JONSWAP spectrum and RAO tables (amplitude, phase)."""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError, ModelFileError
+
+__all__ = ["RaoTable", "default_rao_path", "jonswap", "load_rao_csv"]
+
+#: Degrees of freedom of an RAO table, in order; translations per metre of wave amplitude
+#: [m/m], rotations [rad/m].
+RAO_DOFS = ("surge", "sway", "heave", "roll", "pitch", "yaw")
+#: The CSV header of an RAO table (one row per dof, heading and frequency).
+RAO_COLUMNS = ("dof", "heading_deg", "omega_rad_s", "amplitude", "phase_rad")
+
+
+def default_rao_path() -> Path:
+    """The shipped RAO table: MSS's supply vessel (MIT; ``models/vessels/README.md``)."""
+    return Path(__file__).resolve().parent.parent / "models" / "vessels" / "mss_supply_rao.csv"
+
+
+def jonswap(omega_rad_s, hs_m: float, tp_s: float, gamma: float = 3.3) -> np.ndarray:
+    """The JONSWAP spectrum in DNV-RP-C205's form (section 3.5.5), S(ω) [m² s / rad].
+
+    S(ω) = A_γ S_PM(ω) γ^exp(−½ ((ω − ω_p) / (σ ω_p))²), with the Pierson-Moskowitz
+    S_PM(ω) = (5/16) Hs² ω_p⁴ ω⁻⁵ exp(−(5/4) (ω / ω_p)⁻⁴), ω_p = 2π / Tp, the normalising
+    factor A_γ = 1 − 0.287 ln γ, and σ = 0.07 for ω ≤ ω_p, 0.09 above.
+
+    Args:
+        omega_rad_s: wave frequencies [rad/s], > 0.
+        hs_m: significant wave height [m], > 0.
+        tp_s: peak period [s], > 0.
+        gamma: peak enhancement factor, 1 ≤ γ ≤ 7 (DNV's range; 1 is Pierson-Moskowitz).
+
+    Raises:
+        InputError: a value outside those ranges.
+    """
+    if not (hs_m > 0.0 and math.isfinite(hs_m)):
+        raise InputError("hs_m", "a significant wave height > 0 [m]", hs_m)
+    if not (tp_s > 0.0 and math.isfinite(tp_s)):
+        raise InputError("tp_s", "a peak period > 0 [s]", tp_s)
+    if not (1.0 <= gamma <= 7.0):
+        raise InputError("gamma", "a peak enhancement factor in [1, 7] (DNV-RP-C205)", gamma)
+    w = np.asarray(omega_rad_s, dtype=float)
+    if np.any(w <= 0.0):
+        raise InputError("omega_rad_s", "frequencies > 0 [rad/s]", w.min())
+    wp = 2.0 * math.pi / tp_s
+    s_pm = 5.0 / 16.0 * hs_m**2 * wp**4 * w**-5 * np.exp(-1.25 * (w / wp) ** -4)
+    sigma = np.where(w <= wp, 0.07, 0.09)
+    return (
+        (1.0 - 0.287 * math.log(gamma))
+        * s_pm
+        * gamma ** np.exp(-0.5 * ((w - wp) / (sigma * wp)) ** 2)
+    )
+
+
+@dataclass(frozen=True)
+class RaoTable:
+    """Motion RAOs of a vessel at zero speed: complex response per metre of wave amplitude.
+
+    Attributes:
+        path: where it was read from.
+        omega_rad_s: frequencies [rad/s], increasing, shape (nw,).
+        heading_deg: wave headings relative to the ship [deg] in [0, 360), increasing,
+            shape (nh,), in the table's convention (MSS's: 0 following sea, 90 beam sea,
+            180 head sea).
+        rao: complex RAOs, amplitude · e^{i phase}, shape (6, nh, nw) ([m/m] translations,
+            [rad/m] rotations, :data:`RAO_DOFS` order).
+    """
+
+    path: str
+    omega_rad_s: np.ndarray
+    heading_deg: np.ndarray
+    rao: np.ndarray
+
+    def at(self, omega_rad_s: np.ndarray, heading_deg: float) -> np.ndarray:
+        """The RAOs at frequencies ω and one heading, shape (6, len(ω)): real and imaginary
+        parts interpolated linearly (as MSS's ``waveMotionRAO`` does, which avoids phase
+        unwrapping), periodic in heading.
+
+        Raises:
+            InputError: a frequency outside the table's range.
+        """
+        w = np.asarray(omega_rad_s, dtype=float)
+        lo, hi = float(self.omega_rad_s[0]), float(self.omega_rad_s[-1])
+        if np.any(w < lo) or np.any(w > hi):
+            raise InputError(
+                "omega_rad_s",
+                f"frequencies within the RAO table's [{lo:g}, {hi:g}] rad/s",
+                f"[{w.min():g}, {w.max():g}]",
+            )
+        h = np.concatenate([self.heading_deg, [self.heading_deg[0] + 360.0]])
+        beta = float(heading_deg) % 360.0
+        k = int(np.searchsorted(h, beta, side="right") - 1)
+        frac = (beta - h[k]) / (h[k + 1] - h[k])
+        table = np.concatenate([self.rao, self.rao[:, :1]], axis=1)
+        at_heading = (1.0 - frac) * table[:, k] + frac * table[:, k + 1]  # (6, nw)
+        re = np.array([np.interp(w, self.omega_rad_s, r.real) for r in at_heading])
+        im = np.array([np.interp(w, self.omega_rad_s, r.imag) for r in at_heading])
+        return re + 1j * im
+
+
+def load_rao_csv(path: str | os.PathLike | None = None) -> RaoTable:
+    """Read an RAO table from CSV (:data:`RAO_COLUMNS`: ``dof`` one of :data:`RAO_DOFS`,
+    ``heading_deg`` in [0, 360), ``omega_rad_s`` > 0, ``amplitude`` ≥ 0 [m/m or rad/m],
+    ``phase_rad``), one row for every dof × heading × frequency of one grid.
+
+    Args:
+        path: the CSV file; None reads :func:`default_rao_path`.
+
+    Raises:
+        ModelFileError: missing columns, a non-number or NaN, an unknown dof, a negative
+            amplitude or frequency, a grid with a heading or frequency missing for some dof,
+            a rotational amplitude that looks like degrees (> 1 rad per metre of wave); the
+            message names the file, the row and the field.
+    """
+    path = default_rao_path() if path is None else Path(path)
+    try:
+        with open(path, newline="", encoding="utf-8") as fh:
+            rows = list(csv.reader(line for line in fh if not line.startswith("#")))
+    except OSError as exc:
+        raise ModelFileError(path, f"cannot read the RAO table: {exc.strerror}") from None
+    if not rows or tuple(c.strip() for c in rows[0]) != RAO_COLUMNS:
+        raise ModelFileError(path, f"expected the header {','.join(RAO_COLUMNS)}", element="row 1")
+    entries = {}
+
+    def bad(what: str, where: str, value) -> ModelFileError:
+        return ModelFileError(path, what, element=where, value=value)
+
+    for i, row in enumerate(rows[1:], start=2):
+        if len(row) != len(RAO_COLUMNS):
+            raise bad("expected 5 fields", f"row {i}", row)
+        dof = row[0].strip()
+        if dof not in RAO_DOFS:
+            raise ModelFileError(
+                path, f"dof must be one of {RAO_DOFS}", element=f"row {i}", value=dof
+            )
+        vals = []
+        for name, text in zip(RAO_COLUMNS[1:], row[1:], strict=True):
+            try:
+                x = float(text)
+            except ValueError:
+                raise ModelFileError(
+                    path, "expected a number", element=f"row {i} {name}", value=text
+                ) from None
+            if not math.isfinite(x):
+                raise ModelFileError(
+                    path, "expected a finite number", element=f"row {i} {name}", value=text
+                )
+            vals.append(x)
+        heading, omega, amp, phase = vals
+        checks = (
+            (0.0 <= heading < 360.0, "heading_deg", "a heading in [0, 360) deg"),
+            (omega > 0.0, "omega_rad_s", "a frequency > 0 rad/s"),
+            (amp >= 0.0, "amplitude", "an amplitude >= 0"),
+            (
+                RAO_DOFS.index(dof) < 3 or amp <= 1.0,
+                "amplitude",
+                "a rotational RAO in rad per metre of wave (<= 1; degrees?)",
+            ),
+        )
+        for ok, name, what in checks:
+            if not ok:
+                value = {"heading_deg": heading, "omega_rad_s": omega}.get(name, amp)
+                raise ModelFileError(
+                    path, f"expected {what}", element=f"row {i} {name}", value=value
+                )
+        entries[(dof, heading, omega)] = amp * complex(math.cos(phase), math.sin(phase))
+    headings = sorted({k[1] for k in entries})
+    omegas = sorted({k[2] for k in entries})
+    rao = np.zeros((6, len(headings), len(omegas)), dtype=complex)
+    for d, dof in enumerate(RAO_DOFS):
+        for j, h in enumerate(headings):
+            for k, w in enumerate(omegas):
+                if (dof, h, w) not in entries:
+                    raise ModelFileError(
+                        path,
+                        "the grid is incomplete: every dof needs every heading and frequency",
+                        element=f"dof {dof}, heading_deg {h:g}, omega_rad_s {w:g}",
+                    )
+                rao[d, j, k] = entries[(dof, h, w)]
+    if len(omegas) < 2 or len(headings) < 1:
+        raise ModelFileError(path, "expected at least 2 frequencies and 1 heading")
+    return RaoTable(str(path), np.array(omegas), np.array(headings), rao)
