@@ -293,13 +293,52 @@ class CraneSystem:
             - self.damping_n_m_s * dtheta
             + w["jacobian"].T @ (base.rotation.T @ fe)
         )
-        m = self.model.mass_matrix(theta)
+        if isinstance(self._terms, ScalarCraneTerms):  # M does not depend on the base
+            m11, m22, m23, m33, *_ = self._terms.crane_floats(
+                float(theta[1]), float(theta[2]), 0.0, 0.0, 0.0
+            )
+            m = np.array([[m11, 0.0, 0.0], [0.0, m22, m23], [0.0, m23, m33]])
+        else:
+            m = self.model.mass_matrix(theta)
         if implicit_dt:
             m = m + implicit_dt * np.diag(self.damping_n_m_s)
         out = np.empty(6)
         out[:3] = solve_small(m, tau - self.model.base_bias(theta, dtheta, base))
         out[3:] = self.gravity_m_s2 - fe / self.mass_kg
         return out
+
+    def vessel_energy(self, q, v, u, t: float) -> dict[str, float]:
+        """Energies in the world and the powers that change them, on the vessel at time t.
+
+        Returns:
+            dict [J, W]: ``kinetic`` (crane and payload, absolute), ``gravity`` (world),
+            ``wire`` (spring), ``total``; ``base_power`` the power the deck delivers to the
+            crane, W_base · V₀ with W_base = Σ F_l − W_wire (Newton-Euler's total body force
+            less the wire's pull on the sheave, at the root origin in root axes);
+            ``dissipation`` the joint and wire dampers' power.
+        """
+        q, v = np.asarray(q, float), np.asarray(v, float)
+        base = self.vessel.at(t)
+        qdd = self.acceleration(q, v, u, t=t)
+        m = self.model.moving_base_energy(q[:3], v[:3], qdd[:3], base)
+        w = self.wire_on_vessel(q, v, base)
+        f_root = base.rotation.T @ (w["tension"] * w["direction"])
+        p_tip, _ = self.tip(q[:3])
+        wire_wrench = np.concatenate([f_root, np.cross(p_tip, f_root)])
+        base_power = float((m["total_force"] - wire_wrench) @ m["root_twist"])
+        kinetic = m["kinetic"] + 0.5 * self.mass_kg * float(v[3:] @ v[3:])
+        gravity = m["gravity"] - self.mass_kg * float(self.gravity_m_s2 @ q[3:])
+        spring = 0.5 * self.stiffness_n_m * w["stretch"] ** 2
+        diss = float(np.sum(self.damping_n_m_s * v[:3] ** 2))
+        diss += (w["tension"] - self.stiffness_n_m * w["stretch"]) * w["rate"]
+        return {
+            "kinetic": kinetic,
+            "gravity": gravity,
+            "wire": spring,
+            "total": kinetic + gravity + spring,
+            "base_power": base_power,
+            "dissipation": diss,
+        }
 
     def acceleration(self, q, v, u, *, implicit_dt: float = 0.0, t: float = 0.0) -> np.ndarray:
         """q̈, shape (6,). With ``implicit_dt`` h > 0 the joint damping is implicit (M + h D),

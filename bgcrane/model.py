@@ -473,6 +473,42 @@ class Model:
         single, qb, (vb,) = self._args(q, ("v", v))
         return self._out(single, self._rnea_bias(self._kinematics(qb), vb, base))
 
+    def moving_base_energy(self, q, v, qdd, base) -> dict[str, object]:
+        """Energy and the root's power on a moving base, one state (for energy budgets).
+
+        Newton-Euler in the root frame with the joint accelerations ``qdd``: body twists V_l,
+        body forces F_l (gravity included, as the root accelerating by −g), so that Σ F_l is
+        the wrench the root and any external force apply to the chain, at the root origin in
+        root axes, (force, moment) order.
+
+        Args:
+            q, v, qdd: shapes (n,). base: a :class:`bgcrane.BaseState` (one).
+
+        Returns:
+            dict: ``kinetic`` ½ Σ V_lᵀ I_l V_l [J] (world, absolute), ``gravity``
+            −Σ m_l g·c_l in the world [J], ``total_force`` Σ F_l (6,) [N, N m] and
+            ``root_twist`` V₀ (6,) in root axes [m/s, rad/s].
+        """
+        q, v, qdd = (np.asarray(x, float) for x in (q, v, qdd))
+        kin = self._kinematics(q[None])
+        v0, a0, rt = base.in_root_frame()
+        g_root = rt @ self.gravity_m_s2
+        vel, acc = v0.copy(), a0.copy()
+        acc[:3] -= g_root
+        kinetic, total = 0.0, np.zeros(6)
+        for i in range(self.dof):
+            s = kin.S[0, i]
+            sv = s * v[i]
+            acc = acc + crm(vel) @ sv + s * qdd[i]
+            vel = vel + sv
+            inertia = kin.inertia[0, i]
+            iv = inertia @ vel
+            kinetic += 0.5 * float(vel @ iv)
+            total += inertia @ acc + crf(vel) @ iv
+        com_world = base.position + kin.com[0] @ base.rotation.T
+        gravity = -float(self._masses @ (com_world @ self.gravity_m_s2))
+        return {"kinetic": kinetic, "gravity": gravity, "total_force": total, "root_twist": v0}
+
     def _rnea_bias(self, kin: Kinematics, v: np.ndarray, base) -> np.ndarray:
         batch = v.shape[0]
         if batch == 1 and base.rotation.ndim == 2:

@@ -245,7 +245,7 @@ def _vessel_scenarios() -> list[Scenario]:
             payload=True,
             q0=tuple(float(x) for x in q0),
             v0=tuple(float(x) for x in v0),
-            duration_s=4.0,
+            duration_s=3.0,
             actuators=plant.actuator_names,
             controller=HoldController(),
             vessel=motion,

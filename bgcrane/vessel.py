@@ -17,6 +17,18 @@ __all__ = ["DOF_NAMES", "IrregularSea", "Mount", "RegularMotion", "euler_zyx", "
 DOF_NAMES = ("surge", "sway", "heave", "roll", "pitch", "yaw")
 
 
+def _cached_at(motion, t: float) -> BaseState:
+    """``motion.mount.root(motion.ship(t))``, reusing the previous call's result for the same
+    t (the BaseState is immutable, so sharing it is safe)."""
+    t = float(t)
+    last = motion.__dict__.get("_last_at")
+    if last is not None and last[0] == t:
+        return last[1]
+    state = motion.mount.root(motion.ship(t))
+    object.__setattr__(motion, "_last_at", (t, state))
+    return state
+
+
 def _cross3f(a, b) -> tuple[float, float, float]:
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
@@ -155,8 +167,9 @@ class RegularMotion:
         return ship_state(*self.dofs(t))
 
     def at(self, t: float) -> BaseState:
-        """The crane's root frame at time t [s] (the ship's motion carried to the mount)."""
-        return self.mount.root(self.ship(t))
+        """The crane's root frame at time t [s] (the ship's motion carried to the mount).
+        The last time asked is remembered (RK4's two midpoint stages share theirs)."""
+        return _cached_at(self, t)
 
 
 #: Length between perpendiculars and beam of the MSS supply vessel [m] (supply.mat).
@@ -275,5 +288,5 @@ class IrregularSea:
         return ship_state(*self.dofs(t))
 
     def at(self, t: float) -> BaseState:
-        """The crane's root frame at time t [s]."""
-        return self.mount.root(self.ship(t))
+        """The crane's root frame at time t [s] (the last time asked is remembered)."""
+        return _cached_at(self, t)

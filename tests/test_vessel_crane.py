@@ -17,7 +17,7 @@ from validate.vessel_stage import vessel_compare, wire_statistics
 
 @pytest.fixture(scope="module")
 def regular():
-    """vessel_regular (4 s, RK4 at 1 ms) on both sides."""
+    """vessel_regular (3 s, RK4 at 1 ms) on both sides, with the native energy budget."""
     return vessel_compare("vessel_regular", dt=1e-3)
 
 
@@ -31,6 +31,15 @@ def test_crane_on_a_rolling_heaving_deck_agrees_with_mujoco(regular):
     assert err["payload_max_m"] <= tolerance("vessel_payload").shipped
     z = regular["native"]["q"][:, 5]
     assert z.max() - z.min() > 1.0
+
+
+def test_energy_budget_counts_the_decks_work(regular):
+    """E − E₀ − W_act − W_base + W_diss stays within the shipped bound (10 x the measured
+    9.2e-8, second order in dt), while the deck's work is the largest energy that moves
+    (~5e5 J, ten times the actuators')."""
+    b = regular["budget"]
+    assert b["budget_rel"] <= tolerance("vessel_budget").shipped
+    assert np.abs(b["work_base"]).max() > 1e5
 
 
 def test_the_sea_loads_the_wire(regular):

@@ -144,6 +144,16 @@ TOLERANCES: dict[str, Tolerance] = {
         "round-off",
         1.07e-14,
     ),
+    "vessel_budget": Tolerance(
+        1e-5,
+        "max |E − E₀ − W_act − W_base + W_diss| / energy scale on the vessel, RK4 at 1e-3 s: "
+        "W_base by the trapezoid rule within each held-control step, second order "
+        "(measured 9.2e-8 at dt 1e-3 s, 2.3e-8 at dt/2); a missing or wrong base term is "
+        "O(1).",
+        "order",
+        9.2e-8,
+        margin=10.0,
+    ),
     "geometry": Tolerance(
         1e-12,
         "MJCF against URDF (masses, world COM, inertia, joint axes and anchors, mj_fullM), "

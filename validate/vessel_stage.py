@@ -79,13 +79,54 @@ def vessel_compare(scenario, *, dt: float, wire_semantics: str | None = None) ->
         tip=tip, root=root, sway_deg=np.degrees(np.arctan2(np.hypot(d[:, 0], d[:, 1]), -d[:, 2]))
     )
     static = system.mass_kg * float(np.linalg.norm(system.gravity_m_s2))
+    budget = vessel_budget(system, nat)
     return {
+        "budget": budget,
         "native": nat,
         "mujoco": mj,
         "errors": trajectory_errors(nat, mj, joints=3),
         "wire_law": law,
         "series": series,
         "statistics": wire_statistics(t, series, static),
+    }
+
+
+def vessel_budget(system, traj: dict) -> dict[str, object]:
+    """The energy budget of a native run on the vessel, with the deck's work on the crane.
+
+    E(t) − E(0) − W_act − W_base + W_diss = 0 for the exact solution of the held-control
+    system: W_act = Σ u_k · Δ(lengths) exactly; W_base = Σ ½ dt (P(t_k) + P(t_{k+1})), both
+    ends with the control u_k held over the step (the power is discontinuous where the control
+    steps, so a rule across steps would be first order); W_diss by Simpson's rule. So the
+    residual is RK4's error plus the trapezoid's O(dt²) on W_base.
+
+    Returns:
+        dict: ``residual`` (T,) [J], ``work_base`` (T,) [J], ``scale_j`` and ``budget_rel``
+        (max |residual| over the largest of the kinetic energy, |W_base|, |W_act|).
+    """
+    from scipy.integrate import cumulative_simpson
+
+    t, q, v, u = traj["t"], traj["q"], traj["v"], traj["u"]
+    n = len(u)
+    left = [system.vessel_energy(q[k], v[k], u[k], float(t[k])) for k in range(n)]
+    last = system.vessel_energy(q[n], v[n], u[n - 1], float(t[n]))
+    right = [system.vessel_energy(q[k + 1], v[k + 1], u[k], float(t[k + 1])) for k in range(n)]
+    total = np.array([r["total"] for r in [*left, last]])
+    p_left = np.array([r["base_power"] for r in left])
+    p_right = np.array([r["base_power"] for r in right])
+    w_base = np.concatenate([[0.0], np.cumsum(0.5 * np.diff(t) * (p_left + p_right))])
+    lengths = system.actuator_lengths(q)
+    w_act = np.concatenate([[0.0], np.cumsum(np.sum(u * np.diff(lengths, axis=0), axis=1))])
+    diss = np.array([r["dissipation"] for r in [*left, last]])
+    w_diss = cumulative_simpson(diss, x=t, initial=0.0)
+    residual = total - total[0] - w_act - w_base + w_diss
+    kinetic = max(r["kinetic"] for r in [*left, last])
+    scale = max(kinetic, float(np.max(np.abs(w_base))), float(np.max(np.abs(w_act))))
+    return {
+        "residual": residual,
+        "work_base": w_base,
+        "scale_j": scale,
+        "budget_rel": float(np.max(np.abs(residual)) / scale),
     }
 
 
@@ -143,6 +184,11 @@ def vessel_stage(run, model, opts, fig_dir: Path | None) -> None:
         for label, value, key in (
             ("joints native vs MuJoCo [rad]", max(err["joint_max_rad"]), "vessel_trajectory"),
             ("payload native vs MuJoCo [m]", err["payload_max_m"], "vessel_payload"),
+            (
+                "energy budget with the deck's work (RK4, native)",
+                res["budget"]["budget_rel"],
+                "vessel_budget",
+            ),
         ):
             t = tolerance(key)
             bound = t.bound(tight)
@@ -166,6 +212,8 @@ def vessel_stage(run, model, opts, fig_dir: Path | None) -> None:
                 "joint_max_error_rad": err["joint_max_rad"],
                 "payload_max_error_m": err["payload_max_m"],
                 "statistics": st,
+                "budget_rel": res["budget"]["budget_rel"],
+                "work_base_j": float(res["budget"]["work_base"][-1]),
             }
         )
         blocks: list[object] = [
@@ -176,7 +224,10 @@ def vessel_stage(run, model, opts, fig_dir: Path | None) -> None:
                 "the vessel's pose and velocity into it at each RK4 stage, and solves MuJoCo's "
                 "own mass matrix and forces (mj_forward) for the crane and payload with the "
                 "vessel's acceleration prescribed; the native side uses Newton-Euler in the "
-                "moving root frame. Both take the same stages, so they agree to round-off."
+                "moving root frame. Both take the same stages, so they agree to round-off. "
+                "The native energy budget counts the work the deck does on the crane, "
+                "W_base = ∫ W·V₀ dt (W the wrench the deck applies at the crane's root, V₀ "
+                "the root's twist)."
             ),
             Table(
                 ["check", "error", "tolerance", "verdict"],
