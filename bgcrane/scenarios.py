@@ -19,6 +19,7 @@ __all__ = [
     "on_vessel",
     "scenario_names",
     "smoothstep",
+    "vessel_irregular",
     "vessel_regular_motion",
 ]
 
@@ -254,6 +255,37 @@ def _vessel_scenarios() -> list[Scenario]:
             "swings and heaves on the wire.",
         )
     ]
+
+
+def vessel_irregular(
+    hs_m: float, tp_s: float, *, heading_deg: float = 90.0, duration_s: float, seed: int = 0
+) -> Scenario:
+    """The crane on the supply vessel in an irregular sea (``validate --sea HS TP``): JONSWAP
+    through the MSS supply vessel's RAOs (:class:`bgcrane.vessel.IrregularSea`), the crane on
+    :data:`VESSEL_MOUNT_M` holding the 20 t ball.
+
+    Raises:
+        InputError: a sea state the RAO table cannot carry (see IrregularSea).
+    """
+    from .vessel import IrregularSea, Mount
+
+    sea = IrregularSea(hs_m, tp_s, heading_deg, seed=seed, mount=Mount(np.array(VESSEL_MOUNT_M)))
+    plant = _lift_plant()
+    q0, v0 = on_vessel(sea, *plant.hanging_state(LIFT_START))
+    return Scenario(
+        name="vessel_irregular",
+        model="crane",
+        payload=True,
+        q0=tuple(float(x) for x in q0),
+        v0=tuple(float(x) for x in v0),
+        duration_s=float(duration_s),
+        actuators=plant.actuator_names,
+        controller=HoldController(),
+        vessel=sea,
+        description=f"The crane on the supply vessel in an irregular sea (JONSWAP Hs "
+        f"{hs_m:g} m, Tp {tp_s:g} s, heading {heading_deg:g}°, seed {seed}), holding the 20 t "
+        "ball.",
+    )
 
 
 def _crane_scenarios() -> list[Scenario]:

@@ -86,3 +86,50 @@ def test_wire_statistics_count_slack_and_snaps():
     st = wire_statistics(np.arange(7.0), {"stretch": stretch, "tension": tension}, 2.0)
     assert (st["slack_intervals"], st["snaps"]) == (2, 2)
     assert st["daf"] == 1.5 and st["tension_max_n"] == 3.0
+
+
+def test_sea_option_runs_the_crane_in_an_irregular_sea(tmp_path):
+    """validate --model crane --sea 2.5 8 --heading 90: the crane on the vessel in a JONSWAP
+    sea through the supply vessel's RAOs, native vs MuJoCo at round-off (general bounds:
+    this sea state is not where the shipped bounds were measured), with its statistics in
+    results.json."""
+    import json
+
+    from validate.cli import main
+
+    js = tmp_path / "sea.json"
+    rc = main(
+        [
+            *("--model", "crane", "--sea", "2.5", "8", "--heading", "90", "--duration", "1"),
+            *("--no-report", "--no-audit", "--samples", "20", "--quiet", "--json", str(js)),
+        ]
+    )
+    assert rc == 0
+    model = json.loads(js.read_text())["models"][0]
+    runs = {r["name"]: r for r in model["vessel_scenarios"]}
+    sea = runs["vessel_irregular"]
+    assert "Hs 2.5 m, Tp 8 s, heading 90" in sea["description"]
+    assert max(sea["joint_max_error_rad"]) < 1e-13 and sea["payload_max_error_m"] < 1e-12
+    assert sea["statistics"]["tension_max_n"] > sea["statistics"]["static_tension_n"] * 0.9
+
+
+@pytest.mark.parametrize(
+    "args,field",
+    [
+        (["--sea", "2", "1.5"], "tp_s"),
+        (["--sea", "-2", "8"], "--sea"),
+        (["--model", "arm", "--sea", "2", "8"], "--sea"),
+    ],
+)
+def test_bad_sea_state_is_a_usage_error(args, field, capsys):
+    """A Tp the RAO table cannot carry, a negative Hs, or --sea on another model: exit 2, one
+    line naming the field."""
+    from validate.cli import main
+
+    try:
+        rc = main([*args, "--no-report", "--quiet"])
+    except SystemExit as exc:  # argparse's own refusals
+        rc = exc.code
+    assert rc == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert field in err[-1] and "Traceback" not in "\n".join(err)

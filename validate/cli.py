@@ -14,6 +14,9 @@ __all__ = ["build_parser", "main"]
 
 MODELS = ("pendulum", "arm", "crane")
 INTEGRATORS = ("rk4", "euler")
+#: Simulated time of the crane in an irregular sea (--sea) unless --duration [s]: the native
+#: vessel path runs ~110 us per RK4 stage, so 30 s take ~40 s with MuJoCo and the budget.
+VESSEL_IRREGULAR_S = 30.0
 #: Version of the JSON results layout (README, "JSON results").
 SCHEMA_VERSION = 1
 
@@ -103,6 +106,24 @@ def build_parser() -> argparse.ArgumentParser:
         choices=INTEGRATORS,
         default="rk4",
         help="integrator of the native-vs-MuJoCo comparison, the same on both sides (default: rk4)",
+    )
+    p.add_argument(
+        "--sea",
+        nargs=2,
+        type=_positive_float,
+        metavar=("HS", "TP"),
+        default=None,
+        help="also run the crane on the vessel in an irregular sea: JONSWAP with significant "
+        "wave height HS [m] and peak period TP [s] through the supply vessel's RAOs "
+        f"(vessel_irregular, {VESSEL_IRREGULAR_S:g} s unless --duration)",
+    )
+    p.add_argument(
+        "--heading",
+        type=float,
+        metavar="DEG",
+        default=90.0,
+        help="wave heading relative to the ship for --sea [deg] (0 following, 90 beam, "
+        "180 head sea; default: 90)",
     )
     p.add_argument(
         "--samples",
@@ -249,7 +270,16 @@ def _run(args, argv: list[str]) -> int:
         figures=not args.no_report,
         debug=args.debug,
         jobs=args.jobs,
+        sea=tuple(args.sea) if args.sea else None,
+        heading_deg=args.heading,
     )
+    if args.sea:
+        if args.urdf or (args.model not in (None, "crane", "all")):
+            raise bgcrane.InputError("--sea", "a run of the crane (--model crane or all)", args.sea)
+        from bgcrane.scenarios import vessel_irregular
+
+        # A bad sea state is bad input: refused now, exit 2 naming the field.
+        vessel_irregular(*args.sea, heading_deg=args.heading, duration_s=1.0)
     if args.urdf:
         model = bgcrane.load(args.urdf)
         if args.mjcf and not Path(args.mjcf).is_file():

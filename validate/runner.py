@@ -33,6 +33,9 @@ class RunOptions:
         debug: let a stage's exception propagate instead of recording it.
         jobs: worker processes for the independent pieces (scenarios, audit); 1 runs all
             in this process. Results do not depend on it.
+        sea: (Hs [m], Tp [s]) of an irregular sea for the crane's ``vessel_irregular``
+            scenario, or None (the regular sea only).
+        heading_deg: the irregular sea's heading relative to the ship [deg] (90: beam).
     """
 
     samples: int = 1000
@@ -44,6 +47,8 @@ class RunOptions:
     figures: bool = True
     debug: bool = False
     jobs: int = 1
+    sea: tuple[float, float] | None = None
+    heading_deg: float = 90.0
 
 
 @dataclass

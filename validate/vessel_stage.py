@@ -174,10 +174,25 @@ def vessel_stage(run, model, opts, fig_dir: Path | None) -> None:
         return  # the harness drives MuJoCo's stages with RK4 (explicit) only
     tight = measured_conditions(run, opts)
     data = []
+    scenarios = []
     for name in VESSEL_SCENARIOS:
         s = get_scenario(name)
         if opts.duration_s is not None:
             s = dataclasses.replace(s, duration_s=opts.duration_s)
+        scenarios.append(s)
+    if opts.sea is not None:
+        from bgcrane.scenarios import vessel_irregular
+
+        from .cli import VESSEL_IRREGULAR_S
+
+        duration = opts.duration_s or VESSEL_IRREGULAR_S
+        scenarios.append(
+            vessel_irregular(
+                *opts.sea, heading_deg=opts.heading_deg, duration_s=duration, seed=opts.seed
+            )
+        )
+    for s in scenarios:
+        name = s.name
         res = vessel_compare(s, dt=opts.dt_s)
         err, st = res["errors"], res["statistics"]
         checks = []
@@ -191,7 +206,7 @@ def vessel_stage(run, model, opts, fig_dir: Path | None) -> None:
             ),
         ):
             t = tolerance(key)
-            bound = t.bound(tight)
+            bound = t.bound(tight and name in VESSEL_SCENARIOS)  # measured there only
             c = CheckResult(
                 f"{run.name}/{name}: {label}",
                 "rollout",
