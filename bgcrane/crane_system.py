@@ -182,12 +182,16 @@ class CraneSystem:
             the payload, ``stretch`` max(0, l − l₀) [m], ``tension`` F [N] (per
             :attr:`wire_semantics`), ``tip`` (3,) and ``jacobian`` (3, 3).
         """
-        theta, x = q[:3], q[3:]
-        p_tip, jac = self.tip(theta)
-        d = x - p_tip
+        p_tip, jac = self.tip(q[:3])
+        return self._wire_between(q[3:], v[3:], p_tip, jac @ v[:3], jac)
+
+    def _wire_between(self, x, xd, tip, tip_velocity, jac) -> dict[str, object]:
+        """The wire's state from the payload centre x and velocity ẋ and the sheave's
+        position and velocity (all in one frame), as :meth:`wire_state` returns it."""
+        d = x - tip
         length = math.sqrt(float(d @ d))
         e = d / length
-        rate = float(e @ (v[3:] - jac @ v[:3]))
+        rate = float(e @ (xd - tip_velocity))
         stretch, tension = self._tension(length, rate)
         return {
             "length": length,
@@ -195,7 +199,7 @@ class CraneSystem:
             "direction": e,
             "stretch": stretch,
             "tension": tension,
-            "tip": p_tip,
+            "tip": tip,
             "jacobian": jac,
         }
 
@@ -259,26 +263,11 @@ class CraneSystem:
             as :meth:`wire_state`, with ``tip`` in the world and ``jacobian`` the sheave's in
             root axes.
         """
-        theta, x = q[:3], q[3:]
-        p_tip, jac = self.tip(theta)
+        p_tip, jac = self.tip(q[:3])
         rot = base.rotation
         r = rot @ p_tip
-        tip_w = base.position + r
         v_tip = base.linear_velocity + cross3(base.angular_velocity, r) + rot @ (jac @ v[:3])
-        d = x - tip_w
-        length = math.sqrt(float(d @ d))
-        e = d / length
-        rate = float(e @ (v[3:] - v_tip))
-        stretch, tension = self._tension(length, rate)
-        return {
-            "length": length,
-            "rate": rate,
-            "direction": e,
-            "stretch": stretch,
-            "tension": tension,
-            "tip": tip_w,
-            "jacobian": jac,
-        }
+        return self._wire_between(q[3:], v[3:], base.position + r, v_tip, jac)
 
     def _acceleration_on_vessel(self, q, v, u, t: float, implicit_dt: float) -> np.ndarray:
         """q̈ with the root moving as ``self.vessel.at(t)``: the crane by Newton-Euler in the

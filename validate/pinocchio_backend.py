@@ -191,30 +191,34 @@ class FloatingPinocchioModel:
         q_root = np.concatenate([pick(base.position), pin.Quaternion(rot).coeffs()])
         return q_root, np.concatenate([v_l, w_l]), np.concatenate([a_l, al_l])
 
+    def _pin_states(self, q, v, x, base):
+        """(k, Pinocchio's q, v, the root's local acceleration, row k of x) per state."""
+        q, v, x = (np.atleast_2d(np.asarray(y, float)) for y in (q, v, x))
+        for k in range(len(q)):
+            qr, vr, ar = self._root(base, k)
+            yield (
+                k,
+                np.concatenate([qr, self._fixed.to_pin_q(q[k])]),
+                np.concatenate([vr, v[k]]),
+                ar,
+                x[k],
+            )
+
     def inverse_dynamics(self, q, v, a, base) -> np.ndarray:
         """Joint efforts of ``rnea`` with the root moving as ``base``, shape (batch, n)."""
         pin = self._pin
-        q, v, a = (np.atleast_2d(np.asarray(x, float)) for x in (q, v, a))
-        out = np.empty_like(q)
-        for k in range(len(q)):
-            qr, vr, ar = self._root(base, k)
-            qp = np.concatenate([qr, self._fixed.to_pin_q(q[k])])
-            vp = np.concatenate([vr, v[k]])
-            ap = np.concatenate([ar, a[k]])
-            out[k] = pin.rnea(self.model, self.data, qp, vp, ap)[6:]
+        out = np.empty_like(np.atleast_2d(np.asarray(q, float)))
+        for k, qp, vp, ar, ak in self._pin_states(q, v, a, base):
+            out[k] = pin.rnea(self.model, self.data, qp, vp, np.concatenate([ar, ak]))[6:]
         return out
 
     def forward_dynamics(self, q, v, tau, base) -> np.ndarray:
         """Joint accelerations with the root's motion prescribed: crba's joint block M_jj and
         ``rnea`` at zero joint acceleration, M_jj q̈ = τ − rnea(q, v, (a_root, 0))_j."""
         pin = self._pin
-        q, v, tau = (np.atleast_2d(np.asarray(x, float)) for x in (q, v, tau))
-        out = np.empty_like(q)
-        for k in range(len(q)):
-            qr, vr, ar = self._root(base, k)
-            qp = np.concatenate([qr, self._fixed.to_pin_q(q[k])])
-            vp = np.concatenate([vr, v[k]])
-            bias = pin.rnea(self.model, self.data, qp, vp, np.concatenate([ar, 0 * v[k]]))[6:]
+        out = np.empty_like(np.atleast_2d(np.asarray(q, float)))
+        for k, qp, vp, ar, tk in self._pin_states(q, v, tau, base):
+            bias = pin.rnea(self.model, self.data, qp, vp, np.concatenate([ar, 0.0 * tk]))[6:]
             m = pin.crba(self.model, self.data, qp)[6:, 6:]
-            out[k] = np.linalg.solve(m, tau[k] - bias)
+            out[k] = np.linalg.solve(m, tk - bias)
         return out
