@@ -292,6 +292,7 @@ def test_crane_report_holds_every_section(tmp_path):
     """validate --model crane --out TMP: exit 0, and index.html holds every section the
     report promises (summary, static, geometry, cylinders, each scenario, speed-accuracy,
     bond graphs, animation, audit, performance, provenance) with every image present."""
+    import html
     import re
 
     out = tmp_path / "rep"
@@ -330,7 +331,7 @@ def test_crane_report_holds_every_section(tmp_path):
     cells = [re.findall(r"<td[^>]*>(.*?)</td>", r, re.S) for r in rows]
     by_name = {c[0]: c for c in cells if c}
     for c in doc["models"][0]["checks"]:
-        html_row = by_name[c["name"].replace("&", "&amp;")]
+        html_row = by_name[html.escape(c["name"])]
         assert html_row[1] == f"{c['error']:.3g}", c["name"]
         assert html_row[2] == f"{c['tolerance']:.3g}", c["name"]
         assert html_row[3] == ("pass" if c["passed"] else "FAIL"), c["name"]
