@@ -491,41 +491,56 @@ class Model:
         """
         q, v, qdd = (np.asarray(x, float) for x in (q, v, qdd))
         kin = self._kinematics(q[None])
-        v0, a0, rt = base.in_root_frame()
-        g_root = rt @ self.gravity_m_s2
-        vel, acc = v0.copy(), a0.copy()
-        acc[:3] -= g_root
-        kinetic, total = 0.0, np.zeros(6)
-        for i in range(self.dof):
-            s = kin.S[0, i]
-            sv = s * v[i]
-            acc = acc + crm(vel) @ sv + s * qdd[i]
-            vel = vel + sv
-            inertia = kin.inertia[0, i]
-            iv = inertia @ vel
-            kinetic += 0.5 * float(vel @ iv)
-            total += inertia @ acc + crf(vel) @ iv
+        vel, forces, v0 = self._newton_euler(kin, v[None], qdd[None], base)
+        iv = _mv(kin.inertia[0], vel[0])
+        kinetic = 0.5 * float(np.sum(vel[0] * iv))
         com_world = base.position + kin.com[0] @ base.rotation.T
         gravity = -float(self._masses @ (com_world @ self.gravity_m_s2))
-        return {"kinetic": kinetic, "gravity": gravity, "total_force": total, "root_twist": v0}
+        return {
+            "kinetic": kinetic,
+            "gravity": gravity,
+            "total_force": forces[0].sum(axis=0),
+            "root_twist": v0,
+        }
 
-    def _rnea_bias(self, kin: Kinematics, v: np.ndarray, base) -> np.ndarray:
+    def _newton_euler(self, kin: Kinematics, v: np.ndarray, qdd, base):
+        """The body twists and forces of Newton-Euler in the root frame, batched.
+
+        V_i = V_{i−1} + S_i v_i, A_i = A_{i−1} + V_{i−1} × S_i v_i + S_i q̈_i (A₀ = V̇₀ − (Rᵀg, 0)),
+        F_i = I_i A_i + V_i ×* I_i V_i, all at the root origin in root axes.
+
+        Args:
+            kin: kinematics of the batch. v: (batch, n). qdd: (batch, n) or None (zero).
+            base: a :class:`bgcrane.BaseState`.
+
+        Returns:
+            (twists (batch, n, 6), forces (batch, n, 6), V₀).
+        """
         batch = v.shape[0]
-        if batch == 1 and base.rotation.ndim == 2:
-            return _rnea_bias_floats(kin, v[0], base, self.gravity_m_s2)[None]
         v0, a0, rt = base.in_root_frame()
         g_root = (rt @ self.gravity_m_s2[:, None])[..., 0]
         vel = np.broadcast_to(v0, (batch, 6)).copy()
         acc = np.broadcast_to(a0, (batch, 6)).copy()
         acc[:, :3] -= g_root
+        vels = np.empty((batch, self.dof, 6))
         forces = np.empty((batch, self.dof, 6))
         for i in range(self.dof):
             s = kin.S[:, i]
             sv = s * v[:, i, None]
             acc = acc + _mv(crm(vel), sv)
+            if qdd is not None:
+                acc = acc + s * qdd[:, i, None]
             vel = vel + sv
             inertia = kin.inertia[:, i]
+            vels[:, i] = vel
             forces[:, i] = _mv(inertia, acc) + _mv(crf(vel), _mv(inertia, vel))
+        return vels, forces, v0
+
+    def _rnea_bias(self, kin: Kinematics, v: np.ndarray, base) -> np.ndarray:
+        if v.shape[0] == 1 and base.rotation.ndim == 2:
+            # One state: the same recursion in floats (tests hold it to the batched one).
+            return _rnea_bias_floats(kin, v[0], base, self.gravity_m_s2)[None]
+        _, forces, _ = self._newton_euler(kin, v, None, base)
         total = np.cumsum(forces[:, ::-1], axis=1)[:, ::-1]
         return np.einsum("bix,bix->bi", kin.S, total)
 

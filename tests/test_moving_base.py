@@ -135,3 +135,22 @@ def test_bad_base_state_is_named(field, value):
     kw[field] = np.asarray(value)
     with pytest.raises(InputError, match=f"BaseState.{field}"):
         bgcrane.BaseState(**kw)
+
+
+def test_single_state_path_equals_the_batch(native_models, rng):
+    """One state goes through a float path of the same Newton-Euler recursion (for the
+    rollouts' per-stage cost); it equals the batched path to round-off on every model."""
+    for m in native_models.values():
+        q, v, _ = m.random_state(rng, 8)
+        bases = _bases(rng, 8)
+        batch = m.base_bias(q, v, bases)
+        for k in range(8):
+            one = bgcrane.BaseState(
+                bases.position[k],
+                bases.rotation[k],
+                bases.linear_velocity[k],
+                bases.angular_velocity[k],
+                bases.linear_acceleration[k],
+                bases.angular_acceleration[k],
+            )
+            assert _rel(m.base_bias(q[k], v[k], one), batch[k]) < BOUND
