@@ -133,3 +133,18 @@ def test_bad_sea_state_is_a_usage_error(args, field, capsys):
     assert rc == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert field in err[-1] and "Traceback" not in "\n".join(err)
+
+
+def test_euler_run_says_the_vessel_was_not_run():
+    """With --integrator euler the vessel scenarios do not run, and the report says so (a
+    warning section) instead of leaving them out silently; no check is counted."""
+    import bgcrane
+    from validate.runner import ModelRun, RunOptions
+    from validate.vessel_stage import vessel_stage
+
+    model = bgcrane.load("crane")
+    mjcf = str(bgcrane.model_path("crane", "mjcf"))
+    run = ModelRun("crane", str(model.urdf_path), mjcf, shipped=True)
+    vessel_stage(run, model, RunOptions(integrator="euler"), None)
+    assert run.checks == [] and "vessel_scenarios" not in run.data
+    assert [s.title for s in run.sections] == ["crane: the vessel scenarios were not run"]

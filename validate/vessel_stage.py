@@ -171,7 +171,22 @@ def vessel_stage(run, model, opts, fig_dir: Path | None) -> None:
     if not (run.shipped and run.name == "crane") or run.mjcf is None:
         return
     if opts.integrator != "rk4":
-        return  # the harness drives MuJoCo's stages with RK4 (explicit) only
+        # Said in the report, not passed over in silence: no check is made, none is counted.
+        run.sections.append(
+            Section(
+                f"{slug(run.name)}-vessel-not-run",
+                f"{run.name}: the vessel scenarios were not run",
+                [
+                    Paragraph(
+                        f"The vessel scenarios run with RK4 only (the harness drives MuJoCo's "
+                        f"stages on the prescribed deck motion with an explicit method); this "
+                        f"run asked for {opts.integrator}.",
+                        "warn",
+                    )
+                ],
+            )
+        )
+        return
     tight = measured_conditions(run, opts)
     data = []
     scenarios = []
