@@ -182,6 +182,7 @@ class CraneSystem:
             the payload, ``stretch`` max(0, l − l₀) [m], ``tension`` F [N] (per
             :attr:`wire_semantics`), ``tip`` (3,) and ``jacobian`` (3, 3).
         """
+        self._fixed_base_only("wire_state")
         p_tip, jac = self.tip(q[:3])
         return self._wire_between(q[3:], v[3:], p_tip, jac @ v[:3], jac)
 
@@ -206,6 +207,7 @@ class CraneSystem:
     def wire_series(self, q: np.ndarray, v: np.ndarray) -> dict[str, np.ndarray]:
         """:meth:`wire_state`'s ``length`` [m], ``rate`` [m/s], ``stretch`` [m] and
         ``tension`` [N] along a trajectory, q and v of shape (T, 6); arrays (T,)."""
+        self._fixed_base_only("wire_series")
         q, v = np.asarray(q, float), np.asarray(v, float)
         out = np.zeros((4, len(q)))
         for i, (qi, vi) in enumerate(zip(q, v, strict=True)):
@@ -253,6 +255,21 @@ class CraneSystem:
         return out
 
     # ------------------------------------------------------------------ dynamics
+    def _fixed_base_only(self, method: str) -> None:
+        """A fixed-base quantity asked of a crane on a vessel would be a silent wrong answer."""
+        if self.vessel is not None:
+            raise InputError(
+                f"CraneSystem.{method}",
+                "a crane on fixed ground (on a vessel: wire_on_vessel, vessel_energy)",
+                "a CraneSystem with a vessel",
+            )
+
+    def _dissipation(self, v: np.ndarray, stretch: float, tension: float, rate: float) -> float:
+        """Σ dᵢ θ̇ᵢ² + (F − k Δl₊) l̇ [W]: the joint dampers and what the wire's law adds to
+        its spring, times l̇."""
+        wire = (tension - self.stiffness_n_m * stretch) * rate
+        return float(np.sum(self.damping_n_m_s * v[:3] ** 2)) + wire
+
     def wire_on_vessel(self, q, v, base) -> dict[str, object]:
         """:meth:`wire_state` with the root moving as ``base`` (a :class:`bgcrane.BaseState`):
         the payload centre q[3:] and its velocity are in world coordinates, the joints are
@@ -318,8 +335,7 @@ class CraneSystem:
         kinetic = m["kinetic"] + 0.5 * self.mass_kg * float(v[3:] @ v[3:])
         gravity = m["gravity"] - self.mass_kg * float(self.gravity_m_s2 @ q[3:])
         spring = 0.5 * self.stiffness_n_m * w["stretch"] ** 2
-        diss = float(np.sum(self.damping_n_m_s * v[:3] ** 2))
-        diss += (w["tension"] - self.stiffness_n_m * w["stretch"]) * w["rate"]
+        diss = self._dissipation(v, w["stretch"], w["tension"], w["rate"])
         return {
             "kinetic": kinetic,
             "gravity": gravity,
@@ -400,6 +416,7 @@ class CraneSystem:
         zero; ``gravity`` (g(θ), −m g⃗); ``bias`` (C(θ, θ̇) θ̇, 0). For the harness's diagnosis
         of a trajectory that departs from an engine's.
         """
+        self._fixed_base_only("force_parts")
         q, v = np.asarray(q, float), np.asarray(v, float)
         w = self.wire_state(q, v)
         fe = w["tension"] * w["direction"]
@@ -417,6 +434,7 @@ class CraneSystem:
     def energies(self, q, v) -> dict[str, float]:
         """Kinetic, gravity (Pinocchio's zero: −Σ m g·c, payload included) and wire spring
         ½ k max(0, l − l₀)² energies [J], and their total."""
+        self._fixed_base_only("energies")
         q = np.asarray(q, float)
         v = np.asarray(v, float)
         m, _, pot = self._terms.terms(q[:3], v[:3])
@@ -428,6 +446,7 @@ class CraneSystem:
 
     def batch_energies(self, q: np.ndarray, v: np.ndarray) -> dict[str, np.ndarray]:
         """:meth:`energies` at a batch of states, q and v of shape (b, 6); arrays (b,)."""
+        self._fixed_base_only("batch_energies")
         m, pot = self._terms.batch_energy_terms(q[:, :3], v[:, :3])
         kin = 0.5 * np.einsum("bi,bij,bj->b", v[:, :3], m, v[:, :3])
         kin = kin + 0.5 * self.mass_kg * np.sum(v[:, 3:] ** 2, axis=1)
@@ -458,6 +477,7 @@ class CraneSystem:
         wire's part being what its law adds to the spring, times l̇ (``'physical'``: c_d l̇²
         while taut and pulling, zero when slack; ``'slack_damped'``: c_d l̇² always).
         q, v of shape (6,) (a float) or (b, 6) (an array (b,))."""
+        self._fixed_base_only("dissipation_power")
         q, v = np.asarray(q, float), np.asarray(v, float)
         if q.ndim == 2:
             return np.array([self.dissipation_power(a, b) for a, b in zip(q, v, strict=True)])
@@ -467,8 +487,7 @@ class CraneSystem:
         else:
             w = self.wire_state(q, v)
             stretch, tension, rate = w["stretch"], w["tension"], w["rate"]
-        wire = (tension - self.stiffness_n_m * stretch) * rate
-        return float(np.sum(self.damping_n_m_s * v[:3] ** 2)) + wire
+        return self._dissipation(v, stretch, tension, rate)
 
     def hanging_state(self, theta: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
         """(q, v) with the crane at rest at θ and the payload at rest at static equilibrium

@@ -148,3 +148,18 @@ def test_euler_run_says_the_vessel_was_not_run():
     vessel_stage(run, model, RunOptions(integrator="euler"), None)
     assert run.checks == [] and "vessel_scenarios" not in run.data
     assert [s.title for s in run.sections] == ["crane: the vessel scenarios were not run"]
+
+
+def test_fixed_base_quantities_are_refused_on_a_vessel():
+    """A crane on a vessel does not answer fixed-ground questions (its wire state, energies,
+    dissipation and force parts would silently ignore the deck): an InputError names the
+    method and what to ask instead."""
+    from bgcrane.errors import InputError
+
+    s = get_scenario("vessel_regular")
+    system = s.native_system()
+    q, v = np.array(s.q0), np.array(s.v0)
+    for method in ("wire_state", "energies", "dissipation_power"):
+        with pytest.raises(InputError, match=f"CraneSystem.{method}.*wire_on_vessel"):
+            getattr(system, method)(q, v)
+    assert system.vessel_energy(q, v, np.zeros(3), 0.0)["total"] != 0.0
