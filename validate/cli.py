@@ -55,6 +55,7 @@ def build_parser() -> argparse.ArgumentParser:
             "  validate --model crane          the main job\n"
             "  validate --model all --json r.json\n"
             "  validate --urdf my_arm.urdf --mjcf my_arm.xml\n"
+            "  validate --fmu their.fmu --map their.map.toml   (runs the FMU's code)\n"
             "  validate audit                  check the seed report's printed formulas\n"
             "  validate export-fmu --model crane --out crane.fmu"
         ),
@@ -77,6 +78,26 @@ def build_parser() -> argparse.ArgumentParser:
         "--mjcf",
         metavar="FILE",
         help="the MJCF of the same machine as --urdf, for the MuJoCo rollouts",
+    )
+    p.add_argument(
+        "--fmu",
+        metavar="FILE",
+        help="someone else's FMI 2.0 co-simulation FMU to cross-check against the robot file "
+        "(--urdf/--mjcf or the map's); this runs the FMU's binary, in a child process with a "
+        "time limit",
+    )
+    p.add_argument(
+        "--map",
+        metavar="FILE",
+        help="with --fmu: the TOML map of the FMU's variables to the robot's joints "
+        "(README, 'Checking someone else's FMU')",
+    )
+    p.add_argument(
+        "--fmu-timeout",
+        type=_positive_float,
+        metavar="S",
+        default=None,
+        help="wall-time limit of the FMU's child process [s] (default: the map's, else 120)",
     )
     p.add_argument(
         "--out",
@@ -288,8 +309,12 @@ def main(argv: list[str] | None = None) -> int:
         return main_export_fmu(argv[1:])
     parser = build_parser()
     args = parser.parse_args(argv)
-    if args.mjcf and not args.urdf:
+    if args.mjcf and not (args.urdf or args.fmu):
         parser.error("--mjcf goes with --urdf (the shipped models bring their own MJCF)")
+    if args.fmu and args.model:
+        parser.error("--fmu goes with the robot file of the FMU's machine (--urdf or the map's)")
+    if bool(args.fmu) != bool(args.map):
+        parser.error("--fmu and --map go together")
 
     from bgcrane.errors import BgcraneError
 
@@ -322,6 +347,16 @@ def _run(args, argv: list[str]) -> int:
         heading_deg=args.heading,
         rao=args.rao,
     )
+    if args.fmu:
+        from .fmu_import import load_map
+
+        # A bad map (unknown variable, wrong causality, unit) is bad input: exit 2, now.
+        fmap = load_map(args.map, fmu=args.fmu, urdf=args.urdf, mjcf=args.mjcf)
+        if args.fmu_timeout is not None:
+            fmap.timeout_s = args.fmu_timeout
+        opts.fmu_map = fmap
+        args.urdf = str(fmap.urdf)
+        args.mjcf = str(fmap.mjcf) if fmap.mjcf else None
     if args.sea or args.rao:
         flag = "--sea" if args.sea else "--rao"
         if args.urdf or (args.model not in (None, "crane", "all")):
@@ -342,7 +377,7 @@ def _run(args, argv: list[str]) -> int:
 
             load_model(args.mjcf)  # a file MuJoCo refuses or warns about is bad input: exit 2
         targets = [(model, args.mjcf, False)]
-        label = Path(args.urdf).stem
+        label = Path(args.fmu).stem if args.fmu else Path(args.urdf).stem
     else:
         names = MODELS if args.model == "all" else (args.model or "crane",)
         targets = [(bgcrane.load(n), str(bgcrane.model_path(n, "mjcf")), True) for n in names]
@@ -387,7 +422,9 @@ def _run(args, argv: list[str]) -> int:
     for r in runs:
         for f in r.failures:
             print(f"{r.name}: stage '{f['stage']}' FAILED: {f['message']}")
-    if args.urdf and not args.mjcf:
+    if args.fmu and not args.mjcf:
+        print("note: no MJCF given: the FMU was compared with Pinocchio only")
+    elif args.urdf and not args.mjcf:
         print("note: no --mjcf given: nothing was compared with MuJoCo (static checks only)")
     failed = sum(not c.passed for c in checks)
     stage_failures = sum(len(r.failures) for r in runs)

@@ -38,6 +38,8 @@ class RunOptions:
         heading_deg: the irregular sea's heading relative to the ship [deg] (90: beam).
         rao: a CSV file of the vessel's RAOs for ``vessel_irregular``, or None (the MSS
             supply vessel's).
+        fmu_map: a checked :class:`validate.fmu_import.FmuMap` (``--fmu``/``--map``): the
+            ``fmu`` stage cross-checks that FMU; None: no such stage.
     """
 
     samples: int = 1000
@@ -52,6 +54,7 @@ class RunOptions:
     sea: tuple[float, float] | None = None
     heading_deg: float = 90.0
     rao: str | None = None
+    fmu_map: object | None = None
 
 
 @dataclass
@@ -276,8 +279,15 @@ def _performance(run, model, opts, fig_dir):
     performance_stage(run, model, opts, fig_dir)
 
 
+def _fmu(run, model, opts, fig_dir):
+    from .fmu_import import fmu_stage
+
+    fmu_stage(run, model, opts, fig_dir)
+
+
 STAGES = [
     ("static", static_stage),
+    ("fmu", _fmu),
     ("geometry", _geometry),
     ("cylinders", _cylinders),
     ("rollouts", _rollouts),
@@ -363,6 +373,8 @@ def _jobs_for(targets, opts: RunOptions) -> list[tuple]:
     jobs = []
     for i, (model, mjcf, shipped) in enumerate(targets):
         for name, _ in STAGES:
+            if name == "fmu" and opts.fmu_map is None:
+                continue
             if name == "rollouts" and shipped and mjcf is not None:
                 for sc in model_scenarios(model.name):
                     jobs.append((i, name, sc, _SCENARIO_COST_S.get(sc, 1.0)))
@@ -372,7 +384,8 @@ def _jobs_for(targets, opts: RunOptions) -> list[tuple]:
                 for sc in VESSEL_SCENARIOS:
                     jobs.append((i, name, sc, _SCENARIO_COST_S.get(sc, 1.0)))
             else:
-                cost = {"rollouts": 1.0, "speed_accuracy": 1.5, "performance": 1.0}.get(name, 0.3)
+                cost = {"rollouts": 1.0, "speed_accuracy": 1.5, "performance": 1.0, "fmu": 3.0}
+                cost = cost.get(name, 0.3)
                 if name == "vessel":
                     cost = 0.1
                 if name == "ahc":
