@@ -173,6 +173,12 @@ class VesselRollout:
             x.append(p)
             xd.append(dp)
             xdd.append(ddp)
+        return VesselRollout.base_terms(k, ops, x, xd, xdd)
+
+    @staticmethod
+    def base_terms(k: _K, ops, x, xd, xdd):
+        """The base quantities (:data:`_BASE_NAMES`) from the ship's six degrees of freedom
+        and their derivatives (:func:`bgcrane.vessel.ship_terms`, then the mount)."""
         rot, omega, alpha = ship_terms(x, xd, xdd, cos=ops.cos, sin=ops.sin)
         p, root, v, a = mount_terms(x, rot, omega, alpha, xd, xdd, k.mount_offset, k.mount_rot)
 
@@ -234,9 +240,11 @@ class VesselRollout:
             "fw": [sc * dx[i] for i in range(3)],
         }
 
-    def _rhs(self, k: _K, ops, q, v, u, b):
+    def _rhs(self, k: _K, ops, q, v, u, b, aux=None):
         """(q̈ (n), tension [N], stretch [m], cos sway) at a state, efforts u (nu or None)
-        and base quantities b (:data:`_BASE_NAMES`)."""
+        and base quantities b (:data:`_BASE_NAMES`); ``aux`` (a dict), if given, receives
+        the sheave's world position ``tip`` (3) [m] and ``actuator_rates`` (the slew rate,
+        then each cylinder's dL/dt, the flows of the efforts' power bonds)."""
         rot = [b[3:6], b[6:9], b[9:12]]
         w_r, al_r, ac_r = b[18:21], b[21:24], b[24:27]
         trig = self._trig(ops, q)
@@ -249,15 +257,19 @@ class VesselRollout:
         fr = [rot[0][i] * fw[0] + rot[1][i] * fw[1] + rot[2][i] * fw[2] for i in range(3)]
         out = [None] * self.n
         drive = [0.0, 0.0, 0.0]
+        if u is not None or aux is not None:
+            from .cylinders import triangle_arm
+
+            arms = {j: triangle_arm(k.tris[j], trig[j][0], trig[j][1], ops.sqrt) for j in k.tris}
         if u is not None:
             for j in range(3):
                 if j == k.motor:
                     drive[j] = u[0]
                 elif j in k.tris:
-                    from .cylinders import triangle_arm
-
-                    arm = triangle_arm(k.tris[j], trig[j][0], trig[j][1], ops.sqrt)
-                    drive[j] = arm * u[1 + sorted(k.tris).index(j)]
+                    drive[j] = arms[j] * u[1 + sorted(k.tris).index(j)]
+        if aux is not None:
+            aux["tip"] = [b[i] + wire["r"][i] for i in range(3)]
+            aux["actuator_rates"] = [d[k.motor]] + [arms[j] * d[j] for j in sorted(k.tris)]
         tau = []
         for i in range(3):
             jtf = jac[0][i] * fr[0] + jac[1][i] * fr[1] + jac[2][i] * fr[2]

@@ -16,8 +16,10 @@ __all__ = [
     "IrregularSea",
     "MotionTable",
     "Mount",
+    "QuadraticMotion",
     "RegularMotion",
     "euler_zyx",
+    "extrapolate",
     "hermite_coefficients",
     "hermite_value",
     "motion_states",
@@ -28,6 +30,14 @@ __all__ = [
 
 #: The vessel's degrees of freedom, in order: surge, sway, heave [m]; roll, pitch, yaw [rad].
 DOF_NAMES = ("surge", "sway", "heave", "roll", "pitch", "yaw")
+
+
+def _six(argument: str, raw) -> np.ndarray:
+    """One value per degree of freedom (:data:`DOF_NAMES`), finite, as a (6,) array."""
+    x = np.asarray(raw, dtype=float)
+    if x.shape != (6,) or not np.all(np.isfinite(x)):
+        raise InputError(argument, f"6 finite numbers {DOF_NAMES}", x)
+    return x
 
 
 def _cached_at(motion, t: float) -> BaseState:
@@ -204,10 +214,7 @@ class RegularMotion:
 
     def __post_init__(self):
         for name in ("amplitude", "period_s", "phase_rad"):
-            x = np.asarray(getattr(self, name), dtype=float)
-            if x.shape != (6,) or not np.all(np.isfinite(x)):
-                raise InputError(f"RegularMotion.{name}", f"6 finite numbers {DOF_NAMES}", x)
-            object.__setattr__(self, name, x)
+            object.__setattr__(self, name, _six(f"RegularMotion.{name}", getattr(self, name)))
         bad = (self.amplitude != 0.0) & ~(self.period_s > 0.0)
         if np.any(bad):
             k = int(np.flatnonzero(bad)[0])
@@ -240,6 +247,65 @@ class RegularMotion:
     def at(self, t: float) -> BaseState:
         """The crane's root frame at time t [s] (the ship's motion carried to the mount).
         The last time asked is remembered (RK4's two midpoint stages share theirs)."""
+        return _cached_at(self, t)
+
+
+def extrapolate(x0, xd0, xdd0, tau):
+    """(ξ, ξ̇, ξ̈) at τ after a time where they were (x0, xd0, xdd0), the acceleration held:
+    ξ = x0 + xd0 τ + ½ xdd0 τ², ξ̇ = xd0 + xdd0 τ, elementwise (floats, arrays or the code
+    generator's tracers), 6 values each. An exported FMU extrapolates its vessel inputs so
+    over a communication step; :class:`QuadraticMotion` is that motion for all time."""
+    x = [x0[i] + (xd0[i] * tau + (0.5 * xdd0[i]) * (tau * tau)) for i in range(6)]
+    xd = [xd0[i] + xdd0[i] * tau for i in range(6)]
+    return x, xd, [xdd0[i] for i in range(6)]
+
+
+@dataclass(frozen=True)
+class QuadraticMotion:
+    """The vessel moving with constant accelerations: ξ(t) = ξ0 + ξ̇0 t + ½ ξ̈0 t² for each
+    degree of freedom (:func:`extrapolate`), e.g. a ship at rest (the default) or a test
+    motion that an FMU's input extrapolation reproduces exactly.
+
+    Args:
+        position, rate, acceleration: ξ0 [m, rad], ξ̇0 [m/s, rad/s], ξ̈0 [m/s², rad/s²],
+            6 values each (:data:`DOF_NAMES`; default zeros).
+        mount: the crane's root frame on the ship.
+
+    Raises:
+        InputError: a wrong length or a non-finite value.
+    """
+
+    position: Sequence[float] = (0.0,) * 6
+    rate: Sequence[float] = (0.0,) * 6
+    acceleration: Sequence[float] = (0.0,) * 6
+    mount: Mount = field(default_factory=Mount)
+
+    def __post_init__(self):
+        for name in ("position", "rate", "acceleration"):
+            object.__setattr__(self, name, _six(f"QuadraticMotion.{name}", getattr(self, name)))
+
+    def dofs_many(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(ξ, ξ̇, ξ̈) at the times t [s], shape (T,), each shape (T, 6)."""
+        tau = np.asarray(t, float)[:, None]
+        x, xd, xdd = extrapolate(self.position, self.rate, self.acceleration, tau)
+        return (np.column_stack(x), np.column_stack(xd),
+                np.column_stack([np.broadcast_to(a, tau.shape[0]) for a in xdd]))  # fmt: skip
+
+    def dofs_grid(self, spacing_s: float, count: int):
+        """(ξ, ξ̇, ξ̈) at the times k h, k = 0 .. count − 1, each shape (count, 6)."""
+        return self.dofs_many(np.arange(count) * float(spacing_s))
+
+    def dofs(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(ξ, ξ̇, ξ̈) of the six degrees of freedom at time t [s], each shape (6,)."""
+        x, xd, xdd = extrapolate(self.position, self.rate, self.acceleration, float(t))
+        return np.array(x), np.array(xd), np.array(xdd)
+
+    def ship(self, t: float) -> BaseState:
+        """The ship's reference frame at time t [s]."""
+        return ship_state(*self.dofs(t))
+
+    def at(self, t: float) -> BaseState:
+        """The crane's root frame at time t [s] (the ship's motion carried to the mount)."""
         return _cached_at(self, t)
 
 
