@@ -47,6 +47,16 @@ def test_the_fmu_is_valid_and_complete(fmu):
     assert causality["boom_cylinder_force"] == "input"
     assert causality["boom_cylinder_rate"] == "output"
     assert [v.name for v in md.modelVariables] == [v[0] for v in VARIABLES]
+    # the vessel's motion: NED position and zyx Euler angles, their rates and accelerations
+    for n in ("north", "east", "down", "roll", "pitch", "yaw"):
+        for kind in ("", "rate.", "accel."):
+            assert causality[f"vessel.{kind}{n}"] == "input"
+    # OspModelDescription.xml names only the FMU's variables, the vessel's among them
+    import xml.etree.ElementTree as ET
+
+    osp = ET.fromstring(zipfile.ZipFile(fmu).read("extra/OspModelDescription.xml"))
+    refs = {e.get("ref") for e in osp.iter() if e.tag.endswith("Variable")}
+    assert refs <= set(causality) and {n for n in causality if n.startswith("vessel.")} <= refs
 
 
 def test_the_fmu_runs_the_native_rollout(fmu):
@@ -74,6 +84,101 @@ def test_the_fmu_runs_the_native_rollout(fmu):
     assert res["tip_z"][k] == pytest.approx(tip[2], abs=1e-12)
     rate = system.transformer(qk[:3])[1, 1] * vk[1]
     assert res["boom_cylinder_rate"][k] == pytest.approx(rate, rel=1e-12, abs=1e-15)
+
+
+def _vessel_run(fmu, ned_motion, q0, v0, *, h=1e-3, steps=2000, out=None, controller=None):
+    """The FMU in a master loop: the vessel inputs (NED) from ``ned_motion`` and the efforts
+    of ``controller`` (on the FMU's state; None: no efforts) at each communication point.
+    Returns the outputs ``out`` (default q.*) per point."""
+    from fmpy import extract
+    from fmpy.fmi2 import FMU2Slave
+
+    from validate.fmu_export import VESSEL_DOFS
+
+    md = read_model_description(str(fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    slave = FMU2Slave(
+        guid=md.guid,
+        unzipDirectory=extract(str(fmu)),
+        modelIdentifier=md.coSimulation.modelIdentifier,
+        instanceName="v",
+    )
+    slave.instantiate()
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()
+    names = [f"start.{k}.{n}" for k in "qv" for n in _STATE]
+    slave.setReal([vr[n] for n in names], [*q0, *v0])
+    ves = [vr[f"vessel.{kind}{n}"] for kind in ("", "rate.", "accel.") for n in VESSEL_DOFS]
+
+    def inputs(t):
+        return [float(x) for part in ned_motion.dofs(t) for x in part]
+
+    slave.setReal(ves, inputs(0.0))
+    slave.exitInitializationMode()
+    out_vr = [vr[n] for n in (out or [f"q.{n}" for n in _STATE])]
+    state_vr = [vr[f"{k}.{n}"] for k in "qv" for n in _STATE]
+    effort_vr = [vr[n] for n in ("slew_torque", "boom_cylinder_force", "jib_cylinder_force")]
+    rows = [slave.getReal(out_vr)]
+    for k in range(steps):
+        slave.setReal(ves, inputs(k * h))
+        if controller is not None:
+            y = np.array(slave.getReal(state_vr))
+            slave.setReal(effort_vr, [float(x) for x in controller(k * h, y[:6], y[6:])])
+        slave.doStep(currentCommunicationPoint=k * h, communicationStepSize=h)
+        rows.append(slave.getReal(out_vr))
+    slave.terminate()
+    slave.freeInstance()
+    return np.array(rows)
+
+
+def test_the_fmu_on_a_moving_vessel_is_the_native_vessel_rollout(fmu):
+    """The vessel inputs (NED, their rates and accelerations) set at every communication
+    point from a motion of constant accelerations, which the FMU's extrapolation over a step
+    holds exactly, and the hold controller's efforts on the FMU's state at each point (as the
+    kernel evaluates it at each step's start): the FMU equals the compiled vessel rollout
+    (the same traced functions) over 2 s with the payload swinging (measured 3.1e-15; bound
+    as the fixed crane's)."""
+    from bgcrane.fast_vessel import VesselRollout
+    from bgcrane.vessel import MSS_TO_Z_UP, QuadraticMotion
+
+    rate = np.array([0.5, 0.2, -0.3, 0.01, 0.02, -0.015])
+    accel = np.array([0.1, -0.2, 0.4, -0.02, 0.01, 0.005])
+    ned = QuadraticMotion(np.zeros(6), rate, accel)
+    z_up = QuadraticMotion(np.zeros(6), MSS_TO_Z_UP * rate, MSS_TO_Z_UP * accel)
+    system = CraneSystem(wire_semantics="physical", vessel=z_up)
+    q0, v0 = system.hanging_state(LIFT_START)
+    got = _vessel_run(fmu, ned, q0, v0, controller=HoldController())
+    native = VesselRollout(system, controller=HoldController()).run(q0, v0, dt=1e-3, duration_s=2.0)
+    assert got.shape == native["q"].shape
+    assert np.max(np.abs(got - native["q"])) < FMU_BOUND
+    assert np.ptp(native["q"][:, 3]) > 0.1 and np.ptp(native["q"][:, 5]) > 0.5  # it swings
+
+
+def test_the_vessel_inputs_are_ned(fmu):
+    """Independent of the code's sign table: the ship raised 0.5 m (down = −0.5) lifts the
+    sheave 0.5 m; yawed 0.1 rad (NED: towards starboard, clockwise seen from above) turns it
+    by −0.1 rad about bgcrane's z-up axis."""
+    from bgcrane.vessel import QuadraticMotion
+
+    system = CraneSystem(wire_semantics="physical")
+    q0, v0 = system.hanging_state(LIFT_START)
+    tip = ["tip_x", "tip_y", "tip_z"]
+    rest = _vessel_run(fmu, QuadraticMotion(), q0, v0, steps=0, out=tip)[0]
+    raised = QuadraticMotion([0, 0, -0.5, 0, 0, 0])
+    lifted = _vessel_run(fmu, raised, q0, v0, steps=0, out=tip)[0]
+    assert lifted == pytest.approx([rest[0], rest[1], rest[2] + 0.5], abs=1e-12)
+    yawed = _vessel_run(fmu, QuadraticMotion([0, 0, 0, 0, 0, 0.1]), q0, v0, steps=0, out=tip)[0]
+    c, s = np.cos(-0.1), np.sin(-0.1)
+    turned = [c * rest[0] - s * rest[1], s * rest[0] + c * rest[1], rest[2]]
+    assert yawed == pytest.approx(turned, abs=1e-12)
+    # Over one communication step of 1 s the FMU extrapolates its inputs at the step's start:
+    # rising at 0.2 m/s, accelerating upward at 1 m/s², the ship is 0.2 + 0.5 = 0.7 m higher;
+    # the sheave is that much above where the crane's joints (as the FMU reports them) put it.
+    rising = QuadraticMotion(rate=[0, 0, -0.2, 0, 0, 0], acceleration=[0, 0, -1.0, 0, 0, 0])
+    names = [*tip, "q.slew", "q.luff", "q.knuckle"]
+    end = _vessel_run(fmu, rising, q0, v0, h=1.0, steps=1, out=names)[-1]
+    local, _ = system.tip(end[3:])
+    assert end[:3] == pytest.approx([local[0], local[1], local[2] + 0.7], abs=1e-12)
 
 
 def test_an_existing_file_is_kept_without_force(fmu, capsys):
@@ -128,6 +233,14 @@ def test_the_controller_fmu_is_the_hold_controller(cosim_folder):
     from validate.cosim import _slave
 
     assert validate_fmu(str(cosim_folder / "hold.fmu")) == []
+    import xml.etree.ElementTree as ET
+
+    osp = ET.fromstring(
+        zipfile.ZipFile(cosim_folder / "hold.fmu").read("extra/OspModelDescription.xml")
+    )
+    refs = {e.get("ref") for e in osp.iter() if e.tag.endswith("Variable")}
+    md = read_model_description(str(cosim_folder / "hold.fmu"))
+    assert refs == {v.name for v in md.modelVariables}  # every variable, and only those
     fmu, vr = _slave(cosim_folder / "hold.fmu", "controller")
     fmu.setupExperiment(startTime=0.0)
     fmu.enterInitializationMode()

@@ -8,7 +8,7 @@ import pytest
 
 from bgcrane.errors import InputError
 from bgcrane.spatial import skew
-from bgcrane.vessel import Mount, RegularMotion, euler_zyx
+from bgcrane.vessel import Mount, QuadraticMotion, RegularMotion, euler_zyx
 
 #: Central differences with step h = 1e-5 s of motions with |ξ⃛| ~ 1 (periods of seconds):
 #: truncation h² |ξ⃛| / 6 ~ 2e-11 and round-off ε |ξ| / h ~ 1e-10 for |ξ| ~ 10 m; 1e-8 with
@@ -84,3 +84,19 @@ def test_bad_motion_is_named(kw, field):
     InputError naming the field."""
     with pytest.raises(InputError, match=field):
         RegularMotion(**kw)
+
+
+def test_a_quadratic_motion_is_its_polynomial():
+    """ξ = ξ0 + ξ̇0 t + ½ ξ̈0 t², its derivative and the held acceleration, written out here."""
+    x0, v0, a0 = np.arange(6.0), np.linspace(-1, 1, 6), np.linspace(2, -3, 6)
+    motion = QuadraticMotion(x0, v0, a0)
+    t = 1.7
+    x, xd, xdd = motion.dofs(t)
+    np.testing.assert_allclose(x, x0 + v0 * t + a0 * t * t / 2, rtol=1e-15, atol=1e-15)
+    np.testing.assert_allclose(xd, v0 + a0 * t, rtol=1e-15, atol=1e-15)
+    np.testing.assert_array_equal(xdd, a0)
+    many = motion.dofs_grid(0.5, 5)
+    assert [m.shape for m in many] == [(5, 6)] * 3
+    np.testing.assert_allclose(many[0][3], motion.dofs(1.5)[0], rtol=1e-15)
+    with pytest.raises(InputError, match="QuadraticMotion.rate"):
+        QuadraticMotion(rate=[0.0] * 5)

@@ -246,6 +246,22 @@ MUTANTS = (
         "the vessel's angular acceleration misses the ψ̇ ẑ × θ̇ R_z ŷ term",
     ),
     Mutant(
+        "fmu_vessel_extrapolation",
+        "bgcrane/vessel.py",
+        "x = [x0[i] + (xd0[i] * tau + (0.5 * xdd0[i]) * (tau * tau)) for i in range(6)]",
+        "x = [x0[i] + (xd0[i] * tau + xdd0[i] * (tau * tau)) for i in range(6)]",
+        ("tests/test_fmu_export.py", "-k", "ned"),
+        "the FMU extrapolates its vessel inputs with a t² instead of ½ t² term",
+    ),
+    Mutant(
+        "fmu_vessel_ned_yaw",
+        "bgcrane/vessel.py",
+        "MSS_TO_Z_UP = np.array([1.0, -1.0, -1.0, 1.0, -1.0, -1.0])",
+        "MSS_TO_Z_UP = np.array([1.0, -1.0, -1.0, 1.0, -1.0, 1.0])",
+        ("tests/test_fmu_export.py", "-k", "ned"),
+        "the FMU's NED yaw input turns the ship the wrong way",
+    ),
+    Mutant(
         "base_power_sign",
         "bgcrane/crane_system.py",
         "base_power = np.sum((total_force - wire_wrench) * v0, axis=1)",

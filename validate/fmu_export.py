@@ -1,12 +1,21 @@
 """The crane as a standalone FMI 2.0 co-simulation FMU (``validate export-fmu``).
 
-The FMU's right-hand side is C generated from the very function the compiled rollout traces
-(:meth:`bgcrane.fast.CraneRollout._rhs`: crane, cylinders, slew motor, wire, payload), by
+The FMU's right-hand side is C generated from the very functions the compiled rollout on a
+vessel traces (:meth:`bgcrane.fast_vessel.VesselRollout._rhs` and ``base_terms``: crane by
+Newton-Euler on the moving deck, cylinders, slew motor, wire, payload), by
 :func:`bgcrane.codegen.c_function_source`; its ``fmi2DoStep`` runs the rollout's RK4 (the same
 stages and order of operations) with the step a parameter, the efforts held over each
-communication step. No Python at run time: the binary is built with the system C compiler
-(``cc``, IEEE semantics: ``-O2 -ffp-contract=off``, no fast-math) and the sources travel in the
-FMU (``sources/``), with the FMI 2.0 headers, so another platform can build it.
+communication step and the vessel's motion extrapolated over it from its inputs at the step's
+start (:func:`bgcrane.vessel.extrapolate`: position, rate and acceleration, the acceleration
+held). The vessel inputs are north, east, down [m] of the ship's reference point and its zyx
+Euler roll, pitch, yaw [rad] (NED, as OSP's ship models give them), their time derivatives and
+second derivatives; inside, they become bgcrane's z-up world (x north, y west, z up:
+:data:`bgcrane.vessel.MSS_TO_Z_UP`), in which the FMU's positions (payload, sheave) are given.
+All zero (the default): a crane on a fixed pedestal.
+
+No Python at run time: the binary is built with the system C compiler (``cc``, IEEE semantics:
+``-O2 -ffp-contract=off``, no fast-math) and the sources travel in the FMU (``sources/``), with
+the FMI 2.0 headers, so another platform can build it.
 
 Ports follow OSP's knuckle-boom crane FMU: power bonds as efforts in and flows out (the slew
 torque and the cylinder forces in, the slew rate and the cylinder rates out), plus the wire's
@@ -48,6 +57,9 @@ FMU_MODEL = "bgcrane_crane"
 _STATE = ("slew", "luff", "knuckle", "payload_x", "payload_y", "payload_z")
 _UNITS = ("rad", "rad", "rad", "m", "m", "m")
 _NAMED = list(zip(_STATE, _UNITS, strict=True))
+#: The vessel-motion inputs (NED position of the ship's reference point, zyx Euler angles).
+VESSEL_DOFS = ("north", "east", "down", "roll", "pitch", "yaw")
+_VESSEL_UNITS = ("m", "m", "m", "rad", "rad", "rad")
 #: (name, causality, variability, unit, description); the value reference is the index.
 VARIABLES = (
     ("slew_torque", "input", "continuous", "N.m", "slew motor torque (effort)"),
@@ -69,28 +81,42 @@ VARIABLES = (
     ("step_size", "parameter", "fixed", "s", "internal RK4 step"),
     *[(f"start.q.{n}", "parameter", "fixed", u, f"initial {n}") for n, u in _NAMED],
     *[(f"start.v.{n}", "parameter", "fixed", f"{u}/s", f"initial rate of {n}") for n, u in _NAMED],
-)
+    *[(f"vessel.{n}", "input", "continuous", u, f"vessel {n} (NED; zyx Euler)")
+      for n, u in zip(VESSEL_DOFS, _VESSEL_UNITS, strict=True)],
+    *[(f"vessel.rate.{n}", "input", "continuous", f"{u}/s", f"time derivative of vessel {n}")
+      for n, u in zip(VESSEL_DOFS, _VESSEL_UNITS, strict=True)],
+    *[(f"vessel.accel.{n}", "input", "continuous", f"{u}/s2",
+       f"second time derivative of vessel {n} (held over a step)")
+      for n, u in zip(VESSEL_DOFS, _VESSEL_UNITS, strict=True)],
+)  # fmt: skip
 _VR = {name: i for i, (name, *_rest) in enumerate(VARIABLES)}
 
 
 def _traced_rhs(rollout):
-    """(inputs, lines, outputs) of the rollout's right-hand side with its efforts, the wire's
-    parameters as inputs, and the FMU's extra outputs."""
+    """(inputs, lines, outputs) of the vessel rollout's right-hand side with its efforts, the
+    wire's parameters, the vessel inputs (NED) and the time τ since the step's start as
+    inputs, and the FMU's extra outputs (tension, the sheave in the world, the flows)."""
     from bgcrane import codegen
+    from bgcrane.vessel import MSS_TO_Z_UP, extrapolate
 
     trace = codegen.Trace()
     q = codegen.Vec(trace.var(f"q{i}") for i in range(6))
     v = codegen.Vec(trace.var(f"v{i}") for i in range(6))
     u = codegen.Vec(trace.var(f"u{i}") for i in range(3))
-    k = rollout._trace_constants()
+    k = rollout._constants()
     k.stiffness, k.wire_damping = trace.var("p_k"), trace.var("p_c")
     k.rest, k.inv_mass = trace.var("p_l0"), trace.var("p_inv_m")
-    out = codegen.Outputs(6)
+    ned = [trace.var(f"e{i}") for i in range(18)]
+    tau = trace.var("tau")
+    z_up = [[float(MSS_TO_Z_UP[d]) * ned[6 * j + d] for d in range(6)] for j in range(3)]
+    x, xd, xdd = extrapolate(*z_up, tau)
+    base = rollout.base_terms(k, codegen.TRACE_OPS, x, xd, xdd)
     aux: dict = {}
-    rollout._rhs(k, codegen.TRACE_OPS, q, v, u, out, aux)
+    out = rollout._rhs(k, codegen.TRACE_OPS, q, v, u, base, aux)
     inputs = [*(f"q{i}" for i in range(6)), *(f"v{i}" for i in range(6)),
-              *(f"u{i}" for i in range(3)), "p_k", "p_c", "p_l0", "p_inv_m"]  # fmt: skip
-    outputs = [*out.values(), aux["tension"], *aux["tip"], *aux["actuator_rates"]]
+              *(f"u{i}" for i in range(3)), "p_k", "p_c", "p_l0", "p_inv_m",
+              *(f"e{i}" for i in range(18)), "tau"]  # fmt: skip
+    outputs = [*out[:6], out[6], *aux["tip"], *aux["actuator_rates"]]
     return inputs, trace.lines, outputs
 
 
@@ -125,6 +151,7 @@ def _c_source(rollout, system) -> str:
         .replace("@NVAR@", str(len(VARIABLES)))
         .replace("@STARTS@", start_c)
         .replace("@VR_K@", str(_VR["wire_stiffness"]))
+        .replace("@VR_VES@", str(_VR["vessel.north"]))
     )
 
 
@@ -188,6 +215,30 @@ _OSP = """<?xml version="1.0" encoding="UTF-8"?>
       <Force name="jib_cylinder_force"><Variable ref="jib_cylinder_force"/></Force>
       <LinearVelocity name="jib_cylinder_rate"><Variable ref="jib_cylinder_rate"/></LinearVelocity>
     </LinearMechanicalPort>
+    <Generic name="vessel_motion">
+@VESSEL_REFS@
+    </Generic>
+  </VariableGroups>
+</OspModelDescription>
+"""
+
+
+#: The controller's OSP description: the crane's measured joint state in, the three efforts
+#: out (the crane's ports' effort side; their flows do not come back to it).
+_CONTROLLER_OSP = """<?xml version="1.0" encoding="UTF-8"?>
+<OspModelDescription xmlns="https://open-simulation-platform.com/OspModelDescription/1.0.0"
+                     version="1.0">
+  <VariableGroups>
+    <Generic name="measured_joint_angles">
+      <Variable ref="q.slew"/><Variable ref="q.luff"/><Variable ref="q.knuckle"/>
+    </Generic>
+    <Generic name="measured_joint_rates">
+      <Variable ref="v.slew"/><Variable ref="v.luff"/><Variable ref="v.knuckle"/>
+    </Generic>
+    <Torque name="slew_torque"><Variable ref="slew_torque"/></Torque>
+    <Force name="cylinder_forces">
+      <Variable ref="boom_cylinder_force"/><Variable ref="jib_cylinder_force"/>
+    </Force>
   </VariableGroups>
 </OspModelDescription>
 """
@@ -222,14 +273,31 @@ def export_crane_fmu(path, *, force: bool = False, system=None) -> Path:
     Raises:
         ReportError: the file exists without ``force``, no C compiler, or the build fails.
     """
-    from bgcrane.crane_system import CraneSystem
-    from bgcrane.fast import CraneRollout
-
-    system = system or CraneSystem(wire_semantics="physical")
-    rollout = CraneRollout(system, backend="numpy")
+    system = system or fmu_system()
+    rollout = _rollout(system)
     source = _c_source(rollout, system)
-    return _package(path, source, FMU_MODEL, VARIABLES, _starts(system), force, osp=_OSP,
+    refs = "\n".join(
+        f'      <Variable ref="{v[0]}"/>' for v in VARIABLES if v[0].startswith("vessel.")
+    )
+    osp = _OSP.replace("@VESSEL_REFS@", refs)
+    return _package(path, source, FMU_MODEL, VARIABLES, _starts(system), force, osp=osp,
                     name="bgcrane crane")  # fmt: skip
+
+
+def fmu_system(vessel=None):
+    """The exported FMU's system: the shipped crane with the ``physical`` wire law on a vessel
+    (default: at rest, :class:`bgcrane.vessel.QuadraticMotion`; the FMU takes the motion from
+    its inputs, the system only lends its mount)."""
+    from bgcrane.crane_system import CraneSystem
+    from bgcrane.vessel import QuadraticMotion
+
+    return CraneSystem(wire_semantics="physical", vessel=vessel or QuadraticMotion())
+
+
+def _rollout(system):
+    from bgcrane.fast_vessel import VesselRollout
+
+    return VesselRollout(system, backend="python")
 
 
 def _package(path, source, model, variables, starts, force, *, osp, name) -> Path:
@@ -329,8 +397,8 @@ def export_controller_fmu(path, *, force: bool = False) -> Path:
         .replace("@FN@", fn)
         .replace("@NVAR@", str(len(CONTROLLER_VARIABLES)))
     )
-    return _package(path, source, CONTROLLER_MODEL, CONTROLLER_VARIABLES, {}, force, osp=None,
-                    name="bgcrane hold controller")  # fmt: skip
+    return _package(path, source, CONTROLLER_MODEL, CONTROLLER_VARIABLES, {}, force,
+                    osp=_CONTROLLER_OSP, name="bgcrane hold controller")  # fmt: skip
 
 
 def reference_paths(fmu_path) -> list[Path]:
@@ -463,7 +531,8 @@ fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2Stri
 """
 
 _TEMPLATE = r"""/* The bgcrane crane as an FMI 2.0 co-simulation FMU, made by `validate export-fmu`.
- * bg_rhs is the traced right-hand side of bgcrane.fast.CraneRollout._rhs (do not edit);
+ * bg_rhs is the traced right-hand side of bgcrane.fast_vessel.VesselRollout._rhs with its
+ * base from the vessel inputs extrapolated over the step (do not edit);
  * fmi2DoStep runs its RK4 with the efforts held over each communication step.
  * Build: cc -shared -fPIC -O2 -ffp-contract=off bgcrane_crane.c -o bgcrane_crane.so -lm */
 #include <math.h>
@@ -479,6 +548,7 @@ _TEMPLATE = r"""/* The bgcrane crane as an FMI 2.0 co-simulation FMU, made by `v
 #define VR_K @VR_K@
 #define VR_STEP (VR_K + 4)
 #define VR_START (VR_K + 5)
+#define VR_VES @VR_VES@
 
 @HELPERS@
 @RHS@
@@ -492,9 +562,10 @@ typedef struct {
 
 static const double START[NVAR] = {@STARTS@};
 
-static void bg_eval(Crane *c, const double *y, double *acc, double *extra)
+static void bg_eval(Crane *c, const double *y, double tau, double *acc, double *extra)
 {
-    double in[19], out[13];
+    /* tau: the time since the communication step's start [s], where the vessel inputs hold */
+    double in[38], out[13];
     int i;
     for (i = 0; i < 12; i++) in[i] = y[i];
     for (i = 0; i < 3; i++) in[12 + i] = c->var[VR_U + i];
@@ -502,37 +573,39 @@ static void bg_eval(Crane *c, const double *y, double *acc, double *extra)
     in[16] = c->var[VR_K + 1];
     in[17] = c->var[VR_K + 2];
     in[18] = 1.0 / c->var[VR_K + 3];
+    for (i = 0; i < 18; i++) in[19 + i] = c->var[VR_VES + i];
+    in[37] = tau;
     bg_rhs(in, out);
     for (i = 0; i < 6; i++) acc[i] = out[i];
     if (extra) for (i = 0; i < 7; i++) extra[i] = out[6 + i];
 }
 
-static void bg_outputs(Crane *c)
+static void bg_outputs(Crane *c, double tau)
 {
     double acc[6], extra[7];
     int i;
-    bg_eval(c, c->y, acc, extra);
+    bg_eval(c, c->y, tau, acc, extra);
     for (i = 0; i < 6; i++) { c->var[VR_Q + i] = c->y[i]; c->var[VR_V + i] = c->y[6 + i]; }
     for (i = 0; i < 7; i++) c->var[VR_OUT + i] = extra[i];
 }
 
-static void bg_rk4(Crane *c, double dt)
+static void bg_rk4(Crane *c, double dt, double tau)
 {
     /* bgcrane.codegen.rk4_module_source's stages and update, state by state. */
     double f[12], g[12], p[12], r[12], a[12], b[12], d[12];
     const double half = 0.5 * dt, sixth = dt / 6.0;
     int j;
     for (j = 0; j < 6; j++) f[j] = c->y[6 + j];
-    bg_eval(c, c->y, f + 6, NULL);
+    bg_eval(c, c->y, tau, f + 6, NULL);
     for (j = 0; j < 12; j++) a[j] = c->y[j] + f[j] * half;
     for (j = 0; j < 6; j++) g[j] = a[6 + j];
-    bg_eval(c, a, g + 6, NULL);
+    bg_eval(c, a, tau + half, g + 6, NULL);
     for (j = 0; j < 12; j++) b[j] = c->y[j] + g[j] * half;
     for (j = 0; j < 6; j++) p[j] = b[6 + j];
-    bg_eval(c, b, p + 6, NULL);
+    bg_eval(c, b, tau + half, p + 6, NULL);
     for (j = 0; j < 12; j++) d[j] = c->y[j] + p[j] * dt;
     for (j = 0; j < 6; j++) r[j] = d[6 + j];
-    bg_eval(c, d, r + 6, NULL);
+    bg_eval(c, d, tau + dt, r + 6, NULL);
     for (j = 0; j < 12; j++)
         c->y[j] = c->y[j] + ((((f[j] + g[j] * 2.0) + p[j] * 2.0) + r[j]) * sixth);
 }
@@ -565,7 +638,7 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c)
     if (!(k->var[VR_STEP] > 0.0) || !(k->var[VR_K + 3] > 0.0)) return fmi2Error;
     for (i = 0; i < 12; i++) k->y[i] = k->var[VR_START + i];
     k->initialized = 1;
-    bg_outputs(k);
+    bg_outputs(k, 0.0);
     return fmi2OK;
 }
 fmi2Status fmi2Reset(fmi2Component c)
@@ -592,7 +665,8 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
     for (i = 0; i < n; i++) {
         if (vr[i] >= NVAR) return fmi2Error;
         if (vr[i] >= VR_Q && vr[i] < VR_K) return fmi2Error; /* outputs */
-        if (vr[i] >= VR_K && k->initialized) return fmi2Error; /* fixed parameters */
+        if (vr[i] >= VR_K && vr[i] < VR_VES && k->initialized)
+            return fmi2Error; /* fixed parameters */
         k->var[vr[i]] = v[i];
     }
     return fmi2OK;
@@ -609,11 +683,11 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
     if (n < 1) n = 1;
     dt = h / (double)n;
     for (i = 0; i < n; i++) {
-        bg_rk4(k, dt);
+        bg_rk4(k, dt, (double)i * dt);
         for (int j = 0; j < 12; j++) if (!(fabs(k->y[j]) <= 1e6)) return fmi2Error;
     }
     k->time = t + h;
-    bg_outputs(k);
+    bg_outputs(k, h);
     return fmi2OK;
 }
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real* v)

@@ -523,25 +523,21 @@ def _held(tau: np.ndarray) -> np.ndarray:
 
 def replay_pinocchio(pm, rec: Recorded, h: float) -> np.ndarray:
     """Pinocchio's ABA under RK4 from the FMU's initial state with its efforts, q (N+1, n)."""
+    from bgcrane.integrators import rk4_step
+
+    class Driven:  # the integrators' System: Pinocchio's ABA with the efforts as u
+        n = nu = len(rec.q[0])
+
+        @staticmethod
+        def acceleration(q, v, u, *, implicit_dt=0.0):
+            return pm.forward_dynamics(q, v, u)
+
     tau = _held(rec.tau_act + rec.tau_passive)
     q, v = rec.q[0].copy(), rec.v[0].copy()
     out = np.empty_like(rec.q)
     out[0] = q
-
-    def acc(qq, vv, tt):
-        return pm.forward_dynamics(qq, vv, tt)
-
     for k in range(len(tau)):
-        tk = tau[k]
-        a1 = acc(q, v, tk)
-        q2, v2 = q + 0.5 * h * v, v + 0.5 * h * a1
-        a2 = acc(q2, v2, tk)
-        q3, v3 = q + 0.5 * h * v2, v + 0.5 * h * a2
-        a3 = acc(q3, v3, tk)
-        q4, v4 = q + h * v3, v + h * a3
-        a4 = acc(q4, v4, tk)
-        q = q + h / 6.0 * (v + 2 * v2 + 2 * v3 + v4)
-        v = v + h / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
+        q, v = rk4_step(Driven, q, v, tau[k], h)
         out[k + 1] = q
     return out
 

@@ -642,9 +642,13 @@ def bench_fmu(*, seconds: float = 20.0) -> dict[str, object]:
     numba) runs the same single trajectory (the ball hanging, the hold controller's efforts
     held) on one thread. Both states are compared at the end.
 
+    The FMU's right-hand side is the vessel rollout's (the crane on a moving deck, here at
+    rest), so its cost is also set against that kernel's (:class:`VesselRollout`, numba).
+
     Returns:
-        dict: ``fmu_ns_per_step``, ``native_ns_per_step``, ``ratio`` (FMU / native),
-        ``steps``, ``max_difference`` [rad, m].
+        dict: ``fmu_ns_per_step``, ``native_ns_per_step`` (the fixed crane's kernel),
+        ``vessel_native_ns_per_step`` (the vessel kernel), ``ratio``, ``vessel_ratio`` (FMU /
+        each), ``steps``, ``max_difference`` [rad, m] (FMU against the fixed crane's kernel).
     """
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
@@ -689,11 +693,24 @@ def bench_fmu(*, seconds: float = 20.0) -> dict[str, object]:
     start = time.perf_counter()
     out = roll.rollout(q0, v0, dt=1e-3, steps=steps, control=u, record=False, threads=1)
     native_s = time.perf_counter() - start
+    # The kernel the FMU's C is traced from (the crane on a vessel, here at rest; no efforts:
+    # the per-step cost is the same).
+    from bgcrane.fast_vessel import VesselRollout
+
+    from .fmu_export import fmu_system
+
+    vessel = VesselRollout(fmu_system(), controller=None)
+    vessel.run(q0, v0, dt=1e-3, duration_s=0.01)  # compile
+    start = time.perf_counter()
+    vessel.run(q0, v0, dt=1e-3, duration_s=steps * 1e-3, stride=steps)
+    vessel_s = time.perf_counter() - start
     return {
         "steps": steps,
         "fmu_ns_per_step": fmu_s / steps * 1e9,
         "native_ns_per_step": native_s / steps * 1e9,
+        "vessel_native_ns_per_step": vessel_s / steps * 1e9,
         "ratio": fmu_s / native_s,
+        "vessel_ratio": fmu_s / vessel_s,
         "max_difference": float(np.max(np.abs(q_fmu - out["q"][0]))),
         "backend": roll.backend,
     }
