@@ -1,4 +1,5 @@
-"""Native Lagrange dynamics of a serial chain: M(q), analytic dM/dq, Christoffel C, g, energies."""
+"""Native Lagrange dynamics of a kinematic tree (a serial chain, or branches): M(q), analytic
+dM/dq, Christoffel C, g, energies, Newton-Euler."""
 
 from __future__ import annotations
 
@@ -12,14 +13,41 @@ from .newton_euler import bias, link_constants, root_terms
 from .spatial import axis_rotation, crf, crm, spatial_inertia_world
 from .urdf import Chain, load_chain
 
-__all__ = ["STANDARD_GRAVITY_M_S2", "Kinematics", "Model", "load_model"]
+__all__ = ["STANDARD_GRAVITY_M_S2", "Kinematics", "Model", "ancestry", "load_model", "subtree_sums"]
 
 #: Standard gravity [m/s^2], acting along -z as in Pinocchio.
 STANDARD_GRAVITY_M_S2 = 9.81
+#: Doubles one batch of ∂M/∂q may hold (256 MB): a larger batch of a large tree is taken in
+#: chunks (a 64-joint tree: 128 states at a time), with the same results.
+DM_DOUBLES = 2**25
+
+
+def subtree_sums(x: np.ndarray, parents) -> np.ndarray:
+    """``out[:, i] = x[:, i] + Σ out[:, c]`` over the children c of body i: each body's sum
+    over its subtree, x shape (batch, n, ...). For a chain, the reversed cumulative sum."""
+    out = x.copy()
+    for i in range(len(parents) - 1, -1, -1):
+        p = parents[i]
+        if p >= 0:
+            out[:, p] = out[:, p] + out[:, i]
+    return out
+
+
+def ancestry(parents) -> np.ndarray:
+    """``A[a, b] = 1`` when body a is body b or one of its ancestors, else 0, shape (n, n).
+    For a chain, the upper triangle."""
+    n = len(parents)
+    a = np.zeros((n, n))
+    for b in range(n):
+        i = b
+        while i >= 0:
+            a[i, b] = 1.0
+            i = parents[i]
+    return a
 
 
 class Kinematics:
-    """World poses and joint motion subspaces of a chain at a batch of configurations.
+    """World poses and joint motion subspaces of a tree at a batch of configurations.
 
     Attributes:
         rotation: body rotations in the world, shape (batch, n, 3, 3).
@@ -30,7 +58,8 @@ class Kinematics:
         com: body centres of mass in the world [m], shape (batch, n, 3).
         inertia: body spatial inertias about the world origin in world axes, shape
             (batch, n, 6, 6).
-        composite: ``composite[:, i] = Σ_{l ≥ i} inertia[:, l]``, shape (batch, n, 6, 6).
+        composite: ``composite[:, i]``, the sum of ``inertia`` over body i's subtree (for a
+            chain Σ_{l ≥ i}), shape (batch, n, 6, 6).
     """
 
     def __init__(self, chain: Chain, q: np.ndarray):
@@ -42,9 +71,11 @@ class Kinematics:
         self.S = np.empty((batch, n, 6))
         self.com = np.empty((batch, n, 3))
         self.inertia = np.empty((batch, n, 6, 6))
-        rot = np.broadcast_to(np.eye(3), (batch, 3, 3))
-        pos = np.zeros((batch, 3))
+        root_rot = np.broadcast_to(np.eye(3), (batch, 3, 3))
+        root_pos = np.zeros((batch, 3))
         for i, (joint, body) in enumerate(zip(chain.joints, chain.bodies, strict=True)):
+            p = chain.parents[i]
+            rot, pos = (root_rot, root_pos) if p < 0 else (self.rotation[:, p], self.position[:, p])
             r0 = joint.origin[:3, :3]
             pos = pos + rot @ joint.origin[:3, 3]
             rot = rot @ r0
@@ -63,11 +94,12 @@ class Kinematics:
             self.com[:, i] = pos + rot @ body.com_m
             i_world = rot @ body.inertia_com @ np.swapaxes(rot, -1, -2)
             self.inertia[:, i] = spatial_inertia_world(body.mass_kg, self.com[:, i], i_world)
-        self.composite = np.cumsum(self.inertia[:, ::-1], axis=1)[:, ::-1]
+        self.composite = subtree_sums(self.inertia, chain.parents)
 
 
 class Model:
-    """A serial chain's rigid-body dynamics, the seed's way (Lagrange, M = Σ Jᵢᵀ Mᵢ Jᵢ).
+    """A kinematic tree's rigid-body dynamics, the seed's way (Lagrange, M = Σ Jᵢᵀ Mᵢ Jᵢ, each
+    body's Jacobian over its ancestors' joints); a serial chain is the tree without branches.
 
     Conventions are Pinocchio's, so that every quantity compares one to one: fixed base,
     gravity 9.81 m/s² along −z, ``M(q) q̈ + C(q, q̇) q̇ + g(q) = τ`` with C in Christoffel form,
@@ -91,6 +123,9 @@ class Model:
             raise InputError("tip_frame", f"one of {sorted(chain.frames)}", self.tip_frame)
         self.gravity_m_s2 = np.array([0.0, 0.0, -STANDARD_GRAVITY_M_S2])
         self._masses = np.array([b.mass_kg for b in chain.bodies])
+        self._parents = chain.parents
+        self._serial = chain.is_serial
+        self._ancestry = ancestry(chain.parents)  # A[a, b]: a is b or an ancestor of b
         self._last_kinematics: tuple | None = None
         self._check_not_singular()
 
@@ -165,6 +200,18 @@ class Model:
             rest.append(xb)
         single = np.asarray(q).ndim == 1 and all(np.asarray(x).ndim == 1 for _, x in others)
         return single, qb, rest
+
+    def _in_chunks(self, fn, *arrays):
+        """``fn(*arrays)``, over chunks of the batch when ∂M/∂q of the whole batch would
+        exceed :data:`DM_DOUBLES` (results concatenated: the same numbers)."""
+        batch = arrays[0].shape[0]
+        step = max(1, DM_DOUBLES // self.dof**3)
+        if batch <= step:
+            return fn(*arrays)
+        parts = [fn(*(a[i : i + step] for a in arrays)) for i in range(0, batch, step)]
+        if isinstance(parts[0], tuple):
+            return tuple(np.concatenate(p) for p in zip(*parts, strict=True))
+        return np.concatenate(parts)
 
     @staticmethod
     def _out(single: bool, x: np.ndarray) -> np.ndarray:
@@ -241,7 +288,7 @@ class Model:
 
     def _linear_jacobian(self, kin, batch, body, p):
         jac = np.zeros((batch, 3, self.dof))
-        for j in range(body + 1):
+        for j in np.flatnonzero(self._ancestry[:, body]) if body >= 0 else ():
             # Velocity of the point = v_O + ω × p with (v_O, ω) the column S_j.
             jac[:, :, j] = kin.S[:, j, :3] + np.cross(kin.S[:, j, 3:], p)
         return jac
@@ -281,7 +328,7 @@ class Model:
         p = self._point(kin, batch, frame, (0.0, 0.0, 0.0))
         jac = np.zeros((batch, 6, self.dof))
         jac[:, :3] = self._linear_jacobian(kin, batch, fr.body, p)
-        for j in range(fr.body + 1):
+        for j in np.flatnonzero(self._ancestry[:, fr.body]) if fr.body >= 0 else ():
             jac[:, 3:, j] = kin.S[:, j, 3:]
         return self._out(single, jac)
 
@@ -316,9 +363,11 @@ class Model:
         return self._out(single, self._mass_matrix(self._kinematics(qb)))
 
     def _mass_matrix(self, kin: Kinematics) -> np.ndarray:
-        # M_ab = S_aᵀ Ic_max(a,b) S_b. With F_b = Ic_b S_b, M_ab = S_a · F_b for a ≤ b, and
-        # M is symmetric: no (batch, n, n, 6, 6) gather of composites.
-        return _sym_from_upper(kin.S @ np.swapaxes(_mv(kin.composite, kin.S), 1, 2))
+        # M_ab = S_aᵀ Ic_b S_b for a = b or an ancestor of b (Ic_b: b's subtree), 0 between
+        # branches. With F_b = Ic_b S_b, M_ab = S_a · F_b, and M is symmetric: no
+        # (batch, n, n, 6, 6) gather of composites.
+        g = kin.S @ np.swapaxes(_mv(kin.composite, kin.S), 1, 2)
+        return _sym_from_upper(g if self._serial else g * self._ancestry)
 
     def mass_matrix_derivative(self, q) -> np.ndarray:
         """Exact partial derivatives of M, from spatial algebra (no finite differences).
@@ -341,16 +390,29 @@ class Model:
         st = np.swapaxes(S, 1, 2)
         f_t = np.swapaxes(_mv(ic, S), 1, 2)  # columns F_b = Ic_b S_b
         dm = np.zeros((batch, n, n, n))
+        anc = self._ancestry  # anc[a, b]: a is b or an ancestor of b
+        below = anc - np.eye(n)  # below[a, b]: a is a strict ancestor of b
+        idx = np.arange(n)
         for k in range(n):
-            # ∂S_a/∂q_k = S_k × S_a for a > k; ∂Ic_m/∂q_k = S_k ×* Ic - Ic S_k × with
-            # Ic the composite of body max(k, m).
+            # ∂S_a/∂q_k = S_k × S_a for a below k; ∂Ic_m/∂q_k = S_k ×* Ic − Ic S_k × with Ic
+            # the composite of the deeper of k and m when one is the other's ancestor, else 0.
+            # (For a chain: a > k and the composite of body max(k, m).)
+            desc = np.flatnonzero(below[k])
             dS = np.zeros_like(S)
-            dS[:, k + 1 :] = np.einsum("bxy,bay->bax", crm_s[:, k], S[:, k + 1 :])
-            # dS_aᵀ Ic_max(a,b) S_b: dS_a · F_b for a ≤ b, (Ic_a dS_a) · S_b for a > b.
-            term = np.triu(dS @ f_t) + np.tril(_mv(ic, dS) @ st, -1)
-            c = ic[:, np.maximum(k, np.arange(n))]
-            d_ic = crf_s[:, k, None] @ c - c @ crm_s[:, k, None]  # symmetric, like Ic
-            term2 = _sym_from_upper(S @ np.swapaxes(_mv(d_ic, S), 1, 2))
+            dS[:, desc] = np.einsum("bxy,bay->bax", crm_s[:, k], S[:, desc])
+            # dS_aᵀ Ic_deeper S_b: dS_a · F_b for a above or at b, (Ic_a dS_a) · S_b for b
+            # strictly above a, nothing between branches.
+            if self._serial:
+                term = np.triu(dS @ f_t) + np.tril(_mv(ic, dS) @ st, -1)
+                c = ic[:, np.maximum(k, idx)]
+                d_ic = crf_s[:, k, None] @ c - c @ crm_s[:, k, None]  # symmetric, like Ic
+                term2 = _sym_from_upper(S @ np.swapaxes(_mv(d_ic, S), 1, 2))
+            else:
+                term = (dS @ f_t) * anc + (_mv(ic, dS) @ st) * below.T
+                c = ic[:, np.where(anc[k] > 0, idx, k)]
+                related = ((anc[k] + anc[:, k]) > 0).astype(float)
+                d_ic = (crf_s[:, k, None] @ c - c @ crm_s[:, k, None]) * related[:, None, None]
+                term2 = _sym_from_upper((S @ np.swapaxes(_mv(d_ic, S), 1, 2)) * anc)
             dm[:, k] = term + np.swapaxes(term, 1, 2) + term2
         return dm
 
@@ -373,8 +435,11 @@ class Model:
             C(q, v) with ``Ṁ − 2C`` skew-symmetric, shape (n, n) or (batch, n, n).
         """
         single, qb, (vb,) = self._args(q, ("v", v))
-        dm = self._mass_matrix_derivative(self._kinematics(qb))
-        return self._out(single, self._christoffel(dm, vb))
+
+        def one(qs, vs):
+            return self._christoffel(self._mass_matrix_derivative(self._kinematics(qs)), vs)
+
+        return self._out(single, self._in_chunks(one, qb, vb))
 
     def gravity_torque(self, q) -> np.ndarray:
         """Generalized gravity g(q) = ∂V/∂q (as ``computeGeneralizedGravity``).
@@ -390,19 +455,24 @@ class Model:
 
     def _gravity(self, kin: Kinematics) -> np.ndarray:
         grav = self.gravity_m_s2
-        # Gravity wrench on body l about the world origin: (m g, c × m g); g_a = −S_aᵀ Σ_{l≥a}.
+        # Gravity wrench on body l about the world origin: (m g, c × m g); g_a = −S_aᵀ Σ over
+        # a's subtree.
         f = np.zeros((kin.S.shape[0], self.dof, 6))
         f[:, :, :3] = self._masses[None, :, None] * grav
         f[:, :, 3:] = np.cross(kin.com, f[:, :, :3])
-        f_sub = np.cumsum(f[:, ::-1], axis=1)[:, ::-1]
+        f_sub = subtree_sums(f, self._parents)
         return -np.einsum("bax,bax->ba", kin.S, f_sub)
 
     def nonlinear_effects(self, q, v) -> np.ndarray:
         """C(q, v) v + g(q) (as ``nonLinearEffects``), shape (n,) or (batch, n)."""
         single, qb, (vb,) = self._args(q, ("v", v))
-        kin = self._kinematics(qb)
-        c = self._christoffel(self._mass_matrix_derivative(kin), vb)
-        return self._out(single, _mv(c, vb) + self._gravity(kin))
+
+        def one(qs, vs):
+            kin = self._kinematics(qs)
+            c = self._christoffel(self._mass_matrix_derivative(kin), vs)
+            return _mv(c, vs) + self._gravity(kin)
+
+        return self._out(single, self._in_chunks(one, qb, vb))
 
     def kinetic_energy(self, q, v) -> np.ndarray:
         """T = ½ vᵀ M(q) v [J], shape () or (batch,)."""
@@ -435,25 +505,35 @@ class Model:
             NumericalError: M is singular at q.
         """
         single, qb, (vb, tb) = self._args(q, ("v", v), ("tau", tau))
-        kin = self._kinematics(qb)
-        m = self._mass_matrix(kin)
         if base is not None:
+            kin = self._kinematics(qb)
+            m = self._mass_matrix(kin)
             return self._out(single, _solve_spd(m, tb - self._rnea_bias(kin, vb, base, qb)))
-        c = self._christoffel(self._mass_matrix_derivative(kin), vb)
-        rhs = tb - _mv(c, vb) - self._gravity(kin)
-        return self._out(single, _solve_spd(m, rhs))
+
+        def one(qs, vs, ts):
+            kin = self._kinematics(qs)
+            m = self._mass_matrix(kin)
+            c = self._christoffel(self._mass_matrix_derivative(kin), vs)
+            return _solve_spd(m, ts - _mv(c, vs) - self._gravity(kin))
+
+        return self._out(single, self._in_chunks(one, qb, vb, tb))
 
     def inverse_dynamics(self, q, v, a, *, base=None) -> np.ndarray:
         """τ = M a + C v + g (as ``rnea``), or M a + b on a moving ``base`` (see
         :meth:`forward_dynamics`); shape (n,) or (batch, n)."""
         single, qb, (vb, ab) = self._args(q, ("v", v), ("a", a))
-        kin = self._kinematics(qb)
-        m = self._mass_matrix(kin)
         if base is not None:
+            kin = self._kinematics(qb)
+            m = self._mass_matrix(kin)
             return self._out(single, _mv(m, ab) + self._rnea_bias(kin, vb, base, qb))
-        c = self._christoffel(self._mass_matrix_derivative(kin), vb)
-        tau = _mv(m, ab) + _mv(c, vb) + self._gravity(kin)
-        return self._out(single, tau)
+
+        def one(qs, vs, accs):
+            kin = self._kinematics(qs)
+            m = self._mass_matrix(kin)
+            c = self._christoffel(self._mass_matrix_derivative(kin), vs)
+            return _mv(m, accs) + _mv(c, vs) + self._gravity(kin)
+
+        return self._out(single, self._in_chunks(one, qb, vb, ab))
 
     def base_bias(self, q, v, base) -> np.ndarray:
         """The joint efforts that hold q̈ = 0 on a moving base, b(q, v, base) [N m or N].
@@ -473,7 +553,7 @@ class Model:
             b, shape (n,) or (batch, n).
         """
         single, qb, (vb,) = self._args(q, ("v", v))
-        if qb.shape[0] == 1 and base.rotation.ndim == 2:  # no kinematics needed for one state
+        if qb.shape[0] == 1 and base.rotation.ndim == 2 and self._serial:  # one state: floats
             return self._out(single, np.array([self._bias_floats(qb[0], vb[0], base)]))
         return self._out(single, self._rnea_bias(self._kinematics(qb), vb, base, qb))
 
@@ -494,6 +574,10 @@ class Model:
             −Σ m_l g·c_l in the world [J], ``total_force`` Σ F_l (6,) [N, N m] and
             ``root_twist`` V₀ (6,) in root axes [m/s, rad/s].
         """
+        if not self._serial:
+            raise InputError(
+                "model", "a serial chain (the moving-base energy of a tree: not yet)", self.name
+            )
         q, v, qdd = (np.asarray(x, float) for x in (q, v, qdd))
         v0, a0, rt = base.in_root_frame()
         links = self._link_constants()
@@ -531,12 +615,15 @@ class Model:
         batch = v.shape[0]
         v0, a0, rt = base.in_root_frame()
         g_root = (rt @ self.gravity_m_s2[:, None])[..., 0]
-        vel = np.broadcast_to(v0, (batch, 6)).copy()
-        acc = np.broadcast_to(a0, (batch, 6)).copy()
-        acc[:, :3] -= g_root
+        vel_root = np.broadcast_to(v0, (batch, 6)).copy()
+        acc_root = np.broadcast_to(a0, (batch, 6)).copy()
+        acc_root[:, :3] -= g_root
         vels = np.empty((batch, self.dof, 6))
+        accs = np.empty((batch, self.dof, 6))
         forces = np.empty((batch, self.dof, 6))
         for i in range(self.dof):
+            p = self._parents[i]
+            vel, acc = (vel_root, acc_root) if p < 0 else (vels[:, p], accs[:, p])
             s = kin.S[:, i]
             sv = s * v[:, i, None]
             acc = acc + _mv(crm(vel), sv)
@@ -545,16 +632,17 @@ class Model:
             vel = vel + sv
             inertia = kin.inertia[:, i]
             vels[:, i] = vel
+            accs[:, i] = acc
             forces[:, i] = _mv(inertia, acc) + _mv(crf(vel), _mv(inertia, vel))
         return vels, forces, v0
 
     def _rnea_bias(self, kin: Kinematics, v: np.ndarray, base, q: np.ndarray) -> np.ndarray:
-        if v.shape[0] == 1 and base.rotation.ndim == 2:
+        if v.shape[0] == 1 and base.rotation.ndim == 2 and self._serial:
             # One state: Newton-Euler in link frames on Python floats, the source the compiled
             # vessel rollout traces (bgcrane.newton_euler; tests hold it to the batched one).
             return np.array([self._bias_floats(q[0], v[0], base)])
         _, forces, _ = self._newton_euler(kin, v, None, base)
-        total = np.cumsum(forces[:, ::-1], axis=1)[:, ::-1]
+        total = subtree_sums(forces, self._parents)
         return np.einsum("bix,bix->bi", kin.S, total)
 
     def _link_constants(self):
@@ -598,12 +686,16 @@ class Model:
             (q̇, ṗ), each with the shape of q.
         """
         single, qb, (pb, eb) = self._args(q, ("p", p), ("E", E))
-        kin = self._kinematics(qb)
-        m = self._mass_matrix(kin)
-        v = _solve_spd(m, pb)
-        dm = self._mass_matrix_derivative(kin)
-        dl_dq = 0.5 * np.einsum("bi,bkij,bj->bk", v, dm, v) - self._gravity(kin)
-        return self._out(single, v), self._out(single, dl_dq + eb)
+
+        def one(qs, ps, es):
+            kin = self._kinematics(qs)
+            v = _solve_spd(self._mass_matrix(kin), ps)
+            dm = self._mass_matrix_derivative(kin)
+            dl_dq = 0.5 * np.einsum("bi,bkij,bj->bk", v, dm, v) - self._gravity(kin)
+            return v, dl_dq + es
+
+        v, pdot = self._in_chunks(one, qb, pb, eb)
+        return self._out(single, v), self._out(single, pdot)
 
     def momentum(self, q, v) -> np.ndarray:
         """Generalized momenta p = M(q) v, shape (n,) or (batch, n)."""

@@ -27,11 +27,12 @@ __all__ = [
 MAX_FILE_BYTES = 8 * 1024 * 1024
 #: Joint types that move and are supported.
 MOVING_TYPES = ("revolute", "continuous", "prismatic")
-#: Joint types that URDF defines but a fixed-base serial chain cannot hold.
+#: Joint types that URDF defines but a fixed-base tree of 1-DOF joints cannot hold.
 UNSUPPORTED_TYPES = ("floating", "planar")
-#: Most moving joints accepted: serial arms have up to ~10, and the batched dM/dq of the static
-#: check grows as n^3 (1000 samples x 32^3 doubles = 260 MB), so a file cannot ask for more.
-MAX_DOF = 32
+#: Most moving joints accepted: arms have up to ~10, humanoids and hands 30-60; dM/dq grows as
+#: n^3 per state (64^3 doubles = 2 MB), so Model takes large batches in chunks
+#: (bgcrane.model.DM_DOUBLES) and a file cannot ask for more.
+MAX_DOF = 64
 #: Most links accepted: bounds the loader's time and memory whatever the file holds.
 MAX_LINKS = 4096
 #: Largest magnitude accepted for a number that enters the dynamics (masses [kg], inertias
@@ -94,6 +95,9 @@ class Joint:
         lower, upper: position limits [rad or m], or None (continuous, or not given).
         effort: effort limit [N m or N], or None.
         velocity: velocity limit [rad/s or m/s], or None.
+        mimic: ``(joint, multiplier, offset)`` of a URDF ``<mimic>``, or None. The joint is
+            still an independent degree of freedom (as Pinocchio's URDF parser makes it);
+            the coupling is recorded, not applied.
     """
 
     name: str
@@ -104,6 +108,7 @@ class Joint:
     upper: float | None = None
     effort: float | None = None
     velocity: float | None = None
+    mimic: tuple[str, float, float] | None = None
 
     @property
     def is_revolute(self) -> bool:
@@ -147,15 +152,18 @@ class Frame:
 
 @dataclass(frozen=True)
 class Chain:
-    """A fixed-base serial chain read from a URDF.
+    """A fixed-base kinematic tree read from a URDF (a serial chain is the common case).
 
     Attributes:
         name: the robot name.
         path: the URDF file.
-        joints: the moving joints from the base to the tip, length n.
+        joints: the moving joints in depth-first order (Pinocchio's), length n: a joint's
+            parent body comes before it.
         bodies: ``bodies[i]`` is moved by ``joints[i]``, length n.
         frames: every URDF link by name (including the base and merged fixed links).
         base_link: the root link (its mass, if any, is welded to the world).
+        parents: ``parents[i]`` is the body that joint i moves relative to (−1: the fixed
+            base), length n; default (empty): a serial chain, ``parents[i] = i − 1``.
     """
 
     name: str
@@ -164,6 +172,20 @@ class Chain:
     bodies: tuple[Body, ...]
     frames: dict[str, Frame] = field(default_factory=dict)
     base_link: str = ""
+    parents: tuple[int, ...] = ()
+
+    def __post_init__(self):
+        if not self.parents:
+            object.__setattr__(self, "parents", tuple(range(-1, len(self.joints) - 1)))
+        if len(self.parents) != len(self.joints) or any(
+            not -1 <= p < i for i, p in enumerate(self.parents)
+        ):
+            raise ValueError(f"parents {self.parents}: each must precede its joint")
+
+    @property
+    def is_serial(self) -> bool:
+        """True when every joint moves relative to the previous one (no branch)."""
+        return self.parents == tuple(range(-1, len(self.joints) - 1))
 
     @property
     def dof(self) -> int:
@@ -551,7 +573,7 @@ def _check_raw_tree(path, root) -> None:
             if moving > MAX_DOF:
                 raise ModelStructureError(
                     path,
-                    f"more than {MAX_DOF} moving joints; bgcrane checks chains of at most "
+                    f"more than {MAX_DOF} moving joints; bgcrane checks trees of at most "
                     f"{MAX_DOF} degrees of freedom",
                     element=where,
                 )
@@ -649,12 +671,22 @@ def _merge(
     return mass, com, inertia
 
 
-def load_chain(path: str | os.PathLike) -> Chain:
-    """Load a fixed-base serial chain from a URDF file.
+def _child_order(joints: list) -> list:
+    """A link's child joints in the order they are walked: by joint name, as urdfdom (whose
+    tree Pinocchio's URDF parser walks) keeps them in a map by name, whatever the file's
+    order (tests/test_loader.py holds the joint order to Pinocchio's on a tree)."""
+    return sorted(joints, key=lambda j: j.name)
 
-    Moving joints (revolute, continuous, prismatic) must form one chain; fixed joints may hang
-    anywhere, and their child links merge into the body they are welded to, as in Pinocchio.
-    A link without ``<inertial>`` is a massless frame. Meshes are not read.
+
+def load_chain(path: str | os.PathLike) -> Chain:
+    """Load a fixed-base kinematic tree (a serial chain, or branches) from a URDF file.
+
+    Moving joints (revolute, continuous, prismatic) form a tree, numbered depth first in the
+    file's order as Pinocchio numbers them; fixed joints may hang anywhere, and their child
+    links merge into the body they are welded to, as in Pinocchio. A link without
+    ``<inertial>`` is a massless frame. A ``<mimic>`` joint stays an independent degree of
+    freedom (Pinocchio's default); its coupling is recorded in :attr:`Joint.mimic`. Meshes are
+    not read.
 
     Args:
         path: the URDF file.
@@ -664,8 +696,8 @@ def load_chain(path: str | os.PathLike) -> Chain:
 
     Raises:
         ModelFileError: the file is missing, not XML, or holds a bad value.
-        ModelStructureError: branching moving joints, a loop, several roots, or a floating or
-            planar joint.
+        ModelStructureError: a loop, several roots, a floating or planar joint, or a mimic
+            joint naming a joint that does not move.
     """
     path = str(path)
     root, data = parse_xml_safely(path)
@@ -715,49 +747,54 @@ def load_chain(path: str | os.PathLike) -> Chain:
         )
     base = roots[0]
 
-    # Walk the tree: each link gets (owner body index or -1, pose in the owner frame).
+    # Walk the tree depth first: each link gets (owner body index or -1, pose in the owner
+    # frame); a moving joint is numbered when its child is reached, so that the numbering is
+    # depth first (a body before its subtree), as Pinocchio's URDF parser numbers joints.
     owner: dict[str, tuple[int, np.ndarray]] = {base: (-1, np.eye(4))}
     moving: list = []
-    body_of_moving_parent: dict[int, str] = {}
-    stack = [base]
+    stack: list = [(base, None, None)]  # (link, the moving joint reaching it, its origin)
     visited = set()
     order: list[str] = []
     while stack:
-        name = stack.pop()
+        name, via, via_origin = stack.pop()
         if name in visited:
             raise ModelStructureError(path, "a kinematic loop", element=f"link '{name}'")
         visited.add(name)
         order.append(name)
+        if via is not None:
+            moving.append((via, via_origin))
+            owner[name] = (len(moving) - 1, np.eye(4))
         body_idx, pose = owner[name]
-        for j in children[name]:
+        for j in reversed(_child_order(children[name])):  # the first child is popped first
             origin = np.eye(4) if j.origin is None else np.asarray(j.origin, dtype=float)
             if j.type == "fixed":
                 owner[j.child] = (body_idx, pose @ origin)
+                stack.append((j.child, None, None))
             else:
-                if body_idx in body_of_moving_parent:
-                    raise ModelStructureError(
-                        path,
-                        "moving joints branch: "
-                        f"'{body_of_moving_parent[body_idx]}' and '{j.name}' both move relative "
-                        "to the same body; only serial chains are supported",
-                        element=f"joint '{j.name}'",
-                    )
-                body_of_moving_parent[body_idx] = j.name
-                moving.append((j, pose @ origin))
-                owner[j.child] = (len(moving) - 1, np.eye(4))
-        stack.extend(j.child for j in reversed(children[name]))
+                stack.append((j.child, j, pose @ origin))
     if len(visited) != len(links):
         raise _find_cycle(path, joints_by_child, min(set(links) - visited))
 
-    # The order of `moving` is the order joints were met; for a chain each body has at most
-    # one moving child, so the parent of moving joint i is the body of joint i-1 (or the base).
+    # The order of `moving` is depth first (a parent body before its children), the order
+    # Pinocchio's URDF parser gives its joints; the parent of moving joint i is the body its
+    # parent link is welded to.
     joints: list[Joint] = []
-    for i, (j, origin) in enumerate(moving):
-        parent_body = owner[j.parent][0]
-        if parent_body != i - 1:
-            raise ModelStructureError(
-                path, "moving joints do not form one chain", element=f"joint '{j.name}'"
-            )
+    parents: list[int] = []
+    names = {j.name for j, _ in moving}
+    for j, origin in moving:
+        parents.append(owner[j.parent][0])
+        mimic = None
+        if getattr(j, "mimic", None) is not None:
+            if j.mimic.joint not in names:
+                raise ModelStructureError(
+                    path,
+                    "mimics a joint that is not a moving joint of the URDF",
+                    element=f"joint '{j.name}' / mimic",
+                    value=j.mimic.joint,
+                )
+            mult, off = j.mimic.multiplier, j.mimic.offset
+            mimic = (j.mimic.joint, 1.0 if mult is None else float(mult),
+                     0.0 if off is None else float(off))  # fmt: skip
         axis = np.asarray(j.axis, dtype=float)
         axis = axis / np.linalg.norm(axis)
         lim = j.limit
@@ -776,6 +813,7 @@ def load_chain(path: str | os.PathLike) -> Chain:
                 upper=upper,
                 effort=effort,
                 velocity=velocity,
+                mimic=mimic,
             )
         )
 
@@ -813,4 +851,5 @@ def load_chain(path: str | os.PathLike) -> Chain:
         bodies=tuple(bodies),
         frames=frames,
         base_link=base,
+        parents=tuple(parents),
     )

@@ -411,20 +411,12 @@ def test_limits_inverted_or_negative(tmp_path):
 
 # ------------------------------------------------------------------ structure
 STRUCTURES = {
-    "branch": (
-        link("a") + link("b") + joint("j1", "base", "a") + joint("j2", "base", "b"),
-        ["joint 'j2'", "branch", "'j1'"],
-    ),
-    "branch_through_fixed": (
+    "mimic_of_nothing": (
         link("a")
-        + link("f")
         + link("b")
-        + link("c")
         + joint("j1", "base", "a")
-        + joint("f1", "a", "f", "fixed")
-        + joint("j2", "a", "b")
-        + joint("j3", "f", "c"),
-        ["branch", "'j2'", "'j3'"],
+        + joint("j2", "a", "b", extra='<mimic joint="ghost" multiplier="1"/>'),
+        ["joint 'j2' / mimic", "ghost"],
     ),
     "two_parents": (
         link("a")
@@ -459,9 +451,9 @@ STRUCTURES = {
 
 
 @pytest.mark.parametrize("case", sorted(STRUCTURES))
-def test_structure_is_not_a_serial_chain(tmp_path, case):
-    """Moving joints that branch (directly or through fixed links), loops, several roots,
-    dangling or duplicate names: refused, naming the joints or links involved."""
+def test_structure_is_not_a_tree(tmp_path, case):
+    """Loops, several roots, a mimic of a joint that does not exist, dangling or duplicate
+    names: refused, naming the joints or links involved (branches are trees: they load)."""
     body, fragments = STRUCTURES[case]
     refused(write(tmp_path, robot(body)), ModelFileError, *fragments)
 

@@ -68,9 +68,10 @@ def test_missing_meshes_do_not_matter(tmp_path):
             LINK.format(n="a")
             + LINK.format(n="b")
             + joint("j1", "base", "a")
-            + joint("j2", "base", "b"),
-            "joint 'j2'",
+            + joint("j2", "a", "b").replace("</joint>", '<mimic joint="nowhere"/></joint>'),
+            "joint 'j2' / mimic",
         ),
+        (LINK.format(n="a") + LINK.format(n="b") + joint("j1", "base", "a"), "several roots"),
         (
             LINK.format(n="a")
             + LINK.format(n="b")
@@ -82,14 +83,32 @@ def test_missing_meshes_do_not_matter(tmp_path):
         (LINK.format(n="a") + joint("j1", "base", "a", "floating"), "joint 'j1'"),
         (LINK.format(n="a") + joint("j1", "base", "a", "planar"), "joint 'j1'"),
     ],
-    ids=["branch", "loop", "floating", "planar"],
+    ids=["mimic_of_nothing", "two_roots", "loop", "floating", "planar"],
 )
 def test_unsupported_structures_name_the_element(tmp_path, body, fragment):
-    """Branching moving joints, a loop, a floating or planar joint: ModelStructureError."""
+    """A mimic of a joint that does not exist, two roots, a loop, a floating or planar joint
+    below the root: ModelStructureError naming it."""
     with pytest.raises(ModelStructureError) as info:
         bgcrane.load(write(tmp_path, body))
     assert fragment in str(info.value)
     assert "m.urdf" in str(info.value)
+
+
+def test_a_tree_loads_depth_first_with_its_parents(tmp_path):
+    """Two branches from one body (a gripper's fingers): joints depth first in the file's
+    order, each with the body it moves relative to; a mimic is recorded, not applied."""
+    body = (
+        LINK.format(n="a") + LINK.format(n="b") + LINK.format(n="c") + LINK.format(n="d")
+        + joint("j1", "base", "a") + joint("j2", "a", "b") + joint("j4", "b", "d")
+        + joint("j3", "a", "c").replace(
+            "</joint>", '<mimic joint="j2" multiplier="-1" offset="0.1"/></joint>'
+        )
+    )  # fmt: skip
+    m = bgcrane.load(write(tmp_path, body))
+    assert m.joint_names == ("j1", "j2", "j4", "j3")
+    assert m.chain.parents == (-1, 0, 1, 0) and not m.chain.is_serial
+    assert m.chain.joints[3].mimic == ("j2", -1.0, 0.1)
+    assert m.chain.joints[1].mimic is None
 
 
 def test_massless_moving_link_is_refused(tmp_path):
