@@ -1,4 +1,5 @@
-"""A generator of random serial-chain URDFs for the cross-checks (seeded, so failures repeat)."""
+"""A generator of random serial-chain and kinematic-tree URDFs for the cross-checks (seeded, so
+failures repeat)."""
 
 from __future__ import annotations
 
@@ -49,8 +50,8 @@ def _axis(rng) -> np.ndarray:
     return a / np.linalg.norm(a)
 
 
-def random_chain_urdf(rng: np.random.Generator, dof: int) -> tuple[str, str]:
-    """A random fixed-base serial chain as URDF text.
+def random_chain_urdf(rng: np.random.Generator, dof: int, *, tree: bool = False) -> tuple[str, str]:
+    """A random fixed-base serial chain (or, with ``tree``, a kinematic tree) as URDF text.
 
     Revolute, continuous and prismatic joints with random axes and origins; random COM
     offsets and full inertia tensors; fixed links in between (some massless, some with mass);
@@ -58,14 +59,19 @@ def random_chain_urdf(rng: np.random.Generator, dof: int) -> tuple[str, str]:
 
     Args:
         rng: the random generator.
-        dof: number of moving joints (1 to 7).
+        dof: number of moving joints (1 to 9).
+        tree: each moving joint hangs from a link drawn from the base and every link so far
+            (branches, also through fixed links), not from the last one.
 
     Returns:
         (URDF text, name of the tip frame).
     """
     parts = ['<?xml version="1.0"?>', '<robot name="random_chain">', '<link name="base"/>']
     parent = "base"
+    so_far = ["base"]
     for i in range(dof):
+        if tree:
+            parent = so_far[rng.integers(len(so_far))]
         if rng.random() < 0.4:  # a fixed link in between, massive or massless
             name = f"spacer{i}"
             body = _inertial(rng, rng.uniform(0.1, 2.0)) if rng.random() < 0.5 else ""
@@ -76,6 +82,7 @@ def random_chain_urdf(rng: np.random.Generator, dof: int) -> tuple[str, str]:
                 f'rpy="{_vec(rng.uniform(-np.pi, np.pi, 3))}"/></joint>'
             )
             parent = name
+            so_far.append(name)
         jtype = rng.choice(["revolute", "continuous", "prismatic"], p=[0.5, 0.25, 0.25])
         link = f"link{i}"
         parts.append(f'<link name="{link}">{_inertial(rng, rng.uniform(0.3, 5.0))}</link>')
@@ -98,6 +105,7 @@ def random_chain_urdf(rng: np.random.Generator, dof: int) -> tuple[str, str]:
                 "</joint>"
             )
         parent = link
+        so_far.append(link)
     parts.append('<link name="tool"/>')
     parts.append(
         f'<joint name="tool_joint" type="fixed"><parent link="{parent}"/>'

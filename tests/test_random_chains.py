@@ -69,3 +69,37 @@ def test_continuous_joint_configuration_is_converted(chain_results):
             assert err < 1e-10
             return
     pytest.fail("no chain with a continuous joint")
+
+
+#: Random trees: 4 of each size 3..9, branching at random bodies, also through fixed links.
+TREES = [(dof, seed) for dof in range(3, 10) for seed in range(4)]
+
+
+@pytest.mark.parametrize(("dof", "seed"), TREES, ids=[f"tree{d}-seed{s}" for d, s in TREES])
+def test_random_tree_matches_pinocchio(tmp_path, dof, seed):
+    """The same checks on random kinematic trees (Pinocchio's joint order checked equal)."""
+    rng = np.random.default_rng(7000 + 100 * dof + seed)
+    text, tip = random_chain_urdf(rng, dof, tree=True)
+    path = tmp_path / "tree.urdf"
+    path.write_text(text)
+    model = bgcrane.load(path, tip_frame=tip)
+    ref = PinocchioModel(path, model.joint_names)
+    results = run_static_check(model, samples=40, seed=seed, reference=ref)
+    bad = [f"{r.name}: {r.error:.2e} > {r.tolerance:.0e}" for r in results if not r.passed]
+    assert not bad, bad
+
+
+def test_random_trees_branch():
+    """The generator's trees do branch (most of them), so the test above tests trees."""
+    branched = 0
+    for dof, seed in TREES:
+        rng = np.random.default_rng(7000 + 100 * dof + seed)
+        text, _ = random_chain_urdf(rng, dof, tree=True)
+        import tempfile
+        from pathlib import Path
+
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / "t.urdf"
+            path.write_text(text)
+            branched += not bgcrane.load(path).chain.is_serial
+    assert branched >= 0.8 * len(TREES)

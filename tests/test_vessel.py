@@ -98,5 +98,5 @@ def test_a_quadratic_motion_is_its_polynomial():
     many = motion.dofs_grid(0.5, 5)
     assert [m.shape for m in many] == [(5, 6)] * 3
     np.testing.assert_allclose(many[0][3], motion.dofs(1.5)[0], rtol=1e-15)
-    with pytest.raises(InputError, match="QuadraticMotion.rate"):
+    with pytest.raises(InputError, match=r"QuadraticMotion\.rate"):
         QuadraticMotion(rate=[0.0] * 5)

@@ -71,7 +71,8 @@ def build_parser() -> argparse.ArgumentParser:
     src.add_argument(
         "--urdf",
         metavar="FILE",
-        help="your own URDF serial chain: static cross-check with Pinocchio, "
+        help="your own URDF robot (a serial chain or a kinematic tree): static cross-check "
+        "with Pinocchio, "
         "and rollouts when --mjcf is given",
     )
     p.add_argument(

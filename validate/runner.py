@@ -158,6 +158,31 @@ def static_stage(run: ModelRun, model, opts: RunOptions, fig_dir: Path | None) -
     )
     if skipped:
         run.data["not_checked"] = skipped
+    chain = model.chain
+    if not chain.is_serial:
+        branches = sum(1 for i in range(-1, chain.dof) if list(chain.parents).count(i) > 1)
+        blocks.insert(
+            1,
+            Paragraph(
+                f"A kinematic tree: {chain.dof} moving joints, {branches} branching bod"
+                f"{'y' if branches == 1 else 'ies'}, joints in Pinocchio's depth-first order "
+                "(its joint order is checked equal)."
+            ),
+        )
+    mimics = [(j.name, *j.mimic) for j in chain.joints if j.mimic is not None]
+    if mimics:
+        text = "; ".join(f"'{n}' mimics '{of}' (× {k:g} + {c:g})" for n, of, k, c in mimics)
+        blocks.insert(
+            1,
+            Paragraph(
+                f"Mimic joints count as independent joints, as Pinocchio's URDF parser makes "
+                f"them (its default, mimic=False): {text}. The coupling is not applied.",
+                "warn",
+            ),
+        )
+        run.data["mimic_joints"] = [
+            {"joint": n, "mimics": of, "multiplier": k, "offset": c} for n, of, k, c in mimics
+        ]
     run.sections.append(Section(f"{run.name}-static", f"{run.name}: static cross-check", blocks))
 
 
