@@ -138,7 +138,13 @@ def geometry_checks(
             axis = np.asarray(d.xaxis[j])
             da = float(np.abs(axis - kin.axis[0, i]).max())
             note("joint axis in the world", da, f"joint '{model.joint_names[i]}' off by {da:.3g}")
-            dp = float(np.abs(d.xanchor[j] - kin.position[0, i]).max())
+            # MuJoCo's xanchor of a slide joint is where the joint frame is before the slide
+            # (mj_kinematics translates the body after setting it); bgcrane's body frame has
+            # slid by q along the axis. Both lie on the joint's line: compare the same point.
+            anchor = kin.position[0, i]
+            if not model.chain.joints[i].is_revolute:
+                anchor = anchor - kin.axis[0, i] * q[i]
+            dp = float(np.abs(d.xanchor[j] - anchor).max())
             note(
                 "joint anchor in the world [m]",
                 dp / length,

@@ -65,8 +65,21 @@ def load_model(name: str | os.PathLike, *, without_payload: bool = False):
 
     path = mjcf_path(name)
     # Before MuJoCo reads it: no DOCTYPE/entities, no <include>, no file outside the model's
-    # directory, no NaN/Inf (MuJoCo would follow the files and compile NaN).
-    parse_xml_safely(path, kind="MJCF")
+    # directory, no NaN/Inf (MuJoCo would follow the files and compile NaN). A URDF (MuJoCo
+    # compiles those too: validate.urdf_mujoco.derive writes one) may name no file at all.
+    root, _ = parse_xml_safely(path, kind="URDF")
+    if root.tag == "robot":
+        named = [el for el in root.iter() if isinstance(el.tag, str) and el.get("filename")]
+        if named:
+            raise ModelFileError(
+                path,
+                "a URDF for MuJoCo must name no file (MuJoCo would read it); give no --mjcf "
+                "and validate derives a copy without meshes",
+                element=f"<{named[0].tag}>",
+                value=named[0].get("filename"),
+            )
+    else:
+        parse_xml_safely(path, kind="MJCF")
     try:
         spec = mujoco.MjSpec.from_file(str(path))
         if without_payload:
