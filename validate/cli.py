@@ -369,10 +369,29 @@ def _run(args, argv: list[str]) -> int:
         # A bad sea state or RAO file is bad input: refused now, exit 2 naming the field.
         sea = args.sea or (VESSEL_IRREGULAR["hs_m"], VESSEL_IRREGULAR["tp_s"])
         vessel_irregular(*sea, heading_deg=args.heading, duration_s=1.0, rao=args.rao)
+    derived_dir = None
     if args.urdf:
         model = bgcrane.load(args.urdf)
         if args.mjcf and not Path(args.mjcf).is_file():
             raise bgcrane.ModelFileError(args.mjcf, "MJCF file not found")
+        if not args.mjcf and not args.fmu:
+            import tempfile
+
+            from .urdf_mujoco import derive
+
+            # No MJCF: MuJoCo's own URDF import of the same file (README, "MuJoCo from the
+            # URDF alone"); the copy goes into the report. If MuJoCo refuses it, the run
+            # goes on with the static checks and says why.
+            derived_dir = tempfile.TemporaryDirectory(prefix="bgcrane-mjcf-")
+            target = Path(derived_dir.name) / f"{Path(args.urdf).stem}.mujoco.urdf"
+            try:
+                opts.derived_mjcf[str(model.urdf_path)] = derive(args.urdf, target)
+                opts.derived_files.append(str(target))
+                args.mjcf = str(target)
+            except bgcrane.ModelFileError as exc:
+                opts.derived_mjcf[str(model.urdf_path)] = {
+                    "from": str(model.urdf_path), "error": str(exc)
+                }  # fmt: skip
         if args.mjcf:
             from .mujoco_backend import load_model
 
@@ -409,6 +428,10 @@ def _run(args, argv: list[str]) -> int:
             prov["timings_s"] = {r.name: r.timings_s for r in runs}
             prov["wall_s"] = time.perf_counter() - start
             prov["jobs"] = opts.jobs
+            for derived in opts.derived_files:
+                import shutil
+
+                shutil.copy(derived, folder / Path(derived).name)
             write_report_files(folder, runs, doc, prov, opts, audit=audit)
 
     if out is None:
@@ -425,8 +448,14 @@ def _run(args, argv: list[str]) -> int:
             print(f"{r.name}: stage '{f['stage']}' FAILED: {f['message']}")
     if args.fmu and not args.mjcf:
         print("note: no MJCF given: the FMU was compared with Pinocchio only")
-    elif args.urdf and not args.mjcf:
-        print("note: no --mjcf given: nothing was compared with MuJoCo (static checks only)")
+    elif any("error" in d for d in opts.derived_mjcf.values()):
+        print(
+            "note: no --mjcf given, and MuJoCo's URDF import refused the file: static checks only"
+        )
+    elif opts.derived_mjcf:
+        print("note: no --mjcf given: MuJoCo's model was derived from the URDF (report)")
+    if derived_dir is not None:
+        derived_dir.cleanup()
     failed = sum(not c.passed for c in checks)
     stage_failures = sum(len(r.failures) for r in runs)
     print(

@@ -159,6 +159,12 @@ def scenario_figure(res: dict, path: Path, *, title: str, tip=None) -> Path:
 #: Simulated time of the free-motion rollout of a user's own chain [s] (the generic builder
 #: costs ~1 ms per RK4 step, so 2 s keep the run short).
 USER_DURATION_S = 2.0
+#: A free-falling robot is often chaotic: two native runs from states this far apart [rad, m]
+#: (a few hundred ulps of a joint angle) say how fast round-off alone grows...
+CHAOS_PROBE = 1e-13
+#: ...and the comparison is judged while they stay closer than this [rad, m] (a tenth of the
+#: trajectory bound): beyond it no engine comparison can tell a model error from round-off.
+CHAOS_LIMIT = 1e-9
 
 
 def user_rollout(run, model, opts, fig_dir: Path | None) -> None:
@@ -184,24 +190,46 @@ def user_rollout(run, model, opts, fig_dir: Path | None) -> None:
     err = trajectory_errors(nat, mj, joints=model.dof)
     en, em = energy_metrics(nat), energy_metrics(mj)
     name = "free_motion"
+    # The horizon over which the two sides can be judged: until two native runs CHAOS_PROBE
+    # apart separate by CHAOS_LIMIT (the whole run for a machine that is not chaotic).
+    probe = _native_post(
+        system,
+        integrate(system, q0 + CHAOS_PROBE * rng.choice([-1.0, 1.0], model.dof), v0,
+                  dt=opts.dt_s, duration_s=duration, method=opts.integrator),
+    )  # fmt: skip
+    apart = np.abs(probe["q"][:, : model.dof] - nat["q"][:, : model.dof]).max(axis=1)
+    over = np.flatnonzero(apart > CHAOS_LIMIT)
+    end = int(over[0]) if over.size else len(apart)
+    horizon_s = float(nat["t"][end - 1])
+    judged = float(np.abs(err["joint_error_rad"][:end]).max())
+    note = (
+        f"over the whole {duration:g} s"
+        if end == len(apart)
+        else f"over the first {horizon_s:.3g} s of {duration:g} s: then two native runs "
+        f"{CHAOS_PROBE:g} rad apart are {CHAOS_LIMIT:g} rad apart (chaotic motion; error "
+        f"{max(err['joint_max_rad']):.3g} rad over the whole run)"
+    )
     checks = [
         _check(
             run,
             f"{name}: joints native vs MuJoCo [rad]",
-            max(err["joint_max_rad"]),
+            judged,
             "trajectory",
             tight=False,
+            note=note,
         )
     ]
     checks.append(_drift_ratio_check(run, name, en, em, tight=False))
-    run.data["scenarios"] = [
-        _entry(name, "free motion from a seeded random state", duration, opts, err, en, em)
-    ]
+    entry = _entry(name, "free motion from a seeded random state", duration, opts, err, en, em)
+    entry["judged_s"] = horizon_s
+    run.data["scenarios"] = [entry]
     blocks: list[object] = [
         Paragraph(
             f"Free motion of {run.name} for {duration:g} s from a seeded random state "
             f"(seed {opts.seed}), natively (generic builder) and in MuJoCo, with "
-            f"{opts.integrator} at {opts.dt_s:g} s."
+            f"{opts.integrator} at {opts.dt_s:g} s. Judged {note}: a second native run from "
+            f"a state {CHAOS_PROBE:g} rad away measures how fast round-off alone grows, and "
+            f"the sides are compared while it stays below {CHAOS_LIMIT:g} rad."
         ),
         check_table(checks),
     ]

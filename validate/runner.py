@@ -40,6 +40,9 @@ class RunOptions:
             supply vessel's).
         fmu_map: a checked :class:`validate.fmu_import.FmuMap` (``--fmu``/``--map``): the
             ``fmu`` stage cross-checks that FMU; None: no such stage.
+        derived_mjcf: URDF path → :func:`validate.urdf_mujoco.derive`'s record (or ``from``
+            and ``error`` when MuJoCo's import refused it), for the models without ``--mjcf``.
+        derived_files: the derived files, copied into the report.
     """
 
     samples: int = 1000
@@ -55,6 +58,8 @@ class RunOptions:
     heading_deg: float = 90.0
     rao: str | None = None
     fmu_map: object | None = None
+    derived_mjcf: dict = field(default_factory=dict)
+    derived_files: list = field(default_factory=list)
 
 
 @dataclass
@@ -511,4 +516,29 @@ def run_all(targets, opts: RunOptions, fig_dir: Path | None, *, audit: bool):
                 runs[0].timings_s["audit (whole report)"] = seconds
         else:
             _merge(runs[j[0]], by_job[j])
+    for run in runs:
+        info = opts.derived_mjcf.get(run.urdf)
+        if info is not None:
+            run.data["mjcf_derived"] = info
+            if "error" in info:
+                text = (
+                    "No MJCF was given, and MuJoCo's URDF import refused the file, so nothing "
+                    f"was compared with MuJoCo: {info['error']}"
+                )
+            else:
+                text = (
+                    f"No MJCF was given: MuJoCo {info['mujoco']} compiled a copy of "
+                    f"{Path(info['from']).name} ({info['file']}, in this report), and the "
+                    "geometry comparison and the rollouts ran on it. Changes: "
+                    + "; ".join(info["changes"])
+                    + "."
+                )
+            run.sections.insert(
+                0,
+                Section(
+                    f"{run.name}-derived-mjcf",
+                    f"{run.name}: MuJoCo's model derived from the URDF",
+                    [Paragraph(text, "warn" if "error" in info else "")],
+                ),
+            )
     return runs, audit_rows, audit_paths

@@ -1,0 +1,78 @@
+"""MuJoCo from the URDF alone: without --mjcf, validate compiles the URDF with MuJoCo's own
+URDF import (validate/urdf_mujoco.py) and compares geometry and free motion as with an MJCF."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from bgcrane.errors import ModelFileError
+from validate.cli import main
+
+ROBOTS = Path(__file__).parent / "data" / "robots"
+
+
+def _run(tmp_path, *args):
+    out = tmp_path / "r.json"
+    code = main([*args, "--no-audit", "--samples", "30", "--duration", "1", "--quiet", "--out",
+                 str(tmp_path / "rep"), "--json", str(out)])  # fmt: skip
+    (run,) = json.loads(out.read_text())["models"]
+    return code, run
+
+
+def test_panda_without_mjcf_is_compared_with_mujocos_import_of_its_urdf(tmp_path):
+    """A tree with prismatic fingers, one a mimic: MuJoCo's import, with its mimic equality,
+    limits and damping dropped, has the URDF's bodies and joints (geometry to round-off) and
+    falls as the native model does while round-off alone cannot separate two runs."""
+    code, run = _run(tmp_path, "--urdf", str(ROBOTS / "panda.urdf"))
+    assert code == 0
+    info = run["mjcf_derived"]
+    text = " ".join(info["changes"])
+    assert "<mimic> of 1 joints dropped ('panda_finger_joint2')" in text
+    assert "position limits of 9 joints dropped" in text and "damping" in text
+    checks = {c["name"].split("/", 1)[1]: c for c in run["checks"]}
+    for name in ("MJCF = URDF: mass matrix (mj_fullM)",
+                 "MJCF = URDF: joint anchor in the world [m]",
+                 "free_motion: joints native vs MuJoCo [rad]"):  # fmt: skip
+        assert checks[name]["passed"], checks[name]
+    (scenario,) = run["scenarios"]
+    assert 0.0 < scenario["judged_s"] <= scenario["duration_s"]
+    assert (tmp_path / "rep" / "panda.mujoco.urdf").is_file()
+    assert "derived from the URDF" in (tmp_path / "rep" / "index.html").read_text()
+
+
+def test_a_urdf_mujoco_refuses_leaves_the_static_checks(tmp_path):
+    """finger_edu's lower link has an inertia MuJoCo's import rejects (an eigenvalue not
+    positive): the run keeps the static checks, exits 0, and says why MuJoCo is missing."""
+    code, run = _run(tmp_path, "--urdf", str(ROBOTS / "finger_edu.urdf"))
+    assert code == 0
+    assert "finger_lower_link" in run["mjcf_derived"]["error"]
+    assert run["mjcf"] is None
+    assert not any("MJCF = URDF" in c["name"] for c in run["checks"])
+
+
+def test_a_model_difference_is_not_hidden_by_the_chaos_horizon(tmp_path):
+    """The derived copy with one link 1 % heavier, given as --mjcf: the geometry check and the
+    free motion (judged only while round-off cannot separate two runs) both fail."""
+    from validate.urdf_mujoco import derive
+
+    copy = tmp_path / "so100.mujoco.urdf"
+    derive(ROBOTS / "so100.urdf", copy)
+    text = copy.read_text()
+    old = '<mass value="0.119226"/>'
+    assert text.count(old) == 1
+    copy.write_text(text.replace(old, '<mass value="0.12041826"/>'))
+    code, run = _run(tmp_path, "--urdf", str(ROBOTS / "so100.urdf"), "--mjcf", str(copy))
+    assert code == 1
+    failed = {c["name"].split("/", 1)[1] for c in run["checks"] if not c["passed"]}
+    assert "MJCF = URDF: body mass [kg]" in failed
+    assert "free_motion: joints native vs MuJoCo [rad]" in failed
+
+
+def test_a_urdf_naming_files_is_not_given_to_mujoco(tmp_path):
+    from validate.mujoco_backend import load_model
+
+    with pytest.raises(ModelFileError, match="must name no file"):
+        load_model(ROBOTS / "panda.urdf")  # its meshes: MuJoCo would read them
