@@ -212,3 +212,36 @@ def test_tip_and_com_jacobians_are_velocity_maps(native_models, rng):
         fd = (com(q + h * v) - com(q - h * v)) / (2 * h)
         jv = np.einsum("bkij,bj->bki", m.com_jacobians(q), v)
         assert np.abs(jv - fd).max() <= 1e-8 * max(np.abs(fd).max(), 1.0), m.name
+
+
+def test_a_badly_conditioned_mass_matrix_gets_the_solves_round_off(tmp_path):
+    """A 1 kg link carrying a 1 mg one: cond(M) ~1e9, so aba's round-off (4 n ε cond(M)) is
+    above the general 1e-10; the bound says so, and the checks still pass against Pinocchio.
+    A well-conditioned M keeps the general bound."""
+    import bgcrane
+    from validate.static_check import conditioned, run_static_check
+
+    def link(name, mass, inertia):
+        i = f'ixx="{inertia}" ixy="0" ixz="0" iyy="{inertia}" iyz="0" izz="{inertia}"'
+        return (f'<link name="{name}"><inertial><origin xyz="0.5 0 0"/><mass value="{mass}"/>'
+                f"<inertia {i}/></inertial></link>")  # fmt: skip
+
+    def joint(name, parent, child, x):
+        return (
+            f'<joint name="{name}" type="continuous"><parent link="{parent}"/>'
+            f'<child link="{child}"/><origin xyz="{x} 0 0"/><axis xyz="0 1 0"/></joint>'
+        )
+
+    text = ('<robot name="stiff"><link name="base"/>' + link("a", 1.0, 0.1)
+            + link("b", 1e-6, 1e-9) + joint("j1", "base", "a", 0) + joint("j2", "a", "b", 1)
+            + "</robot>")  # fmt: skip
+    path = tmp_path / "stiff.urdf"
+    path.write_text(text)
+    model = bgcrane.load(path)
+    q = np.random.default_rng(0).uniform(-3, 3, (50, 2))
+    bound, why = conditioned(1e-10, model.mass_matrix(q), "general.")
+    assert bound > 1e-10 and "cond(M) reaches" in why
+    assert conditioned(1e-10, np.eye(2)[None], "general.") == (1e-10, "general.")
+    checks = {c.name.split("/", 1)[1]: c for c in run_static_check(model, samples=50)}
+    aba = checks["q̈ (aba) vs pinocchio"]
+    assert aba.passed and aba.tolerance == pytest.approx(bound, rel=0.5)

@@ -195,14 +195,14 @@ def run_static_check(
         ),
     ]
     bound = tol.bound(shipped)
+    solve_bound, solve_why = conditioned(bound, m_ref, tol.why)
     for label, nat, rf, fallback in pairs:
         if label in zero:
             continue
         err, per = relative_errors(nat, rf, fallback_scale=fallback)
+        b, why = (solve_bound, solve_why) if label == "q̈ (aba)" else (bound, tol.why)
         results.append(
-            CheckResult(
-                f"{name}/{label} vs pinocchio", "static", err, bound, tol.why, err <= bound, per
-            )
+            CheckResult(f"{name}/{label} vs pinocchio", "static", err, b, why, err <= b, per)
         )
 
     cf = closed_form_for(model)
@@ -302,19 +302,40 @@ def property_checks(
     back = reference.inverse_dynamics(q, v, model.forward_dynamics(q, v, tau))
     err, per = relative_errors(back, tau)
     t = tolerance("rnea_aba")
-    bound = t.bound(shipped)
+    bound, why = conditioned(t.bound(shipped), m, t.why)
     out.append(
         CheckResult(
             f"{name}/pinocchio rnea(native aba(τ)) = τ",
             "property",
             err,
             bound,
-            t.why,
+            why,
             err <= bound,
             per,
         )
     )
     return out
+
+
+#: Round-off of solving M x = b, relative: both sides' solves (backward stable, ~n ε ‖M‖ each)
+#: and their right-hand sides (~n ε ‖b‖), each amplified by cond(M): 4 n ε cond(M).
+SOLVE_ROUNDOFF = 4.0
+
+
+def conditioned(bound: float, m: np.ndarray, why: str) -> tuple[float, str]:
+    """The bound of a quantity that solves M x = b (aba, and the rnea∘aba round trip): the
+    general bound, or SOLVE_ROUNDOFF · n · ε · max cond(M) over the samples when a badly
+    conditioned M (a 36-joint human: 2.5e7) makes round-off larger. m: (samples, n, n)."""
+    n = m.shape[-1]
+    cond = float(np.max(np.linalg.cond(m)))
+    solve = SOLVE_ROUNDOFF * n * np.finfo(float).eps * cond
+    if solve <= bound:
+        return bound, why
+    return solve, (
+        f"{why} Here cond(M) reaches {cond:.3g}: solving M x = b errs by up to "
+        f"{SOLVE_ROUNDOFF:g} n ε cond(M) = {solve:.2g} (two backward-stable solves and their "
+        "right-hand sides, each amplified by cond(M)), which is the bound."
+    )
 
 
 def check_table(checks, first: str = "check", value: str = "error", bound: str = "tolerance"):
