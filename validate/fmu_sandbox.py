@@ -91,12 +91,17 @@ def _run(spec: dict) -> tuple[dict, dict]:
     # The inputs at t = 0 are set in initialisation mode, so that the first step sees them
     # (an FMU may compute its first stage's rates when it leaves initialisation, as 20-sim's
     # does); a controller's inputs need the initial outputs, read from a probe instance.
-    measured0 = {}
-    if fb_vr:
+    # An FMU that may be instantiated only once per process gets no probe: its controller's
+    # first inputs are then set after initialisation (and its first step may not see them).
+    once = bool(getattr(md.coSimulation, "canBeInstantiatedOnlyOncePerProcess", False))
+    u0 = None
+    if not fb_vr:
+        u0 = [input_value(i, 0.0, {}) for i in inputs]
+    elif not once:
         probe = initialised("bgcrane_probe", None)
         measured0 = dict(zip(feedback, probe.getReal(fb_vr), strict=True))
         release(probe)
-    u0 = [input_value(i, 0.0, measured0) for i in inputs]
+        u0 = [input_value(i, 0.0, measured0) for i in inputs]
     fmu = initialised("bgcrane_import", u0)
     try:
         times[0] = 0.0
