@@ -98,6 +98,8 @@ class Joint:
         mimic: ``(joint, multiplier, offset)`` of a URDF ``<mimic>``, or None. The joint is
             still an independent degree of freedom (as Pinocchio's URDF parser makes it);
             the coupling is recorded, not applied.
+        damping: ``<dynamics damping>`` [N m s/rad or N s/m], recorded (the dynamics here
+            have none; the MJCF comparison lists it).
     """
 
     name: str
@@ -109,6 +111,7 @@ class Joint:
     effort: float | None = None
     velocity: float | None = None
     mimic: tuple[str, float, float] | None = None
+    damping: float = 0.0
 
     @property
     def is_revolute(self) -> bool:
@@ -814,6 +817,7 @@ def load_chain(path: str | os.PathLike) -> Chain:
                 effort=effort,
                 velocity=velocity,
                 mimic=mimic,
+                damping=float(getattr(j.dynamics, "damping", None) or 0.0),
             )
         )
 

@@ -41,7 +41,13 @@ def _mujoco_body(m, d, body: int):
 
 
 def geometry_checks(
-    model, mjcf: str, *, samples: int = 20, seed: int = 0, shipped: bool = False
+    model,
+    mjcf: str,
+    *,
+    samples: int = 20,
+    seed: int = 0,
+    shipped: bool = False,
+    details: dict | None = None,
 ) -> tuple[list[CheckResult], list[list[object]]]:
     """Compare a compiled MJCF with the native (URDF) model.
 
@@ -53,7 +59,13 @@ def geometry_checks(
         mjcf: the MJCF file of the same machine.
         samples: random configurations.
         seed: their seed.
-
+        details: if given, receives ``pairing`` (URDF joint, MJCF joint) pairs when the names
+            differ and the joints were paired in order, else None, and ``differences``: one row
+            per element and quantity that differs beyond the tolerance, [element, quantity,
+            URDF, MJCF, difference, effect on M] (the effect: max over the samples of |ΔM| /
+            max |M| that the difference alone makes; for an inertial parameter ΔM =
+            Sᵀ ΔI S over the body's ancestors' joints, for armature its value on M's diagonal;
+            '—' where the difference is kinematic or does not enter M).
     Returns:
         (checks, table rows [quantity, worst element, error, tolerance, verdict]).
 
@@ -71,22 +83,37 @@ def geometry_checks(
     m, d = system.model, system.data
     n = model.dof
     names = system.coordinate_names[:n]
+    pairing = None
     if tuple(names) != model.joint_names:
-        raise ModelFileError(
-            mjcf,
-            "the MJCF's joints differ from the URDF's",
-            element="joints",
-            value=f"{list(names)} vs {list(model.joint_names)}",
-        )
+        # Two files written by different people name things differently: pair the joints in
+        # order when both have the same number of 1-DOF joints (the report lists the pairs).
+        one_dof = [
+            i for i in range(m.njnt)
+            if int(m.jnt_type[i])
+            in (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+        ]  # fmt: skip
+        if len(one_dof) != n or m.nq != n:
+            raise ModelFileError(
+                mjcf,
+                f"the MJCF has {len(one_dof)} hinge/slide joints ({m.nq} coordinates), the URDF "
+                f"{n}: no joint-by-joint comparison",
+                element="joints",
+                value=f"{list(names)} vs {list(model.joint_names)}",
+            )
+        pairing = list(zip(model.joint_names, names, strict=True))
+    joint_names_mj = list(names)
     bodies = []
-    for b in model.chain.bodies:
-        bid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, b.name)
+    for i, b in enumerate(model.chain.bodies):
+        if pairing is None:
+            bid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, b.name)
+        else:  # the body the paired joint moves
+            bid = int(m.jnt_bodyid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, names[i])])
         if bid < 0:
             raise ModelFileError(
                 mjcf, "the MJCF has no body for a URDF link", element=f"body '{b.name}'"
             )
         bodies.append(bid)
-    joints = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j) for j in model.joint_names]
+    joints = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j) for j in joint_names_mj]
     rng = np.random.default_rng(seed)
     worst: dict[str, tuple[float, str]] = {}
 
@@ -104,6 +131,12 @@ def geometry_checks(
         )
     q_rand, _, _ = model.random_state(rng, samples)
     full = np.zeros((m.nv, m.nv))
+    effect = np.zeros(n)  # per body: the largest |ΔM| / max|M| its inertial difference makes
+    per_body = {i: [0.0, 0.0] for i in range(n)}  # largest COM [m] and inertia differences
+    per_joint = {i: [0.0, 0.0] for i in range(n)}  # largest axis and anchor [m] differences
+    anc = model._ancestry
+    from bgcrane.spatial import spatial_inertia_world
+
     for q in q_rand:
         x = np.zeros(system.n)
         x[:n] = q
@@ -121,8 +154,18 @@ def geometry_checks(
         )
         length = max(float(np.abs(kin.position[0]).max()), 1.0)
         inertia_scale = max(float(np.abs(kin.inertia[0, :, 3:, 3:]).max()), 1e-300)
+        scale_m = float(np.abs(m_nat).max())
         for i, b in enumerate(model.chain.bodies):
-            _, com, inertia = _mujoco_body(m, d, bodies[i])
+            mass_mj, com, inertia = _mujoco_body(m, d, bodies[i])
+            d_inertia = spatial_inertia_world(mass_mj, com, inertia) - kin.inertia[0, i]
+            cols = kin.S[0] * anc[:, i, None]
+            effect[i] = max(effect[i], float(np.abs(cols @ d_inertia @ cols.T).max()) / scale_m)
+            if b.mass_kg > 0 or mass_mj > 0:
+                per_body[i][0] = max(per_body[i][0], float(np.abs(com - kin.com[0, i]).max()))
+                rot = kin.rotation[0, i]
+                per_body[i][1] = max(
+                    per_body[i][1], float(np.abs(inertia - rot @ b.inertia_com @ rot.T).max())
+                )
             if b.mass_kg > 0:
                 dc = float(np.abs(com - kin.com[0, i]).max())
                 note("body COM in the world [m]", dc / length, f"body '{b.name}' off by {dc:.3g} m")
@@ -145,6 +188,8 @@ def geometry_checks(
             if not model.chain.joints[i].is_revolute:
                 anchor = anchor - kin.axis[0, i] * q[i]
             dp = float(np.abs(d.xanchor[j] - anchor).max())
+            per_joint[i][0] = max(per_joint[i][0], da)
+            per_joint[i][1] = max(per_joint[i][1], dp)
             note(
                 "joint anchor in the world [m]",
                 dp / length,
@@ -153,6 +198,11 @@ def geometry_checks(
     checks, rows = [], []
     tol = tolerance("geometry")
     bound = tol.bound(shipped)
+    if details is not None:
+        details["pairing"] = pairing
+        details["differences"] = _differences(
+            model, m, bodies, joints, system, effect, per_body, per_joint, q_rand, bound, names
+        )
     for key, (err, where) in worst.items():
         ok = err <= bound
         checks.append(
@@ -170,12 +220,87 @@ def geometry_checks(
     return checks, rows
 
 
+def _differences(model, m, bodies, joints, system, effect, per_body, per_joint, q_rand, bound,
+                 mj_names):  # fmt: skip
+    """The rows of :func:`geometry_checks`'s ``differences`` (see there)."""
+    m_scale = float(np.max([np.abs(model.mass_matrix(q)).max() for q in q_rand]))
+    length = 1.0
+    rows: list[list[object]] = []
+    for i, b in enumerate(model.chain.bodies):
+        mass_mj = float(sum(m.body_mass[x] for x in _welded_subtree(m, bodies[i])))
+        label = f"body '{b.name}'" + (
+            "" if m.body(bodies[i]).name == b.name else f" (MJCF '{m.body(bodies[i]).name}')"
+        )
+        eff = float(effect[i])
+        mass_scale = max(b.mass_kg, mass_mj, 1e-300)
+        if abs(mass_mj - b.mass_kg) / mass_scale > bound:
+            rows.append([label, "mass [kg]", b.mass_kg, mass_mj, mass_mj - b.mass_kg, eff])
+        if per_body[i][0] / length > bound:
+            rows.append([label, "centre of mass [m]", "", "", per_body[i][0], eff])
+        if per_body[i][1] / max(float(np.abs(b.inertia_com).max()), 1e-300) > bound:
+            rows.append([label, "inertia about the COM [kg m^2]", "", "", per_body[i][1], eff])
+    for i, jt in enumerate(model.chain.joints):
+        label = f"joint '{jt.name}'" + (
+            "" if mj_names[i] == jt.name else f" (MJCF '{mj_names[i]}')"
+        )
+        dof = int(m.jnt_dofadr[joints[i]])
+        if per_joint[i][0] > bound:
+            rows.append([label, "axis in the world", "", "", per_joint[i][0], "—"])
+        if per_joint[i][1] > bound:
+            rows.append([label, "anchor in the world [m]", "", "", per_joint[i][1], "—"])
+        arm = float(m.dof_armature[dof])
+        if arm > 0.0:
+            rows.append([label, "armature [kg m^2 or kg]", 0.0, arm, arm, arm / m_scale])
+        damp = float(m.dof_damping[dof])
+        if abs(damp - jt.damping) > bound * max(abs(jt.damping), abs(damp), 1e-300):
+            rows.append([label, "damping", jt.damping, damp, damp - jt.damping, "—"])
+    for what, count in (("equality constraints", m.neq), ("actuators", m.nu),
+                        ("tendons", m.ntendon)):  # fmt: skip
+        if count:
+            rows.append(["MJCF only", what, 0, int(count), int(count), "—"])
+    return rows
+
+
 def geometry_stage(run, model, opts, fig_dir) -> None:
     """The MJCF describes the same machine as the URDF (bodies, inertias, joints, M)."""
     if run.mjcf is None:
         return
-    checks, rows = geometry_checks(model, run.mjcf, samples=20, seed=opts.seed, shipped=run.shipped)
+    details: dict = {}
+    checks, rows = geometry_checks(
+        model, run.mjcf, samples=20, seed=opts.seed, shipped=run.shipped, details=details
+    )
     run.checks.extend(checks)
+    extra: list[object] = []
+    if details["pairing"]:
+        pairs = ", ".join(f"{a} ↔ {b}" for a, b in details["pairing"] if a != b)
+        extra.append(
+            Paragraph(
+                "The two files name their joints differently: they are paired in order "
+                f"({pairs}), and each URDF body with the MJCF body its joint moves."
+            )
+        )
+    diffs = details["differences"]
+    if run.urdf in opts.derived_mjcf:  # the derived copy drops the damping on purpose
+        diffs = [r for r in diffs if r[1] != "damping"]
+    if diffs:
+        extra.append(
+            Table(
+                ["element", "quantity", "URDF", "MJCF", "difference", "effect on M"],
+                diffs,
+                ["fail" if r[0] != "MJCF only" else "" for r in diffs],
+                caption="Every difference between the two files beyond the tolerance, with the "
+                "largest relative change it alone makes in M(q) over the sampled "
+                "configurations (an inertial difference: Sᵀ ΔI S over the body's joints; "
+                "armature: its value on M's diagonal).",
+            )
+        )
+        run.data["mjcf_differences"] = [
+            {"element": r[0], "quantity": r[1], "urdf": r[2], "mjcf": r[3], "difference": r[4],
+             "effect_on_m": r[5]}
+            for r in diffs
+        ]  # fmt: skip
+    if details["pairing"]:
+        run.data["joint_pairing"] = [list(p) for p in details["pairing"]]
     run.sections.append(
         Section(
             f"{run.name}-geometry",
@@ -192,6 +317,7 @@ def geometry_stage(run, model, opts, fig_dir) -> None:
                     rows,
                     ["pass" if r[-1] else "fail" for r in rows],
                 ),
+                *extra,
             ],
         )
     )
