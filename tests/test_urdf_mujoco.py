@@ -12,6 +12,7 @@ from bgcrane.errors import ModelFileError
 from validate.cli import main
 
 ROBOTS = Path(__file__).parent / "data" / "robots"
+MENAGERIE = Path(__file__).parent / "data" / "menagerie"
 
 
 def _run(tmp_path, *args):
@@ -76,3 +77,30 @@ def test_a_urdf_naming_files_is_not_given_to_mujoco(tmp_path):
 
     with pytest.raises(ModelFileError, match="must name no file"):
         load_model(ROBOTS / "panda.urdf")  # its meshes: MuJoCo would read them
+
+
+def test_two_files_of_the_same_robot_are_compared_element_by_element(tmp_path):
+    """example-robot-data's panda URDF against MuJoCo Menagerie's panda MJCF (written by other
+    people, other names): joints paired in order, and a table of every difference with its
+    effect on M, exit 1, no crash. Measured: the masses agree exactly; the centres of mass and
+    axes below the hand by ~3e-8 (Menagerie's 7-digit quaternion of the hand), effect on M
+    ~1e-9; Menagerie adds 0.1 armature to every joint (a few per cent of M), damping 1, the
+    fingers' equality, a tendon and 8 actuators."""
+    code, run = _run(
+        tmp_path, "--urdf", str(ROBOTS / "panda.urdf"), "--mjcf", str(MENAGERIE / "panda.xml")
+    )
+    assert code == 1
+    assert run["failures"] == []
+    assert run["joint_pairing"][0] == ["panda_joint1", "joint1"]
+    rows = run["mjcf_differences"]
+    armature = [r for r in rows if r["quantity"].startswith("armature")]
+    assert len(armature) == 9 and all(r["mjcf"] == 0.1 for r in armature)
+    assert all(0.01 < r["effect_on_m"] < 0.1 for r in armature)  # 0.1 against |M| of a few
+    assert not [r for r in rows if r["quantity"] == "mass [kg]"]
+    com = [r for r in rows if r["quantity"] == "centre of mass [m]"]
+    assert com and all(r["difference"] < 1e-7 and r["effect_on_m"] < 1e-8 for r in com)
+    only = {r["quantity"]: r["mjcf"] for r in rows if r["element"] == "MJCF only"}
+    assert only == {"equality constraints": 1, "actuators": 8, "tendons": 1}
+    checks = {c["name"].split("/", 1)[1]: c for c in run["checks"]}
+    assert checks["MJCF = URDF: body mass [kg]"]["passed"]
+    assert not checks["MJCF = URDF: mass matrix (mj_fullM)"]["passed"]
