@@ -150,6 +150,7 @@ def _write_map(tmp_path, text) -> Path:
         ('coriolis_form = "momentum"', 'coriolis_form = "christoffel"',
          "[dynamics] coriolis_form: expected 'momentum' or 'velocity'"),
         ("gain = 400000.0", "gian = 400000.0", "[input] gian: unknown key"),
+        ("[dynamics]", "[[dynamics]]", "dynamics: expected a table [dynamics]"),
         ('mass = "Inertia_Crane.I"', 'mass = ["Inertia_Crane.I[1]"]',
          "[dynamics] mass: expected 9 variables"),
     ],

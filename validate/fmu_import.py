@@ -197,10 +197,20 @@ def load_map(
         raise ModelFileError(path, f"not valid TOML: {exc}") from None
     for key, value in raw.items():
         if key == "parameters":
+            if not isinstance(value, dict):
+                raise ModelFileError(path, "expected a table", element="[parameters]", value=value)
             continue
         if key not in _KEYS:
             raise ModelFileError(path, "unknown table", element=key)
-        for entry in value if isinstance(value, list) else [value]:
+        many = key in ("joint", "port", "input")
+        if isinstance(value, list) != many:
+            raise ModelFileError(
+                path,
+                f"expected {'an array of tables [[' if many else 'a table ['}{key}"
+                f"{']]' if many else ']'}",
+                element=key,
+            )
+        for entry in value if many else [value]:
             if not isinstance(entry, dict):
                 raise ModelFileError(path, "expected a table", element=key, value=entry)
             unknown = sorted(set(entry) - _KEYS[key])
