@@ -65,7 +65,7 @@ def test_the_engines_follow_the_osp_crane_to_first_order_in_the_step(osp_result)
         assert checks[f"trajectory vs {engine} [rad]"]["passed"]
         e_h, e_h2 = run["fmu"]["trajectory_error_rad"][engine]
         assert 1.8 < e_h / e_h2 < 2.2, (e_h, e_h2)
-        assert e_h2 < 1e-3  # 6.3e-5 rad measured over 5 s; a wrong inertia gives 1e-2 and more
+        assert e_h2 < 1e-4  # 6.3e-5 rad measured over 5 s; a 1 % heavier boom gives 0.47 rad
     assert checks["energy balance"]["passed"]
     e_h, e_h2 = run["fmu"]["energy_error"]
     assert 1.8 < e_h / e_h2 < 2.2, (e_h, e_h2)

@@ -72,13 +72,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--urdf",
         metavar="FILE",
         help="your own URDF robot (a serial chain or a kinematic tree): static cross-check "
-        "with Pinocchio, "
-        "and rollouts when --mjcf is given",
+        "with Pinocchio, and geometry and rollouts against MuJoCo (its import of the URDF, "
+        "or --mjcf)",
     )
     p.add_argument(
         "--mjcf",
         metavar="FILE",
-        help="the MJCF of the same machine as --urdf, for the MuJoCo rollouts",
+        help="the MJCF of the same machine as --urdf (default: MuJoCo's own import of the "
+        "URDF); files by different people are compared element by element",
     )
     p.add_argument(
         "--fmu",
