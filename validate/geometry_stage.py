@@ -131,6 +131,7 @@ def geometry_checks(
         )
     q_rand, _, _ = model.random_state(rng, samples)
     full = np.zeros((m.nv, m.nv))
+    m_scale = 0.0  # the largest |M| entry over the samples
     effect = np.zeros(n)  # per body: the largest |ΔM| / max|M| its inertial difference makes
     per_body = {i: [0.0, 0.0] for i in range(n)}  # largest COM [m] and inertia differences
     per_joint = {i: [0.0, 0.0] for i in range(n)}  # largest axis and anchor [m] differences
@@ -155,6 +156,7 @@ def geometry_checks(
         length = max(float(np.abs(kin.position[0]).max()), 1.0)
         inertia_scale = max(float(np.abs(kin.inertia[0, :, 3:, 3:]).max()), 1e-300)
         scale_m = float(np.abs(m_nat).max())
+        m_scale = max(m_scale, scale_m)
         for i, b in enumerate(model.chain.bodies):
             mass_mj, com, inertia = _mujoco_body(m, d, bodies[i])
             d_inertia = spatial_inertia_world(mass_mj, com, inertia) - kin.inertia[0, i]
@@ -201,7 +203,7 @@ def geometry_checks(
     if details is not None:
         details["pairing"] = pairing
         details["differences"] = _differences(
-            model, m, bodies, joints, system, effect, per_body, per_joint, q_rand, bound, names
+            model, m, bodies, joints, effect, per_body, per_joint, m_scale, bound, names
         )
     for key, (err, where) in worst.items():
         ok = err <= bound
@@ -220,11 +222,9 @@ def geometry_checks(
     return checks, rows
 
 
-def _differences(model, m, bodies, joints, system, effect, per_body, per_joint, q_rand, bound,
+def _differences(model, m, bodies, joints, effect, per_body, per_joint, m_scale, bound,
                  mj_names):  # fmt: skip
     """The rows of :func:`geometry_checks`'s ``differences`` (see there)."""
-    m_scale = float(np.max([np.abs(model.mass_matrix(q)).max() for q in q_rand]))
-    length = 1.0
     rows: list[list[object]] = []
     for i, b in enumerate(model.chain.bodies):
         mass_mj = float(sum(m.body_mass[x] for x in _welded_subtree(m, bodies[i])))
@@ -235,7 +235,7 @@ def _differences(model, m, bodies, joints, system, effect, per_body, per_joint, 
         mass_scale = max(b.mass_kg, mass_mj, 1e-300)
         if abs(mass_mj - b.mass_kg) / mass_scale > bound:
             rows.append([label, "mass [kg]", b.mass_kg, mass_mj, mass_mj - b.mass_kg, eff])
-        if per_body[i][0] / length > bound:
+        if per_body[i][0] > bound:
             rows.append([label, "centre of mass [m]", "", "", per_body[i][0], eff])
         if per_body[i][1] / max(float(np.abs(b.inertia_com).max()), 1e-300) > bound:
             rows.append([label, "inertia about the COM [kg m^2]", "", "", per_body[i][1], eff])
