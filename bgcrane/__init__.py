@@ -15,6 +15,7 @@ from .errors import (
     NumericalError,
     ReportError,
 )
+from .floating import FloatingModel, load_floating
 from .model import STANDARD_GRAVITY_M_S2, Model, load_model
 from .urdf import Chain, load_chain
 
@@ -29,6 +30,7 @@ __all__ = [
     "CausalityError",
     "Chain",
     "EngineError",
+    "FloatingModel",
     "InputError",
     "Model",
     "ModelFileError",
@@ -70,21 +72,32 @@ def model_path(name: str, kind: str = "urdf") -> Path:
     raise InputError("kind", "'urdf' or 'mjcf'", repr(kind))
 
 
-def load(name_or_path: str | Path, *, tip_frame: str | None = None) -> Model:
-    """Load a shipped model by name, or any URDF serial chain by path.
+def load(
+    name_or_path: str | Path, *, tip_frame: str | None = None, floating: bool = False
+) -> Model | FloatingModel:
+    """Load a shipped model by name, or any URDF kinematic tree by path.
 
     Args:
         name_or_path: ``'pendulum'``, ``'arm'``, ``'crane'``, or the path of a URDF file.
         tip_frame: the tip frame (default: the shipped model's, else the chain's leaf frame).
+        floating: put the URDF's root link on a free-flyer joint (a legged robot, a
+            humanoid): a :class:`bgcrane.floating.FloatingModel`, q = (position, quaternion
+            x y z w, joints), v = (local linear and angular velocity, joint rates), as
+            Pinocchio's ``JointModelFreeFlyer``.
 
     Returns:
-        The native :class:`Model`.
+        The native :class:`Model` (fixed base) or :class:`FloatingModel`.
 
     Raises:
         ModelFileError: the file is missing or bad.
-        ModelStructureError: the file is not a fixed-base serial chain.
+        ModelStructureError: the file is not a kinematic tree (a loop, several roots, a
+            floating or planar joint inside it).
     """
     key = str(name_or_path)
     if key in SHIPPED_MODELS:
-        return load_model(model_path(key), name=key, tip_frame=tip_frame or SHIPPED_MODELS[key])
-    return load_model(Path(name_or_path), tip_frame=tip_frame)
+        path, name, tip = model_path(key), key, tip_frame or SHIPPED_MODELS[key]
+    else:
+        path, name, tip = Path(name_or_path), None, tip_frame
+    if floating:
+        return load_floating(path, name=name, tip_frame=tip)
+    return load_model(path, name=name, tip_frame=tip)

@@ -115,6 +115,9 @@ class Model:
         tip_frame: frame used as the tip (defaults to the chain's leaf frame).
     """
 
+    #: A fixed base (:class:`bgcrane.floating.FloatingModel` has a free-flyer root).
+    floating = False
+
     def __init__(self, chain: Chain, *, name: str | None = None, tip_frame: str | None = None):
         self.chain = chain
         self.name = name or chain.name
@@ -235,6 +238,12 @@ class Model:
     def kinematics(self, q) -> Kinematics:
         """Body poses, joint motion subspaces and inertias at q, shape (batch, n) or (n,)."""
         return Kinematics(self.chain, self._batch("q", q))
+
+    def integrate(self, q, v, dt: float = 1.0) -> np.ndarray:
+        """q + v dt, the configuration reached with the constant velocity v after dt [s]
+        (as ``pinocchio.integrate``; a floating base needs more), shape of q."""
+        single, qb, (vb,) = self._args(q, ("v", v))
+        return self._out(single, qb + vb * float(dt))
 
     # ------------------------------------------------------------------ frames
     def _frame(self, frame: str):

@@ -167,6 +167,9 @@ class Chain:
         base_link: the root link (its mass, if any, is welded to the world).
         parents: ``parents[i]`` is the body that joint i moves relative to (−1: the fixed
             base), length n; default (empty): a serial chain, ``parents[i] = i − 1``.
+        base_body: the root link with every link welded to it merged in, in the root link's
+            frame (ignored on a fixed base; the free-flyer body of
+            :class:`bgcrane.floating.FloatingModel`), or None.
     """
 
     name: str
@@ -176,6 +179,7 @@ class Chain:
     frames: dict[str, Frame] = field(default_factory=dict)
     base_link: str = ""
     parents: tuple[int, ...] = ()
+    base_body: Body | None = None
 
     def __post_init__(self):
         if not self.parents:
@@ -535,7 +539,8 @@ def _check_raw_tree(path, root) -> None:
         if jtype in UNSUPPORTED_TYPES:
             raise ModelStructureError(
                 path,
-                f"a '{jtype}' joint cannot be part of a fixed-base serial chain",
+                f"a '{jtype}' joint inside the tree is not supported (a free-flying root is "
+                "bgcrane.load(path, floating=True) / validate --floating, without this joint)",
                 element=where,
                 value=jtype,
             )
@@ -843,6 +848,10 @@ def load_chain(path: str | os.PathLike) -> Chain:
                 name=j.child, mass_kg=mass, com_m=com, inertia_com=inertia, links=tuple(members[i])
             )
         )
+    mass, com, inertia = _merge(parts[-1])
+    base_body = Body(
+        name=base, mass_kg=mass, com_m=com, inertia_com=inertia, links=tuple(members[-1])
+    )
     frames = {
         name: Frame(name=name, body=owner[name][0], placement=owner[name][1]) for name in order
     }
@@ -856,4 +865,5 @@ def load_chain(path: str | os.PathLike) -> Chain:
         frames=frames,
         base_link=base,
         parents=tuple(parents),
+        base_body=base_body,
     )

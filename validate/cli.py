@@ -82,6 +82,13 @@ def build_parser() -> argparse.ArgumentParser:
         "URDF); files by different people are compared element by element",
     )
     p.add_argument(
+        "--floating",
+        action="store_true",
+        help="with --urdf: the root link flies free (a legged robot, a humanoid): Pinocchio's "
+        "free flyer and MuJoCo's free joint, q = (position, quaternion x y z w, joints), "
+        "v = (local linear and angular velocity, joint rates); free-flight rollouts",
+    )
+    p.add_argument(
         "--fmu",
         metavar="FILE",
         help="someone else's FMI 2.0 co-simulation FMU to cross-check against the robot file "
@@ -315,6 +322,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--mjcf goes with --urdf (the shipped models bring their own MJCF)")
     if args.fmu and args.model:
         parser.error("--fmu goes with the robot file of the FMU's machine (--urdf or the map's)")
+    if args.floating and (not args.urdf or args.fmu):
+        parser.error("--floating goes with --urdf (a robot file of your own, without --fmu)")
     if bool(args.fmu) != bool(args.map):
         parser.error("--fmu and --map go together")
 
@@ -372,7 +381,7 @@ def _run(args, argv: list[str]) -> int:
         vessel_irregular(*sea, heading_deg=args.heading, duration_s=1.0, rao=args.rao)
     derived_dir = None
     if args.urdf:
-        model = bgcrane.load(args.urdf)
+        model = bgcrane.load(args.urdf, floating=args.floating)
         if args.mjcf and not Path(args.mjcf).is_file():
             raise bgcrane.ModelFileError(args.mjcf, "MJCF file not found")
         if not args.mjcf and not args.fmu:
@@ -386,7 +395,9 @@ def _run(args, argv: list[str]) -> int:
             derived_dir = tempfile.TemporaryDirectory(prefix="bgcrane-mjcf-")
             target = Path(derived_dir.name) / f"{Path(args.urdf).stem}.mujoco.urdf"
             try:
-                opts.derived_mjcf[str(model.urdf_path)] = derive(args.urdf, target)
+                opts.derived_mjcf[str(model.urdf_path)] = derive(
+                    args.urdf, target, floating=args.floating
+                )
                 opts.derived_files.append(str(target))
                 args.mjcf = str(target)
             except bgcrane.ModelFileError as exc:

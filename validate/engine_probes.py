@@ -20,6 +20,7 @@ __all__ = [
     "WireLawProbe",
     "check_cables",
     "engine_wire_law",
+    "probe_free_joint",
     "probe_wire_law",
 ]
 
@@ -255,3 +256,81 @@ def engine_wire_law(mjcf: str = "crane", tendon: str = "wire") -> WireLawProbe:
     return probe_wire_law(
         float(model.tendon_stiffness[i]), float(model.tendon_damping[i]), (lower, upper)
     )
+
+
+_FREE_BODY_XML = """<mujoco>
+  <option gravity="0 0 0"/>
+  <worldbody>
+    <body name="b" pos="0.3 -0.2 0.5">
+      <freejoint name="root"/>
+      <inertial pos="0.1 0.2 -0.05" mass="2" diaginertia="0.1 0.2 0.3"/>
+    </body>
+  </worldbody>
+</mujoco>"""
+
+
+@functools.cache
+def probe_free_joint() -> dict:
+    """How the installed MuJoCo's free joint is parametrized, measured on a one-body model.
+
+    Sets qpos to a 90° turn about z written (w, x, y, z) and reads the body's rotation; sets
+    each velocity component alone and reads the body frame's velocity (``mj_objectVelocity``
+    of the body frame, mjOBJ_XBODY, world axes) to tell whether it is in world or body axes.
+
+    Returns:
+        dict: ``quaternion`` (``'wxyz'`` or ``'xyzw'``), ``linear`` and ``angular``
+        (``'world'`` or ``'local'``: the axes of qvel[0:3] and qvel[3:6]), ``point``
+        (``'body origin'``: qvel[0:3] is the velocity of the body frame's origin, not of the
+        COM), ``mujoco`` (version).
+
+    Raises:
+        EngineError: the engine does neither (then nothing here can compare with it).
+    """
+    import mujoco
+    import numpy as np
+
+    m = mujoco.MjModel.from_xml_string(_FREE_BODY_XML)
+    d = mujoco.MjData(m)
+    c, s = np.cos(np.pi / 4), np.sin(np.pi / 4)
+    d.qpos[3:7] = (c, 0.0, 0.0, s)  # (w, x, y, z) of +90° about z
+    mujoco.mj_kinematics(m, d)
+    rz = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    rot = d.xmat[1].reshape(3, 3)
+    if np.allclose(rot, rz, atol=1e-12):
+        order = "wxyz"
+    else:
+        d.qpos[3:7] = (0.0, 0.0, s, c)
+        mujoco.mj_kinematics(m, d)
+        if not np.allclose(d.xmat[1].reshape(3, 3), rz, atol=1e-12):
+            raise EngineError(
+                "mujoco", "free joint: the quaternion is neither (w,x,y,z) nor (x,y,z,w)"
+            )
+        order = "xyzw"
+    frames = {}
+    res = np.zeros(6)
+    for part, index in (("linear", 0), ("angular", 3)):
+        d.qvel[:] = 0.0
+        d.qvel[index] = 1.0  # along x of the axes the joint uses
+        mujoco.mj_forward(m, d)
+        mujoco.mj_objectVelocity(
+            m, d, mujoco.mjtObj.mjOBJ_XBODY, 1, res, 0
+        )  # body frame, world axes
+        got = res[3:] if part == "linear" else res[:3]
+        if part == "angular":
+            # Turning alone: the point whose velocity qvel[0:3] is stays still.
+            point = "body origin" if np.allclose(res[3:], 0.0, atol=1e-12) else "another point"
+        if np.allclose(got, rot[:, 0], atol=1e-12):
+            frames[part] = "local"
+        elif np.allclose(got, (1.0, 0.0, 0.0), atol=1e-12):
+            frames[part] = "world"
+        else:
+            raise EngineError(
+                "mujoco", f"free joint: {part} velocity in neither world nor body axes: {got}"
+            )
+    return {
+        "quaternion": order,
+        "linear": frames["linear"],
+        "angular": frames["angular"],
+        "point": point,
+        "mujoco": mujoco.__version__,
+    }

@@ -24,27 +24,43 @@ class PinocchioModel:
     * gravity: Pinocchio's default, 9.81 m/s² along −z;
     * Jacobians: ``LOCAL_WORLD_ALIGNED``, rows (linear; angular).
 
+    With ``floating=True`` the root is Pinocchio's ``JointModelFreeFlyer``, and q, v are
+    :class:`bgcrane.floating.FloatingModel`'s, which are Pinocchio's: q = (position,
+    quaternion x y z w, joints), v = (local linear, local angular, joint rates).
+
     Args:
         urdf_path: the URDF file.
         joint_names: the native joint order, to check against Pinocchio's.
+        floating: a free-flyer root.
 
     Raises:
         EngineError: Pinocchio cannot build the model, or its joints differ.
     """
 
-    def __init__(self, urdf_path: str | Path, joint_names: tuple[str, ...] | None = None):
+    def __init__(
+        self,
+        urdf_path: str | Path,
+        joint_names: tuple[str, ...] | None = None,
+        *,
+        floating: bool = False,
+    ):
         import pinocchio as pin
 
         self._pin = pin
         self.path = Path(urdf_path)
+        self.floating = floating
         try:
-            self.model = pin.buildModelFromUrdf(str(self.path))
+            if floating:
+                self.model = pin.buildModelFromUrdf(str(self.path), pin.JointModelFreeFlyer())
+            else:
+                self.model = pin.buildModelFromUrdf(str(self.path))
         except (RuntimeError, ValueError) as exc:
             raise EngineError(
                 "pinocchio", f"buildModelFromUrdf failed: {exc}", path=self.path
             ) from None
         self.data = self.model.createData()
-        names = tuple(self.model.names[1:])
+        first = 2 if floating else 1  # names[0] is the universe; then the free flyer
+        names = tuple(self.model.names[first:])
         if joint_names is not None and names != tuple(joint_names):
             raise EngineError(
                 "pinocchio",
@@ -53,16 +69,21 @@ class PinocchioModel:
             )
         self.joint_names = names
         self.nv = self.model.nv
-        self._idx_q = [self.model.joints[i].idx_q for i in range(1, self.model.njoints)]
-        self._nq = [self.model.joints[i].nq for i in range(1, self.model.njoints)]
+        self._idx_q = [self.model.joints[i].idx_q for i in range(first, self.model.njoints)]
+        self._nq = [self.model.joints[i].nq for i in range(first, self.model.njoints)]
+        self._root_nq = 7 if floating else 0  # q[:7] passes through unchanged
         self.gravity_m_s2 = np.array(self.model.gravity.linear)
 
     def to_pin_q(self, q: np.ndarray) -> np.ndarray:
-        """bgcrane's q (n,) to Pinocchio's configuration (nq,): (cos, sin) for continuous."""
+        """bgcrane's q (n,) to Pinocchio's configuration (nq,): (cos, sin) for continuous
+        (on a floating base, q's first seven entries, the root's, are copied)."""
         q = np.asarray(q, dtype=float)
-        if q.shape != (self.nv,):
-            raise InputError("q", f"shape ({self.nv},)", f"shape {q.shape}")
+        size = self.nv + (1 if self.floating else 0)
+        if q.shape != (size,):
+            raise InputError("q", f"shape ({size},)", f"shape {q.shape}")
         out = np.empty(self.model.nq)
+        out[: self._root_nq] = q[: self._root_nq]
+        q = q[self._root_nq :] if self.floating else q
         for i, (iq, nq) in enumerate(zip(self._idx_q, self._nq, strict=True)):
             if nq == 1:
                 out[iq] = q[i]

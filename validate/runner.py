@@ -164,6 +164,19 @@ def static_stage(run: ModelRun, model, opts: RunOptions, fig_dir: Path | None) -
     if skipped:
         run.data["not_checked"] = skipped
     chain = model.chain
+    if getattr(model, "floating", False):
+        blocks.insert(
+            1,
+            Paragraph(
+                f"A floating base: the root link '{chain.base_link}' on a free flyer, compared "
+                "with Pinocchio's JointModelFreeFlyer: q = (position, quaternion x y z w, "
+                f"joints), nq = {model.nq}; v = (linear and angular velocity in the root's "
+                f"local axes, joint rates), nv = {model.nv}. The root's states are a random "
+                "position within 1 m and a uniformly random orientation; C is Echeandia and "
+                "Wensing's for quasi-velocities (bgcrane.floating); Ṁ − 2C is checked along "
+                "the exponential map (FloatingModel.integrate), not along q + v dt."
+            ),
+        )
     if not chain.is_serial:
         branches = sum(1 for i in range(-1, chain.dof) if list(chain.parents).count(i) > 1)
         blocks.insert(
@@ -270,12 +283,22 @@ def bond_graph_stage(run: ModelRun, model, opts: RunOptions, fig_dir: Path | Non
 def _rollouts(run, model, opts, fig_dir, scenarios=None):
     from .rollout_stage import rollout_stage
 
+    if getattr(model, "floating", False):
+        from .floating_stage import floating_rollout_stage
+
+        floating_rollout_stage(run, model, opts, fig_dir)
+        return
     rollout_stage(run, model, opts, fig_dir, scenarios=scenarios)
 
 
 def _geometry(run, model, opts, fig_dir):
     from .geometry_stage import geometry_stage
 
+    if getattr(model, "floating", False):
+        from .floating_stage import floating_geometry_stage
+
+        floating_geometry_stage(run, model, opts, fig_dir)
+        return
     geometry_stage(run, model, opts, fig_dir)
 
 

@@ -117,6 +117,8 @@ ZERO_WHEN_M_CONSTANT = ("C (computeCoriolisMatrix)", "C q̇", "closed-form C", "
 def m_is_constant(model: Model, q: np.ndarray) -> bool:
     """True when ∂M/∂q vanishes at every sample (to 1e-14 of |M|: the derivative is exact,
     so any dependence shows at O(1) of |M|)."""
+    if getattr(model, "floating", False):
+        return False  # the root's local twist: C ≠ 0 (gyroscopic terms) even where M is constant
     dm = model.mass_matrix_derivative(q)
     return bool(np.max(np.abs(dm)) <= 1e-14 * float(np.abs(model.mass_matrix(q)).max()))
 
@@ -145,7 +147,8 @@ def run_static_check(
     Returns:
         One :class:`CheckResult` per quantity, then the closed-form and property checks.
     """
-    ref = reference or PinocchioModel(model.urdf_path, model.joint_names)
+    floating = getattr(model, "floating", False)
+    ref = reference or PinocchioModel(model.urdf_path, model.joint_names, floating=floating)
     rng = np.random.default_rng(seed)
     q, v, tau = model.random_state(rng, samples)
     tol = tolerance("static")
@@ -205,7 +208,7 @@ def run_static_check(
             CheckResult(f"{name}/{label} vs pinocchio", "static", err, b, why, err <= b, per)
         )
 
-    cf = closed_form_for(model)
+    cf = None if floating else closed_form_for(model)
     if cf is not None:
         tol_cf = tolerance("closed_form")
         bound_cf = tol_cf.bound(shipped)
@@ -278,10 +281,14 @@ def property_checks(
     if skew:
         # Ṁ by a central difference along the unit direction u = q̇/|q̇| with a step of h
         # [rad]: Ṁ = |q̇| dM/ds, so the error relative to |M||q̇| is ~ ε/h + h², whatever |q̇|.
+        # (On a floating base q moves by model.integrate, the root's exponential map.)
         h = 1e-5
         speed = np.maximum(np.linalg.norm(v, axis=1), 1e-300)
         u = v / speed[:, None]
-        mdot = (model.mass_matrix(q + h * u) - model.mass_matrix(q - h * u)) / (2 * h)
+        mdot = model.mass_matrix(model.integrate(q, u, h)) - model.mass_matrix(
+            model.integrate(q, u, -h)
+        )
+        mdot = mdot / (2 * h)
         mdot = mdot * speed[:, None, None]
         n_mat = mdot - 2 * model.coriolis_matrix(q, v)
         sk = np.abs(n_mat + np.swapaxes(n_mat, 1, 2)).reshape(len(q), -1).max(axis=1)

@@ -235,6 +235,30 @@ TOLERANCES: dict[str, Tolerance] = {
         7.36e-13,
         margin=10.0,
     ),
+    "momentum": Tolerance(
+        1e-10,
+        "Free flight without gravity, 1 s at RK4 dt 1e-3 s: max |h(t) − h(0)| / max |h(0)| of "
+        "the world spatial momentum, on each side's own states. The equations conserve it "
+        "exactly; RK4's truncation of it is O(dt⁴) with a small constant (measured on solo12: "
+        "8.0e-14 at dt 2e-3, 2.8e-15 at 1e-3, 8.3e-15 at 5e-4, the round-off floor of ~10³ "
+        "steps), so a faster-turning robot may take a few orders more, while a missing "
+        "Coriolis or gyroscopic term shows at O(1).",
+        "order",
+        2.2e-14,
+        margin=10.0,
+    ),
+    "com_fall": Tolerance(
+        1e-9,
+        "Free fall, 1 s at RK4 dt 1e-3 s: max |c(t) − (c₀ + ċ₀ t + ½ g t²)| / (½ g T²) of the "
+        "centre of mass on each side's states: the weight is the only external force, so "
+        "the COM is ballistic whatever the joints do. RK4 in bgcrane's coordinates (the "
+        "root's velocity in local axes) truncates it at O(dt⁴) (solo12: 1.6e-12 at dt 2e-3, "
+        "1.0e-13 at 1e-3, 6.1e-15 at 5e-4); MuJoCo's world-axes linear velocity keeps it "
+        "near round-off (1.8e-15 at 1e-3). A missing gravity term is O(1).",
+        "order",
+        1.0e-13,
+        margin=10.0,
+    ),
     "drift_ratio": Tolerance(
         10.0,
         "Native energy drift divided by MuJoCo's on the same scenario, integrator and step: "

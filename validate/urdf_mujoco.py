@@ -30,12 +30,15 @@ from bgcrane.errors import ModelFileError
 __all__ = ["derive"]
 
 
-def derive(urdf: str | Path, out: str | Path) -> dict:
+def derive(urdf: str | Path, out: str | Path, *, floating: bool = False) -> dict:
     """Write the MuJoCo-ready copy of ``urdf`` to ``out`` (a ``.urdf`` MuJoCo compiles).
 
     Args:
         urdf: the URDF (already read by :func:`bgcrane.load`, so it is safe to parse).
         out: the file to write.
+        floating: put the root link on a free joint: a link ``world`` (MuJoCo's world body)
+            and a URDF ``floating`` joint ``root_joint`` from it to the root link, which
+            MuJoCo's import makes a free joint.
 
     Returns:
         dict: ``from`` (the URDF), ``file`` (``out``), ``mujoco`` (version), ``changes``
@@ -87,6 +90,20 @@ def derive(urdf: str | Path, out: str | Path) -> dict:
         for mim in joint.findall("mimic"):
             joint.remove(mim)
             mimics.append(joint.get("name"))
+    if floating:
+        base = bgcrane.load(urdf).chain.base_link
+        if base == "world":
+            raise ModelFileError(
+                urdf,
+                "the root link is named 'world', which MuJoCo welds to its world body: a "
+                "free-flying root must be another link",
+                element="link 'world'",
+            )
+        root.insert(0, etree.Element("link", name="world"))
+        free = etree.Element("joint", name="root_joint", type="floating")
+        etree.SubElement(free, "parent", link="world")
+        etree.SubElement(free, "child", link=base)
+        root.insert(1, free)
     for old in root.findall("mujoco"):
         root.remove(old)
     block = etree.SubElement(root, "mujoco")
@@ -118,6 +135,11 @@ def derive(urdf: str | Path, out: str | Path) -> dict:
             f"{len(dropped_other)} other elements dropped ({', '.join(f'<{k}>' for k in kinds)})"
         )
     changes.append("joints listed in bgcrane's (Pinocchio's) depth-first order")
+    if floating:
+        changes.append(
+            "a link 'world' and a floating joint 'root_joint' to the root link added: "
+            "MuJoCo's free joint, the URDF's root flying free as Pinocchio's free flyer"
+        )
     if limits:
         changes.append(
             f"position limits of {len(limits)} joints dropped ({names(limits)}): bgcrane "
