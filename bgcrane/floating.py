@@ -204,10 +204,15 @@ class FloatingModel:
             eig = np.linalg.eigvalsh(m)
             if eig[0] > 1e-12 * max(eig[-1], 1e-300):
                 return
+        why = (
+            "the root is massless, so a joint at it moves the same mass as the root's own "
+            "rotation; give the root link an <inertial>"
+            if self.chain.base_body.mass_kg == 0.0
+            else "something moves without mass or rotational inertia; give the links an <inertial>"
+        )
         raise ModelStructureError(
             self.chain.path,
-            "the mass matrix of the floating robot is singular: the root and its joints "
-            "need mass and rotational inertia to move freely; give the links an <inertial>",
+            f"the mass matrix of the floating robot is singular: {why}",
             element=f"link '{self.chain.base_link}'",
         )
 

@@ -262,6 +262,22 @@ MUTANTS = (
         "the FMU's NED yaw input turns the ship the wrong way",
     ),
     Mutant(
+        "floating_coriolis_bar",
+        "bgcrane/floating.py",
+        "b = 0.5 * (crf(tw) @ inertia - inertia @ crm(tw) + _bar_force(h))",
+        "b = 0.5 * (crf(tw) @ inertia - inertia @ crm(tw))",
+        ("tests/test_floating.py", "-k", "pinocchio_free_flyer and solo12"),
+        "the floating base's Coriolis matrix loses the (I v)×̄* term of Echeandia-Wensing's B",
+    ),
+    Mutant(
+        "free_joint_axes_rate",
+        "validate/floating_stage.py",
+        "out[:3] = rot @ np.cross(v[3:6], v[:3])",
+        "out[:3] = 0.0 * rot @ np.cross(v[3:6], v[:3])",
+        ("tests/test_floating.py", "-k", "free_joint_geometry"),
+        "MuJoCo's free-joint accelerations compared without the rotating axes' term Ṫ v",
+    ),
+    Mutant(
         "base_power_sign",
         "bgcrane/crane_system.py",
         "base_power = np.sum((total_force - wire_wrench) * v0, axis=1)",
