@@ -84,7 +84,7 @@ def test_massless_root_with_a_joint_at_it_is_singular(tmp_path):
     rng = np.random.default_rng(7)
     path = tmp_path / "massless_root.urdf"
     path.write_text(random_chain_urdf(rng, int(rng.integers(2, 7)), tree=True)[0])
-    with pytest.raises(bgcrane.ModelStructureError, match="link 'base'.*singular.*massless"):
+    with pytest.raises(bgcrane.ModelStructureError, match=r"link 'base'.*singular.*massless"):
         bgcrane.load(path, floating=True)
 
 
@@ -150,7 +150,7 @@ def test_mujoco_free_joint_geometry(solo_mujoco):
     from validate.floating_stage import floating_geometry_checks
 
     model, mjcf = solo_mujoco
-    checks, rows, layout = floating_geometry_checks(model, mjcf, samples=10, seed=2)
+    checks, _rows, layout = floating_geometry_checks(model, mjcf, samples=10, seed=2)
     assert all(c.passed for c in checks), [(c.name, c.error) for c in checks if not c.passed]
     assert len(checks) == 6
     # The round trip of the conversions.
