@@ -104,3 +104,30 @@ def test_two_files_of_the_same_robot_are_compared_element_by_element(tmp_path):
     checks = {c["name"].split("/", 1)[1]: c for c in run["checks"]}
     assert checks["MJCF = URDF: body mass [kg]"]["passed"]
     assert not checks["MJCF = URDF: mass matrix (mj_fullM)"]["passed"]
+
+
+def test_files_whose_joints_differ_in_number_get_a_table_not_a_crash(tmp_path):
+    """Menagerie's panda with its second finger welded (the joint, its tendon, equality and
+    actuator removed) against the URDF's nine joints: no pairing in order is possible, so the
+    joints only one file has are listed by name, the check fails (exit 1), nothing crashes."""
+    from lxml import etree
+
+    root = etree.parse(str(MENAGERIE / "panda.xml")).getroot()
+    for xpath in ('.//joint[@name="finger_joint2"]', ".//tendon", ".//equality",
+                  './/general[@tendon="split"]', ".//keyframe"):  # fmt: skip
+        for el in root.findall(xpath):
+            el.getparent().remove(el)
+    mjcf = tmp_path / "panda_one_finger.xml"
+    mjcf.write_bytes(etree.tostring(root))
+    code, run = _run(tmp_path, "--urdf", str(ROBOTS / "panda.urdf"), "--mjcf", str(mjcf))
+    assert code == 1
+    assert run["failures"] == []
+    rows = run["mjcf_differences"]
+    assert rows[0]["urdf"] == 9 and rows[0]["mjcf"] == 8
+    only_urdf = {r["element"] for r in rows if r["quantity"] == "only in the URDF"}
+    only_mjcf = {r["element"] for r in rows if r["quantity"] == "only in the MJCF"}
+    # Every URDF joint is named panda_*, every Menagerie joint otherwise: none match by name.
+    assert "joint 'panda_finger_joint2'" in only_urdf and len(only_urdf) == 9
+    assert "joint 'finger_joint1'" in only_mjcf and len(only_mjcf) == 8
+    (check,) = [c for c in run["checks"] if c["group"] == "geometry"]
+    assert not check["passed"] and check["error"] == 17

@@ -261,9 +261,80 @@ def _differences(model, m, bodies, joints, effect, per_body, per_joint, m_scale,
     return rows
 
 
+_MJ_JOINT_TYPES = {0: "free", 1: "ball", 2: "prismatic (slide)", 3: "revolute (hinge)"}
+
+
+def joint_mismatch(model, mjcf: str) -> list[list[object]] | None:
+    """When the two files' moving joints differ in number (so they cannot be paired in order),
+    one row per joint that only one file has, matched by name: [element, quantity, URDF, MJCF,
+    difference, effect on M]; None when the numbers agree."""
+    from . import mujoco_backend as mb
+
+    m = mb.load_model(mjcf)
+    one_dof = [i for i in range(m.njnt) if int(m.jnt_type[i]) in (2, 3)]
+    if len(one_dof) == model.dof and m.nq == model.dof:
+        return None
+    mj = {m.joint(i).name: _MJ_JOINT_TYPES.get(int(m.jnt_type[i]), "?") for i in range(m.njnt)}
+    rows: list[list[object]] = []
+    for j in model.chain.joints:
+        if j.name not in mj:
+            rows.append([f"joint '{j.name}'", "only in the URDF", j.type, "—", "", "—"])
+    urdf = set(model.joint_names)
+    for name, kind in mj.items():
+        if name not in urdf:
+            rows.append([f"joint '{name or '(unnamed)'}'", "only in the MJCF", "—", kind, "", "—"])
+    rows.insert(
+        0,
+        ["joints", "moving joints", model.dof, m.njnt, m.njnt - model.dof, "M not compared"],
+    )  # fmt: skip
+    return rows
+
+
 def geometry_stage(run, model, opts, fig_dir) -> None:
     """The MJCF describes the same machine as the URDF (bodies, inertias, joints, M)."""
     if run.mjcf is None:
+        return
+    rows = joint_mismatch(model, run.mjcf)
+    if rows is not None:
+        # Not the same joints: a finding (exit 1) with the table, not a stage failure.
+        unmatched = len(rows) - 1
+        run.checks.append(
+            CheckResult(
+                f"{model.name}/MJCF = URDF: the same moving joints",
+                "geometry",
+                float(unmatched),
+                0.0,
+                "Both files must move the same joints to be compared body by body and M "
+                "entry by entry; the error is the number of joints only one file has.",
+                False,
+                note=f"URDF {model.dof} joints, MJCF {rows[0][3]}",
+            )
+        )
+        run.data["mjcf_differences"] = [
+            {"element": r[0], "quantity": r[1], "urdf": r[2], "mjcf": r[3], "difference": r[4],
+             "effect_on_m": r[5]}
+            for r in rows
+        ]  # fmt: skip
+        run.sections.append(
+            Section(
+                f"{run.name}-geometry",
+                f"{run.name}: MJCF against URDF",
+                [
+                    Paragraph(
+                        "The two files do not move the same joints, so neither bodies nor M can "
+                        "be compared one to one: each joint only one file has is listed (by "
+                        "name). Make the files describe the same machine (or remove the extra "
+                        "joints from one) and run again.",
+                        "warn",
+                    ),
+                    Table(
+                        ["element", "quantity", "URDF", "MJCF", "difference", "effect on M"],
+                        rows,
+                        ["fail"] * len(rows),
+                    ),
+                ],
+            )
+        )
         return
     details: dict = {}
     checks, rows = geometry_checks(

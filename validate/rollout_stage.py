@@ -292,6 +292,18 @@ def rollout_stage(
     if run.mjcf is None:
         return
     if not run.shipped:
+        from .geometry_stage import joint_mismatch
+
+        if joint_mismatch(model, run.mjcf) is not None:
+            run.sections.append(
+                Section(
+                    f"{slug(run.name)}-rollouts",
+                    f"{run.name}: trajectories against MuJoCo",
+                    [Paragraph("Not run: the two files do not move the same joints (see the "
+                               "geometry section's table).", "warn")],
+                )
+            )  # fmt: skip
+            return
         user_rollout(run, model, opts, fig_dir)
         return
     names = model_scenarios(run.name) if scenarios is None else scenarios
