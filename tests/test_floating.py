@@ -18,8 +18,8 @@ from validate.tolerances import tolerance
 from .chains import random_chain_urdf
 
 ROBOTS = Path(__file__).parent / "data" / "robots"
-#: Legged robots, a humanoid's upper body, an arm on a flying base, a two-armed robot.
-FLOATING = ("solo12", "a1", "talos_reduced", "panda", "baxter")
+#: Every corpus robot on a free flyer: legged robots, a humanoid, arms, a two-armed robot.
+FLOATING = tuple(sorted(p.stem for p in ROBOTS.glob("*.urdf")))
 
 
 @pytest.mark.parametrize("name", FLOATING)
@@ -237,15 +237,21 @@ def test_floating_needs_a_urdf(capsys):
     assert "--floating goes with --urdf" in capsys.readouterr().err
 
 
-def test_root_named_world_cannot_fly(tmp_path):
+def test_a_root_named_world_flies_under_another_name_in_mujoco(tmp_path):
+    """UR5's URDF roots at a link 'world' (fixed to base_link), which MuJoCo's import welds to
+    its world body: the derived copy renames it, says so, and the free joint still carries
+    the whole robot (geometry to round-off)."""
+    from validate.floating_stage import floating_geometry_checks
     from validate.urdf_mujoco import derive
 
-    text = (ROBOTS / "double_pendulum.urdf").read_text()
-    model = bgcrane.load(ROBOTS / "double_pendulum.urdf")
-    path = tmp_path / "w.urdf"
-    path.write_text(text.replace(f'"{model.chain.base_link}"', '"world"'))
-    with pytest.raises(bgcrane.ModelFileError, match="named 'world'"):
-        derive(path, tmp_path / "out.urdf", floating=True)
+    path = ROBOTS / "ur5_robot.urdf"
+    model = bgcrane.load(path, floating=True)
+    assert model.chain.base_link == "world"
+    out = tmp_path / "ur5.mujoco.urdf"
+    info = derive(path, out, floating=True)
+    assert any("'world' renamed 'world_root'" in c for c in info["changes"])
+    checks, _, _ = floating_geometry_checks(model, str(out), samples=5)
+    assert all(c.passed for c in checks), [(c.name, c.error) for c in checks if not c.passed]
 
 
 @pytest.mark.parametrize("jtype", ["floating", "planar"])

@@ -151,8 +151,8 @@ def floating_geometry_checks(model, mjcf: str, *, samples: int = 20, seed: int =
     d = mujoco.MjData(m)
     layout = FreeJointLayout(model, m, mjcf)
     bodies = [model.chain.base_body, *model.chain.bodies]
-    ids = []
-    for b in bodies:
+    ids = [layout.free_body]  # the root: the body of the free joint, whatever its name
+    for b in bodies[1:]:
         bid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, b.name)
         if bid < 0:
             raise ModelFileError(

@@ -30,6 +30,15 @@ from bgcrane.errors import ModelFileError
 __all__ = ["derive"]
 
 
+def _unused_name(root, stem: str) -> str:
+    """``stem``, or ``stem_2``, ``stem_3``...: a link name the URDF does not use."""
+    taken = {link.get("name") for link in root.iter("link")}
+    name, k = stem, 2
+    while name in taken:
+        name, k = f"{stem}_{k}", k + 1
+    return name
+
+
 def derive(urdf: str | Path, out: str | Path, *, floating: bool = False) -> dict:
     """Write the MuJoCo-ready copy of ``urdf`` to ``out`` (a ``.urdf`` MuJoCo compiles).
 
@@ -90,15 +99,19 @@ def derive(urdf: str | Path, out: str | Path, *, floating: bool = False) -> dict
         for mim in joint.findall("mimic"):
             joint.remove(mim)
             mimics.append(joint.get("name"))
+    renamed_root = None
     if floating:
         base = bgcrane.load(urdf).chain.base_link
         if base == "world":
-            raise ModelFileError(
-                urdf,
-                "the root link is named 'world', which MuJoCo welds to its world body: a "
-                "free-flying root must be another link",
-                element="link 'world'",
-            )
+            # MuJoCo makes a link named 'world' its world body (welded): the copy renames it
+            # so that it can fly; the comparison finds the root by its free joint, not by name.
+            renamed_root = base = _unused_name(root, "world_root")
+            for link in root.iter("link"):
+                if link.get("name") == "world":
+                    link.set("name", base)
+            for el in root.iter("parent", "child"):
+                if el.get("link") == "world":
+                    el.set("link", base)
         root.insert(0, etree.Element("link", name="world"))
         free = etree.Element("joint", name="root_joint", type="floating")
         etree.SubElement(free, "parent", link="world")
@@ -135,6 +148,11 @@ def derive(urdf: str | Path, out: str | Path, *, floating: bool = False) -> dict
             f"{len(dropped_other)} other elements dropped ({', '.join(f'<{k}>' for k in kinds)})"
         )
     changes.append("joints listed in bgcrane's (Pinocchio's) depth-first order")
+    if renamed_root:
+        changes.append(
+            f"the root link 'world' renamed '{renamed_root}' (MuJoCo's import welds a link "
+            "named 'world' to its world body)"
+        )
     if floating:
         changes.append(
             "a link 'world' and a floating joint 'root_joint' to the root link added: "
