@@ -34,8 +34,20 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError, ModelStructureError, NumericalError
-from .model import STANDARD_GRAVITY_M_S2, Kinematics, _mv, _solve_spd, _sym_from_upper, subtree_sums
+from .errors import InputError, ModelStructureError
+from .model import (
+    STANDARD_GRAVITY_M_S2,
+    Kinematics,
+    _mv,
+    _solve_spd,
+    _sym_from_upper,
+    batch_args,
+    checked_batch,
+    frame_of,
+    random_joints,
+    regular_somewhere,
+    subtree_sums,
+)
 from .spatial import crf, crm, skew, spatial_inertia_world
 from .urdf import Chain, load_chain
 
@@ -191,19 +203,11 @@ class FloatingModel:
 
     def _check_not_singular(self) -> None:
         rng = np.random.default_rng(0)
-        for trial in range(3):
-            q = self.neutral()
-            if trial:
-                q[7:] = rng.uniform(-np.pi, np.pi, self.chain.dof)
-            m = self.mass_matrix(q)
-            if not np.all(np.isfinite(m)):
-                raise NumericalError(
-                    f"{self.chain.path}: the mass matrix is not finite; a mass, inertia or "
-                    "length is too large for float64 (check the units)"
-                )
-            eig = np.linalg.eigvalsh(m)
-            if eig[0] > 1e-12 * max(eig[-1], 1e-300):
-                return
+        qs = [self.neutral() for _ in range(3)]
+        for q in qs[1:]:
+            q[7:] = rng.uniform(-np.pi, np.pi, self.chain.dof)
+        if regular_somewhere(self.chain.path, self.mass_matrix, qs):
+            return
         why = (
             "the root is massless, so a joint at it moves the same mass as the root's own "
             "rotation; give the root link an <inertial>"
@@ -218,20 +222,7 @@ class FloatingModel:
 
     # ------------------------------------------------------------------ arguments
     def _array(self, name: str, x, size: int) -> np.ndarray:
-        try:
-            arr = np.asarray(x, dtype=float)
-        except (TypeError, ValueError):
-            raise InputError(name, "an array of numbers", type(x).__name__) from None
-        if arr.ndim not in (1, 2) or arr.shape[-1] != size:
-            what = "nq" if name == "q" else "nv"
-            raise InputError(
-                name,
-                f"shape ({what},) or (batch, {what}) with {what} = {size}",
-                f"shape {arr.shape}",
-            )
-        if not np.all(np.isfinite(arr)):
-            raise InputError(name, "finite numbers", "NaN or Inf")
-        return np.atleast_2d(arr)
+        return checked_batch(name, x, size, "nq" if size == self.nq else "nv")
 
     def _args(self, q, *others):
         qb = self._array("q", q, self.nq)
@@ -243,19 +234,7 @@ class FloatingModel:
                 f"a unit quaternion (x, y, z, w), norm within {QUATERNION_TOLERANCE:g} of 1",
                 f"norm {norm[bad][0]:.17g}",
             )
-        rest = []
-        for nm, x in others:
-            xb = self._array(nm, x, self.nv)
-            if xb.shape[0] != qb.shape[0]:
-                if xb.shape[0] == 1:
-                    xb = np.broadcast_to(xb, (qb.shape[0], self.nv))
-                elif qb.shape[0] == 1:
-                    qb = np.broadcast_to(qb, (xb.shape[0], self.nq))
-                else:
-                    raise InputError(nm, f"batch size {qb.shape[0]}", xb.shape[0])
-            rest.append(xb)
-        single = np.asarray(q).ndim == 1 and all(np.asarray(x).ndim == 1 for _, x in others)
-        return single, qb, rest
+        return batch_args(qb, q, others, lambda nm, x: self._array(nm, x, self.nv))
 
     @staticmethod
     def _out(single: bool, x: np.ndarray) -> np.ndarray:
@@ -413,15 +392,9 @@ class FloatingModel:
         out[:, :3, :3], out[:, :3, 3], out[:, 3, 3] = rot, pos, 1.0
         return self._out(single, out)
 
-    def _frame(self, frame: str):
-        try:
-            return self.chain.frames[frame]
-        except KeyError:
-            raise InputError("frame", f"one of {sorted(self.chain.frames)}", repr(frame)) from None
-
     def _frame_local(self, qb, frame):
         """(rotation, origin) of a frame in root coordinates."""
-        fr = self._frame(frame)
+        fr = frame_of(self.chain, frame)
         kin = self._terms(qb)[5]
         if fr.body < 0:
             rot = np.broadcast_to(np.eye(3), (qb.shape[0], 3, 3))
@@ -536,10 +509,7 @@ class FloatingModel:
         q[:, :3] = rng.uniform(-1.0, 1.0, (size, 3))
         quat = rng.normal(size=(size, 4))
         q[:, 3:7] = quat / np.linalg.norm(quat, axis=1, keepdims=True)
-        q[:, 7:] = rng.uniform(-np.pi, np.pi, (size, self.chain.dof))
-        for i, j in enumerate(self.chain.joints):
-            if not j.is_revolute:
-                q[:, 7 + i] = rng.uniform(-1.0, 1.0, size)
+        q[:, 7:] = random_joints(self.chain, rng, size)
         v = rng.uniform(-speed_rad_s, speed_rad_s, (size, self.nv))
         if effort_scale is None:
             effort_scale = float(np.max(np.abs(self.gravity_torque(q[: min(size, 16)])))) or 1.0

@@ -154,17 +154,9 @@ class Model:
     def _check_not_singular(self) -> None:
         """A moving body whose whole subtree is massless leaves M singular at every q."""
         rng = np.random.default_rng(0)
-        for trial in range(3):
-            q = np.zeros(self.dof) if trial == 0 else rng.uniform(-np.pi, np.pi, self.dof)
-            m = self.mass_matrix(q)
-            if not np.all(np.isfinite(m)):
-                raise NumericalError(
-                    f"{self.chain.path}: the mass matrix is not finite; a mass, inertia or "
-                    "length is too large for float64 (check the units)"
-                )
-            eig = np.linalg.eigvalsh(m)
-            if eig[0] > 1e-12 * max(eig[-1], 1e-300):
-                return
+        qs = [np.zeros(self.dof)] + [rng.uniform(-np.pi, np.pi, self.dof) for _ in range(2)]
+        if regular_somewhere(self.chain.path, self.mass_matrix, qs):
+            return
         diag = np.diag(self.mass_matrix(np.zeros(self.dof)))
         bad = [self.joint_names[i] for i in np.flatnonzero(diag <= 1e-12 * max(diag.max(), 1e-300))]
         raise ModelStructureError(
@@ -176,33 +168,10 @@ class Model:
 
     # ------------------------------------------------------------------ argument handling
     def _batch(self, name: str, x) -> np.ndarray:
-        try:
-            arr = np.asarray(x, dtype=float)
-        except (TypeError, ValueError):
-            raise InputError(name, "an array of numbers", type(x).__name__) from None
-        if arr.ndim not in (1, 2) or arr.shape[-1] != self.dof:
-            raise InputError(
-                name, f"shape (n,) or (batch, n) with n = {self.dof}", f"shape {arr.shape}"
-            )
-        if not np.all(np.isfinite(arr)):
-            raise InputError(name, "finite numbers", "NaN or Inf")
-        return np.atleast_2d(arr)
+        return checked_batch(name, x, self.dof)
 
     def _args(self, q, *others):
-        qb = self._batch("q", q)
-        rest = []
-        for nm, x in others:
-            xb = self._batch(nm, x)
-            if xb.shape[0] != qb.shape[0]:
-                if xb.shape[0] == 1:
-                    xb = np.broadcast_to(xb, qb.shape)
-                elif qb.shape[0] == 1:
-                    qb = np.broadcast_to(qb, xb.shape)
-                else:
-                    raise InputError(nm, f"batch size {qb.shape[0]}", xb.shape[0])
-            rest.append(xb)
-        single = np.asarray(q).ndim == 1 and all(np.asarray(x).ndim == 1 for _, x in others)
-        return single, qb, rest
+        return batch_args(self._batch("q", q), q, others, self._batch)
 
     def _in_chunks(self, fn, *arrays):
         """``fn(*arrays)``, over chunks of the batch when ∂M/∂q of the whole batch would
@@ -247,10 +216,7 @@ class Model:
 
     # ------------------------------------------------------------------ frames
     def _frame(self, frame: str):
-        try:
-            return self.chain.frames[frame]
-        except KeyError:
-            raise InputError("frame", f"one of {sorted(self.chain.frames)}", repr(frame)) from None
+        return frame_of(self.chain, frame)
 
     def _body_pose(self, kin: Kinematics, body: int, batch: int):
         if body < 0:
@@ -733,15 +699,83 @@ class Model:
             (q, v, tau), each shape (size, n).
         """
         n = self.dof
-        q = rng.uniform(-np.pi, np.pi, (size, n))
-        for i, j in enumerate(self.chain.joints):
-            if not j.is_revolute:
-                q[:, i] = rng.uniform(-1.0, 1.0, size)
+        q = random_joints(self.chain, rng, size)
         v = rng.uniform(-speed_rad_s, speed_rad_s, (size, n))
         if effort_scale is None:
             effort_scale = float(np.max(np.abs(self.gravity_torque(q[: min(size, 16)])))) or 1.0
         tau = rng.uniform(-effort_scale, effort_scale, (size, n))
         return q, v, tau
+
+
+def regular_somewhere(path, mass_matrix, configurations) -> bool:
+    """True when M is positive definite (λmin > 1e-12 λmax) at one of the configurations;
+    a NumericalError naming the file when M is not finite (units too large for float64)."""
+    for q in configurations:
+        m = mass_matrix(q)
+        if not np.all(np.isfinite(m)):
+            raise NumericalError(
+                f"{path}: the mass matrix is not finite; a mass, inertia or "
+                "length is too large for float64 (check the units)"
+            )
+        eig = np.linalg.eigvalsh(m)
+        if eig[0] > 1e-12 * max(eig[-1], 1e-300):
+            return True
+    return False
+
+
+def checked_batch(name: str, x, size: int, label: str = "n") -> np.ndarray:
+    """``x`` as a finite float batch of shape (batch, size), from (size,) or (batch, size);
+    anything else is an InputError naming the argument and what it should be."""
+    try:
+        arr = np.asarray(x, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(name, "an array of numbers", type(x).__name__) from None
+    if arr.ndim not in (1, 2) or arr.shape[-1] != size:
+        raise InputError(
+            name,
+            f"shape ({label},) or (batch, {label}) with {label} = {size}",
+            f"shape {arr.shape}",
+        )
+    if not np.all(np.isfinite(arr)):
+        raise InputError(name, "finite numbers", "NaN or Inf")
+    return np.atleast_2d(arr)
+
+
+def batch_args(qb: np.ndarray, q, others, check):
+    """(single, q batch, [other batches]) with a batch of one broadcast against the rest:
+    ``others`` are (name, value) pairs, each checked by ``check(name, value)``; ``single``
+    when q and all others were single states."""
+    rest = []
+    for nm, x in others:
+        xb = check(nm, x)
+        if xb.shape[0] != qb.shape[0]:
+            if xb.shape[0] == 1:
+                xb = np.broadcast_to(xb, (qb.shape[0], xb.shape[1]))
+            elif qb.shape[0] == 1:
+                qb = np.broadcast_to(qb, (xb.shape[0], qb.shape[1]))
+            else:
+                raise InputError(nm, f"batch size {qb.shape[0]}", xb.shape[0])
+        rest.append(xb)
+    single = np.asarray(q).ndim == 1 and all(np.asarray(x).ndim == 1 for _, x in others)
+    return single, qb, rest
+
+
+def frame_of(chain: Chain, frame: str):
+    """The :class:`bgcrane.urdf.Frame` of a link name, or an InputError listing the names."""
+    try:
+        return chain.frames[frame]
+    except KeyError:
+        raise InputError("frame", f"one of {sorted(chain.frames)}", repr(frame)) from None
+
+
+def random_joints(chain: Chain, rng: np.random.Generator, size: int) -> np.ndarray:
+    """Random joint coordinates, shape (size, n): angles uniform in [−π, π], prismatic
+    joints in [−1, 1] m."""
+    q = rng.uniform(-np.pi, np.pi, (size, chain.dof))
+    for i, j in enumerate(chain.joints):
+        if not j.is_revolute:
+            q[:, i] = rng.uniform(-1.0, 1.0, size)
+    return q
 
 
 def _mv(m: np.ndarray, v: np.ndarray) -> np.ndarray:
