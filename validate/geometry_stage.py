@@ -265,16 +265,18 @@ _MJ_JOINT_TYPES = {0: "free", 1: "ball", 2: "prismatic (slide)", 3: "revolute (h
 
 
 def joint_mismatch(model, mjcf: str) -> list[list[object]] | None:
-    """When the two files' moving joints differ in number (so they cannot be paired in order),
-    one row per joint that only one file has, matched by name: [element, quantity, URDF, MJCF,
-    difference, effect on M]; None when the numbers agree."""
+    """When the MJCF lacks a URDF joint by name and the two files' moving joints differ in
+    number (so they cannot be paired in order either), one row per joint that only one file
+    has, by name: [element, quantity, URDF, MJCF, difference, effect on M]; else None."""
     from . import mujoco_backend as mb
 
     m = mb.load_model(mjcf)
+    mj = {m.joint(i).name: _MJ_JOINT_TYPES.get(int(m.jnt_type[i]), "?") for i in range(m.njnt)}
+    if all(name in mj for name in model.joint_names):
+        return None  # every URDF joint by name (the MJCF may add more: a payload, a winch)
     one_dof = [i for i in range(m.njnt) if int(m.jnt_type[i]) in (2, 3)]
     if len(one_dof) == model.dof and m.nq == model.dof:
-        return None
-    mj = {m.joint(i).name: _MJ_JOINT_TYPES.get(int(m.jnt_type[i]), "?") for i in range(m.njnt)}
+        return None  # paired in order
     rows: list[list[object]] = []
     for j in model.chain.joints:
         if j.name not in mj:
