@@ -179,6 +179,10 @@ def sum_links(x) -> np.ndarray:
 HELPERS: dict[str, object] = {
     "sin": np.sin,
     "cos": np.cos,
+    "tan": np.tan,
+    "exp": np.exp,
+    "log": np.log,
+    "abs": np.abs,
     "sqrt": np.sqrt,
     "arctan": np.arctan,
     "atan2": np.arctan2,

@@ -278,6 +278,14 @@ MUTANTS = (
         "MuJoCo's free-joint accelerations compared without the rotating axes' term Ṫ v",
     ),
     Mutant(
+        "formula_units_sum",
+        "validate/formula_file.py",
+        "if left is not None and right is not None and left != right:",
+        "if left is not None and right is not None and left != right and False:",
+        ("tests/test_formula_audit.py", "-k", "dimensionally"),
+        "the formula audit adds terms of different units without a word",
+    ),
+    Mutant(
         "base_power_sign",
         "bgcrane/crane_system.py",
         "base_power = np.sum((total_force - wire_wrench) * v0, axis=1)",

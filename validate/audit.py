@@ -194,6 +194,7 @@ def candidate_edits(
     available: Sequence[str] = (),
     extra_terms: dict[str, str] | None = None,
     matrix_symbols: Sequence[str] = (),
+    swap_pairs: Sequence[tuple[str, str]] = SWAP_PAIRS,
 ) -> list[Edit]:
     """The explicit space of single edits the correction search tries on an expression.
 
@@ -211,6 +212,8 @@ def candidate_edits(
         available: names of bound symbols (a substitution needs both names bound).
         extra_terms: candidate missing terms, by the symbol that holds their value.
         matrix_symbols: bound symbols whose values are square matrices.
+        swap_pairs: the symbols that may stand for each other (default: the seed's,
+            :data:`SWAP_PAIRS`; a formula file's come from its own names).
 
     Returns:
         Edits, in the order the search prefers among equally small corrections.
@@ -232,7 +235,7 @@ def candidate_edits(
                 continue
             factor.append(Edit("factor", i, code, f"multiply {where} by {label}"))
     partners: dict[str, list[str]] = {}
-    for a, b in SWAP_PAIRS:
+    for a, b in swap_pairs:
         partners.setdefault(a, []).append(b)
         partners.setdefault(b, []).append(a)
     for node in _preorder(tree.body):
@@ -242,7 +245,7 @@ def candidate_edits(
                     subst.append(
                         Edit("subst", node._idx, p, f"replace one `{node.id}` by `{p}`")  # type: ignore[attr-defined]
                     )
-    for a, b in SWAP_PAIRS:
+    for a, b in swap_pairs:
         if (a in names_here or b in names_here) and a in avail and b in avail:
             if a in names_here and b in names_here:
                 swap.append(Edit("swap", None, (a, b), f"exchange `{a}` and `{b}` everywhere"))
@@ -630,6 +633,8 @@ def search_correction(
     *,
     max_depth: int = 3,
     max_evaluations: int = 40000,
+    swap_pairs: Sequence[tuple[str, str]] = SWAP_PAIRS,
+    available: Sequence[str] = (),
 ) -> tuple[list[Edit], str, float, list[str]] | None:
     """The smallest set of edits (fewest, then first in :func:`candidate_edits` order) that
     makes the expression agree with the reference.
@@ -644,6 +649,9 @@ def search_correction(
         case: symbols and reference.
         max_depth: most edits combined in a trial (the sign flip comes on top).
         max_evaluations: budget of edited expressions evaluated.
+        swap_pairs: see :func:`candidate_edits`.
+        available: names besides the case's symbols an edit may bring in (helpers such as
+            ``sin`` and ``cos`` when a pair exchanges them).
 
     Returns:
         (edits, corrected expression, its error, other corrections of the same size in words),
@@ -656,9 +664,10 @@ def search_correction(
     ]
     edits = candidate_edits(
         expr,
-        available=list(case.symbols),
+        available=[*case.symbols, *available],
         extra_terms=case.extra_terms,
         matrix_symbols=matrix_symbols,
+        swap_pairs=swap_pairs,
     )
     prep = _Prepared(expr)
     root = prep.tree.body._idx  # type: ignore[attr-defined]
@@ -726,13 +735,21 @@ def search_correction(
     return chosen, new, err, others
 
 
-def judge(f: Formula, case: Case, *, max_depth: int = 3) -> Outcome:
+def judge(
+    f: Formula,
+    case: Case,
+    *,
+    max_depth: int = 3,
+    swap_pairs: Sequence[tuple[str, str]] = SWAP_PAIRS,
+    available: Sequence[str] = (),
+) -> Outcome:
     """Evaluate one formula against one case and decide its verdict (see the module docstring).
 
     Args:
         f: the formula.
         case: symbols, reference and natural definitions.
         max_depth: the correction search's depth (see :func:`search_correction`).
+        swap_pairs, available: see :func:`search_correction`.
 
     Returns:
         The outcome.
@@ -773,7 +790,9 @@ def judge(f: Formula, case: Case, *, max_depth: int = 3) -> Outcome:
         if incomplete:
             return Outcome("incomplete", err, prefix + f"With that, it agrees with {case.source}.")
         return Outcome("agrees", err, f"Agrees with {case.source} (error {_fmt(err)}).")
-    hit = search_correction(f.expr, work, max_depth=max_depth)
+    hit = search_correction(
+        f.expr, work, max_depth=max_depth, swap_pairs=swap_pairs, available=available
+    )
     base = prefix + f"Differs from {case.source} by {_fmt(err)} (relative)"
     if hit is None:
         return Outcome(
@@ -1721,17 +1740,27 @@ def format_table(results: Sequence[dict]) -> str:
 
 
 def main_audit(argv: Sequence[str] | None = None) -> int:
-    """``validate audit [--json FILE] [--samples N] [--seed S]``.
+    """``validate audit [--formulas FILE] [--json FILE] [--samples N] [--seed S] [--out DIR]``.
 
     Returns:
-        0 when the audit ran (whatever the verdicts), 2 on a usage or input error.
+        The seed audit: 0 when it ran (whatever the verdicts), 2 on a usage or input error.
+        ``--formulas``: 0 when every formula agrees, 1 when any disagrees or is incomplete,
+        2 on a bad formula file (one line naming the formula and the problem).
     """
     p = argparse.ArgumentParser(
         prog="validate audit",
-        description="Audit the seed's printed formulas against Pinocchio, MuJoCo and the "
-        "native model. Exit 0 when the audit ran, whatever the verdicts; 2 on a usage error.",
+        description="Audit printed formulas against Pinocchio, MuJoCo and the native model: "
+        "the seed's (exit 0 when the audit ran), or your own with --formulas FILE (exit 0 "
+        "when every formula agrees, 1 when any does not, 2 on a bad file).",
+    )
+    p.add_argument(
+        "--formulas",
+        metavar="FILE",
+        help="your formula file (TOML: the robot file, coordinates, symbols, formulas; README, "
+        "'Check your own equations')",
     )
     p.add_argument("--json", metavar="FILE", help="write every formula's verdict as JSON")
+    p.add_argument("--out", metavar="DIR", type=Path, help="with --formulas: the HTML report")
     p.add_argument(
         "--samples",
         type=int,
@@ -1751,15 +1780,49 @@ def main_audit(argv: Sequence[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 2
-    from .atomic import _refuse_existing, write_file_atomically
+    if args.out and not args.formulas:
+        print("validate audit: error: --out goes with --formulas", file=sys.stderr)
+        return 2
+    from .atomic import _refuse_existing, write_dir_atomically, write_file_atomically
 
     try:
         if args.json:  # refuse before the work: an earlier file is never replaced unasked
             _refuse_existing(Path(args.json), args.force)
-        results = run_audit(samples=args.samples, seed=args.seed)
+        if args.out:
+            _refuse_existing(args.out, args.force)
+        if args.formulas:
+            from .formula_file import audit_formulas, load_formula_file, write_formula_report
+
+            ff = load_formula_file(args.formulas)
+            rows = audit_formulas(ff, samples=args.samples, seed=args.seed)
+        else:
+            results = run_audit(samples=args.samples, seed=args.seed)
     except BgcraneError as exc:
         print(f"validate audit: error: {exc}", file=sys.stderr)
         return 2
+    if args.formulas:
+        for r in rows:
+            err = "—" if r["error"] is None else f"{r['error']:.2g}"
+            head = f"{r['name']:<16} {r['quantity']:<10} {r['verdict']:<11} {err:>8}"
+            print(f"{head}  {r['explanation']}")
+            if r["corrected"]:
+                print(f"{'':<16} corrected: {r['corrected']}")
+        text = json.dumps(rows, indent=2, ensure_ascii=False) + "\n"
+        try:
+            if args.out:
+                write_dir_atomically(
+                    args.out,
+                    lambda folder: write_formula_report(
+                        ff, rows, folder, samples=args.samples, seed=args.seed
+                    ),
+                    force=args.force,
+                )
+            if args.json:
+                write_file_atomically(args.json, text, force=args.force)
+        except BgcraneError as exc:
+            print(f"validate audit: error: {exc}", file=sys.stderr)
+            return 2
+        return 0 if all(r["verdict"] == "agrees" for r in rows) else 1
     print(format_table(results))
     if args.json:
         text = (
