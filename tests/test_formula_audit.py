@@ -251,3 +251,21 @@ def test_a_ur_arm_formula_file(tmp_path):
     rows = {r["name"]: r for r in audit_formulas(load_formula_file(path), samples=8)}
     # The base joint turns about the world's z axis: it never moves the tool along z.
     assert rows["J31"]["verdict"] == "agrees" and rows["J61"]["verdict"] == "agrees"
+
+
+@pytest.mark.parametrize("name", ["seed_pendulum", "seed_arm"])
+def test_a_seed_file_through_formulas_gives_the_seed_audits_verdicts(tmp_path, name):
+    """The seed's formulas live in models/formulas/ in this format (audit = "seed"): through
+    --formulas they get exactly the seed audit's verdicts, and exit 1 (the seed has errors)."""
+    import bgcrane
+    from validate.audit import run_audit
+    from validate.formula_file import seed_file_ids
+
+    path = Path(bgcrane.__file__).parent.parent / "models" / "formulas" / f"{name}.toml"
+    ids = seed_file_ids(path)
+    js = tmp_path / "seed.json"
+    assert main_audit(["--formulas", str(path), "--samples", "8", "--json", str(js)]) == 1
+    got = {(r["formula_id"], r["system"]): r["verdict"] for r in json.loads(js.read_text())}
+    want = {(r["formula_id"], r["system"]): r["verdict"] for r in run_audit(samples=8, only=ids)}
+    assert got == want and len(got) >= len(ids)
+    assert "disagrees" in got.values()

@@ -1414,13 +1414,16 @@ def build_cases(*, samples: int = 24, seed: int = 0) -> dict[tuple[str, str], Ca
     return cases
 
 
-def run_audit(*, samples: int = 24, seed: int = 0, max_depth: int = 3) -> list[dict]:
+def run_audit(
+    *, samples: int = 24, seed: int = 0, max_depth: int = 3, only: set[str] | None = None
+) -> list[dict]:
     """Audit every printed formula of :data:`bgcrane.seed_published.FORMULAS`.
 
     Args:
         samples: random states per system (at least 2).
         seed: seed of the random states.
         max_depth: the correction search's depth.
+        only: the formula ids to judge (default: all).
 
     Returns:
         One dict per (formula, system), in the seed's order, with keys ``section``,
@@ -1435,6 +1438,8 @@ def run_audit(*, samples: int = 24, seed: int = 0, max_depth: int = 3) -> list[d
     cases = build_cases(samples=samples, seed=seed)
     out = []
     for f in FORMULAS.values():
+        if only is not None and f.id not in only:
+            continue
         keys = [k for k in cases if k[0] == f.id]
         if not keys:
             out.append(_row(f, "-", Outcome("incomplete", None, "No reference is bound.")))
@@ -1790,17 +1795,28 @@ def main_audit(argv: Sequence[str] | None = None) -> int:
             _refuse_existing(Path(args.json), args.force)
         if args.out:
             _refuse_existing(args.out, args.force)
+        seed_ids = None
         if args.formulas:
-            from .formula_file import audit_formulas, load_formula_file, write_formula_report
+            from .formula_file import (
+                audit_formulas,
+                load_formula_file,
+                seed_file_ids,
+                write_formula_report,
+            )
 
+            seed_ids = seed_file_ids(args.formulas)
+        if args.formulas and seed_ids is None:
             ff = load_formula_file(args.formulas)
             rows = audit_formulas(ff, samples=args.samples, seed=args.seed)
         else:
-            results = run_audit(samples=args.samples, seed=args.seed)
+            results = run_audit(samples=args.samples, seed=args.seed, only=seed_ids)
+            if seed_ids is not None and args.out:
+                why = "a formula file of your own (a seed file's report: validate --model NAME)"
+                raise InputError("--out", why, args.formulas)
     except BgcraneError as exc:
         print(f"validate audit: error: {exc}", file=sys.stderr)
         return 2
-    if args.formulas:
+    if args.formulas and seed_ids is None:
         for r in rows:
             err = "—" if r["error"] is None else f"{r['error']:.2g}"
             head = f"{r['name']:<16} {r['quantity']:<10} {r['verdict']:<11} {err:>8}"
@@ -1824,6 +1840,10 @@ def main_audit(argv: Sequence[str] | None = None) -> int:
             return 2
         return 0 if all(r["verdict"] == "agrees" for r in rows) else 1
     print(format_table(results))
+    if seed_ids is not None:  # a seed file through --formulas: its exit code
+        code = 0 if all(r["verdict"] == "agrees" for r in results) else 1
+    else:
+        code = 0
     if args.json:
         text = (
             json.dumps(
@@ -1836,4 +1856,4 @@ def main_audit(argv: Sequence[str] | None = None) -> int:
         except BgcraneError as exc:
             print(f"validate audit: error: {exc}", file=sys.stderr)
             return 2
-    return 0
+    return code

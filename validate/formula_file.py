@@ -274,6 +274,34 @@ def load_formula_file(path: str | Path) -> FormulaFile:
     )
 
 
+def seed_file_ids(path: str | Path) -> set[str] | None:
+    """The formula ids of a seed formula file (``audit = "seed"``, ``models/formulas/``), whose
+    symbols the seed audit binds; None for a file of your own.
+
+    Raises:
+        ModelFileError: the file cannot be read, or names a formula the seed does not print.
+    """
+    from bgcrane.seed_published import FORMULAS
+
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError:
+        raise _bad(path, "formula file not found") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise _bad(path, f"not TOML: {exc}") from None
+    if data.get("audit") != "seed":
+        if "audit" in data:
+            raise _bad(path, "the only value of 'audit' is \"seed\"", element="audit",
+                       value=data["audit"])  # fmt: skip
+        return None
+    ids = {e.get("name") for e in data.get("formula", []) if isinstance(e, dict)}
+    unknown = sorted(i for i in ids if i not in FORMULAS)
+    if unknown:
+        raise _bad(path, "not a formula the seed prints", element=f"formula '{unknown[0]}'")
+    return ids
+
+
 def _read_formula(name, quantity, source, text, model, names) -> UserFormula:
     f = UserFormula(name, quantity, source, text)
     m = _QUANTITY.match(quantity)
