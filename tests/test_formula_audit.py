@@ -218,6 +218,7 @@ def test_the_command_exit_codes_json_and_report(tmp_path, capsys):
     svgs = sorted(out.glob("*.svg"))
     assert len(svgs) >= len(rows) and all(s.read_text().lstrip().startswith("<?xml") for s in svgs)
     assert "http://" not in page.replace("http://www.w3.org", "") and "<script" not in page
+    assert (out / "consequence.png").is_file() and "What your equations of motion do" in page
     bad = _file(
         tmp_path, '[[formula]]\nname = "x"\nquantity = "g[2]"\nexpr = "-m2*g*(y2*c12 - z2*s12)"\n'
     )
@@ -269,3 +270,32 @@ def test_a_seed_file_through_formulas_gives_the_seed_audits_verdicts(tmp_path, n
     want = {(r["formula_id"], r["system"]): r["verdict"] for r in run_audit(samples=8, only=ids)}
     assert got == want and len(got) >= len(ids)
     assert "disagrees" in got.values()
+
+
+def test_the_equations_of_motion_of_a_file_are_run_beside_pinocchio(tmp_path):
+    """A file with every entry of M, C q̇ and g is an equation of motion: run from rest, the
+    correct one follows Pinocchio's aba to round-off (amplified by the upright double
+    pendulum's instability: 1.1e-13 rad measured at 1 s), one sign error in g2 leaves it
+    within a tenth of a second."""
+    import numpy as np
+
+    from validate.formula_file import simulate_eom
+
+    good = simulate_eom(load_formula_file(PENDULUM), [])
+    first = 501  # 1 s at 2 ms
+    assert np.abs(good["formulas"][:first] - good["pinocchio"][:first]).max() < 1e-10
+    text = PENDULUM.read_text().replace(
+        'expr = "m2*g*(y2*c12 - z2*s12)"', 'expr = "-m2*g*(y2*c12 - z2*s12)"'
+    )
+    text = text.replace(
+        '"../robots/double_pendulum.urdf"',
+        json.dumps(str(DATA / "robots" / "double_pendulum.urdf")),
+    )
+    bad_path = tmp_path / "bad.toml"
+    bad_path.write_text(text)
+    bad = simulate_eom(load_formula_file(bad_path), [])
+    assert np.abs(bad["formulas"][:50] - bad["pinocchio"][:50]).max() > 0.1
+    # Without g there is no equation of motion to run.
+    partial = tmp_path / "partial.toml"
+    partial.write_text(text.split('[[formula]]\nname = "g1"')[0])
+    assert simulate_eom(load_formula_file(partial), []) is None

@@ -32,6 +32,7 @@ The file (README, "Check your own equations"):
 from __future__ import annotations
 
 import ast
+import functools
 import math
 import re
 import tomllib
@@ -375,6 +376,7 @@ def _read_formula(name, quantity, source, text, model, names) -> UserFormula:
 
 
 # ---------------------------------------------------------------------------- binding
+@functools.lru_cache(maxsize=16)
 def _urdf_tables(urdf: Path):
     """Raw URDF values: link → (mass, com xyz, inertia 3×3 about the COM in link axes); joint →
     (origin xyz, rpy, axis)."""
@@ -963,6 +965,101 @@ def _mujoco_copy(ff: FormulaFile) -> str | None:
     return str(target)
 
 
+# ---------------------------------------------------------------------------- consequences
+#: Free motion of a formula file's equations of motion: duration [s], RK4 step [s].
+EOM_DURATION_S, EOM_DT_S = 2.0, 2e-3
+
+
+def equations_of_motion(ff: FormulaFile, rows: list[dict]):
+    """The file's M, C q̇ (or C) and g as one right-hand side q̈(q, q̇), when it has every
+    entry of them readable (M as a whole or M[i,j] for all i ≤ j or all i, j; Cqd[i] or every
+    C[i,j]; every g[i]); else None. The formulas are used as written."""
+    n = ff.model.dof
+    by_q = {}
+    for f in ff.formulas:
+        if f.expr is not None and not f.problem:
+            by_q.setdefault(f.quantity.replace(" ", ""), f.expr)
+    m_entries = {}
+    if "M" in by_q:
+        m_entries["whole"] = by_q["M"]
+    else:
+        for i in range(n):
+            for j in range(n):
+                e = by_q.get(f"M[{i + 1},{j + 1}]") or by_q.get(f"M[{j + 1},{i + 1}]")
+                if e is None:
+                    return None
+                m_entries[(i, j)] = e
+    cqd = [by_q.get(f"Cqd[{i + 1}]") for i in range(n)]
+    c = {(i, j): by_q.get(f"C[{i + 1},{j + 1}]") for i in range(n) for j in range(n)}
+    g = [by_q.get(f"g[{i + 1}]") for i in range(n)]
+    if None in g or (None in cqd and None in c.values()):
+        return None
+    from bgcrane.seed_published import evaluate_expression
+
+    def qdd(q, v):
+        values, _, _ = bind(ff, q[None], v[None], np.zeros((1, n)))
+        if "whole" in m_entries:
+            mm = evaluate_expression(m_entries["whole"], values).reshape(n, n)
+        else:
+            mm = np.array([[float(evaluate_expression(m_entries[i, j], values).ravel()[0])
+                            for j in range(n)] for i in range(n)])  # fmt: skip
+        if None not in cqd:
+            b = np.array([float(evaluate_expression(e, values).ravel()[0]) for e in cqd])
+        else:
+            cm = np.array([[float(evaluate_expression(c[i, j], values).ravel()[0])
+                            for j in range(n)] for i in range(n)])  # fmt: skip
+            b = cm @ v
+        b = b + np.array([float(evaluate_expression(e, values).ravel()[0]) for e in g])
+        return np.linalg.solve(mm, -b)
+
+    return qdd
+
+
+def simulate_eom(ff: FormulaFile, rows: list[dict]):
+    """Free motion (no effort) of the file's equations of motion beside Pinocchio's aba, RK4
+    at :data:`EOM_DT_S` for :data:`EOM_DURATION_S` from 0.3 rad (0.1 m) on every joint, at
+    rest; None when the file has no complete equations. Returns dict t, formulas (stops where
+    it diverges), pinocchio, each (steps, n)."""
+    from .pinocchio_backend import PinocchioModel
+
+    rhs = equations_of_motion(ff, rows)
+    if rhs is None:
+        return None
+    model = ff.model
+    ref = PinocchioModel(model.urdf_path, model.joint_names)
+    n = model.dof
+    q0 = np.array([0.3 if j.is_revolute else 0.1 for j in model.chain.joints])
+    steps = round(EOM_DURATION_S / EOM_DT_S)
+    out = {"t": np.arange(steps + 1) * EOM_DT_S}
+    for name, f in (
+        ("formulas", rhs),
+        ("pinocchio", lambda q, v: ref.forward_dynamics(q, v, np.zeros(n))),
+    ):
+        q, v, traj = q0.copy(), np.zeros(n), [q0.copy()]
+        with np.errstate(all="ignore"):
+            for _ in range(steps):
+                try:
+                    k1q, k1v = v, f(q, v)
+                    k2q, k2v = (
+                        v + 0.5 * EOM_DT_S * k1v,
+                        f(q + 0.5 * EOM_DT_S * k1q, v + 0.5 * EOM_DT_S * k1v),
+                    )
+                    k3q, k3v = (
+                        v + 0.5 * EOM_DT_S * k2v,
+                        f(q + 0.5 * EOM_DT_S * k2q, v + 0.5 * EOM_DT_S * k2v),
+                    )
+                    k4q, k4v = v + EOM_DT_S * k3v, f(q + EOM_DT_S * k3q, v + EOM_DT_S * k3v)
+                except (np.linalg.LinAlgError, BgcraneError, ValueError):
+                    break
+                q = q + EOM_DT_S / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
+                v = v + EOM_DT_S / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+                if not (np.all(np.isfinite(q)) and np.abs(q).max() < 1e3):
+                    break
+                traj.append(q.copy())
+        out[name] = np.array(traj)
+    return out
+
+
 # ---------------------------------------------------------------------------- the report
 def _latex_of(row: dict, names: dict[str, str], corrected: bool = False) -> list[str]:
     """LaTeX lines for a formula (its entries, for a matrix); empty when none can be made."""
@@ -1076,6 +1173,32 @@ def write_formula_report(
                 )
             )
         sections.append(Section(f"f{k + 1}", f"{r['name']}: {r['quantity']}", blocks))
+    sim = simulate_eom(ff, rows)
+    if sim is not None:
+        from .figures import plt, save
+
+        fig, ax = plt().subplots(figsize=(8, 3.6))
+        for j in range(ff.model.dof):
+            line = ax.plot(sim["t"][: len(sim["pinocchio"])], sim["pinocchio"][:, j],
+                           label=f"{ff.q[j]}: Pinocchio")[0]  # fmt: skip
+            ax.plot(sim["t"][: len(sim["formulas"])], sim["formulas"][:, j], "--",
+                    color=line.get_color(), label=f"{ff.q[j]}: your equations")  # fmt: skip
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("joint coordinate [rad or m]")
+        ax.legend(fontsize=7, ncol=2)
+        save(fig, out / "consequence.png")
+        k = min(len(sim["formulas"]), len(sim["pinocchio"]))
+        gap = float(np.abs(sim["formulas"][:k] - sim["pinocchio"][:k]).max())
+        stopped = len(sim["formulas"]) < len(sim["t"])
+        text = (
+            f"The file's M, C q̇ and g as written, solved for q̈ and run from rest at 0.3 rad "
+            f"(0.1 m) on every joint for {EOM_DURATION_S:g} s (RK4, {EOM_DT_S:g} s), beside "
+            f"Pinocchio's aba on the robot file: they differ by up to {gap:.3g}"
+            + (f"; your equations diverge at t = {sim['t'][len(sim['formulas']) - 1]:.3g} s"
+               if stopped else "") + "."
+        )  # fmt: skip
+        sections.append(Section("consequence", "What your equations of motion do",
+                                [Paragraph(text), Figure("consequence.png", text)]))  # fmt: skip
     passed = all(r["verdict"] == "agrees" for r in rows)
     page = render_html(
         title=f"bgcrane formula audit: {ff.path.name}",
