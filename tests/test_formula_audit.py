@@ -248,10 +248,16 @@ def test_a_ur_arm_formula_file(tmp_path):
         "q = ['q1', 'q2', 'q3', 'q4', 'q5', 'q6']\nqd = ['w1', 'w2', 'w3', 'w4', 'w5', 'w6']\n"
         "[[formula]]\nname = 'J31'\nquantity = 'J[3,1]'\nexpr = '0'\n"
         "[[formula]]\nname = 'J61'\nquantity = 'J[6,1]'\nexpr = '1'\n"
+        "[[formula]]\nname = 'g1'\nquantity = 'g[1]'\nexpr = '0'\n"
+        "[[formula]]\nname = 'g1_wrong'\nquantity = 'g[1]'\nexpr = 'g[2]'\n"
     )
     rows = {r["name"]: r for r in audit_formulas(load_formula_file(path), samples=8)}
-    # The base joint turns about the world's z axis: it never moves the tool along z.
+    # The base joint turns about the world's z axis: it never moves the tool along z, and
+    # gravity (along -z) has no torque about it whatever the arm's pose.
     assert rows["J31"]["verdict"] == "agrees" and rows["J61"]["verdict"] == "agrees"
+    assert rows["g1"]["verdict"] == "agrees"
+    assert rows["g1_wrong"]["verdict"] == "incomplete"  # g[2] is not a formula: named
+    assert "not a formula" in rows["g1_wrong"]["explanation"]
 
 
 @pytest.mark.parametrize("name", ["seed_pendulum", "seed_arm"])
