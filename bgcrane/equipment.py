@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import math
 import os
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .errors import ModelFileError
+from .tomlfile import read_toml
 
 __all__ = [
     "Cylinder",
@@ -214,15 +214,7 @@ def load_equipment(path: str | os.PathLike | None = None) -> Equipment:
             (the message names the file, the key and the value).
     """
     path = equipment_path() if path is None else Path(path)
-    try:
-        with open(path, "rb") as fh:
-            raw = tomllib.load(fh)
-    except FileNotFoundError:
-        raise ModelFileError(path, "equipment file not found") from None
-    except OSError as exc:
-        raise ModelFileError(path, f"cannot read equipment file: {exc.strerror}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ModelFileError(path, f"not valid TOML: {exc}") from None
+    raw = read_toml(path, "equipment file")
     top = _Table(str(path), "", raw)
     motor = top.sub("slew_motor")
     slew = SlewMotor(joint=motor.string("joint"), max_torque_n_m=motor.number("max_torque_n_m"))

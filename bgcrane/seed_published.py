@@ -323,20 +323,14 @@ def load_seed_formulas(folder: Path | None = None) -> list[Formula]:
         ModelFileError: a file is missing, not TOML, or an entry lacks a key or has an
             unknown one (named).
     """
-    import tomllib
-
     from .errors import ModelFileError
+    from .tomlfile import read_toml
 
     folder = seed_formula_dir() if folder is None else folder
     out: list[tuple[int, Formula]] = []
     for name in SEED_FORMULA_FILES:
         path = folder / name
-        try:
-            data = tomllib.loads(path.read_text(encoding="utf-8"))
-        except OSError:
-            raise ModelFileError(path, "seed formula file not found") from None
-        except tomllib.TOMLDecodeError as exc:
-            raise ModelFileError(path, f"not TOML: {exc}") from None
+        data = read_toml(path, "seed formula file")
         for entry in data.get("formula", []):
             where = f"formula '{entry.get('name', '?')}'"
             unknown = sorted(set(entry) - _SEED_KEYS)

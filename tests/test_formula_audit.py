@@ -183,7 +183,7 @@ def test_undefined_and_unknown_names_are_incomplete_with_the_name(tmp_path):
             '[[formula]]\nname = "x"\nquantity = "T"\nexpr = "1"\n',
             "symbols.sin",
         ),
-        ("model = [\n", "not TOML"),
+        ("model = [\n", "not valid TOML"),
     ],
     ids=[
         "model_type",

@@ -39,7 +39,6 @@ import signal
 import subprocess
 import sys
 import tempfile
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -187,14 +186,10 @@ def load_map(
             leaves out, a bad number.
     """
     import bgcrane
+    from bgcrane.tomlfile import read_toml
 
     path = Path(path)
-    if not path.is_file():
-        raise ModelFileError(path, "map file not found")
-    try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ModelFileError(path, f"not valid TOML: {exc}") from None
+    raw = read_toml(path, "map file")
     for key, value in raw.items():
         if key == "parameters":
             if not isinstance(value, dict):

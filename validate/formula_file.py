@@ -35,7 +35,6 @@ import ast
 import functools
 import math
 import re
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -148,14 +147,10 @@ def load_formula_file(path: str | Path) -> FormulaFile:
             robot file that does not load, or its coordinates do not match the joints.
     """
     import bgcrane
+    from bgcrane.tomlfile import read_toml
 
     path = Path(path)
-    if not path.is_file():
-        raise _bad(path, "formula file not found")
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise _bad(path, f"not TOML: {exc}") from None
+    data = read_toml(path, "formula file")
     unknown = sorted(set(data) - _TOP_KEYS)
     if unknown:
         raise _bad(path, f"unknown key (known: {', '.join(sorted(_TOP_KEYS))})", element=unknown[0])
@@ -283,14 +278,10 @@ def seed_file_ids(path: str | Path) -> set[str] | None:
         ModelFileError: the file cannot be read, or names a formula the seed does not print.
     """
     from bgcrane.seed_published import FORMULAS
+    from bgcrane.tomlfile import read_toml
 
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError:
-        raise _bad(path, "formula file not found") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise _bad(path, f"not TOML: {exc}") from None
+    data = read_toml(path, "formula file")
     if data.get("audit") != "seed":
         if "audit" in data:
             raise _bad(path, "the only value of 'audit' is \"seed\"", element="audit",
