@@ -432,7 +432,7 @@ class FloatingModel:
         single, qb, (vb,) = self._args(q, ("v", v))
         d = vb * float(dt)
         dq, dp = _exp_se3(d[:, :3], d[:, 3:6])
-        rot = self._terms(qb)[4]
+        rot = quaternion_to_rotation(qb[:, 3:7])
         out = np.empty_like(qb)
         out[:, :3] = qb[:, :3] + _mv(rot, dp)
         quat = _quaternion_multiply(qb[:, 3:7], dq)

@@ -305,3 +305,17 @@ def test_the_equations_of_motion_of_a_file_are_run_beside_pinocchio(tmp_path):
     partial = tmp_path / "partial.toml"
     partial.write_text(text.split('[[formula]]\nname = "g1"')[0])
     assert simulate_eom(load_formula_file(partial), []) is None
+
+
+def test_a_symbol_expression_cannot_escape_into_python(tmp_path):
+    """A [symbols] expression is evaluated only if it is arithmetic: attribute chains (the
+    classic way out of an eval without builtins) are refused, naming the symbol."""
+    escape = "().__class__.__bases__[0].__subclasses__()"
+    path = _file(
+        tmp_path,
+        '[[formula]]\nname = "x"\nquantity = "T"\nexpr = "evil"\n',
+        symbols=f"evil = {json.dumps(escape)}\n",
+    )
+    (row,) = audit_formulas(load_formula_file(path), samples=2)
+    assert row["verdict"] == "incomplete"
+    assert "Uses `evil`: not a formula" in row["explanation"]

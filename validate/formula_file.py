@@ -294,6 +294,29 @@ def seed_file_ids(path: str | Path) -> set[str] | None:
     return ids
 
 
+_ALLOWED_NODES = (ast.Expression, ast.BinOp, ast.UnaryOp, ast.Name, ast.Load, ast.Constant,
+                  ast.Call, ast.List, ast.operator, ast.unaryop)  # fmt: skip
+
+
+def expression_problem(tree: ast.Expression) -> str | None:
+    """Why a parsed expression is not a formula (it may only combine numbers, names, lists,
+    arithmetic and calls of :data:`FUNCTIONS`: no attribute, subscript, keyword or string, so
+    that evaluating it can do nothing else), or None."""
+    for node in ast.walk(tree):
+        if (
+            not isinstance(node, _ALLOWED_NODES)
+            or (
+                isinstance(node, ast.Call)
+                and (not isinstance(node.func, ast.Name) or node.keywords)
+            )
+            or (isinstance(node, ast.Constant) and not isinstance(node.value, int | float))
+        ):
+            return f"not a formula: {type(node).__name__} in {ast.unparse(node)!r}"
+        if isinstance(node, ast.Call) and node.func.id not in FUNCTIONS:
+            return f"unknown function {node.func.id!r} (known: {', '.join(FUNCTIONS)})"
+    return None
+
+
 def _read_formula(name, quantity, source, text, model, names) -> UserFormula:
     f = UserFormula(name, quantity, source, text)
     m = _QUANTITY.match(quantity)
@@ -329,34 +352,11 @@ def _read_formula(name, quantity, source, text, model, names) -> UserFormula:
         f.problem = f"the expression cannot be read: {exc.msg} at character {exc.offset}"
         f.expr = None
         return f
-    allowed = (
-        ast.Expression,
-        ast.BinOp,
-        ast.UnaryOp,
-        ast.Name,
-        ast.Load,
-        ast.Constant,
-        ast.Call,
-        ast.List,
-        ast.operator,
-        ast.unaryop,
-    )
-    for node in ast.walk(tree):
-        if (
-            not isinstance(node, allowed)
-            or (
-                isinstance(node, ast.Call)
-                and (not isinstance(node.func, ast.Name) or node.keywords)
-            )
-            or (isinstance(node, ast.Constant) and not isinstance(node.value, int | float))
-        ):
-            f.problem = f"not a formula: {type(node).__name__} in {ast.unparse(node)!r}"
-            f.expr = None
-            return f
-        if isinstance(node, ast.Call) and node.func.id not in FUNCTIONS:
-            f.problem = f"unknown function {node.func.id!r} (known: {', '.join(FUNCTIONS)})"
-            f.expr = None
-            return f
+    problem = expression_problem(tree)
+    if problem:
+        f.problem = problem
+        f.expr = None
+        return f
     body = tree.body
     if isinstance(body, ast.List) and body.elts and all(isinstance(r, ast.List) for r in body.elts):
         f.expr = f"mat({ast.unparse(body)})"  # a nested list is a matrix (rows)
@@ -512,6 +512,11 @@ def bind(ff: FormulaFile, q, qd, qdd):
                 tree = ast.parse(spec, mode="eval")
             except SyntaxError:
                 problems[name] = f"cannot be read: {spec!r}"
+                del pending[name]
+                continue
+            bad = expression_problem(tree)
+            if bad:  # nothing but arithmetic is ever evaluated
+                problems[name] = bad
                 del pending[name]
                 continue
             used = (
