@@ -205,3 +205,79 @@ def test_rlc_rollout_matches_closed_form():
     xeq = -np.linalg.solve(a_mat, b_vec)
     exact = xeq + expm(a_mat * t[-1]) @ (x0 - xeq)
     np.testing.assert_allclose(xs[-1], exact, rtol=0, atol=1e-10)
+
+
+def dc_motor(*, inductance=True):
+    """A DC motor: voltage source, armature resistance (and inductance), the gyrator k
+    (torque per current = back-EMF per speed), rotor inertia and bearing friction."""
+    from bgcrane.bondgraph import GY
+
+    g = BondGraph("dc_motor")
+    je = g.add(OneJunction("1_elec"))
+    g.connect(g.add(Se("V", 24.0)), je, name="b_V")
+    g.connect(je, g.add(R("Ra", 0.8)), name="b_Ra")
+    if inductance:
+        g.connect(je, g.add(I("La", 0.003)), name="b_La")
+    gy = g.add(GY("k", 0.12))
+    g.connect(je, (gy, "a"), name="b_ga")
+    jm = g.add(OneJunction("1_mech"))
+    g.connect((gy, "b"), jm, name="b_gb")
+    g.connect(jm, g.add(I("J", 2e-4)), name="b_J")
+    g.connect(jm, g.add(R("b", 1e-4)), name="b_b")
+    return g
+
+
+def test_dc_motor_with_a_gyrator_strokes_states_and_equations():
+    """Both inertias integral: the gyrator takes the two flows (current and speed) and returns
+    the two efforts (back-EMF k ω and torque k i); λ̇ = V − Ra i − k ω, ṗ = k i − b ω. The
+    power k i ω leaves the electrical side exactly as it enters the mechanical one."""
+    a = assign_causality(dc_motor())
+    # The gyrator returns an effort on both bonds: the strokes are at both junctions.
+    assert a.stroke_table()["b_ga"] == "1_elec" and a.stroke_table()["b_gb"] == "1_mech"
+    assert a.states == 2 and not a.derivative and not a.loops
+    eq = StateEquations(a.graph, a)
+    lam, p = 0.0021, 0.031
+    i, w = lam / 0.003, p / 2e-4
+    ref = np.array([24.0 - 0.8 * i - 0.12 * w, 0.12 * i - 1e-4 * w])
+    np.testing.assert_allclose(eq.rhs(eq.pack({"La": lam, "J": p})), ref, rtol=RTOL)
+
+
+def test_gyrator_without_inductance_gives_the_rotor_derivative_causality():
+    """Without La the current is algebraic, i = (V − k ω)/Ra through the resistor, and the rotor
+    is the only state: ṗ = k (V − k ω)/Ra − b ω (the textbook first-order motor)."""
+    a = assign_causality(dc_motor(inductance=False))
+    assert a.states == 1 and not a.derivative
+    eq = StateEquations(a.graph, a)
+    p = 0.031
+    w = p / 2e-4
+    # i = (V − k ω)/Ra, ṗ = k i − b ω
+    ref = np.array([0.12 * (24.0 - 0.12 * w) / 0.8 - 1e-4 * w])
+    np.testing.assert_allclose(eq.rhs(eq.pack({"J": p})), ref, rtol=RTOL)
+
+
+def test_gyrator_admittance_causality():
+    """An ideal voltage source straight on the gyrator: effort into port a, so the gyrator
+    returns the flow ω = V/k at port b (admittance form, needs k ≠ 0) and the shaft spring
+    integrates it: θ̇ = V/k."""
+    from bgcrane.bondgraph import GY
+
+    g = BondGraph("stiff_drive")
+    gy = g.add(GY("k", 0.12))
+    g.connect(g.add(Se("V", 24.0)), (gy, "a"), name="b_V")
+    z = g.add(ZeroJunction("0"))
+    g.connect((gy, "b"), z, name="b_gb")
+    g.connect(z, g.add(C("shaft", 1.0 / 50.0)), name="b_C")
+    g.connect(z, g.add(R("load", 3.0)), name="b_R")
+    a = assign_causality(g)
+    assert a.states == 1 and not a.derivative
+    eq = StateEquations(a.graph, a)
+    th = 0.2
+    # ω = V/k into the 0-junction; the spring's flow is ω minus the load's e/R = 50 θ / 3.
+    ref = np.array([24.0 / 0.12 - 50.0 * th / 3.0])
+    np.testing.assert_allclose(eq.rhs(eq.pack({"shaft": th})), ref, rtol=RTOL)
+    with pytest.raises(CausalityError, match="inverse"):
+        g2 = BondGraph("singular")
+        gy2 = g2.add(GY("k0", 0.0))
+        g2.connect(g2.add(Se("V", 1.0)), (gy2, "a"), name="b_V")
+        g2.connect((gy2, "b"), g2.add(C("s", 1.0)), name="b_C")
+        assign_causality(g2)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from bgcrane.bondgraph.causality import CausalAnalysis, assign_causality, preferred_input
 from bgcrane.bondgraph.core import (
+    GY,
+    MGY,
     MSE,
     MSF,
     MTF,
@@ -60,6 +62,8 @@ from bgcrane.bondgraph.summary import summaries
 __all__ = [
     "BASE_GRAPHS_BY_MODEL",
     "GRAPHS_BY_MODEL",
+    "GY",
+    "MGY",
     "MSE",
     "MSF",
     "MTF",

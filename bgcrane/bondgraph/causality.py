@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from bgcrane.bondgraph.core import (
+    MGY,
     MSE,
     MSF,
     MTF,
@@ -217,6 +218,26 @@ class _Scap:
                 self.set_recv(free[0], el, strong, queue)
             elif not free:
                 raise _Conflict(el, f"no bond imposes the {word} of this junction")
+            return
+        if isinstance(el, MGY):
+            # Both ports receive the same kind: flows in and efforts out (impedance), or
+            # efforts in and flows out (admittance, needs G⁻¹).
+            ba, bb = self.g.bond_at(el, "a"), self.g.bond_at(el, "b")
+            ra, rb = self.recv(ba, el), self.recv(bb, el)
+            if ra is not None and rb is None:
+                self.set_recv(bb, el, ra, queue)
+            elif rb is not None and ra is None:
+                self.set_recv(ba, el, rb, queue)
+            ra, rb = self.recv(ba, el), self.recv(bb, el)
+            if ra is not None and rb is not None:
+                if ra != rb:
+                    raise _Conflict(el, "a gyrator needs two flows or two efforts in")
+                if ra == "e" and not el.invertible:
+                    raise _Conflict(
+                        el,
+                        "this causality needs the inverse of its modulus "
+                        "(efforts into both ports), which it does not allow",
+                    )
             return
         if isinstance(el, MTF):
             ba, bb = self.g.bond_at(el, "a"), self.g.bond_at(el, "b")

@@ -11,6 +11,8 @@ import numpy as np
 from bgcrane.errors import InputError, ModelStructureError
 
 __all__ = [
+    "GY",
+    "MGY",
     "MSE",
     "MSF",
     "MTF",
@@ -111,7 +113,7 @@ class Element:
     Attributes:
         name: unique name in its graph; used in every report.
         kind: the bond-graph symbol ('Se', 'MSe', 'Sf', 'MSf', 'R', 'C', 'I', 'TF', 'MTF',
-            'IC', 'Df', '0', '1').
+            'GY', 'MGY', 'IC', 'Df', '0', '1').
     """
 
     kind = "?"
@@ -404,6 +406,63 @@ class TF(MTF):
 
     def __init__(self, name: str, ratio: float):
         super().__init__(name, float(ratio), dims=(1, 1))
+
+
+class MGY(Element):
+    """(Modulated, multiport) gyrator between port 'a' and port 'b' (both (dim,)): an effort
+    at one port is proportional to the flow at the other, e_b = G f_a and e_a = ±Gᵀ f_b (+ when
+    power passes through, one bond in and one out), so e_a·f_a = e_b·f_b: power conserving.
+    A DC motor (voltage and current against torque and speed, G = the motor constant), a
+    gyroscope, a hydraulic pump seen from its shaft as a pressure-to-torque relation.
+
+    Causality: both ports receive flow (the impedance form above) or, when G is invertible,
+    both receive effort (the admittance form, f_a = G⁻¹ e_b and f_b = ±G⁻ᵀ e_a).
+
+    Args:
+        name: element name.
+        modulus: a (dim, dim) matrix (or scalar), or a modulating function of the env.
+        dim: the ports' dimension.
+        invertible: whether the admittance causality is allowed; by default True only for a
+            constant non-singular modulus.
+    """
+
+    kind = "MGY"
+
+    def __init__(self, name: str, modulus: Any, *, dim: int = 1, invertible: bool | None = None):
+        super().__init__(name)
+        d = int(dim)
+        if d < 1:
+            raise InputError("dim", "a positive integer", dim)
+        self.ports = {"a": d, "b": d}
+        self.modulus = modulus
+        if invertible is None:
+            invertible = not callable(modulus) and abs(np.linalg.det(self.matrix(None))) > 0
+        self.invertible = bool(invertible)
+
+    def matrix(self, env: Env | None) -> np.ndarray:
+        """The modulus G (dim, dim), computed once per evaluation of the graph."""
+        if env is not None and callable(self.modulus):
+            return env.memo(("MGY", self.name), lambda: self._matrix(env))
+        return self._matrix(env)
+
+    def _matrix(self, env: Env | None) -> np.ndarray:
+        g = np.asarray(self.modulus(env) if callable(self.modulus) else self.modulus, dtype=float)
+        d = self.ports["a"]
+        if g.size == 1:
+            return float(g.reshape(())) * np.eye(d)
+        if g.shape != (d, d):
+            raise InputError(f"modulus of {self.name}", f"shape ({d}, {d})", g.shape)
+        return g
+
+
+class GY(MGY):
+    """Constant scalar gyrator: e_b = r f_a, e_a = ±r f_b (r [effort per flow across
+    domains, e.g. N m/A = V s/rad for a DC motor])."""
+
+    kind = "GY"
+
+    def __init__(self, name: str, ratio: float):
+        super().__init__(name, float(ratio), dim=1)
 
 
 class ICField(Element):

@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from bgcrane.bondgraph.core import (
+    MGY,
     MSE,
     MSF,
     MTF,
@@ -104,6 +105,45 @@ def build_equations(graph: BondGraph, analysis: CausalAnalysis) -> tuple[list[Eq
                     ),
                 )
             )
+        elif isinstance(el, MGY):
+            ba, bb = graph.bond_at(el, "a"), graph.bond_at(el, "b")
+            sigma = -_sign(ba, el) * _sign(bb, el)
+            if rec(ba, el) == "f":  # impedance: e_b = G f_a, e_a = ±Gᵀ f_b
+                eqs.append(
+                    Equation(
+                        name,
+                        (bb.index, "e"),
+                        [(ba.index, "f")],
+                        lambda v, env, el=el: el.matrix(env) @ v[0],
+                    )
+                )
+                eqs.append(
+                    Equation(
+                        name,
+                        (ba.index, "e"),
+                        [(bb.index, "f")],
+                        lambda v, env, el=el, sg=sigma: sg * (el.matrix(env).T @ v[0]),
+                    )
+                )
+            else:  # admittance: f_a = G⁻¹ e_b, f_b = ±G⁻ᵀ e_a
+                eqs.append(
+                    Equation(
+                        name,
+                        (ba.index, "f"),
+                        [(bb.index, "e")],
+                        lambda v, env, el=el: np.linalg.solve(el.matrix(env), v[0]),
+                    )
+                )
+                eqs.append(
+                    Equation(
+                        name,
+                        (bb.index, "f"),
+                        [(ba.index, "e")],
+                        lambda v, env, el=el, sg=sigma: (
+                            sg * np.linalg.solve(el.matrix(env).T, v[0])
+                        ),
+                    )
+                )
         elif isinstance(el, MTF):
             ba, bb = graph.bond_at(el, "a"), graph.bond_at(el, "b")
             sigma = -_sign(ba, el) * _sign(bb, el)
