@@ -286,6 +286,14 @@ MUTANTS = (
         "the formula audit adds terms of different units without a word",
     ),
     Mutant(
+        "gyrator_back_effort_sign",
+        "bgcrane/bondgraph/equations.py",
+        '[(bb.index, "f")],\n' + 24 * " " + "lambda v, env, el=el, sg=sigma: sg * (el.matrix(",
+        '[(bb.index, "f")],\n' + 24 * " " + "lambda v, env, el=el, sg=sigma: -sg * (el.matrix(",
+        ("tests/test_bondgraph_textbook.py", "-k", "gyrator"),
+        "the gyrator's back effort (a motor's back-EMF) has the wrong sign: power is created",
+    ),
+    Mutant(
         "base_power_sign",
         "bgcrane/crane_system.py",
         "base_power = np.sum((total_force - wire_wrench) * v0, axis=1)",
