@@ -286,12 +286,13 @@ MUTANTS = (
         "the formula audit adds terms of different units without a word",
     ),
     Mutant(
-        "gyrator_back_effort_sign",
+        "two_port_back_effort_sign",
         "bgcrane/bondgraph/equations.py",
-        '[(bb.index, "f")],\n' + 24 * " " + "lambda v, env, el=el, sg=sigma: sg * (el.matrix(",
-        '[(bb.index, "f")],\n' + 24 * " " + "lambda v, env, el=el, sg=sigma: -sg * (el.matrix(",
-        ("tests/test_bondgraph_textbook.py", "-k", "gyrator"),
-        "the gyrator's back effort (a motor's back-EMF) has the wrong sign: power is created",
+        '((ba.index, "e"), (bb.index, ob), lambda m, x, sg: sg * (m.T @ x)),',
+        '((ba.index, "e"), (bb.index, ob), lambda m, x, sg: -sg * (m.T @ x)),',
+        ("tests/test_bondgraph_textbook.py", "-k", "gyrator or drivetrain"),
+        "a transformer's or gyrator's back effort (a motor's back-EMF) has the wrong sign: "
+        "power is created",
     ),
     Mutant(
         "base_power_sign",

@@ -219,42 +219,32 @@ class _Scap:
             elif not free:
                 raise _Conflict(el, f"no bond imposes the {word} of this junction")
             return
-        if isinstance(el, MGY):
-            # Both ports receive the same kind: flows in and efforts out (impedance), or
-            # efforts in and flows out (admittance, needs G⁻¹).
+        if isinstance(el, MTF | MGY):
+            # A transformer passes one flow and one effort through (opposite kinds in at its
+            # ports); a gyrator takes two flows (impedance) or two efforts (admittance).
+            same = isinstance(el, MGY)
             ba, bb = self.g.bond_at(el, "a"), self.g.bond_at(el, "b")
             ra, rb = self.recv(ba, el), self.recv(bb, el)
+
+            def other(kind: str) -> str:
+                return kind if same else ("e" if kind == "f" else "f")
+
             if ra is not None and rb is None:
-                self.set_recv(bb, el, ra, queue)
+                self.set_recv(bb, el, other(ra), queue)
             elif rb is not None and ra is None:
-                self.set_recv(ba, el, rb, queue)
+                self.set_recv(ba, el, other(rb), queue)
             ra, rb = self.recv(ba, el), self.recv(bb, el)
             if ra is not None and rb is not None:
-                if ra != rb:
-                    raise _Conflict(el, "a gyrator needs two flows or two efforts in")
+                if (ra == rb) != same:
+                    what = "two flows or two efforts" if same else "one flow and one effort"
+                    kind = "gyrator" if same else "transformer"
+                    raise _Conflict(el, f"a {kind} needs {what} in")
                 if ra == "e" and not el.invertible:
+                    where = "efforts into both ports" if same else "flow into port b"
                     raise _Conflict(
                         el,
-                        "this causality needs the inverse of its modulus "
-                        "(efforts into both ports), which it does not allow",
-                    )
-            return
-        if isinstance(el, MTF):
-            ba, bb = self.g.bond_at(el, "a"), self.g.bond_at(el, "b")
-            ra, rb = self.recv(ba, el), self.recv(bb, el)
-            if ra is not None and rb is None:
-                self.set_recv(bb, el, "e" if ra == "f" else "f", queue)
-            elif rb is not None and ra is None:
-                self.set_recv(ba, el, "e" if rb == "f" else "f", queue)
-            ra, rb = self.recv(ba, el), self.recv(bb, el)
-            if ra is not None and rb is not None:
-                if ra == rb:
-                    raise _Conflict(el, "a transformer needs one flow and one effort in")
-                if ra == "e" and not el.invertible:
-                    raise _Conflict(
-                        el,
-                        "this causality needs the inverse of its modulus "
-                        "(flow into port b), which it does not allow",
+                        f"this causality needs the inverse of its modulus ({where}), "
+                        "which it does not allow",
                     )
             return
         if _is_fixed(el):

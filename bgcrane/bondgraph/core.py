@@ -345,21 +345,17 @@ class Df(_OnePort):
         self.state_size = dim
 
 
-class MTF(Element):
-    """(Modulated, multiport) transformer between port 'a' (dim_a,) and port 'b' (dim_b,).
-
-    Flow relation f_b = T f_a with T of shape (dim_b, dim_a); the effort relation follows from
-    power conservation: e_a = ±Tᵀ e_b (+ when power passes through, one bond in and one out).
+class _TwoPort(Element):
+    """A two-port with a modulus (a constant matrix or a function of the env): the common
+    part of :class:`MTF` and :class:`MGY`.
 
     Args:
         name: element name.
         modulus: a (dim_b, dim_a) matrix (or scalar), or a modulating function of the env.
         dims: (dim_a, dim_b).
-        invertible: whether the inverse causality (flow into b, effort into a) is allowed; by
+        invertible: whether the causality that needs the modulus's inverse is allowed; by
             default True only for a constant, square, non-singular modulus.
     """
-
-    kind = "MTF"
 
     def __init__(
         self,
@@ -384,9 +380,9 @@ class MTF(Element):
         self.invertible = bool(invertible)
 
     def matrix(self, env: Env | None) -> np.ndarray:
-        """The modulus T (dim_b, dim_a), computed once per evaluation of the graph."""
+        """The modulus (dim_b, dim_a), computed once per evaluation of the graph."""
         if env is not None and callable(self.modulus):
-            return env.memo(("MTF", self.name), lambda: self._matrix(env))
+            return env.memo((self.kind, self.name), lambda: self._matrix(env))
         return self._matrix(env)
 
     def _matrix(self, env: Env | None) -> np.ndarray:
@@ -399,6 +395,23 @@ class MTF(Element):
         return t
 
 
+class MTF(_TwoPort):
+    """(Modulated, multiport) transformer between port 'a' (dim_a,) and port 'b' (dim_b,).
+
+    Flow relation f_b = T f_a with T of shape (dim_b, dim_a); the effort relation follows from
+    power conservation: e_a = ±Tᵀ e_b (+ when power passes through, one bond in and one out).
+
+    Args:
+        name: element name.
+        modulus: a (dim_b, dim_a) matrix (or scalar), or a modulating function of the env.
+        dims: (dim_a, dim_b).
+        invertible: whether the inverse causality (flow into b, effort into a) is allowed; by
+            default True only for a constant, square, non-singular modulus.
+    """
+
+    kind = "MTF"
+
+
 class TF(MTF):
     """Constant scalar transformer: f_b = n f_a, e_a = ±n e_b."""
 
@@ -408,7 +421,7 @@ class TF(MTF):
         super().__init__(name, float(ratio), dims=(1, 1))
 
 
-class MGY(Element):
+class MGY(_TwoPort):
     """(Modulated, multiport) gyrator between port 'a' and port 'b' (both (dim,)): an effort
     at one port is proportional to the flow at the other, e_b = G f_a and e_a = ±Gᵀ f_b (+ when
     power passes through, one bond in and one out), so e_a·f_a = e_b·f_b: power conserving.
@@ -429,30 +442,7 @@ class MGY(Element):
     kind = "MGY"
 
     def __init__(self, name: str, modulus: Any, *, dim: int = 1, invertible: bool | None = None):
-        super().__init__(name)
-        d = int(dim)
-        if d < 1:
-            raise InputError("dim", "a positive integer", dim)
-        self.ports = {"a": d, "b": d}
-        self.modulus = modulus
-        if invertible is None:
-            invertible = not callable(modulus) and abs(np.linalg.det(self.matrix(None))) > 0
-        self.invertible = bool(invertible)
-
-    def matrix(self, env: Env | None) -> np.ndarray:
-        """The modulus G (dim, dim), computed once per evaluation of the graph."""
-        if env is not None and callable(self.modulus):
-            return env.memo(("MGY", self.name), lambda: self._matrix(env))
-        return self._matrix(env)
-
-    def _matrix(self, env: Env | None) -> np.ndarray:
-        g = np.asarray(self.modulus(env) if callable(self.modulus) else self.modulus, dtype=float)
-        d = self.ports["a"]
-        if g.size == 1:
-            return float(g.reshape(())) * np.eye(d)
-        if g.shape != (d, d):
-            raise InputError(f"modulus of {self.name}", f"shape ({d}, {d})", g.shape)
-        return g
+        super().__init__(name, modulus, dims=(dim, dim), invertible=invertible)
 
 
 class GY(MGY):

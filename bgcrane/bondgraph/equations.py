@@ -105,82 +105,32 @@ def build_equations(graph: BondGraph, analysis: CausalAnalysis) -> tuple[list[Eq
                     ),
                 )
             )
-        elif isinstance(el, MGY):
+        elif isinstance(el, MTF | MGY):
+            # With M the modulus and k_b the variable at b that a's flow sets (a transformer's
+            # flow, a gyrator's effort): k_b = M f_a and e_a = ±Mᵀ (the other variable at b);
+            # in the inverse causality the same two relations solved the other way.
             ba, bb = graph.bond_at(el, "a"), graph.bond_at(el, "b")
             sigma = -_sign(ba, el) * _sign(bb, el)
-            if rec(ba, el) == "f":  # impedance: e_b = G f_a, e_a = ±Gᵀ f_b
-                eqs.append(
-                    Equation(
-                        name,
-                        (bb.index, "e"),
-                        [(ba.index, "f")],
-                        lambda v, env, el=el: el.matrix(env) @ v[0],
-                    )
-                )
-                eqs.append(
-                    Equation(
-                        name,
-                        (ba.index, "e"),
-                        [(bb.index, "f")],
-                        lambda v, env, el=el, sg=sigma: sg * (el.matrix(env).T @ v[0]),
-                    )
-                )
-            else:  # admittance: f_a = G⁻¹ e_b, f_b = ±G⁻ᵀ e_a
-                eqs.append(
-                    Equation(
-                        name,
-                        (ba.index, "f"),
-                        [(bb.index, "e")],
-                        lambda v, env, el=el: np.linalg.solve(el.matrix(env), v[0]),
-                    )
-                )
-                eqs.append(
-                    Equation(
-                        name,
-                        (bb.index, "f"),
-                        [(ba.index, "e")],
-                        lambda v, env, el=el, sg=sigma: (
-                            sg * np.linalg.solve(el.matrix(env).T, v[0])
-                        ),
-                    )
-                )
-        elif isinstance(el, MTF):
-            ba, bb = graph.bond_at(el, "a"), graph.bond_at(el, "b")
-            sigma = -_sign(ba, el) * _sign(bb, el)
+            kb = "e" if isinstance(el, MGY) else "f"
+            ob = "f" if kb == "e" else "e"
             if rec(ba, el) == "f":
-                eqs.append(
-                    Equation(
-                        name,
-                        (bb.index, "f"),
-                        [(ba.index, "f")],
-                        lambda v, env, el=el: el.matrix(env) @ v[0],
-                    )
-                )
-                eqs.append(
-                    Equation(
-                        name,
-                        (ba.index, "e"),
-                        [(bb.index, "e")],
-                        lambda v, env, el=el, sg=sigma: sg * (el.matrix(env).T @ v[0]),
-                    )
+                pairs = (
+                    ((bb.index, kb), (ba.index, "f"), lambda m, x, sg: m @ x),
+                    ((ba.index, "e"), (bb.index, ob), lambda m, x, sg: sg * (m.T @ x)),
                 )
             else:
+                pairs = (
+                    ((ba.index, "f"), (bb.index, kb), lambda m, x, sg: np.linalg.solve(m, x)),
+                    ((bb.index, ob), (ba.index, "e"),
+                     lambda m, x, sg: sg * np.linalg.solve(m.T, x)),
+                )  # fmt: skip
+            for out_var, in_var, rel in pairs:
                 eqs.append(
                     Equation(
                         name,
-                        (ba.index, "f"),
-                        [(bb.index, "f")],
-                        lambda v, env, el=el: np.linalg.solve(el.matrix(env), v[0]),
-                    )
-                )
-                eqs.append(
-                    Equation(
-                        name,
-                        (bb.index, "e"),
-                        [(ba.index, "e")],
-                        lambda v, env, el=el, sg=sigma: (
-                            sg * np.linalg.solve(el.matrix(env).T, v[0])
-                        ),
+                        out_var,
+                        [in_var],
+                        lambda v, env, el=el, rel=rel, sg=sigma: rel(el.matrix(env), v[0], sg),
                     )
                 )
         elif isinstance(el, Se | MSE):
