@@ -36,8 +36,8 @@ import numpy as np
 
 from .errors import InputError, ModelStructureError
 from .model import (
-    STANDARD_GRAVITY_M_S2,
     Kinematics,
+    RobotDescription,
     _mv,
     _solve_spd,
     _sym_from_upper,
@@ -121,7 +121,7 @@ def _bar_force(f: np.ndarray) -> np.ndarray:
     return out
 
 
-class FloatingModel:
+class FloatingModel(RobotDescription):
     """A URDF tree on a free-flyer root, the seed's way (M = Σ Jᵢᵀ Mᵢ Jᵢ over every body,
     the root link's included), in Pinocchio's conventions (module docstring).
 
@@ -138,12 +138,7 @@ class FloatingModel:
     floating = True
 
     def __init__(self, chain: Chain, *, name: str | None = None, tip_frame: str | None = None):
-        self.chain = chain
-        self.name = name or chain.name
-        self.tip_frame = tip_frame or chain.leaf_frame
-        if self.tip_frame not in chain.frames:
-            raise InputError("tip_frame", f"one of {sorted(chain.frames)}", self.tip_frame)
-        self.gravity_m_s2 = np.array([0.0, 0.0, -STANDARD_GRAVITY_M_S2])
+        super().__init__(chain, name=name, tip_frame=tip_frame)
         n = chain.dof
         base = chain.base_body
         self._base_inertia = spatial_inertia_world(base.mass_kg, base.com_m, base.inertia_com)
@@ -181,16 +176,6 @@ class FloatingModel:
     def dof(self) -> int:
         """Degrees of freedom, nv."""
         return self.nv
-
-    @property
-    def joint_names(self) -> tuple[str, ...]:
-        """The URDF's moving joints (after the root joint), length n."""
-        return self.chain.joint_names
-
-    @property
-    def urdf_path(self) -> Path:
-        """The URDF file the model was read from."""
-        return Path(self.chain.path)
 
     def __repr__(self) -> str:
         return f"FloatingModel({self.name!r}, nq={self.nq}, nv={self.nv})"
@@ -235,10 +220,6 @@ class FloatingModel:
                 f"norm {norm[bad][0]:.17g}",
             )
         return batch_args(qb, q, others, lambda nm, x: self._array(nm, x, self.nv))
-
-    @staticmethod
-    def _out(single: bool, x: np.ndarray) -> np.ndarray:
-        return x[0] if single else x
 
     # ------------------------------------------------------------------ kinematics
     def _terms(self, qb: np.ndarray):
@@ -346,11 +327,8 @@ class FloatingModel:
         out = _mv(self._mass_matrix(terms), ab) + _mv(self._coriolis(terms, vb), vb)
         return self._out(single, out + self._gravity(terms))
 
-    def kinetic_energy(self, q, v) -> np.ndarray:
-        """T = ½ vᵀ M v [J], shape () or (batch,)."""
-        single, qb, (vb,) = self._args(q, ("v", v))
-        m = self._mass_matrix(self._terms(qb))
-        return self._out(single, 0.5 * np.sum(vb * _mv(m, vb), axis=-1))
+    def _mass_of(self, qb: np.ndarray) -> np.ndarray:
+        return self._mass_matrix(self._terms(qb))
 
     def potential_energy(self, q) -> np.ndarray:
         """V = −Σ mᵢ g·cᵢ [J] over every body, the root's included, shape () or (batch,)."""
@@ -377,11 +355,6 @@ class FloatingModel:
         lin = _mv(rot, h[:, :3])
         ang = _mv(rot, h[:, 3:]) + np.cross(qb[:, :3], lin)
         return self._out(single, np.concatenate([lin, ang], axis=1))
-
-    def momentum(self, q, v) -> np.ndarray:
-        """Generalized momenta p = M(q) v, shape (nv,) or (batch, nv)."""
-        single, qb, (vb,) = self._args(q, ("v", v))
-        return self._out(single, _mv(self._mass_matrix(self._terms(qb)), vb))
 
     # ------------------------------------------------------------------ frames
     def frame_placement(self, q, frame: str) -> np.ndarray:

@@ -13,7 +13,15 @@ from .newton_euler import bias, link_constants, root_terms
 from .spatial import axis_rotation, crf, crm, spatial_inertia_world
 from .urdf import Chain, load_chain
 
-__all__ = ["STANDARD_GRAVITY_M_S2", "Kinematics", "Model", "ancestry", "load_model", "subtree_sums"]
+__all__ = [
+    "STANDARD_GRAVITY_M_S2",
+    "Kinematics",
+    "Model",
+    "RobotDescription",
+    "ancestry",
+    "load_model",
+    "subtree_sums",
+]
 
 #: Standard gravity [m/s^2], acting along -z as in Pinocchio.
 STANDARD_GRAVITY_M_S2 = 9.81
@@ -97,7 +105,58 @@ class Kinematics:
         self.composite = subtree_sums(self.inertia, chain.parents)
 
 
-class Model:
+class RobotDescription:
+    """What every native model of a URDF has: its chain, a name, a tip frame, gravity, and
+    the description properties (the common part of :class:`Model` and
+    :class:`bgcrane.floating.FloatingModel`).
+
+    Args:
+        chain: the kinematic description (from :func:`bgcrane.urdf.load_chain`).
+        name: a name for messages and reports (defaults to the robot name).
+        tip_frame: frame used as the tip (defaults to the chain's leaf frame).
+    """
+
+    #: A fixed base (:class:`bgcrane.floating.FloatingModel` has a free-flyer root).
+    floating = False
+
+    def __init__(self, chain: Chain, *, name: str | None = None, tip_frame: str | None = None):
+        self.chain = chain
+        self.name = name or chain.name
+        self.tip_frame = tip_frame or chain.leaf_frame
+        if self.tip_frame not in chain.frames:
+            raise InputError("tip_frame", f"one of {sorted(chain.frames)}", self.tip_frame)
+        #: Gravity [m/s^2] in the world, (3,).
+        self.gravity_m_s2 = np.array([0.0, 0.0, -STANDARD_GRAVITY_M_S2])
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """The URDF's moving joints from base to tip (depth first), length n."""
+        return self.chain.joint_names
+
+    @property
+    def urdf_path(self) -> Path:
+        """The URDF file the model was read from."""
+        return Path(self.chain.path)
+
+    @staticmethod
+    def _out(single: bool, x: np.ndarray) -> np.ndarray:
+        return x[0] if single else x
+
+    def _mass_of(self, qb: np.ndarray) -> np.ndarray:  # pragma: no cover - each model's own
+        raise NotImplementedError
+
+    def kinetic_energy(self, q, v) -> np.ndarray:
+        """T = ½ vᵀ M(q) v [J], shape () or (batch,)."""
+        single, qb, (vb,) = self._args(q, ("v", v))
+        return self._out(single, 0.5 * np.sum(vb * _mv(self._mass_of(qb), vb), axis=-1))
+
+    def momentum(self, q, v) -> np.ndarray:
+        """Generalized momenta p = M(q) v, shape of v."""
+        single, qb, (vb,) = self._args(q, ("v", v))
+        return self._out(single, _mv(self._mass_of(qb), vb))
+
+
+class Model(RobotDescription):
     """A kinematic tree's rigid-body dynamics, the seed's way (Lagrange, M = Σ Jᵢᵀ Mᵢ Jᵢ, each
     body's Jacobian over its ancestors' joints); a serial chain is the tree without branches.
 
@@ -115,16 +174,8 @@ class Model:
         tip_frame: frame used as the tip (defaults to the chain's leaf frame).
     """
 
-    #: A fixed base (:class:`bgcrane.floating.FloatingModel` has a free-flyer root).
-    floating = False
-
     def __init__(self, chain: Chain, *, name: str | None = None, tip_frame: str | None = None):
-        self.chain = chain
-        self.name = name or chain.name
-        self.tip_frame = tip_frame or chain.leaf_frame
-        if self.tip_frame not in chain.frames:
-            raise InputError("tip_frame", f"one of {sorted(chain.frames)}", self.tip_frame)
-        self.gravity_m_s2 = np.array([0.0, 0.0, -STANDARD_GRAVITY_M_S2])
+        super().__init__(chain, name=name, tip_frame=tip_frame)
         self._masses = np.array([b.mass_kg for b in chain.bodies])
         self._parents = chain.parents
         self._serial = chain.is_serial
@@ -137,16 +188,6 @@ class Model:
     def dof(self) -> int:
         """Number of degrees of freedom n."""
         return self.chain.dof
-
-    @property
-    def joint_names(self) -> tuple[str, ...]:
-        """Joint names from base to tip, length n."""
-        return self.chain.joint_names
-
-    @property
-    def urdf_path(self) -> Path:
-        """The URDF file the model was read from."""
-        return Path(self.chain.path)
 
     def __repr__(self) -> str:
         return f"Model({self.name!r}, dof={self.dof}, joints={list(self.joint_names)})"
@@ -184,10 +225,6 @@ class Model:
         if isinstance(parts[0], tuple):
             return tuple(np.concatenate(p) for p in zip(*parts, strict=True))
         return np.concatenate(parts)
-
-    @staticmethod
-    def _out(single: bool, x: np.ndarray) -> np.ndarray:
-        return x[0] if single else x
 
     def _kinematics(self, qb: np.ndarray) -> Kinematics:
         """Kinematics at a batch qb (batch, n), kept for the last batch seen.
@@ -449,11 +486,8 @@ class Model:
 
         return self._out(single, self._in_chunks(one, qb, vb))
 
-    def kinetic_energy(self, q, v) -> np.ndarray:
-        """T = ½ vᵀ M(q) v [J], shape () or (batch,)."""
-        single, qb, (vb,) = self._args(q, ("v", v))
-        m = self._mass_matrix(self._kinematics(qb))
-        return self._out(single, 0.5 * np.sum(vb * _mv(m, vb), axis=-1))
+    def _mass_of(self, qb: np.ndarray) -> np.ndarray:
+        return self._mass_matrix(self._kinematics(qb))
 
     def potential_energy(self, q) -> np.ndarray:
         """Gravity potential V = −Σ mᵢ g·cᵢ [J] (Pinocchio's zero), shape () or (batch,)."""
@@ -671,12 +705,6 @@ class Model:
 
         v, pdot = self._in_chunks(one, qb, pb, eb)
         return self._out(single, v), self._out(single, pdot)
-
-    def momentum(self, q, v) -> np.ndarray:
-        """Generalized momenta p = M(q) v, shape (n,) or (batch, n)."""
-        single, qb, (vb,) = self._args(q, ("v", v))
-        m = self._mass_matrix(self._kinematics(qb))
-        return self._out(single, _mv(m, vb))
 
     def random_state(
         self,
