@@ -153,6 +153,8 @@ def test_mujoco_free_joint_geometry(solo_mujoco):
     checks, _rows, layout = floating_geometry_checks(model, mjcf, samples=10, seed=2)
     assert all(c.passed for c in checks), [(c.name, c.error) for c in checks if not c.passed]
     assert len(checks) == 6
+    # Round-off: 8.2e-15 at most measured (the root's inertia), ×100.
+    assert max(c.error for c in checks) < 1e-12
     # The round trip of the conversions.
     q, v, _ = model.random_state(np.random.default_rng(0), 3)
     for k in range(3):
@@ -187,6 +189,14 @@ def test_without_the_axes_rotation_term_accelerations_differ(solo_mujoco):
     assert np.abs((mj - a)[3:]).max() / scale < tolerance("static").value  # only there
 
 
+#: Measured on solo12, 0.25 s at RK4 1e-3 s, seed 0 (both engine ranges): native vs MuJoCo
+#: 9.7e-15 (rad and m); momentum drift 7.1e-15 native, 5.1e-15 MuJoCo; COM against the
+#: ballistic parabola 4.7e-13 native (RK4's truncation in local-axes velocities, relative to
+#: ½ g T² = 0.31 m), 1.3e-15 MuJoCo. Bounds: ×100 of round-off, ×10 of truncation.
+FLIGHT_TRAJECTORY, FLIGHT_MOMENTUM = 1e-12, 7.1e-13
+FALL_COM = {"native": 4.7e-12, "mujoco": 1.3e-13}
+
+
 def test_free_flight_conserves_momentum_and_falls_at_g(solo_mujoco):
     from validate.floating_stage import free_flight
 
@@ -196,22 +206,17 @@ def test_free_flight_conserves_momentum_and_falls_at_g(solo_mujoco):
     for side in ("native", "mujoco"):
         h = model.spatial_momentum(flight[side]["q"], flight[side]["v"])
         drift = np.abs(h - h[0]).max() / np.abs(h[0]).max()
-        assert drift < tolerance("momentum").value, side
+        assert drift < FLIGHT_MOMENTUM, side
         assert np.abs(h[0]).max() > 0.1  # something to conserve
-    assert (
-        np.abs(flight["native"]["q"] - flight["mujoco"]["q"]).max() < tolerance("trajectory").value
-    )
+    assert np.abs(flight["native"]["q"] - flight["mujoco"]["q"]).max() < FLIGHT_TRAJECTORY
     fall = free_flight(model, mjcf, gravity=True, duration_s=0.25, dt_s=1e-3, seed=0)
     t = fall["t"][:, None]
     for side in ("native", "mujoco"):
         q, v = fall[side]["q"], fall[side]["v"]
         c = model.center_of_mass(q)
-        ballistic = (
-            c[0]
-            + model.spatial_momentum(q[0], v[0])[:3] / mass * t
-            + 0.5 * model.gravity_m_s2 * t**2
-        )
-        assert np.abs(c - ballistic).max() / (0.5 * 9.81 * 0.25**2) < tolerance("com_fall").value
+        c_dot0 = model.spatial_momentum(q[0], v[0])[:3] / mass
+        ballistic = c[0] + c_dot0 * t + 0.5 * model.gravity_m_s2 * t**2
+        assert np.abs(c - ballistic).max() / (0.5 * 9.81 * 0.25**2) < FALL_COM[side], side
     # A rollout that forgot gravity would miss the parabola by O(1).
     assert np.abs(flight["native"]["q"][-1, 2] - fall["native"]["q"][-1, 2]) > 0.2
 
