@@ -287,7 +287,7 @@ def test_the_equations_of_motion_of_a_file_are_run_beside_pinocchio(tmp_path):
 
     from validate.formula_file import simulate_eom
 
-    good = simulate_eom(load_formula_file(PENDULUM), [])
+    good = simulate_eom(load_formula_file(PENDULUM))
     first = 501  # 1 s at 2 ms
     assert np.abs(good["formulas"][:first] - good["pinocchio"][:first]).max() < 1e-10
     text = PENDULUM.read_text().replace(
@@ -299,12 +299,12 @@ def test_the_equations_of_motion_of_a_file_are_run_beside_pinocchio(tmp_path):
     )
     bad_path = tmp_path / "bad.toml"
     bad_path.write_text(text)
-    bad = simulate_eom(load_formula_file(bad_path), [])
+    bad = simulate_eom(load_formula_file(bad_path))
     assert np.abs(bad["formulas"][:50] - bad["pinocchio"][:50]).max() > 0.1
     # Without g there is no equation of motion to run.
     partial = tmp_path / "partial.toml"
     partial.write_text(text.split('[[formula]]\nname = "g1"')[0])
-    assert simulate_eom(load_formula_file(partial), []) is None
+    assert simulate_eom(load_formula_file(partial)) is None
 
 
 def test_a_symbol_expression_cannot_escape_into_python(tmp_path):

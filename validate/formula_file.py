@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import ast
 import functools
+import itertools
 import math
 import re
 from dataclasses import dataclass, field
@@ -58,7 +59,6 @@ _QUANTITY = re.compile(
 )
 _TOP_KEYS = {"model", "tip_frame", "coordinates", "symbols", "formula"}
 _FORMULA_KEYS = {"name", "quantity", "expr", "latex", "note"}
-_LINK_ATTRS = {"mass": (1, 0, 0)}
 #: Units as exponents of (kg, m, s).
 KG, M_, S_ = (1, 0, 0), (0, 1, 0), (0, 0, 1)
 DIMENSIONLESS = (0, 0, 0)
@@ -789,16 +789,10 @@ def swap_pairs(names) -> list[tuple[str, str]]:
     ``m2``, ``dtheta1`` ↔ ``dtheta2``, ``c1`` ↔ ``c12``), and ``sin`` ↔ ``cos``."""
     names = sorted(set(names))
     pairs = [("sin", "cos")]
-    for a, b in itertools_combinations(names):
+    for a, b in itertools.combinations(names, 2):
         if re.sub(r"\d+", "#", a) == re.sub(r"\d+", "#", b) and re.search(r"\d", a):
             pairs.append((a, b))
     return pairs
-
-
-def itertools_combinations(names):
-    import itertools
-
-    return itertools.combinations(names, 2)
 
 
 # ---------------------------------------------------------------------------- the audit
@@ -966,7 +960,7 @@ def _mujoco_copy(ff: FormulaFile) -> str | None:
 EOM_DURATION_S, EOM_DT_S = 2.0, 2e-3
 
 
-def equations_of_motion(ff: FormulaFile, rows: list[dict]):
+def equations_of_motion(ff: FormulaFile):
     """The file's M, C q̇ (or C) and g as one right-hand side q̈(q, q̇), when it has every
     entry of them readable (M as a whole or M[i,j] for all i ≤ j or all i, j; Cqd[i] or every
     C[i,j]; every g[i]); else None. The formulas are used as written."""
@@ -1011,14 +1005,28 @@ def equations_of_motion(ff: FormulaFile, rows: list[dict]):
     return qdd
 
 
-def simulate_eom(ff: FormulaFile, rows: list[dict]):
+class _Accelerations:
+    """q̈(q, v) as the :class:`bgcrane.integrators.System` that ``rk4_step`` integrates."""
+
+    nu = 0
+
+    def __init__(self, fn, n: int):
+        self.fn, self.n = fn, n
+
+    def acceleration(self, q, v, u, *, implicit_dt: float = 0.0):
+        return self.fn(q, v)
+
+
+def simulate_eom(ff: FormulaFile):
     """Free motion (no effort) of the file's equations of motion beside Pinocchio's aba, RK4
     at :data:`EOM_DT_S` for :data:`EOM_DURATION_S` from 0.3 rad (0.1 m) on every joint, at
     rest; None when the file has no complete equations. Returns dict t, formulas (stops where
     it diverges), pinocchio, each (steps, n)."""
+    from bgcrane.integrators import rk4_step
+
     from .pinocchio_backend import PinocchioModel
 
-    rhs = equations_of_motion(ff, rows)
+    rhs = equations_of_motion(ff)
     if rhs is None:
         return None
     model = ff.model
@@ -1031,24 +1039,14 @@ def simulate_eom(ff: FormulaFile, rows: list[dict]):
         ("formulas", rhs),
         ("pinocchio", lambda q, v: ref.forward_dynamics(q, v, np.zeros(n))),
     ):
+        system = _Accelerations(f, n)
         q, v, traj = q0.copy(), np.zeros(n), [q0.copy()]
         with np.errstate(all="ignore"):
             for _ in range(steps):
                 try:
-                    k1q, k1v = v, f(q, v)
-                    k2q, k2v = (
-                        v + 0.5 * EOM_DT_S * k1v,
-                        f(q + 0.5 * EOM_DT_S * k1q, v + 0.5 * EOM_DT_S * k1v),
-                    )
-                    k3q, k3v = (
-                        v + 0.5 * EOM_DT_S * k2v,
-                        f(q + 0.5 * EOM_DT_S * k2q, v + 0.5 * EOM_DT_S * k2v),
-                    )
-                    k4q, k4v = v + EOM_DT_S * k3v, f(q + EOM_DT_S * k3q, v + EOM_DT_S * k3v)
+                    q, v = rk4_step(system, q, v, np.zeros(0), EOM_DT_S)
                 except (np.linalg.LinAlgError, BgcraneError, ValueError):
                     break
-                q = q + EOM_DT_S / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
-                v = v + EOM_DT_S / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
                 if not (np.all(np.isfinite(q)) and np.abs(q).max() < 1e3):
                     break
                 traj.append(q.copy())
@@ -1169,7 +1167,7 @@ def write_formula_report(
                 )
             )
         sections.append(Section(f"f{k + 1}", f"{r['name']}: {r['quantity']}", blocks))
-    sim = simulate_eom(ff, rows)
+    sim = simulate_eom(ff)
     if sim is not None:
         from .figures import plt, save
 
