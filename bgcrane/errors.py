@@ -103,5 +103,12 @@ class CausalityError(BgcraneError):
     """A bond graph cannot be given a causality that yields explicit state equations."""
 
 
+class DifferentialIndexError(CausalityError):
+    """A bond graph's derivative causality needs more than one time derivative of what the
+    states give (its differential index is above one): e.g. a storage element in derivative
+    causality whose input is made of another one's output, or of an input signal (held per
+    step, so without a derivative). The message names the elements and the path."""
+
+
 class ReportError(BgcraneError):
     """A report cannot be written (destination exists, not writable, ...)."""

@@ -29,7 +29,6 @@ from bgcrane.bondgraph import (
 from bgcrane.bondgraph.core import MTF
 from bgcrane.cylinders import transformer_matrix
 from bgcrane.equipment import load_equipment
-from bgcrane.errors import CausalityError
 
 # The graph performs the same operations as the direct IC-field form, in another order:
 # agreement to 1e-12 of each block's largest entry is round-off only.
@@ -269,13 +268,14 @@ def test_crane_with_wire_rollout_equals_direct(models, equipment):
 def test_plain_arm_reports_derivative_causality(models):
     """Figure 10, rigid bodies with ideal joints: the body rotations take integral
     causality, the translational inertias I_m1 and I_m2 depend on them (derivative), the
-    explicit states are the two angular momenta and two angles, and assembly refuses."""
+    explicit states are the two angular momenta and two angles; assembly eliminates the two
+    (tests/test_bondgraph_derivative.py simulates it)."""
     a = assign_causality(arm_plain(models["arm"]))
     assert a.derivative_causality == ["I_m1", "I_m2"]
     assert a.integral == ["I_J1", "I_J2"]
     assert a.states == 4 and a.algebraic_loops == []
-    with pytest.raises(CausalityError, match="I_m1"):
-        StateEquations(a.graph, a)
+    eq = StateEquations(a.graph, a)
+    assert eq.n_states == 4 and [d.element for d in eq.eliminated] == ["I_m1", "I_m2"]
 
 
 @pytest.mark.parametrize(

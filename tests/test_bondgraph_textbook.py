@@ -142,12 +142,15 @@ def test_drivetrain_with_tf_strokes_states_and_equations():
 
 def test_rigid_drivetrain_reports_derivative_causality():
     """Without the shaft compliance the load inertia is tied to the motor's by the TF: SCAP
-    gives J1 integral and J2 derivative causality, one state, and assembly refuses."""
+    gives J1 integral and J2 derivative causality, one state; assembly eliminates J2:
+    (J1 + n² J2) ω̇1 = τ − (b1 + n² b2) ω1 (the reflected inertia and friction)."""
     a = assign_causality(drivetrain(compliant=False))
     assert a.derivative_causality == ["J2"] and a.integral == ["J1"]
     assert a.states == 1
-    with pytest.raises(CausalityError, match="J2"):
-        StateEquations(a.graph, a)
+    eq = StateEquations(a.graph, a)
+    p1, n = 0.3, 0.25
+    ref = 0.2 * (5.0 - (0.05 + n**2 * 0.4) * p1 / 0.2) / (0.2 + n**2 * 3.0)
+    np.testing.assert_allclose(eq.rhs(np.array([p1])), [ref], rtol=RTOL)
 
 
 def resistive_loop():

@@ -29,6 +29,7 @@ from bgcrane.bondgraph.core import (
 )
 from bgcrane.bondgraph.diagram import draw, save_diagrams
 from bgcrane.bondgraph.equations import (
+    Eliminated,
     Equation,
     StateEquations,
     algebraic_loops,
@@ -80,6 +81,7 @@ __all__ = [
     "Chamber",
     "Df",
     "Element",
+    "Eliminated",
     "Env",
     "Equation",
     "I",

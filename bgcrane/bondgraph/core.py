@@ -101,8 +101,19 @@ class Env:
             ) from None
 
 
+def as_values(value: Any) -> np.ndarray:
+    """``value`` as a float array, or a complex one when it is complex.
+
+    The state equations of a graph with derivative causality differentiate the junction
+    structure by complex steps (:mod:`bgcrane.bondgraph.equations`): an imaginary part must
+    pass through every element unharmed, never be cast away.
+    """
+    a = np.asarray(value)
+    return a if np.iscomplexobj(a) else a.astype(float)
+
+
 def _call(value: Any, env: Env) -> np.ndarray:
-    return np.atleast_1d(np.asarray(value(env) if callable(value) else value, dtype=float))
+    return np.atleast_1d(as_values(value(env) if callable(value) else value))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -276,23 +287,21 @@ class R(_OnePort):
         """The resistance matrix (dim, dim) of a linear R."""
         if self.effort_fn is not None or self.flow_fn is not None:
             raise InputError("R", "a linear R for matrix()", self.name)
-        r = np.asarray(
-            self.resistance(env) if callable(self.resistance) else self.resistance, dtype=float
-        )
+        r = as_values(self.resistance(env) if callable(self.resistance) else self.resistance)
         if r.size == 1:
-            return float(r.reshape(())) * np.eye(self.dim)
+            return r.reshape(()) * np.eye(self.dim)
         return r.reshape(self.dim, self.dim)
 
     def effort(self, f: np.ndarray, env: Env) -> np.ndarray:
         """The effort (dim,) for the flow f (dim,) (resistance causality)."""
         if self.effort_fn is not None:
-            return np.atleast_1d(np.asarray(self.effort_fn(f, env), dtype=float))
+            return np.atleast_1d(as_values(self.effort_fn(f, env)))
         return self.matrix(env) @ f
 
     def flow(self, e: np.ndarray, env: Env) -> np.ndarray:
         """The flow (dim,) for the effort e (dim,) (conductance causality)."""
         if self.flow_fn is not None:
-            return np.atleast_1d(np.asarray(self.flow_fn(e, env), dtype=float))
+            return np.atleast_1d(as_values(self.flow_fn(e, env)))
         return np.linalg.solve(self.matrix(env), e)
 
 
@@ -333,7 +342,7 @@ class C(_OnePort):
         """The effort (dim,) at displacement q (dim,)."""
         if self._stiffness is not None:
             return self._stiffness @ q
-        return np.atleast_1d(np.asarray(self.effort_fn(q), dtype=float))
+        return np.atleast_1d(as_values(self.effort_fn(q)))
 
     def energy(self, q: np.ndarray) -> float:
         """Stored energy [J]."""
@@ -575,10 +584,10 @@ class _TwoPort(Element):
         return self._matrix(env)
 
     def _matrix(self, env: Env | None) -> np.ndarray:
-        t = np.asarray(self.modulus(env) if callable(self.modulus) else self.modulus, dtype=float)
+        t = as_values(self.modulus(env) if callable(self.modulus) else self.modulus)
         da, db = self.ports["a"], self.ports["b"]
         if t.size == 1 and da == db:
-            return float(t.reshape(())) * np.eye(da)
+            return t.reshape(()) * np.eye(da)
         if t.shape != (db, da):
             raise InputError(f"modulus of {self.name}", f"shape ({db}, {da})", t.shape)
         return t

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -25,13 +27,15 @@ from bgcrane.bondgraph.core import (
     Se,
     Sf,
     ZeroJunction,
+    as_values,
 )
-from bgcrane.errors import CausalityError, InputError, NumericalError
+from bgcrane.errors import CausalityError, DifferentialIndexError, InputError, NumericalError
 
 if TYPE_CHECKING:
     from bgcrane.bondgraph.causality import CausalAnalysis
 
 __all__ = [
+    "Eliminated",
     "Equation",
     "StateEquations",
     "algebraic_loops",
@@ -304,39 +308,316 @@ def algebraic_loops(graph: BondGraph, analysis: CausalAnalysis) -> list[list[str
     return loops
 
 
-class StateEquations:
-    """The explicit state equations of an integral-causal bond graph.
+#: The imaginary step of the complex-step derivative (Squire & Trapp 1998): with no
+#: subtraction its result is exact to round-off for any small step.
+COMPLEX_STEP = 1e-40
 
-    The state x stacks the states of the storage elements in the order they were added to the
-    graph (an IC-field contributes (θ, p)); ``layout`` gives each one's slice.
+#: Relative residual below which the dependent efforts/flows count as solved: far above the
+#: round-off of a complex-step solution (~1e-14), far below a central difference's (~1e-9).
+_SOLVED = {"complex step": 1e-11, "central differences": 1e-6}
+
+
+@dataclass
+class Eliminated:
+    """A storage port in derivative causality, eliminated from the state.
+
+    Its law inverted gives its output from the derivative of its input: an I receives the flow
+    f and returns the effort e = M ḟ (p = M f); a linear C receives the effort e and returns
+    the flow f = C ė (q = C e).
+
+    Attributes:
+        element: the element's name.
+        inp: the variable it receives, (bond index, 'f' for an I | 'e' for a C).
+        out: the variable it returns, (bond index, 'e' | 'f').
+        gain: M (the inertia matrix) or C (the compliance matrix), (dim, dim).
+    """
+
+    element: str
+    inp: Var
+    out: Var
+    gain: np.ndarray
+
+
+class _NotAnalytic(Exception):
+    """The complex-step derivative cannot pass an element (an algebraic loop on the path:
+    scipy's root finder works in real numbers)."""
+
+
+class _InputGuard(Env):
+    """The Env of the eliminated elements' inputs: reading an input signal there is refused
+    (its derivative is not known: inputs are held per step)."""
+
+    def __init__(self, *args: Any, graph: str, dependent: list[str]):
+        super().__init__(*args)
+        self._where = (graph, dependent)
+
+    def input(self, name: str) -> np.ndarray:
+        graph, dependent = self._where
+        raise DifferentialIndexError(
+            f"graph {graph!r}: the input of {', '.join(dependent)} (derivative causality) reads "
+            f"the input signal {name!r}, whose time derivative is not known (inputs are held "
+            "per step): make that source a function of time or of the states, or give the "
+            "element integral causality"
+        )
+
+
+class StateEquations:
+    """The explicit state equations of a causal bond graph.
+
+    The state x stacks the states of the storage elements in integral causality (and of the
+    detectors) in the order they were added to the graph (an IC-field contributes (θ, p));
+    ``layout`` gives each one's slice.
+
+    Storage ports in derivative causality (an I or a linear C, e.g. the translational
+    inertias of the seed's Fig. 10 arm) are eliminated, as 20-sim does: their input u_d is a
+    function of the states and time through the junction structure, their output is
+    z_d = K_d du_d/dt (K an inertia or a compliance), and du_d/dt = J_x(u_d) ẋ + ∂u_d/∂t while
+    ẋ depends on z. At each evaluation the linear equations
+
+        (1 − K J_x B) z = K (J_x ẋ₀ + ∂u/∂t),   ẋ = ẋ₀ + B z,
+
+    are assembled numerically (ẋ₀ the rates at z = 0, B = ∂ẋ/∂z by unit steps in z; 1 − K J_x B
+    is the mass matrix of the eliminated inertias seen from their own outputs) and solved;
+    J_x products are complex-step derivatives of the junction structure (exact to round-off),
+    or central differences (≈1e-9 relative) when an element on the path is not complex-safe,
+    which ``report()`` says. A junction structure that is not affine in z (a nonlinear
+    conductance downstream) is finished by Newton steps on z. Algebraic loops are solved per
+    evaluation by MINPACK's hybrid Newton method (scipy.optimize.root, 'hybr').
 
     Args:
         graph: the bond graph.
         analysis: its causality (from :func:`assign_causality`).
 
     Raises:
-        CausalityError: if a storage port is in derivative causality, naming it.
+        CausalityError: if a port in derivative causality cannot be eliminated (not an I or a
+            linear C), naming it.
+        DifferentialIndexError: if an eliminated element's input is made of another one's
+            output (a second derivative would be needed).
     """
 
     def __init__(self, graph: BondGraph, analysis: CausalAnalysis):
-        if analysis.derivative:
-            raise CausalityError(
-                f"graph {graph.name!r} has storage in derivative causality "
-                f"({', '.join(analysis.derivative)}): no explicit state equations; use an "
-                "IC-field (seed section 3.3) or compliant constraints"
-            )
         self.graph = graph
         self.analysis = analysis
         self.equations, self._state_in = build_equations(graph, analysis)
         self._comps = [(c, _is_cycle(c, self.equations)) for c in _components(self.equations)]
+        self.eliminated = self._eliminate(graph, analysis)
+        gone = {d.element for d in self.eliminated}
         self.layout: dict[str, slice] = {}
+        self.state_names: list[str] = []
         k = 0
         for el in graph.storage_elements:
+            if el.name in gone:
+                continue
             self.layout[el.name] = slice(k, k + el.state_size)
+            self.state_names.extend(
+                n
+                for n in analysis.state_names
+                if n.startswith(f"{el.name}.") or n.startswith(f"{el.name}[")
+            )
             k += el.state_size
         self.n_states = k
-        self.state_names = analysis.state_names
         self._dims = {b.index: b.dim for b in graph.bonds}
+        self._derivative_method: str | None = "complex step" if self.eliminated else None
+        self._method_note = ""
+        self._verified = False
+        if self.eliminated:
+            self._prepare_elimination()
+
+    # -- elimination of derivative causality --------------------------------------------------
+    def _eliminate(self, graph: BondGraph, analysis: CausalAnalysis) -> list[Eliminated]:
+        out = []
+        for key in analysis.derivative:
+            name = key.split(".")[0]
+            el = graph.elements[name]
+            linear_c = isinstance(el, C) and getattr(el, "_stiffness", None) is not None
+            if not (isinstance(el, I) or linear_c):
+                raise CausalityError(
+                    f"graph {graph.name!r}: {key} is in derivative causality and cannot be "
+                    "eliminated (only an I or a linear C can: their laws p = M f and q = C e "
+                    "are inverted); give it integral causality, e.g. with an IC-field (seed "
+                    "section 3.3) or a compliant constraint"
+                )
+            (b,) = graph.bonds_of(el)
+            if isinstance(el, I):
+                out.append(Eliminated(name, (b.index, "f"), (b.index, "e"), el.mass))
+            else:
+                out.append(
+                    Eliminated(name, (b.index, "e"), (b.index, "f"), np.linalg.inv(el._stiffness))
+                )
+        return out
+
+    def _prepare_elimination(self) -> None:
+        eqs = self.equations
+        producer = {e.out: i for i, e in enumerate(eqs)}
+        bonds = self.graph.bonds
+        needed: set[int] = set()
+        for d in self.eliminated:
+            seen: set[int] = set()
+            work = [producer[d.inp]]
+            while work:
+                i = work.pop()
+                if i in seen:
+                    continue
+                seen.add(i)
+                e = eqs[i]
+                if e.derivative:
+                    other = e.element
+                    why = "its own output" if other == d.element else f"the output of {other}"
+                    raise DifferentialIndexError(
+                        f"graph {self.graph.name!r}: {d.element} is in derivative causality and "
+                        f"its input ({bonds[d.inp[0]].name} {d.inp[1]}) is made of {why}, "
+                        "also in derivative causality: eliminating it would need a second "
+                        "time derivative (differential index above one)"
+                    )
+                work.extend(producer[v] for v in e.ins if v in producer)
+            needed |= seen
+        self._input_comps = [(c, cyc) for c, cyc in self._comps if needed & set(c)]
+        # the components that read an eliminated output (directly or not): only they change
+        # with z
+        moved = {producer[d.out] for d in self.eliminated}
+        self._z_comps = []
+        for c, cyc in self._comps:
+            if moved & set(c) or any(producer.get(v) in moved for i in c for v in eqs[i].ins):
+                moved |= set(c)
+                self._z_comps.append((c, cyc))
+        self._z_sizes = [d.gain.shape[0] for d in self.eliminated]
+        cuts = np.cumsum([0, *self._z_sizes])
+        self._z_slices = [slice(a, b) for a, b in itertools.pairwise(cuts)]
+        self.n_eliminated = int(cuts[-1])
+        gain = np.zeros((self.n_eliminated, self.n_eliminated))
+        for d, sl in zip(self.eliminated, self._z_slices, strict=True):
+            gain[sl, sl] = d.gain
+        self._gain = gain
+
+    def _given(self, z: np.ndarray) -> dict[Var, np.ndarray]:
+        return {d.out: z[sl] for d, sl in zip(self.eliminated, self._z_slices, strict=True)}
+
+    def _inputs_at(self, x: np.ndarray, t: complex) -> np.ndarray:
+        """The eliminated elements' inputs (n_eliminated,) at state x and time t, which may be
+        complex; reading an input signal on their path raises DifferentialIndexError."""
+        env = _InputGuard(
+            self.unpack_any(x),
+            {},
+            t,
+            self.graph.elements,
+            graph=self.graph.name,
+            dependent=[d.element for d in self.eliminated],
+        )
+        vals = self._run(env, {}, self._input_comps)
+        return np.concatenate([vals[d.inp] for d in self.eliminated])
+
+    def _input_rate(self, x: np.ndarray, t: float, dx: np.ndarray, dt: float) -> np.ndarray:
+        """d/dε u_d(x + ε dx, t + ε dt) at ε = 0 (n_eliminated,): the eliminated inputs'
+        rate along (dx, dt), by a complex step, or central differences where it cannot pass."""
+        if self._derivative_method == "complex step":
+            try:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("error", np.exceptions.ComplexWarning)
+                    u = self._inputs_at(x + 1j * COMPLEX_STEP * dx, t + 1j * COMPLEX_STEP * dt)
+                return np.imag(u) / COMPLEX_STEP
+            except (TypeError, np.exceptions.ComplexWarning, _NotAnalytic) as exc:
+                self._derivative_method = "central differences"
+                self._method_note = (
+                    f"the complex step cannot pass the junction structure ({type(exc).__name__}:"
+                    f" {exc}); central differences are used"
+                )
+        return self._central_rate(x, t, dx, dt)
+
+    def _central_rate(self, x: np.ndarray, t: float, dx: np.ndarray, dt: float) -> np.ndarray:
+        size = float(np.linalg.norm(dx)) + abs(dt)
+        if size == 0.0:
+            return np.zeros(self.n_eliminated)
+        h = 6e-6 * max(1.0, float(np.linalg.norm(x)), abs(t)) / size  # ≈ eps^(1/3) per unit
+        hi = self._inputs_at(x + h * dx, t + h * dt)
+        lo = self._inputs_at(x - h * dx, t - h * dt)
+        return (hi - lo) / (2.0 * h)
+
+    def _verify_complex_step(self, x: np.ndarray, t: float, dx: np.ndarray) -> None:
+        """Once: the complex step against central differences, so that a modulating function
+        that is not analytic (abs, max, a cast to real) cannot pass silently."""
+        self._verified = True
+        if self._derivative_method != "complex step":
+            return
+        cs = self._input_rate(x, t, dx, 1.0)
+        if self._derivative_method != "complex step":
+            return
+        cd = self._central_rate(x, t, dx, 1.0)
+        scale = max(float(np.linalg.norm(cs)), float(np.linalg.norm(cd)), 1e-300)
+        if float(np.linalg.norm(cs - cd)) > 1e-5 * scale:
+            self._derivative_method = "central differences"
+            self._method_note = (
+                f"the complex step differs from central differences by "
+                f"{float(np.linalg.norm(cs - cd)) / scale:.1e} (relative) at the first state: "
+                "an element on the path is not analytic; central differences are used"
+            )
+
+    def _solve_eliminated(
+        self, x: np.ndarray, env: Env
+    ) -> tuple[dict[Var, np.ndarray], np.ndarray]:
+        """Every bond value and ẋ with the eliminated outputs z solved (see the class doc)."""
+        t = env.t
+        nz = self.n_eliminated
+        vals = self._run(env, self._given(np.zeros(nz)), self._comps)
+        xd0 = self._xdot(vals)
+        if not self._verified:
+            self._verify_complex_step(x, t, xd0)
+        a = self._gain @ self._input_rate(x, t, xd0, 1.0)
+        step = max(1.0, float(np.max(np.abs(a))))
+        basis = np.empty((self.n_states, nz))
+        for k in range(nz):
+            zk = np.zeros(nz)
+            zk[k] = step
+            moved = self._run(env, self._given(zk), self._z_comps, base=vals)
+            basis[:, k] = (self._xdot(moved) - xd0) / step
+        jb = np.column_stack([self._input_rate(x, t, basis[:, k], 0.0) for k in range(nz)])
+        mass = np.eye(nz) - self._gain @ jb
+        try:
+            lu = np.linalg.inv(mass)
+        except np.linalg.LinAlgError:
+            raise NumericalError(
+                f"graph {self.graph.name!r}: the eliminated elements "
+                f"{[d.element for d in self.eliminated]} have a singular mass matrix here",
+                time_s=t,
+                state=x,
+            ) from None
+        z = lu @ a
+        tol = _SOLVED[self._derivative_method or "complex step"]
+        vals0 = vals
+        for _ in range(20):
+            vals = self._run(env, self._given(z), self._z_comps, base=vals0)
+            xd = self._xdot(vals)
+            r = z - self._gain @ self._input_rate(x, t, xd, 1.0)
+            if float(np.max(np.abs(r))) <= tol * max(step, float(np.max(np.abs(z)))):
+                return vals, xd
+            z = z - lu @ r
+        raise NumericalError(
+            f"graph {self.graph.name!r}: the outputs of the eliminated elements "
+            f"{[d.element for d in self.eliminated]} did not converge (residual "
+            f"{float(np.max(np.abs(r))):.3g})",
+            time_s=t,
+            state=x,
+        )
+
+    def report(self) -> dict:
+        """How the equations are solved, as JSON-able data: ``states`` (count),
+        ``state_names``, ``eliminated`` (elements in derivative causality, eliminated),
+        ``derivative_method`` ('complex step' | 'central differences' | None) and
+        ``derivative_note`` (why central differences, if they are used), ``algebraic_loops``
+        (each loop's elements) and ``loop_solver`` (how they are solved per evaluation, None
+        without loops)."""
+        return {
+            "states": self.n_states,
+            "state_names": list(self.state_names),
+            "eliminated": [d.element for d in self.eliminated],
+            "derivative_method": self._derivative_method,
+            "derivative_note": self._method_note,
+            "algebraic_loops": [list(lp) for lp in self.analysis.loops],
+            "loop_solver": (
+                "scipy.optimize.root (MINPACK hybrid Newton) on the loop variables, each evaluation"
+                if self.analysis.loops
+                else None
+            ),
+        }
 
     # -- state packing ------------------------------------------------------------------------
     def pack(self, parts: Mapping[str, Any]) -> np.ndarray:
@@ -356,7 +637,10 @@ class StateEquations:
 
     def unpack(self, x: np.ndarray) -> dict[str, np.ndarray]:
         """Mapping storage-element name -> its slice of the state x (n_states,)."""
-        x = self._check_x(x)
+        return self.unpack_any(self._check_x(x))
+
+    def unpack_any(self, x: np.ndarray) -> dict[str, np.ndarray]:
+        """As :meth:`unpack`, for a state already checked (it may be complex)."""
         return {name: x[sl] for name, sl in self.layout.items()}
 
     def _check_x(self, x: Any) -> np.ndarray:
@@ -382,15 +666,18 @@ class StateEquations:
         Raises:
             NumericalError: if an algebraic loop cannot be solved or a value is not finite.
         """
-        env = self.env(self._check_x(x), u, t)
-        vals: dict[Var, np.ndarray] = {}
-        eqs = self.equations
-        for comp, cyclic in self._comps:
-            if not cyclic:
-                e = eqs[comp[0]]
-                vals[e.out] = np.asarray(e.fn([vals[v] for v in e.ins], env), dtype=float)
-                continue
-            self._solve_loop(comp, vals, env)
+        return self._evaluate(x, u, t)[0]
+
+    def _evaluate(
+        self, x: Any, u: Mapping[str, Any] | None, t: float
+    ) -> tuple[dict[Var, np.ndarray], np.ndarray]:
+        x = self._check_x(x)
+        env = self.env(x, u, t)
+        if self.eliminated:
+            vals, xd = self._solve_eliminated(x, env)
+        else:
+            vals = self._run(env, {}, self._comps)
+            xd = self._xdot(vals)
         for k, v in vals.items():
             if not np.all(np.isfinite(v)):
                 raise NumericalError(
@@ -399,12 +686,39 @@ class StateEquations:
                     time_s=t,
                     state=x,
                 )
+        return vals, xd
+
+    def _run(
+        self,
+        env: Env,
+        given: Mapping[Var, np.ndarray],
+        comps: list[tuple[list[int], bool]],
+        base: Mapping[Var, np.ndarray] | None = None,
+    ) -> dict[Var, np.ndarray]:
+        """Evaluate the components ``comps`` in order on top of the values ``base``;
+        ``given`` holds the eliminated elements' outputs."""
+        vals: dict[Var, np.ndarray] = dict(base) if base else {}
+        eqs = self.equations
+        for comp, cyclic in comps:
+            if not cyclic:
+                e = eqs[comp[0]]
+                if e.derivative:
+                    vals[e.out] = given[e.out]
+                    continue
+                v = e.fn([vals[v] for v in e.ins], env)
+                if not (isinstance(v, np.ndarray) and v.dtype.kind in "fc"):
+                    v = as_values(v)
+                vals[e.out] = v
+                continue
+            self._solve_loop(comp, vals, env)
         return vals
 
     def _solve_loop(self, comp: list[int], vals: dict, env: Env) -> None:
         """Solve an algebraic loop: the loop's outputs are the unknowns of v = F(v)."""
         from scipy.optimize import root
 
+        if isinstance(env, _InputGuard) and np.iscomplexobj(env.t):
+            raise _NotAnalytic("an algebraic loop on the path (solved in real numbers)")
         eqs = [self.equations[i] for i in comp]
         sizes = [self._dims[e.out[0]] for e in eqs]
         cuts = np.cumsum([0, *sizes])
@@ -433,8 +747,7 @@ class StateEquations:
 
     def rhs(self, x: Any, u: Mapping[str, Any] | None = None, t: float = 0.0) -> np.ndarray:
         """ẋ (n_states,) at state x (n_states,), inputs u (name -> value), time t [s]."""
-        vals = self.evaluate(x, u, t)
-        return self._xdot(vals)
+        return self._evaluate(x, u, t)[1]
 
     def _xdot(self, vals: dict[Var, np.ndarray]) -> np.ndarray:
         xd = np.zeros(self.n_states)

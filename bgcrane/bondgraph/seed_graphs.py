@@ -97,11 +97,12 @@ def add_gravity(
 
 
 def _joint_damping(
-    g: BondGraph, junction: OneJunction, n: int, damping: float, at: tuple[float, float]
+    g: BondGraph, junction: OneJunction, n: int, damping: Any, at: tuple[float, float]
 ) -> None:
-    if damping < 0:
-        raise InputError("joint_damping_n_m_s", "a damping >= 0", damping)
-    r = g.add(R("R_joint", damping * np.eye(n), dim=n), at=at)
+    b = np.asarray(damping, dtype=float).reshape(-1)
+    if b.size not in (1, n) or np.any(b < 0) or not np.all(np.isfinite(b)):
+        raise InputError("joint_damping_n_m_s", f"one damping or {n}, each >= 0", damping)
+    r = g.add(R("R_joint", np.diag(np.broadcast_to(b, (n,))), dim=n), at=at)
     g.connect(junction, r, name="qd_R")
 
 
@@ -150,9 +151,10 @@ def pendulum_actuated(model: Any = None, *, joint_damping_n_m_s: float = 0.1) ->
     return g
 
 
-def arm_ic(model: Any = None, *, joint_damping_n_m_s: float = 0.1) -> BondGraph:
+def arm_ic(model: Any = None, *, joint_damping_n_m_s: Any = 0.1) -> BondGraph:
     """Seed Figure 11 (section 3.3): the 2-DOF arm as an IC-field with gravity, friction and
-    joint torques (input ``tau`` (2,) [N m])."""
+    joint torques (input ``tau`` (2,) [N m]); ``joint_damping_n_m_s`` one viscous friction
+    for both joints or one per joint [N m s/rad]."""
     model = _load(model, "arm")
     n = model.dof
     g = BondGraph("arm_ic", description="seed Fig. 11: 2-DOF arm with an IC-field")
@@ -164,12 +166,13 @@ def arm_ic(model: Any = None, *, joint_damping_n_m_s: float = 0.1) -> BondGraph:
     return g
 
 
-def _rot2(phi: float) -> np.ndarray:
+def _rot2(phi: complex) -> np.ndarray:
+    # complex-safe: the elimination of the arm's derivative causality differentiates it
     c, s = np.cos(phi), np.sin(phi)
     return np.array([[c, -s], [s, c]])
 
 
-def arm_plain(model: Any = None) -> BondGraph:
+def arm_plain(model: Any = None, *, joint_damping_n_m_s: Any = None) -> BondGraph:
     """Seed Figure 10: the 2-DOF arm as a plain graph of rigid bodies with ideal pin joints.
 
     Each body i has its centre-of-mass velocity (x, z) on a 1-junction 'v_i' with the
@@ -179,7 +182,14 @@ def arm_plain(model: Any = None) -> BondGraph:
     velocity of the joint point, v_c + ω × r ('T_A1', 'T_B1', 'T_B2', modulated by the body
     angle); the shoulder is held by the flow source 'Sf_A' (zero velocity), the elbow joins the
     two bodies' joint points. With ideal joints the four translational inertias depend on the
-    two rotations: SCAP must report derivative causality (seed section 3.3).
+    two rotations: SCAP must report derivative causality (seed section 3.3);
+    :func:`bgcrane.bondgraph.assemble` eliminates them.
+
+    Args:
+        model: the arm Model (default ``bgcrane.load('arm')``).
+        joint_damping_n_m_s: None (the seed's figure), or viscous joint friction (b₁, b₂)
+            [N m s/rad]: an R 'R_shoulder' on ω₁ and an R 'R_elbow' on the relative rate
+            ω₂ − ω₁, taken off a 0-junction 'elbow_rate' between 'w2' and 'w1'.
     """
     model = _load(model, "arm")
     chain = model.chain
@@ -197,7 +207,7 @@ def arm_plain(model: Any = None) -> BondGraph:
     jrot = np.array([[0.0, -1.0], [1.0, 0.0]])
 
     def lever(r: np.ndarray, phi_name: str):
-        return lambda env: (jrot @ _rot2(float(env.displacement(phi_name)[0])) @ r)[:, None]
+        return lambda env: (jrot @ _rot2(env.displacement(phi_name)[0]) @ r)[:, None]
 
     g = BondGraph("arm_plain", description="seed Fig. 10: 2-DOF arm, rigid bodies, ideal joints")
     for k, (body, x0, side) in enumerate(((b1, 0.0, -1.0), (b2, 10.0, 1.0)), start=1):
@@ -226,6 +236,15 @@ def arm_plain(model: Any = None) -> BondGraph:
     g.connect(zb2, v2)
     g.connect(zb2, (tb2, "b"))
     g.connect((tb2, "a"), w2)
+    if joint_damping_n_m_s is not None:
+        b = np.asarray(joint_damping_n_m_s, dtype=float).reshape(-1)
+        if b.shape != (2,) or np.any(b < 0) or not np.all(np.isfinite(b)):
+            raise InputError("joint_damping_n_m_s", "two dampings >= 0 [N m s/rad]", b)
+        g.connect(w1, g.add(R("R_shoulder", b[0]), at=(-2.0, -5.5)))
+        rel = g.add(ZeroJunction("elbow_rate"), at=(5.0, -5.5))
+        g.connect(w2, rel)  # ω₂ in, ω₁ and the relative rate out: ω_rel = ω₂ − ω₁
+        g.connect(rel, w1)
+        g.connect(rel, g.add(R("R_elbow", b[1]), at=(5.0, -7.0)))
     return g
 
 
