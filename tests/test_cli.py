@@ -122,6 +122,16 @@ def test_model_all_runs_every_model_into_one_report(tmp_path):
     page = (out / "index.html").read_text()
     for name in ("pendulum", "arm", "crane"):
         assert f"{name}: static cross-check" in page
+    # the seed's Fig. 10 arm simulated, its derivative causality eliminated (issue: bond
+    # graphs with derivative causality); each agreement is a check that passed above
+    graphs = {g["name"]: g for g in doc["models"][1]["bond_graphs"]}
+    plain = graphs["arm_plain"]
+    assert plain["simulated"] and plain["agreement"]["eliminated"] == ["I_m1", "I_m2"]
+    assert {"mujoco_rad", "ic_field_rad", "ic_field_rhs_rel"} <= set(plain["agreement"])
+    on_base = graphs["arm_on_base"]
+    assert on_base["simulated"] is False and on_base["agreement"] is None
+    assert sum("arm_plain simulated" in c["name"] for c in doc["models"][1]["checks"]) == 3
+    assert "Simulated from their own equations" in page
 
 
 def test_missing_urdf_is_an_input_error(tmp_path, capsys):

@@ -313,6 +313,45 @@ TOLERANCES: dict[str, Tolerance] = {
         2.32e-6,
         margin=10.0,
     ),
+    "bond_graph_rollout": Tolerance(
+        1e-10,
+        "A seed bond graph's own RK4 path against MuJoCo's RK4 at the same step, joint angles "
+        "[rad], where the graph's state is a constant linear map of MuJoCo's (qpos, qvel) "
+        "(Fig. 10's (p_J, φ), the pendulum's (θ, J θ̇)): RK4 commutes with such maps, so only "
+        "round-off over 500 steps separates them (measured 8.3e-16 with Fig. 10's derivative "
+        "causality eliminated, 2.2e-16 pendulum).",
+        "round-off",
+        8.33e-16,
+    ),
+    "bond_graph_truncation": Tolerance(
+        1e-8,
+        "An IC-field graph's RK4 path (state θ, p = M(θ) θ̇) against a path whose state is "
+        "linear in (θ, θ̇) (MuJoCo's, Fig. 10's), joint angles [rad] over 0.5 s at 1 ms: p is "
+        "not a linear map of θ̇, so the two RK4 paths differ by RK4's truncation, O(dt⁴) "
+        "(measured 1.98e-12 arm, 1.09e-13 crane; their ratio at dt/2 is checked to be 16).",
+        "order",
+        1.982e-12,
+        margin=10.0,
+    ),
+    "bond_graph_order": Tolerance(
+        0.5,
+        "The order log2(gap(dt) / gap(dt/2)) of the gap in bond_graph_truncation, against RK4's "
+        "4 (absolute): asymptotically 4 exactly; measured 4.02 arm and 4.21 crane at dt = 1 "
+        "ms, where the next term still shows. A modelling difference would not shrink with the "
+        "step (order ≈ 0).",
+        "order",
+        0.213,
+        margin=10.0,
+    ),
+    "bond_graph_rhs": Tolerance(
+        1e-12,
+        "The Fig. 10 graph's momentum rates (derivative causality eliminated) against the "
+        "IC-field graph's (Fig. 11), ṗ vs M q̈ + Ṁ q̇, along Fig. 10's path, relative to the "
+        "largest: a 4×4 solve of the eliminated inertias' mass matrix and complex-step products "
+        "against M⁻¹-free sums, so round-off (measured 9.8e-15).",
+        "round-off",
+        9.79e-15,
+    ),
     "hydraulic_graph": Tolerance(
         1e-12,
         "The hydraulic bond graph's state equations against the circuit's node-by-node "
