@@ -328,6 +328,22 @@ MUTANTS = (
         "the chamber pushes its piston with the work pressure instead of the pressure",
     ),
     Mutant(
+        "eliminated_mass_sign",
+        "bgcrane/bondgraph/equations.py",
+        "mass = np.eye(nz) - self._gain @ jb",
+        "mass = np.eye(nz) + self._gain @ jb",
+        ("tests/test_bondgraph_derivative.py", "-k", "lever or ic_field_and_the_model"),
+        "the eliminated inertias' effort taken with the wrong sign of their own acceleration",
+    ),
+    Mutant(
+        "eliminated_time_derivative",
+        "bgcrane/bondgraph/equations.py",
+        "u = self._inputs_at(x + 1j * COMPLEX_STEP * dx, t + 1j * COMPLEX_STEP * dt)",
+        "u = self._inputs_at(x + 1j * COMPLEX_STEP * dx, t + 0j)",
+        ("tests/test_bondgraph_derivative.py", "-k", "prescribed_velocity"),
+        "the explicit time derivative of an eliminated element's input (a moving source) dropped",
+    ),
+    Mutant(
         "base_power_sign",
         "bgcrane/crane_system.py",
         "base_power = np.sum((total_force - wire_wrench) * v0, axis=1)",
