@@ -288,3 +288,37 @@ def test_storage_that_cannot_be_inverted_is_refused_by_name():
     assert assign_causality(g).derivative == ["spring"]
     with pytest.raises(CausalityError, match="spring is in derivative causality"):
         assemble(g)
+
+
+def _exact(a_mat, b_vec, x0, t):
+    """x(t) of ẋ = A x + b from x0, by the exponential of the augmented matrix [[A, b], [0, 0]]
+    (A may be singular)."""
+    from scipy.linalg import expm
+
+    n = len(x0)
+    aug = np.zeros((n + 1, n + 1))
+    aug[:n, :n], aug[:n, n] = a_mat, b_vec
+    return (expm(aug * t) @ np.r_[x0, 1.0])[:n]
+
+
+def test_lever_and_series_dampers_rollouts_follow_the_exact_solutions():
+    """Simulated, not only evaluated: the lever (undamped, ω ≈ 17 rad/s) and the series
+    dampers under RK4 at 1 ms over 2 s against the matrix exponential of their hand-derived
+    linear ODEs, relative to the state's size: the lever's gap is RK4's truncation (measured
+    2.5e-9, and 1.6e-10 at 0.5 ms: order 4), bounded at 10×; the dampers' slow decay (0.6 /s)
+    leaves only round-off and the loop's solves (measured 1.8e-15), bounded at 100×."""
+    a, b, j, ma, mb, ka, kb, tau = 0.6, 1.4, 0.8, 5.0, 2.0, 400.0, 900.0, 3.0
+    jeff = j + ma * a**2 + mb * b**2
+    a_mat = np.array(
+        [[0.0, -j * a * ka / jeff, j * b * kb / jeff], [a / j, 0.0, 0.0], [-b / j, 0.0, 0.0]]
+    )
+    x0 = np.array([0.5, 0.01, -0.02])
+    _, xs = assemble(lever()).simulate(x0, t_final_s=2.0, dt_s=1e-3)
+    ref = _exact(a_mat, np.array([j * tau / jeff, 0.0, 0.0]), x0, 2.0)
+    assert np.max(np.abs(xs[-1] - ref)) <= 2.5e-8 * np.max(np.abs(ref))
+
+    m1, m2, f, beff = 2.0, 3.0, 7.0, 4.0 * 12.0 / 16.0
+    x0 = np.array([-1.0])
+    _, xs = assemble(series_dampers()).simulate(x0, t_final_s=2.0, dt_s=1e-3)
+    ref = _exact(np.array([[-beff / (m1 + m2)]]), np.array([m1 * f / (m1 + m2)]), x0, 2.0)
+    assert np.max(np.abs(xs[-1] - ref)) <= 1.8e-13 * np.max(np.abs(ref))
