@@ -78,16 +78,24 @@ class Trace:
 
     def __init__(self):
         self.lines: list[str] = []
+        self._seen: dict[str, Var] = {}
 
     def var(self, name: str) -> Var:
         """An input of the traced function, named ``name`` in the source."""
         return Var(self, name)
 
     def emit(self, expr: str) -> Var:
-        """Record ``tN = expr``; the new variable."""
+        """Record ``tN = expr``; the new variable. An expression recorded before (the same
+        operation on the same operands) returns its variable instead of a new line: every
+        traced operation is pure, so this common-subexpression elimination changes no
+        value, only the length of the code."""
+        seen = self._seen.get(expr)
+        if seen is not None:
+            return seen
         name = f"t{len(self.lines)}"
         self.lines.append(f"{name} = {expr}")
-        return Var(self, name)
+        var = self._seen[expr] = Var(self, name)
+        return var
 
 
 def _operand(x) -> str:

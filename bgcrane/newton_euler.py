@@ -30,7 +30,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["LinkConstants", "bias", "link_constants", "root_terms"]
+__all__ = [
+    "LinkConstants",
+    "bias",
+    "link_constants",
+    "link_frames",
+    "mass_matrix",
+    "root_terms",
+    "solve_mass_matrix",
+]
 
 
 @dataclass(frozen=True)
@@ -123,7 +131,7 @@ def _inertia_times(link: LinkConstants, w, lin):
     return n, f
 
 
-def bias(links, joints, qd, omega0, alpha0, accel0, qdd=None) -> list:
+def bias(links, joints, qd, omega0, alpha0, accel0, qdd=None, parents=None) -> list:
     """The joint efforts of Newton-Euler on a moving root: M q̈ + b(q, q̇, base) [N m or N].
 
     Args:
@@ -135,13 +143,17 @@ def bias(links, joints, qd, omega0, alpha0, accel0, qdd=None) -> list:
         accel0: the classical acceleration of the root's origin minus gravity, in root axes
             [m/s²], 3 values (−Rᵀg on a base at rest).
         qdd: joint accelerations [rad/s² or m/s²], length n, or None for zero (the bias b).
+        parents: ``parents[i]`` the link joint i moves relative to (−1: the root), as
+            :attr:`bgcrane.urdf.Chain.parents` (a kinematic tree); None: a serial chain.
 
     Each value is a float, an array (elementwise) or a tracer.
 
     Returns:
         the n efforts (a list), τ = M q̈ + b.
     """
-    return _recursion(links, joints, qd, omega0, (0.0, 0.0, 0.0), alpha0, accel0, qdd)[0]
+    return _recursion(
+        links, joints, qd, omega0, (0.0, 0.0, 0.0), alpha0, accel0, qdd, parents=parents
+    )[0]
 
 
 def root_terms(links, joints, qd, qdd, omega0, v0, alpha0, accel0) -> dict:
@@ -166,21 +178,36 @@ def root_terms(links, joints, qd, qdd, omega0, v0, alpha0, accel0) -> dict:
     return {"tau": tau, "moment": root[0], "force": root[1], "kinetic": kinetic, "com": com}
 
 
-def _recursion(links, joints, qd, omega0, v0, alpha0, accel0, qdd, energy=False):
-    """(τ, root wrench (n, f), kinetic energy, centres of mass in root coordinates)."""
-    w, lin = tuple(omega0), tuple(v0)
-    al, acc = tuple(alpha0), tuple(accel0)
-    frames, forces, kinetic, com = [], [], 0.0, []
-    pose_rot = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
-    pose_pos = (0.0, 0.0, 0.0)
+def _serial(n: int) -> tuple[int, ...]:
+    return tuple(range(-1, n - 1))
+
+
+def link_frames(links, joints) -> list:
+    """Each link's frame in its parent link's frame: (Q, p), Q = R₀ Rot(a, θ) (3 rows of 3)
+    and p [m] (3 values); ``joints`` as in :func:`bias`."""
+    frames = []
     for i, link in enumerate(links):
         if link.revolute:
             c, s = joints[i]
-            rot = _joint_rotation(link, c, s)
-            p = link.offset_m
+            frames.append((_joint_rotation(link, c, s), link.offset_m))
         else:
             rot = link.rotation
-            p = _add(link.offset_m, _scale(_mat_vec(rot, link.axis), joints[i]))
+            frames.append((rot, _add(link.offset_m, _scale(_mat_vec(rot, link.axis), joints[i]))))
+    return frames
+
+
+def _recursion(links, joints, qd, omega0, v0, alpha0, accel0, qdd, energy=False, parents=None):
+    """(τ, root wrench (n, f), kinetic energy, centres of mass in root coordinates)."""
+    parents = _serial(len(links)) if parents is None else tuple(parents)
+    root = (tuple(omega0), tuple(v0), tuple(alpha0), tuple(accel0))
+    motion = []  # per link: (ω, v, α, a) in link axes
+    frames = link_frames(links, joints)
+    forces, kinetic, com = [], 0.0, []
+    poses = []
+    identity = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+    for i, link in enumerate(links):
+        rot, p = frames[i]
+        w, lin, al, acc = root if parents[i] < 0 else motion[parents[i]]
         # Motion vectors to the link: (Qᵀ ω, Qᵀ (v + ω × p)), then the joint's S q̇.
         w_new = _mat_t_vec(rot, w)
         lin_new = _mat_t_vec(rot, _add(lin, _cross(w, p)))
@@ -200,35 +227,161 @@ def _recursion(links, joints, qd, omega0, v0, alpha0, accel0, qdd, energy=False)
             if qdd is not None:
                 acc_new = _add(acc_new, _scale(link.axis, qdd[i]))
         w, lin, al, acc = w_new, lin_new, al_new, acc_new
+        motion.append((w, lin, al, acc))
         n_a, f_a = _inertia_times(link, al, acc)
         n_v, f_v = _inertia_times(link, w, lin)
         # F = I A + V ×* I V, V ×* (n, f) = (ω × n + v × f, ω × f)
         n = _add(n_a, _add(_cross(w, n_v), _cross(lin, f_v)))
         f = _add(f_a, _cross(w, f_v))
-        frames.append((rot, p))
         forces.append([n, f])
         if energy:  # ½ Vᵀ I V, and the link's pose in the root frame
             kinetic = kinetic + 0.5 * (_dot(w, n_v) + _dot(lin, f_v))
+            pose_rot, pose_pos = (
+                (identity, (0.0, 0.0, 0.0)) if parents[i] < 0 else poses[parents[i]]
+            )
             pose_pos = _add(pose_pos, _mat_vec(pose_rot, p))
             pose_rot = _mat_mat(pose_rot, rot)
+            poses.append((pose_rot, pose_pos))
             com.append(_add(pose_pos, _mat_vec(pose_rot, link.com_m)))
     tau = [None] * len(links)
-    root = [(0.0, 0.0, 0.0), (0.0, 0.0, 0.0)]
+    root_wrench = [(0.0, 0.0, 0.0), (0.0, 0.0, 0.0)]
     for i in range(len(links) - 1, -1, -1):
         n, f = forces[i]
         link = links[i]
         a = link.axis
         vec = n if link.revolute else f
         tau[i] = vec[0] * a[0] + vec[1] * a[1] + vec[2] * a[2]
-        if i == 0 and not energy:
-            break
-        rot, p = frames[i]
-        f_parent = _mat_vec(rot, f)
-        n_parent = _add(_mat_vec(rot, n), _cross(p, f_parent))
-        target = forces[i - 1] if i > 0 else root
+        if parents[i] < 0 and not energy:
+            continue
+        n_parent, f_parent = _force_to_parent(frames[i], n, f)
+        target = forces[parents[i]] if parents[i] >= 0 else root_wrench
         target[0] = _add(target[0], n_parent)
         target[1] = _add(target[1], f_parent)
-    return tau, root, kinetic, com
+    return tau, root_wrench, kinetic, com
+
+
+def _force_to_parent(frame, n, f):
+    """A force vector (n, f) at a link's origin in its axes, at its parent's (Q n + p × Q f,
+    Q f)."""
+    rot, p = frame
+    f_parent = _mat_vec(rot, f)
+    return _add(_mat_vec(rot, n), _cross(p, f_parent)), f_parent
+
+
+def _cross_gram(a, b):
+    """[a]×ᵀ [b]× = (a · b) 1 − b aᵀ (3 rows of 3)."""
+    d = _dot(a, b)
+    return tuple(tuple((d if i == j else 0.0) - b[i] * a[j] for j in range(3)) for i in range(3))
+
+
+def _mat_add(a, b):
+    return tuple(tuple(a[i][j] + b[i][j] for j in range(3)) for i in range(3))
+
+
+def _rotate_inertia(rot, inertia):
+    """Q I Qᵀ (3 rows of 3)."""
+    qi = _mat_mat(rot, inertia)
+    return tuple(tuple(_dot(qi[i], rot[j]) for j in range(3)) for i in range(3))
+
+
+def mass_matrix(links, joints, parents=None) -> list:
+    """The joint-space mass matrix M(q) by the composite-rigid-body algorithm, link frames.
+
+    Each link's inertia about its frame's origin, as (m, h = m c, Ī = I_c + m [c]×ᵀ[c]×), is
+    added into its parent's frame (Q, p): h' = Q h + m p, Ī' = Q Ī Qᵀ + m [p]×ᵀ[p]× +
+    [p]×ᵀ[Qh]× + [Qh]×ᵀ[p]× (no division: a massless link is no special case); then
+    F = Iᶜ_i S_i = (Ī ω + h × v, m v + ω × h), M_ii = S_iᵀ F, and F carried to each ancestor j
+    gives M_ij = M_ji = S_jᵀ F. Entries of links on different branches stay 0.0 (a Python
+    float: the code generator folds them away).
+
+    Args:
+        links, joints, parents: as :func:`bias`.
+
+    Returns:
+        M as n rows of n values [kg m², kg m, kg].
+    """
+    n = len(links)
+    parents = _serial(n) if parents is None else tuple(parents)
+    frames = link_frames(links, joints)
+    comp = []
+    for link in links:
+        h = _scale(link.com_m, link.mass_kg)
+        gram = _cross_gram(link.com_m, link.com_m)
+        inertia = _mat_add(
+            link.inertia_com, tuple(tuple(link.mass_kg * x for x in row) for row in gram)
+        )
+        comp.append([link.mass_kg, h, inertia])
+    for i in range(n - 1, -1, -1):
+        if parents[i] < 0:
+            continue
+        m, h, inertia = comp[i]
+        rot, p = frames[i]
+        qh = _mat_vec(rot, h)
+        moved = _rotate_inertia(rot, inertia)
+        moved = _mat_add(moved, tuple(tuple(m * x for x in row) for row in _cross_gram(p, p)))
+        moved = _mat_add(moved, _mat_add(_cross_gram(p, qh), _cross_gram(qh, p)))
+        target = comp[parents[i]]
+        target[0] = target[0] + m
+        target[1] = _add(target[1], _add(qh, _scale(p, m)))
+        target[2] = _mat_add(target[2], moved)
+    out = [[0.0] * n for _ in range(n)]
+    zero = (0.0, 0.0, 0.0)
+    for i, link in enumerate(links):
+        m, h, inertia = comp[i]
+        w, v = (link.axis, zero) if link.revolute else (zero, link.axis)
+        nf = _add(_mat_vec(inertia, w), _cross(h, v))
+        ff = _add(_scale(v, m), _cross(w, h))
+        out[i][i] = _dot(nf if link.revolute else ff, link.axis)
+        j = i
+        while parents[j] >= 0:
+            nf, ff = _force_to_parent(frames[j], nf, ff)
+            j = parents[j]
+            axis = links[j].axis
+            out[i][j] = out[j][i] = _dot(nf if links[j].revolute else ff, axis)
+    return out
+
+
+def solve_mass_matrix(m, rhs, parents=None) -> list:
+    """x with M x = rhs, by the sparse factorization M = Lᵀ D L of a kinematic tree.
+
+    Featherstone's LTDL (Rigid Body Dynamics Algorithms, §6.5): eliminating from the last
+    joint up its ancestors only, so a tree's M factors without fill-in; then Lᵀ y = rhs,
+    z = D⁻¹ y, L x = z. No square roots; M must be positive definite (it is, for links with
+    mass).
+
+    Args:
+        m: M as n rows of n values (not modified). rhs: n values.
+        parents: as :func:`bias`.
+
+    Returns:
+        x, n values.
+    """
+    n = len(rhs)
+    parents = _serial(n) if parents is None else tuple(parents)
+    h = [list(row) for row in m]
+    for k in range(n - 1, -1, -1):
+        i = parents[k]
+        while i >= 0:
+            a = h[k][i] / h[k][k]
+            j = i
+            while j >= 0:
+                h[i][j] = h[i][j] - a * h[k][j]
+                j = parents[j]
+            h[k][i] = a
+            i = parents[i]
+    x = list(rhs)
+    for i in range(n - 1, -1, -1):
+        j = parents[i]
+        while j >= 0:
+            x[j] = x[j] - h[i][j] * x[i]
+            j = parents[j]
+    x = [x[i] / h[i][i] for i in range(n)]
+    for i in range(n):
+        j = parents[i]
+        while j >= 0:
+            x[i] = x[i] - h[i][j] * x[j]
+            j = parents[j]
+    return x
 
 
 def _dot(a, b):

@@ -1,0 +1,435 @@
+"""Compiled dynamics of any robot file: the recursive algorithms traced for one model.
+
+:mod:`bgcrane.newton_euler` holds the algorithms once, in scalar arithmetic over link frames:
+Newton-Euler (RNEA) on a kinematic tree, the composite-rigid-body algorithm (CRBA) for M and
+Featherstone's sparse Lᵀ D L solve. :class:`ModelKernels` runs them for one model in one of
+two ways, from that one source:
+
+* ``numpy``: on columns of a batch (each scalar an array over the batch), no compiler;
+* ``c`` and ``numba``: traced once on :mod:`bgcrane.codegen` tracers into straight-line code
+  with the model's numbers folded in (its structural zeros and ones, the axes and origins,
+  vanish), then compiled as a loop over the batch and run on threads (the loops release the
+  GIL): by the system's C compiler (``$CC`` or ``cc``, ``-O2 -ffp-contract=off``: IEEE
+  arithmetic in the traced order, no fused multiply-adds) into a shared library loaded with
+  ctypes, or by numba. Both keep the compiled code on disk
+  (:func:`bgcrane.codegen.kernel_cache_dir`), so a second process loads it. The C compiler
+  takes ~0.2 s for a 9-joint tree where numba's LLVM pipeline takes ~40 s on the same
+  straight-line code, so ``auto`` prefers it.
+
+The functions (each over a batch, the last axis n = the model's dof):
+
+* ``mass_matrix(q)`` (batch, n, n) [kg m², kg m, kg];
+* ``gravity(q)`` g(q) (batch, n) [N m or N], so that M q̈ + C q̇ + g = τ;
+* ``coriolis_force(q, v)`` C(q, q̇) q̇ (batch, n);
+* ``bias(q, v)`` C q̇ + g (batch, n);
+* ``inverse_dynamics(q, v, a)`` τ = M a + C q̇ + g (batch, n);
+* ``forward_dynamics(q, v, tau)`` q̈ = M⁻¹ (τ − C q̇ − g) (batch, n);
+* ``static_terms(q, v)`` (M, C q̇, g) in one pass (the joint frames and their sines shared),
+  as :func:`bgcrane.fast.crane_static_terms` gives them for the crane.
+
+Fixed base, revolute, continuous and prismatic joints, chains and trees (the loader's
+models); the model's gravity. The reference path, :class:`bgcrane.model.Model`'s batched
+methods, stays the one the harness checks against Pinocchio; the tests hold these kernels to
+it.
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+import time
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+from .codegen import (
+    TRACE_OPS,
+    Trace,
+    _c_expr,
+    _operand,
+    compile_module,
+    kernel_cache_dir,
+    resolve_backend,
+)
+from .errors import InputError
+from .newton_euler import bias, link_constants, mass_matrix, solve_mass_matrix
+
+__all__ = ["FUNCTIONS", "ModelKernels", "build_c_library", "c_compiler"]
+
+#: The kernels and the inputs each reads (q, v: joint positions and rates; x: accelerations
+#: or efforts).
+FUNCTIONS = {
+    "mass_matrix": ("q",),
+    "gravity": ("q",),
+    "coriolis_force": ("q", "v"),
+    "bias": ("q", "v"),
+    "inverse_dynamics": ("q", "v", "x"),
+    "forward_dynamics": ("q", "v", "x"),
+    "static_terms": ("q", "v"),
+}
+
+_SIGNATURE = "void(f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1])"
+
+
+class ModelKernels:
+    """The dynamics of one model over batches, compiled (numba) or vectorized (numpy).
+
+    Args:
+        model: a :class:`bgcrane.model.Model` with a fixed base.
+        backend: ``"c"``, ``"numba"``, ``"numpy"`` or ``"auto"`` (C when a compiler works,
+            else numba when it imports, else numpy).
+        threads: threads a batch is split over (numba); default all cores.
+
+    Attributes:
+        backend: the backend that runs.
+        compile_seconds: time spent tracing, generating and compiling (or loading from the
+            on-disk cache) so far [s].
+
+    Raises:
+        InputError: a floating-base model, ``"numba"`` without numba installed, or ``"c"``
+            without a working C compiler.
+    """
+
+    def __init__(self, model, *, backend: str = "auto", threads: int | None = None):
+        if getattr(model, "floating", False):
+            raise InputError("model", "a fixed-base model (floating bases: not yet)", model.name)
+        self.model = model
+        self.n = int(model.dof)
+        if backend not in ("auto", "c", "numba", "numpy"):
+            raise InputError("backend", "one of ('auto', 'c', 'numba', 'numpy')", repr(backend))
+        if backend == "c" or (backend == "auto" and c_compiler() is not None):
+            if c_compiler() is None:
+                raise InputError("backend", "'c' with a C compiler ($CC or cc)", "none works")
+            self.backend = "c"
+        else:
+            self.backend = resolve_backend(backend, ("auto", "numba", "numpy"), "numpy")
+        self.threads = max(1, int(threads or os.cpu_count() or 1))
+        self._links = tuple(_snapped(link) for link in link_constants(model.chain))
+        self._parents = tuple(model.chain.parents)
+        self._accel0 = tuple(float(x) for x in -np.asarray(model.gravity_m_s2, dtype=float))
+        self._module = None
+        self._compiled: dict[str, object] = {}
+        self.compile_seconds = 0.0
+        self._pool: ThreadPoolExecutor | None = None
+
+    # -- the one source ------------------------------------------------------------------------
+    def _evaluate(self, name: str, q, v, x, ops) -> list:
+        """The outputs of kernel ``name`` as a flat list, for scalars, arrays or tracers."""
+        links, parents, n = self._links, self._parents, self.n
+        joints = [
+            (ops.cos(q[i]), ops.sin(q[i])) if link.revolute else q[i]
+            for i, link in enumerate(links)
+        ]
+        zero3 = (0.0, 0.0, 0.0)
+        if name == "mass_matrix":
+            return [e for row in mass_matrix(links, joints, parents) for e in row]
+        if name == "gravity":
+            return bias(links, joints, [0.0] * n, zero3, zero3, self._accel0, None, parents)
+        if name == "coriolis_force":
+            return bias(links, joints, list(v), zero3, zero3, zero3, None, parents)
+        if name == "bias":
+            return bias(links, joints, list(v), zero3, zero3, self._accel0, None, parents)
+        if name == "inverse_dynamics":
+            return bias(links, joints, list(v), zero3, zero3, self._accel0, list(x), parents)
+        if name == "forward_dynamics":
+            b = bias(links, joints, list(v), zero3, zero3, self._accel0, None, parents)
+            m = mass_matrix(links, joints, parents)
+            return solve_mass_matrix(m, [x[i] - b[i] for i in range(n)], parents)
+        if name == "static_terms":
+            m = mass_matrix(links, joints, parents)
+            c = bias(links, joints, list(v), zero3, zero3, zero3, None, parents)
+            g = bias(links, joints, [0.0] * n, zero3, zero3, self._accel0, None, parents)
+            return [e for row in m for e in row] + list(c) + list(g)
+        raise InputError("kernel", f"one of {sorted(FUNCTIONS)}", name)
+
+    # -- generated source ------------------------------------------------------------------
+    def source(self) -> str:
+        """The generated module: one loop over the batch per kernel, the traced body inside,
+        ``name(q, v, x, out)`` with q, v, x (batch, n) and out (batch, size) C-contiguous."""
+        n = self.n
+        parts = [f'"""Kernels of {self.model.name!r} generated by bgcrane.kernels (n = {n})."""']
+        for name in FUNCTIONS:
+            trace = Trace()
+            q = [trace.var(f"q{i}") for i in range(n)]
+            v = [trace.var(f"v{i}") for i in range(n)]
+            x = [trace.var(f"x{i}") for i in range(n)]
+            outs = self._evaluate(name, q, v, x, TRACE_OPS)
+            used = set()
+            for line in trace.lines:
+                used.update(tok for tok in _tokens(line) if tok[:1] in "qvx")
+            for o in outs:
+                if hasattr(o, "name"):
+                    used.add(o.name)
+            body = [f"def {name}(q, v, x, out):", "    for b in range(q.shape[0]):"]
+            for arr, vars_ in (("q", q), ("v", v), ("x", x)):
+                body += [
+                    f"        {var.name} = {arr}[b, {i}]"
+                    for i, var in enumerate(vars_)
+                    if var.name in used
+                ]
+            body += [f"        {line}" for line in trace.lines]
+            body += [f"        out[b, {j}] = {_operand(o)}" for j, o in enumerate(outs)]
+            parts.append("\n".join(body))
+        return "\n\n\n".join(parts) + "\n"
+
+    def c_source(self) -> str:
+        """The generated C: ``void name(const double *q, const double *v, const double *x,
+        double *out, long lo, long hi)`` per kernel, rows lo..hi of row-major (batch, n)
+        inputs and (batch, size) output."""
+        n = self.n
+        parts = [
+            f"/* Kernels of {self.model.name!r} generated by bgcrane.kernels (n = {n}). */",
+            "#include <math.h>",
+        ]
+        for name in FUNCTIONS:
+            trace = Trace()
+            q = [trace.var(f"q{i}") for i in range(n)]
+            v = [trace.var(f"v{i}") for i in range(n)]
+            x = [trace.var(f"x{i}") for i in range(n)]
+            outs = self._evaluate(name, q, v, x, TRACE_OPS)
+            size = len(outs)
+            body = [
+                f"void {name}(const double *q, const double *v, const double *x, double *out,"
+                " long lo, long hi)",
+                "{",
+                "    for (long b = lo; b < hi; ++b) {",
+            ]
+            for arr, vars_ in (("q", q), ("v", v), ("x", x)):
+                body += [
+                    f"        const double {var.name} = {arr}[b * {n} + {i}];"
+                    for i, var in enumerate(vars_)
+                ]
+                body.append(f"        (void){vars_[0].name};" if vars_ else "")
+            for line in trace.lines:
+                target, expr = line.split(" = ", 1)
+                body.append(f"        const double {target} = {_c_expr(expr)};")
+            body += [f"        out[b * {size} + {j}] = {_operand(o)};" for j, o in enumerate(outs)]
+            body += ["    }", "}"]
+            parts.append("\n".join(line for line in body if line))
+        return "\n\n".join(parts) + "\n"
+
+    def _c_library(self):
+        import ctypes
+
+        if self._module is None:
+            start = time.perf_counter()
+            lib = ctypes.CDLL(str(build_c_library(self.c_source())))
+            for name in FUNCTIONS:
+                fn = getattr(lib, name)
+                fn.argtypes = [ctypes.c_void_p] * 4 + [ctypes.c_long, ctypes.c_long]
+                fn.restype = None
+            self._module = lib
+            self.compile_seconds += time.perf_counter() - start
+        return self._module
+
+    def _function(self, name: str):
+        fn = self._compiled.get(name)
+        if fn is not None:
+            return fn
+        if self.backend == "c":
+            lib = self._c_library()
+            raw = getattr(lib, name)
+
+            def fn(q, v, x, out, raw=raw):
+                raw(q.ctypes.data, v.ctypes.data, x.ctypes.data, out.ctypes.data, 0, q.shape[0])
+
+            self._compiled[name] = fn
+            return fn
+        start = time.perf_counter()
+        if self._module is None:
+            self._module = compile_module(
+                self.source(), signatures=dict.fromkeys(FUNCTIONS, _SIGNATURE), helpers=()
+            )
+        fn, _ = self._module.function(name)
+        self.compile_seconds += time.perf_counter() - start
+        self._compiled[name] = fn
+        return fn
+
+    def compile(self) -> float:
+        """Compile (or load) every kernel now; returns the seconds it took."""
+        start = time.perf_counter()
+        if self.backend != "numpy":
+            for name in FUNCTIONS:
+                self._function(name)
+        return time.perf_counter() - start
+
+    # -- evaluation ------------------------------------------------------------------------
+    def _batch(self, name: str, *arrays) -> tuple[np.ndarray, bool]:
+        single = np.ndim(arrays[0]) == 1
+        out = []
+        for label, a in zip(FUNCTIONS[name], arrays, strict=True):
+            a = np.ascontiguousarray(np.atleast_2d(np.asarray(a, dtype=float)))
+            if a.ndim != 2 or a.shape[1] != self.n:
+                raise InputError(label, f"shape (n,) or (batch, n) with n = {self.n}", a.shape)
+            out.append(a)
+        if len({a.shape[0] for a in out}) != 1:
+            raise InputError("batch", "the same batch size for every input", [a.shape for a in out])
+        return out, single
+
+    def _run(self, name: str, *arrays) -> np.ndarray:
+        inputs, single = self._batch(name, *arrays)
+        batch = inputs[0].shape[0]
+        size = {"mass_matrix": self.n**2, "static_terms": self.n**2 + 2 * self.n}.get(name, self.n)
+        while len(inputs) < 3:
+            inputs.append(inputs[0])
+        if self.backend == "numpy":
+            cols = [[a[:, i] for i in range(self.n)] for a in inputs]
+            vals = self._evaluate(name, *cols, np)
+            res = np.empty((batch, size))
+            for j, val in enumerate(vals):
+                res[:, j] = val
+        else:
+            fn = self._function(name)
+            res = np.empty((batch, size))
+            chunks = min(self.threads, max(1, batch // 1024))
+            if chunks == 1:
+                fn(*inputs, res)
+            else:
+                if self._pool is None:
+                    self._pool = ThreadPoolExecutor(self.threads)
+                cuts = np.linspace(0, batch, chunks + 1).astype(int)
+                jobs = [
+                    self._pool.submit(fn, *(a[lo:hi] for a in inputs), res[lo:hi])
+                    for lo, hi in itertools.pairwise(cuts)
+                ]
+                for job in jobs:
+                    job.result()
+        if name == "mass_matrix":
+            res = res.reshape(batch, self.n, self.n)
+        if name == "static_terms":
+            n2 = self.n**2
+            parts = (
+                res[:, :n2].reshape(batch, self.n, self.n),
+                res[:, n2 : n2 + self.n],
+                res[:, n2 + self.n :],
+            )
+            return tuple(p[0] for p in parts) if single else parts
+        return res[0] if single else res
+
+    def mass_matrix(self, q) -> np.ndarray:
+        """M(q): q (n,) or (batch, n) → (n, n) or (batch, n, n)."""
+        return self._run("mass_matrix", q)
+
+    def gravity(self, q) -> np.ndarray:
+        """g(q) = ∂V/∂q: q (n,) or (batch, n) → the same shape [N m or N]."""
+        return self._run("gravity", q)
+
+    def coriolis_force(self, q, v) -> np.ndarray:
+        """C(q, q̇) q̇: the same shapes as q [N m or N]."""
+        return self._run("coriolis_force", q, v)
+
+    def bias(self, q, v) -> np.ndarray:
+        """C(q, q̇) q̇ + g(q) [N m or N]."""
+        return self._run("bias", q, v)
+
+    def inverse_dynamics(self, q, v, a) -> np.ndarray:
+        """τ = M(q) a + C q̇ + g [N m or N]."""
+        return self._run("inverse_dynamics", q, v, a)
+
+    def forward_dynamics(self, q, v, tau) -> np.ndarray:
+        """q̈ = M(q)⁻¹ (τ − C q̇ − g) [rad/s², m/s²]."""
+        return self._run("forward_dynamics", q, v, tau)
+
+    def static_terms(self, q, v) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(M, C q̇, g) in one pass: shapes (batch, n, n), (batch, n), (batch, n)."""
+        return self._run("static_terms", q, v)
+
+
+_COMPILER: list = []
+
+
+def c_compiler() -> str | None:
+    """The C compiler the ``c`` backend uses (``$CC``, else ``cc``), or None when it does
+    not compile a one-line library (checked once per process)."""
+    if _COMPILER:
+        return _COMPILER[0]
+    import shutil
+    import subprocess
+    import tempfile
+
+    cc = os.environ.get("CC") or "cc"
+    found = None
+    if shutil.which(cc):
+        with tempfile.TemporaryDirectory() as tmp:
+            src = os.path.join(tmp, "probe.c")
+            with open(src, "w") as f:
+                f.write("double probe(double x) { return x + 1.0; }\n")
+            try:
+                done = subprocess.run(
+                    [cc, "-O2", "-fPIC", "-shared", "-o", os.path.join(tmp, "p.so"), src],
+                    capture_output=True,
+                    timeout=60,
+                )
+                found = cc if done.returncode == 0 else None
+            except (OSError, subprocess.TimeoutExpired):
+                found = None
+    _COMPILER.append(found)
+    return found
+
+
+def build_c_library(source: str):
+    """Compile ``source`` into a shared library, kept in the kernel cache under the hash of
+    the source (and the compiler), and return its path; a cached library is reused.
+
+    Raises:
+        InputError: no working C compiler, or the compiler rejects the source.
+    """
+    import hashlib
+    import subprocess
+    import tempfile
+    from pathlib import Path
+
+    cc = c_compiler()
+    if cc is None:
+        raise InputError("backend", "'c' with a C compiler ($CC or cc)", "none works")
+    flags = ["-O2", "-ffp-contract=off", "-fPIC", "-shared"]
+    digest = hashlib.sha256("\0".join([cc, *flags, source]).encode()).hexdigest()[:32]
+    folder = kernel_cache_dir()
+    if folder is None:
+        folder = Path(tempfile.mkdtemp(prefix="bgcrane-kernels-"))
+    lib = Path(folder) / f"kernel_{digest}.so"
+    if lib.is_file():
+        return lib
+    Path(folder).mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=folder) as tmp:
+        src = Path(tmp) / "kernel.c"
+        src.write_text(source, encoding="utf-8")
+        out = Path(tmp) / "kernel.so"
+        done = subprocess.run([cc, *flags, "-o", str(out), str(src), "-lm"], capture_output=True)
+        if done.returncode != 0:
+            raise InputError("C kernel", "source the compiler accepts", done.stderr[-500:])
+        os.replace(out, lib)  # whole or not at all: a concurrent process never sees half
+    return lib
+
+
+#: A joint frame's rotation entry this close to 0 or ±1 [unitless] is taken as exactly that:
+#: a URDF's quarter-turn rpy gives cos(π/2) = 6.1e-17, not 0, and only an exact 0 or 1 lets
+#: the generated code drop the product. The change to any result is below 1e-15 relative.
+SNAP = 1e-15
+
+
+def _snapped(link):
+    import dataclasses
+
+    def snap(x: float) -> float:
+        for c in (0.0, 1.0, -1.0):
+            if abs(x - c) <= SNAP:
+                return c
+        return x
+
+    rot = tuple(tuple(snap(x) for x in row) for row in link.rotation)
+    return dataclasses.replace(link, rotation=rot, axis=tuple(snap(x) for x in link.axis))
+
+
+def _tokens(line: str) -> list[str]:
+    out, word = [], []
+    for ch in line:
+        if ch.isalnum() or ch == "_":
+            word.append(ch)
+        else:
+            if word:
+                out.append("".join(word))
+            word = []
+    if word:
+        out.append("".join(word))
+    return out

@@ -1,0 +1,169 @@
+"""Generated kernels of any robot file (bgcrane.kernels) against the reference path.
+
+The kernels run Newton-Euler on the tree, the composite-rigid-body algorithm and the sparse
+Lᵀ D L solve (bgcrane.newton_euler) traced for one model; the reference is Model's batched
+spatial algebra, which the harness checks against Pinocchio (tests/test_static_pinocchio.py,
+test_robot_corpus.py). Different algorithms, so the agreement is round-off.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import bgcrane
+from bgcrane.errors import InputError
+from bgcrane.kernels import FUNCTIONS, ModelKernels, c_compiler
+
+from .chains import random_chain_urdf
+
+ROBOTS = Path(__file__).parent / "data" / "robots"
+
+#: Relative to the reference's largest entry over the batch. M, g, C q̇ and τ: sums of
+#: products in another order, measured ≤ 1.04e-15 on these models; ×100. q̈ = M⁻¹(τ − b)
+#: carries M's condition number: measured 5.0e-14 (the Z1), 8.1e-15 on the random trees; ×100.
+RTOL = {"static": 1.1e-13, "forward_dynamics": 5.1e-12}
+
+NO_CC = pytest.mark.skipif(c_compiler() is None, reason="no C compiler")
+BACKENDS = ["numpy", pytest.param("c", marks=NO_CC)]
+
+
+def _models(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("kernel_models")
+    out = {
+        "crane": bgcrane.load("crane"),
+        "ur5": bgcrane.load(ROBOTS / "ur5_robot.urdf"),
+        "z1": bgcrane.load(ROBOTS / "z1.urdf"),
+        "panda (tree: fingers)": bgcrane.load(ROBOTS / "panda.urdf"),
+    }
+    for k, (dof, tree) in enumerate(((5, False), (7, True), (9, True))):
+        text, tip = random_chain_urdf(np.random.default_rng(77 + k), dof, tree=tree)
+        path = folder / f"random_{k}.urdf"
+        path.write_text(text)
+        out[f"random {'tree' if tree else 'chain'} {dof}"] = bgcrane.load(path, tip_frame=tip)
+    return out
+
+
+@pytest.fixture(scope="module")
+def models(tmp_path_factory):
+    return _models(tmp_path_factory)
+
+
+def _states(model, batch=64, seed=3):
+    rng = np.random.default_rng(seed)
+    n = model.dof
+    return (rng.uniform(-2.0, 2.0, (batch, n)) for _ in range(3))
+
+
+def _reference(model, name, q, v, x):
+    if name == "mass_matrix":
+        return model.mass_matrix(q)
+    if name == "gravity":
+        return model.gravity_torque(q)
+    c = np.einsum("bij,bj->bi", model.coriolis_matrix(q, v), v)
+    if name == "coriolis_force":
+        return c
+    if name == "bias":
+        return c + model.gravity_torque(q)
+    if name == "inverse_dynamics":
+        return model.inverse_dynamics(q, v, x)
+    return model.forward_dynamics(q, v, x)
+
+
+def _error(got, ref):
+    return float(np.max(np.abs(got - ref)) / np.max(np.abs(ref)))
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_kernels_equal_the_reference_on_chains_and_trees(models, backend):
+    """Every kernel on every model (the crane, UR5, the 7-joint Z1, the panda with its two
+    fingers, random chains and trees with prismatic joints and full inertias) equals the
+    reference path over a batch of 64 states."""
+    for label, model in models.items():
+        k = ModelKernels(model, backend=backend)
+        assert k.backend == backend
+        q, v, x = _states(model)
+        for name, reads in FUNCTIONS.items():
+            if name == "static_terms":
+                continue  # below, part by part
+            args = {"q": q, "v": v, "x": x}
+            got = getattr(k, name)(*(args[r] for r in reads))
+            err = _error(got, _reference(model, name, q, v, x))
+            tol = RTOL.get(name, RTOL["static"])
+            assert err <= tol, f"{label} {backend} {name}: {err:.2e}"
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_static_terms_in_one_pass_and_the_crane_fast_path(models, backend):
+    """static_terms gives M, C q̇, g as the separate kernels do, on a tree; on the crane it
+    equals the hand-written bgcrane.fast.crane_static_terms (one source: the generic
+    algorithm reproduces the re-expressed terms) to 1e-13 relative."""
+    from bgcrane import closed_form, fast
+
+    for label in ("panda (tree: fingers)", "crane"):
+        model = models[label]
+        k = ModelKernels(model, backend=backend)
+        q, v, _ = _states(model)
+        m, cv, g = k.static_terms(q, v)
+        assert _error(m, k.mass_matrix(q)) <= 1e-15
+        assert _error(cv, k.coriolis_force(q, v)) <= 1e-15 and _error(g, k.gravity(q)) <= 1e-15
+    hand = fast.crane_static_terms(closed_form.crane_params(model.chain), q, v)
+    for ours, theirs in ((m, hand.M), (cv, hand.Cv), (g, hand.g)):
+        assert _error(ours, theirs) <= 1e-13
+
+
+def test_numpy_and_compiled_kernels_are_the_same_arithmetic(models):
+    """The numpy path evaluates the traced operations in the traced order: the C kernels
+    (IEEE, no fused multiply-adds) agree with it to the libm's last bit in cos/sin."""
+    if c_compiler() is None:
+        pytest.skip("no C compiler")
+    model = models["panda (tree: fingers)"]
+    q, v, x = _states(model, batch=200)
+    a, b = ModelKernels(model, backend="numpy"), ModelKernels(model, backend="c")
+    for name in ("mass_matrix", "bias", "forward_dynamics"):
+        args = (q,) if name == "mass_matrix" else (q, v) if name == "bias" else (q, v, x)
+        ref = getattr(a, name)(*args)
+        assert _error(getattr(b, name)(*args), ref) <= 1e-14
+
+
+def test_numba_kernels_equal_the_c_and_numpy_ones():
+    """The numba backend (the same traced body in a numba loop) on the crane."""
+    pytest.importorskip("numba")
+    model = bgcrane.load("crane")
+    q, v, x = _states(model)
+    ref = ModelKernels(model, backend="numpy")
+    k = ModelKernels(model, backend="numba")
+    for name in ("mass_matrix", "inverse_dynamics", "forward_dynamics"):
+        args = (q,) if name == "mass_matrix" else (q, v, x)
+        assert _error(getattr(k, name)(*args), getattr(ref, name)(*args)) <= 1e-14
+
+
+def test_kernels_split_a_batch_over_threads_without_changing_it(models):
+    """A batch large enough to be split over threads gives the rows a single call gives."""
+    model = models["ur5"]
+    backend = "c" if c_compiler() is not None else "numpy"
+    q, v, x = _states(model, batch=5000, seed=9)
+    one = ModelKernels(model, backend=backend, threads=1).forward_dynamics(q, v, x)
+    many = ModelKernels(model, backend=backend, threads=4).forward_dynamics(q, v, x)
+    assert np.array_equal(one, many)
+
+
+def test_single_states_and_bad_inputs(models):
+    """One state in, one out (shapes (n,), (n, n)); a wrong width or mismatched batches are
+    named errors; a floating base is refused."""
+    model = models["crane"]
+    k = ModelKernels(model, backend="numpy")
+    q = np.array([0.3, 0.5, -1.0])
+    assert k.mass_matrix(q).shape == (3, 3) and k.gravity(q).shape == (3,)
+    assert _error(k.mass_matrix(q), model.mass_matrix(q)) <= RTOL["static"]
+    with pytest.raises(InputError, match="q"):
+        k.mass_matrix(np.zeros((4, 2)))
+    with pytest.raises(InputError, match="batch"):
+        k.bias(np.zeros((4, 3)), np.zeros((5, 3)))
+    with pytest.raises(InputError, match="backend"):
+        ModelKernels(model, backend="fortran")
+    floating = bgcrane.load(ROBOTS / "solo12.urdf", floating=True)
+    with pytest.raises(InputError, match="fixed-base"):
+        ModelKernels(floating)
