@@ -39,6 +39,7 @@ __all__ = ["KEYS", "format_table", "main", "read_results", "run"]
 #: Top-level keys of the results, each a number.
 KEYS = (
     "static_speedup_vs_pinocchio",
+    "generic_static_speedup_vs_pinocchio",
     "rollout_speedup_vs_mujoco",
     "validate_all_seconds",
     "help_seconds",
@@ -48,6 +49,7 @@ KEYS = (
 #: The issue's goals: (key, comparison, bound).
 GOALS = {
     "static_speedup_vs_pinocchio": (">=", 20.0),
+    "generic_static_speedup_vs_pinocchio": (">=", 20.0),
     "rollout_speedup_vs_mujoco": (">=", 3.0),
     "validate_all_seconds": ("<", 20.0),
     "help_seconds": ("<", 0.5),
@@ -202,6 +204,133 @@ def bench_static(*, batch: int = 100_000, repeats: int = 3, seed: int = 0) -> di
         "speedup": peer / tn,
         "agreement_rel": max(rel(ours.M, ref_m), rel(ours.Cv, ref_cv), rel(ours.g, ref_g)),
     }
+
+
+# ------------------------------------------------------------ generic kernels, every model
+#: The models of the generic-kernel benchmark: (label, path relative to the repository or a
+#: shipped name). z1 is a 7-joint serial arm, the panda a 9-joint tree (arm and two fingers).
+GENERIC_MODELS = (
+    ("crane", "crane"),
+    ("ur5", "tests/data/robots/ur5_robot.urdf"),
+    ("z1 (7-joint chain)", "tests/data/robots/z1.urdf"),
+    ("panda (9-joint tree)", "tests/data/robots/panda.urdf"),
+)
+
+#: bgcrane.kernels function -> the Pinocchio call it is timed against (one call per state).
+GENERIC_PEERS = {
+    "mass_matrix": "crba",
+    "gravity": "computeGeneralizedGravity",
+    "bias": "nonLinearEffects",
+    "inverse_dynamics": "rnea",
+    "forward_dynamics": "aba",
+}
+
+
+def bench_generic(*, batch: int = 100_000, repeats: int = 3, seed: int = 0) -> dict[str, object]:
+    """Every model's generated kernels (:class:`bgcrane.kernels.ModelKernels`, the ``auto``
+    backend on every core) over ``batch`` random states against Pinocchio's Python per-call
+    loop (:data:`GENERIC_PEERS`; each result stored, configurations converted to Pinocchio's
+    beforehand, untimed), interleaved, medians.
+
+    The first-call cost is measured with an empty kernel cache (a temporary folder): tracing,
+    generating and compiling every kernel of the model. Pinocchio's C++ time per call is
+    estimated as its loop time less the loop time of ``pin.computeTotalMass`` (the same
+    binding round trip doing almost nothing): an estimate, said so.
+    """
+    import pinocchio as pin
+
+    import bgcrane
+    from bgcrane.kernels import ModelKernels
+
+    from .pinocchio_backend import PinocchioModel
+
+    out: dict[str, object] = {"batch": batch, "models": {}}
+    for label, where in GENERIC_MODELS:
+        model = bgcrane.load(where if "/" not in where else REPO / where)
+        n = model.dof
+        rng = np.random.default_rng(seed)
+        q, v, x = (rng.uniform(-1.5, 1.5, (batch, n)) for _ in range(3))
+        with tempfile.TemporaryDirectory() as tmp:
+            saved = os.environ.get("BGCRANE_KERNEL_CACHE")
+            os.environ["BGCRANE_KERNEL_CACHE"] = tmp
+            try:
+                kern = ModelKernels(model)
+                start = time.perf_counter()
+                kern.compile()
+                first_call = time.perf_counter() - start
+            finally:
+                if saved is None:
+                    os.environ.pop("BGCRANE_KERNEL_CACHE", None)
+                else:
+                    os.environ["BGCRANE_KERNEL_CACHE"] = saved
+        ref = PinocchioModel(model.urdf_path, model.joint_names)
+        pm, pd = ref.model, ref.data
+        qp = [ref.to_pin_q(row) for row in q]
+        rows_v, rows_x = list(v), list(x)
+        args = {
+            "mass_matrix": (q,),
+            "gravity": (q,),
+            "bias": (q, v),
+            "inverse_dynamics": (q, v, x),
+            "forward_dynamics": (q, v, x),
+        }
+
+        def peer_loop(name, pm=pm, pd=pd, qp=qp, rows_v=rows_v, rows_x=rows_x, n=n):
+            fn = getattr(pin, GENERIC_PEERS[name])
+            res = np.empty((batch, n, n) if name == "mass_matrix" else (batch, n))
+            if name in ("mass_matrix", "gravity"):
+                for i, qi in enumerate(qp):
+                    res[i] = fn(pm, pd, qi)
+            elif name == "bias":
+                for i, (qi, vi) in enumerate(zip(qp, rows_v, strict=True)):
+                    res[i] = fn(pm, pd, qi, vi)
+            else:
+                for i, (qi, vi, xi) in enumerate(zip(qp, rows_v, rows_x, strict=True)):
+                    res[i] = fn(pm, pd, qi, vi, xi)
+            if name == "mass_matrix":  # crba fills the upper triangle
+                res = np.triu(res) + np.swapaxes(np.triu(res, 1), 1, 2)
+            return res
+
+        def empty_loop(pm=pm, pd=pd, qp=qp):
+            res = np.empty(batch)
+            for i, _ in enumerate(qp):
+                res[i] = pin.computeTotalMass(pm, pd)
+            return res
+
+        funcs = {}
+        for name in GENERIC_PEERS:
+            ours = getattr(kern, name)
+            ours(*(a[:256] for a in args[name]))  # warm up
+            t_ours, t_peer = [], []
+            for _ in range(repeats):
+                t_ours.append(_median_time(lambda ours=ours, a=args[name]: ours(*a), 3))
+                t_peer.append(_median_time(lambda name=name: peer_loop(name), 1))
+            got, want = ours(*args[name]), peer_loop(name)
+            err = float(np.max(np.abs(got - want)) / np.max(np.abs(want)))
+            to, tp = statistics.median(t_ours), statistics.median(t_peer)
+            funcs[name] = {
+                "pinocchio": GENERIC_PEERS[name],
+                "ns_per_config": to / batch * 1e9,
+                "pinocchio_loop_ns_per_config": tp / batch * 1e9,
+                "speedup": tp / to,
+                "agreement_rel": err,
+            }
+        overhead = _median_time(empty_loop, 3) / batch * 1e9
+        for f in funcs.values():
+            f["pinocchio_cpp_estimate_ns"] = max(f["pinocchio_loop_ns_per_config"] - overhead, 0.0)
+            f["cpp_ratio_estimate"] = f["pinocchio_cpp_estimate_ns"] / f["ns_per_config"]
+        out["models"][label] = {
+            "dof": n,
+            "tree": not model.chain.is_serial,
+            "backend": kern.backend,
+            "threads": kern.threads,
+            "first_call_s": first_call,
+            "binding_overhead_ns": overhead,
+            "functions": funcs,
+        }
+    speedups = [f["speedup"] for m in out["models"].values() for f in m["functions"].values()]
+    out["speedup"] = min(speedups)
+    return out
 
 
 # ---------------------------------------------------------------------------- goal 2
@@ -730,6 +859,7 @@ def run(*, quick: bool = False, seed: int = 0) -> dict[str, object]:
     """
     started = time.perf_counter()
     static = bench_static(repeats=3 if quick else 5, seed=seed)
+    generic = bench_generic(batch=20_000 if quick else 100_000, repeats=1 if quick else 3)
     roll = bench_rollout(
         steps=1000 if quick else 10_000,
         bare_steps=2000 if quick else 10_000,
@@ -742,6 +872,7 @@ def run(*, quick: bool = False, seed: int = 0) -> dict[str, object]:
     scale = 3.0 * 3600.0 / ves["duration_s"]
     results: dict[str, object] = {
         "static_speedup_vs_pinocchio": static["speedup"],
+        "generic_static_speedup_vs_pinocchio": generic["speedup"],
         "rollout_speedup_vs_mujoco": roll["speedup"],
         "validate_all_seconds": val["validate_all_seconds"],
         "help_seconds": val["help_seconds"],
@@ -763,6 +894,7 @@ def run(*, quick: bool = False, seed: int = 0) -> dict[str, object]:
         goals=goals,
         quick=quick,
         static=static,
+        generic=generic,
         rollout=roll,
         validate=val,
         vessel=ves,
@@ -792,6 +924,30 @@ def read_results(path: str | os.PathLike) -> dict[str, object]:
     return data
 
 
+def format_generic(g: dict | None, verdict: str = "") -> list[str]:
+    """The generic-kernel section of the table (:func:`bench_generic`), as lines."""
+    if not g:
+        return []
+    lines = [
+        f"1b. every model's generated kernels (bgcrane.kernels), batch {g['batch']}, "
+        "ns per configuration (Pinocchio's Python per-call loop; speedup):"
+    ]
+    for label, m in g["models"].items():
+        lines.append(
+            f"   {label}: {m['dof']} joints, {m['backend']} on {m['threads']} thread(s), first "
+            f"call (trace, generate, compile) {m['first_call_s']:.2f} s"
+        )
+        for name, f in m["functions"].items():
+            lines.append(
+                f"     {name:17s} {f['ns_per_config']:8.1f}  {f['pinocchio']:26s} "
+                f"{f['pinocchio_loop_ns_per_config']:8.1f}  {f['speedup']:5.1f}x  (C++ est. "
+                f"{f['pinocchio_cpp_estimate_ns']:6.1f} ns: {f['cpp_ratio_estimate']:4.1f}x; "
+                f"rel. diff. {f['agreement_rel']:.0e})"
+            )
+    lines.append(f"   smallest speedup: {g['speedup']:.1f}x (goal >= 20x: {verdict})")
+    return lines
+
+
 def format_table(results: dict[str, object]) -> str:
     """The results as a plain-text table (the one benchmarks/README.md shows)."""
     s, r, v, m = results["static"], results["rollout"], results["validate"], results["machine"]
@@ -818,6 +974,8 @@ def format_table(results: dict[str, object]) -> str:
         f"   speedup vs the faster Pinocchio loop: {s['speedup']:.1f}x (goal >= 20x: "
         f"{verdict('static_speedup_vs_pinocchio')}); max rel. difference "
         f"{s['agreement_rel']:.1e}",
+        "",
+        *format_generic(results.get("generic"), verdict("generic_static_speedup_vs_pinocchio")),
         "",
         f"2. RK4 rollouts, crane + wire + payload, {r['batch']} states x {r['steps']} steps, "
         f"dt {r['dt_s'] * 1e3:g} ms:",
