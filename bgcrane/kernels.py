@@ -47,6 +47,7 @@ from .codegen import (
     Trace,
     _c_expr,
     _operand,
+    c_function_source,
     compile_module,
     kernel_cache_dir,
     resolve_backend,
@@ -333,6 +334,205 @@ class ModelKernels:
     def static_terms(self, q, v) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(M, C q̇, g) in one pass: shapes (batch, n, n), (batch, n), (batch, n)."""
         return self._run("static_terms", q, v)
+
+    # -- rollouts ---------------------------------------------------------------------------
+    def rollout_c_source(self) -> str:
+        """C of the RK4 rollout: the traced forward dynamics as ``static void fd(in, out)``
+        (in = q, v, τ − D v), and ``rollout(y0, tau, damping, per_step, tau_rows, dt, steps,
+        record, q_hist, v_hist, y_end, lo, hi)`` over rows lo..hi; the stages and the update
+        in the order of :func:`bgcrane.integrators.rk4_step` (MuJoCo's ``mj_RungeKutta``)."""
+        n = self.n
+        trace = Trace()
+        q = [trace.var(f"q{i}") for i in range(n)]
+        v = [trace.var(f"v{i}") for i in range(n)]
+        x = [trace.var(f"x{i}") for i in range(n)]
+        outs = self._evaluate("forward_dynamics", q, v, x, TRACE_OPS)
+        names = [var.name for var in (*q, *v, *x)]
+        fd = c_function_source("fd", names, trace.lines, outs)
+        m = 2 * n
+        roll = f"""
+static void acc(const double *q, const double *v, const double *u, const double *d, double *out)
+{{
+    double in[{3 * n}];
+    for (int i = 0; i < {n}; ++i) {{
+        in[i] = q[i];
+        in[{n} + i] = v[i];
+        in[{2 * n} + i] = u[i] - d[i] * v[i];
+    }}
+    fd(in, out);
+}}
+
+void rollout(const double *y0, const double *tau, const double *d, long per_step,
+             long tau_rows, double dt, long steps, long record, double *qh, double *vh,
+             double *yend, long lo, long hi)
+{{
+    double q[{n}], v[{n}], q2[{n}], v2[{n}], q3[{n}], v3[{n}], q4[{n}], v4[{n}];
+    double a1[{n}], a2[{n}], a3[{n}], a4[{n}];
+    const double half = 0.5 * dt, sixth = dt / 6.0;
+    for (long b = lo; b < hi; ++b) {{
+        for (int i = 0; i < {n}; ++i) {{
+            q[i] = y0[b * {m} + i];
+            v[i] = y0[b * {m} + {n} + i];
+            qh[b * (record ? steps + 1 : 1) * {n} + i] = q[i];
+            vh[b * (record ? steps + 1 : 1) * {n} + i] = v[i];
+        }}
+        for (long s = 0; s < steps; ++s) {{
+            const double *u = tau + (b * tau_rows + (per_step ? s : 0)) * {n};
+            acc(q, v, u, d, a1);
+            for (int i = 0; i < {n}; ++i) {{
+                q2[i] = q[i] + half * v[i];
+                v2[i] = v[i] + half * a1[i];
+            }}
+            acc(q2, v2, u, d, a2);
+            for (int i = 0; i < {n}; ++i) {{
+                q3[i] = q[i] + half * v2[i];
+                v3[i] = v[i] + half * a2[i];
+            }}
+            acc(q3, v3, u, d, a3);
+            for (int i = 0; i < {n}; ++i) {{
+                q4[i] = q[i] + dt * v3[i];
+                v4[i] = v[i] + dt * a3[i];
+            }}
+            acc(q4, v4, u, d, a4);
+            for (int i = 0; i < {n}; ++i) {{
+                q[i] = q[i] + sixth * (((v[i] + 2.0 * v2[i]) + 2.0 * v3[i]) + v4[i]);
+                v[i] = v[i] + sixth * (((a1[i] + 2.0 * a2[i]) + 2.0 * a3[i]) + a4[i]);
+            }}
+            if (record) {{
+                for (int i = 0; i < {n}; ++i) {{
+                    qh[(b * (steps + 1) + s + 1) * {n} + i] = q[i];
+                    vh[(b * (steps + 1) + s + 1) * {n} + i] = v[i];
+                }}
+            }}
+        }}
+        for (int i = 0; i < {n}; ++i) {{
+            yend[b * {m} + i] = q[i];
+            yend[b * {m} + {n} + i] = v[i];
+        }}
+    }}
+}}
+"""
+        return "#include <math.h>\n\n" + fd + roll
+
+    def rollout(
+        self,
+        q0,
+        v0,
+        *,
+        dt_s: float,
+        steps: int,
+        tau=None,
+        damping_n_m_s=None,
+        record: bool = True,
+    ) -> dict[str, np.ndarray]:
+        """Fixed-step RK4 rollouts of a batch, joint efforts held over each step.
+
+        q̈ = M⁻¹ (τ − D q̇ − C q̇ − g), the stages of :func:`bgcrane.integrators.rk4_step`.
+        On the ``c`` backend one compiled loop per batch row (threads over rows); otherwise a
+        numpy RK4 over the batch, calling :meth:`forward_dynamics`.
+
+        Args:
+            q0, v0: initial states (batch, n) [rad, m; rad/s, m/s].
+            dt_s: step [s]. steps: number of steps.
+            tau: efforts [N m, N]: None (zero), (batch, n) held throughout, or
+                (batch, steps, n), row k held over step k.
+            damping_n_m_s: viscous joint damping (n,) [N m s/rad, N s/m]; None: zero.
+            record: keep every state (else only the first and last).
+
+        Returns:
+            dict: ``q``, ``v`` (batch, steps + 1, n) with ``record`` (else (batch, 1, n):
+            the initial state), ``q_end``, ``v_end`` (batch, n).
+        """
+        q0 = np.ascontiguousarray(np.atleast_2d(np.asarray(q0, dtype=float)))
+        v0 = np.ascontiguousarray(np.atleast_2d(np.asarray(v0, dtype=float)))
+        batch, n = q0.shape
+        if n != self.n or v0.shape != q0.shape:
+            raise InputError("q0/v0", f"shape (batch, {self.n}) each", (q0.shape, v0.shape))
+        if not (dt_s > 0 and int(steps) >= 0):
+            raise InputError("dt_s/steps", "a positive step and a step count >= 0", (dt_s, steps))
+        steps = int(steps)
+        if tau is None:
+            tau = np.zeros((batch, 1, n))
+        tau = np.asarray(tau, dtype=float)
+        if tau.shape == (batch, n):
+            tau = tau[:, None, :]
+        if tau.shape not in ((batch, 1, n), (batch, steps, n)):
+            raise InputError("tau", f"None, ({batch}, {n}) or ({batch}, {steps}, {n})", tau.shape)
+        per_step = tau.shape[1] == steps and steps > 1
+        tau = np.ascontiguousarray(tau)
+        d = np.zeros(n) if damping_n_m_s is None else np.asarray(damping_n_m_s, dtype=float)
+        if d.shape != (n,) or np.any(d < 0):
+            raise InputError("damping_n_m_s", f"{n} values >= 0", d)
+        d = np.ascontiguousarray(d)
+        rows = steps + 1 if record else 1
+        qh, vh = np.empty((batch, rows, n)), np.empty((batch, rows, n))
+        y_end = np.empty((batch, 2 * n))
+        if self.backend == "c":
+            fn = self._rollout_function()
+            y0 = np.ascontiguousarray(np.concatenate([q0, v0], axis=1))
+
+            def part(lo, hi):
+                fn(
+                    y0.ctypes.data, tau.ctypes.data, d.ctypes.data, int(per_step),
+                    tau.shape[1], float(dt_s), steps, int(record), qh.ctypes.data,
+                    vh.ctypes.data, y_end.ctypes.data, lo, hi,
+                )  # fmt: skip
+
+            self._split(batch, part)
+        else:
+            q, v = q0.copy(), v0.copy()
+            qh[:, 0], vh[:, 0] = q, v
+            half, sixth = 0.5 * dt_s, dt_s / 6.0
+            for k in range(steps):
+                u = tau[:, k if per_step else 0]
+
+                def acc(qs, vs, u=u):
+                    return self.forward_dynamics(qs, vs, u - d * vs)
+
+                a1 = acc(q, v)
+                q2, v2 = q + half * v, v + half * a1
+                a2 = acc(q2, v2)
+                q3, v3 = q + half * v2, v + half * a2
+                a3 = acc(q3, v3)
+                q4, v4 = q + dt_s * v3, v + dt_s * a3
+                a4 = acc(q4, v4)
+                q = q + sixth * (((v + 2.0 * v2) + 2.0 * v3) + v4)
+                v = v + sixth * (((a1 + 2.0 * a2) + 2.0 * a3) + a4)
+                if record:
+                    qh[:, k + 1], vh[:, k + 1] = q, v
+            y_end[:, :n], y_end[:, n:] = q, v
+        return {"q": qh, "v": vh, "q_end": y_end[:, :n], "v_end": y_end[:, n:]}
+
+    def _rollout_function(self):
+        import ctypes
+
+        fn = self._compiled.get("rollout")
+        if fn is None:
+            start = time.perf_counter()
+            lib = ctypes.CDLL(str(build_c_library(self.rollout_c_source())))
+            fn = lib.rollout
+            fn.argtypes = [ctypes.c_void_p] * 3 + [ctypes.c_long, ctypes.c_long, ctypes.c_double,
+                           ctypes.c_long, ctypes.c_long] + [ctypes.c_void_p] * 3 + [
+                           ctypes.c_long, ctypes.c_long]  # fmt: skip
+            fn.restype = None
+            self._compiled["rollout"] = fn
+            self._rollout_lib = lib
+            self.compile_seconds += time.perf_counter() - start
+        return fn
+
+    def _split(self, batch: int, part) -> None:
+        """Run ``part(lo, hi)`` over row ranges of the batch on the threads."""
+        chunks = min(self.threads, batch)
+        if chunks <= 1:
+            part(0, batch)
+            return
+        if self._pool is None:
+            self._pool = ThreadPoolExecutor(self.threads)
+        cuts = np.linspace(0, batch, chunks + 1).astype(int)
+        for job in [
+            self._pool.submit(part, int(lo), int(hi)) for lo, hi in itertools.pairwise(cuts)
+        ]:
+            job.result()
 
 
 _COMPILER: list = []

@@ -167,3 +167,98 @@ def test_single_states_and_bad_inputs(models):
     floating = bgcrane.load(ROBOTS / "solo12.urdf", floating=True)
     with pytest.raises(InputError, match="fixed-base"):
         ModelKernels(floating)
+
+
+def _efforts(model, q0, steps, seed):
+    """Each joint's gravity load at q0 times a random 0.5-1.5 per step, (batch, steps, n)."""
+    rng = np.random.default_rng(seed)
+    shape = (len(q0), steps, len(q0[0]))
+    return model.gravity_torque(q0)[:, None, :] * rng.uniform(0.5, 1.5, shape)
+
+
+def _damping(model):
+    """Joint damping with a decay rate of 2 /s at the home pose, d_i = 2 M_ii(0): a fixed
+    value would make a light wrist joint stiff (d/J ≫ 1/dt) and RK4 unstable."""
+    return 2.0 * np.diag(model.mass_matrix(np.zeros(model.dof)))
+
+
+@pytest.mark.parametrize("label", ["z1", "panda (tree: fingers)"])
+def test_rollout_equals_the_native_integrator(models, label):
+    """RK4 with damping and efforts held per step (0.3 s at 1 ms) equals
+    bgcrane.integrators.integrate on ChainSystem (the reference path's forward dynamics, the
+    same stages) to round-off: measured 9.4e-16 rad (Z1), 3.1e-15 (panda); ×100."""
+    from bgcrane.chain_system import ChainSystem
+    from bgcrane.integrators import integrate
+
+    model = models[label]
+    backend = "c" if c_compiler() is not None else "numpy"
+    n, steps = model.dof, 300
+    rng = np.random.default_rng(5)
+    q0, v0 = rng.uniform(-1.0, 1.0, (2, n)), rng.uniform(-1.0, 1.0, (2, n))
+    tau = _efforts(model, q0, steps, 6)
+    damping = _damping(model)
+    out = ModelKernels(model, backend=backend).rollout(
+        q0, v0, dt_s=1e-3, steps=steps, tau=tau, damping_n_m_s=damping
+    )
+    system = ChainSystem(
+        model, damping_n_m_s=damping, actuated_joints=list(model.joint_names), dynamics="model"
+    )
+    for b in range(2):
+        ref = integrate(
+            system, q0[b], v0[b], dt=1e-3, duration_s=steps * 1e-3, method="rk4",
+            controller=lambda t, q, v, b=b: tau[b, min(round(t / 1e-3), steps - 1)],
+        )  # fmt: skip
+        assert ref["q"].shape == out["q"][b].shape
+        moved = np.max(np.abs(ref["q"] - ref["q"][0]))
+        assert moved > 0.05
+        assert np.max(np.abs(out["q"][b] - ref["q"])) <= 3.1e-13
+
+
+def test_rollout_equals_mujoco_on_its_import_of_the_urdf(models):
+    """The compiled rollout of UR5 and of the panda tree against mujoco.rollout on MuJoCo's
+    import of the same URDF (RK4, 1 ms, damping, efforts as qfrc_applied, 0.5 s): every
+    state to round-off (measured 1.1e-15 and 4.7e-15 rad; ×100)."""
+    import mujoco
+    from mujoco import rollout as mj_rollout
+
+    from validate.performance import _mujoco_of_urdf
+
+    backend = "c" if c_compiler() is not None else "numpy"
+    for label in ("ur5", "panda (tree: fingers)"):
+        model = models[label]
+        n, steps, batch = model.dof, 500, 8
+        rng = np.random.default_rng(11)
+        q0, v0 = rng.uniform(-1.0, 1.0, (batch, n)), rng.uniform(-1.0, 1.0, (batch, n))
+        tau = _efforts(model, q0, steps, 12)
+        damping = _damping(model)
+        ours = ModelKernels(model, backend=backend).rollout(
+            q0, v0, dt_s=1e-3, steps=steps, tau=tau, damping_n_m_s=damping
+        )
+        mj = _mujoco_of_urdf(model, 1e-3, damping)
+        spec = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        data = mujoco.MjData(mj)
+        states = np.zeros((batch, mujoco.mj_stateSize(mj, spec)))
+        for b in range(batch):
+            data.qpos[:], data.qvel[:] = q0[b], v0[b]
+            mujoco.mj_getState(mj, data, states[b], spec)
+        state, _ = mj_rollout.rollout(
+            mj, data, states, tau, control_spec=int(mujoco.mjtState.mjSTATE_QFRC_APPLIED)
+        )
+        gap = np.max(np.abs(ours["q"][:, 1:] - state[:, :, 1 : 1 + n]))
+        assert np.max(np.abs(ours["q"][:, -1] - q0)) > 0.05  # it moved
+        assert gap <= 4.7e-13, f"{label}: {gap:.2e}"
+
+
+def test_numpy_rollout_equals_the_compiled_one():
+    """The numpy RK4 over the batch and the compiled loop: the same stages, to round-off."""
+    if c_compiler() is None:
+        pytest.skip("no C compiler")
+    model = bgcrane.load("crane")
+    rng = np.random.default_rng(2)
+    q0, v0 = rng.uniform(-1.0, 1.0, (3, 3)), rng.uniform(-1.0, 1.0, (3, 3))
+    kw = {"dt_s": 1e-3, "steps": 50, "tau": _efforts(model, q0, 50, 3)}
+    a = ModelKernels(model, backend="numpy").rollout(q0, v0, **kw)
+    b = ModelKernels(model, backend="c").rollout(q0, v0, **kw)
+    assert np.max(np.abs(a["q"] - b["q"])) <= 1e-14
+    with pytest.raises(InputError, match="tau"):
+        ModelKernels(model, backend="numpy").rollout(q0, v0, dt_s=1e-3, steps=5, tau=np.ones(3))

@@ -41,6 +41,7 @@ KEYS = (
     "static_speedup_vs_pinocchio",
     "generic_static_speedup_vs_pinocchio",
     "rollout_speedup_vs_mujoco",
+    "generic_rollout_speedup_vs_mujoco",
     "validate_all_seconds",
     "help_seconds",
     "peak_memory_mib",
@@ -51,6 +52,7 @@ GOALS = {
     "static_speedup_vs_pinocchio": (">=", 20.0),
     "generic_static_speedup_vs_pinocchio": (">=", 20.0),
     "rollout_speedup_vs_mujoco": (">=", 3.0),
+    "generic_rollout_speedup_vs_mujoco": (">=", 3.0),
     "validate_all_seconds": ("<", 20.0),
     "help_seconds": ("<", 0.5),
     "peak_memory_mib": ("<", 1024.0),
@@ -330,6 +332,101 @@ def bench_generic(*, batch: int = 100_000, repeats: int = 3, seed: int = 0) -> d
         }
     speedups = [f["speedup"] for m in out["models"].values() for f in m["functions"].values()]
     out["speedup"] = min(speedups)
+    return out
+
+
+def _mujoco_of_urdf(model, dt: float, damping: np.ndarray):
+    """MuJoCo's import of a model's URDF (:func:`validate.urdf_mujoco.derive`), set up as the
+    generic rollout runs: RK4 at ``dt``, joint damping ``damping`` (n,), contacts and joint
+    limits off, efforts through ``qfrc_applied``."""
+    import mujoco
+
+    from .urdf_mujoco import derive
+
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "model.urdf"
+        derive(model.urdf_path, out)
+        mj = mujoco.MjModel.from_xml_path(str(out))
+    mj.opt.timestep = dt
+    mj.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4
+    mj.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+    mj.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_LIMIT)
+    mj.dof_damping[:] = damping
+    return mj
+
+
+def bench_generic_rollout(
+    *, batch: int = 256, steps: int = 2000, repeats: int = 3, seed: int = 0
+) -> dict[str, object]:
+    """RK4 rollouts of every model of :data:`GENERIC_MODELS` (joint damping, efforts held per
+    step: each joint's gravity load at the start times a random 0.5-1.5 per step):
+    :meth:`bgcrane.kernels.ModelKernels.rollout` against ``mujoco.rollout``
+    on MuJoCo's import of the same URDF (efforts as ``qfrc_applied``), at 1 and 2 threads,
+    interleaved, medians; every state compared."""
+    import mujoco
+    from mujoco import rollout as mj_rollout
+
+    import bgcrane
+    from bgcrane.kernels import ModelKernels
+
+    out: dict[str, object] = {"batch": batch, "steps": steps, "dt_s": DT_S, "models": {}}
+    for label, where in GENERIC_MODELS:
+        model = bgcrane.load(where if "/" not in where else REPO / where)
+        n = model.dof
+        rng = np.random.default_rng(seed)
+        q0, v0 = rng.uniform(-1.0, 1.0, (batch, n)), rng.uniform(-1.0, 1.0, (batch, n))
+        # damping with a decay rate of 2 /s at the home pose: a fixed value would make a
+        # light wrist joint stiff (d/J ≫ 1/dt) and RK4 unstable
+        damping = 2.0 * np.diag(model.mass_matrix(np.zeros(n)))
+        # efforts near each joint's gravity load at the start (a light gripper joint gets a
+        # light effort), varied per step: the arms move without blowing up at dt = 1 ms
+        tau = model.gravity_torque(q0)[:, None, :] * rng.uniform(0.5, 1.5, (batch, steps, n))
+        mj = _mujoco_of_urdf(model, DT_S, damping)
+        spec = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        states = np.zeros((batch, mujoco.mj_stateSize(mj, spec)))
+        data = mujoco.MjData(mj)
+        for b in range(batch):
+            data.qpos[:], data.qvel[:] = q0[b], v0[b]
+            mujoco.mj_getState(mj, data, states[b], spec)
+        rates, runs = {}, {}
+        for threads in (1, 2):
+            kern = ModelKernels(model, threads=threads)
+            datas = [mujoco.MjData(mj) for _ in range(threads)]
+
+            def ours(kern=kern, q0=q0, v0=v0, tau=tau, damping=damping):
+                return kern.rollout(q0, v0, dt_s=DT_S, steps=steps, tau=tau, damping_n_m_s=damping)
+
+            def theirs(datas=datas, mj=mj, states=states, tau=tau):
+                return mj_rollout.rollout(
+                    mj, datas, states, tau,
+                    control_spec=int(mujoco.mjtState.mjSTATE_QFRC_APPLIED),
+                )  # fmt: skip
+
+            ours(), theirs()  # warm up (and compile)
+            t_o, t_m = [], []
+            for _ in range(repeats):
+                t_o.append(_median_time(ours, 1))
+                t_m.append(_median_time(theirs, 1))
+            rates[threads] = {
+                "native_env_steps_per_s": batch * steps / statistics.median(t_o),
+                "mujoco_env_steps_per_s": batch * steps / statistics.median(t_m),
+            }
+            rates[threads]["speedup"] = (
+                rates[threads]["native_env_steps_per_s"] / rates[threads]["mujoco_env_steps_per_s"]
+            )
+            runs[threads] = (ours(), theirs())
+        nat, (mstate, _) = runs[1]
+        qpos = mstate[:, :, 1 : 1 + n]  # FULLPHYSICS: time, qpos, ...
+        gap = float(np.max(np.abs(nat["q"][:, 1:] - qpos)))
+        out["models"][label] = {
+            "dof": n,
+            "backend": ModelKernels(model).backend,
+            "threads": rates,
+            "speedup": min(r["speedup"] for r in rates.values()),
+            "mujoco_joint_max_rad": gap,
+            "threads_bitwise_equal": bool(np.array_equal(runs[1][0]["q"], runs[2][0]["q"])),
+        }
+    out["speedup"] = min(m["speedup"] for m in out["models"].values())
     return out
 
 
@@ -860,6 +957,9 @@ def run(*, quick: bool = False, seed: int = 0) -> dict[str, object]:
     started = time.perf_counter()
     static = bench_static(repeats=3 if quick else 5, seed=seed)
     generic = bench_generic(batch=20_000 if quick else 100_000, repeats=1 if quick else 3)
+    generic_roll = bench_generic_rollout(
+        batch=64 if quick else 256, steps=500 if quick else 2000, repeats=1 if quick else 3
+    )
     roll = bench_rollout(
         steps=1000 if quick else 10_000,
         bare_steps=2000 if quick else 10_000,
@@ -873,6 +973,7 @@ def run(*, quick: bool = False, seed: int = 0) -> dict[str, object]:
     results: dict[str, object] = {
         "static_speedup_vs_pinocchio": static["speedup"],
         "generic_static_speedup_vs_pinocchio": generic["speedup"],
+        "generic_rollout_speedup_vs_mujoco": generic_roll["speedup"],
         "rollout_speedup_vs_mujoco": roll["speedup"],
         "validate_all_seconds": val["validate_all_seconds"],
         "help_seconds": val["help_seconds"],
@@ -885,6 +986,12 @@ def run(*, quick: bool = False, seed: int = 0) -> dict[str, object]:
         met = value >= bound if op == ">=" else value < bound
         if key == "rollout_speedup_vs_mujoco":
             met = met and roll["agreement_ok"]
+        if key == "generic_rollout_speedup_vs_mujoco":
+            bound_rad = agreement_bounds()["joint_rad"]
+            met = met and all(
+                m["mujoco_joint_max_rad"] <= bound_rad and m["threads_bitwise_equal"]
+                for m in generic_roll["models"].values()
+            )
         if key == "validate_all_seconds":
             met = met and val["validate_all_status"] == 0
         if key == "vessel_3h_seconds":
@@ -895,6 +1002,7 @@ def run(*, quick: bool = False, seed: int = 0) -> dict[str, object]:
         quick=quick,
         static=static,
         generic=generic,
+        generic_rollout=generic_roll,
         rollout=roll,
         validate=val,
         vessel=ves,
@@ -948,6 +1056,29 @@ def format_generic(g: dict | None, verdict: str = "") -> list[str]:
     return lines
 
 
+def format_generic_rollout(g: dict | None, verdict: str = "") -> list[str]:
+    """The generic-rollout section of the table (:func:`bench_generic_rollout`), as lines."""
+    if not g:
+        return []
+    lines = [
+        f"2b. every model's RK4 rollouts (bgcrane.kernels), {g['batch']} states x "
+        f"{g['steps']} steps, dt {g['dt_s'] * 1e3:g} ms, damping and held efforts, vs "
+        "mujoco.rollout on MuJoCo's import of the URDF (env-steps/s):"
+    ]
+    for label, m in g["models"].items():
+        per = "; ".join(
+            f"{k} thread(s) {r['native_env_steps_per_s']:,.0f} vs "
+            f"{r['mujoco_env_steps_per_s']:,.0f} ({r['speedup']:.1f}x)"
+            for k, r in m["threads"].items()
+        )
+        lines.append(
+            f"   {label} ({m['backend']}): {per}; every state vs MuJoCo "
+            f"{m['mujoco_joint_max_rad']:.1e} rad"
+        )
+    lines.append(f"   smallest speedup: {g['speedup']:.1f}x (goal >= 3x: {verdict})")
+    return lines
+
+
 def format_table(results: dict[str, object]) -> str:
     """The results as a plain-text table (the one benchmarks/README.md shows)."""
     s, r, v, m = results["static"], results["rollout"], results["validate"], results["machine"]
@@ -976,6 +1107,9 @@ def format_table(results: dict[str, object]) -> str:
         f"{s['agreement_rel']:.1e}",
         "",
         *format_generic(results.get("generic"), verdict("generic_static_speedup_vs_pinocchio")),
+        *format_generic_rollout(
+            results.get("generic_rollout"), verdict("generic_rollout_speedup_vs_mujoco")
+        ),
         "",
         f"2. RK4 rollouts, crane + wire + payload, {r['batch']} states x {r['steps']} steps, "
         f"dt {r['dt_s'] * 1e3:g} ms:",
