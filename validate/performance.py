@@ -235,9 +235,11 @@ def bench_generic(*, batch: int = 100_000, repeats: int = 3, seed: int = 0) -> d
     beforehand, untimed), interleaved, medians.
 
     The first-call cost is measured with an empty kernel cache (a temporary folder): tracing,
-    generating and compiling every kernel of the model. Pinocchio's C++ time per call is
-    estimated as its loop time less the loop time of ``pin.computeTotalMass`` (the same
-    binding round trip doing almost nothing): an estimate, said so.
+    generating and compiling every kernel of the model. ``pinocchio_cpp_estimate_ns`` is the
+    loop time less that of a loop of ``pin.computeTotalMass`` (a binding call that takes no
+    array): the conversion of q stays in it, so it is an upper bound on Pinocchio's C++ time,
+    and ``cpp_ratio_estimate`` an upper bound on the ratio to it, not a measurement of it
+    (Pinocchio's Python bindings have no batched call to measure its C++ throughput with).
     """
     import pinocchio as pin
 
@@ -1048,9 +1050,9 @@ def format_generic(g: dict | None, verdict: str = "") -> list[str]:
         for name, f in m["functions"].items():
             lines.append(
                 f"     {name:17s} {f['ns_per_config']:8.1f}  {f['pinocchio']:26s} "
-                f"{f['pinocchio_loop_ns_per_config']:8.1f}  {f['speedup']:5.1f}x  (C++ est. "
-                f"{f['pinocchio_cpp_estimate_ns']:6.1f} ns: {f['cpp_ratio_estimate']:4.1f}x; "
-                f"rel. diff. {f['agreement_rel']:.0e})"
+                f"{f['pinocchio_loop_ns_per_config']:8.1f}  {f['speedup']:5.1f}x  (loop less "
+                f"binding: {f['pinocchio_cpp_estimate_ns']:6.1f} ns; rel. diff. "
+                f"{f['agreement_rel']:.0e})"
             )
     lines.append(f"   smallest speedup: {g['speedup']:.1f}x (goal >= 20x: {verdict})")
     return lines
