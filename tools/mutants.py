@@ -344,6 +344,22 @@ MUTANTS = (
         "the explicit time derivative of an eliminated element's input (a moving source) dropped",
     ),
     Mutant(
+        "composite_inertia_shift",
+        "bgcrane/newton_euler.py",
+        "moved = _mat_add(moved, _mat_add(_cross_gram(p, qh), _cross_gram(qh, p)))",
+        "moved = _mat_add(moved, _cross_gram(p, qh))",
+        ("tests/test_kernels.py", "-k", "reference and numpy"),
+        "the composite inertia moved to the parent without one of its two cross terms",
+    ),
+    Mutant(
+        "ltdl_back_substitution",
+        "bgcrane/newton_euler.py",
+        "            x[j] = x[j] - h[i][j] * x[i]",
+        "            x[j] = x[j] + h[i][j] * x[i]",
+        ("tests/test_kernels.py", "-k", "reference and numpy"),
+        "the tree's Lᵀ D L solve back-substitutes with the wrong sign",
+    ),
+    Mutant(
         "base_power_sign",
         "bgcrane/crane_system.py",
         "base_power = np.sum((total_force - wire_wrench) * v0, axis=1)",
