@@ -295,19 +295,12 @@ class ModelKernels:
         else:
             fn = self._function(name)
             res = np.empty((batch, size))
-            chunks = min(self.threads, max(1, batch // 1024))
-            if chunks == 1:
-                fn(*inputs, res)
-            else:
-                if self._pool is None:
-                    self._pool = ThreadPoolExecutor(self.threads)
-                cuts = np.linspace(0, batch, chunks + 1).astype(int)
-                jobs = [
-                    self._pool.submit(fn, *(a[lo:hi] for a in inputs), res[lo:hi])
-                    for lo, hi in itertools.pairwise(cuts)
-                ]
-                for job in jobs:
-                    job.result()
+            chunks = max(1, batch // 1024)  # below ~1000 rows a thread costs more than it saves
+
+            def part(lo, hi):
+                fn(*(a[lo:hi] for a in inputs), res[lo:hi])
+
+            self._split(batch, part, chunks)
         if name == "mass_matrix":
             res = res.reshape(batch, self.n, self.n)
         if name == "static_terms":
@@ -530,9 +523,10 @@ void rollout(const double *y0, const double *tau, const double *d, long per_step
         self._c_libraries(["rollout"])
         return self._compiled["rollout"]
 
-    def _split(self, batch: int, part) -> None:
-        """Run ``part(lo, hi)`` over row ranges of the batch on the threads."""
-        chunks = min(self.threads, batch)
+    def _split(self, batch: int, part, most: int | None = None) -> None:
+        """Run ``part(lo, hi)`` over row ranges of the batch on the threads (at most
+        ``most`` ranges)."""
+        chunks = min(self.threads, batch, most or batch)
         if chunks <= 1:
             part(0, batch)
             return
@@ -546,6 +540,7 @@ void rollout(const double *y0, const double *tau, const double *d, long per_step
 
 
 _COMPILER: list = []
+_SCRATCH: list = []  # the process's temporary library folder when the cache is off
 
 
 def c_compiler() -> str | None:
@@ -595,8 +590,10 @@ def build_c_library(source: str):
     flags = ["-O2", "-ffp-contract=off", "-fPIC", "-shared"]
     digest = hashlib.sha256("\0".join([cc, *flags, source]).encode()).hexdigest()[:32]
     folder = kernel_cache_dir()
-    if folder is None:
-        folder = Path(tempfile.mkdtemp(prefix="bgcrane-kernels-"))
+    if folder is None:  # cache off: one temporary folder for this process
+        if not _SCRATCH:
+            _SCRATCH.append(tempfile.TemporaryDirectory(prefix="bgcrane-kernels-"))
+        folder = Path(_SCRATCH[0].name)
     lib = Path(folder) / f"kernel_{digest}.so"
     if lib.is_file():
         return lib

@@ -534,14 +534,20 @@ class StateEquations:
 
     def _verify_complex_step(self, x: np.ndarray, t: float, dx: np.ndarray) -> None:
         """Once: the complex step against central differences, so that a modulating function
-        that is not analytic (abs, max, a cast to real) cannot pass silently."""
-        self._verified = True
+        that is not analytic (abs, max, a cast to real) cannot pass silently. Checked at the
+        first evaluation where the rate is not zero (at rest both are zero and prove
+        nothing)."""
         if self._derivative_method != "complex step":
+            self._verified = True
             return
         cs = self._input_rate(x, t, dx, 1.0)
         if self._derivative_method != "complex step":
+            self._verified = True
             return
         cd = self._central_rate(x, t, dx, 1.0)
+        if not (np.any(cs) or np.any(cd)):
+            return
+        self._verified = True
         scale = max(float(np.linalg.norm(cs)), float(np.linalg.norm(cd)), 1e-300)
         if float(np.linalg.norm(cs - cd)) > 1e-5 * scale:
             self._derivative_method = "central differences"
@@ -572,7 +578,7 @@ class StateEquations:
         jb = np.column_stack([self._input_rate(x, t, basis[:, k], 0.0) for k in range(nz)])
         mass = np.eye(nz) - self._gain @ jb
         try:
-            lu = np.linalg.inv(mass)
+            inv_mass = np.linalg.inv(mass)
         except np.linalg.LinAlgError:
             raise NumericalError(
                 f"graph {self.graph.name!r}: the eliminated elements "
@@ -580,7 +586,7 @@ class StateEquations:
                 time_s=t,
                 state=x,
             ) from None
-        z = lu @ a
+        z = inv_mass @ a
         tol = _SOLVED[self._derivative_method or "complex step"]
         vals0 = vals
         for _ in range(20):
@@ -589,7 +595,7 @@ class StateEquations:
             r = z - self._gain @ self._input_rate(x, t, xd, 1.0)
             if float(np.max(np.abs(r))) <= tol * max(step, float(np.max(np.abs(z)))):
                 return vals, xd
-            z = z - lu @ r
+            z = z - inv_mass @ r
         raise NumericalError(
             f"graph {self.graph.name!r}: the outputs of the eliminated elements "
             f"{[d.element for d in self.eliminated]} did not converge (residual "
