@@ -128,7 +128,7 @@ def test_numpy_and_compiled_kernels_are_the_same_arithmetic(models):
         assert _error(getattr(b, name)(*args), ref) <= 1e-14
 
 
-def test_numba_kernels_equal_the_c_and_numpy_ones():
+def test_numba_kernels_equal_the_numpy_ones():
     """The numba backend (the same traced body in a numba loop) on the crane."""
     pytest.importorskip("numba")
     model = bgcrane.load("crane")

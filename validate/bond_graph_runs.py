@@ -174,10 +174,12 @@ def simulate_graphs(model_name: str, model: Any) -> dict[str, dict]:
         path against the IC-field graph's) and ``ic_field_rhs_rel`` (momentum rates against
         the IC-field's along its path, relative)}.
     """
+    from bgcrane.scenarios import get_scenario
+
     out: dict[str, dict] = {}
     paths: dict[str, tuple[Any, np.ndarray]] = {}
     for name, run in RUNS.items():
-        if not name.startswith(model_name.split("_")[0]):
+        if get_scenario(run.scenario).model != model_name:
             continue
         eq, xs = _rollout(model, run, DT_S)
         gap = float(np.max(np.abs(run.angles(model, xs) - _mujoco(run.scenario, DT_S))))
