@@ -26,6 +26,11 @@ ROBOTS = Path(__file__).parent / "data" / "robots"
 #: carries M's condition number: measured 5.0e-14 (the Z1), 8.1e-15 on the random trees; ×100.
 RTOL = {"static": 1.1e-13, "forward_dynamics": 5.1e-12}
 
+#: The 4-lane C code's cos and sin (libmvec, within 4 ulp by glibc's manual) against
+#: glibc's sincos: relative to the largest entry, measured 9.8e-16 over every kernel and a
+#: 40-step rollout of a random 9-joint tree; ×100.
+LANES_RTOL = 1e-13
+
 NO_CC = pytest.mark.skipif(c_compiler() is None, reason="no C compiler")
 BACKENDS = ["numpy", pytest.param("c", marks=NO_CC)]
 
@@ -262,3 +267,45 @@ def test_numpy_rollout_equals_the_compiled_one():
     assert np.max(np.abs(a["q"] - b["q"])) <= 1e-14
     with pytest.raises(InputError, match="tau"):
         ModelKernels(model, backend="numpy").rollout(q0, v0, dt_s=1e-3, steps=5, tau=np.ones(3))
+
+
+@NO_CC
+def test_lanes_are_bitwise_the_scalar_loop(models):
+    """The C kernels and the rollout compute several rows per pass as vectors of lanes (IEEE
+    in every lane, no fused multiply-adds). With the same cos and sin (glibc's sincos lane by
+    lane: ``lanes=2``) each row's result is bitwise the scalar code's (``lanes=1``),
+    including the short last block (13 rows on 2 threads: blocks of 2, 2, 2 and 1 real row).
+    The default 4 lanes take cos and sin from libmvec where it links (``-DBG_MVEC``), within
+    a few ulp of sincos: measured 9.8e-16 relative on every kernel and over the 40 steps."""
+    model = models["random tree 9"]
+    q, v, x = _states(model, batch=13, seed=5)
+    kerns = {lanes: ModelKernels(model, backend="c", threads=2, lanes=lanes) for lanes in (1, 2, 4)}
+    assert "vector_size" in kerns[2].c_source("bias") and kerns[4].lanes == 4
+    tau = 0.1 * x[:, None, :] * np.arange(1, 41)[None, :, None] / 40
+    d = np.linspace(0.1, 0.9, model.dof)
+    args = {"q": q, "v": v, "x": x}
+    worst = 0.0
+    for name, reads in FUNCTIONS.items():
+        got = {lanes: getattr(k, name)(*(args[r] for r in reads)) for lanes, k in kerns.items()}
+        for lanes in (2, 4):
+            pairs = (
+                zip(got[lanes], got[1], strict=True)
+                if name == "static_terms"
+                else ((got[lanes], got[1]),)
+            )
+            for a, b in pairs:
+                if lanes == 2:
+                    assert np.array_equal(a, b), name
+                else:
+                    worst = max(worst, _error(a, b))
+    runs = {
+        lanes: k.rollout(q, v, dt_s=1e-3, steps=40, tau=tau, damping_n_m_s=d)
+        for lanes, k in kerns.items()
+    }
+    for key in ("q", "v", "q_end", "v_end"):
+        assert np.array_equal(runs[2][key], runs[1][key]), key
+        worst = max(worst, _error(runs[4][key], runs[1][key]))
+    assert worst <= LANES_RTOL
+    assert np.all(np.isfinite(runs[4]["q"])) and not np.array_equal(runs[4]["q"][:, -1], q)
+    with pytest.raises(InputError, match="lanes"):
+        ModelKernels(model, lanes=3)

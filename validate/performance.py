@@ -42,6 +42,8 @@ KEYS = (
     "generic_static_speedup_vs_pinocchio",
     "rollout_speedup_vs_mujoco",
     "generic_rollout_speedup_vs_mujoco",
+    "generic_cpp_speedup_vs_pinocchio",
+    "generic_first_call_7dof_seconds",
     "validate_all_seconds",
     "help_seconds",
     "peak_memory_mib",
@@ -53,6 +55,8 @@ GOALS = {
     "generic_static_speedup_vs_pinocchio": (">=", 20.0),
     "rollout_speedup_vs_mujoco": (">=", 3.0),
     "generic_rollout_speedup_vs_mujoco": (">=", 3.0),
+    "generic_cpp_speedup_vs_pinocchio": (">=", 1.0),
+    "generic_first_call_7dof_seconds": ("<=", 2.0),
     "validate_all_seconds": ("<", 20.0),
     "help_seconds": ("<", 0.5),
     "peak_memory_mib": ("<", 1024.0),
@@ -239,7 +243,12 @@ def bench_generic(*, batch: int = 100_000, repeats: int = 3, seed: int = 0) -> d
     loop time less that of a loop of ``pin.computeTotalMass`` (a binding call that takes no
     array): the conversion of q stays in it, so it is an upper bound on Pinocchio's C++ time,
     and ``cpp_ratio_estimate`` an upper bound on the ratio to it, not a measurement of it
-    (Pinocchio's Python bindings have no batched call to measure its C++ throughput with).
+    (it keeps the conversion of each q, and the binding's argument checks).
+
+    Pinocchio's C++ throughput is measured by its own batched calls, ``rneaInParallel`` and
+    ``abaInParallel`` over a ``ModelPool`` (OpenMP, the same number of threads as ours, the
+    batch as (nq, batch) columns): ``cpp_speedup`` is the smaller of the two ratios per
+    model, ``out["cpp_speedup"]`` the smallest over the models.
     """
     import pinocchio as pin
 
@@ -319,6 +328,29 @@ def bench_generic(*, batch: int = 100_000, repeats: int = 3, seed: int = 0) -> d
                 "speedup": tp / to,
                 "agreement_rel": err,
             }
+        pool = pin.ModelPool(pm, kern.threads)
+        cols = [np.asfortranarray(a) for a in (np.array(qp).T, v.T, x.T)]
+        for name, batched in (("inverse_dynamics", "rneaInParallel"),
+                              ("forward_dynamics", "abaInParallel")):  # fmt: skip
+            fn, ours = getattr(pin, batched), getattr(kern, name)
+            res = np.asfortranarray(np.empty((n, batch)))
+            fn(kern.threads, pool, *cols, res)  # warm up
+            t_ours, t_peer = [], []
+            for _ in range(repeats):
+                t_ours.append(_median_time(lambda ours=ours, a=args[name]: ours(*a), 3))
+                t_peer.append(
+                    _median_time(
+                        lambda fn=fn, res=res, k=kern.threads, p=pool, c=cols: fn(k, p, *c, res), 3
+                    )
+                )
+            err = float(np.max(np.abs(ours(*args[name]) - res.T)) / np.max(np.abs(res)))
+            to, tp = statistics.median(t_ours), statistics.median(t_peer)
+            funcs[name].update(
+                pinocchio_batched=batched,
+                pinocchio_batched_ns_per_config=tp / batch * 1e9,
+                cpp_speedup=tp / to,
+                batched_agreement_rel=err,
+            )
         overhead = _median_time(empty_loop, 3) / batch * 1e9
         for f in funcs.values():
             f["pinocchio_cpp_estimate_ns"] = max(f["pinocchio_loop_ns_per_config"] - overhead, 0.0)
@@ -331,9 +363,13 @@ def bench_generic(*, batch: int = 100_000, repeats: int = 3, seed: int = 0) -> d
             "first_call_s": first_call,
             "binding_overhead_ns": overhead,
             "functions": funcs,
+            "cpp_speedup": min(f["cpp_speedup"] for f in funcs.values() if "cpp_speedup" in f),
         }
     speedups = [f["speedup"] for m in out["models"].values() for f in m["functions"].values()]
     out["speedup"] = min(speedups)
+    out["cpp_speedup"] = min(m["cpp_speedup"] for m in out["models"].values())
+    sevens = [m["first_call_s"] for m in out["models"].values() if m["dof"] == 7]
+    out["first_call_7dof_s"] = max(sevens) if sevens else None
     return out
 
 
@@ -976,6 +1012,8 @@ def run(*, quick: bool = False, seed: int = 0) -> dict[str, object]:
         "static_speedup_vs_pinocchio": static["speedup"],
         "generic_static_speedup_vs_pinocchio": generic["speedup"],
         "generic_rollout_speedup_vs_mujoco": generic_roll["speedup"],
+        "generic_cpp_speedup_vs_pinocchio": generic["cpp_speedup"],
+        "generic_first_call_7dof_seconds": generic["first_call_7dof_s"],
         "rollout_speedup_vs_mujoco": roll["speedup"],
         "validate_all_seconds": val["validate_all_seconds"],
         "help_seconds": val["help_seconds"],
@@ -985,7 +1023,7 @@ def run(*, quick: bool = False, seed: int = 0) -> dict[str, object]:
     goals = {}
     for key, (op, bound) in GOALS.items():
         value = results[key]
-        met = value >= bound if op == ">=" else value < bound
+        met = value >= bound if op == ">=" else value <= bound if op == "<=" else value < bound
         if key == "rollout_speedup_vs_mujoco":
             met = met and roll["agreement_ok"]
         if key == "generic_rollout_speedup_vs_mujoco":
@@ -1034,7 +1072,7 @@ def read_results(path: str | os.PathLike) -> dict[str, object]:
     return data
 
 
-def format_generic(g: dict | None, verdict: str = "") -> list[str]:
+def format_generic(g: dict | None, verdict: str = "", cpp: str = "", first: str = "") -> list[str]:
     """The generic-kernel section of the table (:func:`bench_generic`), as lines."""
     if not g:
         return []
@@ -1054,7 +1092,23 @@ def format_generic(g: dict | None, verdict: str = "") -> list[str]:
                 f"binding: {f['pinocchio_cpp_estimate_ns']:6.1f} ns; rel. diff. "
                 f"{f['agreement_rel']:.0e})"
             )
+            if "cpp_speedup" in f:
+                lines.append(
+                    f"     {'':17s} {'':8s}  {f['pinocchio_batched'] + ' (C++)':26s} "
+                    f"{f['pinocchio_batched_ns_per_config']:8.1f}  {f['cpp_speedup']:5.1f}x  "
+                    f"(Pinocchio's OpenMP batch on {m['threads']} thread(s); rel. diff. "
+                    f"{f['batched_agreement_rel']:.0e})"
+                )
     lines.append(f"   smallest speedup: {g['speedup']:.1f}x (goal >= 20x: {verdict})")
+    lines.append(
+        f"   smallest speedup vs Pinocchio's batched C++: {g['cpp_speedup']:.1f}x "
+        f"(goal >= 1x: {cpp})"
+    )
+    if g.get("first_call_7dof_s") is not None:
+        lines.append(
+            f"   first call of the 7-joint arm: {g['first_call_7dof_s']:.2f} s "
+            f"(goal <= 2 s: {first})"
+        )
     return lines
 
 
@@ -1108,7 +1162,12 @@ def format_table(results: dict[str, object]) -> str:
         f"{verdict('static_speedup_vs_pinocchio')}); max rel. difference "
         f"{s['agreement_rel']:.1e}",
         "",
-        *format_generic(results.get("generic"), verdict("generic_static_speedup_vs_pinocchio")),
+        *format_generic(
+            results.get("generic"),
+            verdict("generic_static_speedup_vs_pinocchio"),
+            verdict("generic_cpp_speedup_vs_pinocchio"),
+            verdict("generic_first_call_7dof_seconds"),
+        ),
         *format_generic_rollout(
             results.get("generic_rollout"), verdict("generic_rollout_speedup_vs_mujoco")
         ),
