@@ -29,9 +29,10 @@ The functions (each over a batch, the last axis n = the model's dof):
   as :func:`bgcrane.fast.crane_static_terms` gives them for the crane.
 
 Fixed base, revolute, continuous and prismatic joints, chains and trees (the loader's
-models); the model's gravity. The reference path, :class:`bgcrane.model.Model`'s batched
-methods, stays the one the harness checks against Pinocchio; the tests hold these kernels to
-it.
+models); the model's gravity. :class:`bgcrane.model.Model` runs them for batches of at
+least :data:`bgcrane.model.KERNEL_BATCH` states (:meth:`bgcrane.model.Model.kernels`); its
+spatial-algebra path (``Model.fast = False``, and every smaller batch) is the reference the
+tests hold these kernels to, and both are checked against Pinocchio.
 """
 
 from __future__ import annotations
@@ -133,6 +134,7 @@ class ModelKernels:
         self._compiled: dict[str, object] = {}
         self.compile_seconds = 0.0
         self._pool: ThreadPoolExecutor | None = None
+        self._pool_pid = os.getpid()
 
     # -- the one source ------------------------------------------------------------------------
     def _evaluate(self, name: str, q, v, x, ops) -> list:
@@ -306,6 +308,11 @@ class ModelKernels:
             for name in FUNCTIONS:
                 self._function(name)
         return time.perf_counter() - start
+
+    @property
+    def compiled(self) -> tuple[str, ...]:
+        """The kernels compiled (or loaded) so far in this process, by name."""
+        return tuple(self._compiled)
 
     # -- evaluation ------------------------------------------------------------------------
     def _batch(self, name: str, *arrays) -> tuple[np.ndarray, bool]:
@@ -599,8 +606,10 @@ void rollout(const double *y0, const double *tau, const double *d, long per_step
         if chunks <= 1:
             part(0, batch)
             return
-        if self._pool is None:
+        if self._pool is None or self._pool_pid != os.getpid():
+            # a pool made before a fork has no threads in the child: a new one there
             self._pool = ThreadPoolExecutor(self.threads)
+            self._pool_pid = os.getpid()
         cuts = np.linspace(0, batch, chunks + 1).astype(int)
         for job in [
             self._pool.submit(part, int(lo), int(hi)) for lo, hi in itertools.pairwise(cuts)

@@ -14,6 +14,7 @@ from .spatial import axis_rotation, crf, crm, spatial_inertia_world
 from .urdf import Chain, load_chain
 
 __all__ = [
+    "KERNEL_BATCH",
     "STANDARD_GRAVITY_M_S2",
     "Kinematics",
     "Model",
@@ -28,6 +29,9 @@ STANDARD_GRAVITY_M_S2 = 9.81
 #: Doubles one batch of ∂M/∂q may hold (256 MB): a larger batch of a large tree is taken in
 #: chunks (a 64-joint tree: 128 states at a time), with the same results.
 DM_DOUBLES = 2**25
+#: Batches of at least this many states run :meth:`Model.kernels` (compiled; below it the
+#: reference path's numpy calls cost less than a thread split).
+KERNEL_BATCH = 2048
 
 
 def subtree_sums(x: np.ndarray, parents) -> np.ndarray:
@@ -168,14 +172,27 @@ class Model(RobotDescription):
     Every method takes a single configuration, shape (n,), or a batch, shape (batch, n), and
     returns results with the same leading dimension.
 
+    Large batches (at least :data:`KERNEL_BATCH` states) of :meth:`mass_matrix`,
+    :meth:`gravity_torque`, :meth:`nonlinear_effects`, :meth:`inverse_dynamics` and
+    :meth:`forward_dynamics` (fixed base) run this model's compiled kernels
+    (:meth:`kernels`, :mod:`bgcrane.kernels`, when a C compiler works): the same quantities
+    by Newton-Euler, CRBA and a sparse Lᵀ D L solve, within 1e-13 of the spatial-algebra path
+    (``tests/test_kernels.py``), 20-90× Pinocchio's Python loop. The first such call compiles
+    them (0.5-2.5 s, then cached on disk). ``fast = False`` (attribute) keeps every call on the
+    reference path.
+
     Args:
         chain: the kinematic description (from :func:`bgcrane.urdf.load_chain`).
         name: a name for messages and reports (defaults to the robot name).
         tip_frame: frame used as the tip (defaults to the chain's leaf frame).
     """
 
+    #: Whether large batches may run the compiled kernels (:meth:`kernels`).
+    fast = True
+
     def __init__(self, chain: Chain, *, name: str | None = None, tip_frame: str | None = None):
         super().__init__(chain, name=name, tip_frame=tip_frame)
+        self._kernels = None
         self._masses = np.array([b.mass_kg for b in chain.bodies])
         self._parents = chain.parents
         self._serial = chain.is_serial
@@ -240,6 +257,26 @@ class Model(RobotDescription):
         kin = Kinematics(self.chain, qb)
         self._last_kinematics = (key, kin)
         return kin
+
+    def kernels(self):
+        """This model's compiled kernels (:class:`bgcrane.kernels.ModelKernels`, backend
+        ``auto``), built once per model and gravity."""
+        from .kernels import ModelKernels
+
+        gravity = tuple(float(g) for g in self.gravity_m_s2)
+        if self._kernels is None or self._kernels[0] != gravity:
+            self._kernels = (gravity, ModelKernels(self))
+        return self._kernels[1]
+
+    def _kernel(self, batch: int):
+        """The compiled kernels when a batch of this size should use them, else None."""
+        if not self.fast or batch < KERNEL_BATCH:
+            return None
+        from .kernels import c_compiler
+
+        if c_compiler() is None:
+            return None
+        return self.kernels()
 
     def kinematics(self, q) -> Kinematics:
         """Body poses, joint motion subspaces and inertias at q, shape (batch, n) or (n,)."""
@@ -372,6 +409,9 @@ class Model(RobotDescription):
             M [kg m² / kg m / kg], shape (n, n) or (batch, n, n), symmetric positive definite.
         """
         single, qb, _ = self._args(q)
+        fast = self._kernel(qb.shape[0])
+        if fast is not None:
+            return self._out(single, fast.mass_matrix(qb))
         return self._out(single, self._mass_matrix(self._kinematics(qb)))
 
     def _mass_matrix(self, kin: Kinematics) -> np.ndarray:
@@ -463,6 +503,9 @@ class Model(RobotDescription):
             g [N m or N], shape (n,) or (batch, n).
         """
         single, qb, _ = self._args(q)
+        fast = self._kernel(qb.shape[0])
+        if fast is not None:
+            return self._out(single, fast.gravity(qb))
         return self._out(single, self._gravity(self._kinematics(qb)))
 
     def _gravity(self, kin: Kinematics) -> np.ndarray:
@@ -478,6 +521,9 @@ class Model(RobotDescription):
     def nonlinear_effects(self, q, v) -> np.ndarray:
         """C(q, v) v + g(q) (as ``nonLinearEffects``), shape (n,) or (batch, n)."""
         single, qb, (vb,) = self._args(q, ("v", v))
+        fast = self._kernel(qb.shape[0])
+        if fast is not None:
+            return self._out(single, fast.bias(qb, vb))
 
         def one(qs, vs):
             kin = self._kinematics(qs)
@@ -518,6 +564,11 @@ class Model(RobotDescription):
             kin = self._kinematics(qb)
             m = self._mass_matrix(kin)
             return self._out(single, _solve_spd(m, tb - self._rnea_bias(kin, vb, base, qb)))
+        fast = self._kernel(qb.shape[0])
+        if fast is not None:
+            qdd = fast.forward_dynamics(qb, vb, tb)
+            if np.all(np.isfinite(qdd)):  # else the reference path names the singular M
+                return self._out(single, qdd)
 
         def one(qs, vs, ts):
             kin = self._kinematics(qs)
@@ -535,6 +586,9 @@ class Model(RobotDescription):
             kin = self._kinematics(qb)
             m = self._mass_matrix(kin)
             return self._out(single, _mv(m, ab) + self._rnea_bias(kin, vb, base, qb))
+        fast = self._kernel(qb.shape[0])
+        if fast is not None:
+            return self._out(single, fast.inverse_dynamics(qb, vb, ab))
 
         def one(qs, vs, accs):
             kin = self._kinematics(qs)

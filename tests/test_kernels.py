@@ -48,6 +48,8 @@ def _models(tmp_path_factory):
         path = folder / f"random_{k}.urdf"
         path.write_text(text)
         out[f"random {'tree' if tree else 'chain'} {dof}"] = bgcrane.load(path, tip_frame=tip)
+    for model in out.values():
+        model.fast = False  # the reference path, whatever the batch
     return out
 
 
@@ -309,3 +311,34 @@ def test_lanes_are_bitwise_the_scalar_loop(models):
     assert np.all(np.isfinite(runs[4]["q"])) and not np.array_equal(runs[4]["q"][:, -1], q)
     with pytest.raises(InputError, match="lanes"):
         ModelKernels(model, lanes=3)
+
+
+@NO_CC
+def test_model_runs_the_kernels_on_large_batches():
+    """bgcrane.load(path)'s batched M, g, C q̇ + g, τ and q̈ run the compiled kernels from
+    KERNEL_BATCH states on, equal to the reference path (fast = False) within the kernels'
+    tolerance; smaller batches stay on the reference path; a changed gravity rebuilds them."""
+    from bgcrane.model import KERNEL_BATCH
+
+    model = bgcrane.load(ROBOTS / "panda.urdf")
+    ref = bgcrane.load(ROBOTS / "panda.urdf")
+    ref.fast = False
+    q, v, x = _states(model, batch=KERNEL_BATCH, seed=11)
+    calls = {
+        "mass_matrix": (q,),
+        "gravity_torque": (q,),
+        "nonlinear_effects": (q, v),
+        "inverse_dynamics": (q, v, x),
+        "forward_dynamics": (q, v, x),
+    }
+    model.mass_matrix(q[:10])
+    assert model.kernels().compiled == ()  # a small batch: the reference path
+    for method, args in calls.items():
+        tol = RTOL.get(method, RTOL["static"])
+        err = _error(getattr(model, method)(*args), getattr(ref, method)(*args))
+        assert err <= tol, f"{method}: {err:.2e}"
+    assert set(model.kernels().compiled) >= {
+        "mass_matrix", "gravity", "bias", "inverse_dynamics", "forward_dynamics"
+    }  # fmt: skip
+    model.gravity_m_s2 = ref.gravity_m_s2 = np.array([0.0, -3.0, -1.62])
+    assert _error(model.gravity_torque(q), ref.gravity_torque(q)) <= RTOL["static"]
