@@ -259,6 +259,9 @@ class FloatingModel(RobotDescription):
         """M(q) = Σᵢ Jᵢᵀ Mᵢ Jᵢ (as Pinocchio's ``crba`` with a free flyer), shape (nv, nv) or
         (batch, nv, nv); it depends on the joints only, not on the root's pose."""
         single, qb, _ = self._args(q)
+        fast = self._kernel(qb.shape[0])
+        if fast is not None:
+            return self._out(single, fast.mass_matrix(qb))
         return self._out(single, self._mass_matrix(self._terms(qb)))
 
     def _mass_matrix(self, terms) -> np.ndarray:
@@ -294,6 +297,9 @@ class FloatingModel(RobotDescription):
         """g(q) (as ``computeGeneralizedGravity``): the root's rows are minus the weight
         wrench in root axes (force; moment about the root origin), shape (nv,) or (batch, nv)."""
         single, qb, _ = self._args(q)
+        fast = self._kernel(qb.shape[0])
+        if fast is not None:
+            return self._out(single, fast.gravity(qb))
         return self._out(single, self._gravity(self._terms(qb)))
 
     def _gravity(self, terms) -> np.ndarray:
@@ -308,6 +314,9 @@ class FloatingModel(RobotDescription):
     def nonlinear_effects(self, q, v) -> np.ndarray:
         """C(q, v) v + g(q) (as ``nonLinearEffects``), shape (nv,) or (batch, nv)."""
         single, qb, (vb,) = self._args(q, ("v", v))
+        fast = self._kernel(qb.shape[0])
+        if fast is not None:
+            return self._out(single, fast.bias(qb, vb))
         terms = self._terms(qb)
         return self._out(single, _mv(self._coriolis(terms, vb), vb) + self._gravity(terms))
 
@@ -316,6 +325,11 @@ class FloatingModel(RobotDescription):
         joints' q̈; τ's first six entries are a wrench on the root (zero: free floating).
         Shape (nv,) or (batch, nv)."""
         single, qb, (vb, tb) = self._args(q, ("v", v), ("tau", tau))
+        fast = self._kernel(qb.shape[0])
+        if fast is not None:
+            acc = fast.forward_dynamics(qb, vb, tb)
+            if np.all(np.isfinite(acc)):  # else the reference path names the singular M
+                return self._out(single, acc)
         terms = self._terms(qb)
         rhs = tb - _mv(self._coriolis(terms, vb), vb) - self._gravity(terms)
         return self._out(single, _solve_spd(self._mass_matrix(terms), rhs))
@@ -323,6 +337,9 @@ class FloatingModel(RobotDescription):
     def inverse_dynamics(self, q, v, a) -> np.ndarray:
         """τ = M a + C v + g (as ``rnea``), shape (nv,) or (batch, nv)."""
         single, qb, (vb, ab) = self._args(q, ("v", v), ("a", a))
+        fast = self._kernel(qb.shape[0])
+        if fast is not None:
+            return self._out(single, fast.inverse_dynamics(qb, vb, ab))
         terms = self._terms(qb)
         out = _mv(self._mass_matrix(terms), ab) + _mv(self._coriolis(terms, vb), vb)
         return self._out(single, out + self._gravity(terms))

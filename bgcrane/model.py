@@ -122,6 +122,9 @@ class RobotDescription:
 
     #: A fixed base (:class:`bgcrane.floating.FloatingModel` has a free-flyer root).
     floating = False
+    #: Whether batches of :data:`KERNEL_BATCH` or more states may run the compiled kernels
+    #: (:meth:`kernels`); False keeps every call on the reference path.
+    fast = True
 
     def __init__(self, chain: Chain, *, name: str | None = None, tip_frame: str | None = None):
         self.chain = chain
@@ -131,6 +134,27 @@ class RobotDescription:
             raise InputError("tip_frame", f"one of {sorted(chain.frames)}", self.tip_frame)
         #: Gravity [m/s^2] in the world, (3,).
         self.gravity_m_s2 = np.array([0.0, 0.0, -STANDARD_GRAVITY_M_S2])
+        self._kernels = None
+
+    def kernels(self):
+        """This model's compiled kernels (:class:`bgcrane.kernels.ModelKernels`, backend
+        ``auto``), built once per model and gravity."""
+        from .kernels import ModelKernels
+
+        gravity = tuple(float(g) for g in self.gravity_m_s2)
+        if self._kernels is None or self._kernels[0] != gravity:
+            self._kernels = (gravity, ModelKernels(self))
+        return self._kernels[1]
+
+    def _kernel(self, batch: int):
+        """The compiled kernels when a batch of this size should use them, else None."""
+        if not self.fast or batch < KERNEL_BATCH:
+            return None
+        from .kernels import c_compiler
+
+        if c_compiler() is None:
+            return None
+        return self.kernels()
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -187,12 +211,8 @@ class Model(RobotDescription):
         tip_frame: frame used as the tip (defaults to the chain's leaf frame).
     """
 
-    #: Whether large batches may run the compiled kernels (:meth:`kernels`).
-    fast = True
-
     def __init__(self, chain: Chain, *, name: str | None = None, tip_frame: str | None = None):
         super().__init__(chain, name=name, tip_frame=tip_frame)
-        self._kernels = None
         self._masses = np.array([b.mass_kg for b in chain.bodies])
         self._parents = chain.parents
         self._serial = chain.is_serial
@@ -257,26 +277,6 @@ class Model(RobotDescription):
         kin = Kinematics(self.chain, qb)
         self._last_kinematics = (key, kin)
         return kin
-
-    def kernels(self):
-        """This model's compiled kernels (:class:`bgcrane.kernels.ModelKernels`, backend
-        ``auto``), built once per model and gravity."""
-        from .kernels import ModelKernels
-
-        gravity = tuple(float(g) for g in self.gravity_m_s2)
-        if self._kernels is None or self._kernels[0] != gravity:
-            self._kernels = (gravity, ModelKernels(self))
-        return self._kernels[1]
-
-    def _kernel(self, batch: int):
-        """The compiled kernels when a batch of this size should use them, else None."""
-        if not self.fast or batch < KERNEL_BATCH:
-            return None
-        from .kernels import c_compiler
-
-        if c_compiler() is None:
-            return None
-        return self.kernels()
 
     def kinematics(self, q) -> Kinematics:
         """Body poses, joint motion subspaces and inertias at q, shape (batch, n) or (n,)."""

@@ -33,9 +33,13 @@ from dataclasses import dataclass
 __all__ = [
     "LinkConstants",
     "bias",
+    "floating_inverse_dynamics",
+    "floating_parents",
     "link_constants",
     "link_frames",
     "mass_matrix",
+    "quaternion_rotation",
+    "root_link",
     "root_terms",
     "solve_mass_matrix",
 ]
@@ -196,8 +200,11 @@ def link_frames(links, joints) -> list:
     return frames
 
 
-def _recursion(links, joints, qd, omega0, v0, alpha0, accel0, qdd, energy=False, parents=None):
-    """(τ, root wrench (n, f), kinetic energy, centres of mass in root coordinates)."""
+def _recursion(
+    links, joints, qd, omega0, v0, alpha0, accel0, qdd, energy=False, parents=None, wrench=False
+):
+    """(τ, root wrench (n, f), kinetic energy, centres of mass in root coordinates); the
+    root wrench is summed with ``energy`` or ``wrench``."""
     parents = _serial(len(links)) if parents is None else tuple(parents)
     root = (tuple(omega0), tuple(v0), tuple(alpha0), tuple(accel0))
     motion = []  # per link: (ω, v, α, a) in link axes
@@ -251,7 +258,7 @@ def _recursion(links, joints, qd, omega0, v0, alpha0, accel0, qdd, energy=False,
         a = link.axis
         vec = n if link.revolute else f
         tau[i] = vec[0] * a[0] + vec[1] * a[1] + vec[2] * a[2]
-        if parents[i] < 0 and not energy:
+        if parents[i] < 0 and not (energy or wrench):
             continue
         n_parent, f_parent = _force_to_parent(frames[i], n, f)
         target = forces[parents[i]] if parents[i] >= 0 else root_wrench
@@ -284,7 +291,68 @@ def _rotate_inertia(rot, inertia):
     return tuple(tuple(_dot(qi[i], rot[j]) for j in range(3)) for i in range(3))
 
 
-def mass_matrix(links, joints, parents=None) -> list:
+def root_link(body) -> LinkConstants:
+    """A floating tree's root body (a :class:`bgcrane.urdf.Body`: mass, centre of mass and
+    inertia in the root frame) as link constants (no joint: identity frame, no axis)."""
+    return LinkConstants(
+        rotation=((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)),
+        offset_m=(0.0, 0.0, 0.0),
+        axis=(0.0, 0.0, 0.0),
+        revolute=True,
+        mass_kg=float(body.mass_kg),
+        com_m=tuple(float(x) for x in body.com_m),
+        inertia_com=tuple(tuple(float(x) for x in row) for row in body.inertia_com),
+    )
+
+
+def quaternion_rotation(x, y, z, w):
+    """The rotation matrix of a unit quaternion (x, y, z, w), 3 rows of 3 (as
+    :func:`bgcrane.floating.quaternion_to_rotation`)."""
+    return (
+        (1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)),
+        (2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)),
+        (2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)),
+    )
+
+
+def floating_parents(parents) -> tuple[int, ...]:
+    """The parent of each velocity coordinate of a free-flyer tree, for
+    :func:`solve_mass_matrix`: the root's six as a chain, then each joint below the root's
+    last (its parent joint's otherwise)."""
+    return (-1, 0, 1, 2, 3, 4, *(5 if p < 0 else 6 + p for p in parents))
+
+
+def floating_inverse_dynamics(root, links, joints, rotation, v, a, gravity, parents) -> list:
+    """Newton-Euler of a tree on a free-flyer root, in Pinocchio's conventions
+    (:mod:`bgcrane.floating`): the nv = n + 6 generalized efforts, the root's wrench
+    (force; moment about the root origin, root axes) first.
+
+    Args:
+        root: :func:`root_link` of the root body.
+        links, joints, parents: as :func:`bias`.
+        rotation: the root's orientation in the world, 3 rows of 3.
+        v: nv velocities (the root origin's velocity and the angular velocity in root axes,
+            then the joint rates).
+        a: nv accelerations (the root's spatial acceleration in root axes, then q̈), or None
+            for zero (the bias C v + g).
+        gravity: the world's gravity [m/s²], 3 values, or None (no gravity: C v).
+    """
+    lin, w = tuple(v[0:3]), tuple(v[3:6])
+    acc, al = ((0.0, 0.0, 0.0),) * 2 if a is None else (tuple(a[0:3]), tuple(a[3:6]))
+    if gravity is not None:  # the root accelerating by −Rᵀg in root axes
+        acc = _add(acc, _scale(_mat_t_vec(rotation, gravity), -1.0))
+    qd, qdd = list(v[6:]), None if a is None else list(a[6:])
+    tau, root_wrench, _, _ = _recursion(
+        links, joints, qd, w, lin, al, acc, qdd, parents=parents, wrench=True
+    )
+    n_a, f_a = _inertia_times(root, al, acc)
+    n_v, f_v = _inertia_times(root, w, lin)
+    moment = _add(root_wrench[0], _add(n_a, _add(_cross(w, n_v), _cross(lin, f_v))))
+    force = _add(root_wrench[1], _add(f_a, _cross(w, f_v)))
+    return [*force, *moment, *tau]
+
+
+def mass_matrix(links, joints, parents=None, root=None) -> list:
     """The joint-space mass matrix M(q) by the composite-rigid-body algorithm, link frames.
 
     Each link's inertia about its frame's origin, as (m, h = m c, Ī = I_c + m [c]×ᵀ[c]×), is
@@ -294,17 +362,23 @@ def mass_matrix(links, joints, parents=None) -> list:
     gives M_ij = M_ji = S_jᵀ F. Entries of links on different branches stay 0.0 (a Python
     float: the code generator folds them away).
 
+    With ``root`` (:func:`root_link`: a free-flyer root body) M is the floating tree's,
+    nv = n + 6 rows, the root's six (linear, angular in root axes, Pinocchio's order) first:
+    the root block is the whole tree's composite inertia at the root origin, [[m 1, −[h]×],
+    [[h]×, Ī]], and joint i's column there its F carried up to the root.
+
     Args:
         links, joints, parents: as :func:`bias`.
+        root: None (a fixed base) or the root body's :func:`root_link`.
 
     Returns:
-        M as n rows of n values [kg m², kg m, kg].
+        M as n (or n + 6) rows of as many values [kg m², kg m, kg].
     """
     n = len(links)
     parents = _serial(n) if parents is None else tuple(parents)
     frames = link_frames(links, joints)
     comp = []
-    for link in links:
+    for link in links if root is None else (*links, root):
         h = _scale(link.com_m, link.mass_kg)
         gram = _cross_gram(link.com_m, link.com_m)
         inertia = _mat_add(
@@ -312,7 +386,7 @@ def mass_matrix(links, joints, parents=None) -> list:
         )
         comp.append([link.mass_kg, h, inertia])
     for i in range(n - 1, -1, -1):
-        if parents[i] < 0:
+        if parents[i] < 0 and root is None:
             continue
         m, h, inertia = comp[i]
         rot, p = frames[i]
@@ -320,24 +394,38 @@ def mass_matrix(links, joints, parents=None) -> list:
         moved = _rotate_inertia(rot, inertia)
         moved = _mat_add(moved, tuple(tuple(m * x for x in row) for row in _cross_gram(p, p)))
         moved = _mat_add(moved, _mat_add(_cross_gram(p, qh), _cross_gram(qh, p)))
-        target = comp[parents[i]]
+        target = comp[parents[i]] if parents[i] >= 0 else comp[n]  # comp[n]: the root
         target[0] = target[0] + m
         target[1] = _add(target[1], _add(qh, _scale(p, m)))
         target[2] = _mat_add(target[2], moved)
-    out = [[0.0] * n for _ in range(n)]
+    k = 0 if root is None else 6  # the joints' first row
+    out = [[0.0] * (n + k) for _ in range(n + k)]
     zero = (0.0, 0.0, 0.0)
     for i, link in enumerate(links):
         m, h, inertia = comp[i]
         w, v = (link.axis, zero) if link.revolute else (zero, link.axis)
         nf = _add(_mat_vec(inertia, w), _cross(h, v))
         ff = _add(_scale(v, m), _cross(w, h))
-        out[i][i] = _dot(nf if link.revolute else ff, link.axis)
+        out[k + i][k + i] = _dot(nf if link.revolute else ff, link.axis)
         j = i
         while parents[j] >= 0:
             nf, ff = _force_to_parent(frames[j], nf, ff)
             j = parents[j]
             axis = links[j].axis
-            out[i][j] = out[j][i] = _dot(nf if links[j].revolute else ff, axis)
+            out[k + i][k + j] = out[k + j][k + i] = _dot(nf if links[j].revolute else ff, axis)
+        if root is not None:  # the column's root rows: F at the root, (force; moment)
+            nf, ff = _force_to_parent(frames[j], nf, ff)
+            for r, x in enumerate((*ff, *nf)):
+                out[r][k + i] = out[k + i][r] = x
+    if root is not None:
+        m, h, inertia = comp[-1]
+        hx = ((0.0, -h[2], h[1]), (h[2], 0.0, -h[0]), (-h[1], h[0], 0.0))  # [h]×
+        for r in range(3):
+            out[r][r] = m
+            for c in range(3):
+                out[r][3 + c] = -hx[r][c]
+                out[3 + r][c] = hx[r][c]
+                out[3 + r][3 + c] = inertia[r][c]
     return out
 
 

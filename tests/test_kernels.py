@@ -159,7 +159,7 @@ def test_kernels_split_a_batch_over_threads_without_changing_it(models):
 
 def test_single_states_and_bad_inputs(models):
     """One state in, one out (shapes (n,), (n, n)); a wrong width or mismatched batches are
-    named errors; a floating base is refused."""
+    named errors."""
     model = models["crane"]
     k = ModelKernels(model, backend="numpy")
     q = np.array([0.3, 0.5, -1.0])
@@ -171,9 +171,6 @@ def test_single_states_and_bad_inputs(models):
         k.bias(np.zeros((4, 3)), np.zeros((5, 3)))
     with pytest.raises(InputError, match="backend"):
         ModelKernels(model, backend="fortran")
-    floating = bgcrane.load(ROBOTS / "solo12.urdf", floating=True)
-    with pytest.raises(InputError, match="fixed-base"):
-        ModelKernels(floating)
 
 
 def _efforts(model, q0, steps, seed):
@@ -342,3 +339,78 @@ def test_model_runs_the_kernels_on_large_batches():
     }  # fmt: skip
     model.gravity_m_s2 = ref.gravity_m_s2 = np.array([0.0, -3.0, -1.62])
     assert _error(model.gravity_torque(q), ref.gravity_torque(q)) <= RTOL["static"]
+
+
+def _floating_states(model, batch, seed):
+    rng = np.random.default_rng(seed)
+    q = np.tile(model.neutral(), (batch, 1))
+    q[:, :3] = rng.normal(size=(batch, 3))
+    quat = rng.normal(size=(batch, 4))
+    q[:, 3:7] = quat / np.linalg.norm(quat, axis=1, keepdims=True)
+    q[:, 7:] = rng.uniform(-2.0, 2.0, (batch, model.chain.dof))
+    return q, rng.normal(size=(batch, model.nv)), rng.normal(size=(batch, model.nv))
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_floating_base_kernels_equal_the_reference(tmp_path, backend):
+    """On a free-flyer root (q = (position, quaternion x y z w, joints), v = (v, ω) in root
+    axes then the joint rates: Pinocchio's), every kernel equals FloatingModel's spatial
+    algebra (itself checked against Pinocchio, tests/test_floating.py) on the panda tree, the
+    solo12 quadruped and a random tree with prismatic joints; relative to the largest entry,
+    measured ≤ 8.7e-16 (q̈:
+    1.1e-13, M's condition); rollouts are refused (q moves on SE(3)), and so is a quaternion
+    that is not unit."""
+    text, tip = random_chain_urdf(np.random.default_rng(91), 6, tree=True)
+    path = tmp_path / "random_tree.urdf"
+    path.write_text(text)
+    robots = {
+        "panda": bgcrane.load(ROBOTS / "panda.urdf", floating=True),
+        "solo12 (legged)": bgcrane.load(ROBOTS / "solo12.urdf", floating=True),
+        "random tree": bgcrane.load(path, tip_frame=tip, floating=True),
+    }
+    for label, model in robots.items():
+        model.fast = False
+        k = ModelKernels(model, backend=backend)
+        assert (k.nq, k.n) == (model.nq, model.nv)
+        q, v, x = _floating_states(model, 37, 4)
+        cv = np.einsum("bij,bj->bi", model.coriolis_matrix(q, v), v)
+        pairs = {
+            "mass_matrix": (k.mass_matrix(q), model.mass_matrix(q)),
+            "gravity": (k.gravity(q), model.gravity_torque(q)),
+            "coriolis_force": (k.coriolis_force(q, v), cv),
+            "bias": (k.bias(q, v), model.nonlinear_effects(q, v)),
+            "inverse_dynamics": (k.inverse_dynamics(q, v, x), model.inverse_dynamics(q, v, x)),
+            "forward_dynamics": (k.forward_dynamics(q, v, x), model.forward_dynamics(q, v, x)),
+        }
+        for name, (got, want) in pairs.items():
+            err = _error(got, want)
+            assert err <= RTOL.get(name, RTOL["static"]), f"{label} {backend} {name}: {err:.2e}"
+        m, c, g = k.static_terms(q, v)
+        assert np.array_equal(m, pairs["mass_matrix"][0]) and np.array_equal(g, pairs["gravity"][0])
+        assert np.array_equal(c, pairs["coriolis_force"][0])
+    with pytest.raises(InputError, match="SE"):
+        k.rollout(q, v, dt_s=1e-3, steps=2)
+    q[0, 3:7] *= 1.01
+    with pytest.raises(InputError, match="quaternion"):
+        k.mass_matrix(q)
+
+
+@NO_CC
+def test_floating_model_runs_the_kernels_on_large_batches():
+    """FloatingModel's batched M, g, C v + g, τ, a take the kernels from KERNEL_BATCH on."""
+    from bgcrane.model import KERNEL_BATCH
+
+    model = bgcrane.load(ROBOTS / "ur5_robot.urdf", floating=True)
+    ref = bgcrane.load(ROBOTS / "ur5_robot.urdf", floating=True)
+    ref.fast = False
+    q, v, x = _floating_states(model, KERNEL_BATCH, 8)
+    for method, args in {
+        "mass_matrix": (q,),
+        "gravity_torque": (q,),
+        "nonlinear_effects": (q, v),
+        "inverse_dynamics": (q, v, x),
+        "forward_dynamics": (q, v, x),
+    }.items():
+        err = _error(getattr(model, method)(*args), getattr(ref, method)(*args))
+        assert err <= RTOL.get(method, RTOL["static"]), f"{method}: {err:.2e}"
+    assert "forward_dynamics" in model.kernels().compiled
