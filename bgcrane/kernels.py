@@ -311,8 +311,11 @@ class ModelKernels:
             return
         start = time.perf_counter()
         sources = {n: self.rollout_c_source() if n == "rollout" else self.c_source(n) for n in todo}
+        # the longest first, so that no compiler is left alone with a long one at the end
+        todo = sorted(todo, key=lambda n: -len(sources[n]))
         with ThreadPoolExecutor(max(1, min(len(todo), os.cpu_count() or 1))) as pool:
-            paths = dict(zip(todo, pool.map(build_c_library, sources.values()), strict=True))
+            built = pool.map(build_c_library, [sources[n] for n in todo])
+            paths = dict(zip(todo, built, strict=True))
         for name, path in paths.items():
             lib = ctypes.CDLL(str(path))
             raw = getattr(lib, name)

@@ -223,6 +223,18 @@ GENERIC_MODELS = (
 )
 
 #: bgcrane.kernels function -> the Pinocchio call it is timed against (one call per state).
+#: Floating-base models of the static section (a free-flyer root; rollouts are fixed-base).
+GENERIC_FLOATING = (("solo12 (free-flyer quadruped)", "tests/data/robots/solo12.urdf"),)
+
+#: The public methods (Model, FloatingModel) timed for each kernel.
+PUBLIC = {
+    "mass_matrix": "mass_matrix",
+    "gravity": "gravity_torque",
+    "bias": "nonlinear_effects",
+    "inverse_dynamics": "inverse_dynamics",
+    "forward_dynamics": "forward_dynamics",
+}
+
 GENERIC_PEERS = {
     "mass_matrix": "crba",
     "gravity": "computeGeneralizedGravity",
@@ -233,8 +245,10 @@ GENERIC_PEERS = {
 
 
 def bench_generic(*, batch: int = 100_000, repeats: int = 3, seed: int = 0) -> dict[str, object]:
-    """Every model's generated kernels (:class:`bgcrane.kernels.ModelKernels`, the ``auto``
-    backend on every core) over ``batch`` random states against Pinocchio's Python per-call
+    """Every model's public batched dynamics (``bgcrane.load(path).mass_matrix`` etc.,
+    :data:`PUBLIC`: large batches run :class:`bgcrane.kernels.ModelKernels`, the ``auto``
+    backend on every core; :data:`GENERIC_MODELS` and the free-flyer :data:`GENERIC_FLOATING`)
+    over ``batch`` random states against Pinocchio's Python per-call
     loop (:data:`GENERIC_PEERS`; each result stored, configurations converted to Pinocchio's
     beforehand, untimed), interleaved, medians.
 
@@ -254,15 +268,23 @@ def bench_generic(*, batch: int = 100_000, repeats: int = 3, seed: int = 0) -> d
 
     import bgcrane
     from bgcrane.kernels import ModelKernels
+    from bgcrane.model import KERNEL_BATCH
 
     from .pinocchio_backend import PinocchioModel
 
     out: dict[str, object] = {"batch": batch, "models": {}}
-    for label, where in GENERIC_MODELS:
-        model = bgcrane.load(where if "/" not in where else REPO / where)
-        n = model.dof
+    cases = [(label, where, False) for label, where in GENERIC_MODELS]
+    cases += [(label, where, True) for label, where in GENERIC_FLOATING]
+    for label, where, floating in cases:
+        model = bgcrane.load(where if "/" not in where else REPO / where, floating=floating)
+        n = model.nv if floating else model.dof
         rng = np.random.default_rng(seed)
         q, v, x = (rng.uniform(-1.5, 1.5, (batch, n)) for _ in range(3))
+        if floating:  # the root anywhere, turned by a random unit quaternion
+            quat = rng.normal(size=(batch, 4))
+            q = np.concatenate(
+                [q[:, :3], quat / np.linalg.norm(quat, axis=1, keepdims=True), q[:, 6:]], axis=1
+            )
         with tempfile.TemporaryDirectory() as tmp:
             saved = os.environ.get("BGCRANE_KERNEL_CACHE")
             os.environ["BGCRANE_KERNEL_CACHE"] = tmp
@@ -276,7 +298,7 @@ def bench_generic(*, batch: int = 100_000, repeats: int = 3, seed: int = 0) -> d
                     os.environ.pop("BGCRANE_KERNEL_CACHE", None)
                 else:
                     os.environ["BGCRANE_KERNEL_CACHE"] = saved
-        ref = PinocchioModel(model.urdf_path, model.joint_names)
+        ref = PinocchioModel(model.urdf_path, model.joint_names, floating=floating)
         pm, pd = ref.model, ref.data
         qp = [ref.to_pin_q(row) for row in q]
         rows_v, rows_x = list(v), list(x)
@@ -312,8 +334,8 @@ def bench_generic(*, batch: int = 100_000, repeats: int = 3, seed: int = 0) -> d
 
         funcs = {}
         for name in GENERIC_PEERS:
-            ours = getattr(kern, name)
-            ours(*(a[:256] for a in args[name]))  # warm up
+            ours = getattr(model, PUBLIC[name])  # the public API: its large batches run kern
+            ours(*(a[: max(KERNEL_BATCH, 256)] for a in args[name]))  # warm up (and compile)
             t_ours, t_peer = [], []
             for _ in range(repeats):
                 t_ours.append(_median_time(lambda ours=ours, a=args[name]: ours(*a), 3))
@@ -332,7 +354,7 @@ def bench_generic(*, batch: int = 100_000, repeats: int = 3, seed: int = 0) -> d
         cols = [np.asfortranarray(a) for a in (np.array(qp).T, v.T, x.T)]
         for name, batched in (("inverse_dynamics", "rneaInParallel"),
                               ("forward_dynamics", "abaInParallel")):  # fmt: skip
-            fn, ours = getattr(pin, batched), getattr(kern, name)
+            fn, ours = getattr(pin, batched), getattr(model, PUBLIC[name])
             res = np.asfortranarray(np.empty((n, batch)))
             fn(kern.threads, pool, *cols, res)  # warm up
             t_ours, t_peer = [], []
@@ -357,6 +379,8 @@ def bench_generic(*, batch: int = 100_000, repeats: int = 3, seed: int = 0) -> d
             f["cpp_ratio_estimate"] = f["pinocchio_cpp_estimate_ns"] / f["ns_per_config"]
         out["models"][label] = {
             "dof": n,
+            "floating": floating,
+            "method": "bgcrane.load(path).<method>",
             "tree": not model.chain.is_serial,
             "backend": kern.backend,
             "threads": kern.threads,
@@ -365,9 +389,16 @@ def bench_generic(*, batch: int = 100_000, repeats: int = 3, seed: int = 0) -> d
             "functions": funcs,
             "cpp_speedup": min(f["cpp_speedup"] for f in funcs.values() if "cpp_speedup" in f),
         }
-    speedups = [f["speedup"] for m in out["models"].values() for f in m["functions"].values()]
-    out["speedup"] = min(speedups)
-    out["cpp_speedup"] = min(m["cpp_speedup"] for m in out["models"].values())
+    # The goal's models are the issue's (crane, UR5, a 7-joint arm, a tree); the free flyer's
+    # ratios are reported beside them.
+    fixed = [m for m in out["models"].values() if not m["floating"]]
+    out["speedup"] = min(f["speedup"] for m in fixed for f in m["functions"].values())
+    out["cpp_speedup"] = min(m["cpp_speedup"] for m in fixed)
+    floating = [m for m in out["models"].values() if m["floating"]]
+    out["floating_speedup"] = (
+        min(f["speedup"] for m in floating for f in m["functions"].values()) if floating else None
+    )
+    out["floating_cpp_speedup"] = min(m["cpp_speedup"] for m in floating) if floating else None
     sevens = [m["first_call_s"] for m in out["models"].values() if m["dof"] == 7]
     out["first_call_7dof_s"] = max(sevens) if sevens else None
     return out
@@ -1106,12 +1137,19 @@ def format_generic(g: dict | None, verdict: str = "", cpp: str = "", first: str 
     if not g:
         return []
     lines = [
-        f"1b. every model's generated kernels (bgcrane.kernels), batch {g['batch']}, "
-        "ns per configuration (Pinocchio's Python per-call loop; speedup):"
+        f"1b. every model's dynamics, bgcrane.load(path).<method> (its generated kernels, "
+        f"bgcrane.kernels), batch {g['batch']}, ns per configuration (Pinocchio's Python "
+        "per-call loop; speedup):"
     ]
     for label, m in g["models"].items():
         lines.append(
-            f"   {label}: {m['dof']} joints, {m['backend']} on {m['threads']} thread(s), first "
+            f"   {label}: "
+            + (
+                f"nv {m['dof']} (free flyer + {m['dof'] - 6} joints)"
+                if m.get("floating")
+                else f"{m['dof']} joints"
+            )
+            + f", {m['backend']} on {m['threads']} thread(s), first "
             f"call (trace, generate, compile) {m['first_call_s']:.2f} s"
         )
         for name, f in m["functions"].items():
@@ -1128,9 +1166,18 @@ def format_generic(g: dict | None, verdict: str = "", cpp: str = "", first: str 
                     f"(Pinocchio's OpenMP batch on {m['threads']} thread(s); rel. diff. "
                     f"{f['batched_agreement_rel']:.0e})"
                 )
-    lines.append(f"   smallest speedup: {g['speedup']:.1f}x (goal >= 20x: {verdict})")
     lines.append(
-        f"   smallest speedup vs Pinocchio's batched C++: {g['cpp_speedup']:.1f}x "
+        f"   smallest speedup over the crane, UR5, Z1 and panda: {g['speedup']:.1f}x "
+        f"(goal >= 20x: {verdict})"
+    )
+    if g.get("floating_speedup") is not None:
+        lines.append(
+            f"   free-flyer model (beside the goal's models): smallest {g['floating_speedup']:.1f}x"
+            f" the per-call loop, {g['floating_cpp_speedup']:.1f}x the batched C++"
+        )
+    lines.append(
+        f"   smallest speedup vs Pinocchio's batched C++ (the goal's models): "
+        f"{g['cpp_speedup']:.1f}x "
         f"(goal >= 1x: {cpp})"
     )
     if g.get("first_call_7dof_s") is not None:
