@@ -57,6 +57,7 @@ __all__ = [
     "QUATERNION_TOLERANCE",
     "ROOT_JOINT",
     "FloatingModel",
+    "check_root_quaternions",
     "load_floating",
     "quaternion_to_rotation",
 ]
@@ -68,6 +69,23 @@ ROOT_JOINT = "root_joint"
 #: A quaternion whose norm differs from 1 by more than this is refused (Pinocchio assumes
 #: unit quaternions and does not check them in release builds).
 QUATERNION_TOLERANCE = 1e-9
+
+
+def check_root_quaternions(q: np.ndarray) -> None:
+    """Refuse configurations (batch, nq) whose root quaternion q[:, 3:7] is not of unit norm
+    within :data:`QUATERNION_TOLERANCE`.
+
+    Raises:
+        InputError: naming the first such norm.
+    """
+    norm = np.linalg.norm(q[:, 3:7], axis=1)
+    bad = np.abs(norm - 1.0) > QUATERNION_TOLERANCE
+    if np.any(bad):
+        raise InputError(
+            "q[3:7]",
+            f"a unit quaternion (x, y, z, w), norm within {QUATERNION_TOLERANCE:g} of 1",
+            f"norm {norm[bad][0]:.17g}",
+        )
 
 
 def quaternion_to_rotation(quat_xyzw: np.ndarray) -> np.ndarray:
@@ -211,14 +229,7 @@ class FloatingModel(RobotDescription):
 
     def _args(self, q, *others):
         qb = self._array("q", q, self.nq)
-        norm = np.linalg.norm(qb[:, 3:7], axis=1)
-        bad = np.abs(norm - 1.0) > QUATERNION_TOLERANCE
-        if np.any(bad):
-            raise InputError(
-                "q[3:7]",
-                f"a unit quaternion (x, y, z, w), norm within {QUATERNION_TOLERANCE:g} of 1",
-                f"norm {norm[bad][0]:.17g}",
-            )
+        check_root_quaternions(qb)
         return batch_args(qb, q, others, lambda nm, x: self._array(nm, x, self.nv))
 
     # ------------------------------------------------------------------ kinematics

@@ -381,16 +381,9 @@ class ModelKernels:
         if len({a.shape[0] for a in out}) != 1:
             raise InputError("batch", "the same batch size for every input", [a.shape for a in out])
         if self.floating:
-            from .floating import QUATERNION_TOLERANCE
+            from .floating import check_root_quaternions
 
-            norm = np.linalg.norm(out[0][:, 3:7], axis=1)
-            bad = np.abs(norm - 1.0) > QUATERNION_TOLERANCE
-            if np.any(bad):
-                raise InputError(
-                    "q[3:7]",
-                    f"a unit quaternion (x, y, z, w), norm within {QUATERNION_TOLERANCE:g} of 1",
-                    f"norm {norm[bad][0]:.17g}",
-                )
+            check_root_quaternions(out[0])
         return out, single
 
     def _run(self, name: str, *arrays) -> np.ndarray:

@@ -360,6 +360,22 @@ MUTANTS = (
         "the tree's Lᵀ D L solve back-substitutes with the wrong sign",
     ),
     Mutant(
+        "floating_root_coupling_sign",
+        "bgcrane/newton_euler.py",
+        "                out[r][3 + c] = -hx[r][c]",
+        "                out[r][3 + c] = hx[r][c]",
+        ("tests/test_kernels.py", "-k", "floating_base_kernels and numpy"),
+        "the free flyer's mass matrix couples the root's force to its rotation with the wrong sign",
+    ),
+    Mutant(
+        "floating_gravity_frame",
+        "bgcrane/newton_euler.py",
+        "acc = _add(acc, _scale(_mat_t_vec(rotation, gravity), -1.0))",
+        "acc = _add(acc, _scale(_mat_vec(rotation, gravity), -1.0))",
+        ("tests/test_kernels.py", "-k", "floating_base_kernels and numpy"),
+        "gravity taken into the free flyer's root axes by R instead of Rᵀ",
+    ),
+    Mutant(
         "base_power_sign",
         "bgcrane/crane_system.py",
         "base_power = np.sum((total_force - wire_wrench) * v0, axis=1)",
