@@ -48,6 +48,7 @@ from .model import (
     regular_somewhere,
     subtree_sums,
 )
+from .newton_euler import quaternion_rotation
 from .spatial import crf, crm, skew, spatial_inertia_world
 from .urdf import Chain, load_chain
 
@@ -92,15 +93,9 @@ def quaternion_to_rotation(quat_xyzw: np.ndarray) -> np.ndarray:
     """Rotation matrices of unit quaternions in (x, y, z, w) order, shape (..., 4) → (..., 3, 3)."""
     x, y, z, w = np.moveaxis(np.asarray(quat_xyzw, dtype=float), -1, 0)
     out = np.empty((*x.shape, 3, 3))
-    out[..., 0, 0] = 1 - 2 * (y * y + z * z)
-    out[..., 0, 1] = 2 * (x * y - z * w)
-    out[..., 0, 2] = 2 * (x * z + y * w)
-    out[..., 1, 0] = 2 * (x * y + z * w)
-    out[..., 1, 1] = 1 - 2 * (x * x + z * z)
-    out[..., 1, 2] = 2 * (y * z - x * w)
-    out[..., 2, 0] = 2 * (x * z - y * w)
-    out[..., 2, 1] = 2 * (y * z + x * w)
-    out[..., 2, 2] = 1 - 2 * (x * x + y * y)
+    for i, row in enumerate(quaternion_rotation(x, y, z, w)):  # the kernels' formula
+        for j, entry in enumerate(row):
+            out[..., i, j] = entry
     return out
 
 

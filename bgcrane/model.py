@@ -200,8 +200,9 @@ class Model(RobotDescription):
     :meth:`gravity_torque`, :meth:`nonlinear_effects`, :meth:`inverse_dynamics` and
     :meth:`forward_dynamics` (fixed base) run this model's compiled kernels
     (:meth:`kernels`, :mod:`bgcrane.kernels`, when a C compiler works): the same quantities
-    by Newton-Euler, CRBA and a sparse Lᵀ D L solve, within 1e-13 of the spatial-algebra path
-    (``tests/test_kernels.py``), 20-90× Pinocchio's Python loop. The first such call compiles
+    by Newton-Euler, CRBA and a sparse Lᵀ D L solve, within 1.1e-13 of the spatial-algebra
+    path relative to the largest entry (q̈: 5.1e-12, M's condition; ``tests/test_kernels.py``),
+    20-90× Pinocchio's Python loop. The first such call compiles
     them (0.5-2.5 s, then cached on disk). ``fast = False`` (attribute) keeps every call on the
     reference path.
 

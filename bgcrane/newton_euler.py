@@ -306,8 +306,8 @@ def root_link(body) -> LinkConstants:
 
 
 def quaternion_rotation(x, y, z, w):
-    """The rotation matrix of a unit quaternion (x, y, z, w), 3 rows of 3 (as
-    :func:`bgcrane.floating.quaternion_to_rotation`)."""
+    """The rotation matrix of a unit quaternion (x, y, z, w), 3 rows of 3 (the one source of
+    :func:`bgcrane.floating.quaternion_to_rotation` and the floating-base kernels)."""
     return (
         (1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)),
         (2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)),
