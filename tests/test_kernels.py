@@ -15,7 +15,7 @@ import pytest
 
 import bgcrane
 from bgcrane.errors import InputError
-from bgcrane.kernels import FUNCTIONS, ModelKernels, c_compiler
+from bgcrane.kernels import C_LIBRARIES, FUNCTIONS, ModelKernels, c_compiler
 
 from .chains import random_chain_urdf
 
@@ -278,7 +278,9 @@ def test_lanes_are_bitwise_the_scalar_loop(models):
     a few ulp of sincos: measured 9.8e-16 relative on every kernel and over the 40 steps."""
     model = models["random tree 9"]
     q, v, x = _states(model, batch=13, seed=5)
-    kerns = {lanes: ModelKernels(model, backend="c", threads=2, lanes=lanes) for lanes in (1, 2, 4)}
+    kerns = {
+        lanes: ModelKernels(model, backend="c", threads=2, lanes=lanes) for lanes in (1, 2, 4, 8)
+    }
     assert "vector_size" in kerns[2].c_source("bias") and kerns[4].lanes == 4
     tau = 0.1 * x[:, None, :] * np.arange(1, 41)[None, :, None] / 40
     d = np.linspace(0.1, 0.9, model.dof)
@@ -286,14 +288,14 @@ def test_lanes_are_bitwise_the_scalar_loop(models):
     worst = 0.0
     for name, reads in FUNCTIONS.items():
         got = {lanes: getattr(k, name)(*(args[r] for r in reads)) for lanes, k in kerns.items()}
-        for lanes in (2, 4):
+        for lanes in (2, 4, 8):
             pairs = (
                 zip(got[lanes], got[1], strict=True)
                 if name == "static_terms"
                 else ((got[lanes], got[1]),)
             )
             for a, b in pairs:
-                if lanes == 2:
+                if lanes != 4:
                     assert np.array_equal(a, b), name
                 else:
                     worst = max(worst, _error(a, b))
@@ -303,11 +305,38 @@ def test_lanes_are_bitwise_the_scalar_loop(models):
     }
     for key in ("q", "v", "q_end", "v_end"):
         assert np.array_equal(runs[2][key], runs[1][key]), key
+        assert np.array_equal(runs[8][key], runs[1][key]), key
         worst = max(worst, _error(runs[4][key], runs[1][key]))
     assert worst <= LANES_RTOL
     assert np.all(np.isfinite(runs[4]["q"])) and not np.array_equal(runs[4]["q"][:, -1], q)
     with pytest.raises(InputError, match="lanes"):
         ModelKernels(model, lanes=3)
+
+
+@NO_CC
+def test_each_traced_body_is_compiled_once(models):
+    """The C libraries (C_LIBRARIES) hold each traced body once: static_terms calls the
+    blocks of mass_matrix, coriolis_force and gravity, the rollout that of forward_dynamics,
+    and their results are bitwise those kernels' (the same blocks), in the order
+    static_terms promises (M, C q̇, g)."""
+    model = models["random tree 9"]
+    kern = ModelKernels(model, backend="c", threads=1)
+    sources = [kern.c_source(group) for group in C_LIBRARIES]
+    defined = [
+        line.split("blk_", 1)[1].split("(", 1)[0]
+        for src in sources
+        for line in src.splitlines()
+        if line.startswith("static BG_NOINLINE void blk_")
+    ]
+    assert sorted(defined) == sorted(set(defined)) and set(defined) <= set(FUNCTIONS)
+    assert {f for group in C_LIBRARIES for f in group} == {*FUNCTIONS, "rollout"}
+    q, v, _ = _states(model, batch=9, seed=4)
+    M, cv, g = kern.static_terms(q, v)
+    assert np.array_equal(M, kern.mass_matrix(q))
+    assert np.array_equal(cv, kern.coriolis_force(q, v))
+    assert np.array_equal(g, kern.gravity(q))
+    assert len(kern.compiled) == len(C_LIBRARIES[0])  # one library built, all of its kernels
+    assert kern.rollout_c_source().count("static BG_NOINLINE void blk_") == 1
 
 
 @NO_CC
