@@ -79,7 +79,8 @@ def check_root_quaternions(q: np.ndarray) -> None:
     Raises:
         InputError: naming the first such norm.
     """
-    norm = np.linalg.norm(q[:, 3:7], axis=1)
+    quat = q[:, 3:7]
+    norm = np.sqrt(np.einsum("ij,ij->i", quat, quat))  # a third of linalg.norm's time
     bad = np.abs(norm - 1.0) > QUATERNION_TOLERANCE
     if np.any(bad):
         raise InputError(
@@ -267,7 +268,7 @@ class FloatingModel(RobotDescription):
         single, qb, _ = self._args(q)
         fast = self._kernel(qb.shape[0])
         if fast is not None:
-            return self._out(single, fast.mass_matrix(qb))
+            return self._out(single, fast._run("mass_matrix", qb, checked=True))
         return self._out(single, self._mass_matrix(self._terms(qb)))
 
     def _mass_matrix(self, terms) -> np.ndarray:
@@ -305,7 +306,7 @@ class FloatingModel(RobotDescription):
         single, qb, _ = self._args(q)
         fast = self._kernel(qb.shape[0])
         if fast is not None:
-            return self._out(single, fast.gravity(qb))
+            return self._out(single, fast._run("gravity", qb, checked=True))
         return self._out(single, self._gravity(self._terms(qb)))
 
     def _gravity(self, terms) -> np.ndarray:
@@ -322,7 +323,7 @@ class FloatingModel(RobotDescription):
         single, qb, (vb,) = self._args(q, ("v", v))
         fast = self._kernel(qb.shape[0])
         if fast is not None:
-            return self._out(single, fast.bias(qb, vb))
+            return self._out(single, fast._run("bias", qb, vb, checked=True))
         terms = self._terms(qb)
         return self._out(single, _mv(self._coriolis(terms, vb), vb) + self._gravity(terms))
 
@@ -333,7 +334,7 @@ class FloatingModel(RobotDescription):
         single, qb, (vb, tb) = self._args(q, ("v", v), ("tau", tau))
         fast = self._kernel(qb.shape[0])
         if fast is not None:
-            acc = fast.forward_dynamics(qb, vb, tb)
+            acc = fast._run("forward_dynamics", qb, vb, tb, checked=True)
             if np.all(np.isfinite(acc)):  # else the reference path names the singular M
                 return self._out(single, acc)
         terms = self._terms(qb)
@@ -345,7 +346,7 @@ class FloatingModel(RobotDescription):
         single, qb, (vb, ab) = self._args(q, ("v", v), ("a", a))
         fast = self._kernel(qb.shape[0])
         if fast is not None:
-            return self._out(single, fast.inverse_dynamics(qb, vb, ab))
+            return self._out(single, fast._run("inverse_dynamics", qb, vb, ab, checked=True))
         terms = self._terms(qb)
         out = _mv(self._mass_matrix(terms), ab) + _mv(self._coriolis(terms, vb), vb)
         return self._out(single, out + self._gravity(terms))

@@ -451,7 +451,7 @@ class ModelKernels:
         return tuple(self._compiled)
 
     # -- evaluation ------------------------------------------------------------------------
-    def _batch(self, name: str, *arrays) -> tuple[np.ndarray, bool]:
+    def _batch(self, name: str, *arrays, checked: bool = False) -> tuple[np.ndarray, bool]:
         single = np.ndim(arrays[0]) == 1
         out = []
         for label, a in zip(FUNCTIONS[name], arrays, strict=True):
@@ -462,14 +462,16 @@ class ModelKernels:
             out.append(a)
         if len({a.shape[0] for a in out}) != 1:
             raise InputError("batch", "the same batch size for every input", [a.shape for a in out])
-        if self.floating:
+        if self.floating and not checked:
             from .floating import check_root_quaternions
 
             check_root_quaternions(out[0])
         return out, single
 
-    def _run(self, name: str, *arrays) -> np.ndarray:
-        inputs, single = self._batch(name, *arrays)
+    def _run(self, name: str, *arrays, checked: bool = False) -> np.ndarray:
+        """Kernel ``name`` over the batch; ``checked``: the caller (``FloatingModel``) has
+        already refused root quaternions off unit norm, so they are not checked twice."""
+        inputs, single = self._batch(name, *arrays, checked=checked)
         batch = inputs[0].shape[0]
         size = {"mass_matrix": self.n**2, "static_terms": self.n**2 + 2 * self.n}.get(name, self.n)
         while len(inputs) < 3:
@@ -532,7 +534,7 @@ class ModelKernels:
     # -- rollouts ---------------------------------------------------------------------------
     def rollout_c_source(self) -> str:
         """C of the RK4 rollout alone (:meth:`c_source` ``('rollout')``): the traced forward
-        dynamics as a block, ``blk_forward_dynamics(in, out)`` (in = q, v, τ − D v), and
+        dynamics as a block, ``blk_forward_dynamics(in, vout, ...)`` (in = q, v, τ − D v), and
         ``rollout(y0, tau, damping, per_step, tau_rows, dt, steps, record, q_hist, v_hist,
         y_end, lo, hi)`` over rows lo..hi; the stages and the update in the order of
         :func:`bgcrane.integrators.rk4_step` (MuJoCo's ``mj_RungeKutta``). Like the other

@@ -426,7 +426,8 @@ def test_floating_base_kernels_equal_the_reference(tmp_path, backend):
 
 @NO_CC
 def test_floating_model_runs_the_kernels_on_large_batches():
-    """FloatingModel's batched M, g, C v + g, τ, a take the kernels from KERNEL_BATCH on."""
+    """FloatingModel's batched M, g, C v + g, τ, a take the kernels from KERNEL_BATCH on;
+    a root quaternion off unit norm is refused there as on the reference path."""
     from bgcrane.model import KERNEL_BATCH
 
     model = bgcrane.load(ROBOTS / "ur5_robot.urdf", floating=True)
@@ -443,3 +444,8 @@ def test_floating_model_runs_the_kernels_on_large_batches():
         err = _error(getattr(model, method)(*args), getattr(ref, method)(*args))
         assert err <= RTOL.get(method, RTOL["static"]), f"{method}: {err:.2e}"
     assert "forward_dynamics" in model.kernels().compiled
+    # the model checks the root quaternions once for itself and its kernels: still refused
+    q[-1, 3:7] *= 1.0 + 1e-6
+    for method in ("mass_matrix", "gravity_torque"):
+        with pytest.raises(InputError, match="quaternion"):
+            getattr(model, method)(q)
