@@ -22,7 +22,7 @@ import numpy as np
 
 from .errors import InputError
 from .model import STANDARD_GRAVITY_M_S2
-from .urdf import Chain
+from .urdf import Body, Chain, Frame, Joint
 
 __all__ = [
     "ArmParams",
@@ -35,6 +35,7 @@ __all__ = [
     "arm_dynamics",
     "arm_params",
     "arm_terms",
+    "crane_chain",
     "crane_coriolis_times_v",
     "crane_dynamics",
     "crane_params",
@@ -320,6 +321,40 @@ def crane_params(chain: Chain) -> CraneParams:
         z_column_com=j1.origin[2, 3] + b1.com_m[2],
         m1=b1.mass_kg,
     )
+
+
+def crane_chain(p: CraneParams, *, name: str = "crane (CraneParams)") -> Chain:
+    """The slew + luff + knuckle chain of :class:`CraneParams`, the inverse of
+    :func:`crane_params` (``crane_params(crane_chain(p)) == p``): the slew joint at the world
+    origin about z, the luff h above it and the knuckle l1 out along the boom, both about −y;
+    the COMs on the link x axes (the column's at z_column_com on the slew axis), principal
+    axes along the link axes.
+
+    The column turns about z only, so of its inertia only Iz1 enters the dynamics; its other
+    two principal moments are set to Iz1 as well (a physical inertia, not read back).
+    """
+    eye = np.eye(4)
+
+    def origin(x: float, z: float) -> np.ndarray:
+        out = eye.copy()
+        out[0, 3], out[2, 3] = x, z
+        return out
+
+    joints = (
+        Joint("slew", "continuous", origin(0.0, 0.0), np.array([0.0, 0.0, 1.0])),
+        Joint("luff", "continuous", origin(0.0, p.h), np.array([0.0, -1.0, 0.0])),
+        Joint("knuckle", "continuous", origin(p.l1, 0.0), np.array([0.0, -1.0, 0.0])),
+    )
+    bodies = (
+        Body("column", p.m1, np.array([0.0, 0.0, p.z_column_com]),
+             np.diag([p.Iz1, p.Iz1, p.Iz1]), ("column",)),
+        Body("boom", p.m2, np.array([p.r1, 0.0, 0.0]), np.diag([p.Ia2, p.In2, p.Ip2]), ("boom",)),
+        Body("jib", p.m3, np.array([p.r2, 0.0, 0.0]), np.diag([p.Ia3, p.In3, p.Ip3]), ("jib",)),
+    )  # fmt: skip
+    frames = {"world": Frame("world", -1, eye)} | {
+        b.name: Frame(b.name, i, eye) for i, b in enumerate(bodies)
+    }
+    return Chain(name, "", joints, bodies, frames, base_link="world")
 
 
 class CraneTerms(NamedTuple):

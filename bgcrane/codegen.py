@@ -23,6 +23,7 @@ import hashlib
 import importlib.util
 import math
 import os
+import re
 import sys
 import tempfile
 import threading
@@ -46,9 +47,11 @@ __all__ = [
     "Vec",
     "c_function_source",
     "compile_module",
+    "folded",
     "import_numba",
     "kernel_cache_dir",
     "literal",
+    "live_lines",
     "resolve_backend",
     "rk4_module_source",
 ]
@@ -79,6 +82,7 @@ class Trace:
     def __init__(self):
         self.lines: list[str] = []
         self._seen: dict[str, Var] = {}
+        self._negated: dict[str, Var] = {}  # name of −x -> x
 
     def var(self, name: str) -> Var:
         """An input of the traced function, named ``name`` in the source."""
@@ -102,6 +106,42 @@ def _operand(x) -> str:
     return x.name if isinstance(x, Var) else literal(x)
 
 
+_IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z_0-9]*")
+
+
+def live_lines(lines: list[str], outputs) -> list[str]:
+    """The traced ``lines`` an output depends on, in order (dead ones dropped: a folded
+    product can leave its factors unused)."""
+    need = {o.name for o in outputs if isinstance(o, Var)}
+    keep = []
+    for line in reversed(lines):
+        target, expr = line.split(" = ", 1)
+        if target in need:
+            keep.append(line)
+            need.update(_IDENTIFIER.findall(expr))
+    return keep[::-1]
+
+
+def folded(fn, names, *, label: str = "folded"):
+    """``fn`` traced once with inputs named ``names`` (its constants folded by the rules of
+    :func:`_fold`, repeated subexpressions shared), returned as a plain Python function of
+    those inputs that runs the traced straight-line code and returns its outputs as a tuple.
+
+    It evaluates on floats or on numpy arrays alike: the way a numpy path runs the same
+    folded operations a compiled kernel of ``fn`` runs, instead of ``fn`` itself on arrays
+    (which would multiply by every structural zero and one). ``fn`` may only do what a traced
+    function may (arithmetic and ``np.`` calls of :data:`TRACE_OPS`) and returns a sequence.
+    """
+    trace = Trace()
+    outs = list(fn(*(trace.var(name) for name in names)))
+    body = [f"def {label}({', '.join(names)}):"]
+    body += [f"    {line}" for line in live_lines(trace.lines, outs)]
+    body.append(f"    return ({''.join(_operand(o) + ', ' for o in outs)})")
+    namespace: dict[str, object] = {"np": np}
+    exec(compile("\n".join(body) + "\n", f"<bgcrane.codegen.folded {label}>", "exec"), namespace)
+    return namespace[label]
+
+
 def _trace_of(*xs) -> Trace:
     for x in xs:
         if isinstance(x, Var):
@@ -117,7 +157,10 @@ def _binary(op: str, a, b):
     folded = _fold(op, a, b)
     if folded is not _NOT_FOLDED:
         return folded
-    return _trace_of(a, b).emit(f"{_operand(a)} {op} {_operand(b)}")
+    left, right = _operand(a), _operand(b)
+    if op in "+*" and right < left:  # IEEE + and * commute: one spelling, so CSE finds it
+        left, right = right, left
+    return _trace_of(a, b).emit(f"{left} {op} {right}")
 
 
 _NOT_FOLDED = object()
@@ -129,10 +172,11 @@ def _is_number(x, value: float) -> bool:
 
 def _fold(op: str, a, b):
     """The value of ``a op b`` without a line when a constant makes it trivial: x · 0 = 0,
-    x · 1 = x, x · (−1) = −x, x ± 0 = x, 0 − x = −x, x / 1 = x (a model's structural zeros
-    and ones: joint axes, frame origins, diagonal inertias). Exact for finite x, up to the
-    sign of a zero (x · 0 is −0 for negative x, folded to +0; no sum or product with it
-    differs, except a result that is itself zero); not for x = inf or NaN, which a traced
+    x · 1 = x, x · (−1) = −x, x ± 0 = x, 0 − x = −x, x / 1 = x, x − x = 0 (a model's
+    structural zeros and ones: joint axes, frame origins, diagonal inertias). Exact for
+    finite x, up to the sign of a zero (x · 0 is −0 for negative x, folded to +0; no sum or
+    product with it differs, except a result that is itself zero); not for x = inf or NaN,
+    which a traced
     function must not produce from finite inputs anyway (the rollouts check their states)."""
     if op == "*":
         for x, c in ((a, b), (b, a)):
@@ -152,6 +196,8 @@ def _fold(op: str, a, b):
             return a
         if _is_number(a, 0.0):
             return -b
+        if isinstance(a, Var) and a is b:
+            return 0.0
     elif op == "/" and _is_number(b, 1.0):
         return a
     return _NOT_FOLDED
@@ -211,7 +257,12 @@ class Var(_Arithmetic):
         self.trace, self.name = trace, name
 
     def __neg__(self):
-        return self.trace.emit(f"-{self.name}")
+        negated = self.trace._negated.get(self.name)
+        if negated is not None:  # −(−x) = x, exactly
+            return negated
+        out = self.trace.emit(f"-{self.name}")
+        self.trace._negated[out.name] = self
+        return out
 
     def __gt__(self, other):
         return _binary(">", self, other)

@@ -1,41 +1,39 @@
-"""Fast batched paths: the crane's M, C q̇, g over many states, and RK4 rollouts with the payload.
+"""Fast batched paths of the crane: its M, C q̇, g over many states, and RK4 rollouts with the
+wire and payload.
 
-Both paths evaluate :func:`bgcrane.closed_form.crane_terms` and
-:func:`bgcrane.closed_form.crane_coriolis_times_v`, the one source of the crane's closed form,
-on whole batches with plain numpy. What makes them fast is around that source, not a copy of it:
-
-* the trigonometry is done once per batch, cos and sin from t = tan(θ/2) (numpy's float64
-  ``tan`` is vectorized, its ``cos`` and ``sin`` are not), and the angles reach
-  ``crane_terms`` as :class:`_Angle` values that carry (cos, sin) and add by the angle-sum
-  formulas, so cos θ₂₃ and sin θ₂₃ cost four products;
-* C q̇ is formed directly instead of C;
-* the rollout's arrays are component-major (one contiguous row per quantity, every operation
-  one ufunc call on a row), its constants are arrays of the batch's length (numpy multiplies
-  two arrays faster than a float and an array), and the 3x3 solve is closed-form (M12 = M13 =
-  0: θ̈1 = τ1 / M11 and the inverse of the (luff, knuckle) block).
+The arm's dynamics come from the generic source every model's kernels use,
+:mod:`bgcrane.newton_euler` (Newton-Euler for C q̇ + g, the composite-rigid-body algorithm for
+M, its sparse Lᵀ D L solve), not from a re-expression of the crane's closed form; the closed
+form (:func:`bgcrane.closed_form.crane_dynamics`, the seed's Lagrange derivation) is what
+the tests hold them to, a derivation of its own.
 
 * :func:`crane_static_terms`: M (batch, 3, 3), C q̇ (batch, 3), g (batch, 3) for a batch of
-  states, processed in cache-sized chunks.
+  states: the generated kernels (:class:`bgcrane.kernels.ModelKernels`) of the crane's chain
+  (:func:`bgcrane.closed_form.crane_chain` of its parameters).
 * :class:`CraneRollout`: the right-hand side of :class:`bgcrane.crane_system.CraneSystem`
   (crane, lifting wire, ball payload, cylinders, slew motor, joint damping) for a batch of
   states, and fixed-step RK4 rollouts of it with MuJoCo's ``mj_RungeKutta`` semantics
   (controls held over each step), the arithmetic of :func:`bgcrane.integrators.rk4_step`.
   Two backends evaluate the same source, :meth:`CraneRollout._rhs`: numpy over the whole
-  batch (above), or, with numba installed (the ``jit`` extra), a compiled kernel: ``_rhs`` is
+  batch, or, with numba installed (the ``jit`` extra), a compiled kernel: ``_rhs`` is
   traced once into straight-line scalar source (:mod:`bgcrane.codegen`, constants written
   exactly by ``repr``), which numba compiles with IEEE semantics together with the RK4 loop,
-  one state at a time, the batch shared by threads (the loop releases the GIL). numpy's
-  per-call overhead, not its arithmetic, bounds the numpy rollout; the compiled one does
-  the ~1000 floating-point operations of a step without it.
+  one state at a time, the batch shared by threads (the loop releases the GIL). The numpy
+  path runs the arm's terms as the same traced, folded operations
+  (:func:`bgcrane.codegen.folded`); its arrays are component-major (one contiguous row per
+  quantity), its constants arrays of the batch's length, and cos and sin come from
+  t = tan(θ/2) (numpy's float64 ``tan`` is vectorized, its ``cos`` and ``sin`` are not).
 
 The tests (``tests/test_fast_paths.py``) check both against the reference paths: the static
 terms against ``closed_form.crane_dynamics`` and the generic :class:`bgcrane.Model`, the
-right-hand side against ``CraneSystem.acceleration`` (whose tip and wire formulas the rollout
-evaluates in batched form), and rollouts against ``integrators.integrate`` and MuJoCo.
+right-hand side against ``CraneSystem.acceleration`` (the closed form, whose tip and wire
+formulas the rollout evaluates in batched form), and rollouts against
+``integrators.integrate`` and MuJoCo.
 """
 
 from __future__ import annotations
 
+import functools
 import os
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -47,16 +45,15 @@ from . import closed_form as cf
 from . import codegen
 from .cylinders import planar_triangle
 from .errors import InputError, NumericalError
+from .newton_euler import bias, link_constants, mass_matrix, solve_mass_matrix
 from .wire import tension as wire_tension
 
 __all__ = ["BACKENDS", "CraneRollout", "StaticTerms", "crane_static_terms"]
 
+_ZERO3 = (0.0, 0.0, 0.0)
+
 #: Backends of :class:`CraneRollout`.
 BACKENDS = ("auto", "numba", "numpy")
-
-#: States per chunk of :func:`crane_static_terms`: about 40 temporaries of this length stay in
-#: a 2 MiB cache.
-STATIC_CHUNK = 4096
 
 
 class _Constants:
@@ -97,42 +94,6 @@ def _cos_sin(theta: np.ndarray, half, one, *, tan=np.tan) -> tuple[np.ndarray, n
     return (one - t2) * inv, (t + t) * inv
 
 
-class _Angle:
-    """An angle carried as its (cos, sin), arrays of one shape; ``+`` is the angle sum.
-
-    :func:`bgcrane.closed_form.crane_terms` only takes cos and sin of θ2, θ3 and θ2 + θ3, so
-    it accepts these with ``cos=_cos, sin=_sin``. The last sum is kept, as ``crane_terms``
-    forms ``t2 + t3`` once for the cosine and once for the sine.
-    """
-
-    __slots__ = ("_sum", "c", "s")
-
-    def __init__(self, c, s):
-        self.c, self.s = c, s
-        self._sum = None
-
-    def __add__(self, other: _Angle) -> _Angle:
-        if self._sum is not None and self._sum[0] is other:
-            return self._sum[1]
-        out = _Angle(self.c * other.c - self.s * other.s, self.s * other.c + self.c * other.s)
-        self._sum = (other, out)
-        return out
-
-
-def _cos(angle: _Angle):
-    return angle.c
-
-
-def _sin(angle: _Angle):
-    return angle.s
-
-
-def _terms(params: cf.CraneParams, a2: _Angle, a3: _Angle, d1, d2, d3):
-    """``crane_terms`` and C q̇ = ``crane_coriolis_times_v`` at angles θ2, θ3 and rates."""
-    t = cf.crane_terms(params, a2, a3, cos=_cos, sin=_sin)
-    return t, cf.crane_coriolis_times_v(t, d1, d2, d3)
-
-
 @dataclass(frozen=True)
 class StaticTerms:
     """The crane's static terms at a batch of states.
@@ -155,17 +116,22 @@ def _states(name: str, x, n: int) -> np.ndarray:
     return np.atleast_2d(arr)
 
 
-def crane_static_terms(params: cf.CraneParams, q, v, *, chunk: int = STATIC_CHUNK) -> StaticTerms:
-    """M, C q̇ and g of the crane's closed form at a batch of states, fast.
+def crane_static_terms(params: cf.CraneParams, q, v, *, chunk: int | None = None) -> StaticTerms:
+    """M, C q̇ and g of the crane at a batch of states, fast: the generated kernels of the
+    general path (:class:`bgcrane.kernels.ModelKernels` of
+    :func:`bgcrane.closed_form.crane_chain`, ``static_terms``), so that every robot and the
+    crane share one source, :mod:`bgcrane.newton_euler`.
 
-    Equal to ``closed_form.crane_dynamics(params, q, v)``'s ``M``, ``C @ v`` and ``g`` up to
-    round-off (the tests bound the difference by 1e-13 of the largest entry).
+    Equal to the seed's closed form ``closed_form.crane_dynamics(params, q, v)``'s ``M``,
+    ``C @ v`` and ``g`` up to round-off (the tests bound the difference by 1e-13 of the
+    largest entry), and to ``bgcrane.load("crane")``'s reference path alike.
 
     Args:
         params: from :func:`bgcrane.closed_form.crane_params`.
         q: joint angles (slew, luff, knuckle) [rad], shape (batch, 3) or (3,).
         v: joint rates [rad/s], same shape.
-        chunk: states processed per pass (keeps the temporaries in cache).
+        chunk: states per kernel call (None: the whole batch in one call, split over the
+            threads).
 
     Returns:
         :class:`StaticTerms` with a leading batch dimension (1 for a single state).
@@ -176,28 +142,24 @@ def crane_static_terms(params: cf.CraneParams, q, v, *, chunk: int = STATIC_CHUN
     qb, vb = _states("q", q, 3), _states("v", v, 3)
     if qb.shape != vb.shape:
         raise InputError("v", f"shape {qb.shape} like q", f"shape {vb.shape}")
-    if int(chunk) < 1:
-        raise InputError("chunk", "a positive number of states", chunk)
+    if chunk is not None and int(chunk) < 1:
+        raise InputError("chunk", "a positive number of states, or None", chunk)
+    kern = _crane_kernels(params)
     n = qb.shape[0]
-    M = np.zeros((n, 3, 3))
-    Cv = np.empty((n, 3))
-    g = np.zeros((n, 3))
-    chunk = int(chunk)
-    for lo in range(0, n, chunk):
-        s = slice(lo, min(n, lo + chunk))
-        qs, vs = qb[s], vb[s]
-        c2, s2 = _cos_sin(qs[:, 1], 0.5, 1.0)
-        c3, s3 = _cos_sin(qs[:, 2], 0.5, 1.0)
-        t, cv = _terms(params, _Angle(c2, s2), _Angle(c3, s3), vs[:, 0], vs[:, 1], vs[:, 2])
-        Ms = M[s]
-        Ms[:, 0, 0] = t.M11
-        Ms[:, 1, 1] = t.M22
-        Ms[:, 1, 2] = t.M23
-        Ms[:, 2, 1] = t.M23
-        Ms[:, 2, 2] = t.M33
-        Cv[s, 0], Cv[s, 1], Cv[s, 2] = cv
-        g[s, 1], g[s, 2] = t.g2, t.g3
-    return StaticTerms(M=M, Cv=Cv, g=g)
+    if chunk is None or int(chunk) >= n:
+        return StaticTerms(*kern.static_terms(qb, vb))
+    parts = [kern.static_terms(qb[lo : lo + int(chunk)], vb[lo : lo + int(chunk)])
+             for lo in range(0, n, int(chunk))]  # fmt: skip
+    return StaticTerms(*(np.concatenate(p) for p in zip(*parts, strict=True)))
+
+
+@functools.lru_cache(maxsize=8)
+def _crane_kernels(params: cf.CraneParams):
+    """The generated kernels of the crane of ``params`` (built once per parameters)."""
+    from .kernels import ModelKernels
+    from .model import Model
+
+    return ModelKernels(Model(cf.crane_chain(params)))
 
 
 def _cos_sin_off(tri) -> tuple[float, float]:
@@ -214,8 +176,9 @@ class CraneRollout:
         M(θ) θ̈ + C θ̇ + g(θ) + D θ̇ = T(θ) u + Jᵀ F e,    m ẍ = m g⃗ − F e,
 
     or, with ``payload=False``, the bare three-joint crane M θ̈ + C θ̇ + g + D θ̇ = T(θ) u (the
-    MJCF without its payload body and wire). M is block diagonal (M12 = M13 = 0), so
-    θ̈1 = τ1 / M11 and the (luff, knuckle) block is inverted in closed form.
+    MJCF without its payload body and wire). M, C θ̇ and g are the generic Newton-Euler and
+    composite-rigid-body terms of the URDF's links (:meth:`_arm_bias`, :meth:`_arm_accel`),
+    the crane's closed form checking them.
 
     The sheave must lie on the jib axis (as in the shipped crane) so that its position has the
     closed form p = (ρ c1, ρ s1, h + l1 s2 + l2 s23), ρ = l1 c2 + l2 c23.
@@ -256,8 +219,11 @@ class CraneRollout:
         self.payload = bool(payload)
         self.n = 6 if self.payload else 3
         chain = system.model.chain
-        params = cf.crane_params(chain)
+        params = cf.crane_params(chain)  # the crane must fit the closed form (sheave, tip)
         self._params = params
+        self._links = link_constants(chain)
+        self._accel0 = tuple(-float(x) for x in system.gravity_m_s2)
+        self._fold_arm()
         k = _Constants()
         k.l1, k.one = float(params.l1), 1.0
         eq = system.equipment
@@ -321,6 +287,29 @@ class CraneRollout:
         return l2
 
     # ------------------------------------------------------------------ right-hand side
+    def _fold_arm(self) -> None:
+        """The numpy path's arm terms: :meth:`_arm_bias` and :meth:`_arm_accel` traced and
+        folded (:func:`bgcrane.codegen.folded`), the operations the compiled kernel runs,
+        not newton_euler itself on arrays (which multiplies by every structural zero)."""
+        names = ("c1", "s1", "c2", "s2", "c3", "s3")
+        self._arm = (
+            codegen.folded(self._arm_bias, (*names, "d1", "d2", "d3"), label="arm_bias"),
+            codegen.folded(self._arm_accel, (*names, "tau1", "tau2", "tau3"), label="arm_accel"),
+        )
+
+    def _arm_bias(self, c1, s1, c2, s2, c3, s3, d1, d2, d3) -> list:
+        """C(θ, θ̇) θ̇ + g(θ) of the arm [N m] by Newton-Euler (:func:`bgcrane.newton_euler.bias`
+        on the URDF's links, the generic source every model's kernels use), from the joints'
+        cos and sin and rates [rad/s]."""
+        joints = ((c1, s1), (c2, s2), (c3, s3))
+        return bias(self._links, joints, [d1, d2, d3], _ZERO3, _ZERO3, self._accel0)
+
+    def _arm_accel(self, c1, s1, c2, s2, c3, s3, tau1, tau2, tau3) -> list:
+        """θ̈ = M(θ)⁻¹ τ [rad/s²]: M by the composite-rigid-body algorithm, solved by its
+        sparse Lᵀ D L (:mod:`bgcrane.newton_euler`), from cos, sin and the net efforts [N m]."""
+        joints = ((c1, s1), (c2, s2), (c3, s3))
+        return solve_mass_matrix(mass_matrix(self._links, joints), [tau1, tau2, tau3])
+
     def _accel(self, q, v, u, out):
         """q̈ into ``out``; q, v, out shape (n, batch) component-major, u (3, batch) or None."""
         return self._rhs(self._constants(q.shape[1]), np, q, v, u, out)
@@ -338,7 +327,8 @@ class CraneRollout:
         ``subtract``, ``multiply``, ``divide``; its branches depend on the system, not on
         the state.
 
-        M, C q̇ and g come from ``closed_form.crane_terms``; the tip, wire and cylinder terms
+        M, C q̇ and g come from :mod:`bgcrane.newton_euler` (:meth:`_arm_bias`,
+        :meth:`_arm_accel`); the tip, wire and cylinder terms
         are the batched form of ``CraneSystem.tip``, ``wire_state`` and ``transformer``, held
         to ``CraneSystem.acceleration`` within 1e-12 by the tests.
 
@@ -349,14 +339,13 @@ class CraneRollout:
         trig_c, trig_s = _cos_sin(q[:3], k.half3, k.one3, tan=ops.tan)
         c1, c2, c3 = trig_c
         s1, s2, s3 = trig_s
-        a2, a3 = _Angle(c2, s2), _Angle(c3, s3)
-        a23 = a2 + a3  # kept by a2: crane_terms reuses it
-        c23, s23 = a23.c, a23.s
+        c23, s23 = c2 * c3 - s2 * s3, s2 * c3 + c2 * s3
         d1, d2, d3 = v[0], v[1], v[2]
-        t, (cv1, cv2, cv3) = _terms(self._params, a2, a3, d1, d2, d3)
+        trig = (c1, s1, c2, s2, c3, s3)
+        arm_bias, arm_accel = self._arm if ops is np else (self._arm_bias, self._arm_accel)
         # τ = T u + Jᵀ F e − C q̇ − g − D q̇, collected as h = (C q̇ + g + D q̇) − Jᵀ F e, so
-        # that τ = T u − h.
-        h1, h2, h3 = cv1, cv2 + t.g2, cv3 + t.g3
+        # that τ = T u − h; C q̇ + g by Newton-Euler (the generic source, as every model's).
+        h1, h2, h3 = arm_bias(*trig, d1, d2, d3)
         damping = self._k.damping
         if damping[0] != 0.0:
             h1 = h1 + k.d1 * d1
@@ -410,11 +399,9 @@ class CraneRollout:
         tau1, tau2, tau3 = (
             -h if f is None else f - h for f, h in zip(drive, (h1, h2, h3), strict=True)
         )
-        m22, m23, m33 = t.M22, t.M23, t.M33
-        ops.divide(tau1, t.M11, out=out[0])
-        inv_det = k.one / (m22 * m33 - m23 * m23)
-        ops.multiply(m33 * tau2 - m23 * tau3, inv_det, out=out[1])
-        ops.multiply(m22 * tau3 - m23 * tau2, inv_det, out=out[2])
+        acc = arm_accel(*trig, tau1, tau2, tau3)
+        for i in range(3):
+            ops.multiply(acc[i], k.one, out=out[i])  # exact: stored in the caller's row
         return out
 
     def _batch(self, name, x, batch=None) -> np.ndarray:

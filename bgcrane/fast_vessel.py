@@ -3,7 +3,8 @@
 The right-hand side is that of :class:`bgcrane.crane_system.CraneSystem` with a vessel: the
 crane by Newton-Euler in its root frame, moving with the deck (:func:`bgcrane.newton_euler.bias`,
 the base's angular velocity and acceleration and its origin's acceleration entering exactly),
-M(θ) from :func:`bgcrane.closed_form.crane_terms` (the base does not change it), the payload a
+M(θ) by the composite-rigid-body algorithm (:func:`bgcrane.newton_euler.mass_matrix`, solved by
+its sparse Lᵀ D L; the base does not change it), the payload a
 point mass in the world on the wire (:func:`bgcrane.wire.tension`), the sheave where the
 deck carries it (:func:`bgcrane.crane_system.tip_terms`), and the hold controller
 (:meth:`bgcrane.scenarios.LiftController.effort`) held over each step. Each of those is
@@ -31,9 +32,9 @@ import numpy as np
 from . import closed_form as cf
 from . import codegen
 from .errors import InputError, NumericalError
-from .fast import _Angle, _cos, _cos_sin, _sin
+from .fast import _cos_sin
 from .integrators import DIVERGENCE_LIMIT
-from .newton_euler import bias, link_constants
+from .newton_euler import bias, link_constants, mass_matrix, solve_mass_matrix
 from .vessel import MotionTable, hermite_value, mount_terms, ship_terms
 from .wire import tension as wire_tension
 
@@ -208,8 +209,7 @@ class VesselRollout:
         p, rot, vb, w = b[0:3], [b[3:6], b[6:9], b[9:12]], b[12:15], b[15:18]
         (c1, s1), (c2, s2), (c3, s3) = trig
         d = [v[0], v[1], v[2]]
-        a23 = _Angle(c2, s2) + _Angle(c3, s3)
-        pos, jac = _tip(k, c1, s1, c2, s2, a23.c, a23.s)
+        pos, jac = _tip(k, c1, s1, c2, s2, c2 * c3 - s2 * s3, s2 * c3 + c2 * s3)
         tip_v = [jac[i][0] * d[0] + jac[i][1] * d[1] + jac[i][2] * d[2] for i in range(3)]
         r = [rot[i][0] * pos[0] + rot[i][1] * pos[1] + rot[i][2] * pos[2] for i in range(3)]
         rv = [rot[i][0] * tip_v[0] + rot[i][1] * tip_v[1] + rot[i][2] * tip_v[2]
@@ -248,9 +248,7 @@ class VesselRollout:
         rot = [b[3:6], b[6:9], b[9:12]]
         w_r, al_r, ac_r = b[18:21], b[21:24], b[24:27]
         trig = self._trig(ops, q)
-        _, (c2, s2), (c3, s3) = trig
         d = [v[0], v[1], v[2]]
-        t = cf.crane_terms(k.params, _Angle(c2, s2), _Angle(c3, s3), cos=_cos, sin=_sin)
         hb = bias(k.links, trig, d, w_r, al_r, ac_r)  # C θ̇ + g on the moving base
         wire = self._wire(k, ops, q, v, b, trig)
         jac, fw = wire["jac"], wire["fw"]
@@ -274,10 +272,9 @@ class VesselRollout:
         for i in range(3):
             jtf = jac[0][i] * fr[0] + jac[1][i] * fr[1] + jac[2][i] * fr[2]
             tau.append(((drive[i] + jtf) - k.damping[i] * d[i]) - hb[i])
-        out[0] = tau[0] / t.M11
-        inv_det = 1.0 / (t.M22 * t.M33 - t.M23 * t.M23)
-        out[1] = (t.M33 * tau[1] - t.M23 * tau[2]) * inv_det
-        out[2] = (t.M22 * tau[2] - t.M23 * tau[1]) * inv_det
+        # M(θ) by the composite-rigid-body algorithm (the moving base does not change it),
+        # solved by its sparse Lᵀ D L: the generic source of every model's kernels
+        out[0:3] = solve_mass_matrix(mass_matrix(k.links, trig), tau)
         for i in range(3):
             out[3 + i] = k.gravity[i] - k.inv_mass * fw[i]
         if k.winch:

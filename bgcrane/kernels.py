@@ -54,6 +54,7 @@ from .codegen import (
     _operand,
     compile_module,
     kernel_cache_dir,
+    live_lines,
     resolve_backend,
 )
 from .errors import InputError
@@ -247,8 +248,9 @@ class ModelKernels:
             v = [trace.var(f"v{i}") for i in range(n)]
             x = [trace.var(f"x{i}") for i in range(n)]
             outs = self._evaluate(name, q, v, x, TRACE_OPS)
+            lines = live_lines(trace.lines, outs)
             used = set()
-            for line in trace.lines:
+            for line in lines:
                 used.update(tok for tok in _tokens(line) if tok[:1] in "qvx")
             for o in outs:
                 if hasattr(o, "name"):
@@ -260,7 +262,7 @@ class ModelKernels:
                     for i, var in enumerate(vars_)
                     if var.name in used
                 ]
-            body += [f"        {line}" for line in trace.lines]
+            body += [f"        {line}" for line in lines]
             body += [f"        out[b, {j}] = {_operand(o)}" for j, o in enumerate(outs)]
             parts.append("\n".join(body))
         return "\n\n\n".join(parts) + "\n"
@@ -279,7 +281,8 @@ class ModelKernels:
         v = [trace.var(f"v{i}") for i in range(n)]
         x = [trace.var(f"x{i}") for i in range(n)]
         outs = self._evaluate(fname, q, v, x, TRACE_OPS)
-        used = {tok for line in trace.lines for tok in _tokens(line.split(" = ", 1)[1])}
+        lines = live_lines(trace.lines, outs)
+        used = {tok for line in lines for tok in _tokens(line.split(" = ", 1)[1])}
         used |= {o.name for o in outs if hasattr(o, "name")}
         names = [var.name for var in (*q, *v, *x)]
 
@@ -294,7 +297,7 @@ class ModelKernels:
                 " long stride, int real)",
                 "{",
                 *(f"    const bgv {nm} = in[{i}];" for i, nm in enumerate(names) if nm in used),
-                *(line[4:] for line in _c_body(trace.lines)),
+                *(line[4:] for line in _c_body(lines)),
                 "    if (vout) {",
                 *(f"        vout[{j}] = {value(o, False)};" for j, o in enumerate(outs)),
                 "        return;",

@@ -113,13 +113,18 @@ def _mat_t_vec(m, x):
 
 
 def _joint_rotation(link: LinkConstants, c, s):
-    """Q = R₀ Rot(a, θ), Rot = c I + s [a]× + (1 − c) a aᵀ, from c = cos θ, s = sin θ."""
+    """Q = R₀ Rot(a, θ), Rot = c I + s [a]× + (1 − c) a aᵀ, from c = cos θ, s = sin θ (the
+    diagonal entry of an axis ±e_i written as the exact 1 it is, not c + (1 − c))."""
     ax, ay, az = link.axis
     k = 1.0 - c
+
+    def diagonal(a):  # about a unit axis ±e_i, Rot_ii = c + (1 − c) = 1 exactly
+        return 1.0 if abs(a) == 1.0 else c + k * a * a
+
     rot = (
-        (c + k * ax * ax, k * ax * ay - s * az, k * ax * az + s * ay),
-        (k * ay * ax + s * az, c + k * ay * ay, k * ay * az - s * ax),
-        (k * az * ax - s * ay, k * az * ay + s * ax, c + k * az * az),
+        (diagonal(ax), k * ax * ay - s * az, k * ax * az + s * ay),
+        (k * ay * ax + s * az, diagonal(ay), k * ay * az - s * ax),
+        (k * az * ax - s * ay, k * az * ay + s * ax, diagonal(az)),
     )
     r0 = link.rotation
     cols = [(rot[0][j], rot[1][j], rot[2][j]) for j in range(3)]

@@ -9,7 +9,6 @@ from functools import cache
 
 import numpy as np
 
-from . import closed_form as cf
 from .errors import InputError
 from .wire import FLOAT_OPS
 
@@ -182,6 +181,10 @@ class LiftController:
         )
         self._m0_rows = tuple(tuple(float(x) for x in row) for row in self._m0)
         self._weight = tuple(float(x) for x in plant.mass_kg * plant.gravity_m_s2)
+        from .newton_euler import link_constants
+
+        self._links = link_constants(plant.model.chain)  # g(θ) by Newton-Euler, as the plant
+        self._accel0 = tuple(-float(x) for x in plant.gravity_m_s2)
         # T(θ) is diagonal (actuator i drives joint i): None for the slew motor, else the
         # cylinder's triangle.
         diagonal = [None, None, None]
@@ -216,16 +219,14 @@ class LiftController:
         """
         from .crane_system import tip_terms
         from .cylinders import triangle_arm
-        from .fast import _Angle, _cos, _sin
+        from .newton_euler import bias
 
         plant = self._plant
         (c1, s1), (c2, s2), (c3, s3) = trig
-        a2, a3 = _Angle(c2, s2), _Angle(c3, s3)
-        a23 = a2 + a3
-        terms = cf.crane_terms(plant._terms._params, a2, a3, cos=_cos, sin=_sin)
-        g = (0.0, terms.g2, terms.g3)  # g1 = 0: the slew axis is vertical
+        zero = (0.0, 0.0, 0.0)
+        g = bias(self._links, trig, [0.0, 0.0, 0.0], zero, zero, self._accel0)  # g(θ)
         h, l1, l2 = plant._tip
-        _, jac = tip_terms(h, l1, l2, c1, s1, c2, s2, a23.c, a23.s)
+        _, jac = tip_terms(h, l1, l2, c1, s1, c2, s2, c2 * c3 - s2 * s3, s2 * c3 + c2 * s3)
         wx, wy, wz = self._weight
         kp, kd = self._kp, self._kd
         pd = [ddref[i] + kd * (dref[i] - dtheta[i]) + kp * (ref[i] - theta[i]) for i in range(3)]

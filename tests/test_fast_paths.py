@@ -113,7 +113,7 @@ def test_static_terms_equal_closed_form(params):
     q = rng.uniform(-np.pi, np.pi, (5000, 3))
     v = rng.uniform(-2.0, 2.0, (5000, 3))
     ref = cf.crane_dynamics(params, q, v)
-    for chunk in (fast.STATIC_CHUNK, 777):
+    for chunk in (None, 777):
         got = fast.crane_static_terms(params, q, v, chunk=chunk)
         assert got.M.shape == (5000, 3, 3) and got.Cv.shape == got.g.shape == (5000, 3)
         assert _rel(got.M, ref.M) <= TOL["closed_form_rel"]

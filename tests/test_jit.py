@@ -15,7 +15,6 @@ import numba  # noqa: F401  (the test extra has it: a missing numba fails here, 
 import numpy as np
 import pytest
 
-from bgcrane import closed_form as cf
 from bgcrane import codegen, fast
 from bgcrane.crane_system import CraneSystem
 from bgcrane.errors import InputError, NumericalError
@@ -215,38 +214,36 @@ def _python_rhs(source: str):
     return namespace["rhs"]
 
 
-def test_kernel_is_generated_from_crane_terms(pairs, monkeypatch):
-    """The kernel follows closed_form.crane_terms, not a copy of it: with crane_terms patched
-    (M11 + 1000 kg m²) and with a parameter changed (m3 + 1 %), the regenerated source
-    changes, and run as Python it equals the numpy path under the same change."""
+def test_kernel_is_generated_from_the_urdf_links(pairs):
+    """The kernel follows the generic source (bgcrane.newton_euler on the URDF's links), not a
+    copy of it: with the jib 1 % heavier in the links, the regenerated source changes, and
+    run as Python it equals the numpy path under the same change; unchanged, it is the same
+    source and equals the numpy path."""
     jit, _ = pairs["smooth_cable"]
     system = jit.system
     q, v, u = _states(np.random.default_rng(16), system, 20)
     plain = jit.kernel_source()
 
-    def check(roll) -> str:
+    def check(roll, links=None) -> str:
+        if links is not None:
+            roll._links = links
         src = roll.kernel_source()
         rhs = _python_rhs(src)
         got = np.array([rhs(*q[i], *v[i], *u[i]) for i in range(len(q))])
         want = fast.CraneRollout(system, backend="numpy")
-        want._params = roll._params
+        if links is not None:
+            want._links = links
+            want._fold_arm()
         assert _rel(got, want.acceleration(q, v, u)) <= TOL["rhs_rel"]
         return src
 
     assert check(jit) == plain
-    original = cf.crane_terms
-
-    def heavier_slew(*args, **kwargs):
-        t = original(*args, **kwargs)
-        return t._replace(M11=t.M11 + 1000.0)
-
-    monkeypatch.setattr(cf, "crane_terms", heavier_slew)
-    patched = check(fast.CraneRollout(system, backend="numba"))
-    assert patched != plain and "1000.0" in patched
-    monkeypatch.undo()
-    heavier = fast.CraneRollout(system, backend="numba")
-    heavier._params = dataclasses.replace(heavier._params, m3=heavier._params.m3 * 1.01)
-    assert check(heavier) != plain
+    links = list(jit._links)
+    links[2] = dataclasses.replace(links[2], mass_kg=links[2].mass_kg * 1.01)
+    heavier = check(fast.CraneRollout(system, backend="numba"), tuple(links))
+    assert heavier != plain
+    one = (*q[0], *v[0], *u[0])
+    assert np.any(np.array(_python_rhs(heavier)(*one)) != np.array(_python_rhs(plain)(*one)))
 
 
 def test_tracer_writes_exact_constants_and_refuses_branches():

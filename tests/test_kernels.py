@@ -105,8 +105,10 @@ def test_kernels_equal_the_reference_on_chains_and_trees(models, backend):
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_static_terms_in_one_pass_and_the_crane_fast_path(models, backend):
     """static_terms gives M, C q̇, g as the separate kernels do, on a tree; on the crane it
-    equals the hand-written bgcrane.fast.crane_static_terms (one source: the generic
-    algorithm reproduces the re-expressed terms) to 1e-13 relative."""
+    equals the seed's closed form (closed_form.crane_dynamics, derived by Lagrange apart
+    from the Newton-Euler source) to 1e-13 relative, and so does bgcrane.fast's
+    crane_static_terms, which runs these kernels for the chain of the crane's parameters
+    (closed_form.crane_chain)."""
     from bgcrane import closed_form, fast
 
     for label in ("panda (tree: fingers)", "crane"):
@@ -116,9 +118,14 @@ def test_static_terms_in_one_pass_and_the_crane_fast_path(models, backend):
         m, cv, g = k.static_terms(q, v)
         assert _error(m, k.mass_matrix(q)) <= 1e-15
         assert _error(cv, k.coriolis_force(q, v)) <= 1e-15 and _error(g, k.gravity(q)) <= 1e-15
-    hand = fast.crane_static_terms(closed_form.crane_params(model.chain), q, v)
-    for ours, theirs in ((m, hand.M), (cv, hand.Cv), (g, hand.g)):
+    params = closed_form.crane_params(model.chain)
+    ref = closed_form.crane_dynamics(params, q, v)
+    terms = fast.crane_static_terms(params, q, v)
+    for ours, theirs in ((m, ref.M), (cv, np.einsum("bij,bj->bi", ref.C, v)), (g, ref.g)):
         assert _error(ours, theirs) <= 1e-13
+    for ours, theirs in ((terms.M, m), (terms.Cv, cv), (terms.g, g)):
+        assert _error(ours, theirs) <= 1e-13
+    assert closed_form.crane_params(closed_form.crane_chain(params)) == params
 
 
 def test_numpy_and_compiled_kernels_are_the_same_arithmetic(models):
