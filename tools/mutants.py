@@ -376,6 +376,22 @@ MUTANTS = (
         "gravity taken into the free flyer's root axes by R instead of Rᵀ",
     ),
     Mutant(
+        "tracer_commutes_minus",
+        "bgcrane/codegen.py",
+        'if op in "+*" and right < left:',
+        'if op in "+-*" and right < left:',
+        ("tests/test_kernels.py", "-k", "reference_on_chains and c"),
+        "the tracer swaps the operands of a subtraction as if it commuted",
+    ),
+    Mutant(
+        "rodrigues_unit_diagonal",
+        "bgcrane/newton_euler.py",
+        "return 1.0 if abs(a) == 1.0 else c + k * a * a",
+        "return 1.0 if abs(a) == 1.0 else c + k * a",
+        ("tests/test_kernels.py", "-k", "reference_on_chains and numpy"),
+        "the Rodrigues diagonal of an axis off the coordinate axes drops one factor of a",
+    ),
+    Mutant(
         "base_power_sign",
         "bgcrane/crane_system.py",
         "base_power = np.sum((total_force - wire_wrench) * v0, axis=1)",

@@ -3,7 +3,8 @@
 Each goal of the performance issue is a ratio measured side by side in this one process (or,
 for the ``validate`` command, by subprocess from it):
 
-1. static terms: :func:`bgcrane.fast.crane_static_terms` (M, C q̇, g) over a batch of crane
+1. static terms: :func:`bgcrane.fast.crane_static_terms` (M, C q̇, g: the generated kernels of
+   the crane's chain) over a batch of crane
    configurations against Pinocchio's Python per-call loop over the same configurations;
 2. rollouts: :class:`bgcrane.fast.CraneRollout` (RK4, crane with wire and payload) against
    ``mujoco.rollout`` with the same thread count, dt, model and initial states, with the
