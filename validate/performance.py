@@ -374,6 +374,13 @@ def bench_generic(*, batch: int = 100_000, repeats: int = 3, seed: int = 0) -> d
                 cpp_speedup=tp / to,
                 batched_agreement_rel=err,
             )
+        # The fallback without a C compiler or numba: the same source on numpy columns.
+        slow = ModelKernels(model, backend="numpy")
+        for name, f in funcs.items():
+            call = getattr(slow, name)
+            t_np = _median_time(lambda call=call, a=args[name]: call(*a), 1)
+            f["numpy_ns_per_config"] = t_np / batch * 1e9
+            f["numpy_speedup"] = f["pinocchio_loop_ns_per_config"] / f["numpy_ns_per_config"]
         overhead = _median_time(empty_loop, 3) / batch * 1e9
         for f in funcs.values():
             f["pinocchio_cpp_estimate_ns"] = max(f["pinocchio_loop_ns_per_config"] - overhead, 0.0)
@@ -1160,6 +1167,11 @@ def format_generic(g: dict | None, verdict: str = "", cpp: str = "", first: str 
                 f"binding: {f['pinocchio_cpp_estimate_ns']:6.1f} ns; rel. diff. "
                 f"{f['agreement_rel']:.0e})"
             )
+            if "numpy_ns_per_config" in f:
+                lines.append(
+                    f"     {'':17s} {f['numpy_ns_per_config']:8.1f}  "
+                    f"{'numpy fallback (no compiler)':26s} {'':8s}  {f['numpy_speedup']:5.2f}x"
+                )
             if "cpp_speedup" in f:
                 lines.append(
                     f"     {'':17s} {'':8s}  {f['pinocchio_batched'] + ' (C++)':26s} "
