@@ -176,8 +176,8 @@ def _fold(op: str, a, b):
     structural zeros and ones: joint axes, frame origins, diagonal inertias). Exact for
     finite x, up to the sign of a zero (x · 0 is −0 for negative x, folded to +0; no sum or
     product with it differs, except a result that is itself zero); not for x = inf or NaN,
-    which a traced
-    function must not produce from finite inputs anyway (the rollouts check their states)."""
+    which a traced function must not produce from finite inputs anyway (the rollouts check
+    their states)."""
     if op == "*":
         for x, c in ((a, b), (b, a)):
             if _is_number(c, 0.0):
