@@ -202,7 +202,7 @@ class Model(RobotDescription):
     (:meth:`kernels`, :mod:`bgcrane.kernels`, when a C compiler works): the same quantities
     by Newton-Euler, CRBA and a sparse Lᵀ D L solve, within 1.1e-13 of the spatial-algebra
     path relative to the largest entry (q̈: 5.1e-12, M's condition; ``tests/test_kernels.py``),
-    20-90× Pinocchio's Python loop. The first such call compiles them (0.6-3 s for an arm,
+    20-90× Pinocchio's Python loop. The first such call compiles them (0.3-1.6 s for an arm,
     then cached on disk). ``fast = False`` (attribute) keeps every call on the reference path.
 
     Args:
