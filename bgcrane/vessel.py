@@ -56,6 +56,14 @@ def _cross3f(a, b) -> tuple[float, float, float]:
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
+def _product(a, b) -> np.ndarray:
+    """a @ b, shapes (i, k) and (k, j), by numpy's own loop (einsum without BLAS): the same
+    bits whatever BLAS's thread count (OpenBLAS splits a product differently on 1 thread and
+    on many, and a Dask worker runs it on one), so that a sea's motion, and every case of a
+    sweep, repeats exactly."""
+    return np.einsum("ik,kj->ij", a, b, optimize=False)
+
+
 def euler_zyx(roll: float, pitch: float, yaw: float) -> np.ndarray:
     """R = Rz(yaw) Ry(pitch) Rx(roll), the ship's orientation (SNAME / Fossen's zyx
     convention, axes fixed in the world), shape (3, 3) (:func:`ship_terms`)."""
@@ -407,7 +415,7 @@ class IrregularSea:
         """Wave elevation η(t) [m] at the ship's reference point, t [s] scalar or array."""
         t = np.asarray(t, float)
         arg = np.multiply.outer(t, self.omega_rad_s) + self.phase_rad
-        return np.cos(arg) @ self.amplitude_m
+        return np.einsum("...k,k->...", np.cos(arg), self.amplitude_m, optimize=False)
 
     def dofs(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(ξ, ξ̇, ξ̈) of the six degrees of freedom at time t [s], each shape (6,)."""
@@ -429,7 +437,7 @@ class IrregularSea:
         w = self.omega_rad_s
         for lo in range(0, t.size, chunk):
             ts = t[lo : lo + chunk]
-            out[lo : lo + ts.size] = (coeffs @ np.exp(1j * np.multiply.outer(w, ts))).real.T
+            out[lo : lo + ts.size] = _product(coeffs, np.exp(1j * np.multiply.outer(w, ts))).real.T
         return out[:, :6], out[:, 6:12], out[:, 12:]
 
     def dofs_grid(self, spacing_s: float, count: int, *, chunk: int = 2048):
@@ -447,7 +455,7 @@ class IrregularSea:
             m = min(chunk, count - lo)
             rows = coeffs * np.exp(1j * w * (lo * h))
             rows_ri = np.concatenate([rows.real, -rows.imag], axis=1)
-            out[lo : lo + m] = (rows_ri @ local_ri[:, :m]).T
+            out[lo : lo + m] = _product(rows_ri, local_ri[:, :m]).T
         return out[:, :6], out[:, 6:12], out[:, 12:]
 
     def _response_rows(self) -> np.ndarray:
