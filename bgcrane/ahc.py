@@ -52,6 +52,8 @@ class AhcController:
             that world speed; z_ref then moves down with it from z_ref_m at t = 0).
         accel_feedforward: add the sheave's vertical acceleration a_t to the drive's command
             (without it the drive follows the rate reference with the lag of K_v).
+        hold: the joints' :class:`bgcrane.scenarios.HoldController` (default: the lift's
+            start, the shipped 20 t payload).
 
     Raises:
         InputError: a system without vessel or winch, a gain ≤ 0 or not finite, dt ≤ 0.
@@ -68,6 +70,7 @@ class AhcController:
         gain_speed_1_s: float = 10.0,
         lowering_m_s: float = 0.0,
         accel_feedforward: bool = True,
+        hold=None,
     ):
         from .scenarios import HoldController
 
@@ -88,7 +91,9 @@ class AhcController:
         self.lowering_m_s = float(lowering_m_s)
         self.accel_feedforward = bool(accel_feedforward)
         self.stiffness_n_m = float(system.stiffness_n_m)
-        self.hold = HoldController()
+        if hold is not None and not isinstance(hold, HoldController):
+            raise InputError("AhcController.hold", "None or a HoldController", hold)
+        self.hold = HoldController() if hold is None else hold
         self.payout0_m: float | None = None
 
     def start(self, payout_m: float) -> AhcController:
@@ -220,14 +225,17 @@ class AhcCase:
             duration_s.
     """
 
-    def __init__(self, system, q0, v0, sea, duration_s):
+    def __init__(self, system, q0, v0, sea, duration_s, hold=None):
         self.system, self.q0, self.v0, self.sea = system, q0, v0, sea
         self.duration_s = float(duration_s)
         self.z_ref_m = float(q0[5])
+        self.hold = hold
 
     def controller(self, on: bool = True, **gains) -> AhcController:
         """The heave compensation on or off (the winch holding its length), for this case."""
-        c = AhcController(self.system, z_ref_m=self.z_ref_m, dt_s=1e-3, on=on, **gains)
+        c = AhcController(
+            self.system, z_ref_m=self.z_ref_m, dt_s=1e-3, on=on, hold=self.hold, **gains
+        )
         return c.start(self.q0[6])
 
 
@@ -242,15 +250,23 @@ def ahc_case(
     winch=None,
     wire_semantics: str = "smooth_cable",
     rao=None,
+    payload_kg: float | None = None,
+    pose_rad=None,
 ) -> AhcCase:
     """The :class:`AhcCase` of a sea state (defaults: :data:`AHC_HOLD`).
 
+    Args:
+        payload_kg: the payload's mass [kg] (default: the equipment's, 20 t); the hold
+            controller compensates its static weight.
+        pose_rad: the crane's held (slew, luff, knuckle) [rad] (default: the lift's start,
+            :data:`bgcrane.scenarios.LIFT_START`).
+
     Raises:
         InputError: a sea state the RAO table cannot carry, a payout outside the winch's
-            range.
+            range, a payload mass that is not positive, a pose that is not 3 angles.
     """
     from .crane_system import CraneSystem
-    from .scenarios import LIFT_START, VESSEL_MOUNT_M, on_vessel
+    from .scenarios import LIFT_START, VESSEL_MOUNT_M, HoldController, on_vessel
     from .vessel import IrregularSea, MotionTable, Mount
     from .winch import Winch
 
@@ -263,8 +279,19 @@ def ahc_case(
     table = MotionTable(sea, duration_s + 1.0)
     system = CraneSystem(wire_semantics=wire_semantics, vessel=table, winch=winch)
     system.rest_length_m = float(payout_m)  # the hanging state's wire (q[6] from then on)
-    q0, v0 = on_vessel(table, *system.hanging_state(LIFT_START))
-    return AhcCase(system, np.array([*q0, payout_m]), np.array([*v0, 0.0]), sea, duration_s)
+    hold = None
+    if payload_kg is not None or pose_rad is not None:
+        if payload_kg is not None:
+            if not (isinstance(payload_kg, int | float) and math.isfinite(payload_kg)
+                    and payload_kg > 0):  # fmt: skip
+                raise InputError("payload_kg", "a positive mass [kg]", payload_kg)
+            system.mass_kg = float(payload_kg)
+        hold = HoldController(system, LIFT_START if pose_rad is None else pose_rad)
+    pose = LIFT_START if hold is None else hold.pose_rad
+    q0, v0 = on_vessel(table, *system.hanging_state(pose))
+    return AhcCase(
+        system, np.array([*q0, payout_m]), np.array([*v0, 0.0]), sea, duration_s, hold=hold
+    )
 
 
 def heave_reduction(z_off, z_on) -> float:

@@ -38,7 +38,7 @@ from .newton_euler import bias, link_constants, mass_matrix, solve_mass_matrix
 from .vessel import MotionTable, hermite_value, mount_terms, ship_terms
 from .wire import tension as wire_tension
 
-__all__ = ["BACKENDS", "STAT_KEYS", "WINCH_STAT_KEYS", "VesselRollout"]
+__all__ = ["BACKENDS", "EFFORT_STAT_KEYS", "STAT_KEYS", "WINCH_STAT_KEYS", "VesselRollout"]
 
 #: Backends of :class:`VesselRollout`: numba compiles the generated source; ``python`` runs
 #: the very same source uncompiled (slow: for checks without numba).
@@ -65,12 +65,17 @@ STAT_KEYS = (
     "tension_mean_n",
     "tension_max_n",
     "tension_min_n",
+    "tension_std_n",
     "static_tension_n",
     "daf",
     "slack_intervals",
     "snaps",
     "sway_max_deg",
 )
+#: With a controller, also: the largest |effort| of each actuator over every step (the held
+#: effort of the step; :data:`bgcrane.crane_system.ACTUATORS`: slew torque [N m], boom and jib
+#: cylinder forces [N]).
+EFFORT_STAT_KEYS = ("slew_torque_max_n_m", "boom_cylinder_force_max_n", "jib_cylinder_force_max_n")
 #: With a winch, also: the largest payout speed [m/s], acceleration [m/s²] and power |F L̇₀|
 #: [W], the steps on which the drive limited the command, and the paid-out length's range.
 WINCH_STAT_KEYS = (
@@ -284,12 +289,10 @@ class VesselRollout:
     def _control(self, k: _K, ops, t, params, q, v, b):
         """The controller's efforts at a state (nu), and with a winch the drive's demand
         before its limits (one more value)."""
-        from .scenarios import lift_reference
-
         trig = self._trig(ops, q)
-        ref, dref, ddref = (x.tolist() for x in lift_reference(0.0))
         ctrl = self.controller
         hold = ctrl.hold if self.winch else ctrl
+        ref, dref, ddref = (x.tolist() for x in hold.reference(0.0))
         u = hold.effort(ops, trig, list(q[:3]), list(v[:3]), ref, dref, ddref)
         if not self.winch:
             return u
@@ -417,10 +420,12 @@ class VesselRollout:
         Returns:
             dict: ``t`` (m,) [s], ``q``, ``v`` (m, n) the kept states, ``tension_n``,
             ``stretch_m``, ``sway_deg`` (m,) at them; ``statistics`` (:data:`STAT_KEYS`, over
-            every step: tension mean, max and min [N], the static tension m g [N], the
+            every step: tension mean, max, min and standard deviation [N], the static
+            tension m g [N], the
             dynamic amplification factor max / static, slack intervals and snaps as
             ``validate.vessel_stage.wire_statistics`` counts them, the largest sway [deg];
-            with a winch also :data:`WINCH_STAT_KEYS`);
+            with a controller also :data:`EFFORT_STAT_KEYS`, with a winch
+            :data:`WINCH_STAT_KEYS`);
             ``steps``, ``wall_s`` (stepping only) and ``table_s`` (tabulating the motion).
 
         Raises:
@@ -450,7 +455,8 @@ class VesselRollout:
         kept = steps // stride + 1 + (1 if steps % stride else 0)
         hist = np.zeros((kept, 2 * n + _AUX_COLS))
         stats = np.array([0.0, -np.inf, np.inf, 0.0, 0.0, 0.0, np.inf, 0.0,
-                          0.0, 0.0, 0.0, 0.0, np.inf, -np.inf, -1.0, -1.0])  # fmt: skip
+                          0.0, 0.0, 0.0, 0.0, np.inf, -np.inf, -1.0, -1.0,
+                          0.0, 0.0, 0.0, 0.0, 0.0, 0.0])  # fmt: skip
         par = self._parameters(y0)
         y = y0.copy()
         y_end = np.empty(2 * n)
@@ -484,16 +490,20 @@ class VesselRollout:
         if idx[-1] != steps:
             idx = np.append(idx, steps)
         static = float(self.system.mass_kg * np.linalg.norm(self.system.gravity_m_s2))
+        d_mean = stats[17] / stats[7]
         statistics = {
             "tension_mean_n": float(stats[0] / stats[7]),
             "tension_max_n": float(stats[1]),
             "tension_min_n": float(stats[2]),
+            "tension_std_n": float(math.sqrt(max(stats[18] / stats[7] - d_mean * d_mean, 0.0))),
             "static_tension_n": static,
             "daf": float(stats[1] / static),
             "slack_intervals": int(stats[3]),
             "snaps": int(stats[4]),
             "sway_max_deg": float(np.degrees(np.arccos(min(1.0, max(-1.0, stats[6]))))),
         }
+        if self.controller is not None:
+            statistics.update(zip(EFFORT_STAT_KEYS, (float(x) for x in stats[19:22]), strict=True))
         if self.winch:
             statistics.update(
                 winch_speed_max_m_s=float(stats[8]),
@@ -597,6 +607,8 @@ def _rollout_source(n: int, nu: int, ahc: bool, winch: bool) -> list[str]:
         "    cos_min, seen = stats[6], stats[7]",
         "    w_v, w_a, w_p, w_lim, w_lo, w_hi = stats[8], stats[9], stats[10], stats[11],"
         " stats[12], stats[13]",
+        "    t_ref, d_sum, d_sq = stats[16], stats[17], stats[18]",
+        "    e0, e1, e2 = stats[19], stats[20], stats[21]",
         "    lo_m, hi_m = par[0], par[1]",
         *(f"    cp{i} = par[{2 + i}]" for i in range(len(_CONTROL_PARAMS))),
         "    next_keep = ((k0 + stride - 1) // stride) * stride",
@@ -619,6 +631,12 @@ def _rollout_source(n: int, nu: int, ahc: bool, winch: bool) -> list[str]:
         "            n_slack += prev * (1.0 - taut)",
         "        prev = taut",
         "        t_sum += ten",
+        # σ from sums shifted by the first step's tension (no cancellation of m g)
+        "        if seen == 0.0:",
+        "            t_ref = ten",
+        "        d_t = ten - t_ref",
+        "        d_sum += d_t",
+        "        d_sq += d_t * d_t",
         "        if ten > t_max:",
         "            t_max = ten",
         "        if ten < t_min:",
@@ -627,6 +645,8 @@ def _rollout_source(n: int, nu: int, ahc: bool, winch: bool) -> list[str]:
         "            cos_min = csw",
         "        seen += 1.0",
     ]
+    for i in range(min(nu, 3)):
+        lines += [f"        if abs(u{i}) > e{i}:", f"            e{i} = abs(u{i})"]
     if winch:
         wv = f"y{m - 1}"
         lines += [
@@ -692,6 +712,8 @@ def _rollout_source(n: int, nu: int, ahc: bool, winch: bool) -> list[str]:
         "    stats[4], stats[5], stats[6], stats[7] = n_snap, prev, cos_min, seen",
         "    stats[8], stats[9], stats[10], stats[11] = w_v, w_a, w_p, w_lim",
         "    stats[12], stats[13] = w_lo, w_hi",
+        "    stats[16], stats[17], stats[18] = t_ref, d_sum, d_sq",
+        "    stats[19], stats[20], stats[21] = e0, e1, e2",
         "",
     ]
     return lines

@@ -165,10 +165,13 @@ class LiftController:
     clipped to the actuator limits. A pure function of (t, measured state).
     """
 
-    def __init__(self):
-        plant = _lift_plant()
+    def __init__(self, system=None, pose_rad=None):
+        plant = _lift_plant() if system is None else system
         self._plant = plant
-        theta0 = np.array(LIFT_START, float)
+        theta0 = np.array(LIFT_START if pose_rad is None else pose_rad, float)
+        if theta0.shape != (3,) or not np.all(np.isfinite(theta0)):
+            raise InputError("pose_rad", "3 finite joint angles [rad]", pose_rad)
+        self.pose_rad = tuple(float(x) for x in theta0)
         m0, _, _ = plant._terms.terms(theta0, np.zeros(3))
         _, jac = plant.tip(theta0)
         self._m0 = m0 + plant.mass_kg * jac.T @ jac
@@ -196,10 +199,14 @@ class LiftController:
             raise InputError("equipment", "the slew motor on joint 0", plant._motor_joint)
         self._diagonal = tuple(diagonal)
 
+    def reference(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """θ_ref(t), θ̇_ref, θ̈_ref [rad, rad/s, rad/s²], shapes (3,): :func:`lift_reference`."""
+        return lift_reference(t)
+
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         theta = q[:3].tolist()
         trig = [(math.cos(x), math.sin(x)) for x in theta]
-        ref, dref, ddref = (x.tolist() for x in lift_reference(t))
+        ref, dref, ddref = (x.tolist() for x in self.reference(t))
         return np.array(self.effort(FLOAT_OPS, trig, theta, v[:3].tolist(), ref, dref, ddref))
 
     def effort(self, ops, trig, theta, dtheta, ref, dref, ddref) -> list:
@@ -243,10 +250,23 @@ class LiftController:
 
 
 class HoldController(LiftController):
-    """The lift controller with the reference frozen at the start (used by the slack test)."""
+    """The lift controller holding a pose: by default the lift's start (the slack test, the
+    vessel scenarios), the 20 t ball of the shipped equipment.
 
-    def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        return super().__call__(0.0, q, v)
+    Args:
+        system: the :class:`bgcrane.crane_system.CraneSystem` whose kinematics, payload mass
+            (the static weight compensated) and actuator limits the controller uses
+            (default: the shipped crane and equipment).
+        pose_rad: the held (slew, luff, knuckle) [rad] (default :data:`LIFT_START`); M₀ is
+            taken there.
+
+    Raises:
+        InputError: a pose that is not 3 finite angles.
+    """
+
+    def reference(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The held pose, at rest, at every t."""
+        return np.array(self.pose_rad), np.zeros(3), np.zeros(3)
 
 
 # ------------------------------------------------------------------ the scenarios
