@@ -57,7 +57,8 @@ def build_parser() -> argparse.ArgumentParser:
             "  validate --urdf my_arm.urdf --mjcf my_arm.xml\n"
             "  validate --fmu their.fmu --map their.map.toml   (runs the FMU's code)\n"
             "  validate audit                  check the seed report's printed formulas\n"
-            "  validate export-fmu --model crane --out crane.fmu"
+            "  validate export-fmu --model crane --out crane.fmu\n"
+            "  validate sweep examples/operability.toml   an operability study on Dask"
         ),
         epilog="Exit status: 0 every check passed, 1 a check failed, 2 a usage or input error.",
     )
@@ -316,6 +317,10 @@ def main(argv: list[str] | None = None) -> int:
         return main_audit(argv[1:])
     if argv and argv[0] == "export-fmu":
         return main_export_fmu(argv[1:])
+    if argv and argv[0] == "sweep":
+        from .sweep import main_sweep
+
+        return main_sweep(argv[1:])
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.mjcf and not (args.urdf or args.fmu):

@@ -94,7 +94,14 @@ def _render_block(block) -> str:
     raise TypeError(f"unknown report block {type(block).__name__}")
 
 
-def render_html(*, title: str, passed: bool, subtitle: str, sections: list[Section]) -> str:
+def render_html(
+    *,
+    title: str,
+    passed: bool,
+    subtitle: str,
+    sections: list[Section],
+    verdict: tuple[str, str] = ("ALL CHECKS PASS", "SOME CHECKS FAIL"),
+) -> str:
     """The whole report as one HTML page (no script, nothing fetched from the network).
 
     Args:
@@ -102,12 +109,13 @@ def render_html(*, title: str, passed: bool, subtitle: str, sections: list[Secti
         passed: the overall verdict.
         subtitle: a line under the title.
         sections: the sections in order.
+        verdict: the badge's words when passed and when not.
     """
     e = html.escape
     verdict = (
-        '<span class="verdict pass">ALL CHECKS PASS</span>'
+        f'<span class="verdict pass">{e(verdict[0])}</span>'
         if passed
-        else '<span class="verdict fail">SOME CHECKS FAIL</span>'
+        else f'<span class="verdict fail">{e(verdict[1])}</span>'
     )
     nav = "".join(f'<a href="#{e(s.id)}">{e(s.title)}</a>' for s in sections)
     parts = [
