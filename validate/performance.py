@@ -49,6 +49,7 @@ KEYS = (
     "help_seconds",
     "peak_memory_mib",
     "vessel_3h_seconds",
+    "sweep_cases_per_second_per_worker",
 )
 #: The issue's goals: (key, comparison, bound).
 GOALS = {
@@ -965,6 +966,69 @@ def bench_vessel(*, hours: float = 3.0, seed: int = 0) -> dict[str, object]:
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
+#: The operability study the sweep benchmark projects to (issue: 20 Hs × 15 Tp × 12 headings ×
+#: 3 payloads), and the worker counts it projects for.
+SWEEP_STUDY_CASES = 10_800
+SWEEP_PROJECTED_WORKERS = (1, 16, 256)
+
+
+def bench_sweep(*, duration_s: float = 1800.0, cases: int = 8, workers: int = 2) -> dict:
+    """``validate sweep`` at a case's real size: ``cases`` sea states of ``duration_s`` each
+    (the crane with winch and AHC, RK4 at 1 ms) on a LocalCluster of ``workers``.
+
+    Measured: one case's cost in this process (after a first case has compiled the kernel),
+    the sweep's wall time from the first task to the last result stored, and the cluster's
+    start; from them the cases per second per worker, the scheduling overhead (workers ×
+    wall / the cases' own summed time − 1: Dask's share, the store's writes and any idle
+    worker at the end) and the projected wall time of :data:`SWEEP_STUDY_CASES` cases.
+    """
+    from bgcrane.operability import load_spec, run_case
+
+    from .sweep import batch_size, run_sweep
+
+    hs = [1.5, 2.5, 3.5, 4.5]
+    tp = [7.0, 9.0, 11.0, 13.0][: max(1, cases // len(hs))]
+    text = (
+        f'[sweep]\nname = "bench"\nduration_s = {duration_s!r}\ndt_s = 0.001\n'
+        f"[axes]\nhs_m = {hs!r}\ntp_s = {tp!r}\nheading_deg = [180.0]\n"
+        "[criteria]\nsway_max_deg = { max = 5.0 }\nresidual_heave_max_m = { max = 0.2 }\n"
+    )
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "bench.toml"
+        path.write_text(text, encoding="utf-8")
+        spec = load_spec(path)
+        first = run_case(spec, spec.case(0))  # compiles (or loads) the kernel
+        one = run_case(spec, spec.case(spec.size - 1))
+        case_s = one["wall_s"]
+        start = time.perf_counter()
+        res = run_sweep(spec, out=Path(tmp) / "out", workers=workers, progress=False,
+                        report=False)  # fmt: skip
+        total = time.perf_counter() - start
+    n = spec.size
+    overhead = workers * res.wall_s / res.compute_s - 1.0
+    per_worker = n / (res.wall_s * workers)
+    startup = total - res.wall_s
+    projected = {
+        str(w): startup + SWEEP_STUDY_CASES * case_s * (1.0 + max(overhead, 0.0)) / w
+        for w in SWEEP_PROJECTED_WORKERS
+    }
+    return {
+        "cases": n,
+        "duration_s": duration_s,
+        "workers": workers,
+        "batch_cases": batch_size(spec),
+        "case_seconds": case_s,
+        "first_case_seconds": first["wall_s"],
+        "compile_seconds": first["compile_s"],
+        "sweep_wall_seconds": res.wall_s,
+        "sweep_compute_seconds": res.compute_s,
+        "cluster_start_seconds": startup,
+        "overhead": overhead,
+        "cases_per_second_per_worker": per_worker,
+        "projected_study_seconds": projected,
+    }
+
+
 def bench_fmu(*, seconds: float = 20.0) -> dict[str, object]:
     """The exported crane FMU's cost per RK4 step against the compiled native kernel.
 
@@ -1074,6 +1138,7 @@ def run(*, quick: bool = False, seed: int = 0) -> dict[str, object]:
     val = bench_validate(repeats=1 if quick else 3, help_repeats=3 if quick else 5)
     ves = bench_vessel(hours=(1.0 / 6.0) if quick else 3.0, seed=seed)
     fmu = bench_fmu(seconds=5.0 if quick else 20.0)
+    sweep = bench_sweep(duration_s=300.0 if quick else 1800.0, cases=4 if quick else 8)
     # The quick run's 10 minutes, scaled to 3 hours, so that the key means the same thing.
     scale = 3.0 * 3600.0 / ves["duration_s"]
     results: dict[str, object] = {
@@ -1087,6 +1152,7 @@ def run(*, quick: bool = False, seed: int = 0) -> dict[str, object]:
         "help_seconds": val["help_seconds"],
         "peak_memory_mib": val["peak_memory_mib"],
         "vessel_3h_seconds": ves["seconds"] * scale,
+        "sweep_cases_per_second_per_worker": sweep["cases_per_second_per_worker"],
     }
     goals = {}
     for key, (op, bound) in GOALS.items():
@@ -1115,6 +1181,7 @@ def run(*, quick: bool = False, seed: int = 0) -> dict[str, object]:
         validate=val,
         vessel=ves,
         fmu=fmu,
+        sweep=sweep,
         machine=machine(),
         benchmark_seconds=time.perf_counter() - started,
     )
@@ -1343,7 +1410,29 @@ def format_table(results: dict[str, object]) -> str:
             f"({fm['backend']}, 1 thread) {fm['native_ns_per_step']:.0f} ns/step: the FMU "
             f"costs {fm['ratio']:.2f}x; final states within {fm['max_difference']:.1e}",
         ]
+    lines += format_sweep(results.get("sweep"))
     return "\n".join(lines)
+
+
+def format_sweep(sw: dict | None) -> list[str]:
+    """The sweep section of the table (:func:`bench_sweep`), as lines."""
+    if not sw:
+        return []
+    proj = sw["projected_study_seconds"]
+    hours = ", ".join(
+        f"{w} worker(s) {proj[str(w)] / 3600.0:.2f} h" for w in SWEEP_PROJECTED_WORKERS
+    )
+    return [
+        "",
+        f"6. validate sweep: {sw['cases']} cases of {sw['duration_s']:g} s (crane, winch, AHC; "
+        f"RK4 1 ms) on a LocalCluster of {sw['workers']}, {sw['batch_cases']} case(s) per task:",
+        f"   one case {sw['case_seconds']:.2f} s (the first, compiling or loading the kernel, "
+        f"{sw['first_case_seconds']:.2f} s); {sw['cases_per_second_per_worker']:.3f} cases/s "
+        f"per worker; scheduling overhead {100.0 * sw['overhead']:.1f} % (goal < 5 %); "
+        f"cluster start {sw['cluster_start_seconds']:.1f} s",
+        f"   projected {SWEEP_STUDY_CASES:,} cases (a projection from the measured case cost "
+        f"and overhead, not a run): {hours}",
+    ]
 
 
 def main(argv: list[str] | None = None) -> int:
