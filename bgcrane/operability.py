@@ -204,11 +204,12 @@ class SweepSpec:
 
 
 def case_seed(base_seed: int, hs_m: float, tp_s: float, heading_deg: float) -> int:
-    """The sea's seed of a case: the first 8 bytes of SHA-256 over the base seed and the
-    sea state's exact values (``repr`` of each float), as an int < 2⁶³. The same sea state
-    gets the same seed in any study with that base seed, whatever else the grid holds."""
+    """The sea's seed of a case: the first 53 bits of SHA-256 over the base seed and the
+    sea state's exact values (``repr`` of each float), as an int < 2⁵³ (exact in the store's
+    float64). The same sea state gets the same seed in any study with that base seed,
+    whatever else the grid holds."""
     text = f"bgcrane-sea|{int(base_seed)}|{float(hs_m)!r}|{float(tp_s)!r}|{float(heading_deg)!r}"
-    return int.from_bytes(hashlib.sha256(text.encode()).digest()[:8], "big") >> 1
+    return int.from_bytes(hashlib.sha256(text.encode()).digest()[:8], "big") >> 11
 
 
 # ---------------------------------------------------------------------------- reading

@@ -137,7 +137,7 @@ def test_cases_are_the_c_order_product_and_seeds_come_from_the_sea(tmp_path):
     assert spec.case(4)["hs_m"] == 3.0
     # the same sea state in another grid (another base grid, AHC off) gets the same seed
     s1 = case_seed(3, 1.5, 7.0, 180.0)
-    assert s1 == case_seed(3, 1.5, 7.0, 180.0) and 0 <= s1 < 2**63
+    assert s1 == case_seed(3, 1.5, 7.0, 180.0) and 0 <= s1 < 2**53
     others = {
         case_seed(3, 1.5, 7.0, 150.0),
         case_seed(3, 3.0, 7.0, 180.0),
@@ -216,15 +216,20 @@ def test_a_bad_spec_is_one_line_exit_2_and_nothing_written(tmp_path, what, axes,
     assert main  # the in-process entry point exists too (tests/test_cli.py covers it)
 
 
-def test_a_scheduler_that_does_not_answer_is_exit_2_and_nothing_written(tmp_path):
+@pytest.mark.parametrize("how", ["--scheduler", "DASK_SCHEDULER_ADDRESS"])
+def test_a_scheduler_that_does_not_answer_is_exit_2_and_nothing_written(tmp_path, how):
     with socket.socket() as s:  # a port nobody listens on
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     out = tmp_path / "out"
     t0 = time.perf_counter()
-    proc = _validate(
-        "sweep", str(_spec(tmp_path)), "--out", str(out), "--scheduler", f"tcp://127.0.0.1:{port}"
-    )
+    args = ["sweep", str(_spec(tmp_path)), "--out", str(out)]
+    env = dict(os.environ)
+    if how == "--scheduler":
+        args += ["--scheduler", f"tcp://127.0.0.1:{port}"]
+    else:
+        env[how] = f"tcp://127.0.0.1:{port}"
+    proc = _validate(*args, env=env)
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and f"tcp://127.0.0.1:{port}" in lines[0] and "answer" in lines[0]

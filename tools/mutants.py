@@ -407,6 +407,30 @@ MUTANTS = (
         ("tests/test_engine_probes.py", "tests/test_rollouts.py", "-k", "probe or slack"),
         "the probe names the pre-4.1 law whatever the engine does",
     ),
+    Mutant(
+        "criterion_margin_sign",
+        "bgcrane/operability.py",
+        'return self.limit - value if self.kind == "max" else value - self.limit',
+        'return value - self.limit if self.kind == "max" else value - self.limit',
+        ("tests/test_sweep.py", "-k", "margins_verdict"),
+        "an operability criterion's margin has the sign of a min limit for a max limit",
+    ),
+    Mutant(
+        "tension_sigma_sum",
+        "bgcrane/fast_vessel.py",
+        '"        d_sq += d_t * d_t",',
+        '"        d_sq += d_t * abs(d_t)",',
+        ("tests/test_sweep.py", "-k", "reduces_to_what"),
+        "the kernel's tension σ sums signed squares (a plausible typo for |d|²)",
+    ),
+    Mutant(
+        "hold_weight_of_shipped_payload",
+        "bgcrane/scenarios.py",
+        "self._weight = tuple(float(x) for x in plant.mass_kg * plant.gravity_m_s2)",
+        "self._weight = tuple(float(x) for x in 20000.0 * plant.gravity_m_s2)",
+        ("tests/test_sweep.py", "-k", "hold_compensates"),
+        "the hold controller compensates the shipped 20 t whatever the case's payload",
+    ),
 )
 
 

@@ -447,12 +447,22 @@ def run_sweep(
                 )
                 for lo, hi in todo
             ]
-            for fut in as_completed(futures):
-                res = fut.result()
-                _write_batch(g, res)
-                seen.add((res["host"], res["pid"]))
-                bar.update(res)
-                fut.release()
+            try:
+                for fut in as_completed(futures):
+                    res = fut.result()
+                    _write_batch(g, res)
+                    seen.add((res["host"], res["pid"]))
+                    bar.update(res)
+                    fut.release()
+            except (KeyboardInterrupt, BgcraneError):
+                raise
+            except Exception as exc:  # the cluster lost a batch beyond Dask's retries, or itself
+                done_now = int(_done_mask(g, spec).sum())
+                raise EngineError(
+                    "dask",
+                    f"the sweep stopped: {type(exc).__name__}: {exc} ({done_now} of {spec.size} "
+                    f"cases are stored; --resume --out {out} runs the rest)",
+                ) from exc
         wall = time.perf_counter() - started
     finally:
         if client is not None:
@@ -507,8 +517,9 @@ def run_sweep(
 def main_sweep(argv: list[str]) -> int:
     """``validate sweep SPEC.toml [--scheduler ADDRESS] [--workers N] [--out DIR]
     [--resume]``: exit 0 when every case ran, 1 when some failed (diverged; they are in the
-    store and the report), 2 on bad input (nothing written), 130 when interrupted (the
-    finished cases are kept; ``--resume`` runs the rest)."""
+    store and the report), 2 on bad input (nothing written) or a cluster that stopped
+    answering mid-sweep, 130 when interrupted (in both the finished cases are kept;
+    ``--resume`` runs the rest)."""
     import argparse
 
     from .cli import _positive_int
@@ -521,7 +532,8 @@ def main_sweep(argv: list[str]) -> int:
         "(OUT/cases.zarr), then the labelled results (OUT/results.zarr) and the operability "
         "diagrams (OUT/report.html).",
         epilog="Exit status: 0 every case ran, 1 some cases failed (diverged), 2 a usage or "
-        "input error (nothing written), 130 interrupted (--resume continues).",
+        "input error (nothing written) or a cluster that failed mid-sweep, 130 interrupted "
+        "(--resume continues).",
     )
     p.add_argument("spec", metavar="SPEC.toml", help="the study")
     p.add_argument(
