@@ -41,6 +41,7 @@ __all__ = [
     "Criterion",
     "SweepSpec",
     "case_seed",
+    "check_cases",
     "evaluate",
     "load_spec",
     "run_case",
@@ -462,6 +463,45 @@ def load_spec(path: str | Path) -> SweepSpec:
         batch_cases=batch,
         path=str(path),
     )
+
+
+def check_cases(spec: SweepSpec) -> None:
+    """Refuse, before any case runs, what every case of an axis value would fail on: a peak
+    period whose spectrum the RAO table does not cover (:class:`bgcrane.vessel.IrregularSea`'s
+    check; headings are periodic), a wire length outside the winch's drum.
+
+    Raises:
+        ModelFileError: naming the spec's file, the axis value (``axes.tp_s[3]``) and why.
+    """
+    from .errors import InputError
+    from .scenarios import VESSEL_MOUNT_M
+    from .vessel import IrregularSea, Mount
+    from .waves import load_rao_csv
+    from .winch import Winch
+
+    where = spec.path or "sweep spec"
+    heading = spec.axes["heading_deg"][0]
+    rao = load_rao_csv()  # the shipped table the cases use, read once
+    mount = Mount(np.array(VESSEL_MOUNT_M))
+    for i, tp in enumerate(spec.axes["tp_s"]):
+        try:
+            IrregularSea(1.0, tp, heading, components=10, rao=rao, mount=mount)
+        except InputError as exc:
+            raise ModelFileError(
+                where,
+                f"the vessel's RAO table cannot carry this sea: expected {exc.expected}",
+                element=f"axes.tp_s[{i}]",
+                value=tp,
+            ) from None
+    w = Winch()
+    for i, length in enumerate(spec.axes["wire_m"]):
+        if not w.min_length_m <= length <= w.capacity_m:
+            raise ModelFileError(
+                where,
+                f"outside the winch's drum [{w.min_length_m:g}, {w.capacity_m:g}] m",
+                element=f"axes.wire_m[{i}]",
+                value=length,
+            )
 
 
 # ---------------------------------------------------------------------------- one case

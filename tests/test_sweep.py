@@ -18,7 +18,15 @@ import numpy as np
 import pytest
 
 from bgcrane.errors import ModelFileError
-from bgcrane.operability import AXES, Criterion, case_seed, evaluate, load_spec, run_case
+from bgcrane.operability import (
+    AXES,
+    Criterion,
+    case_seed,
+    check_cases,
+    evaluate,
+    load_spec,
+    run_case,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "operability.toml"
@@ -128,6 +136,7 @@ def test_example_spec_and_the_full_study_it_describes(tmp_path):
     ) == (20, 15, 12, 3)
     assert big.size == 10_800
     assert big.axes["heading_deg"][-1] == 330.0
+    check_cases(big)  # every Tp of it within the RAO table, the wire on the drum
 
 
 def test_cases_are_the_c_order_product_and_seeds_come_from_the_sea(tmp_path):
@@ -190,6 +199,16 @@ BAD = [
         "axes.hs_m",
     ),
     ("unknown quantity", None, "criteria.sway_deg"),
+    (
+        "a Tp beyond the RAO table",
+        "[axes]\nhs_m = [1.0]\ntp_s = [8.0, 4.0]\nheading_deg = [180.0]",
+        "axes.tp_s[1]",
+    ),
+    (
+        "wire off the drum",
+        "[axes]\nhs_m = [1.0]\ntp_s = [8.0]\nheading_deg = [180.0]\nwire_m = [250.0]",
+        "axes.wire_m[0]",
+    ),
 ]
 
 
@@ -211,8 +230,8 @@ def test_a_bad_spec_is_one_line_exit_2_and_nothing_written(tmp_path, what, axes,
     assert len(lines) == 1 and "Traceback" not in proc.stderr
     assert str(path) in lines[0] and element in lines[0]
     assert not out.exists()
-    with pytest.raises(ModelFileError):
-        load_spec(path)
+    with pytest.raises(ModelFileError):  # by the spec's reader, or the check of its values
+        check_cases(load_spec(path))
     assert main  # the in-process entry point exists too (tests/test_cli.py covers it)
 
 

@@ -11,8 +11,8 @@ worker, and since a case's numbers depend on its coordinates only
 (:func:`bgcrane.operability.case_seed`), the results are the same bits.
 
 Only this process writes (workers need no shared disk). Each finished batch goes into
-``OUT/cases.zarr`` at once: one flat array per quantity over the case index, chunked one batch
-per chunk, then the batch's ``done`` flags. An interrupted sweep keeps every batch written;
+``OUT/cases.zarr`` at once: its rows of the (case, value) array, one chunk per batch, then the
+batch's ``done`` flags (two small files per batch). An interrupted sweep keeps every batch written;
 ``--resume`` runs the rest. When every case is done, ``OUT/results.zarr`` holds the labelled
 :class:`xarray.Dataset` (one dimension per axis; no clock in it, so that two sweeps of one
 spec write identical bytes), and ``OUT/report.html`` the operability diagrams.
@@ -169,14 +169,30 @@ def _spec_json(spec) -> str:
 
 # ---------------------------------------------------------------------------- the store
 def _create_store(path: Path, spec, size: int):
+    """``values`` (case, value) float64 in chunks of one batch's rows (column names in
+    ``attrs['variables']``), ``done`` (case,) uint8: two files per batch."""
     import zarr
 
+    names = [*variables(spec), *TIMING]
     g = zarr.open_group(str(path), mode="w-")
-    for name in [*variables(spec), *TIMING]:
-        g.create_array(name, shape=(spec.size,), chunks=(size,), dtype="f8", fill_value=math.nan)
+    g.create_array(
+        "values",
+        shape=(spec.size, len(names)),
+        chunks=(size, len(names)),
+        dtype="f8",
+        fill_value=math.nan,
+    )
     g.create_array("done", shape=(spec.size,), chunks=(size,), dtype="u1", fill_value=0)
-    g.attrs.update(digest=spec.digest(), spec=_spec_json(spec), batch_cases=size, errors=[])
+    g.attrs.update(
+        digest=spec.digest(), spec=_spec_json(spec), batch_cases=size, errors=[], variables=names
+    )
     return g
+
+
+def _columns(g) -> dict[str, np.ndarray]:
+    """The store's values by name, each (case,)."""
+    table = np.asarray(g["values"][:])
+    return {name: table[:, j] for j, name in enumerate(g.attrs["variables"])}
 
 
 def _open_store(path: Path, spec):
@@ -210,8 +226,8 @@ def _done_mask(g, spec) -> np.ndarray:
 
 def _write_batch(g, res: dict) -> None:
     lo, hi = res["lo"], res["hi"]
-    for name, vals in res["values"].items():
-        g[name][lo:hi] = np.asarray(vals, float)
+    names = g.attrs["variables"]
+    g["values"][lo:hi] = np.column_stack([np.asarray(res["values"][k], float) for k in names])
     if res["errors"]:
         g.attrs["errors"] = [*g.attrs.get("errors", []), *res["errors"]]
     g["done"][lo:hi] = 1  # last: a batch is done only once all its values are stored
@@ -235,7 +251,8 @@ def open_results(out: str | os.PathLike):
     import zarr
 
     g = zarr.open_group(str(out / STORE), mode="r")
-    return _dataset(spec, {k: np.asarray(g[k][:]) for k in variables(spec)}, _done_mask(g, spec))
+    cols = _columns(g)
+    return _dataset(spec, {k: cols[k] for k in variables(spec)}, _done_mask(g, spec))
 
 
 def _read_attrs(path: Path) -> dict:
@@ -388,10 +405,11 @@ def run_sweep(
         ReportError: ``out`` exists (without resume), or holds another spec's sweep.
         Nothing is written before the spec is read and the scheduler answers.
     """
-    from bgcrane.operability import SweepSpec, load_spec
+    from bgcrane.operability import SweepSpec, check_cases, load_spec
 
     if not isinstance(spec, SweepSpec):
         spec = load_spec(spec)
+    check_cases(spec)
     out = Path(out) if out is not None else default_out(spec)
     if scheduler is None:
         scheduler = os.environ.get(SCHEDULER_ENV) or None
@@ -469,8 +487,9 @@ def run_sweep(
             client.close()
         if cluster is not None:
             cluster.close()
-    flat = {k: np.asarray(g[k][:]) for k in variables(spec)}
-    timing = {k: np.asarray(g[k][:]) for k in TIMING}
+    cols = _columns(g)
+    flat = {k: cols[k] for k in variables(spec)}
+    timing = {k: cols[k] for k in TIMING}
     done = _done_mask(g, spec)
     ds = _dataset(spec, flat, done)
     ran = sum(hi - lo for lo, hi in todo)
