@@ -464,7 +464,20 @@ def _pytest(root: Path, args: tuple[str, ...]) -> tuple[bool, str, float]:
     env = dict(os.environ, PYTHONPATH=str(root), PYTHONDONTWRITEBYTECODE="1")
     start = time.perf_counter()
     proc = subprocess.run(
-        [sys.executable, "-m", "pytest", "-x", "-q", "-rf", "-p", "no:cacheprovider", *args],
+        # its own temporary root (pytest would delete other sessions' folders under
+        # /tmp/pytest-of-USER, such as a suite's running beside it)
+        [
+            sys.executable,
+            "-m",
+            "pytest",
+            "-x",
+            "-q",
+            "-rf",
+            "-p",
+            "no:cacheprovider",
+            f"--basetemp={root / '.pytest-tmp'}",
+            *args,
+        ],
         cwd=root,
         env=env,
         capture_output=True,

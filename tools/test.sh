@@ -40,5 +40,10 @@ for range in "${ranges[@]}"; do
     "$venv/bin/pip" install -e '.[test]' -c constraints/oldest.txt
   fi
   echo "tools/test.sh: the $range engines" >&2
-  "$venv/bin/python" -m pytest "$@"
+  # A private temporary root: pytest keeps only the last three sessions' folders under
+  # /tmp/pytest-of-USER and deletes older ones as a session starts, so another pytest run on
+  # the machine (a second suite, the mutation check) would delete this one's kernel cache.
+  basetemp="$(mktemp -d "${TMPDIR:-/tmp}/bgcrane-pytest-$range.XXXXXX")"
+  "$venv/bin/python" -m pytest --basetemp="$basetemp" "$@"
+  rm -rf "$basetemp"
 done
