@@ -369,6 +369,19 @@ class _Progress:
             print(line, file=sys.stderr, flush=True)
 
 
+def _require(modules) -> None:
+    """EngineError naming the extra when one of the sweep's libraries is not installed."""
+    import importlib.util
+
+    missing = [m for m in modules if importlib.util.find_spec(m) is None]
+    if missing:
+        raise EngineError(
+            "dask",
+            f"validate sweep needs {', '.join(missing)}: pip install -e '.[sweep]' (the sweep "
+            "extra: Dask's distributed, xarray, zarr)",
+        )
+
+
 def default_out(spec) -> Path:
     """``reports/sweep-<name>-<UTC date and time>``."""
     import datetime as dt
@@ -407,6 +420,7 @@ def run_sweep(
     """
     from bgcrane.operability import SweepSpec, check_cases, load_spec
 
+    _require(("zarr", "xarray") if scheduler == INLINE else ("zarr", "xarray", "distributed"))
     if not isinstance(spec, SweepSpec):
         spec = load_spec(spec)
     check_cases(spec)

@@ -108,8 +108,10 @@ def write_report(out: Path, spec, ds, timing: dict) -> Path:
         ),
         Paragraph(
             "A case is workable when every criterion's margin is ≥ 0; the governing criterion "
-            "is the one with the least margin over its limit (the first to fail, or the "
-            "nearest to failing). Cells show its number and that normalised margin.",
+            "is the one with the least normalised margin (the margin over |limit|: 1 nothing "
+            "of the allowance used, 0 at the limit, below 0 beyond it; a count limited to 0 "
+            "scores 1 when met): the first to fail, or the nearest to failing. Cells show its "
+            "number and that normalised margin.",
             css="note",
         ),
     ]
