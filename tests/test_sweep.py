@@ -91,6 +91,24 @@ def _done(out: Path) -> int:
         return 0
 
 
+def _start_sweep(spec: Path, out: Path, *args: str) -> subprocess.Popen:
+    """``validate sweep SPEC --out OUT ARGS`` in the background."""
+    return subprocess.Popen(
+        [sys.executable, "-m", "validate.cli", "sweep", str(spec), "--out", str(out), *args],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def _wait_done(out: Path, cases: int, proc: subprocess.Popen, timeout_s: float = 300.0) -> None:
+    """Until the store at ``out`` holds ``cases`` finished cases (or the run ends)."""
+    deadline = time.monotonic() + timeout_s
+    while _done(out) < cases and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)
+
+
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory):
     """The small study run in this one process, no Dask: what every other run must equal."""
@@ -381,26 +399,8 @@ def test_a_real_cluster_survives_a_killed_worker_with_identical_results(tmp_path
     spec = _spec(tmp_path)
     out = tmp_path / "dist"
     with _cluster(2) as (addr, workers):
-        proc = subprocess.Popen(
-            [
-                sys.executable,
-                "-m",
-                "validate.cli",
-                "sweep",
-                str(spec),
-                "--scheduler",
-                addr,
-                "--out",
-                str(out),
-            ],
-            cwd=ROOT,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
-            text=True,
-        )
-        deadline = time.monotonic() + 300
-        while _done(out) < 1 and proc.poll() is None and time.monotonic() < deadline:
-            time.sleep(0.02)
+        proc = _start_sweep(spec, out, "--scheduler", addr)
+        _wait_done(out, 1, proc)
         at_kill = _done(out)
         workers[0].kill()  # SIGKILL: its running case is lost with it
         workers[0].wait(timeout=30)
@@ -416,26 +416,8 @@ def test_a_real_cluster_survives_a_killed_worker_with_identical_results(tmp_path
 def test_an_interrupted_sweep_resumes_to_the_same_results(tmp_path, reference):
     spec = _spec(tmp_path)
     out = tmp_path / "resumed"
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "validate.cli",
-            "sweep",
-            str(spec),
-            "--scheduler",
-            "inline",
-            "--out",
-            str(out),
-        ],
-        cwd=ROOT,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    deadline = time.monotonic() + 300
-    while _done(out) < 2 and proc.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.02)
+    proc = _start_sweep(spec, out, "--scheduler", "inline")
+    _wait_done(out, 2, proc)
     proc.send_signal(signal.SIGINT)
     _, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 130, stderr
