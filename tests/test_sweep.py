@@ -514,3 +514,28 @@ def test_a_seas_motion_does_not_depend_on_blas_threads():
         assert proc.returncode == 0, proc.stderr
         digests.add(proc.stdout.strip())
     assert len(digests) == 1
+
+
+def test_a_diverging_case_is_recorded_and_the_sweep_exits_1(tmp_path):
+    """RK4 at 0.25 s on the stiff wire diverges within a second: each case is stored as
+    failed with its seed and a one-line message, the report says so, the exit status is 1."""
+    text = SMALL.format(duration=10.0, settle=1.0).replace("dt_s = 0.001", "dt_s = 0.25")
+    path = tmp_path / "diverging.toml"
+    path.write_text(text, encoding="utf-8")
+    out = tmp_path / "out"
+    proc = _validate("sweep", str(path), "--out", str(out), "--scheduler", "inline", "--quiet")
+    assert proc.returncode == 1, proc.stderr
+    failed = [line for line in proc.stderr.splitlines() if "failed:" in line]
+    assert len(failed) == 8 and all("NumericalError: the rollout diverges" in x for x in failed)
+    assert "Traceback" not in proc.stderr and "state =" not in proc.stderr
+    from validate.sweep import open_results
+
+    ds = open_results(out)
+    assert bool(ds["failed"].all()) and not bool(ds["workable"].any())
+    assert bool((ds["governing"] == -1).all()) and bool(np.isnan(ds["daf"]).all())
+    spec = load_spec(path)
+    c = spec.case(3)
+    seeds = ds["seed"].values.ravel()
+    assert seeds[3] == case_seed(spec.seed, c["hs_m"], c["tp_s"], c["heading_deg"])
+    html = (out / "report.html").read_text(encoding="utf-8")
+    assert "8 case(s) failed" in html and "SOME CASES FAILED" in html

@@ -2,7 +2,7 @@
 
 The cases of a :class:`bgcrane.operability.SweepSpec` are cut into batches of consecutive
 case indices (:func:`batches`: sized from the case's cost so that the scheduler's per-task
-cost stays below 1 % of the compute; the spec's ``batch_cases`` overrides it) and mapped over
+cost stays well below 5 % of the compute; the spec's ``batch_cases`` overrides it) and mapped over
 Dask's distributed scheduler: a :class:`distributed.LocalCluster` on this machine's cores by
 default, or the cluster at ``--scheduler tcp://host:port`` (or ``DASK_SCHEDULER_ADDRESS``),
 however it was deployed (dask-jobqueue, dask-kubernetes, ``dask scheduler`` by hand). A worker
@@ -102,7 +102,8 @@ def batches(spec, size: int | None = None) -> list[tuple[int, int]]:
 
 
 def run_batch(spec_json: str, lo: int, hi: int) -> dict:
-    """Run cases lo..hi-1 (on a worker): the spec as :meth:`SweepSpec.canonical` JSON.
+    """Run cases lo..hi-1 (on a worker); ``spec_json`` the spec as :func:`_spec_json` writes
+    it (:meth:`SweepSpec.canonical` with the name, batch size and labels).
 
     Returns:
         dict: ``lo``, ``hi``, ``values`` (name -> list, :func:`variables` and
@@ -110,7 +111,8 @@ def run_batch(spec_json: str, lo: int, hi: int) -> dict:
     """
     import socket
 
-    from bgcrane.operability import run_case
+    from bgcrane.errors import NumericalError
+    from bgcrane.operability import case_seed, run_case
 
     spec = _spec_from_json(spec_json)
     names = [*variables(spec), *TIMING]
@@ -121,9 +123,20 @@ def run_batch(spec_json: str, lo: int, hi: int) -> dict:
             res = run_case(spec, spec.case(i))
             res["failed"] = 0.0
         except BgcraneError as exc:  # the model refused or the rollout diverged: recorded
+            c = spec.case(i)
             res = {k: math.nan for k in names}
-            res.update(workable=0.0, failed=1.0, governing=-1.0, wall_s=0.0, compile_s=0.0)
-            errors.append([i, f"{type(exc).__name__}: {exc}"])
+            res.update(
+                workable=0.0,
+                failed=1.0,
+                governing=-1.0,
+                wall_s=0.0,
+                compile_s=0.0,
+                seed=float(case_seed(spec.seed, c["hs_m"], c["tp_s"], c["heading_deg"])),
+            )
+            text = str(exc)
+            if isinstance(exc, NumericalError) and exc.state is not None:
+                text = text.split(", state = ")[0]  # one line: the state is not for a log
+            errors.append([i, f"{type(exc).__name__}: {text}"])
         for k in names:
             values[k].append(float(res[k]))
     return {

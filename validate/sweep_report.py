@@ -181,12 +181,14 @@ def write_report(out: Path, spec, ds, timing: dict) -> Path:
                 css="warn",
             )
         )
+
+    def span(values):  # (smallest, largest) of the cases that ran; NaN if none did
+        ok = values[np.isfinite(values)]
+        return (float(ok.min()), float(ok.max())) if ok.size else (np.nan, np.nan)
+
     qty = Table(
         ["quantity", "what", "unit", "smallest", "largest"],
-        [
-            [k, d, u, float(np.nanmin(ds[k].values)), float(np.nanmax(ds[k].values))]
-            for k, (d, u) in QUANTITIES.items()
-        ],
+        [[k, d, u, *span(ds[k].values)] for k, (d, u) in QUANTITIES.items()],
         caption="Every quantity a case reduces to, over the whole grid.",
     )
     axes = Table(
