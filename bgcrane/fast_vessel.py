@@ -407,6 +407,7 @@ class VesselRollout:
         duration_s: float,
         stride: int = 1,
         chunk_steps: int = 200_000,
+        stats_from_s: float = 0.0,
     ) -> dict[str, object]:
         """RK4 from (q0, v0) at t = 0 for ``round(duration_s / dt)`` steps.
 
@@ -416,6 +417,9 @@ class VesselRollout:
             dt: step [s]. duration_s: simulated time [s].
             stride: keep every ``stride``-th state (the first and the last always).
             chunk_steps: steps per call of the kernel (the statistics carry across).
+            stats_from_s: the statistics count the steps from ``round(stats_from_s / dt)`` on
+                (a start-up left out: the payload starts at rest relative to the deck, and
+                the swing that sets off is the start's, not the sea's) [s].
 
         Returns:
             dict: ``t`` (m,) [s], ``q``, ``v`` (m, n) the kept states, ``tension_n``,
@@ -426,7 +430,8 @@ class VesselRollout:
             ``validate.vessel_stage.wire_statistics`` counts them, the largest sway [deg];
             with a controller also :data:`EFFORT_STAT_KEYS`, with a winch
             :data:`WINCH_STAT_KEYS`);
-            ``steps``, ``wall_s`` (stepping only) and ``table_s`` (tabulating the motion).
+            ``steps``, ``counted_steps`` (the steps the statistics count), ``wall_s``
+            (stepping only) and ``table_s`` (tabulating the motion).
 
         Raises:
             InputError: bad step, duration, stride or state shapes.
@@ -439,6 +444,8 @@ class VesselRollout:
             raise InputError("duration_s", "a positive time [s]", duration_s)
         if isinstance(stride, bool) or int(stride) != stride or stride < 1:
             raise InputError("stride", "a positive integer", stride)
+        if not (isinstance(stats_from_s, int | float) and 0.0 <= stats_from_s < duration_s):
+            raise InputError("stats_from_s", "a time in [0, duration_s) [s]", stats_from_s)
         n = self.n
         y0 = np.concatenate([np.asarray(q0, float).ravel(), np.asarray(v0, float).ravel()])
         if y0.shape != (2 * n,):
@@ -457,7 +464,7 @@ class VesselRollout:
         stats = np.array([0.0, -np.inf, np.inf, 0.0, 0.0, 0.0, np.inf, 0.0,
                           0.0, 0.0, 0.0, 0.0, np.inf, -np.inf, -1.0, -1.0,
                           0.0, 0.0, 0.0, 0.0, 0.0, 0.0])  # fmt: skip
-        par = self._parameters(y0)
+        par = self._parameters(y0, round(stats_from_s / dt))
         y = y0.copy()
         y_end = np.empty(2 * n)
         half, sixth = 0.5 * dt, dt / 6.0
@@ -523,21 +530,24 @@ class VesselRollout:
             "sway_deg": np.degrees(np.arccos(np.clip(hist[:, m + 2], -1.0, 1.0))),
             "statistics": statistics,
             "steps": steps,
+            "counted_steps": int(stats[7]),
             "wall_s": wall,
             "table_s": table_s,
         }
 
-    def _parameters(self, y0) -> np.ndarray:
+    def _parameters(self, y0, k_from: int = 0) -> np.ndarray:
         """The kernel's run inputs: the drum's range, then the heave compensation's
         :meth:`bgcrane.ahc.AhcController.kernel_parameters` (:data:`_CONTROL_PARAMS`), so
-        that one compiled kernel serves any gains, limits and targets."""
-        par = np.zeros(2 + len(_CONTROL_PARAMS))
+        that one compiled kernel serves any gains, limits and targets; last the first step
+        the statistics count."""
+        par = np.zeros(3 + len(_CONTROL_PARAMS))
         ctrl = self.controller
         if self.winch:
             w = self.system.winch
             par[0], par[1] = w.min_length_m, w.capacity_m
             if ctrl is not None:
-                par[2:] = ctrl.kernel_parameters()
+                par[2 : 2 + len(_CONTROL_PARAMS)] = ctrl.kernel_parameters()
+        par[-1] = float(k_from)
         return par
 
 
@@ -611,6 +621,7 @@ def _rollout_source(n: int, nu: int, ahc: bool, winch: bool) -> list[str]:
         "    e0, e1, e2 = stats[19], stats[20], stats[21]",
         "    lo_m, hi_m = par[0], par[1]",
         *(f"    cp{i} = par[{2 + i}]" for i in range(len(_CONTROL_PARAMS))),
+        f"    k_from = par[{2 + len(_CONTROL_PARAMS)}]",
         "    next_keep = ((k0 + stride - 1) // stride) * stride",
         f"    {names('s_')}, = base(k0 * dt, tab)",
         "    for step in range(count + (1 if k0 + count == total else 0)):",
@@ -621,54 +632,60 @@ def _rollout_source(n: int, nu: int, ahc: bool, winch: bool) -> list[str]:
         outs = ", ".join(ulist) + (", dem" if ahc else "")
         cs = ", ".join(f"cp{i}" for i in range(len(_CONTROL_PARAMS)))
         lines.append(f"        {outs}, = control(t, {cs}, {', '.join(ys)}, {names('s_')})")
-    lines += [
-        f"        {acc}, ten, stretch, csw = rhs({', '.join(ys)}{us}, {names('s_')})",
-        "        taut = 1.0 if stretch > 0.0 else 0.0",
-        "        if seen == 0.0:",
-        "            n_slack += 1.0 - taut",
-        "        else:",
-        "            n_snap += taut * (1.0 - prev)",
-        "            n_slack += prev * (1.0 - taut)",
-        "        prev = taut",
-        "        t_sum += ten",
-        # σ from sums shifted by the first step's tension (no cancellation of m g)
-        "        if seen == 0.0:",
-        "            t_ref = ten",
-        "        d_t = ten - t_ref",
-        "        d_sum += d_t",
-        "        d_sq += d_t * d_t",
-        "        if ten > t_max:",
-        "            t_max = ten",
-        "        if ten < t_min:",
-        "            t_min = ten",
-        "        if csw < cos_min:",
-        "            cos_min = csw",
-        "        seen += 1.0",
+    lines.append(f"        {acc}, ten, stretch, csw = rhs({', '.join(ys)}{us}, {names('s_')})")
+    # The statistics, over the steps from k_from on (a run's stats_from_s: the start-up left
+    # out); the first counted step starts the slack/snap count and the σ's shift.
+    counted = [
+        "taut = 1.0 if stretch > 0.0 else 0.0",
+        "if seen == 0.0:",
+        "    n_slack += 1.0 - taut",
+        "else:",
+        "    n_snap += taut * (1.0 - prev)",
+        "    n_slack += prev * (1.0 - taut)",
+        "prev = taut",
+        "t_sum += ten",
+        # σ from sums shifted by the first counted step's tension (no cancellation of m g)
+        "if seen == 0.0:",
+        "    t_ref = ten",
+        "d_t = ten - t_ref",
+        "d_sum += d_t",
+        "d_sq += d_t * d_t",
+        "if ten > t_max:",
+        "    t_max = ten",
+        "if ten < t_min:",
+        "    t_min = ten",
+        "if csw < cos_min:",
+        "    cos_min = csw",
+        "seen += 1.0",
     ]
     for i in range(min(nu, 3)):
-        lines += [f"        if abs(u{i}) > e{i}:", f"            e{i} = abs(u{i})"]
+        counted += [f"if abs(u{i}) > e{i}:", f"    e{i} = abs(u{i})"]
     if winch:
         wv = f"y{m - 1}"
+        counted += [
+            f"if abs({wv}) > w_v:",
+            f"    w_v = abs({wv})",
+            f"if abs(ten * {wv}) > w_p:",
+            f"    w_p = abs(ten * {wv})",
+            f"if y{n - 1} < w_lo:",
+            f"    w_lo = y{n - 1}",
+            f"if y{n - 1} > w_hi:",
+            f"    w_hi = y{n - 1}",
+        ]
+        if ahc:
+            counted += [
+                f"if abs(u{nu - 1}) > w_a:",
+                f"    w_a = abs(u{nu - 1})",
+                f"if dem != u{nu - 1}:",
+                "    w_lim += 1.0",
+            ]
+    lines += ["        if k >= k_from:", *(f"            {x}" for x in counted)]
+    if winch:
         lines += [
-            f"        if abs({wv}) > w_v:",
-            f"            w_v = abs({wv})",
-            f"        if abs(ten * {wv}) > w_p:",
-            f"            w_p = abs(ten * {wv})",
-            f"        if y{n - 1} < w_lo:",
-            f"            w_lo = y{n - 1}",
-            f"        if y{n - 1} > w_hi:",
-            f"            w_hi = y{n - 1}",
             f"        if y{n - 1} < lo_m or y{n - 1} > hi_m:",
             "            stats[14] = k",
             "            break",
         ]
-        if ahc:
-            lines += [
-                f"        if abs(u{nu - 1}) > w_a:",
-                f"            w_a = abs(u{nu - 1})",
-                f"        if dem != u{nu - 1}:",
-                "            w_lim += 1.0",
-            ]
     lines += [
         "        if k == next_keep or k == total:",
         "            row = k // stride if k == next_keep else hist.shape[0] - 1",

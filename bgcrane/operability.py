@@ -69,9 +69,10 @@ AXIS_DEFAULTS = {
     "ahc": (True,),
 }
 
-#: What a case reduces to: name -> (description, unit). The wire's and the efforts' figures
-#: are taken over every step in the kernel; the residual heave and the tip's excursion over
-#: the states kept every ``stride`` steps after ``settle_s``.
+#: What a case reduces to: name -> (description, unit), each after the spec's ``settle_s``
+#: (the start-up, from the payload at rest relative to the deck, left out). The wire's, the
+#: efforts' and the winch's figures over every step, in the kernel; the residual heave and
+#: the tip's excursion over the states kept every ``stride`` steps.
 QUANTITIES = {
     "tension_mean_n": ("wire tension, mean", "N"),
     "tension_max_n": ("wire tension, largest", "N"),
@@ -133,7 +134,7 @@ class SweepSpec:
         name: the study's name. path: its file (None if built in code).
         axes: name -> tuple of values, for every name of :data:`AXES`, in that order.
         duration_s: simulated time of each case [s]. dt_s: the RK4 step [s].
-        settle_s: the start-up time left out of the kept-state quantities [s].
+        settle_s: the start-up time left out of every quantity [s].
         stride: keep every ``stride``-th state for the kept-state quantities.
         seed: the study's base seed (:func:`case_seed`). wire_law: the wire's law
             (:data:`bgcrane.crane_system.WIRE_SEMANTICS`).
@@ -549,7 +550,14 @@ def run_case(spec: SweepSpec, case: dict, *, backend: str = "auto") -> dict[str,
 
     start = time.perf_counter()
     c, roll, _ = _rollout_for(spec, case, backend=backend)
-    out = roll.run(c.q0, c.v0, dt=spec.dt_s, duration_s=spec.duration_s, stride=spec.stride)
+    out = roll.run(
+        c.q0,
+        c.v0,
+        dt=spec.dt_s,
+        duration_s=spec.duration_s,
+        stride=spec.stride,
+        stats_from_s=spec.settle_s,
+    )
     st = out["statistics"]
     res = {k: float(st[k]) for k in QUANTITIES if k in st}
     eq = c.system.equipment
@@ -557,7 +565,7 @@ def run_case(spec: SweepSpec, case: dict, *, backend: str = "auto") -> dict[str,
     res["cylinder_force_ratio"] = max(
         st["boom_cylinder_force_max_n"] / ratings[0], st["jib_cylinder_force_max_n"] / ratings[1]
     )
-    res["winch_limited_fraction"] = st["winch_limited_steps"] / max(out["steps"], 1)
+    res["winch_limited_fraction"] = st["winch_limited_steps"] / out["counted_steps"]
     keep = out["t"] >= spec.settle_s
     t, q = out["t"][keep], out["q"][keep]
     dz = q[:, 5] - c.z_ref_m

@@ -275,8 +275,9 @@ def test_a_scheduler_that_does_not_answer_is_exit_2_and_nothing_written(tmp_path
 
 # ---------------------------------------------------------------------------- one case
 def test_a_case_reduces_to_what_the_reference_path_gives(tmp_path):
-    """run_case's in-kernel statistics (every step) and kept-state figures against numpy
-    reductions of a stride-1 record, the Python controller and the vessel's own motion."""
+    """run_case's in-kernel statistics (every step from settle_s on) and kept-state figures
+    against numpy reductions of a stride-1 record, the Python controller and the vessel's own
+    motion."""
     from bgcrane.ahc import ahc_case
     from bgcrane.fast_vessel import VesselRollout
 
@@ -297,8 +298,12 @@ def test_a_case_reduces_to_what_the_reference_path_gives(tmp_path):
     )
     ctrl = c.controller(True)
     out = VesselRollout(c.system, controller=ctrl).run(c.q0, c.v0, dt=1e-3, duration_s=20.0)
-    ten = out["tension_n"]
-    # σ and mean of every step's tension: the kernel's shifted sums against numpy
+    after = slice(5000, None)  # row k is step k (stride 1): the steps from settle_s = 5 s on
+    ten = out["tension_n"][after]
+    assert ten.size == 15001
+    # the start-up is left out: σ over the whole record is another number
+    assert abs(np.std(out["tension_n"]) - res["tension_std_n"]) > 1e-3 * res["tension_std_n"]
+    # σ and mean of every counted step's tension: the kernel's shifted sums against numpy
     assert abs(res["tension_std_n"] - np.std(ten)) < 1e-9 * np.std(ten)
     assert abs(res["tension_mean_n"] - np.mean(ten)) < 1e-12 * np.mean(ten)
     assert res["tension_max_n"] == np.max(ten) and res["static_tension_n"] == 30000.0 * 9.81
@@ -306,7 +311,9 @@ def test_a_case_reduces_to_what_the_reference_path_gives(tmp_path):
     u = np.array(
         [
             ctrl(float(t), q, v)
-            for t, q, v in zip(out["t"][:-1:10], out["q"][:-1:10], out["v"][:-1:10], strict=True)
+            for t, q, v in zip(
+                out["t"][5000:-1:10], out["q"][5000:-1:10], out["v"][5000:-1:10], strict=True
+            )
         ]
     )
     for j, key in enumerate(

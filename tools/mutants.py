@@ -418,8 +418,8 @@ MUTANTS = (
     Mutant(
         "tension_sigma_sum",
         "bgcrane/fast_vessel.py",
-        '"        d_sq += d_t * d_t",',
-        '"        d_sq += d_t * abs(d_t)",',
+        '"d_sq += d_t * d_t",',
+        '"d_sq += d_t * abs(d_t)",',
         ("tests/test_sweep.py", "-k", "reduces_to_what"),
         "the kernel's tension σ sums signed squares (a plausible typo for |d|²)",
     ),
@@ -430,6 +430,14 @@ MUTANTS = (
         "self._weight = tuple(float(x) for x in 20000.0 * plant.gravity_m_s2)",
         ("tests/test_sweep.py", "-k", "hold_compensates"),
         "the hold controller compensates the shipped 20 t whatever the case's payload",
+    ),
+    Mutant(
+        "stats_count_the_start_up",
+        "bgcrane/fast_vessel.py",
+        'lines += ["        if k >= k_from:",',
+        'lines += ["        if k >= 0:",',
+        ("tests/test_sweep.py", "-k", "reduces_to_what"),
+        "the vessel kernel's statistics count the start-up the spec leaves out",
     ),
 )
 
