@@ -83,12 +83,20 @@ def _tree_bytes(folder: Path) -> dict[str, bytes]:
 
 
 def _done(out: Path) -> int:
-    import zarr
+    """Finished cases in a sweep's store, as a resume reads them (read when no run is writing
+    it; a batch whose done flags were cut off counts as not done)."""
+    from validate.sweep import open_results
 
-    try:
-        return int(np.sum(zarr.open_group(str(out / "cases.zarr"), mode="r")["done"][:]))
-    except Exception:
+    if not (out / "cases.zarr").exists():
         return 0
+    return int(open_results(out)["done"].sum())
+
+
+def _chunks_written(out: Path) -> int:
+    """Batches whose ``done`` chunk file exists (a running sweep's progress, read without
+    opening the store it is writing: zarr writes no chunk of the fill value 0)."""
+    folder = out / "cases.zarr" / "done" / "c"
+    return len(list(folder.iterdir())) if folder.is_dir() else 0
 
 
 def _start_sweep(spec: Path, out: Path, *args: str) -> subprocess.Popen:
@@ -105,8 +113,9 @@ def _start_sweep(spec: Path, out: Path, *args: str) -> subprocess.Popen:
 def _wait_done(out: Path, cases: int, proc: subprocess.Popen, timeout_s: float = 300.0) -> None:
     """Until the store at ``out`` holds ``cases`` finished cases (or the run ends)."""
     deadline = time.monotonic() + timeout_s
-    while _done(out) < cases and proc.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.02)
+    while _chunks_written(out) < cases and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert proc.poll() is None, "the sweep ended before it could be interrupted"
 
 
 @pytest.fixture(scope="module")
@@ -408,7 +417,7 @@ def test_a_real_cluster_survives_a_killed_worker_with_identical_results(tmp_path
     with _cluster(2) as (addr, workers):
         proc = _start_sweep(spec, out, "--scheduler", addr)
         _wait_done(out, 1, proc)
-        at_kill = _done(out)
+        at_kill = _chunks_written(out)
         workers[0].kill()  # SIGKILL: its running case is lost with it
         workers[0].wait(timeout=30)
         stdout, stderr = proc.communicate(timeout=600)
