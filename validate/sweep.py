@@ -612,8 +612,12 @@ def main_sweep(argv: list[str]) -> int:
         p.error("--resume needs --out DIR (the sweep to continue)")
     if args.workers and (args.scheduler or os.environ.get(SCHEDULER_ENV)):
         p.error("--workers sizes the LocalCluster; a --scheduler's cluster has its own workers")
-    previous = signal.getsignal(signal.SIGTERM)
-    signal.signal(signal.SIGTERM, signal.default_int_handler)  # SIGTERM: stop as on Ctrl-C
+    # SIGINT and SIGTERM stop the sweep as Ctrl-C does (KeyboardInterrupt: the finished cases
+    # are kept). SIGINT too, explicitly: a process started in the background by a shell
+    # without job control (nohup ... &, CI runners) inherits SIGINT ignored.
+    previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    for sig in previous:
+        signal.signal(sig, signal.default_int_handler)
     try:
         res = run_sweep(
             args.spec,
@@ -636,7 +640,8 @@ def main_sweep(argv: list[str]) -> int:
         )
         return 130
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     ds = res.dataset
     print(
         f"validate sweep: {int(ds['workable'].sum())} of {ds['workable'].size} cases workable; "
