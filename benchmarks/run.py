@@ -1,7 +1,7 @@
 """Benchmarks of bgcrane against Pinocchio and MuJoCo: ``python -m benchmarks.run [--quick]
 [--json FILE]`` from the repository root.
 
-The measurements live in :mod:`validate.performance`, so that the report can show a quick
+The measurements live in :mod:`validate.stages.performance`, so that the report can show a quick
 version of them too; this module is the command.
 """
 
@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import sys
 
-from validate.performance import KEYS, format_table, main, read_results, run
+from validate.stages.performance import KEYS, format_table, main, read_results, run
 
 __all__ = ["KEYS", "format_table", "main", "read_results", "run"]
 

@@ -143,7 +143,7 @@ MUTANTS = (
     ),
     Mutant(
         "budget_work_sign",
-        "validate/rollouts.py",
+        "validate/stages/rollouts.py",
         '"residual": total - total[0] - w_act + w_diss,',
         '"residual": total - total[0] + w_act + w_diss,',
         ("tests/test_rollouts.py", "-k", "budget"),
@@ -151,7 +151,7 @@ MUTANTS = (
     ),
     Mutant(
         "budget_dissipation_trapezoid_half",
-        "validate/rollouts.py",
+        "validate/stages/rollouts.py",
         'w_diss = _cumulative(t, np.asarray(traj["dissipation_w"]))',
         'w_diss = 0.5 * _cumulative(t, np.asarray(traj["dissipation_w"]))',
         ("tests/test_rollouts.py", "-k", "budget"),
@@ -271,7 +271,7 @@ MUTANTS = (
     ),
     Mutant(
         "free_joint_axes_rate",
-        "validate/floating_stage.py",
+        "validate/stages/floating.py",
         "out[:3] = rot @ np.cross(v[3:6], v[:3])",
         "out[:3] = 0.0 * rot @ np.cross(v[3:6], v[:3])",
         ("tests/test_floating.py", "-k", "free_joint_geometry"),
@@ -279,7 +279,7 @@ MUTANTS = (
     ),
     Mutant(
         "formula_units_sum",
-        "validate/formula_file.py",
+        "validate/audit/formula_file.py",
         "if left is not None and right is not None and left != right:",
         "if left is not None and right is not None and left != right and False:",
         ("tests/test_formula_audit.py", "-k", "dimensionally"),
@@ -401,7 +401,7 @@ MUTANTS = (
     ),
     Mutant(
         "probe_trusts_the_version",
-        "validate/engine_probes.py",
+        "validate/engines/probes.py",
         "    matches = tuple(law for law in _PREFERENCE if mismatch[law] <= MATCH_RTOL)\n",
         "    matches = ('slack_damped',)\n",
         ("tests/test_engine_probes.py", "tests/test_rollouts.py", "-k", "probe or slack"),

@@ -236,7 +236,7 @@ def _default_out(label: str) -> Path:
 
 def results_document(runs, opts, audit: list[dict] | None = None) -> dict:
     """The deterministic JSON results of a run (same command and seed → same bytes)."""
-    from .provenance import environment
+    from .results.provenance import environment
 
     checks = [c for r in runs for c in r.checks]
     failed = sum(not c.passed for c in checks)
@@ -291,7 +291,7 @@ def main_export_fmu(argv: list[str]) -> int:
     args = p.parse_args(argv)
     from bgcrane.errors import BgcraneError, ReportError
 
-    from .fmu_export import export_crane_fmu, reference_paths, write_reference
+    from .engines.fmu_export import export_crane_fmu, reference_paths, write_reference
 
     try:
         for p_ in [Path(args.out), *reference_paths(args.out)]:
@@ -312,7 +312,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run ``validate``; returns the exit status (0 pass, 1 a check failed, 2 bad input)."""
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] == "audit":
-        from .audit import main_audit
+        from .audit.search import main_audit
 
         return main_audit(argv[1:])
     if argv and argv[0] == "export-fmu":
@@ -346,7 +346,7 @@ def main(argv: list[str] | None = None) -> int:
 def _run(args, argv: list[str]) -> int:
     import bgcrane
 
-    from .atomic import _refuse_existing, write_dir_atomically, write_file_atomically
+    from .results.atomic import _refuse_existing, write_dir_atomically, write_file_atomically
     from .runner import RunOptions
 
     opts = RunOptions(
@@ -364,7 +364,7 @@ def _run(args, argv: list[str]) -> int:
         rao=args.rao,
     )
     if args.fmu:
-        from .fmu_import import load_map
+        from .stages.fmu_import import load_map
 
         # A bad map (unknown variable, wrong causality, unit) is bad input: exit 2, now.
         fmap = load_map(args.map, fmu=args.fmu, urdf=args.urdf, mjcf=args.mjcf)
@@ -392,7 +392,7 @@ def _run(args, argv: list[str]) -> int:
         if not args.mjcf and not args.fmu:
             import tempfile
 
-            from .urdf_mujoco import derive
+            from .engines.urdf_mujoco import derive
 
             # No MJCF: MuJoCo's own URDF import of the same file (README, "MuJoCo from the
             # URDF alone"); the copy goes into the report. If MuJoCo refuses it, the run
@@ -410,7 +410,7 @@ def _run(args, argv: list[str]) -> int:
                     "from": str(model.urdf_path), "error": str(exc)
                 }  # fmt: skip
         if args.mjcf:
-            from .mujoco_backend import load_model
+            from .engines.mujoco_backend import load_model
 
             load_model(args.mjcf)  # a file MuJoCo refuses or warns about is bad input: exit 2
         targets = [(model, args.mjcf, False)]
@@ -430,8 +430,8 @@ def _run(args, argv: list[str]) -> int:
     audit: dict[str, object] = {"rows": None, "paths": []}
 
     def fill(folder: Path | None) -> None:
-        from .provenance import provenance
-        from .report_builder import write_report_files
+        from .report.builder import write_report_files
+        from .results.provenance import provenance
         from .runner import run_all
 
         start = time.perf_counter()

@@ -12,8 +12,8 @@ import numpy as np
 
 from bgcrane.errors import BgcraneError
 
-from .report import Figure, Paragraph, Section, Table
-from .static_check import CheckResult, check_table
+from .report.html import Figure, Paragraph, Section, Table
+from .stages.static_check import CheckResult, check_table
 
 __all__ = ["ModelRun", "RunOptions", "run_all"]
 
@@ -116,9 +116,9 @@ def _progress(opts: RunOptions, text: str) -> None:
 
 def static_stage(run: ModelRun, model, opts: RunOptions, fig_dir: Path | None) -> None:
     """Static cross-check with Pinocchio, closed forms and properties."""
-    from .figures import slug, static_error_figure
-    from .static_check import run_static_check
-    from .tolerances import tolerance
+    from .report.figures import slug, static_error_figure
+    from .results.tolerances import tolerance
+    from .stages.static_check import run_static_check
 
     skipped: list[str] = []
     checks = run_static_check(
@@ -211,7 +211,7 @@ SEED_DERIVATIVE_CAUSALITY = {"arm_plain": True}
 
 def _simulated_graph_checks(run: ModelRun, sims: dict[str, dict]) -> tuple[list, list]:
     """The checks and table rows of the simulated seed graphs (validate.bond_graph_runs)."""
-    from .tolerances import tolerance
+    from .results.tolerances import tolerance
 
     rows, status = [], []
     for name, a in sims.items():
@@ -266,7 +266,7 @@ def bond_graph_stage(run: ModelRun, model, opts: RunOptions, fig_dir: Path | Non
     from bgcrane.bondgraph import BASE_GRAPHS_BY_MODEL, save_diagrams, summaries
     from bgcrane.scenarios import vessel_regular_motion
 
-    from .bond_graph_runs import DT_S, WINDOW_S, simulate_graphs
+    from .stages.bond_graphs import DT_S, WINDOW_S, simulate_graphs
 
     if not run.shipped:
         return
@@ -376,10 +376,10 @@ def bond_graph_stage(run: ModelRun, model, opts: RunOptions, fig_dir: Path | Non
 
 #: The stages, in order; each takes (run, model, options, figure folder or None).
 def _rollouts(run, model, opts, fig_dir, scenarios=None):
-    from .rollout_stage import rollout_stage
+    from .stages.rollout import rollout_stage
 
     if getattr(model, "floating", False):
-        from .floating_stage import floating_rollout_stage
+        from .stages.floating import floating_rollout_stage
 
         floating_rollout_stage(run, model, opts, fig_dir)
         return
@@ -387,10 +387,10 @@ def _rollouts(run, model, opts, fig_dir, scenarios=None):
 
 
 def _geometry(run, model, opts, fig_dir):
-    from .geometry_stage import geometry_stage
+    from .stages.geometry import geometry_stage
 
     if getattr(model, "floating", False):
-        from .floating_stage import floating_geometry_stage
+        from .stages.floating import floating_geometry_stage
 
         floating_geometry_stage(run, model, opts, fig_dir)
         return
@@ -398,43 +398,43 @@ def _geometry(run, model, opts, fig_dir):
 
 
 def _cylinders(run, model, opts, fig_dir):
-    from .geometry_stage import cylinder_stage
+    from .stages.geometry import cylinder_stage
 
     cylinder_stage(run, model, opts, fig_dir)
 
 
 def _speed_accuracy(run, model, opts, fig_dir):
-    from .speed_accuracy import speed_accuracy_stage
+    from .stages.speed_accuracy import speed_accuracy_stage
 
     speed_accuracy_stage(run, model, opts, fig_dir)
 
 
 def _vessel(run, model, opts, fig_dir, scenarios=None):
-    from .vessel_stage import vessel_stage
+    from .stages.vessel import vessel_stage
 
     vessel_stage(run, model, opts, fig_dir, scenarios=scenarios)
 
 
 def _ahc(run, model, opts, fig_dir):
-    from .ahc_stage import ahc_stage
+    from .stages.ahc import ahc_stage
 
     ahc_stage(run, model, opts, fig_dir)
 
 
 def _hydraulics(run, model, opts, fig_dir):
-    from .hydraulic_stage import hydraulic_stage
+    from .stages.hydraulics import hydraulic_stage
 
     hydraulic_stage(run, model, opts, fig_dir)
 
 
 def _performance(run, model, opts, fig_dir):
-    from .performance import performance_stage
+    from .stages.performance import performance_stage
 
     performance_stage(run, model, opts, fig_dir)
 
 
 def _fmu(run, model, opts, fig_dir):
-    from .fmu_import import fmu_stage
+    from .stages.fmu_import import fmu_stage
 
     fmu_stage(run, model, opts, fig_dir)
 
@@ -524,7 +524,7 @@ _AUDIT_COST_S = 6.0
 
 def _jobs_for(targets, opts: RunOptions) -> list[tuple]:
     """Independent pieces of work: (target index, stage, scenario or None, cost estimate)."""
-    from .rollout_stage import model_scenarios
+    from .stages.rollout import model_scenarios
 
     jobs = []
     for i, (model, mjcf, shipped) in enumerate(targets):
@@ -557,7 +557,7 @@ def _run_job(job: tuple):
     i, name, scenario, _ = job
     targets, opts, fig_dir = (_JOB_CONTEXT[k] for k in ("targets", "opts", "fig_dir"))
     if name == "audit":
-        from .audit_section import run_report_audit
+        from .audit.section import run_report_audit
 
         _progress(opts, "seed-formula audit")
         start = time.perf_counter()

@@ -543,7 +543,7 @@ def run_sweep(
         shutil.rmtree(out / RESULTS, ignore_errors=True)
         os.replace(tmp, out / RESULTS)
         if report:
-            from .sweep_report import write_report
+            from .report.sweep import write_report
 
             write_report(out, spec, ds, timing)
     (out / MANIFEST).write_text(json.dumps(manifest, indent=2) + "\n", encoding="utf-8")

@@ -840,7 +840,7 @@ class _System:
     def __init__(self, name: str, samples: int, rng: np.random.Generator):
         import bgcrane
 
-        from .pinocchio_backend import PinocchioModel
+        from ..engines.pinocchio_backend import PinocchioModel
 
         self.name = name
         self.model = bgcrane.load(name)
@@ -1123,8 +1123,8 @@ def _crane_cases(sys_: _System) -> dict[str, Case]:
     from bgcrane.cylinders import transformer_matrix
     from bgcrane.equipment import load_equipment
 
-    from .mujoco_backend import MujocoSystem
-    from .mujoco_backend import load_model as load_mjcf
+    from ..engines.mujoco_backend import MujocoSystem
+    from ..engines.mujoco_backend import load_model as load_mjcf
 
     model = sys_.model
     chain = model.chain
@@ -1320,8 +1320,8 @@ def _wire_cases(samples: int, rng: np.random.Generator) -> dict[str, Case]:
     import bgcrane
     from bgcrane.equipment import load_equipment
 
-    from .mujoco_backend import MujocoSystem
-    from .mujoco_backend import load_model as load_mjcf
+    from ..engines.mujoco_backend import MujocoSystem
+    from ..engines.mujoco_backend import load_model as load_mjcf
 
     eq = load_equipment()
     wire, payload = eq.wire, eq.payload
@@ -1600,7 +1600,7 @@ def simulate_consequence(
     """
     from scipy.integrate import solve_ivp
 
-    from .mujoco_backend import simulate
+    from ..engines.mujoco_backend import simulate
 
     f = FORMULAS[formula_id]
     rng = np.random.default_rng(0)
@@ -1788,7 +1788,7 @@ def main_audit(argv: Sequence[str] | None = None) -> int:
     if args.out and not args.formulas:
         print("validate audit: error: --out goes with --formulas", file=sys.stderr)
         return 2
-    from .atomic import _refuse_existing, write_dir_atomically, write_file_atomically
+    from ..results.atomic import _refuse_existing, write_dir_atomically, write_file_atomically
 
     try:
         if args.json:  # refuse before the work: an earlier file is never replaced unasked

@@ -23,9 +23,9 @@ import numpy as np
 
 from bgcrane.errors import ModelFileError
 
-from .report import Figure, Paragraph, Section, Table
+from ..report.html import Figure, Paragraph, Section, Table
+from ..results.tolerances import tolerance
 from .static_check import CheckResult, check_table
-from .tolerances import tolerance
 
 __all__ = [
     "FreeJointLayout",
@@ -52,7 +52,7 @@ class FreeJointLayout:
     def __init__(self, model, m, path):
         import mujoco
 
-        from .engine_probes import probe_free_joint
+        from ..engines.probes import probe_free_joint
 
         self.conventions = probe_free_joint()
         if m.njnt == 0 or int(m.jnt_type[0]) != int(mujoco.mjtJoint.mjJNT_FREE):
@@ -144,8 +144,8 @@ def floating_geometry_checks(model, mjcf: str, *, samples: int = 20, seed: int =
 
     from bgcrane.floating import quaternion_to_rotation
 
-    from . import mujoco_backend as mb
-    from .geometry_stage import _mujoco_body
+    from ..engines import mujoco_backend as mb
+    from .geometry import _mujoco_body
 
     m = mb.load_model(mjcf)
     d = mujoco.MjData(m)
@@ -271,7 +271,7 @@ def free_flight(model, mjcf: str, *, gravity: bool, duration_s: float, dt_s: flo
     """
     import mujoco
 
-    from . import mujoco_backend as mb
+    from ..engines import mujoco_backend as mb
 
     rng = np.random.default_rng(seed)
     q0 = model.neutral()
@@ -326,7 +326,7 @@ def floating_rollout_stage(run, model, opts, fig_dir) -> None:
     native against MuJoCo."""
     if run.mjcf is None:
         return
-    from .figures import plt, save, slug
+    from ..report.figures import plt, save, slug
 
     duration = opts.duration_s or FLIGHT_DURATION_S
     checks, entries, flights = [], [], {}

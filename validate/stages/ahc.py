@@ -20,10 +20,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .figures import plt, save, slug
-from .report import Figure, Paragraph, Section, Table
+from ..report.figures import plt, save, slug
+from ..report.html import Figure, Paragraph, Section, Table
+from ..results.tolerances import tolerance
 from .static_check import CheckResult, check_table
-from .tolerances import tolerance
 
 __all__ = [
     "AHC_CHECK_S",
@@ -93,9 +93,9 @@ def ahc_hold(law: str, *, duration_s: float | None = None) -> dict:
     from bgcrane.crane_system import ACTUATORS
     from bgcrane.integrators import integrate
 
+    from ..engines.vessel_backend import VesselRig
     from .rollouts import trajectory_errors
-    from .vessel_backend import VesselRig
-    from .vessel_stage import vessel_budget
+    from .vessel import vessel_budget
 
     cfg = dict(AHC_HOLD)
     if duration_s is not None:
@@ -242,8 +242,8 @@ def ahc_stage(run, model, opts, fig_dir: Path | None) -> None:
     """The shipped crane's heave compensation scenarios (RK4 only, like the vessel's)."""
     from bgcrane.fast_vessel import VesselRollout  # noqa: F401  (fails early without bgcrane)
 
-    from .engine_probes import engine_wire_law
-    from .rollout_stage import measured_conditions
+    from ..engines.probes import engine_wire_law
+    from .rollout import measured_conditions
 
     if not (run.shipped and run.name == "crane") or run.mjcf is None:
         return

@@ -336,7 +336,7 @@ def _read_formula(name, quantity, source, text, model, names) -> UserFormula:
         f.problem = "tau[i] needs the accelerations: give coordinates.qdd"
         return f
     if source == "latex":
-        from .latex_formula import LatexError, parse_latex
+        from .latex import LatexError, parse_latex
 
         try:
             parsed = parse_latex(text)
@@ -649,7 +649,7 @@ def expected_unit(quantity: str, model):
 def _references(ff: FormulaFile, q, qd, qdd, mjcf: str | None):
     """Every quantity at the states from Pinocchio, the native model and MuJoCo (None where
     it does not give it): name → dict engine → array (S, ...)."""
-    from .pinocchio_backend import PinocchioModel
+    from ..engines.pinocchio_backend import PinocchioModel
 
     model = ff.model
     pin_model = PinocchioModel(model.urdf_path, model.joint_names)
@@ -676,7 +676,7 @@ def _references(ff: FormulaFile, q, qd, qdd, mjcf: str | None):
     if mjcf is not None:
         import mujoco
 
-        from . import mujoco_backend as mb
+        from ..engines import mujoco_backend as mb
 
         system = mb.MujocoSystem.from_model(mb.load_model(mjcf))
         mm, dd = system.model, system.data
@@ -809,7 +809,7 @@ def audit_formulas(
     """
     from bgcrane.seed_published import Formula
 
-    from .audit import Case, _error, judge
+    from .search import Case, _error, judge
 
     model = ff.model
     rng = np.random.default_rng(seed)
@@ -915,7 +915,7 @@ def audit_formulas(
         if outcome.corrected_expr:
             fixed = ast.unparse(ast.parse(outcome.corrected_expr, mode="eval"))
             if f.source == "latex":
-                from .latex_formula import to_latex
+                from .latex import to_latex
 
                 names = dict(f.names)
                 names.update(
@@ -944,7 +944,7 @@ def _mujoco_copy(ff: FormulaFile) -> str | None:
     """MuJoCo's import of the robot file (a temporary copy), or None when it refuses it."""
     import tempfile
 
-    from .urdf_mujoco import derive
+    from ..engines.urdf_mujoco import derive
 
     folder = Path(tempfile.mkdtemp(prefix="bgcrane-formulas-"))
     target = folder / f"{ff.urdf.stem}.mujoco.urdf"
@@ -1024,7 +1024,7 @@ def simulate_eom(ff: FormulaFile):
     it diverges), pinocchio, each (steps, n)."""
     from bgcrane.integrators import rk4_step
 
-    from .pinocchio_backend import PinocchioModel
+    from ..engines.pinocchio_backend import PinocchioModel
 
     rhs = equations_of_motion(ff)
     if rhs is None:
@@ -1057,7 +1057,7 @@ def simulate_eom(ff: FormulaFile):
 # ---------------------------------------------------------------------------- the report
 def _latex_of(row: dict, names: dict[str, str], corrected: bool = False) -> list[str]:
     """LaTeX lines for a formula (its entries, for a matrix); empty when none can be made."""
-    from .latex_formula import to_latex
+    from .latex import to_latex
 
     if corrected:
         if not row["corrected"]:
@@ -1089,7 +1089,7 @@ def _svg(tex: str, path: Path) -> bool:
     """Render LaTeX with matplotlib's mathtext to an SVG file (offline); False if it cannot."""
     from matplotlib import mathtext
 
-    from .figures import plt
+    from ..report.figures import plt
 
     plt()  # the Agg backend
     try:
@@ -1107,7 +1107,7 @@ def write_formula_report(
     results.json with the rows."""
     import json
 
-    from .report import Figure, Paragraph, Section, Table, render_html
+    from ..report.html import Figure, Paragraph, Section, Table, render_html
 
     out.mkdir(parents=True, exist_ok=True)
     names_of = {f.name: f.names for f in ff.formulas}
@@ -1169,7 +1169,7 @@ def write_formula_report(
         sections.append(Section(f"f{k + 1}", f"{r['name']}: {r['quantity']}", blocks))
     sim = simulate_eom(ff)
     if sim is not None:
-        from .figures import plt, save
+        from ..report.figures import plt, save
 
         fig, ax = plt().subplots(figsize=(8, 3.6))
         for j in range(ff.model.dof):

@@ -9,8 +9,8 @@ import numpy as np
 from bgcrane import closed_form
 from bgcrane.model import Model
 
-from .pinocchio_backend import PinocchioModel
-from .tolerances import tolerance
+from ..engines.pinocchio_backend import PinocchioModel
+from ..results.tolerances import tolerance
 
 __all__ = [
     "ZERO_WHEN_M_CONSTANT",
@@ -348,7 +348,7 @@ def conditioned(bound: float, m: np.ndarray, why: str) -> tuple[float, str]:
 def check_table(checks, first: str = "check", value: str = "error", bound: str = "tolerance"):
     """A report table of checks, one row each (the name after its ``MODEL/`` prefix, the
     value, its bound, the verdict), coloured by pass or fail."""
-    from .report import Table
+    from ..report.html import Table
 
     return Table(
         [first, value, bound, "verdict"],

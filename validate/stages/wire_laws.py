@@ -13,8 +13,8 @@ import numpy as np
 
 from bgcrane.wire import WIRE_LAWS
 
-from .figures import plt, save, slug
-from .report import Figure, Paragraph, Table
+from ..report.figures import plt, save, slug
+from ..report.html import Figure, Paragraph, Table
 
 __all__ = ["WHAT_IT_IS", "law_metrics", "wire_law_blocks", "wire_law_runs"]
 

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .report import Paragraph, Section, Table
+from ..report.html import Paragraph, Section, Table
+from ..results.tolerances import tolerance
 from .static_check import CheckResult, check_table
-from .tolerances import tolerance
 
 __all__ = ["cylinder_stage", "geometry_checks", "geometry_stage"]
 
@@ -76,7 +76,7 @@ def geometry_checks(
 
     from bgcrane.errors import ModelFileError
 
-    from . import mujoco_backend as mb
+    from ..engines import mujoco_backend as mb
 
     mj = mb.load_model(mjcf)
     system = mb.MujocoSystem.from_model(mj)
@@ -268,7 +268,7 @@ def joint_mismatch(model, mjcf: str) -> list[list[object]] | None:
     """When the MJCF lacks a URDF joint by name and the two files' moving joints differ in
     number (so they cannot be paired in order either), one row per joint that only one file
     has, by name: [element, quantity, URDF, MJCF, difference, effect on M]; else None."""
-    from . import mujoco_backend as mb
+    from ..engines import mujoco_backend as mb
 
     m = mb.load_model(mjcf)
     mj = {m.joint(i).name: _MJ_JOINT_TYPES.get(int(m.jnt_type[i]), "?") for i in range(m.njnt)}
@@ -403,7 +403,7 @@ def cylinder_stage(run, model, opts, fig_dir) -> None:
     from bgcrane import cylinders as cy
     from bgcrane.equipment import load_equipment
 
-    from . import mujoco_backend as mb
+    from ..engines import mujoco_backend as mb
 
     eq = load_equipment()
     system = mb.MujocoSystem.from_model(mb.load_model(run.mjcf))

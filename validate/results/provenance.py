@@ -32,7 +32,7 @@ def environment() -> dict[str, str]:
 
 def git_revision() -> str:
     """The project's git revision (with ``-dirty`` for uncommitted changes), or 'unknown'."""
-    top = Path(__file__).resolve().parent.parent
+    top = Path(__file__).resolve().parents[2]
     try:
         rev = subprocess.run(
             ["git", "-C", str(top), "rev-parse", "HEAD"],

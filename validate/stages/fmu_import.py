@@ -428,9 +428,9 @@ def run_sandboxed(fmap: FmuMap, steps_s: list[float]) -> list[SandboxRun]:
         spec_path, out = Path(tmp) / "spec.json", Path(tmp) / "run"
         spec_path.write_text(json.dumps(spec), encoding="utf-8")
         # The child imports this package from where the parent did, whatever its cwd.
-        paths = [str(Path(__file__).parents[1]), os.environ.get("PYTHONPATH", "")]
+        paths = [str(Path(__file__).parents[2]), os.environ.get("PYTHONPATH", "")]
         env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in paths if p))
-        cmd = [sys.executable, "-m", "validate.fmu_sandbox", str(spec_path), str(out)]
+        cmd = [sys.executable, "-m", "validate.engines.fmu_sandbox", str(spec_path), str(out)]
         proc = subprocess.Popen(
             cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env, cwd=tmp,
             start_new_session=True,
@@ -551,7 +551,7 @@ def replay_mujoco(mjcf: Path, joint_names, rec: Recorded, h: float, gravity: flo
     """MuJoCo (RK4, step h, the map's gravity) from the FMU's initial state, q (N+1, n)."""
     import mujoco
 
-    from .mujoco_backend import load_model
+    from ..engines.mujoco_backend import load_model
 
     m = load_model(mjcf)
     m.opt.timestep = h
@@ -597,7 +597,7 @@ def _converged(e_h: float, e_h2: float, floor: float) -> float:
 
 
 def _dynamics_checks(pm, fmap: FmuMap, rec: Recorded, label: str, CheckResult, reason):
-    from .tolerances import tolerance
+    from ..results.tolerances import tolerance
 
     tol = tolerance("static").value
     checks, stride = [], max(1, len(rec.t) // 200)
@@ -632,10 +632,10 @@ def _dynamics_checks(pm, fmap: FmuMap, rec: Recorded, label: str, CheckResult, r
 
 def fmu_stage(run, model, opts, fig_dir: Path | None) -> None:
     """The ``fmu`` stage: run the FMU (sandboxed), replay it in the engines, check, report."""
-    from .pinocchio_backend import PinocchioModel
-    from .report import Paragraph, Section
+    from ..engines.pinocchio_backend import PinocchioModel
+    from ..report.html import Paragraph, Section
+    from ..results.tolerances import tolerance
     from .static_check import CheckResult, check_table
-    from .tolerances import tolerance
 
     fmap = opts.fmu_map
     h = fmap.step_s
@@ -764,8 +764,8 @@ def fmu_stage(run, model, opts, fig_dir: Path | None) -> None:
 
 
 def _figures(fig_dir: Path, name: str, fmap, recs, traj, bal, steps):
-    from .figures import plt, save, slug
-    from .report import Figure
+    from ..report.figures import plt, save, slug
+    from ..report.html import Figure
 
     pyplot = plt()
     rec = recs[1]

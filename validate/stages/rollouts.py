@@ -67,7 +67,7 @@ def engine_law(scenario: Scenario) -> str:
     one (the law is then unused)."""
     if not scenario.payload:
         return "physical"
-    from .engine_probes import engine_wire_law
+    from ..engines.probes import engine_wire_law
 
     return engine_wire_law(scenario.model).law
 
@@ -150,7 +150,7 @@ def run_reference(
 def run_mujoco(scenario: Scenario | str, *, integrator: str = "rk4", dt: float = 1e-3) -> dict:
     """Run a scenario in MuJoCo (see :func:`validate.mujoco_backend.simulate`); the energy dict
     gets ``wire`` (the tendon spring energy) for symmetry with :func:`run_native`."""
-    from . import mujoco_backend
+    from ..engines import mujoco_backend
 
     s = _scenario(scenario)
     traj = mujoco_backend.simulate(
@@ -279,7 +279,7 @@ def compare(
 
 
 def _probe(s: Scenario):
-    from .engine_probes import engine_wire_law
+    from ..engines.probes import engine_wire_law
 
     return engine_wire_law(s.model)
 
@@ -287,8 +287,8 @@ def _probe(s: Scenario):
 def diagnose_run(res: dict, scenario: Scenario | str, *, method: str, dt: float) -> dict | None:
     """:func:`validate.diagnosis.diagnose` of a :func:`compare` result: where native and
     MuJoCo part, and which generalized-force part differs most there (None if never)."""
+    from ..engines.mujoco_backend import prepare_system
     from .diagnosis import diagnose
-    from .mujoco_backend import prepare_system
 
     s = _scenario(scenario)
     engine = prepare_system(

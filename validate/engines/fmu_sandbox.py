@@ -1,4 +1,4 @@
-"""Run someone else's FMU in a child process (``python -m validate.fmu_sandbox SPEC OUT``).
+"""Run someone else's FMU in a child process (``python -m validate.engines.fmu_sandbox SPEC OUT``).
 
 An FMU is code: loading it runs its binary inside the process that loads it. ``validate``
 therefore never loads an imported FMU itself: :func:`validate.fmu_import.run_sandboxed` starts

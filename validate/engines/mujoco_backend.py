@@ -26,7 +26,7 @@ __all__ = [
 #: Integrator names accepted by :func:`simulate`, and MuJoCo's enum member for each.
 INTEGRATORS = {"rk4": "mjINT_RK4", "euler": "mjINT_EULER", "implicitfast": "mjINT_IMPLICITFAST"}
 #: The shipped MJCF files, beside models/urdf.
-MJCF_DIR = Path(__file__).resolve().parents[1] / "models" / "mjcf"
+MJCF_DIR = Path(__file__).resolve().parents[2] / "models" / "mjcf"
 #: Name of the payload body and its free joint in models/mjcf/crane.xml.
 PAYLOAD_BODY = "payload"
 #: Largest payload angular velocity accepted as round-off [rad/s]: the wire acts through the
@@ -98,7 +98,7 @@ def load_model(name: str | os.PathLike, *, without_payload: bool = False):
     except ValueError as exc:  # MuJoCo's parse and compile errors, on one line
         text = " ".join(str(exc).split())
         raise ModelFileError(path, f"MuJoCo cannot compile the model: {text}") from None
-    from .engine_probes import check_cables
+    from .probes import check_cables
 
     # Our own, version-independent check first (it names the tendon and the numbers), then
     # any warning of MuJoCo's compiler: a model the engine warns about is not compared.

@@ -8,10 +8,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .figures import plt, save, slug
-from .report import Figure, Paragraph, Section, Table
+from ..report.figures import plt, save, slug
+from ..report.html import Figure, Paragraph, Section, Table
+from ..results.tolerances import tolerance
 from .static_check import CheckResult, check_table
-from .tolerances import tolerance
 
 __all__ = ["rollout_stage", "scenario_figure"]
 
@@ -172,7 +172,7 @@ def user_rollout(run, model, opts, fig_dir: Path | None) -> None:
     from bgcrane.chain_system import ChainSystem
     from bgcrane.integrators import integrate
 
-    from . import mujoco_backend
+    from ..engines import mujoco_backend
     from .rollouts import _native_post, energy_metrics, trajectory_errors
 
     rng = np.random.default_rng(opts.seed)
@@ -299,7 +299,7 @@ def rollout_stage(
     if run.mjcf is None:
         return
     if not run.shipped:
-        from .geometry_stage import joint_mismatch
+        from .geometry import joint_mismatch
 
         if joint_mismatch(model, run.mjcf) is not None:
             run.sections.append(
@@ -337,7 +337,7 @@ def rollout_stage(
         entry = _entry(name, s.description, s.duration_s, opts, err, en, em)
         entry["energy_cross_j"] = res["energy_cross_j"]
         if s.payload:
-            from .engine_probes import engine_wire_law
+            from ..engines.probes import engine_wire_law
 
             probe = engine_wire_law(s.model)
             entry["wire_law"] = {"native": res["wire_law"], "engine": probe.law}
@@ -450,7 +450,7 @@ def rollout_stage(
                     )
                 )
         if name == "crane_slack" and opts.integrator == "rk4":
-            from .engine_probes import engine_wire_law
+            from ..engines.probes import engine_wire_law
             from .wire_laws import wire_law_blocks
 
             runs = law_runs
@@ -489,7 +489,7 @@ def rollout_stage(
         if name == "crane_lift" and fig_dir is not None:
             from bgcrane.equipment import load_equipment
 
-            from .animation import crane_lift_animation
+            from ..report.animation import crane_lift_animation
 
             nat = res["native"]
             gif = f"{slug(run.name)}_lift_animation.gif"

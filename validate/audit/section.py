@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .audit import JSON_KEYS as AUDIT_KEYS
-from .report import Figure, Paragraph, Section, Table
+from ..report.html import Figure, Paragraph, Section, Table
+from .search import JSON_KEYS as AUDIT_KEYS
 
 __all__ = ["AUDIT_KEYS", "AUDIT_SAMPLES", "audit_section", "run_report_audit"]
 
@@ -15,7 +15,7 @@ AUDIT_SAMPLES = 8
 
 def run_report_audit(*, seed: int, folder: Path | None) -> tuple[list[dict], list[Path]]:
     """Audit every printed formula of the seed; draw the consequence figures into ``folder``."""
-    from .audit import audit_figures, run_audit
+    from .search import audit_figures, run_audit
 
     rows = run_audit(samples=AUDIT_SAMPLES, seed=seed)
     paths = audit_figures(rows, folder / "audit") if folder is not None else []

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from .report import Paragraph, Section, Table, render_html
+from .html import Paragraph, Section, Table, render_html
 
 __all__ = ["summary_section", "write_report_files"]
 
@@ -138,7 +138,7 @@ def write_report_files(
     for r in runs:
         sections.extend(r.sections)
     if audit and audit.get("rows") is not None:
-        from .audit_section import audit_section
+        from ..audit.section import audit_section
 
         sections.append(audit_section(audit["rows"], audit["paths"]))
     sections.append(provenance_section(prov))

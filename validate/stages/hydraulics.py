@@ -18,10 +18,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .figures import plt, save, slug
-from .report import Figure, Paragraph, Section, Table
+from ..report.figures import plt, save, slug
+from ..report.html import Figure, Paragraph, Section, Table
+from ..results.tolerances import tolerance
 from .static_check import CheckResult, check_table
-from .tolerances import tolerance
 
 __all__ = ["explicit_step", "hydraulic_stage"]
 
@@ -119,7 +119,7 @@ def hydraulic_stage(run, model, opts, fig_dir: Path | None) -> None:
     )
 
     from . import hydraulic_checks as hc
-    from .rollout_stage import measured_conditions
+    from .rollout import measured_conditions
     from .rollouts import run_native
 
     if not (run.shipped and run.name == "crane"):

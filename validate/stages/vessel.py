@@ -8,10 +8,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .figures import plt, save, slug
-from .report import Figure, Paragraph, Section, Table
+from ..report.figures import plt, save, slug
+from ..report.html import Figure, Paragraph, Section, Table
+from ..results.tolerances import tolerance
 from .static_check import CheckResult, check_table
-from .tolerances import tolerance
 
 __all__ = ["vessel_compare", "vessel_stage", "wire_statistics"]
 
@@ -53,8 +53,8 @@ def vessel_compare(scenario, *, dt: float, wire_semantics: str | None = None) ->
     from bgcrane.integrators import integrate
     from bgcrane.scenarios import get_scenario
 
+    from ..engines.vessel_backend import VesselRig
     from .rollouts import engine_law, trajectory_errors
-    from .vessel_backend import VesselRig
 
     s = get_scenario(scenario) if isinstance(scenario, str) else scenario
     law = engine_law(s) if wire_semantics is None else wire_semantics
@@ -133,8 +133,8 @@ def vessel_long_compare(scenario, *, dt: float, wire_semantics: str | None = Non
     from bgcrane.scenarios import get_scenario
     from bgcrane.vessel import MotionTable
 
+    from ..engines.vessel_backend import VesselRig
     from .rollouts import engine_law, trajectory_errors
-    from .vessel_backend import VesselRig
 
     s = get_scenario(scenario) if isinstance(scenario, str) else scenario
     law = engine_law(s) if wire_semantics is None else wire_semantics
@@ -312,7 +312,7 @@ def vessel_stage(run, model, opts, fig_dir: Path | None, *, scenarios=None) -> N
     """
     from bgcrane.scenarios import VESSEL_SCENARIOS, get_scenario
 
-    from .rollout_stage import measured_conditions
+    from .rollout import measured_conditions
 
     if not (run.shipped and run.name == "crane") or run.mjcf is None:
         return

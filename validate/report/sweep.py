@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from .figures import plt, save
-from .report import Figure, Paragraph, Section, Table, render_html
+from .html import Figure, Paragraph, Section, Table, render_html
 
 __all__ = ["write_report"]
 

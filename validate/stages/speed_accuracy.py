@@ -8,8 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .figures import plt, save
-from .report import Figure, Paragraph, Section, Table
+from ..report.figures import plt, save
+from ..report.html import Figure, Paragraph, Section, Table
 
 __all__ = ["DTS_S", "SWEEP_DURATION_S", "speed_accuracy_figure", "sweep"]
 
@@ -136,7 +136,7 @@ def speed_accuracy_figure(result: dict, path: Path, *, title: str) -> Path:
 
 def speed_accuracy_stage(run, model, opts, fig_dir) -> None:
     """The sweep as a report section (shipped models with an MJCF)."""
-    from .figures import slug
+    from ..report.figures import slug
 
     if not run.shipped or run.mjcf is None:
         return

@@ -72,12 +72,12 @@ AGREEMENT_KEYS = {"joint_rad": "trajectory_random", "payload_centre_m": "payload
 
 def agreement_bounds() -> dict[str, float]:
     """The bounds of :data:`AGREEMENT_KEYS`, read from ``validate.tolerances``."""
-    from validate.tolerances import tolerance
+    from validate.results.tolerances import tolerance
 
     return {key: tolerance(name).value for key, name in AGREEMENT_KEYS.items()}
 
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 DT_S = 1e-3
 
 
@@ -272,7 +272,7 @@ def bench_generic(*, batch: int = 100_000, repeats: int = 3, seed: int = 0) -> d
     from bgcrane.kernels import ModelKernels
     from bgcrane.model import KERNEL_BATCH
 
-    from .pinocchio_backend import PinocchioModel
+    from ..engines.pinocchio_backend import PinocchioModel
 
     out: dict[str, object] = {"batch": batch, "models": {}}
     cases = [(label, where, False) for label, where in GENERIC_MODELS]
@@ -419,7 +419,7 @@ def _mujoco_of_urdf(model, dt: float, damping: np.ndarray):
     limits off, efforts through ``qfrc_applied``."""
     import mujoco
 
-    from .urdf_mujoco import derive
+    from ..engines.urdf_mujoco import derive
 
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "model.urdf"
@@ -560,7 +560,7 @@ def _initial_states(system, batch: int, seed: int) -> tuple[np.ndarray, np.ndarr
 def _mujoco_model(*, payload: bool):
     import mujoco
 
-    from validate.mujoco_backend import MujocoSystem, load_model
+    from validate.engines.mujoco_backend import MujocoSystem, load_model
 
     model = load_model("crane", without_payload=not payload)
     model.opt.timestep = DT_S
@@ -665,7 +665,7 @@ def bench_rollout(
     from bgcrane.crane_system import CraneSystem
     from bgcrane.fast import CraneRollout
 
-    from .engine_probes import engine_wire_law
+    from ..engines.probes import engine_wire_law
 
     # The law the installed MuJoCo applies to the wire (probed), so that like meets like.
     system = CraneSystem(wire_semantics=engine_wire_law("crane").law)
@@ -949,13 +949,13 @@ def bench_vessel(*, hours: float = 3.0, seed: int = 0) -> dict[str, object]:
         "one = hasattr(os, 'sched_setaffinity')\n"
         "if one:\n"
         "    os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})\n"
-        "from validate.performance import _vessel_child\n"
+        "from validate.stages.performance import _vessel_child\n"
         f"r = _vessel_child({float(hours) * 3600.0!r}, {int(seed)})\n"
         "r['one_core'] = one\n"
         "print(json.dumps(r))\n"
     )
     env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1")
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     proc = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=root
     )
@@ -984,7 +984,7 @@ def bench_sweep(*, duration_s: float = 1800.0, cases: int = 8, workers: int = 2)
     """
     from bgcrane.operability import load_spec, run_case
 
-    from .sweep import batch_size, run_sweep
+    from ..sweep import batch_size, run_sweep
 
     hs = [1.5, 2.5, 3.5, 4.5]
     tp = [7.0, 9.0, 11.0, 13.0][: max(1, cases // len(hs))]
@@ -1053,7 +1053,7 @@ def bench_fmu(*, seconds: float = 20.0) -> dict[str, object]:
     from bgcrane.fast import CraneRollout
     from bgcrane.scenarios import LIFT_START, HoldController
 
-    from .fmu_export import VARIABLES, export_crane_fmu
+    from ..engines.fmu_export import VARIABLES, export_crane_fmu
 
     system = CraneSystem(wire_semantics="physical")
     q0, v0 = system.hanging_state(LIFT_START)
@@ -1093,7 +1093,7 @@ def bench_fmu(*, seconds: float = 20.0) -> dict[str, object]:
     # the per-step cost is the same).
     from bgcrane.fast_vessel import VesselRollout
 
-    from .fmu_export import fmu_system
+    from ..engines.fmu_export import fmu_system
 
     vessel = VesselRollout(fmu_system(), controller=None)
     vessel.run(q0, v0, dt=1e-3, duration_s=0.01)  # compile
@@ -1472,7 +1472,7 @@ REPORT_ROLLOUT = {
 def performance_stage(run, model, opts, fig_dir) -> None:
     """A quick measurement of goals 1 and 2 for the crane's report (wall-clock figures: they
     go to provenance.json's timings, not to the deterministic results)."""
-    from .report import Paragraph, Section, Table
+    from ..report.html import Paragraph, Section, Table
 
     if not (run.shipped and run.name == "crane") or run.mjcf is None:
         return
