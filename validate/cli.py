@@ -312,7 +312,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run ``validate``; returns the exit status (0 pass, 1 a check failed, 2 bad input)."""
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] == "audit":
-        from .audit.search import main_audit
+        from .audit.cli import main_audit
 
         return main_audit(argv[1:])
     if argv and argv[0] == "export-fmu":

@@ -15,7 +15,8 @@ AUDIT_SAMPLES = 8
 
 def run_report_audit(*, seed: int, folder: Path | None) -> tuple[list[dict], list[Path]]:
     """Audit every printed formula of the seed; draw the consequence figures into ``folder``."""
-    from .search import audit_figures, run_audit
+    from .consequences import audit_figures
+    from .seed import run_audit
 
     rows = run_audit(samples=AUDIT_SAMPLES, seed=seed)
     paths = audit_figures(rows, folder / "audit") if folder is not None else []
