@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import datetime as _dt
-import json
 import os
 import sys
 import time
@@ -12,14 +11,15 @@ from pathlib import Path
 
 __all__ = ["build_parser", "main"]
 
+from .results.document import dumps as _dumps
+from .results.document import results_document
+
 MODELS = ("pendulum", "arm", "crane")
 INTEGRATORS = ("rk4", "euler")
 #: Simulated time of the crane in an irregular sea (vessel_irregular, --sea) unless --duration
 #: [s]: bgcrane.scenarios.VESSEL_IRREGULAR's, written here so that --help imports nothing
 #: (tests/test_cli.py holds them equal).
 VESSEL_IRREGULAR_S = 600.0
-#: Version of the JSON results layout (README, "JSON results").
-SCHEMA_VERSION = 1
 
 
 def _positive_float(text: str) -> float:
@@ -232,44 +232,6 @@ def _default_out(label: str) -> Path:
         k += 1
         out = Path(f"{base}-{k}")
     return out
-
-
-def results_document(runs, opts, audit: list[dict] | None = None) -> dict:
-    """The deterministic JSON results of a run (same command and seed → same bytes)."""
-    from .results.provenance import environment
-
-    checks = [c for r in runs for c in r.checks]
-    failed = sum(not c.passed for c in checks)
-    return {
-        "schema_version": SCHEMA_VERSION,
-        "tool": "bgcrane validate",
-        "passed": all(r.passed for r in runs),
-        "options": {
-            "samples": opts.samples,
-            "seed": opts.seed,
-            "duration_s": opts.duration_s,
-            "dt_s": opts.dt_s,
-            "integrator": opts.integrator,
-        },
-        "summary": {
-            "checks": len(checks),
-            "passed": len(checks) - failed,
-            "failed": failed,
-            "stage_failures": sum(len(r.failures) for r in runs),
-        },
-        "environment": environment(),
-        "models": [r.as_dict() for r in runs],
-        "audit": audit,
-    }
-
-
-def _dumps(doc: dict) -> str:
-    return (
-        json.dumps(
-            doc, indent=2, sort_keys=False, ensure_ascii=False, allow_nan=False, default=float
-        )
-        + "\n"
-    )
 
 
 def main_export_fmu(argv: list[str]) -> int:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from ..results.document import dumps
 from .html import Paragraph, Section, Table, render_html
 
 __all__ = ["summary_section", "write_report_files"]
@@ -150,8 +151,5 @@ def write_report_files(
         sections=sections,
     )
     (folder / "index.html").write_text(page, encoding="utf-8")
-    (folder / "results.json").write_text(
-        json.dumps(doc, indent=2, ensure_ascii=False, allow_nan=False, default=float) + "\n",
-        encoding="utf-8",
-    )
+    (folder / "results.json").write_text(dumps(doc), encoding="utf-8")
     (folder / "provenance.json").write_text(json.dumps(prov, indent=2) + "\n", encoding="utf-8")

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
 
 from bgcrane import closed_form
 from bgcrane.model import Model
 
 from ..engines.pinocchio_backend import PinocchioModel
+from ..results.model_run import CheckResult
 from ..results.tolerances import tolerance
 
 __all__ = [
@@ -21,43 +20,6 @@ __all__ = [
     "relative_errors",
     "run_static_check",
 ]
-
-
-@dataclass
-class CheckResult:
-    """One check: a measured error against a tolerance.
-
-    Attributes:
-        name: short identifier, e.g. ``'crane/M vs pinocchio'``.
-        group: the report section (``'static'``, ``'closed_form'``, ``'property'``, ...).
-        error: the measured error (relative unless ``unit`` says otherwise).
-        tolerance: the bound.
-        reason: why the bound has that size.
-        passed: ``error <= tolerance`` (and the check ran).
-        samples: per-sample errors, for the report's distributions, shape (samples,).
-        note: a line of context (e.g. what failed).
-    """
-
-    name: str
-    group: str
-    error: float
-    tolerance: float
-    reason: str
-    passed: bool
-    samples: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
-    note: str = ""
-
-    def as_dict(self) -> dict:
-        """JSON-ready summary (no per-sample arrays)."""
-        return {
-            "name": self.name,
-            "group": self.group,
-            "error": float(self.error),
-            "tolerance": float(self.tolerance),
-            "passed": bool(self.passed),
-            "reason": self.reason,
-            "note": self.note,
-        }
 
 
 def relative_errors(
