@@ -49,7 +49,14 @@ from .model import (
     subtree_sums,
 )
 from .newton_euler import quaternion_rotation
-from .spatial import crf, crm, skew, spatial_inertia_world
+from .spatial import (
+    QUATERNION_TOLERANCE,
+    check_root_quaternions,
+    crf,
+    crm,
+    skew,
+    spatial_inertia_world,
+)
 from .urdf import Chain, load_chain
 
 __all__ = [
@@ -67,27 +74,6 @@ __all__ = [
 NQ_ROOT, NV_ROOT = 7, 6
 #: The name of the root joint (Pinocchio's, for its free flyer).
 ROOT_JOINT = "root_joint"
-#: A quaternion whose norm differs from 1 by more than this is refused (Pinocchio assumes
-#: unit quaternions and does not check them in release builds).
-QUATERNION_TOLERANCE = 1e-9
-
-
-def check_root_quaternions(q: np.ndarray) -> None:
-    """Refuse configurations (batch, nq) whose root quaternion q[:, 3:7] is not of unit norm
-    within :data:`QUATERNION_TOLERANCE`.
-
-    Raises:
-        InputError: naming the first such norm.
-    """
-    quat = q[:, 3:7]
-    norm = np.sqrt(np.einsum("ij,ij->i", quat, quat))  # a third of linalg.norm's time
-    bad = np.abs(norm - 1.0) > QUATERNION_TOLERANCE
-    if np.any(bad):
-        raise InputError(
-            "q[3:7]",
-            f"a unit quaternion (x, y, z, w), norm within {QUATERNION_TOLERANCE:g} of 1",
-            f"norm {norm[bad][0]:.17g}",
-        )
 
 
 def quaternion_to_rotation(quat_xyzw: np.ndarray) -> np.ndarray:

@@ -68,6 +68,7 @@ from .newton_euler import (
     root_link,
     solve_mass_matrix,
 )
+from .spatial import check_root_quaternions
 
 __all__ = [
     "C_FLAGS",
@@ -460,8 +461,6 @@ class ModelKernels:
         if len({a.shape[0] for a in out}) != 1:
             raise InputError("batch", "the same batch size for every input", [a.shape for a in out])
         if self.floating and not checked:
-            from .floating import check_root_quaternions
-
             check_root_quaternions(out[0])
         return out, single
 

@@ -1,10 +1,21 @@
-"""Batched rigid-body helpers: skew matrices, rotations, spatial cross products (v, ω order)."""
+"""Batched rigid-body helpers: skew matrices, rotations, unit quaternions, spatial cross
+products (v, ω order)."""
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["axis_rotation", "crf", "crm", "skew", "spatial_inertia_world"]
+from .errors import InputError
+
+__all__ = [
+    "QUATERNION_TOLERANCE",
+    "axis_rotation",
+    "check_root_quaternions",
+    "crf",
+    "crm",
+    "skew",
+    "spatial_inertia_world",
+]
 
 
 def skew(w: np.ndarray) -> np.ndarray:
@@ -90,3 +101,26 @@ def spatial_inertia_world(
     out[..., 3:, :3] = mass_kg * cx
     out[..., 3:, 3:] = inertia_com_world - mass_kg * (cx @ cx)
     return out
+
+
+#: A quaternion whose norm differs from 1 by more than this is refused (Pinocchio assumes
+#: unit quaternions and does not check them in release builds).
+QUATERNION_TOLERANCE = 1e-9
+
+
+def check_root_quaternions(q: np.ndarray) -> None:
+    """Refuse configurations (batch, nq) whose root quaternion q[:, 3:7] is not of unit norm
+    within :data:`QUATERNION_TOLERANCE`.
+
+    Raises:
+        InputError: naming the first such norm.
+    """
+    quat = q[:, 3:7]
+    norm = np.sqrt(np.einsum("ij,ij->i", quat, quat))  # a third of linalg.norm's time
+    bad = np.abs(norm - 1.0) > QUATERNION_TOLERANCE
+    if np.any(bad):
+        raise InputError(
+            "q[3:7]",
+            f"a unit quaternion (x, y, z, w), norm within {QUATERNION_TOLERANCE:g} of 1",
+            f"norm {norm[bad][0]:.17g}",
+        )

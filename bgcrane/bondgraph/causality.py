@@ -22,6 +22,7 @@ from bgcrane.bondgraph.core import (
     Sf,
     ZeroJunction,
 )
+from bgcrane.bondgraph.signal_flow import algebraic_loops
 from bgcrane.errors import CausalityError
 
 __all__ = ["CausalAnalysis", "assign_causality", "preferred_input"]
@@ -390,8 +391,6 @@ def assign_causality(graph: BondGraph) -> CausalAnalysis:
         (res.integral if s.recv(b, el) == preferred_input(el, p) else res.derivative).append(
             key(el, p)
         )
-
-    from bgcrane.bondgraph.equations import algebraic_loops
 
     res.loops = algebraic_loops(graph, res)
     return res

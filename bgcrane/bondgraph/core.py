@@ -9,7 +9,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from bgcrane import oil
-from bgcrane.errors import InputError, ModelStructureError, NumericalError
+from bgcrane.errors import CausalityError, InputError, ModelStructureError, NumericalError
 
 __all__ = [
     "GY",
@@ -25,6 +25,7 @@ __all__ = [
     "Df",
     "Element",
     "Env",
+    "Equation",
     "I",
     "ICField",
     "ModulatedC",
@@ -33,7 +34,9 @@ __all__ = [
     "R",
     "Se",
     "Sf",
+    "Var",
     "ZeroJunction",
+    "derivative_output",
 ]
 
 #: A modulating function: takes the :class:`Env` of the graph, returns an array.
@@ -114,6 +117,47 @@ def as_values(value: Any) -> np.ndarray:
 
 def _call(value: Any, env: Env) -> np.ndarray:
     return np.atleast_1d(as_values(value(env) if callable(value) else value))
+
+
+# ---------------------------------------------------------------------------------------------
+# An element's equations under a causality (built by signal_flow.py, or by an element itself)
+# ---------------------------------------------------------------------------------------------
+
+#: A variable of the causal graph: (bond index, 'e' for its effort or 'f' for its flow).
+Var = tuple[int, str]
+
+
+@dataclass
+class Equation:
+    """One output of one element: ``out = fn(values of ins, env, x of the element)``.
+
+    Attributes:
+        element: the element's name.
+        out: the computed variable, (bond index, 'e' | 'f').
+        ins: the variables it reads.
+        fn: ``fn(list of input arrays, env) -> array``.
+        derivative: True for the output of a storage port in derivative causality (it would
+            need the time derivative of its input; such graphs are analysed, not simulated).
+    """
+
+    element: str
+    out: Var
+    ins: list[Var]
+    fn: Callable[[list[np.ndarray], Env], np.ndarray]
+    derivative: bool = False
+
+
+def derivative_output(el: Element, bond: Any, out: str) -> Equation:
+    """The equation of a storage port in derivative causality: it would output ``out`` of
+    ``bond`` from its input's derivative; evaluating it raises CausalityError."""
+    return Equation(el.name, (bond.index, out), [], _derivative_fn(el), derivative=True)
+
+
+def _derivative_fn(el: Element) -> Callable[[list[np.ndarray], Env], np.ndarray]:
+    def fn(v: list[np.ndarray], env: Env) -> np.ndarray:
+        raise CausalityError(f"{el.label} is in derivative causality: no explicit output")
+
+    return fn
 
 
 # ---------------------------------------------------------------------------------------------
@@ -463,8 +507,6 @@ class Chamber(Element):
 
     def causal_equations(self, graph: BondGraph, analysis: Any) -> tuple[list, list]:
         """The efforts out of both ports from the state and the volume; ẋ is the oil's flow."""
-        from bgcrane.bondgraph.equations import Equation, derivative_output
-
         b_oil = graph.bond_at(self, "oil")
         if analysis.receives(b_oil, self) != "f":
             return [derivative_output(self, b_oil, "f")], None
@@ -530,8 +572,6 @@ class ModulatedC(Element):
 
     def causal_equations(self, graph: BondGraph, analysis: Any) -> tuple[list, None]:
         """The effort U'(s(env))."""
-        from bgcrane.bondgraph.equations import Equation
-
         (b,) = graph.bonds_of(self)
         return [
             Equation(
