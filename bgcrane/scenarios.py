@@ -78,7 +78,7 @@ class Scenario:
             wire_semantics: the wire law, one of :data:`bgcrane.wire.WIRE_LAWS`. The
                 default, ``'smooth_cable'``, is the law the shipped MJCF's cable
                 (``springlength="0 L"``) follows on MuJoCo >= 4.1; the harness passes the law
-                it measured on the installed engine (``validate.engine_probes``).
+                it measured on the installed engine (``validate.engines.probes``).
             dynamics: ``'closed_form'`` or ``'model'``; see :data:`bgcrane.chain_system.DYNAMICS`.
         """
         from . import load
@@ -635,5 +635,5 @@ SCENARIOS = (
     "crane_hydraulic_lift",
     "crane_slack",
 )
-#: The scenarios of a crane on a moving vessel (their own stage: validate.vessel_stage).
+#: The scenarios of a crane on a moving vessel (their own stage: validate.stages.vessel).
 VESSEL_SCENARIOS = ("vessel_regular", "vessel_irregular")

@@ -236,7 +236,7 @@ def _default_out(label: str) -> Path:
 
 def main_export_fmu(argv: list[str]) -> int:
     """``validate export-fmu --model crane --out FILE [--force]``: the crane as an FMI 2.0
-    co-simulation FMU (:func:`validate.fmu_export.export_crane_fmu`); exit 0, or 2 on bad
+    co-simulation FMU (:func:`validate.engines.fmu_export.export_crane_fmu`); exit 0, or 2 on bad
     input (an existing file without --force, no C compiler, fmpy missing)."""
     p = argparse.ArgumentParser(
         prog="validate export-fmu",

@@ -1,4 +1,6 @@
-"""Run every check of a model (static, rollouts, energy, bond graphs, cylinders) into results."""
+"""Run every stage of every model into its results: the :data:`STAGES` table (each stage a
+module of :mod:`validate.stages`), the independent pieces in worker processes, merged in a
+fixed order so that the results do not depend on how many."""
 
 from __future__ import annotations
 
@@ -11,9 +13,8 @@ import numpy as np
 
 from bgcrane.errors import BgcraneError
 
-from .report.html import Figure, Paragraph, Section, Table
-from .results.model_run import CheckResult, ModelRun, RunOptions
-from .stages.static_check import check_table
+from .report.html import Paragraph, Section
+from .results.model_run import ModelRun, RunOptions
 
 __all__ = ["ModelRun", "RunOptions", "run_all"]
 
@@ -24,263 +25,19 @@ def _progress(opts: RunOptions, text: str) -> None:
 
 
 def static_stage(run: ModelRun, model, opts: RunOptions, fig_dir: Path | None) -> None:
-    """Static cross-check with Pinocchio, closed forms and properties."""
-    from .report.figures import slug, static_error_figure
-    from .results.tolerances import tolerance
-    from .stages.static_check import run_static_check
+    """Static cross-check with Pinocchio, closed forms and properties
+    (:func:`validate.stages.static_check.static_stage`)."""
+    from .stages.static_check import static_stage as stage
 
-    skipped: list[str] = []
-    checks = run_static_check(
-        model, samples=opts.samples, seed=opts.seed, shipped=run.shipped, skipped=skipped
-    )
-    run.checks.extend(checks)
-    blocks: list[object] = [
-        Paragraph(
-            f"{opts.samples} seeded random states (q, q̇, τ) (seed {opts.seed}); angles uniform in "
-            "[−π, π], rates in [−2, 2] rad/s, efforts up to the model's gravity torque. Each error "
-            "is the largest difference over the samples divided by the largest norm of Pinocchio's "
-            "value. " + tolerance("static").why
-        )
-    ]
-    if fig_dir is not None:
-        fname = f"{slug(run.name)}_static_errors.png"
-        static_error_figure(
-            checks,
-            fig_dir / fname,
-            title=f"{run.name}: native vs Pinocchio over {opts.samples} states",
-        )
-        blocks.append(
-            Figure(
-                fname,
-                "Error distributions of every static quantity against "
-                "Pinocchio (log scale), with the tolerance.",
-            )
-        )
-    blocks.append(check_table(checks, first="quantity"))
-    blocks.append(
-        Paragraph(
-            "Not checks: M's symmetry (the builder forms the upper triangle and mirrors it, so "
-            "it is symmetric by construction; both triangles are compared with Pinocchio's "
-            "full crba above)"
-            + (
-                f"; {', '.join(skipped)}, which vanish identically because M does not depend "
-                "on q for this model (a comparison of zero with zero)."
-                if skipped
-                else "."
-            )
-        )
-    )
-    if skipped:
-        run.data["not_checked"] = skipped
-    chain = model.chain
-    if getattr(model, "floating", False):
-        blocks.insert(
-            1,
-            Paragraph(
-                f"A floating base: the root link '{chain.base_link}' on a free flyer, compared "
-                "with Pinocchio's JointModelFreeFlyer: q = (position, quaternion x y z w, "
-                f"joints), nq = {model.nq}; v = (linear and angular velocity in the root's "
-                f"local axes, joint rates), nv = {model.nv}. The root's states are a random "
-                "position within 1 m and a uniformly random orientation; C is Echeandia and "
-                "Wensing's for quasi-velocities (bgcrane.floating); Ṁ − 2C is checked along "
-                "the exponential map (FloatingModel.integrate), not along q + v dt."
-            ),
-        )
-    if not chain.is_serial:
-        branches = sum(1 for i in range(-1, chain.dof) if list(chain.parents).count(i) > 1)
-        blocks.insert(
-            1,
-            Paragraph(
-                f"A kinematic tree: {chain.dof} moving joints, {branches} branching bod"
-                f"{'y' if branches == 1 else 'ies'}, joints in Pinocchio's depth-first order "
-                "(its joint order is checked equal)."
-            ),
-        )
-    mimics = [(j.name, *j.mimic) for j in chain.joints if j.mimic is not None]
-    if mimics:
-        text = "; ".join(f"'{n}' mimics '{of}' (× {k:g} + {c:g})" for n, of, k, c in mimics)
-        blocks.insert(
-            1,
-            Paragraph(
-                f"Mimic joints count as independent joints, as Pinocchio's URDF parser makes "
-                f"them (its default, mimic=False): {text}. The coupling is not applied.",
-                "warn",
-            ),
-        )
-        run.data["mimic_joints"] = [
-            {"joint": n, "mimics": of, "multiplier": k, "offset": c} for n, of, k, c in mimics
-        ]
-    run.sections.append(Section(f"{run.name}-static", f"{run.name}: static cross-check", blocks))
-
-
-#: What the seed says of each graph's causality: the plain rigid-body arm of Figure 10 "cannot
-#: be solved explicitly as derivative causality exists"; every IC-field graph is explicit.
-SEED_DERIVATIVE_CAUSALITY = {"arm_plain": True}
-
-
-def _simulated_graph_checks(run: ModelRun, sims: dict[str, dict]) -> tuple[list, list]:
-    """The checks and table rows of the simulated seed graphs (validate.bond_graph_runs)."""
-    from .results.tolerances import tolerance
-
-    rows, status = [], []
-    for name, a in sims.items():
-        window = f"{a['scenario']}, first {a['duration_s']:g} s, RK4 {a['dt_s'] * 1e3:g} ms"
-        checks = []
-        if "order" not in a:
-            checks.append(("bond_graph_rollout", a["mujoco_rad"], "path = MuJoCo's (round-off)"))
-        else:
-            checks.append(("bond_graph_truncation", a["mujoco_rad"], "path vs MuJoCo's [rad]"))
-            checks.append(("bond_graph_order", abs(a["order"] - 4.0), "the gap is RK4's (order 4)"))
-        if "ic_field_rad" in a:
-            checks.append(
-                ("bond_graph_rhs", a["ic_field_rhs_rel"], "momentum rates = the IC-field's")
-            )
-            checks.append(
-                ("bond_graph_truncation", a["ic_field_rad"], "path vs the IC-field graph's [rad]")
-            )
-        ok_all = True
-        for key, err, what in checks:
-            tol = tolerance(key)
-            bound = tol.bound(True)
-            ok = bool(err <= bound)
-            ok_all &= ok
-            run.checks.append(
-                CheckResult(
-                    f"{run.name}/bond graph {name} simulated: {what}",
-                    "bond_graph",
-                    float(err),
-                    bound,
-                    tol.why,
-                    ok,
-                    note=window,
-                )
-            )
-        half = f"{a['mujoco_half_step_rad']:.2g} ({a['order']:.2f})" if "order" in a else "—"
-        vs_ic = (
-            f"rates {a['ic_field_rhs_rel']:.1e} rel., path {a['ic_field_rad']:.2g} rad"
-            if "ic_field_rad" in a
-            else "—"
-        )
-        eliminated = ", ".join(a["eliminated"]) or "none"
-        if a["derivative_method"]:
-            eliminated += f" ({a['derivative_method']})"
-        rows.append([name, window, eliminated, f"{a['mujoco_rad']:.2g}", half, vs_ic])
-        status.append("pass" if ok_all else "fail")
-    return rows, status
+    stage(run, model, opts, fig_dir)
 
 
 def bond_graph_stage(run: ModelRun, model, opts: RunOptions, fig_dir: Path | None) -> None:
-    """The seed's bond graphs of a shipped model: causality, states, simulations against
-    MuJoCo (validate.bond_graph_runs), diagrams."""
-    from bgcrane.bondgraph import BASE_GRAPHS_BY_MODEL, save_diagrams, summaries
-    from bgcrane.scenarios import vessel_regular_motion
+    """The seed's bond graphs of a shipped model
+    (:func:`validate.stages.bond_graphs.bond_graph_stage`)."""
+    from .stages.bond_graphs import bond_graph_stage as stage
 
-    from .stages.bond_graphs import DT_S, WINDOW_S, simulate_graphs
-
-    if not run.shipped:
-        return
-    # The model on the supply vessel's regular sea: the deck's twist a flow source (MSf).
-    extra = (BASE_GRAPHS_BY_MODEL[run.name](vessel_regular_motion(), model),)
-    entries = summaries(run.name, model=model, extra=extra)
-    sims = simulate_graphs(run.name, model)
-    keep = ("name", "states", "derivative_causality", "algebraic_loops", "description")
-    run.data["bond_graphs"] = [
-        {
-            **{k: e[k] for k in keep},
-            "simulated": e["name"] in sims,
-            "agreement": sims.get(e["name"]),
-        }
-        for e in entries
-    ]
-    rows, status = [], []
-    for e in entries:
-        expect = SEED_DERIVATIVE_CAUSALITY.get(e["name"], False)
-        got = bool(e["derivative_causality"])
-        ok = got == expect and not e["algebraic_loops"]
-        run.checks.append(
-            CheckResult(
-                f"{run.name}/bond graph {e['name']}: causality as the seed states",
-                "bond_graph",
-                0.0 if ok else 1.0,
-                0.0,
-                "The seed says Figure 10 (plain rigid-body arm) has derivative causality and every "
-                "IC-field graph is explicit; error 1 means the analysis disagrees.",
-                ok,
-                note=f"derivative causality: {e['derivative_causality'] or 'none'}",
-            )
-        )
-        rows.append(
-            [
-                e["name"],
-                e["states"],
-                ", ".join(e["derivative_causality"]) or "none",
-                ", ".join(e["algebraic_loops"]) or "none",
-                e["description"],
-            ]
-        )
-        status.append("pass" if ok else "fail")
-    sim_rows, sim_status = _simulated_graph_checks(run, sims)
-    blocks: list[object] = [
-        Paragraph(
-            "Each graph is built from elements (Se/MSe, Sf/MSf, R, C, I, TF/MTF, 0/1 "
-            "junctions and the IC-field of seed section 3.1) and given causality by the "
-            "sequential causality assignment procedure with preferred integral "
-            "causality. Its state equations are assembled numerically from the graph and "
-            "checked in the test suite against the direct Lagrange/IC-field right-hand "
-            "side to 1e-12. The last graph stands the model on the supply vessel's deck "
-            "in the regular sea of vessel_regular: the deck's twist is a modulated flow "
-            "source MSf_base on a third port of the IC-field, whose states stay θ and "
-            "p = M θ̇ + M_qb V₀ (integral causality), checked against Newton-Euler on the "
-            "moving base to round-off in the test suite."
-        ),
-        Table(
-            ["graph", "states", "derivative causality", "algebraic loops", "what it is"],
-            rows,
-            status,
-        ),
-    ]
-    if sims:
-        blocks += [
-            Paragraph(
-                "Simulated from their own equations: each graph below is rolled out by RK4 "
-                f"at {DT_S * 1e3:g} ms over the first {WINDOW_S:g} s of a scenario (with its "
-                "joint friction) and compared with MuJoCo's RK4 at the same step. Storage in "
-                "derivative causality (Figure 10's translational inertias) is eliminated "
-                "through the junction structure, as 20-sim does: its effort is the inertia "
-                "times the derivative of the flow the junctions give it, differentiated by "
-                "complex steps, and the resulting equations are solved at every evaluation. "
-                "Where the graph's state is a constant linear map of MuJoCo's (qpos, qvel) — "
-                "Figure 10's angular momenta and body angles, the pendulum's (θ, J θ̇) — RK4 "
-                "gives the same path to round-off. An IC-field state p = M(θ) θ̇ is not such "
-                "a map, so its RK4 path differs from MuJoCo's by RK4's own truncation error: "
-                "halving the step shrinks that gap 16-fold (order 4), which a modelling error "
-                "would not. Figure 10 against Figure 11: the same momentum rates at every "
-                "state of the run, to round-off: the seed's two drawings of the arm are one "
-                "machine."
-            ),
-            Table(
-                [
-                    "graph",
-                    "run",
-                    "eliminated",
-                    "vs MuJoCo [rad]",
-                    "at dt/2 (order)",
-                    "vs IC-field (Fig. 11)",
-                ],
-                sim_rows,
-                sim_status,
-            ),
-        ]
-    if fig_dir is not None:
-        paths = save_diagrams(run.name, fig_dir / "bond_graphs", model=model, dpi=90, extra=extra)
-        for path in paths:
-            blocks.append(
-                Figure(
-                    f"bond_graphs/{path.name}",
-                    f"{path.stem}: bonds with half-arrows (power direction) and causal strokes.",
-                )
-            )
-    run.sections.append(Section(f"{run.name}-bond-graphs", f"{run.name}: bond graphs", blocks))
+    stage(run, model, opts, fig_dir)
 
 
 #: The stages, in order; each takes (run, model, options, figure folder or None).

@@ -57,7 +57,7 @@ def load_model(name: str | os.PathLike, *, without_payload: bool = False):
         ModelFileError: the file is missing, fails :func:`bgcrane.urdf.parse_xml_safely`
             (DOCTYPE, ``<include>``, a file outside the model's directory, NaN/Inf), MuJoCo
             rejects it or warns while compiling it, or it has a damped cable without
-            stiffness (:func:`validate.engine_probes.check_cables`).
+            stiffness (:func:`validate.engines.probes.check_cables`).
     """
     import mujoco
 
@@ -66,7 +66,7 @@ def load_model(name: str | os.PathLike, *, without_payload: bool = False):
     path = mjcf_path(name)
     # Before MuJoCo reads it: no DOCTYPE/entities, no <include>, no file outside the model's
     # directory, no NaN/Inf (MuJoCo would follow the files and compile NaN). A URDF (MuJoCo
-    # compiles those too: validate.urdf_mujoco.derive writes one) may name no file at all.
+    # compiles those too: validate.engines.urdf_mujoco.derive writes one) may name no file at all.
     root, _ = parse_xml_safely(path, kind="URDF")
     if root.tag == "robot":
         named = [el for el in root.iter() if isinstance(el.tag, str) and el.get("filename")]

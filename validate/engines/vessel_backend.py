@@ -40,7 +40,7 @@ WINCH_CARRIAGE_MASS = 1e-12
 
 def load_vessel_model(name: str = "crane", *, winch: bool = False):
     """The crane MJCF with its pedestal on the free joint :data:`VESSEL_JOINT` (keyframes
-    dropped: their qpos no longer fits), after :func:`validate.mujoco_backend.load_model`'s
+    dropped: their qpos no longer fits), after :func:`validate.engines.mujoco_backend.load_model`'s
     checks of the file.
 
     With ``winch``, the wire runs on from the sheave along the jib's axis into the jib, to a

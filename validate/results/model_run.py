@@ -70,9 +70,9 @@ class RunOptions:
         heading_deg: the irregular sea's heading relative to the ship [deg] (90: beam).
         rao: a CSV file of the vessel's RAOs for ``vessel_irregular``, or None (the MSS
             supply vessel's).
-        fmu_map: a checked :class:`validate.fmu_import.FmuMap` (``--fmu``/``--map``): the
+        fmu_map: a checked :class:`validate.stages.fmu_import.FmuMap` (``--fmu``/``--map``): the
             ``fmu`` stage cross-checks that FMU; None: no such stage.
-        derived_mjcf: URDF path → :func:`validate.urdf_mujoco.derive`'s record (or ``from``
+        derived_mjcf: URDF path → :func:`validate.engines.urdf_mujoco.derive`'s record (or ``from``
             and ``error`` when MuJoCo's import refused it), for the models without ``--mjcf``.
         derived_files: the derived files, copied into the report.
     """

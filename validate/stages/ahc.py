@@ -5,7 +5,7 @@ irregular head sea (:data:`bgcrane.ahc.AHC_HOLD`), compensation off (the winch h
 length) and on, both on the compiled path; the key figure is the payload's heave reduction
 1 − σ(z, on) / σ(z, off), with the winch's peak speed, acceleration and power and the residual
 motion's spectrum. Its first seconds (compensation on) are run in MuJoCo too, the wire paid
-out through the rig's winch slide (:func:`validate.vessel_backend.load_vessel_model`), and
+out through the rig's winch slide (:func:`validate.engines.vessel_backend.load_vessel_model`), and
 closed by the energy budget with the winch's work. A sweep of Hs shows where the winch
 saturates and the compensation stops working.
 

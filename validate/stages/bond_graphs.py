@@ -21,11 +21,24 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-__all__ = ["DT_S", "RUNS", "WINDOW_S", "GraphRun", "simulate_graphs"]
+from ..report.html import Figure, Paragraph, Section, Table
+from ..results.model_run import CheckResult, ModelRun, RunOptions
+from ..results.tolerances import tolerance
+
+__all__ = [
+    "DT_S",
+    "RUNS",
+    "SEED_DERIVATIVE_CAUSALITY",
+    "WINDOW_S",
+    "GraphRun",
+    "bond_graph_stage",
+    "simulate_graphs",
+]
 
 #: The window of each scenario the graphs are rolled out over [s], and their RK4 step [s].
 WINDOW_S = 0.5
@@ -207,3 +220,169 @@ def simulate_graphs(model_name: str, model: Any) -> dict[str, dict]:
         out["arm_plain"]["ic_field_rad"] = float(np.max(np.abs(q_plain - xs_ic[:, :2])))
         out["arm_plain"]["ic_field_rhs_rel"] = _plain_vs_ic_field(model, plain_eq, xs, ic_eq)
     return out
+
+
+#: What the seed says of each graph's causality: the plain rigid-body arm of Figure 10 "cannot
+#: be solved explicitly as derivative causality exists"; every IC-field graph is explicit.
+SEED_DERIVATIVE_CAUSALITY = {"arm_plain": True}
+
+
+def _simulated_graph_checks(run: ModelRun, sims: dict[str, dict]) -> tuple[list, list]:
+    """The checks and table rows of the simulated seed graphs (:func:`simulate_graphs`)."""
+    rows, status = [], []
+    for name, a in sims.items():
+        window = f"{a['scenario']}, first {a['duration_s']:g} s, RK4 {a['dt_s'] * 1e3:g} ms"
+        checks = []
+        if "order" not in a:
+            checks.append(("bond_graph_rollout", a["mujoco_rad"], "path = MuJoCo's (round-off)"))
+        else:
+            checks.append(("bond_graph_truncation", a["mujoco_rad"], "path vs MuJoCo's [rad]"))
+            checks.append(("bond_graph_order", abs(a["order"] - 4.0), "the gap is RK4's (order 4)"))
+        if "ic_field_rad" in a:
+            checks.append(
+                ("bond_graph_rhs", a["ic_field_rhs_rel"], "momentum rates = the IC-field's")
+            )
+            checks.append(
+                ("bond_graph_truncation", a["ic_field_rad"], "path vs the IC-field graph's [rad]")
+            )
+        ok_all = True
+        for key, err, what in checks:
+            tol = tolerance(key)
+            bound = tol.bound(True)
+            ok = bool(err <= bound)
+            ok_all &= ok
+            run.checks.append(
+                CheckResult(
+                    f"{run.name}/bond graph {name} simulated: {what}",
+                    "bond_graph",
+                    float(err),
+                    bound,
+                    tol.why,
+                    ok,
+                    note=window,
+                )
+            )
+        half = f"{a['mujoco_half_step_rad']:.2g} ({a['order']:.2f})" if "order" in a else "—"
+        vs_ic = (
+            f"rates {a['ic_field_rhs_rel']:.1e} rel., path {a['ic_field_rad']:.2g} rad"
+            if "ic_field_rad" in a
+            else "—"
+        )
+        eliminated = ", ".join(a["eliminated"]) or "none"
+        if a["derivative_method"]:
+            eliminated += f" ({a['derivative_method']})"
+        rows.append([name, window, eliminated, f"{a['mujoco_rad']:.2g}", half, vs_ic])
+        status.append("pass" if ok_all else "fail")
+    return rows, status
+
+
+def bond_graph_stage(run: ModelRun, model, opts: RunOptions, fig_dir: Path | None) -> None:
+    """The seed's bond graphs of a shipped model: causality, states, simulations against
+    MuJoCo (:func:`simulate_graphs`), diagrams."""
+    from bgcrane.bondgraph import BASE_GRAPHS_BY_MODEL, save_diagrams, summaries
+    from bgcrane.scenarios import vessel_regular_motion
+
+    if not run.shipped:
+        return
+    # The model on the supply vessel's regular sea: the deck's twist a flow source (MSf).
+    extra = (BASE_GRAPHS_BY_MODEL[run.name](vessel_regular_motion(), model),)
+    entries = summaries(run.name, model=model, extra=extra)
+    sims = simulate_graphs(run.name, model)
+    keep = ("name", "states", "derivative_causality", "algebraic_loops", "description")
+    run.data["bond_graphs"] = [
+        {
+            **{k: e[k] for k in keep},
+            "simulated": e["name"] in sims,
+            "agreement": sims.get(e["name"]),
+        }
+        for e in entries
+    ]
+    rows, status = [], []
+    for e in entries:
+        expect = SEED_DERIVATIVE_CAUSALITY.get(e["name"], False)
+        got = bool(e["derivative_causality"])
+        ok = got == expect and not e["algebraic_loops"]
+        run.checks.append(
+            CheckResult(
+                f"{run.name}/bond graph {e['name']}: causality as the seed states",
+                "bond_graph",
+                0.0 if ok else 1.0,
+                0.0,
+                "The seed says Figure 10 (plain rigid-body arm) has derivative causality and every "
+                "IC-field graph is explicit; error 1 means the analysis disagrees.",
+                ok,
+                note=f"derivative causality: {e['derivative_causality'] or 'none'}",
+            )
+        )
+        rows.append(
+            [
+                e["name"],
+                e["states"],
+                ", ".join(e["derivative_causality"]) or "none",
+                ", ".join(e["algebraic_loops"]) or "none",
+                e["description"],
+            ]
+        )
+        status.append("pass" if ok else "fail")
+    sim_rows, sim_status = _simulated_graph_checks(run, sims)
+    blocks: list[object] = [
+        Paragraph(
+            "Each graph is built from elements (Se/MSe, Sf/MSf, R, C, I, TF/MTF, 0/1 "
+            "junctions and the IC-field of seed section 3.1) and given causality by the "
+            "sequential causality assignment procedure with preferred integral "
+            "causality. Its state equations are assembled numerically from the graph and "
+            "checked in the test suite against the direct Lagrange/IC-field right-hand "
+            "side to 1e-12. The last graph stands the model on the supply vessel's deck "
+            "in the regular sea of vessel_regular: the deck's twist is a modulated flow "
+            "source MSf_base on a third port of the IC-field, whose states stay θ and "
+            "p = M θ̇ + M_qb V₀ (integral causality), checked against Newton-Euler on the "
+            "moving base to round-off in the test suite."
+        ),
+        Table(
+            ["graph", "states", "derivative causality", "algebraic loops", "what it is"],
+            rows,
+            status,
+        ),
+    ]
+    if sims:
+        blocks += [
+            Paragraph(
+                "Simulated from their own equations: each graph below is rolled out by RK4 "
+                f"at {DT_S * 1e3:g} ms over the first {WINDOW_S:g} s of a scenario (with its "
+                "joint friction) and compared with MuJoCo's RK4 at the same step. Storage in "
+                "derivative causality (Figure 10's translational inertias) is eliminated "
+                "through the junction structure, as 20-sim does: its effort is the inertia "
+                "times the derivative of the flow the junctions give it, differentiated by "
+                "complex steps, and the resulting equations are solved at every evaluation. "
+                "Where the graph's state is a constant linear map of MuJoCo's (qpos, qvel) — "
+                "Figure 10's angular momenta and body angles, the pendulum's (θ, J θ̇) — RK4 "
+                "gives the same path to round-off. An IC-field state p = M(θ) θ̇ is not such "
+                "a map, so its RK4 path differs from MuJoCo's by RK4's own truncation error: "
+                "halving the step shrinks that gap 16-fold (order 4), which a modelling error "
+                "would not. Figure 10 against Figure 11: the same momentum rates at every "
+                "state of the run, to round-off: the seed's two drawings of the arm are one "
+                "machine."
+            ),
+            Table(
+                [
+                    "graph",
+                    "run",
+                    "eliminated",
+                    "vs MuJoCo [rad]",
+                    "at dt/2 (order)",
+                    "vs IC-field (Fig. 11)",
+                ],
+                sim_rows,
+                sim_status,
+            ),
+        ]
+    if fig_dir is not None:
+        paths = save_diagrams(run.name, fig_dir / "bond_graphs", model=model, dpi=90, extra=extra)
+        for path in paths:
+            blocks.append(
+                Figure(
+                    f"bond_graphs/{path.name}",
+                    f"{path.stem}: bonds with half-arrows (power direction) and causal strokes.",
+                )
+            )
+    run.sections.append(Section(f"{run.name}-bond-graphs", f"{run.name}: bond graphs", blocks))

@@ -13,7 +13,7 @@ import numpy as np
 __all__ = ["PARTS", "ROUNDOFF_REL", "describe", "diagnose", "first_departure"]
 
 #: The generalized-force parts both sides report (``force_parts`` of the native systems and
-#: of :class:`validate.mujoco_backend.MujocoSystem`).
+#: of :class:`validate.engines.mujoco_backend.MujocoSystem`).
 PARTS = ("wire", "actuators", "gravity", "bias", "damping", "constraints")
 #: Two states differ "beyond round-off" when a coordinate differs by more than this times
 #: (1 + its magnitude) [rad or m]: agreeing runs stay below 1e-15 rad and 1e-14 m over 16 s
@@ -53,8 +53,8 @@ def diagnose(scenario, native_system, engine_system, native: dict, engine: dict)
     Args:
         scenario: the :class:`bgcrane.scenarios.Scenario` both ran.
         native_system: the bgcrane system that ran it (with ``force_parts``).
-        engine_system: a :class:`validate.mujoco_backend.MujocoSystem` set up as the run
-            (:func:`validate.mujoco_backend.prepare_system`).
+        engine_system: a :class:`validate.engines.mujoco_backend.MujocoSystem` set up as the run
+            (:func:`validate.engines.mujoco_backend.prepare_system`).
         native, engine: the two trajectories (``t``, ``q``, ``v``, ``u``).
 
     Returns:

@@ -1,7 +1,7 @@
 """A floating-base robot against MuJoCo's free joint: conventions, geometry, free flight.
 
 bgcrane's :class:`bgcrane.floating.FloatingModel` has Pinocchio's coordinates; MuJoCo's free
-joint others. What MuJoCo's are is measured (:func:`validate.engine_probes.probe_free_joint`),
+joint others. What MuJoCo's are is measured (:func:`validate.engines.probes.probe_free_joint`),
 not assumed; on mujoco 4.x the probe finds:
 
 * qpos = (x, y, z, **w, x, y, z**, joints): the quaternion's scalar first (Pinocchio: last);

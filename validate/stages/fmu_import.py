@@ -25,8 +25,9 @@ What is compared:
   deliver to the joints, instant by instant: equal to round-off for a power-conserving
   transmission.
 
-An FMU is code: it runs in a child process (:mod:`validate.fmu_sandbox`) with a time limit, so
-that a crash, a hang or a NaN fails this stage with a message and the rest of the run survives.
+An FMU is code: it runs in a child process (:mod:`validate.engines.fmu_sandbox`) with a time
+limit, so that a crash, a hang or a NaN fails this stage with a message and the rest of the run
+survives.
 """
 
 from __future__ import annotations
@@ -109,7 +110,7 @@ class FmuMap:
         step_s: communication step h [s] (the comparison also runs at h/2).
         duration_s: simulated time [s]; timeout_s: the child's wall-time limit [s].
         joints: in the robot's joint order; ports: (effort, flow) variable pairs.
-        inputs: the ``[[input]]`` specs (:func:`validate.fmu_sandbox.input_value`).
+        inputs: the ``[[input]]`` specs (:func:`validate.engines.fmu_sandbox.input_value`).
         parameters: variable → value set before initialisation.
         mass, coriolis: n² variables row-major, or None; ic_effort: n variables, or None.
         coriolis_form: ``'momentum'`` or ``'velocity'``.

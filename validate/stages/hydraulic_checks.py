@@ -1,7 +1,7 @@
 """The physics references of the hydraulic drive (no engine simulates oil): each function
 measures one thing about :mod:`bgcrane.hydraulics` against an independent statement of the
 physics, and returns the number. The tests assert them; the report's hydraulics section shows
-them (:mod:`validate.hydraulic_stage`).
+them (:mod:`validate.stages.hydraulics`).
 
 - :func:`graph_error`: the bond graph's state equations against the node-by-node ones.
 - :func:`instant_power_error`: the power balance at single instants, and the oil's energy

@@ -3,7 +3,7 @@
 The operator's valve commands (:func:`bgcrane.scenarios.hydraulic_lift_commands`) lift, slew
 and lower the 20 t ball; :func:`bgcrane.hydraulics.simulate` integrates the crane with its
 circuit (Radau). No engine simulates oil, so the checks are physics
-(:mod:`validate.hydraulic_checks`): the bond graph against the node equations, the power
+(:mod:`validate.stages.hydraulic_checks`): the bond graph against the node equations, the power
 balance at every instant and over the run, ω_h of a locked cylinder, the open-valve steady
 state, the stiff-oil limit. The run's recorded slew torque and cylinder forces drive both
 engines in the rollouts section (``crane_hydraulic_lift`` there); here the mechanical side so

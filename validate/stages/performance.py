@@ -65,13 +65,13 @@ GOALS = {
     "vessel_3h_seconds": ("<=", 10.0),
 }
 #: Trajectory agreement required of the benchmark's rollouts, from the harness's tolerance
-#: table (validate/tolerances.py): open-loop runs, joints to 1e-8 rad ("trajectory", the MuJoCo
-#: issue's bound, with and without payload) and the payload centre to 1e-8 m ("payload").
+#: table (validate/results/tolerances.py): open-loop runs, joints to 1e-8 rad ("trajectory",
+#: the MuJoCo issue's bound, with and without payload) and the payload centre to 1e-8 m ("payload").
 AGREEMENT_KEYS = {"joint_rad": "trajectory_random", "payload_centre_m": "payload_random"}
 
 
 def agreement_bounds() -> dict[str, float]:
-    """The bounds of :data:`AGREEMENT_KEYS`, read from ``validate.tolerances``."""
+    """The bounds of :data:`AGREEMENT_KEYS`, read from ``validate.results.tolerances``."""
     from validate.results.tolerances import tolerance
 
     return {key: tolerance(name).value for key, name in AGREEMENT_KEYS.items()}
@@ -414,8 +414,8 @@ def bench_generic(*, batch: int = 100_000, repeats: int = 3, seed: int = 0) -> d
 
 
 def _mujoco_of_urdf(model, dt: float, damping: np.ndarray):
-    """MuJoCo's import of a model's URDF (:func:`validate.urdf_mujoco.derive`), set up as the
-    generic rollout runs: RK4 at ``dt``, joint damping ``damping`` (n,), contacts and joint
+    """MuJoCo's import of a model's URDF (:func:`validate.engines.urdf_mujoco.derive`), set up
+    as the generic rollout runs: RK4 at ``dt``, joint damping ``damping`` (n,), contacts and joint
     limits off, efforts through ``qfrc_applied``."""
     import mujoco
 
@@ -459,7 +459,7 @@ def bench_generic_rollout(
     ``mujoco_one_ulp_rad`` is round-off's own reach on the run: MuJoCo against itself with
     every initial position moved by one ulp. The trajectories agree to round-off when the
     gap to MuJoCo is within :data:`ROUND_OFF_REACH` times that, or within the open-loop
-    bound (``validate/tolerances.py``, 1e-8 rad)."""
+    bound (``validate/results/tolerances.py``, 1e-8 rad)."""
     import mujoco
     from mujoco import rollout as mj_rollout
 

@@ -17,13 +17,13 @@ __all__ = ["rollout_stage", "scenario_figure"]
 
 
 #: The conditions under which the shipped models' errors were measured
-#: (validate.tolerances.MEASURED_BY): the default step and durations.
+#: (validate.results.tolerances.MEASURED_BY): the default step and durations.
 MEASURED_DT_S = 1e-3
 
 
 def measured_conditions(run, opts) -> bool:
     """True when a run of a shipped model is under the measured conditions, so that the
-    shipped bounds apply (:meth:`validate.tolerances.Tolerance.bound`); a user's model, or
+    shipped bounds apply (:meth:`validate.results.tolerances.Tolerance.bound`); a user's model, or
     another step or duration, is judged by the general bounds."""
     return bool(run.shipped and opts.dt_s == MEASURED_DT_S and opts.duration_s is None)
 
@@ -81,7 +81,7 @@ def scenario_figure(res: dict, path: Path, *, title: str, tip=None) -> Path:
     with a payload also the wire's sway from the vertical.
 
     Args:
-        res: the result of :func:`validate.rollouts.compare`.
+        res: the result of :func:`validate.stages.rollouts.compare`.
         path: the PNG to write.
         title: figure title.
         tip: with a payload, a function from joint angles (T, 3) to the sheave's world
@@ -263,7 +263,7 @@ INTRO = (
 
 
 def budget_key(name: str) -> str:
-    """The tolerance row of a scenario's energy budget with RK4 (validate.tolerances)."""
+    """The tolerance row of a scenario's energy budget with RK4 (validate.results.tolerances)."""
     return {"crane_slack": "budget_slack", "crane_hydraulic_lift": "budget_recorded"}.get(
         name, "budget"
     )

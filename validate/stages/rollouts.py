@@ -63,7 +63,7 @@ def budget(traj: dict) -> dict[str, np.ndarray]:
 
 def engine_law(scenario: Scenario) -> str:
     """The wire law the installed MuJoCo applies to a scenario's wire
-    (:func:`validate.engine_probes.engine_wire_law`); ``'physical'`` for a scenario without
+    (:func:`validate.engines.probes.engine_wire_law`); ``'physical'`` for a scenario without
     one (the law is then unused)."""
     if not scenario.payload:
         return "physical"
@@ -148,8 +148,8 @@ def run_reference(
 
 
 def run_mujoco(scenario: Scenario | str, *, integrator: str = "rk4", dt: float = 1e-3) -> dict:
-    """Run a scenario in MuJoCo (see :func:`validate.mujoco_backend.simulate`); the energy dict
-    gets ``wire`` (the tendon spring energy) for symmetry with :func:`run_native`."""
+    """Run a scenario in MuJoCo (see :func:`validate.engines.mujoco_backend.simulate`); the
+    energy dict gets ``wire`` (the tendon spring energy) for symmetry with :func:`run_native`."""
     from ..engines import mujoco_backend
 
     s = _scenario(scenario)
@@ -244,7 +244,7 @@ def compare(
         scenario: a Scenario or its name.
         method, dt: integrator and step of both sides.
         wire_semantics: the native wire law; None (the comparison) takes the one the installed
-            MuJoCo applies, found by :func:`validate.engine_probes.engine_wire_law`.
+            MuJoCo applies, found by :func:`validate.engines.probes.engine_wire_law`.
 
     Returns:
         dict: ``scenario``, ``native`` and ``mujoco`` (the trajectories), ``errors``
@@ -252,7 +252,7 @@ def compare(
         ``energy_mujoco`` (:func:`energy_metrics`), ``energy_cross_j`` (max |E_native(state) −
         E_mujoco(state)| on MuJoCo's own states: the two energy functions agree), ``wall_s``
         of each side, ``wire_law`` (the native law) and, with a payload, ``engine_probe``
-        (the probe's :meth:`~validate.engine_probes.WireLawProbe.as_dict`).
+        (the probe's :meth:`~validate.engines.probes.WireLawProbe.as_dict`).
     """
     s = _scenario(scenario)
     law = engine_law(s) if wire_semantics is None else wire_semantics
@@ -285,7 +285,7 @@ def _probe(s: Scenario):
 
 
 def diagnose_run(res: dict, scenario: Scenario | str, *, method: str, dt: float) -> dict | None:
-    """:func:`validate.diagnosis.diagnose` of a :func:`compare` result: where native and
+    """:func:`validate.stages.diagnosis.diagnose` of a :func:`compare` result: where native and
     MuJoCo part, and which generalized-force part differs most there (None if never)."""
     from ..engines.mujoco_backend import prepare_system
     from .diagnosis import diagnose

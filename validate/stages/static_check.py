@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from bgcrane import closed_form
 from bgcrane.model import Model
 
 from ..engines.pinocchio_backend import PinocchioModel
-from ..results.model_run import CheckResult
+from ..report.html import Figure, Paragraph, Section, Table
+from ..results.model_run import CheckResult, ModelRun, RunOptions
 from ..results.tolerances import tolerance
 
 __all__ = [
@@ -19,6 +22,7 @@ __all__ = [
     "m_is_constant",
     "relative_errors",
     "run_static_check",
+    "static_stage",
 ]
 
 
@@ -102,7 +106,7 @@ def run_static_check(
         seed: seed of ``numpy.random.default_rng``.
         reference: a Pinocchio model of the same URDF (built if None).
         shipped: judge by the bounds measured on the shipped models
-            (:meth:`validate.tolerances.Tolerance.bound`), else by the general ones.
+            (:meth:`validate.results.tolerances.Tolerance.bound`), else by the general ones.
         skipped: if given, receives the names of the quantities left out because they vanish
             identically for this model (:data:`ZERO_WHEN_M_CONSTANT`).
 
@@ -310,10 +314,97 @@ def conditioned(bound: float, m: np.ndarray, why: str) -> tuple[float, str]:
 def check_table(checks, first: str = "check", value: str = "error", bound: str = "tolerance"):
     """A report table of checks, one row each (the name after its ``MODEL/`` prefix, the
     value, its bound, the verdict), coloured by pass or fail."""
-    from ..report.html import Table
 
     return Table(
         [first, value, bound, "verdict"],
         [[c.name.split("/", 1)[1], c.error, c.tolerance, c.passed] for c in checks],
         ["pass" if c.passed else "fail" for c in checks],
     )
+
+
+def static_stage(run: ModelRun, model, opts: RunOptions, fig_dir: Path | None) -> None:
+    """Static cross-check with Pinocchio, closed forms and properties."""
+    from ..report.figures import slug, static_error_figure
+
+    skipped: list[str] = []
+    checks = run_static_check(
+        model, samples=opts.samples, seed=opts.seed, shipped=run.shipped, skipped=skipped
+    )
+    run.checks.extend(checks)
+    blocks: list[object] = [
+        Paragraph(
+            f"{opts.samples} seeded random states (q, q̇, τ) (seed {opts.seed}); angles uniform in "
+            "[−π, π], rates in [−2, 2] rad/s, efforts up to the model's gravity torque. Each error "
+            "is the largest difference over the samples divided by the largest norm of Pinocchio's "
+            "value. " + tolerance("static").why
+        )
+    ]
+    if fig_dir is not None:
+        fname = f"{slug(run.name)}_static_errors.png"
+        static_error_figure(
+            checks,
+            fig_dir / fname,
+            title=f"{run.name}: native vs Pinocchio over {opts.samples} states",
+        )
+        blocks.append(
+            Figure(
+                fname,
+                "Error distributions of every static quantity against "
+                "Pinocchio (log scale), with the tolerance.",
+            )
+        )
+    blocks.append(check_table(checks, first="quantity"))
+    blocks.append(
+        Paragraph(
+            "Not checks: M's symmetry (the builder forms the upper triangle and mirrors it, so "
+            "it is symmetric by construction; both triangles are compared with Pinocchio's "
+            "full crba above)"
+            + (
+                f"; {', '.join(skipped)}, which vanish identically because M does not depend "
+                "on q for this model (a comparison of zero with zero)."
+                if skipped
+                else "."
+            )
+        )
+    )
+    if skipped:
+        run.data["not_checked"] = skipped
+    chain = model.chain
+    if getattr(model, "floating", False):
+        blocks.insert(
+            1,
+            Paragraph(
+                f"A floating base: the root link '{chain.base_link}' on a free flyer, compared "
+                "with Pinocchio's JointModelFreeFlyer: q = (position, quaternion x y z w, "
+                f"joints), nq = {model.nq}; v = (linear and angular velocity in the root's "
+                f"local axes, joint rates), nv = {model.nv}. The root's states are a random "
+                "position within 1 m and a uniformly random orientation; C is Echeandia and "
+                "Wensing's for quasi-velocities (bgcrane.floating); Ṁ − 2C is checked along "
+                "the exponential map (FloatingModel.integrate), not along q + v dt."
+            ),
+        )
+    if not chain.is_serial:
+        branches = sum(1 for i in range(-1, chain.dof) if list(chain.parents).count(i) > 1)
+        blocks.insert(
+            1,
+            Paragraph(
+                f"A kinematic tree: {chain.dof} moving joints, {branches} branching bod"
+                f"{'y' if branches == 1 else 'ies'}, joints in Pinocchio's depth-first order "
+                "(its joint order is checked equal)."
+            ),
+        )
+    mimics = [(j.name, *j.mimic) for j in chain.joints if j.mimic is not None]
+    if mimics:
+        text = "; ".join(f"'{n}' mimics '{of}' (× {k:g} + {c:g})" for n, of, k, c in mimics)
+        blocks.insert(
+            1,
+            Paragraph(
+                f"Mimic joints count as independent joints, as Pinocchio's URDF parser makes "
+                f"them (its default, mimic=False): {text}. The coupling is not applied.",
+                "warn",
+            ),
+        )
+        run.data["mimic_joints"] = [
+            {"joint": n, "mimics": of, "multiplier": k, "offset": c} for n, of, k, c in mimics
+        ]
+    run.sections.append(Section(f"{run.name}-static", f"{run.name}: static cross-check", blocks))

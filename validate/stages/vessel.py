@@ -41,12 +41,12 @@ def wire_statistics(t: np.ndarray, series: dict, static_n: float) -> dict[str, f
 
 def vessel_compare(scenario, *, dt: float, wire_semantics: str | None = None) -> dict:
     """Run a vessel scenario natively and in MuJoCo (the harness driving MuJoCo's stages on
-    the prescribed vessel motion, :class:`validate.vessel_backend.VesselRig`), the same RK4
+    the prescribed vessel motion, :class:`validate.engines.vessel_backend.VesselRig`), the same RK4
     and step on both sides.
 
     Returns:
         dict: ``native``, ``mujoco`` (trajectories), ``errors``
-        (:func:`validate.rollouts.trajectory_errors`), ``wire_law``, ``series`` (the native
+        (:func:`validate.stages.rollouts.trajectory_errors`), ``wire_law``, ``series`` (the native
         wire along the run plus ``tip`` (T, 3) and ``sway_deg`` (T,) and the ``root`` (T, 3)
         position), ``statistics`` (:func:`wire_statistics`).
     """

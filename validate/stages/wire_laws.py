@@ -72,7 +72,7 @@ def wire_law_runs(scenario, *, method: str, dt: float, known: dict | None = None
         known: law → a native trajectory of this scenario already run with that law (reused).
 
     Returns:
-        dict law → (trajectory of :func:`validate.rollouts.run_native`, wire series,
+        dict law → (trajectory of :func:`validate.stages.rollouts.run_native`, wire series,
         :func:`law_metrics`).
     """
     from bgcrane.scenarios import get_scenario
@@ -113,7 +113,7 @@ def wire_law_blocks(runs: dict, probe, *, run_name: str, fig_dir: Path | None):
 
     Args:
         runs: :func:`wire_law_runs`.
-        probe: the engine's :class:`validate.engine_probes.WireLawProbe`.
+        probe: the engine's :class:`validate.engines.probes.WireLawProbe`.
         run_name: the model's name (for file names).
         fig_dir: figure folder, or None.
     """
