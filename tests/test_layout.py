@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import ast
 import importlib
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -137,6 +138,37 @@ def test_bgcrane_has_no_import_cycle():
     graph = _module_graph("bgcrane")
     assert "bgcrane.bondgraph.core" in graph["bgcrane.bondgraph.equations"]  # the graph is read
     assert _cycles(graph) == []
+
+
+def _documented_order() -> list[list[list[str]]]:
+    """ARCHITECTURE.md's order of bgcrane's modules: per chain (the package, bondgraph/), its
+    groups in order."""
+    text = (ROOT / "ARCHITECTURE.md").read_text(encoding="utf-8")
+    block = text.split("```text\n", 1)[1].split("```", 1)[0]
+    main, bond = block.split("validate/", 1)[0].replace("bgcrane/", "", 1).split("bondgraph/:")
+
+    def groups(chain: str, prefix: str) -> list[list[str]]:
+        chain = re.sub(r"\([^)]*\)", "", chain)
+        return [[prefix + n.strip() for n in g.split(",") if n.strip()] for g in chain.split("→")]
+
+    return [groups(main, "bgcrane."), groups(bond, "bgcrane.bondgraph.")]
+
+
+def test_architecture_md_gives_bgcranes_import_order():
+    """Every bgcrane module is in ARCHITECTURE.md's order, and imports only modules of earlier
+    groups of its chain."""
+    graph = _module_graph("bgcrane")
+    chains = _documented_order()
+    rank = {m: (c, i) for c, chain in enumerate(chains) for i, g in enumerate(chain) for m in g}
+    modules = {m for m in graph if not (ROOT / m.replace(".", "/")).is_dir()}
+    assert modules == set(rank), (modules - set(rank), set(rank) - modules)
+    bad = [
+        f"{m} imports {d}"
+        for m in modules
+        for d in graph[m]
+        if d in rank and rank[d][0] == rank[m][0] and rank[d][1] >= rank[m][1]
+    ]
+    assert not bad, bad
 
 
 def test_causality_comes_before_the_equations():
