@@ -287,7 +287,7 @@ MUTANTS = (
     ),
     Mutant(
         "two_port_back_effort_sign",
-        "bgcrane/bondgraph/equations.py",
+        "bgcrane/bondgraph/signal_flow.py",
         '((ba.index, "e"), (bb.index, ob), lambda m, x, sg: sg * (m.T @ x)),',
         '((ba.index, "e"), (bb.index, ob), lambda m, x, sg: -sg * (m.T @ x)),',
         ("tests/test_bondgraph_textbook.py", "-k", "gyrator or drivetrain"),
