@@ -18,9 +18,7 @@ The pipeline of one ``validate --model crane`` run (``ARCHITECTURE.md``):
 from __future__ import annotations
 
 import importlib
-import importlib.abc
 import importlib.machinery
-import importlib.util
 import sys
 
 __all__ = ["MOVED", "__version__"]
@@ -67,8 +65,9 @@ MOVED: dict[str, str] = {
 }
 
 
-class _MovedModules(importlib.abc.MetaPathFinder, importlib.abc.Loader):
-    """Import a path of :data:`MOVED` as the module it names now (no copy, no second load)."""
+class _MovedModules:
+    """Import a path of :data:`MOVED` as the module it names now (no copy, no second load): a
+    meta path finder and its loader (duck-typed: importlib.abc costs ``validate --help`` 18 ms)."""
 
     def find_spec(self, fullname, path=None, target=None):
         if fullname not in MOVED:
@@ -82,6 +81,8 @@ class _MovedModules(importlib.abc.MetaPathFinder, importlib.abc.Loader):
 
     def get_code(self, fullname):
         # ``python -m OLD_PATH`` runs the module's own code as __main__
+        import importlib.util
+
         return importlib.util.find_spec(MOVED[fullname]).loader.get_code(MOVED[fullname])
 
     def exec_module(self, module):

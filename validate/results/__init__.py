@@ -7,6 +7,15 @@ with its derivation), :mod:`.document` (the JSON results, ``validate/results.sch
 written whole or not at all, never over an earlier one unasked).
 """
 
-from .model_run import CheckResult, ModelRun, RunOptions
+from __future__ import annotations
+
+import importlib
 
 __all__ = ["CheckResult", "ModelRun", "RunOptions"]
+
+
+def __getattr__(name: str):
+    # on first use: ``validate --help`` reads results.document, and model_run imports numpy
+    if name in __all__:
+        return getattr(importlib.import_module(f"{__name__}.model_run"), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
