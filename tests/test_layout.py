@@ -213,3 +213,17 @@ def test_an_old_path_runs_as_a_script():
     assert proc.returncode == new.returncode != 0
     assert "No module named" not in proc.stderr
     assert proc.stderr.splitlines()[-1:] == new.stderr.splitlines()[-1:]
+
+
+def test_the_command_line_starts_without_numpy():
+    """``validate --help`` stays fast: importing the CLI imports neither numpy nor an engine
+    (the move to packages had it importing numpy through validate.results: 89 ms against 22)."""
+    code = (
+        "import sys, validate.cli; "
+        "print(sorted(m for m in ('numpy', 'mujoco', 'pinocchio') if m in sys.modules))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=120
+    )
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "[]"
