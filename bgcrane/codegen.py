@@ -38,6 +38,7 @@ __all__ = [
     "CACHE_ENV",
     "MAXIMUM_SOURCE",
     "MINIMUM_SOURCE",
+    "SCALAR_OPS",
     "SIGNATURES",
     "TRACE_OPS",
     "CompiledModule",
@@ -52,6 +53,7 @@ __all__ = [
     "kernel_cache_dir",
     "literal",
     "live_lines",
+    "ops_for",
     "resolve_backend",
     "rk4_module_source",
 ]
@@ -244,6 +246,27 @@ class _Arithmetic:
     def __rtruediv__(self, other):
         return _binary("/", other, self)
 
+    def __pow__(self, other):
+        return _power(self, other)
+
+
+def _power(a, c):
+    """``a ** c`` for a constant exponent ``c`` (a Python number): one line ``a ** c``, which
+    Python, numba and C (``pow``) evaluate by the same libm ``pow``; ``x ** 1`` is ``x``.
+
+    Raises:
+        InputError: the exponent is traced (a traced function raises only to constants).
+    """
+    if isinstance(a, Vec):
+        return a.map(lambda x: _power(x, c))
+    if isinstance(c, Var | Vec):
+        raise InputError("exponent", "a constant (a traced value raised to a number)", c)
+    if not isinstance(a, Var):
+        return a**c
+    if _is_number(c, 1.0):
+        return a
+    return a.trace.emit(f"{a.name} ** {literal(c)}")
+
 
 class Var(_Arithmetic):
     """One traced scalar: a name in the emitted source.
@@ -404,6 +427,10 @@ class _Ops:
     sqrt = staticmethod(_unary_hook("np.sqrt"))
     cos = staticmethod(_unary_hook("np.cos"))
     sin = staticmethod(_unary_hook("np.sin"))
+    log = staticmethod(_unary_hook("np.log"))
+    exp = staticmethod(_unary_hook("np.exp"))
+    expm1 = staticmethod(_unary_hook("np.expm1"))
+    log1p = staticmethod(_unary_hook("np.log1p"))
     maximum = staticmethod(_maximum)  # numpy's: NaN if either is NaN (see MAXIMUM_SOURCE)
     minimum = staticmethod(_minimum)  # likewise (MINIMUM_SOURCE)
     where = staticmethod(_where)
@@ -415,6 +442,46 @@ class _Ops:
 
 #: The hooks for tracing (numpy's are the ``numpy`` module itself).
 TRACE_OPS = _Ops()
+
+
+def _scalar_maximum(a, b):
+    return a if (a >= b or a != a) else b
+
+
+def _scalar_minimum(a, b):
+    return a if (a <= b or a != a) else b
+
+
+class _ScalarOps:
+    """The same hooks on Python floats (``math``'s functions, numpy's NaN rules for
+    ``maximum``/``minimum``): a traced function evaluated on floats, one state at a time, as
+    a reference path evaluates it."""
+
+    tan = staticmethod(math.tan)
+    sqrt = staticmethod(math.sqrt)
+    cos = staticmethod(math.cos)
+    sin = staticmethod(math.sin)
+    log = staticmethod(math.log)
+    exp = staticmethod(math.exp)
+    expm1 = staticmethod(math.expm1)
+    log1p = staticmethod(math.log1p)
+    maximum = staticmethod(_scalar_maximum)
+    minimum = staticmethod(_scalar_minimum)
+    where = staticmethod(lambda cond, a, b: a if cond else b)
+    add = staticmethod(_store(lambda a, b: a + b))
+    subtract = staticmethod(_store(lambda a, b: a - b))
+    multiply = staticmethod(_store(lambda a, b: a * b))
+    divide = staticmethod(_store(lambda a, b: a / b))
+
+
+#: The hooks on floats (:class:`_ScalarOps`).
+SCALAR_OPS = _ScalarOps()
+
+
+def ops_for(*xs):
+    """:data:`TRACE_OPS` if any of ``xs`` is traced (a :class:`Var` or :class:`Vec`), else
+    :data:`SCALAR_OPS`: a function written once with hooks picks them from its arguments."""
+    return TRACE_OPS if any(isinstance(x, Var | Vec) for x in xs) else SCALAR_OPS
 
 #: Source of the ``_maximum`` helper the traced lines call: numpy's ``maximum`` for floats
 #: (the first argument when it is NaN or not smaller, else the second, so NaN propagates).
@@ -715,9 +782,13 @@ def _c_expr(expr: str) -> str:
         cond, b = rest.split(" else ", 1)
         return f"(({cond}) ? ({a}) : ({b}))"
     for py, c in (("np.tan(", "tan("), ("np.sqrt(", "sqrt("), ("np.cos(", "cos("),
-                  ("np.sin(", "sin("), ("_maximum(", "bg_maximum("),
+                  ("np.sin(", "sin("), ("np.log(", "log("), ("np.exp(", "exp("),
+                  ("np.expm1(", "expm1("), ("np.log1p(", "log1p("), ("_maximum(", "bg_maximum("),
                   ("_minimum(", "bg_minimum(")):  # fmt: skip
         expr = expr.replace(py, c)
+    power = re.fullmatch(r"(\w+) \*\* (\(?-?[0-9.e+-]+\)?)", expr)
+    if power:
+        return f"pow({power.group(1)}, {power.group(2)})"
     return expr
 
 
