@@ -4,7 +4,10 @@ fixed order so that the results do not depend on how many."""
 
 from __future__ import annotations
 
+import functools
+import os
 import sys
+import threading
 import time
 import traceback
 from pathlib import Path
@@ -17,11 +20,6 @@ from .report.html import Paragraph, Section
 from .results.model_run import ModelRun, RunOptions
 
 __all__ = ["ModelRun", "RunOptions", "run_all"]
-
-
-def _progress(opts: RunOptions, text: str) -> None:
-    if not opts.quiet:
-        print(f"validate: {text}", file=sys.stderr, flush=True)
 
 
 def static_stage(run: ModelRun, model, opts: RunOptions, fig_dir: Path | None) -> None:
@@ -122,7 +120,6 @@ STAGES = [
 
 def _run_stage(run: ModelRun, name: str, fn, model, opts: RunOptions, fig_dir: Path | None) -> None:
     """Run one stage into ``run``; a failure is recorded and shown, the others still run."""
-    _progress(opts, f"{run.name}: {name}")
     start = time.perf_counter()
     try:
         fn(run, model, opts, fig_dir)
@@ -218,17 +215,29 @@ def _jobs_for(targets, opts: RunOptions) -> list[tuple]:
     return jobs
 
 
+def _job_label(job: tuple, targets) -> str:
+    """What the progress calls a job: ``crane: rollouts/crane_lift``, ``seed-formula audit``."""
+    i, name, scenario, _ = job
+    if name == "audit":
+        return "seed-formula audit"
+    return f"{targets[i][0].name}: {name if scenario is None else f'{name}/{scenario}'}"
+
+
 def _run_job(job: tuple):
-    """Run one job on a fresh partial ModelRun (in a worker or in this process)."""
+    """Run one job on a fresh partial ModelRun (in a worker or in this process).
+
+    Returns:
+        (job, its result, the seconds it took here).
+    """
+    start = time.perf_counter()
     i, name, scenario, _ = job
     targets, opts, fig_dir = (_JOB_CONTEXT[k] for k in ("targets", "opts", "fig_dir"))
     if name == "audit":
         from .audit.section import run_report_audit
 
-        _progress(opts, "seed-formula audit")
-        start = time.perf_counter()
         rows, paths = run_report_audit(seed=opts.seed, folder=fig_dir)
-        return job, (rows, paths, time.perf_counter() - start)
+        seconds = time.perf_counter() - start
+        return job, (rows, paths, seconds), seconds
     model, mjcf, shipped = targets[i]
     part = ModelRun(model.name, str(model.urdf_path), mjcf, shipped=shipped)
     fn = dict(STAGES)[name]
@@ -245,7 +254,12 @@ def _run_job(job: tuple):
     else:
         label = name
     _run_stage(part, label, fn, model, opts, fig_dir)
-    return job, part
+    return job, part, time.perf_counter() - start
+
+
+def _failed(result) -> bool:
+    """Whether a job's result is a partial run with a stage that could not finish."""
+    return bool(getattr(result, "failures", None))
 
 
 def _merge(into: ModelRun, part: ModelRun) -> None:
@@ -271,6 +285,202 @@ def _preload() -> None:
     import scipy.integrate  # noqa: F401
 
 
+# ---------------------------------------------------------------------------- progress
+def _clock(seconds: float) -> str:
+    """``MM:SS``, or ``H:MM:SS`` past an hour (tqdm's own format of the elapsed time)."""
+    m, s = divmod(max(0, round(seconds)), 60)
+    h, m = divmod(m, 60)
+    return f"{h:d}:{m:02d}:{s:02d}" if h else f"{m:02d}:{s:02d}"
+
+
+class JobProgress:
+    """How far :func:`run_all` is, on stderr, driven by the parent process as jobs finish.
+
+    On a terminal: one line rewritten in place by tqdm (jobs done out of the total, the
+    elapsed time, an estimate of the time left, the jobs running), refreshed every second.
+    Otherwise: one plain line when the run starts and one per finished job
+    (``validate: 5/23 crane: rollouts/crane_lift done (12.3 s); 00:41 elapsed, ~01:10 left``),
+    with no carriage return or escape code. Disabled (``--quiet``): nothing at all.
+
+    The estimate of the time left is weighted by the jobs' costs (the last field of a job:
+    seconds measured on the project's 2-core machine, :data:`_SCENARIO_COST_S` and
+    :func:`_jobs_for`), not a count of jobs. The workers take the jobs in the order given,
+    one at a time, so the jobs running now, and since when, follow from the ones finished.
+    The costs are scaled by how long the jobs really take on this machine now: the ratio of
+    the finished jobs' seconds to their costs, or if larger the same ratio with the running
+    jobs counted at the time they have run so far (a slow machine shows before its first job
+    finishes); both start from the table itself, weighted as :attr:`PRIOR_S` seconds of
+    cost. The estimate is the scaled cost still to run (a running job's less the time it has
+    run, never below zero) shared by the workers still busy, but never less than the
+    longest single job left. It is an estimate: a job over its scaled cost counts as done.
+    """
+
+    #: Weight, in seconds of cost, of the cost table itself against the measured times.
+    PRIOR_S = 10.0
+
+    def __init__(
+        self, jobs, label, *, workers: int = 1, stream=None, enabled=True, clock=time.monotonic
+    ):
+        self.order = list(jobs)  # the order in which the workers take them
+        self.label = label  # job -> its name on the line
+        self.workers = max(1, workers)
+        self.stream = sys.stderr if stream is None else stream
+        self.enabled = enabled
+        self.tty = enabled and _isatty(self.stream)
+        self.clock = clock
+        self.finished: dict[tuple, float] = {}  # job -> its seconds
+        self.started: dict[tuple, float] = {}  # job -> when it started (clock)
+        self._bar = None
+        self._stop = None
+        self._lock = threading.Lock()  # the ticker thread reads what done() writes
+
+    # -- the estimate
+    def _scale(self, now: float) -> float:
+        cost = sum(j[3] for j in self.finished) + self.PRIOR_S
+        took = sum(self.finished.values()) + self.PRIOR_S
+        running = self.running()
+        # A running job will take at least as long as it has run so far.
+        so_far = (took + sum(now - self.started[j] for j in running)) / (
+            cost + sum(j[3] for j in running)
+        )
+        return max(took / cost, so_far)
+
+    def running(self) -> list[tuple]:
+        """The jobs started and not finished, in the order they started."""
+        return [j for j in self.started if j not in self.finished]
+
+    def left_s(self) -> float:
+        """Estimated seconds until the last job finishes (see the class's docstring)."""
+        now = self.clock()
+        k = self._scale(now)
+        left = [max(k * j[3] - (now - self.started[j]), 0.0) for j in self.running()]
+        left += [k * j[3] for j in self.order if j not in self.started]
+        if not left:
+            return 0.0
+        return max(sum(left) / min(self.workers, len(left)), max(left))
+
+    def _start_next(self, now: float) -> None:
+        while len(self.running()) < self.workers and len(self.started) < len(self.order):
+            self.started[self.order[len(self.started)]] = now
+
+    # -- what it shows
+    def _postfix(self) -> str:
+        """The line after the count and the elapsed time, cut to the terminal's width."""
+        text = f"~{_clock(self.left_s())} left"
+        running = self.running()
+        if running:
+            text += "; running " + ", ".join(self.label(j) for j in running)
+        n = len(self.order)
+        room = self._width() - len(f"validate: {n}/{n} jobs, 0:00:00 elapsed, ")
+        if len(text) > room:
+            text = text[: room - 3] + "..." if room > 3 else ""
+        return text
+
+    def _say(self, text: str) -> None:
+        print(f"validate: {text}", file=self.stream, flush=True)
+
+    def begin(self, *, ticker: bool = False) -> JobProgress:
+        """Start the clock and show the line (on a terminal, ``ticker``: a thread refreshes
+        it every second; without, call :meth:`tick`)."""
+        self.t0 = self.clock()
+        self._start_next(self.t0)
+        if not self.enabled:
+            return self
+        if not self.tty:
+            procs = f"{self.workers} processes" if self.workers > 1 else "1 process"
+            self._say(
+                f"0/{len(self.order)} jobs in {procs}; ~{_clock(self.left_s())} by the cost table"
+            )
+            return self
+        from tqdm import tqdm
+
+        class _Bar(tqdm):
+            monitor_interval = 0  # no monitor thread (the pool forks from this process)
+
+        self._bar = _Bar(
+            total=len(self.order),
+            file=self.stream,
+            desc="validate",
+            bar_format="{desc}: {n_fmt}/{total_fmt} jobs, {elapsed} elapsed{postfix}",
+            ncols=self._width(),
+            mininterval=0,
+            miniters=1,
+            smoothing=0,
+            leave=True,
+        )
+        self._bar.set_postfix_str(self._postfix(), refresh=True)
+        if ticker:
+            self._stop = threading.Event()
+            threading.Thread(target=self._tick_every_second, daemon=True).start()
+        return self
+
+    def _width(self) -> int:
+        """The terminal's width less one (a full line would wrap), 80 if it says 0."""
+        try:
+            columns = os.get_terminal_size(self.stream.fileno()).columns
+        except (AttributeError, OSError, ValueError):
+            columns = 0
+        return (columns or 80) - 1
+
+    def _tick_every_second(self) -> None:
+        while not self._stop.wait(1.0):
+            self.tick()
+
+    def tick(self) -> None:
+        """Refresh the line on a terminal (the elapsed time and the estimate move on)."""
+        with self._lock:
+            if self._bar is not None:
+                self._bar.ncols = self._width()
+                self._bar.set_postfix_str(self._postfix(), refresh=True)
+
+    def done(self, job: tuple, seconds: float, *, failed: bool = False) -> None:
+        """``job`` has finished (in ``seconds``, measured where it ran)."""
+        with self._lock:
+            now = self.clock()
+            self.finished[job] = seconds
+            self.started.setdefault(job, now - seconds)
+            self._start_next(now)
+            if not self.enabled:
+                return
+            if self._bar is not None:
+                self._bar.ncols = self._width()
+                self._bar.set_postfix_str(self._postfix(), refresh=False)
+                self._bar.update(1)
+                return
+        self._say(
+            f"{len(self.finished)}/{len(self.order)} {self.label(job)} "
+            f"{'FAILED' if failed else 'done'} ({seconds:.1f} s); "
+            f"{_clock(now - self.t0)} elapsed, ~{_clock(self.left_s())} left"
+        )
+
+    def close(self) -> None:
+        """End the line (on a terminal: a newline, the line left as it is)."""
+        if self._stop is not None:
+            self._stop.set()
+        with self._lock:
+            self._close_bar()
+
+    def _close_bar(self) -> None:
+        if self._bar is not None:
+            if len(self.finished) == len(self.order):
+                self._bar.set_postfix_str("", refresh=False)
+            self._bar.close()
+            self._bar = None
+
+    def __enter__(self) -> JobProgress:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def _isatty(stream) -> bool:
+    try:
+        return stream.isatty()
+    except (AttributeError, ValueError):
+        return False
+
+
 def run_all(targets, opts: RunOptions, fig_dir: Path | None, *, audit: bool):
     """Run every stage of every target, the independent pieces in ``opts.jobs`` processes.
 
@@ -289,8 +499,14 @@ def run_all(targets, opts: RunOptions, fig_dir: Path | None, *, audit: bool):
         jobs.append((-1, "audit", None, _AUDIT_COST_S))
     _JOB_CONTEXT.update(targets=targets, opts=opts, fig_dir=fig_dir)
     workers = max(1, min(opts.jobs, len(jobs)))
+    label = functools.partial(_job_label, targets=targets)
     if workers == 1 or opts.debug:
-        done = [_run_job(j) for j in jobs]
+        progress = JobProgress(jobs, label, enabled=not opts.quiet)
+        done = []
+        with progress.begin(ticker=True):
+            for j in jobs:
+                done.append(_run_job(j))
+                progress.done(j, done[-1][2], failed=_failed(done[-1][1]))
     else:
         import multiprocessing
 
@@ -298,9 +514,21 @@ def run_all(targets, opts: RunOptions, fig_dir: Path | None, *, audit: bool):
         # fork: the workers inherit the loaded models and the imported engines (each would
         # otherwise import them again, ~1-2 s); heaviest pieces first for balance.
         order = sorted(jobs, key=lambda j: -j[3])
+        progress = JobProgress(order, label, workers=workers, enabled=not opts.quiet)
         with multiprocessing.get_context("fork").Pool(workers) as pool:
-            done = list(pool.imap_unordered(_run_job, order, chunksize=1))
-    by_job = {j: r for j, r in done}
+            # The progress starts once the workers are forked, and is driven from here as
+            # the results come (a second's timeout refreshes the line meanwhile).
+            results = pool.imap_unordered(_run_job, order, chunksize=1)
+            done = []
+            with progress.begin():
+                while len(done) < len(order):
+                    try:
+                        done.append(results.next(timeout=1.0))
+                    except multiprocessing.TimeoutError:
+                        progress.tick()
+                        continue
+                    progress.done(done[-1][0], done[-1][2], failed=_failed(done[-1][1]))
+    by_job = {j: r for j, r, _ in done}
     runs = [ModelRun(m.name, str(m.urdf_path), mjcf, shipped=sh) for m, mjcf, sh in targets]
     audit_rows, audit_paths = None, []
     for j in jobs:
