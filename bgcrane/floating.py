@@ -48,7 +48,7 @@ from .model import (
     regular_somewhere,
     subtree_sums,
 )
-from .newton_euler import quaternion_rotation
+from .newton_euler import configuration_rate, quaternion_rotation, unit_quaternion
 from .spatial import (
     QUATERNION_TOLERANCE,
     check_root_quaternions,
@@ -265,8 +265,13 @@ class FloatingModel(RobotDescription):
     def coriolis_matrix(self, q, v) -> np.ndarray:
         """C(q, v) of Echeandia and Wensing (module docstring; as ``computeCoriolisMatrix``):
         C v is the Coriolis, centrifugal and gyroscopic bias, Ṁ − 2C is skew-symmetric.
-        Shape (nv, nv) or (batch, nv, nv)."""
+        Shape (nv, nv) or (batch, nv, nv); batches of
+        :data:`bgcrane.model.KERNEL_BATCH` or more run the compiled kernel (the same C,
+        O(n²) in link frames: :func:`bgcrane.newton_euler.coriolis_matrix`)."""
         single, qb, (vb,) = self._args(q, ("v", v))
+        fast = self._kernel(qb.shape[0])
+        if fast is not None:
+            return self._out(single, fast._run("coriolis_matrix", qb, vb, checked=True))
         return self._out(single, self._coriolis(self._terms(qb), vb))
 
     def _coriolis(self, terms, v: np.ndarray) -> np.ndarray:
@@ -430,48 +435,66 @@ class FloatingModel(RobotDescription):
         return self._out(single, self._qdot(qb, vb))
 
     def _qdot(self, qb, vb):
-        rot = quaternion_to_rotation(qb[:, 3:7])
-        out = np.empty_like(qb)
-        out[:, :3] = _mv(rot, vb[:, :3])
-        omega = np.concatenate([vb[:, 3:6], np.zeros((len(vb), 1))], axis=1)
-        out[:, 3:7] = 0.5 * _quaternion_multiply(qb[:, 3:7], omega)
-        out[:, 7:] = vb[:, NV_ROOT:]
+        # the compiled rollout's formula (bgcrane.newton_euler), on the batch's columns
+        return np.stack(configuration_rate(list(qb.T), list(vb.T)), axis=1)
+
+    @staticmethod
+    def _unit(qb: np.ndarray) -> np.ndarray:
+        """qb with each root quaternion divided by its norm (the compiled rollout's formula)."""
+        out = qb.copy()
+        out[:, 3:7] = np.stack(unit_quaternion(*qb[:, 3:7].T, np.sqrt), axis=1)
         return out
 
     def rollout(self, q0, v0, dt: float, steps: int, tau=None):
         """Free flight by classical RK4 on (q, v), the quaternion integrated in R⁴ and
         normalized after each step (fourth order; the normalization changes it by O(dt⁵)).
 
+        When ``fast`` holds, a C compiler works and the rollout evaluates the dynamics at
+        least :data:`bgcrane.model.KERNEL_BATCH` times (batch × steps × 4 stages: one state
+        over 512 steps), it runs the compiled loop (:meth:`bgcrane.kernels.ModelKernels.
+        rollout`: the same stages from the same formulas, traced), else these numpy stages.
+
         Args:
-            q0: shape (nq,). v0: shape (nv,). dt: step [s]. steps: number of steps.
-            tau: constant generalized efforts (nv,), default zero (free floating).
+            q0: shape (nq,) or (batch, nq). v0: shape (nv,) or (batch, nv). dt: step [s].
+            steps: number of steps.
+            tau: constant generalized efforts (nv,) or (batch, nv), default zero (free
+                floating).
 
         Returns:
-            (q (steps + 1, nq), v (steps + 1, nv)).
+            (q (steps + 1, nq), v (steps + 1, nv)), or with a batch (batch, steps + 1, nq)
+            and (batch, steps + 1, nv).
         """
-        _, qb, (vb,) = self._args(q0, ("v0", v0))
+        single, qb, (vb,) = self._args(q0, ("v0", v0))
         tb = np.zeros((1, self.nv)) if tau is None else self._array("tau", tau, self.nv)
         if not (np.isfinite(dt) and dt > 0) or int(steps) < 1:
             raise InputError("dt, steps", "dt > 0 and steps ≥ 1", f"{dt}, {steps}")
-        qs, vs = [qb[0].copy()], [vb[0].copy()]
+        if tb.shape[0] not in (1, qb.shape[0]):
+            raise InputError("tau", f"shape (nv,) or ({qb.shape[0]}, nv)", tb.shape)
+        steps = int(steps)
+        fast = self._kernel(qb.shape[0] * steps * 4)
+        if fast is not None:
+            tau_b = np.broadcast_to(tb, vb.shape)
+            out = fast.rollout(qb, vb, dt_s=float(dt), steps=steps, tau=tau_b)
+            qs, vs = out["q"], out["v"]
+            return (qs[0], vs[0]) if single else (qs, vs)
+        qs, vs = [qb.copy()], [vb.copy()]
         q, v = qb.copy(), vb.copy()
 
         def f(qq, vv):
-            qq = qq.copy()
-            qq[:, 3:7] /= np.linalg.norm(qq[:, 3:7], axis=1, keepdims=True)
+            qq = self._unit(qq)
             return self._qdot(qq, vv), self.forward_dynamics(qq, vv, tb)
 
-        for _ in range(int(steps)):
+        for _ in range(steps):
             k1q, k1v = f(q, v)
             k2q, k2v = f(q + 0.5 * dt * k1q, v + 0.5 * dt * k1v)
             k3q, k3v = f(q + 0.5 * dt * k2q, v + 0.5 * dt * k2v)
             k4q, k4v = f(q + dt * k3q, v + dt * k3v)
-            q = q + dt / 6.0 * (k1q + 2 * k2q + 2 * k3q + k4q)
+            q = self._unit(q + dt / 6.0 * (k1q + 2 * k2q + 2 * k3q + k4q))
             v = v + dt / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v)
-            q[:, 3:7] /= np.linalg.norm(q[:, 3:7], axis=1, keepdims=True)
-            qs.append(q[0].copy())
-            vs.append(v[0].copy())
-        return np.array(qs), np.array(vs)
+            qs.append(q.copy())
+            vs.append(v.copy())
+        qs, vs = np.stack(qs, axis=1), np.stack(vs, axis=1)
+        return (qs[0], vs[0]) if single else (qs, vs)
 
     def random_state(
         self,

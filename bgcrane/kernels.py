@@ -26,15 +26,21 @@ The functions (each over a batch, the last axis n = the model's dof):
 * ``inverse_dynamics(q, v, a)`` τ = M a + C q̇ + g (batch, n);
 * ``forward_dynamics(q, v, tau)`` q̈ = M⁻¹ (τ − C q̇ − g) (batch, n);
 * ``static_terms(q, v)`` (M, C q̇, g) in one pass (the joint frames and their sines shared),
-  as :func:`bgcrane.fast.crane_static_terms` gives them for the crane.
+  as :func:`bgcrane.fast.crane_static_terms` gives them for the crane;
+* ``coriolis_matrix(q, v)`` C(q, q̇) (batch, n, n): Christoffel's on a fixed base,
+  Echeandia and Wensing's on a free flyer (:func:`bgcrane.newton_euler.coriolis_matrix`,
+  O(n²) in link frames: the composite inertia, its rate and the subtree's momentum carried
+  up, no ∂M/∂q);
+* ``rollout(q0, v0, ...)``: RK4 over a batch of initial states (:meth:`ModelKernels.rollout`).
 
 Revolute, continuous and prismatic joints, chains and trees (the loader's models), on a
 fixed base or a free flyer (:class:`bgcrane.floating.FloatingModel`, Pinocchio's q, v and
-wrench order; no rollouts there); the model's gravity. :class:`bgcrane.model.Model` (and
-``FloatingModel``) runs them for batches of at least :data:`bgcrane.model.KERNEL_BATCH`
-states (:meth:`bgcrane.model.Model.kernels`); its spatial-algebra path (``Model.fast =
-False``, and every smaller batch) is the reference the tests hold these kernels to, and both
-are checked against Pinocchio.
+wrench order; its rollouts integrate the root quaternion in R⁴ and normalize it, as
+:meth:`bgcrane.floating.FloatingModel.rollout` does); the model's gravity.
+:class:`bgcrane.model.Model` (and ``FloatingModel``) runs them for batches of at least
+:data:`bgcrane.model.KERNEL_BATCH` states (:meth:`bgcrane.model.Model.kernels`); its
+spatial-algebra path (``Model.fast = False``, and every smaller batch) is the reference the
+tests hold these kernels to, and both are checked against Pinocchio.
 """
 
 from __future__ import annotations
@@ -60,6 +66,8 @@ from .codegen import (
 from .errors import InputError
 from .newton_euler import (
     bias,
+    configuration_rate,
+    coriolis_matrix,
     floating_inverse_dynamics,
     floating_parents,
     link_constants,
@@ -67,6 +75,7 @@ from .newton_euler import (
     quaternion_rotation,
     root_link,
     solve_mass_matrix,
+    unit_quaternion,
 )
 from .spatial import check_root_quaternions
 
@@ -91,7 +100,12 @@ FUNCTIONS = {
     "inverse_dynamics": ("q", "v", "x"),
     "forward_dynamics": ("q", "v", "x"),
     "static_terms": ("q", "v"),
+    "coriolis_matrix": ("q", "v"),
 }
+
+#: The kernels whose result is an (n, n) matrix per row of the batch (the others give n
+#: values; ``static_terms`` gives n² + 2n).
+MATRICES = ("mass_matrix", "coriolis_matrix")
 
 _SIGNATURE = "void(f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1])"
 
@@ -103,6 +117,7 @@ _SIGNATURE = "void(f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1])"
 C_LIBRARIES = (
     ("mass_matrix", "gravity", "coriolis_force", "bias", "static_terms"),
     ("inverse_dynamics", "forward_dynamics", "rollout"),
+    ("coriolis_matrix",),
 )
 
 #: The blocks (traced bodies) a C kernel's loop calls, when not its own, in output order.
@@ -110,6 +125,12 @@ C_BLOCKS = {
     "static_terms": ("mass_matrix", "coriolis_force", "gravity"),
     "rollout": ("forward_dynamics",),
 }
+
+#: The blocks a free flyer's rollout calls: the root quaternion divided by its norm (each
+#: stage's, and the state's after each step), dq/dt and the forward dynamics (traced from
+#: :func:`bgcrane.newton_euler.unit_quaternion` and :func:`~bgcrane.newton_euler.
+#: configuration_rate`, as :meth:`bgcrane.floating.FloatingModel.rollout` computes them).
+FLOATING_ROLLOUT_BLOCKS = ("unit_quaternion", "configuration_rate", "forward_dynamics")
 
 #: Rows of a batch one pass of a generated C kernel computes, as one vector per scalar
 #: (GCC/Clang vector extensions: 4 doubles are one AVX register, two SSE2 ones).
@@ -181,7 +202,7 @@ class ModelKernels:
             for i, link in enumerate(links)
         ]
         if self.floating:
-            return self._evaluate_floating(name, q, v, x, joints)
+            return self._evaluate_floating(name, q, v, x, joints, ops)
         zero3 = (0.0, 0.0, 0.0)
         if name == "mass_matrix":
             return [e for row in mass_matrix(links, joints, parents) for e in row]
@@ -202,10 +223,14 @@ class ModelKernels:
             c = bias(links, joints, list(v), zero3, zero3, zero3, None, parents)
             g = bias(links, joints, [0.0] * n, zero3, zero3, self._accel0, None, parents)
             return [e for row in m for e in row] + list(c) + list(g)
+        if name == "coriolis_matrix":
+            return [e for row in coriolis_matrix(links, joints, list(v), parents) for e in row]
         raise InputError("kernel", f"one of {sorted(FUNCTIONS)}", name)
 
-    def _evaluate_floating(self, name: str, q, v, x, joints) -> list:
-        """:meth:`_evaluate` on a free-flyer root (:func:`floating_inverse_dynamics`)."""
+    def _evaluate_floating(self, name: str, q, v, x, joints, ops) -> list:
+        """:meth:`_evaluate` on a free-flyer root (:func:`floating_inverse_dynamics`), and
+        the rollout's blocks (:data:`FLOATING_ROLLOUT_BLOCKS`): ``unit_quaternion`` (q with
+        its root quaternion divided by its norm) and ``configuration_rate`` (dq/dt)."""
         links, parents, root, n = self._links, self._parents, self._root, self.n
         rot = quaternion_rotation(q[3], q[4], q[5], q[6])
         grav, zero = self._gravity, [0.0] * n
@@ -235,7 +260,19 @@ class ModelKernels:
             return (
                 [e for row in m for e in row] + rnea(list(v), None, None) + rnea(zero, None, grav)
             )
+        if name == "coriolis_matrix":
+            c = coriolis_matrix(links, joints, list(v), parents, root=root)
+            return [e for row in c for e in row]
+        if name == "unit_quaternion":
+            return [*q[:3], *unit_quaternion(q[3], q[4], q[5], q[6], ops.sqrt), *q[7:]]
+        if name == "configuration_rate":
+            return configuration_rate(list(q), list(v))
         raise InputError("kernel", f"one of {sorted(FUNCTIONS)}", name)
+
+    def _size(self, name: str) -> int:
+        """The number of doubles kernel ``name`` writes per row of the batch."""
+        n = self.n
+        return n * n if name in MATRICES else n * n + 2 * n if name == "static_terms" else n
 
     # -- generated source ------------------------------------------------------------------
     def _traced(self, name: str):
@@ -309,7 +346,7 @@ class ModelKernels:
         a time, through the blocks of :data:`C_BLOCKS`. Each input vector is built from its
         rows at once (``BG_ROWS``) and stored whole, which the block's loads forward."""
         n, nq = self.n, self.nq
-        size = {"mass_matrix": n * n, "static_terms": n * n + 2 * n}.get(fname, n)
+        size = self._size(fname)
         loads = [
             f"        {{ const bgv e = BG_ROWS({arr}, {width}, {i}); in[{at + i}] = e; }}"
             for arr, width, at in (("q", nq, 0), ("v", n, nq), ("x", n, nq + n))
@@ -319,7 +356,7 @@ class ModelKernels:
         calls, at = [], 0
         for block in C_BLOCKS.get(fname, (fname,)):
             calls.append(f"        blk_{block}(in, 0, out + b * {size} + {at}, {size}, real);")
-            at += n * n if block == "mass_matrix" else n
+            at += self._size(block)
         return "\n".join(
             [
                 f"void {fname}(const double *q, const double *v, const double *x, double *out,"
@@ -360,11 +397,9 @@ class ModelKernels:
         else:
             names = tuple(name)
         for fname in names:
-            if fname == "rollout":
-                self._fixed_base_only("rollouts")
-            elif fname not in FUNCTIONS:
+            if fname != "rollout" and fname not in FUNCTIONS:
                 raise InputError("kernel", f"one of {sorted(FUNCTIONS)} or 'rollout'", fname)
-        blocks = dict.fromkeys(b for f in names for b in C_BLOCKS.get(f, (f,)))
+        blocks = dict.fromkeys(b for f in names for b in self._blocks(f))
         parts = [
             f"/* Kernels of {self.model.name!r} generated by bgcrane.kernels (n = {self.n}). */",
             f"#define BG_LANES {self.lanes}",
@@ -373,6 +408,13 @@ class ModelKernels:
             *(self._rollout_loop() if f == "rollout" else self._c_loop(f) for f in names),
         ]
         return "\n\n".join(parts) + "\n"
+
+    def _blocks(self, fname: str) -> tuple[str, ...]:
+        """The traced blocks kernel ``fname``'s C loop calls (:data:`C_BLOCKS`; a free
+        flyer's rollout: :data:`FLOATING_ROLLOUT_BLOCKS`)."""
+        if fname == "rollout" and self.floating:
+            return FLOATING_ROLLOUT_BLOCKS
+        return C_BLOCKS.get(fname, (fname,))
 
     def _c_libraries(self, names) -> None:
         """Build (or load from the cache) the C libraries of ``names`` ('rollout' among them
@@ -383,11 +425,7 @@ class ModelKernels:
         if not wanted:
             return
         start = time.perf_counter()
-        groups = [
-            tuple(f for f in group if not (self.floating and f == "rollout"))
-            for group in C_LIBRARIES
-            if wanted & set(group)
-        ]
+        groups = [group for group in C_LIBRARIES if wanted & set(group)]
         sources = [self.c_source(group) for group in groups]
         # the longest first, so that no compiler is left alone with a long one at the end
         order = sorted(range(len(groups)), key=lambda i: -len(sources[i]))
@@ -437,7 +475,7 @@ class ModelKernels:
         in parallel); returns the seconds it took."""
         start = time.perf_counter()
         if self.backend == "c":
-            self._c_libraries([*FUNCTIONS] + ([] if self.floating else ["rollout"]))
+            self._c_libraries([*FUNCTIONS, "rollout"])
         elif self.backend == "numba":
             for name in FUNCTIONS:
                 self._function(name)
@@ -469,7 +507,7 @@ class ModelKernels:
         already refused root quaternions off unit norm, so they are not checked twice."""
         inputs, single = self._batch(name, *arrays, checked=checked)
         batch = inputs[0].shape[0]
-        size = {"mass_matrix": self.n**2, "static_terms": self.n**2 + 2 * self.n}.get(name, self.n)
+        size = self._size(name)
         while len(inputs) < 3:
             inputs.append(inputs[0])
         if self.backend == "numpy":
@@ -487,7 +525,7 @@ class ModelKernels:
                 fn(*(a[lo:hi] for a in inputs), res[lo:hi])
 
             self._split(batch, part, chunks)
-        if name == "mass_matrix":
+        if name in MATRICES:
             res = res.reshape(batch, self.n, self.n)
         if name == "static_terms":
             n2 = self.n**2
@@ -527,6 +565,12 @@ class ModelKernels:
         """(M, C q̇, g) in one pass: shapes (batch, n, n), (batch, n), (batch, n)."""
         return self._run("static_terms", q, v)
 
+    def coriolis_matrix(self, q, v) -> np.ndarray:
+        """C(q, q̇), shape (n, n) or (batch, n, n) [kg m²/s, kg m/s, kg/s]: C q̇ the velocity
+        part of the bias, Ṁ − 2C skew; the Christoffel form on a fixed base, Echeandia and
+        Wensing's on a free flyer (:func:`bgcrane.newton_euler.coriolis_matrix`, O(n²))."""
+        return self._run("coriolis_matrix", q, v)
+
     # -- rollouts ---------------------------------------------------------------------------
     def rollout_c_source(self) -> str:
         """C of the RK4 rollout alone (:meth:`c_source` ``('rollout')``): the traced forward
@@ -535,11 +579,18 @@ class ModelKernels:
         y_end, lo, hi)`` over rows lo..hi; the stages and the update in the order of
         :func:`bgcrane.integrators.rk4_step` (MuJoCo's ``mj_RungeKutta``). Like the other
         kernels it advances :data:`LANES` rows at once, one vector of lanes per state; each
-        row's trajectory is bitwise the scalar loop's."""
+        row's trajectory is bitwise the scalar loop's.
+
+        On a free flyer, the stages of :meth:`bgcrane.floating.FloatingModel.rollout`: y =
+        (q, v), each stage's rates (dq/dt, q̈) at q with its root quaternion divided by its
+        norm (the blocks of :data:`FLOATING_ROLLOUT_BLOCKS`), the quaternion integrated in R⁴
+        and divided by its norm after each step."""
         return self.c_source("rollout")
 
     def _rollout_loop(self) -> str:
         """The ``rollout`` loop of :meth:`rollout_c_source` (calls ``blk_forward_dynamics``)."""
+        if self.floating:
+            return self._floating_rollout_loop()
         n = self.n
         m = 2 * n
         roll = f"""
@@ -628,6 +679,91 @@ void rollout(const double *y0, const double *tau, const double *d, long per_step
 """
         return roll.strip("\n")
 
+    def _floating_rollout_loop(self) -> str:
+        """A free flyer's ``rollout`` loop (:meth:`rollout_c_source`): the same arguments,
+        y0 and y_end (batch, nq + nv), q_hist (batch, rows, nq), v_hist (batch, rows, nv)."""
+        nq, n = self.nq, self.n
+        m = nq + n
+        roll = f"""
+/* The rates at (q, v): dq/dt and q̈ at q with its root quaternion divided by its norm. */
+static void rates(const bgv *q, const bgv *v, const bgv *u, const double *d, bgv *qd, bgv *vd)
+{{
+    bgv in[{nq + 2 * n}], unit[{nq}];
+    for (int i = 0; i < {nq}; ++i) in[i] = q[i];
+    blk_unit_quaternion(in, unit, 0, 0, 0);
+    for (int i = 0; i < {nq}; ++i) in[i] = unit[i];
+    for (int i = 0; i < {n}; ++i) {{
+        in[{nq} + i] = v[i];
+        in[{nq + n} + i] = u[i] - d[i] * v[i];
+    }}
+    blk_configuration_rate(in, qd, 0, 0, 0);
+    blk_forward_dynamics(in, vd, 0, 0, 0);
+}}
+
+/* BG_LANES rows at once, each state a vector of lanes (a short last block repeats its last
+   row and stores only the real ones). */
+void rollout(const double *y0, const double *tau, const double *d, long per_step,
+             long tau_rows, double dt, long steps, long record, double *qh, double *vh,
+             double *yend, long lo, long hi)
+{{
+    bgv q[{nq}], q2[{nq}], q3[{nq}], q4[{nq}], k1[{nq}], k2[{nq}], k3[{nq}], k4[{nq}];
+    bgv v[{n}], v2[{n}], v3[{n}], v4[{n}], a1[{n}], a2[{n}], a3[{n}], a4[{n}], u[{n}];
+    bgv in[{nq}];
+    const double half = 0.5 * dt, sixth = dt / 6.0;
+    const long rows = record ? steps + 1 : 1;
+    for (long b = lo; b < hi; b += BG_LANES) {{
+        long r[BG_LANES];
+        int real = 0;
+        for (int l = 0; l < BG_LANES; ++l) {{
+            r[l] = b + l < hi ? b + l : hi - 1;
+            real += b + l < hi;
+        }}
+        for (int l = 0; l < BG_LANES; ++l) {{
+            for (int i = 0; i < {nq}; ++i) BG_LANE(q[i], l) = y0[r[l] * {m} + i];
+            for (int i = 0; i < {n}; ++i) BG_LANE(v[i], l) = y0[r[l] * {m} + {nq} + i];
+        }}
+        for (int l = 0; l < real; ++l) {{
+            for (int i = 0; i < {nq}; ++i) qh[(b + l) * rows * {nq} + i] = BG_LANE(q[i], l);
+            for (int i = 0; i < {n}; ++i) vh[(b + l) * rows * {n} + i] = BG_LANE(v[i], l);
+        }}
+        for (long s = 0; s < steps; ++s) {{
+            for (int l = 0; l < BG_LANES; ++l) {{
+                const double *ul = tau + (r[l] * tau_rows + (per_step ? s : 0)) * {n};
+                for (int i = 0; i < {n}; ++i) BG_LANE(u[i], l) = ul[i];
+            }}
+            rates(q, v, u, d, k1, a1);
+            for (int i = 0; i < {nq}; ++i) q2[i] = q[i] + half * k1[i];
+            for (int i = 0; i < {n}; ++i) v2[i] = v[i] + half * a1[i];
+            rates(q2, v2, u, d, k2, a2);
+            for (int i = 0; i < {nq}; ++i) q3[i] = q[i] + half * k2[i];
+            for (int i = 0; i < {n}; ++i) v3[i] = v[i] + half * a2[i];
+            rates(q3, v3, u, d, k3, a3);
+            for (int i = 0; i < {nq}; ++i) q4[i] = q[i] + dt * k3[i];
+            for (int i = 0; i < {n}; ++i) v4[i] = v[i] + dt * a3[i];
+            rates(q4, v4, u, d, k4, a4);
+            for (int i = 0; i < {nq}; ++i)
+                in[i] = q[i] + sixth * (((k1[i] + 2.0 * k2[i]) + 2.0 * k3[i]) + k4[i]);
+            for (int i = 0; i < {n}; ++i)
+                v[i] = v[i] + sixth * (((a1[i] + 2.0 * a2[i]) + 2.0 * a3[i]) + a4[i]);
+            blk_unit_quaternion(in, q, 0, 0, 0);
+            if (record) {{
+                for (int l = 0; l < real; ++l) {{
+                    for (int i = 0; i < {nq}; ++i)
+                        qh[((b + l) * rows + s + 1) * {nq} + i] = BG_LANE(q[i], l);
+                    for (int i = 0; i < {n}; ++i)
+                        vh[((b + l) * rows + s + 1) * {n} + i] = BG_LANE(v[i], l);
+                }}
+            }}
+        }}
+        for (int l = 0; l < real; ++l) {{
+            for (int i = 0; i < {nq}; ++i) yend[(b + l) * {m} + i] = BG_LANE(q[i], l);
+            for (int i = 0; i < {n}; ++i) yend[(b + l) * {m} + {nq} + i] = BG_LANE(v[i], l);
+        }}
+    }}
+}}
+"""
+        return roll.strip("\n")
+
     def rollout(
         self,
         q0,
@@ -642,27 +778,41 @@ void rollout(const double *y0, const double *tau, const double *d, long per_step
         """Fixed-step RK4 rollouts of a batch, joint efforts held over each step.
 
         q̈ = M⁻¹ (τ − D q̇ − C q̇ − g), the stages of :func:`bgcrane.integrators.rk4_step`.
-        On the ``c`` backend one compiled loop per batch row (threads over rows); otherwise a
-        numpy RK4 over the batch, calling :meth:`forward_dynamics`.
+        On a free flyer, y = (q, v) with dq/dt = :func:`bgcrane.newton_euler.
+        configuration_rate`, the root quaternion integrated in R⁴ and divided by its norm in
+        each stage's rates and after each step (:meth:`bgcrane.floating.FloatingModel.
+        rollout`). On the ``c`` backend one compiled loop per batch row (threads over rows);
+        otherwise a numpy RK4 over the batch, calling :meth:`forward_dynamics`.
 
         Args:
-            q0, v0: initial states (batch, n) [rad, m; rad/s, m/s].
+            q0, v0: initial states (batch, nq) and (batch, n) [rad, m; rad/s, m/s] (nq = n
+                on a fixed base; a free flyer's q and v: :mod:`bgcrane.floating`).
             dt_s: step [s]. steps: number of steps.
             tau: efforts [N m, N]: None (zero), (batch, n) held throughout, or
                 (batch, steps, n), row k held over step k.
-            damping_n_m_s: viscous joint damping (n,) [N m s/rad, N s/m]; None: zero.
+            damping_n_m_s: viscous damping (n,) [N m s/rad, N s/m], each velocity's; None:
+                zero.
             record: keep every state (else only the first and last).
 
         Returns:
-            dict: ``q``, ``v`` (batch, steps + 1, n) with ``record`` (else (batch, 1, n):
-            the initial state), ``q_end``, ``v_end`` (batch, n).
+            dict: ``q`` (batch, steps + 1, nq), ``v`` (batch, steps + 1, n) with ``record``
+            (else (batch, 1, ·): the initial state), ``q_end`` (batch, nq), ``v_end``
+            (batch, n).
+
+        Raises:
+            InputError: shapes, a step not positive, negative damping, or (free flyer) a
+                root quaternion off unit norm.
         """
-        self._fixed_base_only("rollouts")
         q0 = np.ascontiguousarray(np.atleast_2d(np.asarray(q0, dtype=float)))
         v0 = np.ascontiguousarray(np.atleast_2d(np.asarray(v0, dtype=float)))
-        batch, n = q0.shape
-        if n != self.n or v0.shape != q0.shape:
-            raise InputError("q0/v0", f"shape (batch, {self.n}) each", (q0.shape, v0.shape))
+        nq, n = self.nq, self.n
+        batch = q0.shape[0]
+        if q0.shape != (batch, nq) or v0.shape != (batch, n):
+            raise InputError(
+                "q0/v0", f"shapes (batch, {nq}) and (batch, {n})", (q0.shape, v0.shape)
+            )
+        if self.floating:
+            check_root_quaternions(q0)
         if not (dt_s > 0 and int(steps) >= 0):
             raise InputError("dt_s/steps", "a positive step and a step count >= 0", (dt_s, steps))
         steps = int(steps)
@@ -680,8 +830,8 @@ void rollout(const double *y0, const double *tau, const double *d, long per_step
             raise InputError("damping_n_m_s", f"{n} values >= 0", d)
         d = np.ascontiguousarray(d)
         rows = steps + 1 if record else 1
-        qh, vh = np.empty((batch, rows, n)), np.empty((batch, rows, n))
-        y_end = np.empty((batch, 2 * n))
+        qh, vh = np.empty((batch, rows, nq)), np.empty((batch, rows, n))
+        y_end = np.empty((batch, nq + n))
         if self.backend == "c":
             fn = self._rollout_function()
             y0 = np.ascontiguousarray(np.concatenate([q0, v0], axis=1))
@@ -694,6 +844,8 @@ void rollout(const double *y0, const double *tau, const double *d, long per_step
                 )  # fmt: skip
 
             self._split(batch, part)
+        elif self.floating:
+            self._floating_numpy_rollout(q0, v0, tau, per_step, d, dt_s, steps, qh, vh, y_end)
         else:
             q, v = q0.copy(), v0.copy()
             qh[:, 0], vh[:, 0] = q, v
@@ -716,16 +868,38 @@ void rollout(const double *y0, const double *tau, const double *d, long per_step
                 if record:
                     qh[:, k + 1], vh[:, k + 1] = q, v
             y_end[:, :n], y_end[:, n:] = q, v
-        return {"q": qh, "v": vh, "q_end": y_end[:, :n], "v_end": y_end[:, n:]}
+        return {"q": qh, "v": vh, "q_end": y_end[:, :nq], "v_end": y_end[:, nq:]}
 
-    def _fixed_base_only(self, what: str) -> None:
-        if self.floating:
-            raise InputError(
-                "model",
-                f"a fixed base for {what} (a free flyer's q moves on SE(3), not by q + v dt: "
-                "FloatingModel.rollout)",
-                self.model.name,
-            )
+    def _columns(self, name: str, q, v=None) -> np.ndarray:
+        """Block ``name`` of :meth:`_evaluate` on numpy columns of the batch, (batch, k)."""
+        cols = [q[:, i] for i in range(q.shape[1])]
+        vcols = cols if v is None else [v[:, i] for i in range(v.shape[1])]
+        vals = self._evaluate(name, cols, vcols, vcols, np)
+        return np.stack([np.broadcast_to(x, (q.shape[0],)) for x in vals], axis=1)
+
+    def _floating_numpy_rollout(self, q0, v0, tau, per_step, d, dt_s, steps, qh, vh, y_end):
+        """A free flyer's RK4 of :meth:`rollout` on numpy arrays (the C loop's stages)."""
+        nq = self.nq
+        q, v = q0.copy(), v0.copy()
+        qh[:, 0], vh[:, 0] = q, v
+        half, sixth = 0.5 * dt_s, dt_s / 6.0
+        for k in range(steps):
+            u = tau[:, k if per_step else 0]
+
+            def rates(qs, vs, u=u):
+                unit = self._columns("unit_quaternion", qs)
+                qd = self._columns("configuration_rate", unit, vs)
+                return qd, self._run("forward_dynamics", unit, vs, u - d * vs, checked=True)
+
+            k1, a1 = rates(q, v)
+            k2, a2 = rates(q + half * k1, v + half * a1)
+            k3, a3 = rates(q + half * k2, v + half * a2)
+            k4, a4 = rates(q + dt_s * k3, v + dt_s * a3)
+            q = self._columns("unit_quaternion", q + sixth * (((k1 + 2.0 * k2) + 2.0 * k3) + k4))
+            v = v + sixth * (((a1 + 2.0 * a2) + 2.0 * a3) + a4)
+            if qh.shape[1] > 1:
+                qh[:, k + 1], vh[:, k + 1] = q, v
+        y_end[:, :nq], y_end[:, nq:] = q, v
 
     def _rollout_function(self):
         self._c_libraries(["rollout"])

@@ -197,13 +197,15 @@ class Model(RobotDescription):
     returns results with the same leading dimension.
 
     Large batches (at least :data:`KERNEL_BATCH` states) of :meth:`mass_matrix`,
-    :meth:`gravity_torque`, :meth:`nonlinear_effects`, :meth:`inverse_dynamics` and
-    :meth:`forward_dynamics` (fixed base) run this model's compiled kernels
-    (:meth:`kernels`, :mod:`bgcrane.kernels`, when a C compiler works): the same quantities
-    by Newton-Euler, CRBA and a sparse Lᵀ D L solve, within 1.1e-13 of the spatial-algebra
-    path relative to the largest entry (q̈: 5.1e-12, M's condition; ``tests/test_kernels.py``),
-    20-90× Pinocchio's Python loop. The first such call compiles them (0.3-1.6 s for an arm,
-    then cached on disk). ``fast = False`` (attribute) keeps every call on the reference path.
+    :meth:`coriolis_matrix`, :meth:`gravity_torque`, :meth:`nonlinear_effects`,
+    :meth:`inverse_dynamics` and :meth:`forward_dynamics` (fixed base) run this model's
+    compiled kernels (:meth:`kernels`, :mod:`bgcrane.kernels`, when a C compiler works): the
+    same quantities by Newton-Euler, CRBA, an O(n²) Coriolis matrix in link frames
+    (:func:`bgcrane.newton_euler.coriolis_matrix`) and a sparse Lᵀ D L solve, within 1.1e-13
+    of the spatial-algebra path relative to the largest entry (C: 1.7e-13; q̈: 5.1e-12, M's
+    condition; ``tests/test_kernels.py``), 20-90× Pinocchio's Python loop. The first such call compiles
+    them (0.3-1.6 s for an arm, then cached on disk). ``fast = False`` (attribute) keeps
+    every call on the reference path.
 
     Args:
         chain: the kinematic description (from :func:`bgcrane.urdf.load_chain`).
@@ -484,9 +486,19 @@ class Model(RobotDescription):
             v: joint velocities [rad/s or m/s], same shape.
 
         Returns:
-            C(q, v) with ``Ṁ − 2C`` skew-symmetric, shape (n, n) or (batch, n, n).
+            C(q, v) with ``Ṁ − 2C`` skew-symmetric, shape (n, n) or (batch, n, n)
+            [kg m²/s, kg m/s, kg/s].
+
+        Batches of :data:`KERNEL_BATCH` or more run the compiled kernel
+        (:meth:`bgcrane.kernels.ModelKernels.coriolis_matrix`), the same C by another
+        construction: :func:`bgcrane.newton_euler.coriolis_matrix`, O(n²) in link frames
+        (the Christoffel C's column j is Newton-Euler's bias made bilinear in (e_j, q̇)),
+        no ∂M/∂q; ``tests/test_kernels.py`` holds it to this path.
         """
         single, qb, (vb,) = self._args(q, ("v", v))
+        fast = self._kernel(qb.shape[0])
+        if fast is not None:
+            return self._out(single, fast.coriolis_matrix(qb, vb))
 
         def one(qs, vs):
             return self._christoffel(self._mass_matrix_derivative(self._kinematics(qs)), vs)

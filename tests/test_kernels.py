@@ -25,6 +25,14 @@ ROBOTS = Path(__file__).parent / "data" / "robots"
 #: products in another order, measured ≤ 1.04e-15 on these models; ×100. q̈ = M⁻¹(τ − b)
 #: carries M's condition number: measured 5.0e-14 (the Z1), 8.1e-15 on the random trees; ×100.
 RTOL = {"static": 1.1e-13, "forward_dynamics": 5.1e-12}
+#: C(q, q̇) by newton_euler.coriolis_matrix (composites carried up) against the reference's
+#: Christoffel symbols of ∂M/∂q: measured ≤ 1.7e-15 of the largest entry (random tree 7, C
+#: backend; ≤ 6.4e-16 on the free flyers); ×100.
+RTOL["coriolis_matrix"] = 1.7e-13
+#: Its identities: C q̇ against the Newton-Euler bias kernel, measured ≤ 9.1e-16 of the
+#: largest entry; Ṁ − 2C + (Ṁ − 2C)ᵀ (Ṁ = Σ_k ∂M/∂q_k q̇_k of the reference), ≤ 5.0e-15 of
+#: Ṁ's largest entry (random tree 7); ×100.
+CORIOLIS_IDENTITY_RTOL = {"C q̇": 9.1e-14, "Ṁ − 2C skew": 5.0e-13}
 
 #: The 4-lane C code's cos and sin (libmvec, within 4 ulp by glibc's manual) against
 #: glibc's sincos: relative to the largest entry, measured 9.8e-16 over every kernel and a
@@ -69,6 +77,8 @@ def _reference(model, name, q, v, x):
         return model.mass_matrix(q)
     if name == "gravity":
         return model.gravity_torque(q)
+    if name == "coriolis_matrix":
+        return model.coriolis_matrix(q, v)
     c = np.einsum("bij,bj->bi", model.coriolis_matrix(q, v), v)
     if name == "coriolis_force":
         return c
@@ -231,7 +241,6 @@ def test_rollout_equals_mujoco_on_its_import_of_the_urdf(models):
     state to round-off (measured 1.1e-15 and 4.7e-15 rad; ×100)."""
     import mujoco
     from mujoco import rollout as mj_rollout
-
     from validate.performance import _mujoco_of_urdf
 
     backend = "c" if c_compiler() is not None else "numpy"
@@ -348,7 +357,7 @@ def test_each_traced_body_is_compiled_once(models):
 
 @NO_CC
 def test_model_runs_the_kernels_on_large_batches():
-    """bgcrane.load(path)'s batched M, g, C q̇ + g, τ and q̈ run the compiled kernels from
+    """bgcrane.load(path)'s batched M, C, g, C q̇ + g, τ and q̈ run the compiled kernels from
     KERNEL_BATCH states on, equal to the reference path (fast = False) within the kernels'
     tolerance; smaller batches stay on the reference path; a changed gravity rebuilds them."""
     from bgcrane.model import KERNEL_BATCH
@@ -359,19 +368,22 @@ def test_model_runs_the_kernels_on_large_batches():
     q, v, x = _states(model, batch=KERNEL_BATCH, seed=11)
     calls = {
         "mass_matrix": (q,),
+        "coriolis_matrix": (q, v),
         "gravity_torque": (q,),
         "nonlinear_effects": (q, v),
         "inverse_dynamics": (q, v, x),
         "forward_dynamics": (q, v, x),
     }
     model.mass_matrix(q[:10])
+    model.coriolis_matrix(q[:10], v[:10])
     assert model.kernels().compiled == ()  # a small batch: the reference path
     for method, args in calls.items():
         tol = RTOL.get(method, RTOL["static"])
         err = _error(getattr(model, method)(*args), getattr(ref, method)(*args))
         assert err <= tol, f"{method}: {err:.2e}"
     assert set(model.kernels().compiled) >= {
-        "mass_matrix", "gravity", "bias", "inverse_dynamics", "forward_dynamics"
+        "mass_matrix", "coriolis_matrix", "gravity", "bias", "inverse_dynamics",
+        "forward_dynamics",
     }  # fmt: skip
     model.gravity_m_s2 = ref.gravity_m_s2 = np.array([0.0, -3.0, -1.62])
     assert _error(model.gravity_torque(q), ref.gravity_torque(q)) <= RTOL["static"]
@@ -394,8 +406,8 @@ def test_floating_base_kernels_equal_the_reference(tmp_path, backend):
     algebra (itself checked against Pinocchio, tests/test_floating.py) on the panda tree, the
     solo12 quadruped and a random tree with prismatic joints; relative to the largest entry,
     measured ≤ 8.7e-16 (q̈:
-    1.1e-13, M's condition); rollouts are refused (q moves on SE(3)), and so is a quaternion
-    that is not unit."""
+    1.1e-13, M's condition; C: RTOL["coriolis_matrix"]); a quaternion that is not unit is
+    refused."""
     text, tip = random_chain_urdf(np.random.default_rng(91), 6, tree=True)
     path = tmp_path / "random_tree.urdf"
     path.write_text(text)
@@ -417,6 +429,7 @@ def test_floating_base_kernels_equal_the_reference(tmp_path, backend):
             "bias": (k.bias(q, v), model.nonlinear_effects(q, v)),
             "inverse_dynamics": (k.inverse_dynamics(q, v, x), model.inverse_dynamics(q, v, x)),
             "forward_dynamics": (k.forward_dynamics(q, v, x), model.forward_dynamics(q, v, x)),
+            "coriolis_matrix": (k.coriolis_matrix(q, v), model.coriolis_matrix(q, v)),
         }
         for name, (got, want) in pairs.items():
             err = _error(got, want)
@@ -424,8 +437,6 @@ def test_floating_base_kernels_equal_the_reference(tmp_path, backend):
         m, c, g = k.static_terms(q, v)
         assert np.array_equal(m, pairs["mass_matrix"][0]) and np.array_equal(g, pairs["gravity"][0])
         assert np.array_equal(c, pairs["coriolis_force"][0])
-    with pytest.raises(InputError, match="SE"):
-        k.rollout(q, v, dt_s=1e-3, steps=2)
     q[0, 3:7] *= 1.01
     with pytest.raises(InputError, match="quaternion"):
         k.mass_matrix(q)
@@ -433,7 +444,7 @@ def test_floating_base_kernels_equal_the_reference(tmp_path, backend):
 
 @NO_CC
 def test_floating_model_runs_the_kernels_on_large_batches():
-    """FloatingModel's batched M, g, C v + g, τ, a take the kernels from KERNEL_BATCH on;
+    """FloatingModel's batched M, C, g, C v + g, τ, a take the kernels from KERNEL_BATCH on;
     a root quaternion off unit norm is refused there as on the reference path."""
     from bgcrane.model import KERNEL_BATCH
 
@@ -443,6 +454,7 @@ def test_floating_model_runs_the_kernels_on_large_batches():
     q, v, x = _floating_states(model, KERNEL_BATCH, 8)
     for method, args in {
         "mass_matrix": (q,),
+        "coriolis_matrix": (q, v),
         "gravity_torque": (q,),
         "nonlinear_effects": (q, v),
         "inverse_dynamics": (q, v, x),
@@ -450,9 +462,93 @@ def test_floating_model_runs_the_kernels_on_large_batches():
     }.items():
         err = _error(getattr(model, method)(*args), getattr(ref, method)(*args))
         assert err <= RTOL.get(method, RTOL["static"]), f"{method}: {err:.2e}"
-    assert "forward_dynamics" in model.kernels().compiled
+    assert {"forward_dynamics", "coriolis_matrix"} <= set(model.kernels().compiled)
     # the model checks the root quaternions once for itself and its kernels: still refused
     q[-1, 3:7] *= 1.0 + 1e-6
     for method in ("mass_matrix", "gravity_torque"):
         with pytest.raises(InputError, match="quaternion"):
             getattr(model, method)(q)
+    with pytest.raises(InputError, match="quaternion"):
+        model.coriolis_matrix(q, v)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_coriolis_matrix_kernel_keeps_the_identities(models, backend):
+    """The kernel's C(q, q̇) is a Coriolis matrix of these models on its own terms, apart
+    from the reference path it equals (test_kernels_equal_the_reference_on_chains_and_trees):
+    C q̇ is the Newton-Euler bias kernel's velocity part, and Ṁ − 2C is skew-symmetric with
+    Ṁ = Σ_k ∂M/∂q_k q̇_k from the reference's exact ∂M/∂q (CORIOLIS_IDENTITY_RTOL)."""
+    worst = dict.fromkeys(CORIOLIS_IDENTITY_RTOL, 0.0)
+    for label, model in models.items():
+        k = ModelKernels(model, backend=backend)
+        q, v, _ = _states(model, seed=8)
+        c = k.coriolis_matrix(q, v)
+        assert c.shape == (len(q), model.dof, model.dof)
+        cv = np.einsum("bij,bj->bi", c, v)
+        worst["C q̇"] = max(worst["C q̇"], _error(cv, k.coriolis_force(q, v)))
+        mdot = np.einsum("bkij,bk->bij", model.mass_matrix_derivative(q), v)
+        n = mdot - 2.0 * c
+        skew = float(np.max(np.abs(n + np.swapaxes(n, 1, 2))) / np.max(np.abs(mdot)))
+        worst["Ṁ − 2C skew"] = max(worst["Ṁ − 2C skew"], skew)
+        assert np.max(np.abs(c)) > 0.0, label
+    for name, bound in CORIOLIS_IDENTITY_RTOL.items():
+        assert worst[name] <= bound, f"{backend} {name}: {worst[name]:.2e}"
+
+
+#: A free flyer's compiled RK4 (and ModelKernels' numpy stages) against FloatingModel's
+#: numpy rollout over 0.2 s at 1 ms: measured ≤ 2.2e-15 in q [m, rad, quaternion] and
+#: 1.6e-15 of v's largest entry (solo12); ×100. The root quaternion stays unit to 2.2e-16.
+FLOATING_ROLLOUT = {"q": 2.2e-13, "v_rel": 1.6e-13, "unit": 2.2e-14}
+
+
+def test_floating_rollout_runs_the_kernel_and_equals_the_reference(tmp_path):
+    """FloatingModel.rollout (RK4, the quaternion integrated in R⁴ and normalized) of a
+    batch of three solo12 states and of a random tree with prismatic joints, 200 steps with
+    constant joint efforts: on the compiled loop (from 4 × batch × steps ≥ KERNEL_BATCH
+    evaluations) and on ModelKernels' numpy stages, against the reference's numpy stages
+    (fast = False), FLOATING_ROLLOUT; one state over few steps stays on the reference path.
+    With joint damping and efforts per step, the compiled loop equals the numpy stages too."""
+    text, tip = random_chain_urdf(np.random.default_rng(91), 6, tree=True)
+    path = tmp_path / "random_tree.urdf"
+    path.write_text(text)
+    for label, where, kw in (
+        ("solo12", ROBOTS / "solo12.urdf", {}),
+        ("random tree", path, {"tip_frame": tip}),
+    ):
+        ref = bgcrane.load(where, floating=True, **kw)
+        ref.fast = False
+        model = bgcrane.load(where, floating=True, **kw)
+        q0, v0, tau = _floating_states(ref, 3, 7)
+        v0, tau = 0.5 * v0, 0.05 * tau
+        tau[:, :6] = 0.0  # free floating: efforts at the joints only
+        qa, va = ref.rollout(q0, v0, 1e-3, 200, tau=tau)
+        assert qa.shape == (3, 201, model.nq) and va.shape == (3, 201, model.nv)
+        assert np.max(np.abs(qa[:, -1] - qa[:, 0])) > 0.3, label  # it moved
+        backends = {"numpy": ModelKernels(ref, backend="numpy")}
+        if c_compiler() is not None:
+            backends["c"] = model.kernels()
+            model.rollout(q0[0], v0[0], 1e-3, 5, tau=tau[0])  # 20 evaluations: reference
+            assert "rollout" not in model.kernels().compiled
+            qb, vb = model.rollout(q0, v0, 1e-3, 200, tau=tau)  # 2400: the kernel
+            assert "rollout" in model.kernels().compiled
+            assert np.max(np.abs(qb - qa)) <= FLOATING_ROLLOUT["q"], label
+            assert _error(vb, va) <= FLOATING_ROLLOUT["v_rel"], label
+            one, _ = model.rollout(q0[1], v0[1], 1e-3, 600, tau=tau[1])
+            assert one.shape == (601, model.nq)
+            norm = np.linalg.norm(one[:, 3:7], axis=1)
+            assert np.max(np.abs(norm - 1.0)) <= FLOATING_ROLLOUT["unit"], label
+        for name, kern in backends.items():
+            out = kern.rollout(q0, v0, dt_s=1e-3, steps=200, tau=tau)
+            assert np.max(np.abs(out["q"] - qa)) <= FLOATING_ROLLOUT["q"], (label, name)
+            assert _error(out["v"], va) <= FLOATING_ROLLOUT["v_rel"], (label, name)
+            assert np.array_equal(out["q_end"], out["q"][:, -1])
+        if "c" in backends:
+            damping = 2.0 * np.diag(ref.mass_matrix(ref.neutral()))
+            per_step = tau[:, None, :] * np.linspace(0.5, 1.5, 40)[None, :, None]
+            kw_roll = {"dt_s": 1e-3, "steps": 40, "tau": per_step, "damping_n_m_s": damping}
+            a = backends["numpy"].rollout(q0, v0, **kw_roll)
+            b = backends["c"].rollout(q0, v0, **kw_roll)
+            assert np.max(np.abs(a["q"] - b["q"])) <= FLOATING_ROLLOUT["q"], label
+            assert _error(b["v"], a["v"]) <= FLOATING_ROLLOUT["v_rel"], label
+    with pytest.raises(InputError, match="q0/v0"):
+        ModelKernels(ref, backend="numpy").rollout(q0[:, 1:], v0, dt_s=1e-3, steps=2)
