@@ -203,9 +203,9 @@ class Model(RobotDescription):
     same quantities by Newton-Euler, CRBA, an O(n²) Coriolis matrix in link frames
     (:func:`bgcrane.newton_euler.coriolis_matrix`) and a sparse Lᵀ D L solve, within 1.1e-13
     of the spatial-algebra path relative to the largest entry (C: 1.7e-13; q̈: 5.1e-12, M's
-    condition; ``tests/test_kernels.py``), 20-90× Pinocchio's Python loop. The first such call compiles
-    them (0.3-1.6 s for an arm, then cached on disk). ``fast = False`` (attribute) keeps
-    every call on the reference path.
+    condition; ``tests/test_kernels.py``), 20-90× Pinocchio's Python loop. The first such
+    call compiles them (0.3-1.6 s for an arm, then cached on disk). ``fast = False``
+    (attribute) keeps every call on the reference path.
 
     Args:
         chain: the kinematic description (from :func:`bgcrane.urdf.load_chain`).
