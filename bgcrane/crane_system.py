@@ -308,11 +308,16 @@ class CraneSystem:
                 "a CraneSystem with a vessel",
             )
 
-    def _dissipation(self, v: np.ndarray, stretch: float, tension: float, rate: float) -> float:
+    def dissipation(self, v, stretch, tension, rate):
         """Σ dᵢ θ̇ᵢ² + (F − k Δl₊) l̇ [W]: the joint dampers and what the wire's law adds to
-        its spring, times l̇."""
+        its spring, times l̇, from the joint rates v[:3] [rad/s], the stretch Δl₊ [m], the
+        tension F [N] and the stretch rate l̇ [m/s]; floats or the code generator's tracers
+        (the hydraulic drive's kernel traces it)."""
         wire = (tension - self.stiffness_n_m * stretch) * rate
-        return float(np.sum(self.damping_n_m_s * v[:3] ** 2)) + wire
+        joints = 0.0  # elementwise, so that a kernel traces this very sum (floats or tracers)
+        for d, rate_i in zip(self.damping_n_m_s.tolist(), v[:3], strict=True):
+            joints = joints + d * (rate_i * rate_i)
+        return joints + wire
 
     def wire_on_vessel(self, q, v, base) -> dict[str, object]:
         """:meth:`wire_state` with the root moving as ``base`` (a :class:`bgcrane.BaseState`):
@@ -624,7 +629,7 @@ class CraneSystem:
         else:
             w = self.wire_state(q, v)
             stretch, tension, rate = w["stretch"], w["tension"], w["rate"]
-        return self._dissipation(v, stretch, tension, rate)
+        return self.dissipation(v, stretch, tension, rate)
 
     def hanging_state(self, theta: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
         """(q, v) with the crane at rest at θ and the payload at rest at static equilibrium

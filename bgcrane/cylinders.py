@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .codegen import TRACE_OPS, Var
 from .equipment import Cylinder, Equipment
 from .errors import InputError, ModelStructureError
 from .urdf import Chain
@@ -91,17 +92,23 @@ class PlanarTriangle:
     offset_rad: float
 
     def angle(self, theta_rad) -> np.ndarray:
-        """θ' [rad] at joint angle θ [rad]; any shape."""
+        """θ' [rad] at joint angle θ [rad]; any shape, or a traced value
+        (:class:`bgcrane.codegen.Var`, for a kernel)."""
+        if isinstance(theta_rad, Var):
+            return theta_rad + self.offset_rad
         return np.asarray(theta_rad, dtype=float) + self.offset_rad
 
     def length(self, theta_rad) -> np.ndarray:
-        """L [m] at joint angle θ [rad]; any shape."""
-        c = np.cos(self.angle(theta_rad))
-        return np.sqrt(self.a_m**2 + self.b_m**2 - 2.0 * self.a_m * self.b_m * c)
+        """L [m] at joint angle θ [rad]; any shape, or a traced value."""
+        ops = TRACE_OPS if isinstance(theta_rad, Var) else np
+        c = ops.cos(self.angle(theta_rad))
+        return ops.sqrt(self.a_m**2 + self.b_m**2 - 2.0 * self.a_m * self.b_m * c)
 
     def transmission(self, theta_rad) -> np.ndarray:
-        """T = dL/dθ = a' b' sin θ' / L [m/rad] at joint angle θ [rad]; any shape."""
-        return self.a_m * self.b_m * np.sin(self.angle(theta_rad)) / self.length(theta_rad)
+        """T = dL/dθ = a' b' sin θ' / L [m/rad] at joint angle θ [rad]; any shape, or a
+        traced value."""
+        ops = TRACE_OPS if isinstance(theta_rad, Var) else np
+        return self.a_m * self.b_m * ops.sin(self.angle(theta_rad)) / self.length(theta_rad)
 
 
 def triangle_arm(tri: PlanarTriangle, c, s, sqrt):

@@ -334,7 +334,8 @@ class CraneRollout:
 
         ``aux``, a dict or None: filled with the outputs of an exported FMU, from the same
         expressions: ``tension`` [N], ``tip`` (3) [m], ``actuator_rates`` (the slew rate
-        [rad/s] and each cylinder's dL/dt [m/s]).
+        [rad/s] and each cylinder's dL/dt [m/s]); with the payload also the wire's
+        ``stretch`` max(0, l − l₀) [m] and ``rate`` l̇ [m/s].
         """
         trig_c, trig_s = _cos_sin(q[:3], k.half3, k.one3, tan=ops.tan)
         c1, c2, c3 = trig_c
@@ -387,6 +388,7 @@ class CraneRollout:
             tension = wire_tension(stretch, rate, k.stiffness, k.wire_damping, self._law, ops)
             if aux is not None:
                 aux["tension"], aux["tip"] = tension, [px, py, k.h + up]
+                aux["stretch"], aux["rate"] = stretch, rate
             sc = tension * inv_l  # F e = sc d
             fx, fy, fz = sc * dx, sc * dy, sc * dz
             fr = c1 * fx + s1 * fy  # radial component
@@ -449,6 +451,23 @@ class CraneRollout:
         cols = [codegen.Vec(float(x) for x in col) for col in self._cyl_table.T]
         k.cyl_a2b2, k.cyl_two_ab, k.cyl_ab, k.cyl_c_off, k.cyl_s_off = cols
         return k
+
+    def traced_acceleration(self, q, v, u=None, aux=None) -> list:
+        """q̈ (n values) as traced operations, from :meth:`_rhs`: for a kernel that embeds
+        the crane's equations in a larger system (the hydraulic drive's).
+
+        Args:
+            q, v: n traced coordinates and velocities each (:class:`bgcrane.codegen.Var`).
+            u: the nu efforts (traced values or numbers), or None.
+            aux: a dict for :meth:`_rhs`'s auxiliary outputs, or None.
+        """
+        out = codegen.Outputs(self.n)
+        uv = None if u is None else codegen.Vec(u)
+        self._rhs(
+            self._trace_constants(), codegen.TRACE_OPS, codegen.Vec(q), codegen.Vec(v), uv, out,
+            aux,
+        )  # fmt: skip
+        return out.values()
 
     def kernel_source(self, *, control: bool = True) -> str:
         """Python source of the compiled backend's module: :meth:`_rhs` traced into scalar

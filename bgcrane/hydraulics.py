@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from . import oil
+from .codegen import Var, ops_for
 from .equipment import Equipment, _Table, load_equipment
 from .errors import InputError, ModelFileError
 from .tomlfile import read_toml
@@ -105,8 +106,9 @@ class Pump:
         """ε(p) ∈ [0, 1] at the outlet pressure p [Pa]."""
         if self.kind == "fixed":
             return 1.0
+        ops = ops_for(p_pa)
         e = self.compensator_pressure_pa + self.compensator_band_pa - p_pa
-        return min(max(e / self.compensator_band_pa, 0.0), 1.0)
+        return ops.minimum(ops.maximum(e / self.compensator_band_pa, 0.0), 1.0)
 
 
 @dataclass(frozen=True)
@@ -122,7 +124,8 @@ class Relief:
         """Flow [m³/s] at the work-pressure drop pump line → tank [Pa]."""
         crack = oil_.work(self.cracking_pressure_pa) - oil_.work(tank_pa)
         full = oil_.work(self.full_flow_pressure_pa) - oil_.work(tank_pa)
-        return self.full_flow_m3_s * max(drop_pa - crack, 0.0) / (full - crack)
+        opening = ops_for(drop_pa).maximum(drop_pa - crack, 0.0)
+        return self.full_flow_m3_s * opening / (full - crack)
 
 
 @dataclass(frozen=True)
@@ -156,9 +159,10 @@ class Valve:
     def areas(self, x_v_m: float) -> tuple[float, float, float, float]:
         """Opening areas (P→A, B→T, P→B, A→T) [m²] at spool position x_v [m] (clipped at the
         stroke: the spool's mechanical stop)."""
-        x = min(max(x_v_m, -self.spool_stroke_m), self.spool_stroke_m)
-        pos = max(x - self.overlap_m, 0.0) * self.area_gradient_m2_m
-        neg = max(-x - self.overlap_m, 0.0) * self.area_gradient_m2_m
+        ops = ops_for(x_v_m)
+        x = ops.minimum(ops.maximum(x_v_m, -self.spool_stroke_m), self.spool_stroke_m)
+        pos = ops.maximum(x - self.overlap_m, 0.0) * self.area_gradient_m2_m
+        neg = ops.maximum(-x - self.overlap_m, 0.0) * self.area_gradient_m2_m
         return pos, pos, neg, neg
 
 
@@ -198,7 +202,8 @@ class HydraulicCylinder:
 
     def penetration(self, s_m: float) -> float:
         """How far s [m] lies beyond an end stop (negative below 0, positive above the stroke)."""
-        return min(s_m, 0.0) + max(s_m - self.stroke_m, 0.0)
+        ops = ops_for(s_m)
+        return ops.minimum(s_m, 0.0) + ops.maximum(s_m - self.stroke_m, 0.0)
 
     def stop_energy(self, s_m: float) -> float:
         """U = ½ k δ² [J] of the end stops at penetration δ."""
@@ -211,7 +216,10 @@ class HydraulicCylinder:
 
     def stop_damping(self, s_m: float) -> float:
         """The stops' damping [N s/m]: c while penetrating, else 0."""
-        return self.end_stop_damping_n_s_m if self.penetration(s_m) != 0.0 else 0.0
+        d = self.penetration(s_m)
+        ops = ops_for(d)
+        c = self.end_stop_damping_n_s_m
+        return ops.where(d > 0.0, c, ops.where(d < 0.0, c, 0.0))
 
 
 def check_valve_area(drop_pa: float, area_m2: float, cracking_pa: float) -> float:
@@ -219,7 +227,8 @@ def check_valve_area(drop_pa: float, area_m2: float, cracking_pa: float) -> floa
     0 up to the cracking drop, growing linearly to ``area_m2`` at twice it (flow and slope
     continuous, so that a sealed line sitting at zero drop does not stall a stiff
     integrator)."""
-    return area_m2 * min(max(drop_pa / cracking_pa - 1.0, 0.0), 1.0)
+    ops = ops_for(drop_pa)
+    return area_m2 * ops.minimum(ops.maximum(drop_pa / cracking_pa - 1.0, 0.0), 1.0)
 
 
 @dataclass(frozen=True)
@@ -254,10 +263,11 @@ class Counterbalance:
     def area(self, drop_pa: float, p_a_pa: float, p_b_pa: float) -> float:
         """Open area [m²] for the work-pressure drop line → chamber [Pa] and the chamber's
         pressures [Pa]: the check valve's when the drop pushes oil in, else the pilot's."""
-        if drop_pa >= 0.0:
-            return check_valve_area(drop_pa, self.check_area_m2, self.check_cracking_pressure_pa)
+        ops = ops_for(drop_pa, p_a_pa, p_b_pa)
+        check = check_valve_area(drop_pa, self.check_area_m2, self.check_cracking_pressure_pa)
         pilot = p_a_pa + self.pilot_ratio * p_b_pa - self.cracking_pressure_pa
-        return self.max_area_m2 * min(max(pilot / self.full_open_band_pa, 0.0), 1.0)
+        opening = ops.minimum(ops.maximum(pilot / self.full_open_band_pa, 0.0), 1.0)
+        return ops.where(drop_pa >= 0.0, check, self.max_area_m2 * opening)
 
 
 @dataclass(frozen=True)
@@ -549,18 +559,16 @@ class Circuit:
         for c, si in zip(self.cylinders, s, strict=True):
             if c.name in h.counterbalance:
                 out[f"{c.name}.line"] = h.counterbalance[c.name].line_volume_m3
-            out[f"{c.name}.A"], out[f"{c.name}.B"] = c.volumes(float(si))
+            out[f"{c.name}.A"], out[f"{c.name}.B"] = c.volumes(si)
         if self.motor is not None:
             out["slew.A"] = out["slew.B"] = self.motor.line_volume_m3
         return out
 
     def pressures(self, xh, s) -> dict[str, float]:
-        """Pressure p [Pa] of every oil node at the state xh (n,) and piston positions s."""
+        """Pressure p [Pa] of every oil node at the state xh (n,) and piston positions s
+        (floats; or xh (n, k) and s arrays (k,) for k samples at once)."""
         beta = self.h.oil.bulk_modulus_pa
-        return {
-            k: oil.pressure_pa(float(xh[self.index[k]]), v, beta)
-            for k, v in self.volumes(s).items()
-        }
+        return {k: oil.pressure_pa(xh[self.index[k]], v, beta) for k, v in self.volumes(s).items()}
 
     def oil_state(self, pressures: dict[str, float], s) -> np.ndarray:
         """The oil part of a state with the given node pressures [Pa] at piston positions s;
@@ -637,16 +645,39 @@ class Circuit:
             ``flow.cross_relief`` (the slew's, either way), ``flow.<valve>.supply`` (from
             the pump line into each valve).
         """
+        cmd = self.commands(u)
+        xh = [float(x) for x in np.asarray(xh, dtype=float).reshape(-1)]
+        s = [float(x) for x in s]
+        sdot = [float(x) for x in sdot]
+        dx, forces, torque, w = self.equations(xh, s, sdot, float(omega), cmd, parts=parts)
+        return np.array(dx), np.array(forces), torque, w
+
+    def equations(self, xh, s, sdot, omega, cmd, *, parts: bool = False):
+        """:meth:`evaluate` on unchecked values: the circuit's one source, elementwise.
+
+        The arguments are sequences of floats, or of the code generator's tracers (the
+        compiled path traces this very function, :func:`bgcrane.codegen.ops_for` picking the
+        math hooks), so it branches on the circuit's structure only, never on a state.
+
+        Args:
+            xh: the state (n values). s, sdot: piston positions [m] and rates [m/s].
+            omega: the slew joint's rate [rad/s]. cmd: valve commands, ``valve_names`` order.
+            parts: also return the power flows.
+
+        Returns:
+            (ẋh (list of n), cylinder forces [N] (list), slew torque [N m], powers or None),
+            as :meth:`evaluate`.
+        """
         h, o = self.h, self.h.oil
         beta = o.bulk_modulus_pa
-        cmd = self.commands(u)
         vols = self.volumes(s)
         ix = self.index
-        p = {k: oil.pressure_pa(float(xh[ix[k]]), v, beta) for k, v in vols.items()}
+        ops = ops_for(*xh, *s, *sdot, omega, *cmd)
+        p = {k: oil.pressure_pa(xh[ix[k]], v, beta) for k, v in vols.items()}
         pt = {k: oil.work_pressure_pa(v, beta) for k, v in p.items()}
         tank = h.tank_pressure_pa
         pt_t = o.work(tank)
-        dx = np.zeros(self.n)
+        dx = [0.0] * self.n
         w = dict.fromkeys(
             (
                 "pump", "relief", "cross_relief", "pump_leakage", "valves", "counterbalance",
@@ -668,9 +699,9 @@ class Circuit:
         w["relief"] = drop_p * q_rel
         to_tank += q_leak + q_rel - q_pump
 
-        def valve_edges(valve: Valve, a_port: str, b_port: str, command: float) -> None:
+        def valve_edges(valve: Valve, a_port: str, b_port: str, command) -> None:
             nonlocal to_tank
-            x_v = float(xh[ix[f"{valve.name}.spool"]])
+            x_v = xh[ix[f"{valve.name}.spool"]]
             a_pa, a_bt, a_pb, a_at = valve.areas(x_v)
             edges = (
                 ("pump", a_port, a_pa),
@@ -715,7 +746,6 @@ class Circuit:
             dx[ix[a]] -= q
             dx[ix[b]] += q
             w["leakage"] += drop * q
-            si, vi = float(si), float(vi)
             f_fric = c.viscous_friction_n_s_m * vi
             f_stop = c.stop_force(si)
             f_damp = c.stop_damping(si) * vi
@@ -729,7 +759,7 @@ class Circuit:
         if self.motor is not None:
             m = self.motor
             valve_edges(h.valves[m.valve], "slew.A", "slew.B", cmd[k])
-            om_m = m.gear_ratio * float(omega)
+            om_m = m.gear_ratio * omega
             q = m.flow_per_rad_m3 * om_m
             drop = pt["slew.A"] - pt["slew.B"]
             q_l = m.leakage_m3_s_pa * drop
@@ -740,52 +770,50 @@ class Circuit:
             torque = m.gear_ratio * (m.flow_per_rad_m3 * drop - t_fric)
             w["leakage"] += drop * q_l
             w["cross_relief"] += drop * q_r
-            flows["cross_relief"] = abs(q_r)
+            flows["cross_relief"] = ops.maximum(q_r, -q_r)  # |q_r|
             w["friction"] += t_fric * om_m
-            w["mechanics"] += torque * float(omega)
+            w["mechanics"] += torque * omega
         ac = h.anti_cavitation
         for node in self.make_up:
+            # Closed (zero area, zero flow) up to its cracking drop, so no branch on the sign.
             drop = pt_t - pt[node]
-            if drop > 0.0:
-                q = o.orifice(
-                    check_valve_area(drop, ac.check_area_m2, ac.cracking_pressure_pa), drop
-                )
-                dx[ix[node]] += q
-                to_tank -= q
-                w["anti_cavitation"] += drop * q
+            q = o.orifice(check_valve_area(drop, ac.check_area_m2, ac.cracking_pressure_pa), drop)
+            dx[ix[node]] += q
+            to_tank -= q
+            w["anti_cavitation"] += drop * q
         if not parts:
-            return dx, np.array(forces), torque, None
+            return dx, forces, torque, None
         w["tank"] = pt_t * to_tank
         # d/dt of the oil's energy: p̃ ẋ on every node, −p dV/dt on the chambers' walls.
-        oil_rate = sum(pt[k_] * dx[ix[k_]] for k_ in vols)
+        oil_rate = 0.0
+        for k_ in vols:
+            oil_rate += pt[k_] * dx[ix[k_]]
         for c, vi in zip(self.cylinders, sdot, strict=True):
             oil_rate -= (p[f"{c.name}.A"] * c.area_a_m2 - p[f"{c.name}.B"] * c.area_b_m2) * vi
         w["oil"] = oil_rate
         sd = sl = se = 0.0
         for v, command in zip(self.valves, cmd, strict=True):
-            x_v, r = float(xh[ix[f"{v.name}.spool"]]), float(xh[ix[f"{v.name}.spool_rate"]])
+            x_v, r = xh[ix[f"{v.name}.spool"]], xh[ix[f"{v.name}.spool_rate"]]
             sd += v.spring_n_m * command * v.spool_stroke_m * r
             sl += v.damper_n_s_m * r * r
-            se += v.spool_mass_kg * r * float(dx[ix[f"{v.name}.spool_rate"]]) + (
-                v.spring_n_m * x_v * r
-            )
+            se += v.spool_mass_kg * r * dx[ix[f"{v.name}.spool_rate"]] + v.spring_n_m * x_v * r
         w["spool_drive"], w["spool_damping"], w["spool"] = sd, sl, se
         for key, value in flows.items():
             w[f"flow.{key}"] = value
-        return dx, np.array(forces), torque, w
+        return dx, forces, torque, w
 
     def energy(self, xh, s) -> dict[str, float]:
-        """Stored energies [J]: ``oil`` (all nodes), ``end_stops``, ``spools``."""
+        """Stored energies [J]: ``oil`` (all nodes), ``end_stops``, ``spools``, at the state
+        xh (n,) and piston positions s (floats; or xh (n, k), s arrays (k,): k samples)."""
         beta = self.h.oil.bulk_modulus_pa
         e_oil = sum(
-            oil.chamber_energy_j(float(xh[self.index[k]]), v, beta)
-            for k, v in self.volumes(s).items()
+            oil.chamber_energy_j(xh[self.index[k]], v, beta) for k, v in self.volumes(s).items()
         )
-        e_stop = sum(c.stop_energy(float(si)) for c, si in zip(self.cylinders, s, strict=True))
+        e_stop = sum(c.stop_energy(si) for c, si in zip(self.cylinders, s, strict=True))
         e_sp = 0.0
         for v in self.valves:
-            x_v = float(xh[self.index[f"{v.name}.spool"]])
-            r = float(xh[self.index[f"{v.name}.spool_rate"]])
+            x_v = xh[self.index[f"{v.name}.spool"]]
+            r = xh[self.index[f"{v.name}.spool_rate"]]
             e_sp += 0.5 * v.spool_mass_kg * r * r + 0.5 * v.spring_n_m * x_v * x_v
         return {"oil": e_oil, "end_stops": e_stop, "spools": e_sp}
 
@@ -903,12 +931,16 @@ class HydraulicCrane:
         return self.pistons(x[:6], x[6:12])[0]
 
     def pistons(self, q, v) -> tuple[list[float], list[float]]:
-        """Piston positions s [m] and rates ṡ [m/s] at joint state q, v."""
+        """Piston positions s [m] and rates ṡ [m/s] at joint state q, v (floats, or the code
+        generator's tracers for a kernel)."""
         s, sd = [], []
         for c, tri in zip(self.circuit.cylinders, self.triangles, strict=True):
-            th = float(q[tri.joint_index])
-            s.append(float(tri.length(th)) - c.retracted_length_m)
-            sd.append(float(tri.transmission(th)) * float(v[tri.joint_index]))
+            th, rate = q[tri.joint_index], v[tri.joint_index]
+            length, arm = tri.length(th), tri.transmission(th)
+            if not isinstance(th, Var):
+                length, arm, rate = float(length), float(arm), float(rate)
+            s.append(length - c.retracted_length_m)
+            sd.append(arm * rate)
         return s, sd
 
     def efforts(self, x, u, *, parts: bool = False):

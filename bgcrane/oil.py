@@ -7,11 +7,17 @@ the tank, where ρ = ρ₀). A chamber holds oil whose volume at tank pressure i
 effort that does work on them is p̃ = ρ₀∫₀ᵖ dp'/ρ = β(1 − e^{−p/β}) (the "work pressure"): with
 E = β (V ln(V/x) − V + x), ∂E/∂x = p̃ and ∂E/∂V = −p, so a circuit of chambers, orifices and
 pistons conserves energy exactly.
+
+Each law takes floats, numpy arrays or the code generator's tracers alike
+(:func:`bgcrane.codegen.ops_for` picks the math hooks from the arguments), so that the
+circuit's compiled kernel is traced from these very functions.
 """
 
 from __future__ import annotations
 
 import math
+
+from .codegen import ops_for
 
 __all__ = [
     "chamber_energy_j",
@@ -24,22 +30,23 @@ __all__ = [
 
 def pressure_pa(x_m3: float, volume_m3: float, beta_pa: float) -> float:
     """p = β ln(x/V) [Pa] of oil x [m³] (at tank pressure) held in V [m³]."""
-    return beta_pa * math.log(x_m3 / volume_m3)
+    return beta_pa * ops_for(x_m3, volume_m3).log(x_m3 / volume_m3)
 
 
 def work_pressure_pa(p_pa: float, beta_pa: float) -> float:
     """p̃ = β (1 − e^{−p/β}) [Pa] at the pressure p [Pa] (= β (1 − V/x) in a chamber)."""
-    return -beta_pa * math.expm1(-p_pa / beta_pa)
+    return -beta_pa * ops_for(p_pa).expm1(-p_pa / beta_pa)
 
 
 def pressure_from_work_pa(pt_pa: float, beta_pa: float) -> float:
     """p [Pa] from the work pressure p̃ [Pa] (< β): p = −β ln(1 − p̃/β)."""
-    return -beta_pa * math.log1p(-pt_pa / beta_pa)
+    return -beta_pa * ops_for(pt_pa).log1p(-pt_pa / beta_pa)
 
 
 def chamber_energy_j(x_m3: float, volume_m3: float, beta_pa: float) -> float:
     """E = β (V ln(V/x) − V + x) [J] ≥ 0, zero at tank pressure (x = V)."""
-    return beta_pa * (volume_m3 * math.log(volume_m3 / x_m3) - volume_m3 + x_m3)
+    log = ops_for(x_m3, volume_m3).log
+    return beta_pa * (volume_m3 * log(volume_m3 / x_m3) - volume_m3 + x_m3)
 
 
 def orifice_flow_m3_s(

@@ -23,8 +23,7 @@ the Figure 14 bond graph) calls it.
 
 from __future__ import annotations
 
-import math
-
+from .codegen import SCALAR_OPS
 from .errors import InputError
 
 __all__ = ["FLOAT_OPS", "WIRE_LAWS", "check_law", "damper_force", "tension"]
@@ -38,29 +37,9 @@ _RENAMED = {"mujoco": "slack_damped"}
 _TINY = 5e-324
 
 
-class _FloatOps:
-    """The math hooks for Python floats, with numpy's semantics where they matter."""
-
-    sqrt = staticmethod(math.sqrt)
-
-    @staticmethod
-    def maximum(a: float, b: float) -> float:
-        """numpy's maximum: ``a`` if it is NaN or not smaller, else ``b``."""
-        return a if (a >= b or a != a) else b
-
-    @staticmethod
-    def minimum(a: float, b: float) -> float:
-        """numpy's minimum: ``a`` if it is NaN or not larger, else ``b``."""
-        return a if (a <= b or a != a) else b
-
-    @staticmethod
-    def where(cond: bool, a: float, b: float) -> float:
-        """``a`` if ``cond`` else ``b``."""
-        return a if cond else b
-
-
-#: Hooks for :func:`tension` on Python floats.
-FLOAT_OPS = _FloatOps()
+#: Hooks for :func:`tension` on Python floats (the code generator's float hooks: numpy's
+#: semantics for ``maximum``, ``minimum`` and ``where``).
+FLOAT_OPS = SCALAR_OPS
 
 
 def check_law(law: str) -> str:
