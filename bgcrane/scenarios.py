@@ -9,11 +9,13 @@ from functools import cache
 
 import numpy as np
 
+from .codegen import ops_for
 from .errors import InputError
 from .wire import FLOAT_OPS
 
 __all__ = [
     "HYDRAULIC_START",
+    "RUN_LOG_ENV",
     "SCENARIOS",
     "VESSEL_IRREGULAR",
     "VESSEL_SCENARIOS",
@@ -382,11 +384,13 @@ HYDRAULIC_DT_S = 1e-3
 
 
 def _window(t: float, start: float, end: float, rise: float = 0.5) -> float:
-    """0 outside [start, end], 1 inside, with half-cosine ramps of ``rise`` seconds."""
-    if t <= start or t >= end:
-        return 0.0
-    x = min((t - start) / rise, (end - t) / rise, 1.0)
-    return 0.5 * (1.0 - math.cos(math.pi * x))
+    """0 outside [start, end], 1 inside, with half-cosine ramps of ``rise`` seconds; t a float
+    or a traced value (the hydraulic kernel traces the commands,
+    :mod:`bgcrane.hydraulic_kernel`)."""
+    ops = ops_for(t)
+    x = ops.minimum(ops.minimum((t - start) / rise, (end - t) / rise), 1.0)
+    inside = 0.5 * (1.0 - ops.cos(math.pi * x))
+    return ops.where(t <= start, 0.0, ops.where(t >= end, 0.0, inside))
 
 
 def hydraulic_lift_commands(t: float) -> dict[str, float]:
@@ -446,35 +450,61 @@ def _inputs_digest() -> str:
     return h.hexdigest()
 
 
-@cache
-def hydraulic_lift_run() -> dict[str, np.ndarray]:
-    """The hydraulic run of ``crane_hydraulic_lift`` (Radau, rtol 1e-7), sampled every
-    :data:`HYDRAULIC_DT_S`; see :func:`bgcrane.hydraulics.simulate`.
+#: Environment variable naming a file to which every computation of a long run (not a cache
+#: hit) appends one line, ``<run> <backend> <pid>``: how the tests count that one
+#: ``validate`` run computes the hydraulic lift once, whatever its jobs.
+RUN_LOG_ENV = "BGCRANE_RUN_LOG"
 
-    Computed once per process, and kept on disk (:func:`run_cache_dir`) under the hash of
-    every input (:func:`_inputs_digest`: a change to any bgcrane source or model file, or
-    another numpy or scipy, computes it afresh): it takes about a minute, and every
-    ``validate --model crane`` uses it twice."""
+
+def _log_run(name: str, backend: str) -> None:
+    import os
+
+    path = os.environ.get(RUN_LOG_ENV)
+    if path:
+        with open(path, "a", encoding="utf-8") as f:
+            f.write(f"{name} {backend} {os.getpid()}\n")
+
+
+@cache
+def hydraulic_lift_run(backend: str = "auto") -> dict[str, np.ndarray]:
+    """The hydraulic run of ``crane_hydraulic_lift`` (rtol 1e-7), sampled every
+    :data:`HYDRAULIC_DT_S`; see :func:`bgcrane.hydraulic_kernel.simulate` (``backend``:
+    ``"compiled"``, Rodas4P on the traced kernel, about 0.15 s; ``"python"``, the reference,
+    scipy's Radau, about a minute; ``"auto"``, compiled where a C compiler works).
+
+    Computed once per process (``validate`` computes it before it starts its workers, which
+    inherit it), and kept on disk (:func:`run_cache_dir`) under the hash of every input
+    (:func:`_inputs_digest`: a change to any bgcrane source or model file, or another numpy
+    or scipy, computes it afresh) and of the backend."""
     import os
     import tempfile
 
-    from .hydraulics import simulate
+    from .hydraulic_kernel import resolve_backend, simulate
 
+    backend = resolve_backend(backend)
     folder = run_cache_dir()
-    path = None if folder is None else folder / f"hydraulic_lift_{_inputs_digest()[:32]}.npz"
+    digest = _inputs_digest()[:32]
+    path = None if folder is None else folder / f"hydraulic_lift_{backend}_{digest}.npz"
     if path is not None and path.is_file():
         try:
             with np.load(path) as data:
                 return {k: data[k] for k in data.files}
         except (OSError, ValueError):
             pass  # unreadable: compute it again
+    _log_run("hydraulic_lift", backend)
     plant = hydraulic_plant()
     x0 = plant.holding_state(
         HYDRAULIC_START, supply_pa=plant.hydraulics.pump.compensator_pressure_pa
     )
     samples = round(HYDRAULIC_DURATION_S / HYDRAULIC_DT_S) + 1
     run = simulate(
-        plant, x0, hydraulic_lift_commands, HYDRAULIC_DURATION_S, samples=samples, rtol=1e-7
+        plant,
+        x0,
+        hydraulic_lift_commands,
+        HYDRAULIC_DURATION_S,
+        samples=samples,
+        rtol=1e-7,
+        backend=backend,
     )
     if path is not None:
         try:

@@ -20,6 +20,8 @@ import math
 
 import numpy as np
 
+from bgcrane.codegen import ops_for
+
 __all__ = [
     "BENCH_MASS_KG",
     "graph_error",
@@ -37,8 +39,8 @@ BENCH_MASS_KG = 1.0e5
 
 
 def lift_commands(t: float) -> dict[str, float]:
-    """The bench's luff valve opened fully over 0.2 s."""
-    return {"luff": min(t / 0.2, 1.0)}
+    """The bench's luff valve opened fully over 0.2 s (t a float or a traced value)."""
+    return {"luff": ops_for(t).minimum(t / 0.2, 1.0)}
 
 
 def _graph_state(se, circuit, xh, extra):
@@ -267,7 +269,8 @@ def steady_state(hydraulics, *, duration_s: float = 7.0) -> dict[str, object]:
     """
     from scipy.optimize import fsolve
 
-    from bgcrane.hydraulics import CylinderBench, simulate
+    from bgcrane.hydraulic_kernel import simulate
+    from bgcrane.hydraulics import CylinderBench
 
     h = hydraulics
     bench = CylinderBench(h, "boom_cylinder", BENCH_MASS_KG)
@@ -316,7 +319,8 @@ def stiff_limit(hydraulics, betas=(1.2e9, 1.2e10, 1.2e11, 1.2e12), duration_s: f
     ``betas``)."""
     import itertools
 
-    from bgcrane.hydraulics import CylinderBench, simulate
+    from bgcrane.hydraulic_kernel import simulate
+    from bgcrane.hydraulics import CylinderBench
 
     paths = []
     for beta in betas:

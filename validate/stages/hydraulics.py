@@ -1,8 +1,10 @@
 """The crane moved by oil in the crane's report: ``crane_hydraulic_lift`` (issue 19).
 
 The operator's valve commands (:func:`bgcrane.scenarios.hydraulic_lift_commands`) lift, slew
-and lower the 20 t ball; :func:`bgcrane.hydraulics.simulate` integrates the crane with its
-circuit (Radau). No engine simulates oil, so the checks are physics
+and lower the 20 t ball; :func:`bgcrane.hydraulic_kernel.simulate` integrates the crane with
+its circuit (Rodas4P on the compiled kernel, where a C compiler works; else scipy's Radau on
+the Python reference, :func:`bgcrane.hydraulics.simulate`). No engine simulates oil, so the
+checks are physics
 (:mod:`validate.stages.hydraulic_checks`): the bond graph against the node equations, the power
 balance at every instant and over the run, ω_h of a locked cylinder, the open-valve steady
 state, the stiff-oil limit. The run's recorded slew torque and cylinder forces drive both
@@ -234,7 +236,7 @@ def hydraulic_stage(run, model, opts, fig_dir: Path | None) -> None:
         "scenario": "crane_hydraulic_lift",
         "parameters": h.path,
         "duration_s": float(t[-1]),
-        "integrator": "Radau",
+        "integrator": str(r["integrator"]),
         "rtol": 1e-7,
         "nfev": int(r["nfev"]),
         "njev": int(r["njev"]),
@@ -277,8 +279,9 @@ def hydraulic_stage(run, model, opts, fig_dir: Path | None) -> None:
             "pressure-compensated pump with a relief valve, a proportional 4/3 valve per "
             "actuator, the two cylinders behind counterbalance valves and the slew motor with "
             "cross-port reliefs and make-up valves. The operator's commands lift the boom and "
-            "jib (0.5-4 s), slew (3-9 s) and lower (8-11.5 s). Integrated with Radau "
-            f"(rtol 1e-7: {int(r['nfev'])} evaluations); explicit RK4 would need steps of "
+            "jib (0.5-4 s), slew (3-9 s) and lower (8-11.5 s). Integrated with "
+            f"{r['integrator']} (rtol 1e-7: {int(r['nfev'])} evaluations of the right-hand "
+            f"side, {int(r['njev'])} of its Jacobian); explicit RK4 would need steps of "
             f"{rk4:.2g} s or less there (the stiffest oil volumes and orifices), below the "
             f"1 ms the engines use. The pump delivered {r['pump_work'][-1] / 1e6:.3g} MJ, of "
             f"which the valves' throttling took {works['valves'] / 1e6:.3g} MJ and the "
