@@ -285,6 +285,31 @@ def _preload() -> None:
     import scipy.integrate  # noqa: F401
 
 
+#: The jobs that read the hydraulic lift's run (bgcrane.scenarios.hydraulic_lift_run).
+_HYDRAULIC_JOBS = {("hydraulics", None), ("rollouts", "crane_hydraulic_lift")}
+
+
+def shared_work(jobs, targets) -> dict[str, float]:
+    """Compute, in this process and before any worker starts, what more than one job reads:
+    the hydraulic lift's run (the ``hydraulics`` stage and the ``crane_hydraulic_lift``
+    rollout both use it). The workers, forked after, inherit it in memory (it is cached per
+    process), so no two jobs compute it, and a warm on-disk cache is read once. Returns the
+    seconds each part took (for the provenance's timings)."""
+    seconds: dict[str, float] = {}
+    needs = any(
+        (name, scenario) in _HYDRAULIC_JOBS and targets[i][0].name == "crane" and targets[i][2]
+        for i, name, scenario, _ in jobs
+        if i >= 0
+    )
+    if needs:
+        from bgcrane.scenarios import hydraulic_lift_run
+
+        start = time.perf_counter()
+        hydraulic_lift_run()
+        seconds["shared: hydraulic lift run"] = time.perf_counter() - start
+    return seconds
+
+
 # ---------------------------------------------------------------------------- progress
 def _clock(seconds: float) -> str:
     """``MM:SS``, or ``H:MM:SS`` past an hour (tqdm's own format of the elapsed time)."""
@@ -499,6 +524,7 @@ def run_all(targets, opts: RunOptions, fig_dir: Path | None, *, audit: bool):
         jobs.append((-1, "audit", None, _AUDIT_COST_S))
     _JOB_CONTEXT.update(targets=targets, opts=opts, fig_dir=fig_dir)
     workers = max(1, min(opts.jobs, len(jobs)))
+    shared = shared_work(jobs, targets)
     label = functools.partial(_job_label, targets=targets)
     if workers == 1 or opts.debug:
         progress = JobProgress(jobs, label, enabled=not opts.quiet)
@@ -530,6 +556,8 @@ def run_all(targets, opts: RunOptions, fig_dir: Path | None, *, audit: bool):
                     progress.done(done[-1][0], done[-1][2], failed=_failed(done[-1][1]))
     by_job = {j: r for j, r, _ in done}
     runs = [ModelRun(m.name, str(m.urdf_path), mjcf, shipped=sh) for m, mjcf, sh in targets]
+    if runs:
+        runs[0].timings_s.update(shared)
     audit_rows, audit_paths = None, []
     for j in jobs:
         if j[1] == "audit":
