@@ -297,7 +297,7 @@ MUTANTS = (
     Mutant(
         "oil_work_pressure_is_p",
         "bgcrane/oil.py",
-        "return -beta_pa * math.expm1(-p_pa / beta_pa)",
+        "return -beta_pa * ops_for(p_pa).expm1(-p_pa / beta_pa)",
         "return p_pa",
         ("tests/test_hydraulics.py", "-k", "every_instant"),
         "the oil port carries p instead of the work pressure: the chamber's energy no longer "
@@ -438,6 +438,24 @@ MUTANTS = (
         'lines += ["        if k >= 0:",',
         ("tests/test_sweep.py", "-k", "reduces_to_what"),
         "the vessel kernel's statistics count the start-up the spec leaves out",
+    ),
+    Mutant(
+        "rodas_time_derivative_dropped",
+        "bgcrane/stiff.py",
+        "k2[i] = du[i] + h * D2 * ft[i] + (C21 * k1[i]) / h;",
+        "k2[i] = du[i] + (C21 * k1[i]) / h;",
+        ("tests/test_hydraulic_kernel.py", "-k", "time_dependent_input"),
+        "Rodas4P's second stage forgets ∂f/∂t: the method loses its order on a stiff problem "
+        "driven by a time-dependent input (as the valve commands drive the oil)",
+    ),
+    Mutant(
+        "derivative_product_rule",
+        "bgcrane/codegen.py",
+        "ders[target] = combine(pa, pb, lambda p, b=b: b * p, lambda p, a=a: a * p)",
+        "ders[target] = combine(pa, pb, lambda p, b=b: b * p, lambda p, a=a: p)",
+        ("tests/test_hydraulic_kernel.py", "-k", "every_rule or central_differences"),
+        "the traced derivative of a product drops a factor: the stiff integrator's Jacobian "
+        "is wrong where two states multiply",
     ),
 )
 
