@@ -33,6 +33,7 @@ from bgcrane.bondgraph.core import (
     R,
     Se,
     ZeroJunction,
+    scalar,
 )
 from bgcrane.hydraulics import check_valve_area
 
@@ -40,7 +41,8 @@ __all__ = ["add_circuit", "crane_hydraulic", "cylinder_bench"]
 
 
 def _r(name: str, law) -> R:
-    return R(name, flow_fn=lambda e, env: np.array([law(float(e[0]), env)]))
+    # scalar(): a float on the reference path, the tracer itself on the compiled path
+    return R(name, flow_fn=lambda e, env: np.array([law(scalar(e[0]), env)]))
 
 
 def add_circuit(g: BondGraph, circuit: Any, positions: dict[str, Any]) -> dict[str, OneJunction]:
@@ -70,7 +72,7 @@ def add_circuit(g: BondGraph, circuit: Any, positions: dict[str, Any]) -> dict[s
 
     def pressure(name: str, env) -> float:
         ch = chambers[name]
-        return ch.pressure(float(env.state(ch.name)[0]), ch.volume_m3(env))
+        return ch.pressure(scalar(env.state(ch.name)[0]), ch.volume_m3(env))
 
     tank = g.add(ZeroJunction("0_tank"), at=(0.0, -5.0))
     g.connect(g.add(Se("p_tank", o.work(h.tank_pressure_pa)), at=(-2.4, -5.0)), tank, name="tank")
@@ -135,7 +137,7 @@ def add_circuit(g: BondGraph, circuit: Any, positions: dict[str, Any]) -> dict[s
 
         def opening(k: int):
             def law(e: float, env) -> float:
-                return o.orifice(valve.areas(float(env.state(c.name)[0]))[k], e)
+                return o.orifice(valve.areas(scalar(env.state(c.name)[0]))[k], e)
 
             return law
 
@@ -155,12 +157,12 @@ def add_circuit(g: BondGraph, circuit: Any, positions: dict[str, Any]) -> dict[s
             node(f"{cn}.line", cbv.line_volume_m3, (11.0, y))
         node(
             f"{cn}.A",
-            lambda env, s_of=s_of, cyl=cyl: cyl.volumes(float(s_of(env)))[0],
+            lambda env, s_of=s_of, cyl=cyl: cyl.volumes(s_of(env))[0],
             (11.0, y + 3.0 if cbv is not None else y),
         )
         node(
             f"{cn}.B",
-            lambda env, s_of=s_of, cyl=cyl: cyl.volumes(float(s_of(env)))[1],
+            lambda env, s_of=s_of, cyl=cyl: cyl.volumes(s_of(env))[1],
             (11.0, y + 6.0),
         )
         valve_edges(h.valves[cyl.valve], f"{cn}.line" if cbv else f"{cn}.A", f"{cn}.B", y)
@@ -217,9 +219,7 @@ def add_circuit(g: BondGraph, circuit: Any, positions: dict[str, Any]) -> dict[s
             g.add(
                 R(
                     f"R_stop_{cn}",
-                    effort_fn=lambda f, env, cyl=cyl, s_of=s_of: (
-                        cyl.stop_damping(float(s_of(env))) * f
-                    ),
+                    effort_fn=lambda f, env, cyl=cyl, s_of=s_of: f * cyl.stop_damping(s_of(env)),
                 ),
                 at=(21.6, y + 5.8),
             ),
@@ -265,10 +265,9 @@ def add_circuit(g: BondGraph, circuit: Any, positions: dict[str, Any]) -> dict[s
             None,
             name,
             f"make_up_{name}",
-            lambda e, env: (
-                o.orifice(check_valve_area(e, ac.check_area_m2, ac.cracking_pressure_pa), e)
-                if e > 0.0
-                else 0.0
+            # closed (zero area, zero flow) up to its cracking drop: no branch on the sign
+            lambda e, env: o.orifice(
+                check_valve_area(e, ac.check_area_m2, ac.cracking_pressure_pa), e
             ),
             (2.5, 9.0 + 11.0 * k - 1.5),
             (2.5, 9.0 + 11.0 * k - 0.4),
@@ -312,7 +311,7 @@ def crane_hydraulic(circuit: Any, system: Any) -> BondGraph:
         positions = {
             c.name: (
                 lambda env, c=c: (
-                    float(tris[c.name].length(env.displacement("IC")[tris[c.name].joint_index]))
+                    scalar(tris[c.name].length(env.displacement("IC")[tris[c.name].joint_index]))
                     - c.retracted_length_m
                 )
             )
@@ -323,9 +322,8 @@ def crane_hydraulic(circuit: Any, system: Any) -> BondGraph:
             tri = tris[c.name]
 
             def arm(env, tri=tri) -> np.ndarray:
-                row = np.zeros((1, n))
-                row[0, tri.joint_index] = tri.transmission(env.displacement("IC")[tri.joint_index])
-                return row
+                rate = tri.transmission(env.displacement("IC")[tri.joint_index])
+                return np.array([[rate if k == tri.joint_index else 0.0 for k in range(n)]])
 
             t = g.add(MTF(f"T_{c.name}", arm, dims=(n, 1)), at=(10.0, 2.0))
             g.connect(j, (t, "a"), name=f"qd_{c.name}")

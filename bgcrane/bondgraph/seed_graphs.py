@@ -21,6 +21,7 @@ from bgcrane.bondgraph.core import (
     Se,
     Sf,
     ZeroJunction,
+    ops_of,
 )
 from bgcrane.bondgraph.equations import Equation
 from bgcrane.errors import CausalityError, InputError, ModelStructureError
@@ -83,14 +84,11 @@ def add_gravity(
     gmag = float(np.linalg.norm(model.gravity_m_s2))
     x, y = at
     se = g.add(Se("g", gmag), at=(x, y + 2.0))
-    tg = g.add(
-        MTF(
-            "T_g",
-            lambda env: -model.gravity_torque(env.displacement("IC"))[None, :] / gmag,
-            dims=(n, 1),
-        ),
-        at=(x, y),
-    )
+
+    def weight(env) -> np.ndarray:
+        return -env.dynamics(model).gravity_torque(env.displacement("IC"))[None, :] / gmag
+
+    tg = g.add(MTF("T_g", weight, dims=(n, 1)), at=(x, y))
     g.connect(se, (tg, "b"), name="g_Tg")
     g.connect((tg, "a"), junction, name="Tg_qd")
     return tg
@@ -138,14 +136,11 @@ def pendulum_actuated(model: Any = None, *, joint_damping_n_m_s: float = 0.1) ->
     tau = g.add(MSE("tau", lambda env: env.input("tau"), dim=n), at=(0.0, 2.5))
     g.connect(tau, j, name="tau_qd")
     f = g.add(MSE("F_tip", lambda env: env.input("F_tip"), dim=3), at=(5.0, 1.5))
-    jt = g.add(
-        MTF(
-            "J_tip",
-            lambda env: model.point_jacobian(env.displacement("IC"), model.tip_frame),
-            dims=(n, 3),
-        ),
-        at=(2.5, 1.5),
-    )
+
+    def tip(env) -> np.ndarray:
+        return env.dynamics(model).point_jacobian(env.displacement("IC"), model.tip_frame)
+
+    jt = g.add(MTF("J_tip", tip, dims=(n, 3)), at=(2.5, 1.5))
     g.connect(f, (jt, "b"), name="F_J")
     g.connect((jt, "a"), j, name="J_qd")
     return g
@@ -167,8 +162,10 @@ def arm_ic(model: Any = None, *, joint_damping_n_m_s: Any = 0.1) -> BondGraph:
 
 
 def _rot2(phi: complex) -> np.ndarray:
-    # complex-safe: the elimination of the arm's derivative causality differentiates it
-    c, s = np.cos(phi), np.sin(phi)
+    # complex-safe: the elimination of the arm's derivative causality differentiates it (by
+    # a complex step, or by dual numbers on the compiled path)
+    ops = ops_of(phi)
+    c, s = ops.cos(phi), ops.sin(phi)
     return np.array([[c, -s], [s, c]])
 
 
@@ -279,22 +276,20 @@ def _fig14_crane(
         drive(g, j)
     else:
         act = g.add(MSE("F_act", lambda env: env.input("F_act"), dim=na), at=(0.0, 4.5))
-        tact = g.add(
-            MTF(
-                "T_act",
-                lambda env: (
-                    transformer_matrix(model, eq, env.displacement("IC"), method="general").T
-                ),
-                dims=(n, na),
-            ),
-            at=(0.0, 2.5),
-        )
+
+        def actuators(env) -> np.ndarray:
+            q = env.displacement("IC")
+            if env.traced:  # the same T(θ), from the traced kinematics
+                return env.dynamics(model).transformer_matrix(eq, q).T
+            return transformer_matrix(model, eq, q, method="general").T
+
+        tact = g.add(MTF("T_act", actuators, dims=(n, na)), at=(0.0, 2.5))
         g.connect(act, (tact, "b"), name="F_T")
         g.connect((tact, "a"), j, name="T_qd")
     jt = g.add(
         MTF(
             "J_tip",
-            lambda env: model.point_jacobian(env.displacement("IC"), link, point),
+            lambda env: env.dynamics(model).point_jacobian(env.displacement("IC"), link, point),
             dims=(n, 3),
         ),
         at=(2.5, 0.0),
@@ -365,8 +360,9 @@ def crane_with_wire(
     jw, z = _fig14_crane(g, model, eq, drive)
 
     def spring(r: np.ndarray) -> np.ndarray:
-        ell = float(np.linalg.norm(r))
-        return k * max(ell - l0, 0.0) * r / ell
+        ops = ops_of(r)
+        ell = ops.norm(r)
+        return r * (k * ops.maximum(ell - l0, 0.0)) / ell
 
     def energy(r: np.ndarray) -> float:
         return 0.5 * k * max(float(np.linalg.norm(r)) - l0, 0.0) ** 2
@@ -374,10 +370,11 @@ def crane_with_wire(
     def damper(f: np.ndarray, env) -> np.ndarray:
         # The wire law's tension less the spring's (bgcrane.wire.damper_force), along û.
         r = env.displacement("C_wire")
-        ell = float(np.linalg.norm(r))
+        ops = ops_of(r, f)
+        ell = ops.norm(r)
         u = r / ell
-        rate = float(u @ f)
-        return damper_force(max(ell - l0, 0.0), rate, k, cd, wire_semantics) * u
+        rate = u @ f
+        return u * damper_force(ops.maximum(ell - l0, 0.0), rate, k, cd, wire_semantics, ops)
 
     g.connect(
         jw,
@@ -413,15 +410,18 @@ class WireCField(C):
         self.state_size = 4
 
     def spring(self, x: Any) -> tuple[float, np.ndarray]:
-        """(F_s [N], û (3,)) at the state (r, L₀) (4,)."""
-        x = np.asarray(x, dtype=float)
-        ell = float(np.linalg.norm(x[:3]))
-        return self.stiffness_n_m * max(ell - float(x[3]), 0.0), x[:3] / ell
+        """(F_s [N], û (3,)) at the state (r, L₀) (4,) (numbers or tracers)."""
+        x = np.asarray(x)
+        if x.dtype != object:
+            x = x.astype(float)
+        ops = ops_of(x)
+        ell = ops.norm(x[:3])
+        return self.stiffness_n_m * ops.maximum(ell - x[3], 0.0), x[:3] / ell
 
     def effort(self, q: np.ndarray) -> np.ndarray:
         """The efforts (F_s û, −F_s) (4,) [N] at the state (r, L₀) (4,): ports 'r' then 'L0'."""
         f, u = self.spring(q)
-        return np.r_[f * u, -f]
+        return np.append(u * f, -f)
 
     def energy(self, q: np.ndarray) -> float:
         """E = ½ k max(|r| − L₀, 0)² [J]."""
@@ -510,8 +510,9 @@ def crane_with_winch(
     def damper(f: np.ndarray, env) -> np.ndarray:
         # The wire law's tension less the spring's on the stretch rate l̇ − L̇₀.
         x = env.state("C_wire")
-        stretch = max(float(np.linalg.norm(x[:3])) - float(x[3]), 0.0)
-        return np.array([damper_force(stretch, float(f[0]), k, cd, wire_semantics)])
+        ops = ops_of(x, f)
+        stretch = ops.maximum(ops.norm(x[:3]) - x[3], 0.0)
+        return np.array([damper_force(stretch, f[0], k, cd, wire_semantics, ops)])
 
     uw = g.add(MTF("U_wire", direction, dims=(3, 1)), at=(7.5, -3.5))
     g.connect(jw, (uw, "a"), name="wire_U")

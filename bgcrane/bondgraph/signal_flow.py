@@ -38,6 +38,7 @@ from bgcrane.bondgraph.core import (
     ZeroJunction,
     _derivative_fn,
     derivative_output,
+    solve,
 )
 
 
@@ -123,9 +124,9 @@ def build_equations(graph: BondGraph, analysis: Strokes) -> tuple[list[Equation]
                 )
             else:
                 pairs = (
-                    ((ba.index, "f"), (bb.index, kb), lambda m, x, sg: np.linalg.solve(m, x)),
+                    ((ba.index, "f"), (bb.index, kb), lambda m, x, sg: solve(m, x)),
                     ((bb.index, ob), (ba.index, "e"),
-                     lambda m, x, sg: sg * np.linalg.solve(m.T, x)),
+                     lambda m, x, sg: sg * solve(m.T, x)),
                 )  # fmt: skip
             for out_var, in_var, rel in pairs:
                 eqs.append(
