@@ -1,10 +1,13 @@
 """The seed's bond graphs simulated from their own state equations and judged by MuJoCo.
 
 Each graph below is assembled by :func:`bgcrane.bondgraph.assemble` (the Fig. 10 arm with its
-translational inertias, in derivative causality, eliminated), rolled out by
-:meth:`~bgcrane.bondgraph.StateEquations.simulate` (classical RK4) over the first
-:data:`WINDOW_S` of a scenario with the scenario's joint friction, and compared with MuJoCo's
-RK4 at the same step.
+translational inertias, in derivative causality, eliminated), traced into a compiled kernel
+(:meth:`~bgcrane.bondgraph.StateEquations.compiled`: the same element equations, straight-line
+code), rolled out by its classical RK4 (the semantics of
+:meth:`~bgcrane.bondgraph.StateEquations.simulate`) over the first :data:`WINDOW_S` of a
+scenario with the scenario's joint friction, and compared with MuJoCo's RK4 at the same step.
+The compiled rates are compared with the Python assembly's at states of the run (round-off:
+the table's column "compiled vs Python").
 
 Two kinds of state meet here. Fig. 10's state (p_J1, φ1, p_J2, φ2), and the pendulum's
 IC-field state (θ, p = J θ̇), are constant linear maps of MuJoCo's (qpos, qvel); RK4 commutes
@@ -140,15 +143,35 @@ RUNS: dict[str, GraphRun] = _runs()
 
 
 def _rollout(model: Any, run: GraphRun, dt: float) -> tuple[Any, np.ndarray]:
-    """The graph's equations and its RK4 states (k + 1, n_states) over the window."""
+    """The graph's equations and its RK4 states (k + 1, n_states) over the window, rolled out
+    by the equations' compiled kernel."""
     from bgcrane.bondgraph import assemble
     from bgcrane.scenarios import get_scenario
 
     s = get_scenario(run.scenario)
     eq = assemble(run.build(model, s))
     x0 = run.state(model, np.array(s.q0), np.array(s.v0))
-    _, xs = eq.simulate(x0, t_final_s=WINDOW_S, dt_s=dt, u=run.inputs(model))
+    _, xs = eq.compiled().simulate(x0, t_final_s=WINDOW_S, dt_s=dt, u=run.inputs(model))
     return eq, xs
+
+
+def compiled_vs_python(eq: Any, xs: np.ndarray, u: dict, every: int = 25) -> float:
+    """The compiled rates against the Python assembly's (:meth:`StateEquations.rhs`) at every
+    ``every``-th state xs of a run: the largest gap of each port's rates (the states of one
+    name, e.g. IC.p[0..n]: one unit) relative to their largest |rate| over those states, the
+    worst port. (Per port, not per variable: a rate that is zero by structure, the slew
+    joint's ṗ on a level base, is exactly 0 in the kernel and round-off in Python.)"""
+    sub = xs[::every]
+    got = eq.compiled().rhs(sub, u)
+    ref = np.array([eq.rhs(x, u) for x in sub])
+    ports = [name.split("[")[0] for name in eq.state_names]
+    worst = 0.0
+    for port in dict.fromkeys(ports):
+        cols = [i for i, p in enumerate(ports) if p == port]
+        scale = float(np.max(np.abs(ref[:, cols])))
+        gap = float(np.max(np.abs(got[:, cols] - ref[:, cols])))
+        worst = max(worst, gap / scale if scale > 0 else gap)
+    return worst
 
 
 def _mujoco(scenario: str, dt: float) -> np.ndarray:
@@ -165,12 +188,13 @@ def _plain_vs_ic_field(model: Any, plain_eq: Any, xs: np.ndarray, ic: Any) -> fl
     path xs (every 25th state): ṗ of the IC-field graph ``ic`` against M q̈ + Ṁ q̇ from
     Fig. 10's ẋ."""
     worst = 0.0
+    plain_c, ic_c = plain_eq.compiled(), ic.compiled()
     for x in xs[::25]:
         (q,), (v,) = plain_arm_joints(model, x[None])
-        qdd = plain_arm_joints(model, plain_eq.rhs(x)[None])[1][0]  # (ṗ_J / J) → q̈
+        qdd = plain_arm_joints(model, plain_c.rhs(x)[None])[1][0]  # (ṗ_J / J) → q̈
         m = model.mass_matrix(q[None])[0]
         mdot = np.einsum("kij,k->ij", model.mass_matrix_derivative(q[None])[0], v)
-        pd = ic.rhs(_ic_state(model, q, v), {"tau": np.zeros(2)})[2:]
+        pd = ic_c.rhs(_ic_state(model, q, v), {"tau": np.zeros(2)})[2:]
         worst = max(worst, float(np.max(np.abs(m @ qdd + mdot @ v - pd)) / np.max(np.abs(pd))))
     return worst
 
@@ -180,21 +204,26 @@ def simulate_graphs(model_name: str, model: Any) -> dict[str, dict]:
 
     Returns:
         graph name -> {``scenario``, ``duration_s``, ``dt_s``, ``integrator`` ('rk4'),
-        ``eliminated`` (elements in derivative causality, eliminated), ``derivative_method``,
+        ``eliminated`` (elements in derivative causality, eliminated), ``derivative_method``
+        (the Python assembly's; the compiled kernel differentiates by dual numbers),
         ``mujoco_rad`` (largest joint-angle gap to MuJoCo's RK4 over the window), and for a
         state that is not a linear map of MuJoCo's ``mujoco_half_step_rad`` (the same at
         dt/2) and ``order`` (log2 of their ratio); the plain arm adds ``ic_field_rad`` (its
         path against the IC-field graph's) and ``ic_field_rhs_rel`` (momentum rates against
-        the IC-field's along its path, relative)}.
+        the IC-field's along its path, relative)}. The second value maps each graph to its
+        compiled rates' gap to the Python assembly's along its path
+        (:func:`compiled_vs_python`).
     """
     from bgcrane.scenarios import get_scenario
 
     out: dict[str, dict] = {}
     paths: dict[str, tuple[Any, np.ndarray]] = {}
+    compiled: dict[str, float] = {}
     for name, run in RUNS.items():
         if get_scenario(run.scenario).model != model_name:
             continue
         eq, xs = _rollout(model, run, DT_S)
+        compiled[name] = compiled_vs_python(eq, xs, run.inputs(model))
         gap = float(np.max(np.abs(run.angles(model, xs) - _mujoco(run.scenario, DT_S))))
         rep = eq.report()
         res = {
@@ -219,7 +248,7 @@ def simulate_graphs(model_name: str, model: Any) -> dict[str, dict]:
         q_plain = RUNS["arm_plain"].angles(model, xs)
         out["arm_plain"]["ic_field_rad"] = float(np.max(np.abs(q_plain - xs_ic[:, :2])))
         out["arm_plain"]["ic_field_rhs_rel"] = _plain_vs_ic_field(model, plain_eq, xs, ic_eq)
-    return out
+    return out, compiled
 
 
 #: What the seed says of each graph's causality: the plain rigid-body arm of Figure 10 "cannot
@@ -227,7 +256,9 @@ def simulate_graphs(model_name: str, model: Any) -> dict[str, dict]:
 SEED_DERIVATIVE_CAUSALITY = {"arm_plain": True}
 
 
-def _simulated_graph_checks(run: ModelRun, sims: dict[str, dict]) -> tuple[list, list]:
+def _simulated_graph_checks(
+    run: ModelRun, sims: dict[str, dict], compiled: dict[str, float]
+) -> tuple[list, list]:
     """The checks and table rows of the simulated seed graphs (:func:`simulate_graphs`)."""
     rows, status = [], []
     for name, a in sims.items():
@@ -271,7 +302,17 @@ def _simulated_graph_checks(run: ModelRun, sims: dict[str, dict]) -> tuple[list,
         eliminated = ", ".join(a["eliminated"]) or "none"
         if a["derivative_method"]:
             eliminated += f" ({a['derivative_method']})"
-        rows.append([name, window, eliminated, f"{a['mujoco_rad']:.2g}", half, vs_ic])
+        rows.append(
+            [
+                name,
+                window,
+                eliminated,
+                f"{a['mujoco_rad']:.2g}",
+                half,
+                vs_ic,
+                f"{compiled[name]:.1e} rel." if name in compiled else "—",
+            ]
+        )
         status.append("pass" if ok_all else "fail")
     return rows, status
 
@@ -287,7 +328,7 @@ def bond_graph_stage(run: ModelRun, model, opts: RunOptions, fig_dir: Path | Non
     # The model on the supply vessel's regular sea: the deck's twist a flow source (MSf).
     extra = (BASE_GRAPHS_BY_MODEL[run.name](vessel_regular_motion(), model),)
     entries = summaries(run.name, model=model, extra=extra)
-    sims = simulate_graphs(run.name, model)
+    sims, compiled = simulate_graphs(run.name, model)
     keep = ("name", "states", "derivative_causality", "algebraic_loops", "description")
     run.data["bond_graphs"] = [
         {
@@ -324,7 +365,7 @@ def bond_graph_stage(run: ModelRun, model, opts: RunOptions, fig_dir: Path | Non
             ]
         )
         status.append("pass" if ok else "fail")
-    sim_rows, sim_status = _simulated_graph_checks(run, sims)
+    sim_rows, sim_status = _simulated_graph_checks(run, sims, compiled)
     blocks: list[object] = [
         Paragraph(
             "Each graph is built from elements (Se/MSe, Sf/MSf, R, C, I, TF/MTF, 0/1 "
@@ -347,13 +388,18 @@ def bond_graph_stage(run: ModelRun, model, opts: RunOptions, fig_dir: Path | Non
     if sims:
         blocks += [
             Paragraph(
-                "Simulated from their own equations: each graph below is rolled out by RK4 "
+                "Simulated from their own equations: each graph's equations are traced once "
+                "into a compiled kernel (the same element equations evaluated on tracers: "
+                "straight-line code), rolled out by RK4 "
                 f"at {DT_S * 1e3:g} ms over the first {WINDOW_S:g} s of a scenario (with its "
-                "joint friction) and compared with MuJoCo's RK4 at the same step. Storage in "
-                "derivative causality (Figure 10's translational inertias) is eliminated "
+                "joint friction) and compared with MuJoCo's RK4 at the same step; the last "
+                "column compares the compiled rates with the Python assembly's at every 25th "
+                "state of the run (each state variable relative to its largest rate). Storage "
+                "in derivative causality (Figure 10's translational inertias) is eliminated "
                 "through the junction structure, as 20-sim does: its effort is the inertia "
-                "times the derivative of the flow the junctions give it, differentiated by "
-                "complex steps, and the resulting equations are solved at every evaluation. "
+                "times the derivative of the flow the junctions give it, differentiated "
+                "exactly (by complex steps in Python, by dual numbers in the kernel), and the "
+                "resulting linear equations are solved at every evaluation. "
                 "Where the graph's state is a constant linear map of MuJoCo's (qpos, qvel) — "
                 "Figure 10's angular momenta and body angles, the pendulum's (θ, J θ̇) — RK4 "
                 "gives the same path to round-off. An IC-field state p = M(θ) θ̇ is not such "
@@ -371,6 +417,7 @@ def bond_graph_stage(run: ModelRun, model, opts: RunOptions, fig_dir: Path | Non
                     "vs MuJoCo [rad]",
                     "at dt/2 (order)",
                     "vs IC-field (Fig. 11)",
+                    "compiled vs Python",
                 ],
                 sim_rows,
                 sim_status,
