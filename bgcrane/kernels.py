@@ -113,7 +113,9 @@ _SIGNATURE = "void(f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1])"
 #: compiler process each, in parallel). Two groups of about equal size for two cores, and no
 #: traced body in two of them: ``static_terms`` calls the blocks of ``mass_matrix``,
 #: ``coriolis_force`` and ``gravity``, and ``rollout`` the block of ``forward_dynamics``, in
-#: the same library (:data:`C_BLOCKS`). A call compiles the library of its kernel.
+#: the same library (:data:`C_BLOCKS`). A call compiles the library of its kernel. The
+#: Coriolis matrix, two thirds the size of either (it shares no block), is a third, so that
+#: :meth:`bgcrane.model.Model.coriolis_matrix` compiles it alone.
 C_LIBRARIES = (
     ("mass_matrix", "gravity", "coriolis_force", "bias", "static_terms"),
     ("inverse_dynamics", "forward_dynamics", "rollout"),

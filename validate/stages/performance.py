@@ -231,6 +231,7 @@ GENERIC_FLOATING = (("solo12 (free-flyer quadruped)", "tests/data/robots/solo12.
 #: The public methods (Model, FloatingModel) timed for each kernel.
 PUBLIC = {
     "mass_matrix": "mass_matrix",
+    "coriolis_matrix": "coriolis_matrix",
     "gravity": "gravity_torque",
     "bias": "nonlinear_effects",
     "inverse_dynamics": "inverse_dynamics",
@@ -239,6 +240,7 @@ PUBLIC = {
 
 GENERIC_PEERS = {
     "mass_matrix": "crba",
+    "coriolis_matrix": "computeCoriolisMatrix",
     "gravity": "computeGeneralizedGravity",
     "bias": "nonLinearEffects",
     "inverse_dynamics": "rnea",
@@ -252,7 +254,9 @@ def bench_generic(*, batch: int = 100_000, repeats: int = 3, seed: int = 0) -> d
     backend on every core; :data:`GENERIC_MODELS` and the free-flyer :data:`GENERIC_FLOATING`)
     over ``batch`` random states against Pinocchio's Python per-call
     loop (:data:`GENERIC_PEERS`; each result stored, configurations converted to Pinocchio's
-    beforehand, untimed), interleaved, medians.
+    beforehand, untimed), interleaved, medians. The Coriolis matrix (``coriolis_matrix``,
+    the Christoffel C the skew-symmetry check and the IC-field use) is timed against
+    ``computeCoriolisMatrix`` like the others, so the goal's smallest ratio covers it.
 
     The first-call cost is measured with an empty kernel cache (a temporary folder): tracing,
     generating and compiling every kernel of the model. ``pinocchio_cpp_estimate_ns`` is the
@@ -306,6 +310,7 @@ def bench_generic(*, batch: int = 100_000, repeats: int = 3, seed: int = 0) -> d
         rows_v, rows_x = list(v), list(x)
         args = {
             "mass_matrix": (q,),
+            "coriolis_matrix": (q, v),
             "gravity": (q,),
             "bias": (q, v),
             "inverse_dynamics": (q, v, x),
@@ -314,11 +319,12 @@ def bench_generic(*, batch: int = 100_000, repeats: int = 3, seed: int = 0) -> d
 
         def peer_loop(name, pm=pm, pd=pd, qp=qp, rows_v=rows_v, rows_x=rows_x, n=n):
             fn = getattr(pin, GENERIC_PEERS[name])
-            res = np.empty((batch, n, n) if name == "mass_matrix" else (batch, n))
+            matrix = name in ("mass_matrix", "coriolis_matrix")
+            res = np.empty((batch, n, n) if matrix else (batch, n))
             if name in ("mass_matrix", "gravity"):
                 for i, qi in enumerate(qp):
                     res[i] = fn(pm, pd, qi)
-            elif name == "bias":
+            elif name in ("bias", "coriolis_matrix"):
                 for i, (qi, vi) in enumerate(zip(qp, rows_v, strict=True)):
                     res[i] = fn(pm, pd, qi, vi)
             else:
