@@ -46,6 +46,10 @@ KEYS = (
     "generic_cpp_speedup_vs_pinocchio",
     "generic_first_call_7dof_seconds",
     "validate_all_seconds",
+    "crane_cold_seconds",
+    "crane_warm_seconds",
+    "all_warm_seconds",
+    "hydraulic_lift_realtime_factor",
     "help_seconds",
     "peak_memory_mib",
     "vessel_3h_seconds",
@@ -60,6 +64,12 @@ GOALS = {
     "generic_cpp_speedup_vs_pinocchio": (">=", 1.0),
     "generic_first_call_7dof_seconds": ("<=", 2.0),
     "validate_all_seconds": ("<", 20.0),
+    # The main job's (issue 35): the first run on a machine, with every cache empty, and
+    # after it; --model all warm is validate_all_seconds under the name the issue gives.
+    "crane_cold_seconds": ("<=", 60.0),
+    "crane_warm_seconds": ("<=", 15.0),
+    "all_warm_seconds": ("<=", 20.0),
+    "hydraulic_lift_realtime_factor": (">=", 50.0),
     "help_seconds": ("<", 0.5),
     "peak_memory_mib": ("<", 1024.0),
     "vessel_3h_seconds": ("<=", 10.0),
@@ -809,7 +819,9 @@ def _tree_memory_mib(pid: int) -> float:
     return total_kib / 1024.0
 
 
-def _timed_child(args: list[str], cwd: Path, *, sample_s: float | None = 0.05) -> dict[str, object]:
+def _timed_child(
+    args: list[str], cwd: Path, *, sample_s: float | None = 0.05, env: dict | None = None
+) -> dict[str, object]:
     """Run a command; its wall time [s], exit status and peak memory [MiB].
 
     Two memory figures: ``maxrss_mib``, the child's ``ru_maxrss`` (``os.wait4`` gives that one
@@ -823,7 +835,7 @@ def _timed_child(args: list[str], cwd: Path, *, sample_s: float | None = 0.05) -
 
     with tempfile.TemporaryFile() as err:
         start = time.perf_counter()
-        proc = subprocess.Popen(args, cwd=cwd, stdout=subprocess.DEVNULL, stderr=err)
+        proc = subprocess.Popen(args, cwd=cwd, stdout=subprocess.DEVNULL, stderr=err, env=env)
         peak = [0.0]
         done = threading.Event()
 
@@ -881,6 +893,81 @@ def bench_validate(*, repeats: int = 1, help_repeats: int = 5) -> dict[str, obje
         "maxrss_mib": max(r["maxrss_mib"] for r in (*runs, memory_run)),
         "tree_peak_mib": memory_run["tree_mib"],
         "peak_memory_mib": max(max(r["maxrss_mib"], r["tree_mib"]) for r in (*runs, memory_run)),
+    }
+
+
+#: The caches a first run on a new machine does not have (bgcrane.codegen.CACHE_ENV,
+#: bgcrane.scenarios.RUN_CACHE_ENV): unset, so that they fall under XDG_CACHE_HOME.
+_CACHE_VARIABLES = ("BGCRANE_KERNEL_CACHE", "BGCRANE_RUN_CACHE")
+
+
+def bench_main_job(*, repeats: int = 1) -> dict[str, object]:
+    """``validate --model crane`` with every cache empty (a fresh ``XDG_CACHE_HOME``, under
+    which the kernel cache and the run cache then live: what a first run on a new machine
+    does, compiles included), then warm (``repeats`` runs, the median), then ``--model all``
+    warm (the median of ``repeats``), each by subprocess with 2 jobs (the default)."""
+    cmd = validate_command()
+    out: dict[str, object] = {}
+    with tempfile.TemporaryDirectory(prefix="bgcrane-main-") as tmp:
+        env = {k: v for k, v in os.environ.items() if k not in _CACHE_VARIABLES}
+        env["XDG_CACHE_HOME"] = str(Path(tmp) / "cache")
+
+        def job(model: str, name: str) -> dict[str, object]:
+            args = [*cmd, "--model", model, "--out", str(Path(tmp) / name), "--quiet"]
+            return _timed_child(args, REPO, sample_s=None, env=env)
+
+        cold = job("crane", "cold")
+        warm = [job("crane", f"warm-{i}") for i in range(repeats)]
+        every = [job("all", f"all-{i}") for i in range(repeats)]
+    runs = [cold, *warm, *every]
+    out.update(
+        crane_cold_seconds=cold["seconds"],
+        crane_warm_seconds=statistics.median(r["seconds"] for r in warm),
+        all_warm_seconds=statistics.median(r["seconds"] for r in every),
+        status=max(r["status"] for r in runs),
+        stderr_tail=next((r["stderr_tail"] for r in runs if r["status"]), ""),
+        runs_seconds={"crane_warm": [r["seconds"] for r in warm],
+                      "all_warm": [r["seconds"] for r in every]},
+    )  # fmt: skip
+    return out
+
+
+def bench_hydraulic_lift(*, repeats: int = 5) -> dict[str, object]:
+    """The 12 s hydraulic lift (``crane_hydraulic_lift``, rtol 1e-7, 12 001 samples) on the
+    compiled path, warm (kernel traced and compiled before the timing), on one core (the
+    integrator is one thread): simulated seconds per wall second, the median of ``repeats``;
+    and the reference's agreement is the tests' (tests/test_hydraulic_kernel.py)."""
+    from bgcrane.hydraulic_kernel import simulate
+    from bgcrane.scenarios import (
+        HYDRAULIC_DT_S,
+        HYDRAULIC_DURATION_S,
+        HYDRAULIC_START,
+        hydraulic_lift_commands,
+        hydraulic_plant,
+    )
+
+    plant = hydraulic_plant()
+    x0 = plant.holding_state(
+        HYDRAULIC_START, supply_pa=plant.hydraulics.pump.compensator_pressure_pa
+    )
+    samples = round(HYDRAULIC_DURATION_S / HYDRAULIC_DT_S) + 1
+
+    def once():
+        return simulate(
+            plant, x0, hydraulic_lift_commands, HYDRAULIC_DURATION_S, samples=samples,
+            rtol=1e-7, backend="compiled",
+        )  # fmt: skip
+
+    run = once()  # warm-up: trace, compile (or load), first call
+    seconds = _median_time(once, repeats)
+    return {
+        "seconds": seconds,
+        "realtime_factor": HYDRAULIC_DURATION_S / seconds,
+        "integrator": str(run["integrator"]),
+        "steps": int(run["steps"]),
+        "rejected": int(run["rejected"]),
+        "nfev": int(run["nfev"]),
+        "njev": int(run["njev"]),
     }
 
 
@@ -1142,6 +1229,8 @@ def run(*, quick: bool = False, seed: int = 0) -> dict[str, object]:
         seed=seed,
     )
     val = bench_validate(repeats=1 if quick else 3, help_repeats=3 if quick else 5)
+    main_job = bench_main_job(repeats=1 if quick else 3)
+    hyd = bench_hydraulic_lift(repeats=3 if quick else 7)
     ves = bench_vessel(hours=(1.0 / 6.0) if quick else 3.0, seed=seed)
     fmu = bench_fmu(seconds=5.0 if quick else 20.0)
     sweep = bench_sweep(duration_s=300.0 if quick else 1800.0, cases=4 if quick else 8)
@@ -1155,6 +1244,10 @@ def run(*, quick: bool = False, seed: int = 0) -> dict[str, object]:
         "generic_first_call_7dof_seconds": generic["first_call_7dof_s"],
         "rollout_speedup_vs_mujoco": roll["speedup"],
         "validate_all_seconds": val["validate_all_seconds"],
+        "crane_cold_seconds": main_job["crane_cold_seconds"],
+        "crane_warm_seconds": main_job["crane_warm_seconds"],
+        "all_warm_seconds": main_job["all_warm_seconds"],
+        "hydraulic_lift_realtime_factor": hyd["realtime_factor"],
         "help_seconds": val["help_seconds"],
         "peak_memory_mib": val["peak_memory_mib"],
         "vessel_3h_seconds": ves["seconds"] * scale,
@@ -1174,6 +1267,8 @@ def run(*, quick: bool = False, seed: int = 0) -> dict[str, object]:
             )
         if key == "validate_all_seconds":
             met = met and val["validate_all_status"] == 0
+        if key in ("crane_cold_seconds", "crane_warm_seconds", "all_warm_seconds"):
+            met = met and main_job["status"] == 0
         if key == "vessel_3h_seconds":
             met = met and ves["reference_max_difference"] < VESSEL_REFERENCE_BOUND
         goals[key] = {"bound": f"{op} {bound:g}", "met": bool(met)}
@@ -1185,6 +1280,8 @@ def run(*, quick: bool = False, seed: int = 0) -> dict[str, object]:
         generic_rollout=generic_roll,
         rollout=roll,
         validate=val,
+        main_job=main_job,
+        hydraulic_lift=hyd,
         vessel=ves,
         fmu=fmu,
         sweep=sweep,
@@ -1386,6 +1483,26 @@ def format_table(results: dict[str, object]) -> str:
         f"(goal < 1024 MiB: {verdict('peak_memory_mib')}; largest process "
         f"{v['maxrss_mib']:.0f} MiB, whole process tree {v['tree_peak_mib']:.0f} MiB PSS)",
     ]
+    mj = results.get("main_job")
+    if mj:
+        lines += [
+            "",
+            "3b. the main job (issue 35), validate --model crane by subprocess, 2 jobs:",
+            f"   cold (every cache empty)          {mj['crane_cold_seconds']:9.2f} s "
+            f"(goal <= 60 s: {verdict('crane_cold_seconds')})",
+            f"   warm                              {mj['crane_warm_seconds']:9.2f} s "
+            f"(goal <= 15 s: {verdict('crane_warm_seconds')})",
+            f"   --model all, warm                 {mj['all_warm_seconds']:9.2f} s "
+            f"(goal <= 20 s: {verdict('all_warm_seconds')}; exit {mj['status']})",
+        ]
+    hyd = results.get("hydraulic_lift")
+    if hyd:
+        lines.append(
+            f"   the 12 s hydraulic lift, compiled ({hyd['integrator']}, {hyd['steps']} steps, "
+            f"{hyd['rejected']} rejected): {hyd['seconds']:.3f} s = "
+            f"{results['hydraulic_lift_realtime_factor']:.0f}x real time "
+            f"(goal >= 50x: {verdict('hydraulic_lift_realtime_factor')})"
+        )
     ves = results.get("vessel")
     if ves:
         st = ves["statistics"]
