@@ -41,6 +41,23 @@ def kernel_cache(tmp_path_factory):
         os.environ[CACHE_ENV] = before
 
 
+@pytest.fixture(scope="session", autouse=True)
+def run_cache(tmp_path_factory):
+    """A fresh run cache for the session (the hydraulic lift's run, the report's audit: the
+    CLI's subprocesses inherit it), so the suite neither reads nor writes the user's cache, and
+    computes each once per session."""
+    from bgcrane.scenarios import RUN_CACHE_ENV
+
+    folder = tmp_path_factory.mktemp("runs")
+    before = os.environ.get(RUN_CACHE_ENV)
+    os.environ[RUN_CACHE_ENV] = str(folder)
+    yield folder
+    if before is None:
+        os.environ.pop(RUN_CACHE_ENV, None)
+    else:
+        os.environ[RUN_CACHE_ENV] = before
+
+
 @pytest.fixture(scope="session")
 def engine_wire_law() -> str:
     """The wire law the installed MuJoCo applies to the shipped crane's wire, probed
