@@ -117,6 +117,7 @@ class AhcController:
         kv=None,
         feedforward=None,
         lowering=None,
+        on=None,
     ):
         """The drive's payout acceleration L̈₀ [m/s²] before the drive's limits, elementwise
         (floats or the code generator's tracers).
@@ -129,29 +130,41 @@ class AhcController:
                 length (:meth:`start`), the gains, the feed-forward's factor (1 or 0) and the
                 lowering speed, if None (a compiled kernel passes them as inputs, so that one
                 kernel serves any run).
+            on: 1 to compensate, 0 to hold, if None :attr:`on`. Given (a compiled kernel's
+                input), both laws are evaluated and the ``where`` hook takes one, exactly
+                the value the branch on :attr:`on` gives: one kernel runs the compensation on
+                and off.
         """
         z_ref = self.z_ref_m if z_ref is None else z_ref
         payout0 = self.payout0_m if payout0 is None else payout0
         kz = self.kz if kz is None else kz
         kv = self.kv if kv is None else kv
         lowering = self.lowering_m_s if lowering is None else lowering
-        if self.on:
+
+        def compensating():
             z_est = (tip_z - payout) - tension * (1.0 / self.stiffness_n_m)
-            z_ref = z_ref - lowering * t
-            rate_ref = (tip_vz + lowering) + kz * (z_est - z_ref)
+            rate_ref = (tip_vz + lowering) + kz * (z_est - (z_ref - lowering * t))
             feedback = kv * (rate_ref - payout_rate)
             if feedforward is not None:
                 return tip_az * feedforward + feedback
             return tip_az + feedback if self.accel_feedforward else feedback
-        if payout0 is None:
-            raise InputError("AhcController", "start(payout) called before a run", None)
-        rate_ref = -kz * (payout - payout0)
-        return kv * (rate_ref - payout_rate)
+
+        def holding():
+            if payout0 is None:
+                raise InputError("AhcController", "start(payout) called before a run", None)
+            rate_ref = -kz * (payout - payout0)
+            return kv * (rate_ref - payout_rate)
+
+        if on is None:
+            return compensating() if self.on else holding()
+        from .codegen import ops_for
+
+        return ops_for(on).where(on > 0.5, compensating(), holding())
 
     def kernel_parameters(self) -> list[float]:
         """The values a compiled kernel takes as inputs (:meth:`winch_demand`'s overrides and
         the winch's limits): z_ref, held length, K_z, K_v, feed-forward factor, lowering
-        speed, max speed, max acceleration, max power."""
+        speed, max speed, max acceleration, max power, and 1 to compensate or 0 to hold."""
         if self.payout0_m is None:
             raise InputError("AhcController", "start(payout) called before a run", None)
         w = self.winch
@@ -165,6 +178,7 @@ class AhcController:
             w.max_speed_m_s,
             w.max_accel_m_s2,
             w.max_power_w,
+            1.0 if self.on else 0.0,
         ]
 
     def winch_command(self, ops, t, tip_z, tip_vz, tip_az, payout, payout_rate, tension):

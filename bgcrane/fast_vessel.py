@@ -35,7 +35,7 @@ from .errors import InputError, NumericalError
 from .fast import _cos_sin
 from .integrators import DIVERGENCE_LIMIT
 from .newton_euler import bias, link_constants, mass_matrix, solve_mass_matrix
-from .vessel import MotionTable, hermite_value, mount_terms, ship_terms
+from .vessel import TABLE_KNOT_S, MotionTable, hermite_value, mount_terms, ship_terms
 from .wire import tension as wire_tension
 
 __all__ = ["BACKENDS", "EFFORT_STAT_KEYS", "STAT_KEYS", "WINCH_STAT_KEYS", "VesselRollout"]
@@ -89,9 +89,10 @@ WINCH_STAT_KEYS = (
 
 #: The heave compensation's values a kernel takes at run time (AhcController.kernel_parameters).
 _CONTROL_PARAMS = ("z_ref", "payout0", "kz", "kv", "feedforward", "lowering",
-                   "max_speed", "max_accel", "max_power")  # fmt: skip
+                   "max_speed", "max_accel", "max_power", "on")  # fmt: skip
 #: Columns of the recorded history after q (n) and v (n): the wire's tension [N], stretch [m]
-#: and cos of the sway angle.
+#: and cos of the sway angle; with a controller then its nu efforts, those held over the step
+#: the kept state starts (at the last state, the controller's output there).
 _AUX_COLS = 3
 
 
@@ -305,7 +306,7 @@ class VesselRollout:
         args = (b[2] + r[2], wire["v_tip"][2], a_z, q[6], v[6], wire["tension"])
         demand = ctrl.winch_demand(
             t, *args, z_ref=params[0], payout0=params[1], kz=params[2], kv=params[3],
-            feedforward=params[4], lowering=params[5],
+            feedforward=params[4], lowering=params[5], on=params[9],
         )  # fmt: skip
         limited = ctrl.winch.limit(
             demand, v[6], wire["tension"], ctrl.dt_s, ops=ops, limits=params[6:9]
@@ -397,6 +398,20 @@ class VesselRollout:
         self.compile_seconds += seconds
         return fn
 
+    def prepare(self, knot_s: float | None = None) -> float:
+        """Build the kernel now rather than at the first run (with numba: compile it, or load
+        it from the on-disk cache): for motion tables of knot spacing ``knot_s`` (default
+        :data:`bgcrane.vessel.TABLE_KNOT_S`). The compiled module is kept per process by its
+        source (:func:`bgcrane.codegen.compile_module`), so any rollout with the same source
+        uses it, in this process and in processes forked after.
+
+        Returns:
+            the seconds it took (next to nothing if it was built before).
+        """
+        start = time.perf_counter()
+        self._module(TABLE_KNOT_S if knot_s is None else float(knot_s))
+        return time.perf_counter() - start
+
     # ------------------------------------------------------------------ runs
     def run(
         self,
@@ -423,10 +438,12 @@ class VesselRollout:
 
         Returns:
             dict: ``t`` (m,) [s], ``q``, ``v`` (m, n) the kept states, ``tension_n``,
-            ``stretch_m``, ``sway_deg`` (m,) at them; ``statistics`` (:data:`STAT_KEYS`, over
-            every step: tension mean, max, min and standard deviation [N], the static
-            tension m g [N], the
-            dynamic amplification factor max / static, slack intervals and snaps as
+            ``stretch_m``, ``sway_deg`` (m,) at them; with a controller ``u`` (m, nu), the
+            efforts held over the step each kept state starts (the controller's output at
+            the last one), those :func:`bgcrane.integrators.integrate` returns;
+            ``statistics`` (:data:`STAT_KEYS`, over every step: tension mean, max, min and
+            standard deviation [N], the static tension m g [N], the dynamic amplification
+            factor max / static, slack intervals and snaps as
             ``validate.stages.vessel.wire_statistics`` counts them, the largest sway [deg];
             with a controller also :data:`EFFORT_STAT_KEYS`, with a winch
             :data:`WINCH_STAT_KEYS`);
@@ -460,7 +477,8 @@ class VesselRollout:
         tab = np.ascontiguousarray(table.coefficients)
         stride = int(stride)
         kept = steps // stride + 1 + (1 if steps % stride else 0)
-        hist = np.zeros((kept, 2 * n + _AUX_COLS))
+        efforts = self.nu if self.controller is not None else 0
+        hist = np.zeros((kept, 2 * n + _AUX_COLS + efforts))
         stats = np.array([0.0, -np.inf, np.inf, 0.0, 0.0, 0.0, np.inf, 0.0,
                           0.0, 0.0, 0.0, 0.0, np.inf, -np.inf, -1.0, -1.0,
                           0.0, 0.0, 0.0, 0.0, 0.0, 0.0])  # fmt: skip
@@ -521,7 +539,7 @@ class VesselRollout:
                 payout_max_m=float(stats[13]),
             )
         m = 2 * n
-        return {
+        out = {
             "t": idx * dt,
             "q": hist[:, :n],
             "v": hist[:, n:m],
@@ -534,6 +552,9 @@ class VesselRollout:
             "wall_s": wall,
             "table_s": table_s,
         }
+        if efforts:
+            out["u"] = hist[:, m + _AUX_COLS :]
+        return out
 
     def _parameters(self, y0, k_from: int = 0) -> np.ndarray:
         """The kernel's run inputs: the drum's range, then the heave compensation's
@@ -694,6 +715,7 @@ def _rollout_source(n: int, nu: int, ahc: bool, winch: bool) -> list[str]:
         f"            hist[row, {m}] = ten",
         f"            hist[row, {m + 1}] = stretch",
         f"            hist[row, {m + 2}] = csw",
+        *(f"            hist[row, {m + _AUX_COLS + i}] = u{i}" for i in range(nu)),
         "        if k == total:",
         "            break",
         *(f"        f{j} = y{j + n}" for j in range(n)),

@@ -522,13 +522,19 @@ def hermite_value(c, u, inv_h):
 TABLE_KNOT_S = 0.05
 
 
-def motion_states(motion, t) -> BaseState:
+def motion_states(motion, t, *, cos=np.cos, sin=np.sin) -> BaseState:
     """The root frame's motion at many times t [s], shape (T,), as one batched
     :class:`bgcrane.BaseState` (fields (T, 3), rotation (T, 3, 3)): the degrees of freedom
     from the motion's ``dofs_many``, then :func:`ship_terms` and :func:`mount_terms`,
-    elementwise on arrays (the same source as ``.at(t)``)."""
+    elementwise on arrays (the same source as ``.at(t)``).
+
+    Args:
+        cos, sin: the trigonometric functions on arrays (numpy's by default; the math
+            library's elementwise gives the bits ``.at(t)`` computes, where numpy's own loops
+            differ from it in the last place).
+    """
     x, xd, xdd = (a.T for a in motion.dofs_many(np.asarray(t, float)))  # (6, T) each
-    rot, omega, alpha = ship_terms(x, xd, xdd, cos=np.cos, sin=np.sin)
+    rot, omega, alpha = ship_terms(x, xd, xdd, cos=cos, sin=sin)
     mount = motion.mount
     p, root, v, a = mount_terms(
         x, rot, omega, alpha, xd, xdd, mount.position_m.tolist(), mount.rotation.tolist()

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import csv
+import hashlib
+import io
 import math
 import os
 from dataclasses import dataclass
@@ -115,6 +117,10 @@ def load_rao_csv(path: str | os.PathLike | None = None) -> RaoTable:
     Args:
         path: the CSV file; None reads :func:`default_rao_path`.
 
+    Returns:
+        the :class:`RaoTable`; the same object again for a file with the same path and bytes
+        (read once per process; its arrays are read-only).
+
     Raises:
         ModelFileError: missing columns, a non-number or NaN, an unknown dof, a negative
             amplitude or frequency, a grid with a heading or frequency missing for some dof,
@@ -123,10 +129,29 @@ def load_rao_csv(path: str | os.PathLike | None = None) -> RaoTable:
     """
     path = default_rao_path() if path is None else Path(path)
     try:
-        with open(path, newline="", encoding="utf-8") as fh:
-            rows = list(csv.reader(line for line in fh if not line.startswith("#")))
+        raw = path.read_bytes()
     except OSError as exc:
         raise ModelFileError(path, f"cannot read the RAO table: {exc.strerror}") from None
+    # A table read before (the same file, the same bytes) is that table again: its arrays
+    # are read-only, so sharing it is safe; parsing the shipped one takes ~0.1 s.
+    key = (str(path), hashlib.sha256(raw).hexdigest())
+    table = _RAO_TABLES.get(key)
+    if table is None:
+        table = _parse_rao_csv(path, raw.decode("utf-8"))
+        for array in (table.omega_rad_s, table.heading_deg, table.rao):
+            array.flags.writeable = False
+        _RAO_TABLES[key] = table
+    return table
+
+
+#: The RAO tables read in this process, by (path, SHA-256 of the file's bytes).
+_RAO_TABLES: dict[tuple[str, str], RaoTable] = {}
+
+
+def _parse_rao_csv(path: Path, text: str) -> RaoTable:
+    """:func:`load_rao_csv`'s table from the file's text (see there)."""
+    with io.StringIO(text, newline="") as fh:
+        rows = list(csv.reader(line for line in fh if not line.startswith("#")))
     if not rows or tuple(c.strip() for c in rows[0]) != RAO_COLUMNS:
         raise ModelFileError(path, f"expected the header {','.join(RAO_COLUMNS)}", element="row 1")
     entries = {}

@@ -3,6 +3,7 @@ tabulated vessel motion, the traced controller, and the kernel against the refer
 
 from __future__ import annotations
 
+import inspect
 import math
 
 import numpy as np
@@ -28,6 +29,9 @@ NE_BOUND = 2e-13
 # same motion table, 2 s at 1 ms: measured 2.4e-15 (q) and 8.9e-15 (v), absolute, with q up
 # to 30 m; the last stage at (k + 1) h instead of t + h moves it by less.
 ROLLOUT_BOUND = 1e-12
+# The efforts a run records against the controller evaluated on floats at the same states,
+# relative to each effort's largest magnitude: measured 6.9e-16 (hold controller).
+EFFORT_BOUND = 7e-15
 
 
 def _random_base(rng) -> BaseState:
@@ -133,6 +137,7 @@ def test_the_traced_controller_is_the_controllers_source():
     roll = VesselRollout(s.native_system(), controller=HoldController(), backend="python")
     ns = {"np": np}
     exec(roll.kernel_source(0.05), ns)
+    n_cp = sum(p.startswith("cp") for p in inspect.signature(ns["control"]).parameters)
     rng = np.random.default_rng(2)
     ctrl = HoldController()
     for _ in range(20):
@@ -140,7 +145,7 @@ def test_the_traced_controller_is_the_controllers_source():
         v = rng.normal(size=6)
         ref = ctrl(0.0, q, v)
         base = [0.0] * 33  # the hold controller reads no base quantity
-        mine = np.array(ns["control"](0.0, *([0.0] * 9), *q, *v, *base))
+        mine = np.array(ns["control"](0.0, *([0.0] * n_cp), *q, *v, *base))
         assert np.max(np.abs(mine - ref)) <= 1e-12 * np.abs(ref).max()
     # and the floats path is the same function with the math module's trig
     theta = [0.1, 0.6, -0.7]
@@ -184,6 +189,28 @@ def test_the_kernel_follows_the_reference_path(backend):
         got = out["statistics"][key]
         assert got == value if isinstance(value, int) else abs(got - value) <= 1e-9 * abs(value)
     np.testing.assert_allclose(out["tension_n"], series["tension"], rtol=1e-9, atol=1e-3)
+    # The efforts recorded with the kept states are the controller's at those states (the
+    # traced HoldController: measured 6.9e-16 of each effort's largest magnitude).
+    ctrl = HoldController()
+    mine = np.array([ctrl(t, q, v) for t, q, v in zip(out["t"], out["q"], out["v"], strict=True)])
+    scale = np.abs(mine).max(axis=0)
+    assert np.all(np.abs(out["u"] - mine).max(axis=0) <= EFFORT_BOUND * scale)
+
+
+def test_a_prepared_kernel_serves_every_rollout_with_its_source():
+    """VesselRollout.prepare builds the kernel before any run; another rollout of a system
+    with the same constants on another motion (the vessel scenarios: regular and irregular
+    seas) runs it without compiling, and records the held efforts with the states."""
+    reg, irr = get_scenario("vessel_regular"), get_scenario("vessel_irregular")
+    first = VesselRollout(reg.native_system(), controller=HoldController())
+    first.prepare()
+    system = irr.native_system()
+    system.vessel = MotionTable(irr.vessel, 0.2)
+    other = VesselRollout(system, controller=HoldController())
+    assert other.kernel_source(0.05) == first.kernel_source(0.05)
+    out = other.run(np.array(irr.q0), np.array(irr.v0), dt=1e-3, duration_s=0.1, stride=10)
+    assert other.compile_seconds == 0.0
+    assert out["u"].shape == (11, 3) and np.all(np.isfinite(out["u"]))
 
 
 def test_strides_and_chunks_do_not_change_the_run():

@@ -140,3 +140,24 @@ def test_bad_rao_file_is_named(tmp_path, edit, match):
     with pytest.raises(ModelFileError, match=match) as info:
         load_rao_csv(path)
     assert "rao.csv" in str(info.value)
+
+
+def test_a_table_is_read_once_per_file_and_bytes(tmp_path):
+    """load_rao_csv parses a file once per process (the AHC sweep builds eight seas on the
+    shipped table): the same path and bytes give the same, read-only table; changed bytes
+    are read again."""
+    first = load_rao_csv()
+    assert load_rao_csv(default_rao_path()) is first
+    with pytest.raises(ValueError, match="read-only"):
+        first.rao[0, 0, 0] = 0.0
+    path = tmp_path / "rao.csv"
+    path.write_bytes(default_rao_path().read_bytes())
+    copy = load_rao_csv(path)
+    assert copy is not first and np.array_equal(copy.rao, first.rao)
+    lines = path.read_text().splitlines()
+    k = next(i for i, ln in enumerate(lines) if ln.startswith("heave,"))
+    dof, heading, omega, amp, phase = lines[k].split(",")
+    lines[k] = ",".join([dof, heading, omega, repr(float(amp) + 0.25), phase])
+    path.write_text("\n".join(lines) + "\n")
+    changed = load_rao_csv(path)
+    assert changed is not copy and not np.array_equal(changed.rao, copy.rao)
