@@ -19,6 +19,10 @@ DT = 1e-3
 # The compiled rollout against integrate(CraneSystem) with the same controller and table,
 # 2 s: measured 8.7e-15 (q) and 3.9e-14 (v), absolute.
 ROLLOUT_BOUND = 1e-12
+# The efforts a compiled run records against AhcController on floats at the same states,
+# relative to each one's largest magnitude: measured 6.9e-16 (the hold controller's) and
+# 1.1e-13 (the winch's L̈₀: K_v K_z times the estimate's round-off on a 20 m height).
+EFFORT_BOUND = (7e-15, 7e-15, 7e-15, 1.1e-12)
 
 
 def _heave_case(omega, *, law="physical", winch=None, amplitude=1.0, payout=5.0):
@@ -53,6 +57,45 @@ def test_the_compiled_loop_is_the_reference_loop(on):
     assert st["winch_speed_max_m_s"] == pytest.approx(np.abs(ref["v"][:, 6]).max(), rel=1e-12)
     if not on:
         assert st["winch_speed_max_m_s"] == 0.0 and np.all(out["q"][:, 6] == case.q0[6])
+    mine = np.array([c(t, q, v) for t, q, v in zip(out["t"], out["q"], out["v"], strict=True)])
+    scale = np.maximum(np.abs(mine).max(axis=0), 1e-300)
+    assert np.all(np.abs(out["u"] - mine).max(axis=0) <= np.array(EFFORT_BOUND) * scale)
+
+
+def test_one_kernel_runs_the_compensation_on_and_off():
+    """Whether the winch compensates is a run-time input of the kernel (the ``where`` hook
+    takes one of the two laws, both traced), so one kernel serves on, off and lowering; on
+    floats the law with ``on`` given is the branch on ``AhcController.on``, exactly."""
+    case = ahc_case(duration_s=1.0)
+    sources = {
+        VesselRollout(case.system, controller=case.controller(on, **kw)).kernel_source(0.05)
+        for on, kw in ((True, {}), (False, {}), (True, {"lowering_m_s": 0.2}))
+    }
+    assert len(sources) == 1
+    rng = np.random.default_rng(3)
+    for on in (True, False):
+        c = case.controller(on)
+        for _ in range(10):
+            args = (rng.uniform(0, 5), *rng.normal(size=3), 5.0 + rng.normal(), rng.normal())
+            tension = 2e5 * rng.uniform(0.5, 1.5)
+            assert c.winch_demand(*args, tension, on=1.0 if on else 0.0) == c.winch_demand(
+                *args, tension
+            )
+
+
+def test_the_spectrum_is_welchs():
+    """The figure's spectrum (numpy, not to import scipy.signal) is scipy.signal.welch with
+    its defaults, to round-off (measured 2e-15 of the peak)."""
+    from scipy.signal import welch
+
+    from validate.stages.ahc import _welch
+
+    x = np.random.default_rng(0).normal(size=12001)
+    for nperseg in (2400, 999, 12001):
+        f, p = welch(x, fs=20.0, nperseg=nperseg)
+        mine_f, mine_p = _welch(x, 20.0, nperseg)
+        assert np.array_equal(f, mine_f)
+        assert np.max(np.abs(mine_p - p)) <= 2e-14 * p.max()
 
 
 def test_pure_heave_is_compensated():

@@ -9,10 +9,10 @@ import pytest
 
 from bgcrane.integrators import integrate
 from bgcrane.scenarios import get_scenario
-from bgcrane.vessel import RegularMotion
-from validate.tolerances import tolerance
-from validate.vessel_backend import VesselRig
-from validate.vessel_stage import vessel_compare, wire_statistics
+from bgcrane.vessel import MotionTable, RegularMotion
+from validate.engines.vessel_backend import VesselRig
+from validate.results.tolerances import tolerance
+from validate.stages.vessel import vessel_compare, wire_statistics
 
 
 @pytest.fixture(scope="module")
@@ -140,7 +140,7 @@ def test_euler_run_says_the_vessel_was_not_run():
     warning section) instead of leaving them out silently; no check is counted."""
     import bgcrane
     from validate.runner import ModelRun, RunOptions
-    from validate.vessel_stage import vessel_stage
+    from validate.stages.vessel import vessel_stage
 
     model = bgcrane.load("crane")
     mjcf = str(bgcrane.model_path("crane", "mjcf"))
@@ -170,7 +170,7 @@ def test_a_long_run_is_compiled_and_checked_on_its_first_seconds(monkeypatch):
     first seconds against MuJoCo on the same motion table, the table against the sea's sum,
     the statistics over every step (here 2 s with a 0.5 s window)."""
     import bgcrane
-    import validate.vessel_stage as vs
+    import validate.stages.vessel as vs
     from validate.runner import ModelRun, RunOptions
 
     monkeypatch.setattr(vs, "VESSEL_CHECK_S", 0.5)
@@ -225,3 +225,92 @@ def test_rao_option_takes_the_users_table(tmp_path, capsys):
     assert main([*args, "--rao", str(bad)]) == 2
     err = capsys.readouterr().err.strip().splitlines()[-1]
     assert "bad.csv" in err and "row" in err and "Traceback" not in err
+
+
+class _NoMotion:
+    """A vessel motion that must not be asked: every stage time was tabulated."""
+
+    def at(self, t):
+        raise AssertionError(f"the rig evaluated the motion at t = {t!r}")
+
+
+@pytest.mark.parametrize("winch", [False, True])
+def test_a_prepared_rig_takes_the_same_stages(winch):
+    """VesselRig.prepare tabulates the root's state at every RK4 stage time of a run
+    (batched, with the math library's trig), and the run takes the very stages it took
+    evaluating the motion at each: the same bits, on and off the winch's slide."""
+    from bgcrane.ahc import ahc_case
+    from bgcrane.crane_system import ACTUATORS
+
+    if winch:
+        case = ahc_case(duration_s=1.0)
+        table, q0, v0 = case.system.vessel, case.q0, case.v0
+        controller, actuators = case.controller(True), ACTUATORS
+    else:
+        s = get_scenario("vessel_irregular")
+        table = MotionTable(s.vessel, 1.0)
+        q0, v0, controller, actuators = np.array(s.q0), np.array(s.v0), s.controller, s.actuators
+    kw = dict(dt=1e-3, duration_s=0.2, controller=controller)
+    plain = integrate(VesselRig(table, actuators=actuators, winch=winch), q0, v0, **kw)
+    rig = VesselRig(table, actuators=actuators, winch=winch)
+    assert rig.prepare(1e-3, 0.2) > 200
+    rig.vessel = _NoMotion()
+    prepared = integrate(rig, q0, v0, **kw)
+    assert np.array_equal(plain["q"], prepared["q"]) and np.array_equal(plain["v"], prepared["v"])
+
+
+def test_a_short_scenario_runs_on_the_compiled_path_with_its_checks():
+    """vessel_regular (here 1 s) runs natively on the compiled kernel, the motion tabulated
+    for both sides: its three checks keep their names (the whole run against MuJoCo and in
+    the budget) and agree at round-off; the statistics cover every step."""
+    import bgcrane
+    from validate.runner import ModelRun, RunOptions
+    from validate.stages.vessel import compiled_path_available, vessel_stage
+
+    model = bgcrane.load("crane")
+    mjcf = str(bgcrane.model_path("crane", "mjcf"))
+    run = ModelRun("crane", str(model.urdf_path), mjcf, shipped=True)
+    vessel_stage(run, model, RunOptions(duration_s=1.0), None, scenarios=["vessel_regular"])
+    assert [c.name for c in run.checks] == [
+        "crane/vessel_regular: joints native vs MuJoCo [rad]",
+        "crane/vessel_regular: payload native vs MuJoCo [m]",
+        "crane/vessel_regular: energy budget with the deck's work (RK4, native)",
+    ]
+    assert all(c.passed for c in run.checks), [(c.name, c.error, c.tolerance) for c in run.checks]
+    (entry,) = run.data["vessel_scenarios"]
+    assert max(entry["joint_max_error_rad"]) < 1e-13 and entry["payload_max_error_m"] < 1e-12
+    if compiled_path_available():
+        assert "compiled path" in str(run.sections[-1].blocks[0].text)
+        assert "sway_max_deg" in entry["statistics"]  # the kernel's statistics
+
+
+def test_the_vessel_kernel_is_built_once_before_the_workers(monkeypatch):
+    """The two vessel scenario jobs run one compiled kernel: the runner builds it in its
+    own process before the workers fork (shared_work), so neither worker compiles it."""
+    import bgcrane
+    from bgcrane import codegen
+    from bgcrane.vessel import TABLE_KNOT_S
+    from validate import runner
+    from validate.runner import RunOptions
+    from validate.stages.rollouts import engine_law
+    from validate.stages.vessel import _kernel_rollout, compiled_path_available
+
+    if not compiled_path_available():
+        pytest.skip("numba is not installed: no kernel to share")
+    s = get_scenario("vessel_regular")
+    source = _kernel_rollout(s, engine_law(s), s.vessel)[1].kernel_source(TABLE_KNOT_S)
+    monkeypatch.delitem(codegen._MODULES, source, raising=False)
+
+    def reader(run, m, o, f, scenarios=None):
+        module = codegen._MODULES.get(source)
+        run.data.setdefault("built", []).append(module is not None and "rollout" in module._funcs)
+
+    monkeypatch.setattr(runner, "_vessel", reader)
+    jobs_list = [(0, "vessel", "vessel_regular", 4.3), (0, "vessel", "vessel_irregular", 5.5)]
+    monkeypatch.setattr(runner, "_jobs_for", lambda targets, opts: list(jobs_list))
+    model = bgcrane.load("crane")
+    targets = [(model, str(bgcrane.model_path("crane", "mjcf")), True)]
+    opts = RunOptions(quiet=True, jobs=2, figures=False)
+    runs, _, _ = runner.run_all(targets, opts, None, audit=False)
+    assert runs[0].data["built"] == [True, True]
+    assert "shared: vessel kernel" in runs[0].timings_s

@@ -16,6 +16,8 @@ world, angular velocity in the body's local frame), qacc their time derivatives,
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from bgcrane.errors import InputError
@@ -90,6 +92,17 @@ def load_vessel_model(name: str = "crane", *, winch: bool = False):
     return spec.compile()
 
 
+def _libm(fn):
+    """``fn`` (a ``math`` function) elementwise on an array: the C library's value at every
+    element, as on a float (numpy's own loops may differ from it in the last bit)."""
+
+    def apply(x):
+        x = np.asarray(x, float)
+        return np.fromiter(map(fn, x.ravel().tolist()), float, x.size).reshape(x.shape)
+
+    return apply
+
+
 class VesselRig:
     """MuJoCo's crane with wire and payload on a prescribed vessel motion, as a system for
     :func:`bgcrane.integrators.integrate` (``time_dependent``: its accelerations depend on t).
@@ -148,31 +161,85 @@ class VesselRig:
         self._full = np.zeros((m.nv, m.nv))
         self._ff = np.ix_(self._free, self._free)
         self._fb = np.ix_(self._free, self._base)
+        self._prepared: dict[float, tuple] = {}  # stage time -> base coordinates (prepare)
+        # What _set writes: the vessel's qpos (7) and qvel (6), the hinges', the payload
+        # centre's (3 each), with the winch the slide's.
+        base_q = range(self._base_q, self._base_q + 7)
+        base_v = range(self._base_v, self._base_v + 6)
+        self._set_q = np.array([*base_q, *self._hq, *range(self._pay_q, self._pay_q + 3)])
+        self._set_v = np.array([*base_v, *self._hv, *range(self._pay_v, self._pay_v + 3)])
+        if winch:
+            self._set_q = np.append(self._set_q, self._slide_q)
+            self._set_v = np.append(self._set_v, self._slide_v)
+        self._qpos_rest = np.array(m.qpos0)
+        self._qpos_rest[self._pay_q + 3 : self._pay_q + 7] = (1.0, 0.0, 0.0, 0.0)
+
+    def _base_coords(self, base) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The free joint's qpos (7), qvel (6) and qacc (6) for the root's state ``base``
+        (MuJoCo's conventions, see the module)."""
+        quat = np.empty(4)
+        self._mj.mju_mat2Quat(quat, np.ascontiguousarray(base.rotation).ravel())
+        rt = base.rotation.T
+        qpos = np.concatenate([base.position, quat])
+        qvel = np.concatenate([base.linear_velocity, rt @ base.angular_velocity])
+        qacc = np.concatenate([base.linear_acceleration, rt @ base.angular_acceleration])
+        return qpos, qvel, qacc
+
+    def prepare(self, dt: float, duration_s: float) -> int:
+        """Evaluate the vessel's motion at once at every stage time an RK4 run of this rig
+        from t = 0 asks for (:func:`bgcrane.integrators.integrate` with ``dt`` and
+        ``duration_s``: t_k = k h, t_k + h/2 and t_k + h, formed as
+        :func:`bgcrane.integrators.rk4_step` forms them), so that a stage reads its base
+        coordinates from a table instead of evaluating the motion in Python (~50 us each).
+
+        The states come batched from :func:`bgcrane.vessel.motion_states` with the math
+        library's cos and sin (those ``.at(t)`` uses): for a :class:`bgcrane.vessel.MotionTable`
+        the same operations on the same numbers, so the same bits as ``vessel.at(t)``; for a
+        motion summed from components (``dofs_many`` a matrix product) equal to round-off.
+        Any other time is evaluated as before.
+
+        Returns:
+            the number of distinct stage times tabulated.
+        """
+        from bgcrane.base import BaseState
+        from bgcrane.vessel import motion_states
+
+        steps = round(duration_s / dt)
+        t = np.arange(steps + 1) * dt
+        times = np.unique(np.concatenate([t, t + 0.5 * dt, t + dt]))
+        st = motion_states(self.vessel, times, cos=_libm(math.cos), sin=_libm(math.sin))
+        table = {}
+        for i, ti in enumerate(times.tolist()):
+            base = BaseState.trusted(
+                np.array(st.position[i]),
+                np.array(st.rotation[i]),
+                np.array(st.linear_velocity[i]),
+                np.array(st.angular_velocity[i]),
+                np.array(st.linear_acceleration[i]),
+                np.array(st.angular_acceleration[i]),
+            )
+            table[ti] = self._base_coords(base)
+        self._prepared = table
+        return len(table)
 
     def _set(self, q, v, t: float, u_winch: float = 0.0):
         """Write the vessel at t and bgcrane's (q, v) into MuJoCo's state; the base's qacc."""
-        mj, m, d = self._mj, self.model, self.data
-        base = self.vessel.at(t)
-        quat = np.empty(4)
-        mj.mju_mat2Quat(quat, np.ascontiguousarray(base.rotation).ravel())
-        d.qpos[:] = m.qpos0
-        d.qvel[:] = 0.0
-        d.qpos[self._base_q : self._base_q + 3] = base.position
-        d.qpos[self._base_q + 3 : self._base_q + 7] = quat
-        rt = base.rotation.T
-        d.qvel[self._base_v : self._base_v + 3] = base.linear_velocity
-        d.qvel[self._base_v + 3 : self._base_v + 6] = rt @ base.angular_velocity
-        d.qpos[self._hq] = q[:3]
-        d.qvel[self._hv] = v[:3]
-        d.qpos[self._pay_q : self._pay_q + 3] = q[3:6]
-        d.qpos[self._pay_q + 3 : self._pay_q + 7] = (1.0, 0.0, 0.0, 0.0)
-        d.qvel[self._pay_v : self._pay_v + 3] = v[3:6]
-        a_base = [base.linear_acceleration, rt @ base.angular_acceleration]
+        coords = self._prepared.get(t)
+        if coords is None:
+            coords = self._base_coords(self.vessel.at(t))
+        base_qpos, base_qvel, base_qacc = coords
+        # Every other coordinate at the model's qpos0 (the payload's orientation the
+        # identity) and at rest, then the vessel's, the hinges' and the payload's centre.
+        qpos, qvel = self._qpos_rest.copy(), np.zeros(self.model.nv)
         if self.winch:
-            d.qpos[self._slide_q] = self._rest0 - q[6]
-            d.qvel[self._slide_v] = -v[6]
-            a_base.append([-u_winch])
-        return np.concatenate(a_base)
+            qpos[self._set_q] = np.concatenate([base_qpos, q[:3], q[3:6], [self._rest0 - q[6]]])
+            qvel[self._set_v] = np.concatenate([base_qvel, v[:3], v[3:6], [-v[6]]])
+            self.data.qpos[:], self.data.qvel[:] = qpos, qvel
+            return np.append(base_qacc, -u_winch)
+        qpos[self._set_q] = np.concatenate([base_qpos, q[:3], q[3:6]])
+        qvel[self._set_v] = np.concatenate([base_qvel, v[:3], v[3:6]])
+        self.data.qpos[:], self.data.qvel[:] = qpos, qvel
+        return base_qacc
 
     def acceleration(self, q, v, u, *, t: float = 0.0, implicit_dt: float = 0.0) -> np.ndarray:
         """(θ̈, ẍ) from MuJoCo's M and smooth forces at the stage (q, v, t), shape (6,).
@@ -187,16 +254,18 @@ class VesselRig:
         a_base = self._set(
             np.asarray(q, float), np.asarray(v, float), t, float(u[3]) if self.winch else 0.0
         )
-        d.ctrl[:] = 0.0
-        if len(self._act):
-            d.ctrl[self._act] = u[: len(self._act)]
+        ctrl = np.zeros(m.nu)
+        ctrl[self._act] = u[: len(self._act)]
+        d.ctrl[:] = ctrl
         mj.mj_forward(m, d)
         mj.mj_fullM(m, d, self._full)
         rhs = d.qfrc_smooth[self._free] - self._full[self._fb] @ a_base
         acc = np.linalg.solve(self._full[self._ff], rhs)
         if self.winch:
-            return np.concatenate([acc[:3], acc[3:6], [u[3]]])
-        return np.concatenate([acc[:3], acc[3:6]])
+            out = acc[:7].copy()
+            out[6] = u[3]
+            return out
+        return acc[:6].copy()
 
     def payload_spin(self, q, v, u, t: float) -> float:
         """The payload's angular acceleration [rad/s²] at a state: zero up to round-off (the

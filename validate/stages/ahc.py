@@ -63,11 +63,25 @@ def _run(case, on: bool, duration_s: float, stride: int, **gains):
     return roll.run(case.q0, case.v0, dt=1e-3, duration_s=duration_s, stride=stride), roll
 
 
-def _spectrum(t, z):
-    from scipy.signal import welch
+def _welch(x, fs: float, nperseg: int) -> tuple[np.ndarray, np.ndarray]:
+    """Welch's one-sided power spectral density of x, as ``scipy.signal.welch``'s defaults
+    compute it (periodic Hann window, half overlap, each segment's mean removed, density
+    scaling): (f [Hz], P [x²/Hz]). Here so that the figure does not import scipy.signal
+    (~0.5 s)."""
+    x = np.asarray(x, float)
+    step = nperseg - nperseg // 2
+    starts = np.arange(0, len(x) - nperseg + 1, step)
+    window = 0.5 - 0.5 * np.cos(2.0 * np.pi * np.arange(nperseg) / nperseg)
+    seg = x[starts[:, None] + np.arange(nperseg)]
+    seg = (seg - seg.mean(axis=1, keepdims=True)) * window
+    p = np.abs(np.fft.rfft(seg, axis=1)) ** 2 / (fs * np.sum(window**2))
+    p[:, 1 : None if nperseg % 2 else -1] *= 2.0
+    return np.fft.rfftfreq(nperseg, 1.0 / fs), p.mean(axis=0)
 
+
+def _spectrum(t, z):
     fs = 1.0 / float(t[1] - t[0])
-    f, p = welch(z - np.mean(z), fs=fs, nperseg=min(len(z), int(120 * fs)))
+    f, p = _welch(z - np.mean(z), fs, min(len(z), int(120 * fs)))
     return 2.0 * np.pi * f, p / (2.0 * np.pi)  # ω [rad/s], S(ω) [m² s/rad]
 
 
@@ -115,10 +129,10 @@ def ahc_hold(law: str, *, duration_s: float | None = None) -> dict:
         case.system.vessel, damping_n_m_s=case.system.damping_n_m_s, actuators=ACTUATORS,
         winch=True,
     )  # fmt: skip
+    rig.prepare(1e-3, check_s)
     mj = integrate(rig, case.q0, case.v0, dt=1e-3, duration_s=check_s, controller=c)
-    u = np.array([c(float(t), q, v) for t, q, v in zip(
-        head["t"][:-1], head["q"][:-1], head["v"][:-1], strict=True)])  # fmt: skip
-    nat = {"t": head["t"], "q": head["q"], "v": head["v"], "u": u}
+    # the efforts the kernel held over each step (AhcController's, traced)
+    nat = {"t": head["t"], "q": head["q"], "v": head["v"], "u": head["u"][:-1]}
     errors = trajectory_errors(
         {"t": nat["t"], "q": nat["q"][:, :6]}, {"t": mj["t"], "q": mj["q"][:, :6]}, joints=3
     )

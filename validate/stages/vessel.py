@@ -13,7 +13,14 @@ from ..report.html import Figure, Paragraph, Section, Table
 from ..results.tolerances import tolerance
 from .static_check import CheckResult, check_table
 
-__all__ = ["vessel_compare", "vessel_stage", "wire_statistics"]
+__all__ = [
+    "compiled_path_available",
+    "prepare_kernel",
+    "vessel_compare",
+    "vessel_long_compare",
+    "vessel_stage",
+    "wire_statistics",
+]
 
 
 def wire_statistics(t: np.ndarray, series: dict, static_n: float) -> dict[str, float]:
@@ -91,12 +98,12 @@ def vessel_compare(scenario, *, dt: float, wire_semantics: str | None = None) ->
     }
 
 
-#: The part of a long vessel run checked against MuJoCo [s]: the harness drives MuJoCo's
-#: stages from Python (~25 us each), so 10 minutes would take ~60 s; the whole run is the
-#: compiled path's, held to the reference path by the tests.
+#: The part of a long vessel run checked against MuJoCo [s] (a shorter run is checked whole);
+#: the whole run is the compiled path's, held to the reference path by the tests. MuJoCo's
+#: side is a Python loop over its stages (~40 us each, the hold controller ~80 us a step):
+#: ~1.3 s for these 5 s; 10 minutes would take ~2.5 min.
 VESSEL_CHECK_S = 5.0
-#: The part of a long run in the energy budget [s] (three energy evaluations per step, ~0.3 ms
-#: each on the reference path).
+#: The part of a long run in the energy budget [s].
 VESSEL_BUDGET_S = 3.0
 #: Keep every this many steps of a long compiled run for the figure and the series.
 VESSEL_STRIDE = 100
@@ -114,21 +121,65 @@ def table_error(table, motion, *, samples: int = 200, seed: int = 0) -> dict[str
     return {"position": worst[0], "velocity": worst[1], "acceleration": worst[2]}
 
 
+def compiled_path_available() -> bool:
+    """Whether the compiled path runs compiled (numba imports): then every vessel scenario
+    runs on it; without, a run of at most :data:`VESSEL_CHECK_S` on the reference path."""
+    from bgcrane.codegen import resolve_backend
+    from bgcrane.fast_vessel import BACKENDS
+
+    return resolve_backend("auto", BACKENDS, "python") == "numba"
+
+
+def _kernel_rollout(s, law: str, vessel):
+    """The scenario's system on ``vessel`` and its :class:`bgcrane.fast_vessel.VesselRollout`
+    (whose kernel depends on the crane, the wire law and the controller, not on the motion:
+    the vessel scenarios share one)."""
+    from bgcrane.fast_vessel import VesselRollout
+
+    system = dataclasses.replace(s, vessel=vessel).native_system(wire_semantics=law)
+    return system, VesselRollout(system, controller=s.controller)
+
+
+def prepare_kernel() -> float:
+    """Build the vessel scenarios' kernel in this process (the runner calls it before its
+    workers fork, so that the two scenario jobs do not both compile it); returns the seconds
+    it took (0 without numba)."""
+    from bgcrane.scenarios import VESSEL_SCENARIOS, get_scenario
+
+    from .rollouts import engine_law
+
+    if not compiled_path_available():
+        return 0.0
+    s = get_scenario(VESSEL_SCENARIOS[0])
+    _, roll = _kernel_rollout(s, engine_law(s), s.vessel)
+    return roll.prepare()
+
+
+def _sheave_and_root(system, table, t, q) -> tuple[np.ndarray, np.ndarray]:
+    """The sheave's and the crane root's world positions (T, 3) at the kept states: the
+    root's motion batched (:func:`bgcrane.vessel.motion_states`), p + R p_tip(θ)."""
+    from bgcrane.vessel import motion_states
+
+    base = motion_states(table, t)
+    local = np.array([system.tip(theta)[0] for theta in q[:, :3]])
+    return base.position + np.einsum("tij,tj->ti", base.rotation, local), base.position
+
+
 def vessel_long_compare(scenario, *, dt: float, wire_semantics: str | None = None) -> dict:
-    """A long vessel run (longer than :data:`VESSEL_CHECK_S`): the whole run on the compiled
-    path (:class:`bgcrane.fast_vessel.VesselRollout`, on the sea's
-    :class:`bgcrane.vessel.MotionTable`), its first :data:`VESSEL_CHECK_S` against MuJoCo on
-    the same table and in the energy budget, the statistics over every step.
+    """A vessel run on the compiled path (:class:`bgcrane.fast_vessel.VesselRollout`, on the
+    sea's :class:`bgcrane.vessel.MotionTable`): the whole run compiled, its first
+    :data:`VESSEL_CHECK_S` (a shorter run: all of it) against MuJoCo on the same table, its
+    first :data:`VESSEL_BUDGET_S` in the energy budget, the statistics over every step.
 
     Without numba the generated kernel runs uncompiled, ~300x slower: then only the checked
     part is run (``compiled`` False in the result).
 
     Returns:
         as :func:`vessel_compare` (``native`` and ``mujoco`` the checked part), plus
-        ``long`` (the kept states of the whole run), ``check_s``, ``compiled``, ``table``
+        ``long`` (the kept states of the whole run, every state if it is no longer than
+        the check), ``check_s``, ``budget_s``, ``compiled``, ``table``
         (:func:`table_error`) and ``rollout_s`` (the compiled run's wall time).
     """
-    from bgcrane.fast_vessel import VesselRollout
     from bgcrane.integrators import integrate
     from bgcrane.scenarios import get_scenario
     from bgcrane.vessel import MotionTable
@@ -139,32 +190,23 @@ def vessel_long_compare(scenario, *, dt: float, wire_semantics: str | None = Non
     s = get_scenario(scenario) if isinstance(scenario, str) else scenario
     law = engine_law(s) if wire_semantics is None else wire_semantics
     table = MotionTable(s.vessel, s.duration_s + dt)
-    s_tab = dataclasses.replace(s, vessel=table)
-    system = s_tab.native_system(wire_semantics=law)
+    system, roll = _kernel_rollout(s, law, table)
     q0, v0 = np.array(s.q0, float), np.array(s.v0, float)
-    roll = VesselRollout(system, controller=s.controller)
     check_s = min(VESSEL_CHECK_S, s.duration_s)
     head = roll.run(q0, v0, dt=dt, duration_s=check_s)
     compiled = roll.backend == "numba"
-    if compiled:
+    long = head
+    if compiled and s.duration_s > check_s:
         long = roll.run(q0, v0, dt=dt, duration_s=s.duration_s, stride=VESSEL_STRIDE)
-    else:
-        long = head
     n = len(head["t"])
     m = min(n, round(VESSEL_BUDGET_S / dt) + 1)
-    u = np.array([s.controller(float(t), q, v) for t, q, v in zip(
-        head["t"][: m - 1], head["q"][: m - 1], head["v"][: m - 1], strict=True)])  # fmt: skip
+    # The efforts the kernel held over each step (the hold controller's, traced).
     nat = {"t": head["t"], "q": head["q"], "v": head["v"]}
-    part = {"t": nat["t"][:m], "q": nat["q"][:m], "v": nat["v"][:m], "u": u.reshape(m - 1, 3)}
+    part = {"t": nat["t"][:m], "q": nat["q"][:m], "v": nat["v"][:m], "u": head["u"][: m - 1]}
     rig = VesselRig(table, damping_n_m_s=s.damping_n_m_s, actuators=s.actuators)
+    rig.prepare(dt, check_s)
     mj = integrate(rig, q0, v0, dt=dt, duration_s=check_s, controller=s.controller)
-    kept_t = long["t"]
-    tip = np.empty((len(kept_t), 3))
-    root = np.empty((len(kept_t), 3))
-    for k, (q, v) in enumerate(zip(long["q"], long["v"], strict=True)):
-        base = table.at(float(kept_t[k]))
-        tip[k] = system.wire_on_vessel(q, v, base)["tip"]
-        root[k] = base.position
+    tip, root = _sheave_and_root(system, table, long["t"], long["q"])
     series = {
         "tension": long["tension_n"],
         "stretch": long["stretch_m"],
@@ -352,10 +394,14 @@ def vessel_stage(run, model, opts, fig_dir: Path | None, *, scenarios=None) -> N
         if opts.duration_s is not None:
             s = dataclasses.replace(s, duration_s=opts.duration_s)
         scenarios.append(s)
+    compiled = compiled_path_available()
     for s in scenarios:
         name = s.name
         long = s.duration_s > VESSEL_CHECK_S
-        res = vessel_long_compare(s, dt=opts.dt_s) if long else vessel_compare(s, dt=opts.dt_s)
+        if long or compiled:
+            res = vessel_long_compare(s, dt=opts.dt_s)
+        else:
+            res = vessel_compare(s, dt=opts.dt_s)
         err, st = res["errors"], res["statistics"]
         checks = []
         window = f" (first {res['check_s']:g} s)" if long else ""
@@ -431,6 +477,16 @@ def vessel_stage(run, model, opts, fig_dir: Path | None, *, scenarios=None) -> N
                 else f"numba is not installed: the generated kernel ran uncompiled over the "
                 f"first {res['check_s']:g} s only, so the statistics cover those (install the "
                 "jit extra for the whole run)."
+            )
+        elif compiled:
+            how = (
+                "The native side is the compiled path (bgcrane.fast_vessel.VesselRollout, "
+                "numba), the deck's motion tabulated as quintic splines "
+                "(bgcrane.vessel.MotionTable) for both sides (within "
+                f"{res['table']['acceleration']:.1e} of the motion's accelerations, "
+                "relative); the compiled path is held to the pure-Python reference "
+                "(CraneSystem, integrate) on the same motion to round-off by "
+                "tests/test_fast_vessel.py."
             )
         else:
             how = (
