@@ -23,6 +23,15 @@ the tests hold them to, a derivation of its own.
   (:func:`bgcrane.codegen.folded`); its arrays are component-major (one contiguous row per
   quantity), its constants arrays of the batch's length, and cos and sin come from
   t = tan(θ/2) (numpy's float64 ``tan`` is vectorized, its ``cos`` and ``sin`` are not).
+  With a feedback controller (``controller=``, :class:`bgcrane.scenarios.LiftController`)
+  the controller's one source, its ``effort``, is traced into the same kernel and evaluated
+  at each step's start state (:func:`control_source`, the loop ``rollout_feedback``: the RK4
+  loop above with the efforts computed, not read), its reference sampled per step.
+* :func:`integrate_compiled`: :func:`bgcrane.integrators.integrate`'s RK4 run of a
+  scenario's system on these kernels (the crane with wire and payload on
+  :class:`CraneRollout`, a chain on :meth:`bgcrane.kernels.ModelKernels.rollout`), and
+  :class:`CompiledController`, the traced controller for a stepping loop elsewhere
+  (MuJoCo's).
 
 The tests (``tests/test_fast_paths.py``) check both against the reference paths: the static
 terms against ``closed_form.crane_dynamics`` and the generic :class:`bgcrane.Model`, the
@@ -48,7 +57,18 @@ from .errors import InputError, NumericalError
 from .newton_euler import bias, link_constants, mass_matrix, solve_mass_matrix
 from .wire import tension as wire_tension
 
-__all__ = ["BACKENDS", "CraneRollout", "StaticTerms", "crane_static_terms"]
+__all__ = [
+    "BACKENDS",
+    "CompiledController",
+    "CraneRollout",
+    "StaticTerms",
+    "compiled_backend",
+    "control_source",
+    "crane_static_terms",
+    "integrate_compiled",
+    "is_time_function",
+    "reference_rows",
+]
 
 _ZERO3 = (0.0, 0.0, 0.0)
 
@@ -166,6 +186,195 @@ def _cos_sin_off(tri) -> tuple[float, float]:
     return float(np.cos(tri.offset_rad)), float(np.sin(tri.offset_rad))
 
 
+# ---------------------------------------------------------------------------- feedback control
+#: The reference a feedback controller tracks, per step: θ_ref, θ̇_ref, θ̈_ref of the three
+#: joints [rad, rad/s, rad/s²].
+REFERENCE_WIDTH = 9
+
+#: A loop over rows of inputs (q1..q3, θ̇1..θ̇3, the reference) to the traced controller's
+#: efforts: what :class:`CompiledController` calls, one row per MuJoCo step.
+_CONTROL_ROWS = """def control_rows(x, out):
+    for b in range(x.shape[0]):
+        out[b, 0], out[b, 1], out[b, 2] = control(
+            x[b, 0], x[b, 1], x[b, 2], x[b, 3], x[b, 4], x[b, 5], x[b, 6], x[b, 7], x[b, 8],
+            x[b, 9], x[b, 10], x[b, 11], x[b, 12], x[b, 13], x[b, 14])
+"""
+
+#: numba signatures of the feedback loops (the other loops: :data:`bgcrane.codegen.SIGNATURES`).
+_FEEDBACK_SIGNATURES = {
+    **codegen.SIGNATURES,
+    "rollout_feedback": (
+        "void(f8[:, ::1], f8[:, ::1], b1, f8, f8, f8, i8, b1, f8[:, :, ::1], f8[:, :, ::1],"
+        " f8[:, ::1], f8[:, :, ::1])"
+    ),
+    "control_rows": "void(f8[:, ::1], f8[:, ::1])",
+}
+_FEEDBACK_HELPERS = ("_maximum", "_minimum", "rhs", "control")
+
+
+def _feedback_controller(controller):
+    """``controller`` if None or a controller written to be traced: one with
+    ``effort(ops, trig, theta, dtheta, ref, dref, ddref)`` and ``reference(t)``, as
+    :class:`bgcrane.scenarios.LiftController` and its
+    :class:`~bgcrane.scenarios.HoldController` (told by what they have: bgcrane.scenarios
+    comes after this module).
+
+    Raises:
+        InputError: another controller.
+    """
+    if controller is None:
+        return None
+    if not all(callable(getattr(controller, name, None)) for name in ("effort", "reference")):
+        raise InputError(
+            "controller",
+            "None, a LiftController or a HoldController (bgcrane.scenarios)",
+            type(controller).__name__,
+        )
+    return controller
+
+
+def control_source(controller) -> list[str]:
+    """The lines of ``control(q0, q1, q2, v0, v1, v2, ref0, ..., ref8)``: the efforts (slew
+    torque [N m], boom and jib cylinder forces [N]) of a LiftController at the joints' angles
+    [rad] and rates [rad/s] and the reference (:data:`REFERENCE_WIDTH` values), traced from
+    its one source, :meth:`bgcrane.scenarios.LiftController.effort`, with the joints' cos and
+    sin as its ``__call__`` takes them."""
+    trace = codegen.Trace()
+    ops = codegen.TRACE_OPS
+    names = [*(f"q{i}" for i in range(3)), *(f"v{i}" for i in range(3))]
+    names += [f"ref{j}" for j in range(REFERENCE_WIDTH)]
+    x = [trace.var(name) for name in names]
+    theta, rate, ref = x[0:3], x[3:6], x[6:]
+    trig = [(ops.cos(th), ops.sin(th)) for th in theta]
+    u = controller.effort(ops, trig, theta, rate, ref[0:3], ref[3:6], ref[6:9])
+    return [
+        f"def control({', '.join(names)}):",
+        *(f"    {line}" for line in trace.lines),
+        f"    return ({', '.join(codegen._operand(value) for value in u)},)",
+    ]
+
+
+_LOOP_HEAD = (
+    "def rollout(y_init, u, per_step, half, dt, sixth, steps, record, q_hist, v_hist, y_end):"
+)
+_FEEDBACK_HEAD = (
+    "def rollout_feedback(y_init, ref, per_step, half, dt, sixth, steps, record, q_hist,"
+    " v_hist, y_end, u_hist):"
+)
+
+
+def _feedback_loop(source: str, n: int, nu: int) -> str:
+    """``rollout_feedback``: the RK4 loop of :func:`bgcrane.codegen.rk4_module_source` in
+    ``source`` (its stages and update, unchanged), with the efforts of each step computed by
+    ``control`` from the step's start state and ``ref`` row (row ``step`` if ``per_step``,
+    else 0) instead of read from an array, and written to ``u_hist`` (batch, steps, nu).
+
+    Raises:
+        RuntimeError: the loop is not in the form this expects (codegen changed).
+    """
+    start = source.find(_LOOP_HEAD)
+    end = source.find("\ndef ", start + 1)
+    loop = source[start:] if end < 0 else source[start : end + 1]
+    held = "".join(f"            u{i} = u[b, s, {i}]\n" for i in range(nu))
+    if start < 0 or loop.count(held) != 1:
+        raise RuntimeError("bgcrane.codegen's rollout loop is not in the form fast expects")
+    state = ", ".join(f"y{j}" for j in (*range(3), *range(n, n + 3)))
+    refs = ", ".join(f"ref[s, {j}]" for j in range(REFERENCE_WIDTH))
+    outs = ", ".join(f"u{i}" for i in range(nu))
+    computed = f"            {outs}, = control({state}, {refs})\n" + "".join(
+        f"            u_hist[b, step, {i}] = u{i}\n" for i in range(nu)
+    )
+    loop = loop.replace(held, computed).replace(_LOOP_HEAD, _FEEDBACK_HEAD)
+    if "u[" in loop:
+        raise RuntimeError("bgcrane.codegen's rollout loop reads the efforts elsewhere")
+    return loop
+
+
+#: Sampled references by (controller, dt, steps): see :func:`reference_rows`.
+_REFERENCES: dict[tuple, tuple] = {}
+
+
+def reference_rows(controller, dt: float, steps: int) -> np.ndarray:
+    """A LiftController's reference at each step's start, shape (steps, 9): θ_ref, θ̇_ref,
+    θ̈_ref [rad, rad/s, rad/s²] of :meth:`~bgcrane.scenarios.LiftController.reference` at
+    t_k = k dt as :func:`bgcrane.integrators.integrate` forms it, k < steps.
+
+    The reference is a pure function of time, so it is sampled, not traced; once per
+    controller, step and count in this process (read-only: shared).
+    """
+    key = (id(controller), float(dt), int(steps))
+    hit = _REFERENCES.get(key)
+    if hit is not None and hit[0] is controller:
+        return hit[1]
+    t = np.arange(int(steps)) * float(dt)
+    rows = np.empty((int(steps), REFERENCE_WIDTH))
+    for k in range(int(steps)):
+        rows[k] = np.concatenate(controller.reference(float(t[k])))
+    rows.flags.writeable = False
+    if len(_REFERENCES) >= 16:
+        _REFERENCES.clear()
+    _REFERENCES[key] = (controller, rows)
+    return rows
+
+
+class CompiledController:
+    """``u = controller(t, q, v)`` of a LiftController (or HoldController) computed by the
+    compiled trace of its effort (:func:`control_source`, numba): the same function as the
+    controller's ``__call__``, for a stepping loop outside bgcrane (MuJoCo's) that calls a
+    controller per step.
+
+    Args:
+        controller: the :class:`bgcrane.scenarios.LiftController`.
+        dt, steps: the grid t_k = k dt, k < steps, at which the reference is sampled once
+            (:func:`reference_rows`); at any other t it is evaluated there.
+
+    Attributes:
+        controller: the controller. compile_seconds: the time its compile (or load from the
+            kernel cache) took [s].
+
+    Raises:
+        InputError: not a LiftController, or numba missing.
+    """
+
+    def __init__(self, controller, *, dt: float, steps: int):
+        if _feedback_controller(controller) is None:
+            raise InputError("controller", "a LiftController or a HoldController", None)
+        self.controller = controller
+        source = "\n".join(
+            [
+                codegen.MAXIMUM_SOURCE,
+                codegen.MINIMUM_SOURCE,
+                *control_source(controller),
+                "",
+                _CONTROL_ROWS,
+            ]
+        )
+        module = codegen.compile_module(
+            source,
+            signatures={"control_rows": _FEEDBACK_SIGNATURES["control_rows"]},
+            helpers=("_maximum", "_minimum", "control"),
+        )
+        self._fn, self.compile_seconds = module.function("control_rows")
+        self._dt = float(dt)
+        self._rows = reference_rows(controller, dt, steps)
+
+    def __call__(self, t: float, q, v) -> np.ndarray:
+        """The efforts (slew torque [N m], cylinder forces [N]), shape (3,), at time t [s]
+        and the state's joint angles q[:3] [rad] and rates v[:3] [rad/s]."""
+        k = round(t / self._dt)
+        if 0 <= k < len(self._rows) and float(np.float64(k) * self._dt) == t:
+            row = self._rows[k]
+        else:
+            row = np.concatenate(self.controller.reference(float(t)))
+        x = np.empty((1, 6 + REFERENCE_WIDTH))
+        x[0, 0:3] = np.asarray(q, float)[:3]
+        x[0, 3:6] = np.asarray(v, float)[:3]
+        x[0, 6:] = row
+        out = np.empty((1, 3))
+        self._fn(x, out)
+        return out[0]
+
+
 class CraneRollout:
     """Batched right-hand side and RK4 rollouts of the crane with its wire and payload.
 
@@ -191,26 +400,39 @@ class CraneRollout:
             :meth:`kernel_source`, compiled by numba with a fixed-step RK4 loop; needs numba,
             the ``jit`` extra), ``"numpy"`` (the batch at once, component-major arrays; no
             compiler) or ``"auto"`` (numba if it imports, else numpy).
+        controller: None, or a feedback controller of :mod:`bgcrane.scenarios`
+            (:class:`~bgcrane.scenarios.LiftController` or
+            :class:`~bgcrane.scenarios.HoldController`) evaluated in the rollout at each
+            step's start from that state and held over the step, as
+            :func:`bgcrane.integrators.integrate` does: its one source,
+            :meth:`~bgcrane.scenarios.LiftController.effort`, traced into the kernel (numba)
+            or run on the batch's arrays (numpy); its reference, a pure function of time,
+            sampled at each step's start (:meth:`reference_rows`).
 
     Attributes:
         n: number of coordinates (6 or 3). nu: 3 (slew torque [N m], cylinder forces [N]).
         system: the system the parameters were read from.
+        controller: the feedback controller, or None.
         backend: ``"numba"`` or ``"numpy"``, the one in use.
         compile_seconds: wall time this object spent waiting for numba compiles [s] (0 when
             the kernels were compiled before in this process, or with numpy).
 
     Raises:
         InputError: the crane does not fit the closed form, or its sheave is off the jib axis;
-            an unknown backend, or ``"numba"`` without numba installed.
+            an unknown backend, or ``"numba"`` without numba installed; a controller that is
+            not a LiftController.
     """
 
     nu = 3
 
-    def __init__(self, system=None, *, payload: bool = True, backend: str = "auto"):
+    def __init__(
+        self, system=None, *, payload: bool = True, backend: str = "auto", controller=None
+    ):
         backend = codegen.resolve_backend(backend, BACKENDS, "numpy")
         self.backend = backend
         self.compile_seconds = 0.0
-        self._kernels: dict[bool, codegen.CompiledModule] = {}
+        self._kernels: dict[bool | str, codegen.CompiledModule] = {}
+        self.controller = _feedback_controller(controller)
         if system is None:
             from .crane_system import CraneSystem
 
@@ -514,6 +736,116 @@ class CraneRollout:
             self._kernel(control, name)
         return self.compile_seconds - before
 
+    # ------------------------------------------------------------------ feedback control
+    def feedback_source(self) -> str:
+        """Python source of the feedback kernel's module: :meth:`kernel_source` (``rhs`` with
+        the efforts, its loops), ``control`` (:func:`control_source` of :attr:`controller`),
+        ``control_rows`` and ``rollout_feedback`` (the module's RK4 loop with each step's
+        efforts from ``control`` at the step's start state, :func:`_feedback_loop`).
+
+        Raises:
+            InputError: no controller.
+        """
+        if self.controller is None:
+            raise InputError("controller", "a LiftController (this rollout has none)", None)
+        base = self.kernel_source(control=True)
+        lines = [base, codegen.MINIMUM_SOURCE, *control_source(self.controller), "", _CONTROL_ROWS]
+        return "\n".join([*lines, _feedback_loop(base, self.n, self.nu), ""])
+
+    def _feedback_kernel(self, name: str):
+        """The compiled loop ``name`` of :meth:`feedback_source` (compiled on first use)."""
+        module = self._kernels.get("feedback")
+        if module is None:
+            module = self._kernels["feedback"] = codegen.compile_module(
+                self.feedback_source(), signatures=_FEEDBACK_SIGNATURES, helpers=_FEEDBACK_HELPERS
+            )
+        fn, seconds = module.function(name)
+        self.compile_seconds += seconds
+        return fn
+
+    def reference_rows(self, dt: float, steps: int) -> np.ndarray:
+        """The controller's reference at each step's start, (steps, 9): :func:`reference_rows`."""
+        return reference_rows(self.controller, dt, steps)
+
+    def _reference(self, reference, dt: float, steps: int) -> tuple[np.ndarray, bool]:
+        """(rows (S, 9) C-contiguous, whether row k is step k's), from :meth:`rollout`'s
+        ``reference``."""
+        if reference is None:
+            rows = np.array(self.reference_rows(dt, steps))
+            return rows, True
+        ref = np.asarray(reference, dtype=float)
+        if ref.shape == (REFERENCE_WIDTH,):
+            return np.array(ref[None, :], order="C"), False
+        if ref.shape == (steps, REFERENCE_WIDTH):
+            return np.array(ref, order="C"), True
+        raise InputError(
+            "reference",
+            f"shape ({REFERENCE_WIDTH},) or ({steps}, {REFERENCE_WIDTH})",
+            f"shape {ref.shape}",
+        )
+
+    def _feedback_numba(self, qb, vb, ref, dt, steps, record, threads):
+        """The compiled feedback rollout: (q, v, efforts (batch, steps, 3), wall time [s])."""
+        rows, per_step = ref
+        n, batch = self.n, qb.shape[0]
+        loop = self._feedback_kernel("rollout_feedback")
+        y0 = np.ascontiguousarray(np.concatenate([qb, vb], axis=1))
+        depth = steps + 1 if record else 1
+        q_hist, v_hist = np.empty((batch, depth, n)), np.empty((batch, depth, n))
+        u_hist = np.empty((batch, steps, self.nu))
+        y_end = np.empty((batch, 2 * n))
+        half, sixth = 0.5 * dt, dt / 6.0
+        parts = [p for p in np.array_split(np.arange(batch), threads) if p.size]
+
+        def run(part) -> None:
+            s = slice(int(part[0]), int(part[-1]) + 1)
+            loop(y0[s], rows, per_step, half, dt, sixth, steps, record,
+                 q_hist[s], v_hist[s], y_end[s], u_hist[s])  # fmt: skip
+
+        start = time.perf_counter()
+        if len(parts) == 1:
+            run(parts[0])
+        else:
+            with ThreadPoolExecutor(len(parts)) as pool:
+                list(pool.map(run, parts))
+        wall = time.perf_counter() - start
+        if record:
+            return q_hist, v_hist, u_hist, wall
+        return y_end[:, :n].copy(), y_end[:, n:].copy(), u_hist, wall
+
+    def _effort_numpy(self, q, v, row) -> np.ndarray:
+        """The controller's efforts (3, batch) at states q, v (batch, n): its
+        :meth:`~bgcrane.scenarios.LiftController.effort` on the batch's arrays."""
+        theta = [np.ascontiguousarray(q[:, i]) for i in range(3)]
+        rate = [np.ascontiguousarray(v[:, i]) for i in range(3)]
+        trig = [(np.cos(th), np.sin(th)) for th in theta]
+        ref = [float(x) for x in row]
+        u = self.controller.effort(np, trig, theta, rate, ref[0:3], ref[3:6], ref[6:9])
+        return np.array([np.broadcast_to(x, (q.shape[0],)) for x in u])
+
+    def _feedback_numpy(self, qb, vb, ref, dt, steps, record, threads):
+        """The numpy feedback rollout: each step's efforts from its start state, then one
+        step of :meth:`_rollout_numpy` with them held: (q, v, efforts, wall time [s])."""
+        rows, per_step = ref
+        batch, n = qb.shape
+        q_hist = np.empty((batch, steps + 1, n)) if record else None
+        v_hist = np.empty((batch, steps + 1, n)) if record else None
+        u_hist = np.empty((batch, steps, self.nu))
+        q, v = qb.copy(), vb.copy()
+        if record:
+            q_hist[:, 0], v_hist[:, 0] = q, v
+        wall = 0.0
+        for k in range(steps):
+            u = self._effort_numpy(q, v, rows[k if per_step else 0])
+            u_hist[:, k] = u.T
+            q, v, seconds = self._rollout_numpy(q, v, np.ascontiguousarray(u), False, dt, 1, False)
+            wall += seconds
+            if record:
+                q_hist[:, k + 1], v_hist[:, k + 1] = q, v
+        if record:
+            return q_hist, v_hist, u_hist, wall
+        return q, v, u_hist, wall
+
     def acceleration(self, q, v, u=None) -> np.ndarray:
         """q̈ at a batch of states.
 
@@ -555,6 +887,8 @@ class CraneRollout:
         control=None,
         record: bool = True,
         threads: int | None = None,
+        reference=None,
+        checked: bool = True,
     ) -> dict[str, object]:
         """Fixed-step RK4 from a batch of initial states, controls held over each step.
 
@@ -568,22 +902,33 @@ class CraneRollout:
             steps: number of steps.
             control: None (no effort), efforts held for the whole run, shape (3,) or
                 (batch, 3), or one row per step as ``mujoco.rollout``'s ``control``, shape
-                (batch, steps, 3).
+                (batch, steps, 3). With a :attr:`controller`: None (the controller gives
+                the efforts).
             record: keep every state (else only the last).
             threads: with the numba backend, the threads sharing the batch (each a contiguous
                 part of it; the compiled loop releases the GIL); None: one per available core,
                 at most one per state. The result does not depend on it (each state's
                 trajectory is computed alone). The numpy backend runs on one: None or 1.
+            reference: with a :attr:`controller`, its reference θ_ref, θ̇_ref, θ̈_ref [rad,
+                rad/s, rad/s²] at each step's start, shape (steps, 9), or held, shape (9,);
+                None samples the controller's own (:meth:`reference_rows`). Without one:
+                None.
+            checked: raise when the last state is not finite (False: return the history as
+                computed, for a caller that checks it as
+                :func:`bgcrane.integrators.check_history` does).
 
         Returns:
             dict with ``q`` and ``v``, shape (batch, steps + 1, n) if ``record`` else
             (batch, n), ``t`` (steps + 1,) [s] or the end time, ``wall_s`` the wall-clock
             time of the stepping [s] (not counting a first compile, which goes to
-            :attr:`compile_seconds`), and ``threads`` the number of threads used.
+            :attr:`compile_seconds`), and ``threads`` the number of threads used; with a
+            :attr:`controller` also ``u`` (batch, steps, 3), the efforts held over each
+            step (slew torque [N m], cylinder forces [N]).
 
         Raises:
-            InputError: bad shapes, step, count or thread count.
-            NumericalError: a state became NaN or Inf.
+            InputError: bad shapes, step, count or thread count; efforts given with a
+                controller, or a reference without one.
+            NumericalError: a state became NaN or Inf (with ``checked``).
         """
         if not (dt > 0.0 and np.isfinite(dt)):
             raise InputError("dt", "a positive step [s]", dt)
@@ -594,14 +939,23 @@ class CraneRollout:
         batch = qb.shape[0]
         vb = self._batch("v0", v0, batch)
         nthreads = self._threads(threads, batch)
-        if self.backend == "numba":
+        efforts = None
+        if self.controller is not None:
+            if control is not None:
+                raise InputError("control", "None: the controller gives the efforts", "efforts")
+            ref = self._reference(reference, dt, steps)
+            run = self._feedback_numba if self.backend == "numba" else self._feedback_numpy
+            q, v, efforts, wall = run(qb, vb, ref, dt, steps, record, nthreads)
+        elif reference is not None:
+            raise InputError("reference", "None without a controller", "a reference")
+        elif self.backend == "numba":
             u_rows, per_step = self._control_rows(control, batch, steps)
             q, v, wall = self._rollout_numba(qb, vb, u_rows, per_step, dt, steps, record, nthreads)
         else:
             u_all, per_step = self._controls(control, batch, steps)
             q, v, wall = self._rollout_numpy(qb, vb, u_all, per_step, dt, steps, record)
         last = (q[:, -1], v[:, -1]) if record else (q, v)
-        if not (np.all(np.isfinite(last[0])) and np.all(np.isfinite(last[1]))):
+        if checked and not (np.all(np.isfinite(last[0])) and np.all(np.isfinite(last[1]))):
             bad = -1
             if record:
                 finite = np.all(np.isfinite(q), axis=(0, 2)) & np.all(np.isfinite(v), axis=(0, 2))
@@ -611,13 +965,16 @@ class CraneRollout:
                 time_s=(bad * dt if bad >= 0 else steps * dt),
                 state=None,
             )
-        return {
+        out = {
             "q": q,
             "v": v,
             "t": np.arange(steps + 1) * dt if record else steps * dt,
             "wall_s": wall,
             "threads": nthreads,
         }
+        if efforts is not None:
+            out["u"] = efforts
+        return out
 
     def _threads(self, threads, batch: int) -> int:
         """The thread count to use (see :meth:`rollout`)."""
@@ -709,3 +1066,120 @@ class CraneRollout:
             states = np.transpose(hist, (2, 0, 1))
             return states[:, :, :n].copy(), states[:, :, n:].copy(), wall
         return y[:n].T.copy(), y[n:].T.copy(), wall
+
+
+# ---------------------------------------------------------------------------- whole runs
+def is_time_function(controller) -> bool:
+    """Whether a controller is a pure function of time with ``at_times`` (sampled per step:
+    :class:`bgcrane.scenarios.TimeFunction`, :class:`bgcrane.scenarios.RecordedEfforts`)."""
+    return callable(getattr(controller, "at_times", None))
+
+
+def compiled_backend(system, controller=None, method: str = "rk4") -> str | None:
+    """The compiled path :func:`integrate_compiled` runs a system and controller on, or None
+    where there is none (the caller runs :func:`bgcrane.integrators.integrate`).
+
+    * ``"numba"``: a :class:`bgcrane.crane_system.CraneSystem` with its wire and payload on
+      fixed ground (no vessel, no winch) with no controller, a feedback
+      :class:`~bgcrane.scenarios.LiftController` (traced into the kernel) or a pure function
+      of time (sampled per step), on :class:`CraneRollout`; numba installed.
+    * ``"c"``: a :class:`bgcrane.chain_system.ChainSystem` with no controller or a pure
+      function of time, on :meth:`bgcrane.kernels.ModelKernels.rollout`; a C compiler.
+
+    Only RK4 (``method``): the kernels have no semi-implicit Euler.
+    """
+    from .chain_system import ChainSystem
+    from .crane_system import CraneSystem
+
+    if method != "rk4":
+        return None
+    if isinstance(system, CraneSystem):
+        if system.vessel is not None or system.winch is not None or system._tip is None:
+            return None
+        if not (controller is None or is_time_function(controller)):
+            try:
+                _feedback_controller(controller)
+            except InputError:
+                return None
+        if codegen.resolve_backend("auto", BACKENDS, "numpy") != "numba":
+            return None
+        return "numba"
+    if isinstance(system, ChainSystem) and not getattr(system.model, "floating", False):
+        if not (controller is None or is_time_function(controller)):
+            return None
+        from .kernels import c_compiler
+
+        return "c" if c_compiler() is not None else None
+    return None
+
+
+def integrate_compiled(
+    system, q0, v0, *, dt: float, duration_s: float, controller=None
+) -> dict[str, object]:
+    """:func:`bgcrane.integrators.integrate` with RK4 on the compiled kernels: the same steps
+    (MuJoCo's ``mj_RungeKutta``, controls held over each step: a feedback controller's from
+    the step's start state, a function of time's at the step's start), the same result and
+    the same errors for a run that goes bad (:func:`bgcrane.integrators.check_history`).
+
+    ``integrate`` on the system stays the reference: the kernels evaluate the same equations
+    in other arithmetic (Newton-Euler and the composite-rigid-body algorithm for M, C q̇ and
+    g, not the closed form), so the two runs agree to round-off grown over the run (held to
+    it by tests/test_compiled_rollouts.py).
+
+    Args:
+        system: see :func:`compiled_backend`.
+        q0, v0: the initial state, shapes (n,). dt: step [s]. duration_s: simulated time
+            [s]; round(duration_s / dt) steps.
+        controller: None, a LiftController, or a pure function of time (``at_times``).
+
+    Returns:
+        dict as ``integrate``'s: ``t`` (steps + 1,), ``q``, ``v`` (steps + 1, n), ``u``
+        (steps, nu), ``wall_s`` (stepping only), and ``backend`` (:func:`compiled_backend`).
+
+    Raises:
+        InputError: no compiled path for this system and controller, a bad step or shapes.
+        NumericalError: the run diverged or became NaN, or the controller returned NaN.
+    """
+    from .integrators import _check_state, check_history
+
+    backend = compiled_backend(system, controller)
+    if backend is None:
+        raise InputError(
+            "system", "a CraneSystem or ChainSystem with a compiled path", type(system).__name__
+        )
+    if not (dt > 0.0 and np.isfinite(dt)):
+        raise InputError("dt", "a positive step [s]", dt)
+    q, v = _check_state(system, q0, v0)
+    steps = round(duration_s / dt)
+    t = np.arange(steps + 1) * dt
+    sampled = is_time_function(controller)
+    u = np.asarray(controller.at_times(t[:-1]), float) if sampled else None
+    if u is not None and u.shape != (steps, system.nu):
+        raise InputError("controller.at_times", f"shape ({steps}, {system.nu})", u.shape)
+    if backend == "numba":
+        feedback = None if sampled else controller
+        roll = CraneRollout(system, backend="numba", controller=feedback)
+        out = roll.rollout(
+            q[None], v[None], dt=dt, steps=steps, threads=1, checked=False,
+            control=None if u is None else u[None],
+        )  # fmt: skip
+        qs, vs, wall = out["q"][0], out["v"][0], float(out["wall_s"])
+        if feedback is not None:
+            u = out["u"][0]
+    else:
+        tau = None
+        if u is not None:
+            tau = np.zeros((1, steps, system.n))
+            for k, joint in enumerate(system.actuator_joints):
+                tau[0, :, joint] += u[:, k]  # B u, as ChainSystem.acceleration forms it
+        kernels = system.model.kernels()
+        start = time.perf_counter()
+        out = kernels.rollout(
+            q[None], v[None], dt_s=dt, steps=steps, tau=tau, damping_n_m_s=system.damping_n_m_s
+        )
+        wall = time.perf_counter() - start
+        qs, vs = out["q"][0], out["v"][0]
+    if u is None:
+        u = np.zeros((steps, system.nu))
+    check_history(t, qs, vs, u, dt=dt)
+    return {"t": t, "q": qs, "v": vs, "u": u, "wall_s": wall, "backend": backend}

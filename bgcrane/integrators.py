@@ -14,6 +14,7 @@ __all__ = [
     "METHODS",
     "Controller",
     "System",
+    "check_history",
     "euler_step",
     "integrate",
     "rk4_step",
@@ -209,6 +210,39 @@ def _check_step(q: np.ndarray, v: np.ndarray, time_s: float, dt: float) -> None:
             time_s=time_s,
             state=np.concatenate([q, v]),
         )
+
+
+def check_history(t, q, v, u=None, *, dt: float) -> None:
+    """Raise the :class:`~bgcrane.errors.NumericalError` :func:`integrate` raises, for a
+    fixed-step history computed elsewhere (a compiled rollout of the same steps, which runs
+    on without stopping): at the first step whose control is not finite, or whose new state
+    is not finite or beyond :data:`DIVERGENCE_LIMIT`, in :func:`integrate`'s order (step k's
+    control, then the state it leads to), with the same message, time and state.
+
+    Args:
+        t: times (m,) [s]. q, v: states (m, n). u: the controls held over each step,
+            (m - 1, nu), or None. dt: the step [s] (named in the message).
+    """
+    q, v = np.asarray(q, float), np.asarray(v, float)
+    with np.errstate(invalid="ignore"):
+        good = np.all(np.abs(q) <= DIVERGENCE_LIMIT, axis=1)
+        good &= np.all(np.abs(v) <= DIVERGENCE_LIMIT, axis=1)
+    bad_state = np.flatnonzero(~good[1:])  # step k leads to state k + 1
+    k_state = int(bad_state[0]) if bad_state.size else None
+    k_u = None
+    if u is not None and np.size(u):
+        bad_u = np.flatnonzero(~np.all(np.isfinite(np.asarray(u, float)), axis=1))
+        k_u = int(bad_u[0]) if bad_u.size else None
+    if k_u is not None and (k_state is None or k_u <= k_state):
+        raise NumericalError(
+            f"the controller returned a non-finite input {np.asarray(u)[k_u]}",
+            time_s=float(t[k_u]),
+            state=np.concatenate([q[k_u], v[k_u]]),
+        )
+    if k_state is not None:
+        k = k_state + 1
+        with np.errstate(invalid="ignore", over="ignore"):
+            _check_step(q[k], v[k], float(t[k]), dt)
 
 
 def solve_reference(

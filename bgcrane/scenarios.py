@@ -20,6 +20,7 @@ __all__ = [
     "VESSEL_IRREGULAR",
     "VESSEL_SCENARIOS",
     "Scenario",
+    "TimeFunction",
     "get_scenario",
     "hydraulic_lift_commands",
     "hydraulic_lift_run",
@@ -122,6 +123,26 @@ def smoothstep(t, t0: float, t1: float):
 def _pendulum_torque(t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Figures 8-9: a slow alternating push, 2 N m at 3 rad/s, near the 3.8 rad/s resonance."""
     return np.array([2.0 * math.sin(3.0 * t)])
+
+
+class TimeFunction:
+    """A controller that is a pure function of time, u(t) (the state unused): called as every
+    controller, ``u = controller(t, q, v)``, and sampled at many times by :meth:`at_times`
+    for a compiled rollout, which takes its efforts per step.
+
+    Args:
+        fn: u = fn(t [s], q, v), the state ignored, shape (nu,).
+    """
+
+    def __init__(self, fn: Callable[[float, np.ndarray, np.ndarray], np.ndarray]):
+        self._fn = fn
+
+    def __call__(self, t: float, q, v) -> np.ndarray:
+        return np.asarray(self._fn(t, q, v), float)
+
+    def at_times(self, t) -> np.ndarray:
+        """u at each of the times t (m,) [s], shape (m, nu): one call each, the same numbers."""
+        return np.array([self(float(x), None, None) for x in np.asarray(t, float)])
 
 
 #: Lift trajectory (Figures 14-15): (joint, start [rad], end [rad], t0 [s], t1 [s]) -- luff the
@@ -528,6 +549,15 @@ class RecordedEfforts:
         run = hydraulic_lift_run()
         return np.array([np.interp(t, run["t"], col) for col in run["efforts"].T])
 
+    def at_times(self, t) -> np.ndarray:
+        """The efforts at each of the times t (m,) [s], shape (m, 3): the same interpolation
+        as :meth:`__call__`, for all the times at once (a compiled rollout's steps)."""
+        run = hydraulic_lift_run()
+        t = np.asarray(t, float)
+        return np.array([np.interp(t, run["t"], col) for col in run["efforts"].T]).T.reshape(
+            len(t), -1
+        )
+
 
 def _crane_scenarios() -> list[Scenario]:
     plant = _lift_plant()
@@ -619,7 +649,7 @@ def _all() -> dict[str, Scenario]:
             v0=(0.0,),
             duration_s=10.0,
             actuators=("hinge_motor",),
-            controller=_pendulum_torque,
+            controller=TimeFunction(_pendulum_torque),
             description="Figures 8-9: the hinge driven by a torque 2 sin(3 t) N m.",
         ),
         Scenario(

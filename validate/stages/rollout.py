@@ -258,7 +258,11 @@ INTRO = (
     "and the native side runs that law (bgcrane.wire: 'physical', 'smooth_cable', "
     "'slack_damped'). When a trajectory check fails, the report names the first step at "
     "which the two sides differ beyond round-off and the generalized-force part that "
-    "differs most there."
+    "differs most there. The native side steps on bgcrane's compiled kernels where it has "
+    "them (the crane with its wire and payload on bgcrane.fast.CraneRollout, the feedback "
+    "controller traced into the kernel; the chains on bgcrane.kernels.ModelKernels; JSON "
+    "native_backend), held by the tests to the Python integrator (bgcrane.integrators) it "
+    "stands in for."
 )
 
 
@@ -336,6 +340,7 @@ def rollout_stage(
         res["budget"] = budget(res["native"])
         entry = _entry(name, s.description, s.duration_s, opts, err, en, em)
         entry["energy_cross_j"] = res["energy_cross_j"]
+        entry["native_backend"] = res["native"]["backend"]
         if s.payload:
             from ..engines.probes import engine_wire_law
 

@@ -13,6 +13,7 @@ __all__ = [
     "diagnose_run",
     "energy_metrics",
     "engine_law",
+    "mujoco_controller",
     "run_mujoco",
     "run_native",
     "run_reference",
@@ -84,6 +85,11 @@ def _native_post(system, traj: dict) -> dict:
     return traj
 
 
+#: Backends of :func:`run_native`: ``auto`` the compiled kernels where bgcrane has them, else
+#: the Python integrator; ``python`` always :func:`bgcrane.integrators.integrate`.
+NATIVE_BACKENDS = ("auto", "python")
+
+
 def run_native(
     scenario: Scenario | str,
     *,
@@ -91,29 +97,54 @@ def run_native(
     dt: float = 1e-3,
     wire_semantics: str | None = None,
     dynamics: str = "closed_form",
+    backend: str = "auto",
 ) -> dict:
     """Integrate a scenario with bgcrane's fixed-step integrator.
 
     ``wire_semantics`` None takes the law the installed MuJoCo applies (:func:`engine_law`),
     so that the run compares like with like.
 
+    ``backend``: ``"auto"`` runs RK4 on the compiled kernels where they exist
+    (:func:`bgcrane.fast.integrate_compiled`: the crane with its wire and payload on
+    :class:`bgcrane.fast.CraneRollout`, its feedback controller traced into the kernel, and
+    the chains on :meth:`bgcrane.kernels.ModelKernels.rollout`), else (Euler, no numba or C
+    compiler, another controller) the Python integrator; ``"python"`` always
+    :func:`bgcrane.integrators.integrate` on the scenario's system, the reference the tests
+    hold the compiled path to.
+
     Returns:
         dict with ``t``, ``q``, ``v``, ``u``, ``energy`` (dict of arrays: kinetic, gravity,
-        wire, total [J]), ``dissipation_w``, ``lengths``, ``wall_s`` and, with a payload,
+        wire, total [J]), ``dissipation_w``, ``lengths``, ``wall_s``, ``backend`` (the path
+        that ran: ``"numba"``, ``"c"`` or ``"python"``) and, with a payload,
         ``wire_length`` [m].
+
+    Raises:
+        InputError: an unknown backend.
     """
+    from bgcrane.errors import InputError
+    from bgcrane.fast import compiled_backend, integrate_compiled
+
+    if backend not in NATIVE_BACKENDS:
+        raise InputError("backend", f"one of {NATIVE_BACKENDS}", repr(backend))
     s = _scenario(scenario)
     law = engine_law(s) if wire_semantics is None else wire_semantics
     system = s.native_system(wire_semantics=law, dynamics=dynamics)
-    traj = integrate(
-        system,
-        np.array(s.q0),
-        np.array(s.v0),
-        dt=dt,
-        duration_s=s.duration_s,
-        method=method,
-        controller=s.controller,
-    )
+    q0, v0 = np.array(s.q0), np.array(s.v0)
+    if backend == "auto" and compiled_backend(system, s.controller, method) is not None:
+        traj = integrate_compiled(
+            system, q0, v0, dt=dt, duration_s=s.duration_s, controller=s.controller
+        )
+    else:
+        traj = integrate(
+            system,
+            q0,
+            v0,
+            dt=dt,
+            duration_s=s.duration_s,
+            method=method,
+            controller=s.controller,
+        )
+        traj["backend"] = "python"
     return _native_post(system, traj)
 
 
@@ -147,12 +178,51 @@ def run_reference(
     return _native_post(system, traj)
 
 
-def run_mujoco(scenario: Scenario | str, *, integrator: str = "rk4", dt: float = 1e-3) -> dict:
+def mujoco_controller(s: Scenario, dt: float, steps: int, *, backend: str = "auto"):
+    """The controller MuJoCo's stepping loop calls, u = controller(t, q, v): the scenario's,
+    or with ``backend`` ``"auto"`` the same function faster where bgcrane has it compiled: a
+    LiftController's traced effort (:class:`bgcrane.fast.CompiledController`, numba), or a
+    pure function of time sampled once on the run's grid t_k = k dt (:class:`_Sampled`)."""
+    c = s.controller
+    if backend == "python" or c is None:
+        return c
+    from bgcrane.codegen import resolve_backend
+    from bgcrane.fast import BACKENDS, CompiledController, is_time_function
+    from bgcrane.scenarios import LiftController
+
+    if is_time_function(c):
+        return _Sampled(c, dt, steps)
+    if isinstance(c, LiftController) and resolve_backend("auto", BACKENDS, "numpy") == "numba":
+        return CompiledController(c, dt=dt, steps=steps)
+    return c
+
+
+class _Sampled:
+    """A pure function of time (``at_times``) sampled once at t_k = k dt, k < steps; called
+    at another time, the function itself."""
+
+    def __init__(self, controller, dt: float, steps: int):
+        self._controller, self._dt = controller, float(dt)
+        self._rows = np.asarray(controller.at_times(np.arange(steps) * self._dt), float)
+
+    def __call__(self, t: float, q, v) -> np.ndarray:
+        k = round(t / self._dt)
+        if 0 <= k < len(self._rows) and float(np.float64(k) * self._dt) == t:
+            return self._rows[k].copy()
+        return self._controller(t, q, v)
+
+
+def run_mujoco(
+    scenario: Scenario | str, *, integrator: str = "rk4", dt: float = 1e-3, backend: str = "auto"
+) -> dict:
     """Run a scenario in MuJoCo (see :func:`validate.engines.mujoco_backend.simulate`); the
-    energy dict gets ``wire`` (the tendon spring energy) for symmetry with :func:`run_native`."""
+    energy dict gets ``wire`` (the tendon spring energy) for symmetry with :func:`run_native`.
+    The controller is the scenario's, compiled where bgcrane has it (:func:`mujoco_controller`,
+    ``backend``)."""
     from ..engines import mujoco_backend
 
     s = _scenario(scenario)
+    controller = mujoco_controller(s, dt, round(s.duration_s / dt), backend=backend)
     traj = mujoco_backend.simulate(
         s.model,
         np.array(s.q0),
@@ -160,7 +230,7 @@ def run_mujoco(scenario: Scenario | str, *, integrator: str = "rk4", dt: float =
         duration_s=s.duration_s,
         dt=dt,
         integrator=integrator,
-        controller=s.controller,
+        controller=controller,
         actuators=s.actuators,
         damping_n_m_s=s.damping_n_m_s,
         joint_limits=s.joint_limits,
@@ -237,6 +307,7 @@ def compare(
     method: str = "rk4",
     dt: float = 1e-3,
     wire_semantics: str | None = None,
+    backend: str = "auto",
 ) -> dict:
     """Run a scenario on both sides with the same integrator and step and measure.
 
@@ -245,6 +316,8 @@ def compare(
         method, dt: integrator and step of both sides.
         wire_semantics: the native wire law; None (the comparison) takes the one the installed
             MuJoCo applies, found by :func:`validate.engines.probes.engine_wire_law`.
+        backend: ``"auto"`` (compiled where bgcrane has it) or ``"python"``, for the native
+            run (:func:`run_native`) and MuJoCo's controller (:func:`mujoco_controller`).
 
     Returns:
         dict: ``scenario``, ``native`` and ``mujoco`` (the trajectories), ``errors``
@@ -256,8 +329,8 @@ def compare(
     """
     s = _scenario(scenario)
     law = engine_law(s) if wire_semantics is None else wire_semantics
-    native = run_native(s, method=method, dt=dt, wire_semantics=law)
-    mj = run_mujoco(s, integrator=method, dt=dt)
+    native = run_native(s, method=method, dt=dt, wire_semantics=law, backend=backend)
+    mj = run_mujoco(s, integrator=method, dt=dt, backend=backend)
     system = s.native_system(wire_semantics=law)
     cross = max(
         abs(system.energies(q, v)["total"] - e)

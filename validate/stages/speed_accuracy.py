@@ -64,10 +64,12 @@ def sweep(model_name: str, *, duration_s: float = SWEEP_DURATION_S) -> dict:
     runs = []
     for engine, method in METHODS:
         for dt in DTS_S:
+            # The native side on bgcrane's Python integrator for both methods (no kernel has
+            # Euler): the wall times the section shows are those of one interpreted path.
             traj = (
                 run_mujoco(s, integrator=method, dt=dt)
                 if engine == "mujoco"
-                else run_native(s, method=method, dt=dt)
+                else run_native(s, method=method, dt=dt, backend="python")
             )
             stride = round(GRID_S / dt)
             if abs(stride * dt - GRID_S) > 1e-12:
