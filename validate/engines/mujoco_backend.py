@@ -559,7 +559,14 @@ def simulate(
         mujoco.mj_step(m, d)
         limit_active |= d.nefc > 0
         if warning_counts(d):
-            raise NumericalError(f"MuJoCo warning {warning_counts(d)}", time_s=float(d.time))
+            # The state MuJoCo warned at, in bgcrane's coordinates (as a diverging native
+            # run reports its own), so that the failure says where it went wrong.
+            q_bad, v_bad = sys.get_state()
+            raise NumericalError(
+                f"MuJoCo warning {warning_counts(d)}",
+                time_s=float(d.time),
+                state=np.concatenate([q_bad, v_bad]),
+            )
     wall = time.perf_counter() - start
     # Energies, actuator and tendon lengths of every stored state, each after mj_forward.
     rec = _Recorder(sys, steps + 1)
