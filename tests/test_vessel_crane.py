@@ -238,24 +238,29 @@ class _NoMotion:
 def test_a_prepared_rig_takes_the_same_stages(winch):
     """VesselRig.prepare tabulates the root's state at every RK4 stage time of a run
     (batched, with the math library's trig), and the run takes the very stages it took
-    evaluating the motion at each: the same bits, on and off the winch's slide."""
+    evaluating the motion at each: the same bits, on and off the winch's slide; the hold
+    controller as the vessel stage runs it in MuJoCo's loop (compiled) changes no bit."""
     from bgcrane.ahc import ahc_case
     from bgcrane.crane_system import ACTUATORS
+    from validate.stages.rollouts import mujoco_controller
 
     if winch:
         case = ahc_case(duration_s=1.0)
         table, q0, v0 = case.system.vessel, case.q0, case.v0
         controller, actuators = case.controller(True), ACTUATORS
+        fast = controller
     else:
         s = get_scenario("vessel_irregular")
         table = MotionTable(s.vessel, 1.0)
         q0, v0, controller, actuators = np.array(s.q0), np.array(s.v0), s.controller, s.actuators
-    kw = dict(dt=1e-3, duration_s=0.2, controller=controller)
-    plain = integrate(VesselRig(table, actuators=actuators, winch=winch), q0, v0, **kw)
+        fast = mujoco_controller(s, 1e-3, 200)
+    kw = dict(dt=1e-3, duration_s=0.2)
+    rig = VesselRig(table, actuators=actuators, winch=winch)
+    plain = integrate(rig, q0, v0, controller=controller, **kw)
     rig = VesselRig(table, actuators=actuators, winch=winch)
     assert rig.prepare(1e-3, 0.2) > 200
     rig.vessel = _NoMotion()
-    prepared = integrate(rig, q0, v0, **kw)
+    prepared = integrate(rig, q0, v0, controller=fast, **kw)
     assert np.array_equal(plain["q"], prepared["q"]) and np.array_equal(plain["v"], prepared["v"])
 
 
@@ -285,8 +290,9 @@ def test_a_short_scenario_runs_on_the_compiled_path_with_its_checks():
 
 
 def test_the_vessel_kernel_is_built_once_before_the_workers(monkeypatch):
-    """The two vessel scenario jobs run one compiled kernel: the runner builds it in its
-    own process before the workers fork (shared_work), so neither worker compiles it."""
+    """The two vessel scenario jobs run one compiled rollout kernel: the runner builds it
+    in its own process before the workers fork (shared_work), so neither worker compiles
+    it."""
     import bgcrane
     from bgcrane import codegen
     from bgcrane.vessel import TABLE_KNOT_S
@@ -313,4 +319,4 @@ def test_the_vessel_kernel_is_built_once_before_the_workers(monkeypatch):
     opts = RunOptions(quiet=True, jobs=2, figures=False)
     runs, _, _ = runner.run_all(targets, opts, None, audit=False)
     assert runs[0].data["built"] == [True, True]
-    assert "shared: vessel kernel" in runs[0].timings_s
+    assert "shared: vessel kernels" in runs[0].timings_s

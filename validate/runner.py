@@ -292,8 +292,8 @@ _HYDRAULIC_JOBS = {("hydraulics", None), ("rollouts", "crane_hydraulic_lift")}
 def shared_work(jobs, targets) -> dict[str, float]:
     """Compute, in this process and before any worker starts, what more than one job reads:
     the hydraulic lift's run (the ``hydraulics`` stage and the ``crane_hydraulic_lift``
-    rollout both use it), and the vessel scenarios' compiled kernel (each scenario's job
-    runs it). The workers, forked after, inherit it in memory (it is cached per
+    rollout both use it), and the vessel scenarios' compiled kernels (each scenario's job
+    runs them). The workers, forked after, inherit it in memory (it is cached per
     process), so no two jobs compute it, and a warm on-disk cache is read once. Returns the
     seconds each part took (for the provenance's timings)."""
     seconds: dict[str, float] = {}
@@ -308,18 +308,19 @@ def shared_work(jobs, targets) -> dict[str, float]:
         start = time.perf_counter()
         hydraulic_lift_run()
         seconds["shared: hydraulic lift run"] = time.perf_counter() - start
-    # The vessel scenarios' compiled kernel (one for both: the motion is its input), built
-    # here once rather than by two workers at the same time.
+    # The vessel scenarios' compiled kernels (one rollout for both: the motion is its input;
+    # the hold controller MuJoCo's loop calls), built here once rather than by two workers
+    # at the same time.
     if any(
         name == "vessel" and scenario is not None and targets[i][0].name == "crane"
         for i, name, scenario, _ in jobs
         if i >= 0
     ):
-        from .stages.vessel import prepare_kernel
+        from .stages.vessel import prepare_kernels
 
         start = time.perf_counter()
-        prepare_kernel()
-        seconds["shared: vessel kernel"] = time.perf_counter() - start
+        prepare_kernels()
+        seconds["shared: vessel kernels"] = time.perf_counter() - start
     return seconds
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import textwrap
+import time
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +16,7 @@ from .static_check import CheckResult, check_table
 
 __all__ = [
     "compiled_path_available",
-    "prepare_kernel",
+    "prepare_kernels",
     "vessel_compare",
     "vessel_long_compare",
     "vessel_stage",
@@ -100,8 +101,8 @@ def vessel_compare(scenario, *, dt: float, wire_semantics: str | None = None) ->
 
 #: The part of a long vessel run checked against MuJoCo [s] (a shorter run is checked whole);
 #: the whole run is the compiled path's, held to the reference path by the tests. MuJoCo's
-#: side is a Python loop over its stages (~40 us each, the hold controller ~80 us a step):
-#: ~1.3 s for these 5 s; 10 minutes would take ~2.5 min.
+#: side is a Python loop over its stages (~40 us each): ~1 s for these 5 s; 10 minutes would
+#: take ~2 min.
 VESSEL_CHECK_S = 5.0
 #: The part of a long run in the energy budget [s].
 VESSEL_BUDGET_S = 3.0
@@ -140,19 +141,23 @@ def _kernel_rollout(s, law: str, vessel):
     return system, VesselRollout(system, controller=s.controller)
 
 
-def prepare_kernel() -> float:
-    """Build the vessel scenarios' kernel in this process (the runner calls it before its
-    workers fork, so that the two scenario jobs do not both compile it); returns the seconds
-    it took (0 without numba)."""
+def prepare_kernels() -> float:
+    """Build the vessel scenarios' kernels in this process: the rollout's, and the hold
+    controller's MuJoCo's loop calls (:func:`validate.stages.rollouts.mujoco_controller`).
+    The runner calls it before its workers fork, so that the two scenario jobs do not both
+    compile them. Returns the seconds it took (0 without numba)."""
     from bgcrane.scenarios import VESSEL_SCENARIOS, get_scenario
 
-    from .rollouts import engine_law
+    from .rollouts import engine_law, mujoco_controller
 
     if not compiled_path_available():
         return 0.0
+    start = time.perf_counter()
     s = get_scenario(VESSEL_SCENARIOS[0])
     _, roll = _kernel_rollout(s, engine_law(s), s.vessel)
-    return roll.prepare()
+    roll.prepare()
+    mujoco_controller(s, 1e-3, 1)
+    return time.perf_counter() - start
 
 
 def _sheave_and_root(system, table, t, q) -> tuple[np.ndarray, np.ndarray]:
@@ -185,7 +190,7 @@ def vessel_long_compare(scenario, *, dt: float, wire_semantics: str | None = Non
     from bgcrane.vessel import MotionTable
 
     from ..engines.vessel_backend import VesselRig
-    from .rollouts import engine_law, trajectory_errors
+    from .rollouts import engine_law, mujoco_controller, trajectory_errors
 
     s = get_scenario(scenario) if isinstance(scenario, str) else scenario
     law = engine_law(s) if wire_semantics is None else wire_semantics
@@ -205,7 +210,10 @@ def vessel_long_compare(scenario, *, dt: float, wire_semantics: str | None = Non
     part = {"t": nat["t"][:m], "q": nat["q"][:m], "v": nat["v"][:m], "u": head["u"][: m - 1]}
     rig = VesselRig(table, damping_n_m_s=s.damping_n_m_s, actuators=s.actuators)
     rig.prepare(dt, check_s)
-    mj = integrate(rig, q0, v0, dt=dt, duration_s=check_s, controller=s.controller)
+    # The hold controller as MuJoCo's loops call it: its traced effort compiled, bitwise
+    # its efforts (a Python controller per step would take ~80 us of the ~250).
+    ctrl = mujoco_controller(s, dt, round(check_s / dt))
+    mj = integrate(rig, q0, v0, dt=dt, duration_s=check_s, controller=ctrl)
     tip, root = _sheave_and_root(system, table, long["t"], long["q"])
     series = {
         "tension": long["tension_n"],
