@@ -15,6 +15,8 @@ from bgcrane.scenarios import LIFT_START, VESSEL_MOUNT_M, on_vessel
 from bgcrane.vessel import MotionTable, Mount, RegularMotion
 from bgcrane.winch import Winch
 
+pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
+
 DT = 1e-3
 # The compiled rollout against integrate(CraneSystem) with the same controller and table,
 # 2 s: measured 8.7e-15 (q) and 3.9e-14 (v), absolute.

@@ -17,6 +17,8 @@ from bgcrane.seed_published import (
 )
 from validate import audit
 
+pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
+
 #: Smallest error a seeded, deliberate perturbation must show: every perturbation below changes
 #: a term of order one of the quantity, so its relative error is far above AGREE_TOL (1e-7).
 PERTURBED_MIN_ERROR = 1e-4

@@ -9,6 +9,8 @@ import pytest
 from bgcrane import scenarios
 from validate.audit import section
 
+pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
+
 
 @pytest.fixture
 def counted(monkeypatch):

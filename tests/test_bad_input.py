@@ -20,6 +20,8 @@ from bgcrane import errors
 from bgcrane.errors import BgcraneError, ModelFileError, ModelStructureError
 from bgcrane.urdf import MAX_DOF, MAX_LINKS, load_chain, parse_xml_safely
 
+pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
+
 #: Wall-clock bound for refusing one bad file [s]. The issue asks for "well under a second";
 #: a refusal takes 0.1-5 ms here (the slow yourdfpy import is paid once in the warm-up
 #: fixture), so 0.5 s only trips on a hang, a blow-up or an accidental quadratic walk.

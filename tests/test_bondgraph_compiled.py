@@ -48,6 +48,8 @@ from bgcrane.hydraulics import CylinderBench, HydraulicCrane, load_hydraulics
 from .test_bondgraph_derivative import driven_mass, lever
 from .test_bondgraph_textbook import resistive_loop
 
+pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
+
 pytest.importorskip("numba")
 
 #: Rates, compiled against Python (:func:`_port_gap`): measured 1.5e-14 over 60 random states

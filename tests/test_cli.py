@@ -9,11 +9,13 @@ import sys
 from pathlib import Path
 
 import pytest
+from validate.atomic import write_dir_atomically
 
 import validate
 from bgcrane.errors import ReportError
-from validate.atomic import write_dir_atomically
 from validate.cli import main
+
+pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 
 FAST = ["--samples", "40", "--quiet", "--no-audit", "--duration", "0.5"]
 

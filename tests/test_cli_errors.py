@@ -10,6 +10,8 @@ import pytest
 
 from validate import cli
 
+pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
+
 INERTIA = '<inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/>'
 LINK_A = f'<link name="a"><inertial><mass value="{{m}}"/>{INERTIA}</inertial></link>'
 JOINT = (

@@ -24,6 +24,8 @@ from bgcrane.integrators import integrate
 from bgcrane.scenarios import HoldController, TimeFunction, get_scenario
 from validate.stages import rollouts
 
+pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
+
 #: Tolerances, each with its reason.
 TOL = {
     # A whole scenario, compiled against Python, RK4 at 1 ms: the largest difference of q and

@@ -13,6 +13,8 @@ from bgcrane import cylinders as cy
 from bgcrane.equipment import load_equipment
 from bgcrane.errors import ModelStructureError
 
+pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
+
 SEED = 20261204
 #: Triangle and 3D forms are two exact formulas evaluated in double precision on lengths of a
 #: few metres: they differ by round-off, ~1e-15 m; 1e-12 leaves three decades of margin.

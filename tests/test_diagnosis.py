@@ -7,13 +7,15 @@ import math
 
 import numpy as np
 import pytest
+from validate.diagnosis import describe, diagnose, first_departure
+from validate.mujoco_backend import prepare_system
 
 from bgcrane.chain_system import ChainSystem
 from bgcrane.integrators import integrate
 from bgcrane.scenarios import get_scenario
 from validate import rollouts
-from validate.diagnosis import describe, diagnose, first_departure
-from validate.mujoco_backend import prepare_system
+
+pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 
 #: The law that is *not* the engine's, for a deliberately mismatched pair.
 OTHER = {"smooth_cable": "slack_damped", "slack_damped": "smooth_cable"}

@@ -13,6 +13,8 @@ import pytest
 import bgcrane
 from validate import mujoco_backend
 
+pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
+
 
 def test_mujoco_energy_after_mj_step_belongs_to_an_earlier_stage():
     """mjData.energy after mj_step is not the energy of the new state: mj_forward on the new

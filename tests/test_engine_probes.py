@@ -8,12 +8,14 @@ import sys
 from pathlib import Path
 
 import pytest
+from validate.mujoco_backend import load_model
 
 import bgcrane
 from bgcrane.equipment import load_equipment
 from bgcrane.errors import EngineError, ModelFileError
 from validate import engine_probes
-from validate.mujoco_backend import load_model
+
+pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 
 
 def _cable(spring: float, damper: float) -> float:

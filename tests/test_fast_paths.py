@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from validate.tolerances import tolerance
 
 import bgcrane
 from bgcrane import closed_form as cf
@@ -16,7 +17,8 @@ from bgcrane.crane_system import CraneSystem
 from bgcrane.errors import InputError, NumericalError
 from bgcrane.integrators import integrate
 from bgcrane.wire import WIRE_LAWS
-from validate.tolerances import tolerance
+
+pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 
 #: Tolerances, each with its reason.
 TOL = {
@@ -254,7 +256,6 @@ def _mujoco_rollout(q0, v0, steps, *, payload):
     coordinates after each step, shape (batch, steps, n)."""
     import mujoco
     from mujoco import rollout
-
     from validate.mujoco_backend import MujocoSystem, load_model
 
     model = load_model("crane", without_payload=not payload)

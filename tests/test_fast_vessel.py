@@ -21,6 +21,8 @@ from bgcrane.vessel import MotionTable
 from bgcrane.wire import FLOAT_OPS
 from tests.chains import random_chain_urdf
 
+pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
+
 # Newton-Euler in link frames against Model.inverse_dynamics(base=) (the batched Newton-Euler,
 # itself held to Pinocchio's free flyer): measured 8.7e-15 of max(1, |τ|) over the shipped
 # models and random 5-dof chains with prismatic joints.

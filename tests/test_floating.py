@@ -8,14 +8,16 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from validate.static_check import run_static_check
+from validate.tolerances import tolerance
 
 import bgcrane
 from bgcrane.floating import FloatingModel, quaternion_to_rotation
 from validate.cli import main
-from validate.static_check import run_static_check
-from validate.tolerances import tolerance
 
 from .chains import random_chain_urdf
+
+pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 
 ROBOTS = Path(__file__).parent / "data" / "robots"
 #: Every corpus robot on a free flyer: legged robots, a humanoid, arms, a two-armed robot.
@@ -167,7 +169,6 @@ def test_without_the_axes_rotation_term_accelerations_differ(solo_mujoco):
     """The trap the report names: MuJoCo's qacc of the free joint is T a + Ṫ v; T a alone is
     off by R (ω × v), far beyond the tolerance."""
     import mujoco
-
     from validate.floating_stage import FreeJointLayout
 
     model, mjcf = solo_mujoco

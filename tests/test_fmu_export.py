@@ -9,12 +9,14 @@ import numpy as np
 import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
+from validate.fmu_export import VARIABLES
 
 from bgcrane.crane_system import CraneSystem
 from bgcrane.fast import CraneRollout
 from bgcrane.scenarios import LIFT_START, HoldController
 from validate.cli import main
-from validate.fmu_export import VARIABLES
+
+pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 
 _STATE = ("slew", "luff", "knuckle", "payload_x", "payload_y", "payload_z")
 # The FMU's RK4 over 2 s (the ball thrown up: the wire goes slack and snaps) against the
@@ -92,7 +94,6 @@ def _vessel_run(fmu, ned_motion, q0, v0, *, h=1e-3, steps=2000, out=None, contro
     Returns the outputs ``out`` (default q.*) per point."""
     from fmpy import extract
     from fmpy.fmi2 import FMU2Slave
-
     from validate.fmu_export import VESSEL_DOFS
 
     md = read_model_description(str(fmu))

@@ -15,9 +15,11 @@ import zipfile
 from pathlib import Path
 
 import pytest
+from validate.fmu_import import load_map
 
 from validate.cli import main
-from validate.fmu_import import load_map
+
+pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 
 DATA = Path(__file__).parent / "data" / "osp_crane"
 FMU = DATA / "KnuckleBoomCrane.fmu"

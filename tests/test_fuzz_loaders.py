@@ -17,6 +17,8 @@ from bgcrane.urdf import parse_xml_safely
 
 from .chains import random_chain_urdf
 
+pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
+
 #: Shared settings: reproducible in CI (derandomized, no example database written into the
 #: repository), bounded in count, and each example must finish within the deadline.
 FUZZ = settings(

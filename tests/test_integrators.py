@@ -13,6 +13,8 @@ from bgcrane.integrators import euler_step, integrate, rk4_step, solve_reference
 from bgcrane.scenarios import get_scenario
 from validate import mujoco_backend as mb
 
+pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
+
 SEED = 20261205
 #: One step from the same state by the same formulas differs only by the order of floating
 #: point operations: a few ulps of the largest rate (|v| < 10 here), so 1e-13.

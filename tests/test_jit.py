@@ -22,6 +22,8 @@ from bgcrane.wire import WIRE_LAWS
 
 from .test_fast_paths import _states  # the same random crane states
 
+pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
+
 #: Tolerances, each with its reason.
 TOL = {
     # The compiled right-hand side does the numpy path's operations in the same order and

@@ -19,6 +19,8 @@ from bgcrane.kernels import C_LIBRARIES, FUNCTIONS, ModelKernels, c_compiler
 
 from .chains import random_chain_urdf
 
+pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
+
 ROBOTS = Path(__file__).parent / "data" / "robots"
 
 #: Relative to the reference's largest entry over the batch. M, g, C q̇ and τ: sums of

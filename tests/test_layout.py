@@ -14,6 +14,8 @@ import pytest
 
 import validate
 
+pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
+
 ROOT = Path(__file__).resolve().parent.parent
 
 #: What each part of the harness may import of the harness (besides itself). ``engines`` comes

@@ -13,6 +13,8 @@ import bgcrane
 from bgcrane.equipment import load_equipment
 from validate import mujoco_backend as mb
 
+pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
+
 MODELS = ("pendulum", "arm", "crane")
 #: Relative tolerance of the geometry comparisons: both files hold the same doubles and MuJoCo
 #: only composes a few rotations, so the error is a few ulps of the largest entry (1e-16 x a few);

@@ -6,14 +6,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
-
-import bgcrane
-from bgcrane.errors import InputError
 from validate.pinocchio_backend import FloatingPinocchioModel
 from validate.tolerances import tolerance
 
+import bgcrane
+from bgcrane.errors import InputError
+
 from .chains import random_chain_urdf
 from .conftest import SHIPPED
+
+pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 
 #: The shipped bound of the moving-base comparison (validate/tolerances.py, "moving_base").
 BOUND = tolerance("moving_base").shipped

@@ -8,12 +8,14 @@ import json
 
 import numpy as np
 import pytest
+from validate.rollouts import run_native
 
 from bgcrane.errors import NumericalError
 from bgcrane.integrators import DIVERGENCE_LIMIT, integrate
 from bgcrane.scenarios import get_scenario
 from validate.cli import main
-from validate.rollouts import run_native
+
+pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 
 
 class _Stub:

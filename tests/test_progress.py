@@ -24,6 +24,8 @@ from validate import runner
 from validate.results.model_run import ModelRun, RunOptions
 from validate.runner import JobProgress
 
+pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
+
 ROOT = Path(__file__).resolve().parent.parent
 
 JOBS = [

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-import bgcrane
 from validate.pinocchio_backend import PinocchioModel
 from validate.static_check import relative_errors, run_static_check
 
+import bgcrane
+
 from .chains import random_chain_urdf
+
+pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 
 #: 5 chains of each size 1..7 (35 chains), 60 states each: every quantity on every chain.
 CHAINS = [(dof, seed) for dof in range(1, 8) for seed in range(5)]

@@ -5,6 +5,10 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import pytest
+
+pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
+
 README = Path(__file__).resolve().parent.parent / "README.md"
 
 

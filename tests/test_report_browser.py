@@ -10,6 +10,8 @@ import pytest
 
 from validate.cli import main
 
+pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
+
 CHROMIUM_FLAGS = [
     "--headless",
     "--no-sandbox",

@@ -14,10 +14,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-import bgcrane
 from validate.pinocchio_backend import PinocchioModel
 from validate.static_check import run_static_check
+
+import bgcrane
+
+pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 
 ROBOTS = Path(__file__).parent / "data" / "robots"
 #: (file, moving joints, is a tree)

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from validate.rollout_stage import budget_key
+from validate.tolerances import tolerance
 
 import bgcrane
 from bgcrane.scenarios import SCENARIOS, get_scenario
 from validate import rollouts
-from validate.rollout_stage import budget_key
-from validate.tolerances import tolerance
+
+pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 
 #: Tolerances: the harness's own (validate/tolerances.py, each with its reason there), so that
 #: the suite and the report judge by one table; plus one that only the tests use.

@@ -14,6 +14,8 @@ from bgcrane import scenarios
 from validate import runner
 from validate.results.model_run import RunOptions
 
+pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
+
 
 def _reader(run, model, opts, fig_dir):
     run.data.setdefault("efforts_rows", []).append(len(scenarios.hydraulic_lift_run()["t"]))

@@ -4,8 +4,9 @@ methods' orders say, and native RK4/Euler equal to MuJoCo's."""
 from __future__ import annotations
 
 import pytest
-
 from validate.speed_accuracy import DTS_S, METHODS, sweep
+
+pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 
 
 @pytest.fixture(scope="module")

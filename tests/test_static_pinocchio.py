@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from validate.static_check import closed_form_for
 from validate.tolerances import TOLERANCES
 
 from .conftest import SHIPPED, STATIC_SAMPLES
+
+pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 
 QUANTITIES = (
     "M (crba)",
@@ -218,8 +219,9 @@ def test_a_badly_conditioned_mass_matrix_gets_the_solves_round_off(tmp_path):
     """A 1 kg link carrying a 1 mg one: cond(M) ~1e9, so aba's round-off (4 n ε cond(M)) is
     above the general 1e-10; the bound says so, and the checks still pass against Pinocchio.
     A well-conditioned M keeps the general bound."""
-    import bgcrane
     from validate.static_check import conditioned, run_static_check
+
+    import bgcrane
 
     def link(name, mass, inertia):
         i = f'ixx="{inertia}" ixy="0" ixz="0" iyy="{inertia}" iyz="0" izz="{inertia}"'

@@ -28,6 +28,8 @@ from bgcrane.operability import (
     run_case,
 )
 
+pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
+
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "operability.toml"
 

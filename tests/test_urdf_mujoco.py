@@ -11,6 +11,8 @@ import pytest
 from bgcrane.errors import ModelFileError
 from validate.cli import main
 
+pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
+
 ROBOTS = Path(__file__).parent / "data" / "robots"
 MENAGERIE = Path(__file__).parent / "data" / "menagerie"
 

@@ -14,6 +14,8 @@ from validate.engines.vessel_backend import VesselRig
 from validate.results.tolerances import tolerance
 from validate.stages.vessel import vessel_compare, wire_statistics
 
+pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
+
 
 @pytest.fixture(scope="module")
 def regular():

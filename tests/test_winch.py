@@ -7,14 +7,16 @@ import math
 
 import numpy as np
 import pytest
+from validate.tolerances import tolerance
+from validate.vessel_stage import vessel_budget
 
 from bgcrane.crane_system import CraneSystem
 from bgcrane.errors import InputError, NumericalError
 from bgcrane.integrators import integrate
 from bgcrane.scenarios import HoldController, get_scenario
 from bgcrane.winch import Winch
-from validate.tolerances import tolerance
-from validate.vessel_stage import vessel_budget
+
+pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 
 DT = 1e-3
 

@@ -5,7 +5,9 @@
 #    "oldest": the floors pyproject.toml claims, pinned in constraints/oldest.txt (.venv-oldest);
 #    BGCRANE_ENGINES=newest|oldest|both picks (default: both in CI, where CI=true; else newest);
 # 2. Chromium from the Debian packages for the report's browser test (when root or sudo);
-# 3. pytest in each environment, with any arguments passed through.
+# 3. pytest in each environment, with any arguments passed through: every test in the newest
+#    range, the tests marked 'engines' (those that can reach what the ranges differ in) in
+#    the oldest.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [ "${CI:-}" = "true" ]; then default=both; else default=newest; fi
@@ -44,6 +46,11 @@ for range in "${ranges[@]}"; do
   # /tmp/pytest-of-USER and deletes older ones as a session starts, so another pytest run on
   # the machine (a second suite, the mutation check) would delete this one's kernel cache.
   basetemp="$(mktemp -d "${TMPDIR:-/tmp}/bgcrane-pytest-$range.XXXXXX")"
-  "$venv/bin/python" -m pytest --basetemp="$basetemp" "$@"
+  # The oldest range pins only the engines and the sweep stack (constraints/oldest.txt): it
+  # runs the tests that can reach them (the 'engines' marker; tests/test_ranges.py holds every
+  # module to the rule), the tests of bgcrane alone run once, in the newest range.
+  select=()
+  if [ "$range" = "oldest" ]; then select=(-m engines); fi
+  "$venv/bin/python" -m pytest --basetemp="$basetemp" ${select[@]+"${select[@]}"} "$@"
   rm -rf "$basetemp"
 done
