@@ -53,6 +53,7 @@ def test_random_trees_float_like_pinocchio(tmp_path):
         text = random_chain_urdf(rng, int(rng.integers(2, 7)), tree=True)[0]
         path.write_text(text.replace('<link name="base"/>', BASE_INERTIAL))
         checks = run_static_check(bgcrane.load(path, floating=True), samples=20, seed=k)
+        assert len(checks) >= 10, [c.name for c in checks]  # not vacuous: every quantity
         assert all(c.passed for c in checks), [c.name for c in checks if not c.passed]
 
 
@@ -257,6 +258,7 @@ def test_a_root_named_world_flies_under_another_name_in_mujoco(tmp_path):
     info = derive(path, out, floating=True)
     assert any("'world' renamed 'world_root'" in c for c in info["changes"])
     checks, _, _ = floating_geometry_checks(model, str(out), samples=5)
+    assert len(checks) == 6  # as on solo12: the same six comparisons, not none
     assert all(c.passed for c in checks), [(c.name, c.error) for c in checks if not c.passed]
 
 

@@ -37,6 +37,37 @@ def chain_results(tmp_path_factory):
     return out
 
 
+#: The checks a chain whose M depends on q must get: each quantity against Pinocchio and the
+#: three properties (so that an empty or short result cannot pass).
+EXPECTED = (
+    "M (crba) vs", "C (computeCoriolisMatrix) vs", "C q̇ vs", "g (computeGeneralizedGravity) vs",
+    "C q̇ + g (nonLinearEffects) vs", "q̈ (aba) vs", "τ (rnea) vs", "kinetic energy vs",
+    "potential energy vs", "tip Jacobian", "M positive definite", "Ṁ − 2C skew-symmetric",
+    "pinocchio rnea(native aba(τ)) = τ",
+)  # fmt: skip
+
+
+#: The checks of C, which a model whose M does not depend on q leaves out.
+C_CHECKS = ("C (computeCoriolisMatrix) vs", "C q̇ vs", "Ṁ − 2C skew-symmetric")
+
+
+def _assert_every_check_made(results, model, ref) -> None:
+    """Each expected check made once. Whether C's are expected is decided by the reference
+    engine, not by the output under test: Pinocchio's C at random states is zero exactly
+    when M is constant (a star of prismatic or base-mounted joints)."""
+    rng = np.random.default_rng(3)
+    q = rng.uniform(-np.pi, np.pi, (8, model.dof))
+    v = rng.standard_normal((8, model.dof))
+    c_ref = np.asarray(ref.coriolis_matrix(q, v))
+    scale = float(np.max(np.abs(np.asarray(ref.mass_matrix(q)))))
+    c_vanishes = float(np.max(np.abs(c_ref))) <= 1e-12 * scale
+    expected = [e for e in EXPECTED if not (c_vanishes and e in C_CHECKS)]
+    names = [r.name.split("/", 1)[1] for r in results]
+    missing = [e for e in expected if sum(n.startswith(e) for n in names) != 1]
+    assert not missing and len(names) == len(expected), (missing, names, c_vanishes)
+    assert all(len(r.samples) > 0 for r in results if r.samples is not None)
+
+
 @pytest.mark.parametrize(("dof", "seed"), CHAINS, ids=[f"dof{d}-seed{s}" for d, s in CHAINS])
 def test_random_chain_matches_pinocchio(chain_results, dof, seed):
     """Every static quantity and property of a random chain agrees with Pinocchio / holds.
@@ -44,8 +75,9 @@ def test_random_chain_matches_pinocchio(chain_results, dof, seed):
     Tolerance 1e-10 relative (validate.tolerances 'static'); the random chains have M with
     condition numbers up to ~1e5, so aba keeps ~1e-11 accuracy.
     """
-    model, _, results = chain_results[(dof, seed)]
+    model, ref, results = chain_results[(dof, seed)]
     assert model.dof == dof
+    _assert_every_check_made(results, model, ref)
     bad = [f"{r.name}: {r.error:.2e} > {r.tolerance:.0e}" for r in results if not r.passed]
     assert not bad, bad
 
@@ -87,6 +119,7 @@ def test_random_tree_matches_pinocchio(tmp_path, dof, seed):
     model = bgcrane.load(path, tip_frame=tip)
     ref = PinocchioModel(path, model.joint_names)
     results = run_static_check(model, samples=40, seed=seed, reference=ref)
+    _assert_every_check_made(results, model, ref)
     bad = [f"{r.name}: {r.error:.2e} > {r.tolerance:.0e}" for r in results if not r.passed]
     assert not bad, bad
 

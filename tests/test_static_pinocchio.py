@@ -35,22 +35,22 @@ def _find(results, fragment):
     return hits[0]
 
 
-def _left_out(results, model_name, label) -> bool:
-    """True (after asserting that no check of it was made) when ``label`` vanishes
-    identically for the model: it is left out, not passed."""
+def _skip_if_left_out(results, model_name, label) -> None:
+    """Skip (after asserting that no check of it was made) when ``label`` vanishes
+    identically for the model: it is left out of the report, and reported here as not
+    checked, never as passed."""
     if label not in ZERO_FOR.get(model_name, ()):
-        return False
+        return
     names = [r.name.split("/", 1)[1] for r in results]
     assert not any(n.startswith((f"{label} vs", f"{label}-")) for n in names), label
-    return True
+    pytest.skip(f"{label} vanishes identically for the {model_name} (M does not depend on q)")
 
 
 @pytest.mark.parametrize("quantity", QUANTITIES)
 def test_quantity_matches_pinocchio(static_results, model_name, quantity):
     """Each native quantity equals Pinocchio's over 1000 states, within the shipped bound
     derived from the measured round-off (validate/tolerances.py: 100 x 1.04e-14)."""
-    if _left_out(static_results[model_name], model_name, quantity):
-        return
+    _skip_if_left_out(static_results[model_name], model_name, quantity)
     r = _find(
         static_results[model_name],
         f"/{quantity} v" if quantity != "tip Jacobian" else f"/{quantity} (",
@@ -65,9 +65,9 @@ def test_quantity_matches_pinocchio(static_results, model_name, quantity):
 def test_closed_form_matches_generic(static_results, model_name, quantity):
     """The hand-derived closed form of each seed system equals the generic builder within
     the shipped bound (100 x the measured 2.8e-15)."""
-    if _left_out(static_results[model_name], model_name, f"closed-form {quantity}"):
-        return
+    _skip_if_left_out(static_results[model_name], model_name, f"closed-form {quantity}")
     r = _find(static_results[model_name], f"closed-form {quantity} ")
+    assert len(r.samples) == STATIC_SAMPLES
     assert r.error <= TOLERANCES["closed_form"].shipped, f"{r.name}: {r.error:.3e}"
 
 
@@ -76,10 +76,10 @@ def test_property_holds(static_results, model_name, prop):
     """M is positive definite, Ṁ − 2C is skew, and Pinocchio's rnea inverts the native aba,
     each within its shipped bound."""
     label = "Ṁ − 2C skew" if prop.startswith("Ṁ") else prop
-    if _left_out(static_results[model_name], model_name, label):
-        return
+    _skip_if_left_out(static_results[model_name], model_name, label)
     r = _find(static_results[model_name], f"/{prop}")
-    assert r.passed, f"{r.name}: {r.error:.3e} > {r.tolerance:.0e}"
+    assert len(r.samples) == STATIC_SAMPLES  # a check made on every state, not on none
+    assert r.passed and r.error <= r.tolerance, f"{r.name}: {r.error:.3e} > {r.tolerance:.0e}"
 
 
 def test_identically_zero_quantities_are_not_checks(static_results, native_models):
