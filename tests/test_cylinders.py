@@ -19,8 +19,10 @@ SEED = 20261204
 #: Triangle and 3D forms are two exact formulas evaluated in double precision on lengths of a
 #: few metres: they differ by round-off, ~1e-15 m; 1e-12 leaves three decades of margin.
 FORM_TOL = 1e-12
-#: The issue's bound for native T against MuJoCo's actuator moment (round-off is ~1e-15).
-MUJOCO_TOL = 1e-10
+#: Native T and L against MuJoCo's actuator moment and tendon length: measured 2.0e-15 m/rad
+#: and 2.7e-15 m at 20 random poses (round-off of metre-sized lengths); 100 times that (the
+#: issue's 1e-10 is a ceiling, not the tolerance).
+MUJOCO_TOL = 3e-13
 
 
 @pytest.fixture(scope="module")
@@ -88,7 +90,7 @@ def test_transmission_is_dl_dtheta_by_virtual_work(crane, eq, qs):
 
 def test_transformer_equals_mujoco_actuator_moment(crane, eq, qs):
     """Native T(θ) (triangle) equals MuJoCo's actuator moment (sparse actuator_moment expanded)
-    of the slew motor and the two tendon-driven cylinders, to 1e-10, and the payload dofs get
+    of the slew motor and the two tendon-driven cylinders, to round-off, and the payload dofs get
     no moment; MuJoCo's tendon lengths equal the triangle's L."""
     import mujoco
 

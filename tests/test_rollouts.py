@@ -94,12 +94,13 @@ def test_energy_drift_conservative(runs, references, name):
 
 @pytest.mark.parametrize("name", [n for n in SCENARIOS if get_scenario(n).conservative])
 def test_reference_close_to_rk4(runs, references, name):
-    """The DOP853 reference and native RK4 (global error O(dt⁴) ≈ 1e-12·|q⁽⁵⁾|) agree to
-    1e-7 rad, so the reference is a reference for the same dynamics."""
+    """The DOP853 reference and native RK4 agree to RK4's global error, O(dt⁴) (measured
+    4.4e-11 rad on the pendulum, 3.5e-11 on the crane, over 10 s at 1 ms), bound 4e-10 rad:
+    the reference is a reference for the same dynamics."""
     err = rollouts.trajectory_errors(
         runs[name]["native"], references[name], joints=len(get_scenario(name).q0)
     )
-    assert max(err["joint_max_rad"]) < 1e-7
+    assert max(err["joint_max_rad"]) < 4e-10
 
 
 @pytest.mark.parametrize("name", [n for n in SCENARIOS if not get_scenario(n).conservative])
