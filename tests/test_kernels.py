@@ -8,6 +8,7 @@ test_robot_corpus.py). Different algorithms, so the agreement is round-off.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -42,6 +43,17 @@ CORIOLIS_IDENTITY_RTOL = {"C q̇": 9.1e-14, "Ṁ − 2C skew": 5.0e-13}
 LANES_RTOL = 1e-13
 
 NO_CC = pytest.mark.skipif(c_compiler() is None, reason="no C compiler")
+
+
+@pytest.mark.skipif(
+    os.environ.get("CI") != "true", reason="outside CI a missing compiler skips the C cases only"
+)
+def test_ci_has_a_c_compiler():
+    """The C kernels' tests skip without a compiler; in CI they must run, so CI fails here
+    (and does not pass on skipped C cases) if the compiler is missing."""
+    assert c_compiler() is not None, "CI must compile the C kernels: install a C compiler (cc)"
+
+
 BACKENDS = ["numpy", pytest.param("c", marks=NO_CC)]
 
 
