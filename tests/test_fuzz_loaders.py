@@ -258,3 +258,37 @@ def test_mutated_mjcf_loads_or_raises_our_error(workdir, data):
         assert time.perf_counter() - start < LOAD_S
     assert np.all(np.isfinite(model.body_mass)) and np.all(np.isfinite(model.body_inertia))
     assert np.all(np.isfinite(model.body_pos)) and np.all(np.isfinite(model.jnt_axis))
+
+
+def test_every_base_text_loads(workdir):
+    """The fuzzers' starting points load (so a loader that refused everything would fail
+    here, not pass the fuzz tests on refusals alone): each URDF base into a model with a
+    positive definite M, each MJCF base through MuJoCo."""
+    from validate import mujoco_backend as mb
+
+    for name, text in URDF_BASES.items():
+        path = workdir / f"base-{name}.urdf"
+        path.write_text(text)
+        model = bgcrane.load(path)
+        assert np.linalg.eigvalsh(model.mass_matrix(np.zeros(model.dof)))[0] > 0, name
+    for name, text in MJCF_BASES.items():
+        path = bgcrane.model_path(name, "mjcf")
+        assert mb.load_model(path).nbody > 1, name
+        assert text == path.read_text()
+
+
+def test_the_generator_makes_urdfs_that_load(workdir):
+    """generated_urdf is not a generator of refusals only: hypothesis finds an example that
+    loads (its docstring says about one in five does)."""
+    from hypothesis import find
+
+    def loads(data: bytes) -> bool:
+        path = workdir / "found.urdf"
+        path.write_bytes(data)
+        try:
+            return bgcrane.load(path).dof >= 1
+        except BgcraneError:
+            return False
+
+    found = find(generated_urdf(), loads, settings=settings(max_examples=200, database=None))
+    assert loads(found)
