@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from bgcrane import closed_form
+from bgcrane.errors import InputError
 from bgcrane.model import Model
 
 from ..engines.pinocchio_backend import PinocchioModel
@@ -68,7 +69,7 @@ def closed_form_for(model: Model):
     ):
         try:
             p = params(model.chain)
-        except Exception:
+        except InputError:  # the structure does not fit this closed form; anything else is a bug
             continue
         return lambda q, v, p=p, dyn=dyn: dyn(p, q, v)
     return None
@@ -80,13 +81,16 @@ def closed_form_for(model: Model):
 ZERO_WHEN_M_CONSTANT = ("C (computeCoriolisMatrix)", "C q̇", "closed-form C", "Ṁ − 2C skew")
 
 
-def m_is_constant(model: Model, q: np.ndarray) -> bool:
-    """True when ∂M/∂q vanishes at every sample (to 1e-14 of |M|: the derivative is exact,
-    so any dependence shows at O(1) of |M|)."""
+def m_is_constant(model: Model, reference, q: np.ndarray, v: np.ndarray) -> bool:
+    """True when M does not depend on q, decided by the reference engine (never by the native
+    output the checks judge): Pinocchio's Coriolis matrix vanishes at every sample, to 1e-14
+    of |M| |q̇| (C(q, q̇) = 0 for every q̇ exactly when every Christoffel symbol, so every
+    ∂M/∂q, is zero; a dependence shows at O(1))."""
     if getattr(model, "floating", False):
         return False  # the root's local twist: C ≠ 0 (gyroscopic terms) even where M is constant
-    dm = model.mass_matrix_derivative(q)
-    return bool(np.max(np.abs(dm)) <= 1e-14 * float(np.abs(model.mass_matrix(q)).max()))
+    c = np.asarray(reference.coriolis_matrix(q, v))
+    scale = float(np.abs(reference.mass_matrix(q)).max()) * float(np.abs(v).max())
+    return bool(np.max(np.abs(c)) <= 1e-14 * scale)
 
 
 def run_static_check(
@@ -120,7 +124,7 @@ def run_static_check(
     tol = tolerance("static")
     name = model.name
     results: list[CheckResult] = []
-    zero = set(ZERO_WHEN_M_CONSTANT) if m_is_constant(model, q) else set()
+    zero = set(ZERO_WHEN_M_CONSTANT) if m_is_constant(model, ref, q, v) else set()
     if skipped is not None:
         skipped.extend(sorted(zero))
 
