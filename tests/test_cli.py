@@ -366,3 +366,24 @@ def test_the_irregular_seas_default_duration_is_the_scenarios():
     from validate.cli import VESSEL_IRREGULAR_S
 
     assert VESSEL_IRREGULAR_S == VESSEL_IRREGULAR["duration_s"]
+
+
+def test_stages_runs_only_the_stages_named(tmp_path, capsys):
+    """--stages: only the named stages' checks (and no audit unless named), listed in the
+    JSON's options; every stage name is the runner's."""
+    from validate import runner
+    from validate.cli import STAGE_NAMES
+
+    assert set(STAGE_NAMES) == {n for n, _ in runner.STAGES} | {"audit"}
+    js = tmp_path / "r.json"
+    rc = main(["--model", "pendulum", "--stages", "static,geometry", "--no-report",
+               "--json", str(js), "--samples", "40", "--quiet"])  # fmt: skip
+    assert rc == 0
+    doc = json.loads(js.read_text())
+    assert doc["options"]["stages"] == ["static", "geometry"] and doc["audit"] is None
+    groups = {c["group"] for c in doc["models"][0]["checks"]}
+    assert groups and groups <= {"static", "closed_form", "property", "geometry"}
+    assert "static" in groups and "geometry" in groups
+    with pytest.raises(SystemExit) as exc:
+        main(["--model", "pendulum", "--stages", "static,nope"])
+    assert exc.value.code == 2 and "nope" in capsys.readouterr().err

@@ -68,7 +68,8 @@ def test_validate_keeps_other_results_and_exits_1(tmp_path):
     """validate --model crane with too large a step: the slack-wire run diverges and fails
     with time and state in the JSON and the report; the lift either diverges too (with the
     slack-damped law of MuJoCo < 4.1) or, its cable tension bounded by 3 S (MuJoCo >= 4.1),
-    runs to the end and fails its checks with a diagnosis; every other check still runs,
+    runs to the end and fails its checks with a diagnosis; every other check of the stages
+    run (--stages: those the test reads) still runs,
     exit status 1."""
     js, out = tmp_path / "r.json", tmp_path / "rep"
     rc = main(
@@ -81,12 +82,14 @@ def test_validate_keeps_other_results_and_exits_1(tmp_path):
             "3",
             "--samples",
             "40",
-            "--no-audit",
             "--json",
             str(js),
             "--out",
             str(out),
             "--quiet",
+            # the stages whose checks the test reads, and the rollouts that fail
+            "--stages",
+            "static,geometry,cylinders,rollouts,bond_graphs",
         ]
     )
     assert rc == 1

@@ -103,7 +103,8 @@ def test_sea_option_runs_the_crane_in_an_irregular_sea(tmp_path):
     rc = main(
         [
             *("--model", "crane", "--sea", "2.5", "8", "--heading", "90", "--duration", "1"),
-            *("--no-report", "--no-audit", "--samples", "20", "--quiet", "--json", str(js)),
+            *("--no-report", "--samples", "20", "--quiet", "--json", str(js)),
+            *("--stages", "vessel"),  # what --sea changes; the others have tests of their own
         ]
     )
     assert rc == 0

@@ -196,7 +196,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--no-audit",
         action="store_true",
-        help="skip the seed-formula audit section (about 15 s)",
+        help="skip the seed-formula audit section",
+    )
+    p.add_argument(
+        "--stages",
+        type=_stage_list,
+        metavar="NAMES",
+        help="run only these stages, comma-separated (of: " + ", ".join(STAGE_NAMES) + "); "
+        "the JSON's options list them (default: every stage)",
     )
     p.add_argument(
         "--quiet",
@@ -209,6 +216,24 @@ def build_parser() -> argparse.ArgumentParser:
         help="show the full traceback of an error instead of one line",
     )
     return p
+
+
+#: The stages ``--stages`` may name: validate.runner.STAGES's and the seed audit, spelled here
+#: so that ``validate --help`` imports no stage (tests/test_cli.py holds the lists equal).
+STAGE_NAMES = (
+    "static", "fmu", "geometry", "cylinders", "rollouts", "vessel", "ahc", "hydraulics",
+    "speed_accuracy", "bond_graphs", "performance", "audit",
+)  # fmt: skip
+
+
+def _stage_list(text: str) -> tuple[str, ...]:
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    bad = [n for n in names if n not in STAGE_NAMES]
+    if not names or bad:
+        raise argparse.ArgumentTypeError(
+            f"stages among {', '.join(STAGE_NAMES)}, comma-separated; got {text!r}"
+        )
+    return names
 
 
 def _print_table(checks, *, quiet: bool, out=sys.stdout) -> None:
@@ -324,6 +349,7 @@ def _run(args, argv: list[str]) -> int:
         sea=tuple(args.sea) if args.sea else None,
         heading_deg=args.heading,
         rao=args.rao,
+        stages=args.stages,
     )
     if args.fmu:
         from .stages.fmu_import import load_map
@@ -398,7 +424,10 @@ def _run(args, argv: list[str]) -> int:
 
         start = time.perf_counter()
         done, audit["rows"], audit["paths"] = run_all(
-            targets, opts, folder, audit=not args.no_audit
+            targets,
+            opts,
+            folder,
+            audit=not args.no_audit and (args.stages is None or "audit" in args.stages),
         )
         runs.extend(done)
         if folder is not None:

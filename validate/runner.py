@@ -192,6 +192,8 @@ def _jobs_for(targets, opts: RunOptions) -> list[tuple]:
     jobs = []
     for i, (model, mjcf, shipped) in enumerate(targets):
         for name, _ in STAGES:
+            if opts.stages is not None and name not in opts.stages:
+                continue
             if name == "fmu" and opts.fmu_map is None:
                 continue
             if name == "rollouts" and shipped and mjcf is not None:

@@ -27,6 +27,7 @@ def results_document(runs, opts, audit: list[dict] | None = None) -> dict:
             "duration_s": opts.duration_s,
             "dt_s": opts.dt_s,
             "integrator": opts.integrator,
+            **({"stages": list(opts.stages)} if opts.stages is not None else {}),
         },
         "summary": {
             "checks": len(checks),

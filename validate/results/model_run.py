@@ -70,6 +70,7 @@ class RunOptions:
         heading_deg: the irregular sea's heading relative to the ship [deg] (90: beam).
         rao: a CSV file of the vessel's RAOs for ``vessel_irregular``, or None (the MSS
             supply vessel's).
+        stages: the stages to run (``--stages``), or None for every one.
         fmu_map: a checked :class:`validate.stages.fmu_import.FmuMap` (``--fmu``/``--map``): the
             ``fmu`` stage cross-checks that FMU; None: no such stage.
         derived_mjcf: URDF path → :func:`validate.engines.urdf_mujoco.derive`'s record (or ``from``
@@ -89,6 +90,8 @@ class RunOptions:
     sea: tuple[float, float] | None = None
     heading_deg: float = 90.0
     rao: str | None = None
+    #: The stages to run (names of :data:`validate.runner.STAGES`), or None: all of them.
+    stages: tuple[str, ...] | None = None
     fmu_map: object | None = None
     derived_mjcf: dict = field(default_factory=dict)
     derived_files: list = field(default_factory=list)
