@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -30,8 +31,11 @@ def pytest_report_header(config):
 @pytest.fixture(scope="session", autouse=True)
 def kernel_cache(tmp_path_factory):
     """A fresh on-disk kernel cache for the session (the CLI's subprocesses inherit it), so the
-    suite neither reads nor writes the user's cache and always compiles once from cold."""
-    folder = tmp_path_factory.mktemp("kernels")
+    suite neither reads nor writes the user's cache and always compiles once from cold; or
+    the folder in ``BGCRANE_TEST_KERNEL_CACHE`` (the mutation check shares one between its
+    runs: kernels are keyed by their source, so a mutant's changed kernel gets its own)."""
+    shared = os.environ.get("BGCRANE_TEST_KERNEL_CACHE")
+    folder = Path(shared) if shared else tmp_path_factory.mktemp("kernels")
     before = os.environ.get(CACHE_ENV)
     os.environ[CACHE_ENV] = str(folder)
     yield folder
@@ -48,7 +52,8 @@ def run_cache(tmp_path_factory):
     computes each once per session."""
     from bgcrane.scenarios import RUN_CACHE_ENV
 
-    folder = tmp_path_factory.mktemp("runs")
+    shared = os.environ.get("BGCRANE_TEST_RUN_CACHE")  # as the kernel cache's (keyed by inputs)
+    folder = Path(shared) if shared else tmp_path_factory.mktemp("runs")
     before = os.environ.get(RUN_CACHE_ENV)
     os.environ[RUN_CACHE_ENV] = str(folder)
     yield folder

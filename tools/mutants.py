@@ -488,6 +488,11 @@ def _apply(root: Path, m: Mutant) -> None:
 def _pytest(root: Path, args: tuple[str, ...]) -> tuple[bool, str, float]:
     """Run pytest in ``root`` on ``args``; (passed, first failing test, seconds)."""
     env = dict(os.environ, PYTHONPATH=str(root), PYTHONDONTWRITEBYTECODE="1")
+    # One kernel cache and run cache for every run (tests/conftest.py honours these): keyed
+    # by their source and inputs, so a mutant's changed kernel or run gets its own entry and
+    # the unchanged ones are compiled once, not once per mutant.
+    env.setdefault("BGCRANE_TEST_KERNEL_CACHE", str(root.parent / "kernel-cache"))
+    env.setdefault("BGCRANE_TEST_RUN_CACHE", str(root.parent / "run-cache"))
     start = time.perf_counter()
     proc = subprocess.run(
         # its own temporary root (pytest would delete other sessions' folders under
@@ -530,6 +535,12 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--only", nargs="*", default=None, help="run these mutant ids only")
     parser.add_argument("--list", action="store_true", help="list the mutants and exit")
+    parser.add_argument(
+        "--jobs",
+        type=int,
+        default=min(2, os.cpu_count() or 1),
+        help="mutants (and baselines) run at once (default: the cores, at most 2)",
+    )
     args = parser.parse_args(argv)
     chosen = [m for m in MUTANTS if args.only is None or m.id in args.only]
     if args.list:
@@ -547,24 +558,37 @@ def main(argv: list[str] | None = None) -> int:
         if not where.startswith(str(base)):
             print(f"the copy does not import itself (bgcrane from {where})", file=sys.stderr)
             return 2
-        # The unmutated code must pass every selection, or a "kill" would mean nothing.
-        for args_ in dict.fromkeys(m.tests for m in chosen):
-            ok, first, seconds = _pytest(base, args_)
-            if not ok:
-                print(f"baseline fails ({' '.join(args_)}): {first}", file=sys.stderr)
-                return 2
-            print(f"baseline passes  {' '.join(args_)}  ({seconds:.0f} s)", flush=True)
-        killed = 0
-        for m in chosen:
+        from concurrent.futures import ThreadPoolExecutor
+
+        workers = max(1, min(args.jobs, len(chosen)))
+        # The unmutated code must pass every selection, or a "kill" would mean nothing (each
+        # selection once, however many mutants share it).
+        selections = list(dict.fromkeys(m.tests for m in chosen))
+        with ThreadPoolExecutor(workers) as pool:
+            for args_, (ok, first, seconds) in zip(
+                selections, pool.map(lambda a: _pytest(base, a), selections), strict=True
+            ):
+                if not ok:
+                    print(f"baseline fails ({' '.join(args_)}): {first}", file=sys.stderr)
+                    return 2
+                print(f"baseline passes  {' '.join(args_)}  ({seconds:.0f} s)", flush=True)
+
+        def one(m: Mutant) -> tuple[Mutant, bool, str, float]:
             root = Path(tmp) / m.id
             shutil.copytree(base, root)
             _apply(root, m)
-            ok, first, seconds = _pytest(root, m.tests)
-            verdict = "SURVIVED" if ok else "killed  "
-            killed += not ok
-            by = "" if ok else f" by {first}"
-            print(f"{verdict} {m.id}: {m.what}{by} ({seconds:.0f} s)", flush=True)
-            shutil.rmtree(root, ignore_errors=True)
+            try:
+                return (m, *_pytest(root, m.tests))
+            finally:
+                shutil.rmtree(root, ignore_errors=True)
+
+        killed = 0
+        with ThreadPoolExecutor(workers) as pool:
+            for m, ok, first, seconds in pool.map(one, chosen):
+                verdict = "SURVIVED" if ok else "killed  "
+                killed += not ok
+                by = "" if ok else f" by {first}"
+                print(f"{verdict} {m.id}: {m.what}{by} ({seconds:.0f} s)", flush=True)
     print(f"{killed} killed of {len(chosen)}")
     return 0 if killed == len(chosen) else 1
 
