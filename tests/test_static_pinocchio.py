@@ -247,3 +247,18 @@ def test_a_badly_conditioned_mass_matrix_gets_the_solves_round_off(tmp_path):
     checks = {c.name.split("/", 1)[1]: c for c in run_static_check(model, samples=50)}
     aba = checks["q̈ (aba) vs pinocchio"]
     assert aba.passed and aba.tolerance == pytest.approx(bound, rel=0.5)
+
+
+def test_relative_errors_are_the_largest_difference_over_the_largest_reference():
+    """The harness's error measure by hand: max |native − ref| over the largest |ref| (a
+    harness that compares wrongly is as bad as a model that is wrong)."""
+    from validate.stages.static_check import relative_errors
+
+    ref = np.array([[1.0, -4.0], [2.0, 0.5]])
+    nat = ref + np.array([[0.0, 0.02], [-0.01, 0.0]])
+    err, per = relative_errors(nat, ref)
+    assert err == pytest.approx(0.02 / 4.0, rel=1e-15)
+    np.testing.assert_allclose(per, [0.02 / 4.0, 0.01 / 4.0], rtol=1e-15)
+    # a reference zero up to round-off is judged against the physical scale given
+    err, _ = relative_errors(np.array([[1e-9]]), np.array([[1e-17]]), fallback_scale=2.0)
+    assert err == pytest.approx((1e-9 - 1e-17) / 2.0, rel=1e-12)

@@ -380,7 +380,7 @@ MUTANTS = (
         "bgcrane/codegen.py",
         'if op in "+*" and right < left:',
         'if op in "+-*" and right < left:',
-        ("tests/test_kernels.py", "-k", "reference_on_chains and c"),
+        ("tests/test_kernels.py::test_kernels_equal_the_reference_on_chains_and_trees[c]",),
         "the tracer swaps the operands of a subtraction as if it commuted",
     ),
     Mutant(
@@ -456,6 +456,33 @@ MUTANTS = (
         ("tests/test_hydraulic_kernel.py", "-k", "every_rule or central_differences"),
         "the traced derivative of a product drops a factor: the stiff integrator's Jacobian "
         "is wrong where two states multiply",
+    ),
+    Mutant(
+        "orifice_laminar_exponent",
+        "bgcrane/oil.py",
+        "/ (drop_pa * drop_pa + laminar_pressure_pa * laminar_pressure_pa) ** 0.25",
+        "/ (drop_pa * drop_pa + laminar_pressure_pa * laminar_pressure_pa) ** 0.5",
+        ("tests/test_hydraulics.py", "-k", "steady_state"),
+        "the orifice law's root is the square, not the fourth: the turbulent flow no longer "
+        "grows with √Δp (the open valve's steady state, solved from Bernoulli, disagrees)",
+    ),
+    Mutant(
+        "relief_opens_below_its_setting",
+        "bgcrane/hydraulics.py",
+        "opening = ops_for(drop_pa).maximum(drop_pa - crack, 0.0)",
+        "opening = ops_for(drop_pa).maximum(drop_pa + crack, 0.0)",
+        ("tests/test_hydraulics.py",),
+        "the pump's relief valve passes oil below its cracking pressure: the supply line "
+        "cannot hold the pressure that holds the crane",
+    ),
+    Mutant(
+        "harness_error_scale",
+        "validate/stages/static_check.py",
+        "per = flat_d.max(axis=1) / scale",
+        "per = flat_d.max(axis=1) / (10.0 * scale)",
+        ("tests/test_static_pinocchio.py", "-k", "relative_errors"),
+        "the harness divides its errors by ten: every static check would pass a model ten "
+        "times worse than it says",
     ),
 )
 
