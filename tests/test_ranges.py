@@ -121,9 +121,9 @@ def test_a_module_carries_the_engines_marker_exactly_when_it_can_reach_an_engine
 
 
 def test_the_rule_sees_both_kinds():
-    # The classification is not vacuous: the CLI's tests reach an engine (through the sweep's
-    # Dask), the MuJoCo facts directly, the README's examples by exec; the oil's tests do not.
-    assert "distributed" in touches_an_engine(ROOT / "tests" / "test_cli.py")
+    # The classification is not vacuous: the CLI's tests reach an engine (through the harness),
+    # the MuJoCo facts directly, the README's examples by exec; the oil's tests do not.
+    assert touches_an_engine(ROOT / "tests" / "test_cli.py").split(" -> ")[-1] in ENGINE_PACKAGES
     assert touches_an_engine(ROOT / "tests" / "test_engine_facts.py").endswith("mujoco")
     assert "do not show" in touches_an_engine(ROOT / "tests" / "test_readme.py")
     assert touches_an_engine(ROOT / "tests" / "test_hydraulic_kernel.py") == ""
