@@ -52,7 +52,7 @@ import numpy as np
 
 from . import closed_form as cf
 from . import codegen
-from .cylinders import planar_triangle
+from .cylinders import planar_triangle, triangle_arm
 from .errors import InputError, NumericalError
 from .newton_euler import bias, link_constants, mass_matrix, solve_mass_matrix
 from .wire import tension as wire_tension
@@ -180,10 +180,6 @@ def _crane_kernels(params: cf.CraneParams):
     from .model import Model
 
     return ModelKernels(Model(cf.crane_chain(params)))
-
-
-def _cos_sin_off(tri) -> tuple[float, float]:
-    return float(np.cos(tri.offset_rad)), float(np.sin(tri.offset_rad))
 
 
 # ---------------------------------------------------------------------------- feedback control
@@ -450,19 +446,11 @@ class CraneRollout:
         k.l1, k.one = float(params.l1), 1.0
         eq = system.equipment
         self._motor = system.model.joint_names.index(eq.slew_motor.joint)
-        # The cylinders' triangles (L² = a² + b² − 2ab cos θ', T = ab sin θ' / L), stacked:
-        # one row per cylinder, computed together.
+        # The cylinders' triangles (L² = a² + b² − 2ab cos θ', T = ab sin θ' / L): their
+        # moment arms by cylinders.triangle_arm, the formula CraneSystem's transformer uses.
         tris = [planar_triangle(chain, cyl) for cyl in eq.cylinders.values()]
-        joints = [t.joint_index for t in tris]
-        self._cyl_joints = tuple(joints)
-        contiguous = joints == list(range(joints[0], joints[0] + len(joints))) if joints else True
-        self._cyl_rows = slice(joints[0], joints[0] + len(joints)) if contiguous else joints
-        self._cyl_table = np.array(
-            [
-                (t.a_m**2 + t.b_m**2, 2.0 * t.a_m * t.b_m, t.a_m * t.b_m, *_cos_sin_off(t))
-                for t in tris
-            ]
-        ).reshape(len(tris), 5)
+        self._tris = tuple(tris)
+        self._cyl_joints = tuple(t.joint_index for t in tris)
         k.damping = tuple(float(d) for d in system.damping_n_m_s)
         k.d1, k.d2, k.d3 = k.damping
         k.h = float(params.h)
@@ -487,8 +475,6 @@ class CraneRollout:
                 self._filled.clear()
             k = self._filled[batch] = self._k.filled(batch)
             k.half3, k.one3 = np.full((3, batch), 0.5), np.ones((3, batch))
-            rows = [np.repeat(col[:, None], batch, axis=1) for col in self._cyl_table.T]
-            k.cyl_a2b2, k.cyl_two_ab, k.cyl_ab, k.cyl_c_off, k.cyl_s_off = rows
         return k
 
     def _sheave_on_jib_axis(self, system) -> float:
@@ -578,10 +564,12 @@ class CraneRollout:
             h3 = h3 + k.d3 * d3
         drive = [None, None, None]  # T u, by joint
         if (u is not None or aux is not None) and self._cyl_joints:
-            cj, sj = trig_c[self._cyl_rows], trig_s[self._cyl_rows]
-            cos_t = cj * k.cyl_c_off - sj * k.cyl_s_off  # cos(θ + θ'₀), (ncyl, batch)
-            sin_t = sj * k.cyl_c_off + cj * k.cyl_s_off
-            arm = k.cyl_ab * sin_t / ops.sqrt(k.cyl_a2b2 - k.cyl_two_ab * cos_t)  # dL/dθ
+            # dL/dθ of each cylinder by the triangle's one formula (cylinders.triangle_arm, as
+            # CraneSystem's transformer), on the joint's cos and sin rows or tracers
+            arm = [
+                triangle_arm(tri, trig_c[j], trig_s[j], ops.sqrt)
+                for tri, j in zip(self._tris, self._cyl_joints, strict=True)
+            ]
         if aux is not None:
             aux["actuator_rates"] = [v[self._motor]] + [
                 arm[i] * v[j] for i, j in enumerate(self._cyl_joints)
@@ -589,7 +577,7 @@ class CraneRollout:
         if u is not None:
             drive[self._motor] = u[0]
             if self._cyl_joints:
-                forces = arm * u[1 : 1 + len(self._cyl_joints)]
+                forces = [arm[i] * u[1 + i] for i in range(len(self._cyl_joints))]
                 for i, j in enumerate(self._cyl_joints):
                     drive[j] = forces[i] if drive[j] is None else drive[j] + forces[i]
         if self.payload:
@@ -665,13 +653,10 @@ class CraneRollout:
 
     # ------------------------------------------------------------------ compiled kernel
     def _trace_constants(self) -> _Constants:
-        """The constants for tracing: floats (written into the source by ``repr``), the
-        stacked cylinder rows as :class:`bgcrane.codegen.Vec` of floats."""
+        """The constants for tracing: floats (written into the source by ``repr``)."""
         k = object.__new__(_Constants)
         k.__dict__.update(vars(self._k))
         k.half3, k.one3 = 0.5, 1.0
-        cols = [codegen.Vec(float(x) for x in col) for col in self._cyl_table.T]
-        k.cyl_a2b2, k.cyl_two_ab, k.cyl_ab, k.cyl_c_off, k.cyl_s_off = cols
         return k
 
     def traced_acceleration(self, q, v, u=None, aux=None) -> list:

@@ -63,7 +63,7 @@ MUTANTS = (
         "bgcrane/cylinders.py",
         "    return ab * sin_t / sqrt(tri.a_m**2 + tri.b_m**2 - 2.0 * ab * cos_t)\n",
         "    return ab * sin_t / sqrt(tri.a_m**2 + tri.b_m**2 - 2.0 * ab * cos_t) * (1 + 1e-6)\n",
-        ("tests/test_rollouts.py", "-k", "budget"),
+        ("tests/test_rollouts.py", "-k", "budget or rk4_trajectories_agree"),
         "the cylinders' moment arm dL/dθ is 1e-6 too large (the energy budget must see it)",
     ),
     Mutant(
