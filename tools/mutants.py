@@ -565,8 +565,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--jobs",
         type=int,
-        default=min(2, os.cpu_count() or 1),
-        help="mutants (and baselines) run at once (default: the cores, at most 2)",
+        default=1,
+        help="mutants (and baselines) run at once (default 1: two at once sharing the kernel "
+        "cache failed a baseline in CI, test_fast_vessel's newton_euler, though it passes alone)",
     )
     args = parser.parse_args(argv)
     chosen = [m for m in MUTANTS if args.only is None or m.id in args.only]
