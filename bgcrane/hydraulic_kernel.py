@@ -24,7 +24,7 @@ import numpy as np
 
 from .errors import InputError, NumericalError
 from .fast import CraneRollout
-from .hydraulics import LOSSES, CylinderBench, HydraulicCrane
+from .hydraulics import LOSSES, CylinderBench, HydraulicCrane, absolute_tolerances
 from .hydraulics import simulate as simulate_reference
 from .stiff import StiffKernel
 
@@ -241,11 +241,7 @@ def simulate(
     off = kernel.off
     circ.check_spools(x0[off:])
     t_eval = np.linspace(0.0, float(t_final_s), int(samples))
-    atol = np.full(kernel.n, 1e-9)
-    atol[off : off + len(circ.names)] = [
-        1e-9 if k.endswith(("spool", "spool_rate")) else 1e-13 for k in circ.names
-    ]
-    atol[-3:] = 1e-6
+    atol = absolute_tolerances(plant)
     y0 = np.concatenate([x0, np.zeros(3)])
     with np.errstate(all="ignore"):  # the state is checked below, not warned about
         run = kernel.kernel.integrate(

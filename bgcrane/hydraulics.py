@@ -41,6 +41,7 @@ __all__ = [
     "Pump",
     "Relief",
     "Valve",
+    "absolute_tolerances",
     "check_valve_area",
     "hydraulics_path",
     "load_hydraulics",
@@ -1038,6 +1039,20 @@ def _sparsity(rhs, y0: np.ndarray, n: int, off: int, circ: Circuit) -> np.ndarra
     return pattern
 
 
+def absolute_tolerances(plant) -> np.ndarray:
+    """The integrators' absolute tolerances of a plant's state with its three work states,
+    shape (plant.n + 3,): 1e-9 for the mechanics and the spools [m, rad, m/s], 1e-13 m³ for
+    the oil volumes, 1e-6 J for the works."""
+    circ = plant.circuit
+    off = plant.n - circ.n
+    atol = np.full(plant.n + 3, 1e-9)
+    atol[off : off + circ.n] = [
+        1e-9 if k.endswith(("spool", "spool_rate")) else 1e-13 for k in circ.names
+    ]
+    atol[-3:] = 1e-6
+    return atol
+
+
 def simulate(
     plant,
     x0,
@@ -1094,11 +1109,7 @@ def simulate(
         _, xdot, w, mech = parts(t, y[: plant.n])
         return np.concatenate([xdot, [w["pump"], _losses(w) + mech, w["tank"]]])
 
-    atol = np.full(plant.n + 3, 1e-9)
-    atol[off : off + len(circ.names)] = [
-        1e-9 if k.endswith(("spool", "spool_rate")) else 1e-13 for k in circ.names
-    ]
-    atol[-3:] = 1e-6
+    atol = absolute_tolerances(plant)
     t_eval = np.linspace(0.0, float(t_final_s), int(samples))
     y0 = np.concatenate([x0, np.zeros(3)])
     extra = {}

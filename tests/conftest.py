@@ -28,39 +28,37 @@ def pytest_report_header(config):
     )
 
 
+def _session_folder(tmp_path_factory, variable: str, shared_variable: str, name: str):
+    """Point ``variable`` at a fresh folder for the session (or the one in
+    ``shared_variable``), then restore it."""
+    shared = os.environ.get(shared_variable)
+    folder = Path(shared) if shared else tmp_path_factory.mktemp(name)
+    before = os.environ.get(variable)
+    os.environ[variable] = str(folder)
+    yield folder
+    if before is None:
+        os.environ.pop(variable, None)
+    else:
+        os.environ[variable] = before
+
+
 @pytest.fixture(scope="session", autouse=True)
 def kernel_cache(tmp_path_factory):
     """A fresh on-disk kernel cache for the session (the CLI's subprocesses inherit it), so the
     suite neither reads nor writes the user's cache and always compiles once from cold; or
     the folder in ``BGCRANE_TEST_KERNEL_CACHE`` (the mutation check shares one between its
     runs: kernels are keyed by their source, so a mutant's changed kernel gets its own)."""
-    shared = os.environ.get("BGCRANE_TEST_KERNEL_CACHE")
-    folder = Path(shared) if shared else tmp_path_factory.mktemp("kernels")
-    before = os.environ.get(CACHE_ENV)
-    os.environ[CACHE_ENV] = str(folder)
-    yield folder
-    if before is None:
-        os.environ.pop(CACHE_ENV, None)
-    else:
-        os.environ[CACHE_ENV] = before
+    yield from _session_folder(tmp_path_factory, CACHE_ENV, "BGCRANE_TEST_KERNEL_CACHE", "kernels")
 
 
 @pytest.fixture(scope="session", autouse=True)
 def run_cache(tmp_path_factory):
     """A fresh run cache for the session (the hydraulic lift's run, the report's audit: the
     CLI's subprocesses inherit it), so the suite neither reads nor writes the user's cache, and
-    computes each once per session."""
+    computes each once per session; or ``BGCRANE_TEST_RUN_CACHE``'s (keyed by inputs)."""
     from bgcrane.scenarios import RUN_CACHE_ENV
 
-    shared = os.environ.get("BGCRANE_TEST_RUN_CACHE")  # as the kernel cache's (keyed by inputs)
-    folder = Path(shared) if shared else tmp_path_factory.mktemp("runs")
-    before = os.environ.get(RUN_CACHE_ENV)
-    os.environ[RUN_CACHE_ENV] = str(folder)
-    yield folder
-    if before is None:
-        os.environ.pop(RUN_CACHE_ENV, None)
-    else:
-        os.environ[RUN_CACHE_ENV] = before
+    yield from _session_folder(tmp_path_factory, RUN_CACHE_ENV, "BGCRANE_TEST_RUN_CACHE", "runs")
 
 
 @pytest.fixture(scope="session")
