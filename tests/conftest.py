@@ -32,7 +32,16 @@ def _session_folder(tmp_path_factory, variable: str, shared_variable: str, name:
     """Point ``variable`` at a fresh folder for the session (or the one in
     ``shared_variable``), then restore it."""
     shared = os.environ.get(shared_variable)
-    folder = Path(shared) if shared else tmp_path_factory.mktemp(name)
+    if shared:
+        folder = Path(shared)
+    elif os.environ.get("PYTEST_XDIST_WORKER"):
+        # pytest-xdist's workers share their session's base folder (each has its own below
+        # it): one cache for all of them, written whole or not at all (os.replace), so two
+        # workers that build the same kernel at once both get a whole one.
+        folder = tmp_path_factory.getbasetemp().parent / name
+        folder.mkdir(exist_ok=True)
+    else:
+        folder = tmp_path_factory.mktemp(name)
     before = os.environ.get(variable)
     os.environ[variable] = str(folder)
     yield folder

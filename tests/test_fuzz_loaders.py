@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import random
 import re
 import time
 
@@ -290,5 +291,11 @@ def test_the_generator_makes_urdfs_that_load(workdir):
         except BgcraneError:
             return False
 
-    found = find(generated_urdf(), loads, settings=settings(max_examples=200, database=None))
+    # A fixed seed: the search's outcome must not depend on which worker or run draws it.
+    found = find(
+        generated_urdf(),
+        loads,
+        settings=settings(max_examples=200, database=None),
+        random=random.Random(0),
+    )
     assert loads(found)

@@ -520,10 +520,12 @@ def _pytest(root: Path, args: tuple[str, ...]) -> tuple[bool, str, float]:
     # the unchanged ones are compiled once, not once per mutant.
     env.setdefault("BGCRANE_TEST_KERNEL_CACHE", str(root.parent / "kernel-cache"))
     env.setdefault("BGCRANE_TEST_RUN_CACHE", str(root.parent / "run-cache"))
+    # Its own temporary root, made here: pytest empties a --basetemp as its session starts,
+    # so two runs given the same one (a baseline and a mutant at once) delete each other's
+    # folders, and without one it would delete other sessions' under /tmp/pytest-of-USER.
+    basetemp = tempfile.mkdtemp(prefix=".pytest-", dir=root.parent)
     start = time.perf_counter()
     proc = subprocess.run(
-        # its own temporary root (pytest would delete other sessions' folders under
-        # /tmp/pytest-of-USER, such as a suite's running beside it)
         [
             sys.executable,
             "-m",
@@ -533,7 +535,7 @@ def _pytest(root: Path, args: tuple[str, ...]) -> tuple[bool, str, float]:
             "-rf",
             "-p",
             "no:cacheprovider",
-            f"--basetemp={root / '.pytest-tmp'}",
+            f"--basetemp={basetemp}",
             *args,
         ],
         cwd=root,
@@ -542,6 +544,7 @@ def _pytest(root: Path, args: tuple[str, ...]) -> tuple[bool, str, float]:
         text=True,
     )
     seconds = time.perf_counter() - start
+    shutil.rmtree(basetemp, ignore_errors=True)
     failed = re.findall(r"^(?:FAILED|ERROR) (\S+)", proc.stdout, re.M)
     return proc.returncode == 0, (failed[0] if failed else proc.stdout[-300:]), seconds
 
@@ -565,9 +568,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--jobs",
         type=int,
-        default=1,
-        help="mutants (and baselines) run at once (default 1: two at once sharing the kernel "
-        "cache failed a baseline in CI, test_fast_vessel's newton_euler, though it passes alone)",
+        default=2,
+        help="mutants (and baselines) run at once (default 2, the cores CI has; each run has "
+        "its own temporary root, and the caches are written whole or not at all)",
     )
     args = parser.parse_args(argv)
     chosen = [m for m in MUTANTS if args.only is None or m.id in args.only]

@@ -5,9 +5,9 @@
 #    "oldest": the floors pyproject.toml claims, pinned in constraints/oldest.txt (.venv-oldest);
 #    BGCRANE_ENGINES=newest|oldest|both picks (default: both in CI, where CI=true; else newest);
 # 2. Chromium from the Debian packages for the report's browser test (when root or sudo);
-# 3. pytest in each environment, with any arguments passed through: every test in the newest
-#    range, the tests marked 'engines' (those that can reach what the ranges differ in) in
-#    the oldest.
+# 3. pytest in each environment on every core (pytest-xdist), with any arguments passed
+#    through: every test in the newest range, the tests marked 'engines' (those that can
+#    reach what the ranges differ in) in the oldest.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [ "${CI:-}" = "true" ]; then default=both; else default=newest; fi
@@ -51,6 +51,12 @@ for range in "${ranges[@]}"; do
   # module to the rule), the tests of bgcrane alone run once, in the newest range.
   select=()
   if [ "$range" = "oldest" ]; then select=(-m engines); fi
-  "$venv/bin/python" -m pytest --basetemp="$basetemp" ${select[@]+"${select[@]}"} "$@"
+  # Both cores (pytest-xdist; BGCRANE_TEST_WORKERS=0 runs in this process): the workers
+  # share one kernel cache and run cache (tests/conftest.py), written whole or not at all,
+  # and a worker that is idle takes tests queued for the other (worksteal), so the long
+  # tests do not leave one core waiting at the end.
+  workers=(-n "${BGCRANE_TEST_WORKERS:-auto}" --dist worksteal)
+  "$venv/bin/python" -m pytest --basetemp="$basetemp" "${workers[@]}" \
+    ${select[@]+"${select[@]}"} "$@"
   rm -rf "$basetemp"
 done
