@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from validate.tolerances import tolerance
+from validate.tolerances import round_up
 from validate.vessel_stage import vessel_budget
 
 from bgcrane.crane_system import CraneSystem
@@ -88,7 +88,11 @@ def test_the_winch_closes_the_energy_budget():
 def test_mujoco_pays_out_the_same_wire():
     """MuJoCo's wire continued into the jib to a carriage on a prescribed slide (s = l₀ − L₀):
     its own spring, damper or cable law on l − L₀ and l̇ − L̇₀, against the native winch, the
-    same RK4 stages: round-off (measured 6.1e-16 rad, 4.9e-15 m over 3 s)."""
+    same RK4 stages: round-off only, so the bounds are 100 × the errors measured (the margin
+    validate/results/tolerances.py gives round-off), rounded up: joints 6.1e-16 rad → 6.1e-14
+    rad, payload centre 4.9e-15 m → 4.9e-13 m (largest coordinate, over 3 s; measured
+    5.6e-16 rad and 4.9e-15 m with mujoco 4.2.0, 6.1e-16 rad before), not the general vessel
+    bounds (1e-10 rad, 1e-8 m), 10⁵ to 10⁶ times the error."""
     from validate.rollouts import engine_law
     from validate.vessel_backend import VesselRig
 
@@ -97,8 +101,8 @@ def test_mujoco_pays_out_the_same_wire():
     rig = VesselRig(s.vessel, damping_n_m_s=s.damping_n_m_s, actuators=s.actuators, winch=True)
     a = integrate(system, q0, v0, dt=DT, duration_s=3.0, controller=payout)
     b = integrate(rig, q0, v0, dt=DT, duration_s=3.0, controller=payout)
-    assert np.max(np.abs(a["q"][:, :3] - b["q"][:, :3])) < tolerance("vessel_trajectory").value
-    assert np.max(np.abs(a["q"][:, 3:6] - b["q"][:, 3:6])) < tolerance("vessel_payload").value
+    assert np.max(np.abs(a["q"][:, :3] - b["q"][:, :3])) < round_up(100 * 6.1e-16)
+    assert np.max(np.abs(a["q"][:, 3:6] - b["q"][:, 3:6])) < round_up(100 * 4.9e-15)
     assert np.array_equal(a["q"][:, 6], b["q"][:, 6])
     assert np.ptp(a["q"][:, 6]) > 0.1  # the wire was paid out and hauled in
 
