@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from validate.rollout_stage import budget_key
-from validate.tolerances import tolerance
+from validate.tolerances import round_up, tolerance
 
 import bgcrane
 from bgcrane.scenarios import SCENARIOS, get_scenario
@@ -23,8 +23,10 @@ TOL = {
     "rk4_drift_rel": tolerance("energy_drift").shipped,
     "reference_drift_rel": tolerance("reference_drift").shipped,
     # Native and MuJoCo energy functions on the same state: round-off of ~10 terms of up to
-    # 2e6 J, so 1e-12 relative to the total's size.
-    "energy_cross_rel": 1e-12,
+    # 2e6 J; measured ≤ 1.2e-15 of the total's size (crane_hydraulic_lift; the constant offset
+    # to mjData.energy varies by ≤ 1.1e-15), so 100 x that, rounded up (the table's round-off
+    # margin).
+    "energy_cross_rel": round_up(100 * 1.19e-15),
 }
 
 
@@ -64,8 +66,9 @@ CHAINS = ("pendulum_free", "pendulum_damped", "pendulum_torque", "arm_damped", "
 
 @pytest.mark.parametrize("name", CHAINS)
 def test_rk4_trajectories_agree(runs, name):
-    """Pendulum, arm and free crane: native RK4 and MuJoCo RK4 at 1 ms agree to 1e-8 rad on
-    every joint over the whole run (at least 10 s)."""
+    """Pendulum, arm and free crane: native RK4 and MuJoCo RK4 at 1 ms agree on every joint
+    over the whole run (at least 10 s) within the shipped 'trajectory' bound (100 x the
+    measured round-off)."""
     r = runs[name]
     assert r["native"]["t"][-1] >= 10.0
     assert max(r["errors"]["joint_max_rad"]) < TOL["joint_rad"]
@@ -73,8 +76,9 @@ def test_rk4_trajectories_agree(runs, name):
 
 @pytest.mark.parametrize("name", ["crane_lift", "crane_hydraulic_lift", "crane_slack"])
 def test_payload_trajectories_agree(runs, name):
-    """Crane with wire and ball (lift, the oil's recorded efforts, slack wire): joints agree to
-    1e-10 rad and the payload centre to 1e-8 m, MuJoCo's wire semantics on both sides."""
+    """Crane with wire and ball (lift, the oil's recorded efforts, slack wire): joints and the
+    payload centre agree within the shipped 'trajectory_lift' and 'payload' bounds (100 x the
+    measured round-off), MuJoCo's wire semantics on both sides."""
     e = runs[name]["errors"]
     assert max(e["joint_max_rad"]) < TOL["lift_joint_rad"]
     assert e["payload_max_m"] < TOL["lift_payload_m"]
@@ -82,9 +86,10 @@ def test_payload_trajectories_agree(runs, name):
 
 @pytest.mark.parametrize("name", [n for n in SCENARIOS if get_scenario(n).conservative])
 def test_energy_drift_conservative(runs, references, name):
-    """Undamped, unactuated runs: native RK4 drift over 10 s at 1 ms is below 1e-6 of the
-    largest kinetic energy and within 10x MuJoCo's RK4 drift (plus 1e-13, so that two runs
-    both at round-off level compare); DOP853's drift is below 1e-9."""
+    """Undamped, unactuated runs: native RK4 drift over 10 s at 1 ms is within the shipped
+    'energy_drift' bound (of the largest kinetic energy) and within 10x MuJoCo's RK4 drift
+    (plus 1e-13, so that two runs both at round-off level compare); DOP853's drift within the
+    shipped 'reference_drift' bound."""
     native, mj = runs[name]["energy_native"], runs[name]["energy_mujoco"]
     assert native["drift_rel"] < TOL["rk4_drift_rel"]
     assert native["drift_rel"] <= 10.0 * mj["drift_rel"] + 1e-13
@@ -117,8 +122,9 @@ def test_energy_budget_closes(runs, name):
 @pytest.mark.parametrize("name", SCENARIOS)
 def test_energy_functions_agree(runs, name):
     """bgcrane's E = T + V_gravity + V_wire evaluated on MuJoCo's states equals MuJoCo's
-    (computed after mj_forward) to 1e-12 of |E|; MuJoCo's own mjData.energy differs from it
-    by a constant only (the welded pedestal's potential, which Pinocchio's zero leaves out)."""
+    (computed after mj_forward) to round-off (energy_cross_rel of |E|); MuJoCo's own
+    mjData.energy differs from it by a constant only (the welded pedestal's potential, which
+    Pinocchio's zero leaves out)."""
     r = runs[name]
     e = r["mujoco"]["energy"]
     size = np.max(np.abs(e["total"])) + np.max(e["kinetic"])
@@ -138,7 +144,8 @@ def test_no_mujoco_warnings(runs, name):
 
 @pytest.mark.parametrize("name", ["pendulum_damped", "arm_damped"])
 def test_euler_trajectories_agree(euler_runs, name):
-    """Semi-implicit Euler with implicit joint damping: native and MuJoCo agree to 1e-8 rad."""
+    """Semi-implicit Euler with implicit joint damping: native and MuJoCo agree within the
+    shipped 'trajectory' bound."""
     assert max(euler_runs[name]["errors"]["joint_max_rad"]) < TOL["joint_rad"]
 
 
@@ -183,14 +190,24 @@ def _ballistic_error(traj, t0: float, t1: float) -> float:
     return float(np.max(np.linalg.norm(q[window, 3:] - flight, axis=1)))
 
 
+#: The slack ball's largest distance [m] from the free-flight parabola (895 steps of 1 ms), a law
+#: that pulls nothing when slack: round-off, so 100 x the error measured (the margin
+#: validate/results/tolerances.py gives round-off), rounded up. Measured 3.1e-14 m with the
+#: physical law and 1.27e-12 m with the cable: the latter grows linearly with time, the same
+#: rounding of the ball's near-constant horizontal step at |q| ≈ 20 m each step (at most
+#: 895 ulp(20 m) = 3.2e-12 m), so it is round-off, not a force.
+OFF_PARABOLA_M = {"physical": round_up(100 * 3.1e-14), "smooth_cable": round_up(100 * 1.27e-12)}
+
+
 def test_slack_wire_laws(runs, law_runs):
     """The thrown ball slackens the wire (l < l0) on both sides. A slack wire that carries no
     force leaves the ball in free flight: with the physical and the smooth-cable laws the
-    payload follows the parabola from where the wire went slack to within 1e-9 m until it is
-    taut again (round-off: ~1e-13 m), and their tension is never negative; the slack-damped
-    law (MuJoCo < 4.1's tendon) drags the slack ball off the parabola by more than 1 cm and
-    pushes it at the throw (seen: -660 kN). The cable's tension stays within 3 S (MuJoCo's
-    bound), so it snaps taut softer than the physical wire (seen: 378 vs 508 kN)."""
+    payload follows the parabola from where the wire went slack until it is taut again to
+    round-off (OFF_PARABOLA_M: 100 x the measured), and their tension is never negative; the
+    slack-damped law (MuJoCo < 4.1's tendon) drags the slack ball off the parabola by more
+    than 1 cm (seen: 0.49 m) and pushes it at the throw (seen: -660 kN). The cable's tension
+    stays within 3 S (MuJoCo's bound), so it snaps taut softer than the physical wire (seen:
+    378 vs 508 kN)."""
     s = get_scenario("crane_slack")
     rest = s.native_system().rest_length_m
     assert runs["crane_slack"]["native"]["wire_length"].min() < rest
@@ -205,7 +222,7 @@ def test_slack_wire_laws(runs, law_runs):
             assert off_parabola > 1e-2
             assert m["min_tension_n"] < -1e5
         else:
-            assert off_parabola < 1e-9, law
+            assert off_parabola < OFF_PARABOLA_M[law], law
             assert m["min_tension_n"] >= 0.0
     series = law_runs["smooth_cable"][1]
     spring = system.stiffness_n_m * series["stretch"]
