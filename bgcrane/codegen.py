@@ -484,11 +484,20 @@ def ops_for(*xs):
     """The math hooks for these arguments: :data:`TRACE_OPS` if any is traced (a :class:`Var`
     or :class:`Vec`), ``numpy`` if any is an array, else :data:`SCALAR_OPS`; a function
     written once with hooks picks them from its arguments."""
+    for x in xs:  # plain numbers first, by exact type: the reference path's millions of calls
+        if type(x) not in _PLAIN_SCALARS:
+            break
+    else:
+        return SCALAR_OPS
     if any(isinstance(x, Var | Vec) for x in xs):
         return TRACE_OPS
     if any(isinstance(x, np.ndarray) for x in xs):
         return np
     return SCALAR_OPS
+
+
+#: Argument types that are plain numbers (``ops_for``'s first test, by exact type).
+_PLAIN_SCALARS = frozenset({float, int, bool, np.float64})
 
 
 #: Source of the ``_maximum`` helper the traced lines call: numpy's ``maximum`` for floats
