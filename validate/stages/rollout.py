@@ -156,8 +156,8 @@ def scenario_figure(res: dict, path: Path, *, title: str, tip=None) -> Path:
     return save(fig, path)
 
 
-#: Simulated time of the free-motion rollout of a user's own chain [s] (the generic builder
-#: costs ~1 ms per RK4 step, so 2 s keep the run short).
+#: Simulated time of the free-motion rollout of a user's own chain [s] (on the compiled
+#: kernels ~µs per RK4 step; the generic builder, where there is no C compiler, ~1 ms).
 USER_DURATION_S = 2.0
 #: A free-falling robot is often chaotic: two native runs from states this far apart [rad, m]
 #: (a few hundred ulps of a joint angle) say how fast round-off alone grows...
@@ -170,19 +170,25 @@ CHAOS_LIMIT = 1e-9
 def user_rollout(run, model, opts, fig_dir: Path | None) -> None:
     """A user's URDF + MJCF: free motion from a seeded random state, both sides, same step."""
     from bgcrane.chain_system import ChainSystem
-    from bgcrane.integrators import integrate
 
     from ..engines import mujoco_backend
-    from .rollouts import _native_post, energy_metrics, trajectory_errors
+    from .rollouts import _native_post, energy_metrics, integrate_native, trajectory_errors
 
     rng = np.random.default_rng(opts.seed)
     q0 = rng.uniform(-0.5, 0.5, model.dof)
     v0 = np.zeros(model.dof)
     duration = opts.duration_s or USER_DURATION_S
     system = ChainSystem(model, dynamics="model")
-    nat = _native_post(
-        system, integrate(system, q0, v0, dt=opts.dt_s, duration_s=duration, method=opts.integrator)
-    )
+
+    def native(q_start):  # the compiled kernels where bgcrane has them (native_backend)
+        return _native_post(
+            system,
+            integrate_native(
+                system, q_start, v0, dt=opts.dt_s, duration_s=duration, method=opts.integrator
+            ),
+        )
+
+    nat = native(q0)
     mj = mujoco_backend.simulate(
         run.mjcf, q0, v0, duration_s=duration, dt=opts.dt_s, integrator=opts.integrator
     )
@@ -192,11 +198,7 @@ def user_rollout(run, model, opts, fig_dir: Path | None) -> None:
     name = "free_motion"
     # The horizon over which the two sides can be judged: until two native runs CHAOS_PROBE
     # apart separate by CHAOS_LIMIT (the whole run for a machine that is not chaotic).
-    probe = _native_post(
-        system,
-        integrate(system, q0 + CHAOS_PROBE * rng.choice([-1.0, 1.0], model.dof), v0,
-                  dt=opts.dt_s, duration_s=duration, method=opts.integrator),
-    )  # fmt: skip
+    probe = native(q0 + CHAOS_PROBE * rng.choice([-1.0, 1.0], model.dof))
     apart = np.abs(probe["q"][:, : model.dof] - nat["q"][:, : model.dof]).max(axis=1)
     over = np.flatnonzero(apart > CHAOS_LIMIT)
     end = int(over[0]) if over.size else len(apart)
@@ -222,11 +224,13 @@ def user_rollout(run, model, opts, fig_dir: Path | None) -> None:
     checks.append(_drift_ratio_check(run, name, en, em, tight=False))
     entry = _entry(name, "free motion from a seeded random state", duration, opts, err, en, em)
     entry["judged_s"] = horizon_s
+    entry["native_backend"] = nat["backend"]
     run.data["scenarios"] = [entry]
     blocks: list[object] = [
         Paragraph(
             f"Free motion of {run.name} for {duration:g} s from a seeded random state "
-            f"(seed {opts.seed}), natively (generic builder) and in MuJoCo, with "
+            f"(seed {opts.seed}), natively (on the {nat['backend']} path: bgcrane's compiled "
+            f"kernels, or its generic builder in Python) and in MuJoCo, with "
             f"{opts.integrator} at {opts.dt_s:g} s. Judged {note}: a second native run from "
             f"a state {CHAOS_PROBE:g} rad away measures how fast round-off alone grows, and "
             f"the sides are compared while it stays below {CHAOS_LIMIT:g} rad."

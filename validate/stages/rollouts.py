@@ -122,7 +122,6 @@ def run_native(
         InputError: an unknown backend.
     """
     from bgcrane.errors import InputError
-    from bgcrane.fast import compiled_backend, integrate_compiled
 
     if backend not in NATIVE_BACKENDS:
         raise InputError("backend", f"one of {NATIVE_BACKENDS}", repr(backend))
@@ -130,22 +129,45 @@ def run_native(
     law = engine_law(s) if wire_semantics is None else wire_semantics
     system = s.native_system(wire_semantics=law, dynamics=dynamics)
     q0, v0 = np.array(s.q0), np.array(s.v0)
-    if backend == "auto" and compiled_backend(system, s.controller, method) is not None:
-        traj = integrate_compiled(
-            system, q0, v0, dt=dt, duration_s=s.duration_s, controller=s.controller
-        )
-    else:
-        traj = integrate(
-            system,
-            q0,
-            v0,
-            dt=dt,
-            duration_s=s.duration_s,
-            method=method,
-            controller=s.controller,
-        )
-        traj["backend"] = "python"
+    traj = integrate_native(
+        system,
+        q0,
+        v0,
+        dt=dt,
+        duration_s=s.duration_s,
+        method=method,
+        controller=s.controller,
+        backend=backend,
+    )
     return _native_post(system, traj)
+
+
+def integrate_native(
+    system,
+    q0,
+    v0,
+    *,
+    dt: float,
+    duration_s: float,
+    method: str,
+    controller=None,
+    backend: str = "auto",
+) -> dict:
+    """One native run of ``system`` from (q0, v0), shapes (n,): with ``backend`` ``"auto"``
+    on the compiled kernels where they exist (:func:`bgcrane.fast.compiled_backend`), else,
+    or with ``"python"``, on :func:`bgcrane.integrators.integrate`; ``backend`` in the result
+    says which ran (``"numba"``, ``"c"`` or ``"python"``)."""
+    from bgcrane.fast import compiled_backend, integrate_compiled
+
+    if backend == "auto" and compiled_backend(system, controller, method) is not None:
+        return integrate_compiled(
+            system, q0, v0, dt=dt, duration_s=duration_s, controller=controller
+        )
+    traj = integrate(
+        system, q0, v0, dt=dt, duration_s=duration_s, method=method, controller=controller
+    )
+    traj["backend"] = "python"
+    return traj
 
 
 def run_reference(
