@@ -88,7 +88,8 @@ def test_existing_json_is_never_overwritten_unless_forced(tmp_path, capsys):
 def test_euler_through_the_cli_judges_budgets_against_mujoco(tmp_path):
     """--integrator euler: the damped and actuated runs' budget residual is judged as a ratio
     to MuJoCo's with the same method (a first-order residual is large by nature), and the
-    ratio is ~1 (same method, same step; bound 1.2 for the shipped models)."""
+    ratio is 1 to round-off (same method, same step; shipped bound 1 + 7.4e-9, 100 x the
+    largest deviation measured, validate/results/tolerances.py 'budget_ratio')."""
     js = tmp_path / "e.json"
     rc = main(
         [
@@ -105,7 +106,7 @@ def test_euler_through_the_cli_judges_budgets_against_mujoco(tmp_path):
         "pendulum_torque",
     }
     for c in ratios:
-        assert abs(c["error"] - 1.0) < 1e-3 and c["tolerance"] == 1.2 and c["passed"]
+        assert abs(c["error"] - 1.0) < 7.4e-9 and c["tolerance"] == 1.0 + 7.4e-9 and c["passed"]
     assert not any("(RK4)" in c["name"] for c in doc["models"][0]["checks"])
 
 

@@ -51,6 +51,10 @@ class Tolerance:
         measured: the largest error seen on the shipped models (see :data:`MEASURED_BY`).
         margin: the factor between ``measured`` and the shipped bound.
         per_case: measured errors by case (scenario name), each bounded on its own.
+        offset: added to margin × measured after the rounding: a ratio that should be 1 has
+            ``offset = 1`` and ``measured`` its largest deviation from 1, so that its shipped
+            bound is 1 + margin × deviation (two significant digits of the ratio itself could
+            not hold a deviation below 0.1).
     """
 
     value: float
@@ -59,21 +63,32 @@ class Tolerance:
     measured: float
     margin: float = 100.0
     per_case: dict[str, float] = field(default_factory=dict)
+    offset: float = 0.0
 
     @property
     def shipped(self) -> float:
-        """The bound for the shipped models: margin × measured, rounded up, at most value."""
-        return min(self.value, round_up(self.margin * self.measured))
+        """The bound for the shipped models: offset + margin × measured (rounded up), at most
+        value."""
+        return min(self.value, self.offset + round_up(self.margin * self.measured))
 
     @property
     def why(self) -> str:
         """The reason and the shipped bound's derivation, for the report."""
         each = ", ".join(f"{k} {self.bound(True, k):.2g}" for k in self.per_case)
         cases = f"; each scenario its own: {each}" if self.per_case else ""
+        if self.offset:
+            derivation = (
+                f"{self.offset:g} + {self.margin:g} × the largest measured deviation "
+                f"{self.measured:.3g}, rounded up: {self.shipped:.12g}"
+            )
+        else:
+            derivation = (
+                f"{self.margin:g} × the largest measured {self.measured:.3g}, rounded up: "
+                f"{self.shipped:.2g}"
+            )
         return (
             f"{self.reason} General bound {self.value:.2g} ({self.basis}); shipped models: "
-            f"{self.margin:g} × the largest measured {self.measured:.3g}, rounded up: "
-            f"{self.shipped:.2g}{cases}."
+            f"{derivation}{cases}."
         )
 
     def bound(self, shipped: bool, case: str | None = None) -> float:
@@ -81,7 +96,7 @@ class Tolerance:
         if not shipped:
             return self.value
         if case is not None and case in self.per_case:
-            return min(self.value, round_up(self.margin * self.per_case[case]))
+            return min(self.value, self.offset + round_up(self.margin * self.per_case[case]))
         return self.shipped
 
 
@@ -272,11 +287,17 @@ TOLERANCES: dict[str, Tolerance] = {
     "budget_ratio": Tolerance(
         10.0,
         "Native energy-budget residual divided by MuJoCo's, same scenario, integrator and step "
-        "(Euler, whose residual is first order and large by nature): the same method leaves "
-        "the same residual (ratio 1 measured to 6 digits); 1.2 as for the drift ratio.",
+        "(Euler, whose residual is first order and large by nature: 1e-4 to 7e-3 of the energy "
+        "scale): the same method on the same equations leaves the same residual, so the ratio "
+        "is 1 but for the two sides' round-off in the energies (~1e-15 of the scale) over the "
+        "residual. Measured with --integrator euler on every damped or actuated scenario "
+        "(mujoco 4.2.0, pin 4.1.0): 1 + 6.7e-15 (pendulum_torque) at most, 1 − 7.4e-11 "
+        "(crane_lift) the largest deviation; so the shipped bound is 1 + 100 × that deviation "
+        "(round-off's margin). Above it the native run closes its budget worse than MuJoCo's.",
         "measured",
-        1.14,
-        margin=1.0,
+        7.4e-11,
+        margin=100.0,
+        offset=1.0,
     ),
     "reference_drift": Tolerance(
         1e-9,
