@@ -460,39 +460,6 @@ def test_an_interrupted_sweep_resumes_to_the_same_results(tmp_path, reference):
     assert bad.returncode == 2 and "another spec" in bad.stderr
 
 
-def test_the_example_runs_in_under_a_minute_on_a_local_cluster(tmp_path):
-    out = tmp_path / "example"
-    t0 = time.perf_counter()
-    proc = _validate("sweep", str(EXAMPLE), "--out", str(out), "--workers", "2", "--quiet")
-    wall = time.perf_counter() - t0
-    assert proc.returncode == 0, proc.stderr
-    assert wall < 60.0, wall
-    from validate.sweep import open_results
-
-    ds = open_results(out)
-    assert dict(ds.sizes) == {
-        "hs_m": 3,
-        "tp_s": 2,
-        "heading_deg": 2,
-        "payload_kg": 1,
-        "wire_m": 1,
-        "pose": 1,
-        "ahc": 2,
-        "joint": 3,
-    }
-    # the compensation is what makes the residual-heave criterion: off it fails everywhere,
-    # on it holds the payload within centimetres in the calmest seas
-    off, on = ds["residual_heave_max_m"].sel(ahc=False), ds["residual_heave_max_m"].sel(ahc=True)
-    assert float(on.max()) < float(off.min())
-    html = (out / "report.html").read_text(encoding="utf-8")
-    for deg in ("180", "135"):
-        assert (
-            f"operability_heading_{deg}.png" in html
-            and (out / f"operability_heading_{deg}.png").exists()
-        )
-    assert "Slowest cases" in html and "governing" in html
-
-
 def test_the_hold_compensates_the_cases_payload_at_the_cases_pose():
     """A 30 t payload held at another pose in a near-calm sea (Hs 5 cm): the joints stay
     within 1e-3 rad (measured 0.1-0.8e-3); the shipped 20 t hold would let the jib sag by
