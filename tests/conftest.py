@@ -71,6 +71,18 @@ def run_cache(tmp_path_factory):
 
 
 @pytest.fixture(scope="session")
+def crane_fmu(tmp_path_factory) -> Path:
+    """The shipped crane exported once, ``validate export-fmu --model crane``: the FMU every
+    test of it reads (tests that change it copy it first)."""
+    from validate.cli import main
+
+    path = tmp_path_factory.mktemp("fmu") / "crane.fmu"
+    assert main(["export-fmu", "--model", "crane", "--out", str(path)]) == 0
+    path.chmod(0o444)  # read by every test, written by none
+    return path
+
+
+@pytest.fixture(scope="session")
 def engine_wire_law() -> str:
     """The wire law the installed MuJoCo applies to the shipped crane's wire, probed
     (validate.engine_probes): the law a native run compared with MuJoCo must use."""

@@ -25,10 +25,9 @@ FMU_BOUND = 1e-12
 
 
 @pytest.fixture(scope="module")
-def fmu(tmp_path_factory):
-    path = tmp_path_factory.mktemp("fmu") / "crane.fmu"
-    assert main(["export-fmu", "--model", "crane", "--out", str(path)]) == 0
-    return path
+def fmu(crane_fmu):
+    """The session's export of the crane (tests/conftest.py)."""
+    return crane_fmu
 
 
 def test_the_fmu_is_valid_and_complete(fmu):

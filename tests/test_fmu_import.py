@@ -235,12 +235,11 @@ def test_a_nan_inside_the_fmu_fails_the_stage_and_the_run_goes_on(tmp_path):
     assert any(c["name"].endswith("M (crba) vs pinocchio") and c["passed"] for c in run["checks"])
 
 
-def _faulty_crane_fmu(tmp_path: Path, fault: str) -> Path:
-    """The exported crane FMU with ``fault`` (C) run at the top of fmi2DoStep from t = 0.05 s."""
+def _faulty_crane_fmu(tmp_path: Path, good: Path, fault: str) -> Path:
+    """The exported crane FMU ``good`` with ``fault`` (C) run at the top of fmi2DoStep from
+    t = 0.05 s, written in tmp_path."""
     cc = shutil.which("cc") or shutil.which("gcc")
     assert cc, "a C compiler is needed (the FMU tests build FMUs)"
-    good = tmp_path / "crane.fmu"
-    assert main(["export-fmu", "--model", "crane", "--out", str(good)]) == 0
     root = tmp_path / "unzipped"
     with zipfile.ZipFile(good) as z:
         z.extractall(root)
@@ -284,8 +283,10 @@ def _crane_map(tmp_path: Path, timeout_s: float) -> Path:
          ("hung in its child process", "did not finish within its time limit of 1.5 s")),
     ],
 )  # fmt: skip
-def test_a_crash_or_a_hang_inside_the_fmu_fails_the_stage_only(tmp_path, fault, timeout_s, says):
-    fmu = _faulty_crane_fmu(tmp_path, fault)
+def test_a_crash_or_a_hang_inside_the_fmu_fails_the_stage_only(
+    tmp_path, crane_fmu, fault, timeout_s, says
+):
+    fmu = _faulty_crane_fmu(tmp_path, crane_fmu, fault)
     code = main(["--fmu", str(fmu), "--map", str(_crane_map(tmp_path, timeout_s)),
                  "--no-audit", "--samples", "20", "--quiet", "--out", str(tmp_path / "rep"),
                  "--json", str(tmp_path / "r.json")])  # fmt: skip
