@@ -484,6 +484,159 @@ MUTANTS = (
         "the harness divides its errors by ten: every static check would pass a model ten "
         "times worse than it says",
     ),
+    Mutant(
+        "generic_mass_matrix_couples_branches",
+        "bgcrane/model.py",
+        "return _sym_from_upper(g if self._serial else g * self._ancestry)",
+        "return _sym_from_upper(g)",
+        ("tests/test_random_chains.py", "-k", "random_tree_matches_pinocchio"),
+        "the generic mass matrix couples joints on different branches of a tree (S_a · Ic_b S_b "
+        "kept where a is no ancestor of b)",
+    ),
+    Mutant(
+        "generic_mass_matrix_body_not_subtree",
+        "bgcrane/model.py",
+        "g = kin.S @ np.swapaxes(_mv(kin.composite, kin.S), 1, 2)",
+        "g = kin.S @ np.swapaxes(_mv(kin.inertia, kin.S), 1, 2)",
+        ("tests/test_random_chains.py", "-k", "random_tree_matches_pinocchio"),
+        "the generic mass matrix takes each joint's own body for the composite of its subtree",
+    ),
+    Mutant(
+        "generic_dmass_composite_of_the_shallower",
+        "bgcrane/model.py",
+        "c = ic[:, np.maximum(k, idx)]",
+        "c = ic[:, idx]",
+        ("tests/test_random_chains.py", "-k", "random_tree_matches_pinocchio"),
+        "the chain's ∂M/∂q_k moves the composite of body m, not of the deeper of k and m",
+    ),
+    Mutant(
+        "generic_dmass_tree_ancestors_fixed",
+        "bgcrane/model.py",
+        "related = ((anc[k] + anc[:, k]) > 0).astype(float)",
+        "related = (anc[k] > 0).astype(float)",
+        ("tests/test_random_chains.py", "-k", "random_tree_matches_pinocchio"),
+        "the tree's ∂M/∂q_k leaves the composites of k's ancestors unmoved by q_k",
+    ),
+    Mutant(
+        "cable_damper_numerator",
+        "bgcrane/wire.py",
+        "num = ops.where(pull, damper + damper, damper)",
+        "num = ops.where(pull, damper, damper)",
+        ("tests/test_wire_tension.py",),
+        "the smooth cable's lengthening branch has D, not 2D, over √(4S² + D²): the damper "
+        "pulls half as hard for small rates",
+    ),
+    Mutant(
+        "cable_shortening_numerator",
+        "bgcrane/wire.py",
+        "num = ops.where(pull, damper + damper, damper)",
+        "num = ops.where(pull, damper + damper, damper + damper)",
+        ("tests/test_wire_tension.py",),
+        "the smooth cable's shortening branch has 2D over √(S² + D²): a fast-shortening "
+        "cable pushes",
+    ),
+    Mutant(
+        "physical_wire_pushes",
+        "bgcrane/wire.py",
+        "return ops.where(stretch > 0.0, ops.maximum(spring + damper, 0.0), 0.0)",
+        "return ops.where(stretch > 0.0, spring + damper, 0.0)",
+        ("tests/test_wire_tension.py",),
+        "the physical wire, taut and shortening faster than its spring holds, pushes (its "
+        "compression branch is not clipped to zero)",
+    ),
+    Mutant(
+        "vessel_mount_centripetal_dropped",
+        "bgcrane/vessel.py",
+        "a = tuple(xdd[i] + ar[i] + wwr[i] for i in range(3))",
+        "a = tuple(xdd[i] + ar[i] for i in range(3))",
+        ("tests/test_vessel.py", "-k", "are_the_derivatives"),
+        "the crane's mount on the vessel loses the centripetal acceleration ω × (ω × r)",
+    ),
+    Mutant(
+        "counterbalance_pilot_on_the_chamber",
+        "bgcrane/hydraulics.py",
+        "pilot = p_a_pa + self.pilot_ratio * p_b_pa - self.cracking_pressure_pa",
+        "pilot = self.pilot_ratio * p_a_pa + p_b_pa - self.cracking_pressure_pa",
+        ("tests/test_counterbalance.py",),
+        "the counterbalance valve's pilot ratio multiplies the load pressure instead of the "
+        "rod side's: the valve opens under the load it should hold",
+    ),
+    Mutant(
+        "ahc_estimate_adds_the_stretch",
+        "bgcrane/ahc.py",
+        "z_est = (tip_z - payout) - tension * (1.0 / self.stiffness_n_m)",
+        "z_est = (tip_z - payout) + tension * (1.0 / self.stiffness_n_m)",
+        ("tests/test_ahc_estimate.py",),
+        "the heave compensation's plumb-line estimate adds the load cell's stretch F/k instead "
+        "of taking it off",
+    ),
+    Mutant(
+        "ahc_compiled_branch_swapped",
+        "bgcrane/ahc.py",
+        "return ops_for(on).where(on > 0.5, compensating(), holding())",
+        "return ops_for(on).where(on > 0.5, holding(), compensating())",
+        ("tests/test_ahc.py", "-k", "pure_heave"),
+        "the compiled controller's run-time switch holds the winch when the compensation is "
+        "on and compensates when it is off",
+    ),
+    Mutant(
+        "harness_compares_magnitudes",
+        "validate/stages/static_check.py",
+        "flat_d = np.abs(native - reference).reshape(native.shape[0], -1)",
+        "flat_d = np.abs(np.abs(native) - np.abs(reference)).reshape(native.shape[0], -1)",
+        ("tests/test_harness_compare.py",),
+        "the harness compares magnitudes: a quantity with the wrong sign would pass",
+    ),
+    Mutant(
+        "harness_pinocchio_sin_cos_swapped",
+        "validate/engines/pinocchio_backend.py",
+        "out[iq], out[iq + 1] = np.cos(q[i]), np.sin(q[i])",
+        "out[iq], out[iq + 1] = np.sin(q[i]), np.cos(q[i])",
+        ("tests/test_harness_compare.py",),
+        "the harness gives Pinocchio's continuous joints (sin θ, cos θ): the reference is "
+        "evaluated at π/2 − θ",
+    ),
+    Mutant(
+        "harness_mujoco_kinetic_energy_double",
+        "validate/engines/mujoco_backend.py",
+        'kinetic = 0.5 * np.einsum("ki,ki->k", self.qvel, self.mv)',
+        'kinetic = np.einsum("ki,ki->k", self.qvel, self.mv)',
+        ("tests/test_harness_compare.py",),
+        "the harness reads MuJoCo's kinetic energy as vᵀ M v instead of ½ vᵀ M v",
+    ),
+    Mutant(
+        "harness_mujoco_gravity_energy_sign",
+        "validate/engines/mujoco_backend.py",
+        'gravity = -np.einsum("kbj,bj->k", self.xipos[:, moving], weight)',
+        'gravity = np.einsum("kbj,bj->k", self.xipos[:, moving], weight)',
+        ("tests/test_harness_compare.py",),
+        "the harness's potential energy from MuJoCo has the wrong sign (V = +Σ m g·c)",
+    ),
+    Mutant(
+        "harness_mujoco_tendon_from_the_wrong_end",
+        "validate/engines/mujoco_backend.py",
+        "stretch = np.where(length > hi, length - hi, np.where(length < lo, length - lo, 0.0))",
+        "stretch = np.where(length > lo, length - lo, np.where(length < lo, length - lo, 0.0))",
+        ("tests/test_harness_compare.py",),
+        "the harness measures the wire tendon's stretch from the dead band's lower end",
+    ),
+    Mutant(
+        "tolerance_bound_ignores_the_case",
+        "validate/results/tolerances.py",
+        "round_up(self.margin * self.per_case[case]))",
+        "round_up(self.margin * self.measured))",
+        ("tests/test_tolerance_bounds.py", "-k", "by_hand"),
+        "a scenario with its own measured error is judged by the table's largest instead: a "
+        "looser bound than the one it was measured to",
+    ),
+    Mutant(
+        "tolerance_bound_shipped_is_general",
+        "validate/results/tolerances.py",
+        "        return self.shipped\n",
+        "        return self.value\n",
+        ("tests/test_tolerance_bounds.py", "-k", "by_hand"),
+        "the shipped models are judged by the general bound, not margin × measured",
+    ),
 )
 
 
