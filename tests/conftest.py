@@ -70,16 +70,57 @@ def run_cache(tmp_path_factory):
     yield from _session_folder(tmp_path_factory, RUN_CACHE_ENV, "BGCRANE_TEST_RUN_CACHE", "runs")
 
 
+def made_once(tmp_path_factory, name: str, make) -> Path:
+    """A folder ``name`` that ``make(folder)`` fills once per test session: under
+    pytest-xdist the first worker to ask makes it (the others wait on a lock, then read it),
+    so an expensive run serves every test that reads it, whichever worker runs them."""
+    from filelock import FileLock
+
+    if not os.environ.get("PYTEST_XDIST_WORKER"):
+        folder = tmp_path_factory.mktemp(name)
+        make(folder)
+        return folder
+    root = tmp_path_factory.getbasetemp().parent
+    folder, done = root / name, root / f"{name}.done"
+    with FileLock(str(root / f"{name}.lock")):
+        if not done.exists():
+            folder.mkdir(exist_ok=True)
+            make(folder)
+            done.touch()
+    return folder
+
+
+@pytest.fixture(scope="session")
+def full_run(tmp_path_factory):
+    """``validate --model all`` with every stage, the audit and the report (``--samples 100``,
+    the scenarios' own durations): (exit status, the JSON document, the report folder), for
+    every test that reads a whole run's report or results."""
+    import json
+
+    from validate.cli import main
+
+    def make(folder: Path) -> None:
+        rc = main(["--model", "all", "--out", str(folder / "report"), "--json",
+                   str(folder / "all.json"), "--samples", "100", "--quiet"])  # fmt: skip
+        (folder / "status").write_text(str(rc))
+
+    folder = made_once(tmp_path_factory, "full_run", make)
+    doc = json.loads((folder / "all.json").read_text())
+    return int((folder / "status").read_text()), doc, folder / "report"
+
+
 @pytest.fixture(scope="session")
 def crane_fmu(tmp_path_factory) -> Path:
     """The shipped crane exported once, ``validate export-fmu --model crane``: the FMU every
     test of it reads (tests that change it copy it first)."""
     from validate.cli import main
 
-    path = tmp_path_factory.mktemp("fmu") / "crane.fmu"
-    assert main(["export-fmu", "--model", "crane", "--out", str(path)]) == 0
-    path.chmod(0o444)  # read by every test, written by none
-    return path
+    def make(folder: Path) -> None:
+        path = folder / "crane.fmu"
+        assert main(["export-fmu", "--model", "crane", "--out", str(path)]) == 0
+        path.chmod(0o444)  # read by every test, written by none
+
+    return made_once(tmp_path_factory, "fmu", make) / "crane.fmu"
 
 
 @pytest.fixture(scope="session")

@@ -110,13 +110,11 @@ def test_euler_through_the_cli_judges_budgets_against_mujoco(tmp_path):
     assert not any("(RK4)" in c["name"] for c in doc["models"][0]["checks"])
 
 
-def test_model_all_runs_every_model_into_one_report(tmp_path):
+def test_model_all_runs_every_model_into_one_report(full_run):
     """--model all: the three models in one JSON and one report, each with its checks; the
     summary counts are those of the checks listed."""
-    js, out = tmp_path / "all.json", tmp_path / "rep"
-    rc = main(["--model", "all", "--json", str(js), "--out", str(out), *FAST])
+    rc, doc, out = full_run
     assert rc == 0
-    doc = json.loads(js.read_text())
     assert [m["name"] for m in doc["models"]] == ["pendulum", "arm", "crane"]
     checks = [c for m in doc["models"] for c in m["checks"]]
     assert doc["summary"]["checks"] == len(checks)
@@ -263,29 +261,14 @@ def test_broken_mjcf_fails_and_the_report_says_where(tmp_path, capsys):
     assert "SOME CHECKS FAIL" in page and "body mass" in page and "rod" in page
 
 
-def test_json_results_follow_the_documented_schema(tmp_path):
-    """The --json output of a full run (all stages and the audit) validates against
-    validate/results.schema.json, the schema the README documents."""
+def test_json_results_follow_the_documented_schema(full_run):
+    """The --json output of a full run (every model, all stages and the audit) validates
+    against validate/results.schema.json, the schema the README documents."""
     import jsonschema
 
     schema = json.loads((Path(validate.__file__).parent / "results.schema.json").read_text())
-    js = tmp_path / "r.json"
-    rc = main(
-        [
-            "--model",
-            "pendulum",
-            "--no-report",
-            "--json",
-            str(js),
-            "--duration",
-            "0.5",
-            "--samples",
-            "40",
-            "--quiet",
-        ]
-    )
+    rc, doc, _ = full_run
     assert rc == 0
-    doc = json.loads(js.read_text())
     jsonschema.validate(doc, schema)
     model = doc["models"][0]
     assert {s["name"] for s in model["scenarios"]} == {
@@ -306,16 +289,16 @@ def test_json_results_follow_the_documented_schema(tmp_path):
     }
 
 
-def test_crane_report_holds_every_section(tmp_path):
-    """validate --model crane --out TMP: exit 0, and index.html holds every section the
-    report promises (summary, static, geometry, cylinders, each scenario, the hydraulic
-    drive, speed-accuracy, bond graphs, animation, audit, performance, provenance) with every
-    image present."""
+def test_crane_report_holds_every_section(full_run):
+    """The full run's report (the crane as --model crane runs it, beside the other models):
+    exit 0, and index.html holds every section the report promises for the crane (summary,
+    static, geometry, cylinders, each scenario, the hydraulic drive, speed-accuracy, bond
+    graphs, animation, audit, performance, provenance) with every image present."""
     import html
     import re
 
-    out = tmp_path / "rep"
-    assert main(["--model", "crane", "--out", str(out), "--samples", "100", "--quiet"]) == 0
+    rc, _, out = full_run
+    assert rc == 0
     page = (out / "index.html").read_text()
     titles = re.findall(r"<h2>(.*?)</h2>", page)
     for expected in (
@@ -348,17 +331,18 @@ def test_crane_report_holds_every_section(tmp_path):
         assert key in json.loads((out / "provenance.json").read_text())
     # Every check row of the report's table carries the numbers of results.json.
     doc = json.loads((out / "results.json").read_text())
+    (crane,) = [m for m in doc["models"] if m["name"] == "crane"]
     table = page[page.index("Every check") :]
     rows = re.findall(r"<tr[^>]*>(.*?)</tr>", table, re.S)
     cells = [re.findall(r"<td[^>]*>(.*?)</td>", r, re.S) for r in rows]
     by_name = {c[0]: c for c in cells if c}
-    for c in doc["models"][0]["checks"]:
+    for c in crane["checks"]:
         html_row = by_name[html.escape(c["name"])]
         assert html_row[1] == f"{c['error']:.3g}", c["name"]
         assert html_row[2] == f"{c['tolerance']:.3g}", c["name"]
         assert html_row[3] == ("pass" if c["passed"] else "FAIL"), c["name"]
     # The wire-law section shows the numbers of results.json's wire_laws.
-    for law in doc["models"][0]["wire_laws"]["laws"]:
+    for law in crane["wire_laws"]["laws"]:
         assert f"{law['slack_time_s']:.3f}" in page and f"{law['rise_m']:.3f}" in page
 
 
