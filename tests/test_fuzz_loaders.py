@@ -9,7 +9,7 @@ import time
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
 import bgcrane
@@ -295,7 +295,8 @@ def test_the_generator_makes_urdfs_that_load(workdir):
     found = find(
         generated_urdf(),
         loads,
-        settings=settings(max_examples=200, database=None),
+        # generation only: any example that loads will do, so none is shrunk
+        settings=settings(max_examples=200, database=None, phases=[Phase.generate]),
         random=random.Random(0),
     )
     assert loads(found)
