@@ -17,6 +17,7 @@ from .errors import (
 )
 from .floating import FloatingModel, load_floating
 from .model import STANDARD_GRAVITY_M_S2, Model, load_model
+from .package_data import data_dir
 from .urdf import Chain, load_chain
 
 __version__ = "0.1.0"
@@ -44,8 +45,9 @@ __all__ = [
     "model_path",
 ]
 
-#: The shipped model files (``models/`` at the top of the repository).
-MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
+#: The shipped model files: ``models/`` at the top of the repository, ``bgcrane/data/`` of a
+#: wheel (:func:`bgcrane.package_data.data_dir`).
+MODELS_DIR = data_dir()
 #: Names accepted by :func:`load`, with their tip frames.
 SHIPPED_MODELS = {"pendulum": "tip", "arm": "tip", "crane": "jib_tip"}
 

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import ModelFileError
+from .package_data import data_path
 from .tomlfile import read_toml
 
 __all__ = [
@@ -25,7 +26,7 @@ __all__ = [
 
 def equipment_path() -> Path:
     """The shipped equipment file, ``models/crane_equipment.toml``."""
-    return Path(__file__).resolve().parent.parent / "models" / "crane_equipment.toml"
+    return data_path("crane_equipment.toml")
 
 
 @dataclass(frozen=True)

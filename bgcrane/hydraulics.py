@@ -24,6 +24,7 @@ from . import oil
 from .codegen import Var, ops_for
 from .equipment import Equipment, _Table, load_equipment
 from .errors import InputError, ModelFileError
+from .package_data import data_path
 from .tomlfile import read_toml
 
 __all__ = [
@@ -53,7 +54,7 @@ PUMP_KINDS = ("fixed", "pressure_compensated")
 
 def hydraulics_path() -> Path:
     """The shipped hydraulics file, ``models/crane_hydraulics.toml``."""
-    return Path(__file__).resolve().parent.parent / "models" / "crane_hydraulics.toml"
+    return data_path("crane_hydraulics.toml")
 
 
 @dataclass(frozen=True)

@@ -11,6 +11,7 @@ import numpy as np
 
 from .codegen import ops_for
 from .errors import InputError
+from .package_data import data_path
 from .wire import FLOAT_OPS
 
 __all__ = [
@@ -461,12 +462,12 @@ def _inputs_digest() -> str:
 
     root = Path(__file__).resolve().parent
     h = hashlib.sha256(f"numpy {np.__version__} scipy {scipy.__version__}".encode())
-    files = sorted(root.rglob("*.py"))
-    models = root.parent / "models"
-    files += [models / "urdf" / "crane.urdf", models / "crane_equipment.toml"]
-    files += [models / "crane_hydraulics.toml"]
-    for f in files:
-        h.update(str(f.relative_to(root.parent)).encode())
+    sources = [f for f in sorted(root.rglob("*.py")) if f.relative_to(root).parts[0] != "data"]
+    named = [(f"bgcrane/{f.relative_to(root).as_posix()}", f) for f in sources]
+    for rel in ("urdf/crane.urdf", "crane_equipment.toml", "crane_hydraulics.toml"):
+        named.append((f"models/{rel}", data_path(*rel.split("/"))))
+    for name, f in named:  # named as in the repository, wherever bgcrane is installed
+        h.update(name.encode())
         h.update(f.read_bytes())
     return h.hexdigest()
 

@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import BgcraneError
+from .package_data import data_path
 
 __all__ = [
     "FORMULAS",
@@ -312,8 +313,8 @@ _SEED_KEYS = {
 
 
 def seed_formula_dir() -> Path:
-    """``models/formulas/`` at the top of the repository."""
-    return Path(__file__).resolve().parent.parent / "models" / "formulas"
+    """The shipped formula files, ``models/formulas/``."""
+    return data_path("formulas")
 
 
 def load_seed_formulas(folder: Path | None = None) -> list[Formula]:

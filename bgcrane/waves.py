@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InputError, ModelFileError
+from .package_data import data_path
 
 __all__ = ["RaoTable", "default_rao_path", "jonswap", "load_rao_csv"]
 
@@ -25,7 +26,7 @@ RAO_COLUMNS = ("dof", "heading_deg", "omega_rad_s", "amplitude", "phase_rad")
 
 def default_rao_path() -> Path:
     """The shipped RAO table: MSS's supply vessel (MIT; ``models/vessels/README.md``)."""
-    return Path(__file__).resolve().parent.parent / "models" / "vessels" / "mss_supply_rao.csv"
+    return data_path("vessels", "mss_supply_rao.csv")
 
 
 def jonswap(omega_rad_s, hs_m: float, tp_s: float, gamma: float = 3.3) -> np.ndarray:

@@ -22,15 +22,22 @@ def _digest(seed: int) -> str:
     import hashlib
     from importlib.metadata import PackageNotFoundError, version
 
+    from bgcrane.package_data import data_dir
     from bgcrane.scenarios import _inputs_digest
 
     root = Path(__file__).resolve().parents[2]
     h = hashlib.sha256(_inputs_digest().encode())
     files = [*sorted((root / "validate" / "audit").glob("*.py"))]
     files += sorted((root / "validate" / "engines").glob("*.py"))
-    files += sorted(f for f in (root / "models").rglob("*") if f.is_file())
-    for f in files:
-        h.update(str(f.relative_to(root)).encode())
+    named = [(f.relative_to(root).as_posix(), f) for f in files]
+    data = data_dir()  # models/ named as in the repository, wherever bgcrane is installed
+    named += [
+        (f"models/{f.relative_to(data).as_posix()}", f)
+        for f in sorted(data.rglob("*"))
+        if f.is_file() and f.suffix != ".pyc"
+    ]
+    for name, f in named:
+        h.update(name.encode())
         h.update(f.read_bytes())
     for dist in ("pin", "mujoco", "matplotlib"):
         try:

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from bgcrane.errors import InputError, ModelFileError, NumericalError
+from bgcrane.package_data import data_path
 
 __all__ = [
     "INTEGRATORS",
@@ -25,8 +26,8 @@ __all__ = [
 
 #: Integrator names accepted by :func:`simulate`, and MuJoCo's enum member for each.
 INTEGRATORS = {"rk4": "mjINT_RK4", "euler": "mjINT_EULER", "implicitfast": "mjINT_IMPLICITFAST"}
-#: The shipped MJCF files, beside models/urdf.
-MJCF_DIR = Path(__file__).resolve().parents[2] / "models" / "mjcf"
+#: The shipped MJCF files, beside models/urdf (bgcrane's package data).
+MJCF_DIR = data_path("mjcf")
 #: Name of the payload body and its free joint in models/mjcf/crane.xml.
 PAYLOAD_BODY = "payload"
 #: Largest payload angular velocity accepted as round-off [rad/s]: the wire acts through the
