@@ -58,6 +58,9 @@ AXES = {
     "pose": ("crane pose (slew, luff, knuckle)", "rad"),
     "ahc": ("active heave compensation on (true) or the winch holding (false)", ""),
 }
+#: Most values of one axis, listed or a range's: more than any study needs (the issue's full
+#: study has 20), few enough that reading and checking a spec stays well under a second.
+MAX_AXIS_VALUES = 1000
 #: The sea state's axes: a case's seed is derived from these (:func:`case_seed`).
 SEA_AXES = ("hs_m", "tp_s", "heading_deg")
 #: Values of the axes a spec leaves out: the shipped 20 t ball on 5 m of wire, the lift's
@@ -216,7 +219,9 @@ def case_seed(base_seed: int, hs_m: float, tp_s: float, heading_deg: float) -> i
 
 # ---------------------------------------------------------------------------- reading
 def _number(path, key: str, raw, *, positive=False, minimum=None) -> float:
-    if isinstance(raw, bool) or not isinstance(raw, int | float) or not math.isfinite(raw):
+    from .tomlfile import finite_number
+
+    if not finite_number(raw):
         raise ModelFileError(path, "expected a finite number", element=key, value=raw)
     if positive and not raw > 0:
         raise ModelFileError(path, "expected a positive number", element=key, value=raw)
@@ -256,13 +261,24 @@ def _axis_values(path, axis: str, raw) -> tuple:
                     element=f"{key}.num",
                     value=num,
                 )
+            if num > MAX_AXIS_VALUES:
+                raise ModelFileError(
+                    path, f"at most {MAX_AXIS_VALUES} values", element=f"{key}.num", value=num
+                )
             vals = np.linspace(lo, hi, num) if num > 1 else np.array([lo])
         else:
             step = _number(path, f"{key}.step", raw["step"], positive=True)
             if hi < lo:
                 raise ModelFileError(path, "empty range: stop < start", element=key, value=raw)
-            count = math.floor((hi - lo) / step * (1 + 1e-12)) + 1
-            vals = lo + step * np.arange(count)
+            count = (hi - lo) / step * (1 + 1e-12)  # inf when stop - start overflows
+            if not count < MAX_AXIS_VALUES:
+                raise ModelFileError(
+                    path,
+                    f"at most {MAX_AXIS_VALUES} values (stop - start over step)",
+                    element=f"{key}.step",
+                    value=step,
+                )
+            vals = lo + step * np.arange(math.floor(count) + 1)
         values = [float(v) for v in vals]
     elif isinstance(raw, list):
         values = raw
@@ -272,6 +288,10 @@ def _axis_values(path, axis: str, raw) -> tuple:
         )
     if not values:
         raise ModelFileError(path, "empty axis: give at least one value", element=key, value=raw)
+    if len(values) > MAX_AXIS_VALUES:
+        raise ModelFileError(
+            path, f"at most {MAX_AXIS_VALUES} values", element=key, value=len(values)
+        )
     out: list = []
     for i, v in enumerate(values):
         el = f"{key}[{i}]"
@@ -354,7 +374,7 @@ def load_spec(path: str | Path) -> SweepSpec:
         )
     duration = _number(path, "sweep.duration_s", sweep["duration_s"], positive=True)
     dt = _number(path, "sweep.dt_s", sweep.get("dt_s", 1e-3), positive=True)
-    steps = round(duration / dt)
+    steps = round(duration / dt) if math.isfinite(duration / dt) else 0
     if steps < 1 or abs(steps * dt - duration) > 1e-9 * duration:
         raise ModelFileError(
             path,

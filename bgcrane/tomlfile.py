@@ -2,12 +2,24 @@
 
 from __future__ import annotations
 
+import math
 import tomllib
 from pathlib import Path
 
 from .errors import ModelFileError
 
-__all__ = ["read_toml"]
+__all__ = ["finite_number", "read_toml"]
+
+
+def finite_number(raw: object) -> bool:
+    """Whether a TOML value is a number (an int or a float, not a bool) that is a finite
+    float: NaN, ±inf and integers beyond the float range (``1`` and 400 zeros) are not."""
+    if isinstance(raw, bool) or not isinstance(raw, int | float):
+        return False
+    try:
+        return math.isfinite(raw)
+    except OverflowError:  # an int too large for a float
+        return False
 
 
 def read_toml(path: str | Path, what: str) -> dict:
@@ -19,7 +31,8 @@ def read_toml(path: str | Path, what: str) -> dict:
 
     Raises:
         ModelFileError: ``"<what> not found"``, not readable, not UTF-8, or not valid TOML
-            (with the parser's line and column).
+            (with the parser's line and column; also arrays or tables nested too deep for the
+            parser's recursion, an integer of more digits than Python converts).
     """
     path = Path(path)
     try:
@@ -34,5 +47,7 @@ def read_toml(path: str | Path, what: str) -> dict:
         raise ModelFileError(path, f"not valid TOML: not UTF-8 ({exc.reason})") from None
     try:
         return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
+    except RecursionError:
+        raise ModelFileError(path, "not valid TOML: arrays or tables nested too deep") from None
+    except ValueError as exc:  # TOMLDecodeError, or an integer beyond int's digit limit
         raise ModelFileError(path, f"not valid TOML: {exc}") from None
