@@ -39,8 +39,10 @@ __all__ = [
     "SECTIONS",
     "SEED_FORMULA_FILES",
     "Formula",
+    "FormulaOverflowError",
     "PrintedShapeError",
     "UndefinedSymbolError",
+    "as_floats",
     "evaluate_expression",
     "formula",
     "formulas_in_section",
@@ -54,6 +56,11 @@ SECTIONS = ("2.1", "2.2", "2.3", "3.1", "4", "5", "6")
 
 class PrintedShapeError(BgcraneError):
     """A printed matrix or vector cannot be formed as printed (ragged rows, mismatched sizes)."""
+
+
+class FormulaOverflowError(BgcraneError):
+    """A formula's numbers leave the floats: an overflow (``9 ** 9 ** 9 ** 9``, a literal
+    beyond 1.8e308) or a value that is not finite (inf, NaN) at a sampled state."""
 
 
 class UndefinedSymbolError(BgcraneError):
@@ -207,8 +214,37 @@ HELPERS: dict[str, object] = {
 _CODE_CACHE: dict[str, object] = {}
 
 
+class _Floats(ast.NodeTransformer):
+    """Every integer literal as a float, so that a formula is evaluated in floating point:
+    ``9 ** 9 ** 9 ** 9`` overflows at once instead of computing an integer of 3.7e8 digits
+    (Python's integers have no bound)."""
+
+    def visit_Constant(self, node: ast.Constant) -> ast.Constant:
+        if isinstance(node.value, int) and not isinstance(node.value, bool):
+            try:
+                value = float(node.value)
+            except OverflowError:
+                raise FormulaOverflowError(
+                    f"the number {str(node.value)[:20]}... is beyond the floats (1.8e308)"
+                ) from None
+            return ast.copy_location(ast.Constant(value), node)
+        return node
+
+
+def as_floats(tree: ast.AST) -> ast.AST:
+    """``tree`` (parsed, not modified) with its integer literals made floats.
+
+    Raises:
+        FormulaOverflowError: a literal beyond the floats.
+    """
+    import copy
+
+    return ast.fix_missing_locations(_Floats().visit(copy.deepcopy(tree)))
+
+
 def evaluate_expression(expr: str, symbols: Mapping[str, object]) -> np.ndarray:
-    """Evaluate a formula expression with the given symbols.
+    """Evaluate a formula expression with the given symbols, in floating point (integer
+    literals are floats: :func:`as_floats`).
 
     Args:
         expr: Python expression over symbols and :data:`HELPERS`.
@@ -220,10 +256,11 @@ def evaluate_expression(expr: str, symbols: Mapping[str, object]) -> np.ndarray:
     Raises:
         UndefinedSymbolError: a name is neither a symbol nor a helper.
         PrintedShapeError: a printed matrix or product cannot be formed.
+        FormulaOverflowError: the value overflows, or is not finite.
     """
     code = _CODE_CACHE.get(expr)
     if code is None:
-        code = compile(expr, "<seed formula>", "eval")
+        code = compile(as_floats(ast.parse(expr, mode="eval")), "<seed formula>", "eval")
         _CODE_CACHE[expr] = code
     names = dict(HELPERS)
     names.update(symbols)
@@ -231,11 +268,16 @@ def evaluate_expression(expr: str, symbols: Mapping[str, object]) -> np.ndarray:
         value = eval(code, {"__builtins__": {}}, names)
     except NameError as exc:
         raise UndefinedSymbolError(getattr(exc, "name", None) or str(exc)) from None
+    except OverflowError as exc:  # float arithmetic beyond 1.8e308 (e.g. 9.0 ** 9.0 ** 9.0)
+        raise FormulaOverflowError(f"the arithmetic overflows ({exc})") from None
     except ValueError as exc:  # numpy shape errors
         raise PrintedShapeError(str(exc)) from None
     if isinstance(value, list | tuple):
         value = vec(*value)
-    return np.asarray(value, dtype=float)
+    out = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(out)):
+        raise FormulaOverflowError("its value is not finite (inf or NaN) at a sampled state")
+    return out
 
 
 # ---------------------------------------------------------------------------- records

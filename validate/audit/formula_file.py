@@ -36,6 +36,7 @@ import functools
 import itertools
 import math
 import re
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -138,6 +139,74 @@ def _bad(path, message, element=None, value=None):
     return ModelFileError(path, message, element=element, value=value)
 
 
+#: Limits of one formula's text (an expression, its LaTeX, a symbol's definition), so that
+#: reading a file someone passed around is bounded: the seed's largest is 569 characters,
+#: brackets 4 deep, its tree 15 deep. Beyond a limit the file is refused, naming the formula.
+MAX_FORMULA_CHARS = 10_000
+#: Deepest nesting of brackets ((), [], {}) in a formula's text.
+MAX_FORMULA_NESTING = 50
+#: Deepest parsed expression tree (a sum of n terms is n deep): Python's own parser gives up
+#: (RecursionError) at a few thousand.
+MAX_FORMULA_DEPTH = 200
+#: Seconds the audit of one file may take; the formulas after are reported as not evaluated.
+AUDIT_BUDGET_S = 120.0
+
+
+def _nesting(text: str) -> int:
+    depth = deepest = 0
+    for ch in text:
+        if ch in "([{":
+            depth += 1
+            deepest = max(deepest, depth)
+        elif ch in ")]}":
+            depth -= 1
+    return deepest
+
+
+def _tree_depth(tree: ast.AST) -> int:
+    deepest, stack = 0, [(tree, 1)]
+    while stack:  # iterative: the tree may be deep
+        node, d = stack.pop()
+        deepest = max(deepest, d)
+        stack.extend((child, d + 1) for child in ast.iter_child_nodes(node))
+    return deepest
+
+
+def check_formula_text(path, where: str, text: str) -> None:
+    """Refuse a formula text beyond :data:`MAX_FORMULA_CHARS` or nested deeper than
+    :data:`MAX_FORMULA_NESTING` brackets: a one-line :class:`ModelFileError` naming it."""
+    if len(text) > MAX_FORMULA_CHARS:
+        raise _bad(path, f"longer than the limit of {MAX_FORMULA_CHARS} characters",
+                   element=where, value=len(text))  # fmt: skip
+    nesting = _nesting(text)
+    if nesting > MAX_FORMULA_NESTING:
+        raise _bad(path, f"brackets nested deeper than the limit of {MAX_FORMULA_NESTING}",
+                   element=where, value=nesting)  # fmt: skip
+
+
+def parse_formula(path, where: str, text: str) -> ast.Expression:
+    """A formula text parsed within the limits (:func:`check_formula_text`, then a tree at
+    most :data:`MAX_FORMULA_DEPTH` deep).
+
+    Raises:
+        ModelFileError: beyond a limit (one line, naming the formula).
+        SyntaxError: not an expression.
+    """
+    check_formula_text(path, where, text)
+    try:
+        tree = ast.parse(text, mode="eval")
+    except (RecursionError, MemoryError):
+        raise _bad(path, f"nested deeper than the limit of {MAX_FORMULA_DEPTH}",
+                   element=where) from None  # fmt: skip
+    except ValueError as exc:  # e.g. an integer literal of more than 4300 digits
+        raise SyntaxError(str(exc)) from None
+    depth = _tree_depth(tree)
+    if depth > MAX_FORMULA_DEPTH:
+        raise _bad(path, f"nested deeper than the limit of {MAX_FORMULA_DEPTH}",
+                   element=where, value=depth)  # fmt: skip
+    return tree
+
+
 def load_formula_file(path: str | Path) -> FormulaFile:
     """Read a formula file; a malformed file is a one-line :class:`ModelFileError` naming the
     entry. A formula that cannot be read gets ``problem`` set (its verdict: incomplete).
@@ -223,6 +292,11 @@ def load_formula_file(path: str | Path) -> FormulaFile:
             raise _bad(
                 path, "a number, a quantity of the robot file or an expression", element=where
             )
+        elif isinstance(spec, str):
+            try:  # within the limits, or refused here (bind reads it again, safely)
+                parse_formula(path, where, spec)
+            except SyntaxError:
+                pass  # not an expression: maybe a quantity of the robot file (bind says)
     entries = data.get("formula", [])
     if not isinstance(entries, list) or not entries:
         raise _bad(path, "no [[formula]] entries", element="formula")
@@ -256,7 +330,10 @@ def load_formula_file(path: str | Path) -> FormulaFile:
         has = [key for key in ("expr", "latex") if key in entry]
         if len(has) != 1 or not isinstance(entry[has[0]], str):
             raise _bad(path, "give exactly one of expr or latex, as a string", element=where)
-        formulas.append(_read_formula(name, quantity.strip(), has[0], entry[has[0]], model, names))
+        check_formula_text(path, where, entry[has[0]])
+        formulas.append(
+            _read_formula(name, quantity.strip(), has[0], entry[has[0]], model, names, path)
+        )
     return FormulaFile(
         path,
         Path(model.urdf_path),
@@ -317,7 +394,7 @@ def expression_problem(tree: ast.Expression) -> str | None:
     return None
 
 
-def _read_formula(name, quantity, source, text, model, names) -> UserFormula:
+def _read_formula(name, quantity, source, text, model, names, path=None) -> UserFormula:
     f = UserFormula(name, quantity, source, text)
     m = _QUANTITY.match(quantity)
     if m is None:
@@ -347,9 +424,10 @@ def _read_formula(name, quantity, source, text, model, names) -> UserFormula:
     else:
         f.expr = text.strip()
     try:
-        tree = ast.parse(f.expr, mode="eval")
+        tree = parse_formula(path, f"formula '{name}'", f.expr)
     except SyntaxError as exc:
-        f.problem = f"the expression cannot be read: {exc.msg} at character {exc.offset}"
+        at = f" at character {exc.offset}" if exc.offset else ""
+        f.problem = f"the expression cannot be read: {exc.msg}{at}"
         f.expr = None
         return f
     problem = expression_problem(tree)
@@ -473,7 +551,7 @@ def bind(ff: FormulaFile, q, qd, qdd):
     """Every name's value and unit at the states: (values, units, problems), values arrays of
     shape (S,) or floats, units (kg, m, s) exponents or None (unknown), problems name →
     why the name has no value."""
-    from bgcrane.seed_published import HELPERS
+    from bgcrane.seed_published import HELPERS, FormulaOverflowError, as_floats
 
     links, joints = _urdf_tables(ff.urdf)
     values: dict[str, object] = {}
@@ -535,10 +613,20 @@ def bind(ff: FormulaFile, q, qd, qdd):
                 continue
             if missing:
                 continue
-            with np.errstate(all="ignore"):
-                values[name] = eval(
-                    compile(tree, name, "eval"), {"__builtins__": {}}, {**helpers, **values}
-                )
+            try:  # in floating point, as every formula (as_floats)
+                with np.errstate(all="ignore"):
+                    value = eval(
+                        compile(as_floats(tree), name, "eval"),
+                        {"__builtins__": {}},
+                        {**helpers, **values},
+                    )
+                if not np.all(np.isfinite(np.asarray(value, dtype=float))):
+                    raise OverflowError("not finite (inf or NaN)")
+            except (OverflowError, FormulaOverflowError) as exc:
+                problems[name] = f"its definition overflows ({exc})"
+                del pending[name]
+                continue
+            values[name] = value
             try:
                 units[name] = dimension_of(spec, units)
             except ValueError:
@@ -797,9 +885,15 @@ def swap_pairs(names) -> list[tuple[str, str]]:
 
 # ---------------------------------------------------------------------------- the audit
 def audit_formulas(
-    ff: FormulaFile, *, samples: int = 24, seed: int = 0, mujoco: bool = True
+    ff: FormulaFile,
+    *,
+    samples: int = 24,
+    seed: int = 0,
+    mujoco: bool = True,
+    budget_s: float = AUDIT_BUDGET_S,
 ) -> list[dict]:
-    """Judge every formula of the file (module docstring).
+    """Judge every formula of the file (module docstring). Once ``budget_s`` seconds have
+    passed, the formulas left are not evaluated: each is ``incomplete``, saying so.
 
     Returns:
         One dict per formula: ``name``, ``quantity``, ``source``, ``printed``, ``expr``,
@@ -820,6 +914,7 @@ def audit_formulas(
     refs = _references(ff, q, qd, qdd, mjcf)
     pairs = swap_pairs([*values, *(n for f in ff.formulas if f.expr for n in _names(f.expr))])
     rows = []
+    deadline = time.monotonic() + budget_s
     for f in ff.formulas:
         row = {
             "name": f.name,
@@ -836,6 +931,11 @@ def audit_formulas(
             "references": {},
         }
         rows.append(row)
+        if time.monotonic() > deadline:
+            row["explanation"] = (
+                f"Not evaluated: the audit of this file ran past its time budget of {budget_s:g} s."
+            )
+            continue
         if f.problem:
             row["explanation"] = f.problem + "."
             continue
@@ -1069,8 +1169,8 @@ def _latex_of(row: dict, names: dict[str, str], corrected: bool = False) -> list
         if row["source"] == "latex":
             return [row["printed"].strip().strip("$")]
         expr = row["expr"]
-    if expr is None:
-        return []
+    if expr is None or "Overflow: " in row["explanation"]:
+        return []  # SymPy would compute the integers exactly (9**9**9**9): the text is shown
     tree = ast.parse(expr, mode="eval").body
     if isinstance(tree, ast.Call) and getattr(tree.func, "id", "") == "mat":
         rows = tree.args[0].elts

@@ -34,8 +34,10 @@ from bgcrane.errors import BgcraneError
 from bgcrane.seed_published import (
     HELPERS,
     Formula,
+    FormulaOverflowError,
     PrintedShapeError,
     UndefinedSymbolError,
+    as_floats,
     evaluate_expression,
 )
 
@@ -432,8 +434,10 @@ def _eval_node(node: ast.AST, names: dict[str, object], memo: dict):
         out = _BINARY[type(node.op)](left, _eval_node(node.right, names, memo))
     elif kind is ast.UnaryOp and type(node.op) in _UNARY:
         out = _UNARY[type(node.op)](_eval_node(node.operand, names, memo))
-    elif kind is ast.Constant:
+    elif kind is ast.Constant:  # in floating point, as evaluate_expression (as_floats)
         out = node.value
+        if isinstance(out, int) and not isinstance(out, bool):
+            out = float(out)
     elif kind is ast.Name:
         try:
             out = names[node.id]
@@ -445,7 +449,7 @@ def _eval_node(node: ast.AST, names: dict[str, object], memo: dict):
         func = _eval_node(node.func, names, memo)
         out = func(*[_eval_node(a, names, memo) for a in node.args])
     else:  # anything else: Python's own evaluation of this subtree
-        expr = ast.fix_missing_locations(ast.Expression(node))
+        expr = as_floats(ast.Expression(node))
         out = eval(compile(expr, "<edited>", "eval"), {"__builtins__": {}}, names)
     if original:
         memo[node] = out
@@ -678,7 +682,9 @@ def search_correction(
             value = np.asarray(prep.value(combo, names, memo), dtype=float)
             err = _error(value, case, scale)
             err_neg = _error(-value, case, scale) if case.kind != "residual" else math.inf
-        except (BgcraneError, ValueError, TypeError, ZeroDivisionError, IndexError):
+        except (
+            BgcraneError, ValueError, TypeError, ZeroDivisionError, IndexError, OverflowError
+        ):  # fmt: skip
             return
         if len(combo) == 1:
             single_err[id(combo[0])] = min(err, err_neg)
@@ -765,6 +771,8 @@ def judge(
             incomplete = True
         except PrintedShapeError as exc:
             return Outcome("incomplete", None, f"Cannot be formed as printed: {exc}.")
+        except FormulaOverflowError as exc:
+            return Outcome("incomplete", None, f"Overflow: {exc}.")
     work = Case(**{**case.__dict__, "symbols": symbols})
     # Terms of inconsistent size (a matrix printed with a row missing).
     shapes = _term_shapes(f.expr, symbols)
