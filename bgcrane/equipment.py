@@ -11,7 +11,7 @@ import numpy as np
 
 from .errors import ModelFileError
 from .package_data import data_path
-from .tomlfile import read_toml
+from .tomlfile import finite_number, read_toml
 
 __all__ = [
     "Cylinder",
@@ -144,6 +144,12 @@ class Equipment:
         return self.wire.damping_n_s_m(self.payload.mass_kg)
 
 
+#: Largest magnitude of a number in an equipment or hydraulics file: far beyond any physical
+#: value of either (the largest, Young's modulus, is ~1e11 Pa), small enough that a square of
+#: one (a piston's area) does not overflow (float ** raises OverflowError there).
+MAX_MAGNITUDE = 1e100
+
+
 class _Table:
     """A TOML table with typed getters whose errors name file, key and value."""
 
@@ -173,9 +179,14 @@ class _Table:
         where = f"{self.where}.{key}"
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ModelFileError(self.path, "expected a number", element=where, value=value)
-        value = float(value)
-        if not math.isfinite(value):
+        if not finite_number(value):  # NaN, inf, or an int beyond the float range
             raise ModelFileError(self.path, "expected a finite number", element=where, value=value)
+        value = float(value)
+        if abs(value) > MAX_MAGNITUDE:
+            raise ModelFileError(
+                self.path, f"expected a magnitude of at most {MAX_MAGNITUDE:g}", element=where,
+                value=value,
+            )  # fmt: skip
         if positive and value <= 0.0:
             raise ModelFileError(
                 self.path, "expected a positive number", element=where, value=value
@@ -189,12 +200,9 @@ class _Table:
     def vector(self, key: str) -> np.ndarray:
         value = self._get(key)
         where = f"{self.where}.{key}"
-        ok = (
-            isinstance(value, list)
-            and len(value) == 3
-            and all(isinstance(x, int | float) and not isinstance(x, bool) for x in value)
-        )
-        if not ok or not all(math.isfinite(float(x)) for x in value):
+        ok = isinstance(value, list) and len(value) == 3 and all(map(finite_number, value))
+        ok = ok and all(abs(float(x)) <= MAX_MAGNITUDE for x in value)
+        if not ok:
             raise ModelFileError(
                 self.path, "expected a list of 3 finite numbers [m]", element=where, value=value
             )

@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import os
 import signal
 import subprocess
@@ -148,7 +147,9 @@ class FmuMap:
 
 
 def _number(path, where, raw, *, positive=False) -> float:
-    if isinstance(raw, bool) or not isinstance(raw, int | float) or not math.isfinite(raw):
+    from bgcrane.tomlfile import finite_number
+
+    if not finite_number(raw):
         raise ModelFileError(path, "expected a finite number", element=where, value=raw)
     if positive and not raw > 0:
         raise ModelFileError(path, "expected a positive number", element=where, value=raw)
