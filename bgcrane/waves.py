@@ -29,6 +29,12 @@ def default_rao_path() -> Path:
     return data_path("vessels", "mss_supply_rao.csv")
 
 
+#: JONSWAP's scale (5/16) Hs² ωp⁴ (:func:`jonswap`) must lie within SCALE_MIN to
+#: 1 / SCALE_MIN: far beyond any sea (Hs 1 m, Tp 10 s give 0.05), near enough that the
+#: spectrum stays a finite, nonzero float.
+SCALE_MIN = 1e-250
+
+
 def jonswap(omega_rad_s, hs_m: float, tp_s: float, gamma: float = 3.3) -> np.ndarray:
     """The JONSWAP spectrum in DNV-RP-C205's form (section 3.5.5), S(ω) [m² s / rad].
 
@@ -43,7 +49,10 @@ def jonswap(omega_rad_s, hs_m: float, tp_s: float, gamma: float = 3.3) -> np.nda
         gamma: peak enhancement factor, 1 ≤ γ ≤ 7 (DNV's range; 1 is Pierson-Moskowitz).
 
     Raises:
-        InputError: a value outside those ranges.
+        InputError: a value outside those ranges; an Hs and Tp whose scale (5/16) Hs² ωp⁴ is
+            beyond 1e±250 (:data:`SCALE_MIN`), or whose spectrum is not finite at ω, or is
+            0 at every ω (all far below the peak: ``IrregularSea`` divided 0 by 0 and went on
+            with no waves).
     """
     if not (hs_m > 0.0 and math.isfinite(hs_m)):
         raise InputError("hs_m", "a significant wave height > 0 [m]", hs_m)
@@ -55,13 +64,36 @@ def jonswap(omega_rad_s, hs_m: float, tp_s: float, gamma: float = 3.3) -> np.nda
     if np.any(w <= 0.0):
         raise InputError("omega_rad_s", "frequencies > 0 [rad/s]", w.min())
     wp = 2.0 * math.pi / tp_s
-    s_pm = 5.0 / 16.0 * hs_m**2 * wp**4 * w**-5 * np.exp(-1.25 * (w / wp) ** -4)
-    sigma = np.where(w <= wp, 0.07, 0.09)
-    return (
-        (1.0 - 0.287 * math.log(gamma))
-        * s_pm
-        * gamma ** np.exp(-0.5 * ((w - wp) / (sigma * wp)) ** 2)
-    )
+    # JONSWAP's scale (5/16) Hs² ωp⁴ (as below, the same bits): Hs = 1e200 or Tp = 1e-100
+    # raise OverflowError in float **, Tp = 1e100 makes it 0 (no waves at all, silently).
+    try:
+        scale = 5.0 / 16.0 * hs_m**2 * wp**4
+    except OverflowError:
+        scale = math.inf
+    if not SCALE_MIN <= scale <= 1.0 / SCALE_MIN:
+        raise InputError(
+            "hs_m, tp_s",
+            "a sea state whose scale (5/16) Hs² ωp⁴ lies within 1e-250 to 1e250",
+            (hs_m, tp_s),
+        )
+    with np.errstate(over="ignore", under="ignore"):  # their limits (inf, 0) are the values
+        s_pm = 5.0 / 16.0 * hs_m**2 * wp**4 * w**-5 * np.exp(-1.25 * (w / wp) ** -4)
+        sigma = np.where(w <= wp, 0.07, 0.09)
+        s = (
+            (1.0 - 0.287 * math.log(gamma))
+            * s_pm
+            * gamma ** np.exp(-0.5 * ((w - wp) / (sigma * wp)) ** 2)
+        )
+    if not np.all(np.isfinite(s)):
+        raise InputError("hs_m, tp_s", "a sea state whose spectrum is finite", (hs_m, tp_s))
+    if w.size and not np.any(s > 0.0):  # the frequencies all far below the peak: S underflows
+        raise InputError(
+            "tp_s",
+            f"a peak period whose spectrum is not 0 at every frequency given ({w.min():g} to "
+            f"{w.max():g} rad/s; its peak is at {wp:g} rad/s)",
+            tp_s,
+        )
+    return s
 
 
 @dataclass(frozen=True)
@@ -89,7 +121,7 @@ class RaoTable:
         unwrapping), periodic in heading.
 
         Raises:
-            InputError: a frequency outside the table's range.
+            InputError: a frequency outside the table's range, a heading NaN or infinite.
         """
         w = np.asarray(omega_rad_s, dtype=float)
         lo, hi = float(self.omega_rad_s[0]), float(self.omega_rad_s[-1])
@@ -99,6 +131,8 @@ class RaoTable:
                 f"frequencies within the RAO table's [{lo:g}, {hi:g}] rad/s",
                 f"[{w.min():g}, {w.max():g}]",
             )
+        if not math.isfinite(heading_deg):
+            raise InputError("heading_deg", "a finite heading [deg]", heading_deg)
         h = np.concatenate([self.heading_deg, [self.heading_deg[0] + 360.0]])
         beta = float(heading_deg) % 360.0
         k = int(np.searchsorted(h, beta, side="right") - 1)
@@ -125,7 +159,8 @@ def load_rao_csv(path: str | os.PathLike | None = None) -> RaoTable:
     Raises:
         ModelFileError: missing columns, a non-number or NaN, an unknown dof, a negative
             amplitude or frequency, a grid with a heading or frequency missing for some dof,
-            a rotational amplitude that looks like degrees (> 1 rad per metre of wave); the
+            a rotational amplitude that looks like degrees (> 1 rad per metre of wave), a
+            point (dof, heading, frequency) given twice, a file not UTF-8 or not CSV; the
             message names the file, the row and the field.
     """
     path = default_rao_path() if path is None else Path(path)
@@ -138,7 +173,13 @@ def load_rao_csv(path: str | os.PathLike | None = None) -> RaoTable:
     key = (str(path), hashlib.sha256(raw).hexdigest())
     table = _RAO_TABLES.get(key)
     if table is None:
-        table = _parse_rao_csv(path, raw.decode("utf-8"))
+        try:
+            text = raw.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise ModelFileError(
+                path, f"not UTF-8 ({exc.reason})", element=f"byte {exc.start}"
+            ) from None
+        table = _parse_rao_csv(path, text)
         for array in (table.omega_rad_s, table.heading_deg, table.rao):
             array.flags.writeable = False
         _RAO_TABLES[key] = table
@@ -152,7 +193,10 @@ _RAO_TABLES: dict[tuple[str, str], RaoTable] = {}
 def _parse_rao_csv(path: Path, text: str) -> RaoTable:
     """:func:`load_rao_csv`'s table from the file's text (see there)."""
     with io.StringIO(text, newline="") as fh:
-        rows = list(csv.reader(line for line in fh if not line.startswith("#")))
+        try:
+            rows = list(csv.reader(line for line in fh if not line.startswith("#")))
+        except csv.Error as exc:  # a field beyond csv's limit (131 072 characters), ...
+            raise ModelFileError(path, f"not a CSV table: {exc}") from None
     if not rows or tuple(c.strip() for c in rows[0]) != RAO_COLUMNS:
         raise ModelFileError(path, f"expected the header {','.join(RAO_COLUMNS)}", element="row 1")
     entries = {}
@@ -198,6 +242,13 @@ def _parse_rao_csv(path: Path, text: str) -> RaoTable:
                 raise ModelFileError(
                     path, f"expected {what}", element=f"row {i} {name}", value=value
                 )
+        if (dof, heading, omega) in entries:
+            raise ModelFileError(
+                path,
+                "a point given twice (dof, heading_deg, omega_rad_s)",
+                element=f"row {i}",
+                value=row,
+            )
         entries[(dof, heading, omega)] = amp * complex(math.cos(phase), math.sin(phase))
     headings = sorted({k[1] for k in entries})
     omegas = sorted({k[2] for k in entries})
