@@ -23,6 +23,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import shutil
 import signal
 import sys
@@ -37,6 +38,7 @@ __all__ = [
     "SCHEDULER_ENV",
     "SweepResult",
     "batches",
+    "check_scheduler",
     "open_results",
     "run_batch",
     "run_sweep",
@@ -319,6 +321,31 @@ def _dataset(spec, flat: dict, done: np.ndarray):
 
 
 # ---------------------------------------------------------------------------- the client
+#: A scheduler's address as ``--scheduler`` takes it: ``tcp://`` or ``ws://`` (or no
+#: scheme: tcp), a host name, IPv4 or [IPv6] address, and a port. TLS and UCX need settings
+#: this command does not take (distributed raised TypeError for them).
+_ADDRESS = re.compile(
+    r"(?:(?:tcp|ws)://)?(?:\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9][A-Za-z0-9.-]{0,252}):(?P<port>[0-9]{1,5})"
+)
+
+
+def check_scheduler(address: str) -> str:
+    """The address, if ``--scheduler`` can take it (:data:`INLINE` or ``[tcp://]HOST:PORT``,
+    ``ws://HOST:PORT``), checked before any connection.
+
+    Raises:
+        InputError: naming ``--scheduler`` and the address.
+    """
+    from bgcrane.errors import InputError
+
+    m = _ADDRESS.fullmatch(address) if isinstance(address, str) else None
+    if address != INLINE and not (m and 1 <= int(m["port"]) <= 65535):
+        raise InputError(
+            "--scheduler", f"'{INLINE}' or a Dask scheduler's tcp://HOST:PORT", repr(address)
+        )
+    return address
+
+
 def _client(scheduler: str | None, workers: int | None):
     """(client, cluster or None): a LocalCluster of ``workers`` single-threaded processes,
     or a client of the scheduler at the address (EngineError if it does not answer)."""
@@ -329,7 +356,7 @@ def _client(scheduler: str | None, workers: int | None):
     if scheduler:
         try:
             client = Client(scheduler, timeout=f"{CONNECT_TIMEOUT_S}s")
-        except (OSError, TimeoutError, ValueError) as exc:
+        except (OSError, TimeoutError, ValueError, TypeError) as exc:  # TypeError: tls://
             raise EngineError(
                 "dask", f"the scheduler at {scheduler} does not answer ({type(exc).__name__})"
             ) from None
@@ -433,6 +460,8 @@ def run_sweep(
     """
     from bgcrane.operability import SweepSpec, check_cases, load_spec
 
+    if scheduler is not None:
+        check_scheduler(scheduler)
     _require(("zarr", "xarray") if scheduler == INLINE else ("zarr", "xarray", "distributed"))
     if not isinstance(spec, SweepSpec):
         spec = load_spec(spec)
@@ -440,6 +469,8 @@ def run_sweep(
     out = Path(out) if out is not None else default_out(spec)
     if scheduler is None:
         scheduler = os.environ.get(SCHEDULER_ENV) or None
+        if scheduler is not None:
+            check_scheduler(scheduler)
     store = out / STORE
     if resume:
         if not store.exists():
