@@ -392,7 +392,7 @@ class IrregularSea:
         s_fine = jonswap(fine, hs_m, tp_s, gamma)
         inside = (fine >= lo) & (fine <= hi)
         share = float(trapezoid(s_fine * inside, fine) / trapezoid(s_fine, fine))
-        if share < 0.98:
+        if not share >= 0.98:
             raise InputError(
                 "tp_s",
                 f"a peak period whose spectrum lies in the RAO table's {lo:g}-{hi:g} rad/s "
