@@ -27,6 +27,8 @@ from hypothesis import strategies as st
 
 from bgcrane.errors import BgcraneError
 
+from .fuzzing import edit_text
+
 pytestmark = pytest.mark.engines  # the CLI and the FMU tools: both ranges (tests/test_ranges.py)
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -179,18 +181,9 @@ def mutated(draw, bases: dict[str, str], *, toml: bool = True) -> bytes:
         i = draw(st.integers(0, n))
         lines = text.splitlines(keepends=True)
         k = draw(st.integers(0, max(0, len(lines) - 1)))
-        if kind == "cut":
-            j = draw(st.integers(i, min(n, i + 200)))
-            text = text[:i] + text[j:]
-        elif kind == "insert":
-            text = text[:i] + draw(st.sampled_from(NASTY)) + text[i:]
-        elif kind == "random":
-            text = text[:i] + draw(st.text(max_size=20)) + text[i:]
-        elif kind == "number":
-            numbers = list(re.finditer(r"-?\d+(?:\.\d+)?(?:e-?\d+)?", text))
-            if numbers:
-                m = numbers[draw(st.integers(0, len(numbers) - 1))]
-                text = text[: m.start()] + draw(_number_text()) + text[m.end() :]
+        edited = edit_text(draw, text, kind, i, nasty=NASTY, numbers=_number_text())
+        if edited is not None:
+            text = edited
         elif kind == "value":
             keys = list(KEY_LINE.finditer(text))
             if keys:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import os
 import random
-import re
 import time
 
 import numpy as np
@@ -17,6 +16,7 @@ from bgcrane.errors import BgcraneError
 from bgcrane.urdf import parse_xml_safely
 
 from .chains import random_chain_urdf
+from .fuzzing import edit_text
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 
@@ -84,7 +84,6 @@ NASTY = [
     "\u0663",
     "é",
 ]
-NUMBER = re.compile(r"-?\d+(?:\.\d+)?(?:e-?\d+)?")
 
 
 def _bases() -> dict[str, str]:
@@ -116,18 +115,9 @@ def mutated(draw, bases: dict[str, str]) -> bytes:
         n = len(text)
         i = draw(st.integers(0, n))
         kind = draw(st.sampled_from(["cut", "insert", "number", "dup", "truncate", "random"]))
-        if kind == "cut":
-            j = draw(st.integers(i, min(n, i + 200)))
-            text = text[:i] + text[j:]
-        elif kind == "insert":
-            text = text[:i] + draw(st.sampled_from(NASTY)) + text[i:]
-        elif kind == "random":
-            text = text[:i] + draw(st.text(max_size=20)) + text[i:]
-        elif kind == "number":
-            numbers = list(NUMBER.finditer(text))
-            if numbers:
-                m = numbers[draw(st.integers(0, len(numbers) - 1))]
-                text = text[: m.start()] + draw(_number_text()) + text[m.end() :]
+        edited = edit_text(draw, text, kind, i, nasty=NASTY, numbers=_number_text())
+        if edited is not None:
+            text = edited
         elif kind == "dup":
             j = draw(st.integers(i, min(n, i + 300)))
             text = text[:j] + text[i:j] + text[j:]
