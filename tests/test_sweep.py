@@ -67,15 +67,41 @@ def _spec(
     return path
 
 
-def _validate(*args, **kw) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "validate.cli", *args],
-        capture_output=True,
+#: The longest a ``validate`` child may take here (each run is 1-30 s when well): past it the
+#: child's threads are dumped (``-X faulthandler``, SIGABRT) into the failure, so a hang in CI
+#: says where it waits instead of stopping the suite.
+CHILD_TIMEOUT_S = 600.0
+
+
+def _command(*args: str) -> list[str]:
+    return [sys.executable, "-X", "faulthandler", "-m", "validate.cli", *args]
+
+
+def _communicate(proc: subprocess.Popen, timeout_s: float = CHILD_TIMEOUT_S) -> tuple[str, str]:
+    """``proc.communicate`` bounded: on a hang, the child's stacks in the test's failure."""
+    try:
+        return proc.communicate(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        proc.send_signal(signal.SIGABRT)  # faulthandler prints every thread, then it dies
+        try:
+            _, stderr = proc.communicate(timeout=30)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            stderr = "(no stacks: the child did not die on SIGABRT)"
+        pytest.fail(f"{proc.args[5:]} still running after {timeout_s:.0f} s:\n{stderr[-6000:]}")
+
+
+def _validate(*args: str, **kw) -> subprocess.CompletedProcess:
+    proc = subprocess.Popen(
+        _command(*args),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
         text=True,
         cwd=ROOT,
-        timeout=600,
         **kw,
     )
+    stdout, stderr = _communicate(proc)
+    return subprocess.CompletedProcess(proc.args, proc.returncode, stdout, stderr)
 
 
 def _tree_bytes(folder: Path) -> dict[str, bytes]:
@@ -104,7 +130,7 @@ def _chunks_written(out: Path) -> int:
 def _start_sweep(spec: Path, out: Path, *args: str) -> subprocess.Popen:
     """``validate sweep SPEC --out OUT ARGS`` in the background."""
     return subprocess.Popen(
-        [sys.executable, "-m", "validate.cli", "sweep", str(spec), "--out", str(out), *args],
+        _command("sweep", str(spec), "--out", str(out), *args),
         cwd=ROOT,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
@@ -422,7 +448,7 @@ def test_a_real_cluster_survives_a_killed_worker_with_identical_results(tmp_path
         at_kill = _chunks_written(out)
         workers[0].kill()  # SIGKILL: its running case is lost with it
         workers[0].wait(timeout=30)
-        stdout, stderr = proc.communicate(timeout=600)
+        stdout, stderr = _communicate(proc)
     assert proc.returncode == 0, stderr
     assert 1 <= at_kill < 8, "the worker was killed mid-sweep"
     assert _tree_bytes(out / "results.zarr") == _tree_bytes(reference.out / "results.zarr")
@@ -437,7 +463,7 @@ def test_an_interrupted_sweep_resumes_to_the_same_results(tmp_path, reference):
     proc = _start_sweep(spec, out, "--scheduler", "inline")
     _wait_done(out, 2, proc)
     proc.send_signal(signal.SIGINT)
-    _, stderr = proc.communicate(timeout=120)
+    _, stderr = _communicate(proc, 120.0)
     assert proc.returncode == 130, stderr
     kept = _done(out)
     assert 2 <= kept < 8 and not (out / "results.zarr").exists()
