@@ -20,7 +20,7 @@ def pytest_report_header(config):
     """The engines this run tests against, and the wire law the installed MuJoCo applies."""
     from importlib.metadata import version
 
-    from validate.engine_probes import engine_wire_law as probe
+    from validate.engines.probes import engine_wire_law as probe
 
     return (
         f"engines: mujoco {version('mujoco')}, pin {version('pin')}; MuJoCo's wire law "
@@ -126,8 +126,8 @@ def crane_fmu(tmp_path_factory) -> Path:
 @pytest.fixture(scope="session")
 def engine_wire_law() -> str:
     """The wire law the installed MuJoCo applies to the shipped crane's wire, probed
-    (validate.engine_probes): the law a native run compared with MuJoCo must use."""
-    from validate.engine_probes import engine_wire_law as probe
+    (validate.engines.probes): the law a native run compared with MuJoCo must use."""
+    from validate.engines.probes import engine_wire_law as probe
 
     return probe("crane").law
 
@@ -147,7 +147,7 @@ def native_models() -> dict[str, bgcrane.Model]:
 @pytest.fixture(scope="session")
 def static_results(native_models):
     """The static cross-check of every shipped model against Pinocchio, seed 0."""
-    from validate.static_check import run_static_check
+    from validate.stages.static_check import run_static_check
 
     return {
         name: run_static_check(m, samples=STATIC_SAMPLES, seed=0, shipped=True)

@@ -606,14 +606,14 @@ def test_mjcf_pre_parse_accepts_shipped_and_names_like_inf(tmp_path):
 
 
 def _backend():
-    from validate import mujoco_backend
+    from validate.engines import mujoco_backend
 
     return mujoco_backend
 
 
 @pytest.mark.parametrize("case", ["doctype", "include", "nan_pos", "inf_mass"])
 def test_mujoco_backend_pre_parses(tmp_path, case):
-    """validate.mujoco_backend.load_model refuses the same files as the pre-parse, with the
+    """validate.engines.mujoco_backend.load_model refuses the same files as the pre-parse, with the
     pre-parse's message (not MuJoCo's, and not after MuJoCo has read other files or compiled
     NaN)."""
     mb = _backend()
@@ -625,8 +625,8 @@ def test_mujoco_backend_pre_parses(tmp_path, case):
 
 
 def _geometry_failures(mjcf, name="crane"):
-    """The failing MJCF-vs-URDF checks of validate.geometry_stage, by quantity."""
-    from validate.geometry_stage import geometry_checks
+    """The failing MJCF-vs-URDF checks of validate.stages.geometry, by quantity."""
+    from validate.stages.geometry import geometry_checks
 
     checks, _ = geometry_checks(bgcrane.load(name), str(mjcf), samples=3, seed=0)
     return {c.name.split(": ", 1)[1]: c for c in checks if not c.passed}
@@ -700,7 +700,7 @@ def test_mjcf_missing_joint_is_named(tmp_path):
         ),
         source="crane",
     )
-    from validate.geometry_stage import geometry_checks
+    from validate.stages.geometry import geometry_checks
 
     with pytest.raises(ModelFileError, match="knuckle"):
         geometry_checks(bgcrane.load("crane"), str(p), samples=1)

@@ -119,9 +119,8 @@ def test_fig10_arm_rollout_equals_mujoco_and_converges_to_the_ic_field(arm):
     The IC-field graph's state (θ, p = M(θ) θ̇) is not a linear map of it, so the two RK4
     paths differ by RK4's truncation: measured 2.0e-12 rad at 1 ms and 1.2e-13 at 0.5 ms,
     order 4."""
-    from validate.rollouts import run_mujoco
-
     from bgcrane.scenarios import get_scenario
+    from validate.stages.rollouts import run_mujoco
 
     sc = dataclasses.replace(get_scenario("arm_damped"), duration_s=0.5)
     q = _plain_rollout(arm, sc, 1e-3)

@@ -9,11 +9,11 @@ import sys
 from pathlib import Path
 
 import pytest
-from validate.atomic import write_dir_atomically
 
 import validate
 from bgcrane.errors import ReportError
 from validate.cli import main
+from validate.results.atomic import write_dir_atomically
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 

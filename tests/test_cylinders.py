@@ -94,7 +94,7 @@ def test_transformer_equals_mujoco_actuator_moment(crane, eq, qs):
     no moment; MuJoCo's tendon lengths equal the triangle's L."""
     import mujoco
 
-    from validate import mujoco_backend as mb
+    from validate.engines import mujoco_backend as mb
 
     sys = mb.MujocoSystem.from_model(mb.load_model("crane"))
     ids = sys.actuator_ids(["slew_motor", *(f"{c}_force" for c in eq.cylinders)])

@@ -7,13 +7,13 @@ import math
 
 import numpy as np
 import pytest
-from validate.diagnosis import describe, diagnose, first_departure
-from validate.mujoco_backend import prepare_system
 
 from bgcrane.chain_system import ChainSystem
 from bgcrane.integrators import integrate
 from bgcrane.scenarios import get_scenario
-from validate import rollouts
+from validate.engines.mujoco_backend import prepare_system
+from validate.stages import rollouts
+from validate.stages.diagnosis import describe, diagnose, first_departure
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 

@@ -11,7 +11,7 @@ import pinocchio as pin
 import pytest
 
 import bgcrane
-from validate import mujoco_backend
+from validate.engines import mujoco_backend
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 
@@ -19,7 +19,7 @@ pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_r
 def test_mujoco_energy_after_mj_step_belongs_to_an_earlier_stage():
     """mjData.energy after mj_step is not the energy of the new state: mj_forward on the new
     state changes it (the pendulum swinging, RK4, one step of 1 ms). The harness therefore
-    computes every energy after mj_forward (validate.mujoco_backend.simulate)."""
+    computes every energy after mj_forward (validate.engines.mujoco_backend.simulate)."""
     import mujoco
 
     model = mujoco_backend.load_model("pendulum")
@@ -47,7 +47,7 @@ def test_pinocchio_crba_is_fully_symmetric():
 
 def test_pinocchio_continuous_joint_has_cos_sin_coordinates(tmp_path):
     """A URDF continuous joint is nq = 2 (cos θ, sin θ), nv = 1 in Pinocchio: the harness
-    builds that pair from bgcrane's angle (validate.pinocchio_backend)."""
+    builds that pair from bgcrane's angle (validate.engines.pinocchio_backend)."""
     urdf = tmp_path / "c.urdf"
     inertial = (
         '<inertial><mass value="1"/>'
@@ -76,7 +76,7 @@ def test_pinocchio_aba_takes_q_v_tau():
 
 def test_mujoco_actuator_moment_is_sparse():
     """data.actuator_moment holds only the non-zeros (moment_rownnz, moment_rowadr,
-    moment_colind): read through validate.mujoco_backend.actuator_moment_dense, the boom
+    moment_colind): read through validate.engines.mujoco_backend.actuator_moment_dense, the boom
     cylinder acts on the luff joint alone."""
     import mujoco
 

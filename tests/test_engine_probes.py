@@ -8,12 +8,12 @@ import sys
 from pathlib import Path
 
 import pytest
-from validate.mujoco_backend import load_model
 
 import bgcrane
 from bgcrane.equipment import load_equipment
 from bgcrane.errors import EngineError, ModelFileError
-from validate import engine_probes
+from validate.engines import probes as engine_probes
+from validate.engines.mujoco_backend import load_model
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 

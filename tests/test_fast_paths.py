@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from validate.tolerances import tolerance
 
 import bgcrane
 from bgcrane import closed_form as cf
@@ -17,6 +16,7 @@ from bgcrane.crane_system import CraneSystem
 from bgcrane.errors import InputError, NumericalError
 from bgcrane.integrators import integrate
 from bgcrane.wire import WIRE_LAWS
+from validate.results.tolerances import tolerance
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 
@@ -256,7 +256,8 @@ def _mujoco_rollout(q0, v0, steps, *, payload):
     coordinates after each step, shape (batch, steps, n)."""
     import mujoco
     from mujoco import rollout
-    from validate.mujoco_backend import MujocoSystem, load_model
+
+    from validate.engines.mujoco_backend import MujocoSystem, load_model
 
     model = load_model("crane", without_payload=not payload)
     model.opt.timestep = 1e-3

@@ -8,12 +8,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from validate.static_check import run_static_check
-from validate.tolerances import tolerance
 
 import bgcrane
 from bgcrane.floating import FloatingModel, quaternion_to_rotation
 from validate.cli import main
+from validate.results.tolerances import tolerance
+from validate.stages.static_check import run_static_check
 
 from .chains import random_chain_urdf
 
@@ -130,7 +130,7 @@ def test_free_body_gravity_and_momentum_by_hand(tmp_path):
 
 
 def test_free_joint_probe_finds_mujocos_conventions():
-    from validate.engine_probes import probe_free_joint
+    from validate.engines.probes import probe_free_joint
 
     conv = probe_free_joint()
     # The documented MuJoCo convention; the probe measures it, this pins what the code meets.
@@ -141,7 +141,7 @@ def test_free_joint_probe_finds_mujocos_conventions():
 
 @pytest.fixture(scope="module")
 def solo_mujoco(tmp_path_factory):
-    from validate.urdf_mujoco import derive
+    from validate.engines.urdf_mujoco import derive
 
     out = tmp_path_factory.mktemp("solo") / "solo12.mujoco.urdf"
     info = derive(ROBOTS / "solo12.urdf", out, floating=True)
@@ -150,7 +150,7 @@ def solo_mujoco(tmp_path_factory):
 
 
 def test_mujoco_free_joint_geometry(solo_mujoco):
-    from validate.floating_stage import floating_geometry_checks
+    from validate.stages.floating import floating_geometry_checks
 
     model, mjcf = solo_mujoco
     checks, _rows, layout = floating_geometry_checks(model, mjcf, samples=10, seed=2)
@@ -170,7 +170,8 @@ def test_without_the_axes_rotation_term_accelerations_differ(solo_mujoco):
     """The trap the report names: MuJoCo's qacc of the free joint is T a + Ṫ v; T a alone is
     off by R (ω × v), far beyond the tolerance."""
     import mujoco
-    from validate.floating_stage import FreeJointLayout
+
+    from validate.stages.floating import FreeJointLayout
 
     model, mjcf = solo_mujoco
     m = mujoco.MjModel.from_xml_path(mjcf)
@@ -200,7 +201,7 @@ FALL_COM = {"native": 4.7e-12, "mujoco": 1.3e-13}
 
 
 def test_free_flight_conserves_momentum_and_falls_at_g(solo_mujoco):
-    from validate.floating_stage import free_flight
+    from validate.stages.floating import free_flight
 
     model, mjcf = solo_mujoco
     mass = model._masses.sum()
@@ -248,8 +249,8 @@ def test_a_root_named_world_flies_under_another_name_in_mujoco(tmp_path):
     """UR5's URDF roots at a link 'world' (fixed to base_link), which MuJoCo's import welds to
     its world body: the derived copy renames it, says so, and the free joint still carries
     the whole robot (geometry to round-off)."""
-    from validate.floating_stage import floating_geometry_checks
-    from validate.urdf_mujoco import derive
+    from validate.engines.urdf_mujoco import derive
+    from validate.stages.floating import floating_geometry_checks
 
     path = ROBOTS / "ur5_robot.urdf"
     model = bgcrane.load(path, floating=True)

@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
-from validate.fmu_export import VARIABLES
 
 from bgcrane.crane_system import CraneSystem
 from bgcrane.fast import CraneRollout
 from bgcrane.scenarios import LIFT_START, HoldController
 from validate.cli import main
+from validate.engines.fmu_export import VARIABLES
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 
@@ -93,7 +93,8 @@ def _vessel_run(fmu, ned_motion, q0, v0, *, h=1e-3, steps=2000, out=None, contro
     Returns the outputs ``out`` (default q.*) per point."""
     from fmpy import extract
     from fmpy.fmi2 import FMU2Slave
-    from validate.fmu_export import VESSEL_DOFS
+
+    from validate.engines.fmu_export import VESSEL_DOFS
 
     md = read_model_description(str(fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}
@@ -216,8 +217,8 @@ def test_the_reference_results_are_the_fmus(fmu):
 def cosim_folder(fmu, tmp_path_factory):
     import shutil
 
-    from validate.cosim import write_system_structure
-    from validate.fmu_export import export_controller_fmu
+    from validate.engines.cosim import write_system_structure
+    from validate.engines.fmu_export import export_controller_fmu
 
     folder = tmp_path_factory.mktemp("cosim")
     shutil.copy(fmu, folder / "crane.fmu")
@@ -230,7 +231,7 @@ def test_the_controller_fmu_is_the_hold_controller(cosim_folder):
     """The controller FMU's C is HoldController (LiftController.effort) traced: its outputs
     at random joint states equal HoldController's to round-off (bound 1e-12 of the effort;
     the traced path differs from the float path only in tan's last bit)."""
-    from validate.cosim import _slave
+    from validate.engines.cosim import _slave
 
     assert validate_fmu(str(cosim_folder / "hold.fmu")) == []
     import xml.etree.ElementTree as ET
@@ -266,7 +267,7 @@ def test_libcosim_runs_the_crane_with_its_controller_as_fmpy_does(cosim_folder):
     fixed-step scheme: the trajectories are bitwise equal (the same binaries; the scheme as
     measured: Jacobi transfer, steps from libcosim's nanosecond clock). A Gauss-Seidel
     transfer differs by ~4e-3 m: the test can tell the schemes apart."""
-    from validate.cosim import run_fmpy, run_libcosim
+    from validate.engines.cosim import run_fmpy, run_libcosim
 
     start = {"start.v.payload_z": 2.0}
     steps = 2000

@@ -15,9 +15,9 @@ import zipfile
 from pathlib import Path
 
 import pytest
-from validate.fmu_import import load_map
 
 from validate.cli import main
+from validate.stages.fmu_import import load_map
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 

@@ -8,10 +8,10 @@ import json
 from pathlib import Path
 
 import pytest
-from validate.formula_file import audit_formulas, dimension_of, load_formula_file
-from validate.latex_formula import LatexError, parse_latex, to_latex
 
 from validate.audit import AGREE_TOL, main_audit
+from validate.audit.formula_file import audit_formulas, dimension_of, load_formula_file
+from validate.audit.latex import LatexError, parse_latex, to_latex
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 
@@ -266,10 +266,9 @@ def test_a_ur_arm_formula_file(tmp_path):
 def test_a_seed_file_through_formulas_gives_the_seed_audits_verdicts(tmp_path, name):
     """The seed's formulas live in models/formulas/ in this format (audit = "seed"): through
     --formulas they get exactly the seed audit's verdicts, and exit 1 (the seed has errors)."""
-    from validate.formula_file import seed_file_ids
-
     import bgcrane
     from validate.audit import run_audit
+    from validate.audit.formula_file import seed_file_ids
 
     path = Path(bgcrane.__file__).parent.parent / "models" / "formulas" / f"{name}.toml"
     ids = seed_file_ids(path)
@@ -287,7 +286,8 @@ def test_the_equations_of_motion_of_a_file_are_run_beside_pinocchio(tmp_path):
     pendulum's instability: 1.1e-13 rad measured at 1 s), one sign error in g2 leaves it
     within a tenth of a second."""
     import numpy as np
-    from validate.formula_file import simulate_eom
+
+    from validate.audit.formula_file import simulate_eom
 
     good = simulate_eom(load_formula_file(PENDULUM))
     first = 501  # 1 s at 2 ms

@@ -239,9 +239,9 @@ def test_generated_urdf_loads_or_raises_our_error(workdir, data):
 @given(data=mutated(MJCF_BASES))
 def test_mutated_mjcf_loads_or_raises_our_error(workdir, data):
     """Mutated shipped MJCF texts go through the pre-parse and then MuJoCo (as
-    validate.mujoco_backend does): each either compiles, with finite masses and inertias,
+    validate.engines.mujoco_backend does): each either compiles, with finite masses and inertias,
     or raises a BgcraneError; nothing else, and within LOAD_S."""
-    from validate import mujoco_backend as mb
+    from validate.engines import mujoco_backend as mb
 
     path = workdir / "mutated.xml"
     path.write_bytes(data)
@@ -262,7 +262,7 @@ def test_every_base_text_loads(workdir):
     """The fuzzers' starting points load (so a loader that refused everything would fail
     here, not pass the fuzz tests on refusals alone): each URDF base into a model with a
     positive definite M, each MJCF base through MuJoCo."""
-    from validate import mujoco_backend as mb
+    from validate.engines import mujoco_backend as mb
 
     for name, text in URDF_BASES.items():
         path = workdir / f"base-{name}.urdf"

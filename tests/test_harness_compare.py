@@ -7,9 +7,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from validate.mujoco_backend import MujocoSystem, load_model
-from validate.pinocchio_backend import PinocchioModel
-from validate.static_check import relative_errors
+
+from validate.engines.mujoco_backend import MujocoSystem, load_model
+from validate.engines.pinocchio_backend import PinocchioModel
+from validate.stages.static_check import relative_errors
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 

@@ -21,7 +21,7 @@ from bgcrane.scenarios import (
     hydraulic_plant,
 )
 from bgcrane.stiff import StiffKernel
-from validate import hydraulic_checks as hc
+from validate.stages import hydraulic_checks as hc
 
 pytestmark = pytest.mark.skipif(c_compiler() is None, reason="the compiled path needs cc")
 

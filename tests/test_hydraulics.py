@@ -1,6 +1,6 @@
 """The hydraulic drive (issue 19): graph = ODE, causality, power balance, hydraulic natural
 frequency, steady state, stiff-oil limit, bad parameters. No engine simulates hydraulics: the
-references are the physics (validate.hydraulic_checks, written independently of
+references are the physics (validate.stages.hydraulic_checks, written independently of
 bgcrane.hydraulics)."""
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from bgcrane.hydraulics import (
     load_hydraulics,
     simulate,
 )
-from validate import hydraulic_checks as hc
+from validate.stages import hydraulic_checks as hc
 
 H = load_hydraulics()
 

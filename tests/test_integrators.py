@@ -11,7 +11,7 @@ import pytest
 from bgcrane.errors import InputError, NumericalError
 from bgcrane.integrators import euler_step, integrate, rk4_step, solve_reference
 from bgcrane.scenarios import get_scenario
-from validate import mujoco_backend as mb
+from validate.engines import mujoco_backend as mb
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 

@@ -255,7 +255,8 @@ def test_rollout_equals_mujoco_on_its_import_of_the_urdf(models):
     state to round-off (measured 1.1e-15 and 4.7e-15 rad; ×100)."""
     import mujoco
     from mujoco import rollout as mj_rollout
-    from validate.performance import _mujoco_of_urdf
+
+    from validate.stages.performance import _mujoco_of_urdf
 
     backend = "c" if c_compiler() is not None else "numpy"
     for label in ("ur5", "panda (tree: fingers)"):

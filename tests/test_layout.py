@@ -1,20 +1,15 @@
 """The layout is the pipeline (ARCHITECTURE.md): each layer imports only the layers before it,
-and the flat layout's module paths still name the modules they named."""
+and no module is left importable at a path it left."""
 
 from __future__ import annotations
 
 import ast
-import importlib
 import re
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
-
-import validate
-
-pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -182,41 +177,6 @@ def test_causality_comes_before_the_equations():
     assert "bgcrane.bondgraph.causality" in eq
 
 
-def test_the_flat_layouts_paths_name_the_same_modules():
-    """``validate.mujoco_backend`` is ``validate.engines.mujoco_backend`` (the object itself,
-    so that a monkeypatch through the old path reaches the code that runs), keeping its own
-    name and spec; no module file is left at an old path."""
-    assert len(validate.MOVED) == len(set(validate.MOVED.values()))
-    for old, new in validate.MOVED.items():
-        module = importlib.import_module(old)
-        assert module is importlib.import_module(new)
-        assert module.__name__ == new and module.__spec__.name == new
-        assert not (ROOT / (old.replace(".", "/") + ".py")).exists(), old
-    flat = sorted(p.name for p in (ROOT / "validate").glob("*.py"))
-    assert flat == ["__init__.py", "cli.py", "runner.py", "sweep.py"]
-
-
-def test_an_old_path_runs_as_a_script():
-    """``python -m validate.fmu_sandbox`` still runs the sandbox (here: its usage error)."""
-    proc = subprocess.run(
-        [sys.executable, "-m", "validate.fmu_sandbox"],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-        timeout=120,
-    )
-    new = subprocess.run(
-        [sys.executable, "-m", "validate.engines.fmu_sandbox"],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-        timeout=120,
-    )
-    assert proc.returncode == new.returncode != 0
-    assert "No module named" not in proc.stderr
-    assert proc.stderr.splitlines()[-1:] == new.stderr.splitlines()[-1:]
-
-
 def test_the_command_line_starts_without_numpy():
     """``validate --help`` stays fast: importing the CLI imports neither numpy nor an engine
     (the move to packages had it importing numpy through validate.results: 89 ms against 22)."""
@@ -229,3 +189,99 @@ def test_the_command_line_starts_without_numpy():
     )
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "[]"
+
+
+#: A dotted path of the two packages as the code, the tests and the documents write it
+#: (``validate.engines.probes``, ``bgcrane.Model``, ``python -m validate.cli``).
+DOTTED = re.compile(r"(?<![\w./-])(bgcrane|validate)((?:\.[A-Za-z_]\w*)+)")
+
+
+def _defined_names(path: Path) -> set[str]:
+    """The names a module binds at its top level (defs, classes, assignments, imports)."""
+    names = set()
+    for node in ast.parse(path.read_text(encoding="utf-8")).body:
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
+            names.add(node.name)
+        elif isinstance(node, ast.Assign | ast.AnnAssign | ast.AugAssign):
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            names.update(n.id for t in targets for n in ast.walk(t) if isinstance(n, ast.Name))
+        elif isinstance(node, ast.Import | ast.ImportFrom):
+            names.update((a.asname or a.name).split(".")[0] for a in node.names)
+        elif isinstance(node, ast.If | ast.Try):
+            names.update(_defined_names_of(node))
+    if "__all__" in names:  # a lazy package (``__getattr__``) binds what ``__all__`` lists
+        names.update(_all_names(path))
+    return names
+
+
+def _all_names(path: Path) -> set[str]:
+    for node in ast.parse(path.read_text(encoding="utf-8")).body:
+        if isinstance(node, ast.Assign) and any(
+            isinstance(t, ast.Name) and t.id == "__all__" for t in node.targets
+        ):
+            return set(ast.literal_eval(node.value))
+    return set()
+
+
+def _defined_names_of(node: ast.AST) -> set[str]:
+    out = set()
+    for n in ast.walk(node):
+        if isinstance(n, ast.FunctionDef | ast.ClassDef):
+            out.add(n.name)
+        elif isinstance(n, ast.Name) and isinstance(n.ctx, ast.Store):
+            out.add(n.id)
+        elif isinstance(n, ast.alias):
+            out.add((n.asname or n.name).split(".")[0])
+    return out
+
+
+def _resolves(top: str, rest: list[str]) -> bool:
+    """``top.rest...`` names a module of the repository, or a name one of them binds."""
+    if top == "bgcrane" and rest[:1] == ["data"]:
+        return True  # the shipped models (package-dir: models/)
+    folder = ROOT / top
+    for i, part in enumerate(rest):
+        if part.startswith("__"):
+            return True  # a module's own attribute (``__file__``, ``__version__``)
+        if (folder / part / "__init__.py").is_file():
+            folder = folder / part
+            continue
+        if (folder / f"{part}.py").is_file():
+            module = folder / f"{part}.py"
+            after = rest[i + 1 : i + 2]
+            return not after or after[0].startswith("__") or after[0] in _defined_names(module)
+        return part in _defined_names(folder / "__init__.py")
+    return True
+
+
+def _tracked_text_files() -> list[Path]:
+    listed = subprocess.run(
+        ["git", "ls-files", "*.py", "*.md", "*.toml", "*.json", "*.sh", "*.txt", ".ci/*"],
+        capture_output=True, text=True, cwd=ROOT, check=True,
+    ).stdout.split()  # fmt: skip
+    return [ROOT / f for f in listed if (ROOT / f).is_file()]
+
+
+def test_every_dotted_path_names_a_module_or_a_name():
+    """A module that moved leaves no shim (issue 42), so every ``bgcrane.…``/``validate.…``
+    the code, tests and documents write must name a module or a name it binds: a path left
+    behind by a move fails here, not in a user's import."""
+    files = _tracked_text_files()
+    assert any(p.name == "ARCHITECTURE.md" for p in files)
+    bad = []
+    for path in files:
+        for n, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
+            for m in DOTTED.finditer(line):
+                rest = m.group(2).lstrip(".").split(".")
+                if not _resolves(m.group(1), rest):
+                    bad.append(f"{path.relative_to(ROOT)}:{n}: {m.group(0)}")
+    assert not bad, "\n".join(bad)
+
+
+def test_a_dotted_path_to_a_moved_module_is_caught():
+    """The check above sees a stale path (the flat layout's, gone with its shims)."""
+    assert not _resolves("validate", ["mujoco_backend"])
+    assert not _resolves("validate", ["engines", "nowhere", "x"])
+    assert not _resolves("bgcrane", ["model", "NoSuchName"])
+    assert _resolves("validate", ["engines", "probes", "probe_free_joint"])
+    assert _resolves("bgcrane", ["Model"])

@@ -11,7 +11,7 @@ import yourdfpy
 
 import bgcrane
 from bgcrane.equipment import load_equipment
-from validate import mujoco_backend as mb
+from validate.engines import mujoco_backend as mb
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 

@@ -6,11 +6,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
-from validate.pinocchio_backend import FloatingPinocchioModel
-from validate.tolerances import tolerance
 
 import bgcrane
 from bgcrane.errors import InputError
+from validate.engines.pinocchio_backend import FloatingPinocchioModel
+from validate.results.tolerances import tolerance
 
 from .chains import random_chain_urdf
 from .conftest import SHIPPED

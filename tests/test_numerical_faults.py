@@ -8,12 +8,12 @@ import json
 
 import numpy as np
 import pytest
-from validate.rollouts import run_native
 
 from bgcrane.errors import NumericalError
 from bgcrane.integrators import DIVERGENCE_LIMIT, integrate
 from bgcrane.scenarios import get_scenario
 from validate.cli import main
+from validate.stages.rollouts import run_native
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 
@@ -112,7 +112,7 @@ def test_mujoco_warning_in_an_uncontrolled_run_is_reported_at_its_step():
     """An uncontrolled MuJoCo run steps in mujoco.rollout; when the history shows a warning the
     run is redone step by step, so the error still names the step where MuJoCo warned
     (arm at dt = 0.8 s with 1000x its velocities: BADQACC at the first step)."""
-    from validate.mujoco_backend import simulate
+    from validate.engines.mujoco_backend import simulate
 
     s = get_scenario("arm_damped")
     with pytest.raises(NumericalError, match="MuJoCo warning") as info:

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from validate.pinocchio_backend import PinocchioModel
-from validate.static_check import relative_errors, run_static_check
 
 import bgcrane
+from validate.engines.pinocchio_backend import PinocchioModel
+from validate.stages.static_check import relative_errors, run_static_check
 
 from .chains import random_chain_urdf
 
@@ -72,7 +72,7 @@ def _assert_every_check_made(results, model, ref) -> None:
 def test_random_chain_matches_pinocchio(chain_results, dof, seed):
     """Every static quantity and property of a random chain agrees with Pinocchio / holds.
 
-    Tolerance 1e-10 relative (validate.tolerances 'static'); the random chains have M with
+    Tolerance 1e-10 relative (validate.results.tolerances 'static'); the random chains have M with
     condition numbers up to ~1e5, so aba keeps ~1e-11 accuracy.
     """
     model, ref, results = chain_results[(dof, seed)]

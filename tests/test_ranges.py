@@ -5,9 +5,8 @@ module of bgcrane alone (numpy, scipy, yourdfpy, numba) runs once, in the newest
 constraints/oldest.txt pins nothing it uses.
 
 "Can reach" is decided from the source, never from a run: the module's imports, followed
-through every module of the repository they import (function-level imports included, the old
-``validate.X`` paths resolved to the modules they name), and whether it starts the CLI in a
-subprocess."""
+through every module of the repository they import (function-level imports included), and
+whether it starts the CLI in a subprocess."""
 
 from __future__ import annotations
 
@@ -16,8 +15,6 @@ import re
 from pathlib import Path
 
 import pytest
-
-from validate import MOVED
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -38,7 +35,6 @@ SUBPROCESS_CLI = re.compile(
 
 def _repo_module(name: str) -> Path | None:
     """The file of a repository module (bgcrane, validate, tests' helpers), or None."""
-    name = MOVED.get(name, name)
     top = name.split(".")[0]
     if top not in ("bgcrane", "validate", "tests"):
         return None
@@ -82,7 +78,7 @@ def reaches_an_engine(path: Path) -> list[str]:
                 return [*chain, name]
             target = _repo_module(name)
             if target is not None and target not in seen:
-                seen[target] = [*chain, MOVED.get(name, name)]
+                seen[target] = [*chain, name]
                 todo.append(target)
     return []
 

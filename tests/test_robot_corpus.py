@@ -14,10 +14,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from validate.pinocchio_backend import PinocchioModel
-from validate.static_check import run_static_check
 
 import bgcrane
+from validate.engines.pinocchio_backend import PinocchioModel
+from validate.stages.static_check import run_static_check
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from validate.rollout_stage import budget_key
-from validate.tolerances import round_up, tolerance
 
 import bgcrane
 from bgcrane.scenarios import SCENARIOS, get_scenario
-from validate import rollouts
+from validate.results.tolerances import round_up, tolerance
+from validate.stages import rollouts
+from validate.stages.rollout import budget_key
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 
@@ -170,7 +170,7 @@ def test_lift_tracks_and_swings(runs):
 @pytest.fixture(scope="module")
 def law_runs(runs):
     """The slack-wire run natively with each wire law (RK4, 1 ms)."""
-    from validate.wire_laws import wire_law_runs
+    from validate.stages.wire_laws import wire_law_runs
 
     res = runs["crane_slack"]
     return wire_law_runs(
@@ -275,7 +275,7 @@ def test_uncontrolled_mujoco_runs_equal_the_step_by_step_loop(monkeypatch, name,
     energies, lengths, dissipation) equals the Python step-by-step loop's bit for bit."""
     import dataclasses
 
-    from validate import mujoco_backend
+    from validate.engines import mujoco_backend
 
     s = dataclasses.replace(get_scenario(name), duration_s=1.0)
     used = []

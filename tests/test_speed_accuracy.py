@@ -4,7 +4,8 @@ methods' orders say, and native RK4/Euler equal to MuJoCo's."""
 from __future__ import annotations
 
 import pytest
-from validate.speed_accuracy import DTS_S, METHODS, sweep
+
+from validate.stages.speed_accuracy import DTS_S, METHODS, sweep
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from validate.static_check import closed_form_for
-from validate.tolerances import TOLERANCES
+
+from validate.results.tolerances import TOLERANCES
+from validate.stages.static_check import closed_form_for
 
 from .conftest import SHIPPED, STATIC_SAMPLES
 
@@ -96,7 +97,7 @@ def test_round_trip_through_pinocchio_catches_a_transposed_c(native_models, rng)
     """Pinocchio's rnea of the native aba gives τ back; with C replaced by Cᵀ in the native
     forward dynamics it does not (while a native rnea∘aba would still close: same C both
     ways)."""
-    from validate.pinocchio_backend import PinocchioModel
+    from validate.engines.pinocchio_backend import PinocchioModel
 
     m = native_models["arm"]
     ref = PinocchioModel(m.urdf_path, m.joint_names)
@@ -219,9 +220,8 @@ def test_a_badly_conditioned_mass_matrix_gets_the_solves_round_off(tmp_path):
     """A 1 kg link carrying a 1 mg one: cond(M) ~1e9, so aba's round-off (4 n ε cond(M)) is
     above the general 1e-10; the bound says so, and the checks still pass against Pinocchio.
     A well-conditioned M keeps the general bound."""
-    from validate.static_check import conditioned, run_static_check
-
     import bgcrane
+    from validate.stages.static_check import conditioned, run_static_check
 
     def link(name, mass, inertia):
         i = f'ixx="{inertia}" ixy="0" ixz="0" iyy="{inertia}" iyz="0" izz="{inertia}"'

@@ -6,7 +6,8 @@ general bound. A wrong choice here would pass a model the README says is held ti
 from __future__ import annotations
 
 import pytest
-from validate.tolerances import TOLERANCES, Tolerance, round_up
+
+from validate.results.tolerances import TOLERANCES, Tolerance, round_up
 
 #: A row whose largest measured error is the "largest" case's; the "tight" case has its own.
 TOL = Tolerance(

@@ -59,7 +59,7 @@ def test_a_urdf_mujoco_refuses_leaves_the_static_checks(tmp_path):
 def test_a_model_difference_is_not_hidden_by_the_chaos_horizon(tmp_path):
     """The derived copy with one link 1 % heavier, given as --mjcf: the geometry check and the
     free motion (judged only while round-off cannot separate two runs) both fail."""
-    from validate.urdf_mujoco import derive
+    from validate.engines.urdf_mujoco import derive
 
     copy = tmp_path / "so100.mujoco.urdf"
     derive(ROBOTS / "so100.urdf", copy)
@@ -75,7 +75,7 @@ def test_a_model_difference_is_not_hidden_by_the_chaos_horizon(tmp_path):
 
 
 def test_a_urdf_naming_files_is_not_given_to_mujoco(tmp_path):
-    from validate.mujoco_backend import load_model
+    from validate.engines.mujoco_backend import load_model
 
     with pytest.raises(ModelFileError, match="must name no file"):
         load_model(ROBOTS / "panda.urdf")  # its meshes: MuJoCo would read them

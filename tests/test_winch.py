@@ -7,14 +7,14 @@ import math
 
 import numpy as np
 import pytest
-from validate.tolerances import round_up
-from validate.vessel_stage import vessel_budget
 
 from bgcrane.crane_system import CraneSystem
 from bgcrane.errors import InputError, NumericalError
 from bgcrane.integrators import integrate
 from bgcrane.scenarios import HoldController, get_scenario
 from bgcrane.winch import Winch
+from validate.results.tolerances import round_up
+from validate.stages.vessel import vessel_budget
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 
@@ -93,8 +93,8 @@ def test_mujoco_pays_out_the_same_wire():
     rad, payload centre 4.9e-15 m → 4.9e-13 m (largest coordinate, over 3 s; measured
     5.6e-16 rad and 4.9e-15 m with mujoco 4.2.0, 6.1e-16 rad before), not the general vessel
     bounds (1e-10 rad, 1e-8 m), 10⁵ to 10⁶ times the error."""
-    from validate.rollouts import engine_law
-    from validate.vessel_backend import VesselRig
+    from validate.engines.vessel_backend import VesselRig
+    from validate.stages.rollouts import engine_law
 
     s = get_scenario("vessel_regular")
     _, system, q0, v0, payout = _case(law=engine_law(s))

@@ -127,7 +127,7 @@ TOLERANCES: dict[str, Tolerance] = {
         "of ~n² products in double precision, so round-off is ~n² ε ≈ 1e-15 for n = 3, times "
         "cond(M) (≤ 200 on the shipped models) for aba: measured ≤ 1.1e-14. A user's robot "
         "(up to 64 joints, cond(M) up to ~1e5) stays below 1e-10; beyond, aba and the rnea∘aba "
-        "round trip take 4 n ε cond(M) (validate.static_check.conditioned).",
+        "round trip take 4 n ε cond(M) (validate.stages.static_check.conditioned).",
         "round-off",
         1.04e-14,
     ),

@@ -236,7 +236,8 @@ def floating_geometry_stage(run, model, opts, fig_dir) -> None:
             f"{run.name}: MuJoCo's free joint against the floating model",
             [
                 Paragraph(
-                    f"Probed on mujoco {conv['mujoco']} (validate.engine_probes.probe_free_joint): "
+                    f"Probed on mujoco {conv['mujoco']} "
+                    "(validate.engines.probes.probe_free_joint): "
                     f"the free joint's quaternion is ({', '.join(conv['quaternion'])}), its "
                     f"linear velocity is that of the {conv['point']} in {conv['linear']} axes, its "
                     f"angular velocity in {conv['angular']} axes. bgcrane (as Pinocchio): "

@@ -258,7 +258,7 @@ INTRO = (
     "controls held over each step (the controller is a pure function of time and measured "
     "state). Energies are computed by each side from its own states (MuJoCo's after "
     "mj_forward). The wire is compared like with like: before the runs, a probe measures "
-    "which wire law the installed MuJoCo applies to the wire tendon (validate.engine_probes), "
+    "which wire law the installed MuJoCo applies to the wire tendon (validate.engines.probes), "
     "and the native side runs that law (bgcrane.wire: 'physical', 'smooth_cable', "
     "'slack_damped'). When a trajectory check fails, the report names the first step at "
     "which the two sides differ beyond round-off and the generalized-force part that "
