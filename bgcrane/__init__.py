@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .base import BaseState
-from .errors import (
+from bgcrane.base import BaseState
+from bgcrane.errors import (
     BgcraneError,
     CausalityError,
     EngineError,
@@ -15,10 +15,10 @@ from .errors import (
     NumericalError,
     ReportError,
 )
-from .floating import FloatingModel, load_floating
-from .model import STANDARD_GRAVITY_M_S2, Model, load_model
-from .package_data import data_dir
-from .urdf import Chain, load_chain
+from bgcrane.floating import FloatingModel, load_floating
+from bgcrane.model import STANDARD_GRAVITY_M_S2, Model, load_model
+from bgcrane.package_data import data_dir
+from bgcrane.urdf import Chain, load_chain
 
 __version__ = "0.1.0"
 

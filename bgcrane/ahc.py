@@ -33,7 +33,7 @@ import math
 
 import numpy as np
 
-from .errors import InputError
+from bgcrane.errors import InputError
 
 __all__ = ["AHC_HOLD", "AhcCase", "AhcController", "ahc_case", "heave_reduction"]
 
@@ -72,7 +72,7 @@ class AhcController:
         accel_feedforward: bool = True,
         hold=None,
     ):
-        from .scenarios import HoldController
+        from bgcrane.scenarios import HoldController
 
         if getattr(system, "winch", None) is None or system.vessel is None:
             raise InputError("system", "a CraneSystem with a vessel and a winch", system)
@@ -157,7 +157,7 @@ class AhcController:
 
         if on is None:
             return compensating() if self.on else holding()
-        from .codegen import ops_for
+        from bgcrane.codegen import ops_for
 
         return ops_for(on).where(on > 0.5, compensating(), holding())
 
@@ -211,7 +211,7 @@ class AhcController:
 
     def __call__(self, t: float, q, v) -> np.ndarray:
         """u = (the hold controller's three efforts, the winch's L̈₀), shape (4,)."""
-        from .wire import FLOAT_OPS
+        from bgcrane.wire import FLOAT_OPS
 
         q, v = np.asarray(q, float), np.asarray(v, float)
         tip_z, tip_vz, tip_az, tension = self.measure(t, q, v)
@@ -279,10 +279,10 @@ def ahc_case(
         InputError: a sea state the RAO table cannot carry, a payout outside the winch's
             range, a payload mass that is not positive, a pose that is not 3 angles.
     """
-    from .crane_system import CraneSystem
-    from .scenarios import LIFT_START, VESSEL_MOUNT_M, HoldController, on_vessel
-    from .vessel import IrregularSea, MotionTable, Mount
-    from .winch import Winch
+    from bgcrane.crane_system import CraneSystem
+    from bgcrane.scenarios import LIFT_START, VESSEL_MOUNT_M, HoldController, on_vessel
+    from bgcrane.vessel import IrregularSea, MotionTable, Mount
+    from bgcrane.winch import Winch
 
     winch = Winch() if winch is None else winch
     if not (winch.min_length_m <= payout_m <= winch.capacity_m):

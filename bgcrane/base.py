@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InputError
+from bgcrane.errors import InputError
 
 __all__ = ["BaseState", "cross3"]
 

@@ -7,8 +7,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from . import closed_form as cf
-from .errors import InputError, NumericalError
+from bgcrane import closed_form as cf
+from bgcrane.errors import InputError, NumericalError
 
 __all__ = ["DYNAMICS", "ChainSystem", "solve_small"]
 

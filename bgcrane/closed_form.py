@@ -20,9 +20,9 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from .errors import InputError
-from .model import STANDARD_GRAVITY_M_S2
-from .urdf import Body, Chain, Frame, Joint
+from bgcrane.errors import InputError
+from bgcrane.model import STANDARD_GRAVITY_M_S2
+from bgcrane.urdf import Body, Chain, Frame, Joint
 
 __all__ = [
     "ArmParams",

@@ -28,12 +28,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .cylinders import planar_triangle
-from .equipment import Cylinder, Equipment, load_equipment
-from .errors import InputError
-from .package_data import data_path
-from .spatial import axis_rotation
-from .urdf import Chain, load_chain, parse_xml_safely
+from bgcrane.cylinders import planar_triangle
+from bgcrane.equipment import Cylinder, Equipment, load_equipment
+from bgcrane.errors import InputError
+from bgcrane.package_data import data_path
+from bgcrane.spatial import axis_rotation
+from bgcrane.urdf import Chain, load_chain, parse_xml_safely
 
 __all__ = [
     "CylinderBodies",

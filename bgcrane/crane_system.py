@@ -7,13 +7,13 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .base import cross3
-from .chain_system import ClosedFormTerms, make_terms, solve_small
-from .cylinders import planar_triangle, triangle_arm
-from .equipment import Equipment, load_equipment
-from .errors import InputError, NumericalError
-from .wire import WIRE_LAWS, check_law
-from .wire import tension as wire_tension
+from bgcrane.base import cross3
+from bgcrane.chain_system import ClosedFormTerms, make_terms, solve_small
+from bgcrane.cylinders import planar_triangle, triangle_arm
+from bgcrane.equipment import Equipment, load_equipment
+from bgcrane.errors import InputError, NumericalError
+from bgcrane.wire import WIRE_LAWS, check_law
+from bgcrane.wire import tension as wire_tension
 
 __all__ = ["ACTUATORS", "WIRE_SEMANTICS", "CraneSystem"]
 
@@ -105,7 +105,7 @@ class CraneSystem:
         winch=None,
     ):
         if model is None:
-            from . import load
+            from bgcrane import load
 
             model = load("crane")
         if model.dof != 3:
@@ -138,8 +138,8 @@ class CraneSystem:
         #: payout acceleration [m/s²]. A winch on fixed ground stands on a vessel at rest.
         self.winch = winch
         if winch is not None:
-            from .vessel import RegularMotion
-            from .winch import Winch
+            from bgcrane.vessel import RegularMotion
+            from bgcrane.winch import Winch
 
             if not isinstance(winch, Winch):
                 raise InputError("winch", "a bgcrane.winch.Winch", type(winch).__name__)
@@ -155,7 +155,7 @@ class CraneSystem:
     def _closed_form_tip(self):
         """(h, l1, l2) of p_tip = (ρ c1, ρ s1, h + l1 s2 + l2 s23), ρ = l1 c2 + l2 c23, if the
         sheave lies on the jib axis of a crane that fits the closed form; else None."""
-        from . import closed_form as cf
+        from bgcrane import closed_form as cf
 
         chain, wire = self.model.chain, self.equipment.wire
         p = cf.crane_params(chain)
@@ -405,8 +405,8 @@ class CraneSystem:
         Returns:
             dict of arrays (b,), the keys of :meth:`vessel_energy`.
         """
-        from .vessel import motion_states
-        from .wire import tension as law_tension
+        from bgcrane.vessel import motion_states
+        from bgcrane.wire import tension as law_tension
 
         if self.vessel is None:
             raise InputError("CraneSystem.vessel_energies", "a crane on a vessel", "no vessel")
@@ -453,7 +453,7 @@ class CraneSystem:
         # τ = T(θ) u − D θ̇ + Jᵀ Rᵀ F e, then θ̈ = M⁻¹ (τ − b)
         drive = np.zeros_like(theta)
         drive[:, self._motor_joint] += u[:, 0]
-        from .cylinders import triangle_arm
+        from bgcrane.cylinders import triangle_arm
 
         for col, tri in enumerate(self._triangles):
             ji = tri.joint_index

@@ -28,14 +28,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .crane_cylinders import CylinderTree, crane_cylinders_path
-from .cylinders import cylinder_length, transformer_matrix
-from .equipment import Equipment, load_equipment
-from .errors import InputError
-from .hydraulics import Hydraulics, load_hydraulics
-from .loops import LoopModel
-from .model import Model, load_model
-from .package_data import data_path
+from bgcrane.crane_cylinders import CylinderTree, crane_cylinders_path
+from bgcrane.cylinders import cylinder_length, transformer_matrix
+from bgcrane.equipment import Equipment, load_equipment
+from bgcrane.errors import InputError
+from bgcrane.hydraulics import Hydraulics, load_hydraulics
+from bgcrane.loops import LoopModel
+from bgcrane.model import Model, load_model
+from bgcrane.package_data import data_path
 
 __all__ = [
     "DEFAULT_SCALES",

@@ -7,10 +7,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .codegen import TRACE_OPS, Var
-from .equipment import Cylinder, Equipment
-from .errors import InputError, ModelStructureError
-from .urdf import Chain
+from bgcrane.codegen import TRACE_OPS, Var
+from bgcrane.equipment import Cylinder, Equipment
+from bgcrane.errors import InputError, ModelStructureError
+from bgcrane.urdf import Chain
 
 __all__ = [
     "PLANAR_TOL_M",

@@ -9,9 +9,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import ModelFileError
-from .package_data import data_path
-from .tomlfile import finite_number, read_toml
+from bgcrane.errors import ModelFileError
+from bgcrane.package_data import data_path
+from bgcrane.tomlfile import finite_number, read_toml
 
 __all__ = [
     "Cylinder",

@@ -50,12 +50,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import closed_form as cf
-from . import codegen
-from .cylinders import planar_triangle, triangle_arm
-from .errors import InputError, NumericalError
-from .newton_euler import bias, link_constants, mass_matrix, solve_mass_matrix
-from .wire import tension as wire_tension
+from bgcrane import closed_form as cf
+from bgcrane import codegen
+from bgcrane.cylinders import planar_triangle, triangle_arm
+from bgcrane.errors import InputError, NumericalError
+from bgcrane.newton_euler import bias, link_constants, mass_matrix, solve_mass_matrix
+from bgcrane.wire import tension as wire_tension
 
 __all__ = [
     "BACKENDS",
@@ -176,8 +176,8 @@ def crane_static_terms(params: cf.CraneParams, q, v, *, chunk: int | None = None
 @functools.lru_cache(maxsize=8)
 def _crane_kernels(params: cf.CraneParams):
     """The generated kernels of the crane of ``params`` (built once per parameters)."""
-    from .kernels import ModelKernels
-    from .model import Model
+    from bgcrane.kernels import ModelKernels
+    from bgcrane.model import Model
 
     return ModelKernels(Model(cf.crane_chain(params)))
 
@@ -430,7 +430,7 @@ class CraneRollout:
         self._kernels: dict[bool | str, codegen.CompiledModule] = {}
         self.controller = _feedback_controller(controller)
         if system is None:
-            from .crane_system import CraneSystem
+            from bgcrane.crane_system import CraneSystem
 
             system = CraneSystem(wire_semantics="smooth_cable")
         self.system = system
@@ -1073,8 +1073,8 @@ def compiled_backend(system, controller=None, method: str = "rk4") -> str | None
 
     Only RK4 (``method``): the kernels have no semi-implicit Euler.
     """
-    from .chain_system import ChainSystem
-    from .crane_system import CraneSystem
+    from bgcrane.chain_system import ChainSystem
+    from bgcrane.crane_system import CraneSystem
 
     if method != "rk4":
         return None
@@ -1092,7 +1092,7 @@ def compiled_backend(system, controller=None, method: str = "rk4") -> str | None
     if isinstance(system, ChainSystem) and not getattr(system.model, "floating", False):
         if not (controller is None or is_time_function(controller)):
             return None
-        from .kernels import c_compiler
+        from bgcrane.kernels import c_compiler
 
         return "c" if c_compiler() is not None else None
     return None
@@ -1125,7 +1125,7 @@ def integrate_compiled(
         InputError: no compiled path for this system and controller, a bad step or shapes.
         NumericalError: the run diverged or became NaN, or the controller returned NaN.
     """
-    from .integrators import _check_state, check_history
+    from bgcrane.integrators import _check_state, check_history
 
     backend = compiled_backend(system, controller)
     if backend is None:

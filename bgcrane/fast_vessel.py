@@ -29,14 +29,14 @@ import time
 
 import numpy as np
 
-from . import closed_form as cf
-from . import codegen
-from .errors import InputError, NumericalError
-from .fast import _cos_sin
-from .integrators import DIVERGENCE_LIMIT
-from .newton_euler import bias, link_constants, mass_matrix, solve_mass_matrix
-from .vessel import TABLE_KNOT_S, MotionTable, hermite_value, mount_terms, ship_terms
-from .wire import tension as wire_tension
+from bgcrane import closed_form as cf
+from bgcrane import codegen
+from bgcrane.errors import InputError, NumericalError
+from bgcrane.fast import _cos_sin
+from bgcrane.integrators import DIVERGENCE_LIMIT
+from bgcrane.newton_euler import bias, link_constants, mass_matrix, solve_mass_matrix
+from bgcrane.vessel import TABLE_KNOT_S, MotionTable, hermite_value, mount_terms, ship_terms
+from bgcrane.wire import tension as wire_tension
 
 __all__ = ["BACKENDS", "EFFORT_STAT_KEYS", "STAT_KEYS", "WINCH_STAT_KEYS", "VesselRollout"]
 
@@ -122,9 +122,9 @@ class VesselRollout:
     """
 
     def __init__(self, system, *, controller=None, backend: str = "auto"):
-        from .ahc import AhcController
-        from .fast import CraneRollout
-        from .scenarios import HoldController
+        from bgcrane.ahc import AhcController
+        from bgcrane.fast import CraneRollout
+        from bgcrane.scenarios import HoldController
 
         backend = codegen.resolve_backend(backend, BACKENDS, "python")
         if getattr(system, "vessel", None) is None:
@@ -262,7 +262,7 @@ class VesselRollout:
         out = [None] * self.n
         drive = [0.0, 0.0, 0.0]
         if u is not None or aux is not None:
-            from .cylinders import triangle_arm
+            from bgcrane.cylinders import triangle_arm
 
             arms = {j: triangle_arm(k.tris[j], trig[j][0], trig[j][1], ops.sqrt) for j in k.tris}
         if u is not None:
@@ -573,7 +573,7 @@ class VesselRollout:
 
 
 def _tip(k: _K, c1, s1, c2, s2, c23, s23):
-    from .crane_system import tip_terms
+    from bgcrane.crane_system import tip_terms
 
     return tip_terms(k.h, k.l1, k.l2, c1, s1, c2, s2, c23, s23)
 

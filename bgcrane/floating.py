@@ -34,8 +34,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError, ModelStructureError
-from .model import (
+from bgcrane.errors import InputError, ModelStructureError
+from bgcrane.model import (
     Kinematics,
     RobotDescription,
     _mv,
@@ -48,8 +48,8 @@ from .model import (
     regular_somewhere,
     subtree_sums,
 )
-from .newton_euler import configuration_rate, quaternion_rotation, unit_quaternion
-from .spatial import (
+from bgcrane.newton_euler import configuration_rate, quaternion_rotation, unit_quaternion
+from bgcrane.spatial import (
     QUATERNION_TOLERANCE,
     check_root_quaternions,
     crf,
@@ -57,7 +57,7 @@ from .spatial import (
     skew,
     spatial_inertia_world,
 )
-from .urdf import Chain, load_chain
+from bgcrane.urdf import Chain, load_chain
 
 __all__ = [
     "NQ_ROOT",

@@ -36,16 +36,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .codegen import Var
-from .crane_cylinders import CylinderTree, crane_cylinders_path
-from .crane_system import CraneSystem, ScalarCraneTerms
-from .equipment import Equipment, load_equipment
-from .errors import InputError
-from .hydraulics import HydraulicCrane, Hydraulics, simulate
-from .loops import LoopModel
-from .model import Model, load_model
-from .package_data import data_path
-from .scenarios import HYDRAULIC_DURATION_S, HYDRAULIC_START, hydraulic_lift_commands
+from bgcrane.codegen import Var
+from bgcrane.crane_cylinders import CylinderTree, crane_cylinders_path
+from bgcrane.crane_system import CraneSystem, ScalarCraneTerms
+from bgcrane.equipment import Equipment, load_equipment
+from bgcrane.errors import InputError
+from bgcrane.hydraulics import HydraulicCrane, Hydraulics, simulate
+from bgcrane.loops import LoopModel
+from bgcrane.model import Model, load_model
+from bgcrane.package_data import data_path
+from bgcrane.scenarios import HYDRAULIC_DURATION_S, HYDRAULIC_START, hydraulic_lift_commands
 
 __all__ = [
     "HydraulicBodyCrane",
@@ -124,7 +124,7 @@ class ReducedLoopModel:
                 raise InputError("loop", f"a motor on {self.tree.names[j]}", sorted(gears))
             self.actuation[j, 1 + k] = gears[int(j)]
         if hydraulics is None:
-            from .hydraulics import load_hydraulics
+            from bgcrane.hydraulics import load_hydraulics
 
             hydraulics = load_hydraulics(equipment=self.equipment)
         self.stroke_offset_m = np.array(

@@ -22,11 +22,11 @@ import threading
 
 import numpy as np
 
-from .errors import InputError, NumericalError
-from .fast import CraneRollout
-from .hydraulics import LOSSES, CylinderBench, HydraulicCrane, absolute_tolerances
-from .hydraulics import simulate as simulate_reference
-from .stiff import StiffKernel
+from bgcrane.errors import InputError, NumericalError
+from bgcrane.fast import CraneRollout
+from bgcrane.hydraulics import LOSSES, CylinderBench, HydraulicCrane, absolute_tolerances
+from bgcrane.hydraulics import simulate as simulate_reference
+from bgcrane.stiff import StiffKernel
 
 __all__ = ["BACKENDS", "HydraulicKernel", "kernel_for", "resolve_backend", "simulate"]
 
@@ -182,7 +182,7 @@ def resolve_backend(backend: str) -> str:
     if backend not in BACKENDS:
         raise InputError("backend", f"one of {BACKENDS}", repr(backend))
     if backend == "auto":
-        from .kernels import c_compiler
+        from bgcrane.kernels import c_compiler
 
         return "compiled" if c_compiler() is not None else "python"
     return backend

@@ -20,12 +20,12 @@ from pathlib import Path
 
 import numpy as np
 
-from . import oil
-from .codegen import Var, ops_for
-from .equipment import Equipment, _Table, load_equipment
-from .errors import InputError, ModelFileError
-from .package_data import data_path
-from .tomlfile import read_toml
+from bgcrane import oil
+from bgcrane.codegen import Var, ops_for
+from bgcrane.equipment import Equipment, _Table, load_equipment
+from bgcrane.errors import InputError, ModelFileError
+from bgcrane.package_data import data_path
+from bgcrane.tomlfile import read_toml
 
 __all__ = [
     "LOSSES",
@@ -910,8 +910,8 @@ class HydraulicCrane:
     """
 
     def __init__(self, system=None, hydraulics: Hydraulics | None = None):
-        from .crane_system import CraneSystem
-        from .cylinders import planar_triangle
+        from bgcrane.crane_system import CraneSystem
+        from bgcrane.cylinders import planar_triangle
 
         self.system = CraneSystem() if system is None else system
         if self.system.vessel is not None or self.system.winch is not None:
@@ -1089,7 +1089,7 @@ def simulate(
     """
     from scipy.integrate import solve_ivp
 
-    from .errors import NumericalError
+    from bgcrane.errors import NumericalError
 
     if method not in ("Radau", "BDF", "LSODA"):
         raise InputError("method", "'Radau', 'BDF' or 'LSODA'", method)

@@ -8,7 +8,7 @@ from typing import Protocol
 
 import numpy as np
 
-from .errors import InputError, NumericalError
+from bgcrane.errors import InputError, NumericalError
 
 __all__ = [
     "METHODS",

@@ -53,7 +53,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from .codegen import (
+from bgcrane.codegen import (
     TRACE_OPS,
     Trace,
     _c_expr,
@@ -63,8 +63,8 @@ from .codegen import (
     live_lines,
     resolve_backend,
 )
-from .errors import InputError
-from .newton_euler import (
+from bgcrane.errors import InputError
+from bgcrane.newton_euler import (
     bias,
     configuration_rate,
     coriolis_matrix,
@@ -77,7 +77,7 @@ from .newton_euler import (
     solve_mass_matrix,
     unit_quaternion,
 )
-from .spatial import check_root_quaternions
+from bgcrane.spatial import check_root_quaternions
 
 __all__ = [
     "C_FLAGS",

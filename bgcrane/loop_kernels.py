@@ -34,10 +34,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .codegen import SCALAR_OPS, TRACE_OPS, Trace, Var, c_function_source, live_lines
-from .errors import InputError
-from .kernels import _snapped, build_c_library, c_compiler
-from .newton_euler import bias, link_constants, link_frames, mass_matrix, solve_mass_matrix
+from bgcrane.codegen import SCALAR_OPS, TRACE_OPS, Trace, Var, c_function_source, live_lines
+from bgcrane.errors import InputError
+from bgcrane.kernels import _snapped, build_c_library, c_compiler
+from bgcrane.newton_euler import bias, link_constants, link_frames, mass_matrix, solve_mass_matrix
 
 __all__ = ["LoopKernels", "LoopStructure", "dynamics_terms", "kinematics", "kkt_cholesky"]
 

@@ -33,15 +33,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import linalg
 
-from .errors import InputError, NumericalError
-from .loop_kernels import (
-    LoopKernels,
-    LoopStructure,
-    reference_dynamics,
-    reference_terms,
-)
-from .mjcf import Closure, MjcfModel, Spring, load_mjcf
-from .model import Model
+from bgcrane.errors import InputError, NumericalError
+from bgcrane.loop_kernels import LoopKernels, LoopStructure, reference_dynamics, reference_terms
+from bgcrane.mjcf import Closure, MjcfModel, Spring, load_mjcf
+from bgcrane.model import Model
 
 __all__ = ["STABILISATIONS", "LoopDynamics", "LoopModel", "LoopTrajectory"]
 

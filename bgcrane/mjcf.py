@@ -40,10 +40,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import ModelFileError, ModelStructureError
-from .spatial import axis_rotation
-from .tomlfile import finite_number, read_toml
-from .urdf import (
+from bgcrane.errors import ModelFileError, ModelStructureError
+from bgcrane.spatial import axis_rotation
+from bgcrane.tomlfile import finite_number, read_toml
+from bgcrane.urdf import (
     Body,
     Chain,
     Frame,

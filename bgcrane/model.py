@@ -8,10 +8,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError, ModelStructureError, NumericalError
-from .newton_euler import bias, link_constants, root_terms
-from .spatial import axis_rotation, crf, crm, spatial_inertia_world
-from .urdf import Chain, load_chain
+from bgcrane.errors import InputError, ModelStructureError, NumericalError
+from bgcrane.newton_euler import bias, link_constants, root_terms
+from bgcrane.spatial import axis_rotation, crf, crm, spatial_inertia_world
+from bgcrane.urdf import Chain, load_chain
 
 __all__ = [
     "KERNEL_BATCH",
@@ -139,7 +139,7 @@ class RobotDescription:
     def kernels(self):
         """This model's compiled kernels (:class:`bgcrane.kernels.ModelKernels`, backend
         ``auto``), built once per model and gravity."""
-        from .kernels import ModelKernels
+        from bgcrane.kernels import ModelKernels
 
         gravity = tuple(float(g) for g in self.gravity_m_s2)
         if self._kernels is None or self._kernels[0] != gravity:
@@ -150,7 +150,7 @@ class RobotDescription:
         """The compiled kernels when a batch of this size should use them, else None."""
         if not self.fast or batch < KERNEL_BATCH:
             return None
-        from .kernels import c_compiler
+        from bgcrane.kernels import c_compiler
 
         if c_compiler() is None:
             return None

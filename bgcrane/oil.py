@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 
-from .codegen import ops_for
+from bgcrane.codegen import ops_for
 
 __all__ = [
     "chamber_energy_j",

@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import ModelFileError
+from bgcrane.errors import ModelFileError
 
 __all__ = [
     "AXES",
@@ -219,7 +219,7 @@ def case_seed(base_seed: int, hs_m: float, tp_s: float, heading_deg: float) -> i
 
 # ---------------------------------------------------------------------------- reading
 def _number(path, key: str, raw, *, positive=False, minimum=None) -> float:
-    from .tomlfile import finite_number
+    from bgcrane.tomlfile import finite_number
 
     if not finite_number(raw):
         raise ModelFileError(path, "expected a finite number", element=key, value=raw)
@@ -322,8 +322,8 @@ def load_spec(path: str | Path) -> SweepSpec:
             unknown quantity or without its bound, a step that does not divide the
             duration; each naming the file, the key and the value.
     """
-    from .crane_system import WIRE_SEMANTICS
-    from .tomlfile import read_toml
+    from bgcrane.crane_system import WIRE_SEMANTICS
+    from bgcrane.tomlfile import read_toml
 
     path = Path(path)
     doc = read_toml(path, "sweep spec")
@@ -494,11 +494,11 @@ def check_cases(spec: SweepSpec) -> None:
     Raises:
         ModelFileError: naming the spec's file, the axis value (``axes.tp_s[3]``) and why.
     """
-    from .errors import InputError
-    from .scenarios import VESSEL_MOUNT_M
-    from .vessel import IrregularSea, Mount
-    from .waves import load_rao_csv
-    from .winch import Winch
+    from bgcrane.errors import InputError
+    from bgcrane.scenarios import VESSEL_MOUNT_M
+    from bgcrane.vessel import IrregularSea, Mount
+    from bgcrane.waves import load_rao_csv
+    from bgcrane.winch import Winch
 
     where = spec.path or "sweep spec"
     heading = spec.axes["heading_deg"][0]
@@ -528,8 +528,8 @@ def check_cases(spec: SweepSpec) -> None:
 # ---------------------------------------------------------------------------- one case
 def _rollout_for(spec: SweepSpec, case: dict, *, backend: str = "auto"):
     """(the :class:`bgcrane.ahc.AhcCase`, its :class:`VesselRollout`, the controller)."""
-    from .ahc import ahc_case
-    from .fast_vessel import VesselRollout
+    from bgcrane.ahc import ahc_case
+    from bgcrane.fast_vessel import VesselRollout
 
     seed = case_seed(spec.seed, case["hs_m"], case["tp_s"], case["heading_deg"])
     c = ahc_case(
@@ -566,7 +566,7 @@ def run_case(spec: SweepSpec, case: dict, *, backend: str = "auto") -> dict[str,
     """
     import time
 
-    from .vessel import motion_states
+    from bgcrane.vessel import motion_states
 
     start = time.perf_counter()
     c, roll, _ = _rollout_for(spec, case, backend=backend)
@@ -607,7 +607,7 @@ def run_case(spec: SweepSpec, case: dict, *, backend: str = "auto") -> dict[str,
 
 def _sheave_root(system, theta) -> np.ndarray:
     """The sheave in the crane's root frame [m], shape (m, 3), at joint angles (m, 3)."""
-    from .crane_system import tip_terms
+    from bgcrane.crane_system import tip_terms
 
     h, l1, l2 = system._tip
     c, s = np.cos(theta), np.sin(theta)

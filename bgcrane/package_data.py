@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .errors import ModelFileError
+from bgcrane.errors import ModelFileError
 
 __all__ = ["DATA_PACKAGE", "data_dir", "data_path"]
 

@@ -44,7 +44,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .urdf import _check_raw_tree, parse_xml_safely
+from bgcrane.urdf import _check_raw_tree, parse_xml_safely
 
 __all__ = [
     "LinkMass",

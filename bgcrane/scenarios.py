@@ -9,10 +9,10 @@ from functools import cache
 
 import numpy as np
 
-from .codegen import ops_for
-from .errors import InputError
-from .package_data import data_path
-from .wire import FLOAT_OPS
+from bgcrane.codegen import ops_for
+from bgcrane.errors import InputError
+from bgcrane.package_data import data_path
+from bgcrane.wire import FLOAT_OPS
 
 __all__ = [
     "HYDRAULIC_START",
@@ -85,9 +85,9 @@ class Scenario:
                 it measured on the installed engine (``validate.engines.probes``).
             dynamics: ``'closed_form'`` or ``'model'``; see :data:`bgcrane.chain_system.DYNAMICS`.
         """
-        from . import load
-        from .chain_system import ChainSystem
-        from .crane_system import CraneSystem
+        from bgcrane import load
+        from bgcrane.chain_system import ChainSystem
+        from bgcrane.crane_system import CraneSystem
 
         model = load(self.model)
         if self.payload:
@@ -174,7 +174,7 @@ def lift_reference(t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 @cache
 def _lift_plant():
-    from .crane_system import CraneSystem
+    from bgcrane.crane_system import CraneSystem
 
     return CraneSystem()  # kinematics and M, g only: the wire law plays no part
 
@@ -208,7 +208,7 @@ class LiftController:
         )
         self._m0_rows = tuple(tuple(float(x) for x in row) for row in self._m0)
         self._weight = tuple(float(x) for x in plant.mass_kg * plant.gravity_m_s2)
-        from .newton_euler import link_constants
+        from bgcrane.newton_euler import link_constants
 
         self._links = link_constants(plant.model.chain)  # g(θ) by Newton-Euler, as the plant
         self._accel0 = tuple(-float(x) for x in plant.gravity_m_s2)
@@ -248,9 +248,9 @@ class LiftController:
         Returns:
             the 3 efforts (slew torque [N m], boom and jib cylinder forces [N]).
         """
-        from .crane_system import tip_terms
-        from .cylinders import triangle_arm
-        from .newton_euler import bias
+        from bgcrane.crane_system import tip_terms
+        from bgcrane.cylinders import triangle_arm
+        from bgcrane.newton_euler import bias
 
         plant = self._plant
         (c1, s1), (c2, s2), (c3, s3) = trig
@@ -302,7 +302,7 @@ VESSEL_MOUNT_M = (-20.0, 6.0, 4.5)
 def vessel_regular_motion():
     """The regular sea of ``vessel_regular``: heave 1.5 m at 8 s and roll 0.05 rad (2.9°) at
     7.5 s, a quarter period apart, the crane on :data:`VESSEL_MOUNT_M`."""
-    from .vessel import Mount, RegularMotion
+    from bgcrane.vessel import Mount, RegularMotion
 
     return RegularMotion(
         amplitude=(0.0, 0.0, 1.5, 0.05, 0.0, 0.0),
@@ -373,8 +373,8 @@ def vessel_irregular(
         InputError: a sea state the RAO table cannot carry (see IrregularSea).
         ModelFileError: a malformed RAO file.
     """
-    from .vessel import IrregularSea, Mount
-    from .waves import RaoTable, load_rao_csv
+    from bgcrane.vessel import IrregularSea, Mount
+    from bgcrane.waves import RaoTable, load_rao_csv
 
     table = rao if (rao is None or isinstance(rao, RaoTable)) else load_rao_csv(rao)
     sea = IrregularSea(
@@ -428,8 +428,8 @@ def hydraulic_lift_commands(t: float) -> dict[str, float]:
 def hydraulic_plant():
     """The :class:`bgcrane.hydraulics.HydraulicCrane` of ``crane_hydraulic_lift`` (physical
     wire law: the wire stays taut, where every law agrees)."""
-    from .crane_system import CraneSystem
-    from .hydraulics import HydraulicCrane
+    from bgcrane.crane_system import CraneSystem
+    from bgcrane.hydraulics import HydraulicCrane
 
     return HydraulicCrane(CraneSystem(wire_semantics="physical"))
 
@@ -501,7 +501,7 @@ def hydraulic_lift_run(backend: str = "auto") -> dict[str, np.ndarray]:
     import os
     import tempfile
 
-    from .hydraulic_kernel import resolve_backend, simulate
+    from bgcrane.hydraulic_kernel import resolve_backend, simulate
 
     backend = resolve_backend(backend)
     folder = run_cache_dir()

@@ -30,8 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import BgcraneError
-from .package_data import data_path
+from bgcrane.errors import BgcraneError
+from bgcrane.package_data import data_path
 
 __all__ = [
     "FORMULAS",
@@ -366,8 +366,8 @@ def load_seed_formulas(folder: Path | None = None) -> list[Formula]:
         ModelFileError: a file is missing, not TOML, or an entry lacks a key or has an
             unknown one (named).
     """
-    from .errors import ModelFileError
-    from .tomlfile import read_toml
+    from bgcrane.errors import ModelFileError
+    from bgcrane.tomlfile import read_toml
 
     folder = seed_formula_dir() if folder is None else folder
     out: list[tuple[int, Formula]] = []
@@ -416,7 +416,7 @@ def formula(formula_id: str) -> Formula:
     Raises:
         InputError: unknown id.
     """
-    from .errors import InputError
+    from bgcrane.errors import InputError
 
     try:
         return FORMULAS[formula_id]

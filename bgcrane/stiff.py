@@ -30,8 +30,8 @@ import time
 
 import numpy as np
 
-from . import codegen
-from .errors import InputError, NumericalError
+from bgcrane import codegen
+from bgcrane.errors import InputError, NumericalError
 
 __all__ = ["COEFFICIENTS", "INTEGRATOR_C", "STATUS", "StiffKernel"]
 
@@ -292,7 +292,7 @@ class StiffKernel:
     """
 
     def __init__(self, fn, n: int, *, outputs=None, label: str = "system"):
-        from .kernels import build_c_library, c_compiler
+        from bgcrane.kernels import build_c_library, c_compiler
 
         if c_compiler() is None:
             raise InputError("stiff kernel", "a C compiler ($CC or cc)", "none works")

@@ -6,7 +6,7 @@ import math
 import tomllib
 from pathlib import Path
 
-from .errors import ModelFileError
+from bgcrane.errors import ModelFileError
 
 __all__ = ["finite_number", "read_toml"]
 

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import ModelFileError, ModelStructureError
+from bgcrane.errors import ModelFileError, ModelStructureError
 
 __all__ = [
     "Body",

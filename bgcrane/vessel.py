@@ -8,8 +8,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .base import BaseState
-from .errors import InputError
+from bgcrane.base import BaseState
+from bgcrane.errors import InputError
 
 __all__ = [
     "DOF_NAMES",
@@ -372,7 +372,7 @@ class IrregularSea:
     ):
         from scipy.integrate import trapezoid
 
-        from .waves import jonswap, load_rao_csv
+        from bgcrane.waves import jonswap, load_rao_csv
 
         if int(components) < 10:
             raise InputError("components", "at least 10 harmonic components", components)

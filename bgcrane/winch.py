@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .errors import InputError
+from bgcrane.errors import InputError
 
 __all__ = ["Winch"]
 
@@ -84,7 +84,7 @@ class Winch:
             (the command to apply, whether it was limited) with floats; with other ``ops``
             the command only.
         """
-        from .wire import FLOAT_OPS
+        from bgcrane.wire import FLOAT_OPS
 
         o = FLOAT_OPS if ops is None else ops
         vmax, amax, pmax = (

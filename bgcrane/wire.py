@@ -23,8 +23,8 @@ the Figure 14 bond graph) calls it.
 
 from __future__ import annotations
 
-from .codegen import SCALAR_OPS
-from .errors import InputError
+from bgcrane.codegen import SCALAR_OPS
+from bgcrane.errors import InputError
 
 __all__ = ["FLOAT_OPS", "WIRE_LAWS", "check_law", "damper_force", "tension"]
 
