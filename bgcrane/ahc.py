@@ -157,7 +157,7 @@ class AhcController:
 
         if on is None:
             return compensating() if self.on else holding()
-        from bgcrane.codegen import ops_for
+        from bgcrane.numerics.codegen import ops_for
 
         return ops_for(on).where(on > 0.5, compensating(), holding())
 

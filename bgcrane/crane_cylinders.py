@@ -31,8 +31,8 @@ import numpy as np
 from bgcrane.cylinders import planar_triangle
 from bgcrane.equipment import Cylinder, Equipment, load_equipment
 from bgcrane.errors import InputError
+from bgcrane.numerics.spatial import axis_rotation
 from bgcrane.package_data import data_path
-from bgcrane.spatial import axis_rotation
 from bgcrane.urdf import Chain, load_chain, parse_xml_safely
 
 __all__ = [

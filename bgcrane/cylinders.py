@@ -7,9 +7,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bgcrane.codegen import TRACE_OPS, Var
 from bgcrane.equipment import Cylinder, Equipment
 from bgcrane.errors import InputError, ModelStructureError
+from bgcrane.numerics.codegen import TRACE_OPS, Var
 from bgcrane.urdf import Chain
 
 __all__ = [
@@ -93,7 +93,7 @@ class PlanarTriangle:
 
     def angle(self, theta_rad) -> np.ndarray:
         """θ' [rad] at joint angle θ [rad]; any shape, or a traced value
-        (:class:`bgcrane.codegen.Var`, for a kernel)."""
+        (:class:`bgcrane.numerics.codegen.Var`, for a kernel)."""
         if isinstance(theta_rad, Var):
             return theta_rad + self.offset_rad
         return np.asarray(theta_rad, dtype=float) + self.offset_rad

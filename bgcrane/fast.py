@@ -13,21 +13,21 @@ the tests hold them to, a derivation of its own.
 * :class:`CraneRollout`: the right-hand side of :class:`bgcrane.crane_system.CraneSystem`
   (crane, lifting wire, ball payload, cylinders, slew motor, joint damping) for a batch of
   states, and fixed-step RK4 rollouts of it with MuJoCo's ``mj_RungeKutta`` semantics
-  (controls held over each step), the arithmetic of :func:`bgcrane.integrators.rk4_step`.
+  (controls held over each step), the arithmetic of :func:`bgcrane.numerics.integrators.rk4_step`.
   Two backends evaluate the same source, :meth:`CraneRollout._rhs`: numpy over the whole
   batch, or, with numba installed (the ``jit`` extra), a compiled kernel: ``_rhs`` is
-  traced once into straight-line scalar source (:mod:`bgcrane.codegen`, constants written
+  traced once into straight-line scalar source (:mod:`bgcrane.numerics.codegen`, constants written
   exactly by ``repr``), which numba compiles with IEEE semantics together with the RK4 loop,
   one state at a time, the batch shared by threads (the loop releases the GIL). The numpy
   path runs the arm's terms as the same traced, folded operations
-  (:func:`bgcrane.codegen.folded`); its arrays are component-major (one contiguous row per
+  (:func:`bgcrane.numerics.codegen.folded`); its arrays are component-major (one contiguous row per
   quantity), its constants arrays of the batch's length, and cos and sin come from
   t = tan(θ/2) (numpy's float64 ``tan`` is vectorized, its ``cos`` and ``sin`` are not).
   With a feedback controller (``controller=``, :class:`bgcrane.scenarios.LiftController`)
   the controller's one source, its ``effort``, is traced into the same kernel and evaluated
   at each step's start state (:func:`control_source`, the loop ``rollout_feedback``: the RK4
   loop above with the efforts computed, not read), its reference sampled per step.
-* :func:`integrate_compiled`: :func:`bgcrane.integrators.integrate`'s RK4 run of a
+* :func:`integrate_compiled`: :func:`bgcrane.numerics.integrators.integrate`'s RK4 run of a
   scenario's system on these kernels (the crane with wire and payload on
   :class:`CraneRollout`, a chain on :meth:`bgcrane.kernels.ModelKernels.rollout`), and
   :class:`CompiledController`, the traced controller for a stepping loop elsewhere
@@ -51,10 +51,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from bgcrane import closed_form as cf
-from bgcrane import codegen
 from bgcrane.cylinders import planar_triangle, triangle_arm
 from bgcrane.errors import InputError, NumericalError
 from bgcrane.newton_euler import bias, link_constants, mass_matrix, solve_mass_matrix
+from bgcrane.numerics import codegen
 from bgcrane.wire import tension as wire_tension
 
 __all__ = [
@@ -196,7 +196,8 @@ _CONTROL_ROWS = """def control_rows(x, out):
             x[b, 9], x[b, 10], x[b, 11], x[b, 12], x[b, 13], x[b, 14])
 """
 
-#: numba signatures of the feedback loops (the other loops: :data:`bgcrane.codegen.SIGNATURES`).
+#: numba signatures of the feedback loops (the other loops:
+#: :data:`bgcrane.numerics.codegen.SIGNATURES`).
 _FEEDBACK_SIGNATURES = {
     **codegen.SIGNATURES,
     "rollout_feedback": (
@@ -260,7 +261,7 @@ _FEEDBACK_HEAD = (
 
 
 def _feedback_loop(source: str, n: int, nu: int) -> str:
-    """``rollout_feedback``: the RK4 loop of :func:`bgcrane.codegen.rk4_module_source` in
+    """``rollout_feedback``: the RK4 loop of :func:`bgcrane.numerics.codegen.rk4_module_source` in
     ``source`` (its stages and update, unchanged), with the efforts of each step computed by
     ``control`` from the step's start state and ``ref`` row (row ``step`` if ``per_step``,
     else 0) instead of read from an array, and written to ``u_hist`` (batch, steps, nu).
@@ -273,7 +274,9 @@ def _feedback_loop(source: str, n: int, nu: int) -> str:
     loop = source[start:] if end < 0 else source[start : end + 1]
     held = "".join(f"            u{i} = u[b, s, {i}]\n" for i in range(nu))
     if start < 0 or loop.count(held) != 1:
-        raise RuntimeError("bgcrane.codegen's rollout loop is not in the form fast expects")
+        raise RuntimeError(
+            "bgcrane.numerics.codegen's rollout loop is not in the form fast expects"
+        )
     state = ", ".join(f"y{j}" for j in (*range(3), *range(n, n + 3)))
     refs = ", ".join(f"ref[s, {j}]" for j in range(REFERENCE_WIDTH))
     outs = ", ".join(f"u{i}" for i in range(nu))
@@ -282,7 +285,7 @@ def _feedback_loop(source: str, n: int, nu: int) -> str:
     )
     loop = loop.replace(held, computed).replace(_LOOP_HEAD, _FEEDBACK_HEAD)
     if "u[" in loop:
-        raise RuntimeError("bgcrane.codegen's rollout loop reads the efforts elsewhere")
+        raise RuntimeError("bgcrane.numerics.codegen's rollout loop reads the efforts elsewhere")
     return loop
 
 
@@ -293,7 +296,7 @@ _REFERENCES: dict[tuple, tuple] = {}
 def reference_rows(controller, dt: float, steps: int) -> np.ndarray:
     """A LiftController's reference at each step's start, shape (steps, 9): θ_ref, θ̇_ref,
     θ̈_ref [rad, rad/s, rad/s²] of :meth:`~bgcrane.scenarios.LiftController.reference` at
-    t_k = k dt as :func:`bgcrane.integrators.integrate` forms it, k < steps.
+    t_k = k dt as :func:`bgcrane.numerics.integrators.integrate` forms it, k < steps.
 
     The reference is a pure function of time, so it is sampled, not traced; once per
     controller, step and count in this process (read-only: shared).
@@ -400,7 +403,7 @@ class CraneRollout:
             (:class:`~bgcrane.scenarios.LiftController` or
             :class:`~bgcrane.scenarios.HoldController`) evaluated in the rollout at each
             step's start from that state and held over the step, as
-            :func:`bgcrane.integrators.integrate` does: its one source,
+            :func:`bgcrane.numerics.integrators.integrate` does: its one source,
             :meth:`~bgcrane.scenarios.LiftController.effort`, traced into the kernel (numba)
             or run on the batch's arrays (numpy); its reference, a pure function of time,
             sampled at each step's start (:meth:`reference_rows`).
@@ -497,7 +500,7 @@ class CraneRollout:
     # ------------------------------------------------------------------ right-hand side
     def _fold_arm(self) -> None:
         """The numpy path's arm terms: :meth:`_arm_bias` and :meth:`_arm_accel` traced and
-        folded (:func:`bgcrane.codegen.folded`), the operations the compiled kernel runs,
+        folded (:func:`bgcrane.numerics.codegen.folded`), the operations the compiled kernel runs,
         not newton_euler itself on arrays (which multiplies by every structural zero)."""
         names = ("c1", "s1", "c2", "s2", "c3", "s3")
         self._arm = (
@@ -528,8 +531,8 @@ class CraneRollout:
         The one source of the rollout's equations, for both backends. The numpy path calls it
         with ``ops = numpy``, q, v, out component-major arrays (n, batch), u (3, batch) or
         None, and ``k`` the constants as arrays of the batch's length; the compiled path
-        traces it once with :data:`bgcrane.codegen.TRACE_OPS`, q, v, u as
-        :class:`bgcrane.codegen.Vec` of tracers and ``k`` the constants as floats, into the
+        traces it once with :data:`bgcrane.numerics.codegen.TRACE_OPS`, q, v, u as
+        :class:`bgcrane.numerics.codegen.Vec` of tracers and ``k`` the constants as floats, into the
         scalar source numba compiles (:meth:`kernel_source`). So it may only do arithmetic,
         compare, index rows, and call ``ops.tan``, ``sqrt``, ``maximum``, ``where``,
         ``subtract``, ``multiply``, ``divide``; its branches depend on the system, not on
@@ -664,7 +667,7 @@ class CraneRollout:
         the crane's equations in a larger system (the hydraulic drive's).
 
         Args:
-            q, v: n traced coordinates and velocities each (:class:`bgcrane.codegen.Var`).
+            q, v: n traced coordinates and velocities each (:class:`bgcrane.numerics.codegen.Var`).
             u: the nu efforts (traced values or numbers), or None.
             aux: a dict for :meth:`_rhs`'s auxiliary outputs, or None.
         """
@@ -678,7 +681,7 @@ class CraneRollout:
 
     def kernel_source(self, *, control: bool = True) -> str:
         """Python source of the compiled backend's module: :meth:`_rhs` traced into scalar
-        code (``rhs``), and the loops of :func:`bgcrane.codegen.rk4_module_source`.
+        code (``rhs``), and the loops of :func:`bgcrane.numerics.codegen.rk4_module_source`.
 
         Args:
             control: whether the right-hand side takes the efforts (T(θ) u evaluated) or
@@ -877,8 +880,8 @@ class CraneRollout:
     ) -> dict[str, object]:
         """Fixed-step RK4 from a batch of initial states, controls held over each step.
 
-        Each step is :func:`bgcrane.integrators.rk4_step` (MuJoCo's ``mj_RungeKutta``: c = (0,
-        ½, ½, 1), b = (⅙, ⅓, ⅓, ⅙), ``ctrl`` constant over the step) on every state, in the
+        Each step is :func:`bgcrane.numerics.integrators.rk4_step` (MuJoCo's ``mj_RungeKutta``: c =
+        (0, ½, ½, 1), b = (⅙, ⅓, ⅓, ⅙), ``ctrl`` constant over the step) on every state, in the
         same order of operations with either backend.
 
         Args:
@@ -900,7 +903,7 @@ class CraneRollout:
                 None.
             checked: raise when the last state is not finite (False: return the history as
                 computed, for a caller that checks it as
-                :func:`bgcrane.integrators.check_history` does).
+                :func:`bgcrane.numerics.integrators.check_history` does).
 
         Returns:
             dict with ``q`` and ``v``, shape (batch, steps + 1, n) if ``record`` else
@@ -1062,7 +1065,7 @@ def is_time_function(controller) -> bool:
 
 def compiled_backend(system, controller=None, method: str = "rk4") -> str | None:
     """The compiled path :func:`integrate_compiled` runs a system and controller on, or None
-    where there is none (the caller runs :func:`bgcrane.integrators.integrate`).
+    where there is none (the caller runs :func:`bgcrane.numerics.integrators.integrate`).
 
     * ``"numba"``: a :class:`bgcrane.crane_system.CraneSystem` with its wire and payload on
       fixed ground (no vessel, no winch) with no controller, a feedback
@@ -1101,10 +1104,10 @@ def compiled_backend(system, controller=None, method: str = "rk4") -> str | None
 def integrate_compiled(
     system, q0, v0, *, dt: float, duration_s: float, controller=None
 ) -> dict[str, object]:
-    """:func:`bgcrane.integrators.integrate` with RK4 on the compiled kernels: the same steps
-    (MuJoCo's ``mj_RungeKutta``, controls held over each step: a feedback controller's from
+    """:func:`bgcrane.numerics.integrators.integrate` with RK4 on the compiled kernels: the same
+    steps (MuJoCo's ``mj_RungeKutta``, controls held over each step: a feedback controller's from
     the step's start state, a function of time's at the step's start), the same result and
-    the same errors for a run that goes bad (:func:`bgcrane.integrators.check_history`).
+    the same errors for a run that goes bad (:func:`bgcrane.numerics.integrators.check_history`).
 
     ``integrate`` on the system stays the reference: the kernels evaluate the same equations
     in other arithmetic (Newton-Euler and the composite-rigid-body algorithm for M, C q̇ and
@@ -1125,7 +1128,7 @@ def integrate_compiled(
         InputError: no compiled path for this system and controller, a bad step or shapes.
         NumericalError: the run diverged or became NaN, or the controller returned NaN.
     """
-    from bgcrane.integrators import _check_state, check_history
+    from bgcrane.numerics.integrators import _check_state, check_history
 
     backend = compiled_backend(system, controller)
     if backend is None:

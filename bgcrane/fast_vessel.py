@@ -8,7 +8,7 @@ its sparse Lᵀ D L; the base does not change it), the payload a
 point mass in the world on the wire (:func:`bgcrane.wire.tension`), the sheave where the
 deck carries it (:func:`bgcrane.crane_system.tip_terms`), and the hold controller
 (:meth:`bgcrane.scenarios.LiftController.effort`) held over each step. Each of those is
-written once, elementwise, and traced by :mod:`bgcrane.codegen` into straight-line scalar
+written once, elementwise, and traced by :mod:`bgcrane.numerics.codegen` into straight-line scalar
 source; numba compiles it with an RK4 loop (IEEE semantics, no fast-math).
 
 The vessel motion reaches the kernel as a :class:`bgcrane.vessel.MotionTable` (quintic
@@ -30,11 +30,11 @@ import time
 import numpy as np
 
 from bgcrane import closed_form as cf
-from bgcrane import codegen
 from bgcrane.errors import InputError, NumericalError
 from bgcrane.fast import _cos_sin
-from bgcrane.integrators import DIVERGENCE_LIMIT
 from bgcrane.newton_euler import bias, link_constants, mass_matrix, solve_mass_matrix
+from bgcrane.numerics import codegen
+from bgcrane.numerics.integrators import DIVERGENCE_LIMIT
 from bgcrane.vessel import TABLE_KNOT_S, MotionTable, hermite_value, mount_terms, ship_terms
 from bgcrane.wire import tension as wire_tension
 
@@ -111,8 +111,8 @@ class VesselRollout:
         controller: None (no efforts), a :class:`bgcrane.scenarios.HoldController`, or with
             a winch (``system.winch``: n = 7, nu = 4) a :class:`bgcrane.ahc.AhcController` of
             this system (evaluated at each step's start, held over the step, as
-            :func:`bgcrane.integrators.integrate` does; its gains, limits and targets are the
-            kernel's run-time inputs).
+            :func:`bgcrane.numerics.integrators.integrate` does; its gains, limits and targets are
+            the kernel's run-time inputs).
         backend: ``"numba"``, ``"python"`` (the same generated source, not compiled) or
             ``"auto"`` (numba if it imports, else python).
 
@@ -402,8 +402,8 @@ class VesselRollout:
         """Build the kernel now rather than at the first run (with numba: compile it, or load
         it from the on-disk cache): for motion tables of knot spacing ``knot_s`` (default
         :data:`bgcrane.vessel.TABLE_KNOT_S`). The compiled module is kept per process by its
-        source (:func:`bgcrane.codegen.compile_module`), so any rollout with the same source
-        uses it, in this process and in processes forked after.
+        source (:func:`bgcrane.numerics.codegen.compile_module`), so any rollout with the same
+        source uses it, in this process and in processes forked after.
 
         Returns:
             the seconds it took (next to nothing if it was built before).
@@ -440,7 +440,7 @@ class VesselRollout:
             dict: ``t`` (m,) [s], ``q``, ``v`` (m, n) the kept states, ``tension_n``,
             ``stretch_m``, ``sway_deg`` (m,) at them; with a controller ``u`` (m, nu), the
             efforts held over the step each kept state starts (the controller's output at
-            the last one), those :func:`bgcrane.integrators.integrate` returns;
+            the last one), those :func:`bgcrane.numerics.integrators.integrate` returns;
             ``statistics`` (:data:`STAT_KEYS`, over every step: tension mean, max, min and
             standard deviation [N], the static tension m g [N], the dynamic amplification
             factor max / static, slack intervals and snaps as
@@ -606,8 +606,8 @@ _SIGNATURES = {
 
 
 def _rollout_source(n: int, nu: int, ahc: bool, winch: bool) -> list[str]:
-    """The RK4 loop over one chunk of steps, in :func:`bgcrane.integrators.rk4_step`'s order
-    (stages at t, t + h/2 (twice) and the next step's start, the efforts of the step's start
+    """The RK4 loop over one chunk of steps, in :func:`bgcrane.numerics.integrators.rk4_step`'s
+    order (stages at t, t + h/2 (twice) and the next step's start, the efforts of the step's start
     held), the statistics and the kept states updated as it goes.
 
     The stage times are t_k = k h, t_k + h/2 and t_{k+1} = (k + 1) h, so that the base at the

@@ -49,7 +49,7 @@ from bgcrane.model import (
     subtree_sums,
 )
 from bgcrane.newton_euler import configuration_rate, quaternion_rotation, unit_quaternion
-from bgcrane.spatial import (
+from bgcrane.numerics.spatial import (
     QUATERNION_TOLERANCE,
     check_root_quaternions,
     crf,

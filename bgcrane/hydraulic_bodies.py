@@ -36,7 +36,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bgcrane.codegen import Var
 from bgcrane.crane_cylinders import CylinderTree, crane_cylinders_path
 from bgcrane.crane_system import CraneSystem, ScalarCraneTerms
 from bgcrane.equipment import Equipment, load_equipment
@@ -44,6 +43,7 @@ from bgcrane.errors import InputError
 from bgcrane.hydraulics import HydraulicCrane, Hydraulics, simulate
 from bgcrane.loops import LoopModel
 from bgcrane.model import Model, load_model
+from bgcrane.numerics.codegen import Var
 from bgcrane.package_data import data_path
 from bgcrane.scenarios import HYDRAULIC_DURATION_S, HYDRAULIC_START, hydraulic_lift_commands
 

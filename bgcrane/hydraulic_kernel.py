@@ -7,9 +7,9 @@ kinematics, the operator's command function and, for the crane, the mechanics of
 :class:`bgcrane.fast.CraneRollout` (generic Newton-Euler, the wire and payload; the reference
 :class:`bgcrane.hydraulics.HydraulicCrane` uses the closed form
 :meth:`bgcrane.crane_system.CraneSystem.acceleration`, held to it within 1e-12 by the tests).
-Each is evaluated once on tracers (:mod:`bgcrane.codegen`), differentiated by
-:func:`bgcrane.codegen.differentiate` and compiled by numba (:class:`bgcrane.stiff.StiffKernel`);
-nothing is re-typed.
+Each is evaluated once on tracers (:mod:`bgcrane.numerics.codegen`), differentiated by
+:func:`bgcrane.numerics.codegen.differentiate` and compiled by numba
+(:class:`bgcrane.numerics.stiff.StiffKernel`); nothing is re-typed.
 
 :func:`simulate` returns what :func:`bgcrane.hydraulics.simulate` returns (the same keys,
 units and sampling), so the checks read either; ``backend="python"`` is the reference (scipy's
@@ -26,7 +26,7 @@ from bgcrane.errors import InputError, NumericalError
 from bgcrane.fast import CraneRollout
 from bgcrane.hydraulics import LOSSES, CylinderBench, HydraulicCrane, absolute_tolerances
 from bgcrane.hydraulics import simulate as simulate_reference
-from bgcrane.stiff import StiffKernel
+from bgcrane.numerics.stiff import StiffKernel
 
 __all__ = ["BACKENDS", "HydraulicKernel", "kernel_for", "resolve_backend", "simulate"]
 
@@ -62,10 +62,10 @@ class HydraulicKernel:
         plant: a :class:`bgcrane.hydraulics.HydraulicCrane` (fixed base, no winch) or
             :class:`bgcrane.hydraulics.CylinderBench`.
         commands: the operator: t [s] -> dict valve -> command, written so that it traces
-            (:func:`bgcrane.codegen.ops_for` for ``min``, ``max``, branches on t).
+            (:func:`bgcrane.numerics.codegen.ops_for` for ``min``, ``max``, branches on t).
 
     Attributes:
-        kernel: the :class:`bgcrane.stiff.StiffKernel`.
+        kernel: the :class:`bgcrane.numerics.stiff.StiffKernel`.
         output_names: the recorded outputs, in the kernel's order.
 
     Raises:

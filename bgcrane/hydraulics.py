@@ -21,9 +21,9 @@ from pathlib import Path
 import numpy as np
 
 from bgcrane import oil
-from bgcrane.codegen import Var, ops_for
 from bgcrane.equipment import Equipment, _Table, load_equipment
 from bgcrane.errors import InputError, ModelFileError
+from bgcrane.numerics.codegen import Var, ops_for
 from bgcrane.package_data import data_path
 from bgcrane.tomlfile import read_toml
 
@@ -658,8 +658,8 @@ class Circuit:
         """:meth:`evaluate` on unchecked values: the circuit's one source, elementwise.
 
         The arguments are sequences of floats, or of the code generator's tracers (the
-        compiled path traces this very function, :func:`bgcrane.codegen.ops_for` picking the
-        math hooks), so it branches on the circuit's structure only, never on a state.
+        compiled path traces this very function, :func:`bgcrane.numerics.codegen.ops_for` picking
+        the math hooks), so it branches on the circuit's structure only, never on a state.
 
         Args:
             xh: the state (n values). s, sdot: piston positions [m] and rates [m/s].

@@ -6,14 +6,14 @@ Featherstone's sparse Lᵀ D L solve. :class:`ModelKernels` runs them for one mo
 two ways, from that one source:
 
 * ``numpy``: on columns of a batch (each scalar an array over the batch), no compiler;
-* ``c`` and ``numba``: traced once on :mod:`bgcrane.codegen` tracers into straight-line code
-  with the model's numbers folded in (its structural zeros and ones, the axes and origins,
+* ``c`` and ``numba``: traced once on :mod:`bgcrane.numerics.codegen` tracers into straight-line
+  code with the model's numbers folded in (its structural zeros and ones, the axes and origins,
   vanish), then compiled as a loop over the batch and run on threads (the loops release the
   GIL): by the system's C compiler (``$CC`` or ``cc``, :data:`C_FLAGS` and ``-march=native``:
   four rows per pass as one vector of lanes per scalar, IEEE
   arithmetic in the traced order, no fused multiply-adds) into a shared library loaded with
   ctypes, or by numba. Both keep the compiled code on disk
-  (:func:`bgcrane.codegen.kernel_cache_dir`), so a second process loads it. The C compiler
+  (:func:`bgcrane.numerics.codegen.kernel_cache_dir`), so a second process loads it. The C compiler
   takes ~0.2 s for a 9-joint tree where numba's LLVM pipeline takes ~40 s on the same
   straight-line code, so ``auto`` prefers it.
 
@@ -53,16 +53,6 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from bgcrane.codegen import (
-    TRACE_OPS,
-    Trace,
-    _c_expr,
-    _operand,
-    compile_module,
-    kernel_cache_dir,
-    live_lines,
-    resolve_backend,
-)
 from bgcrane.errors import InputError
 from bgcrane.newton_euler import (
     bias,
@@ -77,7 +67,17 @@ from bgcrane.newton_euler import (
     solve_mass_matrix,
     unit_quaternion,
 )
-from bgcrane.spatial import check_root_quaternions
+from bgcrane.numerics.codegen import (
+    TRACE_OPS,
+    Trace,
+    _c_expr,
+    _operand,
+    compile_module,
+    kernel_cache_dir,
+    live_lines,
+    resolve_backend,
+)
+from bgcrane.numerics.spatial import check_root_quaternions
 
 __all__ = [
     "C_FLAGS",
@@ -579,7 +579,7 @@ class ModelKernels:
         dynamics as a block, ``blk_forward_dynamics(in, vout, ...)`` (in = q, v, τ − D v), and
         ``rollout(y0, tau, damping, per_step, tau_rows, dt, steps, record, q_hist, v_hist,
         y_end, lo, hi)`` over rows lo..hi; the stages and the update in the order of
-        :func:`bgcrane.integrators.rk4_step` (MuJoCo's ``mj_RungeKutta``). Like the other
+        :func:`bgcrane.numerics.integrators.rk4_step` (MuJoCo's ``mj_RungeKutta``). Like the other
         kernels it advances :data:`LANES` rows at once, one vector of lanes per state; each
         row's trajectory is bitwise the scalar loop's.
 
@@ -779,7 +779,7 @@ void rollout(const double *y0, const double *tau, const double *d, long per_step
     ) -> dict[str, np.ndarray]:
         """Fixed-step RK4 rollouts of a batch, joint efforts held over each step.
 
-        q̈ = M⁻¹ (τ − D q̇ − C q̇ − g), the stages of :func:`bgcrane.integrators.rk4_step`.
+        q̈ = M⁻¹ (τ − D q̇ − C q̇ − g), the stages of :func:`bgcrane.numerics.integrators.rk4_step`.
         On a free flyer, y = (q, v) with dq/dt = :func:`bgcrane.newton_euler.
         configuration_rate`, the root quaternion integrated in R⁴ and divided by its norm in
         each stage's rates and after each step (:meth:`bgcrane.floating.FloatingModel.

@@ -1,7 +1,7 @@
 """The closed-loop terms of :mod:`bgcrane.loops`, written once and compiled for one model.
 
 One source, in scalar arithmetic over the bodies (the math hooks of
-:func:`bgcrane.codegen.ops_for`; no branch on a state's value), for:
+:func:`bgcrane.numerics.codegen.ops_for`; no branch on a state's value), for:
 
 * :func:`kinematics`: the closures' anchor offsets Φ (points), the anchor frames of frame
   closures, the rows of G (anchors' relative velocity, linear then angular, world axes),
@@ -15,7 +15,7 @@ One source, in scalar arithmetic over the bodies (the math hooks of
   :func:`bgcrane.newton_euler.solve_mass_matrix`), q̈ = M⁻¹ (f + Gᵀ λ).
 
 :class:`LoopKernels` evaluates them on Python floats (the reference path, one state at a
-time) or traces them (:class:`bgcrane.codegen.Trace`) into straight-line C with the model's
+time) or traces them (:class:`bgcrane.numerics.codegen.Trace`) into straight-line C with the model's
 numbers folded in (structural zeros vanish: a planar loop's out-of-plane rows are exact
 zeros, a tree's unrelated branches never meet), compiled by :func:`bgcrane.kernels.
 build_c_library` (cached on disk) and called through ctypes. The C is scalar IEEE code in the
@@ -34,10 +34,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bgcrane.codegen import SCALAR_OPS, TRACE_OPS, Trace, Var, c_function_source, live_lines
 from bgcrane.errors import InputError
 from bgcrane.kernels import _snapped, build_c_library, c_compiler
 from bgcrane.newton_euler import bias, link_constants, link_frames, mass_matrix, solve_mass_matrix
+from bgcrane.numerics.codegen import (
+    SCALAR_OPS,
+    TRACE_OPS,
+    Trace,
+    Var,
+    c_function_source,
+    live_lines,
+)
 
 __all__ = ["LoopKernels", "LoopStructure", "dynamics_terms", "kinematics", "kkt_cholesky"]
 
@@ -176,7 +183,7 @@ def kinematics(st: LoopStructure, joints, v=None, ops=SCALAR_OPS) -> dict:
 
     Args:
         st: the structure. joints: :func:`joint_values`. v: joint rates (n) or None.
-        ops: the math hooks (:func:`bgcrane.codegen.ops_for`).
+        ops: the math hooks (:func:`bgcrane.numerics.codegen.ops_for`).
 
     Returns:
         dict of ``point`` (x2 − x1 per closure, 3 each [m]), ``frame_r1`` and ``frame_rel``

@@ -41,7 +41,7 @@ from pathlib import Path
 import numpy as np
 
 from bgcrane.errors import ModelFileError, ModelStructureError
-from bgcrane.spatial import axis_rotation
+from bgcrane.numerics.spatial import axis_rotation
 from bgcrane.tomlfile import finite_number, read_toml
 from bgcrane.urdf import (
     Body,

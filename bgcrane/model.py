@@ -10,7 +10,7 @@ import numpy as np
 
 from bgcrane.errors import InputError, ModelStructureError, NumericalError
 from bgcrane.newton_euler import bias, link_constants, root_terms
-from bgcrane.spatial import axis_rotation, crf, crm, spatial_inertia_world
+from bgcrane.numerics.spatial import axis_rotation, crf, crm, spatial_inertia_world
 from bgcrane.urdf import Chain, load_chain
 
 __all__ = [

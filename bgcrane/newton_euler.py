@@ -1,7 +1,7 @@
 """Newton-Euler of a serial chain in link frames, in scalar arithmetic.
 
 One source for three evaluators: Python floats (one state), numpy arrays (elementwise over a
-batch) and the tracers of :mod:`bgcrane.codegen` (the compiled rollouts' kernels). It only
+batch) and the tracers of :mod:`bgcrane.numerics.codegen` (the compiled rollouts' kernels). It only
 adds and multiplies; the joint angles arrive as their (cos, sin), so the caller chooses how
 to get them (``math``, numpy, or the tracer's hooks). The chain's numbers (joint origins and
 axes, masses, centres of mass, inertias) are read once from the URDF chain

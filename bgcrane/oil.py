@@ -9,7 +9,7 @@ E = β (V ln(V/x) − V + x), ∂E/∂x = p̃ and ∂E/∂V = −p, so a circuit
 pistons conserves energy exactly.
 
 Each law takes floats, numpy arrays or the code generator's tracers alike
-(:func:`bgcrane.codegen.ops_for` picks the math hooks from the arguments), so that the
+(:func:`bgcrane.numerics.codegen.ops_for` picks the math hooks from the arguments), so that the
 circuit's compiled kernel is traced from these very functions.
 """
 
@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 
-from bgcrane.codegen import ops_for
+from bgcrane.numerics.codegen import ops_for
 
 __all__ = [
     "chamber_energy_j",

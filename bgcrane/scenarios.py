@@ -9,8 +9,8 @@ from functools import cache
 
 import numpy as np
 
-from bgcrane.codegen import ops_for
 from bgcrane.errors import InputError
+from bgcrane.numerics.codegen import ops_for
 from bgcrane.package_data import data_path
 from bgcrane.wire import FLOAT_OPS
 

@@ -16,15 +16,15 @@ damper force D = c l̇ [N]. Three laws give its tension T [N] (positive pulls):
   dragged by its damper and a taut one can push.
 
 :func:`tension` is written once, with the math hooks passed in (``ops``): :data:`FLOAT_OPS`
-for Python floats, the ``numpy`` module for arrays, :data:`bgcrane.codegen.TRACE_OPS` for the
-compiled kernel. Every place the wire lives (``CraneSystem``, ``bgcrane.fast.CraneRollout``,
+for Python floats, the ``numpy`` module for arrays, :data:`bgcrane.numerics.codegen.TRACE_OPS` for
+the compiled kernel. Every place the wire lives (``CraneSystem``, ``bgcrane.fast.CraneRollout``,
 the Figure 14 bond graph) calls it.
 """
 
 from __future__ import annotations
 
-from bgcrane.codegen import SCALAR_OPS
 from bgcrane.errors import InputError
+from bgcrane.numerics.codegen import SCALAR_OPS
 
 __all__ = ["FLOAT_OPS", "WIRE_LAWS", "check_law", "damper_force", "tension"]
 
@@ -70,7 +70,7 @@ def tension(stretch, rate, stiffness, damping, law: str, ops=FLOAT_OPS):
         damping: c [N s/m] (≥ 0), likewise.
         law: one of :data:`WIRE_LAWS`; it selects the code (it is never traced).
         ops: the math hooks: :data:`FLOAT_OPS`, ``numpy``, or
-            :data:`bgcrane.codegen.TRACE_OPS`.
+            :data:`bgcrane.numerics.codegen.TRACE_OPS`.
 
     Returns:
         T, the kind and shape of ``stretch``.

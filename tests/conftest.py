@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import bgcrane
-from bgcrane.codegen import CACHE_ENV
+from bgcrane.numerics.codegen import CACHE_ENV
 
 SHIPPED = ("pendulum", "arm", "crane")
 #: Samples of the static cross-check, as the core issue asks (at least 1000).

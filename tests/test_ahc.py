@@ -10,7 +10,7 @@ from bgcrane.ahc import AhcController, ahc_case, heave_reduction
 from bgcrane.crane_system import CraneSystem
 from bgcrane.errors import InputError, NumericalError
 from bgcrane.fast_vessel import VesselRollout
-from bgcrane.integrators import integrate
+from bgcrane.numerics.integrators import integrate
 from bgcrane.scenarios import LIFT_START, VESSEL_MOUNT_M, on_vessel
 from bgcrane.vessel import MotionTable, Mount, RegularMotion
 from bgcrane.winch import Winch

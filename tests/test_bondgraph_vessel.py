@@ -34,8 +34,8 @@ from bgcrane.bondgraph import (
     stored_energy,
 )
 from bgcrane.errors import CausalityError, InputError
-from bgcrane.integrators import integrate
-from bgcrane.spatial import crf, crm
+from bgcrane.numerics.integrators import integrate
+from bgcrane.numerics.spatial import crf, crm
 from bgcrane.vessel import Mount, RegularMotion, euler_zyx
 
 # Measured on the shipped models at 20 random states and times each (heave 1.5 m, roll
@@ -48,7 +48,7 @@ RTOL = 1e-12
 # The fixed base against the seed graphs (the same formulas in another arrangement: ∂T/∂θ by
 # spatial cross products rather than ½ θ̇ᵀ ∂M/∂θ θ̇): measured 8e-16; bound ~60x.
 RTOL_SEED = 5e-14
-# The graph's RK4 rollout (bgcrane.integrators, 0.5 s at 5 ms) against the same RK4 on
+# The graph's RK4 rollout (bgcrane.numerics.integrators, 0.5 s at 5 ms) against the same RK4 on
 # Model.forward_dynamics(base=...): measured 3.5e-16 (the stages agree to round-off and the
 # rollout is short); bound ~60x.
 RTOL_ROLLOUT = 2e-14
@@ -298,7 +298,7 @@ def test_uniform_translation_changes_no_acceleration(models, name):
 
 
 class _GraphSystem:
-    """The graph's equations as a bgcrane.integrators System in (θ, θ̇): p from θ̇ at the
+    """The graph's equations as a bgcrane.numerics.integrators System in (θ, θ̇): p from θ̇ at the
     stage's time, θ̈ from the graph's ṗ."""
 
     time_dependent = True
@@ -367,8 +367,8 @@ def _budget(g, sysg, tau, run):
 
 @pytest.mark.parametrize("name", list(BUILDERS))
 def test_rollout_and_energy_budget_on_the_vessel(models, motion, name):
-    """RK4 (bgcrane.integrators, 0.5 s at 5 ms) of the graph's equations: the same run as RK4
-    on Model.forward_dynamics(base=...) to round-off, and the energy budget
+    """RK4 (bgcrane.numerics.integrators, 0.5 s at 5 ms) of the graph's equations: the same run as
+    RK4 on Model.forward_dynamics(base=...) to round-off, and the energy budget
     d/dt (T + V) = P_base + P_joint − P_diss closes to RK4's and Simpson's truncation."""
     m = models[name]
     g, sysg, tau, ctrl, q0, v0, run = _rollout(name, m, motion, 5e-3)

@@ -1,8 +1,8 @@
 """The native rollouts of the shipped scenarios on the compiled kernels (bgcrane.fast.
 integrate_compiled: CraneRollout with the feedback controller traced into the kernel, the
 chains on ModelKernels) follow the Python integrator they stand in for
-(bgcrane.integrators.integrate on the scenario's system), and MuJoCo's compiled controller is
-the scenario's controller.
+(bgcrane.numerics.integrators.integrate on the scenario's system), and MuJoCo's compiled controller
+is the scenario's controller.
 
 The two native paths evaluate the same equations in other arithmetic (Newton-Euler and the
 composite-rigid-body algorithm, cos and sin from tan(θ/2), against the closed form), so
@@ -20,7 +20,7 @@ import pytest
 
 from bgcrane import fast
 from bgcrane.errors import InputError, NumericalError
-from bgcrane.integrators import integrate
+from bgcrane.numerics.integrators import integrate
 from bgcrane.scenarios import HoldController, TimeFunction, get_scenario
 from validate.stages import rollouts
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from bgcrane.chain_system import ChainSystem
-from bgcrane.integrators import integrate
+from bgcrane.numerics.integrators import integrate
 from bgcrane.scenarios import get_scenario
 from validate.engines.mujoco_backend import prepare_system
 from validate.stages import rollouts

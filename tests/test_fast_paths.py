@@ -14,7 +14,7 @@ from bgcrane import closed_form as cf
 from bgcrane import fast
 from bgcrane.crane_system import CraneSystem
 from bgcrane.errors import InputError, NumericalError
-from bgcrane.integrators import integrate
+from bgcrane.numerics.integrators import integrate
 from bgcrane.wire import WIRE_LAWS
 from validate.results.tolerances import tolerance
 

@@ -14,8 +14,8 @@ import bgcrane
 from bgcrane.base import BaseState
 from bgcrane.errors import InputError
 from bgcrane.fast_vessel import VesselRollout
-from bgcrane.integrators import integrate
 from bgcrane.newton_euler import bias, link_constants
+from bgcrane.numerics.integrators import integrate
 from bgcrane.scenarios import LIFT_START, HoldController, get_scenario, vessel_irregular
 from bgcrane.vessel import MotionTable
 from bgcrane.wire import FLOAT_OPS

@@ -9,18 +9,18 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
-from bgcrane import codegen
 from bgcrane import hydraulic_kernel as hk
 from bgcrane.errors import InputError
 from bgcrane.hydraulics import LOSSES, CylinderBench
 from bgcrane.hydraulics import simulate as simulate_reference
 from bgcrane.kernels import c_compiler
+from bgcrane.numerics import codegen
+from bgcrane.numerics.stiff import StiffKernel
 from bgcrane.scenarios import (
     HYDRAULIC_START,
     hydraulic_lift_commands,
     hydraulic_plant,
 )
-from bgcrane.stiff import StiffKernel
 from validate.stages import hydraulic_checks as hc
 
 pytestmark = pytest.mark.skipif(c_compiler() is None, reason="the compiled path needs cc")

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from bgcrane.errors import InputError, NumericalError
-from bgcrane.integrators import euler_step, integrate, rk4_step, solve_reference
+from bgcrane.numerics.integrators import euler_step, integrate, rk4_step, solve_reference
 from bgcrane.scenarios import get_scenario
 from validate.engines import mujoco_backend as mb
 

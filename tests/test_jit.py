@@ -15,9 +15,10 @@ import numba  # noqa: F401  (the test extra has it: a missing numba fails here, 
 import numpy as np
 import pytest
 
-from bgcrane import codegen, fast
+from bgcrane import fast
 from bgcrane.crane_system import CraneSystem
 from bgcrane.errors import InputError, NumericalError
+from bgcrane.numerics import codegen
 from bgcrane.wire import WIRE_LAWS
 
 from .test_fast_paths import _states  # the same random crane states
@@ -187,7 +188,7 @@ def test_kernel_cache_is_reused_by_a_later_process(tmp_path):
     import json
     import subprocess
 
-    from bgcrane.codegen import CACHE_ENV
+    from bgcrane.numerics.codegen import CACHE_ENV
 
     code = _CACHE_CHILD.format(d="3.0e5, 1.0e5, 2.0e4")  # a system no other test builds
 

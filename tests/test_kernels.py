@@ -220,10 +220,10 @@ def _damping(model):
 @pytest.mark.parametrize("label", ["z1", "panda (tree: fingers)"])
 def test_rollout_equals_the_native_integrator(models, label):
     """RK4 with damping and efforts held per step (0.3 s at 1 ms) equals
-    bgcrane.integrators.integrate on ChainSystem (the reference path's forward dynamics, the
-    same stages) to round-off: measured 9.4e-16 rad (Z1), 3.1e-15 (panda); ×100."""
+    bgcrane.numerics.integrators.integrate on ChainSystem (the reference path's forward dynamics,
+    the same stages) to round-off: measured 9.4e-16 rad (Z1), 3.1e-15 (panda); ×100."""
     from bgcrane.chain_system import ChainSystem
-    from bgcrane.integrators import integrate
+    from bgcrane.numerics.integrators import integrate
 
     model = models[label]
     backend = "c" if c_compiler() is not None else "numpy"

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from bgcrane.errors import NumericalError
-from bgcrane.integrators import DIVERGENCE_LIMIT, integrate
+from bgcrane.numerics.integrators import DIVERGENCE_LIMIT, integrate
 from bgcrane.scenarios import get_scenario
 from validate.cli import main
 from validate.stages.rollouts import run_native

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from bgcrane.errors import InputError
-from bgcrane.spatial import skew
+from bgcrane.numerics.spatial import skew
 from bgcrane.vessel import Mount, QuadraticMotion, RegularMotion, euler_zyx
 
 #: Central differences with step h = 1e-5 s of motions with |ξ⃛| ~ 1 (periods of seconds):

@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from bgcrane.integrators import integrate
+from bgcrane.numerics.integrators import integrate
 from bgcrane.scenarios import get_scenario
 from bgcrane.vessel import MotionTable, RegularMotion
 from validate.engines.vessel_backend import VesselRig
@@ -297,7 +297,7 @@ def test_the_vessel_kernel_is_built_once_before_the_workers(monkeypatch):
     in its own process before the workers fork (shared_work), so neither worker compiles
     it."""
     import bgcrane
-    from bgcrane import codegen
+    from bgcrane.numerics import codegen
     from bgcrane.vessel import TABLE_KNOT_S
     from validate import runner
     from validate.runner import RunOptions

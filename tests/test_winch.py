@@ -10,7 +10,7 @@ import pytest
 
 from bgcrane.crane_system import CraneSystem
 from bgcrane.errors import InputError, NumericalError
-from bgcrane.integrators import integrate
+from bgcrane.numerics.integrators import integrate
 from bgcrane.scenarios import HoldController, get_scenario
 from bgcrane.winch import Winch
 from validate.results.tolerances import round_up

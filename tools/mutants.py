@@ -118,7 +118,7 @@ MUTANTS = (
     ),
     Mutant(
         "rk4_third_stage",
-        "bgcrane/integrators.py",
+        "bgcrane/numerics/integrators.py",
         "q3, v3 = q + 0.5 * dt * v2, v + 0.5 * dt * a2",
         "q3, v3 = q + 0.5 * dt * v2, v + 0.5 * dt * a1",
         ("tests/test_integrators.py",),
@@ -126,7 +126,7 @@ MUTANTS = (
     ),
     Mutant(
         "compiled_rk4_weight",
-        "bgcrane/codegen.py",
+        "bgcrane/numerics/codegen.py",
         'f"            y{j} = y{j} + ((((f{j} + g{j} * 2.0) + p{j} * 2.0) + r{j}) * sixth)"',
         'f"            y{j} = y{j} + ((((f{j} + g{j} * 2.0) + p{j} * 2.0) + r{j}'
         ' * 1.0000001) * sixth)"',
@@ -135,7 +135,7 @@ MUTANTS = (
     ),
     Mutant(
         "euler_explicit_damping",
-        "bgcrane/integrators.py",
+        "bgcrane/numerics/integrators.py",
         "a = system.acceleration(q, v, u, implicit_dt=dt)",
         "a = system.acceleration(q, v, u)",
         ("tests/test_integrators.py",),
@@ -377,7 +377,7 @@ MUTANTS = (
     ),
     Mutant(
         "tracer_commutes_minus",
-        "bgcrane/codegen.py",
+        "bgcrane/numerics/codegen.py",
         'if op in "+*" and right < left:',
         'if op in "+-*" and right < left:',
         ("tests/test_kernels.py::test_kernels_equal_the_reference_on_chains_and_trees[c]",),
@@ -441,7 +441,7 @@ MUTANTS = (
     ),
     Mutant(
         "rodas_time_derivative_dropped",
-        "bgcrane/stiff.py",
+        "bgcrane/numerics/stiff.py",
         "k2[i] = du[i] + h * D2 * ft[i] + (C21 * k1[i]) / h;",
         "k2[i] = du[i] + (C21 * k1[i]) / h;",
         ("tests/test_hydraulic_kernel.py", "-k", "time_dependent_input"),
@@ -450,7 +450,7 @@ MUTANTS = (
     ),
     Mutant(
         "derivative_product_rule",
-        "bgcrane/codegen.py",
+        "bgcrane/numerics/codegen.py",
         "ders[target] = combine(pa, pb, lambda p, b=b: b * p, lambda p, a=a: a * p)",
         "ders[target] = combine(pa, pb, lambda p, b=b: b * p, lambda p, a=a: p)",
         ("tests/test_hydraulic_kernel.py", "-k", "every_rule or central_differences"),

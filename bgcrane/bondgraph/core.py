@@ -10,10 +10,10 @@ from typing import Any, ClassVar
 import numpy as np
 
 from bgcrane import oil
-from bgcrane.codegen import TRACE_OPS
-from bgcrane.codegen import Var as _Tracer
-from bgcrane.codegen import Vec as _TracerVec
 from bgcrane.errors import CausalityError, InputError, ModelStructureError, NumericalError
+from bgcrane.numerics.codegen import TRACE_OPS
+from bgcrane.numerics.codegen import Var as _Tracer
+from bgcrane.numerics.codegen import Vec as _TracerVec
 
 __all__ = [
     "DUAL_OPS",
@@ -1004,7 +1004,7 @@ class BondGraph:
 # The element equations (signal_flow.py) and the laws of the graph builders are written once
 # and evaluated on three kinds of value: numbers (float or complex numpy arrays: the
 # reference path, StateEquations.rhs; complex for the complex-step derivative of an
-# eliminated storage element's input); tracers (bgcrane.codegen.Var in numpy object arrays:
+# eliminated storage element's input); tracers (bgcrane.numerics.codegen.Var in numpy object arrays:
 # the compiled path, StateEquations.compiled, evaluates the same equations once on them and
 # records straight-line code); and Dual numbers over either (forward-mode derivatives, exact
 # to round-off: the compiled path's elimination of derivative causality and the derivatives
@@ -1281,7 +1281,7 @@ def _traced_extremum(hook, numeric):
 
 
 class _TracedOps:
-    """The tracer's hooks (:data:`bgcrane.codegen.TRACE_OPS`), numpy's on constants."""
+    """The tracer's hooks (:data:`bgcrane.numerics.codegen.TRACE_OPS`), numpy's on constants."""
 
     cos = staticmethod(_traced_unary("cos"))
     sin = staticmethod(_traced_unary("sin"))

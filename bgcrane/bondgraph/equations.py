@@ -41,7 +41,8 @@ from bgcrane.bondgraph.signal_flow import (
     build_equations,
     derivative_output,
 )
-from bgcrane.codegen import (
+from bgcrane.errors import CausalityError, DifferentialIndexError, InputError, NumericalError
+from bgcrane.numerics.codegen import (
     MAXIMUM_SOURCE,
     MINIMUM_SOURCE,
     Trace,
@@ -50,8 +51,7 @@ from bgcrane.codegen import (
     live_lines,
     resolve_backend,
 )
-from bgcrane.codegen import Var as _Tracer
-from bgcrane.errors import CausalityError, DifferentialIndexError, InputError, NumericalError
+from bgcrane.numerics.codegen import Var as _Tracer
 
 __all__ = [
     "KERNEL_SIGNATURES",
@@ -717,9 +717,9 @@ def assemble(graph: BondGraph) -> StateEquations:
 # A bond graph's state equations traced once into a compiled kernel.
 #
 # :class:`CompiledEquations` evaluates a :class:`~bgcrane.bondgraph.StateEquations` once on
-# tracers (:class:`bgcrane.codegen.Var` in numpy object arrays, a :class:`TracedEnv`) instead
-# of numbers: the same element equations in the same order (:meth:`StateEquations._run`), the
-# same laws of the graph's elements, so the assembly of the graph becomes straight-line scalar
+# tracers (:class:`bgcrane.numerics.codegen.Var` in numpy object arrays, a :class:`TracedEnv`)
+# instead of numbers: the same element equations in the same order (:meth:`StateEquations._run`),
+# the same laws of the graph's elements, so the assembly of the graph becomes straight-line scalar
 # code ``rhs(x0.., u0.., t) -> ẋ`` with the graph's constants folded in. Storage in derivative
 # causality (the seed's Fig. 10) is eliminated by the same linear equations as on the
 # reference path, their derivatives by dual numbers
@@ -729,8 +729,8 @@ def assemble(graph: BondGraph) -> StateEquations:
 # The generated module has ``rhs``, a loop over a batch of states ``rhs_batch`` and the
 # classical RK4 rollout ``rollout`` with the operations of :meth:`StateEquations.simulate` in
 # its order; numba compiles it (IEEE semantics, no fast-math; cached on disk,
-# :func:`bgcrane.codegen.kernel_cache_dir`), or, without numba, Python runs the same module.
-# The compiled values differ from :meth:`StateEquations.rhs` by round-off only (another
+# :func:`bgcrane.numerics.codegen.kernel_cache_dir`), or, without numba, Python runs the same
+# module. The compiled values differ from :meth:`StateEquations.rhs` by round-off only (another
 # summation order, another linear solver: tests/test_bondgraph_compiled.py).
 #
 # Not traced (:class:`~bgcrane.bondgraph.core.NotTraceable`, naming the element): an
@@ -1009,7 +1009,7 @@ def kernel_source(lines: list[str], outputs: list, *, n: int, nu: int, label: st
 
     Args:
         lines: the traced body over ``x0..``, ``u0..``, ``t``. outputs: the n rates
-            (:class:`bgcrane.codegen.Var` or numbers). n: states (>= 1). nu: inputs.
+            (:class:`bgcrane.numerics.codegen.Var` or numbers). n: states (>= 1). nu: inputs.
             label: a comment line.
     """
     xs = [f"x{i}" for i in range(n)]

@@ -57,7 +57,7 @@ from bgcrane.bondgraph.core import (
 )
 from bgcrane.bondgraph.equations import Equation
 from bgcrane.errors import CausalityError, InputError
-from bgcrane.spatial import crf, crm
+from bgcrane.numerics.spatial import crf, crm
 
 __all__ = [
     "BASE_GRAPHS_BY_MODEL",

@@ -449,7 +449,7 @@ def _read_formula(name, quantity, source, text, model, names, path=None) -> User
 def _urdf_tables(urdf: Path):
     """Raw URDF values: link → (mass, com xyz, inertia 3×3 about the COM in link axes); joint →
     (origin xyz, rpy, axis)."""
-    from bgcrane.spatial import axis_rotation
+    from bgcrane.numerics.spatial import axis_rotation
     from bgcrane.urdf import parse_xml_safely
 
     root, _ = parse_xml_safely(urdf)
@@ -822,7 +822,7 @@ def _select(refs: dict, quantity: str):
 def _body_terms(ff: FormulaFile, q, qd, qdd, quantity):
     """The model's own terms the search may add: each link's translational and rotational
     share of M, T, V, g and τ (native model, per body), name → (values, description)."""
-    from bgcrane.spatial import spatial_inertia_world
+    from bgcrane.numerics.spatial import spatial_inertia_world
 
     m = _QUANTITY.match(quantity)
     what = m["whole"] or m["energy"] or m["mat"] or m["vec"]
@@ -1106,7 +1106,7 @@ def equations_of_motion(ff: FormulaFile):
 
 
 class _Accelerations:
-    """q̈(q, v) as the :class:`bgcrane.integrators.System` that ``rk4_step`` integrates."""
+    """q̈(q, v) as the :class:`bgcrane.numerics.integrators.System` that ``rk4_step`` integrates."""
 
     nu = 0
 
@@ -1122,7 +1122,7 @@ def simulate_eom(ff: FormulaFile):
     at :data:`EOM_DT_S` for :data:`EOM_DURATION_S` from 0.3 rad (0.1 m) on every joint, at
     rest; None when the file has no complete equations. Returns dict t, formulas (stops where
     it diverges), pinocchio, each (steps, n)."""
-    from bgcrane.integrators import rk4_step
+    from bgcrane.numerics.integrators import rk4_step
 
     from ..engines.pinocchio_backend import PinocchioModel
 

@@ -3,8 +3,8 @@
 The FMU's right-hand side is C generated from the very functions the compiled rollout on a
 vessel traces (:meth:`bgcrane.fast_vessel.VesselRollout._rhs` and ``base_terms``: crane by
 Newton-Euler on the moving deck, cylinders, slew motor, wire, payload), by
-:func:`bgcrane.codegen.c_function_source`; its ``fmi2DoStep`` runs the rollout's RK4 (the same
-stages and order of operations) with the step a parameter, the efforts held over each
+:func:`bgcrane.numerics.codegen.c_function_source`; its ``fmi2DoStep`` runs the rollout's RK4 (the
+same stages and order of operations) with the step a parameter, the efforts held over each
 communication step and the vessel's motion extrapolated over it from its inputs at the step's
 start (:func:`bgcrane.vessel.extrapolate`: position, rate and acceleration, the acceleration
 held). The vessel inputs are north, east, down [m] of the ship's reference point and its zyx
@@ -96,7 +96,7 @@ def _traced_rhs(rollout):
     """(inputs, lines, outputs) of the vessel rollout's right-hand side with its efforts, the
     wire's parameters, the vessel inputs (NED) and the time τ since the step's start as
     inputs, and the FMU's extra outputs (tension, the sheave in the world, the flows)."""
-    from bgcrane import codegen
+    from bgcrane.numerics import codegen
     from bgcrane.vessel import MSS_TO_Z_UP, extrapolate
 
     trace = codegen.Trace()
@@ -138,7 +138,7 @@ def _starts(system) -> dict[str, float]:
 
 
 def _c_source(rollout, system) -> str:
-    from bgcrane import codegen
+    from bgcrane.numerics import codegen
 
     inputs, lines, outputs = _traced_rhs(rollout)
     rhs = codegen.c_function_source("bg_rhs", inputs, lines, outputs)
@@ -158,7 +158,7 @@ def _c_source(rollout, system) -> str:
 def _model_description(
     guid: str, starts: dict, *, model=FMU_MODEL, variables=VARIABLES, name="bgcrane crane"
 ) -> str:
-    from bgcrane import codegen
+    from bgcrane.numerics import codegen
 
     rows = []
     model_name = name
@@ -362,8 +362,8 @@ CONTROLLER_VARIABLES = (
 def _traced_controller():
     """(inputs, lines, outputs) of the hold controller, :meth:`LiftController.effort` traced
     with the reference frozen at the lift's start."""
-    from bgcrane import codegen
     from bgcrane.fast import _cos_sin
+    from bgcrane.numerics import codegen
     from bgcrane.scenarios import HoldController, lift_reference
 
     trace = codegen.Trace()
@@ -387,7 +387,7 @@ def export_controller_fmu(path, *, force: bool = False) -> Path:
     Raises:
         ReportError: the file exists without ``force``, no C compiler, the build fails.
     """
-    from bgcrane import codegen
+    from bgcrane.numerics import codegen
 
     inputs, lines, outputs = _traced_controller()
     fn = codegen.c_function_source("bg_control", inputs, lines, outputs)
@@ -591,7 +591,7 @@ static void bg_outputs(Crane *c, double tau)
 
 static void bg_rk4(Crane *c, double dt, double tau)
 {
-    /* bgcrane.codegen.rk4_module_source's stages and update, state by state. */
+    /* bgcrane.numerics.codegen.rk4_module_source's stages and update, state by state. */
     double f[12], g[12], p[12], r[12], a[12], b[12], d[12];
     const double half = 0.5 * dt, sixth = dt / 6.0;
     int j;

@@ -105,7 +105,8 @@ def _libm(fn):
 
 class VesselRig:
     """MuJoCo's crane with wire and payload on a prescribed vessel motion, as a system for
-    :func:`bgcrane.integrators.integrate` (``time_dependent``: its accelerations depend on t).
+    :func:`bgcrane.numerics.integrators.integrate` (``time_dependent``: its accelerations depend on
+    t).
 
     Coordinates as :class:`bgcrane.crane_system.CraneSystem`: q = (slew, luff, knuckle,
     payload centre in the world), n = 6, nu = 3 (slew torque, cylinder forces).
@@ -187,9 +188,9 @@ class VesselRig:
 
     def prepare(self, dt: float, duration_s: float) -> int:
         """Evaluate the vessel's motion at once at every stage time an RK4 run of this rig
-        from t = 0 asks for (:func:`bgcrane.integrators.integrate` with ``dt`` and
+        from t = 0 asks for (:func:`bgcrane.numerics.integrators.integrate` with ``dt`` and
         ``duration_s``: t_k = k h, t_k + h/2 and t_k + h, formed as
-        :func:`bgcrane.integrators.rk4_step` forms them), so that a stage reads its base
+        :func:`bgcrane.numerics.integrators.rk4_step` forms them), so that a stage reads its base
         coordinates from a table instead of evaluating the motion in Python (~50 us each).
 
         The states come batched from :func:`bgcrane.vessel.motion_states` with the math

@@ -105,7 +105,7 @@ def ahc_hold(law: str, *, duration_s: float | None = None) -> dict:
     """
     from bgcrane.ahc import AHC_HOLD, ahc_case, heave_reduction
     from bgcrane.crane_system import ACTUATORS
-    from bgcrane.integrators import integrate
+    from bgcrane.numerics.integrators import integrate
 
     from ..engines.vessel_backend import VesselRig
     from .rollouts import trajectory_errors

@@ -530,7 +530,7 @@ def _held(tau: np.ndarray) -> np.ndarray:
 
 def replay_pinocchio(pm, rec: Recorded, h: float) -> np.ndarray:
     """Pinocchio's ABA under RK4 from the FMU's initial state with its efforts, q (N+1, n)."""
-    from bgcrane.integrators import rk4_step
+    from bgcrane.numerics.integrators import rk4_step
 
     class Driven:  # the integrators' System: Pinocchio's ABA with the efforts as u
         n = nu = len(rec.q[0])

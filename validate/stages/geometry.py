@@ -136,7 +136,7 @@ def geometry_checks(
     per_body = {i: [0.0, 0.0] for i in range(n)}  # largest COM [m] and inertia differences
     per_joint = {i: [0.0, 0.0] for i in range(n)}  # largest axis and anchor [m] differences
     anc = model._ancestry
-    from bgcrane.spatial import spatial_inertia_world
+    from bgcrane.numerics.spatial import spatial_inertia_world
 
     for q in q_rand:
         x = np.zeros(system.n)

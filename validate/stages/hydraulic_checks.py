@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from bgcrane.codegen import ops_for
+from bgcrane.numerics.codegen import ops_for
 
 __all__ = [
     "BENCH_MASS_KG",

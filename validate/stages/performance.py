@@ -896,7 +896,7 @@ def bench_validate(*, repeats: int = 1, help_repeats: int = 5) -> dict[str, obje
     }
 
 
-#: The caches a first run on a new machine does not have (bgcrane.codegen.CACHE_ENV,
+#: The caches a first run on a new machine does not have (bgcrane.numerics.codegen.CACHE_ENV,
 #: bgcrane.scenarios.RUN_CACHE_ENV): unset, so that they fall under XDG_CACHE_HOME.
 _CACHE_VARIABLES = ("BGCRANE_KERNEL_CACHE", "BGCRANE_RUN_CACHE")
 
@@ -983,7 +983,7 @@ VESSEL_SEA = {"hs_m": 2.5, "tp_s": 8.0, "heading_deg": 90.0}
 def _vessel_child(duration_s: float, seed: int) -> dict[str, object]:
     """The vessel run, measured in this process (the child :func:`bench_vessel` starts)."""
     from bgcrane.fast_vessel import VesselRollout
-    from bgcrane.integrators import integrate
+    from bgcrane.numerics.integrators import integrate
     from bgcrane.scenarios import HoldController, vessel_irregular
     from bgcrane.vessel import MotionTable
 

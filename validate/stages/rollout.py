@@ -265,7 +265,7 @@ INTRO = (
     "differs most there. The native side steps on bgcrane's compiled kernels where it has "
     "them (the crane with its wire and payload on bgcrane.fast.CraneRollout, the feedback "
     "controller traced into the kernel; the chains on bgcrane.kernels.ModelKernels; JSON "
-    "native_backend), held by the tests to the Python integrator (bgcrane.integrators) it "
+    "native_backend), held by the tests to the Python integrator (bgcrane.numerics.integrators) it "
     "stands in for."
 )
 

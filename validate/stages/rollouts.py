@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from bgcrane.integrators import integrate, solve_reference
+from bgcrane.numerics.integrators import integrate, solve_reference
 from bgcrane.scenarios import Scenario, get_scenario
 
 __all__ = [
@@ -86,7 +86,7 @@ def _native_post(system, traj: dict) -> dict:
 
 
 #: Backends of :func:`run_native`: ``auto`` the compiled kernels where bgcrane has them, else
-#: the Python integrator; ``python`` always :func:`bgcrane.integrators.integrate`.
+#: the Python integrator; ``python`` always :func:`bgcrane.numerics.integrators.integrate`.
 NATIVE_BACKENDS = ("auto", "python")
 
 
@@ -109,7 +109,7 @@ def run_native(
     :class:`bgcrane.fast.CraneRollout`, its feedback controller traced into the kernel, and
     the chains on :meth:`bgcrane.kernels.ModelKernels.rollout`), else (Euler, no numba or C
     compiler, another controller) the Python integrator; ``"python"`` always
-    :func:`bgcrane.integrators.integrate` on the scenario's system, the reference the tests
+    :func:`bgcrane.numerics.integrators.integrate` on the scenario's system, the reference the tests
     hold the compiled path to.
 
     Returns:
@@ -155,8 +155,8 @@ def integrate_native(
 ) -> dict:
     """One native run of ``system`` from (q0, v0), shapes (n,): with ``backend`` ``"auto"``
     on the compiled kernels where they exist (:func:`bgcrane.fast.compiled_backend`), else,
-    or with ``"python"``, on :func:`bgcrane.integrators.integrate`; ``backend`` in the result
-    says which ran (``"numba"``, ``"c"`` or ``"python"``)."""
+    or with ``"python"``, on :func:`bgcrane.numerics.integrators.integrate`; ``backend`` in the
+    result says which ran (``"numba"``, ``"c"`` or ``"python"``)."""
     from bgcrane.fast import compiled_backend, integrate_compiled
 
     if backend == "auto" and compiled_backend(system, controller, method) is not None:
@@ -208,8 +208,8 @@ def mujoco_controller(s: Scenario, dt: float, steps: int, *, backend: str = "aut
     c = s.controller
     if backend == "python" or c is None:
         return c
-    from bgcrane.codegen import resolve_backend
     from bgcrane.fast import BACKENDS, CompiledController, is_time_function
+    from bgcrane.numerics.codegen import resolve_backend
     from bgcrane.scenarios import LiftController
 
     if is_time_function(c):

@@ -58,7 +58,7 @@ def vessel_compare(scenario, *, dt: float, wire_semantics: str | None = None) ->
         wire along the run plus ``tip`` (T, 3) and ``sway_deg`` (T,) and the ``root`` (T, 3)
         position), ``statistics`` (:func:`wire_statistics`).
     """
-    from bgcrane.integrators import integrate
+    from bgcrane.numerics.integrators import integrate
     from bgcrane.scenarios import get_scenario
 
     from ..engines.vessel_backend import VesselRig
@@ -125,8 +125,8 @@ def table_error(table, motion, *, samples: int = 200, seed: int = 0) -> dict[str
 def compiled_path_available() -> bool:
     """Whether the compiled path runs compiled (numba imports): then every vessel scenario
     runs on it; without, a run of at most :data:`VESSEL_CHECK_S` on the reference path."""
-    from bgcrane.codegen import resolve_backend
     from bgcrane.fast_vessel import BACKENDS
+    from bgcrane.numerics.codegen import resolve_backend
 
     return resolve_backend("auto", BACKENDS, "python") == "numba"
 
@@ -185,7 +185,7 @@ def vessel_long_compare(scenario, *, dt: float, wire_semantics: str | None = Non
         the check), ``check_s``, ``budget_s``, ``compiled``, ``table``
         (:func:`table_error`) and ``rollout_s`` (the compiled run's wall time).
     """
-    from bgcrane.integrators import integrate
+    from bgcrane.numerics.integrators import integrate
     from bgcrane.scenarios import get_scenario
     from bgcrane.vessel import MotionTable
 
@@ -499,7 +499,7 @@ def vessel_stage(run, model, opts, fig_dir: Path | None, *, scenarios=None) -> N
         else:
             how = (
                 "The native side is the reference path (CraneSystem on the vessel, "
-                "bgcrane.integrators)."
+                "bgcrane.numerics.integrators)."
             )
         st_span = float(res["long"]["t"][-1]) if long else s.duration_s
         blocks: list[object] = [
