@@ -1095,7 +1095,7 @@ def compiled_backend(system, controller=None, method: str = "rk4") -> str | None
     if isinstance(system, ChainSystem) and not getattr(system.model, "floating", False):
         if not (controller is None or is_time_function(controller)):
             return None
-        from bgcrane.kernels import c_compiler
+        from bgcrane.numerics.compiler import c_compiler
 
         return "c" if c_compiler() is not None else None
     return None

@@ -182,7 +182,7 @@ def resolve_backend(backend: str) -> str:
     if backend not in BACKENDS:
         raise InputError("backend", f"one of {BACKENDS}", repr(backend))
     if backend == "auto":
-        from bgcrane.kernels import c_compiler
+        from bgcrane.numerics.compiler import c_compiler
 
         return "compiled" if c_compiler() is not None else "python"
     return backend

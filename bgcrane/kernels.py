@@ -9,7 +9,8 @@ two ways, from that one source:
 * ``c`` and ``numba``: traced once on :mod:`bgcrane.numerics.codegen` tracers into straight-line
   code with the model's numbers folded in (its structural zeros and ones, the axes and origins,
   vanish), then compiled as a loop over the batch and run on threads (the loops release the
-  GIL): by the system's C compiler (``$CC`` or ``cc``, :data:`C_FLAGS` and ``-march=native``:
+  GIL): by the system's C compiler (``$CC`` or ``cc``, :data:`bgcrane.numerics.compiler.C_FLAGS` and
+  ``-march=native``:
   four rows per pass as one vector of lanes per scalar, IEEE
   arithmetic in the traced order, no fused multiply-adds) into a shared library loaded with
   ctypes, or by numba. Both keep the compiled code on disk
@@ -73,21 +74,17 @@ from bgcrane.numerics.codegen import (
     _c_expr,
     _operand,
     compile_module,
-    kernel_cache_dir,
     live_lines,
     resolve_backend,
 )
+from bgcrane.numerics.compiler import build_c_library, c_compiler
 from bgcrane.numerics.spatial import check_root_quaternions
 
 __all__ = [
-    "C_FLAGS",
     "C_LIBRARIES",
     "FUNCTIONS",
     "LANES",
     "ModelKernels",
-    "build_c_library",
-    "c_compiler",
-    "c_flags",
 ]
 
 #: The kernels and the inputs each reads (q, v: joint positions and rates; x: accelerations
@@ -390,8 +387,8 @@ class ModelKernels:
         elementwise vector operation. IEEE arithmetic is the same in every lane as in scalar
         code (no fused multiply-adds), so with the same cos and sin every row's result is
         bitwise the one a row-at-a-time loop gives. cos and sin: libmvec's 4-lane calls with
-        ``-DBG_MVEC`` (:func:`c_flags`), else glibc's ``sincos`` lane by lane; a short last
-        block repeats its last row and stores only the real ones."""
+        ``-DBG_MVEC`` (:func:`bgcrane.numerics.compiler.c_flags`), else glibc's ``sincos`` lane by
+        lane; a short last block repeats its last row and stores only the real ones."""
         if name is None:
             names = tuple(FUNCTIONS)
         elif isinstance(name, str):
@@ -925,129 +922,6 @@ void rollout(const double *y0, const double *tau, const double *d, long per_step
             job.result()
 
 
-_COMPILER: list = []
-_SCRATCH: list = []  # the process's temporary library folder when the cache is off
-
-
-#: The C backend's optimisation: ``-O1`` (as fast as ``-O2`` on the traced straight-line
-#: code, measured, at half the compile time), IEEE arithmetic in the traced order
-#: (``-ffp-contract=off``: no fused multiply-adds, so a lane equals scalar code bitwise).
-C_FLAGS = ("-O1", "-ffp-contract=off", "-fPIC", "-shared")
-#: Tried once per process: the vector instructions of this machine's CPU (AVX2 gives the
-#: 4-double lanes one register); dropped when the compiler refuses it.
-C_NATIVE = "-march=native"
-
-
-def c_compiler() -> str | None:
-    """The C compiler the ``c`` backend uses (``$CC``, else ``cc``), or None when it does
-    not compile a one-line library (checked once per process)."""
-    return _compiler()[0]
-
-
-def c_flags() -> tuple[str, ...]:
-    """The flags the ``c`` backend compiles with: :data:`C_FLAGS`, :data:`C_NATIVE` when the
-    compiler accepts it, and ``-DBG_MVEC`` (cos and sin from glibc's vector math library,
-    linked with ``-lmvec``) when the CPU has AVX2 and the library links; empty when there is
-    no compiler."""
-    return _compiler()[1]
-
-
-def _compiler() -> tuple[str | None, tuple[str, ...]]:
-    if _COMPILER:
-        return _COMPILER[0]
-    import shutil
-    import subprocess
-    import tempfile
-
-    cc = os.environ.get("CC") or "cc"
-    found: tuple[str | None, tuple[str, ...]] = (None, ())
-    probe = "double probe(double x) { return x + 1.0; }\n"
-    probe_mvec = (
-        "typedef double v4 __attribute__((vector_size(32)));\nv4 _ZGVdN4v_sin(v4);\n"
-        "v4 probe(v4 x) { return _ZGVdN4v_sin(x); }\n"
-    )
-    candidates = [(C_FLAGS, probe, ()), ((*C_FLAGS, C_NATIVE), probe, ())]
-    if _avx2():
-        candidates.append(((*C_FLAGS, C_NATIVE, "-DBG_MVEC"), probe_mvec, ("-lmvec",)))
-    if shutil.which(cc):
-        with tempfile.TemporaryDirectory() as tmp:
-            src = os.path.join(tmp, "probe.c")
-            for flags, text, libs in reversed(candidates):  # the fastest that works
-                with open(src, "w") as f:
-                    f.write(text)
-                try:
-                    done = subprocess.run(
-                        [cc, *flags, "-o", os.path.join(tmp, "p.so"), src, *libs],
-                        capture_output=True,
-                        timeout=60,
-                    )
-                except (OSError, subprocess.TimeoutExpired):
-                    break
-                if done.returncode == 0:
-                    found = (cc, tuple(flags))
-                    break
-    _COMPILER.append(found)
-    return found
-
-
-def _avx2() -> bool:
-    """Whether this CPU has AVX2 (Linux ``/proc/cpuinfo``; False elsewhere)."""
-    return " avx2" in _cpu_identity()
-
-
-def _cpu_identity() -> str:
-    """What ``-march=native`` compiles for: the CPU's model and feature flags (Linux
-    ``/proc/cpuinfo``, else :func:`platform.processor`), so that a kernel cache shared by
-    machines of different CPUs never hands one a library with instructions it lacks."""
-    import platform
-
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as f:
-            keep = [ln for ln in f if ln.startswith(("model name", "flags", "Features"))]
-        return "".join(sorted(set(keep)))
-    except OSError:
-        return f"{platform.machine()} {platform.processor()}"
-
-
-def build_c_library(source: str):
-    """Compile ``source`` into a shared library, kept in the kernel cache under the hash of
-    the source, the compiler and its flags (with ``-march=native``: and the CPU), and return
-    its path; a cached library is reused.
-
-    Raises:
-        InputError: no working C compiler, or the compiler rejects the source.
-    """
-    import hashlib
-    import subprocess
-    import tempfile
-    from pathlib import Path
-
-    cc, flags = _compiler()
-    if cc is None:
-        raise InputError("backend", "'c' with a C compiler ($CC or cc)", "none works")
-    cpu = _cpu_identity() if C_NATIVE in flags else ""
-    digest = hashlib.sha256("\0".join([cc, *flags, cpu, source]).encode()).hexdigest()[:32]
-    folder = kernel_cache_dir()
-    if folder is None:  # cache off: one temporary folder for this process
-        if not _SCRATCH:
-            _SCRATCH.append(tempfile.TemporaryDirectory(prefix="bgcrane-kernels-"))
-        folder = Path(_SCRATCH[0].name)
-    lib = Path(folder) / f"kernel_{digest}.so"
-    if lib.is_file():
-        return lib
-    Path(folder).mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=folder) as tmp:
-        src = Path(tmp) / "kernel.c"
-        src.write_text(source, encoding="utf-8")
-        out = Path(tmp) / "kernel.so"
-        libs = ["-lmvec", "-lm"] if "-DBG_MVEC" in flags else ["-lm"]
-        done = subprocess.run([cc, *flags, "-o", str(out), str(src), *libs], capture_output=True)
-        if done.returncode != 0:
-            raise InputError("C kernel", "source the compiler accepts", done.stderr[-500:])
-        os.replace(out, lib)  # whole or not at all: a concurrent process never sees half
-    return lib
-
-
 #: A joint frame's rotation entry this close to 0 or ±1 [unitless] is taken as exactly that:
 #: a URDF's quarter-turn rpy gives cos(π/2) = 6.1e-17, not 0, and only an exact 0 or 1 lets
 #: the generated code drop the product. The change to any result is below 1e-15 relative.
@@ -1122,8 +996,8 @@ def _c_body(lines: list[str]) -> list[str]:
     """The traced lines as C statements on lane vectors (``const bgv tN = ...;``); a line
     with a call goes lane by lane, and each joint angle's cos and sin are taken together at
     the first line that needs either (``BG_SINCOS``: libmvec's vector cos and sin when the
-    library links, :func:`c_flags`, else glibc's ``sincos`` lane by lane, the same polynomial
-    as its cos and sin at about half their joint cost)."""
+    library links, :func:`bgcrane.numerics.compiler.c_flags`, else glibc's ``sincos`` lane by lane,
+    the same polynomial as its cos and sin at about half their joint cost)."""
     pair = re.compile(r"^np\.(cos|sin)\((q\d+)\)$")
     wanted = {}
     for line in lines:

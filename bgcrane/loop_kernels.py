@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from bgcrane.errors import InputError
-from bgcrane.kernels import _snapped, build_c_library, c_compiler
+from bgcrane.kernels import _snapped
 from bgcrane.newton_euler import bias, link_constants, link_frames, mass_matrix, solve_mass_matrix
 from bgcrane.numerics.codegen import (
     SCALAR_OPS,
@@ -45,6 +45,7 @@ from bgcrane.numerics.codegen import (
     c_function_source,
     live_lines,
 )
+from bgcrane.numerics.compiler import build_c_library, c_compiler
 
 __all__ = ["LoopKernels", "LoopStructure", "dynamics_terms", "kinematics", "kkt_cholesky"]
 

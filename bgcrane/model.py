@@ -150,7 +150,7 @@ class RobotDescription:
         """The compiled kernels when a batch of this size should use them, else None."""
         if not self.fast or batch < KERNEL_BATCH:
             return None
-        from bgcrane.kernels import c_compiler
+        from bgcrane.numerics.compiler import c_compiler
 
         if c_compiler() is None:
             return None

@@ -177,7 +177,7 @@ def short_lift(plants):
     (compiled Rodas4P at rtol 1e-11; its own error, against rtol 1e-10 on the 12 s lift,
     1.8e-9 rad and ~1 Pa in the chambers) as the reference."""
     from bgcrane import hydraulic_kernel
-    from bgcrane.kernels import c_compiler
+    from bgcrane.numerics.compiler import c_compiler
 
     if c_compiler() is None:
         pytest.skip("the converged reference needs the compiled hydraulic kernel")

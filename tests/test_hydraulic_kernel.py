@@ -13,8 +13,8 @@ from bgcrane import hydraulic_kernel as hk
 from bgcrane.errors import InputError
 from bgcrane.hydraulics import LOSSES, CylinderBench
 from bgcrane.hydraulics import simulate as simulate_reference
-from bgcrane.kernels import c_compiler
 from bgcrane.numerics import codegen
+from bgcrane.numerics.compiler import c_compiler
 from bgcrane.numerics.stiff import StiffKernel
 from bgcrane.scenarios import (
     HYDRAULIC_START,

@@ -16,7 +16,8 @@ import pytest
 
 import bgcrane
 from bgcrane.errors import InputError
-from bgcrane.kernels import C_LIBRARIES, FUNCTIONS, ModelKernels, c_compiler
+from bgcrane.kernels import C_LIBRARIES, FUNCTIONS, ModelKernels
+from bgcrane.numerics.compiler import c_compiler
 
 from .chains import random_chain_urdf
 

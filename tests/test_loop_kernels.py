@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bgcrane.kernels import c_compiler
 from bgcrane.loops import LoopModel
+from bgcrane.numerics.compiler import c_compiler
 from tests.loop_models import four_bar_xml
 
 pytestmark = pytest.mark.skipif(c_compiler() is None, reason="no C compiler")

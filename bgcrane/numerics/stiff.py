@@ -33,6 +33,7 @@ import numpy as np
 
 from bgcrane.errors import InputError, NumericalError
 from bgcrane.numerics import codegen
+from bgcrane.numerics.compiler import build_c_library, c_compiler
 
 __all__ = ["COEFFICIENTS", "INTEGRATOR_C", "STATUS", "StiffKernel"]
 
@@ -270,7 +271,7 @@ class StiffKernel:
     :func:`bgcrane.numerics.codegen.differentiate` of the same trace: ∂f/∂y and ∂f/∂t), optionally
     outputs g(t, y) over a batch of samples, and the Rodas4P loop (:data:`INTEGRATOR_C`),
     compiled into one shared library by the kernels' C compiler
-    (:func:`bgcrane.kernels.build_c_library`: IEEE arithmetic in the traced order, cached
+    (:func:`bgcrane.numerics.compiler.build_c_library`: IEEE arithmetic in the traced order, cached
     on disk under the source's hash).
 
     C, not numba: the Jacobian of the crane's hydraulic drive is 3 600 straight-line
@@ -293,7 +294,6 @@ class StiffKernel:
     """
 
     def __init__(self, fn, n: int, *, outputs=None, label: str = "system"):
-        from bgcrane.kernels import build_c_library, c_compiler
 
         if c_compiler() is None:
             raise InputError("stiff kernel", "a C compiler ($CC or cc)", "none works")
