@@ -1212,20 +1212,6 @@ def robot_inertia(ff: FormulaFile) -> tuple[list[str], list[list[object]], bool]
     return lines, rows, bad
 
 
-def _svg(tex: str, path: Path) -> bool:
-    """Render LaTeX with matplotlib's mathtext to an SVG file (offline); False if it cannot."""
-    from matplotlib import mathtext
-
-    from ..report.figures import plt
-
-    plt()  # the Agg backend
-    try:
-        mathtext.math_to_image(f"${tex}$", str(path), format="svg", dpi=100)
-    except ValueError:
-        return False
-    return True
-
-
 def write_formula_report(
     ff: FormulaFile, rows: list[dict], out: Path, *, samples: int, seed: int
 ) -> None:
@@ -1235,6 +1221,7 @@ def write_formula_report(
     import json
 
     from ..report.html import Figure, Paragraph, Section, Table, render_html
+    from .mathsvg import render_math
 
     out.mkdir(parents=True, exist_ok=True)
     names_of = {f.name: f.names for f in ff.formulas}
@@ -1282,7 +1269,7 @@ def write_formula_report(
         for label, corrected in (("as written", False), ("corrected", True)):
             for j, tex in enumerate(_latex_of(r, names_of.get(r["name"], {}), corrected)):
                 fname = f"formula_{k + 1}_{'fixed' if corrected else 'given'}_{j + 1}.svg"
-                if _svg(tex, out / fname):
+                if render_math(tex, out / fname):
                     blocks.append(Figure(fname, f"{r['name']} {label}", alt=tex))
                 else:
                     blocks.append(Paragraph(f"{label}: {tex}", "note"))
