@@ -37,6 +37,7 @@ __all__ = [
     "FORMULAS",
     "HELPERS",
     "SECTIONS",
+    "SECTION_TITLES",
     "SEED_FORMULA_FILES",
     "Formula",
     "FormulaOverflowError",
@@ -52,6 +53,17 @@ __all__ = [
 
 #: The sections whose printed formulas are encoded here.
 SECTIONS = ("2.1", "2.2", "2.3", "3.1", "4", "5", "6")
+#: The titles of those sections, as the seed's headings give them.
+SECTION_TITLES = {
+    "2.1": "Lagrange's equations",
+    "2.2": "Example: dynamics of a 1-DOF revolute pendulum link",
+    "2.3": "Example: dynamics of a 2-DOF revolute planar robot",
+    "3.1": "IC-field",
+    "4": "Dynamics of the 3-DOF revolute maritime crane and bond graph representation using "
+    "IC-field",
+    "5": "Wire and payload",
+    "6": "Simulation of maritime crane lifting operation",
+}
 
 
 class PrintedShapeError(BgcraneError):

@@ -23,6 +23,7 @@ next power (``\\sin\\theta_1``, ``\\sin^2\\theta_1``). ``\\cdot`` and ``\\times`
 
 from __future__ import annotations
 
+import functools
 import re
 from dataclasses import dataclass, field
 
@@ -47,6 +48,10 @@ _SPACE = {",", ";", "!", "quad", "qquad", " ", ":"}
 _TOKEN = re.compile(
     r"\s+|(?P<num>\d+\.\d*|\.\d+|\d+)|(?P<cmd>\\(?:[A-Za-z]+|.))|(?P<chr>[A-Za-z])|(?P<op>[-+*/^_(){}\[\]=|'])"
 )
+
+
+#: What a marked term is written as (:data:`validate.audit.mathsvg.MARK` draws it as a box).
+MARK_TEX = r"\MARK"
 
 
 class LatexError(ValueError):
@@ -347,9 +352,77 @@ def to_latex(expr: str, names: dict[str, str] | None = None) -> str:
             "mat": sympy.Matrix,
         }
     )
+    local.update(_sympy_helpers())
     value = sympy.sympify(expr, locals=local, rational=True)
     symbol_names = {local[n]: tex for n, tex in (names or {}).items() if n in local}
     return sympy.latex(value, symbol_names=symbol_names)
+
+
+@functools.cache
+def _sympy_helpers() -> dict[str, object]:
+    """SymPy stand-ins of the marker ``MARK`` (a term a correction changed) and of the seed's
+    matrix helpers (``bgcrane.seed_published.HELPERS``), printed as the seed writes them:
+    ``matvec(A, x)`` as A x, ``T_(A)`` as Aᵀ, ``bilinear(x, A, y)`` as xᵀ A y, ``quad(A, x)`` as
+    xᵀ A x, ``matmul`` as a product, ``sum_links(x)`` as Σᵢ x, ``vec`` as a column."""
+    import sympy
+    from sympy.printing.precedence import PRECEDENCE
+    from sympy.printing.precedence import precedence as prec_of
+
+    def matrix(x):
+        return sympy.ImmutableMatrix(x) if isinstance(x, list | tuple) else x
+
+    def tex(printer, x, level=PRECEDENCE["Mul"]):
+        return printer.parenthesize(x, level, strict=True)
+
+    class MARK(sympy.Function):
+        nargs = 1
+
+        @classmethod
+        def eval(cls, x):
+            if x == 0:
+                return sympy.S.Zero
+            if getattr(x, "could_extract_minus_sign", lambda: False)():
+                return -cls(-x)  # the term marked, its new sign before it
+            return None
+
+        @property
+        def precedence(self):
+            return prec_of(self.args[0])
+
+        def _latex(self, printer):
+            return MARK_TEX + "{" + printer._print(self.args[0]) + "}"
+
+    class _Helper(sympy.Function):
+        precedence = PRECEDENCE["Mul"]
+        form = ""
+
+        def _latex(self, printer):
+            args = [tex(printer, a) for a in self.args]
+            if self.form == "T":
+                return rf"{tex(printer, self.args[0], PRECEDENCE['Pow'])}^{{T}}"
+            if self.form == "bilinear":
+                return rf"{tex(printer, self.args[0], PRECEDENCE['Pow'])}^{{T}} {args[1]} {args[2]}"
+            if self.form == "quad":
+                return rf"{tex(printer, self.args[1], PRECEDENCE['Pow'])}^{{T}} {args[0]} {args[1]}"
+            if self.form == "sum":
+                return rf"\sum_{{i}} {args[0]}"
+            return " ".join(args)
+
+    def helper(form):
+        cls = type(f"seed_{form}", (_Helper,), {"form": form})
+        return lambda *a: cls(*[matrix(x) for x in a])
+
+    return {
+        "MARK": lambda x: MARK(matrix(x)),
+        "matvec": helper("product"),
+        "matmul": helper("product"),
+        "T_": helper("T"),
+        "bilinear": helper("bilinear"),
+        "quad": helper("quad"),
+        "sum_links": helper("sum"),
+        "vec": lambda *e: sympy.ImmutableMatrix([[matrix(x)] for x in e]),
+        "mat": lambda rows: sympy.ImmutableMatrix(rows),
+    }
 
 
 def _identifiers(expr: str) -> set[str]:
@@ -367,4 +440,5 @@ def _identifiers(expr: str) -> set[str]:
         "pi",
         "abs",
         "mat",
+        *_sympy_helpers(),
     }

@@ -19,10 +19,12 @@ import re
 from collections import Counter
 from pathlib import Path
 
+from .latex import MARK_TEX
+
 __all__ = ["MARK", "plain_tex", "render_math"]
 
 #: The command that marks a changed term (not TeX: :func:`render_math` draws it as a box).
-MARK = r"\MARK"
+MARK = MARK_TEX
 #: Font size of the formulas [pt] (the SVG's unit is the point).
 FONT_PT = 12.0
 #: The box of a marked term: edge and fill colour (the report's "fail" red).

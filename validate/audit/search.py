@@ -326,7 +326,7 @@ class _Prepared:
             marked.update(self.path[i])
         return local, rename, marked.__contains__
 
-    def _rebuild(self, node: ast.AST, plan, locate: bool) -> ast.AST:
+    def _rebuild(self, node: ast.AST, plan, locate: bool, mark: bool = False) -> ast.AST:
         local, rename, has_mark = plan
 
         def rebuild(node: ast.AST) -> ast.AST:
@@ -347,9 +347,15 @@ class _Prepared:
             if isinstance(new, ast.Name) and new.id in rename:
                 new = rename[new.id]
                 new = _locate(copy.deepcopy(new), node) if locate else new
-            for e in local.get(i, ()):
+                new = _marked(new) if mark else new
+            here = local.get(i, ())
+            for e in here:
                 new = _edit_node(e, new)
                 new = _locate(new, node) if locate else new
+                if mark and e.kind == "add":  # the added term, not what it is added to
+                    new.right = _marked(new.right)  # type: ignore[attr-defined]
+            if mark and any(e.kind not in ("add", "drop") for e in here):
+                new = _marked(new)  # a dropped term leaves nothing to mark
             return new
 
         return rebuild(node)
@@ -405,6 +411,12 @@ class _Prepared:
         """Python source of the edited expression."""
         return ast.unparse(self.edited(edits))
 
+    def marked_source(self, edits: Sequence[Edit]) -> str:
+        """:meth:`source` with what each edit changed inside ``MARK(...)``: the edited term
+        (in its new form), the renamed symbol, the added term (a dropped one leaves nothing).
+        :func:`validate.audit.latex.to_latex` draws it as ``\\MARK{...}``, the report as a box."""
+        return ast.unparse(self._rebuild(self.tree.body, self._plan(edits), True, mark=True))
+
 
 _BINARY = {
     ast.Add: operator.add,
@@ -454,6 +466,11 @@ def _eval_node(node: ast.AST, names: dict[str, object], memo: dict):
     if original:
         memo[node] = out
     return out
+
+
+def _marked(node: ast.AST) -> ast.AST:
+    """``MARK(node)``: the term an edit changed (see :meth:`_Prepared.marked_source`)."""
+    return ast.Call(ast.Name("MARK", ast.Load()), [node], [])
 
 
 def _locate(new: ast.AST, like: ast.AST) -> ast.AST:
@@ -560,6 +577,8 @@ class Outcome:
         explanation: one or two sentences.
         correction: the smallest correction found, in words, or None.
         corrected_expr: the corrected expression, or None.
+        marked_expr: the corrected expression with the changed terms in ``MARK(...)``
+            (:meth:`_Prepared.marked_source`), or None.
     """
 
     verdict: str
@@ -567,6 +586,7 @@ class Outcome:
     explanation: str
     correction: str | None = None
     corrected_expr: str | None = None
+    marked_expr: str | None = None
 
 
 def _scale(case: Case) -> float:
@@ -811,4 +831,5 @@ def judge(
         base + f"; it agrees (error {_fmt(new_err)}) after: {words}.",
         correction=words,
         corrected_expr=new,
+        marked_expr=_Prepared(f.expr).marked_source(edits),
     )

@@ -34,7 +34,8 @@ def run_audit(
     Returns:
         One dict per (formula, system), in the seed's order, with keys ``section``,
         ``quantity``, ``formula_id``, ``system``, ``printed``, ``verdict``, ``error``,
-        ``explanation``, ``correction``, ``corrected_expr``, ``reading``.
+        ``explanation``, ``correction``, ``corrected_expr``, ``marked_expr`` (the corrected
+        expression with the changed terms in ``MARK(...)``), ``reading``.
 
     Raises:
         InputError: fewer than 2 samples.
@@ -67,5 +68,6 @@ def _row(f: Formula, system: str, o: Outcome) -> dict:
         "explanation": o.explanation,
         "correction": o.correction,
         "corrected_expr": o.corrected_expr,
+        "marked_expr": o.marked_expr,
         "reading": f.reading,
     }

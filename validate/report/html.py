@@ -5,7 +5,7 @@ from __future__ import annotations
 import html
 from dataclasses import dataclass, field
 
-__all__ = ["Figure", "Paragraph", "Section", "Table", "render_html"]
+__all__ = ["Figure", "Heading", "Image", "Link", "Paragraph", "Section", "Table", "render_html"]
 
 
 @dataclass
@@ -18,7 +18,8 @@ class Paragraph:
 
 @dataclass
 class Table:
-    """A table of plain-text cells; ``status`` per row marks 'pass'/'fail' rows."""
+    """A table of plain-text cells; ``status`` per row marks 'pass'/'fail' rows. A cell may
+    also be an :class:`Image`, a :class:`Link` or a list of cells (one under the other)."""
 
     headers: list[str]
     rows: list[list[object]]
@@ -28,11 +29,36 @@ class Table:
 
 @dataclass
 class Figure:
-    """An image file in the report folder, with a caption."""
+    """An image file in the report folder, with a caption (``id``: an anchor to link to)."""
 
     filename: str
     caption: str
     alt: str = ""
+    id: str = ""
+
+
+@dataclass
+class Heading:
+    """A heading inside a section (``<h3>``)."""
+
+    text: str
+    id: str = ""
+
+
+@dataclass
+class Image:
+    """An image file in the report folder inside a table cell."""
+
+    filename: str
+    alt: str
+
+
+@dataclass
+class Link:
+    """A link to an anchor of the page (``#id``) inside a table cell."""
+
+    href: str
+    text: str
 
 
 @dataclass
@@ -58,6 +84,7 @@ td.num{font-family:ui-monospace,monospace;white-space:nowrap}
 figure{margin:1em 0}figure img{max-width:100%;border:1px solid #d0d7de}
 figcaption{font-size:.88em;color:#57606a}nav a{margin-right:1em}p.note{color:#57606a}
 p.warn{background:#fff8c5;border:1px solid #d4a72c;padding:.5em}
+td img{display:block;max-width:100%;height:auto;margin:.2em 0}
 """
 
 
@@ -67,6 +94,19 @@ def _cell(value: object) -> tuple[str, str]:
     if isinstance(value, bool):
         return ("pass" if value else "FAIL"), "v"
     return str(value), ""
+
+
+def _render_cell(value: object) -> str:
+    """A table cell: text (numbers formatted), an image, a link, or a list of them."""
+    e = html.escape
+    if isinstance(value, Image):
+        return f'<img src="{e(value.filename)}" alt="{e(value.alt)}">'
+    if isinstance(value, Link):
+        return f'<a href="#{e(value.href.lstrip("#"))}">{e(value.text)}</a>'
+    if isinstance(value, list):
+        return "".join(f"<div>{_render_cell(v)}</div>" for v in value)
+    text, cls = _cell(value)
+    return f'<span class="{cls}">{e(text)}</span>' if cls else e(text)
 
 
 def _render_block(block) -> str:
@@ -81,14 +121,21 @@ def _render_block(block) -> str:
             status = block.status[i] if block.status else ""
             cells = []
             for v in row:
+                if isinstance(v, Image | Link | list):
+                    cells.append(f"<td>{_render_cell(v)}</td>")
+                    continue
                 text, cls = _cell(v)
                 cells.append(f'<td class="{cls}">{e(text)}</td>' if cls else f"<td>{e(text)}</td>")
             body.append(f'<tr class="{e(status)}">{"".join(cells)}</tr>')
         cap = f"<caption>{e(block.caption)}</caption>" if block.caption else ""
         return f"<table>{cap}<thead><tr>{head}</tr></thead><tbody>{''.join(body)}</tbody></table>"
+    if isinstance(block, Heading):
+        anchor = f' id="{e(block.id)}"' if block.id else ""
+        return f"<h3{anchor}>{e(block.text)}</h3>"
     if isinstance(block, Figure):
+        anchor = f' id="{e(block.id)}"' if block.id else ""
         return (
-            f'<figure><img src="{e(block.filename)}" alt="{e(block.alt or block.caption)}">'
+            f'<figure{anchor}><img src="{e(block.filename)}" alt="{e(block.alt or block.caption)}">'
             f"<figcaption>{e(block.caption)}</figcaption></figure>"
         )
     raise TypeError(f"unknown report block {type(block).__name__}")
