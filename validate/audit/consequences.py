@@ -18,7 +18,14 @@ from bgcrane.seed_published import (
 
 from .cases import _System, _trig
 
-__all__ = ["ROLES", "SIM_DURATION_S", "SIM_START", "audit_figures", "simulate_consequence"]
+__all__ = [
+    "ROLES",
+    "SIM_DURATION_S",
+    "SIM_START",
+    "audit_figures",
+    "consequence_note",
+    "simulate_consequence",
+]
 
 
 # =============================================================================== consequences
@@ -220,12 +227,39 @@ def simulate_consequence(
     return out
 
 
-def audit_figures(results: Sequence[dict], out_dir: str | Path) -> list[Path]:
+#: A printed equation "leaves" the engines' motion when a coordinate is this far off [rad].
+LEAVES_RAD = 0.1
+
+
+def consequence_note(sim: dict) -> str:
+    """What a simulated consequence means, in one sentence (the report's "what this means")."""
+    t, ref, got = sim["t"], sim["pinocchio"], sim["printed"]
+    k = min(len(got), len(ref))
+    if k == 0:
+        return "As printed, the equations cannot be solved for the accelerations at the start."
+    gap = np.abs(got[:k] - ref[:k]).max(axis=1)
+    off = np.flatnonzero(gap > LEAVES_RAD)
+    span = f"{t[-1]:g} s"
+    if off.size == 0:
+        return (f"As printed, the motion stays within {LEAVES_RAD:g} rad of Pinocchio's over "
+                f"{span} (largest difference {gap.max():.2g} rad).")  # fmt: skip
+    text = (f"As printed, the motion leaves Pinocchio's by more than {LEAVES_RAD:g} rad at "
+            f"t = {t[off[0]]:.2g} s and is up to {gap.max():.2g} rad away")  # fmt: skip
+    if k < len(t):
+        return text + f"; it diverges at t = {sim['t_printed'][k - 1]:.2g} s."
+    return text + f" within {span}."
+
+
+def audit_figures(
+    results: Sequence[dict], out_dir: str | Path, notes: dict[str, str] | None = None
+) -> list[Path]:
     """Figures of the consequence of each disagreeing equation of motion (and IC-field term).
 
     Args:
         results: rows of :func:`run_audit`.
         out_dir: directory for the PNG files (created if missing).
+        notes: filled, when given, with each figure's file name -> what it means
+            (:func:`consequence_note`).
 
     Returns:
         The paths written, one per disagreeing (formula, system) that can be simulated.
@@ -279,4 +313,6 @@ def audit_figures(results: Sequence[dict], out_dir: str | Path) -> list[Path]:
         finally:
             plt.close(fig)
         paths.append(path)
+        if notes is not None:
+            notes[path.name] = consequence_note(sim)
     return paths

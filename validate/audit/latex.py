@@ -369,7 +369,12 @@ def _sympy_helpers() -> dict[str, object]:
     from sympy.printing.precedence import precedence as prec_of
 
     def matrix(x):
-        return sympy.ImmutableMatrix(x) if isinstance(x, list | tuple) else x
+        if not isinstance(x, list | tuple):
+            return x
+        try:
+            return sympy.ImmutableMatrix(x)
+        except ValueError:  # rows of different lengths (as the seed prints one): as printed
+            return Ragged(*[sympy.Tuple(*r) if isinstance(r, list | tuple) else r for r in x])
 
     def tex(printer, x, level=PRECEDENCE["Mul"]):
         return printer.parenthesize(x, level, strict=True)
@@ -389,14 +394,26 @@ def _sympy_helpers() -> dict[str, object]:
         def precedence(self):
             return prec_of(self.args[0])
 
-        def _latex(self, printer):
-            return MARK_TEX + "{" + printer._print(self.args[0]) + "}"
+        def _latex(self, printer, exp=None):
+            out = MARK_TEX + "{" + printer._print(self.args[0]) + "}"
+            return out if exp is None else f"{out}^{{{exp}}}"
+
+    class Ragged(sympy.Function):
+        def _latex(self, printer, exp=None):
+            rows = [
+                " & ".join(printer._print(c) for c in getattr(r, "args", (r,))) for r in self.args
+            ]
+            return r"\left[\begin{matrix}" + r" \\ ".join(rows) + r"\end{matrix}\right]"
 
     class _Helper(sympy.Function):
         precedence = PRECEDENCE["Mul"]
         form = ""
 
-        def _latex(self, printer):
+        def _latex(self, printer, exp=None):
+            out = self._tex(printer)
+            return out if exp is None else rf"\left({out}\right)^{{{exp}}}"
+
+        def _tex(self, printer):
             args = [tex(printer, a) for a in self.args]
             if self.form == "T":
                 return rf"{tex(printer, self.args[0], PRECEDENCE['Pow'])}^{{T}}"
@@ -421,7 +438,7 @@ def _sympy_helpers() -> dict[str, object]:
         "quad": helper("quad"),
         "sum_links": helper("sum"),
         "vec": lambda *e: sympy.ImmutableMatrix([[matrix(x)] for x in e]),
-        "mat": lambda rows: sympy.ImmutableMatrix(rows),
+        "mat": matrix,
     }
 
 

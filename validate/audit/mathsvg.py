@@ -82,6 +82,20 @@ def _marks(tex: str, phantom: int | None = None, *, plain: bool = False) -> tupl
         i = end
 
 
+def _unmark_matrices(tex: str) -> str:
+    """``tex`` without the marks around a matrix (a matrix is set apart from the line, the box
+    cannot hold it): a sign flipped on a whole matrix expression is left to the words."""
+    i = 0
+    while (j := tex.find(MARK + "{", i)) >= 0:
+        end = _group_end(tex, j + len(MARK))
+        inner = tex[j + len(MARK) + 1 : end - 1]
+        if r"\begin{" in inner:
+            tex = tex[:j] + inner + tex[end:]
+        else:
+            i = j + len(MARK)
+    return tex
+
+
 def plain_tex(tex: str) -> str:
     """The LaTeX without its marks (for alt text and for a reader's copy)."""
     return _marks(tex, plain=True)[0]
@@ -151,7 +165,7 @@ def render_math(tex: str, path: Path, *, fontsize: float = FONT_PT) -> bool:
     x = _PAD_PT
     axis = 0.25 * fontsize  # height of the math axis above the baseline (matrices centre on it)
     try:
-        for part in _split(tex.strip()):
+        for part in _split(_unmark_matrices(tex.strip())):
             if isinstance(part, str):
                 p = _Piece(part, parser, prop)
                 items.append(("text", x, p.width, p.ascent, p.descent, p))
