@@ -61,6 +61,15 @@ def test_report_renders_in_chromium(tmp_path):
                 "Array.from(document.images).map(i => [i.getAttribute('src'), i.complete,"
                 " i.naturalWidth])"
             )
+            audit = page.evaluate(
+                "Array.from(document.querySelectorAll('#audit img'))"
+                ".map(i => [i.getAttribute('src'),"
+                " i.complete, i.naturalWidth, i.getBoundingClientRect().width,"
+                " i.getBoundingClientRect().height])"
+            )
+            audit_headings = page.evaluate(
+                "Array.from(document.querySelectorAll('#audit h3')).map(h => h.textContent)"
+            )
             sections = page.evaluate(
                 "Array.from(document.querySelectorAll('h2')).map(h => h.textContent)"
             )
@@ -72,3 +81,13 @@ def test_report_renders_in_chromium(tmp_path):
     broken = [src for src, complete, width in images if not (complete and width > 0)]
     assert not broken, broken
     assert "Summary" in sections and "Provenance" in sections
+    # the seed audit draws: every formula image loads and is drawn with a size (issue 41)
+    assert "Seed-formula audit" in sections and audit_headings, audit_headings
+    drawn = [a for a in audit if a[0].endswith(".svg")]
+    assert len(drawn) >= 81, len(drawn)  # each row's printed formula, and the corrections
+    empty = [
+        src
+        for src, complete, natural, w, h in audit
+        if not (complete and natural > 0 and w > 0 and h > 0)
+    ]
+    assert not empty, empty
