@@ -16,9 +16,9 @@ from bgcrane.errors import (
     ReportError,
 )
 from bgcrane.floating import FloatingModel, load_floating
+from bgcrane.io.paths import data_dir
+from bgcrane.io.urdf import Chain, load_chain
 from bgcrane.model import STANDARD_GRAVITY_M_S2, Model, load_model
-from bgcrane.package_data import data_dir
-from bgcrane.urdf import Chain, load_chain
 
 __version__ = "0.1.0"
 
@@ -46,7 +46,7 @@ __all__ = [
 ]
 
 #: The shipped model files: ``models/`` at the top of the repository, ``bgcrane/data/`` of a
-#: wheel (:func:`bgcrane.package_data.data_dir`).
+#: wheel (:func:`bgcrane.io.paths.data_dir`).
 MODELS_DIR = data_dir()
 #: Names accepted by :func:`load`, with their tip frames.
 SHIPPED_MODELS = {"pendulum": "tip", "arm": "tip", "crane": "jib_tip"}

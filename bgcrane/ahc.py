@@ -211,7 +211,7 @@ class AhcController:
 
     def __call__(self, t: float, q, v) -> np.ndarray:
         """u = (the hold controller's three efforts, the winch's L̈₀), shape (4,)."""
-        from bgcrane.wire import FLOAT_OPS
+        from bgcrane.laws.wire import FLOAT_OPS
 
         q, v = np.asarray(q, float), np.asarray(v, float)
         tip_z, tip_vz, tip_az, tension = self.measure(t, q, v)

@@ -21,8 +21,8 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from bgcrane.errors import InputError
+from bgcrane.io.urdf import Body, Chain, Frame, Joint
 from bgcrane.model import STANDARD_GRAVITY_M_S2
-from bgcrane.urdf import Body, Chain, Frame, Joint
 
 __all__ = [
     "ArmParams",

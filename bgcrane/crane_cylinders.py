@@ -4,7 +4,7 @@ Each cylinder of ``models/crane_equipment.toml`` that has mass becomes two bodie
 kinematic loop: a barrel hinged at the base mount (about the driven joint's axis) and a rod on
 a slide joint in the barrel along the cylinder axis, its end pinned to the rod mount by a
 ``<connect>`` equality. The crane's bodies, joints and frames are those of
-``models/urdf/crane.urdf`` (read by :func:`bgcrane.urdf.load_chain`); the drawing (geoms),
+``models/urdf/crane.urdf`` (read by :func:`bgcrane.io.urdf.load_chain`); the drawing (geoms),
 ``<option>`` and the home pose of the crane come from ``models/mjcf/crane.xml``;
 the cylinders' mounts, masses and force limits from the equipment file. One source: the
 shipped file is what :func:`mjcf_text` writes (a test holds it to that), and
@@ -29,11 +29,11 @@ from pathlib import Path
 import numpy as np
 
 from bgcrane.cylinders import planar_triangle
-from bgcrane.equipment import Cylinder, Equipment, load_equipment
 from bgcrane.errors import InputError
+from bgcrane.io.equipment import Cylinder, Equipment, load_equipment
+from bgcrane.io.paths import data_path
+from bgcrane.io.urdf import Chain, load_chain, parse_xml_safely
 from bgcrane.numerics.spatial import axis_rotation
-from bgcrane.package_data import data_path
-from bgcrane.urdf import Chain, load_chain, parse_xml_safely
 
 __all__ = [
     "CylinderBodies",

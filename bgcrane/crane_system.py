@@ -10,17 +10,17 @@ import numpy as np
 from bgcrane.base import cross3
 from bgcrane.chain_system import ClosedFormTerms, make_terms, solve_small
 from bgcrane.cylinders import planar_triangle, triangle_arm
-from bgcrane.equipment import Equipment, load_equipment
 from bgcrane.errors import InputError, NumericalError
-from bgcrane.wire import WIRE_LAWS, check_law
-from bgcrane.wire import tension as wire_tension
+from bgcrane.io.equipment import Equipment, load_equipment
+from bgcrane.laws.wire import WIRE_LAWS, check_law
+from bgcrane.laws.wire import tension as wire_tension
 
 __all__ = ["ACTUATORS", "WIRE_SEMANTICS", "CraneSystem"]
 
 #: Actuator efforts, in order: slew torque [N m], boom and jib cylinder forces [N] (these names
 #: are those of models/mjcf/crane.xml).
 ACTUATORS = ("slew_motor", "boom_cylinder_force", "jib_cylinder_force")
-#: The wire laws of :mod:`bgcrane.wire`: ``'physical'`` (a real wire: no force when slack,
+#: The wire laws of :mod:`bgcrane.laws.wire`: ``'physical'`` (a real wire: no force when slack,
 #: F = max(0, k Δl + c_d l̇) when taut), ``'smooth_cable'`` (MuJoCo >= 4.1's cable: a smooth
 #: pull-only combination of spring and damper) and ``'slack_damped'`` (MuJoCo < 4.1's tendon,
 #: F = k max(0, Δl) + c_d l̇, whose damper acts, and may push, slack or not).
@@ -405,8 +405,8 @@ class CraneSystem:
         Returns:
             dict of arrays (b,), the keys of :meth:`vessel_energy`.
         """
+        from bgcrane.laws.wire import tension as law_tension
         from bgcrane.vessel import motion_states
-        from bgcrane.wire import tension as law_tension
 
         if self.vessel is None:
             raise InputError("CraneSystem.vessel_energies", "a crane on a vessel", "no vessel")

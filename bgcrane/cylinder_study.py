@@ -30,12 +30,12 @@ import numpy as np
 
 from bgcrane.crane_cylinders import CylinderTree, crane_cylinders_path
 from bgcrane.cylinders import cylinder_length, transformer_matrix
-from bgcrane.equipment import Equipment, load_equipment
 from bgcrane.errors import InputError
 from bgcrane.hydraulics import Hydraulics, load_hydraulics
+from bgcrane.io.equipment import Equipment, load_equipment
+from bgcrane.io.paths import data_path
 from bgcrane.loops import LoopModel
 from bgcrane.model import Model, load_model
-from bgcrane.package_data import data_path
 
 __all__ = [
     "DEFAULT_SCALES",

@@ -7,10 +7,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bgcrane.equipment import Cylinder, Equipment
 from bgcrane.errors import InputError, ModelStructureError
+from bgcrane.io.equipment import Cylinder, Equipment
+from bgcrane.io.urdf import Chain
 from bgcrane.numerics.codegen import TRACE_OPS, Var
-from bgcrane.urdf import Chain
 
 __all__ = [
     "PLANAR_TOL_M",

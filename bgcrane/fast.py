@@ -53,9 +53,9 @@ import numpy as np
 from bgcrane import closed_form as cf
 from bgcrane.cylinders import planar_triangle, triangle_arm
 from bgcrane.errors import InputError, NumericalError
+from bgcrane.laws.wire import tension as wire_tension
 from bgcrane.newton_euler import bias, link_constants, mass_matrix, solve_mass_matrix
 from bgcrane.numerics import codegen
-from bgcrane.wire import tension as wire_tension
 
 __all__ = [
     "BACKENDS",

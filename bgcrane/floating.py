@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from bgcrane.errors import InputError, ModelStructureError
+from bgcrane.io.urdf import Chain, load_chain
 from bgcrane.model import (
     Kinematics,
     RobotDescription,
@@ -57,7 +58,6 @@ from bgcrane.numerics.spatial import (
     skew,
     spatial_inertia_world,
 )
-from bgcrane.urdf import Chain, load_chain
 
 __all__ = [
     "NQ_ROOT",
@@ -129,7 +129,7 @@ class FloatingModel(RobotDescription):
     and (batch, nv), and returns results with the same leading dimension.
 
     Args:
-        chain: the kinematic description (:func:`bgcrane.urdf.load_chain`); its root link
+        chain: the kinematic description (:func:`bgcrane.io.urdf.load_chain`); its root link
             becomes the free-flying body.
         name: a name for messages and reports (defaults to the robot name).
         tip_frame: frame used as the tip (defaults to the chain's leaf frame).

@@ -38,13 +38,13 @@ import numpy as np
 
 from bgcrane.crane_cylinders import CylinderTree, crane_cylinders_path
 from bgcrane.crane_system import CraneSystem, ScalarCraneTerms
-from bgcrane.equipment import Equipment, load_equipment
 from bgcrane.errors import InputError
 from bgcrane.hydraulics import HydraulicCrane, Hydraulics, simulate
+from bgcrane.io.equipment import Equipment, load_equipment
+from bgcrane.io.paths import data_path
 from bgcrane.loops import LoopModel
 from bgcrane.model import Model, load_model
 from bgcrane.numerics.codegen import Var
-from bgcrane.package_data import data_path
 from bgcrane.scenarios import HYDRAULIC_DURATION_S, HYDRAULIC_START, hydraulic_lift_commands
 
 __all__ = [

@@ -2,7 +2,7 @@
 and the valve commands traced into one kernel with its exact Jacobian, integrated by Rodas4P.
 
 The one source is the reference's: :meth:`bgcrane.hydraulics.Circuit.equations` (every
-component law of :mod:`bgcrane.hydraulics` and :mod:`bgcrane.oil`), the plants' piston
+component law of :mod:`bgcrane.hydraulics` and :mod:`bgcrane.laws.oil`), the plants' piston
 kinematics, the operator's command function and, for the crane, the mechanics of
 :class:`bgcrane.fast.CraneRollout` (generic Newton-Euler, the wire and payload; the reference
 :class:`bgcrane.hydraulics.HydraulicCrane` uses the closed form

@@ -4,7 +4,7 @@ and the circuit's state equations written directly, node by node (the bond graph
 :mod:`bgcrane.bondgraph.hydraulic_graphs` is held to them).
 
 Conventions: gauge pressures against the tank; flows are standard-volume flows ṁ/ρ₀ [m³/s]
-and a chamber's state is its oil volume at tank pressure x [m³] (:mod:`bgcrane.oil`); the
+and a chamber's state is its oil volume at tank pressure x [m³] (:mod:`bgcrane.laws.oil`); the
 effort that does work on a flow is the work pressure p̃ = β(1 − e^{−p/β}), so that orifice
 losses, pump power and leakage are p̃ differences times flows, and the balance closes exactly.
 A cylinder's piston position is s = L(θ) − L_retracted [m] (0 … stroke), its force F [N]
@@ -20,12 +20,12 @@ from pathlib import Path
 
 import numpy as np
 
-from bgcrane import oil
-from bgcrane.equipment import Equipment, _Table, load_equipment
 from bgcrane.errors import InputError, ModelFileError
+from bgcrane.io.equipment import Equipment, _Table, load_equipment
+from bgcrane.io.paths import data_path
+from bgcrane.io.tomlfile import read_toml
+from bgcrane.laws import oil
 from bgcrane.numerics.codegen import Var, ops_for
-from bgcrane.package_data import data_path
-from bgcrane.tomlfile import read_toml
 
 __all__ = [
     "LOSSES",
@@ -60,7 +60,8 @@ def hydraulics_path() -> Path:
 @dataclass(frozen=True)
 class Oil:
     """β [Pa], ρ₀ [kg/m³], the orifices' discharge coefficient C_q, and the pressure drop
-    p_l [Pa] below which an orifice's flow is laminar (:func:`bgcrane.oil.orifice_flow_m3_s`)."""
+    p_l [Pa] below which an orifice's flow is laminar
+    (:func:`bgcrane.laws.oil.orifice_flow_m3_s`)."""
 
     bulk_modulus_pa: float
     density_kg_m3: float
@@ -343,7 +344,7 @@ def load_hydraulics(
 
     Args:
         path: the TOML file; None reads ``models/crane_hydraulics.toml``.
-        equipment: the crane's equipment (default :func:`bgcrane.equipment.load_equipment`):
+        equipment: the crane's equipment (default :func:`bgcrane.io.equipment.load_equipment`):
             every cylinder of the file must be one of its cylinders.
 
     Raises:

@@ -117,7 +117,7 @@ class LoopStructure:
 
     @classmethod
     def of(cls, mjcf) -> LoopStructure:
-        """The structure of a :class:`bgcrane.mjcf.MjcfModel`."""
+        """The structure of a :class:`bgcrane.io.mjcf.MjcfModel`."""
 
         def pose(a):
             a = np.asarray(a, dtype=float)

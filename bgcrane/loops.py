@@ -2,7 +2,7 @@
 
 A mechanism with loops (a four-bar, a slider-crank, a crane whose cylinders are bodies pinned
 at both ends) is described as a spanning tree of 1-DOF joints (:class:`bgcrane.model.Model`,
-Pinocchio's conventions) plus closures Φ(q) = 0 (:class:`bgcrane.mjcf.Closure`: two anchors
+Pinocchio's conventions) plus closures Φ(q) = 0 (:class:`bgcrane.io.mjcf.Closure`: two anchors
 that coincide, as points or as frames). The constrained Lagrange equations (index 1)::
 
     M(q) q̈ + h(q, q̇) = τ + Gᵀ λ,        G q̈ = γ(q, q̇),
@@ -34,8 +34,8 @@ import numpy as np
 from scipy import linalg
 
 from bgcrane.errors import InputError, NumericalError
+from bgcrane.io.mjcf import Closure, MjcfModel, Spring, load_mjcf
 from bgcrane.loop_kernels import LoopKernels, LoopStructure, reference_dynamics, reference_terms
-from bgcrane.mjcf import Closure, MjcfModel, Spring, load_mjcf
 from bgcrane.model import Model
 
 __all__ = ["STABILISATIONS", "LoopDynamics", "LoopModel", "LoopTrajectory"]
@@ -110,7 +110,7 @@ class LoopModel:
     """A kinematic tree with loop closures (rigid), springs and motors, read from an MJCF.
 
     Args:
-        mjcf: the description (:func:`bgcrane.mjcf.load_mjcf`).
+        mjcf: the description (:func:`bgcrane.io.mjcf.load_mjcf`).
 
     Attributes:
         model: the spanning tree's dynamics (:class:`bgcrane.model.Model`, with the file's

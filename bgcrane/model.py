@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 
 from bgcrane.errors import InputError, ModelStructureError, NumericalError
+from bgcrane.io.urdf import Chain, load_chain
 from bgcrane.newton_euler import bias, link_constants, root_terms
 from bgcrane.numerics.spatial import axis_rotation, crf, crm, spatial_inertia_world
-from bgcrane.urdf import Chain, load_chain
 
 __all__ = [
     "KERNEL_BATCH",
@@ -115,7 +115,7 @@ class RobotDescription:
     :class:`bgcrane.floating.FloatingModel`).
 
     Args:
-        chain: the kinematic description (from :func:`bgcrane.urdf.load_chain`).
+        chain: the kinematic description (from :func:`bgcrane.io.urdf.load_chain`).
         name: a name for messages and reports (defaults to the robot name).
         tip_frame: frame used as the tip (defaults to the chain's leaf frame).
     """
@@ -208,7 +208,7 @@ class Model(RobotDescription):
     (attribute) keeps every call on the reference path.
 
     Args:
-        chain: the kinematic description (from :func:`bgcrane.urdf.load_chain`).
+        chain: the kinematic description (from :func:`bgcrane.io.urdf.load_chain`).
         name: a name for messages and reports (defaults to the robot name).
         tip_frame: frame used as the tip (defaults to the chain's leaf frame).
     """
@@ -855,7 +855,7 @@ def batch_args(qb: np.ndarray, q, others, check):
 
 
 def frame_of(chain: Chain, frame: str):
-    """The :class:`bgcrane.urdf.Frame` of a link name, or an InputError listing the names."""
+    """The :class:`bgcrane.io.urdf.Frame` of a link name, or an InputError listing the names."""
     try:
         return chain.frames[frame]
     except KeyError:

@@ -219,7 +219,7 @@ def case_seed(base_seed: int, hs_m: float, tp_s: float, heading_deg: float) -> i
 
 # ---------------------------------------------------------------------------- reading
 def _number(path, key: str, raw, *, positive=False, minimum=None) -> float:
-    from bgcrane.tomlfile import finite_number
+    from bgcrane.io.tomlfile import finite_number
 
     if not finite_number(raw):
         raise ModelFileError(path, "expected a finite number", element=key, value=raw)
@@ -323,7 +323,7 @@ def load_spec(path: str | Path) -> SweepSpec:
             duration; each naming the file, the key and the value.
     """
     from bgcrane.crane_system import WIRE_SEMANTICS
-    from bgcrane.tomlfile import read_toml
+    from bgcrane.io.tomlfile import read_toml
 
     path = Path(path)
     doc = read_toml(path, "sweep spec")

@@ -10,9 +10,9 @@ from functools import cache
 import numpy as np
 
 from bgcrane.errors import InputError
+from bgcrane.io.paths import data_path
+from bgcrane.laws.wire import FLOAT_OPS
 from bgcrane.numerics.codegen import ops_for
-from bgcrane.package_data import data_path
-from bgcrane.wire import FLOAT_OPS
 
 __all__ = [
     "HYDRAULIC_START",
@@ -79,7 +79,7 @@ class Scenario:
         """The bgcrane system that runs this scenario (a ChainSystem or a CraneSystem).
 
         Args:
-            wire_semantics: the wire law, one of :data:`bgcrane.wire.WIRE_LAWS`. The
+            wire_semantics: the wire law, one of :data:`bgcrane.laws.wire.WIRE_LAWS`. The
                 default, ``'smooth_cable'``, is the law the shipped MJCF's cable
                 (``springlength="0 L"``) follows on MuJoCo >= 4.1; the harness passes the law
                 it measured on the installed engine (``validate.engines.probes``).
@@ -240,7 +240,7 @@ class LiftController:
 
         Args:
             ops: math hooks with ``sqrt``, ``minimum``, ``maximum``
-                (:data:`bgcrane.wire.FLOAT_OPS`, or the code generator's).
+                (:data:`bgcrane.laws.wire.FLOAT_OPS`, or the code generator's).
             trig: (cos θ_i, sin θ_i) of the three joints.
             theta, dtheta: joint angles [rad] and rates [rad/s], 3 values each.
             ref, dref, ddref: the reference and its two derivatives, 3 values each.

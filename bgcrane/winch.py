@@ -84,7 +84,7 @@ class Winch:
             (the command to apply, whether it was limited) with floats; with other ``ops``
             the command only.
         """
-        from bgcrane.wire import FLOAT_OPS
+        from bgcrane.laws.wire import FLOAT_OPS
 
         o = FLOAT_OPS if ops is None else ops
         vmax, amax, pmax = (

@@ -1,4 +1,4 @@
-"""Tests of the seed-formula audit (bgcrane.seed_published, validate.audit)."""
+"""Tests of the seed-formula audit (bgcrane.io.seed_published, validate.audit)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from bgcrane.seed_published import (
+from bgcrane.io.seed_published import (
     FORMULAS,
     SECTIONS,
     Formula,
@@ -230,7 +230,7 @@ def test_memoized_evaluation_equals_eval_of_the_edited_source(cases, fid, system
     edited expression gives, errors included."""
     import itertools
 
-    from bgcrane.seed_published import HELPERS
+    from bgcrane.io.seed_published import HELPERS
 
     f = FORMULAS[fid]
     case = cases[(fid, system)]

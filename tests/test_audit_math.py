@@ -8,7 +8,7 @@ import re
 
 import pytest
 
-from bgcrane.seed_published import FORMULAS, SECTION_TITLES, SECTIONS
+from bgcrane.io.seed_published import FORMULAS, SECTION_TITLES, SECTIONS
 from validate.audit.latex import to_latex
 from validate.audit.mathsvg import MARK_EDGE, _Piece, plain_tex, render_math
 from validate.audit.search import _Prepared, candidate_edits

@@ -181,7 +181,7 @@ def _crane_states(plant, eq, rng, count):
 
 def _cases(models, hydraulics, name: str):
     """(equations, [(x, u), ...]) of a graph at random states."""
-    from bgcrane.equipment import load_equipment
+    from bgcrane.io.equipment import load_equipment
 
     rng = np.random.default_rng(sum(map(ord, name)))
     pen, arm, crane = models["pendulum"], models["arm"], models["crane"]

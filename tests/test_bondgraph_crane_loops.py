@@ -19,8 +19,8 @@ from bgcrane.bondgraph import assign_causality
 from bgcrane.bondgraph.crane_loops import crane_with_cylinders
 from bgcrane.bondgraph.loops import assemble_constrained
 from bgcrane.crane_cylinders import CylinderTree, crane_cylinders_path
-from bgcrane.equipment import load_equipment
 from bgcrane.errors import CausalityError, InputError
+from bgcrane.io.equipment import load_equipment
 from bgcrane.loops import LoopModel
 
 CYLINDERS = ("boom_cylinder", "jib_cylinder")

@@ -28,7 +28,7 @@ from bgcrane.bondgraph import (
 )
 from bgcrane.bondgraph.core import MTF
 from bgcrane.cylinders import transformer_matrix
-from bgcrane.equipment import load_equipment
+from bgcrane.io.equipment import load_equipment
 
 # The graph performs the same operations as the direct IC-field form, in another order:
 # agreement to 1e-12 of each block's largest entry is round-off only.
@@ -167,7 +167,7 @@ def _wire_reference(m, eq_data, x, u, semantics):
     ell = np.linalg.norm(r)
     e = r / ell
     rate = e @ rdot
-    # The three laws written out here, apart from bgcrane.wire (MuJoCo's computation
+    # The three laws written out here, apart from bgcrane.laws.wire (MuJoCo's computation
     # chapter, "Cables", for the smooth cable).
     spring, damper = k * max(0.0, ell - l0), cd * rate
     if semantics == "slack_damped":

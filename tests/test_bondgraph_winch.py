@@ -15,9 +15,9 @@ from bgcrane.bondgraph import (
     crane_with_winch,
     crane_with_wire,
 )
-from bgcrane.equipment import load_equipment
+from bgcrane.io.equipment import load_equipment
+from bgcrane.laws.wire import WIRE_LAWS
 from bgcrane.winch import Winch
-from bgcrane.wire import WIRE_LAWS
 
 # Graph against CraneSystem (closed-form crane, planar cylinder triangles, on a vessel at
 # rest: Newton-Euler's base bias): measured worst 8e-13 relative (Ṗ; ṗ 4e-13, ṙ 1e-16, θ̇ and

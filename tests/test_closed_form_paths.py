@@ -6,7 +6,7 @@ import numpy as np
 
 from bgcrane.chain_system import ChainSystem
 from bgcrane.crane_system import ScalarCraneTerms
-from bgcrane.wire import WIRE_LAWS
+from bgcrane.laws.wire import WIRE_LAWS
 
 
 def test_scalar_crane_terms_equal_generic_model(native_models, rng):

@@ -14,7 +14,7 @@ import yourdfpy
 import bgcrane
 from bgcrane import crane_cylinders as cc
 from bgcrane.cylinders import cylinder_length
-from bgcrane.equipment import load_equipment
+from bgcrane.io.equipment import load_equipment
 from bgcrane.loops import LoopModel
 from validate.engines.pinocchio_loops import PinocchioLoops
 

@@ -10,8 +10,8 @@ from scipy.integrate import quad
 
 import bgcrane
 from bgcrane import cylinders as cy
-from bgcrane.equipment import load_equipment
 from bgcrane.errors import ModelStructureError
+from bgcrane.io.equipment import load_equipment
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 

@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 
 import bgcrane
-from bgcrane.equipment import load_equipment
 from bgcrane.errors import EngineError, ModelFileError
+from bgcrane.io.equipment import load_equipment
 from validate.engines import probes as engine_probes
 from validate.engines.mujoco_backend import load_model
 

@@ -8,8 +8,8 @@ import tomllib
 import numpy as np
 import pytest
 
-from bgcrane.equipment import equipment_path, load_equipment
 from bgcrane.errors import ModelFileError
+from bgcrane.io.equipment import equipment_path, load_equipment
 
 
 def test_shipped_values():

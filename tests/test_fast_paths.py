@@ -14,8 +14,8 @@ from bgcrane import closed_form as cf
 from bgcrane import fast
 from bgcrane.crane_system import CraneSystem
 from bgcrane.errors import InputError, NumericalError
+from bgcrane.laws.wire import WIRE_LAWS
 from bgcrane.numerics.integrators import integrate
-from bgcrane.wire import WIRE_LAWS
 from validate.results.tolerances import tolerance
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)

@@ -14,11 +14,11 @@ import bgcrane
 from bgcrane.base import BaseState
 from bgcrane.errors import InputError
 from bgcrane.fast_vessel import VesselRollout
+from bgcrane.laws.wire import FLOAT_OPS
 from bgcrane.newton_euler import bias, link_constants
 from bgcrane.numerics.integrators import integrate
 from bgcrane.scenarios import LIFT_START, HoldController, get_scenario, vessel_irregular
 from bgcrane.vessel import MotionTable
-from bgcrane.wire import FLOAT_OPS
 from tests.chains import random_chain_urdf
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)

@@ -448,8 +448,8 @@ def test_generated_rao_csv_loads_or_raises_our_error(workdir, data):
 
 # ---------------------------------------------------------------------------- equipment
 def _equipment_bases() -> dict[str, str]:
-    from bgcrane.equipment import equipment_path
     from bgcrane.hydraulics import hydraulics_path
+    from bgcrane.io.equipment import equipment_path
 
     return {"equipment": equipment_path().read_text(), "hydraulics": hydraulics_path().read_text()}
 
@@ -462,7 +462,7 @@ EQUIPMENT_BASES = _equipment_bases()
 def test_mutated_equipment_loads_or_raises_our_error(workdir, data):
     """Mutated equipment files: typed equipment with finite, positive values (so its
     derived stiffness and damping are finite), or a BgcraneError naming the file."""
-    from bgcrane.equipment import load_equipment
+    from bgcrane.io.equipment import load_equipment
 
     path = workdir / "mutated-equipment.toml"
     path.write_bytes(data)
@@ -485,8 +485,8 @@ def test_mutated_hydraulics_loads_or_raises_our_error(workdir, data):
     or a BgcraneError naming the file."""
     from dataclasses import asdict
 
-    from bgcrane.equipment import load_equipment
     from bgcrane.hydraulics import load_hydraulics
+    from bgcrane.io.equipment import load_equipment
 
     eq = load_equipment()
     path = workdir / "mutated-hydraulics.toml"
@@ -632,8 +632,8 @@ def test_ordinary_scheduler_addresses_are_accepted():
 def test_every_base_input_is_accepted(workdir):
     """The fuzzers' starting points load (so a loader that refused everything would fail
     here, not pass the fuzz tests on refusals alone)."""
-    from bgcrane.equipment import load_equipment
     from bgcrane.hydraulics import load_hydraulics
+    from bgcrane.io.equipment import load_equipment
     from bgcrane.operability import check_cases, load_spec
     from bgcrane.waves import load_rao_csv
     from validate.stages.fmu_import import load_map

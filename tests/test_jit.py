@@ -18,8 +18,8 @@ import pytest
 from bgcrane import fast
 from bgcrane.crane_system import CraneSystem
 from bgcrane.errors import InputError, NumericalError
+from bgcrane.laws.wire import WIRE_LAWS
 from bgcrane.numerics import codegen
-from bgcrane.wire import WIRE_LAWS
 
 from .test_fast_paths import _states  # the same random crane states
 

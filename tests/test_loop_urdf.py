@@ -1,4 +1,4 @@
-"""A URDF tree closed by a closures TOML (bgcrane.mjcf.load_urdf_with_closures) is the same
+"""A URDF tree closed by a closures TOML (bgcrane.io.mjcf.load_urdf_with_closures) is the same
 mechanism as the MJCF that writes the same bodies with a connect: two files, two readers."""
 
 from __future__ import annotations
@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from bgcrane.errors import ModelFileError
+from bgcrane.io.mjcf import load_urdf_with_closures
 from bgcrane.loops import LoopModel
-from bgcrane.mjcf import load_urdf_with_closures
 from tests.loop_models import four_bar_points, four_bar_xml
 
 

@@ -1,4 +1,4 @@
-"""bgcrane.mjcf and bgcrane.loops: a tree with loop closures, read natively, and its rigid
+"""bgcrane.io.mjcf and bgcrane.loops: a tree with loop closures, read natively, and its rigid
 constrained dynamics. The engines' side (Pinocchio's constraintDynamics, MuJoCo's soft
 equalities) is in tests/test_loop_engines.py and the loops stage; here only what holds by
 construction: the reader's geometry, G and γ against finite differences of Φ, the KKT
@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from bgcrane.errors import ModelFileError, ModelStructureError, NumericalError
+from bgcrane.io.mjcf import load_mjcf
 from bgcrane.loops import LoopModel
-from bgcrane.mjcf import load_mjcf
 from tests.loop_models import four_bar_points, four_bar_xml
 
 

@@ -10,7 +10,7 @@ import pytest
 import yourdfpy
 
 import bgcrane
-from bgcrane.equipment import load_equipment
+from bgcrane.io.equipment import load_equipment
 from validate.engines import mujoco_backend as mb
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)

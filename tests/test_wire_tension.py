@@ -1,4 +1,4 @@
-"""The wire's tension laws (bgcrane.wire.tension) at states worked out by hand from the laws as
+"""The wire's tension laws (bgcrane.laws.wire.tension) at states worked out by hand from the laws as
 published: MuJoCo's computation chapter ("Cables") for the smooth cable,
 T = S (1 + D / √(S² + D²)) for D ≤ 0 and T = S (1 + 2D / √(4S² + D²)) for D > 0, zero when
 slack; a real wire's T = max(0, S + D) taut, zero slack. S = k x, D = c l̇. The numbers are
@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bgcrane.wire import FLOAT_OPS, damper_force, tension
+from bgcrane.laws.wire import FLOAT_OPS, damper_force, tension
 
 K, C = 1000.0, 100.0  # S = 3 N at x = 3 mm; D = 8 N at 0.08 m/s, −4 N at −0.04 m/s
 

@@ -78,7 +78,7 @@ MUTANTS = (
     ),
     Mutant(
         "cable_law_factor",
-        "bgcrane/wire.py",
+        "bgcrane/laws/wire.py",
         "ops.where(pull, 4.0 * s2, s2)",
         "ops.where(pull, s2, s2)",
         ("tests/test_bondgraph_seed.py", "-k", "wire"),
@@ -86,7 +86,7 @@ MUTANTS = (
     ),
     Mutant(
         "physical_wire_pulls_when_slack",
-        "bgcrane/wire.py",
+        "bgcrane/laws/wire.py",
         "return ops.where(stretch > 0.0, ops.maximum(spring + damper, 0.0), 0.0)",
         "return ops.maximum(spring + damper, 0.0)",
         ("tests/test_rollouts.py", "-k", "slack_wire_laws"),
@@ -94,7 +94,7 @@ MUTANTS = (
     ),
     Mutant(
         "slack_damped_damper_1e-3",
-        "bgcrane/wire.py",
+        "bgcrane/laws/wire.py",
         '    if law == "slack_damped":\n        return spring + damper\n',
         '    if law == "slack_damped":\n        return spring + 0.999 * damper\n',
         ("tests/test_bondgraph_seed.py", "-k", "wire"),
@@ -296,7 +296,7 @@ MUTANTS = (
     ),
     Mutant(
         "oil_work_pressure_is_p",
-        "bgcrane/oil.py",
+        "bgcrane/laws/oil.py",
         "return -beta_pa * ops_for(p_pa).expm1(-p_pa / beta_pa)",
         "return p_pa",
         ("tests/test_hydraulics.py", "-k", "every_instant"),
@@ -305,7 +305,7 @@ MUTANTS = (
     ),
     Mutant(
         "orifice_density_factor",
-        "bgcrane/oil.py",
+        "bgcrane/laws/oil.py",
         "* math.sqrt(2.0 / density_kg_m3)",
         "* math.sqrt(1.0 / density_kg_m3)",
         ("tests/test_hydraulics.py", "-k", "steady_state"),
@@ -459,7 +459,7 @@ MUTANTS = (
     ),
     Mutant(
         "orifice_laminar_exponent",
-        "bgcrane/oil.py",
+        "bgcrane/laws/oil.py",
         "/ (drop_pa * drop_pa + laminar_pressure_pa * laminar_pressure_pa) ** 0.25",
         "/ (drop_pa * drop_pa + laminar_pressure_pa * laminar_pressure_pa) ** 0.5",
         ("tests/test_hydraulics.py", "-k", "steady_state"),
@@ -519,7 +519,7 @@ MUTANTS = (
     ),
     Mutant(
         "cable_damper_numerator",
-        "bgcrane/wire.py",
+        "bgcrane/laws/wire.py",
         "num = ops.where(pull, damper + damper, damper)",
         "num = ops.where(pull, damper, damper)",
         ("tests/test_wire_tension.py",),
@@ -528,7 +528,7 @@ MUTANTS = (
     ),
     Mutant(
         "cable_shortening_numerator",
-        "bgcrane/wire.py",
+        "bgcrane/laws/wire.py",
         "num = ops.where(pull, damper + damper, damper)",
         "num = ops.where(pull, damper + damper, damper + damper)",
         ("tests/test_wire_tension.py",),
@@ -537,7 +537,7 @@ MUTANTS = (
     ),
     Mutant(
         "physical_wire_pushes",
-        "bgcrane/wire.py",
+        "bgcrane/laws/wire.py",
         "return ops.where(stretch > 0.0, ops.maximum(spring + damper, 0.0), 0.0)",
         "return ops.where(stretch > 0.0, spring + damper, 0.0)",
         ("tests/test_wire_tension.py",),
@@ -671,7 +671,7 @@ MUTANTS = (
     ),
     Mutant(
         "weld_relpose_identity",
-        "bgcrane/mjcf.py",
+        "bgcrane/io/mjcf.py",
         "                        rel_pose = np.linalg.inv(w1) @ w2\n",
         "                        rel_pose = np.eye(4)\n",
         ("tests/test_loops.py", "-k", "weld"),

@@ -9,8 +9,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from bgcrane import oil
 from bgcrane.errors import CausalityError, InputError, ModelStructureError, NumericalError
+from bgcrane.laws import oil
 from bgcrane.numerics.codegen import TRACE_OPS
 from bgcrane.numerics.codegen import Var as _Tracer
 from bgcrane.numerics.codegen import Vec as _TracerVec
@@ -536,7 +536,7 @@ class Chamber(Element):
         return v
 
     def pressure(self, x: float, volume_m3: float) -> float:
-        """p = β ln(x/V) [Pa] at state x [m³] and volume V [m³] (:mod:`bgcrane.oil`)."""
+        """p = β ln(x/V) [Pa] at state x [m³] and volume V [m³] (:mod:`bgcrane.laws.oil`)."""
         return oil.pressure_pa(x, volume_m3, self.bulk_modulus_pa)
 
     def work_pressure(self, x: float, volume_m3: float) -> float:

@@ -2,8 +2,8 @@
 Fig. 10 style) with its two kinematic loops closed by Lagrange multipliers.
 
 The mechanism is that of ``models/mjcf/crane_cylinders.xml`` (:mod:`bgcrane.crane_cylinders`):
-the crane's boom and jib from ``models/urdf/crane.urdf`` (:func:`bgcrane.urdf.load_chain`),
-each cylinder of ``models/crane_equipment.toml`` (:func:`bgcrane.equipment.load_equipment`) a
+the crane's boom and jib from ``models/urdf/crane.urdf`` (:func:`bgcrane.io.urdf.load_chain`),
+each cylinder of ``models/crane_equipment.toml`` (:func:`bgcrane.io.equipment.load_equipment`) a
 barrel hinged at its base mount and a rod sliding in it, pinned at the rod mount. In the graph
 (:func:`bgcrane.bondgraph.loops.planar_linkage`) the six bodies (boom, jib, each cylinder's
 barrel and rod) are planar bodies, the luff and knuckle pins, the barrels' hinges and the rods'
@@ -56,9 +56,9 @@ from bgcrane.bondgraph.loops import (
     planar_linkage,
 )
 from bgcrane.crane_cylinders import CylinderTree
-from bgcrane.equipment import Equipment
 from bgcrane.errors import InputError, ModelStructureError
-from bgcrane.urdf import Chain
+from bgcrane.io.equipment import Equipment
+from bgcrane.io.urdf import Chain
 
 __all__ = ["CraneLoops", "crane_with_cylinders"]
 

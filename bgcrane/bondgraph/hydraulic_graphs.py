@@ -9,7 +9,7 @@ its areas onto the chambers' walls, its friction R, its end stops (a modulated C
 damper R); the slew motor a TF (displacement/2π) from a 1-junction between its two lines to
 its shaft. The spools are mass-spring-damper 1-junctions driven by the command (an MSe);
 their positions modulate the orifices' areas (signals, no flow force). The laws are those of
-:mod:`bgcrane.hydraulics` and :mod:`bgcrane.oil`: one source.
+:mod:`bgcrane.hydraulics` and :mod:`bgcrane.laws.oil`: one source.
 """
 
 from __future__ import annotations

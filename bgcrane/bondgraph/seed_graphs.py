@@ -25,9 +25,9 @@ from bgcrane.bondgraph.core import (
 )
 from bgcrane.bondgraph.equations import Equation
 from bgcrane.errors import CausalityError, InputError, ModelStructureError
-from bgcrane.wire import WIRE_LAWS, check_law, damper_force
+from bgcrane.laws.wire import WIRE_LAWS, check_law, damper_force
 
-#: How the wire behaves, as in bgcrane.crane_system: the laws of :mod:`bgcrane.wire`.
+#: How the wire behaves, as in bgcrane.crane_system: the laws of :mod:`bgcrane.laws.wire`.
 WIRE_SEMANTICS = WIRE_LAWS
 
 __all__ = [
@@ -331,19 +331,19 @@ def crane_with_wire(
     (junction '1_load': inertia 'I_load' (3-dim, m·1), weight 'Se_load'). The wire is the
     1-junction '1_wire' with the C-field 'C_wire' (state r, the vector from the sheave to the
     payload [m]; tension-only spring k max(0, |r| − l₀) û) and the R 'R_wire' (the damper along
-    the wire: the tension of the wire law, ``bgcrane.wire.tension``, less the spring's;
+    the wire: the tension of the wire law, ``bgcrane.laws.wire.tension``, less the spring's;
     modulated by r).
 
     States: θ (3), p (3), r (3), payload momentum P (3) [N s].
 
     Args:
         model: the crane Model (default ``bgcrane.load('crane')``).
-        equipment: the crane's equipment (default ``bgcrane.equipment.load_equipment()``).
+        equipment: the crane's equipment (default ``bgcrane.io.equipment.load_equipment()``).
         wire_semantics: one of :data:`WIRE_SEMANTICS`.
         drive: None for the MSe 'F_act'; else ``drive(g, j)`` bonds the actuators onto the
             θ̇ junction j (the hydraulic drive of :func:`bgcrane.bondgraph.crane_hydraulic`).
     """
-    from bgcrane.equipment import load_equipment
+    from bgcrane.io.equipment import load_equipment
 
     check_law(wire_semantics)
     model = _load(model, "crane")
@@ -368,7 +368,7 @@ def crane_with_wire(
         return 0.5 * k * max(float(np.linalg.norm(r)) - l0, 0.0) ** 2
 
     def damper(f: np.ndarray, env) -> np.ndarray:
-        # The wire law's tension less the spring's (bgcrane.wire.damper_force), along û.
+        # The wire law's tension less the spring's (bgcrane.laws.wire.damper_force), along û.
         r = env.displacement("C_wire")
         ops = ops_of(r, f)
         ell = ops.norm(r)
@@ -467,7 +467,7 @@ def crane_with_winch(
     junction '1_pay', common flow L̇₀) and its damper sits on the scalar stretch rate: the MTF
     'U_wire' (modulus ûᵀ (1, 3), û = r/|r| from C_wire's state) maps ṙ to l̇, the 0-junction
     '0_stretch' splits l̇ into L̇₀ (bond to '1_pay') and the stretch rate l̇ − L̇₀ of the R
-    'R_wire' (scalar, effort F_d = ``bgcrane.wire.damper_force`` of the stretch and its rate).
+    'R_wire' (scalar, effort F_d = ``bgcrane.laws.wire.damper_force`` of the stretch and its rate).
     The drive is the MSf 'MSf_drum' (input ``omega_drum`` (1,), the drum's speed ω [rad/s])
     through the TF 'TF_drum' (ratio r = ``winch.drum_radius_m``: L̇₀ = r ω, drum torque
     = r × the wire port's effort). The winch port receives −F (F = F_s + F_d, the tension),
@@ -478,11 +478,11 @@ def crane_with_winch(
 
     Args:
         model: the crane Model (default ``bgcrane.load('crane')``).
-        equipment: the crane's equipment (default ``bgcrane.equipment.load_equipment()``).
+        equipment: the crane's equipment (default ``bgcrane.io.equipment.load_equipment()``).
         wire_semantics: one of :data:`WIRE_SEMANTICS`.
         winch: a :class:`bgcrane.winch.Winch` (default ``Winch()``).
     """
-    from bgcrane.equipment import load_equipment
+    from bgcrane.io.equipment import load_equipment
     from bgcrane.winch import Winch
 
     check_law(wire_semantics)

@@ -13,7 +13,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from bgcrane.seed_published import (
+from bgcrane.io.seed_published import (
     FORMULAS,
 )
 
@@ -330,7 +330,7 @@ def _crane_geometry(model, equipment):
 
 def _crane_cases(sys_: _System) -> dict[str, Case]:
     from bgcrane.cylinders import transformer_matrix
-    from bgcrane.equipment import load_equipment
+    from bgcrane.io.equipment import load_equipment
 
     from ..engines.mujoco_backend import MujocoSystem
     from ..engines.mujoco_backend import load_model as load_mjcf
@@ -527,7 +527,7 @@ def _wire_cases(samples: int, rng: np.random.Generator) -> dict[str, Case]:
     import mujoco
 
     import bgcrane
-    from bgcrane.equipment import load_equipment
+    from bgcrane.io.equipment import load_equipment
 
     from ..engines.mujoco_backend import MujocoSystem
     from ..engines.mujoco_backend import load_model as load_mjcf

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from bgcrane.errors import BgcraneError, ReportError
-from bgcrane.seed_published import (
+from bgcrane.io.seed_published import (
     FORMULAS,
     Formula,
     evaluate_expression,

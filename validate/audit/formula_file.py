@@ -216,7 +216,7 @@ def load_formula_file(path: str | Path) -> FormulaFile:
             robot file that does not load, or its coordinates do not match the joints.
     """
     import bgcrane
-    from bgcrane.tomlfile import read_toml
+    from bgcrane.io.tomlfile import read_toml
 
     path = Path(path)
     data = read_toml(path, "formula file")
@@ -354,8 +354,8 @@ def seed_file_ids(path: str | Path) -> set[str] | None:
     Raises:
         ModelFileError: the file cannot be read, or names a formula the seed does not print.
     """
-    from bgcrane.seed_published import FORMULAS
-    from bgcrane.tomlfile import read_toml
+    from bgcrane.io.seed_published import FORMULAS
+    from bgcrane.io.tomlfile import read_toml
 
     path = Path(path)
     data = read_toml(path, "formula file")
@@ -449,8 +449,8 @@ def _read_formula(name, quantity, source, text, model, names, path=None) -> User
 def _urdf_tables(urdf: Path):
     """Raw URDF values: link → (mass, com xyz, inertia 3×3 about the COM in link axes); joint →
     (origin xyz, rpy, axis)."""
+    from bgcrane.io.urdf import parse_xml_safely
     from bgcrane.numerics.spatial import axis_rotation
-    from bgcrane.urdf import parse_xml_safely
 
     root, _ = parse_xml_safely(urdf)
 
@@ -551,7 +551,7 @@ def bind(ff: FormulaFile, q, qd, qdd):
     """Every name's value and unit at the states: (values, units, problems), values arrays of
     shape (S,) or floats, units (kg, m, s) exponents or None (unknown), problems name →
     why the name has no value."""
-    from bgcrane.seed_published import HELPERS, FormulaOverflowError, as_floats
+    from bgcrane.io.seed_published import HELPERS, FormulaOverflowError, as_floats
 
     links, joints = _urdf_tables(ff.urdf)
     values: dict[str, object] = {}
@@ -901,7 +901,7 @@ def audit_formulas(
         formula in the user's notation: LaTeX for a LaTeX formula), ``units`` (the dimensional
         finding, or None), ``references`` (error against each engine).
     """
-    from bgcrane.seed_published import Formula
+    from bgcrane.io.seed_published import Formula
 
     from .search import Case, _error, judge
 
@@ -1084,7 +1084,7 @@ def equations_of_motion(ff: FormulaFile):
     g = [by_q.get(f"g[{i + 1}]") for i in range(n)]
     if None in g or (None in cqd and None in c.values()):
         return None
-    from bgcrane.seed_published import evaluate_expression
+    from bgcrane.io.seed_published import evaluate_expression
 
     def qdd(q, v):
         values, _, _ = bind(ff, q[None], v[None], np.zeros((1, n)))

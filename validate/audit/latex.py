@@ -361,7 +361,7 @@ def to_latex(expr: str, names: dict[str, str] | None = None) -> str:
 @functools.cache
 def _sympy_helpers() -> dict[str, object]:
     """SymPy stand-ins of the marker ``MARK`` (a term a correction changed) and of the seed's
-    matrix helpers (``bgcrane.seed_published.HELPERS``), printed as the seed writes them:
+    matrix helpers (``bgcrane.io.seed_published.HELPERS``), printed as the seed writes them:
     ``matvec(A, x)`` as A x, ``T_(A)`` as Aᵀ, ``bilinear(x, A, y)`` as xᵀ A y, ``quad(A, x)`` as
     xᵀ A x, ``matmul`` as a product, ``sum_links(x)`` as Σᵢ x, ``vec`` as a column."""
     import sympy

@@ -1,6 +1,6 @@
 """The audit's verdicts: a printed formula on its case, and the search for its smallest correction.
 
-For every :class:`bgcrane.seed_published.Formula` the audit binds its symbols from the shipped
+For every :class:`bgcrane.io.seed_published.Formula` the audit binds its symbols from the shipped
 models (URDF through ``bgcrane.load(...).chain``, ``models/crane_equipment.toml``), evaluates it at
 random states and compares it with the same quantity from Pinocchio, MuJoCo or the native model.
 Each symbol takes its true value, so that a formula is judged on its own content (formula by
@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from bgcrane.errors import BgcraneError
-from bgcrane.seed_published import (
+from bgcrane.io.seed_published import (
     HELPERS,
     Formula,
     FormulaOverflowError,

@@ -30,7 +30,7 @@ def _digest(seed: int) -> str:
     import hashlib
     from importlib.metadata import PackageNotFoundError, version
 
-    from bgcrane.package_data import data_dir
+    from bgcrane.io.paths import data_dir
     from bgcrane.scenarios import _inputs_digest
 
     root = Path(__file__).resolve().parents[2]
@@ -105,7 +105,7 @@ def audit_math(rows: list[dict], folder: Path, notes: dict[str, str]) -> list[Pa
     """
     import json
 
-    from bgcrane.seed_published import FORMULAS
+    from bgcrane.io.seed_published import FORMULAS
 
     from .latex import to_latex
     from .mathsvg import plain_tex, render_math
@@ -221,7 +221,7 @@ def audit_section(rows: list[dict], paths: list[Path]) -> Section:
     ``paths``, :func:`audit_math`), then the consequence figures, linked from their rows."""
     import json
 
-    from bgcrane.seed_published import SECTION_TITLES, SECTIONS
+    from bgcrane.io.seed_published import SECTION_TITLES, SECTIONS
 
     counts = {
         v: sum(r["verdict"] == v for r in rows) for v in ("agrees", "disagrees", "incomplete")

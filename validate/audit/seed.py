@@ -1,7 +1,7 @@
 """The seed audit: every formula the seed prints, judged on its cases (``validate audit``).
 
 The formulas are data (``models/formulas/seed_*.toml``, read by
-:mod:`bgcrane.seed_published`); :func:`run_audit` judges each on the cases of
+:mod:`bgcrane.io.seed_published`); :func:`run_audit` judges each on the cases of
 :mod:`.cases` with the search of :mod:`.search`. A formula file of your own goes through the
 same search (:mod:`.formula_file`).
 """
@@ -9,7 +9,7 @@ same search (:mod:`.formula_file`).
 from __future__ import annotations
 
 from bgcrane.errors import InputError
-from bgcrane.seed_published import (
+from bgcrane.io.seed_published import (
     FORMULAS,
     Formula,
 )
@@ -23,7 +23,7 @@ __all__ = ["run_audit"]
 def run_audit(
     *, samples: int = 24, seed: int = 0, max_depth: int = 3, only: set[str] | None = None
 ) -> list[dict]:
-    """Audit every printed formula of :data:`bgcrane.seed_published.FORMULAS`.
+    """Audit every printed formula of :data:`bgcrane.io.seed_published.FORMULAS`.
 
     Args:
         samples: random states per system (at least 2).

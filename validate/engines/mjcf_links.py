@@ -45,8 +45,8 @@ from pathlib import Path
 import numpy as np
 
 from bgcrane.errors import ModelFileError
+from bgcrane.io.urdf import parse_xml_safely
 from bgcrane.plausibility import LinkMass, LinkShape, shape_from_meshes
-from bgcrane.urdf import parse_xml_safely
 
 __all__ = ["COMPILED_REL_TOL", "MjcfLinks", "mjcf_links", "orientation"]
 
@@ -451,13 +451,13 @@ def mjcf_links(path: str | os.PathLike) -> MjcfLinks:
     """Every body's mass, inertia and shape of an MJCF, as written and as MuJoCo compiles it.
 
     Args:
-        path: the MJCF (read with :func:`bgcrane.urdf.parse_xml_safely` before MuJoCo sees it).
+        path: the MJCF (read with :func:`bgcrane.io.urdf.parse_xml_safely` before MuJoCo sees it).
 
     Returns:
         The bodies' masses and shapes, with notes and what MuJoCo did (:class:`MjcfLinks`).
 
     Raises:
-        ModelFileError: the file fails :func:`bgcrane.urdf.parse_xml_safely` (then MuJoCo is
+        ModelFileError: the file fails :func:`bgcrane.io.urdf.parse_xml_safely` (then MuJoCo is
             not asked), or an inertial's number is not a number.
     """
     import mujoco

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from bgcrane.errors import InputError, ModelFileError, NumericalError
-from bgcrane.package_data import data_path
+from bgcrane.io.paths import data_path
 
 __all__ = [
     "INTEGRATORS",
@@ -55,14 +55,14 @@ def load_model(name: str | os.PathLike, *, without_payload: bool = False):
         ``mujoco.MjModel``.
 
     Raises:
-        ModelFileError: the file is missing, fails :func:`bgcrane.urdf.parse_xml_safely`
+        ModelFileError: the file is missing, fails :func:`bgcrane.io.urdf.parse_xml_safely`
             (DOCTYPE, ``<include>``, a file outside the model's directory, NaN/Inf), MuJoCo
             rejects it or warns while compiling it, or it has a damped cable without
             stiffness (:func:`validate.engines.probes.check_cables`).
     """
     import mujoco
 
-    from bgcrane.urdf import parse_xml_safely
+    from bgcrane.io.urdf import parse_xml_safely
 
     path = mjcf_path(name)
     # Before MuJoCo reads it: no DOCTYPE/entities, no <include>, no file outside the model's

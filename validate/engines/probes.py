@@ -4,7 +4,7 @@ MuJoCo 4.1.0 changed what a spatial tendon with ``springlength="0 L"`` does (a *
 smooth pull-only tension; before, a dead-band spring with a damper that always acted). The
 harness compares like with like: :func:`probe_wire_law` puts a tendon with the wire's own
 stiffness, damping and spring length on a one-dof test rig, sets it slack and taut, moving in
-and out, reads the force MuJoCo applies, and names the law of :mod:`bgcrane.wire` it follows.
+and out, reads the force MuJoCo applies, and names the law of :mod:`bgcrane.laws.wire` it follows.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import os
 from dataclasses import dataclass, field
 
 from bgcrane.errors import EngineError, ModelFileError
-from bgcrane.wire import WIRE_LAWS, tension
+from bgcrane.laws.wire import WIRE_LAWS, tension
 
 __all__ = [
     "WireLawProbe",
@@ -37,7 +37,7 @@ class WireLawProbe:
     """What the probe measured.
 
     Attributes:
-        law: the law of :data:`bgcrane.wire.WIRE_LAWS` the engine applied (the first of
+        law: the law of :data:`bgcrane.laws.wire.WIRE_LAWS` the engine applied (the first of
             ``matches`` in the order smooth_cable, slack_damped, physical).
         matches: every law that reproduced all probed tensions (all three for an undamped
             wire, on which they coincide).

@@ -60,7 +60,7 @@ def derive(urdf: str | Path, out: str | Path, *, floating: bool = False) -> dict
     from lxml import etree
 
     import bgcrane
-    from bgcrane.urdf import parse_xml_safely
+    from bgcrane.io.urdf import parse_xml_safely
 
     urdf, out = Path(urdf), Path(out)
     root, _ = parse_xml_safely(urdf)

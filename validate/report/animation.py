@@ -26,7 +26,7 @@ def crane_lift_animation(
 
     Args:
         model: the native crane :class:`bgcrane.Model`.
-        equipment: :class:`bgcrane.equipment.Equipment` (cylinder mounts, wire, payload).
+        equipment: :class:`bgcrane.io.equipment.Equipment` (cylinder mounts, wire, payload).
         t: times [s], shape (T,).
         q: crane joint angles [rad], shape (T, 3).
         payload_m: payload centre positions [m], shape (T, 3).

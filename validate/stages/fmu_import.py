@@ -147,7 +147,7 @@ class FmuMap:
 
 
 def _number(path, where, raw, *, positive=False) -> float:
-    from bgcrane.tomlfile import finite_number
+    from bgcrane.io.tomlfile import finite_number
 
     if not finite_number(raw):
         raise ModelFileError(path, "expected a finite number", element=where, value=raw)
@@ -188,7 +188,7 @@ def load_map(
             leaves out, a bad number.
     """
     import bgcrane
-    from bgcrane.tomlfile import read_toml
+    from bgcrane.io.tomlfile import read_toml
 
     path = Path(path)
     raw = read_toml(path, "map file")

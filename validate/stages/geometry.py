@@ -401,7 +401,7 @@ def cylinder_stage(run, model, opts, fig_dir) -> None:
     if not (run.shipped and run.name == "crane") or run.mjcf is None:
         return
     from bgcrane import cylinders as cy
-    from bgcrane.equipment import load_equipment
+    from bgcrane.io.equipment import load_equipment
 
     from ..engines import mujoco_backend as mb
 

@@ -1,5 +1,5 @@
 """Closed kinematic loops, three ways: bgcrane's rigid constrained dynamics (:mod:`bgcrane.loops`,
-read by :mod:`bgcrane.mjcf`) against Pinocchio's ``constraintDynamics`` and MuJoCo's soft
+read by :mod:`bgcrane.io.mjcf`) against Pinocchio's ``constraintDynamics`` and MuJoCo's soft
 equalities, on the same MJCF; and the IFToMM benchmark problems against their references.
 
 What each check can see:
@@ -36,9 +36,9 @@ from scipy import linalg
 from bgcrane.crane_cylinders import crane_cylinders_path
 from bgcrane.cylinder_study import cylinder_mass_study
 from bgcrane.errors import ModelFileError, NumericalError
+from bgcrane.io.paths import data_dir
+from bgcrane.io.urdf import parse_xml_safely
 from bgcrane.loops import LoopModel
-from bgcrane.package_data import data_dir
-from bgcrane.urdf import parse_xml_safely
 
 from ..engines.mujoco_loops import MJ_MAXIMP, MujocoLoops
 from ..engines.pinocchio_loops import PinocchioLoops

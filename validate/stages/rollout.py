@@ -259,7 +259,7 @@ INTRO = (
     "state). Energies are computed by each side from its own states (MuJoCo's after "
     "mj_forward). The wire is compared like with like: before the runs, a probe measures "
     "which wire law the installed MuJoCo applies to the wire tendon (validate.engines.probes), "
-    "and the native side runs that law (bgcrane.wire: 'physical', 'smooth_cable', "
+    "and the native side runs that law (bgcrane.laws.wire: 'physical', 'smooth_cable', "
     "'slack_damped'). When a trajectory check fails, the report names the first step at "
     "which the two sides differ beyond round-off and the generalized-force part that "
     "differs most there. The native side steps on bgcrane's compiled kernels where it has "
@@ -496,7 +496,7 @@ def rollout_stage(
                 )
             )
         if name == "crane_lift" and fig_dir is not None:
-            from bgcrane.equipment import load_equipment
+            from bgcrane.io.equipment import load_equipment
 
             from ..report.animation import crane_lift_animation
 

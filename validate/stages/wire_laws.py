@@ -1,7 +1,7 @@
 """What the engines' wire means for the machine: the three wire laws in the slack-wire run.
 
 A finding, not a check: the same crane, ball and throw, integrated natively with each law of
-:mod:`bgcrane.wire`, measured by what a crane engineer asks of a slack wire: how long it is
+:mod:`bgcrane.laws.wire`, measured by what a crane engineer asks of a slack wire: how long it is
 slack, how high the ball rises, and how hard the wire snaps taut again.
 """
 
@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bgcrane.wire import WIRE_LAWS
+from bgcrane.laws.wire import WIRE_LAWS
 
 from ..report.figures import plt, save, slug
 from ..report.html import Figure, Paragraph, Table
@@ -134,7 +134,7 @@ def wire_law_blocks(runs: dict, probe, *, run_name: str, fig_dir: Path | None):
     phys, cable, old = (runs[law][2] for law in ("physical", "smooth_cable", "slack_damped"))
     text = (
         "What the engine's wire means for the machine (a finding, not a check). The "
-        "slack-wire run integrated natively with each wire law of bgcrane.wire, same crane, "
+        "slack-wire run integrated natively with each wire law of bgcrane.laws.wire, same crane, "
         "ball, throw and step. " + probe.summary() + " The trajectory checks above compare "
         "the native model with the law the engine applies; this table shows what choosing a "
         "law does to the machine."

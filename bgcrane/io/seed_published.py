@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from bgcrane.errors import BgcraneError
-from bgcrane.package_data import data_path
+from bgcrane.io.paths import data_path
 
 __all__ = [
     "FORMULAS",
@@ -379,7 +379,7 @@ def load_seed_formulas(folder: Path | None = None) -> list[Formula]:
             unknown one (named).
     """
     from bgcrane.errors import ModelFileError
-    from bgcrane.tomlfile import read_toml
+    from bgcrane.io.tomlfile import read_toml
 
     folder = seed_formula_dir() if folder is None else folder
     out: list[tuple[int, Formula]] = []
@@ -419,7 +419,7 @@ _F: list[Formula] = load_seed_formulas()
 #: Every printed formula, by id, in the seed's order.
 FORMULAS: dict[str, Formula] = {f.id: f for f in _F}
 if len(FORMULAS) != len(_F):  # pragma: no cover - a duplicated id is a programming error
-    raise RuntimeError("duplicate formula id in bgcrane.seed_published")
+    raise RuntimeError("duplicate formula id in bgcrane.io.seed_published")
 
 
 def formula(formula_id: str) -> Formula:
@@ -434,7 +434,7 @@ def formula(formula_id: str) -> Formula:
         return FORMULAS[formula_id]
     except KeyError:
         raise InputError(
-            "formula_id", "an id of bgcrane.seed_published.FORMULAS", repr(formula_id)
+            "formula_id", "an id of bgcrane.io.seed_published.FORMULAS", repr(formula_id)
         ) from None
 
 

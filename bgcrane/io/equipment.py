@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 
 from bgcrane.errors import ModelFileError
-from bgcrane.package_data import data_path
-from bgcrane.tomlfile import finite_number, read_toml
+from bgcrane.io.paths import data_path
+from bgcrane.io.tomlfile import finite_number, read_toml
 
 __all__ = [
     "Cylinder",
