@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from bgcrane.base import BaseState
 from bgcrane.errors import (
     BgcraneError,
     CausalityError,
@@ -15,10 +14,11 @@ from bgcrane.errors import (
     NumericalError,
     ReportError,
 )
-from bgcrane.floating import FloatingModel, load_floating
 from bgcrane.io.paths import data_dir
 from bgcrane.io.urdf import Chain, load_chain
-from bgcrane.model import STANDARD_GRAVITY_M_S2, Model, load_model
+from bgcrane.rigid.floating import FloatingModel, load_floating
+from bgcrane.rigid.model import STANDARD_GRAVITY_M_S2, Model, load_model
+from bgcrane.rigid.root_motion import BaseState
 
 __version__ = "0.1.0"
 
@@ -83,7 +83,7 @@ def load(
         name_or_path: ``'pendulum'``, ``'arm'``, ``'crane'``, or the path of a URDF file.
         tip_frame: the tip frame (default: the shipped model's, else the chain's leaf frame).
         floating: put the URDF's root link on a free-flyer joint (a legged robot, a
-            humanoid): a :class:`bgcrane.floating.FloatingModel`, q = (position, quaternion
+            humanoid): a :class:`bgcrane.rigid.floating.FloatingModel`, q = (position, quaternion
             x y z w, joints), v = (local linear and angular velocity, joint rates), as
             Pinocchio's ``JointModelFreeFlyer``.
 

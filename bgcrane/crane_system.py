@@ -7,13 +7,13 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from bgcrane.base import cross3
-from bgcrane.chain_system import ClosedFormTerms, make_terms, solve_small
 from bgcrane.cylinders import planar_triangle, triangle_arm
 from bgcrane.errors import InputError, NumericalError
 from bgcrane.io.equipment import Equipment, load_equipment
 from bgcrane.laws.wire import WIRE_LAWS, check_law
 from bgcrane.laws.wire import tension as wire_tension
+from bgcrane.rigid.chain_system import ClosedFormTerms, make_terms, solve_small
+from bgcrane.rigid.root_motion import cross3
 
 __all__ = ["ACTUATORS", "WIRE_SEMANTICS", "CraneSystem"]
 
@@ -30,8 +30,8 @@ WIRE_SEMANTICS = WIRE_LAWS
 class ScalarCraneTerms(ClosedFormTerms):
     """M(θ), C(θ, θ̇) θ̇ + g(θ) and V(θ) of the crane for one state, in plain floats.
 
-    The crane case of :class:`bgcrane.chain_system.ClosedFormTerms`, whatever the robot's
-    name: it evaluates :func:`bgcrane.closed_form.crane_terms` (the one source of the crane's
+    The crane case of :class:`bgcrane.rigid.chain_system.ClosedFormTerms`, whatever the robot's
+    name: it evaluates :func:`bgcrane.rigid.closed_form.crane_terms` (the one source of the crane's
     closed form) on floats with ``math`` functions, ~10x faster than the batched numpy path for
     one state, so a 10 s rollout at 1 ms takes seconds.
     """
@@ -155,7 +155,7 @@ class CraneSystem:
     def _closed_form_tip(self):
         """(h, l1, l2) of p_tip = (ρ c1, ρ s1, h + l1 s2 + l2 s23), ρ = l1 c2 + l2 c23, if the
         sheave lies on the jib axis of a crane that fits the closed form; else None."""
-        from bgcrane import closed_form as cf
+        from bgcrane.rigid import closed_form as cf
 
         chain, wire = self.model.chain, self.equipment.wire
         p = cf.crane_params(chain)

@@ -4,7 +4,7 @@ massless modulated transformer of seed section 6, as the cylinders' mass goes to
 Two models of the same crane, driven by the same efforts u = (slew torque [N m], cylinder
 forces [N] in the equipment's order):
 
-* **loop**: ``models/mjcf/crane_cylinders.xml`` read by :class:`bgcrane.loops.LoopModel` (the
+* **loop**: ``models/mjcf/crane_cylinders.xml`` read by :class:`bgcrane.rigid.loops.LoopModel` (the
   tree x of crane and cylinder joints, the connects Φ(x) = 0 with G = ∂Φ/∂x and γ = −Ġẋ),
   the barrels' and rods' masses and inertias × s. Reduced to the crane's coordinates q by the
   null space of G: ẋ = T q̇ with T = [I; −G_y⁺ G_q] (y the cylinder joints), ẍ = T q̈ + b with
@@ -34,8 +34,8 @@ from bgcrane.errors import InputError
 from bgcrane.hydraulics import Hydraulics, load_hydraulics
 from bgcrane.io.equipment import Equipment, load_equipment
 from bgcrane.io.paths import data_path
-from bgcrane.loops import LoopModel
-from bgcrane.model import Model, load_model
+from bgcrane.rigid.loops import LoopModel
+from bgcrane.rigid.model import Model, load_model
 
 __all__ = [
     "DEFAULT_SCALES",

@@ -2,14 +2,14 @@
 wire and payload.
 
 The arm's dynamics come from the generic source every model's kernels use,
-:mod:`bgcrane.newton_euler` (Newton-Euler for C q̇ + g, the composite-rigid-body algorithm for
+:mod:`bgcrane.rigid.newton_euler` (Newton-Euler for C q̇ + g, the composite-rigid-body algorithm for
 M, its sparse Lᵀ D L solve), not from a re-expression of the crane's closed form; the closed
-form (:func:`bgcrane.closed_form.crane_dynamics`, the seed's Lagrange derivation) is what
+form (:func:`bgcrane.rigid.closed_form.crane_dynamics`, the seed's Lagrange derivation) is what
 the tests hold them to, a derivation of its own.
 
 * :func:`crane_static_terms`: M (batch, 3, 3), C q̇ (batch, 3), g (batch, 3) for a batch of
-  states: the generated kernels (:class:`bgcrane.kernels.ModelKernels`) of the crane's chain
-  (:func:`bgcrane.closed_form.crane_chain` of its parameters).
+  states: the generated kernels (:class:`bgcrane.rigid.kernels.ModelKernels`) of the crane's chain
+  (:func:`bgcrane.rigid.closed_form.crane_chain` of its parameters).
 * :class:`CraneRollout`: the right-hand side of :class:`bgcrane.crane_system.CraneSystem`
   (crane, lifting wire, ball payload, cylinders, slew motor, joint damping) for a batch of
   states, and fixed-step RK4 rollouts of it with MuJoCo's ``mj_RungeKutta`` semantics
@@ -29,7 +29,7 @@ the tests hold them to, a derivation of its own.
   loop above with the efforts computed, not read), its reference sampled per step.
 * :func:`integrate_compiled`: :func:`bgcrane.numerics.integrators.integrate`'s RK4 run of a
   scenario's system on these kernels (the crane with wire and payload on
-  :class:`CraneRollout`, a chain on :meth:`bgcrane.kernels.ModelKernels.rollout`), and
+  :class:`CraneRollout`, a chain on :meth:`bgcrane.rigid.kernels.ModelKernels.rollout`), and
   :class:`CompiledController`, the traced controller for a stepping loop elsewhere
   (MuJoCo's).
 
@@ -50,12 +50,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bgcrane import closed_form as cf
 from bgcrane.cylinders import planar_triangle, triangle_arm
 from bgcrane.errors import InputError, NumericalError
 from bgcrane.laws.wire import tension as wire_tension
-from bgcrane.newton_euler import bias, link_constants, mass_matrix, solve_mass_matrix
 from bgcrane.numerics import codegen
+from bgcrane.rigid import closed_form as cf
+from bgcrane.rigid.newton_euler import bias, link_constants, mass_matrix, solve_mass_matrix
 
 __all__ = [
     "BACKENDS",
@@ -138,16 +138,16 @@ def _states(name: str, x, n: int) -> np.ndarray:
 
 def crane_static_terms(params: cf.CraneParams, q, v, *, chunk: int | None = None) -> StaticTerms:
     """M, C q̇ and g of the crane at a batch of states, fast: the generated kernels of the
-    general path (:class:`bgcrane.kernels.ModelKernels` of
-    :func:`bgcrane.closed_form.crane_chain`, ``static_terms``), so that every robot and the
-    crane share one source, :mod:`bgcrane.newton_euler`.
+    general path (:class:`bgcrane.rigid.kernels.ModelKernels` of
+    :func:`bgcrane.rigid.closed_form.crane_chain`, ``static_terms``), so that every robot and the
+    crane share one source, :mod:`bgcrane.rigid.newton_euler`.
 
     Equal to the seed's closed form ``closed_form.crane_dynamics(params, q, v)``'s ``M``,
     ``C @ v`` and ``g`` up to round-off (the tests bound the difference by 1e-13 of the
     largest entry), and to ``bgcrane.load("crane")``'s reference path alike.
 
     Args:
-        params: from :func:`bgcrane.closed_form.crane_params`.
+        params: from :func:`bgcrane.rigid.closed_form.crane_params`.
         q: joint angles (slew, luff, knuckle) [rad], shape (batch, 3) or (3,).
         v: joint rates [rad/s], same shape.
         chunk: states per kernel call (None: the whole batch in one call, split over the
@@ -176,8 +176,8 @@ def crane_static_terms(params: cf.CraneParams, q, v, *, chunk: int | None = None
 @functools.lru_cache(maxsize=8)
 def _crane_kernels(params: cf.CraneParams):
     """The generated kernels of the crane of ``params`` (built once per parameters)."""
-    from bgcrane.kernels import ModelKernels
-    from bgcrane.model import Model
+    from bgcrane.rigid.kernels import ModelKernels
+    from bgcrane.rigid.model import Model
 
     return ModelKernels(Model(cf.crane_chain(params)))
 
@@ -509,15 +509,16 @@ class CraneRollout:
         )
 
     def _arm_bias(self, c1, s1, c2, s2, c3, s3, d1, d2, d3) -> list:
-        """C(θ, θ̇) θ̇ + g(θ) of the arm [N m] by Newton-Euler (:func:`bgcrane.newton_euler.bias`
-        on the URDF's links, the generic source every model's kernels use), from the joints'
-        cos and sin and rates [rad/s]."""
+        """C(θ, θ̇) θ̇ + g(θ) of the arm [N m] by Newton-Euler
+        (:func:`bgcrane.rigid.newton_euler.bias` on the URDF's links, the generic source every
+        model's kernels use), from the joints' cos and sin and rates [rad/s]."""
         joints = ((c1, s1), (c2, s2), (c3, s3))
         return bias(self._links, joints, [d1, d2, d3], _ZERO3, _ZERO3, self._accel0)
 
     def _arm_accel(self, c1, s1, c2, s2, c3, s3, tau1, tau2, tau3) -> list:
         """θ̈ = M(θ)⁻¹ τ [rad/s²]: M by the composite-rigid-body algorithm, solved by its
-        sparse Lᵀ D L (:mod:`bgcrane.newton_euler`), from cos, sin and the net efforts [N m]."""
+        sparse Lᵀ D L (:mod:`bgcrane.rigid.newton_euler`), from cos, sin and the net efforts [N
+        m]."""
         joints = ((c1, s1), (c2, s2), (c3, s3))
         return solve_mass_matrix(mass_matrix(self._links, joints), [tau1, tau2, tau3])
 
@@ -538,7 +539,7 @@ class CraneRollout:
         ``subtract``, ``multiply``, ``divide``; its branches depend on the system, not on
         the state.
 
-        M, C q̇ and g come from :mod:`bgcrane.newton_euler` (:meth:`_arm_bias`,
+        M, C q̇ and g come from :mod:`bgcrane.rigid.newton_euler` (:meth:`_arm_bias`,
         :meth:`_arm_accel`); the tip, wire and cylinder terms
         are the batched form of ``CraneSystem.tip``, ``wire_state`` and ``transformer``, held
         to ``CraneSystem.acceleration`` within 1e-12 by the tests.
@@ -1071,13 +1072,13 @@ def compiled_backend(system, controller=None, method: str = "rk4") -> str | None
       fixed ground (no vessel, no winch) with no controller, a feedback
       :class:`~bgcrane.scenarios.LiftController` (traced into the kernel) or a pure function
       of time (sampled per step), on :class:`CraneRollout`; numba installed.
-    * ``"c"``: a :class:`bgcrane.chain_system.ChainSystem` with no controller or a pure
-      function of time, on :meth:`bgcrane.kernels.ModelKernels.rollout`; a C compiler.
+    * ``"c"``: a :class:`bgcrane.rigid.chain_system.ChainSystem` with no controller or a pure
+      function of time, on :meth:`bgcrane.rigid.kernels.ModelKernels.rollout`; a C compiler.
 
     Only RK4 (``method``): the kernels have no semi-implicit Euler.
     """
-    from bgcrane.chain_system import ChainSystem
     from bgcrane.crane_system import CraneSystem
+    from bgcrane.rigid.chain_system import ChainSystem
 
     if method != "rk4":
         return None

@@ -1,13 +1,13 @@
 """The compiled rollout of the crane with its wire and payload on a moving vessel.
 
 The right-hand side is that of :class:`bgcrane.crane_system.CraneSystem` with a vessel: the
-crane by Newton-Euler in its root frame, moving with the deck (:func:`bgcrane.newton_euler.bias`,
-the base's angular velocity and acceleration and its origin's acceleration entering exactly),
-M(θ) by the composite-rigid-body algorithm (:func:`bgcrane.newton_euler.mass_matrix`, solved by
-its sparse Lᵀ D L; the base does not change it), the payload a
-point mass in the world on the wire (:func:`bgcrane.laws.wire.tension`), the sheave where the
-deck carries it (:func:`bgcrane.crane_system.tip_terms`), and the hold controller
-(:meth:`bgcrane.scenarios.LiftController.effort`) held over each step. Each of those is
+crane by Newton-Euler in its root frame, moving with the deck
+(:func:`bgcrane.rigid.newton_euler.bias`, the base's angular velocity and acceleration and its
+origin's acceleration entering exactly), M(θ) by the composite-rigid-body algorithm
+(:func:`bgcrane.rigid.newton_euler.mass_matrix`, solved by its sparse Lᵀ D L; the base does not
+change it), the payload a point mass in the world on the wire (:func:`bgcrane.laws.wire.tension`),
+the sheave where the deck carries it (:func:`bgcrane.crane_system.tip_terms`), and the hold
+controller (:meth:`bgcrane.scenarios.LiftController.effort`) held over each step. Each of those is
 written once, elementwise, and traced by :mod:`bgcrane.numerics.codegen` into straight-line scalar
 source; numba compiles it with an RK4 loop (IEEE semantics, no fast-math).
 
@@ -29,13 +29,13 @@ import time
 
 import numpy as np
 
-from bgcrane import closed_form as cf
 from bgcrane.errors import InputError, NumericalError
 from bgcrane.fast import _cos_sin
 from bgcrane.laws.wire import tension as wire_tension
-from bgcrane.newton_euler import bias, link_constants, mass_matrix, solve_mass_matrix
 from bgcrane.numerics import codegen
 from bgcrane.numerics.integrators import DIVERGENCE_LIMIT
+from bgcrane.rigid import closed_form as cf
+from bgcrane.rigid.newton_euler import bias, link_constants, mass_matrix, solve_mass_matrix
 from bgcrane.vessel import TABLE_KNOT_S, MotionTable, hermite_value, mount_terms, ship_terms
 
 __all__ = ["BACKENDS", "EFFORT_STAT_KEYS", "STAT_KEYS", "WINCH_STAT_KEYS", "VesselRollout"]

@@ -4,7 +4,7 @@
 :class:`bgcrane.hydraulics.HydraulicCrane` treats the cylinders as massless modulated
 transformers (seed section 6): the piston positions come from the triangles,
 s = L(θ) − L_retracted, and the forces enter as τ = T(θ) F. Here the mechanics are those of
-``models/mjcf/crane_cylinders.xml`` read by :class:`bgcrane.loops.LoopModel` (each cylinder a
+``models/mjcf/crane_cylinders.xml`` read by :class:`bgcrane.rigid.loops.LoopModel` (each cylinder a
 barrel hinged at its base mount and a rod on a slide joint ``<cyl>_stroke`` in it, the rod's
 end pinned to the rod mount), reduced to the crane's joints by the null space of the closure
 Jacobian as :class:`bgcrane.cylinder_study.LoopCrane` does it (ẋ = T q̇, ẍ = T q̈ + b, tree M
@@ -42,9 +42,9 @@ from bgcrane.errors import InputError
 from bgcrane.hydraulics import HydraulicCrane, Hydraulics, simulate
 from bgcrane.io.equipment import Equipment, load_equipment
 from bgcrane.io.paths import data_path
-from bgcrane.loops import LoopModel
-from bgcrane.model import Model, load_model
 from bgcrane.numerics.codegen import Var
+from bgcrane.rigid.loops import LoopModel
+from bgcrane.rigid.model import Model, load_model
 from bgcrane.scenarios import HYDRAULIC_DURATION_S, HYDRAULIC_START, hydraulic_lift_commands
 
 __all__ = [

@@ -83,11 +83,12 @@ class Scenario:
                 default, ``'smooth_cable'``, is the law the shipped MJCF's cable
                 (``springlength="0 L"``) follows on MuJoCo >= 4.1; the harness passes the law
                 it measured on the installed engine (``validate.engines.probes``).
-            dynamics: ``'closed_form'`` or ``'model'``; see :data:`bgcrane.chain_system.DYNAMICS`.
+            dynamics: ``'closed_form'`` or ``'model'``; see
+            :data:`bgcrane.rigid.chain_system.DYNAMICS`.
         """
         from bgcrane import load
-        from bgcrane.chain_system import ChainSystem
         from bgcrane.crane_system import CraneSystem
+        from bgcrane.rigid.chain_system import ChainSystem
 
         model = load(self.model)
         if self.payload:
@@ -208,7 +209,7 @@ class LiftController:
         )
         self._m0_rows = tuple(tuple(float(x) for x in row) for row in self._m0)
         self._weight = tuple(float(x) for x in plant.mass_kg * plant.gravity_m_s2)
-        from bgcrane.newton_euler import link_constants
+        from bgcrane.rigid.newton_euler import link_constants
 
         self._links = link_constants(plant.model.chain)  # g(θ) by Newton-Euler, as the plant
         self._accel0 = tuple(-float(x) for x in plant.gravity_m_s2)
@@ -250,7 +251,7 @@ class LiftController:
         """
         from bgcrane.crane_system import tip_terms
         from bgcrane.cylinders import triangle_arm
-        from bgcrane.newton_euler import bias
+        from bgcrane.rigid.newton_euler import bias
 
         plant = self._plant
         (c1, s1), (c2, s2), (c3, s3) = trig

@@ -8,8 +8,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from bgcrane.base import BaseState
 from bgcrane.errors import InputError
+from bgcrane.rigid.root_motion import BaseState
 
 __all__ = [
     "DOF_NAMES",

@@ -1,6 +1,6 @@
 """The luffing crane with its cylinders as barrel and rod bodies as a plain bond graph
 (bgcrane.bondgraph.crane_loops, issue 39 item 4), against the native constrained dynamics of
-the same mechanism, models/mjcf/crane_cylinders.xml read by bgcrane.loops.LoopModel (its own
+the same mechanism, models/mjcf/crane_cylinders.xml read by bgcrane.rigid.loops.LoopModel (its own
 tree coordinates and <connect> closures, a KKT solve: no code of the graph).
 
 States: slew 0 and at rest (the graph is planar: its module doc), luff and knuckle drawn in
@@ -21,7 +21,7 @@ from bgcrane.bondgraph.loops import assemble_constrained
 from bgcrane.crane_cylinders import CylinderTree, crane_cylinders_path
 from bgcrane.errors import CausalityError, InputError
 from bgcrane.io.equipment import load_equipment
-from bgcrane.loops import LoopModel
+from bgcrane.rigid.loops import LoopModel
 
 CYLINDERS = ("boom_cylinder", "jib_cylinder")
 

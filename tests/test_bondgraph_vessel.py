@@ -13,7 +13,6 @@ import pytest
 from scipy.integrate import cumulative_simpson
 
 import bgcrane
-from bgcrane.base import BaseState
 from bgcrane.bondgraph import (
     MSE,
     MSF,
@@ -36,6 +35,7 @@ from bgcrane.bondgraph import (
 from bgcrane.errors import CausalityError, InputError
 from bgcrane.numerics.integrators import integrate
 from bgcrane.numerics.spatial import crf, crm
+from bgcrane.rigid.root_motion import BaseState
 from bgcrane.vessel import Mount, RegularMotion, euler_zyx
 
 # Measured on the shipped models at 20 random states and times each (heave 1.5 m, roll

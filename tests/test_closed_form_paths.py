@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from bgcrane.chain_system import ChainSystem
 from bgcrane.crane_system import ScalarCraneTerms
 from bgcrane.laws.wire import WIRE_LAWS
+from bgcrane.rigid.chain_system import ChainSystem
 
 
 def test_scalar_crane_terms_equal_generic_model(native_models, rng):
@@ -42,7 +42,7 @@ def test_chain_systems_closed_form_equal_model(native_models, rng):
 def test_small_solver_equals_lapack():
     """solve_small (the adjugate for n <= 3, used by the rollouts) equals numpy.linalg.solve to
     1e-13 relative on 3000 random SPD matrices with condition numbers up to ~1e3."""
-    from bgcrane.chain_system import solve_small
+    from bgcrane.rigid.chain_system import solve_small
 
     rng = np.random.default_rng(7)
     for n in (1, 2, 3):

@@ -15,7 +15,7 @@ import bgcrane
 from bgcrane import crane_cylinders as cc
 from bgcrane.cylinders import cylinder_length
 from bgcrane.io.equipment import load_equipment
-from bgcrane.loops import LoopModel
+from bgcrane.rigid.loops import LoopModel
 from validate.engines.pinocchio_loops import PinocchioLoops
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
@@ -135,7 +135,7 @@ def test_joint_order_and_home(mj):
 
 @pytest.mark.parametrize("where", ["qpos0", "home"])
 def test_loops_closed_in_mujoco_and_in_bgcrane(mj, where):
-    """MuJoCo's equality violation (efc_pos of the connect rows) and bgcrane.loops' residual
+    """MuJoCo's equality violation (efc_pos of the connect rows) and bgcrane.rigid.loops' residual
     Φ(q) are ~0 at qpos = 0 (the file as written) and at the home keyframe."""
     model, data = mj
     qpos = np.zeros(model.nq) if where == "qpos0" else model.key("home").qpos
@@ -212,7 +212,7 @@ def test_mass_scale(tmp_path):
 
 def test_pinocchio_reads_the_same_loop_model():
     """Pinocchio's own MJCF parser (validate.engines.pinocchio_loops) reads the file into the
-    tree and closures of bgcrane.loops: at random closed states M and h agree to 5e-16 and
+    tree and closures of bgcrane.rigid.loops: at random closed states M and h agree to 5e-16 and
     4e-16 relative (measured; bound 1e-12), Pinocchio's closure residual is ~0 (3.7e-15 m
     measured, POS_TOL_M) and its constraint Jacobian annihilates the null space of bgcrane's G
     (2.6e-14 m/rad measured against entries ~10; bound 1e-11)."""

@@ -1,5 +1,5 @@
 """bgcrane.cylinder_study: the loop model of crane_cylinders.xml reduced to the crane's joints
-is the MTF at zero cylinder mass, agrees with bgcrane.loops' own dynamics and rollouts at full
+is the MTF at zero cylinder mass, agrees with bgcrane.rigid.loops' own dynamics and rollouts at full
 mass, and departs from the MTF at first order in the mass scale s."""
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ import pytest
 
 from bgcrane import crane_cylinders as cc
 from bgcrane import cylinder_study as cs
-from bgcrane.loops import LoopModel
+from bgcrane.rigid.loops import LoopModel
 
 SEED = 20261224
 LO = np.array([-np.pi, -0.1, -2.3])
@@ -37,7 +37,7 @@ def _states(count):
 
 
 def test_null_space_is_the_closures_derivative(parts):
-    """T = ∂x/∂q and b = d(T q̇)/dt at q̈ = 0, from bgcrane.loops' G and γ, equal central
+    """T = ∂x/∂q and b = d(T q̇)/dt at q̈ = 0, from bgcrane.rigid.loops' G and γ, equal central
     differences of the closed tree's qpos (CylinderTree.qpos): h = 1e-6 gives a truncation
     error ~h² |x'''| ~ 1e-12 and a round-off ~1e-16 |x| / h ~ 1e-9 (measured 8.4e-10 for T,
     2.6e-10 for b), hence 1e-8 (T) and 1e-7 (b, one more difference)."""
@@ -72,7 +72,7 @@ def test_massless_loop_model_is_the_mtf(parts):
 
 
 def test_mass_scaling_is_the_scaled_file(parts, tmp_path):
-    """The tree's M and h at s = 0.1 by linearity in s equal those of bgcrane.loops reading
+    """The tree's M and h at s = 0.1 by linearity in s equal those of bgcrane.rigid.loops reading
     the file written with mass_scale = 0.1; the subtraction M₁ − M₀ loses ~1e-16 of |M| ~ 1e6,
     hence a bound of 1e-12 relative to the largest entry."""
     mtf, loop, tree = parts
@@ -88,7 +88,7 @@ def test_mass_scaling_is_the_scaled_file(parts, tmp_path):
 
 
 def test_reduced_dynamics_is_bgcrane_loops_kkt(parts):
-    """At full mass the reduced forward dynamics gives bgcrane.loops' KKT accelerations of the
+    """At full mass the reduced forward dynamics gives bgcrane.rigid.loops' KKT accelerations of the
     crane joints (the tree's own solve, min-norm λ): two solves of the same equations, measured
     7.8e-15 relative to the largest acceleration, bound 1e-9."""
     mtf, loop, tree = parts

@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from bgcrane.chain_system import ChainSystem
 from bgcrane.numerics.integrators import integrate
+from bgcrane.rigid.chain_system import ChainSystem
 from bgcrane.scenarios import get_scenario
 from validate.engines.mujoco_backend import prepare_system
 from validate.stages import rollouts

@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 
 import bgcrane
-from bgcrane import closed_form as cf
 from bgcrane import fast
 from bgcrane.crane_system import CraneSystem
 from bgcrane.errors import InputError, NumericalError
 from bgcrane.laws.wire import WIRE_LAWS
 from bgcrane.numerics.integrators import integrate
+from bgcrane.rigid import closed_form as cf
 from validate.results.tolerances import tolerance
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)

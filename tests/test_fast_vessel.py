@@ -11,12 +11,12 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 import bgcrane
-from bgcrane.base import BaseState
 from bgcrane.errors import InputError
 from bgcrane.fast_vessel import VesselRollout
 from bgcrane.laws.wire import FLOAT_OPS
-from bgcrane.newton_euler import bias, link_constants
 from bgcrane.numerics.integrators import integrate
+from bgcrane.rigid.newton_euler import bias, link_constants
+from bgcrane.rigid.root_motion import BaseState
 from bgcrane.scenarios import LIFT_START, HoldController, get_scenario, vessel_irregular
 from bgcrane.vessel import MotionTable
 from tests.chains import random_chain_urdf

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import bgcrane
-from bgcrane.floating import FloatingModel, quaternion_to_rotation
+from bgcrane.rigid.floating import FloatingModel, quaternion_to_rotation
 from validate.cli import main
 from validate.results.tolerances import tolerance
 from validate.stages.static_check import run_static_check

@@ -14,7 +14,7 @@ from bgcrane.crane_system import CraneSystem
 from bgcrane.cylinder_study import LoopCrane, MtfCrane
 from bgcrane.cylinders import cylinder_moment_arms
 from bgcrane.hydraulics import HydraulicCrane, simulate
-from bgcrane.loops import LoopModel
+from bgcrane.rigid.loops import LoopModel
 from bgcrane.scenarios import HYDRAULIC_START, hydraulic_lift_commands
 
 SEED = 20261224

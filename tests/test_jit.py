@@ -218,7 +218,7 @@ def _python_rhs(source: str):
 
 
 def test_kernel_is_generated_from_the_urdf_links(pairs):
-    """The kernel follows the generic source (bgcrane.newton_euler on the URDF's links), not a
+    """The kernel follows the generic source (bgcrane.rigid.newton_euler on the URDF's links), not a
     copy of it: with the jib 1 % heavier in the links, the regenerated source changes, and
     run as Python it equals the numpy path under the same change; unchanged, it is the same
     source and equals the numpy path."""

@@ -1,7 +1,7 @@
-"""Generated kernels of any robot file (bgcrane.kernels) against the reference path.
+"""Generated kernels of any robot file (bgcrane.rigid.kernels) against the reference path.
 
 The kernels run Newton-Euler on the tree, the composite-rigid-body algorithm and the sparse
-Lᵀ D L solve (bgcrane.newton_euler) traced for one model; the reference is Model's batched
+Lᵀ D L solve (bgcrane.rigid.newton_euler) traced for one model; the reference is Model's batched
 spatial algebra, which the harness checks against Pinocchio (tests/test_static_pinocchio.py,
 test_robot_corpus.py). Different algorithms, so the agreement is round-off.
 """
@@ -16,8 +16,8 @@ import pytest
 
 import bgcrane
 from bgcrane.errors import InputError
-from bgcrane.kernels import C_LIBRARIES, FUNCTIONS, ModelKernels
 from bgcrane.numerics.compiler import c_compiler
+from bgcrane.rigid.kernels import C_LIBRARIES, FUNCTIONS, ModelKernels
 
 from .chains import random_chain_urdf
 
@@ -134,7 +134,8 @@ def test_static_terms_in_one_pass_and_the_crane_fast_path(models, backend):
     from the Newton-Euler source) to 1e-13 relative, and so does bgcrane.fast's
     crane_static_terms, which runs these kernels for the chain of the crane's parameters
     (closed_form.crane_chain)."""
-    from bgcrane import closed_form, fast
+    from bgcrane import fast
+    from bgcrane.rigid import closed_form
 
     for label in ("panda (tree: fingers)", "crane"):
         model = models[label]
@@ -223,8 +224,8 @@ def test_rollout_equals_the_native_integrator(models, label):
     """RK4 with damping and efforts held per step (0.3 s at 1 ms) equals
     bgcrane.numerics.integrators.integrate on ChainSystem (the reference path's forward dynamics,
     the same stages) to round-off: measured 9.4e-16 rad (Z1), 3.1e-15 (panda); ×100."""
-    from bgcrane.chain_system import ChainSystem
     from bgcrane.numerics.integrators import integrate
+    from bgcrane.rigid.chain_system import ChainSystem
 
     model = models[label]
     backend = "c" if c_compiler() is not None else "numpy"
@@ -376,7 +377,7 @@ def test_model_runs_the_kernels_on_large_batches():
     """bgcrane.load(path)'s batched M, C, g, C q̇ + g, τ and q̈ run the compiled kernels from
     KERNEL_BATCH states on, equal to the reference path (fast = False) within the kernels'
     tolerance; smaller batches stay on the reference path; a changed gravity rebuilds them."""
-    from bgcrane.model import KERNEL_BATCH
+    from bgcrane.rigid.model import KERNEL_BATCH
 
     model = bgcrane.load(ROBOTS / "panda.urdf")
     ref = bgcrane.load(ROBOTS / "panda.urdf")
@@ -462,7 +463,7 @@ def test_floating_base_kernels_equal_the_reference(tmp_path, backend):
 def test_floating_model_runs_the_kernels_on_large_batches():
     """FloatingModel's batched M, C, g, C v + g, τ, a take the kernels from KERNEL_BATCH on;
     a root quaternion off unit norm is refused there as on the reference path."""
-    from bgcrane.model import KERNEL_BATCH
+    from bgcrane.rigid.model import KERNEL_BATCH
 
     model = bgcrane.load(ROBOTS / "ur5_robot.urdf", floating=True)
     ref = bgcrane.load(ROBOTS / "ur5_robot.urdf", floating=True)

@@ -1,4 +1,4 @@
-"""bgcrane.loop_kernels: the loop terms compiled to C against the same source on Python floats
+"""bgcrane.rigid.loop_kernels: the loop terms compiled to C against the same source on Python floats
 (the reference path a machine without a C compiler runs), through LoopModel's public API."""
 
 from __future__ import annotations
@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bgcrane.loops import LoopModel
 from bgcrane.numerics.compiler import c_compiler
+from bgcrane.rigid.loops import LoopModel
 from tests.loop_models import four_bar_xml
 
 pytestmark = pytest.mark.skipif(c_compiler() is None, reason="no C compiler")

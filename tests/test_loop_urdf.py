@@ -10,7 +10,7 @@ import pytest
 
 from bgcrane.errors import ModelFileError
 from bgcrane.io.mjcf import load_urdf_with_closures
-from bgcrane.loops import LoopModel
+from bgcrane.rigid.loops import LoopModel
 from tests.loop_models import four_bar_points, four_bar_xml
 
 

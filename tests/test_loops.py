@@ -1,4 +1,4 @@
-"""bgcrane.io.mjcf and bgcrane.loops: a tree with loop closures, read natively, and its rigid
+"""bgcrane.io.mjcf and bgcrane.rigid.loops: a tree with loop closures, read natively, and its rigid
 constrained dynamics. The engines' side (Pinocchio's constraintDynamics, MuJoCo's soft
 equalities) is in tests/test_loop_engines.py and the loops stage; here only what holds by
 construction: the reader's geometry, G and γ against finite differences of Φ, the KKT
@@ -11,7 +11,7 @@ import pytest
 
 from bgcrane.errors import ModelFileError, ModelStructureError, NumericalError
 from bgcrane.io.mjcf import load_mjcf
-from bgcrane.loops import LoopModel
+from bgcrane.rigid.loops import LoopModel
 from tests.loop_models import four_bar_points, four_bar_xml
 
 
@@ -156,7 +156,7 @@ def test_a_motor_and_a_spring_do_work(tmp_path):
 def test_assembly_closes_a_guess_or_says_it_cannot(four_bar, monkeypatch):
     q = four_bar.assemble([0.2, -0.1, 0.15])
     assert np.max(np.abs(four_bar.residual(q))) < 1e-13
-    monkeypatch.setattr("bgcrane.loops.ASSEMBLY_ITERATIONS", 1)
+    monkeypatch.setattr("bgcrane.rigid.loops.ASSEMBLY_ITERATIONS", 1)
     with pytest.raises(NumericalError, match="do not close"):
         four_bar.assemble([0.5, -0.4, 0.6])
 

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import validate
-from bgcrane.loops import LoopModel
+from bgcrane.rigid.loops import LoopModel
 from tests.loop_models import four_bar_xml
 from validate.cli import main
 

@@ -63,7 +63,8 @@ def test_the_data_is_found_through_one_function():
         str(p.relative_to(ROOT))
         for top in ("bgcrane", "validate")
         for p in (ROOT / top).rglob("*.py")
-        if '/ "models"' in p.read_text(encoding="utf-8") and p.relative_to(ROOT).as_posix() != "bgcrane/io/paths.py"
+        if '/ "models"' in p.read_text(encoding="utf-8")
+        and p.relative_to(ROOT).as_posix() != "bgcrane/io/paths.py"
     ]
     assert offenders == []
 

@@ -1,4 +1,4 @@
-"""bgcrane.plausibility against ground truth (issue 38, part 3): the generator of
+"""bgcrane.rigid.plausibility against ground truth (issue 38, part 3): the generator of
 tools/inertia_study.py checked against trimesh, realizability on hand-made tensors, each
 planted error on a clear case, and the study's false-alarm and miss rates at a small N."""
 
@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from bgcrane.plausibility import LinkMass, LinkShape, realizability, shape_from_meshes
+from bgcrane.rigid.plausibility import LinkMass, LinkShape, realizability, shape_from_meshes
 
 _PATH = Path(__file__).resolve().parent.parent / "tools" / "inertia_study.py"
 _SPEC = importlib.util.spec_from_file_location("inertia_study", _PATH)

@@ -1,4 +1,4 @@
-"""Ground truth for bgcrane.plausibility (issue 38, part 3): links of known shape and exact
+"""Ground truth for bgcrane.rigid.plausibility (issue 38, part 3): links of known shape and exact
 inertia, correct and with each kind of planted error, judged against their geometry and
 against their kinematic span alone; prints the false-alarm and miss rates.
 
@@ -36,11 +36,11 @@ tensor) in the shape's own axes. An error that changes the link by less than
 length) describes the same body (two equal axes exchanged, a rotation about a symmetry axis)
 and is counted apart, not as a miss.
 
-A link is flagged when :func:`bgcrane.plausibility.realizability` fails or
-:func:`bgcrane.plausibility.plausibility` gives any reason. The false-alarm rate is the
+A link is flagged when :func:`bgcrane.rigid.plausibility.realizability` fails or
+:func:`bgcrane.rigid.plausibility.plausibility` gives any reason. The false-alarm rate is the
 share of correct links flagged; the miss rate of an error kind the share of its visible cases
 not flagged. Both are counted with the geometry (the shape's trimesh mesh in the link frame,
-:func:`bgcrane.plausibility.shape_from_meshes`) and with the span only (no geometry; the joint
+:func:`bgcrane.rigid.plausibility.shape_from_meshes`) and with the span only (no geometry; the joint
 and the child joint).
 """
 
@@ -57,7 +57,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import trimesh
 
-from bgcrane.plausibility import (
+from bgcrane.rigid.plausibility import (
     LinkMass,
     LinkShape,
     plausibility,
@@ -776,7 +776,7 @@ def _reflag(outcome: tuple, ctx: str, thresholds: dict) -> bool:
 def sweep(result: dict) -> list[tuple[str, float, str, int, int, dict]]:
     """Each threshold's values of :data:`SWEEP`, the others at the module's: (threshold,
     value, context, false alarms, correct links, error kind → (misses, visible cases))."""
-    import bgcrane.plausibility as module
+    import bgcrane.rigid.plausibility as module
 
     current = {k: getattr(module, k) for k in SWEEP}
     out = []
@@ -801,7 +801,8 @@ def report(result: dict) -> str:
     """The study as Markdown tables."""
     tags = result["tags"]
     lines = [
-        f"# bgcrane.plausibility against ground truth: {result['n']} links, seed {result['seed']}",
+        f"# bgcrane.rigid.plausibility against ground truth: {result['n']} links, seed "
+        f"{result['seed']}",
         "",
         "Links per kind: "
         + "; ".join(

@@ -52,7 +52,7 @@ class Mutant:
 MUTANTS = (
     Mutant(
         "christoffel_transposed",
-        "bgcrane/model.py",
+        "bgcrane/rigid/model.py",
         "return 0.5 * (a + b - c)",
         "return 0.5 * (a - b + c)",
         ("tests/test_static_pinocchio.py",),
@@ -102,7 +102,7 @@ MUTANTS = (
     ),
     Mutant(
         "closed_form_gravity_sign",
-        "bgcrane/closed_form.py",
+        "bgcrane/rigid/closed_form.py",
         "g2=(p.m2 * p.r1 + p.m3 * p.l1) * _G * c2 + p.m3 * _G * p.r2 * c23,",
         "g2=(p.m2 * p.r1 + p.m3 * p.l1) * _G * c2 - p.m3 * _G * p.r2 * c23,",
         ("tests/test_static_pinocchio.py", "-k", "closed_form"),
@@ -110,7 +110,7 @@ MUTANTS = (
     ),
     Mutant(
         "generic_gravity_sign",
-        "bgcrane/model.py",
+        "bgcrane/rigid/model.py",
         'return -np.einsum("bax,bax->ba", kin.S, f_sub)',
         'return np.einsum("bax,bax->ba", kin.S, f_sub)',
         ("tests/test_static_pinocchio.py",),
@@ -175,7 +175,7 @@ MUTANTS = (
     ),
     Mutant(
         "moving_base_coriolis_dropped",
-        "bgcrane/model.py",
+        "bgcrane/rigid/model.py",
         "            acc = acc + _mv(crm(vel), sv)\n",
         "            acc = acc + 0.0 * _mv(crm(vel), sv)\n",
         ("tests/test_moving_base.py",),
@@ -183,7 +183,7 @@ MUTANTS = (
     ),
     Mutant(
         "link_frame_newton_euler_coriolis_dropped",
-        "bgcrane/newton_euler.py",
+        "bgcrane/rigid/newton_euler.py",
         "            acc_new = _add(acc_new, _cross(lin_new, sqd))\n",
         "            acc_new = acc_new\n",
         ("tests/test_fast_vessel.py", "-k", "newton_euler"),
@@ -263,7 +263,7 @@ MUTANTS = (
     ),
     Mutant(
         "floating_coriolis_bar",
-        "bgcrane/floating.py",
+        "bgcrane/rigid/floating.py",
         "b = 0.5 * (crf(tw) @ inertia - inertia @ crm(tw) + _bar_force(h))",
         "b = 0.5 * (crf(tw) @ inertia - inertia @ crm(tw))",
         ("tests/test_floating.py", "-k", "pinocchio_free_flyer and solo12"),
@@ -345,7 +345,7 @@ MUTANTS = (
     ),
     Mutant(
         "composite_inertia_shift",
-        "bgcrane/newton_euler.py",
+        "bgcrane/rigid/newton_euler.py",
         "moved = _mat_add(moved, _mat_add(_cross_gram(p, qh), _cross_gram(qh, p)))",
         "moved = _mat_add(moved, _cross_gram(p, qh))",
         ("tests/test_kernels.py", "-k", "reference and numpy"),
@@ -353,7 +353,7 @@ MUTANTS = (
     ),
     Mutant(
         "ltdl_back_substitution",
-        "bgcrane/newton_euler.py",
+        "bgcrane/rigid/newton_euler.py",
         "            x[j] = x[j] - h[i][j] * x[i]",
         "            x[j] = x[j] + h[i][j] * x[i]",
         ("tests/test_kernels.py", "-k", "reference and numpy"),
@@ -361,7 +361,7 @@ MUTANTS = (
     ),
     Mutant(
         "floating_root_coupling_sign",
-        "bgcrane/newton_euler.py",
+        "bgcrane/rigid/newton_euler.py",
         "                out[r][3 + c] = -hx[r][c]",
         "                out[r][3 + c] = hx[r][c]",
         ("tests/test_kernels.py", "-k", "floating_base_kernels and numpy"),
@@ -369,7 +369,7 @@ MUTANTS = (
     ),
     Mutant(
         "floating_gravity_frame",
-        "bgcrane/newton_euler.py",
+        "bgcrane/rigid/newton_euler.py",
         "acc = _add(acc, _scale(_mat_t_vec(rotation, gravity), -1.0))",
         "acc = _add(acc, _scale(_mat_vec(rotation, gravity), -1.0))",
         ("tests/test_kernels.py", "-k", "floating_base_kernels and numpy"),
@@ -385,7 +385,7 @@ MUTANTS = (
     ),
     Mutant(
         "rodrigues_unit_diagonal",
-        "bgcrane/newton_euler.py",
+        "bgcrane/rigid/newton_euler.py",
         "return 1.0 if abs(a) == 1.0 else c + k * a * a",
         "return 1.0 if abs(a) == 1.0 else c + k * a",
         ("tests/test_kernels.py", "-k", "reference_on_chains and numpy"),
@@ -486,7 +486,7 @@ MUTANTS = (
     ),
     Mutant(
         "generic_mass_matrix_couples_branches",
-        "bgcrane/model.py",
+        "bgcrane/rigid/model.py",
         "return _sym_from_upper(g if self._serial else g * self._ancestry)",
         "return _sym_from_upper(g)",
         ("tests/test_random_chains.py", "-k", "random_tree_matches_pinocchio"),
@@ -495,7 +495,7 @@ MUTANTS = (
     ),
     Mutant(
         "generic_mass_matrix_body_not_subtree",
-        "bgcrane/model.py",
+        "bgcrane/rigid/model.py",
         "g = kin.S @ np.swapaxes(_mv(kin.composite, kin.S), 1, 2)",
         "g = kin.S @ np.swapaxes(_mv(kin.inertia, kin.S), 1, 2)",
         ("tests/test_random_chains.py", "-k", "random_tree_matches_pinocchio"),
@@ -503,7 +503,7 @@ MUTANTS = (
     ),
     Mutant(
         "generic_dmass_composite_of_the_shallower",
-        "bgcrane/model.py",
+        "bgcrane/rigid/model.py",
         "c = ic[:, np.maximum(k, idx)]",
         "c = ic[:, idx]",
         ("tests/test_random_chains.py", "-k", "random_tree_matches_pinocchio"),
@@ -511,7 +511,7 @@ MUTANTS = (
     ),
     Mutant(
         "generic_dmass_tree_ancestors_fixed",
-        "bgcrane/model.py",
+        "bgcrane/rigid/model.py",
         "related = ((anc[k] + anc[:, k]) > 0).astype(float)",
         "related = (anc[k] > 0).astype(float)",
         ("tests/test_random_chains.py", "-k", "random_tree_matches_pinocchio"),
@@ -639,7 +639,7 @@ MUTANTS = (
     ),
     Mutant(
         "triangle_inequality_reversed",
-        "bgcrane/plausibility.py",
+        "bgcrane/rigid/plausibility.py",
         "    if top > 0 and l1 + l2 < l3 - tol:\n",
         "    if top > 0 and l2 + l3 < l1 - tol:\n",
         ("tests/test_plausibility.py", "-k", "triangle or plate or massless or semidefinite"),
@@ -647,7 +647,7 @@ MUTANTS = (
     ),
     Mutant(
         "popoviciu_full_width",
-        "bgcrane/plausibility.py",
+        "bgcrane/rigid/plausibility.py",
         "            ok, 2.0 * sig / np.where(ok, widths, 1.0), np.where(sig > 0, np.inf, 0)\n",
         "            ok, sig / np.where(ok, widths, 1.0), np.where(sig > 0, np.inf, 0)\n",
         ("tests/test_plausibility.py", "-k", "joint or too_large"),
@@ -655,7 +655,7 @@ MUTANTS = (
     ),
     Mutant(
         "com_hull_nearest_face",
-        "bgcrane/plausibility.py",
+        "bgcrane/rigid/plausibility.py",
         "    return float(np.max(hull.equations[:, :3] @ com + hull.equations[:, 3]))\n",
         "    return float(np.min(hull.equations[:, :3] @ com + hull.equations[:, 3]))\n",
         ("tests/test_plausibility.py", "-k", "shape_frame"),
@@ -663,7 +663,7 @@ MUTANTS = (
     ),
     Mutant(
         "loop_bias_without_centripetal",
-        "bgcrane/loop_kernels.py",
+        "bgcrane/rigid/loop_kernels.py",
         "        return [*_add(a, _add(_cross(alpha, x), _cross(w, xdot))), *alpha]\n",
         "        return [*_add(a, _cross(alpha, x)), *alpha]\n",
         ("tests/test_loops.py", "-k", "finite_differences or gamma_alone"),

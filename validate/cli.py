@@ -350,7 +350,7 @@ def main(argv: list[str] | None = None) -> int:
 def _refused_for_inertia(mjcf: str) -> bool:
     """Whether an MJCF file has a body whose inertia, as written, no body could have."""
     from bgcrane.errors import BgcraneError
-    from bgcrane.plausibility import realizability
+    from bgcrane.rigid.plausibility import realizability
 
     from .engines.mjcf_links import mjcf_links
 

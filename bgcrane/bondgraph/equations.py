@@ -768,7 +768,7 @@ def _sum_terms(terms):
 class TracedDynamics:
     """A fixed-base :class:`bgcrane.Model`'s terms at traced joint values, from the scalar
     source of its compiled kernels: M by the composite-rigid-body algorithm and g by
-    Newton-Euler (:mod:`bgcrane.newton_euler`), the body poses by composing its link frames,
+    Newton-Euler (:mod:`bgcrane.rigid.newton_euler`), the body poses by composing its link frames,
     and every derivative (∂M/∂θ, point Jacobians, cylinder moment arms dL/dθ) by forward-mode
     dual numbers over them (exact to round-off). The methods take and return numpy object
     arrays with the shapes of the model's own methods (one state).
@@ -781,8 +781,8 @@ class TracedDynamics:
     """
 
     def __init__(self, model: Any):
-        from bgcrane.kernels import _snapped
-        from bgcrane.newton_euler import link_constants
+        from bgcrane.rigid.kernels import _snapped
+        from bgcrane.rigid.newton_euler import link_constants
 
         chain = getattr(model, "chain", None)
         if chain is None or getattr(model, "floating", False):
@@ -821,7 +821,7 @@ class TracedDynamics:
 
     def _poses(self, joints) -> list:
         """Each body's (R, p) in the world (the root's frame)."""
-        from bgcrane.newton_euler import link_frames
+        from bgcrane.rigid.newton_euler import link_frames
 
         frames = link_frames(self.links, joints)
         identity = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
@@ -833,7 +833,7 @@ class TracedDynamics:
         return poses
 
     def _point(self, joints, link: str, point_m) -> tuple:
-        from bgcrane.model import frame_of
+        from bgcrane.rigid.model import frame_of
 
         fr = frame_of(self.chain, link)
         pl = np.asarray(fr.placement, dtype=float)
@@ -855,7 +855,7 @@ class TracedDynamics:
 
     # -- the model's terms -------------------------------------------------------------------
     def _mass_terms(self, q: list):
-        from bgcrane.newton_euler import mass_matrix
+        from bgcrane.rigid.newton_euler import mass_matrix
 
         def compute():
             n = self.n
@@ -882,7 +882,7 @@ class TracedDynamics:
     def gravity_torque(self, q) -> np.ndarray:
         """g(θ) = ∂V/∂θ (n,) [N m or N] (Newton-Euler at rest with the root accelerating
         against gravity)."""
-        from bgcrane.newton_euler import bias
+        from bgcrane.rigid.newton_euler import bias
 
         q = self._q(q)
         zero3 = (0.0, 0.0, 0.0)

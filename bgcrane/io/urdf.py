@@ -31,7 +31,7 @@ MOVING_TYPES = ("revolute", "continuous", "prismatic")
 UNSUPPORTED_TYPES = ("floating", "planar")
 #: Most moving joints accepted: arms have up to ~10, humanoids and hands 30-60; dM/dq grows as
 #: n^3 per state (64^3 doubles = 2 MB), so Model takes large batches in chunks
-#: (bgcrane.model.DM_DOUBLES) and a file cannot ask for more.
+#: (bgcrane.rigid.model.DM_DOUBLES) and a file cannot ask for more.
 MAX_DOF = 64
 #: Most links accepted: bounds the loader's time and memory whatever the file holds.
 MAX_LINKS = 4096
@@ -169,7 +169,7 @@ class Chain:
             base), length n; default (empty): a serial chain, ``parents[i] = i − 1``.
         base_body: the root link with every link welded to it merged in, in the root link's
             frame (ignored on a fixed base; the free-flyer body of
-            :class:`bgcrane.floating.FloatingModel`), or None.
+            :class:`bgcrane.rigid.floating.FloatingModel`), or None.
     """
 
     name: str
@@ -652,7 +652,7 @@ def load_chain(path: str | os.PathLike) -> Chain:
     freedom (Pinocchio's default); its coupling is recorded in :attr:`Joint.mimic`. Meshes are
     not read. An inertia no body could have (not positive semi-definite, breaking the
     triangle inequality, or without mass) is loaded as written, as Pinocchio loads it:
-    :mod:`bgcrane.plausibility` judges it, and ``validate`` reports it as a failed check.
+    :mod:`bgcrane.rigid.plausibility` judges it, and ``validate`` reports it as a failed check.
 
     Args:
         path: the URDF file.

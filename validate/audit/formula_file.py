@@ -1186,14 +1186,14 @@ def _latex_of(row: dict, names: dict[str, str], corrected: bool = False) -> list
 
 
 def robot_inertia(ff: FormulaFile) -> tuple[list[str], list[list[object]], bool]:
-    """The formula file's robot judged link by link (:mod:`bgcrane.plausibility`): formulas
+    """The formula file's robot judged link by link (:mod:`bgcrane.rigid.plausibility`): formulas
     may agree with the engines on a robot no body could be.
 
     Returns:
         (lines to print, table rows of the links that are not plausible, whether a link is
         unrealizable or impossible in its geometry: the audit then exits 1).
     """
-    from bgcrane.plausibility import check_urdf
+    from bgcrane.rigid.plausibility import check_urdf
 
     verdicts = check_urdf(ff.urdf)
     rows, bad = [], False

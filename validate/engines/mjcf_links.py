@@ -1,7 +1,7 @@
 """Each MJCF body's mass, inertia and shape, as the file writes them and as MuJoCo compiles them.
 
-The inertia check of :mod:`bgcrane.plausibility` judges numbers; for an MJCF there are two sets
-of them, and they need not agree:
+The inertia check of :mod:`bgcrane.rigid.plausibility` judges numbers; for an MJCF there are two
+sets of them, and they need not agree:
 
 * **as the file writes them**: each body's ``<inertial pos quat|axisangle|xyaxes|zaxis|euler
   mass diaginertia|fullinertia>``, read here from the XML (never through MuJoCo), in the body
@@ -10,7 +10,7 @@ of them, and they need not agree:
   hold no inertial. A tensor MuJoCo refuses (a ``fullinertia`` that is not positive definite, a
   ``diaginertia`` against the triangle inequality) or changes (``balanceinertia="true"``,
   ``boundmass``, ``boundinertia``, ``settotalmass``) is kept as written, so that
-  :func:`bgcrane.plausibility.realizability` reports it;
+  :func:`bgcrane.rigid.plausibility.realizability` reports it;
 * **as MuJoCo compiles them** (``mujoco.MjModel.from_xml_path``): ``body_mass``,
   ``body_ipos``, and ``body_inertia`` (principal moments) about ``body_iquat`` (principal axes,
   w, x, y, z), turned into the body-frame tensor R diag(I) Rᵀ. A body without ``<inertial>``
@@ -20,7 +20,7 @@ of them, and they need not agree:
 What MuJoCo does with inertias (mujoco 4.2.0, probed; ``tests/test_mjcf_links.py`` holds each
 fact to the installed version): it refuses a non-positive-definite ``fullinertia`` ("inertia
 must have positive eigenvalues", even with ``boundinertia`` > 0), a tensor that breaks
-A + B >= C by a single ulp ("use 'balanceinertia' to fix"; :data:`bgcrane.plausibility.
+A + B >= C by a single ulp ("use 'balanceinertia' to fix"; :data:`bgcrane.rigid.plausibility.
 REALIZABILITY_TOL` forgives 1e-6 of printed digits), and a moving body whose mass or a moment is
 below mjMINVAL; ``balanceinertia="true"`` sets all three moments to their mean where the
 inequality fails; a ``fullinertia`` with an orientation attribute is a schema error. Its
@@ -46,7 +46,7 @@ import numpy as np
 
 from bgcrane.errors import ModelFileError
 from bgcrane.io.urdf import parse_xml_safely
-from bgcrane.plausibility import LinkMass, LinkShape, shape_from_meshes
+from bgcrane.rigid.plausibility import LinkMass, LinkShape, shape_from_meshes
 
 __all__ = ["COMPILED_REL_TOL", "MjcfLinks", "mjcf_links", "orientation"]
 

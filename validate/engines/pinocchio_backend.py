@@ -25,7 +25,7 @@ class PinocchioModel:
     * Jacobians: ``LOCAL_WORLD_ALIGNED``, rows (linear; angular).
 
     With ``floating=True`` the root is Pinocchio's ``JointModelFreeFlyer``, and q, v are
-    :class:`bgcrane.floating.FloatingModel`'s, which are Pinocchio's: q = (position,
+    :class:`bgcrane.rigid.floating.FloatingModel`'s, which are Pinocchio's: q = (position,
     quaternion x y z w, joints), v = (local linear, local angular, joint rates).
 
     Args:

@@ -202,7 +202,7 @@ class VesselRig:
         Returns:
             the number of distinct stage times tabulated.
         """
-        from bgcrane.base import BaseState
+        from bgcrane.rigid.root_motion import BaseState
         from bgcrane.vessel import motion_states
 
         steps = round(duration_s / dt)

@@ -113,7 +113,7 @@ TOLERANCES: dict[str, Tolerance] = {
     ),
     "loop_dynamics": Tolerance(
         1e-9,
-        "q̈ and the closures' joint-space forces Gᵀλ, bgcrane.loops against Pinocchio's "
+        "q̈ and the closures' joint-space forces Gᵀλ, bgcrane.rigid.loops against Pinocchio's "
         "constraintDynamics at random consistent states, relative to the largest entry: two "
         "round-off solves of the same index-1 equations (Pinocchio's proximal within 2.6e-13 "
         "of the exact min-norm KKT, tests/test_loop_engines.py), times M's condition (up to "

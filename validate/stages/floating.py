@@ -1,6 +1,6 @@
 """A floating-base robot against MuJoCo's free joint: conventions, geometry, free flight.
 
-bgcrane's :class:`bgcrane.floating.FloatingModel` has Pinocchio's coordinates; MuJoCo's free
+bgcrane's :class:`bgcrane.rigid.floating.FloatingModel` has Pinocchio's coordinates; MuJoCo's free
 joint others. What MuJoCo's are is measured (:func:`validate.engines.probes.probe_free_joint`),
 not assumed; on mujoco 4.x the probe finds:
 
@@ -41,7 +41,7 @@ class FreeJointLayout:
     conversions (module docstring), by the probed conventions.
 
     Args:
-        model: the :class:`bgcrane.floating.FloatingModel`.
+        model: the :class:`bgcrane.rigid.floating.FloatingModel`.
         m: the compiled ``mujoco.MjModel``.
         path: its file, for messages.
 
@@ -88,7 +88,7 @@ class FreeJointLayout:
 
     def transform(self, rot: np.ndarray) -> np.ndarray:
         """T with v_mj = T v (in bgcrane's order of coordinates), shape (nv, nv)."""
-        from bgcrane.floating import NV_ROOT
+        from bgcrane.rigid.floating import NV_ROOT
 
         nv = len(self.dof_index)
         t = np.eye(nv)
@@ -100,7 +100,7 @@ class FreeJointLayout:
 
     def to_mujoco(self, q: np.ndarray, v: np.ndarray):
         """(qpos, qvel) of MuJoCo for bgcrane's (q (nq,), v (nv,))."""
-        from bgcrane.floating import quaternion_to_rotation
+        from bgcrane.rigid.floating import quaternion_to_rotation
 
         rot = quaternion_to_rotation(q[3:7])
         qpos = np.zeros(self.nq)
@@ -111,7 +111,7 @@ class FreeJointLayout:
 
     def from_mujoco(self, qpos: np.ndarray, qvel: np.ndarray):
         """bgcrane's (q, v) for MuJoCo's (qpos, qvel)."""
-        from bgcrane.floating import quaternion_to_rotation
+        from bgcrane.rigid.floating import quaternion_to_rotation
 
         x = qpos[self.qpos_index]
         quat = self._quat_from_mj(x[3:7])
@@ -121,7 +121,7 @@ class FreeJointLayout:
 
     def tdot_v(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Ṫ v in MuJoCo's order of bgcrane's coordinates, shape (nv,)."""
-        from bgcrane.floating import quaternion_to_rotation
+        from bgcrane.rigid.floating import quaternion_to_rotation
 
         rot = quaternion_to_rotation(q[3:7])
         out = np.zeros(len(v))
@@ -142,7 +142,7 @@ def floating_geometry_checks(model, mjcf: str, *, samples: int = 20, seed: int =
     """
     import mujoco
 
-    from bgcrane.floating import quaternion_to_rotation
+    from bgcrane.rigid.floating import quaternion_to_rotation
 
     from ..engines import mujoco_backend as mb
     from .geometry import _mujoco_body

@@ -1,5 +1,5 @@
 """Whether each link's inertia is one a body could have, and one that fits its shape: what no
-engine cross-check can see (:mod:`bgcrane.plausibility` judges; this stage reports).
+engine cross-check can see (:mod:`bgcrane.rigid.plausibility` judges; this stage reports).
 
 Pinocchio takes any inertia and MuJoCo refuses some (a non-positive principal moment) or
 changes them (``balanceinertia``): both then agree perfectly with a file whose inertias no
@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bgcrane import plausibility as pl
+from bgcrane.rigid import plausibility as pl
 
 from ..engines.mjcf_links import mjcf_links
 from ..report.html import Figure, Paragraph, Section, Table
@@ -90,7 +90,7 @@ def inertia_stage(run, model, opts, fig_dir: Path | None) -> None:
         "moments meet I1 + I2 >= I3, and a massless link has none (the second moments of a "
         "non-negative mass density form a covariance matrix). Error: the worst violation "
         "relative to the largest moment; bound: the six to eight digits files print "
-        f"(bgcrane.plausibility.REALIZABILITY_TOL = {pl.REALIZABILITY_TOL:g})."
+        f"(bgcrane.rigid.plausibility.REALIZABILITY_TOL = {pl.REALIZABILITY_TOL:g})."
     )
     run.checks.append(
         CheckResult(
@@ -130,7 +130,8 @@ def inertia_stage(run, model, opts, fig_dir: Path | None) -> None:
             "Mass inside a link's collision and visual shapes has its centre of mass inside "
             "their convex hull and spreads at most half their width along any axis "
             "(Popoviciu: σ <= w/2). Error: the largest 2σ/w; bound 1 + "
-            f"{pl.HULL_MARGIN:g} (bgcrane.plausibility.HULL_MARGIN, the shapes' tessellation). "
+            f"{pl.HULL_MARGIN:g} (bgcrane.rigid.plausibility.HULL_MARGIN, the shapes' "
+            "tessellation). "
             "Links drawn by no shape, or by meshes not found, are judged on their span in the "
             "report, without failing.",
             not impossible,

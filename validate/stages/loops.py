@@ -1,6 +1,7 @@
-"""Closed kinematic loops, three ways: bgcrane's rigid constrained dynamics (:mod:`bgcrane.loops`,
-read by :mod:`bgcrane.io.mjcf`) against Pinocchio's ``constraintDynamics`` and MuJoCo's soft
-equalities, on the same MJCF; and the IFToMM benchmark problems against their references.
+"""Closed kinematic loops, three ways: bgcrane's rigid constrained dynamics
+(:mod:`bgcrane.rigid.loops`, read by :mod:`bgcrane.io.mjcf`) against Pinocchio's
+``constraintDynamics`` and MuJoCo's soft equalities, on the same MJCF; and the IFToMM benchmark
+problems against their references.
 
 What each check can see:
 
@@ -38,7 +39,7 @@ from bgcrane.cylinder_study import cylinder_mass_study
 from bgcrane.errors import ModelFileError, NumericalError
 from bgcrane.io.paths import data_dir
 from bgcrane.io.urdf import parse_xml_safely
-from bgcrane.loops import LoopModel
+from bgcrane.rigid.loops import LoopModel
 
 from ..engines.mujoco_loops import MJ_MAXIMP, MujocoLoops
 from ..engines.pinocchio_loops import PinocchioLoops
@@ -330,7 +331,7 @@ def _min_norm(g: np.ndarray, r: np.ndarray) -> np.ndarray:
     try:
         low = np.linalg.cholesky(a)
         rcond = linalg.lapack.dpocon(low, float(np.abs(a).sum(axis=0).max()), uplo="L")[0]
-        if rcond > 1e-12:  # bgcrane.loops.KKT_RCOND_MIN's reasoning
+        if rcond > 1e-12:  # bgcrane.rigid.loops.KKT_RCOND_MIN's reasoning
             return gl.T @ np.linalg.solve(low.T, np.linalg.solve(low, r[live]))
     except np.linalg.LinAlgError:
         pass
@@ -544,7 +545,8 @@ def loops_stage(run, model, opts, fig_dir: Path | None) -> None:
                 "loops",
                 max(errs),
                 dynamics_bound,
-                f"bgcrane.loops (Cholesky/SVD of the index-1 KKT, exact γ, min-norm λ) against "
+                "bgcrane.rigid.loops (Cholesky/SVD of the index-1 KKT, exact γ, min-norm λ) "
+                "against "
                 "Pinocchio's constraintDynamics (proximal, μ = 1e-10) at states assembled by "
                 f"Newton, random efforts, {reason}. " + tolerance("loop_dynamics").why,
                 max(errs) <= dynamics_bound,

@@ -153,8 +153,8 @@ def bench_static(*, batch: int = 100_000, repeats: int = 3, seed: int = 0) -> di
     import pinocchio as pin
 
     import bgcrane
-    from bgcrane import closed_form as cf
     from bgcrane import fast
+    from bgcrane.rigid import closed_form as cf
 
     model = bgcrane.load("crane")
     params = cf.crane_params(model.chain)
@@ -234,7 +234,7 @@ GENERIC_MODELS = (
     ("panda (9-joint tree)", "tests/data/robots/panda.urdf"),
 )
 
-#: bgcrane.kernels function -> the Pinocchio call it is timed against (one call per state).
+#: bgcrane.rigid.kernels function -> the Pinocchio call it is timed against (one call per state).
 #: Floating-base models of the static section (a free-flyer root; rollouts are fixed-base).
 GENERIC_FLOATING = (("solo12 (free-flyer quadruped)", "tests/data/robots/solo12.urdf"),)
 
@@ -260,7 +260,7 @@ GENERIC_PEERS = {
 
 def bench_generic(*, batch: int = 100_000, repeats: int = 3, seed: int = 0) -> dict[str, object]:
     """Every model's public batched dynamics (``bgcrane.load(path).mass_matrix`` etc.,
-    :data:`PUBLIC`: large batches run :class:`bgcrane.kernels.ModelKernels`, the ``auto``
+    :data:`PUBLIC`: large batches run :class:`bgcrane.rigid.kernels.ModelKernels`, the ``auto``
     backend on every core; :data:`GENERIC_MODELS` and the free-flyer :data:`GENERIC_FLOATING`)
     over ``batch`` random states against Pinocchio's Python per-call
     loop (:data:`GENERIC_PEERS`; each result stored, configurations converted to Pinocchio's
@@ -283,8 +283,8 @@ def bench_generic(*, batch: int = 100_000, repeats: int = 3, seed: int = 0) -> d
     import pinocchio as pin
 
     import bgcrane
-    from bgcrane.kernels import ModelKernels
-    from bgcrane.model import KERNEL_BATCH
+    from bgcrane.rigid.kernels import ModelKernels
+    from bgcrane.rigid.model import KERNEL_BATCH
 
     from ..engines.pinocchio_backend import PinocchioModel
 
@@ -468,7 +468,7 @@ def bench_generic_rollout(
 ) -> dict[str, object]:
     """RK4 rollouts of every model of :data:`GENERIC_MODELS` (joint damping, efforts held per
     step: each joint's gravity load at the start times a random 0.5-1.5 per step):
-    :meth:`bgcrane.kernels.ModelKernels.rollout` against ``mujoco.rollout``
+    :meth:`bgcrane.rigid.kernels.ModelKernels.rollout` against ``mujoco.rollout``
     on MuJoCo's import of the same URDF (efforts as ``qfrc_applied``), at 1 and 2 threads,
     interleaved, medians; every state compared.
 
@@ -480,7 +480,7 @@ def bench_generic_rollout(
     from mujoco import rollout as mj_rollout
 
     import bgcrane
-    from bgcrane.kernels import ModelKernels
+    from bgcrane.rigid.kernels import ModelKernels
 
     out: dict[str, object] = {"batch": batch, "steps": steps, "dt_s": DT_S, "models": {}}
     for label, where in GENERIC_MODELS:
@@ -1316,7 +1316,7 @@ def format_generic(g: dict | None, verdict: str = "", cpp: str = "", first: str 
         return []
     lines = [
         f"1b. every model's dynamics, bgcrane.load(path).<method> (its generated kernels, "
-        f"bgcrane.kernels), batch {g['batch']}, ns per configuration (Pinocchio's Python "
+        f"bgcrane.rigid.kernels), batch {g['batch']}, ns per configuration (Pinocchio's Python "
         "per-call loop; speedup):"
     ]
     for label, m in g["models"].items():
@@ -1376,7 +1376,7 @@ def format_generic_rollout(g: dict | None, verdict: str = "") -> list[str]:
     if not g:
         return []
     lines = [
-        f"2b. every model's RK4 rollouts (bgcrane.kernels), {g['batch']} states x "
+        f"2b. every model's RK4 rollouts (bgcrane.rigid.kernels), {g['batch']} states x "
         f"{g['steps']} steps, dt {g['dt_s'] * 1e3:g} ms, damping and held efforts, vs "
         "mujoco.rollout on MuJoCo's import of the URDF (env-steps/s):"
     ]

@@ -169,7 +169,7 @@ CHAOS_LIMIT = 1e-9
 
 def user_rollout(run, model, opts, fig_dir: Path | None) -> None:
     """A user's URDF + MJCF: free motion from a seeded random state, both sides, same step."""
-    from bgcrane.chain_system import ChainSystem
+    from bgcrane.rigid.chain_system import ChainSystem
 
     from ..engines import mujoco_backend
     from .rollouts import _native_post, energy_metrics, integrate_native, trajectory_errors
@@ -264,7 +264,7 @@ INTRO = (
     "which the two sides differ beyond round-off and the generalized-force part that "
     "differs most there. The native side steps on bgcrane's compiled kernels where it has "
     "them (the crane with its wire and payload on bgcrane.fast.CraneRollout, the feedback "
-    "controller traced into the kernel; the chains on bgcrane.kernels.ModelKernels; JSON "
+    "controller traced into the kernel; the chains on bgcrane.rigid.kernels.ModelKernels; JSON "
     "native_backend), held by the tests to the Python integrator (bgcrane.numerics.integrators) it "
     "stands in for."
 )

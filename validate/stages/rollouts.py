@@ -107,7 +107,7 @@ def run_native(
     ``backend``: ``"auto"`` runs RK4 on the compiled kernels where they exist
     (:func:`bgcrane.fast.integrate_compiled`: the crane with its wire and payload on
     :class:`bgcrane.fast.CraneRollout`, its feedback controller traced into the kernel, and
-    the chains on :meth:`bgcrane.kernels.ModelKernels.rollout`), else (Euler, no numba or C
+    the chains on :meth:`bgcrane.rigid.kernels.ModelKernels.rollout`), else (Euler, no numba or C
     compiler, another controller) the Python integrator; ``"python"`` always
     :func:`bgcrane.numerics.integrators.integrate` on the scenario's system, the reference the tests
     hold the compiled path to.

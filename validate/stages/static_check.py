@@ -6,9 +6,9 @@ from pathlib import Path
 
 import numpy as np
 
-from bgcrane import closed_form
 from bgcrane.errors import InputError
-from bgcrane.model import Model
+from bgcrane.rigid import closed_form
+from bgcrane.rigid.model import Model
 
 from ..engines.pinocchio_backend import PinocchioModel
 from ..report.html import Figure, Paragraph, Section, Table
@@ -383,7 +383,7 @@ def static_stage(run: ModelRun, model, opts: RunOptions, fig_dir: Path | None) -
                 f"joints), nq = {model.nq}; v = (linear and angular velocity in the root's "
                 f"local axes, joint rates), nv = {model.nv}. The root's states are a random "
                 "position within 1 m and a uniformly random orientation; C is Echeandia and "
-                "Wensing's for quasi-velocities (bgcrane.floating); Ṁ − 2C is checked along "
+                "Wensing's for quasi-velocities (bgcrane.rigid.floating); Ṁ − 2C is checked along "
                 "the exponential map (FloatingModel.integrate), not along q + v dt."
             ),
         )

@@ -3,7 +3,7 @@
 Each ``*_params`` function reads the parameters from a loaded chain and checks that the chain
 fits the assumptions of the closed form (joint axes, centres of mass on the link axes, principal
 axes aligned with the link frames); each ``*_dynamics`` function returns M, C, g and V for a
-batch of states. They are checked against the generic builder of :mod:`bgcrane.model`.
+batch of states. They are checked against the generic builder of :mod:`bgcrane.rigid.model`.
 
 Angle conventions (those of the shipped URDF files):
 
@@ -22,7 +22,7 @@ import numpy as np
 
 from bgcrane.errors import InputError
 from bgcrane.io.urdf import Body, Chain, Frame, Joint
-from bgcrane.model import STANDARD_GRAVITY_M_S2
+from bgcrane.rigid.model import STANDARD_GRAVITY_M_S2
 
 __all__ = [
     "ArmParams",

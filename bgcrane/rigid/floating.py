@@ -16,7 +16,7 @@ Coordinates (Pinocchio's ``JointModelFreeFlyer``; MuJoCo's free joint differs, s
 
 The root link (with every link welded to it) is a body of its own; the joints' bodies follow.
 Everything is computed in the root frame, where the joints' kinematics are those of the fixed
-tree (:class:`bgcrane.model.Kinematics`) and the root's six motion axes are constant.
+tree (:class:`bgcrane.rigid.model.Kinematics`) and the root's six motion axes are constant.
 
 The Coriolis matrix is the one of Echeandia and Wensing (2021, "Numerical methods to compute
 the Coriolis matrix and Christoffel symbols for rigid-body systems", J. Comput. Nonlinear
@@ -36,7 +36,15 @@ import numpy as np
 
 from bgcrane.errors import InputError, ModelStructureError
 from bgcrane.io.urdf import Chain, load_chain
-from bgcrane.model import (
+from bgcrane.numerics.spatial import (
+    QUATERNION_TOLERANCE,
+    check_root_quaternions,
+    crf,
+    crm,
+    skew,
+    spatial_inertia_world,
+)
+from bgcrane.rigid.model import (
     Kinematics,
     RobotDescription,
     _mv,
@@ -49,15 +57,7 @@ from bgcrane.model import (
     regular_somewhere,
     subtree_sums,
 )
-from bgcrane.newton_euler import configuration_rate, quaternion_rotation, unit_quaternion
-from bgcrane.numerics.spatial import (
-    QUATERNION_TOLERANCE,
-    check_root_quaternions,
-    crf,
-    crm,
-    skew,
-    spatial_inertia_world,
-)
+from bgcrane.rigid.newton_euler import configuration_rate, quaternion_rotation, unit_quaternion
 
 __all__ = [
     "NQ_ROOT",
@@ -266,8 +266,8 @@ class FloatingModel(RobotDescription):
         """C(q, v) of Echeandia and Wensing (module docstring; as ``computeCoriolisMatrix``):
         C v is the Coriolis, centrifugal and gyroscopic bias, Ṁ − 2C is skew-symmetric.
         Shape (nv, nv) or (batch, nv, nv); batches of
-        :data:`bgcrane.model.KERNEL_BATCH` or more run the compiled kernel (the same C,
-        O(n²) in link frames: :func:`bgcrane.newton_euler.coriolis_matrix`)."""
+        :data:`bgcrane.rigid.model.KERNEL_BATCH` or more run the compiled kernel (the same C,
+        O(n²) in link frames: :func:`bgcrane.rigid.newton_euler.coriolis_matrix`)."""
         single, qb, (vb,) = self._args(q, ("v", v))
         fast = self._kernel(qb.shape[0])
         if fast is not None:
@@ -435,7 +435,7 @@ class FloatingModel(RobotDescription):
         return self._out(single, self._qdot(qb, vb))
 
     def _qdot(self, qb, vb):
-        # the compiled rollout's formula (bgcrane.newton_euler), on the batch's columns
+        # the compiled rollout's formula (bgcrane.rigid.newton_euler), on the batch's columns
         return np.stack(configuration_rate(list(qb.T), list(vb.T)), axis=1)
 
     @staticmethod
@@ -450,8 +450,8 @@ class FloatingModel(RobotDescription):
         normalized after each step (fourth order; the normalization changes it by O(dt⁵)).
 
         When ``fast`` holds, a C compiler works and the rollout evaluates the dynamics at
-        least :data:`bgcrane.model.KERNEL_BATCH` times (batch × steps × 4 stages: one state
-        over 512 steps), it runs the compiled loop (:meth:`bgcrane.kernels.ModelKernels.
+        least :data:`bgcrane.rigid.model.KERNEL_BATCH` times (batch × steps × 4 stages: one state
+        over 512 steps), it runs the compiled loop (:meth:`bgcrane.rigid.kernels.ModelKernels.
         rollout`: the same stages from the same formulas, traced), else these numpy stages.
 
         Args:

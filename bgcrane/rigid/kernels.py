@@ -1,6 +1,6 @@
 """Compiled dynamics of any robot file: the recursive algorithms traced for one model.
 
-:mod:`bgcrane.newton_euler` holds the algorithms once, in scalar arithmetic over link frames:
+:mod:`bgcrane.rigid.newton_euler` holds the algorithms once, in scalar arithmetic over link frames:
 Newton-Euler (RNEA) on a kinematic tree, the composite-rigid-body algorithm (CRBA) for M and
 Featherstone's sparse Lᵀ D L solve. :class:`ModelKernels` runs them for one model in one of
 two ways, from that one source:
@@ -29,17 +29,17 @@ The functions (each over a batch, the last axis n = the model's dof):
 * ``static_terms(q, v)`` (M, C q̇, g) in one pass (the joint frames and their sines shared),
   as :func:`bgcrane.fast.crane_static_terms` gives them for the crane;
 * ``coriolis_matrix(q, v)`` C(q, q̇) (batch, n, n): Christoffel's on a fixed base,
-  Echeandia and Wensing's on a free flyer (:func:`bgcrane.newton_euler.coriolis_matrix`,
+  Echeandia and Wensing's on a free flyer (:func:`bgcrane.rigid.newton_euler.coriolis_matrix`,
   O(n²) in link frames: the composite inertia, its rate and the subtree's momentum carried
   up, no ∂M/∂q);
 * ``rollout(q0, v0, ...)``: RK4 over a batch of initial states (:meth:`ModelKernels.rollout`).
 
 Revolute, continuous and prismatic joints, chains and trees (the loader's models), on a
-fixed base or a free flyer (:class:`bgcrane.floating.FloatingModel`, Pinocchio's q, v and
+fixed base or a free flyer (:class:`bgcrane.rigid.floating.FloatingModel`, Pinocchio's q, v and
 wrench order; its rollouts integrate the root quaternion in R⁴ and normalize it, as
-:meth:`bgcrane.floating.FloatingModel.rollout` does); the model's gravity.
-:class:`bgcrane.model.Model` (and ``FloatingModel``) runs them for batches of at least
-:data:`bgcrane.model.KERNEL_BATCH` states (:meth:`bgcrane.model.Model.kernels`); its
+:meth:`bgcrane.rigid.floating.FloatingModel.rollout` does); the model's gravity.
+:class:`bgcrane.rigid.model.Model` (and ``FloatingModel``) runs them for batches of at least
+:data:`bgcrane.rigid.model.KERNEL_BATCH` states (:meth:`bgcrane.rigid.model.Model.kernels`); its
 spatial-algebra path (``Model.fast = False``, and every smaller batch) is the reference the
 tests hold these kernels to, and both are checked against Pinocchio.
 """
@@ -55,7 +55,18 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from bgcrane.errors import InputError
-from bgcrane.newton_euler import (
+from bgcrane.numerics.codegen import (
+    TRACE_OPS,
+    Trace,
+    _c_expr,
+    _operand,
+    compile_module,
+    live_lines,
+    resolve_backend,
+)
+from bgcrane.numerics.compiler import build_c_library, c_compiler
+from bgcrane.numerics.spatial import check_root_quaternions
+from bgcrane.rigid.newton_euler import (
     bias,
     configuration_rate,
     coriolis_matrix,
@@ -68,17 +79,6 @@ from bgcrane.newton_euler import (
     solve_mass_matrix,
     unit_quaternion,
 )
-from bgcrane.numerics.codegen import (
-    TRACE_OPS,
-    Trace,
-    _c_expr,
-    _operand,
-    compile_module,
-    live_lines,
-    resolve_backend,
-)
-from bgcrane.numerics.compiler import build_c_library, c_compiler
-from bgcrane.numerics.spatial import check_root_quaternions
 
 __all__ = [
     "C_LIBRARIES",
@@ -112,7 +112,7 @@ _SIGNATURE = "void(f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1])"
 #: ``coriolis_force`` and ``gravity``, and ``rollout`` the block of ``forward_dynamics``, in
 #: the same library (:data:`C_BLOCKS`). A call compiles the library of its kernel. The
 #: Coriolis matrix, two thirds the size of either (it shares no block), is a third, so that
-#: :meth:`bgcrane.model.Model.coriolis_matrix` compiles it alone.
+#: :meth:`bgcrane.rigid.model.Model.coriolis_matrix` compiles it alone.
 C_LIBRARIES = (
     ("mass_matrix", "gravity", "coriolis_force", "bias", "static_terms"),
     ("inverse_dynamics", "forward_dynamics", "rollout"),
@@ -127,8 +127,8 @@ C_BLOCKS = {
 
 #: The blocks a free flyer's rollout calls: the root quaternion divided by its norm (each
 #: stage's, and the state's after each step), dq/dt and the forward dynamics (traced from
-#: :func:`bgcrane.newton_euler.unit_quaternion` and :func:`~bgcrane.newton_euler.
-#: configuration_rate`, as :meth:`bgcrane.floating.FloatingModel.rollout` computes them).
+#: :func:`bgcrane.rigid.newton_euler.unit_quaternion` and :func:`~bgcrane.rigid.newton_euler.
+#: configuration_rate`, as :meth:`bgcrane.rigid.floating.FloatingModel.rollout` computes them).
 FLOATING_ROLLOUT_BLOCKS = ("unit_quaternion", "configuration_rate", "forward_dynamics")
 
 #: Rows of a batch one pass of a generated C kernel computes, as one vector per scalar
@@ -140,7 +140,7 @@ class ModelKernels:
     """The dynamics of one model over batches, compiled (numba) or vectorized (numpy).
 
     Args:
-        model: a :class:`bgcrane.model.Model` with a fixed base.
+        model: a :class:`bgcrane.rigid.model.Model` with a fixed base.
         backend: ``"c"``, ``"numba"``, ``"numpy"`` or ``"auto"`` (C when a compiler works,
             else numba when it imports, else numpy).
         threads: threads a batch is split over (numba); default all cores.
@@ -161,7 +161,7 @@ class ModelKernels:
         self, model, *, backend: str = "auto", threads: int | None = None, lanes: int = LANES
     ):
         self.model = model
-        #: A free-flyer root (:class:`bgcrane.floating.FloatingModel`): q (batch, nq = n + 7),
+        #: A free-flyer root (:class:`bgcrane.rigid.floating.FloatingModel`): q (batch, nq = n + 7),
         #: v, accelerations, efforts and results (batch, nv = n + 6), Pinocchio's order.
         self.floating = bool(getattr(model, "floating", False))
         self.nq = int(model.nq) if self.floating else int(model.dof)
@@ -291,7 +291,9 @@ class ModelKernels:
         """The generated module: one loop over the batch per kernel, the traced body inside,
         ``name(q, v, x, out)`` with q, v, x (batch, n) and out (batch, size) C-contiguous."""
         n = self.n
-        parts = [f'"""Kernels of {self.model.name!r} generated by bgcrane.kernels (n = {n})."""']
+        parts = [
+            f'"""Kernels of {self.model.name!r} generated by bgcrane.rigid.kernels (n = {n})."""'
+        ]
         for name in FUNCTIONS:
             (q, v, x), lines, outs, used = self._traced(name)
             body = [f"def {name}(q, v, x, out):", "    for b in range(q.shape[0]):"]
@@ -400,7 +402,8 @@ class ModelKernels:
                 raise InputError("kernel", f"one of {sorted(FUNCTIONS)} or 'rollout'", fname)
         blocks = dict.fromkeys(b for f in names for b in self._blocks(f))
         parts = [
-            f"/* Kernels of {self.model.name!r} generated by bgcrane.kernels (n = {self.n}). */",
+            f"/* Kernels of {self.model.name!r} generated by bgcrane.rigid.kernels (n = {self.n}). "
+            "*/",
             f"#define BG_LANES {self.lanes}",
             _C_PRELUDE,
             *(self._c_block(b) for b in blocks),
@@ -567,7 +570,7 @@ class ModelKernels:
     def coriolis_matrix(self, q, v) -> np.ndarray:
         """C(q, q̇), shape (n, n) or (batch, n, n) [kg m²/s, kg m/s, kg/s]: C q̇ the velocity
         part of the bias, Ṁ − 2C skew; the Christoffel form on a fixed base, Echeandia and
-        Wensing's on a free flyer (:func:`bgcrane.newton_euler.coriolis_matrix`, O(n²))."""
+        Wensing's on a free flyer (:func:`bgcrane.rigid.newton_euler.coriolis_matrix`, O(n²))."""
         return self._run("coriolis_matrix", q, v)
 
     # -- rollouts ---------------------------------------------------------------------------
@@ -580,7 +583,7 @@ class ModelKernels:
         kernels it advances :data:`LANES` rows at once, one vector of lanes per state; each
         row's trajectory is bitwise the scalar loop's.
 
-        On a free flyer, the stages of :meth:`bgcrane.floating.FloatingModel.rollout`: y =
+        On a free flyer, the stages of :meth:`bgcrane.rigid.floating.FloatingModel.rollout`: y =
         (q, v), each stage's rates (dq/dt, q̈) at q with its root quaternion divided by its
         norm (the blocks of :data:`FLOATING_ROLLOUT_BLOCKS`), the quaternion integrated in R⁴
         and divided by its norm after each step."""
@@ -777,15 +780,15 @@ void rollout(const double *y0, const double *tau, const double *d, long per_step
         """Fixed-step RK4 rollouts of a batch, joint efforts held over each step.
 
         q̈ = M⁻¹ (τ − D q̇ − C q̇ − g), the stages of :func:`bgcrane.numerics.integrators.rk4_step`.
-        On a free flyer, y = (q, v) with dq/dt = :func:`bgcrane.newton_euler.
+        On a free flyer, y = (q, v) with dq/dt = :func:`bgcrane.rigid.newton_euler.
         configuration_rate`, the root quaternion integrated in R⁴ and divided by its norm in
-        each stage's rates and after each step (:meth:`bgcrane.floating.FloatingModel.
+        each stage's rates and after each step (:meth:`bgcrane.rigid.floating.FloatingModel.
         rollout`). On the ``c`` backend one compiled loop per batch row (threads over rows);
         otherwise a numpy RK4 over the batch, calling :meth:`forward_dynamics`.
 
         Args:
             q0, v0: initial states (batch, nq) and (batch, n) [rad, m; rad/s, m/s] (nq = n
-                on a fixed base; a free flyer's q and v: :mod:`bgcrane.floating`).
+                on a fixed base; a free flyer's q and v: :mod:`bgcrane.rigid.floating`).
             dt_s: step [s]. steps: number of steps.
             tau: efforts [N m, N]: None (zero), (batch, n) held throughout, or
                 (batch, steps, n), row k held over step k.

@@ -1,7 +1,7 @@
 """Closed kinematic loops: a tree with loop-closure constraints, its rigid constrained dynamics.
 
 A mechanism with loops (a four-bar, a slider-crank, a crane whose cylinders are bodies pinned
-at both ends) is described as a spanning tree of 1-DOF joints (:class:`bgcrane.model.Model`,
+at both ends) is described as a spanning tree of 1-DOF joints (:class:`bgcrane.rigid.model.Model`,
 Pinocchio's conventions) plus closures Φ(q) = 0 (:class:`bgcrane.io.mjcf.Closure`: two anchors
 that coincide, as points or as frames). The constrained Lagrange equations (index 1)::
 
@@ -35,8 +35,13 @@ from scipy import linalg
 
 from bgcrane.errors import InputError, NumericalError
 from bgcrane.io.mjcf import Closure, MjcfModel, Spring, load_mjcf
-from bgcrane.loop_kernels import LoopKernels, LoopStructure, reference_dynamics, reference_terms
-from bgcrane.model import Model
+from bgcrane.rigid.loop_kernels import (
+    LoopKernels,
+    LoopStructure,
+    reference_dynamics,
+    reference_terms,
+)
+from bgcrane.rigid.model import Model
 
 __all__ = ["STABILISATIONS", "LoopDynamics", "LoopModel", "LoopTrajectory"]
 
@@ -113,7 +118,7 @@ class LoopModel:
         mjcf: the description (:func:`bgcrane.io.mjcf.load_mjcf`).
 
     Attributes:
-        model: the spanning tree's dynamics (:class:`bgcrane.model.Model`, with the file's
+        model: the spanning tree's dynamics (:class:`bgcrane.rigid.model.Model`, with the file's
             gravity).
         closures, springs, motors: as in the file.
         n: tree degrees of freedom. m: closure equations (3 per point, 6 per frame).
@@ -128,7 +133,7 @@ class LoopModel:
         self.motors = mjcf.motors
         self.n = mjcf.chain.dof
         self.m = mjcf.constraint_rows
-        # The terms' one source (bgcrane.loop_kernels), compiled on first use when a C
+        # The terms' one source (bgcrane.rigid.loop_kernels), compiled on first use when a C
         # compiler works (self._kern: the LoopKernels, False without a compiler).
         self._structure = LoopStructure.of(mjcf)
         self._nframes = self._structure.frames
@@ -161,7 +166,7 @@ class LoopModel:
         return arr
 
     def _kernels(self):
-        """The compiled terms (:class:`bgcrane.loop_kernels.LoopKernels`), or None without a
+        """The compiled terms (:class:`bgcrane.rigid.loop_kernels.LoopKernels`), or None without a
         C compiler (then the same source runs on Python floats)."""
         if self._kern is None:
             self._kern = LoopKernels.build(self._structure) or False
@@ -183,7 +188,7 @@ class LoopModel:
 
     def _closure_terms(self, q, v=None, *, need_jacobian: bool = True):
         """(Φ (m,), G (m, n), γ (m,) or empty without v, spring lengths, spring efforts (n,)
-        or None without v), from :func:`bgcrane.loop_kernels.kinematics` (compiled: ~4 µs
+        or None without v), from :func:`bgcrane.rigid.loop_kernels.kinematics` (compiled: ~4 µs
         a call for a 7-joint model, against 0.2-0.4 ms for the vectorised numpy it
         replaced)."""
         q = self._vec("q", q, self.n)
@@ -298,7 +303,7 @@ class LoopModel:
         return LoopDynamics(qdd, lam, g.T @ lam, rank, phi, terms["gv"].copy())
 
     def _dynamics_terms(self, q, v, x, a2: float, b2: float, phi_rot):
-        """:func:`bgcrane.loop_kernels.dynamics_terms` (compiled, with the Cholesky solve on
+        """:func:`bgcrane.rigid.loop_kernels.dynamics_terms` (compiled, with the Cholesky solve on
         the kernel's rows, ``solved``; else on Python floats, ``solved`` None), as arrays."""
         q = self._vec("q", q, self.n)
         if phi_rot is None:
@@ -537,11 +542,11 @@ def _rcond(low: np.ndarray, k: np.ndarray) -> float:
 def _solve_kkt(st: LoopStructure, terms: dict, g: np.ndarray, solved: tuple | None):
     """q̈, min-norm λ and the rank of M q̈ − Gᵀλ = f, G q̈ = γ (M symmetric positive definite).
 
-    ``terms`` holds M (``m``), f, γ (:func:`bgcrane.loop_kernels.dynamics_terms`) and, when
+    ``terms`` holds M (``m``), f, γ (:func:`bgcrane.rigid.loop_kernels.dynamics_terms`) and, when
     the compiled kernel solved on the rows ``solved``, its ``qdd``, ``lam``, ``chol``, ``k``.
     Rows of G that vanish (a planar loop's out-of-plane equations) get λ = 0, as the
     minimum-norm solution gives them; the rest are solved by the Cholesky factor of
-    K = G M⁻¹ Gᵀ (:func:`bgcrane.loop_kernels.kkt_cholesky` compiled, on the rows that are
+    K = G M⁻¹ Gᵀ (:func:`bgcrane.rigid.loop_kernels.kkt_cholesky` compiled, on the rows that are
     not structurally zero; LAPACK's when this state's live rows differ, or without a C
     compiler) when its reciprocal condition number (LAPACK's estimate) is above
     :data:`KKT_RCOND_MIN`, else (a redundant set, a singular position) by the singular values of

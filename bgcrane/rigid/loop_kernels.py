@@ -1,4 +1,4 @@
-"""The closed-loop terms of :mod:`bgcrane.loops`, written once and compiled for one model.
+"""The closed-loop terms of :mod:`bgcrane.rigid.loops`, written once and compiled for one model.
 
 One source, in scalar arithmetic over the bodies (the math hooks of
 :func:`bgcrane.numerics.codegen.ops_for`; no branch on a state's value), for:
@@ -7,17 +7,17 @@ One source, in scalar arithmetic over the bodies (the math hooks of
   closures, the rows of G (anchors' relative velocity, linear then angular, world axes),
   γ = −Ġ q̇ from the bodies' bias accelerations (q̈ = 0), the springs' lengths and joint
   efforts;
-* :func:`dynamics_terms`: those with the tree's M and h (:func:`bgcrane.newton_euler.
-  mass_matrix` and :func:`~bgcrane.newton_euler.bias`, the tree kernels' source), the total
+* :func:`dynamics_terms`: those with the tree's M and h (:func:`bgcrane.rigid.newton_euler.
+  mass_matrix` and :func:`~bgcrane.rigid.newton_euler.bias`, the tree kernels' source), the total
   effort f = τ − h + springs and the Baumgarte-corrected γ;
 * :func:`kkt_cholesky`: the index-1 solve on given rows of G, λ = K⁻¹ (γ − G M⁻¹ f) with
   K = G M⁻¹ Gᵀ by its Cholesky factor (M⁻¹ by the tree's sparse Lᵀ D L,
-  :func:`bgcrane.newton_euler.solve_mass_matrix`), q̈ = M⁻¹ (f + Gᵀ λ).
+  :func:`bgcrane.rigid.newton_euler.solve_mass_matrix`), q̈ = M⁻¹ (f + Gᵀ λ).
 
 :class:`LoopKernels` evaluates them on Python floats (the reference path, one state at a
 time) or traces them (:class:`bgcrane.numerics.codegen.Trace`) into straight-line C with the model's
 numbers folded in (structural zeros vanish: a planar loop's out-of-plane rows are exact
-zeros, a tree's unrelated branches never meet), compiled by :func:`bgcrane.kernels.
+zeros, a tree's unrelated branches never meet), compiled by :func:`bgcrane.rigid.kernels.
 build_c_library` (cached on disk) and called through ctypes. The C is scalar IEEE code in the
 traced order (no fused multiply-adds), libm's cos, sin and sqrt as Python's ``math`` calls
 them, so both paths give the same numbers (``tests/test_loop_kernels.py`` measures it).
@@ -35,8 +35,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from bgcrane.errors import InputError
-from bgcrane.kernels import _snapped
-from bgcrane.newton_euler import bias, link_constants, link_frames, mass_matrix, solve_mass_matrix
 from bgcrane.numerics.codegen import (
     SCALAR_OPS,
     TRACE_OPS,
@@ -46,6 +44,14 @@ from bgcrane.numerics.codegen import (
     live_lines,
 )
 from bgcrane.numerics.compiler import build_c_library, c_compiler
+from bgcrane.rigid.kernels import _snapped
+from bgcrane.rigid.newton_euler import (
+    bias,
+    link_constants,
+    link_frames,
+    mass_matrix,
+    solve_mass_matrix,
+)
 
 __all__ = ["LoopKernels", "LoopStructure", "dynamics_terms", "kinematics", "kkt_cholesky"]
 
@@ -101,8 +107,8 @@ class LoopStructure:
     """What the terms read of a loop model, as Python numbers and tuples.
 
     Attributes:
-        links: :func:`bgcrane.newton_euler.link_constants` of the tree (snapped as the tree
-            kernels snap them, :data:`bgcrane.kernels.SNAP`). parents: the tree's parents.
+        links: :func:`bgcrane.rigid.newton_euler.link_constants` of the tree (snapped as the tree
+            kernels snap them, :data:`bgcrane.rigid.kernels.SNAP`). parents: the tree's parents.
         gravity: gravity [m/s²], 3 floats.
         closures: per closure (body1, anchor1 (R 3×3, p 3), body2, anchor2, is_frame);
             body −1 is the world.
@@ -175,7 +181,7 @@ def joint_values(st: LoopStructure, q, ops) -> list:
 def kinematics(st: LoopStructure, joints, v=None, ops=SCALAR_OPS) -> dict:
     """The closure and spring terms at one state, as lists (floats or tracers).
 
-    Body poses down the tree from :func:`bgcrane.newton_euler.link_frames` (R_i = R_p Q_i,
+    Body poses down the tree from :func:`bgcrane.rigid.newton_euler.link_frames` (R_i = R_p Q_i,
     p_i = p_p + R_p p_i'), joint columns S_j = (p_j × a_j, a_j) (revolute) or (a_j, 0)
     (prismatic) with a_j = R_j axis, spatial velocities V_i = V_p + S_i q̇_i and bias
     accelerations A_i = A_p + V_i × S_i q̇_i (world axes, at the world origin). A point x of
@@ -245,7 +251,7 @@ def kinematics(st: LoopStructure, joints, v=None, ops=SCALAR_OPS) -> dict:
         xdot = _add(lin, _cross(w, x))
         return [*_add(a, _add(_cross(alpha, x), _cross(w, xdot))), *alpha]
 
-    # gravity's potential V = −Σ m_i g · c_i (Pinocchio's zero, as bgcrane.model's)
+    # gravity's potential V = −Σ m_i g · c_i (Pinocchio's zero, as bgcrane.rigid.model's)
     coms = [_add(poss[i], _mat_vec(rots[i], link.com_m)) for i, link in enumerate(st.links)]
     potential = _series_sum(-(link.mass_kg * _dot(st.gravity, coms[i]))
                             for i, link in enumerate(st.links))  # fmt: skip
@@ -385,7 +391,7 @@ def _is_zero(x) -> bool:
 
 class _Zero(float):
     """A structural zero of a right-hand side: 0.0 that stays itself through the arithmetic of
-    :func:`bgcrane.newton_euler.solve_mass_matrix` (0 / d = 0, 0 · x = 0, 0 ± 0 = 0), so that
+    :func:`bgcrane.rigid.newton_euler.solve_mass_matrix` (0 / d = 0, 0 · x = 0, 0 ± 0 = 0), so that
     M⁻¹ of a sparse column stays sparse in the trace; the tracer's own folding (x · 0 = 0,
     x − 0 = x, 0 − x = −x) sees it as the number 0. Exact for the nonzero pivots of a
     positive definite M (only the sign of a zero may differ)."""
@@ -479,7 +485,7 @@ class LoopKernels:
                 f"void {name}(const double *in, double *out) {{ blk_{name}(in, out); }}\n"
             )
         self.inputs = {k: len(v) for k, v in inputs.items()}
-        header = "/* Loop terms generated by bgcrane.loop_kernels. */\n#include <math.h>\n"
+        header = "/* Loop terms generated by bgcrane.rigid.loop_kernels. */\n#include <math.h>\n"
         self.source = header + "\n".join(sources)
         path = build_c_library(self.source)
         self._lib = ctypes.CDLL(str(path))

@@ -315,7 +315,7 @@ def root_link(body) -> LinkConstants:
 
 def quaternion_rotation(x, y, z, w):
     """The rotation matrix of a unit quaternion (x, y, z, w), 3 rows of 3 (the one source of
-    :func:`bgcrane.floating.quaternion_to_rotation` and the floating-base kernels)."""
+    :func:`bgcrane.rigid.floating.quaternion_to_rotation` and the floating-base kernels)."""
     return (
         (1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)),
         (2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)),
@@ -332,7 +332,7 @@ def unit_quaternion(x, y, z, w, sqrt):
 
 
 def configuration_rate(q, v) -> list:
-    """dq/dt of a free-flyer tree (Pinocchio's coordinates, :mod:`bgcrane.floating`): the
+    """dq/dt of a free-flyer tree (Pinocchio's coordinates, :mod:`bgcrane.rigid.floating`): the
     root origin's R v (v in root axes, R the root quaternion's rotation), the quaternion's
     ½ q ⊗ (ω, 0) (ω in root axes), then the joint rates.
 
@@ -360,7 +360,7 @@ def floating_parents(parents) -> tuple[int, ...]:
 
 def floating_inverse_dynamics(root, links, joints, rotation, v, a, gravity, parents) -> list:
     """Newton-Euler of a tree on a free-flyer root, in Pinocchio's conventions
-    (:mod:`bgcrane.floating`): the nv = n + 6 generalized efforts, the root's wrench
+    (:mod:`bgcrane.rigid.floating`): the nv = n + 6 generalized efforts, the root's wrench
     (force; moment about the root origin, root axes) first.
 
     Args:
@@ -507,7 +507,7 @@ def coriolis_matrix(links, joints, qd, parents=None, root=None) -> list:
     in O(n²), link frames: on a fixed base the Christoffel form, C_ij = Σ_k Γ_ijk q̇_k with
     Γ_ijk = ½(∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i); on a free flyer (``root``) the
     matrix of Echeandia and Wensing (2021) for the root's local twist, as
-    :class:`bgcrane.floating.FloatingModel` and Pinocchio's ``computeCoriolisMatrix``.
+    :class:`bgcrane.rigid.floating.FloatingModel` and Pinocchio's ``computeCoriolisMatrix``.
 
     The construction (exact: no derivative is taken numerically). Echeandia and Wensing's
     ``C = Σ_i J_iᵀ (I_i J̇_i + B(I_i, V_i) J_i)`` (J̇_i's column a being V_a × S_a, the

@@ -7,12 +7,12 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from bgcrane import closed_form as cf
 from bgcrane.errors import InputError, NumericalError
+from bgcrane.rigid import closed_form as cf
 
 __all__ = ["DYNAMICS", "ChainSystem", "solve_small"]
 
-#: Ways to evaluate M, C, g: the closed forms of :mod:`bgcrane.closed_form` (fast, shipped
+#: Ways to evaluate M, C, g: the closed forms of :mod:`bgcrane.rigid.closed_form` (fast, shipped
 #: models only) or the generic :class:`bgcrane.Model` (any chain).
 DYNAMICS = ("closed_form", "model")
 

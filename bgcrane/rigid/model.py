@@ -10,8 +10,8 @@ import numpy as np
 
 from bgcrane.errors import InputError, ModelStructureError, NumericalError
 from bgcrane.io.urdf import Chain, load_chain
-from bgcrane.newton_euler import bias, link_constants, root_terms
 from bgcrane.numerics.spatial import axis_rotation, crf, crm, spatial_inertia_world
+from bgcrane.rigid.newton_euler import bias, link_constants, root_terms
 
 __all__ = [
     "KERNEL_BATCH",
@@ -112,7 +112,7 @@ class Kinematics:
 class RobotDescription:
     """What every native model of a URDF has: its chain, a name, a tip frame, gravity, and
     the description properties (the common part of :class:`Model` and
-    :class:`bgcrane.floating.FloatingModel`).
+    :class:`bgcrane.rigid.floating.FloatingModel`).
 
     Args:
         chain: the kinematic description (from :func:`bgcrane.io.urdf.load_chain`).
@@ -120,7 +120,7 @@ class RobotDescription:
         tip_frame: frame used as the tip (defaults to the chain's leaf frame).
     """
 
-    #: A fixed base (:class:`bgcrane.floating.FloatingModel` has a free-flyer root).
+    #: A fixed base (:class:`bgcrane.rigid.floating.FloatingModel` has a free-flyer root).
     floating = False
     #: Whether batches of :data:`KERNEL_BATCH` or more states may run the compiled kernels
     #: (:meth:`kernels`); False keeps every call on the reference path.
@@ -137,9 +137,9 @@ class RobotDescription:
         self._kernels = None
 
     def kernels(self):
-        """This model's compiled kernels (:class:`bgcrane.kernels.ModelKernels`, backend
+        """This model's compiled kernels (:class:`bgcrane.rigid.kernels.ModelKernels`, backend
         ``auto``), built once per model and gravity."""
-        from bgcrane.kernels import ModelKernels
+        from bgcrane.rigid.kernels import ModelKernels
 
         gravity = tuple(float(g) for g in self.gravity_m_s2)
         if self._kernels is None or self._kernels[0] != gravity:
@@ -199,9 +199,9 @@ class Model(RobotDescription):
     Large batches (at least :data:`KERNEL_BATCH` states) of :meth:`mass_matrix`,
     :meth:`coriolis_matrix`, :meth:`gravity_torque`, :meth:`nonlinear_effects`,
     :meth:`inverse_dynamics` and :meth:`forward_dynamics` (fixed base) run this model's
-    compiled kernels (:meth:`kernels`, :mod:`bgcrane.kernels`, when a C compiler works): the
+    compiled kernels (:meth:`kernels`, :mod:`bgcrane.rigid.kernels`, when a C compiler works): the
     same quantities by Newton-Euler, CRBA, an O(n²) Coriolis matrix in link frames
-    (:func:`bgcrane.newton_euler.coriolis_matrix`) and a sparse Lᵀ D L solve, within 1.1e-13
+    (:func:`bgcrane.rigid.newton_euler.coriolis_matrix`) and a sparse Lᵀ D L solve, within 1.1e-13
     of the spatial-algebra path relative to the largest entry (C: 1.7e-13; q̈: 5.1e-12, M's
     condition; ``tests/test_kernels.py``), 20-90× Pinocchio's Python loop. The first such
     call compiles them (0.3-1.6 s for an arm, then cached on disk). ``fast = False``
@@ -490,8 +490,8 @@ class Model(RobotDescription):
             [kg m²/s, kg m/s, kg/s].
 
         Batches of :data:`KERNEL_BATCH` or more run the compiled kernel
-        (:meth:`bgcrane.kernels.ModelKernels.coriolis_matrix`), the same C by another
-        construction: :func:`bgcrane.newton_euler.coriolis_matrix`, O(n²) in link frames
+        (:meth:`bgcrane.rigid.kernels.ModelKernels.coriolis_matrix`), the same C by another
+        construction: :func:`bgcrane.rigid.newton_euler.coriolis_matrix`, O(n²) in link frames
         (the Christoffel C's column j is Newton-Euler's bias made bilinear in (e_j, q̇)),
         no ∂M/∂q; ``tests/test_kernels.py`` holds it to this path.
         """
@@ -635,7 +635,7 @@ class Model(RobotDescription):
     def moving_base_energy(self, q, v, qdd, base) -> dict[str, object]:
         """Energy and the root's power on a moving base, one state (for energy budgets).
 
-        Newton-Euler with the joint accelerations ``qdd`` (:func:`bgcrane.newton_euler.
+        Newton-Euler with the joint accelerations ``qdd`` (:func:`bgcrane.rigid.newton_euler.
         root_terms`, link frames, Python floats): body twists V_l,
         body forces F_l (gravity included, as the root accelerating by −g), so that Σ F_l is
         the wrench the root and any external force apply to the chain, at the root origin in
@@ -714,21 +714,21 @@ class Model(RobotDescription):
     def _rnea_bias(self, kin: Kinematics, v: np.ndarray, base, q: np.ndarray) -> np.ndarray:
         if v.shape[0] == 1 and base.rotation.ndim == 2 and self._serial:
             # One state: Newton-Euler in link frames on Python floats, the source the compiled
-            # vessel rollout traces (bgcrane.newton_euler; tests hold it to the batched one).
+            # vessel rollout traces (bgcrane.rigid.newton_euler; tests hold it to the batched one).
             return np.array([self._bias_floats(q[0], v[0], base)])
         _, forces, _ = self._newton_euler(kin, v, None, base)
         total = subtree_sums(forces, self._parents)
         return np.einsum("bix,bix->bi", kin.S, total)
 
     def _link_constants(self):
-        """:func:`bgcrane.newton_euler.link_constants` of the chain (computed once)."""
+        """:func:`bgcrane.rigid.newton_euler.link_constants` of the chain (computed once)."""
         links = self.__dict__.get("_links")
         if links is None:
             links = self.__dict__["_links"] = link_constants(self.chain)
         return links
 
     def _bias_floats(self, q: np.ndarray, v: np.ndarray, base) -> list[float]:
-        """:func:`bgcrane.newton_euler.bias` of one state on Python floats."""
+        """:func:`bgcrane.rigid.newton_euler.bias` of one state on Python floats."""
         links = self._link_constants()
         rt = base.rotation.T
         accel = rt @ (base.linear_acceleration - self.gravity_m_s2)
