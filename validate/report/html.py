@@ -5,7 +5,17 @@ from __future__ import annotations
 import html
 from dataclasses import dataclass, field
 
-__all__ = ["Figure", "Heading", "Image", "Link", "Paragraph", "Section", "Table", "render_html"]
+__all__ = [
+    "Figure",
+    "Heading",
+    "Image",
+    "Link",
+    "Markup",
+    "Paragraph",
+    "Section",
+    "Table",
+    "render_html",
+]
 
 
 @dataclass
@@ -62,6 +72,16 @@ class Link:
 
 
 @dataclass
+class Markup:
+    """Markup made by the report's own code (validate.report.view3d), not from any input: it
+    escapes every text it puts in. ``scripts`` are inline scripts the page runs once, after
+    its body, however many blocks ask for them."""
+
+    markup: str
+    scripts: tuple[str, ...] = ()
+
+
+@dataclass
 class Section:
     """A report section."""
 
@@ -85,6 +105,8 @@ figure{margin:1em 0}figure img{max-width:100%;border:1px solid #d0d7de}
 figcaption{font-size:.88em;color:#57606a}nav a{margin-right:1em}p.note{color:#57606a}
 p.warn{background:#fff8c5;border:1px solid #d4a72c;padding:.5em}
 td img{display:block;max-width:100%;height:auto;margin:.2em 0}
+.view3d{margin:1em 0}.v3d-canvas canvas{display:block;max-width:100%;border:1px solid #d0d7de}
+.v3d-controls{margin:.4em 0;font-size:.9em}.v3d-time{width:40%;vertical-align:middle}
 """
 
 
@@ -138,6 +160,8 @@ def _render_block(block) -> str:
             f'<figure{anchor}><img src="{e(block.filename)}" alt="{e(block.alt or block.caption)}">'
             f"<figcaption>{e(block.caption)}</figcaption></figure>"
         )
+    if isinstance(block, Markup):
+        return block.markup
     raise TypeError(f"unknown report block {type(block).__name__}")
 
 
@@ -149,7 +173,8 @@ def render_html(
     sections: list[Section],
     verdict: tuple[str, str] = ("ALL CHECKS PASS", "SOME CHECKS FAIL"),
 ) -> str:
-    """The whole report as one HTML page (no script, nothing fetched from the network).
+    """The whole report as one HTML page (nothing fetched from the network; the only scripts
+    are those of :class:`Markup` blocks, inlined).
 
     Args:
         title: page title.
@@ -176,5 +201,12 @@ def render_html(
         parts.append(f'<section id="{e(s.id)}"><h2>{e(s.title)}</h2>')
         parts.extend(_render_block(b) for b in s.blocks)
         parts.append("</section>")
+    scripts: list[str] = []
+    for s in sections:
+        for b in s.blocks:
+            for js in getattr(b, "scripts", ()):
+                if js not in scripts:
+                    scripts.append(js)
+    parts.extend(f"<script>{js}</script>" for js in scripts)
     parts.append("</body></html>")
     return "\n".join(parts) + "\n"
