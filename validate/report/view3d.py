@@ -131,8 +131,8 @@ def marker_points(scene) -> tuple[np.ndarray, np.ndarray]:
 
 def _world(pos, quat, bodies, local) -> np.ndarray:
     """World positions of the marker points, shape (T, P, 3)."""
-    rot = _quat_matrix(quat[:, bodies])  # (T, P, 3, 3)
-    return pos[:, bodies] + np.einsum("tpij,pj->tpi", rot, local)
+    rot = _quat_matrix(quat)[:, bodies]  # (T, P, 3, 3)
+    return pos[:, bodies] + (rot @ local[:, :, None])[..., 0]
 
 
 def _interpolated(t_keep, pos_k, quat_k, t) -> tuple[np.ndarray, np.ndarray]:
@@ -151,15 +151,14 @@ def _rounded(pos, quat):
     return np.round(pos, POS_DECIMALS), np.round(quat, QUAT_DECIMALS)
 
 
-def _error(t, tracks, markers, keep) -> float:
+def _error(t, tracks, markers, keep, exact) -> float:
     bodies, local = markers
     worst = 0.0
-    for tr in tracks:
+    for tr, full in zip(tracks, exact, strict=True):
         pos_k, quat_k = _rounded(tr.pos[keep], tr.quat[keep])
         pos, quat = _interpolated(t[keep], pos_k, quat_k, t)
-        exact = _world(tr.pos, tr.quat, bodies, local)
         drawn = _world(pos, quat, bodies, local)
-        worst = max(worst, float(np.linalg.norm(drawn - exact, axis=-1).max()))
+        worst = max(worst, float(np.linalg.norm(drawn - full, axis=-1).max()))
     return worst
 
 
@@ -182,17 +181,22 @@ def display_frames(
     def keep(n: int) -> np.ndarray:
         return np.unique(np.linspace(0, len(t) - 1, n).round().astype(int))
 
+    exact = [_world(tr.pos, tr.quat, *markers) for tr in tracks]
     lo, hi = 2, len(t)
-    if _error(t, tracks, markers, keep(hi)) > max_error_m:
+    if _error(t, tracks, markers, keep(hi), exact) > max_error_m:
         raise ValueError(f"rounding alone errs by more than max_error_m = {max_error_m:g} m")
     while hi - lo > 1:  # error(lo) > bound >= error(hi), nearly monotonic in n
         mid = (lo + hi) // 2
-        if _error(t, tracks, markers, keep(mid)) <= max_error_m:
+        if _error(t, tracks, markers, keep(mid), exact) <= max_error_m:
             hi = mid
         else:
             lo = mid
     idx = keep(hi)
-    return idx, _error(t, tracks, markers, idx)
+    return idx, _error(t, tracks, markers, idx, exact)
+
+
+def _r(x, decimals: int) -> list:
+    return np.round(x, decimals).tolist()
 
 
 def _geom_json(g) -> dict:
@@ -248,9 +252,8 @@ def view_block(
         "bodies": list(scene.body_names),
         "geoms": [_geom_json(g) for g in scene.geoms],
         "tendons": [
-            {"n": td.name, "w": td.width, "pts": [[b, np.round(p, 5).tolist()] for b, p in pts]}
+            {"n": td.name, "w": td.width, "pts": [[b, _r(p, 5)] for b, p in td.points]}
             for td in scene.tendons
-            for pts in [td.points]
         ],
         "t": np.round(t[idx], 6).tolist(),
         "tracks": [],

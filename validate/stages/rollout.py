@@ -252,6 +252,43 @@ def user_rollout(run, model, opts, fig_dir: Path | None) -> None:
     )
 
 
+def lift_view(run, res: dict, gif: Figure, fig_dir: Path) -> Section | None:
+    """The crane lift's interactive 3-D replay (issue 40, a prototype on this one scenario):
+    native solid, MuJoCo ghosted, the GIF when scripts are off; None when the viewer library
+    is not built (tools/build_viewer.sh), and the GIF stays in the scenario's section."""
+    from ..engines.mujoco_backend import load_model
+    from ..engines.mujoco_scene import body_poses, scene_model
+    from ..report.view3d import LICENSE_FILE, ViewTrack, license_text, view_block
+
+    m = load_model(run.mjcf)
+    tracks = []
+    for key, name in (("native", "native"), ("mujoco", "MuJoCo")):
+        q = res[key]["q"]  # (T, 6): the three joints, the payload's centre; it does not spin
+        qpos = np.hstack([q, np.tile([1.0, 0.0, 0.0, 0.0], (len(q), 1))])
+        tracks.append(ViewTrack(name, *body_poses(m, qpos)))
+    made = view_block(
+        f"{slug(run.name)}-lift-view", scene_model(m), res["native"]["t"], tracks, fallback=gif
+    )
+    if made is None:
+        return None
+    block, info = made
+    (fig_dir / LICENSE_FILE).write_text(license_text(), encoding="utf-8")
+    return Section(
+        f"{slug(run.name)}-lift-3d",
+        f"{run.name}: crane_lift in 3-D (interactive; prototype)",
+        [
+            Paragraph(
+                "The lift replayed from both recorded trajectories, drawn from the MJCF's geoms "
+                "(bodies posed by MuJoCo's forward kinematics of each side's coordinates; the "
+                f"cylinders and the wire as the tendons between their sites). Page data: "
+                f"{info['scene_json_bytes']} bytes of scene and trajectories, "
+                f"{info['library_bytes']} bytes of viewer (three.js and its script, inlined)."
+            ),
+            block,
+        ],
+    )
+
+
 #: The paragraph that opens a model's rollout sections.
 INTRO = (
     "Each scenario runs natively (bgcrane) and in MuJoCo with the same integrator and step, "
@@ -505,14 +542,17 @@ def rollout_stage(
             crane_lift_animation(
                 model, load_equipment(), nat["t"], nat["q"][:, :3], nat["q"][:, 3:6], fig_dir / gif
             )
-            blocks.append(
-                Figure(
-                    gif,
-                    "The crane lift in 3D (seed Figure 15): boom, jib, "
-                    "cylinders (red), wire and the swinging 20 t ball, from "
-                    "the native trajectory; rendered headless.",
-                )
+            gif_figure = Figure(
+                gif,
+                "The crane lift in 3D (seed Figure 15): boom, jib, "
+                "cylinders (red), wire and the swinging 20 t ball, from "
+                "the native trajectory; rendered headless.",
             )
+            view = lift_view(run, res, gif_figure, fig_dir)
+            if view is None:
+                blocks.append(gif_figure)
+            else:
+                after.insert(0, view)
         blocks.insert(
             len(blocks) - len([b for b in blocks if isinstance(b, Figure)]),
             Table(["check", "error", "tolerance", "verdict"], rows, status),

@@ -7,7 +7,7 @@
   "use strict";
   const T = window.BGCRANE_THREE;
   if (!T) return;
-  const PALETTE = [0x7f7f7f, 0x1f77b4, 0xff7f0e, 0x2ca02c, 0x9467bd, 0x8c564b, 0xe377c2, 0x17becf];
+  const PALETTE = [0x7f7f7f, 0x595959, 0x1f77b4, 0xff7f0e, 0x2ca02c, 0x9467bd, 0x8c564b, 0xe377c2, 0x17becf];
   const TENDON_COLOURS = { wire: 0x111111 };
 
   function geometry(g) {
@@ -108,6 +108,11 @@
     const grid = new T.GridHelper(2 * Math.ceil(span), 2 * Math.ceil(span / 2), 0x9aa4ae, 0xd0d7de);
     grid.rotation.x = Math.PI / 2; // three.js's grid lies in x-z; MuJoCo's floor is x-y
     grid.position.set(centre.x, centre.y, 0);
+    // Drawn first and writing no depth: a reference, never hiding what hangs below z = 0.
+    grid.material.transparent = true;
+    grid.material.opacity = 0.6;
+    grid.material.depthWrite = false;
+    grid.renderOrder = -1;
     scene.add(grid);
     const camera = new T.PerspectiveCamera(40, width / height, 0.05, 50 * span);
     camera.up.set(0, 0, 1);
