@@ -4,7 +4,8 @@
 #    "newest": the newest releases pyproject.toml allows (.venv, upgraded eagerly);
 #    "oldest": the floors pyproject.toml claims, pinned in constraints/oldest.txt (.venv-oldest);
 #    BGCRANE_ENGINES=newest|oldest|both picks (default: both in CI, where CI=true; else newest);
-# 2. Chromium from the Debian packages for the report's browser test (when root or sudo);
+# 2. Chromium from the Debian packages for the report's browser test (when root or sudo), and
+#    npm for the report's 3-D viewer (tools/build_viewer.sh: three.js from the npm registry);
 # 3. pytest in each environment on every core (pytest-xdist), with any arguments passed
 #    through: every test in the newest range, the tests marked 'engines' (those that can
 #    reach what the ranges differ in) in the oldest.
@@ -26,6 +27,20 @@ if ! command -v chromium >/dev/null 2>&1; then
   else
     echo "tools/test.sh: no chromium and no root: the browser test will be reported as skipped" >&2
   fi
+fi
+# npm (Debian's package) for the report's 3-D viewer: three.js from the npm registry, bundled
+# by tools/build_viewer.sh into validate/report/viewer/dist/ (the browser tests need it).
+if ! command -v npm >/dev/null 2>&1; then
+  if [ "$(id -u)" = "0" ]; then
+    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq npm
+  elif command -v sudo >/dev/null 2>&1 && sudo -n true 2>/dev/null; then
+    sudo apt-get update -qq && sudo DEBIAN_FRONTEND=noninteractive apt-get install -y -qq npm
+  fi
+fi
+if command -v npm >/dev/null 2>&1; then
+  bash tools/build_viewer.sh
+else
+  echo "tools/test.sh: no npm and no root: the report's 3-D view test will be reported as skipped" >&2
 fi
 # In CI the browser test must run, never skip.
 if [ "${CI:-}" = "true" ]; then
