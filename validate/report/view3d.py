@@ -14,12 +14,13 @@ from __future__ import annotations
 
 import html
 import json
+import time
 from dataclasses import dataclass
 from importlib import resources
 
 import numpy as np
 
-from .html import Figure, Markup
+from .html import Figure, Markup, Paragraph
 
 __all__ = [
     "LICENSE_FILE",
@@ -29,6 +30,7 @@ __all__ = [
     "library",
     "license_text",
     "marker_points",
+    "not_built",
     "view_block",
 ]
 
@@ -151,22 +153,36 @@ def _rounded(pos, quat):
     return np.round(pos, POS_DECIMALS), np.round(quat, QUAT_DECIMALS)
 
 
-def _error(t, tracks, markers, keep, exact) -> float:
+def _error(t, tracks, markers, keep, exact, at=None) -> float:
+    """The largest distance between a marker as drawn from the kept frames and as the full
+    data puts it, at the indices ``at`` into t (all of them by default; ``exact`` is then the
+    full data's markers at those indices)."""
     bodies, local = markers
+    ts = t if at is None else t[at]
     worst = 0.0
     for tr, full in zip(tracks, exact, strict=True):
         pos_k, quat_k = _rounded(tr.pos[keep], tr.quat[keep])
-        pos, quat = _interpolated(t[keep], pos_k, quat_k, t)
+        pos, quat = _interpolated(t[keep], pos_k, quat_k, ts)
         drawn = _world(pos, quat, bodies, local)
         worst = max(worst, float(np.linalg.norm(drawn - full, axis=-1).max()))
     return worst
+
+
+#: The bisection evaluates the display error at about this many of the full data's times;
+#: the count it finds is then checked on every time (and raised until it passes).
+SUBSAMPLE = 1500
 
 
 def display_frames(
     t: np.ndarray, tracks: list[ViewTrack], markers, *, max_error_m: float = MAX_ERROR_M
 ) -> tuple[np.ndarray, float]:
     """The fewest evenly spaced frames (first and last kept) whose drawing errs by at most
-    ``max_error_m``, found by bisection on their number.
+    ``max_error_m`` at every time of the full data.
+
+    The number is found by bisection with the error evaluated at about :data:`SUBSAMPLE`
+    evenly spaced times (the error is nearly monotonic in the number), then checked at every
+    time; while that full check fails (a peak between the sampled times), the number grows
+    by 5 % and is checked again. The returned error is always the full check's.
 
     Args:
         t: times [s], shape (T,).
@@ -176,23 +192,35 @@ def display_frames(
 
     Returns:
         the kept indices into t, shape (K,), and the largest error they give [m].
+
+    Raises:
+        ValueError: rounding the numbers for the page alone errs by more than max_error_m.
     """
+    n_t = len(t)
 
     def keep(n: int) -> np.ndarray:
-        return np.unique(np.linspace(0, len(t) - 1, n).round().astype(int))
+        return np.unique(np.linspace(0, n_t - 1, n).round().astype(int))
 
-    exact = [_world(tr.pos, tr.quat, *markers) for tr in tracks]
-    lo, hi = 2, len(t)
-    if _error(t, tracks, markers, keep(hi), exact) > max_error_m:
+    stride = max(1, n_t // SUBSAMPLE)
+    at = np.unique(np.r_[np.arange(0, n_t, stride), n_t - 1])
+    sampled = [_world(tr.pos[at], tr.quat[at], *markers) for tr in tracks]
+    lo, hi = 2, n_t
+    if _error(t, tracks, markers, keep(hi), sampled, at) > max_error_m:
         raise ValueError(f"rounding alone errs by more than max_error_m = {max_error_m:g} m")
     while hi - lo > 1:  # error(lo) > bound >= error(hi), nearly monotonic in n
         mid = (lo + hi) // 2
-        if _error(t, tracks, markers, keep(mid), exact) <= max_error_m:
+        if _error(t, tracks, markers, keep(mid), sampled, at) <= max_error_m:
             hi = mid
         else:
             lo = mid
-    idx = keep(hi)
-    return idx, _error(t, tracks, markers, idx, exact)
+    exact = [_world(tr.pos, tr.quat, *markers) for tr in tracks]
+    n = hi
+    while True:
+        idx = keep(n)
+        err = _error(t, tracks, markers, idx, exact)
+        if err <= max_error_m or n >= n_t:
+            return idx, err
+        n = min(n_t, int(np.ceil(n * 1.05)) + 1)
 
 
 def _r(x, decimals: int) -> list:
@@ -207,10 +235,25 @@ def _geom_json(g) -> dict:
         "p": np.round(g.pos, 5).tolist(),
         "q": np.round(g.quat, 6).tolist(),
     }
+    if g.rgba[3] < 1.0:  # a see-through geom (the vessel's deck) keeps its own colour
+        out["c"] = np.round(g.rgba, 3).tolist()
     if g.kind == "mesh":
         out["v"] = np.round(g.vertices, 5).ravel().tolist()
         out["f"] = g.faces.ravel().tolist()
     return out
+
+
+#: What a section says, visibly, where its view would be when the library is not built.
+NOT_BUILT = (
+    "The interactive 3-D view of {what} was not built: the viewer library (three.js, from the "
+    "npm registry) is missing from validate/report/viewer/dist/. Run `bash "
+    "tools/build_viewer.sh` (it needs npm) and validate again; the figure below stands in."
+)
+
+
+def not_built(what: str) -> Paragraph:
+    """The warning a section shows instead of its view when the library is not built."""
+    return Paragraph(NOT_BUILT.format(what=what), "warn")
 
 
 def view_block(
@@ -221,6 +264,9 @@ def view_block(
     *,
     fallback: Figure | None = None,
     max_error_m: float = MAX_ERROR_M,
+    sea_z: float | None = None,
+    missing: str | None = None,
+    frame_bodies: tuple[int, ...] | None = None,
 ) -> tuple[Markup, dict] | None:
     """The 3-D view as a report block, and what it measured (frames, error, bytes).
 
@@ -229,25 +275,43 @@ def view_block(
         scene: :class:`validate.engines.mujoco_scene.SceneModel` of the model drawn.
         t: times [s], shape (T,).
         tracks: the trajectories over t; the first is drawn solid, the others ghosted.
-        fallback: the figure shown when scripts are off (inside ``<noscript>``).
+        fallback: the figure shown when scripts are off (inside ``<noscript>``) or when the
+            browser gives no WebGL context (the script puts it in the view's place).
         max_error_m: the display error allowed [m].
+        sea_z: the sea surface's height [m] in the world, drawn as a still plane in place of
+            the grid, or None (no sea).
+        missing: said in the legend when a track is missing (e.g. "no MuJoCo track: ...").
+        frame_bodies: the bodies the camera frames at first (default: all).
 
     Returns:
-        None when the viewer library is not built (``tools/build_viewer.sh``).
+        None when the viewer library is not built (``tools/build_viewer.sh``): the caller
+        shows :func:`not_built` and its figure.
     """
     lib = library()
     if lib is None:
         return None
+    start = time.perf_counter()
     bundle, viewer = lib
     markers = marker_points(scene)
     idx, err = display_frames(t, tracks, markers, max_error_m=max_error_m)
-    everything = np.concatenate([_world(tr.pos, tr.quat, *markers).reshape(-1, 3) for tr in tracks])
-    gap = np.linalg.norm(
-        _world(tracks[0].pos, tracks[0].quat, *markers)
-        - _world(tracks[-1].pos, tracks[-1].quat, *markers),
-        axis=-1,
-    ).max(axis=1)
-    worst = int(np.argmax(gap))
+    framed = markers
+    if frame_bodies is not None:
+        keep = np.isin(markers[0], frame_bodies)
+        framed = (markers[0][keep], markers[1][keep])
+    ends = [0, len(t) // 2, len(t) - 1]
+    everything = np.concatenate(
+        [_world(tr.pos[::10], tr.quat[::10], *framed).reshape(-1, 3) for tr in tracks]
+        + [_world(tr.pos[ends], tr.quat[ends], *framed).reshape(-1, 3) for tr in tracks]
+    )
+    worst, gap = 0, None
+    if len(tracks) > 1:
+        gaps = np.linalg.norm(
+            _world(tracks[0].pos, tracks[0].quat, *markers)
+            - _world(tracks[-1].pos, tracks[-1].quat, *markers),
+            axis=-1,
+        ).max(axis=1)
+        worst = int(np.argmax(gaps))
+        gap = float(gaps[worst])
     data = {
         "bodies": list(scene.body_names),
         "geoms": [_geom_json(g) for g in scene.geoms],
@@ -260,6 +324,8 @@ def view_block(
         "bounds": [everything.min(axis=0).tolist(), everything.max(axis=0).tolist()],
         "worst_t": float(t[worst]),
     }
+    if sea_z is not None:
+        data["sea"] = {"z": float(sea_z)}
     for tr in tracks:
         pos, quat = _rounded(tr.pos[idx], tr.quat[idx])
         data["tracks"].append(
@@ -272,23 +338,44 @@ def view_block(
         f"{e(tr.name)} ({'solid' if i == 0 else 'ghosted'})</label> "
         for i, tr in enumerate(tracks)
     )
-    noscript = ""
+    if missing:
+        boxes += f'<span class="v3d-missing">{e(missing)}</span>'
+    noscript, fb = "", ""
     if fallback is not None:
         noscript = (
             f'<noscript><figure><img src="{e(fallback.filename)}" '
             f'alt="{e(fallback.alt or fallback.caption)}"><figcaption>{e(fallback.caption)}'
             "</figcaption></figure></noscript>"
         )
+        fb = (
+            f' data-fallback-src="{e(fallback.filename)}" '
+            f'data-fallback-caption="{e(fallback.caption)}"'
+        )
+    shown = e(tracks[0].name) + " solid"
+    if len(tracks) > 1:
+        shown += ", " + ", ".join(e(tr.name) for tr in tracks[1:]) + " ghosted"
     caption = (
-        f"Drag to orbit, right-drag to pan, scroll to zoom. {e(tracks[0].name)} solid, "
-        + ", ".join(e(tr.name) for tr in tracks[1:])
-        + f" ghosted. {len(idx)} of {len(t)} frames kept for display, interpolated between: "
+        f"Drag to orbit, right-drag to pan, scroll to zoom. {shown}"
+        + (f" ({e(missing)})" if missing else "")
+        + f". {len(idx)} of {len(t)} frames kept for display, interpolated between: "
         f"every point of every body within {err * 1e3:.2g} mm of the full data (the checks "
-        f"use the full data). Largest gap between the two: {gap[worst]:.3g} m at "
-        f"t = {t[worst]:.3g} s. three.js {e(three_version())} (MIT, {LICENSE_FILE})."
+        "use the full data). "
+        + (
+            f"Largest gap between {e(tracks[0].name)} and {e(tracks[-1].name)}: {gap:.3g} m "
+            f"at t = {t[worst]:.3g} s. "
+            if gap is not None
+            else ""
+        )
+        + f"three.js {e(three_version())} (MIT, {LICENSE_FILE})."
+    )
+    worst_button = (
+        f'<button type="button" class="v3d-worst">largest gap (t = {t[worst]:.3g} s)</button> '
+        if gap is not None
+        else ""
     )
     markup = (
-        f'<div class="view3d" id="{e(view_id)}" data-scene="{e(view_id)}-data" data-ready="0">'
+        f'<div class="view3d" id="{e(view_id)}" data-scene="{e(view_id)}-data" '
+        f'data-ready="0"{fb}>'
         '<div class="v3d-canvas"></div><div class="v3d-controls">'
         '<button type="button" class="v3d-play">play</button> '
         '<input type="range" class="v3d-time" min="0" max="1000" value="0" '
@@ -296,17 +383,19 @@ def view_block(
         '<select class="v3d-speed" aria-label="speed"><option value="0.25">0.25×</option>'
         '<option value="0.5">0.5×</option><option value="1" selected>1×</option>'
         '<option value="2">2×</option><option value="4">4×</option></select> '
-        f'<button type="button" class="v3d-worst">largest gap (t = {t[worst]:.3g} s)</button> '
-        f'{boxes}</div><p class="note">{caption}</p>{noscript}</div>'
+        f'{worst_button}{boxes}</div><p class="note">{caption}</p>{noscript}</div>'
         f'<script type="application/json" id="{e(view_id)}-data">{text}</script>'
     )
     scripts = (_inline(bundle), _inline(viewer))
     info = {
+        "id": view_id,
+        "tracks": [tr.name for tr in tracks],
         "frames_full": len(t),
         "frames_kept": len(idx),
         "display_error_m": err,
         "scene_json_bytes": len(text.encode()),
         "library_bytes": len(bundle.encode()) + len(viewer.encode()),
+        "build_s": time.perf_counter() - start,
     }
     return Markup(markup, scripts=scripts), info
 

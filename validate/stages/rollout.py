@@ -252,37 +252,64 @@ def user_rollout(run, model, opts, fig_dir: Path | None) -> None:
     )
 
 
-def lift_view(run, res: dict, gif: Figure, fig_dir: Path) -> Section | None:
-    """The crane lift's interactive 3-D replay (issue 40, a prototype on this one scenario):
-    native solid, MuJoCo ghosted, the GIF when scripts are off; None when the viewer library
-    is not built (tools/build_viewer.sh), and the GIF stays in the scenario's section."""
+#: The scenarios of the rollouts stage that get a 3-D view, and what each view shows.
+VIEW_SCENARIOS = {
+    "crane_lift": "the lift",
+    "crane_hydraulic_lift": "the hydraulic lift (the efforts recorded from the oil)",
+}
+
+
+def record_view(run, scenario: str, info: dict) -> None:
+    """A view's numbers in the results' JSON (``views``): frames kept, display error, bytes."""
+    entry = {"scenario": scenario, **{k: v for k, v in info.items() if k != "id"}}
+    run.data.setdefault("views", []).append(entry)
+
+
+def scenario_view(
+    run, name: str, res: dict, fallback: Figure | None, fig_dir: Path, *, what: str | None = None
+) -> Section:
+    """A scenario's interactive 3-D replay (issue 40): native solid, MuJoCo ghosted, the
+    fallback figure when scripts are off or WebGL is missing. When the viewer library is not
+    built (tools/build_viewer.sh) the section says so, visibly, and shows the figure."""
     from ..engines.mujoco_backend import load_model
     from ..engines.mujoco_scene import body_poses, scene_model
-    from ..report.view3d import LICENSE_FILE, ViewTrack, license_text, view_block
+    from ..report.view3d import LICENSE_FILE, ViewTrack, license_text, not_built, view_block
 
+    what = what or VIEW_SCENARIOS.get(name, name)
+    sid, title = f"{slug(run.name)}-{slug(name)}-3d", f"{run.name}: {name} in 3-D (interactive)"
     m = load_model(run.mjcf)
     tracks = []
-    for key, name in (("native", "native"), ("mujoco", "MuJoCo")):
+    for key, label in (("native", "native"), ("mujoco", "MuJoCo")):
+        if key not in res:
+            continue
         q = res[key]["q"]  # (T, 6): the three joints, the payload's centre; it does not spin
         qpos = np.hstack([q, np.tile([1.0, 0.0, 0.0, 0.0], (len(q), 1))])
-        tracks.append(ViewTrack(name, *body_poses(m, qpos)))
+        tracks.append(ViewTrack(label, *body_poses(m, qpos)))
+    missing = None if len(tracks) > 1 else "no MuJoCo track in this run"
     made = view_block(
-        f"{slug(run.name)}-lift-view", scene_model(m), res["native"]["t"], tracks, fallback=gif
+        f"{sid}-view",
+        scene_model(m),
+        res["native"]["t"],
+        tracks,
+        fallback=fallback,
+        missing=missing,
     )
     if made is None:
-        return None
+        return Section(sid, title, [not_built(what)] + ([fallback] if fallback else []))
     block, info = made
+    record_view(run, name, info)
     (fig_dir / LICENSE_FILE).write_text(license_text(), encoding="utf-8")
     return Section(
-        f"{slug(run.name)}-lift-3d",
-        f"{run.name}: crane_lift in 3-D (interactive; prototype)",
+        sid,
+        title,
         [
             Paragraph(
-                "The lift replayed from both recorded trajectories, drawn from the MJCF's geoms "
-                "(bodies posed by MuJoCo's forward kinematics of each side's coordinates; the "
-                f"cylinders and the wire as the tendons between their sites). Page data: "
-                f"{info['scene_json_bytes']} bytes of scene and trajectories, "
-                f"{info['library_bytes']} bytes of viewer (three.js and its script, inlined)."
+                f"{what[0].upper()}{what[1:]} replayed from both recorded trajectories, drawn "
+                "from the MJCF's geoms (bodies posed by MuJoCo's forward kinematics of each "
+                "side's coordinates; the cylinders and the wire as the tendons between their "
+                f"sites). Page data: {info['scene_json_bytes']} bytes of scene and "
+                f"trajectories; the viewer ({info['library_bytes']} bytes, three.js and its "
+                "script) is inlined once in the page for all its views."
             ),
             block,
         ],
@@ -548,11 +575,9 @@ def rollout_stage(
                 "cylinders (red), wire and the swinging 20 t ball, from "
                 "the native trajectory; rendered headless.",
             )
-            view = lift_view(run, res, gif_figure, fig_dir)
-            if view is None:
-                blocks.append(gif_figure)
-            else:
-                after.insert(0, view)
+            after.insert(0, scenario_view(run, name, res, gif_figure, fig_dir))
+        elif name in VIEW_SCENARIOS and fig_dir is not None:
+            after.insert(0, scenario_view(run, name, res, blocks[-1], fig_dir))
         blocks.insert(
             len(blocks) - len([b for b in blocks if isinstance(b, Figure)]),
             Table(["check", "error", "tolerance", "verdict"], rows, status),

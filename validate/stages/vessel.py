@@ -352,6 +352,138 @@ def _long_figure(res: dict, path: Path, title: str) -> Path:
     return save(fig, path)
 
 
+#: The deck drawn in the vessel's 3-D view: a plate of the MSS supply vessel's length and beam
+#: [m] (bgcrane.vessel.MSS_SUPPLY_SIZE_M) and this thickness [m], its top at the crane's mount.
+DECK_THICKNESS_M = 0.4
+#: The vessel scenario with a 3-D view (the one whose whole run is checked against MuJoCo).
+VIEW_SCENARIO = "vessel_regular"
+
+
+def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton products of quaternions (w, x, y, z), broadcast over leading axes."""
+    aw, ax, ay, az = np.moveaxis(a, -1, 0)
+    bw, bx, by, bz = np.moveaxis(b, -1, 0)
+    return np.stack(
+        [
+            aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+        ],
+        -1,
+    )
+
+
+def _matrix_quat(rot: np.ndarray) -> np.ndarray:
+    """Quaternions (w, x, y, z) of rotation matrices, shape (..., 3, 3) -> (..., 4)."""
+    from scipy.spatial.transform import Rotation
+
+    xyzw = Rotation.from_matrix(rot.reshape(-1, 3, 3)).as_quat()
+    return np.roll(xyzw, 1, axis=-1).reshape(*rot.shape[:-2], 4)
+
+
+def vessel_poses(m, motion, t: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Every body's world pose on the moving vessel, plus one more body, the vessel itself
+    (posed as the crane's root frame): the crane posed in its root frame by MuJoCo's forward
+    kinematics of the joints and of the payload's centre brought into that frame, then carried
+    by the root's motion (bgcrane.vessel.motion_states).
+
+    Args:
+        m: the crane's ``mujoco.MjModel`` (fixed base).
+        motion: the scenario's vessel motion.
+        t: times [s], shape (T,); q: the states' coordinates (T, 6), the payload in the world.
+
+    Returns:
+        positions (T, nbody + 1, 3) and orientations (w, x, y, z) (T, nbody + 1, 4).
+    """
+    from bgcrane.vessel import motion_states
+
+    from ..engines.mujoco_scene import body_poses
+
+    base = motion_states(motion, t)
+    rot, p0 = base.rotation, base.position  # (T, 3, 3), (T, 3)
+    q_root = _matrix_quat(rot)
+    local = np.einsum("tji,tj->ti", rot, q[:, 3:6] - p0)  # R^T (p - p0)
+    conj = q_root * np.array([1.0, -1.0, -1.0, -1.0])  # the payload level in the world
+    pos_r, quat_r = body_poses(m, np.hstack([q[:, :3], local, conj]))
+    pos = p0[:, None] + np.einsum("tij,tbj->tbi", rot, pos_r)
+    quat = _quat_mul(q_root[:, None], quat_r)
+    return (
+        np.concatenate([pos, p0[:, None]], axis=1),
+        np.concatenate([quat, q_root[:, None]], axis=1),
+    )
+
+
+def vessel_view(run, s, res: dict, fallback: Figure | None, fig_dir: Path) -> Section:
+    """The vessel scenario's interactive 3-D replay: the crane native solid, MuJoCo ghosted,
+    on the moving deck over the sea's mean surface."""
+    from bgcrane.vessel import MSS_SUPPLY_SIZE_M
+
+    from ..engines.mujoco_backend import load_model
+    from ..engines.mujoco_scene import GeomShape, SceneModel, scene_model
+    from ..report.view3d import LICENSE_FILE, ViewTrack, license_text, not_built, view_block
+    from .rollout import record_view
+
+    name = s.name
+    sid, title = f"{slug(run.name)}-{slug(name)}-3d", f"{run.name}: {name} in 3-D (interactive)"
+    what = f"the crane on the vessel ({name})"
+    m = load_model(run.mjcf)
+    mount = s.vessel.mount
+    base = scene_model(m)
+    # The deck in the root frame: its top at the mount, centred on the ship's reference point.
+    centre_ship = np.array([0.0, 0.0, mount.position_m[2] - DECK_THICKNESS_M / 2])
+    length, beam = MSS_SUPPLY_SIZE_M
+    deck = GeomShape(
+        body=len(base.body_names),
+        kind="box",
+        size=np.array([length / 2, beam / 2, DECK_THICKNESS_M / 2]),
+        pos=mount.rotation.T @ (centre_ship - mount.position_m),
+        quat=_matrix_quat(mount.rotation.T),
+        rgba=np.array([0.62, 0.52, 0.40, 0.45]),
+    )
+    scene = SceneModel((*base.body_names, "vessel"), (*base.geoms, deck), base.tendons)
+    t = res["native"]["t"]
+    tracks = [
+        ViewTrack(label, *vessel_poses(m, s.vessel, t, res[key]["q"]))
+        for key, label in (("native", "native"), ("mujoco", "MuJoCo"))
+        if key in res and len(res[key]["q"]) == len(t)
+    ]
+    missing = None if len(tracks) > 1 else "no MuJoCo track in this run"
+    made = view_block(
+        f"{sid}-view",
+        scene,
+        t,
+        tracks,
+        fallback=fallback,
+        sea_z=0.0,
+        missing=missing,
+        frame_bodies=tuple(range(1, len(base.body_names))),
+    )
+    if made is None:
+        return Section(sid, title, [not_built(what)] + ([fallback] if fallback else []))
+    block, info = made
+    record_view(run, name, info)
+    (fig_dir / LICENSE_FILE).write_text(license_text(), encoding="utf-8")
+    return Section(
+        sid,
+        title,
+        [
+            Paragraph(
+                f"The crane on the supply vessel replayed from both recorded trajectories: "
+                f"the bodies posed by MuJoCo's forward kinematics in the crane's root frame, "
+                f"carried by the deck's prescribed motion. The deck is drawn as a see-through "
+                f"plate of the MSS supply vessel's length and beam ({length:g} × {beam:g} m) "
+                f"with its top at the crane's mount; the model has no contact with it, so the "
+                f"ball, which hangs below the deck's level, is seen through it. The sea is "
+                f"drawn as its still mean surface (z = 0): {name} prescribes the ship's "
+                f"motion, not a wave field. Page data: {info['scene_json_bytes']} bytes of "
+                "scene and trajectories; the viewer is inlined once in the page."
+            ),
+            block,
+        ],
+    )
+
+
 def vessel_stage(run, model, opts, fig_dir: Path | None, *, scenarios=None) -> None:
     """The shipped crane's vessel scenarios: native vs MuJoCo on the moving deck, with the
     sea's effect on the lift (tension, dynamic amplification, sway, slack and snaps).
@@ -547,4 +679,6 @@ def vessel_stage(run, model, opts, fig_dir: Path | None, *, scenarios=None) -> N
         run.sections.append(
             Section(f"{slug(run.name)}-{slug(name)}", f"{run.name}: {name} on the vessel", blocks)
         )
+        if name == VIEW_SCENARIO and fig_dir is not None and not long:
+            run.sections.append(vessel_view(run, s, res, blocks[-1], fig_dir))
     run.data["vessel_scenarios"] = data

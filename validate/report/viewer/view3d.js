@@ -86,12 +86,57 @@
     outQuat.set(x, y, z, w).normalize(); // three.js orders (x, y, z, w); MuJoCo (w, x, y, z)
   }
 
+  // No WebGL context (a browser or a machine without it): the controls go, a one-line
+  // message says why, and the view's figure (the GIF, or the scenario's plot) stands in.
+  function fallBack(root, why) {
+    const controls = root.querySelector(".v3d-controls");
+    if (controls) controls.remove();
+    const holder = root.querySelector(".v3d-canvas");
+    holder.textContent = "";
+    const msg = document.createElement("p");
+    msg.className = "warn v3d-nogl";
+    msg.textContent = "No 3-D view: " + why +
+      (root.dataset.fallbackSrc ? "; the figure below instead." : ".");
+    holder.appendChild(msg);
+    if (root.dataset.fallbackSrc) {
+      const fig = document.createElement("figure");
+      const img = document.createElement("img");
+      img.src = root.dataset.fallbackSrc;
+      img.alt = root.dataset.fallbackCaption || "";
+      const cap = document.createElement("figcaption");
+      cap.textContent = root.dataset.fallbackCaption || "";
+      fig.appendChild(img);
+      fig.appendChild(cap);
+      holder.appendChild(fig);
+    }
+    root.dataset.ready = "fallback";
+  }
+
+  function webglWorks() {
+    try {
+      const c = document.createElement("canvas");
+      return !!(c.getContext("webgl2") || c.getContext("webgl"));
+    } catch (e) {
+      return false;
+    }
+  }
+
   function init(root) {
+    if (!webglWorks()) {
+      fallBack(root, "this browser gave no WebGL context");
+      return;
+    }
     const data = JSON.parse(document.getElementById(root.dataset.scene).textContent);
     const holder = root.querySelector(".v3d-canvas");
     const width = holder.clientWidth || 800;
     const height = Math.round(width * 0.6);
-    const renderer = new T.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
+    let renderer;
+    try {
+      renderer = new T.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
+    } catch (e) {
+      fallBack(root, "no WebGL context (" + String((e && e.message) || e) + ")");
+      return;
+    }
     renderer.setPixelRatio(window.devicePixelRatio || 1);
     renderer.setSize(width, height);
     holder.appendChild(renderer.domElement);
@@ -105,15 +150,28 @@
     const hi = data.bounds[1];
     const centre = new T.Vector3((lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2);
     const span = Math.max(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2], 1);
-    const grid = new T.GridHelper(2 * Math.ceil(span), 2 * Math.ceil(span / 2), 0x9aa4ae, 0xd0d7de);
-    grid.rotation.x = Math.PI / 2; // three.js's grid lies in x-z; MuJoCo's floor is x-y
-    grid.position.set(centre.x, centre.y, 0);
-    // Drawn first and writing no depth: a reference, never hiding what hangs below z = 0.
-    grid.material.transparent = true;
-    grid.material.opacity = 0.6;
-    grid.material.depthWrite = false;
-    grid.renderOrder = -1;
-    scene.add(grid);
+    if (data.sea) {
+      // The sea surface, still and see-through, in place of the grid.
+      const size = 6 * span;
+      const sea = new T.Mesh(
+        new T.PlaneGeometry(size, size),
+        new T.MeshStandardMaterial({ color: 0x2f6f9f, transparent: true, opacity: 0.35,
+          depthWrite: false, side: T.DoubleSide, roughness: 0.4 })
+      );
+      sea.position.set(centre.x, centre.y, data.sea.z);
+      sea.renderOrder = -1;
+      scene.add(sea);
+    } else {
+      const grid = new T.GridHelper(2 * Math.ceil(span), 2 * Math.ceil(span / 2), 0x9aa4ae, 0xd0d7de);
+      grid.rotation.x = Math.PI / 2; // three.js's grid lies in x-z; MuJoCo's floor is x-y
+      grid.position.set(centre.x, centre.y, 0);
+      // Drawn first and writing no depth: a reference, never hiding what hangs below z = 0.
+      grid.material.transparent = true;
+      grid.material.opacity = 0.6;
+      grid.material.depthWrite = false;
+      grid.renderOrder = -1;
+      scene.add(grid);
+    }
     const camera = new T.PerspectiveCamera(40, width / height, 0.05, 50 * span);
     camera.up.set(0, 0, 1);
     camera.position.set(centre.x + 1.1 * span, centre.y - 1.9 * span, centre.z + 0.8 * span);
@@ -134,7 +192,15 @@
       data.geoms.forEach(function (g) {
         const geo = geometry(g);
         if (!geo) return;
-        const mesh = new T.Mesh(geo, material(PALETTE[g.b % PALETTE.length], ghost));
+        let mat;
+        if (g.c) { // its own colour, see-through (the vessel's deck): drawn once, solid track's
+          if (ghost) return;
+          mat = material(new T.Color(g.c[0], g.c[1], g.c[2]), true);
+          mat.opacity = g.c[3];
+        } else {
+          mat = material(PALETTE[g.b % PALETTE.length], ghost);
+        }
+        const mesh = new T.Mesh(geo, mat);
         mesh.position.set(g.p[0], g.p[1], g.p[2]);
         mesh.quaternion.set(g.q[1], g.q[2], g.q[3], g.q[0]);
         bodies[g.b].add(mesh);
@@ -242,5 +308,12 @@
     root.dataset.ready = "1";
   }
 
-  document.querySelectorAll(".view3d").forEach(init);
+  document.querySelectorAll(".view3d").forEach(function (root) {
+    try {
+      init(root);
+    } catch (e) {
+      console.error(e); // one view's failure leaves the others drawn
+      fallBack(root, "the viewer failed (" + String((e && e.message) || e) + ")");
+    }
+  });
 })();
