@@ -439,6 +439,7 @@ def run_sweep(
     resume: bool = False,
     progress: bool = True,
     report: bool = True,
+    view: int | str | None = None,
 ) -> SweepResult:
     """Run a study (``validate sweep``'s Python form).
 
@@ -452,6 +453,8 @@ def run_sweep(
         resume: continue the sweep stored in ``out`` (the same spec), running the cases not
             yet done.
         progress: a progress line on stderr. report: write report.html and its figures.
+        view: a case's index: report.html gets that case's interactive 3-D replay
+            (:func:`case_view`; the case is run again here, its states kept).
 
     Raises:
         ModelFileError: a bad spec file. EngineError: the scheduler does not answer.
@@ -466,6 +469,8 @@ def run_sweep(
     if not isinstance(spec, SweepSpec):
         spec = load_spec(spec)
     check_cases(spec)
+    if view is not None:
+        view = view_case(spec, view)
     out = Path(out) if out is not None else default_out(spec)
     if scheduler is None:
         scheduler = os.environ.get(SCHEDULER_ENV) or None
@@ -576,7 +581,12 @@ def run_sweep(
         if report:
             from .report.sweep import write_report
 
-            write_report(out, spec, ds, timing)
+            extra = []
+            if view is not None:
+                section, info = case_view(spec, view, out)
+                extra.append(section)
+                manifest["view"] = {"case": view, **(info or {"built": False})}
+            write_report(out, spec, ds, timing, extra=extra)
     (out / MANIFEST).write_text(json.dumps(manifest, indent=2) + "\n", encoding="utf-8")
     return SweepResult(
         out=out,
@@ -588,6 +598,58 @@ def run_sweep(
         compute_s=manifest["compute_s"],
         workers=len(seen),
     )
+
+
+def view_case(spec, value) -> int:
+    """``--view CASE``'s case index, checked against the study (before anything runs).
+
+    Raises:
+        InputError: not an integer index of one of the study's cases.
+    """
+    from bgcrane.errors import InputError
+
+    try:
+        index = int(str(value), 10)
+    except ValueError:
+        index = -1
+    if not 0 <= index < spec.size:
+        raise InputError(
+            "--view", f"a case index of this study, 0 to {spec.size - 1}", repr(str(value))
+        )
+    return index
+
+
+def case_view(spec, index: int, out: Path):
+    """The 3-D replay of one case of the study, as a report section: the case run again in
+    this process with its kept states (every ``stride``-th), native only (a sweep runs no
+    MuJoCo), on the moving deck (:func:`validate.stages.vessel.vessel_scene_view`).
+
+    Returns:
+        the section and the view's numbers (frames, display error, bytes; None when the
+        viewer library is not built: the section says so).
+    """
+    from bgcrane.operability import _rollout_for
+
+    from .report.html import Section
+    from .report.view3d import LICENSE_FILE, license_text
+    from .stages.vessel import vessel_scene_view
+
+    case = spec.case(index)
+    c, roll, _ = _rollout_for(spec, case)
+    run = roll.run(c.q0, c.v0, dt=spec.dt_s, duration_s=spec.duration_s, stride=spec.stride)
+    where = ", ".join(f"{k} {v}" for k, v in case.items())
+    blocks, info = vessel_scene_view(
+        "crane",
+        c.system.vessel,
+        np.asarray(run["t"]),
+        {"native": np.asarray(run["q"])},
+        f"case-{index}-view",
+        what=f"case {index} ({where})",
+    )
+    if info is not None:
+        (out / LICENSE_FILE).write_text(license_text(), encoding="utf-8")
+        info = {k: v for k, v in info.items() if k != "id"}
+    return Section(f"case-{index}-3d", f"Case {index} in 3-D (interactive)", blocks), info
 
 
 # ---------------------------------------------------------------------------- the command
@@ -636,6 +698,12 @@ def main_sweep(argv: list[str]) -> int:
         action="store_true",
         help="continue the sweep in --out: run only the cases not yet done",
     )
+    p.add_argument(
+        "--view",
+        metavar="CASE",
+        help="add case CASE's interactive 3-D replay (its index, as in sweep.json and the "
+        "report's tables) to report.html; the case is run again with its states kept",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress line")
     p.add_argument("--debug", action="store_true", help="show tracebacks")
     args = p.parse_args(argv)
@@ -657,6 +725,7 @@ def main_sweep(argv: list[str]) -> int:
             workers=args.workers,
             resume=args.resume,
             progress=not args.quiet,
+            view=args.view,
         )
     except BgcraneError as exc:
         if args.debug:

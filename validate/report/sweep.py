@@ -92,8 +92,9 @@ def _diagram(ds, spec, heading_index: int, path: Path) -> Path:
     return save(fig, path)
 
 
-def write_report(out: Path, spec, ds, timing: dict) -> Path:
-    """``OUT/report.html`` and one PNG per heading (``operability_heading_<deg>.png``)."""
+def write_report(out: Path, spec, ds, timing: dict, *, extra=()) -> Path:
+    """``OUT/report.html`` and one PNG per heading (``operability_heading_<deg>.png``);
+    ``extra`` sections go after the others (``validate sweep --view CASE``'s 3-D view)."""
     from bgcrane.operability import AXES, QUANTITIES
 
     out = Path(out)
@@ -200,6 +201,7 @@ def write_report(out: Path, spec, ds, timing: dict) -> Path:
         Section("margins", "Margins", [margins]),
         Section("grid", "The grid", [axes, qty]),
         Section("slowest", "Slowest cases", [slow]),
+        *extra,
     ]
     html = render_html(
         title=f"Operability study: {spec.name}",

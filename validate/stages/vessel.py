@@ -414,21 +414,32 @@ def vessel_poses(m, motion, t: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, n
     )
 
 
-def vessel_view(run, s, res: dict, fallback: Figure | None, fig_dir: Path) -> Section:
-    """The vessel scenario's interactive 3-D replay: the crane native solid, MuJoCo ghosted,
-    on the moving deck over the sea's mean surface."""
+def vessel_scene_view(
+    mjcf, motion, t: np.ndarray, coords: dict, view_id: str, *, fallback=None, what: str = ""
+) -> tuple[list, dict | None]:
+    """A 3-D replay of the crane on a moving vessel: the crane posed by each track's
+    coordinates (:func:`vessel_poses`), the deck as a see-through plate, the sea's mean
+    surface. Shared by the vessel scenario's section and ``validate sweep --view CASE``.
+
+    Args:
+        mjcf: the crane's MJCF (a name or path, :func:`validate.engines.mujoco_backend.
+            load_model`). motion: the vessel's motion (its ``mount`` places the crane).
+        t: times [s] (T,). coords: track name -> coordinates (T, >= 6), the first solid.
+        view_id: the element's id. fallback: the figure for pages without scripts or WebGL.
+        what: what the view shows, for the note when the library is not built.
+
+    Returns:
+        the blocks (a paragraph and the view, or the not-built warning and the fallback)
+        and the view's numbers (:func:`validate.report.view3d.view_block`), None if not built.
+    """
     from bgcrane.vessel import MSS_SUPPLY_SIZE_M
 
     from ..engines.mujoco_backend import load_model
     from ..engines.mujoco_scene import GeomShape, SceneModel, scene_model
-    from ..report.view3d import LICENSE_FILE, ViewTrack, license_text, not_built, view_block
-    from .rollout import record_view
+    from ..report.view3d import ViewTrack, not_built, view_block
 
-    name = s.name
-    sid, title = f"{slug(run.name)}-{slug(name)}-3d", f"{run.name}: {name} in 3-D (interactive)"
-    what = f"the crane on the vessel ({name})"
-    m = load_model(run.mjcf)
-    mount = s.vessel.mount
+    m = load_model(mjcf)
+    mount = motion.mount
     base = scene_model(m)
     # The deck in the root frame: its top at the mount, centred on the ship's reference point.
     centre_ship = np.array([0.0, 0.0, mount.position_m[2] - DECK_THICKNESS_M / 2])
@@ -442,15 +453,13 @@ def vessel_view(run, s, res: dict, fallback: Figure | None, fig_dir: Path) -> Se
         rgba=np.array([0.62, 0.52, 0.40, 0.45]),
     )
     scene = SceneModel((*base.body_names, "vessel"), (*base.geoms, deck), base.tendons)
-    t = res["native"]["t"]
     tracks = [
-        ViewTrack(label, *vessel_poses(m, s.vessel, t, res[key]["q"]))
-        for key, label in (("native", "native"), ("mujoco", "MuJoCo"))
-        if key in res and len(res[key]["q"]) == len(t)
+        ViewTrack(label, *vessel_poses(m, motion, t, np.asarray(q)[:, :6]))
+        for label, q in coords.items()
     ]
-    missing = None if len(tracks) > 1 else "no MuJoCo track in this run"
+    missing = None if len(tracks) > 1 else "no MuJoCo track: the native run only"
     made = view_block(
-        f"{sid}-view",
+        view_id,
         scene,
         t,
         tracks,
@@ -460,28 +469,49 @@ def vessel_view(run, s, res: dict, fallback: Figure | None, fig_dir: Path) -> Se
         frame_bodies=tuple(range(1, len(base.body_names))),
     )
     if made is None:
-        return Section(sid, title, [not_built(what)] + ([fallback] if fallback else []))
+        return [not_built(what)] + ([fallback] if fallback else []), None
     block, info = made
-    record_view(run, name, info)
-    (fig_dir / LICENSE_FILE).write_text(license_text(), encoding="utf-8")
-    return Section(
-        sid,
-        title,
-        [
-            Paragraph(
-                f"The crane on the supply vessel replayed from both recorded trajectories: "
-                f"the bodies posed by MuJoCo's forward kinematics in the crane's root frame, "
-                f"carried by the deck's prescribed motion. The deck is drawn as a see-through "
-                f"plate of the MSS supply vessel's length and beam ({length:g} × {beam:g} m) "
-                f"with its top at the crane's mount; the model has no contact with it, so the "
-                f"ball, which hangs below the deck's level, is seen through it. The sea is "
-                f"drawn as its still mean surface (z = 0): {name} prescribes the ship's "
-                f"motion, not a wave field. Page data: {info['scene_json_bytes']} bytes of "
-                "scene and trajectories; the viewer is inlined once in the page."
-            ),
-            block,
-        ],
+    both = "both recorded trajectories" if len(tracks) > 1 else "the recorded trajectory"
+    text = (
+        f"{what[0].upper()}{what[1:]} replayed from {both}: the bodies posed by MuJoCo's "
+        "forward kinematics in the crane's root frame, carried by the deck's prescribed "
+        "motion. The deck is drawn as a see-through plate of the MSS supply vessel's length "
+        f"and beam ({length:g} × {beam:g} m) with its top at the crane's mount; the model has "
+        "no contact with it, so the ball, which hangs below the deck's level, is seen through "
+        "it. The sea is drawn as its still mean surface (z = 0): the scenario prescribes the "
+        f"ship's motion, not a wave field. Page data: {info['scene_json_bytes']} bytes of "
+        "scene and trajectories; the viewer is inlined once in the page."
     )
+    return [Paragraph(text), block], info
+
+
+def vessel_view(run, s, res: dict, fallback: Figure | None, fig_dir: Path) -> Section:
+    """The vessel scenario's interactive 3-D replay: the crane native solid, MuJoCo ghosted,
+    on the moving deck over the sea's mean surface."""
+    from ..report.view3d import LICENSE_FILE, license_text
+    from .rollout import record_view
+
+    name = s.name
+    sid = f"{slug(run.name)}-{slug(name)}-3d"
+    t = res["native"]["t"]
+    coords = {
+        label: res[key]["q"]
+        for key, label in (("native", "native"), ("mujoco", "MuJoCo"))
+        if key in res and len(res[key]["q"]) == len(t)
+    }
+    blocks, info = vessel_scene_view(
+        run.mjcf,
+        s.vessel,
+        t,
+        coords,
+        f"{sid}-view",
+        fallback=fallback,
+        what=f"the crane on the vessel ({name})",
+    )
+    if info is not None:
+        record_view(run, name, info)
+        (fig_dir / LICENSE_FILE).write_text(license_text(), encoding="utf-8")
+    return Section(sid, f"{run.name}: {name} in 3-D (interactive)", blocks)
 
 
 def vessel_stage(run, model, opts, fig_dir: Path | None, *, scenarios=None) -> None:
