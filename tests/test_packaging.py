@@ -54,6 +54,21 @@ def test_package_data_covers_every_shipped_file():
     assert PYPROJECT["tool"]["setuptools"]["package-data"]["validate"] == ["results.schema.json"]
 
 
+def test_the_viewer_is_package_data():
+    """The 3-D viewer's script and, when built, the three.js bundle beside it are package data
+    of validate.report: a wheel built after tools/build_viewer.sh holds the view (tools/wheel.sh
+    builds it first and checks the installed wheel finds it)."""
+    patterns = PYPROJECT["tool"]["setuptools"]["package-data"]["validate.report"]
+    report = ROOT / "validate" / "report"
+    matched = {f.relative_to(report).as_posix() for pat in patterns for f in report.glob(pat)}
+    assert "viewer/view3d.js" in matched
+    assert "validate/report/viewer/view3d.js" in _tracked("validate/report/viewer")
+    dist = report / "viewer" / "dist"
+    for name in ("three.bundle.min.js", "LICENSE", "VERSION"):
+        if (dist / name).is_file():
+            assert f"viewer/dist/{name}" in matched
+
+
 def test_the_data_is_found_through_one_function():
     """bgcrane.data_dir is the shipped folder (models/ here, an editable install), and each
     reader of a shipped file asks it: no module computes the folder from its own path."""

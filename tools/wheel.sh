@@ -11,6 +11,11 @@ if [ ! -x .venv/bin/python ]; then
   python3 -m venv .venv
   .venv/bin/pip install -e '.[test]'
 fi
+# The report's 3-D viewer (three.js from the npm registry) goes into the wheel as package data
+# when it is built: build it first, so the installed wheel's report has the view.
+viewer=0
+if bash tools/build_viewer.sh; then viewer=1; else
+  echo "tools/wheel.sh: the viewer was not built: the wheel's reports will say so" >&2; fi
 work="$(mktemp -d "${TMPDIR:-/tmp}/bgcrane-wheel.XXXXXX")"
 trap 'rm -rf "$work"' EXIT
 .venv/bin/python -m build --outdir "$work/dist" . >"$work/build.log" 2>&1 || {
@@ -18,6 +23,11 @@ trap 'rm -rf "$work"' EXIT
 ls "$work"/dist/*.tar.gz "$work"/dist/*.whl >/dev/null
 python3 -m venv "$work/venv"
 "$work/venv/bin/pip" install -q "$work"/dist/*.whl
+if [ "$viewer" = 1 ]; then  # the wheel holds the bundle, and the installed package finds it
+  "$work/venv/bin/python" -c 'from validate.report.view3d import library, three_version
+assert library() is not None, "the wheel has no 3-D viewer bundle"
+print("tools/wheel.sh: the wheel holds the 3-D viewer (three.js", three_version() + ")")'
+fi
 mkdir "$work/elsewhere"
 cd "$work/elsewhere"
 "$work/venv/bin/validate" --model pendulum --no-report --quiet --json "$work/pendulum.json"
