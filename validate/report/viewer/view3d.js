@@ -299,10 +299,18 @@
     // For the browser test: where a body of a track is drawn, in CSS pixels of the canvas.
     root.bgcraneView = {
       setTime: setTime,
-      project: function (trackIndex, bodyIndex) {
-        const p = tracks[trackIndex].bodies[bodyIndex].position.clone().project(camera);
+      project: function (trackIndex, bodyIndex, sideways) {
+        const p = tracks[trackIndex].bodies[bodyIndex].position.clone();
+        if (sideways) { // that many metres along the camera's right, in the view's plane
+          p.addScaledVector(new T.Vector3().setFromMatrixColumn(camera.matrixWorld, 0), sideways);
+        }
+        p.project(camera);
         return [((p.x + 1) / 2) * width, ((1 - p.y) / 2) * height];
       },
+      position: function (trackIndex, bodyIndex) {
+        return tracks[trackIndex].bodies[bodyIndex].position.toArray();
+      },
+      time: function () { return now; },
     };
     setTime(t0);
     root.dataset.ready = "1";
