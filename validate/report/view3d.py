@@ -132,9 +132,18 @@ def marker_points(scene) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _world(pos, quat, bodies, local) -> np.ndarray:
-    """World positions of the marker points, shape (T, P, 3)."""
-    rot = _quat_matrix(quat)[:, bodies]  # (T, P, 3, 3)
-    return pos[:, bodies] + (rot @ local[:, :, None])[..., 0]
+    """World positions of the marker points, shape (T, P, 3): body by body, each body's
+    rotation applied to its markers at once (a (T, P, 3, 3) stack of matrices is ~4x slower)."""
+    out = np.empty((pos.shape[0], len(bodies), 3))
+    for b in np.unique(bodies):
+        sel = np.flatnonzero(bodies == b)
+        rot = _quat_matrix(quat[:, b])  # (T, 3, 3)
+        pts = local[sel]  # (Pb, 3): R p = R[:, 0] p_x + R[:, 1] p_y + R[:, 2] p_z
+        acc = pos[:, b, None, :] + rot[:, None, :, 0] * pts[None, :, 0, None]
+        acc += rot[:, None, :, 1] * pts[None, :, 1, None]
+        acc += rot[:, None, :, 2] * pts[None, :, 2, None]
+        out[:, sel] = acc
+    return out
 
 
 def _interpolated(t_keep, pos_k, quat_k, t) -> tuple[np.ndarray, np.ndarray]:
@@ -174,7 +183,12 @@ SUBSAMPLE = 1500
 
 
 def display_frames(
-    t: np.ndarray, tracks: list[ViewTrack], markers, *, max_error_m: float = MAX_ERROR_M
+    t: np.ndarray,
+    tracks: list[ViewTrack],
+    markers,
+    *,
+    max_error_m: float = MAX_ERROR_M,
+    exact: list[np.ndarray] | None = None,
 ) -> tuple[np.ndarray, float]:
     """The fewest evenly spaced frames (first and last kept) whose drawing errs by at most
     ``max_error_m`` at every time of the full data.
@@ -189,6 +203,7 @@ def display_frames(
         tracks: the trajectories, each over t.
         markers: :func:`marker_points`.
         max_error_m: the display error allowed [m].
+        exact: the markers' world positions per track over t, if the caller has them.
 
     Returns:
         the kept indices into t, shape (K,), and the largest error they give [m].
@@ -213,7 +228,8 @@ def display_frames(
             hi = mid
         else:
             lo = mid
-    exact = [_world(tr.pos, tr.quat, *markers) for tr in tracks]
+    if exact is None:
+        exact = [_world(tr.pos, tr.quat, *markers) for tr in tracks]
     n = hi
     while True:
         idx = keep(n)
@@ -293,7 +309,8 @@ def view_block(
     start = time.perf_counter()
     bundle, viewer = lib
     markers = marker_points(scene)
-    idx, err = display_frames(t, tracks, markers, max_error_m=max_error_m)
+    exact = [_world(tr.pos, tr.quat, *markers) for tr in tracks]
+    idx, err = display_frames(t, tracks, markers, max_error_m=max_error_m, exact=exact)
     framed = markers
     if frame_bodies is not None:
         keep = np.isin(markers[0], frame_bodies)
@@ -305,11 +322,7 @@ def view_block(
     )
     worst, gap = 0, None
     if len(tracks) > 1:
-        gaps = np.linalg.norm(
-            _world(tracks[0].pos, tracks[0].quat, *markers)
-            - _world(tracks[-1].pos, tracks[-1].quat, *markers),
-            axis=-1,
-        ).max(axis=1)
+        gaps = np.linalg.norm(exact[0] - exact[-1], axis=-1).max(axis=1)
         worst = int(np.argmax(gaps))
         gap = float(gaps[worst])
     data = {
