@@ -1,7 +1,7 @@
 """The crane's hydraulic drive: pump, relief valve, 4/3 valves, cylinders with counterbalance
 valves, slew motor. Parameters (``models/crane_hydraulics.toml``), the laws of each component,
 and the circuit's state equations written directly, node by node (the bond graph of
-:mod:`bgcrane.bondgraph.hydraulic_graphs` is held to them).
+:mod:`bgcrane.graphs.hydraulic` is held to them).
 
 Conventions: gauge pressures against the tank; flows are standard-volume flows ṁ/ρ₀ [m³/s]
 and a chamber's state is its oil volume at tank pressure x [m³] (:mod:`bgcrane.laws.oil`); the

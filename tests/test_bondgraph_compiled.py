@@ -3,7 +3,7 @@
 Each graph's :class:`StateEquations` is traced once into straight-line code
 (:meth:`StateEquations.compiled`) and compiled; its rates must equal the reference
 :meth:`StateEquations.rhs` at random states to round-off, for every seed graph of
-bgcrane.bondgraph.seed_graphs (Figures 6, 8, 10, 11, 14 and the winch) and the hydraulic
+bgcrane.graphs.seed (Figures 6, 8, 10, 11, 14 and the winch) and the hydraulic
 graphs (the cylinder bench and the crane with its circuit), and its RK4 rollout the
 reference :meth:`StateEquations.simulate`. The reference is the Python assembly of the same
 element equations, not values copied from the compiled code; the two differ in round-off
@@ -41,8 +41,8 @@ from bgcrane.bondgraph import (
     pendulum_actuated,
     pendulum_ic,
 )
-from bgcrane.bondgraph.hydraulic_graphs import crane_hydraulic, cylinder_bench
 from bgcrane.errors import DifferentialIndexError, InputError, NumericalError
+from bgcrane.graphs.hydraulic import crane_hydraulic, cylinder_bench
 from bgcrane.hydraulics import CylinderBench, HydraulicCrane, load_hydraulics
 
 from .test_bondgraph_derivative import driven_mass, lever

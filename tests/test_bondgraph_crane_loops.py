@@ -1,5 +1,5 @@
 """The luffing crane with its cylinders as barrel and rod bodies as a plain bond graph
-(bgcrane.bondgraph.crane_loops, issue 39 item 4), against the native constrained dynamics of
+(bgcrane.graphs.crane_loops, issue 39 item 4), against the native constrained dynamics of
 the same mechanism, models/mjcf/crane_cylinders.xml read by bgcrane.rigid.loops.LoopModel (its own
 tree coordinates and <connect> closures, a KKT solve: no code of the graph).
 
@@ -16,10 +16,10 @@ import pytest
 
 import bgcrane
 from bgcrane.bondgraph import assign_causality
-from bgcrane.bondgraph.crane_loops import crane_with_cylinders
 from bgcrane.bondgraph.loops import assemble_constrained
 from bgcrane.crane_cylinders import CylinderTree, crane_cylinders_path
 from bgcrane.errors import CausalityError, InputError
+from bgcrane.graphs.crane_loops import crane_with_cylinders
 from bgcrane.io.equipment import load_equipment
 from bgcrane.rigid.loops import LoopModel
 

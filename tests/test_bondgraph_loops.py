@@ -316,8 +316,8 @@ def test_compiled_kernel_equals_the_reference_path(eq):
 
 
 def test_constrained_equations_need_a_constraint_and_a_rate_of_zero_or_more():
-    from bgcrane.bondgraph.seed_graphs import arm_plain
     from bgcrane.errors import InputError
+    from bgcrane.graphs.seed import arm_plain
 
     g = arm_plain()
     with pytest.raises(InputError, match="ConstraintSource"):

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from bgcrane.bondgraph import assign_causality
-from bgcrane.bondgraph.hydraulic_graphs import crane_hydraulic
 from bgcrane.errors import InputError, ModelFileError
+from bgcrane.graphs.hydraulic import crane_hydraulic
 from bgcrane.hydraulics import (
     CylinderBench,
     HydraulicCrane,

@@ -40,8 +40,8 @@ from bgcrane.bondgraph.equations import (
     assemble,
     build_equations,
 )
-from bgcrane.bondgraph.hydraulic_graphs import add_circuit, crane_hydraulic, cylinder_bench
-from bgcrane.bondgraph.moving_base import (
+from bgcrane.graphs.hydraulic import add_circuit, crane_hydraulic, cylinder_bench
+from bgcrane.graphs.moving_base import (
     BASE_GRAPHS_BY_MODEL,
     BaseMotionSource,
     MovingBaseICField,
@@ -50,7 +50,7 @@ from bgcrane.bondgraph.moving_base import (
     pendulum_on_base,
     stored_energy,
 )
-from bgcrane.bondgraph.seed_graphs import (
+from bgcrane.graphs.seed import (
     GRAPHS_BY_MODEL,
     WIRE_SEMANTICS,
     WireCField,
@@ -65,7 +65,7 @@ from bgcrane.bondgraph.seed_graphs import (
     pendulum_ic,
     seed_graphs,
 )
-from bgcrane.bondgraph.summary import summaries
+from bgcrane.graphs.summary import summaries
 
 __all__ = [
     "BASE_GRAPHS_BY_MODEL",

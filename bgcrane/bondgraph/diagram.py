@@ -216,7 +216,7 @@ def save_diagrams(
         ReportError: a file exists and ``overwrite`` is False, or cannot be written.
     """
     from bgcrane.bondgraph.causality import assign_causality
-    from bgcrane.bondgraph.seed_graphs import seed_graphs
+    from bgcrane.graphs.seed import seed_graphs
 
     out_dir = Path(directory)
     out_dir.mkdir(parents=True, exist_ok=True)

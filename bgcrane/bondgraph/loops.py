@@ -34,7 +34,7 @@ stabilisation and its rate; the drift Φ is a state, so every rollout shows it.
 Also here: :func:`planar_linkage` builds such plain graphs from bodies, pins and sliders
 (:class:`PlanarSlider`, a prismatic joint: a 1-D perpendicular-slide and a 1-D angle
 constraint, the relative motion along the axis free and driven by a force input), and
-:func:`four_bar` the planar four-bar. :mod:`bgcrane.bondgraph.crane_loops` builds the luffing
+:func:`four_bar` the planar four-bar. :mod:`bgcrane.graphs.crane_loops` builds the luffing
 crane with its cylinders as barrel and rod bodies from them.
 """
 

@@ -100,7 +100,7 @@ def graph_error(plant, *, states: int = 8, seed: int = 0) -> dict[str, float]:
         plant: a :class:`bgcrane.hydraulics.CylinderBench` or ``HydraulicCrane``.
     """
     from bgcrane.bondgraph import assemble
-    from bgcrane.bondgraph.hydraulic_graphs import crane_hydraulic, cylinder_bench
+    from bgcrane.graphs.hydraulic import crane_hydraulic, cylinder_bench
     from bgcrane.hydraulics import CylinderBench
 
     rng = np.random.default_rng(seed)

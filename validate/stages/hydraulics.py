@@ -100,7 +100,7 @@ def _figure(r: dict, plant, fig_dir: Path, name: str) -> str:
 
 def _graph_figure(plant, fig_dir: Path, name: str) -> str:
     from bgcrane.bondgraph import assign_causality, draw
-    from bgcrane.bondgraph.hydraulic_graphs import cylinder_bench
+    from bgcrane.graphs.hydraulic import cylinder_bench
     from bgcrane.hydraulics import Circuit
 
     circ = Circuit(plant.hydraulics, ["boom_cylinder"], slew=False)
@@ -157,7 +157,7 @@ def hydraulic_stage(run, model, opts, fig_dir: Path | None) -> None:
     )
     pmin = min(float(np.min(r[k])) for k in r if k.startswith("pressure."))
     from bgcrane.bondgraph import assign_causality
-    from bgcrane.bondgraph.hydraulic_graphs import crane_hydraulic
+    from bgcrane.graphs.hydraulic import crane_hydraulic
 
     causal = assign_causality(crane_hydraulic(plant.circuit, plant.system))
     steps = [

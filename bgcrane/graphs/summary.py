@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from bgcrane.bondgraph.causality import assign_causality
-from bgcrane.bondgraph.seed_graphs import seed_graphs
+from bgcrane.graphs.seed import seed_graphs
 
 __all__ = ["summaries"]
 

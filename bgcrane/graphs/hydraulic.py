@@ -300,8 +300,8 @@ def crane_hydraulic(circuit: Any, system: Any) -> BondGraph:
         circuit: the :class:`bgcrane.hydraulics.Circuit` (all cylinders, slew motor).
         system: the :class:`bgcrane.crane_system.CraneSystem` (model, equipment, wire law).
     """
-    from bgcrane.bondgraph.seed_graphs import crane_with_wire
     from bgcrane.cylinders import planar_triangle
+    from bgcrane.graphs.seed import crane_with_wire
 
     model, eq = system.model, system.equipment
     n = model.dof
