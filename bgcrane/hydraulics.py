@@ -831,7 +831,7 @@ LOSSES = (
 class CylinderBench:
     """One cylinder and its circuit (no slew motor) lifting a mass m [kg] straight up:
     m s̈ = F − m g. State (s [m], ṡ [m/s], circuit state); the bond graph is
-    :func:`bgcrane.bondgraph.cylinder_bench`.
+    :func:`bgcrane.graphs.cylinder_bench`.
 
     Args:
         hydraulics: the parameters.
@@ -903,7 +903,7 @@ class HydraulicCrane:
     State X = (q (6), v (6), circuit state (n_c)): q, v the crane system's (joints, payload),
     piston positions s = L(θ) − L_retracted and rates ṡ = dL/dθ θ̇ from the seed's
     triangles (:mod:`bgcrane.cylinders`). The bond graph is
-    :func:`bgcrane.bondgraph.crane_hydraulic`.
+    :func:`bgcrane.graphs.crane_hydraulic`.
 
     Args:
         system: the crane system (default ``CraneSystem()``, fixed base, no winch).

@@ -30,18 +30,20 @@ from bgcrane.bondgraph import (
     NotTraceable,
     OneJunction,
     R,
+    assemble,
+    ops_of,
+)
+from bgcrane.errors import DifferentialIndexError, InputError, NumericalError
+from bgcrane.graphs import (
     arm_ic,
     arm_on_base,
     arm_plain,
-    assemble,
     crane_ic,
     crane_with_winch,
     crane_with_wire,
-    ops_of,
     pendulum_actuated,
     pendulum_ic,
 )
-from bgcrane.errors import DifferentialIndexError, InputError, NumericalError
 from bgcrane.graphs.hydraulic import crane_hydraulic, cylinder_bench
 from bgcrane.hydraulics import CylinderBench, HydraulicCrane, load_hydraulics
 

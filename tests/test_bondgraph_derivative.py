@@ -29,12 +29,11 @@ from bgcrane.bondgraph import (
     Sf,
     StateEquations,
     ZeroJunction,
-    arm_ic,
-    arm_plain,
     assemble,
     assign_causality,
 )
 from bgcrane.errors import CausalityError, DifferentialIndexError
+from bgcrane.graphs import arm_ic, arm_plain
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 

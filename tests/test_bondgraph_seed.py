@@ -16,9 +16,13 @@ from bgcrane.bondgraph import (
     OneJunction,
     StateEquations,
     ZeroJunction,
+    assign_causality,
+)
+from bgcrane.bondgraph.core import MTF
+from bgcrane.cylinders import transformer_matrix
+from bgcrane.graphs import (
     arm_ic,
     arm_plain,
-    assign_causality,
     crane_ic,
     crane_with_wire,
     pendulum_actuated,
@@ -26,8 +30,6 @@ from bgcrane.bondgraph import (
     save_diagrams,
     summaries,
 )
-from bgcrane.bondgraph.core import MTF
-from bgcrane.cylinders import transformer_matrix
 from bgcrane.io.equipment import load_equipment
 
 # The graph performs the same operations as the direct IC-field form, in another order:

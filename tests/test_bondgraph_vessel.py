@@ -16,23 +16,25 @@ import bgcrane
 from bgcrane.bondgraph import (
     MSE,
     MSF,
-    BaseMotionSource,
     BondGraph,
-    MovingBaseICField,
     OneJunction,
     R,
     StateEquations,
+    assign_causality,
+    draw,
+)
+from bgcrane.errors import CausalityError, InputError
+from bgcrane.graphs import (
+    BaseMotionSource,
+    MovingBaseICField,
     arm_ic,
     arm_on_base,
-    assign_causality,
     crane_ic,
     crane_on_base,
-    draw,
     pendulum_ic,
     pendulum_on_base,
     stored_energy,
 )
-from bgcrane.errors import CausalityError, InputError
 from bgcrane.numerics.integrators import integrate
 from bgcrane.numerics.spatial import crf, crm
 from bgcrane.rigid.root_motion import BaseState

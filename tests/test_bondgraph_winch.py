@@ -1,4 +1,4 @@
-"""The seed's Figure 14 with a winch (bgcrane.bondgraph.crane_with_winch): causality, the state
+"""The seed's Figure 14 with a winch (bgcrane.graphs.crane_with_winch): causality, the state
 equations against bgcrane.crane_system.CraneSystem with a Winch, the reduction to
 crane_with_wire, and the power balance."""
 
@@ -8,13 +8,8 @@ import numpy as np
 import pytest
 
 import bgcrane
-from bgcrane.bondgraph import (
-    StateEquations,
-    WireCField,
-    assign_causality,
-    crane_with_winch,
-    crane_with_wire,
-)
+from bgcrane.bondgraph import StateEquations, assign_causality
+from bgcrane.graphs import WireCField, crane_with_winch, crane_with_wire
 from bgcrane.io.equipment import load_equipment
 from bgcrane.laws.wire import WIRE_LAWS
 from bgcrane.winch import Winch

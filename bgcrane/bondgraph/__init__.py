@@ -1,4 +1,7 @@
-"""Bond graphs as first-class objects: elements, causality (SCAP), equations, seed graphs."""
+"""Bond graphs as first-class objects: elements (:mod:`.core`), their signal flow, causality
+(SCAP, :mod:`.causality`), the state equations and their compiled form (:mod:`.equations`),
+constraints by Lagrange multipliers (:mod:`.loops`) and diagrams (:mod:`.diagram`). No
+machine is built here: the seed's and the crane's graphs are :mod:`bgcrane.graphs`."""
 
 from __future__ import annotations
 
@@ -30,7 +33,7 @@ from bgcrane.bondgraph.core import (
     ZeroJunction,
     ops_of,
 )
-from bgcrane.bondgraph.diagram import draw, save_diagrams
+from bgcrane.bondgraph.diagram import draw
 from bgcrane.bondgraph.equations import (
     CompiledEquations,
     Eliminated,
@@ -40,44 +43,14 @@ from bgcrane.bondgraph.equations import (
     assemble,
     build_equations,
 )
-from bgcrane.graphs.hydraulic import add_circuit, crane_hydraulic, cylinder_bench
-from bgcrane.graphs.moving_base import (
-    BASE_GRAPHS_BY_MODEL,
-    BaseMotionSource,
-    MovingBaseICField,
-    arm_on_base,
-    crane_on_base,
-    pendulum_on_base,
-    stored_energy,
-)
-from bgcrane.graphs.seed import (
-    GRAPHS_BY_MODEL,
-    WIRE_SEMANTICS,
-    WireCField,
-    add_gravity,
-    add_ic_field,
-    arm_ic,
-    arm_plain,
-    crane_ic,
-    crane_with_winch,
-    crane_with_wire,
-    pendulum_actuated,
-    pendulum_ic,
-    seed_graphs,
-)
-from bgcrane.graphs.summary import summaries
 
 __all__ = [
-    "BASE_GRAPHS_BY_MODEL",
-    "GRAPHS_BY_MODEL",
     "GY",
     "MGY",
     "MSE",
     "MSF",
     "MTF",
     "TF",
-    "WIRE_SEMANTICS",
-    "BaseMotionSource",
     "Bond",
     "BondGraph",
     "C",
@@ -93,7 +66,6 @@ __all__ = [
     "I",
     "ICField",
     "ModulatedC",
-    "MovingBaseICField",
     "NotTraceable",
     "OneJunction",
     "Port",
@@ -101,32 +73,12 @@ __all__ = [
     "Se",
     "Sf",
     "StateEquations",
-    "WireCField",
     "ZeroJunction",
-    "add_circuit",
-    "add_gravity",
-    "add_ic_field",
     "algebraic_loops",
-    "arm_ic",
-    "arm_on_base",
-    "arm_plain",
     "assemble",
     "assign_causality",
     "build_equations",
-    "crane_hydraulic",
-    "crane_ic",
-    "crane_on_base",
-    "crane_with_winch",
-    "crane_with_wire",
-    "cylinder_bench",
     "draw",
     "ops_of",
-    "pendulum_actuated",
-    "pendulum_ic",
-    "pendulum_on_base",
     "preferred_input",
-    "save_diagrams",
-    "seed_graphs",
-    "stored_energy",
-    "summaries",
 ]

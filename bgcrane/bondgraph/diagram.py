@@ -2,18 +2,17 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from bgcrane.bondgraph.core import BondGraph, OneJunction, ZeroJunction
-from bgcrane.errors import InputError, ReportError
+from bgcrane.errors import InputError
 
 if TYPE_CHECKING:
     from bgcrane.bondgraph.causality import CausalAnalysis
 
-__all__ = ["draw", "layout", "save_diagrams"]
+__all__ = ["draw", "layout"]
 
 _CHAR_W = 0.056  # half-width of one label character in data units (font 9 pt, see _scale)
 _HALF_H = 0.22
@@ -188,47 +187,3 @@ def draw(
         )
         fig.text(0.5, 0.02, text, ha="center", fontsize=8)
     return fig
-
-
-def save_diagrams(
-    model_name: str,
-    directory: str | Path,
-    *,
-    model: Any = None,
-    dpi: int = 150,
-    overwrite: bool = False,
-    extra=(),
-) -> list[Path]:
-    """Draw every seed graph of a shipped model (and ``extra`` graphs) to
-    ``directory/<graph name>.png``.
-
-    Args:
-        model_name: 'pendulum', 'arm' or 'crane'.
-        directory: output folder (created if missing).
-        model: the loaded Model (default ``bgcrane.load(model_name)``).
-        dpi: resolution [dots per inch].
-        overwrite: replace existing files; otherwise an existing file raises.
-
-    Returns:
-        The paths written.
-
-    Raises:
-        ReportError: a file exists and ``overwrite`` is False, or cannot be written.
-    """
-    from bgcrane.bondgraph.causality import assign_causality
-    from bgcrane.graphs.seed import seed_graphs
-
-    out_dir = Path(directory)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for g in [*seed_graphs(model_name, model), *extra]:
-        path = out_dir / f"{g.name}.png"
-        if path.exists() and not overwrite:
-            raise ReportError(f"{path} exists; pass overwrite=True to replace it")
-        fig = draw(g, assign_causality(g))
-        try:
-            fig.savefig(path, dpi=dpi)
-        except OSError as exc:
-            raise ReportError(f"cannot write {path}: {exc}") from None
-        paths.append(path)
-    return paths

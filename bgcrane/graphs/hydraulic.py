@@ -292,7 +292,7 @@ def cylinder_bench(circuit: Any, mass_kg: float, *, gravity_m_s2: float = 9.81) 
 
 def crane_hydraulic(circuit: Any, system: Any) -> BondGraph:
     """Seed Figure 14 with its actuators made of oil: the crane's IC-field, gravity, wire and
-    payload (:func:`bgcrane.bondgraph.crane_with_wire`'s mechanical side), each cylinder's
+    payload (:func:`bgcrane.graphs.crane_with_wire`'s mechanical side), each cylinder's
     piston junction fed by the MTF 'T_<cylinder>' (modulus: the row of dL/dθ, (1, 3)) and
     the motor shaft by the MTF 'G_slew' (the slewing gear i on the slew joint's rate).
 

@@ -341,7 +341,7 @@ def crane_with_wire(
         equipment: the crane's equipment (default ``bgcrane.io.equipment.load_equipment()``).
         wire_semantics: one of :data:`WIRE_SEMANTICS`.
         drive: None for the MSe 'F_act'; else ``drive(g, j)`` bonds the actuators onto the
-            θ̇ junction j (the hydraulic drive of :func:`bgcrane.bondgraph.crane_hydraulic`).
+            θ̇ junction j (the hydraulic drive of :func:`bgcrane.graphs.crane_hydraulic`).
     """
     from bgcrane.io.equipment import load_equipment
 

@@ -1,13 +1,17 @@
-"""Per-model summaries of the seed bond graphs, for the JSON results of ``validate``."""
+"""Per-model summaries of the seed bond graphs, for the JSON results of ``validate``, and
+their diagrams drawn to files."""
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 from bgcrane.bondgraph.causality import assign_causality
+from bgcrane.bondgraph.diagram import draw
+from bgcrane.errors import ReportError
 from bgcrane.graphs.seed import seed_graphs
 
-__all__ = ["summaries"]
+__all__ = ["save_diagrams", "summaries"]
 
 
 def summaries(model_name: str, *, model: Any = None, extra=()) -> list[dict]:
@@ -17,7 +21,7 @@ def summaries(model_name: str, *, model: Any = None, extra=()) -> list[dict]:
         model_name: 'pendulum', 'arm' or 'crane'.
         model: the loaded Model (default ``bgcrane.load(model_name)``).
         extra: more graphs to summarize after the seed's (e.g. the model on a moving base,
-            :data:`bgcrane.bondgraph.BASE_GRAPHS_BY_MODEL`).
+            :data:`bgcrane.graphs.BASE_GRAPHS_BY_MODEL`).
 
     Returns:
         A list of dicts with the keys ``name`` (str), ``states`` (int, the number of states of
@@ -35,3 +39,44 @@ def summaries(model_name: str, *, model: Any = None, extra=()) -> list[dict]:
         d["strokes"] = a.stroke_table()
         out.append(d)
     return out
+
+
+def save_diagrams(
+    model_name: str,
+    directory: str | Path,
+    *,
+    model: Any = None,
+    dpi: int = 150,
+    overwrite: bool = False,
+    extra=(),
+) -> list[Path]:
+    """Draw every seed graph of a shipped model (and ``extra`` graphs) to
+    ``directory/<graph name>.png``.
+
+    Args:
+        model_name: 'pendulum', 'arm' or 'crane'.
+        directory: output folder (created if missing).
+        model: the loaded Model (default ``bgcrane.load(model_name)``).
+        dpi: resolution [dots per inch].
+        overwrite: replace existing files; otherwise an existing file raises.
+
+    Returns:
+        The paths written.
+
+    Raises:
+        ReportError: a file exists and ``overwrite`` is False, or cannot be written.
+    """
+    out_dir = Path(directory)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for g in [*seed_graphs(model_name, model), *extra]:
+        path = out_dir / f"{g.name}.png"
+        if path.exists() and not overwrite:
+            raise ReportError(f"{path} exists; pass overwrite=True to replace it")
+        fig = draw(g, assign_causality(g))
+        try:
+            fig.savefig(path, dpi=dpi)
+        except OSError as exc:
+            raise ReportError(f"cannot write {path}: {exc}") from None
+        paths.append(path)
+    return paths

@@ -98,7 +98,7 @@ class GraphRun:
 
 
 def _runs() -> dict[str, GraphRun]:
-    from bgcrane.bondgraph import arm_ic, arm_plain, crane_ic, pendulum_ic
+    from bgcrane.graphs import arm_ic, arm_plain, crane_ic, pendulum_ic
 
     def tau(model):
         return {"tau": np.zeros(model.dof)}
@@ -320,7 +320,7 @@ def _simulated_graph_checks(
 def bond_graph_stage(run: ModelRun, model, opts: RunOptions, fig_dir: Path | None) -> None:
     """The seed's bond graphs of a shipped model: causality, states, simulations against
     MuJoCo (:func:`simulate_graphs`), diagrams."""
-    from bgcrane.bondgraph import BASE_GRAPHS_BY_MODEL, save_diagrams, summaries
+    from bgcrane.graphs import BASE_GRAPHS_BY_MODEL, save_diagrams, summaries
     from bgcrane.scenarios import vessel_regular_motion
 
     if not run.shipped:
