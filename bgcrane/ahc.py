@@ -9,7 +9,7 @@ The controller sees what an offshore crane's controller sees:
 * the wire tension (a load cell at the sheave).
 
 It does not see the payload. From these it forms the sheave's world height z_t and vertical
-velocity ż_t (the MRU through the crane's kinematics, :func:`bgcrane.crane_system.tip_terms`)
+velocity ż_t (the MRU through the crane's kinematics, :func:`bgcrane.crane.system.tip_terms`)
 and estimates the payload's height as if the wire hung plumb, z_est = z_t − L₀ − F / k
 (paid-out length plus the elastic stretch from the measured tension). The winch's payout
 rate is commanded as
@@ -18,9 +18,9 @@ rate is commanded as
     L̇₀,ref = −K_z (L₀ − L₀(0))                  (compensation off: the winch holds)
 
 and the drive as L̈₀ = a_t + K_v (L̇₀,ref − L̇₀), with a_t the sheave's vertical acceleration
-from the MRU (the crane taken rigid), limited by the drive (:meth:`bgcrane.winch.Winch.limit`).
-A payload swinging on the wire leaves z_est wrong by l (1 − cos φ) at a sway angle φ: the
-compensation does not see it (as a plumb-line estimate cannot).
+from the MRU (the crane taken rigid), limited by the drive
+(:meth:`bgcrane.crane.winch.Winch.limit`). A payload swinging on the wire leaves z_est wrong by l (1
+− cos φ) at a sway angle φ: the compensation does not see it (as a plumb-line estimate cannot).
 
 The joints are held by :class:`bgcrane.scenarios.HoldController`. The one source of the winch
 law is :meth:`AhcController.winch_command`, elementwise: on floats for the reference path and
@@ -42,7 +42,7 @@ class AhcController:
     """The joints held and the winch compensating the deck's heave (see the module).
 
     Args:
-        system: the :class:`bgcrane.crane_system.CraneSystem` with ``vessel`` and ``winch``
+        system: the :class:`bgcrane.crane.system.CraneSystem` with ``vessel`` and ``winch``
             (its kinematics, wire stiffness k and winch limits are the controller's model).
         z_ref_m: the payload's world height to hold [m].
         dt_s: the control step [s] (the drive's limits hold over it).
@@ -182,7 +182,7 @@ class AhcController:
         ]
 
     def winch_command(self, ops, t, tip_z, tip_vz, tip_az, payout, payout_rate, tension):
-        """:meth:`winch_demand` within the drive's limits (:meth:`bgcrane.winch.Winch.limit`),
+        """:meth:`winch_demand` within the drive's limits (:meth:`bgcrane.crane.winch.Winch.limit`),
         elementwise; ``ops`` the math hooks (``minimum``, ``maximum``)."""
         demand = self.winch_demand(t, tip_z, tip_vz, tip_az, payout, payout_rate, tension)
         return self.winch.limit(demand, payout_rate, tension, self.dt_s, ops=ops)
@@ -233,9 +233,9 @@ class AhcCase:
     rest under the sheave at t = 0 (relative to the deck), ready for :class:`AhcController`.
 
     Attributes:
-        system: the :class:`bgcrane.crane_system.CraneSystem` (vessel: the sea's
-            :class:`bgcrane.vessel.MotionTable`, winch), q0, v0 (7,), z_ref_m (the payload's
-            initial world height), sea (the :class:`bgcrane.vessel.IrregularSea`),
+        system: the :class:`bgcrane.crane.system.CraneSystem` (vessel: the sea's
+            :class:`bgcrane.sea.vessel.MotionTable`, winch), q0, v0 (7,), z_ref_m (the payload's
+            initial world height), sea (the :class:`bgcrane.sea.vessel.IrregularSea`),
             duration_s.
     """
 
@@ -279,10 +279,10 @@ def ahc_case(
         InputError: a sea state the RAO table cannot carry, a payout outside the winch's
             range, a payload mass that is not positive, a pose that is not 3 angles.
     """
-    from bgcrane.crane_system import CraneSystem
+    from bgcrane.crane.system import CraneSystem
+    from bgcrane.crane.winch import Winch
     from bgcrane.scenarios import LIFT_START, VESSEL_MOUNT_M, HoldController, on_vessel
-    from bgcrane.vessel import IrregularSea, MotionTable, Mount
-    from bgcrane.winch import Winch
+    from bgcrane.sea.vessel import IrregularSea, MotionTable, Mount
 
     winch = Winch() if winch is None else winch
     if not (winch.min_length_m <= payout_m <= winch.capacity_m):

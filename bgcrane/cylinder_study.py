@@ -14,7 +14,7 @@ forces [N] in the equipment's order):
   the tree (its cylinder rows zero) and M₁ the loop model's at s = 1; likewise h. That is what
   makes s = 0 computable (the tree's M is singular there, and MuJoCo refuses the file).
 * **mtf**: :class:`bgcrane.Model` of ``crane.urdf`` with τ = T(θ) u,
-  :func:`bgcrane.cylinders.transformer_matrix` (the cylinder moment arms dL/dθ).
+  :func:`bgcrane.crane.cylinders.transformer_matrix` (the cylinder moment arms dL/dθ).
 
 At s = 0 the loop model is the MTF exactly when Tᵀ S = T(θ) (the same mechanism); the
 difference is then linear in s for the efforts and first order in s for the frequencies and
@@ -28,8 +28,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bgcrane.crane_cylinders import CylinderTree, crane_cylinders_path
-from bgcrane.cylinders import cylinder_length, transformer_matrix
+from bgcrane.crane.cylinder_bodies import CylinderTree, crane_cylinders_path
+from bgcrane.crane.cylinders import cylinder_length, transformer_matrix
 from bgcrane.errors import InputError
 from bgcrane.hydraulics import Hydraulics, load_hydraulics
 from bgcrane.io.equipment import Equipment, load_equipment

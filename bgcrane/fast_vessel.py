@@ -1,20 +1,20 @@
 """The compiled rollout of the crane with its wire and payload on a moving vessel.
 
-The right-hand side is that of :class:`bgcrane.crane_system.CraneSystem` with a vessel: the
+The right-hand side is that of :class:`bgcrane.crane.system.CraneSystem` with a vessel: the
 crane by Newton-Euler in its root frame, moving with the deck
 (:func:`bgcrane.rigid.newton_euler.bias`, the base's angular velocity and acceleration and its
 origin's acceleration entering exactly), M(θ) by the composite-rigid-body algorithm
 (:func:`bgcrane.rigid.newton_euler.mass_matrix`, solved by its sparse Lᵀ D L; the base does not
 change it), the payload a point mass in the world on the wire (:func:`bgcrane.laws.wire.tension`),
-the sheave where the deck carries it (:func:`bgcrane.crane_system.tip_terms`), and the hold
+the sheave where the deck carries it (:func:`bgcrane.crane.system.tip_terms`), and the hold
 controller (:meth:`bgcrane.scenarios.LiftController.effort`) held over each step. Each of those is
 written once, elementwise, and traced by :mod:`bgcrane.numerics.codegen` into straight-line scalar
 source; numba compiles it with an RK4 loop (IEEE semantics, no fast-math).
 
-The vessel motion reaches the kernel as a :class:`bgcrane.vessel.MotionTable` (quintic
-Hermite splines of the six degrees of freedom, :func:`bgcrane.vessel.hermite_value`), and the
-ship's frame and the mount are :func:`bgcrane.vessel.ship_terms` and
-:func:`bgcrane.vessel.mount_terms`, traced too. :class:`CraneSystem` with the same table is
+The vessel motion reaches the kernel as a :class:`bgcrane.sea.vessel.MotionTable` (quintic
+Hermite splines of the six degrees of freedom, :func:`bgcrane.sea.vessel.hermite_value`), and the
+ship's frame and the mount are :func:`bgcrane.sea.vessel.ship_terms` and
+:func:`bgcrane.sea.vessel.mount_terms`, traced too. :class:`CraneSystem` with the same table is
 the reference the kernel is held to (tests/test_fast_vessel.py).
 
 A run keeps the state every ``stride`` steps and the wire's statistics over every step
@@ -29,14 +29,14 @@ import time
 
 import numpy as np
 
+from bgcrane.crane.rollout import _cos_sin
 from bgcrane.errors import InputError, NumericalError
-from bgcrane.fast import _cos_sin
 from bgcrane.laws.wire import tension as wire_tension
 from bgcrane.numerics import codegen
 from bgcrane.numerics.integrators import DIVERGENCE_LIMIT
 from bgcrane.rigid import closed_form as cf
 from bgcrane.rigid.newton_euler import bias, link_constants, mass_matrix, solve_mass_matrix
-from bgcrane.vessel import TABLE_KNOT_S, MotionTable, hermite_value, mount_terms, ship_terms
+from bgcrane.sea.vessel import TABLE_KNOT_S, MotionTable, hermite_value, mount_terms, ship_terms
 
 __all__ = ["BACKENDS", "EFFORT_STAT_KEYS", "STAT_KEYS", "WINCH_STAT_KEYS", "VesselRollout"]
 
@@ -73,7 +73,7 @@ STAT_KEYS = (
     "sway_max_deg",
 )
 #: With a controller, also: the largest |effort| of each actuator over every step (the held
-#: effort of the step; :data:`bgcrane.crane_system.ACTUATORS`: slew torque [N m], boom and jib
+#: effort of the step; :data:`bgcrane.crane.system.ACTUATORS`: slew torque [N m], boom and jib
 #: cylinder forces [N]).
 EFFORT_STAT_KEYS = ("slew_torque_max_n_m", "boom_cylinder_force_max_n", "jib_cylinder_force_max_n")
 #: With a winch, also: the largest payout speed [m/s], acceleration [m/s²] and power |F L̇₀|
@@ -104,10 +104,10 @@ class VesselRollout:
     """RK4 at a fixed step of the crane, wire and payload on a vessel, compiled.
 
     Args:
-        system: a :class:`bgcrane.crane_system.CraneSystem` with ``vessel`` set (the closed
-            form; its sheave on the jib axis, as :class:`bgcrane.fast.CraneRollout` checks).
-            A vessel that is not a :class:`bgcrane.vessel.MotionTable` is tabulated for each
-            run's span.
+        system: a :class:`bgcrane.crane.system.CraneSystem` with ``vessel`` set (the closed
+            form; its sheave on the jib axis, as :class:`bgcrane.crane.rollout.CraneRollout`
+            checks). A vessel that is not a :class:`bgcrane.sea.vessel.MotionTable` is tabulated for
+            each run's span.
         controller: None (no efforts), a :class:`bgcrane.scenarios.HoldController`, or with
             a winch (``system.winch``: n = 7, nu = 4) a :class:`bgcrane.ahc.AhcController` of
             this system (evaluated at each step's start, held over the step, as
@@ -123,7 +123,7 @@ class VesselRollout:
 
     def __init__(self, system, *, controller=None, backend: str = "auto"):
         from bgcrane.ahc import AhcController
-        from bgcrane.fast import CraneRollout
+        from bgcrane.crane.rollout import CraneRollout
         from bgcrane.scenarios import HoldController
 
         backend = codegen.resolve_backend(backend, BACKENDS, "python")
@@ -185,7 +185,7 @@ class VesselRollout:
     @staticmethod
     def base_terms(k: _K, ops, x, xd, xdd):
         """The base quantities (:data:`_BASE_NAMES`) from the ship's six degrees of freedom
-        and their derivatives (:func:`bgcrane.vessel.ship_terms`, then the mount)."""
+        and their derivatives (:func:`bgcrane.sea.vessel.ship_terms`, then the mount)."""
         rot, omega, alpha = ship_terms(x, xd, xdd, cos=ops.cos, sin=ops.sin)
         p, root, v, a = mount_terms(x, rot, omega, alpha, xd, xdd, k.mount_offset, k.mount_rot)
 
@@ -262,7 +262,7 @@ class VesselRollout:
         out = [None] * self.n
         drive = [0.0, 0.0, 0.0]
         if u is not None or aux is not None:
-            from bgcrane.cylinders import triangle_arm
+            from bgcrane.crane.cylinders import triangle_arm
 
             arms = {j: triangle_arm(k.tris[j], trig[j][0], trig[j][1], ops.sqrt) for j in k.tris}
         if u is not None:
@@ -401,7 +401,7 @@ class VesselRollout:
     def prepare(self, knot_s: float | None = None) -> float:
         """Build the kernel now rather than at the first run (with numba: compile it, or load
         it from the on-disk cache): for motion tables of knot spacing ``knot_s`` (default
-        :data:`bgcrane.vessel.TABLE_KNOT_S`). The compiled module is kept per process by its
+        :data:`bgcrane.sea.vessel.TABLE_KNOT_S`). The compiled module is kept per process by its
         source (:func:`bgcrane.numerics.codegen.compile_module`), so any rollout with the same
         source uses it, in this process and in processes forked after.
 
@@ -573,13 +573,13 @@ class VesselRollout:
 
 
 def _tip(k: _K, c1, s1, c2, s2, c23, s23):
-    from bgcrane.crane_system import tip_terms
+    from bgcrane.crane.system import tip_terms
 
     return tip_terms(k.h, k.l1, k.l2, c1, s1, c2, s2, c23, s23)
 
 
 class _SheaveCheck:
-    """What :meth:`bgcrane.fast.CraneRollout._sheave_on_jib_axis` reads of a rollout."""
+    """What :meth:`bgcrane.crane.rollout.CraneRollout._sheave_on_jib_axis` reads of a rollout."""
 
     def __init__(self, system):
         h, l1, _ = system._tip

@@ -15,7 +15,7 @@ and h linear in the cylinder mass scale s):
   receive Tᵀ S F (S the motors' columns of the tree) instead of the triangles' T(θ) F;
 * the piston position and rate are read from the slide: s = x_stroke + (L₀ − L_retracted)
   with L₀ the pin-to-pin length at the file's qpos = 0, ṡ = ẋ_stroke (= (T q̇)_stroke);
-* the wire and the payload are :class:`bgcrane.crane_system.CraneSystem`'s own: CraneSystem
+* the wire and the payload are :class:`bgcrane.crane.system.CraneSystem`'s own: CraneSystem
   is given :class:`ReducedLoopModel`, a stand-in for :class:`bgcrane.Model` whose
   ``mass_matrix``, ``nonlinear_effects`` and ``potential_energy`` are the reduced loop
   crane's (its general, ``dynamics="model"`` path: tip by the crane's kinematics, wire,
@@ -36,8 +36,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bgcrane.crane_cylinders import CylinderTree, crane_cylinders_path
-from bgcrane.crane_system import CraneSystem, ScalarCraneTerms
+from bgcrane.crane.cylinder_bodies import CylinderTree, crane_cylinders_path
+from bgcrane.crane.system import CraneSystem, ScalarCraneTerms
 from bgcrane.errors import InputError
 from bgcrane.hydraulics import HydraulicCrane, Hydraulics, simulate
 from bgcrane.io.equipment import Equipment, load_equipment
@@ -59,7 +59,7 @@ __all__ = [
 
 class ReducedLoopModel:
     """The crane with its cylinder bodies (masses × s) in the crane's three joints, standing
-    in for the :class:`bgcrane.Model` that :class:`bgcrane.crane_system.CraneSystem` reads.
+    in for the :class:`bgcrane.Model` that :class:`bgcrane.crane.system.CraneSystem` reads.
 
     M_red = Tᵀ M T, h_red = Tᵀ (M b + h), V = V_crane + s (V_tree − V_crane), with
     M = E M_c Eᵀ + s (M₁ − E M_c Eᵀ) and h likewise: M_c, h_c, V_crane the crane's closed form
@@ -240,7 +240,7 @@ class ReducedLoopModel:
 
 
 class LoopCraneSystem(CraneSystem):
-    """:class:`bgcrane.crane_system.CraneSystem` on a :class:`ReducedLoopModel`: its wire,
+    """:class:`bgcrane.crane.system.CraneSystem` on a :class:`ReducedLoopModel`: its wire,
     payload and dynamics as they are (``dynamics="model"``), the efforts mapped by the loop's
     Tᵀ S (the slew torque on its joint, the cylinder forces on the slides).
 

@@ -4,9 +4,10 @@ and the valve commands traced into one kernel with its exact Jacobian, integrate
 The one source is the reference's: :meth:`bgcrane.hydraulics.Circuit.equations` (every
 component law of :mod:`bgcrane.hydraulics` and :mod:`bgcrane.laws.oil`), the plants' piston
 kinematics, the operator's command function and, for the crane, the mechanics of
-:class:`bgcrane.fast.CraneRollout` (generic Newton-Euler, the wire and payload; the reference
+:class:`bgcrane.crane.rollout.CraneRollout` (generic Newton-Euler, the wire and payload; the
+reference
 :class:`bgcrane.hydraulics.HydraulicCrane` uses the closed form
-:meth:`bgcrane.crane_system.CraneSystem.acceleration`, held to it within 1e-12 by the tests).
+:meth:`bgcrane.crane.system.CraneSystem.acceleration`, held to it within 1e-12 by the tests).
 Each is evaluated once on tracers (:mod:`bgcrane.numerics.codegen`), differentiated by
 :func:`bgcrane.numerics.codegen.differentiate` and compiled by numba
 (:class:`bgcrane.numerics.stiff.StiffKernel`); nothing is re-typed.
@@ -22,8 +23,8 @@ import threading
 
 import numpy as np
 
+from bgcrane.crane.rollout import CraneRollout
 from bgcrane.errors import InputError, NumericalError
-from bgcrane.fast import CraneRollout
 from bgcrane.hydraulics import LOSSES, CylinderBench, HydraulicCrane, absolute_tolerances
 from bgcrane.hydraulics import simulate as simulate_reference
 from bgcrane.numerics.stiff import StiffKernel

@@ -8,7 +8,7 @@ and a chamber's state is its oil volume at tank pressure x [m³] (:mod:`bgcrane.
 effort that does work on a flow is the work pressure p̃ = β(1 − e^{−p/β}), so that orifice
 losses, pump power and leakage are p̃ differences times flows, and the balance closes exactly.
 A cylinder's piston position is s = L(θ) − L_retracted [m] (0 … stroke), its force F [N]
-pushes (extends) for F > 0, as the actuator forces of :class:`bgcrane.crane_system.CraneSystem`.
+pushes (extends) for F > 0, as the actuator forces of :class:`bgcrane.crane.system.CraneSystem`.
 """
 
 from __future__ import annotations
@@ -897,12 +897,12 @@ class CylinderBench:
 
 
 class HydraulicCrane:
-    """The crane of :class:`bgcrane.crane_system.CraneSystem` driven by its circuit: the
+    """The crane of :class:`bgcrane.crane.system.CraneSystem` driven by its circuit: the
     actuator efforts u = (slew torque, cylinder forces) come from the oil.
 
     State X = (q (6), v (6), circuit state (n_c)): q, v the crane system's (joints, payload),
     piston positions s = L(θ) − L_retracted and rates ṡ = dL/dθ θ̇ from the seed's
-    triangles (:mod:`bgcrane.cylinders`). The bond graph is
+    triangles (:mod:`bgcrane.crane.cylinders`). The bond graph is
     :func:`bgcrane.graphs.crane_hydraulic`.
 
     Args:
@@ -911,8 +911,8 @@ class HydraulicCrane:
     """
 
     def __init__(self, system=None, hydraulics: Hydraulics | None = None):
-        from bgcrane.crane_system import CraneSystem
-        from bgcrane.cylinders import planar_triangle
+        from bgcrane.crane.cylinders import planar_triangle
+        from bgcrane.crane.system import CraneSystem
 
         self.system = CraneSystem() if system is None else system
         if self.system.vessel is not None or self.system.winch is not None:

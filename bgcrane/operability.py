@@ -140,7 +140,7 @@ class SweepSpec:
         settle_s: the start-up time left out of every quantity [s].
         stride: keep every ``stride``-th state for the kept-state quantities.
         seed: the study's base seed (:func:`case_seed`). wire_law: the wire's law
-            (:data:`bgcrane.crane_system.WIRE_SEMANTICS`).
+            (:data:`bgcrane.crane.system.WIRE_SEMANTICS`).
         criteria: the limits, in the file's order.
         batch_cases: cases per task if the file fixes it, else None (sized by the runner).
     """
@@ -322,7 +322,7 @@ def load_spec(path: str | Path) -> SweepSpec:
             unknown quantity or without its bound, a step that does not divide the
             duration; each naming the file, the key and the value.
     """
-    from bgcrane.crane_system import WIRE_SEMANTICS
+    from bgcrane.crane.system import WIRE_SEMANTICS
     from bgcrane.io.tomlfile import read_toml
 
     path = Path(path)
@@ -488,17 +488,17 @@ def load_spec(path: str | Path) -> SweepSpec:
 
 def check_cases(spec: SweepSpec) -> None:
     """Refuse, before any case runs, what every case of an axis value would fail on: a peak
-    period whose spectrum the RAO table does not cover (:class:`bgcrane.vessel.IrregularSea`'s
+    period whose spectrum the RAO table does not cover (:class:`bgcrane.sea.vessel.IrregularSea`'s
     check; headings are periodic), a wire length outside the winch's drum.
 
     Raises:
         ModelFileError: naming the spec's file, the axis value (``axes.tp_s[3]``) and why.
     """
+    from bgcrane.crane.winch import Winch
     from bgcrane.errors import InputError
     from bgcrane.scenarios import VESSEL_MOUNT_M
-    from bgcrane.vessel import IrregularSea, Mount
-    from bgcrane.waves import load_rao_csv
-    from bgcrane.winch import Winch
+    from bgcrane.sea.vessel import IrregularSea, Mount
+    from bgcrane.sea.waves import load_rao_csv
 
     where = spec.path or "sweep spec"
     heading = spec.axes["heading_deg"][0]
@@ -566,7 +566,7 @@ def run_case(spec: SweepSpec, case: dict, *, backend: str = "auto") -> dict[str,
     """
     import time
 
-    from bgcrane.vessel import motion_states
+    from bgcrane.sea.vessel import motion_states
 
     start = time.perf_counter()
     c, roll, _ = _rollout_for(spec, case, backend=backend)
@@ -607,7 +607,7 @@ def run_case(spec: SweepSpec, case: dict, *, backend: str = "auto") -> dict[str,
 
 def _sheave_root(system, theta) -> np.ndarray:
     """The sheave in the crane's root frame [m], shape (m, 3), at joint angles (m, 3)."""
-    from bgcrane.crane_system import tip_terms
+    from bgcrane.crane.system import tip_terms
 
     h, l1, l2 = system._tip
     c, s = np.cos(theta), np.sin(theta)

@@ -52,7 +52,7 @@ class Scenario:
         joint_limits: MuJoCo keeps its joint-limit constraints (the scenario stays inside).
         description: one sentence, with the seed figure it reproduces.
         vessel: the crane's root motion (``.at(t) -> BaseState``, e.g.
-            :class:`bgcrane.vessel.RegularMotion`), or None for fixed ground; with a vessel
+            :class:`bgcrane.sea.vessel.RegularMotion`), or None for fixed ground; with a vessel
             the payload centre in q is in world coordinates.
     """
 
@@ -87,7 +87,7 @@ class Scenario:
             :data:`bgcrane.rigid.chain_system.DYNAMICS`.
         """
         from bgcrane import load
-        from bgcrane.crane_system import CraneSystem
+        from bgcrane.crane.system import CraneSystem
         from bgcrane.rigid.chain_system import ChainSystem
 
         model = load(self.model)
@@ -175,7 +175,7 @@ def lift_reference(t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 @cache
 def _lift_plant():
-    from bgcrane.crane_system import CraneSystem
+    from bgcrane.crane.system import CraneSystem
 
     return CraneSystem()  # kinematics and M, g only: the wire law plays no part
 
@@ -249,8 +249,8 @@ class LiftController:
         Returns:
             the 3 efforts (slew torque [N m], boom and jib cylinder forces [N]).
         """
-        from bgcrane.crane_system import tip_terms
-        from bgcrane.cylinders import triangle_arm
+        from bgcrane.crane.cylinders import triangle_arm
+        from bgcrane.crane.system import tip_terms
         from bgcrane.rigid.newton_euler import bias
 
         plant = self._plant
@@ -279,7 +279,7 @@ class HoldController(LiftController):
     vessel scenarios), the 20 t ball of the shipped equipment.
 
     Args:
-        system: the :class:`bgcrane.crane_system.CraneSystem` whose kinematics, payload mass
+        system: the :class:`bgcrane.crane.system.CraneSystem` whose kinematics, payload mass
             (the static weight compensated) and actuator limits the controller uses
             (default: the shipped crane and equipment).
         pose_rad: the held (slew, luff, knuckle) [rad] (default :data:`LIFT_START`); M₀ is
@@ -303,7 +303,7 @@ VESSEL_MOUNT_M = (-20.0, 6.0, 4.5)
 def vessel_regular_motion():
     """The regular sea of ``vessel_regular``: heave 1.5 m at 8 s and roll 0.05 rad (2.9°) at
     7.5 s, a quarter period apart, the crane on :data:`VESSEL_MOUNT_M`."""
-    from bgcrane.vessel import Mount, RegularMotion
+    from bgcrane.sea.vessel import Mount, RegularMotion
 
     return RegularMotion(
         amplitude=(0.0, 0.0, 1.5, 0.05, 0.0, 0.0),
@@ -362,20 +362,21 @@ def vessel_irregular(
     rao=None,
 ) -> Scenario:
     """The crane on the supply vessel in an irregular sea (``validate --sea HS TP``): JONSWAP
-    through the MSS supply vessel's RAOs (:class:`bgcrane.vessel.IrregularSea`), the crane on
+    through the MSS supply vessel's RAOs (:class:`bgcrane.sea.vessel.IrregularSea`), the crane on
     :data:`VESSEL_MOUNT_M` holding the 20 t ball.
 
     Args:
         rao: the vessel's RAOs: None (the MSS supply vessel's), a
-            :class:`bgcrane.waves.RaoTable` or a CSV path (:func:`bgcrane.waves.load_rao_csv`;
-            the mount is then not checked against the ship's size, which the file lacks).
+            :class:`bgcrane.sea.waves.RaoTable` or a CSV path
+            (:func:`bgcrane.sea.waves.load_rao_csv`; the mount is then not checked against the
+            ship's size, which the file lacks).
 
     Raises:
         InputError: a sea state the RAO table cannot carry (see IrregularSea).
         ModelFileError: a malformed RAO file.
     """
-    from bgcrane.vessel import IrregularSea, Mount
-    from bgcrane.waves import RaoTable, load_rao_csv
+    from bgcrane.sea.vessel import IrregularSea, Mount
+    from bgcrane.sea.waves import RaoTable, load_rao_csv
 
     table = rao if (rao is None or isinstance(rao, RaoTable)) else load_rao_csv(rao)
     sea = IrregularSea(
@@ -429,7 +430,7 @@ def hydraulic_lift_commands(t: float) -> dict[str, float]:
 def hydraulic_plant():
     """The :class:`bgcrane.hydraulics.HydraulicCrane` of ``crane_hydraulic_lift`` (physical
     wire law: the wire stays taut, where every law agrees)."""
-    from bgcrane.crane_system import CraneSystem
+    from bgcrane.crane.system import CraneSystem
     from bgcrane.hydraulics import HydraulicCrane
 
     return HydraulicCrane(CraneSystem(wire_semantics="physical"))

@@ -7,13 +7,13 @@ import numpy as np
 import pytest
 
 from bgcrane.ahc import AhcController, ahc_case, heave_reduction
-from bgcrane.crane_system import CraneSystem
+from bgcrane.crane.system import CraneSystem
+from bgcrane.crane.winch import Winch
 from bgcrane.errors import InputError, NumericalError
 from bgcrane.fast_vessel import VesselRollout
 from bgcrane.numerics.integrators import integrate
 from bgcrane.scenarios import LIFT_START, VESSEL_MOUNT_M, on_vessel
-from bgcrane.vessel import MotionTable, Mount, RegularMotion
-from bgcrane.winch import Winch
+from bgcrane.sea.vessel import MotionTable, Mount, RegularMotion
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 

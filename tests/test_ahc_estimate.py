@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from bgcrane.ahc import AhcController
-from bgcrane.crane_system import CraneSystem
+from bgcrane.crane.system import CraneSystem
+from bgcrane.crane.winch import Winch
 from bgcrane.scenarios import LIFT_START, VESSEL_MOUNT_M, on_vessel
-from bgcrane.vessel import MotionTable, Mount, RegularMotion
-from bgcrane.winch import Winch
+from bgcrane.sea.vessel import MotionTable, Mount, RegularMotion
 
 
 def _hanging(mass_kg: float, payout_m: float):

@@ -17,7 +17,7 @@ import pytest
 import bgcrane
 from bgcrane.bondgraph import assign_causality
 from bgcrane.bondgraph.loops import assemble_constrained
-from bgcrane.crane_cylinders import CylinderTree, crane_cylinders_path
+from bgcrane.crane.cylinder_bodies import CylinderTree, crane_cylinders_path
 from bgcrane.errors import CausalityError, InputError
 from bgcrane.graphs.crane_loops import crane_with_cylinders
 from bgcrane.io.equipment import load_equipment

@@ -19,7 +19,7 @@ from bgcrane.bondgraph import (
     assign_causality,
 )
 from bgcrane.bondgraph.core import MTF
-from bgcrane.cylinders import transformer_matrix
+from bgcrane.crane.cylinders import transformer_matrix
 from bgcrane.graphs import (
     arm_ic,
     arm_plain,
@@ -222,10 +222,10 @@ def test_crane_with_wire_rhs_equals_direct(models, equipment, semantics):
 
 
 def test_crane_with_wire_rhs_equals_crane_system(models, equipment):
-    """Figure 14 graph against bgcrane.crane_system (closed-form crane dynamics, planar
+    """Figure 14 graph against bgcrane.crane.system (closed-form crane dynamics, planar
     cylinder triangles): ṗ = Ṁ v + M θ̈, ṙ = ẋ − J θ̇, Ṗ = m ẍ, to 1e-10 relative (the
     closed form and the chain algorithm differ in round-off, and the solve loses digits)."""
-    from bgcrane.crane_system import CraneSystem
+    from bgcrane.crane.system import CraneSystem
 
     m = models["crane"]
     cs = CraneSystem(m, equipment)

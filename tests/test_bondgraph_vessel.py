@@ -38,7 +38,7 @@ from bgcrane.graphs import (
 from bgcrane.numerics.integrators import integrate
 from bgcrane.numerics.spatial import crf, crm
 from bgcrane.rigid.root_motion import BaseState
-from bgcrane.vessel import Mount, RegularMotion, euler_zyx
+from bgcrane.sea.vessel import Mount, RegularMotion, euler_zyx
 
 # Measured on the shipped models at 20 random states and times each (heave 1.5 m, roll
 # 0.12 rad, a mount 8 m off the ship's reference point and turned): the largest relative

@@ -1,5 +1,5 @@
 """The seed's Figure 14 with a winch (bgcrane.graphs.crane_with_winch): causality, the state
-equations against bgcrane.crane_system.CraneSystem with a Winch, the reduction to
+equations against bgcrane.crane.system.CraneSystem with a Winch, the reduction to
 crane_with_wire, and the power balance."""
 
 from __future__ import annotations
@@ -9,10 +9,10 @@ import pytest
 
 import bgcrane
 from bgcrane.bondgraph import StateEquations, assign_causality
+from bgcrane.crane.winch import Winch
 from bgcrane.graphs import WireCField, crane_with_winch, crane_with_wire
 from bgcrane.io.equipment import load_equipment
 from bgcrane.laws.wire import WIRE_LAWS
-from bgcrane.winch import Winch
 
 # Graph against CraneSystem (closed-form crane, planar cylinder triangles, on a vessel at
 # rest: Newton-Euler's base bias): measured worst 8e-13 relative (Ṗ; ṗ 4e-13, ṙ 1e-16, θ̇ and
@@ -112,7 +112,7 @@ def test_rhs_equals_crane_system_with_winch(crane, equipment, law):
     (a vessel at rest): q = (θ, sheave + r, L₀), v = (M⁻¹p, P/m, r_d ω_d) and the system's q̈
     give θ̇ = v[:3], ṗ = Ṁ θ̇ + M θ̈, ṙ = ẋ − J θ̇, L̇₀ = v[6], Ṗ = m ẍ; each block to 1e-11
     relative; the winch port's effort is −F, F the system's tension."""
-    from bgcrane.crane_system import CraneSystem
+    from bgcrane.crane.system import CraneSystem
 
     m, winch = crane, Winch(drum_radius_m=0.75)
     cs = CraneSystem(m, equipment, wire_semantics=law, winch=winch)
@@ -175,7 +175,7 @@ def test_power_balance(crane, equipment, law):
     I_load analytically, the IC-field by a central difference), the drum's power is −F L̇₀
     and the damper's F_d (û·ṙ − L̇₀), as CraneSystem.vessel_energy's winch_power and
     dissipation."""
-    from bgcrane.crane_system import CraneSystem
+    from bgcrane.crane.system import CraneSystem
 
     m, winch = crane, Winch()
     cs = CraneSystem(m, equipment, wire_semantics=law, winch=winch)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from bgcrane.crane_system import ScalarCraneTerms
+from bgcrane.crane.system import ScalarCraneTerms
 from bgcrane.laws.wire import WIRE_LAWS
 from bgcrane.rigid.chain_system import ChainSystem
 
@@ -60,7 +60,7 @@ def test_crane_system_float_path_equals_generic_model(native_models, rng):
     matrix, LAPACK-free solve), with either wire semantics, efforts, joint damping and the
     implicit-damping form of the Euler step: 1e-12 of the largest entry (round-off of the
     ~1e5-sized forces)."""
-    from bgcrane.crane_system import CraneSystem
+    from bgcrane.crane.system import CraneSystem
 
     m = native_models["crane"]
     for semantics in WIRE_LAWS:
@@ -84,7 +84,7 @@ def test_crane_dissipation_and_lengths_float_and_batch_paths(native_models, rng)
     wire_state path to 1e-12 relative, and both it and actuator_lengths give on a batch
     exactly the numbers of the single-state calls (lengths to the last bit of numpy's cos on
     arrays against scalars: 1e-15 m)."""
-    from bgcrane.crane_system import CraneSystem
+    from bgcrane.crane.system import CraneSystem
 
     m = native_models["crane"]
     for semantics in WIRE_LAWS:

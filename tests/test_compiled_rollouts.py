@@ -1,4 +1,4 @@
-"""The native rollouts of the shipped scenarios on the compiled kernels (bgcrane.fast.
+"""The native rollouts of the shipped scenarios on the compiled kernels (bgcrane.crane.rollout.
 integrate_compiled: CraneRollout with the feedback controller traced into the kernel, the
 chains on ModelKernels) follow the Python integrator they stand in for
 (bgcrane.numerics.integrators.integrate on the scenario's system), and MuJoCo's compiled controller
@@ -18,7 +18,7 @@ import math
 import numpy as np
 import pytest
 
-from bgcrane import fast
+from bgcrane.crane import rollout as fast
 from bgcrane.errors import InputError, NumericalError
 from bgcrane.numerics.integrators import integrate
 from bgcrane.scenarios import HoldController, TimeFunction, get_scenario

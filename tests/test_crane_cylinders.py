@@ -1,6 +1,6 @@
 """models/mjcf/crane_cylinders.xml: the crane with its cylinders as bodies is the crane of
 crane.urdf, its mounts are the equipment's, it is assembled at qpos = 0 and at home, and its
-cylinders have the MTF's lengths (bgcrane.cylinders) at every crane state."""
+cylinders have the MTF's lengths (bgcrane.crane.cylinders) at every crane state."""
 
 from __future__ import annotations
 
@@ -12,8 +12,8 @@ import pytest
 import yourdfpy
 
 import bgcrane
-from bgcrane import crane_cylinders as cc
-from bgcrane.cylinders import cylinder_length
+from bgcrane.crane import cylinder_bodies as cc
+from bgcrane.crane.cylinders import cylinder_length
 from bgcrane.io.equipment import load_equipment
 from bgcrane.rigid.loops import LoopModel
 from validate.engines.pinocchio_loops import PinocchioLoops
@@ -53,7 +53,7 @@ def _site(model, data, name):
 
 def test_committed_file_is_what_the_generator_writes(tmp_path):
     """The shipped file is the generator's output byte for byte (regenerate it with
-    ``python -m bgcrane.crane_cylinders`` after editing crane.urdf, crane.xml or the
+    ``python -m bgcrane.crane.cylinder_bodies`` after editing crane.urdf, crane.xml or the
     equipment), so its numbers cannot drift from their one source."""
     assert cc.crane_cylinders_path().read_text(encoding="utf-8") == cc.mjcf_text()
     out = cc.write_mjcf(tmp_path / "x.xml")
@@ -173,7 +173,7 @@ def test_home_closure_by_hand():
 
 def test_cylinder_lengths_are_the_mtfs(mj):
     """At random crane states (slew, luff, knuckle in their ranges) with the loops closed by
-    tree_qpos, MuJoCo's barrel-pin-to-rod-pin distance equals bgcrane.cylinders'
+    tree_qpos, MuJoCo's barrel-pin-to-rod-pin distance equals bgcrane.crane.cylinders'
     cylinder_length of crane.urdf (the massless transformer's geometry), and each rod pin lies
     on its mount: the same mechanism."""
     model, data = mj

@@ -7,8 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bgcrane import crane_cylinders as cc
 from bgcrane import cylinder_study as cs
+from bgcrane.crane import cylinder_bodies as cc
 from bgcrane.rigid.loops import LoopModel
 
 SEED = 20261224

@@ -9,7 +9,7 @@ import pytest
 from scipy.integrate import quad
 
 import bgcrane
-from bgcrane import cylinders as cy
+from bgcrane.crane import cylinders as cy
 from bgcrane.errors import ModelStructureError
 from bgcrane.io.equipment import load_equipment
 

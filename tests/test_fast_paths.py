@@ -1,4 +1,4 @@
-"""The fast paths of bgcrane.fast equal the reference paths they stand in for, and MuJoCo.
+"""The fast paths of bgcrane.crane.rollout equal the reference paths they stand in for, and MuJoCo.
 
 The rollout tests run both backends of CraneRollout (numpy, and the numba kernel generated
 from the same source); tests/test_jit.py holds the compiled kernel to the numpy path.
@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 import bgcrane
-from bgcrane import fast
-from bgcrane.crane_system import CraneSystem
+from bgcrane.crane import rollout as fast
+from bgcrane.crane.system import CraneSystem
 from bgcrane.errors import InputError, NumericalError
 from bgcrane.laws.wire import WIRE_LAWS
 from bgcrane.numerics.integrators import integrate

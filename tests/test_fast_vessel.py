@@ -18,7 +18,7 @@ from bgcrane.numerics.integrators import integrate
 from bgcrane.rigid.newton_euler import bias, link_constants
 from bgcrane.rigid.root_motion import BaseState
 from bgcrane.scenarios import LIFT_START, HoldController, get_scenario, vessel_irregular
-from bgcrane.vessel import MotionTable
+from bgcrane.sea.vessel import MotionTable
 from tests.chains import random_chain_urdf
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
@@ -228,7 +228,7 @@ def test_strides_and_chunks_do_not_change_the_run():
 
 def test_bad_input_is_named():
     with pytest.raises(InputError, match="system"):
-        VesselRollout(bgcrane.crane_system.CraneSystem())
+        VesselRollout(bgcrane.crane.system.CraneSystem())
     s = get_scenario("vessel_regular")
     with pytest.raises(InputError, match="controller"):
         VesselRollout(s.native_system(), controller=s.controller.__call__)

@@ -10,8 +10,8 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
-from bgcrane.crane_system import CraneSystem
-from bgcrane.fast import CraneRollout
+from bgcrane.crane.rollout import CraneRollout
+from bgcrane.crane.system import CraneSystem
 from bgcrane.scenarios import LIFT_START, HoldController
 from validate.cli import main
 from validate.engines.fmu_export import VARIABLES
@@ -140,7 +140,7 @@ def test_the_fmu_on_a_moving_vessel_is_the_native_vessel_rollout(fmu):
     (the same traced functions) over 2 s with the payload swinging (measured 3.1e-15; bound
     as the fixed crane's)."""
     from bgcrane.fast_vessel import VesselRollout
-    from bgcrane.vessel import MSS_TO_Z_UP, QuadraticMotion
+    from bgcrane.sea.vessel import MSS_TO_Z_UP, QuadraticMotion
 
     rate = np.array([0.5, 0.2, -0.3, 0.01, 0.02, -0.015])
     accel = np.array([0.1, -0.2, 0.4, -0.02, 0.01, 0.005])
@@ -159,7 +159,7 @@ def test_the_vessel_inputs_are_ned(fmu):
     """Independent of the code's sign table: the ship raised 0.5 m (down = −0.5) lifts the
     sheave 0.5 m; yawed 0.1 rad (NED: towards starboard, clockwise seen from above) turns it
     by −0.1 rad about bgcrane's z-up axis."""
-    from bgcrane.vessel import QuadraticMotion
+    from bgcrane.sea.vessel import QuadraticMotion
 
     system = CraneSystem(wire_semantics="physical")
     q0, v0 = system.hanging_state(LIFT_START)

@@ -374,7 +374,7 @@ def _small_rao(headings=(0.0, 90.0), omegas=(0.2, 0.6, 1.0)) -> str:
 
 
 def _rao_bases() -> dict[str, str]:
-    from bgcrane.waves import default_rao_path
+    from bgcrane.sea.waves import default_rao_path
 
     shipped = default_rao_path().read_text()
     return {"small": _small_rao(), "small2": _small_rao((45.0,), (0.3, 0.9)), "shipped": shipped}
@@ -384,7 +384,7 @@ RAO_BASES = _rao_bases()
 
 
 def _check_rao(path: Path, data: bytes) -> None:
-    from bgcrane.waves import load_rao_csv
+    from bgcrane.sea.waves import load_rao_csv
 
     path.write_bytes(data)
     table = timed("RAO CSV", lambda: load_rao_csv(path))
@@ -635,7 +635,7 @@ def test_every_base_input_is_accepted(workdir):
     from bgcrane.hydraulics import load_hydraulics
     from bgcrane.io.equipment import load_equipment
     from bgcrane.operability import check_cases, load_spec
-    from bgcrane.waves import load_rao_csv
+    from bgcrane.sea.waves import load_rao_csv
     from validate.stages.fmu_import import load_map
 
     for name, text in SPEC_BASES.items():
@@ -663,7 +663,7 @@ def test_the_generated_specs_and_tables_include_accepted_ones(workdir):
     from hypothesis import find
 
     from bgcrane.operability import load_spec
-    from bgcrane.waves import load_rao_csv
+    from bgcrane.sea.waves import load_rao_csv
 
     def loads(loader, path):
         def ok(data: bytes) -> bool:

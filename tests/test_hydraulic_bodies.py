@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from bgcrane import hydraulic_bodies as hb
-from bgcrane.crane_cylinders import CylinderTree, crane_cylinders_path
-from bgcrane.crane_system import CraneSystem
+from bgcrane.crane.cylinder_bodies import CylinderTree, crane_cylinders_path
+from bgcrane.crane.cylinders import cylinder_moment_arms
+from bgcrane.crane.system import CraneSystem
 from bgcrane.cylinder_study import LoopCrane, MtfCrane
-from bgcrane.cylinders import cylinder_moment_arms
 from bgcrane.hydraulics import HydraulicCrane, simulate
 from bgcrane.rigid.loops import LoopModel
 from bgcrane.scenarios import HYDRAULIC_START, hydraulic_lift_commands

@@ -15,8 +15,8 @@ import numba  # noqa: F401  (the test extra has it: a missing numba fails here, 
 import numpy as np
 import pytest
 
-from bgcrane import fast
-from bgcrane.crane_system import CraneSystem
+from bgcrane.crane import rollout as fast
+from bgcrane.crane.system import CraneSystem
 from bgcrane.errors import InputError, NumericalError
 from bgcrane.laws.wire import WIRE_LAWS
 from bgcrane.numerics import codegen
@@ -169,8 +169,8 @@ def test_compile_time_is_counted_once():
 _CACHE_CHILD = """
 import json, sys
 import numpy as np
-from bgcrane import fast
-from bgcrane.crane_system import CraneSystem
+from bgcrane.crane import rollout as fast
+from bgcrane.crane.system import CraneSystem
 roll = fast.CraneRollout(CraneSystem(wire_semantics="smooth_cable", damping_n_m_s=[{d}]),
                          backend="numba")
 seconds = roll.compile()

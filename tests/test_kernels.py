@@ -131,10 +131,10 @@ def test_kernels_equal_the_reference_on_chains_and_trees(models, backend):
 def test_static_terms_in_one_pass_and_the_crane_fast_path(models, backend):
     """static_terms gives M, C q̇, g as the separate kernels do, on a tree; on the crane it
     equals the seed's closed form (closed_form.crane_dynamics, derived by Lagrange apart
-    from the Newton-Euler source) to 1e-13 relative, and so does bgcrane.fast's
+    from the Newton-Euler source) to 1e-13 relative, and so does bgcrane.crane.rollout's
     crane_static_terms, which runs these kernels for the chain of the crane's parameters
     (closed_form.crane_chain)."""
-    from bgcrane import fast
+    from bgcrane.crane import rollout as fast
     from bgcrane.rigid import closed_form
 
     for label in ("panda (tree: fingers)", "crane"):

@@ -8,7 +8,7 @@ import pytest
 
 from bgcrane.errors import InputError
 from bgcrane.numerics.spatial import skew
-from bgcrane.vessel import Mount, QuadraticMotion, RegularMotion, euler_zyx
+from bgcrane.sea.vessel import Mount, QuadraticMotion, RegularMotion, euler_zyx
 
 #: Central differences with step h = 1e-5 s of motions with |ξ⃛| ~ 1 (periods of seconds):
 #: truncation h² |ξ⃛| / 6 ~ 2e-11 and round-off ε |ξ| / h ~ 1e-10 for |ξ| ~ 10 m; 1e-8 with

@@ -9,7 +9,7 @@ import pytest
 
 from bgcrane.numerics.integrators import integrate
 from bgcrane.scenarios import get_scenario
-from bgcrane.vessel import MotionTable, RegularMotion
+from bgcrane.sea.vessel import MotionTable, RegularMotion
 from validate.engines.vessel_backend import VesselRig
 from validate.results.tolerances import tolerance
 from validate.stages.vessel import vessel_compare, wire_statistics
@@ -201,7 +201,7 @@ def test_rao_option_takes_the_users_table(tmp_path, capsys):
     import csv
     import json
 
-    from bgcrane.waves import default_rao_path
+    from bgcrane.sea.waves import default_rao_path
     from validate.cli import main
 
     lines = default_rao_path().read_text().splitlines()
@@ -244,7 +244,7 @@ def test_a_prepared_rig_takes_the_same_stages(winch):
     evaluating the motion at each: the same bits, on and off the winch's slide; the hold
     controller as the vessel stage runs it in MuJoCo's loop (compiled) changes no bit."""
     from bgcrane.ahc import ahc_case
-    from bgcrane.crane_system import ACTUATORS
+    from bgcrane.crane.system import ACTUATORS
     from validate.stages.rollouts import mujoco_controller
 
     if winch:
@@ -298,7 +298,7 @@ def test_the_vessel_kernel_is_built_once_before_the_workers(monkeypatch):
     it."""
     import bgcrane
     from bgcrane.numerics import codegen
-    from bgcrane.vessel import TABLE_KNOT_S
+    from bgcrane.sea.vessel import TABLE_KNOT_S
     from validate import runner
     from validate.runner import RunOptions
     from validate.stages.rollouts import engine_law

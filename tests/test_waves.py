@@ -10,8 +10,8 @@ from scipy.integrate import trapezoid
 from scipy.signal import welch
 
 from bgcrane.errors import InputError, ModelFileError
-from bgcrane.vessel import IrregularSea, Mount
-from bgcrane.waves import default_rao_path, jonswap, load_rao_csv
+from bgcrane.sea.vessel import IrregularSea, Mount
+from bgcrane.sea.waves import default_rao_path, jonswap, load_rao_csv
 
 
 @pytest.mark.parametrize("gamma", [1.0, 2.0, 3.3, 5.0, 7.0])

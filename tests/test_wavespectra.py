@@ -27,7 +27,7 @@ from scipy.constants import g
 from scipy.integrate import quad, trapezoid
 from wavespectra.construct.frequency import jonswap as ws_jonswap
 
-from bgcrane.waves import jonswap
+from bgcrane.sea.waves import jonswap
 
 #: One ω grid [rad/s] for all sea states: 0.05-12 rad/s (f 0.008-1.9 Hz), 20001 points.
 #: Refining it to 400001 points moves the Hs below by ≤ 1.7e-9.

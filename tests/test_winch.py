@@ -8,11 +8,11 @@ import math
 import numpy as np
 import pytest
 
-from bgcrane.crane_system import CraneSystem
+from bgcrane.crane.system import CraneSystem
+from bgcrane.crane.winch import Winch
 from bgcrane.errors import InputError, NumericalError
 from bgcrane.numerics.integrators import integrate
 from bgcrane.scenarios import HoldController, get_scenario
-from bgcrane.winch import Winch
 from validate.results.tolerances import round_up
 from validate.stages.vessel import vessel_budget
 

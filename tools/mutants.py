@@ -60,7 +60,7 @@ MUTANTS = (
     ),
     Mutant(
         "cylinder_arm_1e-6",
-        "bgcrane/cylinders.py",
+        "bgcrane/crane/cylinders.py",
         "    return ab * sin_t / sqrt(tri.a_m**2 + tri.b_m**2 - 2.0 * ab * cos_t)\n",
         "    return ab * sin_t / sqrt(tri.a_m**2 + tri.b_m**2 - 2.0 * ab * cos_t) * (1 + 1e-6)\n",
         ("tests/test_rollouts.py", "-k", "budget or rk4_trajectories_agree"),
@@ -68,7 +68,7 @@ MUTANTS = (
     ),
     Mutant(
         "physical_wire_dissipates_when_slack",
-        "bgcrane/crane_system.py",
+        "bgcrane/crane/system.py",
         "        wire = (tension - self.stiffness_n_m * stretch) * rate\n",
         "        wire = (tension - self.stiffness_n_m * stretch) * rate\n"
         '        if self.wire_semantics == "physical":\n'
@@ -159,7 +159,7 @@ MUTANTS = (
     ),
     Mutant(
         "tip_jacobian_sign",
-        "bgcrane/crane_system.py",
+        "bgcrane/crane/system.py",
         "(-rho * s1, -up * c1, -l2 * s23 * c1),",
         "(-rho * s1, up * c1, -l2 * s23 * c1),",
         ("tests/test_closed_form_paths.py",),
@@ -167,7 +167,7 @@ MUTANTS = (
     ),
     Mutant(
         "wire_spring_energy_double",
-        "bgcrane/crane_system.py",
+        "bgcrane/crane/system.py",
         "        wire = 0.5 * self.stiffness_n_m * stretch * stretch\n",
         "        wire = self.stiffness_n_m * stretch * stretch\n",
         ("tests/test_rollouts.py", "-k", "energy_functions"),
@@ -199,7 +199,7 @@ MUTANTS = (
     ),
     Mutant(
         "motion_table_quartic_coefficient",
-        "bgcrane/vessel.py",
+        "bgcrane/sea/vessel.py",
         "-15.0 * delta + 8.0 * d0 + 7.0 * d1 + 1.5 * s0 - s1,",
         "-15.0 * delta + 8.0 * d0 + 7.0 * d1 + 1.5 * s0 + s1,",
         ("tests/test_fast_vessel.py", "-k", "motion_table"),
@@ -207,7 +207,7 @@ MUTANTS = (
     ),
     Mutant(
         "winch_damper_on_total_rate",
-        "bgcrane/crane_system.py",
+        "bgcrane/crane/system.py",
         "stretch, tension = self._tension(length, rate - payout_rate, rest)",
         "stretch, tension = self._tension(length, rate, rest)",
         ("tests/test_winch.py", "-k", "mujoco"),
@@ -215,7 +215,7 @@ MUTANTS = (
     ),
     Mutant(
         "winch_power_sign",
-        "bgcrane/crane_system.py",
+        "bgcrane/crane/system.py",
         "winch = zero if self.winch is None else -tension * payout_rate",
         "winch = zero if self.winch is None else tension * payout_rate",
         ("tests/test_winch.py", "-k", "budget"),
@@ -223,7 +223,7 @@ MUTANTS = (
     ),
     Mutant(
         "winch_power_limit_ignored",
-        "bgcrane/winch.py",
+        "bgcrane/crane/winch.py",
         "cap = pmax / o.maximum(tension, pmax / vmax)",
         "cap = vmax",
         ("tests/test_winch.py", "-k", "limits"),
@@ -239,7 +239,7 @@ MUTANTS = (
     ),
     Mutant(
         "vessel_angular_acceleration_term",
-        "bgcrane/vessel.py",
+        "bgcrane/sea/vessel.py",
         "+ ddp * y_axis[k] + dp * a1[k]",
         "+ ddp * y_axis[k]",
         ("tests/test_vessel.py",),
@@ -247,7 +247,7 @@ MUTANTS = (
     ),
     Mutant(
         "fmu_vessel_extrapolation",
-        "bgcrane/vessel.py",
+        "bgcrane/sea/vessel.py",
         "x = [x0[i] + (xd0[i] * tau + (0.5 * xdd0[i]) * (tau * tau)) for i in range(6)]",
         "x = [x0[i] + (xd0[i] * tau + xdd0[i] * (tau * tau)) for i in range(6)]",
         ("tests/test_fmu_export.py", "-k", "ned"),
@@ -255,7 +255,7 @@ MUTANTS = (
     ),
     Mutant(
         "fmu_vessel_ned_yaw",
-        "bgcrane/vessel.py",
+        "bgcrane/sea/vessel.py",
         "MSS_TO_Z_UP = np.array([1.0, -1.0, -1.0, 1.0, -1.0, -1.0])",
         "MSS_TO_Z_UP = np.array([1.0, -1.0, -1.0, 1.0, -1.0, 1.0])",
         ("tests/test_fmu_export.py", "-k", "ned"),
@@ -393,7 +393,7 @@ MUTANTS = (
     ),
     Mutant(
         "base_power_sign",
-        "bgcrane/crane_system.py",
+        "bgcrane/crane/system.py",
         "base_power = np.sum((total_force - wire_wrench) * v0, axis=1)",
         "base_power = np.sum((total_force + wire_wrench) * v0, axis=1)",
         ("tests/test_vessel_crane.py", "-k", "budget"),
@@ -546,7 +546,7 @@ MUTANTS = (
     ),
     Mutant(
         "vessel_mount_centripetal_dropped",
-        "bgcrane/vessel.py",
+        "bgcrane/sea/vessel.py",
         "a = tuple(xdd[i] + ar[i] + wwr[i] for i in range(3))",
         "a = tuple(xdd[i] + ar[i] for i in range(3))",
         ("tests/test_vessel.py", "-k", "are_the_derivatives"),

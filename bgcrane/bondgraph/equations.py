@@ -924,7 +924,7 @@ class TracedDynamics:
 
     def cylinder_moment_arms(self, cylinder: Any, q) -> np.ndarray:
         """dL/dθ (n,) [m/rad] of a cylinder, L = |p_rod − p_base| its length [m]
-        (:func:`bgcrane.cylinders.cylinder_moment_arms` on the reference path)."""
+        (:func:`bgcrane.crane.cylinders.cylinder_moment_arms` on the reference path)."""
         q = self._q(q)
 
         def compute():
@@ -940,7 +940,7 @@ class TracedDynamics:
 
     def transformer_matrix(self, equipment: Any, q) -> np.ndarray:
         """The seed's T(θ) (n, 1 + ncyl): column 0 the slew motor's unit vector, column 1 + c
-        cylinder c's dL/dθ (:func:`bgcrane.cylinders.transformer_matrix`, method 'general',
+        cylinder c's dL/dθ (:func:`bgcrane.crane.cylinders.transformer_matrix`, method 'general',
         on the reference path)."""
         cyls = list(equipment.cylinders.values())
         out = np.full((self.n, 1 + len(cyls)), 0.0, dtype=object)

@@ -1,7 +1,7 @@
 """The luffing crane with its hydraulic cylinders as bodies: a plain bond graph (the seed's
 Fig. 10 style) with its two kinematic loops closed by Lagrange multipliers.
 
-The mechanism is that of ``models/mjcf/crane_cylinders.xml`` (:mod:`bgcrane.crane_cylinders`):
+The mechanism is that of ``models/mjcf/crane_cylinders.xml`` (:mod:`bgcrane.crane.cylinder_bodies`):
 the crane's boom and jib from ``models/urdf/crane.urdf`` (:func:`bgcrane.io.urdf.load_chain`),
 each cylinder of ``models/crane_equipment.toml`` (:func:`bgcrane.io.equipment.load_equipment`) a
 barrel hinged at its base mount and a rod sliding in it, pinned at the rod mount. In the graph
@@ -55,7 +55,7 @@ from bgcrane.bondgraph.loops import (
     PlanarSlider,
     planar_linkage,
 )
-from bgcrane.crane_cylinders import CylinderTree
+from bgcrane.crane.cylinder_bodies import CylinderTree
 from bgcrane.errors import InputError, ModelStructureError
 from bgcrane.io.equipment import Equipment
 from bgcrane.io.urdf import Chain

@@ -298,9 +298,9 @@ def crane_hydraulic(circuit: Any, system: Any) -> BondGraph:
 
     Args:
         circuit: the :class:`bgcrane.hydraulics.Circuit` (all cylinders, slew motor).
-        system: the :class:`bgcrane.crane_system.CraneSystem` (model, equipment, wire law).
+        system: the :class:`bgcrane.crane.system.CraneSystem` (model, equipment, wire law).
     """
-    from bgcrane.cylinders import planar_triangle
+    from bgcrane.crane.cylinders import planar_triangle
     from bgcrane.graphs.seed import crane_with_wire
 
     model, eq = system.model, system.equipment

@@ -85,7 +85,8 @@ def _check_motion(motion: Any) -> Any:
     if not callable(getattr(motion, "at", None)):
         raise InputError(
             "motion",
-            "an object with .at(t [s]) -> bgcrane.BaseState (e.g. bgcrane.vessel.RegularMotion)",
+            "an object with .at(t [s]) -> bgcrane.BaseState "
+            "(e.g. bgcrane.sea.vessel.RegularMotion)",
             type(motion).__name__,
         )
     state = motion.at(0.0)
@@ -172,7 +173,7 @@ class BaseMotionSource(MSF):
     Args:
         name: element name ('MSf_base' in the builders).
         motion: an object with ``.at(t [s]) -> bgcrane.BaseState`` (e.g.
-            :class:`bgcrane.vessel.RegularMotion`, :class:`bgcrane.vessel.IrregularSea`).
+            :class:`bgcrane.sea.vessel.RegularMotion`, :class:`bgcrane.sea.vessel.IrregularSea`).
 
     Flow: V₀(t) (6,) = (v, ω) in root axes [m/s, rad/s], from the Env's time t [s].
 

@@ -27,7 +27,7 @@ from bgcrane.bondgraph.equations import Equation
 from bgcrane.errors import CausalityError, InputError, ModelStructureError
 from bgcrane.laws.wire import WIRE_LAWS, check_law, damper_force
 
-#: How the wire behaves, as in bgcrane.crane_system: the laws of :mod:`bgcrane.laws.wire`.
+#: How the wire behaves, as in bgcrane.crane.system: the laws of :mod:`bgcrane.laws.wire`.
 WIRE_SEMANTICS = WIRE_LAWS
 
 __all__ = [
@@ -265,7 +265,7 @@ def _fig14_crane(
     ``drive(g, j)`` bonds onto the θ̇ junction j —, the tip MTF 'J_tip' onto the
     0-junction '0_tip', and the wire's 1-junction '1_wire' on it; returns ('1_wire',
     '0_tip')."""
-    from bgcrane.cylinders import transformer_matrix
+    from bgcrane.crane.cylinders import transformer_matrix
 
     n = model.dof
     na = 1 + len(eq.cylinders)
@@ -480,15 +480,15 @@ def crane_with_winch(
         model: the crane Model (default ``bgcrane.load('crane')``).
         equipment: the crane's equipment (default ``bgcrane.io.equipment.load_equipment()``).
         wire_semantics: one of :data:`WIRE_SEMANTICS`.
-        winch: a :class:`bgcrane.winch.Winch` (default ``Winch()``).
+        winch: a :class:`bgcrane.crane.winch.Winch` (default ``Winch()``).
     """
+    from bgcrane.crane.winch import Winch
     from bgcrane.io.equipment import load_equipment
-    from bgcrane.winch import Winch
 
     check_law(wire_semantics)
     winch = Winch() if winch is None else winch
     if not isinstance(winch, Winch):
-        raise InputError("winch", "a bgcrane.winch.Winch", type(winch).__name__)
+        raise InputError("winch", "a bgcrane.crane.winch.Winch", type(winch).__name__)
     model = _load(model, "crane")
     eq = load_equipment() if equipment is None else equipment
     k = eq.wire.stiffness_n_m

@@ -17,8 +17,8 @@ damper force D = c l̇ [N]. Three laws give its tension T [N] (positive pulls):
 
 :func:`tension` is written once, with the math hooks passed in (``ops``): :data:`FLOAT_OPS`
 for Python floats, the ``numpy`` module for arrays, :data:`bgcrane.numerics.codegen.TRACE_OPS` for
-the compiled kernel. Every place the wire lives (``CraneSystem``, ``bgcrane.fast.CraneRollout``,
-the Figure 14 bond graph) calls it.
+the compiled kernel. Every place the wire lives (``CraneSystem``,
+``bgcrane.crane.rollout.CraneRollout``, the Figure 14 bond graph) calls it.
 """
 
 from __future__ import annotations

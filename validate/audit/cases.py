@@ -329,7 +329,7 @@ def _crane_geometry(model, equipment):
 
 
 def _crane_cases(sys_: _System) -> dict[str, Case]:
-    from bgcrane.cylinders import transformer_matrix
+    from bgcrane.crane.cylinders import transformer_matrix
     from bgcrane.io.equipment import load_equipment
 
     from ..engines.mujoco_backend import MujocoSystem

@@ -6,11 +6,11 @@ Newton-Euler on the moving deck, cylinders, slew motor, wire, payload), by
 :func:`bgcrane.numerics.codegen.c_function_source`; its ``fmi2DoStep`` runs the rollout's RK4 (the
 same stages and order of operations) with the step a parameter, the efforts held over each
 communication step and the vessel's motion extrapolated over it from its inputs at the step's
-start (:func:`bgcrane.vessel.extrapolate`: position, rate and acceleration, the acceleration
+start (:func:`bgcrane.sea.vessel.extrapolate`: position, rate and acceleration, the acceleration
 held). The vessel inputs are north, east, down [m] of the ship's reference point and its zyx
 Euler roll, pitch, yaw [rad] (NED, as OSP's ship models give them), their time derivatives and
 second derivatives; inside, they become bgcrane's z-up world (x north, y west, z up:
-:data:`bgcrane.vessel.MSS_TO_Z_UP`), in which the FMU's positions (payload, sheave) are given.
+:data:`bgcrane.sea.vessel.MSS_TO_Z_UP`), in which the FMU's positions (payload, sheave) are given.
 All zero (the default): a crane on a fixed pedestal.
 
 No Python at run time: the binary is built with the system C compiler (``cc``, IEEE semantics:
@@ -97,7 +97,7 @@ def _traced_rhs(rollout):
     wire's parameters, the vessel inputs (NED) and the time τ since the step's start as
     inputs, and the FMU's extra outputs (tension, the sheave in the world, the flows)."""
     from bgcrane.numerics import codegen
-    from bgcrane.vessel import MSS_TO_Z_UP, extrapolate
+    from bgcrane.sea.vessel import MSS_TO_Z_UP, extrapolate
 
     trace = codegen.Trace()
     q = codegen.Vec(trace.var(f"q{i}") for i in range(6))
@@ -264,7 +264,7 @@ def export_crane_fmu(path, *, force: bool = False, system=None) -> Path:
     Args:
         path: the ``.fmu`` file to write.
         force: replace an existing file (otherwise it is refused).
-        system: the :class:`bgcrane.crane_system.CraneSystem` (default: the shipped crane,
+        system: the :class:`bgcrane.crane.system.CraneSystem` (default: the shipped crane,
             the ``physical`` wire law).
 
     Returns:
@@ -286,10 +286,10 @@ def export_crane_fmu(path, *, force: bool = False, system=None) -> Path:
 
 def fmu_system(vessel=None):
     """The exported FMU's system: the shipped crane with the ``physical`` wire law on a vessel
-    (default: at rest, :class:`bgcrane.vessel.QuadraticMotion`; the FMU takes the motion from
+    (default: at rest, :class:`bgcrane.sea.vessel.QuadraticMotion`; the FMU takes the motion from
     its inputs, the system only lends its mount)."""
-    from bgcrane.crane_system import CraneSystem
-    from bgcrane.vessel import QuadraticMotion
+    from bgcrane.crane.system import CraneSystem
+    from bgcrane.sea.vessel import QuadraticMotion
 
     return CraneSystem(wire_semantics="physical", vessel=vessel or QuadraticMotion())
 
@@ -362,7 +362,7 @@ CONTROLLER_VARIABLES = (
 def _traced_controller():
     """(inputs, lines, outputs) of the hold controller, :meth:`LiftController.effort` traced
     with the reference frozen at the lift's start."""
-    from bgcrane.fast import _cos_sin
+    from bgcrane.crane.rollout import _cos_sin
     from bgcrane.numerics import codegen
     from bgcrane.scenarios import HoldController, lift_reference
 
@@ -419,8 +419,8 @@ def write_reference(fmu_path, system=None, *, force: bool = False) -> list[Path]
     Raises:
         ReportError: one of them exists and ``force`` is not set.
     """
-    from bgcrane.crane_system import CraneSystem
-    from bgcrane.fast import CraneRollout
+    from bgcrane.crane.rollout import CraneRollout
+    from bgcrane.crane.system import CraneSystem
     from bgcrane.scenarios import LIFT_START, HoldController
 
     for path in reference_paths(fmu_path):

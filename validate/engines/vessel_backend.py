@@ -108,7 +108,7 @@ class VesselRig:
     :func:`bgcrane.numerics.integrators.integrate` (``time_dependent``: its accelerations depend on
     t).
 
-    Coordinates as :class:`bgcrane.crane_system.CraneSystem`: q = (slew, luff, knuckle,
+    Coordinates as :class:`bgcrane.crane.system.CraneSystem`: q = (slew, luff, knuckle,
     payload centre in the world), n = 6, nu = 3 (slew torque, cylinder forces).
 
     Args:
@@ -193,8 +193,8 @@ class VesselRig:
         :func:`bgcrane.numerics.integrators.rk4_step` forms them), so that a stage reads its base
         coordinates from a table instead of evaluating the motion in Python (~50 us each).
 
-        The states come batched from :func:`bgcrane.vessel.motion_states` with the math
-        library's cos and sin (those ``.at(t)`` uses): for a :class:`bgcrane.vessel.MotionTable`
+        The states come batched from :func:`bgcrane.sea.vessel.motion_states` with the math
+        library's cos and sin (those ``.at(t)`` uses): for a :class:`bgcrane.sea.vessel.MotionTable`
         the same operations on the same numbers, so the same bits as ``vessel.at(t)``; for a
         motion summed from components (``dofs_many`` a matrix product) equal to round-off.
         Any other time is evaluated as before.
@@ -203,7 +203,7 @@ class VesselRig:
             the number of distinct stage times tabulated.
         """
         from bgcrane.rigid.root_motion import BaseState
-        from bgcrane.vessel import motion_states
+        from bgcrane.sea.vessel import motion_states
 
         steps = round(duration_s / dt)
         t = np.arange(steps + 1) * dt

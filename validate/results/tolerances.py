@@ -183,7 +183,7 @@ TOLERANCES: dict[str, Tolerance] = {
     "vessel_table": Tolerance(
         1e-5,
         "Largest difference of the tabulated deck accelerations (quintic Hermite splines at "
-        "0.05 s knots, bgcrane.vessel.MotionTable) from the irregular sea's sum of 400 "
+        "0.05 s knots, bgcrane.sea.vessel.MotionTable) from the irregular sea's sum of 400 "
         "components, relative to the largest degree of freedom: interpolation error, O(h⁴) "
         "(measured 1.2e-7 at Hs 2.5 m, Tp 8 s; positions 1.6e-11, velocities 5.8e-10).",
         "interpolation",

@@ -104,7 +104,7 @@ def ahc_hold(law: str, *, duration_s: float | None = None) -> dict:
         ``budget_rel``), ``sweep`` (rows of Hs, reduction, limited fraction, peak speed).
     """
     from bgcrane.ahc import AHC_HOLD, ahc_case, heave_reduction
-    from bgcrane.crane_system import ACTUATORS
+    from bgcrane.crane.system import ACTUATORS
     from bgcrane.numerics.integrators import integrate
 
     from ..engines.vessel_backend import VesselRig

@@ -400,7 +400,7 @@ def cylinder_stage(run, model, opts, fig_dir) -> None:
     """The crane's cylinder transmission T(θ): native vs MuJoCo and vs virtual work."""
     if not (run.shipped and run.name == "crane") or run.mjcf is None:
         return
-    from bgcrane import cylinders as cy
+    from bgcrane.crane import cylinders as cy
     from bgcrane.io.equipment import load_equipment
 
     from ..engines import mujoco_backend as mb

@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 from scipy import linalg
 
-from bgcrane.crane_cylinders import crane_cylinders_path
+from bgcrane.crane.cylinder_bodies import crane_cylinders_path
 from bgcrane.cylinder_study import cylinder_mass_study
 from bgcrane.errors import ModelFileError, NumericalError
 from bgcrane.io.paths import data_dir

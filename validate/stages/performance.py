@@ -3,10 +3,10 @@
 Each goal of the performance issue is a ratio measured side by side in this one process (or,
 for the ``validate`` command, by subprocess from it):
 
-1. static terms: :func:`bgcrane.fast.crane_static_terms` (M, C q̇, g: the generated kernels of
-   the crane's chain) over a batch of crane
+1. static terms: :func:`bgcrane.crane.rollout.crane_static_terms` (M, C q̇, g: the generated kernels
+   of the crane's chain) over a batch of crane
    configurations against Pinocchio's Python per-call loop over the same configurations;
-2. rollouts: :class:`bgcrane.fast.CraneRollout` (RK4, crane with wire and payload) against
+2. rollouts: :class:`bgcrane.crane.rollout.CraneRollout` (RK4, crane with wire and payload) against
    ``mujoco.rollout`` with the same thread count, dt, model and initial states, with the
    trajectories compared;
 3. the whole job: ``validate --model all`` (wall time, peak memory) and ``validate --help``;
@@ -153,7 +153,7 @@ def bench_static(*, batch: int = 100_000, repeats: int = 3, seed: int = 0) -> di
     import pinocchio as pin
 
     import bgcrane
-    from bgcrane import fast
+    from bgcrane.crane import rollout as fast
     from bgcrane.rigid import closed_form as cf
 
     model = bgcrane.load("crane")
@@ -678,8 +678,8 @@ def bench_rollout(
     (they must be bitwise equal), and compiled against numpy; the bare crane (no payload) is
     compared too, on ``bare_batch`` states for ``bare_steps`` steps.
     """
-    from bgcrane.crane_system import CraneSystem
-    from bgcrane.fast import CraneRollout
+    from bgcrane.crane.rollout import CraneRollout
+    from bgcrane.crane.system import CraneSystem
 
     from ..engines.probes import engine_wire_law
 
@@ -985,7 +985,7 @@ def _vessel_child(duration_s: float, seed: int) -> dict[str, object]:
     from bgcrane.fast_vessel import VesselRollout
     from bgcrane.numerics.integrators import integrate
     from bgcrane.scenarios import HoldController, vessel_irregular
-    from bgcrane.vessel import MotionTable
+    from bgcrane.sea.vessel import MotionTable
 
     s = vessel_irregular(
         VESSEL_SEA["hs_m"],
@@ -1127,9 +1127,9 @@ def bench_fmu(*, seconds: float = 20.0) -> dict[str, object]:
 
     The FMU (``validate export-fmu``, built into a temporary folder) is loaded by fmpy and
     stepped in communication intervals of 1 s, each 1000 internal RK4 steps of 1 ms, so that
-    fmpy's per-call cost is spread thin; the native kernel (:class:`bgcrane.fast.CraneRollout`,
-    numba) runs the same single trajectory (the ball hanging, the hold controller's efforts
-    held) on one thread. Both states are compared at the end.
+    fmpy's per-call cost is spread thin; the native kernel
+    (:class:`bgcrane.crane.rollout.CraneRollout`, numba) runs the same single trajectory (the ball
+    hanging, the hold controller's efforts held) on one thread. Both states are compared at the end.
 
     The FMU's right-hand side is the vessel rollout's (the crane on a moving deck, here at
     rest), so its cost is also set against that kernel's (:class:`VesselRollout`, numba).
@@ -1142,8 +1142,8 @@ def bench_fmu(*, seconds: float = 20.0) -> dict[str, object]:
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
 
-    from bgcrane.crane_system import CraneSystem
-    from bgcrane.fast import CraneRollout
+    from bgcrane.crane.rollout import CraneRollout
+    from bgcrane.crane.system import CraneSystem
     from bgcrane.scenarios import LIFT_START, HoldController
 
     from ..engines.fmu_export import VARIABLES, export_crane_fmu
@@ -1412,7 +1412,7 @@ def format_table(results: dict[str, object]) -> str:
         f"{' (quick run)' if results['quick'] else ''}",
         "",
         f"1. static M, C q̇, g of the crane, batch {s['batch']}:",
-        f"   native bgcrane.fast               {s['native_ns_per_config']:9.1f} ns/config",
+        f"   native bgcrane.crane.rollout               {s['native_ns_per_config']:9.1f} ns/config",
         f"   closed_form.crane_dynamics (M,C,g){s['closed_form_ns_per_config']:9.1f} ns/config",
         "   pinocchio loop crba+Coriolis+grav "
         f"{s['pinocchio_coriolis_loop_ns_per_config']:9.1f} ns/config",
@@ -1443,14 +1443,15 @@ def format_table(results: dict[str, object]) -> str:
         )
     for k, rate in mj.items():
         lines += [
-            f"   native bgcrane.fast ({backend}), {k} thread(s) "
+            f"   native bgcrane.crane.rollout ({backend}), {k} thread(s) "
             f"{r['native_env_steps_per_s'][k]:12,.0f} env-steps/s",
             f"   mujoco.rollout, {k} thread(s)             {rate:12,.0f} env-steps/s "
             f"(native on {k} thread(s): {r['speedup_same_threads'][k]:.1f}x)",
         ]
     if backend == "numba":
         lines.append(
-            f"   native bgcrane.fast (numpy), 1 thread   {r['numpy_env_steps_per_s']:12,.0f} "
+            "   native bgcrane.crane.rollout (numpy), 1 thread   "
+            f"{r['numpy_env_steps_per_s']:12,.0f} "
             "env-steps/s (the fallback; vs mujoco.rollout on 1: "
             f"{r['numpy_speedup_1_thread']:.1f}x)"
         )
@@ -1611,7 +1612,7 @@ def performance_stage(run, model, opts, fig_dir) -> None:
     )
     rows = [
         [
-            "M, C q̇, g of the crane (bgcrane.fast.crane_static_terms), "
+            "M, C q̇, g of the crane (bgcrane.crane.rollout.crane_static_terms), "
             f"{st['batch']} configurations",
             f"{st['native_ns_per_config']:.0f} ns/config",
             f"Pinocchio per-call loop {pin_ns:.0f} ns/config",
@@ -1620,7 +1621,7 @@ def performance_stage(run, model, opts, fig_dir) -> None:
         ],
         [
             f"RK4 rollouts, crane + wire + payload, {ro['batch']} states x {ro['steps']} steps, "
-            f"dt 1 ms, 1 thread (bgcrane.fast.CraneRollout, {ro['backend']} backend)",
+            f"dt 1 ms, 1 thread (bgcrane.crane.rollout.CraneRollout, {ro['backend']} backend)",
             f"{ro['native_env_steps_per_s']['1']:.0f} env-steps/s",
             f"mujoco.rollout {ro['mujoco_env_steps_per_s']['1']:.0f} env-steps/s",
             f"{ro['speedup']:.1f}x",

@@ -327,7 +327,7 @@ INTRO = (
     "'slack_damped'). When a trajectory check fails, the report names the first step at "
     "which the two sides differ beyond round-off and the generalized-force part that "
     "differs most there. The native side steps on bgcrane's compiled kernels where it has "
-    "them (the crane with its wire and payload on bgcrane.fast.CraneRollout, the feedback "
+    "them (the crane with its wire and payload on bgcrane.crane.rollout.CraneRollout, the feedback "
     "controller traced into the kernel; the chains on bgcrane.rigid.kernels.ModelKernels; JSON "
     "native_backend), held by the tests to the Python integrator (bgcrane.numerics.integrators) it "
     "stands in for."

@@ -105,8 +105,8 @@ def run_native(
     so that the run compares like with like.
 
     ``backend``: ``"auto"`` runs RK4 on the compiled kernels where they exist
-    (:func:`bgcrane.fast.integrate_compiled`: the crane with its wire and payload on
-    :class:`bgcrane.fast.CraneRollout`, its feedback controller traced into the kernel, and
+    (:func:`bgcrane.crane.rollout.integrate_compiled`: the crane with its wire and payload on
+    :class:`bgcrane.crane.rollout.CraneRollout`, its feedback controller traced into the kernel, and
     the chains on :meth:`bgcrane.rigid.kernels.ModelKernels.rollout`), else (Euler, no numba or C
     compiler, another controller) the Python integrator; ``"python"`` always
     :func:`bgcrane.numerics.integrators.integrate` on the scenario's system, the reference the tests
@@ -154,10 +154,10 @@ def integrate_native(
     backend: str = "auto",
 ) -> dict:
     """One native run of ``system`` from (q0, v0), shapes (n,): with ``backend`` ``"auto"``
-    on the compiled kernels where they exist (:func:`bgcrane.fast.compiled_backend`), else,
+    on the compiled kernels where they exist (:func:`bgcrane.crane.rollout.compiled_backend`), else,
     or with ``"python"``, on :func:`bgcrane.numerics.integrators.integrate`; ``backend`` in the
     result says which ran (``"numba"``, ``"c"`` or ``"python"``)."""
-    from bgcrane.fast import compiled_backend, integrate_compiled
+    from bgcrane.crane.rollout import compiled_backend, integrate_compiled
 
     if backend == "auto" and compiled_backend(system, controller, method) is not None:
         return integrate_compiled(
@@ -203,12 +203,12 @@ def run_reference(
 def mujoco_controller(s: Scenario, dt: float, steps: int, *, backend: str = "auto"):
     """The controller MuJoCo's stepping loop calls, u = controller(t, q, v): the scenario's,
     or with ``backend`` ``"auto"`` the same function faster where bgcrane has it compiled: a
-    LiftController's traced effort (:class:`bgcrane.fast.CompiledController`, numba), or a
+    LiftController's traced effort (:class:`bgcrane.crane.rollout.CompiledController`, numba), or a
     pure function of time sampled once on the run's grid t_k = k dt (:class:`_Sampled`)."""
     c = s.controller
     if backend == "python" or c is None:
         return c
-    from bgcrane.fast import BACKENDS, CompiledController, is_time_function
+    from bgcrane.crane.rollout import BACKENDS, CompiledController, is_time_function
     from bgcrane.numerics.codegen import resolve_backend
     from bgcrane.scenarios import LiftController
 

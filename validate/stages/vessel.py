@@ -111,7 +111,7 @@ VESSEL_STRIDE = 100
 
 
 def table_error(table, motion, *, samples: int = 200, seed: int = 0) -> dict[str, float]:
-    """How far a :class:`bgcrane.vessel.MotionTable` is from the motion it tabulates: the
+    """How far a :class:`bgcrane.sea.vessel.MotionTable` is from the motion it tabulates: the
     largest difference of the degrees of freedom, their rates and accelerations at random
     times, relative to the largest degree of freedom's magnitude there."""
     rng = np.random.default_rng(seed)
@@ -162,8 +162,8 @@ def prepare_kernels() -> float:
 
 def _sheave_and_root(system, table, t, q) -> tuple[np.ndarray, np.ndarray]:
     """The sheave's and the crane root's world positions (T, 3) at the kept states: the
-    root's motion batched (:func:`bgcrane.vessel.motion_states`), p + R p_tip(θ)."""
-    from bgcrane.vessel import motion_states
+    root's motion batched (:func:`bgcrane.sea.vessel.motion_states`), p + R p_tip(θ)."""
+    from bgcrane.sea.vessel import motion_states
 
     base = motion_states(table, t)
     local = np.array([system.tip(theta)[0] for theta in q[:, :3]])
@@ -172,7 +172,7 @@ def _sheave_and_root(system, table, t, q) -> tuple[np.ndarray, np.ndarray]:
 
 def vessel_long_compare(scenario, *, dt: float, wire_semantics: str | None = None) -> dict:
     """A vessel run on the compiled path (:class:`bgcrane.fast_vessel.VesselRollout`, on the
-    sea's :class:`bgcrane.vessel.MotionTable`): the whole run compiled, its first
+    sea's :class:`bgcrane.sea.vessel.MotionTable`): the whole run compiled, its first
     :data:`VESSEL_CHECK_S` (a shorter run: all of it) against MuJoCo on the same table, its
     first :data:`VESSEL_BUDGET_S` in the energy budget, the statistics over every step.
 
@@ -187,7 +187,7 @@ def vessel_long_compare(scenario, *, dt: float, wire_semantics: str | None = Non
     """
     from bgcrane.numerics.integrators import integrate
     from bgcrane.scenarios import get_scenario
-    from bgcrane.vessel import MotionTable
+    from bgcrane.sea.vessel import MotionTable
 
     from ..engines.vessel_backend import VesselRig
     from .rollouts import engine_law, mujoco_controller, trajectory_errors
@@ -247,7 +247,7 @@ def vessel_budget(system, traj: dict) -> dict[str, object]:
     P(t_{k+1})), both ends with the control u_k held over the step (the power is discontinuous
     where the control steps, so a rule across steps would be first order), and W_winch the same
     way; W_diss by Simpson's rule. So the residual is RK4's error plus the trapezoid's O(dt²).
-    The energies come batched (:meth:`bgcrane.crane_system.CraneSystem.vessel_energies`).
+    The energies come batched (:meth:`bgcrane.crane.system.CraneSystem.vessel_energies`).
 
     Returns:
         dict: ``residual`` (T,) [J], ``work_base`` (T,) [J], ``scale_j`` and ``budget_rel``
@@ -353,7 +353,7 @@ def _long_figure(res: dict, path: Path, title: str) -> Path:
 
 
 #: The deck drawn in the vessel's 3-D view: a plate of the MSS supply vessel's length and beam
-#: [m] (bgcrane.vessel.MSS_SUPPLY_SIZE_M) and this thickness [m], its top at the crane's mount.
+#: [m] (bgcrane.sea.vessel.MSS_SUPPLY_SIZE_M) and this thickness [m], its top at the crane's mount.
 DECK_THICKNESS_M = 0.4
 #: The vessel scenario with a 3-D view (the one whose whole run is checked against MuJoCo).
 VIEW_SCENARIO = "vessel_regular"
@@ -386,7 +386,7 @@ def vessel_poses(m, motion, t: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, n
     """Every body's world pose on the moving vessel, plus one more body, the vessel itself
     (posed as the crane's root frame): the crane posed in its root frame by MuJoCo's forward
     kinematics of the joints and of the payload's centre brought into that frame, then carried
-    by the root's motion (bgcrane.vessel.motion_states).
+    by the root's motion (bgcrane.sea.vessel.motion_states).
 
     Args:
         m: the crane's ``mujoco.MjModel`` (fixed base).
@@ -396,7 +396,7 @@ def vessel_poses(m, motion, t: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, n
     Returns:
         positions (T, nbody + 1, 3) and orientations (w, x, y, z) (T, nbody + 1, 4).
     """
-    from bgcrane.vessel import motion_states
+    from bgcrane.sea.vessel import motion_states
 
     from ..engines.mujoco_scene import body_poses
 
@@ -432,7 +432,7 @@ def vessel_scene_view(
         the blocks (a paragraph and the view, or the not-built warning and the fallback)
         and the view's numbers (:func:`validate.report.view3d.view_block`), None if not built.
     """
-    from bgcrane.vessel import MSS_SUPPLY_SIZE_M
+    from bgcrane.sea.vessel import MSS_SUPPLY_SIZE_M
 
     from ..engines.mujoco_backend import load_model
     from ..engines.mujoco_scene import GeomShape, SceneModel, scene_model
@@ -637,7 +637,7 @@ def vessel_stage(run, model, opts, fig_dir: Path | None, *, scenarios=None) -> N
                 f"The whole {s.duration_s:g} s run ({res['long']['steps']:,} RK4 steps) is "
                 "native on the compiled path (bgcrane.fast_vessel.VesselRollout, numba, "
                 f"{res['rollout_s']:.2f} s here), the deck's motion tabulated as quintic "
-                "splines (bgcrane.vessel.MotionTable, checked against the sea's sum below); "
+                "splines (bgcrane.sea.vessel.MotionTable, checked against the sea's sum below); "
                 f"its first {res['check_s']:g} s are compared with MuJoCo on the same table "
                 f"and its first {res['budget_s']:g} s closed by the energy budget, and the "
                 "statistics cover every step. The "
@@ -652,7 +652,7 @@ def vessel_stage(run, model, opts, fig_dir: Path | None, *, scenarios=None) -> N
             how = (
                 "The native side is the compiled path (bgcrane.fast_vessel.VesselRollout, "
                 "numba), the deck's motion tabulated as quintic splines "
-                "(bgcrane.vessel.MotionTable) for both sides (within "
+                "(bgcrane.sea.vessel.MotionTable) for both sides (within "
                 f"{res['table']['acceleration']:.1e} of the motion's accelerations, "
                 "relative); the compiled path is held to the pure-Python reference "
                 "(CraneSystem, integrate) on the same motion to round-off by "

@@ -31,7 +31,7 @@ def law_metrics(t: np.ndarray, q: np.ndarray, series: dict) -> dict[str, float]:
 
     Args:
         t: times (T,) [s]; q: states (T, 6) (payload centre in q[:, 3:6]).
-        series: :meth:`bgcrane.crane_system.CraneSystem.wire_series` of the run.
+        series: :meth:`bgcrane.crane.system.CraneSystem.wire_series` of the run.
 
     Returns:
         dict of floats: ``slack_time_s`` (time with l ≤ l₀, the wire geometrically slack,

@@ -328,7 +328,7 @@ class IrregularSea:
     """Vessel motion in an irregular long-crested sea: a JONSWAP spectrum through the
     vessel's RAOs, synthesized as a sum of harmonic components.
 
-    The spectrum (:func:`bgcrane.waves.jonswap`, DNV-RP-C205's form) is split over the RAO
+    The spectrum (:func:`bgcrane.sea.waves.jonswap`, DNV-RP-C205's form) is split over the RAO
     table's frequency range into ``components`` bins of equal width Δω; each component has a
     seeded random frequency inside its bin (so the record does not repeat: no common period)
     and a seeded random phase φ_i, and the amplitude a_i = √(2 S(ω_i) Δω). The wave elevation
@@ -346,7 +346,7 @@ class IrregularSea:
             0 following, 90 beam, 180 head sea).
         gamma: JONSWAP peak enhancement (1-7).
         seed: seed of the frequencies and phases.
-        rao: a :class:`bgcrane.waves.RaoTable` (default: the shipped MSS supply vessel).
+        rao: a :class:`bgcrane.sea.waves.RaoTable` (default: the shipped MSS supply vessel).
         components: number of harmonic components.
         mount: the crane's root on the ship.
         size_m: the ship's length and beam [m], for the mount check (default: the shipped
@@ -372,7 +372,7 @@ class IrregularSea:
     ):
         from scipy.integrate import trapezoid
 
-        from bgcrane.waves import jonswap, load_rao_csv
+        from bgcrane.sea.waves import jonswap, load_rao_csv
 
         if int(components) < 10:
             raise InputError("components", "at least 10 harmonic components", components)

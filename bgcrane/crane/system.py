@@ -7,7 +7,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from bgcrane.cylinders import planar_triangle, triangle_arm
+from bgcrane.crane.cylinders import planar_triangle, triangle_arm
 from bgcrane.errors import InputError, NumericalError
 from bgcrane.io.equipment import Equipment, load_equipment
 from bgcrane.laws.wire import WIRE_LAWS, check_law
@@ -132,17 +132,17 @@ class CraneSystem:
         self._triangles = [planar_triangle(model.chain, c) for c in eq.cylinders.values()]
         self._tip = self._closed_form_tip() if dynamics == "closed_form" else None
         #: The root's motion (an object with ``.at(t) -> BaseState``, such as
-        #: :class:`bgcrane.vessel.RegularMotion`), or None for a fixed base.
-        #: The winch (:class:`bgcrane.winch.Winch`), or None: the wire's unstretched length
+        #: :class:`bgcrane.sea.vessel.RegularMotion`), or None for a fixed base.
+        #: The winch (:class:`bgcrane.crane.winch.Winch`), or None: the wire's unstretched length
         #: is then the state q[6] (paid out [m]), v[6] its rate, and u[3] the drive's
         #: payout acceleration [m/s²]. A winch on fixed ground stands on a vessel at rest.
         self.winch = winch
         if winch is not None:
-            from bgcrane.vessel import RegularMotion
-            from bgcrane.winch import Winch
+            from bgcrane.crane.winch import Winch
+            from bgcrane.sea.vessel import RegularMotion
 
             if not isinstance(winch, Winch):
-                raise InputError("winch", "a bgcrane.winch.Winch", type(winch).__name__)
+                raise InputError("winch", "a bgcrane.crane.winch.Winch", type(winch).__name__)
             if vessel is None:
                 vessel = RegularMotion((0.0,) * 6, (0.0,) * 6)
             self.n, self.nu = 7, 4
@@ -392,7 +392,7 @@ class CraneSystem:
     def vessel_energies(self, q, v, u, t) -> dict[str, np.ndarray]:
         """:meth:`vessel_energy` at a batch of states, all at once.
 
-        The vessel's motion at every t (:func:`bgcrane.vessel.motion_states`), the sheave
+        The vessel's motion at every t (:func:`bgcrane.sea.vessel.motion_states`), the sheave
         (:func:`tip_terms`), the wire's law, the joint accelerations (:meth:`bgcrane.Model.
         forward_dynamics` on the moving base, M + b from Newton-Euler), the body forces with
         those accelerations (``Model._newton_euler``, whose total is the root's wrench), all
@@ -406,7 +406,7 @@ class CraneSystem:
             dict of arrays (b,), the keys of :meth:`vessel_energy`.
         """
         from bgcrane.laws.wire import tension as law_tension
-        from bgcrane.vessel import motion_states
+        from bgcrane.sea.vessel import motion_states
 
         if self.vessel is None:
             raise InputError("CraneSystem.vessel_energies", "a crane on a vessel", "no vessel")
@@ -453,7 +453,7 @@ class CraneSystem:
         # τ = T(θ) u − D θ̇ + Jᵀ Rᵀ F e, then θ̈ = M⁻¹ (τ − b)
         drive = np.zeros_like(theta)
         drive[:, self._motor_joint] += u[:, 0]
-        from bgcrane.cylinders import triangle_arm
+        from bgcrane.crane.cylinders import triangle_arm
 
         for col, tri in enumerate(self._triangles):
             ji = tri.joint_index

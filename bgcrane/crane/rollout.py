@@ -10,7 +10,7 @@ the tests hold them to, a derivation of its own.
 * :func:`crane_static_terms`: M (batch, 3, 3), C q̇ (batch, 3), g (batch, 3) for a batch of
   states: the generated kernels (:class:`bgcrane.rigid.kernels.ModelKernels`) of the crane's chain
   (:func:`bgcrane.rigid.closed_form.crane_chain` of its parameters).
-* :class:`CraneRollout`: the right-hand side of :class:`bgcrane.crane_system.CraneSystem`
+* :class:`CraneRollout`: the right-hand side of :class:`bgcrane.crane.system.CraneSystem`
   (crane, lifting wire, ball payload, cylinders, slew motor, joint damping) for a batch of
   states, and fixed-step RK4 rollouts of it with MuJoCo's ``mj_RungeKutta`` semantics
   (controls held over each step), the arithmetic of :func:`bgcrane.numerics.integrators.rk4_step`.
@@ -50,7 +50,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bgcrane.cylinders import planar_triangle, triangle_arm
+from bgcrane.crane.cylinders import planar_triangle, triangle_arm
 from bgcrane.errors import InputError, NumericalError
 from bgcrane.laws.wire import tension as wire_tension
 from bgcrane.numerics import codegen
@@ -377,7 +377,7 @@ class CompiledController:
 class CraneRollout:
     """Batched right-hand side and RK4 rollouts of the crane with its wire and payload.
 
-    The equations are those of :class:`bgcrane.crane_system.CraneSystem` (read from the given
+    The equations are those of :class:`bgcrane.crane.system.CraneSystem` (read from the given
     system: wire stiffness, damping, rest length and semantics, payload mass, joint damping,
     cylinder triangles, slew motor):
 
@@ -392,7 +392,7 @@ class CraneRollout:
     closed form p = (ρ c1, ρ s1, h + l1 s2 + l2 s23), ρ = l1 c2 + l2 c23.
 
     Args:
-        system: a :class:`bgcrane.crane_system.CraneSystem` (default: the shipped crane with
+        system: a :class:`bgcrane.crane.system.CraneSystem` (default: the shipped crane with
             the ``'smooth_cable'`` wire, MuJoCo >= 4.1's cable law).
         payload: include the wire and payload (coordinates (θ, x), n = 6), or not (n = 3).
         backend: ``"numba"`` (the right-hand side traced from :meth:`_rhs` into scalar source,
@@ -433,7 +433,7 @@ class CraneRollout:
         self._kernels: dict[bool | str, codegen.CompiledModule] = {}
         self.controller = _feedback_controller(controller)
         if system is None:
-            from bgcrane.crane_system import CraneSystem
+            from bgcrane.crane.system import CraneSystem
 
             system = CraneSystem(wire_semantics="smooth_cable")
         self.system = system
@@ -1068,7 +1068,7 @@ def compiled_backend(system, controller=None, method: str = "rk4") -> str | None
     """The compiled path :func:`integrate_compiled` runs a system and controller on, or None
     where there is none (the caller runs :func:`bgcrane.numerics.integrators.integrate`).
 
-    * ``"numba"``: a :class:`bgcrane.crane_system.CraneSystem` with its wire and payload on
+    * ``"numba"``: a :class:`bgcrane.crane.system.CraneSystem` with its wire and payload on
       fixed ground (no vessel, no winch) with no controller, a feedback
       :class:`~bgcrane.scenarios.LiftController` (traced into the kernel) or a pure function
       of time (sampled per step), on :class:`CraneRollout`; numba installed.
@@ -1077,7 +1077,7 @@ def compiled_backend(system, controller=None, method: str = "rk4") -> str | None
 
     Only RK4 (``method``): the kernels have no semi-implicit Euler.
     """
-    from bgcrane.crane_system import CraneSystem
+    from bgcrane.crane.system import CraneSystem
     from bgcrane.rigid.chain_system import ChainSystem
 
     if method != "rk4":

@@ -3,7 +3,7 @@
 The winch is a drive with an ideal rate: the paid-out length L₀ (the wire's unstretched
 length from the sheave, [m]) and its rate L̇₀ are states of the crane, and the drive's
 command is the payout acceleration L̈₀ [m/s²], held over each step like the other efforts
-(:class:`bgcrane.crane_system.CraneSystem` with ``winch=``). The drive keeps within its
+(:class:`bgcrane.crane.system.CraneSystem` with ``winch=``). The drive keeps within its
 limits by what it commands (:meth:`Winch.limit`): acceleration, speed and power, the power
 being that of the wire on the drum, F L̇₀ (F the tension). Its energy is accounted: the
 winch delivers −F L̇₀ to the crane, wire and payload (hauling in against the tension puts
