@@ -410,7 +410,7 @@ HYDRAULIC_DT_S = 1e-3
 def _window(t: float, start: float, end: float, rise: float = 0.5) -> float:
     """0 outside [start, end], 1 inside, with half-cosine ramps of ``rise`` seconds; t a float
     or a traced value (the hydraulic kernel traces the commands,
-    :mod:`bgcrane.hydraulic_kernel`)."""
+    :mod:`bgcrane.hydraulics.kernel`)."""
     ops = ops_for(t)
     x = ops.minimum(ops.minimum((t - start) / rise, (end - t) / rise), 1.0)
     inside = 0.5 * (1.0 - ops.cos(math.pi * x))
@@ -428,10 +428,10 @@ def hydraulic_lift_commands(t: float) -> dict[str, float]:
 
 
 def hydraulic_plant():
-    """The :class:`bgcrane.hydraulics.HydraulicCrane` of ``crane_hydraulic_lift`` (physical
+    """The :class:`bgcrane.hydraulics.drive.HydraulicCrane` of ``crane_hydraulic_lift`` (physical
     wire law: the wire stays taut, where every law agrees)."""
     from bgcrane.crane.system import CraneSystem
-    from bgcrane.hydraulics import HydraulicCrane
+    from bgcrane.hydraulics.drive import HydraulicCrane
 
     return HydraulicCrane(CraneSystem(wire_semantics="physical"))
 
@@ -492,7 +492,7 @@ def _log_run(name: str, backend: str) -> None:
 @cache
 def hydraulic_lift_run(backend: str = "auto") -> dict[str, np.ndarray]:
     """The hydraulic run of ``crane_hydraulic_lift`` (rtol 1e-7), sampled every
-    :data:`HYDRAULIC_DT_S`; see :func:`bgcrane.hydraulic_kernel.simulate` (``backend``:
+    :data:`HYDRAULIC_DT_S`; see :func:`bgcrane.hydraulics.kernel.simulate` (``backend``:
     ``"compiled"``, Rodas4P on the traced kernel, about 0.15 s; ``"python"``, the reference,
     scipy's Radau, about a minute; ``"auto"``, compiled where a C compiler works).
 
@@ -503,7 +503,7 @@ def hydraulic_lift_run(backend: str = "auto") -> dict[str, np.ndarray]:
     import os
     import tempfile
 
-    from bgcrane.hydraulic_kernel import resolve_backend, simulate
+    from bgcrane.hydraulics.kernel import resolve_backend, simulate
 
     backend = resolve_backend(backend)
     folder = run_cache_dir()
@@ -604,7 +604,7 @@ def _crane_scenarios() -> list[Scenario]:
             actuators=actuators,
             controller=RecordedEfforts(),
             joint_limits=True,
-            description="The crane moved by oil (bgcrane.hydraulics): the operator's valve "
+            description="The crane moved by oil (bgcrane.hydraulics.drive): the operator's valve "
             "commands lift, slew and lower the ball; the slew torque and cylinder forces the "
             "circuit produced drive both engines.",
         ),

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bgcrane.hydraulics import HydraulicCrane, load_hydraulics
+from bgcrane.hydraulics.drive import HydraulicCrane, load_hydraulics
 
 H = load_hydraulics()
 MPA = 1e6

@@ -1,14 +1,14 @@
-"""bgcrane.cylinder_study: the loop model of crane_cylinders.xml reduced to the crane's joints
-is the MTF at zero cylinder mass, agrees with bgcrane.rigid.loops' own dynamics and rollouts at full
-mass, and departs from the MTF at first order in the mass scale s."""
+"""bgcrane.hydraulics.cylinder_study: the loop model of crane_cylinders.xml reduced to the crane's
+joints is the MTF at zero cylinder mass, agrees with bgcrane.rigid.loops' own dynamics and rollouts
+at full mass, and departs from the MTF at first order in the mass scale s."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from bgcrane import cylinder_study as cs
 from bgcrane.crane import cylinder_bodies as cc
+from bgcrane.hydraulics import cylinder_study as cs
 from bgcrane.rigid.loops import LoopModel
 
 SEED = 20261224

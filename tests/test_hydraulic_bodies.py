@@ -1,5 +1,5 @@
-"""bgcrane.hydraulic_bodies: the hydraulic drive acting between barrel and rod of the cylinder
-bodies. At zero cylinder mass the plant is bgcrane.hydraulics.HydraulicCrane (the forces act
+"""bgcrane.hydraulics.bodies: the hydraulic drive acting between barrel and rod of the cylinder
+bodies. At zero cylinder mass the plant is bgcrane.hydraulics.drive.HydraulicCrane (the forces act
 where the massless cylinders put them, the slides read the triangles' piston positions); with
 the equipment's masses the oil holds the cylinders' weight moment on top."""
 
@@ -8,12 +8,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bgcrane import hydraulic_bodies as hb
 from bgcrane.crane.cylinder_bodies import CylinderTree, crane_cylinders_path
 from bgcrane.crane.cylinders import cylinder_moment_arms
 from bgcrane.crane.system import CraneSystem
-from bgcrane.cylinder_study import LoopCrane, MtfCrane
-from bgcrane.hydraulics import HydraulicCrane, simulate
+from bgcrane.hydraulics import bodies as hb
+from bgcrane.hydraulics.cylinder_study import LoopCrane, MtfCrane
+from bgcrane.hydraulics.drive import HydraulicCrane, simulate
 from bgcrane.rigid.loops import LoopModel
 from bgcrane.scenarios import HYDRAULIC_START, hydraulic_lift_commands
 
@@ -82,7 +82,7 @@ def test_forces_on_the_slides_are_the_triangles_moment_arms(plants):
 
 def test_reduction_equals_the_cylinder_studys(parts, plants):
     """The reduced M and h of ReducedLoopModel (crane closed form + compiled tree kernels)
-    are bgcrane.cylinder_study.LoopCrane's (the generic Model throughout) at s = 1: two
+    are bgcrane.hydraulics.cylinder_study.LoopCrane's (the generic Model throughout) at s = 1: two
     evaluations of one sum in different orders: measured ≤ 7e-16 of the largest entry (up to
     5e6), so 1e-13 (a few hundred ulps) bounds it."""
     mtf, loop, tree = parts
@@ -176,7 +176,7 @@ def short_lift(plants):
     and s = 1 by Radau at rtol 1e-7 (the scenario's), and the massless plant converged
     (compiled Rodas4P at rtol 1e-11; its own error, against rtol 1e-10 on the 12 s lift,
     1.8e-9 rad and ~1 Pa in the chambers) as the reference."""
-    from bgcrane import hydraulic_kernel
+    from bgcrane.hydraulics import kernel as hydraulic_kernel
     from bgcrane.numerics.compiler import c_compiler
 
     if c_compiler() is None:
@@ -229,11 +229,11 @@ def test_real_masses_lift_later(short_lift):
 
 
 def test_the_compiled_path_falls_back_to_the_reference(plants):
-    """The loop reduction runs on numpy only: bgcrane.hydraulic_kernel.simulate must not trace
+    """The loop reduction runs on numpy only: bgcrane.hydraulics.kernel.simulate must not trace
     the massless crane's mechanics for it. ``compiled`` refuses the plant, ``auto`` runs
     scipy's Radau on the plant's own right-hand side."""
-    from bgcrane import hydraulic_kernel
     from bgcrane.errors import InputError
+    from bgcrane.hydraulics import kernel as hydraulic_kernel
 
     p = plants["s1"]
     x0 = p.holding_state(HYDRAULIC_START)

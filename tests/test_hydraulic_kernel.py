@@ -9,10 +9,10 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
-from bgcrane import hydraulic_kernel as hk
 from bgcrane.errors import InputError
-from bgcrane.hydraulics import LOSSES, CylinderBench
-from bgcrane.hydraulics import simulate as simulate_reference
+from bgcrane.hydraulics import kernel as hk
+from bgcrane.hydraulics.drive import LOSSES, CylinderBench
+from bgcrane.hydraulics.drive import simulate as simulate_reference
 from bgcrane.numerics import codegen
 from bgcrane.numerics.compiler import c_compiler
 from bgcrane.numerics.stiff import StiffKernel
@@ -249,7 +249,7 @@ def test_bench_compiled_against_the_reference(beta):
 
 
 def _with_beta(beta):
-    from bgcrane.hydraulics import load_hydraulics
+    from bgcrane.hydraulics.drive import load_hydraulics
 
     return load_hydraulics().with_bulk_modulus(beta)
 

@@ -1,7 +1,7 @@
 """The hydraulic drive (issue 19): graph = ODE, causality, power balance, hydraulic natural
 frequency, steady state, stiff-oil limit, bad parameters. No engine simulates hydraulics: the
 references are the physics (validate.stages.hydraulic_checks, written independently of
-bgcrane.hydraulics)."""
+bgcrane.hydraulics.drive)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import pytest
 from bgcrane.bondgraph import assign_causality
 from bgcrane.errors import InputError, ModelFileError
 from bgcrane.graphs.hydraulic import crane_hydraulic
-from bgcrane.hydraulics import (
+from bgcrane.hydraulics.drive import (
     CylinderBench,
     HydraulicCrane,
     hydraulics_path,

@@ -1,5 +1,5 @@
 """The physics references of the hydraulic drive (no engine simulates oil): each function
-measures one thing about :mod:`bgcrane.hydraulics` against an independent statement of the
+measures one thing about :mod:`bgcrane.hydraulics.drive` against an independent statement of the
 physics, and returns the number. The tests assert them; the report's hydraulics section shows
 them (:mod:`validate.stages.hydraulics`).
 
@@ -97,11 +97,11 @@ def graph_error(plant, *, states: int = 8, seed: int = 0) -> dict[str, float]:
     the larger of the two terms, and the payload's acceleration).
 
     Args:
-        plant: a :class:`bgcrane.hydraulics.CylinderBench` or ``HydraulicCrane``.
+        plant: a :class:`bgcrane.hydraulics.drive.CylinderBench` or ``HydraulicCrane``.
     """
     from bgcrane.bondgraph import assemble
     from bgcrane.graphs.hydraulic import crane_hydraulic, cylinder_bench
-    from bgcrane.hydraulics import CylinderBench
+    from bgcrane.hydraulics.drive import CylinderBench
 
     rng = np.random.default_rng(seed)
     circ = plant.circuit
@@ -161,7 +161,7 @@ def instant_power_error(plant, *, states: int = 10, seed: int = 2) -> dict[str, 
     s) of :meth:`Circuit.energy` along the motion, over the largest term; ``mechanics_rate``,
     the power into the crane less its wire's damping against central differences of the
     crane system's energy (kinetic, gravity, wire) along the motion, over the same scale."""
-    from bgcrane.hydraulics import LOSSES
+    from bgcrane.hydraulics.drive import LOSSES
 
     rng = np.random.default_rng(seed)
     circ = plant.circuit
@@ -228,7 +228,7 @@ def natural_frequency_error(hydraulics, cylinder: str, fractions=(0.1, 0.35, 0.6
     Returns:
         (largest relative error of |Im λ| and of |Re λ| against ω_h, [(s [m], ω_h [rad/s])]).
     """
-    from bgcrane.hydraulics import CylinderBench
+    from bgcrane.hydraulics.drive import CylinderBench
 
     h = locked(hydraulics)
     c = h.cylinders[cylinder]
@@ -269,8 +269,8 @@ def steady_state(hydraulics, *, duration_s: float = 7.0) -> dict[str, object]:
     """
     from scipy.optimize import fsolve
 
-    from bgcrane.hydraulic_kernel import simulate
-    from bgcrane.hydraulics import CylinderBench
+    from bgcrane.hydraulics.drive import CylinderBench
+    from bgcrane.hydraulics.kernel import simulate
 
     h = hydraulics
     bench = CylinderBench(h, "boom_cylinder", BENCH_MASS_KG)
@@ -319,8 +319,8 @@ def stiff_limit(hydraulics, betas=(1.2e9, 1.2e10, 1.2e11, 1.2e12), duration_s: f
     ``betas``)."""
     import itertools
 
-    from bgcrane.hydraulic_kernel import simulate
-    from bgcrane.hydraulics import CylinderBench
+    from bgcrane.hydraulics.drive import CylinderBench
+    from bgcrane.hydraulics.kernel import simulate
 
     paths = []
     for beta in betas:

@@ -1,9 +1,9 @@
 """The crane moved by oil in the crane's report: ``crane_hydraulic_lift`` (issue 19).
 
 The operator's valve commands (:func:`bgcrane.scenarios.hydraulic_lift_commands`) lift, slew
-and lower the 20 t ball; :func:`bgcrane.hydraulic_kernel.simulate` integrates the crane with
+and lower the 20 t ball; :func:`bgcrane.hydraulics.kernel.simulate` integrates the crane with
 its circuit (Rodas4P on the compiled kernel, where a C compiler works; else scipy's Radau on
-the Python reference, :func:`bgcrane.hydraulics.simulate`). No engine simulates oil, so the
+the Python reference, :func:`bgcrane.hydraulics.drive.simulate`). No engine simulates oil, so the
 checks are physics
 (:mod:`validate.stages.hydraulic_checks`): the bond graph against the node equations, the power
 balance at every instant and over the run, ω_h of a locked cylinder, the open-valve steady
@@ -101,7 +101,7 @@ def _figure(r: dict, plant, fig_dir: Path, name: str) -> str:
 def _graph_figure(plant, fig_dir: Path, name: str) -> str:
     from bgcrane.bondgraph import assign_causality, draw
     from bgcrane.graphs.hydraulic import cylinder_bench
-    from bgcrane.hydraulics import Circuit
+    from bgcrane.hydraulics.drive import Circuit
 
     circ = Circuit(plant.hydraulics, ["boom_cylinder"], slew=False)
     g = cylinder_bench(circ, 1.0e5)
@@ -275,7 +275,7 @@ def hydraulic_stage(run, model, opts, fig_dir: Path | None) -> None:
     }
     blocks = [
         Paragraph(
-            "The crane moved by oil (models/crane_hydraulics.toml; bgcrane.hydraulics): a "
+            "The crane moved by oil (models/crane_hydraulics.toml; bgcrane.hydraulics.drive): a "
             "pressure-compensated pump with a relief valve, a proportional 4/3 valve per "
             "actuator, the two cylinders behind counterbalance valves and the slew motor with "
             "cross-port reliefs and make-up valves. The operator's commands lift the boom and "

@@ -937,7 +937,7 @@ def bench_hydraulic_lift(*, repeats: int = 5) -> dict[str, object]:
     compiled path, warm (kernel traced and compiled before the timing), on one core (the
     integrator is one thread): simulated seconds per wall second, the median of ``repeats``;
     and the reference's agreement is the tests' (tests/test_hydraulic_kernel.py)."""
-    from bgcrane.hydraulic_kernel import simulate
+    from bgcrane.hydraulics.kernel import simulate
     from bgcrane.scenarios import (
         HYDRAULIC_DT_S,
         HYDRAULIC_DURATION_S,

@@ -31,7 +31,7 @@ import numpy as np
 from bgcrane.crane.cylinder_bodies import CylinderTree, crane_cylinders_path
 from bgcrane.crane.cylinders import cylinder_length, transformer_matrix
 from bgcrane.errors import InputError
-from bgcrane.hydraulics import Hydraulics, load_hydraulics
+from bgcrane.hydraulics.drive import Hydraulics, load_hydraulics
 from bgcrane.io.equipment import Equipment, load_equipment
 from bgcrane.io.paths import data_path
 from bgcrane.rigid.loops import LoopModel

@@ -1,16 +1,16 @@
 """The hydraulic drive acting between barrel and rod (issue 39, item 3): the crane of
-:class:`bgcrane.hydraulics.HydraulicCrane` with its cylinders as bodies.
+:class:`bgcrane.hydraulics.drive.HydraulicCrane` with its cylinders as bodies.
 
-:class:`bgcrane.hydraulics.HydraulicCrane` treats the cylinders as massless modulated
+:class:`bgcrane.hydraulics.drive.HydraulicCrane` treats the cylinders as massless modulated
 transformers (seed section 6): the piston positions come from the triangles,
 s = L(θ) − L_retracted, and the forces enter as τ = T(θ) F. Here the mechanics are those of
 ``models/mjcf/crane_cylinders.xml`` read by :class:`bgcrane.rigid.loops.LoopModel` (each cylinder a
 barrel hinged at its base mount and a rod on a slide joint ``<cyl>_stroke`` in it, the rod's
 end pinned to the rod mount), reduced to the crane's joints by the null space of the closure
-Jacobian as :class:`bgcrane.cylinder_study.LoopCrane` does it (ẋ = T q̇, ẍ = T q̈ + b, tree M
-and h linear in the cylinder mass scale s):
+Jacobian as :class:`bgcrane.hydraulics.cylinder_study.LoopCrane` does it (ẋ = T q̇, ẍ = T q̈ + b,
+tree M and h linear in the cylinder mass scale s):
 
-* the circuit's cylinder forces F (:meth:`bgcrane.hydraulics.Circuit.evaluate`: p_A A_A −
+* the circuit's cylinder forces F (:meth:`bgcrane.hydraulics.drive.Circuit.evaluate`: p_A A_A −
   p_B A_B − friction − end stops) act on the slide joints, the file's motors, so the joints
   receive Tᵀ S F (S the motors' columns of the tree) instead of the triangles' T(θ) F;
 * the piston position and rate are read from the slide: s = x_stroke + (L₀ − L_retracted)
@@ -39,7 +39,7 @@ import numpy as np
 from bgcrane.crane.cylinder_bodies import CylinderTree, crane_cylinders_path
 from bgcrane.crane.system import CraneSystem, ScalarCraneTerms
 from bgcrane.errors import InputError
-from bgcrane.hydraulics import HydraulicCrane, Hydraulics, simulate
+from bgcrane.hydraulics.drive import HydraulicCrane, Hydraulics, simulate
 from bgcrane.io.equipment import Equipment, load_equipment
 from bgcrane.io.paths import data_path
 from bgcrane.numerics.codegen import Var
@@ -124,7 +124,7 @@ class ReducedLoopModel:
                 raise InputError("loop", f"a motor on {self.tree.names[j]}", sorted(gears))
             self.actuation[j, 1 + k] = gears[int(j)]
         if hydraulics is None:
-            from bgcrane.hydraulics import load_hydraulics
+            from bgcrane.hydraulics.drive import load_hydraulics
 
             hydraulics = load_hydraulics(equipment=self.equipment)
         self.stroke_offset_m = np.array(
@@ -275,15 +275,16 @@ class LoopCraneSystem(CraneSystem):
 
 
 class HydraulicBodyCrane(HydraulicCrane):
-    """:class:`bgcrane.hydraulics.HydraulicCrane` with the cylinders as barrel and rod bodies:
+    """:class:`bgcrane.hydraulics.drive.HydraulicCrane` with the cylinders as barrel and rod bodies:
     the same state X = (q (6), v (6), circuit), the same circuit, the mechanics of
     :class:`LoopCraneSystem`, the pistons read from the slides.
 
     Args:
         mass_scale: s on the cylinders' masses (1: the equipment's steel, 0: massless).
-        hydraulics: the circuit's parameters (default :func:`bgcrane.hydraulics.load_hydraulics`).
-        wire_semantics: the wire's law (default ``"physical"``, as ``crane_hydraulic_lift``).
-        reduced: a :class:`ReducedLoopModel` to use (its mass scale wins).
+        hydraulics: the circuit's parameters (default
+        :func:`bgcrane.hydraulics.drive.load_hydraulics`). wire_semantics: the wire's law (default
+        ``"physical"``, as ``crane_hydraulic_lift``). reduced: a :class:`ReducedLoopModel` to use
+        (its mass scale wins).
     """
 
     def __init__(
@@ -304,7 +305,7 @@ class HydraulicBodyCrane(HydraulicCrane):
 
         Raises:
             InputError: for the code generator's tracers: the loop reduction runs on numpy
-                only, so :func:`bgcrane.hydraulic_kernel.simulate` falls back to the Python
+                only, so :func:`bgcrane.hydraulics.kernel.simulate` falls back to the Python
                 reference (``"auto"``) or refuses (``"compiled"``) instead of tracing the
                 massless crane's mechanics.
         """
@@ -330,11 +331,11 @@ def holding_pressures_pa(plant: HydraulicCrane, theta) -> dict[str, float]:
 @dataclass(frozen=True)
 class LiftComparison:
     """The hydraulic lift with the cylinders as bodies (s = 1 and s = 0) against
-    :class:`HydraulicCrane`, one integrator (:func:`bgcrane.hydraulics.simulate`, Radau).
+    :class:`HydraulicCrane`, one integrator (:func:`bgcrane.hydraulics.drive.simulate`, Radau).
 
     Attributes:
         duration_s, rtol: the run's. runs: ``"mtf"``, ``"s0"``, ``"s1"``: each the output of
-            :func:`bgcrane.hydraulics.simulate`. wall_s: the wall time of each run [s].
+            :func:`bgcrane.hydraulics.drive.simulate`. wall_s: the wall time of each run [s].
         tip_m: the sheave's world position along each run [m], shape (k, 3) per key.
     """
 
@@ -374,7 +375,7 @@ def hydraulic_lift_study(
     """The ``crane_hydraulic_lift`` scenario's commands from its start (the crane held by its
     oil at :data:`bgcrane.scenarios.HYDRAULIC_START`, the pump at its compensator pressure),
     for ``duration_s``, with :class:`HydraulicBodyCrane` at each mass scale and (``with_mtf``)
-    :class:`HydraulicCrane`; each by :func:`bgcrane.hydraulics.simulate` (Radau, ``rtol``),
+    :class:`HydraulicCrane`; each by :func:`bgcrane.hydraulics.drive.simulate` (Radau, ``rtol``),
     sampled every 10 ms unless ``samples`` is given. Each plant starts from its own holding
     state (the same θ; at s = 1 the piston sides hold the cylinders' weight too)."""
     samples = round(duration_s / 0.01) + 1 if samples is None else int(samples)
