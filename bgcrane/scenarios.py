@@ -237,7 +237,7 @@ class LiftController:
     def effort(self, ops, trig, theta, dtheta, ref, dref, ddref) -> list:
         """u = clip(T⁻¹ τ) from the joints' state, elementwise: the one source of the
         controller, on Python floats (:meth:`__call__`) and traced for the compiled rollouts
-        (:mod:`bgcrane.fast_vessel`).
+        (:mod:`bgcrane.offshore.vessel_rollout`).
 
         Args:
             ops: math hooks with ``sqrt``, ``minimum``, ``maximum``

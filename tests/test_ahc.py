@@ -6,12 +6,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bgcrane.ahc import AhcController, ahc_case, heave_reduction
+from bgcrane.control.ahc import AhcController, ahc_case, heave_reduction
 from bgcrane.crane.system import CraneSystem
 from bgcrane.crane.winch import Winch
 from bgcrane.errors import InputError, NumericalError
-from bgcrane.fast_vessel import VesselRollout
 from bgcrane.numerics.integrators import integrate
+from bgcrane.offshore.vessel_rollout import VesselRollout
 from bgcrane.scenarios import LIFT_START, VESSEL_MOUNT_M, on_vessel
 from bgcrane.sea.vessel import MotionTable, Mount, RegularMotion
 

@@ -1,4 +1,4 @@
-"""The heave compensation's payload estimate from what it measures (bgcrane.ahc): a plumb
+"""The heave compensation's payload estimate from what it measures (bgcrane.control.ahc): a plumb
 line, z_est = z_t − L₀ − F / k, the sheave's height less the paid-out wire and its elastic
 stretch read from the load cell. For a payload hanging at rest under the sheave the estimate
 is its true height, whatever its mass and the wire's length (the stretch m g / k changes with
@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bgcrane.ahc import AhcController
+from bgcrane.control.ahc import AhcController
 from bgcrane.crane.system import CraneSystem
 from bgcrane.crane.winch import Winch
 from bgcrane.scenarios import LIFT_START, VESSEL_MOUNT_M, on_vessel

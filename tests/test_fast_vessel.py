@@ -12,9 +12,9 @@ from scipy.spatial.transform import Rotation
 
 import bgcrane
 from bgcrane.errors import InputError
-from bgcrane.fast_vessel import VesselRollout
 from bgcrane.laws.wire import FLOAT_OPS
 from bgcrane.numerics.integrators import integrate
+from bgcrane.offshore.vessel_rollout import VesselRollout
 from bgcrane.rigid.newton_euler import bias, link_constants
 from bgcrane.rigid.root_motion import BaseState
 from bgcrane.scenarios import LIFT_START, HoldController, get_scenario, vessel_irregular

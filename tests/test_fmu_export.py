@@ -139,7 +139,7 @@ def test_the_fmu_on_a_moving_vessel_is_the_native_vessel_rollout(fmu):
     kernel evaluates it at each step's start): the FMU equals the compiled vessel rollout
     (the same traced functions) over 2 s with the payload swinging (measured 3.1e-15; bound
     as the fixed crane's)."""
-    from bgcrane.fast_vessel import VesselRollout
+    from bgcrane.offshore.vessel_rollout import VesselRollout
     from bgcrane.sea.vessel import MSS_TO_Z_UP, QuadraticMotion
 
     rate = np.array([0.5, 0.2, -0.3, 0.01, 0.02, -0.015])

@@ -212,7 +212,7 @@ def workdir(tmp_path_factory):
     for name in ("KnuckleBoomCrane.fmu", "knuckle_boom.urdf", "knuckle_boom.xml"):
         shutil.copy(OSP / name, d / name)
     # the one-off imports (fmpy, yourdfpy, scipy: ~1 s) paid here, outside the timing
-    from bgcrane.operability import check_cases, load_spec
+    from bgcrane.offshore.operability import check_cases, load_spec
     from validate.stages.fmu_import import load_map
 
     load_map(OSP / "knuckle_boom.map.toml")
@@ -248,7 +248,7 @@ SPEC_BASES = {"example": (ROOT / "examples" / "operability.toml").read_text(), "
 def _check_spec(path: Path, data: bytes) -> None:
     """load_spec, then check_cases (what ``validate sweep`` does before any work): accepted
     with sane values, or refused with a BgcraneError, within LOAD_S."""
-    from bgcrane.operability import AXES, check_cases, load_spec
+    from bgcrane.offshore.operability import AXES, check_cases, load_spec
 
     path.write_bytes(data)
 
@@ -634,7 +634,7 @@ def test_every_base_input_is_accepted(workdir):
     here, not pass the fuzz tests on refusals alone)."""
     from bgcrane.hydraulics.drive import load_hydraulics
     from bgcrane.io.equipment import load_equipment
-    from bgcrane.operability import check_cases, load_spec
+    from bgcrane.offshore.operability import check_cases, load_spec
     from bgcrane.sea.waves import load_rao_csv
     from validate.stages.fmu_import import load_map
 
@@ -662,7 +662,7 @@ def test_the_generated_specs_and_tables_include_accepted_ones(workdir):
     first examples some load."""
     from hypothesis import find
 
-    from bgcrane.operability import load_spec
+    from bgcrane.offshore.operability import load_spec
     from bgcrane.sea.waves import load_rao_csv
 
     def loads(loader, path):

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from bgcrane.errors import ModelFileError
-from bgcrane.operability import (
+from bgcrane.offshore.operability import (
     AXES,
     Criterion,
     case_seed,
@@ -315,8 +315,8 @@ def test_a_case_reduces_to_what_the_reference_path_gives(tmp_path):
     """run_case's in-kernel statistics (every step from settle_s on) and kept-state figures
     against numpy reductions of a stride-1 record, the Python controller and the vessel's own
     motion."""
-    from bgcrane.ahc import ahc_case
-    from bgcrane.fast_vessel import VesselRollout
+    from bgcrane.control.ahc import ahc_case
+    from bgcrane.offshore.vessel_rollout import VesselRollout
 
     spec = load_spec(_spec(tmp_path, duration=20.0, settle=5.0))
     spec = type(spec)(**{**spec.__dict__, "stride": 1})
@@ -490,8 +490,8 @@ def test_the_hold_compensates_the_cases_payload_at_the_cases_pose():
     """A 30 t payload held at another pose in a near-calm sea (Hs 5 cm): the joints stay
     within 1e-3 rad (measured 0.1-0.8e-3); the shipped 20 t hold would let the jib sag by
     0.08 rad (measured), so a hold that ignored the case's payload fails this."""
-    from bgcrane.ahc import ahc_case
-    from bgcrane.fast_vessel import VesselRollout
+    from bgcrane.control.ahc import ahc_case
+    from bgcrane.offshore.vessel_rollout import VesselRollout
 
     pose = (0.4, 0.7, -0.9)
     c = ahc_case(0.05, 8.0, duration_s=10.0, payout_m=8.0, payload_kg=30000.0, pose_rad=pose)
@@ -507,7 +507,7 @@ def test_a_seas_motion_does_not_depend_on_blas_threads():
     worker, which sets OPENBLAS_NUM_THREADS=1) and on all: the same bits (they differed when
     the sum over components was a BLAS product)."""
     code = (
-        "import hashlib; from bgcrane.ahc import ahc_case; "
+        "import hashlib; from bgcrane.control.ahc import ahc_case; "
         "c = ahc_case(3.0, 10.0, duration_s=120.0, seed=12345); "
         "print(hashlib.sha256(c.system.vessel.coefficients.tobytes()).hexdigest())"
     )

@@ -191,7 +191,7 @@ MUTANTS = (
     ),
     Mutant(
         "vessel_kernel_midpoint_time",
-        "bgcrane/fast_vessel.py",
+        "bgcrane/offshore/vessel_rollout.py",
         "base(t + half, tab)",
         "base(t, tab)",
         ("tests/test_fast_vessel.py", "-k", "kernel_follows and numba"),
@@ -231,7 +231,7 @@ MUTANTS = (
     ),
     Mutant(
         "ahc_feedforward_sign",
-        "bgcrane/ahc.py",
+        "bgcrane/control/ahc.py",
         "return tip_az + feedback if self.accel_feedforward else feedback",
         "return feedback - tip_az if self.accel_feedforward else feedback",
         ("tests/test_ahc.py", "-k", "compiled_loop or pure_heave"),
@@ -409,7 +409,7 @@ MUTANTS = (
     ),
     Mutant(
         "criterion_margin_sign",
-        "bgcrane/operability.py",
+        "bgcrane/offshore/operability.py",
         'return self.limit - value if self.kind == "max" else value - self.limit',
         'return value - self.limit if self.kind == "max" else value - self.limit',
         ("tests/test_sweep.py", "-k", "margins_verdict"),
@@ -417,7 +417,7 @@ MUTANTS = (
     ),
     Mutant(
         "tension_sigma_sum",
-        "bgcrane/fast_vessel.py",
+        "bgcrane/offshore/vessel_rollout.py",
         '"d_sq += d_t * d_t",',
         '"d_sq += d_t * abs(d_t)",',
         ("tests/test_sweep.py", "-k", "reduces_to_what"),
@@ -433,7 +433,7 @@ MUTANTS = (
     ),
     Mutant(
         "stats_count_the_start_up",
-        "bgcrane/fast_vessel.py",
+        "bgcrane/offshore/vessel_rollout.py",
         'lines += ["        if k >= k_from:",',
         'lines += ["        if k >= 0:",',
         ("tests/test_sweep.py", "-k", "reduces_to_what"),
@@ -563,7 +563,7 @@ MUTANTS = (
     ),
     Mutant(
         "ahc_estimate_adds_the_stretch",
-        "bgcrane/ahc.py",
+        "bgcrane/control/ahc.py",
         "z_est = (tip_z - payout) - tension * (1.0 / self.stiffness_n_m)",
         "z_est = (tip_z - payout) + tension * (1.0 / self.stiffness_n_m)",
         ("tests/test_ahc_estimate.py",),
@@ -572,7 +572,7 @@ MUTANTS = (
     ),
     Mutant(
         "ahc_compiled_branch_swapped",
-        "bgcrane/ahc.py",
+        "bgcrane/control/ahc.py",
         "return ops_for(on).where(on > 0.5, compensating(), holding())",
         "return ops_for(on).where(on > 0.5, holding(), compensating())",
         ("tests/test_ahc.py", "-k", "pure_heave"),

@@ -1,6 +1,6 @@
 """``validate sweep``: an operability study on a Dask cluster, stored as it runs.
 
-The cases of a :class:`bgcrane.operability.SweepSpec` are cut into batches of consecutive
+The cases of a :class:`bgcrane.offshore.operability.SweepSpec` are cut into batches of consecutive
 case indices (:func:`batches`: sized from the case's cost so that the scheduler's per-task
 cost stays well below 5 % of the compute; the spec's ``batch_cases`` overrides it) and mapped over
 Dask's distributed scheduler: a :class:`distributed.LocalCluster` on this machine's cores by
@@ -8,7 +8,7 @@ default, or the cluster at ``--scheduler tcp://host:port`` (or ``DASK_SCHEDULER_
 however it was deployed (dask-jobqueue, dask-kubernetes, ``dask scheduler`` by hand). A worker
 that dies takes its running batch with it; the scheduler runs the batch again on another
 worker, and since a case's numbers depend on its coordinates only
-(:func:`bgcrane.operability.case_seed`), the results are the same bits.
+(:func:`bgcrane.offshore.operability.case_seed`), the results are the same bits.
 
 Only this process writes (workers need no shared disk). Each finished batch goes into
 ``OUT/cases.zarr`` at once: its rows of the (case, value) array, one chunk per batch, then the
@@ -83,7 +83,7 @@ class SweepResult:
 
 def variables(spec) -> list[str]:
     """The store's per-case values: the quantities, each criterion's margin, :data:`EXTRA`."""
-    from bgcrane.operability import QUANTITIES
+    from bgcrane.offshore.operability import QUANTITIES
 
     return [*QUANTITIES, *(f"margin_{c.quantity}" for c in spec.criteria), *EXTRA]
 
@@ -114,7 +114,7 @@ def run_batch(spec_json: str, lo: int, hi: int) -> dict:
     import socket
 
     from bgcrane.errors import NumericalError
-    from bgcrane.operability import case_seed, run_case
+    from bgcrane.offshore.operability import case_seed, run_case
 
     spec = _spec_from_json(spec_json)
     names = [*variables(spec), *TIMING]
@@ -152,7 +152,7 @@ def run_batch(spec_json: str, lo: int, hi: int) -> dict:
 
 
 def _spec_from_json(text: str):
-    from bgcrane.operability import Criterion, SweepSpec
+    from bgcrane.offshore.operability import Criterion, SweepSpec
 
     d = json.loads(text)
     axes = {
@@ -250,10 +250,10 @@ def _write_batch(g, res: dict) -> None:
 
 def open_results(out: str | os.PathLike):
     """The labelled results of a sweep folder as an :class:`xarray.Dataset`: one dimension
-    per axis of :data:`bgcrane.operability.AXES` (``pose`` labelled ``"slew,luff,knuckle"``,
-    its angles in ``pose_rad``), a variable per quantity and margin, ``workable`` (bool),
-    ``governing`` (the criterion's index, labels in ``attrs['criteria']``), ``seed``,
-    ``failed``, ``done`` (False where an unfinished sweep has no result yet).
+    per axis of :data:`bgcrane.offshore.operability.AXES` (``pose`` labelled
+    ``"slew,luff,knuckle"``, its angles in ``pose_rad``), a variable per quantity and margin,
+    ``workable`` (bool), ``governing`` (the criterion's index, labels in ``attrs['criteria']``),
+    ``seed``, ``failed``, ``done`` (False where an unfinished sweep has no result yet).
 
     Reads ``results.zarr`` when the sweep finished, else assembles the store (cases.zarr).
     """
@@ -283,7 +283,7 @@ def _dataset(spec, flat: dict, done: np.ndarray):
     """The labelled Dataset of flat per-case arrays (C order over the axes)."""
     import xarray as xr
 
-    from bgcrane.operability import AXES, QUANTITIES
+    from bgcrane.offshore.operability import AXES, QUANTITIES
 
     shape = spec.shape
     dims = list(AXES)
@@ -444,7 +444,7 @@ def run_sweep(
     """Run a study (``validate sweep``'s Python form).
 
     Args:
-        spec: a :class:`bgcrane.operability.SweepSpec` or the path of its TOML file.
+        spec: a :class:`bgcrane.offshore.operability.SweepSpec` or the path of its TOML file.
         out: the output folder (default :func:`default_out`); it must not exist unless
             ``resume``.
         scheduler: ``tcp://host:port`` of a Dask scheduler, :data:`INLINE` (this process, no
@@ -461,7 +461,7 @@ def run_sweep(
         ReportError: ``out`` exists (without resume), or holds another spec's sweep.
         Nothing is written before the spec is read and the scheduler answers.
     """
-    from bgcrane.operability import SweepSpec, check_cases, load_spec
+    from bgcrane.offshore.operability import SweepSpec, check_cases, load_spec
 
     if scheduler is not None:
         check_scheduler(scheduler)
@@ -628,7 +628,7 @@ def case_view(spec, index: int, out: Path):
         the section and the view's numbers (frames, display error, bytes; None when the
         viewer library is not built: the section says so).
     """
-    from bgcrane.operability import _rollout_for
+    from bgcrane.offshore.operability import _rollout_for
 
     from .report.html import Section
     from .report.view3d import LICENSE_FILE, license_text

@@ -1,8 +1,8 @@
 """The crane as a standalone FMI 2.0 co-simulation FMU (``validate export-fmu``).
 
 The FMU's right-hand side is C generated from the very functions the compiled rollout on a
-vessel traces (:meth:`bgcrane.fast_vessel.VesselRollout._rhs` and ``base_terms``: crane by
-Newton-Euler on the moving deck, cylinders, slew motor, wire, payload), by
+vessel traces (:meth:`bgcrane.offshore.vessel_rollout.VesselRollout._rhs` and ``base_terms``: crane
+by Newton-Euler on the moving deck, cylinders, slew motor, wire, payload), by
 :func:`bgcrane.numerics.codegen.c_function_source`; its ``fmi2DoStep`` runs the rollout's RK4 (the
 same stages and order of operations) with the step a parameter, the efforts held over each
 communication step and the vessel's motion extrapolated over it from its inputs at the step's
@@ -295,7 +295,7 @@ def fmu_system(vessel=None):
 
 
 def _rollout(system):
-    from bgcrane.fast_vessel import VesselRollout
+    from bgcrane.offshore.vessel_rollout import VesselRollout
 
     return VesselRollout(system, backend="python")
 
@@ -531,7 +531,8 @@ fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2Stri
 """
 
 _TEMPLATE = r"""/* The bgcrane crane as an FMI 2.0 co-simulation FMU, made by `validate export-fmu`.
- * bg_rhs is the traced right-hand side of bgcrane.fast_vessel.VesselRollout._rhs with its
+ * bg_rhs is the traced right-hand side of bgcrane.offshore.vessel_rollout.VesselRollout._rhs with
+   its
  * base from the vessel inputs extrapolated over the step (do not edit);
  * fmi2DoStep runs its RK4 with the efforts held over each communication step.
  * Build: cc -shared -fPIC -O2 -ffp-contract=off bgcrane_crane.c -o bgcrane_crane.so -lm */

@@ -1,7 +1,7 @@
 """Active heave compensation in the crane's report: ``ahc_hold`` and ``ahc_lowering``.
 
 ``ahc_hold``: the 20 t ball held at its world height on 5 m of wire for 10 minutes in an
-irregular head sea (:data:`bgcrane.ahc.AHC_HOLD`), compensation off (the winch holding its
+irregular head sea (:data:`bgcrane.control.ahc.AHC_HOLD`), compensation off (the winch holding its
 length) and on, both on the compiled path; the key figure is the payload's heave reduction
 1 − σ(z, on) / σ(z, off), with the winch's peak speed, acceleration and power and the residual
 motion's spectrum. Its first seconds (compensation on) are run in MuJoCo too, the wire paid
@@ -56,7 +56,7 @@ LOWERING_S = 50.0
 
 
 def _run(case, on: bool, duration_s: float, stride: int, **gains):
-    from bgcrane.fast_vessel import VesselRollout
+    from bgcrane.offshore.vessel_rollout import VesselRollout
 
     c = case.controller(on, **gains)
     roll = VesselRollout(case.system, controller=c)
@@ -103,7 +103,7 @@ def ahc_hold(law: str, *, duration_s: float | None = None) -> dict:
         ``z_on``, ``check`` (errors against MuJoCo over :data:`AHC_CHECK_S`, and
         ``budget_rel``), ``sweep`` (rows of Hs, reduction, limited fraction, peak speed).
     """
-    from bgcrane.ahc import AHC_HOLD, ahc_case, heave_reduction
+    from bgcrane.control.ahc import AHC_HOLD, ahc_case, heave_reduction
     from bgcrane.crane.system import ACTUATORS
     from bgcrane.numerics.integrators import integrate
 
@@ -175,7 +175,7 @@ def ahc_hold(law: str, *, duration_s: float | None = None) -> dict:
 def ahc_lowering(law: str) -> dict:
     """``ahc_lowering``: the ball lowered :data:`LOWERING_M_S` for :data:`LOWERING_S` with
     the compensation on; the tension's minimum against the slack-sling criterion."""
-    from bgcrane.ahc import AHC_HOLD, ahc_case
+    from bgcrane.control.ahc import AHC_HOLD, ahc_case
 
     cfg = dict(AHC_HOLD, duration_s=LOWERING_S)
     case = ahc_case(**cfg, wire_semantics=law)
@@ -254,7 +254,7 @@ def _figures(hold, low, fig_dir: Path, name: str) -> list[str]:
 
 def ahc_stage(run, model, opts, fig_dir: Path | None) -> None:
     """The shipped crane's heave compensation scenarios (RK4 only, like the vessel's)."""
-    from bgcrane.fast_vessel import VesselRollout  # noqa: F401  (fails early without bgcrane)
+    from bgcrane.offshore.vessel_rollout import VesselRollout  # noqa: F401  (fails early without bgcrane)
 
     from ..engines.probes import engine_wire_law
     from .rollout import measured_conditions
@@ -357,7 +357,7 @@ def ahc_stage(run, model, opts, fig_dir: Path | None) -> None:
         Paragraph(
             "Active heave compensation: the winch pays the wire out and hauls it in so that "
             "the payload keeps its world height while the deck heaves. The controller "
-            "(bgcrane.ahc.AhcController) measures only what a crane's controller can: the "
+            "(bgcrane.control.ahc.AhcController) measures only what a crane's controller can: the "
             "vessel's motion at the crane from a motion reference unit, the joints' and the "
             "drum's encoders, and the wire tension from a load cell; it estimates the "
             "payload's height as if the wire hung plumb, and commands the drive's "

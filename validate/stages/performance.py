@@ -11,8 +11,8 @@ for the ``validate`` command, by subprocess from it):
    trajectories compared;
 3. the whole job: ``validate --model all`` (wall time, peak memory) and ``validate --help``;
 4. the vessel at scale: a 3-hour irregular-sea run of the crane with wire and payload at
-   dt = 1 ms on the compiled path (:class:`bgcrane.fast_vessel.VesselRollout`), in a child
-   process held to one core, with its wire statistics.
+   dt = 1 ms on the compiled path (:class:`bgcrane.offshore.vessel_rollout.VesselRollout`), in a
+   child process held to one core, with its wire statistics.
 
 Run ``python -m benchmarks.run`` from the repository root (``--quick`` for a run of under a
 minute, ``--json FILE`` to write the results). :func:`run` returns the same dict that
@@ -982,8 +982,8 @@ VESSEL_SEA = {"hs_m": 2.5, "tp_s": 8.0, "heading_deg": 90.0}
 
 def _vessel_child(duration_s: float, seed: int) -> dict[str, object]:
     """The vessel run, measured in this process (the child :func:`bench_vessel` starts)."""
-    from bgcrane.fast_vessel import VesselRollout
     from bgcrane.numerics.integrators import integrate
+    from bgcrane.offshore.vessel_rollout import VesselRollout
     from bgcrane.scenarios import HoldController, vessel_irregular
     from bgcrane.sea.vessel import MotionTable
 
@@ -1075,7 +1075,7 @@ def bench_sweep(*, duration_s: float = 1800.0, cases: int = 8, workers: int = 2)
     wall / the cases' own summed time − 1: Dask's share, the store's writes and any idle
     worker at the end) and the projected wall time of :data:`SWEEP_STUDY_CASES` cases.
     """
-    from bgcrane.operability import load_spec, run_case
+    from bgcrane.offshore.operability import load_spec, run_case
 
     from ..sweep import batch_size, run_sweep
 
@@ -1184,7 +1184,7 @@ def bench_fmu(*, seconds: float = 20.0) -> dict[str, object]:
     native_s = time.perf_counter() - start
     # The kernel the FMU's C is traced from (the crane on a vessel, here at rest; no efforts:
     # the per-step cost is the same).
-    from bgcrane.fast_vessel import VesselRollout
+    from bgcrane.offshore.vessel_rollout import VesselRollout
 
     from ..engines.fmu_export import fmu_system
 

@@ -125,17 +125,17 @@ def table_error(table, motion, *, samples: int = 200, seed: int = 0) -> dict[str
 def compiled_path_available() -> bool:
     """Whether the compiled path runs compiled (numba imports): then every vessel scenario
     runs on it; without, a run of at most :data:`VESSEL_CHECK_S` on the reference path."""
-    from bgcrane.fast_vessel import BACKENDS
     from bgcrane.numerics.codegen import resolve_backend
+    from bgcrane.offshore.vessel_rollout import BACKENDS
 
     return resolve_backend("auto", BACKENDS, "python") == "numba"
 
 
 def _kernel_rollout(s, law: str, vessel):
-    """The scenario's system on ``vessel`` and its :class:`bgcrane.fast_vessel.VesselRollout`
-    (whose kernel depends on the crane, the wire law and the controller, not on the motion:
-    the vessel scenarios share one)."""
-    from bgcrane.fast_vessel import VesselRollout
+    """The scenario's system on ``vessel`` and its
+    :class:`bgcrane.offshore.vessel_rollout.VesselRollout` (whose kernel depends on the crane, the
+    wire law and the controller, not on the motion: the vessel scenarios share one)."""
+    from bgcrane.offshore.vessel_rollout import VesselRollout
 
     system = dataclasses.replace(s, vessel=vessel).native_system(wire_semantics=law)
     return system, VesselRollout(system, controller=s.controller)
@@ -171,8 +171,8 @@ def _sheave_and_root(system, table, t, q) -> tuple[np.ndarray, np.ndarray]:
 
 
 def vessel_long_compare(scenario, *, dt: float, wire_semantics: str | None = None) -> dict:
-    """A vessel run on the compiled path (:class:`bgcrane.fast_vessel.VesselRollout`, on the
-    sea's :class:`bgcrane.sea.vessel.MotionTable`): the whole run compiled, its first
+    """A vessel run on the compiled path (:class:`bgcrane.offshore.vessel_rollout.VesselRollout`, on
+    the sea's :class:`bgcrane.sea.vessel.MotionTable`): the whole run compiled, its first
     :data:`VESSEL_CHECK_S` (a shorter run: all of it) against MuJoCo on the same table, its
     first :data:`VESSEL_BUDGET_S` in the energy budget, the statistics over every step.
 
@@ -635,7 +635,8 @@ def vessel_stage(run, model, opts, fig_dir: Path | None, *, scenarios=None) -> N
         if long:
             how = (
                 f"The whole {s.duration_s:g} s run ({res['long']['steps']:,} RK4 steps) is "
-                "native on the compiled path (bgcrane.fast_vessel.VesselRollout, numba, "
+                "native on the compiled path "
+                "(bgcrane.offshore.vessel_rollout.VesselRollout, numba, "
                 f"{res['rollout_s']:.2f} s here), the deck's motion tabulated as quintic "
                 "splines (bgcrane.sea.vessel.MotionTable, checked against the sea's sum below); "
                 f"its first {res['check_s']:g} s are compared with MuJoCo on the same table "
@@ -650,7 +651,8 @@ def vessel_stage(run, model, opts, fig_dir: Path | None, *, scenarios=None) -> N
             )
         elif compiled:
             how = (
-                "The native side is the compiled path (bgcrane.fast_vessel.VesselRollout, "
+                "The native side is the compiled path "
+                "(bgcrane.offshore.vessel_rollout.VesselRollout, "
                 "numba), the deck's motion tabulated as quintic splines "
                 "(bgcrane.sea.vessel.MotionTable) for both sides (within "
                 f"{res['table']['acceleration']:.1e} of the motion's accelerations, "

@@ -24,7 +24,7 @@ from the MRU (the crane taken rigid), limited by the drive
 
 The joints are held by :class:`bgcrane.scenarios.HoldController`. The one source of the winch
 law is :meth:`AhcController.winch_command`, elementwise: on floats for the reference path and
-traced for the compiled rollout (:mod:`bgcrane.fast_vessel`).
+traced for the compiled rollout (:mod:`bgcrane.offshore.vessel_rollout`).
 """
 
 from __future__ import annotations

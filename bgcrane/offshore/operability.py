@@ -9,9 +9,9 @@ side of it, free of any scheduler:
   step, the criteria), refusing a bad one with the file, the key and the value;
 * :meth:`SweepSpec.cases` lists the cases in one fixed order (the C-order product of the
   axes), each with a seed derived from its sea state's coordinates;
-* :func:`run_case` runs one case on the compiled path (:class:`bgcrane.fast_vessel.
+* :func:`run_case` runs one case on the compiled path (:class:`bgcrane.offshore.vessel_rollout.
   VesselRollout`, RK4 at the spec's step, the crane with a winch on the MSS supply vessel,
-  :func:`bgcrane.ahc.ahc_case`) and reduces it to :data:`QUANTITIES`, then to each
+  :func:`bgcrane.control.ahc.ahc_case`) and reduces it to :data:`QUANTITIES`, then to each
   criterion's margin (:func:`evaluate`).
 
 Distribution over a cluster, the store and the report are ``validate.sweep``'s.
@@ -527,9 +527,9 @@ def check_cases(spec: SweepSpec) -> None:
 
 # ---------------------------------------------------------------------------- one case
 def _rollout_for(spec: SweepSpec, case: dict, *, backend: str = "auto"):
-    """(the :class:`bgcrane.ahc.AhcCase`, its :class:`VesselRollout`, the controller)."""
-    from bgcrane.ahc import ahc_case
-    from bgcrane.fast_vessel import VesselRollout
+    """(the :class:`bgcrane.control.ahc.AhcCase`, its :class:`VesselRollout`, the controller)."""
+    from bgcrane.control.ahc import ahc_case
+    from bgcrane.offshore.vessel_rollout import VesselRollout
 
     seed = case_seed(spec.seed, case["hs_m"], case["tp_s"], case["heading_deg"])
     c = ahc_case(
@@ -552,7 +552,7 @@ def run_case(spec: SweepSpec, case: dict, *, backend: str = "auto") -> dict[str,
 
     Args:
         spec: the study. case: a case's coordinates (:meth:`SweepSpec.case`).
-        backend: :class:`bgcrane.fast_vessel.VesselRollout`'s.
+        backend: :class:`bgcrane.offshore.vessel_rollout.VesselRollout`'s.
 
     Returns:
         dict: every key of :data:`QUANTITIES` (floats), ``margin_<quantity>`` per criterion,
