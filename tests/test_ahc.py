@@ -6,13 +6,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bgcrane.control.ahc import AhcController, ahc_case, heave_reduction
+from bgcrane.control.ahc import AhcController
+from bgcrane.control.lift import LIFT_START
 from bgcrane.crane.system import CraneSystem
 from bgcrane.crane.winch import Winch
 from bgcrane.errors import InputError, NumericalError
 from bgcrane.numerics.integrators import integrate
+from bgcrane.offshore.heave import ahc_case, heave_reduction
 from bgcrane.offshore.vessel_rollout import VesselRollout
-from bgcrane.scenarios import LIFT_START, VESSEL_MOUNT_M, on_vessel
+from bgcrane.scenarios import VESSEL_MOUNT_M, on_vessel
 from bgcrane.sea.vessel import MotionTable, Mount, RegularMotion
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)

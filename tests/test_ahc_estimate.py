@@ -10,9 +10,10 @@ import numpy as np
 import pytest
 
 from bgcrane.control.ahc import AhcController
+from bgcrane.control.lift import LIFT_START
 from bgcrane.crane.system import CraneSystem
 from bgcrane.crane.winch import Winch
-from bgcrane.scenarios import LIFT_START, VESSEL_MOUNT_M, on_vessel
+from bgcrane.scenarios import VESSEL_MOUNT_M, on_vessel
 from bgcrane.sea.vessel import MotionTable, Mount, RegularMotion
 
 

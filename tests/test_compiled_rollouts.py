@@ -18,10 +18,11 @@ import math
 import numpy as np
 import pytest
 
+from bgcrane.control.lift import HoldController, TimeFunction
 from bgcrane.crane import rollout as fast
 from bgcrane.errors import InputError, NumericalError
 from bgcrane.numerics.integrators import integrate
-from bgcrane.scenarios import HoldController, TimeFunction, get_scenario
+from bgcrane.scenarios import get_scenario
 from validate.stages import rollouts
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)

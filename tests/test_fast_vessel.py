@@ -11,13 +11,14 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 import bgcrane
+from bgcrane.control.lift import LIFT_START, HoldController
 from bgcrane.errors import InputError
 from bgcrane.laws.wire import FLOAT_OPS
 from bgcrane.numerics.integrators import integrate
 from bgcrane.offshore.vessel_rollout import VesselRollout
 from bgcrane.rigid.newton_euler import bias, link_constants
 from bgcrane.rigid.root_motion import BaseState
-from bgcrane.scenarios import LIFT_START, HoldController, get_scenario, vessel_irregular
+from bgcrane.scenarios import get_scenario, vessel_irregular
 from bgcrane.sea.vessel import MotionTable
 from tests.chains import random_chain_urdf
 

@@ -10,9 +10,9 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
+from bgcrane.control.lift import LIFT_START, HoldController
 from bgcrane.crane.rollout import CraneRollout
 from bgcrane.crane.system import CraneSystem
-from bgcrane.scenarios import LIFT_START, HoldController
 from validate.cli import main
 from validate.engines.fmu_export import VARIABLES
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from bgcrane.control.lift import HYDRAULIC_START, hydraulic_lift_commands
 from bgcrane.crane.cylinder_bodies import CylinderTree, crane_cylinders_path
 from bgcrane.crane.cylinders import cylinder_moment_arms
 from bgcrane.crane.system import CraneSystem
@@ -15,7 +16,6 @@ from bgcrane.hydraulics import bodies as hb
 from bgcrane.hydraulics.cylinder_study import LoopCrane, MtfCrane
 from bgcrane.hydraulics.drive import HydraulicCrane, simulate
 from bgcrane.rigid.loops import LoopModel
-from bgcrane.scenarios import HYDRAULIC_START, hydraulic_lift_commands
 
 SEED = 20261224
 #: Crane poses of the checks: within crane.urdf's joint ranges, where the triangles and the

@@ -9,6 +9,7 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
+from bgcrane.control.lift import HYDRAULIC_START, hydraulic_lift_commands
 from bgcrane.errors import InputError
 from bgcrane.hydraulics import kernel as hk
 from bgcrane.hydraulics.drive import LOSSES, CylinderBench
@@ -16,11 +17,7 @@ from bgcrane.hydraulics.drive import simulate as simulate_reference
 from bgcrane.numerics import codegen
 from bgcrane.numerics.compiler import c_compiler
 from bgcrane.numerics.stiff import StiffKernel
-from bgcrane.scenarios import (
-    HYDRAULIC_START,
-    hydraulic_lift_commands,
-    hydraulic_plant,
-)
+from bgcrane.scenarios import hydraulic_plant
 from validate.stages import hydraulic_checks as hc
 
 pytestmark = pytest.mark.skipif(c_compiler() is None, reason="the compiled path needs cc")

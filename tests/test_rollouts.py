@@ -153,7 +153,7 @@ def test_lift_tracks_and_swings(runs):
     """The lift does what it says: the joints end within 0.1 rad of the reference's end (the
     swinging ball, which the static gravity compensation ignores, pulls them off by up to
     0.06 rad), the payload moves (more than 5 m) and swings (wire off vertical by > 0.1 rad)."""
-    from bgcrane.scenarios import lift_reference
+    from bgcrane.control.lift import lift_reference
 
     nat = runs["crane_lift"]["native"]
     ref_end, _, _ = lift_reference(nat["t"][-1])

@@ -315,7 +315,7 @@ def test_a_case_reduces_to_what_the_reference_path_gives(tmp_path):
     """run_case's in-kernel statistics (every step from settle_s on) and kept-state figures
     against numpy reductions of a stride-1 record, the Python controller and the vessel's own
     motion."""
-    from bgcrane.control.ahc import ahc_case
+    from bgcrane.offshore.heave import ahc_case
     from bgcrane.offshore.vessel_rollout import VesselRollout
 
     spec = load_spec(_spec(tmp_path, duration=20.0, settle=5.0))
@@ -490,7 +490,7 @@ def test_the_hold_compensates_the_cases_payload_at_the_cases_pose():
     """A 30 t payload held at another pose in a near-calm sea (Hs 5 cm): the joints stay
     within 1e-3 rad (measured 0.1-0.8e-3); the shipped 20 t hold would let the jib sag by
     0.08 rad (measured), so a hold that ignored the case's payload fails this."""
-    from bgcrane.control.ahc import ahc_case
+    from bgcrane.offshore.heave import ahc_case
     from bgcrane.offshore.vessel_rollout import VesselRollout
 
     pose = (0.4, 0.7, -0.9)

@@ -243,8 +243,8 @@ def test_a_prepared_rig_takes_the_same_stages(winch):
     (batched, with the math library's trig), and the run takes the very stages it took
     evaluating the motion at each: the same bits, on and off the winch's slide; the hold
     controller as the vessel stage runs it in MuJoCo's loop (compiled) changes no bit."""
-    from bgcrane.control.ahc import ahc_case
     from bgcrane.crane.system import ACTUATORS
+    from bgcrane.offshore.heave import ahc_case
     from validate.stages.rollouts import mujoco_controller
 
     if winch:

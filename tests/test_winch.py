@@ -8,11 +8,12 @@ import math
 import numpy as np
 import pytest
 
+from bgcrane.control.lift import HoldController
 from bgcrane.crane.system import CraneSystem
 from bgcrane.crane.winch import Winch
 from bgcrane.errors import InputError, NumericalError
 from bgcrane.numerics.integrators import integrate
-from bgcrane.scenarios import HoldController, get_scenario
+from bgcrane.scenarios import get_scenario
 from validate.results.tolerances import round_up
 from validate.stages.vessel import vessel_budget
 

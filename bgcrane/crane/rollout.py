@@ -23,7 +23,7 @@ the tests hold them to, a derivation of its own.
   (:func:`bgcrane.numerics.codegen.folded`); its arrays are component-major (one contiguous row per
   quantity), its constants arrays of the batch's length, and cos and sin come from
   t = tan(θ/2) (numpy's float64 ``tan`` is vectorized, its ``cos`` and ``sin`` are not).
-  With a feedback controller (``controller=``, :class:`bgcrane.scenarios.LiftController`)
+  With a feedback controller (``controller=``, :class:`bgcrane.control.lift.LiftController`)
   the controller's one source, its ``effort``, is traced into the same kernel and evaluated
   at each step's start state (:func:`control_source`, the loop ``rollout_feedback``: the RK4
   loop above with the efforts computed, not read), its reference sampled per step.
@@ -212,8 +212,8 @@ _FEEDBACK_HELPERS = ("_maximum", "_minimum", "rhs", "control")
 def _feedback_controller(controller):
     """``controller`` if None or a controller written to be traced: one with
     ``effort(ops, trig, theta, dtheta, ref, dref, ddref)`` and ``reference(t)``, as
-    :class:`bgcrane.scenarios.LiftController` and its
-    :class:`~bgcrane.scenarios.HoldController` (told by what they have: bgcrane.scenarios
+    :class:`bgcrane.control.lift.LiftController` and its
+    :class:`~bgcrane.control.lift.HoldController` (told by what they have: bgcrane.scenarios
     comes after this module).
 
     Raises:
@@ -234,7 +234,7 @@ def control_source(controller) -> list[str]:
     """The lines of ``control(q0, q1, q2, v0, v1, v2, ref0, ..., ref8)``: the efforts (slew
     torque [N m], boom and jib cylinder forces [N]) of a LiftController at the joints' angles
     [rad] and rates [rad/s] and the reference (:data:`REFERENCE_WIDTH` values), traced from
-    its one source, :meth:`bgcrane.scenarios.LiftController.effort`, with the joints' cos and
+    its one source, :meth:`bgcrane.control.lift.LiftController.effort`, with the joints' cos and
     sin as its ``__call__`` takes them."""
     trace = codegen.Trace()
     ops = codegen.TRACE_OPS
@@ -295,7 +295,7 @@ _REFERENCES: dict[tuple, tuple] = {}
 
 def reference_rows(controller, dt: float, steps: int) -> np.ndarray:
     """A LiftController's reference at each step's start, shape (steps, 9): θ_ref, θ̇_ref,
-    θ̈_ref [rad, rad/s, rad/s²] of :meth:`~bgcrane.scenarios.LiftController.reference` at
+    θ̈_ref [rad, rad/s, rad/s²] of :meth:`~bgcrane.control.lift.LiftController.reference` at
     t_k = k dt as :func:`bgcrane.numerics.integrators.integrate` forms it, k < steps.
 
     The reference is a pure function of time, so it is sampled, not traced; once per
@@ -323,7 +323,7 @@ class CompiledController:
     controller per step.
 
     Args:
-        controller: the :class:`bgcrane.scenarios.LiftController`.
+        controller: the :class:`bgcrane.control.lift.LiftController`.
         dt, steps: the grid t_k = k dt, k < steps, at which the reference is sampled once
             (:func:`reference_rows`); at any other t it is evaluated there.
 
@@ -400,11 +400,11 @@ class CraneRollout:
             the ``jit`` extra), ``"numpy"`` (the batch at once, component-major arrays; no
             compiler) or ``"auto"`` (numba if it imports, else numpy).
         controller: None, or a feedback controller of :mod:`bgcrane.scenarios`
-            (:class:`~bgcrane.scenarios.LiftController` or
-            :class:`~bgcrane.scenarios.HoldController`) evaluated in the rollout at each
+            (:class:`~bgcrane.control.lift.LiftController` or
+            :class:`~bgcrane.control.lift.HoldController`) evaluated in the rollout at each
             step's start from that state and held over the step, as
             :func:`bgcrane.numerics.integrators.integrate` does: its one source,
-            :meth:`~bgcrane.scenarios.LiftController.effort`, traced into the kernel (numba)
+            :meth:`~bgcrane.control.lift.LiftController.effort`, traced into the kernel (numba)
             or run on the batch's arrays (numpy); its reference, a pure function of time,
             sampled at each step's start (:meth:`reference_rows`).
 
@@ -804,7 +804,7 @@ class CraneRollout:
 
     def _effort_numpy(self, q, v, row) -> np.ndarray:
         """The controller's efforts (3, batch) at states q, v (batch, n): its
-        :meth:`~bgcrane.scenarios.LiftController.effort` on the batch's arrays."""
+        :meth:`~bgcrane.control.lift.LiftController.effort` on the batch's arrays."""
         theta = [np.ascontiguousarray(q[:, i]) for i in range(3)]
         rate = [np.ascontiguousarray(v[:, i]) for i in range(3)]
         trig = [(np.cos(th), np.sin(th)) for th in theta]
@@ -1060,7 +1060,7 @@ class CraneRollout:
 # ---------------------------------------------------------------------------- whole runs
 def is_time_function(controller) -> bool:
     """Whether a controller is a pure function of time with ``at_times`` (sampled per step:
-    :class:`bgcrane.scenarios.TimeFunction`, :class:`bgcrane.scenarios.RecordedEfforts`)."""
+    :class:`bgcrane.control.lift.TimeFunction`, :class:`bgcrane.scenarios.RecordedEfforts`)."""
     return callable(getattr(controller, "at_times", None))
 
 
@@ -1070,7 +1070,7 @@ def compiled_backend(system, controller=None, method: str = "rk4") -> str | None
 
     * ``"numba"``: a :class:`bgcrane.crane.system.CraneSystem` with its wire and payload on
       fixed ground (no vessel, no winch) with no controller, a feedback
-      :class:`~bgcrane.scenarios.LiftController` (traced into the kernel) or a pure function
+      :class:`~bgcrane.control.lift.LiftController` (traced into the kernel) or a pure function
       of time (sampled per step), on :class:`CraneRollout`; numba installed.
     * ``"c"``: a :class:`bgcrane.rigid.chain_system.ChainSystem` with no controller or a pure
       function of time, on :meth:`bgcrane.rigid.kernels.ModelKernels.rollout`; a C compiler.

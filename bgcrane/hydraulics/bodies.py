@@ -36,6 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bgcrane.control.lift import HYDRAULIC_DURATION_S, HYDRAULIC_START, hydraulic_lift_commands
 from bgcrane.crane.cylinder_bodies import CylinderTree, crane_cylinders_path
 from bgcrane.crane.system import CraneSystem, ScalarCraneTerms
 from bgcrane.errors import InputError
@@ -45,7 +46,6 @@ from bgcrane.io.paths import data_path
 from bgcrane.numerics.codegen import Var
 from bgcrane.rigid.loops import LoopModel
 from bgcrane.rigid.model import Model, load_model
-from bgcrane.scenarios import HYDRAULIC_DURATION_S, HYDRAULIC_START, hydraulic_lift_commands
 
 __all__ = [
     "HydraulicBodyCrane",
@@ -373,7 +373,7 @@ def hydraulic_lift_study(
     with_mtf: bool = True,
 ) -> LiftComparison:
     """The ``crane_hydraulic_lift`` scenario's commands from its start (the crane held by its
-    oil at :data:`bgcrane.scenarios.HYDRAULIC_START`, the pump at its compensator pressure),
+    oil at :data:`bgcrane.control.lift.HYDRAULIC_START`, the pump at its compensator pressure),
     for ``duration_s``, with :class:`HydraulicBodyCrane` at each mass scale and (``with_mtf``)
     :class:`HydraulicCrane`; each by :func:`bgcrane.hydraulics.drive.simulate` (Radau, ``rtol``),
     sampled every 10 ms unless ``samples`` is given. Each plant starts from its own holding

@@ -11,7 +11,7 @@ side of it, free of any scheduler:
   axes), each with a seed derived from its sea state's coordinates;
 * :func:`run_case` runs one case on the compiled path (:class:`bgcrane.offshore.vessel_rollout.
   VesselRollout`, RK4 at the spec's step, the crane with a winch on the MSS supply vessel,
-  :func:`bgcrane.control.ahc.ahc_case`) and reduces it to :data:`QUANTITIES`, then to each
+  :func:`bgcrane.offshore.heave.ahc_case`) and reduces it to :data:`QUANTITIES`, then to each
   criterion's margin (:func:`evaluate`).
 
 Distribution over a cluster, the store and the report are ``validate.sweep``'s.
@@ -527,8 +527,8 @@ def check_cases(spec: SweepSpec) -> None:
 
 # ---------------------------------------------------------------------------- one case
 def _rollout_for(spec: SweepSpec, case: dict, *, backend: str = "auto"):
-    """(the :class:`bgcrane.control.ahc.AhcCase`, its :class:`VesselRollout`, the controller)."""
-    from bgcrane.control.ahc import ahc_case
+    """(the :class:`bgcrane.offshore.heave.AhcCase`, its :class:`VesselRollout`, the controller)."""
+    from bgcrane.offshore.heave import ahc_case
     from bgcrane.offshore.vessel_rollout import VesselRollout
 
     seed = case_seed(spec.seed, case["hs_m"], case["tp_s"], case["heading_deg"])

@@ -7,9 +7,9 @@ origin's acceleration entering exactly), M(θ) by the composite-rigid-body algor
 (:func:`bgcrane.rigid.newton_euler.mass_matrix`, solved by its sparse Lᵀ D L; the base does not
 change it), the payload a point mass in the world on the wire (:func:`bgcrane.laws.wire.tension`),
 the sheave where the deck carries it (:func:`bgcrane.crane.system.tip_terms`), and the hold
-controller (:meth:`bgcrane.scenarios.LiftController.effort`) held over each step. Each of those is
-written once, elementwise, and traced by :mod:`bgcrane.numerics.codegen` into straight-line scalar
-source; numba compiles it with an RK4 loop (IEEE semantics, no fast-math).
+controller (:meth:`bgcrane.control.lift.LiftController.effort`) held over each step. Each of those
+is written once, elementwise, and traced by :mod:`bgcrane.numerics.codegen` into straight-line
+scalar source; numba compiles it with an RK4 loop (IEEE semantics, no fast-math).
 
 The vessel motion reaches the kernel as a :class:`bgcrane.sea.vessel.MotionTable` (quintic
 Hermite splines of the six degrees of freedom, :func:`bgcrane.sea.vessel.hermite_value`), and the
@@ -108,7 +108,7 @@ class VesselRollout:
             form; its sheave on the jib axis, as :class:`bgcrane.crane.rollout.CraneRollout`
             checks). A vessel that is not a :class:`bgcrane.sea.vessel.MotionTable` is tabulated for
             each run's span.
-        controller: None (no efforts), a :class:`bgcrane.scenarios.HoldController`, or with
+        controller: None (no efforts), a :class:`bgcrane.control.lift.HoldController`, or with
             a winch (``system.winch``: n = 7, nu = 4) a :class:`bgcrane.control.ahc.AhcController`
             of this system (evaluated at each step's start, held over the step, as
             :func:`bgcrane.numerics.integrators.integrate` does; its gains, limits and targets are
@@ -123,8 +123,8 @@ class VesselRollout:
 
     def __init__(self, system, *, controller=None, backend: str = "auto"):
         from bgcrane.control.ahc import AhcController
+        from bgcrane.control.lift import HoldController
         from bgcrane.crane.rollout import CraneRollout
-        from bgcrane.scenarios import HoldController
 
         backend = codegen.resolve_backend(backend, BACKENDS, "python")
         if getattr(system, "vessel", None) is None:

@@ -124,7 +124,7 @@ def _starts(system) -> dict[str, float]:
     """The parameters' start values: the system's wire and payload, a 1 ms step, the payload
     hanging at rest under the sheave with the crane at the lift's start (slew 0, luff 0.5,
     knuckle −0.6 rad)."""
-    from bgcrane.scenarios import LIFT_START
+    from bgcrane.control.lift import LIFT_START
 
     q0, _ = system.hanging_state(LIFT_START)
     return {
@@ -362,9 +362,9 @@ CONTROLLER_VARIABLES = (
 def _traced_controller():
     """(inputs, lines, outputs) of the hold controller, :meth:`LiftController.effort` traced
     with the reference frozen at the lift's start."""
+    from bgcrane.control.lift import HoldController, lift_reference
     from bgcrane.crane.rollout import _cos_sin
     from bgcrane.numerics import codegen
-    from bgcrane.scenarios import HoldController, lift_reference
 
     trace = codegen.Trace()
     q = [trace.var(f"q{i}") for i in range(3)]
@@ -380,7 +380,7 @@ def _traced_controller():
 
 
 def export_controller_fmu(path, *, force: bool = False) -> Path:
-    """The crane's hold controller (:class:`bgcrane.scenarios.HoldController`) as an FMI 2.0
+    """The crane's hold controller (:class:`bgcrane.control.lift.HoldController`) as an FMI 2.0
     co-simulation FMU, C generated from the function the compiled rollouts trace; its
     outputs follow its inputs at once (direct feed-through, computed when read).
 
@@ -419,9 +419,9 @@ def write_reference(fmu_path, system=None, *, force: bool = False) -> list[Path]
     Raises:
         ReportError: one of them exists and ``force`` is not set.
     """
+    from bgcrane.control.lift import LIFT_START, HoldController
     from bgcrane.crane.rollout import CraneRollout
     from bgcrane.crane.system import CraneSystem
-    from bgcrane.scenarios import LIFT_START, HoldController
 
     for path in reference_paths(fmu_path):
         if path.exists() and not force:

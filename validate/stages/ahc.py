@@ -1,8 +1,8 @@
 """Active heave compensation in the crane's report: ``ahc_hold`` and ``ahc_lowering``.
 
 ``ahc_hold``: the 20 t ball held at its world height on 5 m of wire for 10 minutes in an
-irregular head sea (:data:`bgcrane.control.ahc.AHC_HOLD`), compensation off (the winch holding its
-length) and on, both on the compiled path; the key figure is the payload's heave reduction
+irregular head sea (:data:`bgcrane.offshore.heave.AHC_HOLD`), compensation off (the winch holding
+its length) and on, both on the compiled path; the key figure is the payload's heave reduction
 1 − σ(z, on) / σ(z, off), with the winch's peak speed, acceleration and power and the residual
 motion's spectrum. Its first seconds (compensation on) are run in MuJoCo too, the wire paid
 out through the rig's winch slide (:func:`validate.engines.vessel_backend.load_vessel_model`), and
@@ -103,9 +103,9 @@ def ahc_hold(law: str, *, duration_s: float | None = None) -> dict:
         ``z_on``, ``check`` (errors against MuJoCo over :data:`AHC_CHECK_S`, and
         ``budget_rel``), ``sweep`` (rows of Hs, reduction, limited fraction, peak speed).
     """
-    from bgcrane.control.ahc import AHC_HOLD, ahc_case, heave_reduction
     from bgcrane.crane.system import ACTUATORS
     from bgcrane.numerics.integrators import integrate
+    from bgcrane.offshore.heave import AHC_HOLD, ahc_case, heave_reduction
 
     from ..engines.vessel_backend import VesselRig
     from .rollouts import trajectory_errors
@@ -175,7 +175,7 @@ def ahc_hold(law: str, *, duration_s: float | None = None) -> dict:
 def ahc_lowering(law: str) -> dict:
     """``ahc_lowering``: the ball lowered :data:`LOWERING_M_S` for :data:`LOWERING_S` with
     the compensation on; the tension's minimum against the slack-sling criterion."""
-    from bgcrane.control.ahc import AHC_HOLD, ahc_case
+    from bgcrane.offshore.heave import AHC_HOLD, ahc_case
 
     cfg = dict(AHC_HOLD, duration_s=LOWERING_S)
     case = ahc_case(**cfg, wire_semantics=law)

@@ -1,6 +1,6 @@
 """The crane moved by oil in the crane's report: ``crane_hydraulic_lift`` (issue 19).
 
-The operator's valve commands (:func:`bgcrane.scenarios.hydraulic_lift_commands`) lift, slew
+The operator's valve commands (:func:`bgcrane.control.lift.hydraulic_lift_commands`) lift, slew
 and lower the 20 t ball; :func:`bgcrane.hydraulics.kernel.simulate` integrates the crane with
 its circuit (Rodas4P on the compiled kernel, where a C compiler works; else scipy's Radau on
 the Python reference, :func:`bgcrane.hydraulics.drive.simulate`). No engine simulates oil, so the
@@ -113,12 +113,8 @@ def _graph_figure(plant, fig_dir: Path, name: str) -> str:
 
 def hydraulic_stage(run, model, opts, fig_dir: Path | None) -> None:
     """The shipped crane's hydraulic lift: the run, its physics checks, figures and JSON."""
-    from bgcrane.scenarios import (
-        HYDRAULIC_DT_S,
-        hydraulic_lift_commands,
-        hydraulic_lift_run,
-        hydraulic_plant,
-    )
+    from bgcrane.control.lift import HYDRAULIC_DT_S, hydraulic_lift_commands
+    from bgcrane.scenarios import hydraulic_lift_run, hydraulic_plant
 
     from . import hydraulic_checks as hc
     from .rollout import measured_conditions

@@ -937,14 +937,14 @@ def bench_hydraulic_lift(*, repeats: int = 5) -> dict[str, object]:
     compiled path, warm (kernel traced and compiled before the timing), on one core (the
     integrator is one thread): simulated seconds per wall second, the median of ``repeats``;
     and the reference's agreement is the tests' (tests/test_hydraulic_kernel.py)."""
-    from bgcrane.hydraulics.kernel import simulate
-    from bgcrane.scenarios import (
+    from bgcrane.control.lift import (
         HYDRAULIC_DT_S,
         HYDRAULIC_DURATION_S,
         HYDRAULIC_START,
         hydraulic_lift_commands,
-        hydraulic_plant,
     )
+    from bgcrane.hydraulics.kernel import simulate
+    from bgcrane.scenarios import hydraulic_plant
 
     plant = hydraulic_plant()
     x0 = plant.holding_state(
@@ -982,9 +982,10 @@ VESSEL_SEA = {"hs_m": 2.5, "tp_s": 8.0, "heading_deg": 90.0}
 
 def _vessel_child(duration_s: float, seed: int) -> dict[str, object]:
     """The vessel run, measured in this process (the child :func:`bench_vessel` starts)."""
+    from bgcrane.control.lift import HoldController
     from bgcrane.numerics.integrators import integrate
     from bgcrane.offshore.vessel_rollout import VesselRollout
-    from bgcrane.scenarios import HoldController, vessel_irregular
+    from bgcrane.scenarios import vessel_irregular
     from bgcrane.sea.vessel import MotionTable
 
     s = vessel_irregular(
@@ -1142,9 +1143,9 @@ def bench_fmu(*, seconds: float = 20.0) -> dict[str, object]:
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
 
+    from bgcrane.control.lift import LIFT_START, HoldController
     from bgcrane.crane.rollout import CraneRollout
     from bgcrane.crane.system import CraneSystem
-    from bgcrane.scenarios import LIFT_START, HoldController
 
     from ..engines.fmu_export import VARIABLES, export_crane_fmu
 

@@ -208,9 +208,9 @@ def mujoco_controller(s: Scenario, dt: float, steps: int, *, backend: str = "aut
     c = s.controller
     if backend == "python" or c is None:
         return c
+    from bgcrane.control.lift import LiftController
     from bgcrane.crane.rollout import BACKENDS, CompiledController, is_time_function
     from bgcrane.numerics.codegen import resolve_backend
-    from bgcrane.scenarios import LiftController
 
     if is_time_function(c):
         return _Sampled(c, dt, steps)
