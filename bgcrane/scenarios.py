@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import hashlib
 import math
+import os
+import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cache
+from pathlib import Path
 
 import numpy as np
 
@@ -20,8 +24,14 @@ from bgcrane.control.lift import (
     hydraulic_lift_commands,
     lift_plant,
 )
+from bgcrane.crane.system import CraneSystem
 from bgcrane.errors import InputError
+from bgcrane.hydraulics.drive import HydraulicCrane
+from bgcrane.hydraulics.kernel import resolve_backend, simulate
 from bgcrane.io.paths import data_path
+from bgcrane.rigid.chain_system import ChainSystem
+from bgcrane.sea.vessel import IrregularSea, Mount, RegularMotion
+from bgcrane.sea.waves import RaoTable, load_rao_csv
 
 __all__ = [
     "RUN_LOG_ENV",
@@ -92,8 +102,6 @@ class Scenario:
             :data:`bgcrane.rigid.chain_system.DYNAMICS`.
         """
         from bgcrane import load
-        from bgcrane.crane.system import CraneSystem
-        from bgcrane.rigid.chain_system import ChainSystem
 
         model = load(self.model)
         if self.payload:
@@ -124,7 +132,6 @@ VESSEL_MOUNT_M = (-20.0, 6.0, 4.5)
 def vessel_regular_motion():
     """The regular sea of ``vessel_regular``: heave 1.5 m at 8 s and roll 0.05 rad (2.9°) at
     7.5 s, a quarter period apart, the crane on :data:`VESSEL_MOUNT_M`."""
-    from bgcrane.sea.vessel import Mount, RegularMotion
 
     return RegularMotion(
         amplitude=(0.0, 0.0, 1.5, 0.05, 0.0, 0.0),
@@ -196,8 +203,6 @@ def vessel_irregular(
         InputError: a sea state the RAO table cannot carry (see IrregularSea).
         ModelFileError: a malformed RAO file.
     """
-    from bgcrane.sea.vessel import IrregularSea, Mount
-    from bgcrane.sea.waves import RaoTable, load_rao_csv
 
     table = rao if (rao is None or isinstance(rao, RaoTable)) else load_rao_csv(rao)
     sea = IrregularSea(
@@ -224,8 +229,6 @@ def vessel_irregular(
 def hydraulic_plant():
     """The :class:`bgcrane.hydraulics.drive.HydraulicCrane` of ``crane_hydraulic_lift`` (physical
     wire law: the wire stays taut, where every law agrees)."""
-    from bgcrane.crane.system import CraneSystem
-    from bgcrane.hydraulics.drive import HydraulicCrane
 
     return HydraulicCrane(CraneSystem(wire_semantics="physical"))
 
@@ -238,8 +241,6 @@ RUN_CACHE_ENV = "BGCRANE_RUN_CACHE"
 def run_cache_dir():
     """The folder of the on-disk cache of long runs, or None when it is off
     (:data:`RUN_CACHE_ENV`). Deleting it is always safe."""
-    import os
-    from pathlib import Path
 
     value = os.environ.get(RUN_CACHE_ENV)
     if value is not None:
@@ -251,8 +252,6 @@ def run_cache_dir():
 def _inputs_digest() -> str:
     """SHA-256 of everything a run depends on: every source file of bgcrane, the shipped
     model files, and the numpy and scipy versions."""
-    import hashlib
-    from pathlib import Path
 
     import scipy
 
@@ -275,7 +274,6 @@ RUN_LOG_ENV = "BGCRANE_RUN_LOG"
 
 
 def _log_run(name: str, backend: str) -> None:
-    import os
 
     path = os.environ.get(RUN_LOG_ENV)
     if path:
@@ -294,10 +292,6 @@ def hydraulic_lift_run(backend: str = "auto") -> dict[str, np.ndarray]:
     inherit it), and kept on disk (:func:`run_cache_dir`) under the hash of every input
     (:func:`_inputs_digest`: a change to any bgcrane source or model file, or another numpy
     or scipy, computes it afresh) and of the backend."""
-    import os
-    import tempfile
-
-    from bgcrane.hydraulics.kernel import resolve_backend, simulate
 
     backend = resolve_backend(backend)
     folder = run_cache_dir()

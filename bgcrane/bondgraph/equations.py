@@ -52,6 +52,9 @@ from bgcrane.numerics.codegen import (
     resolve_backend,
 )
 from bgcrane.numerics.codegen import Var as _Tracer
+from bgcrane.rigid.kernels import _snapped
+from bgcrane.rigid.model import frame_of
+from bgcrane.rigid.newton_euler import bias, link_constants, link_frames, mass_matrix
 
 __all__ = [
     "KERNEL_SIGNATURES",
@@ -781,8 +784,6 @@ class TracedDynamics:
     """
 
     def __init__(self, model: Any):
-        from bgcrane.rigid.kernels import _snapped
-        from bgcrane.rigid.newton_euler import link_constants
 
         chain = getattr(model, "chain", None)
         if chain is None or getattr(model, "floating", False):
@@ -821,7 +822,6 @@ class TracedDynamics:
 
     def _poses(self, joints) -> list:
         """Each body's (R, p) in the world (the root's frame)."""
-        from bgcrane.rigid.newton_euler import link_frames
 
         frames = link_frames(self.links, joints)
         identity = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
@@ -833,7 +833,6 @@ class TracedDynamics:
         return poses
 
     def _point(self, joints, link: str, point_m) -> tuple:
-        from bgcrane.rigid.model import frame_of
 
         fr = frame_of(self.chain, link)
         pl = np.asarray(fr.placement, dtype=float)
@@ -855,7 +854,6 @@ class TracedDynamics:
 
     # -- the model's terms -------------------------------------------------------------------
     def _mass_terms(self, q: list):
-        from bgcrane.rigid.newton_euler import mass_matrix
 
         def compute():
             n = self.n
@@ -882,7 +880,6 @@ class TracedDynamics:
     def gravity_torque(self, q) -> np.ndarray:
         """g(θ) = ∂V/∂θ (n,) [N m or N] (Newton-Euler at rest with the root accelerating
         against gravity)."""
-        from bgcrane.rigid.newton_euler import bias
 
         q = self._q(q)
         zero3 = (0.0, 0.0, 0.0)

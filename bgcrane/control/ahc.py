@@ -34,7 +34,10 @@ import math
 
 import numpy as np
 
+from bgcrane.control.lift import HoldController
 from bgcrane.errors import InputError
+from bgcrane.laws.wire import FLOAT_OPS
+from bgcrane.numerics.codegen import ops_for
 
 __all__ = ["AhcController"]
 
@@ -73,7 +76,6 @@ class AhcController:
         accel_feedforward: bool = True,
         hold=None,
     ):
-        from bgcrane.control.lift import HoldController
 
         if getattr(system, "winch", None) is None or system.vessel is None:
             raise InputError("system", "a CraneSystem with a vessel and a winch", system)
@@ -158,7 +160,6 @@ class AhcController:
 
         if on is None:
             return compensating() if self.on else holding()
-        from bgcrane.numerics.codegen import ops_for
 
         return ops_for(on).where(on > 0.5, compensating(), holding())
 
@@ -212,7 +213,6 @@ class AhcController:
 
     def __call__(self, t: float, q, v) -> np.ndarray:
         """u = (the hold controller's three efforts, the winch's L̈₀), shape (4,)."""
-        from bgcrane.laws.wire import FLOAT_OPS
 
         q, v = np.asarray(q, float), np.asarray(v, float)
         tip_z, tip_vz, tip_az, tension = self.measure(t, q, v)

@@ -51,10 +51,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from bgcrane.crane.cylinders import planar_triangle, triangle_arm
+from bgcrane.crane.system import CraneSystem
 from bgcrane.errors import InputError, NumericalError
 from bgcrane.laws.wire import tension as wire_tension
 from bgcrane.numerics import codegen
+from bgcrane.numerics.compiler import c_compiler
+from bgcrane.numerics.integrators import _check_state, check_history
 from bgcrane.rigid import closed_form as cf
+from bgcrane.rigid.chain_system import ChainSystem
+from bgcrane.rigid.kernels import ModelKernels
+from bgcrane.rigid.model import Model
 from bgcrane.rigid.newton_euler import bias, link_constants, mass_matrix, solve_mass_matrix
 
 __all__ = [
@@ -176,8 +182,6 @@ def crane_static_terms(params: cf.CraneParams, q, v, *, chunk: int | None = None
 @functools.lru_cache(maxsize=8)
 def _crane_kernels(params: cf.CraneParams):
     """The generated kernels of the crane of ``params`` (built once per parameters)."""
-    from bgcrane.rigid.kernels import ModelKernels
-    from bgcrane.rigid.model import Model
 
     return ModelKernels(Model(cf.crane_chain(params)))
 
@@ -433,8 +437,6 @@ class CraneRollout:
         self._kernels: dict[bool | str, codegen.CompiledModule] = {}
         self.controller = _feedback_controller(controller)
         if system is None:
-            from bgcrane.crane.system import CraneSystem
-
             system = CraneSystem(wire_semantics="smooth_cable")
         self.system = system
         self.payload = bool(payload)
@@ -1077,8 +1079,6 @@ def compiled_backend(system, controller=None, method: str = "rk4") -> str | None
 
     Only RK4 (``method``): the kernels have no semi-implicit Euler.
     """
-    from bgcrane.crane.system import CraneSystem
-    from bgcrane.rigid.chain_system import ChainSystem
 
     if method != "rk4":
         return None
@@ -1096,7 +1096,6 @@ def compiled_backend(system, controller=None, method: str = "rk4") -> str | None
     if isinstance(system, ChainSystem) and not getattr(system.model, "floating", False):
         if not (controller is None or is_time_function(controller)):
             return None
-        from bgcrane.numerics.compiler import c_compiler
 
         return "c" if c_compiler() is not None else None
     return None
@@ -1129,7 +1128,6 @@ def integrate_compiled(
         InputError: no compiled path for this system and controller, a bad step or shapes.
         NumericalError: the run diverged or became NaN, or the controller returned NaN.
     """
-    from bgcrane.numerics.integrators import _check_state, check_history
 
     backend = compiled_backend(system, controller)
     if backend is None:

@@ -8,12 +8,16 @@ from collections.abc import Sequence
 import numpy as np
 
 from bgcrane.crane.cylinders import planar_triangle, triangle_arm
+from bgcrane.crane.winch import Winch
 from bgcrane.errors import InputError, NumericalError
 from bgcrane.io.equipment import Equipment, load_equipment
 from bgcrane.laws.wire import WIRE_LAWS, check_law
+from bgcrane.laws.wire import tension as law_tension
 from bgcrane.laws.wire import tension as wire_tension
+from bgcrane.rigid import closed_form as cf
 from bgcrane.rigid.chain_system import ClosedFormTerms, make_terms, solve_small
 from bgcrane.rigid.root_motion import cross3
+from bgcrane.sea.vessel import RegularMotion, motion_states
 
 __all__ = ["ACTUATORS", "WIRE_SEMANTICS", "CraneSystem"]
 
@@ -138,9 +142,6 @@ class CraneSystem:
         #: payout acceleration [m/s²]. A winch on fixed ground stands on a vessel at rest.
         self.winch = winch
         if winch is not None:
-            from bgcrane.crane.winch import Winch
-            from bgcrane.sea.vessel import RegularMotion
-
             if not isinstance(winch, Winch):
                 raise InputError("winch", "a bgcrane.crane.winch.Winch", type(winch).__name__)
             if vessel is None:
@@ -155,7 +156,6 @@ class CraneSystem:
     def _closed_form_tip(self):
         """(h, l1, l2) of p_tip = (ρ c1, ρ s1, h + l1 s2 + l2 s23), ρ = l1 c2 + l2 c23, if the
         sheave lies on the jib axis of a crane that fits the closed form; else None."""
-        from bgcrane.rigid import closed_form as cf
 
         chain, wire = self.model.chain, self.equipment.wire
         p = cf.crane_params(chain)
@@ -405,8 +405,6 @@ class CraneSystem:
         Returns:
             dict of arrays (b,), the keys of :meth:`vessel_energy`.
         """
-        from bgcrane.laws.wire import tension as law_tension
-        from bgcrane.sea.vessel import motion_states
 
         if self.vessel is None:
             raise InputError("CraneSystem.vessel_energies", "a crane on a vessel", "no vessel")
@@ -453,7 +451,6 @@ class CraneSystem:
         # τ = T(θ) u − D θ̇ + Jᵀ Rᵀ F e, then θ̈ = M⁻¹ (τ − b)
         drive = np.zeros_like(theta)
         drive[:, self._motor_joint] += u[:, 0]
-        from bgcrane.crane.cylinders import triangle_arm
 
         for col, tri in enumerate(self._triangles):
             ji = tri.joint_index

@@ -17,6 +17,7 @@ import math
 from dataclasses import dataclass
 
 from bgcrane.errors import InputError
+from bgcrane.laws.wire import FLOAT_OPS
 
 __all__ = ["Winch"]
 
@@ -84,7 +85,6 @@ class Winch:
             (the command to apply, whether it was limited) with floats; with other ``ops``
             the command only.
         """
-        from bgcrane.laws.wire import FLOAT_OPS
 
         o = FLOAT_OPS if ops is None else ops
         vmax, amax, pmax = (

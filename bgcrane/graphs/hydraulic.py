@@ -35,6 +35,8 @@ from bgcrane.bondgraph.core import (
     ZeroJunction,
     scalar,
 )
+from bgcrane.crane.cylinders import planar_triangle
+from bgcrane.graphs.seed import crane_with_wire
 from bgcrane.hydraulics.drive import check_valve_area
 
 __all__ = ["add_circuit", "crane_hydraulic", "cylinder_bench"]
@@ -300,8 +302,6 @@ def crane_hydraulic(circuit: Any, system: Any) -> BondGraph:
         circuit: the :class:`bgcrane.hydraulics.drive.Circuit` (all cylinders, slew motor).
         system: the :class:`bgcrane.crane.system.CraneSystem` (model, equipment, wire law).
     """
-    from bgcrane.crane.cylinders import planar_triangle
-    from bgcrane.graphs.seed import crane_with_wire
 
     model, eq = system.model, system.equipment
     n = model.dof

@@ -43,6 +43,7 @@ from typing import Any
 
 import numpy as np
 
+import bgcrane
 from bgcrane.bondgraph.core import (
     MSE,
     MSF,
@@ -407,8 +408,6 @@ class MovingBaseICField(ICField):
 
 def _load(model: Any, name: str) -> Any:
     if model is None:
-        import bgcrane
-
         return bgcrane.load(name)
     return _check_model(model)
 

@@ -6,6 +6,7 @@ from typing import Any
 
 import numpy as np
 
+import bgcrane
 from bgcrane.bondgraph.core import (
     MSE,
     MSF,
@@ -24,7 +25,10 @@ from bgcrane.bondgraph.core import (
     ops_of,
 )
 from bgcrane.bondgraph.equations import Equation
+from bgcrane.crane.cylinders import transformer_matrix
+from bgcrane.crane.winch import Winch
 from bgcrane.errors import CausalityError, InputError, ModelStructureError
+from bgcrane.io.equipment import load_equipment
 from bgcrane.laws.wire import WIRE_LAWS, check_law, damper_force
 
 #: How the wire behaves, as in bgcrane.crane.system: the laws of :mod:`bgcrane.laws.wire`.
@@ -49,8 +53,6 @@ __all__ = [
 
 def _load(model: Any, name: str) -> Any:
     if model is None:
-        import bgcrane
-
         return bgcrane.load(name)
     return model
 
@@ -265,7 +267,6 @@ def _fig14_crane(
     ``drive(g, j)`` bonds onto the θ̇ junction j —, the tip MTF 'J_tip' onto the
     0-junction '0_tip', and the wire's 1-junction '1_wire' on it; returns ('1_wire',
     '0_tip')."""
-    from bgcrane.crane.cylinders import transformer_matrix
 
     n = model.dof
     na = 1 + len(eq.cylinders)
@@ -343,7 +344,6 @@ def crane_with_wire(
         drive: None for the MSe 'F_act'; else ``drive(g, j)`` bonds the actuators onto the
             θ̇ junction j (the hydraulic drive of :func:`bgcrane.graphs.crane_hydraulic`).
     """
-    from bgcrane.io.equipment import load_equipment
 
     check_law(wire_semantics)
     model = _load(model, "crane")
@@ -482,8 +482,6 @@ def crane_with_winch(
         wire_semantics: one of :data:`WIRE_SEMANTICS`.
         winch: a :class:`bgcrane.crane.winch.Winch` (default ``Winch()``).
     """
-    from bgcrane.crane.winch import Winch
-    from bgcrane.io.equipment import load_equipment
 
     check_law(wire_semantics)
     winch = Winch() if winch is None else winch

@@ -40,7 +40,7 @@ from bgcrane.control.lift import HYDRAULIC_DURATION_S, HYDRAULIC_START, hydrauli
 from bgcrane.crane.cylinder_bodies import CylinderTree, crane_cylinders_path
 from bgcrane.crane.system import CraneSystem, ScalarCraneTerms
 from bgcrane.errors import InputError
-from bgcrane.hydraulics.drive import HydraulicCrane, Hydraulics, simulate
+from bgcrane.hydraulics.drive import HydraulicCrane, Hydraulics, load_hydraulics, simulate
 from bgcrane.io.equipment import Equipment, load_equipment
 from bgcrane.io.paths import data_path
 from bgcrane.numerics.codegen import Var
@@ -124,8 +124,6 @@ class ReducedLoopModel:
                 raise InputError("loop", f"a motor on {self.tree.names[j]}", sorted(gears))
             self.actuation[j, 1 + k] = gears[int(j)]
         if hydraulics is None:
-            from bgcrane.hydraulics.drive import load_hydraulics
-
             hydraulics = load_hydraulics(equipment=self.equipment)
         self.stroke_offset_m = np.array(
             [

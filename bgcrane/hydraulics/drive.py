@@ -15,12 +15,14 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
 import numpy as np
 
-from bgcrane.errors import InputError, ModelFileError
+from bgcrane.crane.cylinders import planar_triangle
+from bgcrane.crane.system import CraneSystem
+from bgcrane.errors import InputError, ModelFileError, NumericalError
 from bgcrane.io.equipment import Equipment, _Table, load_equipment
 from bgcrane.io.paths import data_path
 from bgcrane.io.tomlfile import read_toml
@@ -315,7 +317,6 @@ class Hydraulics:
 
     def with_bulk_modulus(self, beta_pa: float) -> Hydraulics:
         """The same circuit with another bulk modulus [Pa] (the stiff-oil limit)."""
-        from dataclasses import replace
 
         if not (math.isfinite(beta_pa) and beta_pa > 0):
             raise InputError("beta_pa", "a positive bulk modulus [Pa]", beta_pa)
@@ -326,7 +327,6 @@ def _record(tab: _Table, cls, *, nonnegative=(), at_most=None, **given):
     """An instance of the dataclass ``cls``: the fields in ``given`` as given, every other one
     a number read from ``tab`` under its own name (positive, or ≥ 0 for ``nonnegative``;
     at most ``at_most[name]`` where given)."""
-    from dataclasses import fields
 
     limits = at_most or {}
     values = {
@@ -911,8 +911,6 @@ class HydraulicCrane:
     """
 
     def __init__(self, system=None, hydraulics: Hydraulics | None = None):
-        from bgcrane.crane.cylinders import planar_triangle
-        from bgcrane.crane.system import CraneSystem
 
         self.system = CraneSystem() if system is None else system
         if self.system.vessel is not None or self.system.winch is not None:
@@ -1089,8 +1087,6 @@ def simulate(
         NumericalError: if the integrator fails.
     """
     from scipy.integrate import solve_ivp
-
-    from bgcrane.errors import NumericalError
 
     if method not in ("Radau", "BDF", "LSODA"):
         raise InputError("method", "'Radau', 'BDF' or 'LSODA'", method)

@@ -27,6 +27,7 @@ from bgcrane.crane.rollout import CraneRollout
 from bgcrane.errors import InputError, NumericalError
 from bgcrane.hydraulics.drive import LOSSES, CylinderBench, HydraulicCrane, absolute_tolerances
 from bgcrane.hydraulics.drive import simulate as simulate_reference
+from bgcrane.numerics.compiler import c_compiler
 from bgcrane.numerics.stiff import StiffKernel
 
 __all__ = ["BACKENDS", "HydraulicKernel", "kernel_for", "resolve_backend", "simulate"]
@@ -183,8 +184,6 @@ def resolve_backend(backend: str) -> str:
     if backend not in BACKENDS:
         raise InputError("backend", f"one of {BACKENDS}", repr(backend))
     if backend == "auto":
-        from bgcrane.numerics.compiler import c_compiler
-
         return "compiled" if c_compiler() is not None else "python"
     return backend
 

@@ -10,6 +10,7 @@ the package ``bgcrane.data``: ``pyproject.toml`` maps that package onto ``models
 
 from __future__ import annotations
 
+from importlib.resources import files
 from pathlib import Path
 
 from bgcrane.errors import ModelFileError
@@ -28,7 +29,6 @@ def data_dir() -> Path:
         ModelFileError: the installation has no data (a build that left it out), or keeps
             it where it is not a folder (a zipped install).
     """
-    from importlib.resources import files
 
     try:
         root = files(DATA_PACKAGE)

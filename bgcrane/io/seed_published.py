@@ -24,14 +24,16 @@ Symbol names used throughout (each formula's ``reading`` says how the seed's sym
 from __future__ import annotations
 
 import ast
+import copy
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from bgcrane.errors import BgcraneError
+from bgcrane.errors import BgcraneError, InputError, ModelFileError
 from bgcrane.io.paths import data_path
+from bgcrane.io.tomlfile import read_toml
 
 __all__ = [
     "FORMULAS",
@@ -249,7 +251,6 @@ def as_floats(tree: ast.AST) -> ast.AST:
     Raises:
         FormulaOverflowError: a literal beyond the floats.
     """
-    import copy
 
     return ast.fix_missing_locations(_Floats().visit(copy.deepcopy(tree)))
 
@@ -378,8 +379,6 @@ def load_seed_formulas(folder: Path | None = None) -> list[Formula]:
         ModelFileError: a file is missing, not TOML, or an entry lacks a key or has an
             unknown one (named).
     """
-    from bgcrane.errors import ModelFileError
-    from bgcrane.io.tomlfile import read_toml
 
     folder = seed_formula_dir() if folder is None else folder
     out: list[tuple[int, Formula]] = []
@@ -428,7 +427,6 @@ def formula(formula_id: str) -> Formula:
     Raises:
         InputError: unknown id.
     """
-    from bgcrane.errors import InputError
 
     try:
         return FORMULAS[formula_id]

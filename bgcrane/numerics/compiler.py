@@ -10,7 +10,13 @@ kernels and the stiff integrator alike.
 
 from __future__ import annotations
 
+import hashlib
 import os
+import platform
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
 
 from bgcrane.errors import InputError
 from bgcrane.numerics.codegen import kernel_cache_dir
@@ -47,9 +53,6 @@ def c_flags() -> tuple[str, ...]:
 def _compiler() -> tuple[str | None, tuple[str, ...]]:
     if _COMPILER:
         return _COMPILER[0]
-    import shutil
-    import subprocess
-    import tempfile
 
     cc = os.environ.get("CC") or "cc"
     found: tuple[str | None, tuple[str, ...]] = (None, ())
@@ -91,7 +94,6 @@ def _cpu_identity() -> str:
     """What ``-march=native`` compiles for: the CPU's model and feature flags (Linux
     ``/proc/cpuinfo``, else :func:`platform.processor`), so that a kernel cache shared by
     machines of different CPUs never hands one a library with instructions it lacks."""
-    import platform
 
     try:
         with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as f:
@@ -109,10 +111,6 @@ def build_c_library(source: str):
     Raises:
         InputError: no working C compiler, or the compiler rejects the source.
     """
-    import hashlib
-    import subprocess
-    import tempfile
-    from pathlib import Path
 
     cc, flags = _compiler()
     if cc is None:

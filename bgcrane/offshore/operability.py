@@ -27,12 +27,21 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from bgcrane.errors import ModelFileError
+from bgcrane.crane.system import WIRE_SEMANTICS, tip_terms
+from bgcrane.crane.winch import Winch
+from bgcrane.errors import InputError, ModelFileError
+from bgcrane.io.tomlfile import finite_number, read_toml
+from bgcrane.offshore.heave import ahc_case
+from bgcrane.offshore.vessel_rollout import VesselRollout
+from bgcrane.scenarios import VESSEL_MOUNT_M
+from bgcrane.sea.vessel import IrregularSea, Mount, motion_states
+from bgcrane.sea.waves import load_rao_csv
 
 __all__ = [
     "AXES",
@@ -219,7 +228,6 @@ def case_seed(base_seed: int, hs_m: float, tp_s: float, heading_deg: float) -> i
 
 # ---------------------------------------------------------------------------- reading
 def _number(path, key: str, raw, *, positive=False, minimum=None) -> float:
-    from bgcrane.io.tomlfile import finite_number
 
     if not finite_number(raw):
         raise ModelFileError(path, "expected a finite number", element=key, value=raw)
@@ -322,8 +330,6 @@ def load_spec(path: str | Path) -> SweepSpec:
             unknown quantity or without its bound, a step that does not divide the
             duration; each naming the file, the key and the value.
     """
-    from bgcrane.crane.system import WIRE_SEMANTICS
-    from bgcrane.io.tomlfile import read_toml
 
     path = Path(path)
     doc = read_toml(path, "sweep spec")
@@ -494,11 +500,6 @@ def check_cases(spec: SweepSpec) -> None:
     Raises:
         ModelFileError: naming the spec's file, the axis value (``axes.tp_s[3]``) and why.
     """
-    from bgcrane.crane.winch import Winch
-    from bgcrane.errors import InputError
-    from bgcrane.scenarios import VESSEL_MOUNT_M
-    from bgcrane.sea.vessel import IrregularSea, Mount
-    from bgcrane.sea.waves import load_rao_csv
 
     where = spec.path or "sweep spec"
     heading = spec.axes["heading_deg"][0]
@@ -528,8 +529,6 @@ def check_cases(spec: SweepSpec) -> None:
 # ---------------------------------------------------------------------------- one case
 def _rollout_for(spec: SweepSpec, case: dict, *, backend: str = "auto"):
     """(the :class:`bgcrane.offshore.heave.AhcCase`, its :class:`VesselRollout`, the controller)."""
-    from bgcrane.offshore.heave import ahc_case
-    from bgcrane.offshore.vessel_rollout import VesselRollout
 
     seed = case_seed(spec.seed, case["hs_m"], case["tp_s"], case["heading_deg"])
     c = ahc_case(
@@ -564,9 +563,6 @@ def run_case(spec: SweepSpec, case: dict, *, backend: str = "auto") -> dict[str,
         InputError, NumericalError: a case the model cannot carry (a sea state beyond the RAO
             table, a diverging rollout: reported with the case's coordinates by the caller).
     """
-    import time
-
-    from bgcrane.sea.vessel import motion_states
 
     start = time.perf_counter()
     c, roll, _ = _rollout_for(spec, case, backend=backend)
@@ -607,7 +603,6 @@ def run_case(spec: SweepSpec, case: dict, *, backend: str = "auto") -> dict[str,
 
 def _sheave_root(system, theta) -> np.ndarray:
     """The sheave in the crane's root frame [m], shape (m, 3), at joint angles (m, 3)."""
-    from bgcrane.crane.system import tip_terms
 
     h, l1, l2 = system._tip
     c, s = np.cos(theta), np.sin(theta)

@@ -29,7 +29,11 @@ import time
 
 import numpy as np
 
-from bgcrane.crane.rollout import _cos_sin
+from bgcrane.control.ahc import AhcController
+from bgcrane.control.lift import HoldController
+from bgcrane.crane.cylinders import triangle_arm
+from bgcrane.crane.rollout import CraneRollout, _cos_sin
+from bgcrane.crane.system import tip_terms
 from bgcrane.errors import InputError, NumericalError
 from bgcrane.laws.wire import tension as wire_tension
 from bgcrane.numerics import codegen
@@ -122,9 +126,6 @@ class VesselRollout:
     """
 
     def __init__(self, system, *, controller=None, backend: str = "auto"):
-        from bgcrane.control.ahc import AhcController
-        from bgcrane.control.lift import HoldController
-        from bgcrane.crane.rollout import CraneRollout
 
         backend = codegen.resolve_backend(backend, BACKENDS, "python")
         if getattr(system, "vessel", None) is None:
@@ -262,8 +263,6 @@ class VesselRollout:
         out = [None] * self.n
         drive = [0.0, 0.0, 0.0]
         if u is not None or aux is not None:
-            from bgcrane.crane.cylinders import triangle_arm
-
             arms = {j: triangle_arm(k.tris[j], trig[j][0], trig[j][1], ops.sqrt) for j in k.tris}
         if u is not None:
             for j in range(3):
@@ -574,7 +573,6 @@ class VesselRollout:
 
 
 def _tip(k: _K, c1, s1, c2, s2, c23, s23):
-    from bgcrane.crane.system import tip_terms
 
     return tip_terms(k.h, k.l1, k.l2, c1, s1, c2, s2, c23, s23)
 

@@ -46,6 +46,8 @@ tests hold these kernels to, and both are checked against Pinocchio.
 
 from __future__ import annotations
 
+import ctypes
+import dataclasses
 import itertools
 import os
 import re
@@ -421,7 +423,6 @@ class ModelKernels:
     def _c_libraries(self, names) -> None:
         """Build (or load from the cache) the C libraries of ``names`` ('rollout' among them
         for the RK4 loop), one compiler process per library, in parallel."""
-        import ctypes
 
         wanted = {n for n in names if n not in self._compiled}
         if not wanted:
@@ -932,7 +933,6 @@ SNAP = 1e-15
 
 
 def _snapped(link):
-    import dataclasses
 
     def snap(x: float) -> float:
         for c in (0.0, 1.0, -1.0):

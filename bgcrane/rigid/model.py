@@ -10,7 +10,9 @@ import numpy as np
 
 from bgcrane.errors import InputError, ModelStructureError, NumericalError
 from bgcrane.io.urdf import Chain, load_chain
+from bgcrane.numerics.compiler import c_compiler
 from bgcrane.numerics.spatial import axis_rotation, crf, crm, spatial_inertia_world
+from bgcrane.rigid.kernels import ModelKernels
 from bgcrane.rigid.newton_euler import bias, link_constants, root_terms
 
 __all__ = [
@@ -139,7 +141,6 @@ class RobotDescription:
     def kernels(self):
         """This model's compiled kernels (:class:`bgcrane.rigid.kernels.ModelKernels`, backend
         ``auto``), built once per model and gravity."""
-        from bgcrane.rigid.kernels import ModelKernels
 
         gravity = tuple(float(g) for g in self.gravity_m_s2)
         if self._kernels is None or self._kernels[0] != gravity:
@@ -150,7 +151,6 @@ class RobotDescription:
         """The compiled kernels when a batch of this size should use them, else None."""
         if not self.fast or batch < KERNEL_BATCH:
             return None
-        from bgcrane.numerics.compiler import c_compiler
 
         if c_compiler() is None:
             return None

@@ -10,6 +10,7 @@ import numpy as np
 
 from bgcrane.errors import InputError
 from bgcrane.rigid.root_motion import BaseState
+from bgcrane.sea.waves import jonswap, load_rao_csv
 
 __all__ = [
     "DOF_NAMES",
@@ -371,8 +372,6 @@ class IrregularSea:
         size_m: tuple[float, float] | None = None,
     ):
         from scipy.integrate import trapezoid
-
-        from bgcrane.sea.waves import jonswap, load_rao_csv
 
         if int(components) < 10:
             raise InputError("components", "at least 10 harmonic components", components)
