@@ -14,8 +14,8 @@ from bgcrane.errors import (
     NumericalError,
     ReportError,
 )
-from bgcrane.io.paths import data_dir
 from bgcrane.io.urdf import Chain, load_chain
+from bgcrane.paths import data_dir
 from bgcrane.rigid.floating import FloatingModel, load_floating
 from bgcrane.rigid.model import STANDARD_GRAVITY_M_S2, Model, load_model
 from bgcrane.rigid.root_motion import BaseState
@@ -46,7 +46,7 @@ __all__ = [
 ]
 
 #: The shipped model files: ``models/`` at the top of the repository, ``bgcrane/data/`` of a
-#: wheel (:func:`bgcrane.io.paths.data_dir`).
+#: wheel (:func:`bgcrane.paths.data_dir`).
 MODELS_DIR = data_dir()
 #: Names accepted by :func:`load`, with their tip frames.
 SHIPPED_MODELS = {"pendulum": "tip", "arm": "tip", "crane": "jib_tip"}

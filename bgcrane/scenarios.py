@@ -28,7 +28,7 @@ from bgcrane.crane.system import CraneSystem
 from bgcrane.errors import InputError
 from bgcrane.hydraulics.drive import HydraulicCrane
 from bgcrane.hydraulics.kernel import resolve_backend, simulate
-from bgcrane.io.paths import data_path
+from bgcrane.paths import data_path
 from bgcrane.rigid.chain_system import ChainSystem
 from bgcrane.sea.vessel import IrregularSea, Mount, RegularMotion
 from bgcrane.sea.waves import RaoTable, load_rao_csv

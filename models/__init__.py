@@ -1,2 +1,2 @@
 """``bgcrane.data``: the shipped model files, edited here and installed as package data
-(``pyproject.toml`` maps the package onto this folder; ``bgcrane.io.paths`` finds it)."""
+(``pyproject.toml`` maps the package onto this folder; ``bgcrane.paths`` finds it)."""

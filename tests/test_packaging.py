@@ -11,7 +11,7 @@ import tomllib
 from pathlib import Path
 
 import bgcrane
-from bgcrane.io.paths import data_dir, data_path
+from bgcrane.paths import data_dir, data_path
 
 ROOT = Path(__file__).resolve().parent.parent
 PYPROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
@@ -79,7 +79,7 @@ def test_the_data_is_found_through_one_function():
         for top in ("bgcrane", "validate")
         for p in (ROOT / top).rglob("*.py")
         if '/ "models"' in p.read_text(encoding="utf-8")
-        and p.relative_to(ROOT).as_posix() != "bgcrane/io/paths.py"
+        and p.relative_to(ROOT).as_posix() != "bgcrane/paths.py"
     ]
     assert offenders == []
 
@@ -90,7 +90,7 @@ def test_a_checkout_on_the_path_finds_its_models(tmp_path):
     code = (
         "import sys; sys.meta_path[:] = [f for f in sys.meta_path "
         "if 'editable' not in type(f).__module__]; "
-        "from bgcrane.io.paths import data_dir; print(data_dir())"
+        "from bgcrane.paths import data_dir; print(data_dir())"
     )
     out = subprocess.run(
         [sys.executable, "-c", code],

@@ -31,9 +31,9 @@ import numpy as np
 from bgcrane.crane.cylinders import planar_triangle
 from bgcrane.errors import InputError
 from bgcrane.io.equipment import Cylinder, Equipment, load_equipment
-from bgcrane.io.paths import data_path
 from bgcrane.io.urdf import Chain, load_chain, parse_xml_safely
 from bgcrane.numerics.spatial import axis_rotation
+from bgcrane.paths import data_path
 
 __all__ = [
     "CylinderBodies",

@@ -42,8 +42,8 @@ from bgcrane.crane.system import CraneSystem, ScalarCraneTerms
 from bgcrane.errors import InputError
 from bgcrane.hydraulics.drive import HydraulicCrane, Hydraulics, load_hydraulics, simulate
 from bgcrane.io.equipment import Equipment, load_equipment
-from bgcrane.io.paths import data_path
 from bgcrane.numerics.codegen import Var
+from bgcrane.paths import data_path
 from bgcrane.rigid.loops import LoopModel
 from bgcrane.rigid.model import Model, load_model
 

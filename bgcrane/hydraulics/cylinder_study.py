@@ -33,7 +33,7 @@ from bgcrane.crane.cylinders import cylinder_length, transformer_matrix
 from bgcrane.errors import InputError
 from bgcrane.hydraulics.drive import Hydraulics, load_hydraulics
 from bgcrane.io.equipment import Equipment, load_equipment
-from bgcrane.io.paths import data_path
+from bgcrane.paths import data_path
 from bgcrane.rigid.loops import LoopModel
 from bgcrane.rigid.model import Model, load_model
 

@@ -24,10 +24,10 @@ from bgcrane.crane.cylinders import planar_triangle
 from bgcrane.crane.system import CraneSystem
 from bgcrane.errors import InputError, ModelFileError, NumericalError
 from bgcrane.io.equipment import Equipment, _Table, load_equipment
-from bgcrane.io.paths import data_path
 from bgcrane.io.tomlfile import read_toml
 from bgcrane.laws import oil
 from bgcrane.numerics.codegen import Var, ops_for
+from bgcrane.paths import data_path
 
 __all__ = [
     "LOSSES",

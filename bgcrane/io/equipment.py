@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 
 from bgcrane.errors import ModelFileError
-from bgcrane.io.paths import data_path
 from bgcrane.io.tomlfile import finite_number, read_toml
+from bgcrane.paths import data_path
 
 __all__ = [
     "Cylinder",

@@ -32,8 +32,8 @@ from pathlib import Path
 import numpy as np
 
 from bgcrane.errors import BgcraneError, InputError, ModelFileError
-from bgcrane.io.paths import data_path
 from bgcrane.io.tomlfile import read_toml
+from bgcrane.paths import data_path
 
 __all__ = [
     "FORMULAS",

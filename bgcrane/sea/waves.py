@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from bgcrane.errors import InputError, ModelFileError
-from bgcrane.io.paths import data_path
+from bgcrane.paths import data_path
 
 __all__ = ["RaoTable", "default_rao_path", "jonswap", "load_rao_csv"]
 

@@ -30,7 +30,7 @@ def _digest(seed: int) -> str:
     import hashlib
     from importlib.metadata import PackageNotFoundError, version
 
-    from bgcrane.io.paths import data_dir
+    from bgcrane.paths import data_dir
     from bgcrane.scenarios import _inputs_digest
 
     root = Path(__file__).resolve().parents[2]

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from bgcrane.errors import InputError, ModelFileError, NumericalError
-from bgcrane.io.paths import data_path
+from bgcrane.paths import data_path
 
 __all__ = [
     "INTEGRATORS",

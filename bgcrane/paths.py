@@ -34,7 +34,7 @@ def data_dir() -> Path:
         root = files(DATA_PACKAGE)
     except ModuleNotFoundError:
         # The repository on sys.path without an install (PYTHONPATH=.): models/ beside it.
-        root = Path(__file__).resolve().parents[2] / "models"
+        root = Path(__file__).resolve().parents[1] / "models"
     folder = Path(str(root))
     if not (folder / "urdf").is_dir():
         raise ModelFileError(
