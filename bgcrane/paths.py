@@ -10,12 +10,22 @@ the package ``bgcrane.data``: ``pyproject.toml`` maps that package onto ``models
 
 from __future__ import annotations
 
+import os
 from importlib.resources import files
 from pathlib import Path
 
 from bgcrane.errors import ModelFileError
 
-__all__ = ["DATA_PACKAGE", "data_dir", "data_path"]
+__all__ = [
+    "CACHE_ENV",
+    "DATA_PACKAGE",
+    "RUN_CACHE_ENV",
+    "data_dir",
+    "data_path",
+    "kernel_cache_dir",
+    "package_dir",
+    "run_cache_dir",
+]
 
 #: The package that holds the shipped files (``models/`` in the repository).
 DATA_PACKAGE = "bgcrane.data"
@@ -48,3 +58,46 @@ def data_dir() -> Path:
 def data_path(*parts: str) -> Path:
     """A shipped file or folder, e.g. ``data_path("urdf", "crane.urdf")``."""
     return data_dir().joinpath(*parts)
+
+
+def package_dir() -> Path:
+    """The folder of the bgcrane package itself (its sources: what the run cache hashes)."""
+    return Path(__file__).resolve().parent
+
+
+def _cache_dir(env: str, name: str) -> Path | None:
+    """``$env`` if set (empty, ``0`` or ``off``: None, the cache off), else
+    ``$XDG_CACHE_HOME/bgcrane/<name>`` (``~/.cache/bgcrane/<name>``)."""
+    value = os.environ.get(env)
+    if value is not None:
+        return None if value.strip().lower() in ("", "0", "off") else Path(value)
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "bgcrane" / name
+
+
+#: Environment variable with the folder of the compiled-kernel cache; empty, ``0`` or ``off``
+#: turns the cache off. Unset: ``$XDG_CACHE_HOME/bgcrane/kernels`` (``~/.cache/...``).
+CACHE_ENV = "BGCRANE_KERNEL_CACHE"
+
+
+def kernel_cache_dir() -> Path | None:
+    """The folder of the on-disk kernel cache, or None when it is turned off (:data:`CACHE_ENV`).
+
+    Each generated module is written there once as ``kernel_<sha256>.py`` (the name is the
+    hash of the content, so a kernel is never overwritten by another) and numba keeps its
+    compiled code in the ``__pycache__`` beside it (``cache=True``): a later process loads
+    the machine code instead of compiling (~1.4 s for the crane with its payload). Deleting
+    the folder is always safe.
+    """
+    return _cache_dir(CACHE_ENV, "kernels")
+
+
+#: Environment variable with the folder of the on-disk run cache; empty, ``0`` or ``off``
+#: turns it off. Unset: ``$XDG_CACHE_HOME/bgcrane/runs`` (``~/.cache/...``).
+RUN_CACHE_ENV = "BGCRANE_RUN_CACHE"
+
+
+def run_cache_dir() -> Path | None:
+    """The folder of the on-disk cache of long runs, or None when it is off
+    (:data:`RUN_CACHE_ENV`). Deleting it is always safe."""
+    return _cache_dir(RUN_CACHE_ENV, "runs")

@@ -9,7 +9,6 @@ import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cache
-from pathlib import Path
 
 import numpy as np
 
@@ -28,7 +27,7 @@ from bgcrane.crane.system import CraneSystem
 from bgcrane.errors import InputError
 from bgcrane.hydraulics.drive import HydraulicCrane
 from bgcrane.hydraulics.kernel import resolve_backend, simulate
-from bgcrane.paths import data_path
+from bgcrane.paths import data_path, package_dir, run_cache_dir
 from bgcrane.rigid.chain_system import ChainSystem
 from bgcrane.sea.vessel import IrregularSea, Mount, RegularMotion
 from bgcrane.sea.waves import RaoTable, load_rao_csv
@@ -233,29 +232,13 @@ def hydraulic_plant():
     return HydraulicCrane(CraneSystem(wire_semantics="physical"))
 
 
-#: Environment variable with the folder of the on-disk run cache; empty, ``0`` or ``off``
-#: turns it off. Unset: ``$XDG_CACHE_HOME/bgcrane/runs`` (``~/.cache/...``).
-RUN_CACHE_ENV = "BGCRANE_RUN_CACHE"
-
-
-def run_cache_dir():
-    """The folder of the on-disk cache of long runs, or None when it is off
-    (:data:`RUN_CACHE_ENV`). Deleting it is always safe."""
-
-    value = os.environ.get(RUN_CACHE_ENV)
-    if value is not None:
-        return None if value.strip().lower() in ("", "0", "off") else Path(value)
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "bgcrane" / "runs"
-
-
 def _inputs_digest() -> str:
     """SHA-256 of everything a run depends on: every source file of bgcrane, the shipped
     model files, and the numpy and scipy versions."""
 
     import scipy
 
-    root = Path(__file__).resolve().parent
+    root = package_dir()
     h = hashlib.sha256(f"numpy {np.__version__} scipy {scipy.__version__}".encode())
     sources = [f for f in sorted(root.rglob("*.py")) if f.relative_to(root).parts[0] != "data"]
     named = [(f"bgcrane/{f.relative_to(root).as_posix()}", f) for f in sources]
@@ -289,8 +272,8 @@ def hydraulic_lift_run(backend: str = "auto") -> dict[str, np.ndarray]:
     scipy's Radau, about a minute; ``"auto"``, compiled where a C compiler works).
 
     Computed once per process (``validate`` computes it before it starts its workers, which
-    inherit it), and kept on disk (:func:`run_cache_dir`) under the hash of every input
-    (:func:`_inputs_digest`: a change to any bgcrane source or model file, or another numpy
+    inherit it), and kept on disk (:func:`bgcrane.paths.run_cache_dir`) under the hash of every
+    input (:func:`_inputs_digest`: a change to any bgcrane source or model file, or another numpy
     or scipy, computes it afresh) and of the backend."""
 
     backend = resolve_backend(backend)

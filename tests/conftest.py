@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import bgcrane
-from bgcrane.numerics.codegen import CACHE_ENV
+from bgcrane.paths import CACHE_ENV
 
 SHIPPED = ("pendulum", "arm", "crane")
 #: Samples of the static cross-check, as the core issue asks (at least 1000).
@@ -65,7 +65,7 @@ def run_cache(tmp_path_factory):
     """A fresh run cache for the session (the hydraulic lift's run, the report's audit: the
     CLI's subprocesses inherit it), so the suite neither reads nor writes the user's cache, and
     computes each once per session; or ``BGCRANE_TEST_RUN_CACHE``'s (keyed by inputs)."""
-    from bgcrane.scenarios import RUN_CACHE_ENV
+    from bgcrane.paths import RUN_CACHE_ENV
 
     yield from _session_folder(tmp_path_factory, RUN_CACHE_ENV, "BGCRANE_TEST_RUN_CACHE", "runs")
 

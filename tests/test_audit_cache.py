@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import pytest
 
-from bgcrane import scenarios
+from bgcrane import paths
 from validate.audit import section
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
@@ -24,9 +24,9 @@ def counted(monkeypatch):
         calls["audit"] += 1
         return run_audit(**kw)
 
-    def figures(rows, out):
+    def figures(rows, out, notes=None):
         calls["figures"] += 1
-        return audit_figures(rows, out)
+        return audit_figures(rows, out, notes)
 
     monkeypatch.setattr(seed, "run_audit", audit)
     monkeypatch.setattr(consequences, "audit_figures", figures)
@@ -34,7 +34,7 @@ def counted(monkeypatch):
 
 
 def test_a_warm_audit_is_the_cold_one(tmp_path, monkeypatch, counted):
-    monkeypatch.setenv(scenarios.RUN_CACHE_ENV, str(tmp_path / "cache"))
+    monkeypatch.setenv(paths.RUN_CACHE_ENV, str(tmp_path / "cache"))
     cold_rows, cold_paths = section.run_report_audit(seed=0, folder=tmp_path / "cold")
     assert counted == {"audit": 1, "figures": 1} and cold_paths
     warm_rows, warm_paths = section.run_report_audit(seed=0, folder=tmp_path / "warm")
@@ -55,7 +55,7 @@ def test_the_audit_cache_off_computes_every_time(tmp_path, monkeypatch):
     calls = []
     # The count, not the audit, is tested here: a stand-in audit of no rows.
     monkeypatch.setattr(seed, "run_audit", lambda **kw: calls.append(kw) or [])
-    monkeypatch.setenv(scenarios.RUN_CACHE_ENV, "off")
+    monkeypatch.setenv(paths.RUN_CACHE_ENV, "off")
     section.run_report_audit(seed=0, folder=tmp_path)
     section.run_report_audit(seed=0, folder=tmp_path)
     assert len(calls) == 2 and not any(tmp_path.rglob("rows.json"))

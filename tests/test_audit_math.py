@@ -15,6 +15,8 @@ from validate.audit.search import _Prepared, candidate_edits
 from validate.audit.section import VERDICT_ORDER, audit_math, audit_section, seed_symbol_tex
 from validate.report.html import Heading, Image, Table
 
+pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
+
 
 def _boxes(tex: str):
     from matplotlib.font_manager import FontProperties

@@ -188,7 +188,7 @@ def test_kernel_cache_is_reused_by_a_later_process(tmp_path):
     import json
     import subprocess
 
-    from bgcrane.numerics.codegen import CACHE_ENV
+    from bgcrane.paths import CACHE_ENV
 
     code = _CACHE_CHILD.format(d="3.0e5, 1.0e5, 2.0e4")  # a system no other test builds
 

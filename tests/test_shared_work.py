@@ -10,7 +10,7 @@ import os
 import pytest
 
 import bgcrane
-from bgcrane import scenarios
+from bgcrane import paths, scenarios
 from validate import runner
 from validate.results.model_run import RunOptions
 
@@ -25,7 +25,7 @@ def _reader(run, model, opts, fig_dir):
 def test_two_jobs_never_compute_the_same_hydraulic_run(tmp_path, monkeypatch, jobs):
     log = tmp_path / "runs.log"
     monkeypatch.setenv(scenarios.RUN_LOG_ENV, str(log))
-    monkeypatch.setenv(scenarios.RUN_CACHE_ENV, "off")  # no disk cache to share through
+    monkeypatch.setenv(paths.RUN_CACHE_ENV, "off")  # no disk cache to share through
     scenarios.hydraulic_lift_run.cache_clear()
     # The two readers stand for the stages (their own checks cost seconds and are tested
     # elsewhere); what is counted is the run they both read.

@@ -732,7 +732,7 @@ def assemble(graph: BondGraph) -> StateEquations:
 # The generated module has ``rhs``, a loop over a batch of states ``rhs_batch`` and the
 # classical RK4 rollout ``rollout`` with the operations of :meth:`StateEquations.simulate` in
 # its order; numba compiles it (IEEE semantics, no fast-math; cached on disk,
-# :func:`bgcrane.numerics.codegen.kernel_cache_dir`), or, without numba, Python runs the same
+# :func:`bgcrane.paths.kernel_cache_dir`), or, without numba, Python runs the same
 # module. The compiled values differ from :meth:`StateEquations.rhs` by round-off only (another
 # summation order, another linear solver: tests/test_bondgraph_compiled.py).
 #

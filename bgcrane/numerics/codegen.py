@@ -28,14 +28,13 @@ import sys
 import tempfile
 import threading
 import time
-from pathlib import Path
 
 import numpy as np
 
 from bgcrane.errors import InputError
+from bgcrane.paths import kernel_cache_dir
 
 __all__ = [
-    "CACHE_ENV",
     "MAXIMUM_SOURCE",
     "MINIMUM_SOURCE",
     "SCALAR_OPS",
@@ -51,7 +50,6 @@ __all__ = [
     "differentiate",
     "folded",
     "import_numba",
-    "kernel_cache_dir",
     "literal",
     "live_lines",
     "ops_for",
@@ -655,27 +653,6 @@ SIGNATURES = {
 }
 
 
-#: Environment variable with the folder of the compiled-kernel cache; empty, ``0`` or ``off``
-#: turns the cache off. Unset: ``$XDG_CACHE_HOME/bgcrane/kernels`` (``~/.cache/...``).
-CACHE_ENV = "BGCRANE_KERNEL_CACHE"
-
-
-def kernel_cache_dir() -> Path | None:
-    """The folder of the on-disk kernel cache, or None when it is turned off (:data:`CACHE_ENV`).
-
-    Each generated module is written there once as ``kernel_<sha256>.py`` (the name is the
-    hash of the content, so a kernel is never overwritten by another) and numba keeps its
-    compiled code in the ``__pycache__`` beside it (``cache=True``): a later process loads
-    the machine code instead of compiling (~1.4 s for the crane with its payload). Deleting
-    the folder is always safe.
-    """
-    value = os.environ.get(CACHE_ENV)
-    if value is not None:
-        return None if value.strip().lower() in ("", "0", "off") else Path(value)
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "bgcrane" / "kernels"
-
-
 def _cached_namespace(source: str, digest: str) -> dict[str, object] | None:
     """The generated module imported from its file in the cache (written if missing), or None
     if the cache is off or cannot be written (the caller then compiles in memory)."""
@@ -714,7 +691,7 @@ class CompiledModule:
         source: the module's source.
         seconds: total compile time so far [s] (with a warm on-disk cache: the time to load
             the cached machine code).
-        cached: numba's on-disk cache is used (:func:`kernel_cache_dir`).
+        cached: numba's on-disk cache is used (:func:`bgcrane.paths.kernel_cache_dir`).
     """
 
     def __init__(self, source: str, *, signatures=None, helpers=("_maximum", "rhs")):

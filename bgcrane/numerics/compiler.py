@@ -4,7 +4,7 @@
 accepts (:data:`C_FLAGS`, :data:`C_NATIVE`, and libmvec's vector cos and sin when the CPU has
 AVX2), once per process; :func:`build_c_library` compiles a generated source into a shared
 library kept under the hash of the source, compiler, flags and CPU in the kernel cache
-(:func:`bgcrane.numerics.codegen.kernel_cache_dir`). Used by the rigid-body kernels, the loop
+(:func:`bgcrane.paths.kernel_cache_dir`). Used by the rigid-body kernels, the loop
 kernels and the stiff integrator alike.
 """
 
@@ -19,7 +19,7 @@ import tempfile
 from pathlib import Path
 
 from bgcrane.errors import InputError
-from bgcrane.numerics.codegen import kernel_cache_dir
+from bgcrane.paths import kernel_cache_dir
 
 __all__ = ["C_FLAGS", "C_NATIVE", "build_c_library", "c_compiler", "c_flags"]
 

@@ -14,7 +14,7 @@ two ways, from that one source:
   four rows per pass as one vector of lanes per scalar, IEEE
   arithmetic in the traced order, no fused multiply-adds) into a shared library loaded with
   ctypes, or by numba. Both keep the compiled code on disk
-  (:func:`bgcrane.numerics.codegen.kernel_cache_dir`), so a second process loads it. The C compiler
+  (:func:`bgcrane.paths.kernel_cache_dir`), so a second process loads it. The C compiler
   takes ~0.2 s for a 9-joint tree where numba's LLVM pipeline takes ~40 s on the same
   straight-line code, so ``auto`` prefers it.
 

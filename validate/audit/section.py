@@ -151,7 +151,7 @@ def _identifiers(expr: str) -> set[str]:
 def run_report_audit(*, seed: int, folder: Path | None) -> tuple[list[dict], list[Path]]:
     """Audit every printed formula of the seed; draw the consequence figures into ``folder``.
 
-    The rows and figures are kept in the run cache (:func:`bgcrane.scenarios.run_cache_dir`,
+    The rows and figures are kept in the run cache (:func:`bgcrane.paths.run_cache_dir`,
     ``audit_<digest>/``) under the hash of every input (:func:`_digest`): the audit is the
     same for every run until a source, a model file or an engine changes, and a warm run reads
     it back (its correction search alone is about 10 s). The cache is an optimisation only:
@@ -162,7 +162,7 @@ def run_report_audit(*, seed: int, folder: Path | None) -> tuple[list[dict], lis
     import shutil
     import tempfile
 
-    from bgcrane.scenarios import run_cache_dir
+    from bgcrane.paths import run_cache_dir
 
     from .consequences import audit_figures
     from .seed import run_audit

@@ -896,8 +896,8 @@ def bench_validate(*, repeats: int = 1, help_repeats: int = 5) -> dict[str, obje
     }
 
 
-#: The caches a first run on a new machine does not have (bgcrane.numerics.codegen.CACHE_ENV,
-#: bgcrane.scenarios.RUN_CACHE_ENV): unset, so that they fall under XDG_CACHE_HOME.
+#: The caches a first run on a new machine does not have (bgcrane.paths.CACHE_ENV,
+#: bgcrane.paths.RUN_CACHE_ENV): unset, so that they fall under XDG_CACHE_HOME.
 _CACHE_VARIABLES = ("BGCRANE_KERNEL_CACHE", "BGCRANE_RUN_CACHE")
 
 
