@@ -11,6 +11,7 @@ from pathlib import Path
 
 __all__ = ["build_parser", "main"]
 
+from .options import positive_float, positive_int
 from .results.document import dumps as _dumps
 from .results.document import results_document
 
@@ -20,26 +21,6 @@ INTEGRATORS = ("rk4", "euler")
 #: [s]: bgcrane.scenarios.VESSEL_IRREGULAR's, written here so that --help imports nothing
 #: (tests/test_cli.py holds them equal).
 VESSEL_IRREGULAR_S = 600.0
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not value > 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
-    return value
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected at least 1, got {text!r}")
-    return value
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -112,7 +93,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--fmu-timeout",
-        type=_positive_float,
+        type=positive_float,
         metavar="S",
         default=None,
         help="wall-time limit of the FMU's child process [s] (default: the map's, else 120)",
@@ -129,7 +110,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--duration",
-        type=_positive_float,
+        type=positive_float,
         metavar="S",
         default=None,
         help="simulated time of each scenario [s] (default: each scenario's own, 10 s or more; "
@@ -137,7 +118,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--dt",
-        type=_positive_float,
+        type=positive_float,
         metavar="S",
         default=1e-3,
         help="time step of the native-vs-MuJoCo comparison [s] (default: 0.001)",
@@ -151,7 +132,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--sea",
         nargs=2,
-        type=_positive_float,
+        type=positive_float,
         metavar=("HS", "TP"),
         default=None,
         help="run the crane's irregular-sea scenario (vessel_irregular, "
@@ -176,7 +157,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--samples",
-        type=_positive_int,
+        type=positive_int,
         metavar="N",
         default=1000,
         help="random (q, q̇, τ) states of the static cross-check (default: 1000)",
@@ -195,7 +176,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--jobs",
-        type=_positive_int,
+        type=positive_int,
         metavar="N",
         default=min(4, os.cpu_count() or 1),
         help="worker processes for scenarios and the audit; results do not depend on it "

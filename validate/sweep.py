@@ -661,7 +661,7 @@ def main_sweep(argv: list[str]) -> int:
     ``--resume`` runs the rest)."""
     import argparse
 
-    from .cli import _positive_int
+    from .options import positive_int
 
     p = argparse.ArgumentParser(
         prog="validate sweep",
@@ -683,7 +683,7 @@ def main_sweep(argv: list[str]) -> int:
     )
     p.add_argument(
         "--workers",
-        type=_positive_int,
+        type=positive_int,
         metavar="N",
         help="the LocalCluster's worker processes (default: this machine's cores)",
     )
