@@ -17,6 +17,7 @@ __all__ = [
     "INTEGRATORS",
     "MujocoSystem",
     "actuator_moment_dense",
+    "check_cables",
     "load_model",
     "mjcf_path",
     "prepare_system",
@@ -58,7 +59,7 @@ def load_model(name: str | os.PathLike, *, without_payload: bool = False):
         ModelFileError: the file is missing, fails :func:`bgcrane.io.urdf.parse_xml_safely`
             (DOCTYPE, ``<include>``, a file outside the model's directory, NaN/Inf), MuJoCo
             rejects it or warns while compiling it, or it has a damped cable without
-            stiffness (:func:`validate.engines.probes.check_cables`).
+            stiffness (:func:`check_cables`).
     """
     import mujoco
 
@@ -99,8 +100,6 @@ def load_model(name: str | os.PathLike, *, without_payload: bool = False):
     except ValueError as exc:  # MuJoCo's parse and compile errors, on one line
         text = " ".join(str(exc).split())
         raise ModelFileError(path, f"MuJoCo cannot compile the model: {text}") from None
-    from .probes import check_cables
-
     # Our own, version-independent check first (it names the tendon and the numbers), then
     # any warning of MuJoCo's compiler: a model the engine warns about is not compared.
     check_cables(model, path)
@@ -108,6 +107,41 @@ def load_model(name: str | os.PathLike, *, without_payload: bool = False):
         text = " ".join(str(seen[0].message).split())
         raise ModelFileError(path, f"MuJoCo warns when compiling the model: {text}")
     return model
+
+
+def check_cables(model, path: str | os.PathLike) -> None:
+    """Refuse a cable (a spatial tendon with springlength "0 L", L > 0) that has damping but
+    no stiffness: MuJoCo >= 4.1 applies no force at all to it (and warns at compile time),
+    MuJoCo < 4.1 a damper force whether slack or not, so the model means different machines
+    on different engines.
+
+    Args:
+        model: a compiled ``mujoco.MjModel``.
+        path: the MJCF file, for the message.
+
+    Raises:
+        ModelFileError: naming the tendon and its stiffness and damping.
+    """
+    import mujoco
+
+    for i in range(model.ntendon):
+        lower, upper = (float(x) for x in model.tendon_lengthspring[i])
+        # A fixed tendon's path is joints (mjWRAP_JOINT); a spatial one's starts at a site.
+        first = int(model.tendon_adr[i])
+        spatial = int(model.tendon_num[i]) > 0 and int(model.wrap_type[first]) != int(
+            mujoco.mjtWrap.mjWRAP_JOINT
+        )
+        k, c = float(model.tendon_stiffness[i]), float(model.tendon_damping[i])
+        if spatial and lower == 0.0 and upper > 0.0 and k == 0.0 and c > 0.0:
+            name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_TENDON, i) or f"#{i}"
+            raise ModelFileError(
+                path,
+                "a cable (springlength '0 L') with damping but zero stiffness: MuJoCo >= 4.1 "
+                "applies no force to it, older MuJoCo a damper force even when slack; give it "
+                "a stiffness or move the damping to a joint",
+                element=f"tendon '{name}'",
+                value=f"stiffness 0, damping {c:g}",
+            )
 
 
 def actuator_moment_dense(model, data) -> np.ndarray:

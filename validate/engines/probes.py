@@ -10,15 +10,15 @@ and out, reads the force MuJoCo applies, and names the law of :mod:`bgcrane.laws
 from __future__ import annotations
 
 import functools
-import os
 from dataclasses import dataclass, field
 
 from bgcrane.errors import EngineError, ModelFileError
 from bgcrane.laws.wire import WIRE_LAWS, tension
 
+from .mujoco_backend import load_model, mjcf_path
+
 __all__ = [
     "WireLawProbe",
-    "check_cables",
     "engine_wire_law",
     "probe_free_joint",
     "probe_wire_law",
@@ -196,41 +196,6 @@ def probe_wire_law(
     )
 
 
-def check_cables(model, path: str | os.PathLike) -> None:
-    """Refuse a cable (a spatial tendon with springlength "0 L", L > 0) that has damping but
-    no stiffness: MuJoCo >= 4.1 applies no force at all to it (and warns at compile time),
-    MuJoCo < 4.1 a damper force whether slack or not, so the model means different machines
-    on different engines.
-
-    Args:
-        model: a compiled ``mujoco.MjModel``.
-        path: the MJCF file, for the message.
-
-    Raises:
-        ModelFileError: naming the tendon and its stiffness and damping.
-    """
-    import mujoco
-
-    for i in range(model.ntendon):
-        lower, upper = (float(x) for x in model.tendon_lengthspring[i])
-        # A fixed tendon's path is joints (mjWRAP_JOINT); a spatial one's starts at a site.
-        first = int(model.tendon_adr[i])
-        spatial = int(model.tendon_num[i]) > 0 and int(model.wrap_type[first]) != int(
-            mujoco.mjtWrap.mjWRAP_JOINT
-        )
-        k, c = float(model.tendon_stiffness[i]), float(model.tendon_damping[i])
-        if spatial and lower == 0.0 and upper > 0.0 and k == 0.0 and c > 0.0:
-            name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_TENDON, i) or f"#{i}"
-            raise ModelFileError(
-                path,
-                "a cable (springlength '0 L') with damping but zero stiffness: MuJoCo >= 4.1 "
-                "applies no force to it, older MuJoCo a damper force even when slack; give it "
-                "a stiffness or move the damping to a joint",
-                element=f"tendon '{name}'",
-                value=f"stiffness 0, damping {c:g}",
-            )
-
-
 @functools.cache
 def engine_wire_law(mjcf: str = "crane", tendon: str = "wire") -> WireLawProbe:
     """The law the installed MuJoCo applies to a model's wire, probed with that tendon's own
@@ -245,8 +210,6 @@ def engine_wire_law(mjcf: str = "crane", tendon: str = "wire") -> WireLawProbe:
         EngineError: see :func:`probe_wire_law`.
     """
     import mujoco
-
-    from .mujoco_backend import load_model, mjcf_path
 
     model = load_model(mjcf)
     i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TENDON, tendon)
