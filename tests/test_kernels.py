@@ -258,7 +258,7 @@ def test_rollout_equals_mujoco_on_its_import_of_the_urdf(models):
     import mujoco
     from mujoco import rollout as mj_rollout
 
-    from validate.stages.performance import _mujoco_of_urdf
+    from validate.engines.urdf_mujoco import rollout_model
 
     backend = "c" if c_compiler() is not None else "numpy"
     for label in ("ur5", "panda (tree: fingers)"):
@@ -271,7 +271,7 @@ def test_rollout_equals_mujoco_on_its_import_of_the_urdf(models):
         ours = ModelKernels(model, backend=backend).rollout(
             q0, v0, dt_s=1e-3, steps=steps, tau=tau, damping_n_m_s=damping
         )
-        mj = _mujoco_of_urdf(model, 1e-3, damping)
+        mj = rollout_model(model, 1e-3, damping)
         spec = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
         data = mujoco.MjData(mj)
         states = np.zeros((batch, mujoco.mj_stateSize(mj, spec)))

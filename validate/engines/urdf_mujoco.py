@@ -27,7 +27,7 @@ from pathlib import Path
 
 from bgcrane.errors import ModelFileError
 
-__all__ = ["derive"]
+__all__ = ["derive", "rollout_model"]
 
 
 def _unused_name(root, stem: str) -> str:
@@ -180,3 +180,23 @@ def derive(urdf: str | Path, out: str | Path, *, floating: bool = False) -> dict
         "mujoco": mujoco.__version__,
         "changes": changes,
     }
+
+
+def rollout_model(model, dt: float, damping):
+    """MuJoCo's import of a model's URDF (:func:`derive`), compiled and set up as the
+    benchmark's and the tests' generic rollouts run it: RK4 at ``dt``, joint damping
+    ``damping`` (n,), contacts and joint limits off, efforts through ``qfrc_applied``."""
+    import tempfile
+
+    import mujoco
+
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "model.urdf"
+        derive(model.urdf_path, out)
+        mj = mujoco.MjModel.from_xml_path(str(out))
+    mj.opt.timestep = dt
+    mj.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4
+    mj.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+    mj.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_LIMIT)
+    mj.dof_damping[:] = damping
+    return mj
