@@ -119,7 +119,7 @@ def test_fig10_arm_rollout_equals_mujoco_and_converges_to_the_ic_field(arm):
     paths differ by RK4's truncation: measured 2.0e-12 rad at 1 ms and 1.2e-13 at 0.5 ms,
     order 4."""
     from bgcrane.scenarios import get_scenario
-    from validate.stages.rollouts import run_mujoco
+    from validate.stages.scenario_runs import run_mujoco
 
     sc = dataclasses.replace(get_scenario("arm_damped"), duration_s=0.5)
     q = _plain_rollout(arm, sc, 1e-3)

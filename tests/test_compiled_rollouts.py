@@ -23,7 +23,7 @@ from bgcrane.crane import rollout as fast
 from bgcrane.errors import InputError, NumericalError
 from bgcrane.numerics.integrators import integrate
 from bgcrane.scenarios import get_scenario
-from validate.stages import rollouts
+from validate.stages import scenario_runs
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 
@@ -127,11 +127,11 @@ def test_run_native_takes_the_compiled_path_where_it_has_one():
         s = dataclasses.replace(get_scenario(name), duration_s=0.05)
         assert fast.compiled_backend(s.native_system(), s.controller) == backend
     s = dataclasses.replace(get_scenario("pendulum_torque"), duration_s=0.2)
-    assert rollouts.run_native(s)["backend"] == "c"
-    assert rollouts.run_native(s, backend="python")["backend"] == "python"
-    assert rollouts.run_native(s, method="euler")["backend"] == "python"
+    assert scenario_runs.run_native(s)["backend"] == "c"
+    assert scenario_runs.run_native(s, backend="python")["backend"] == "python"
+    assert scenario_runs.run_native(s, method="euler")["backend"] == "python"
     with pytest.raises(InputError, match="backend"):
-        rollouts.run_native(s, backend="numba")
+        scenario_runs.run_native(s, backend="numba")
 
 
 def test_systems_without_a_kernel_keep_the_python_path():
@@ -228,8 +228,8 @@ def test_mujoco_with_the_compiled_controller_is_unchanged():
     against the run with the scenario's own controller: 2 s each."""
     for name in ("crane_lift", "crane_hydraulic_lift"):
         s = dataclasses.replace(get_scenario(name), duration_s=2.0)
-        mine = rollouts.run_mujoco(s)
-        ref = rollouts.run_mujoco(s, backend="python")
+        mine = scenario_runs.run_mujoco(s)
+        ref = scenario_runs.run_mujoco(s, backend="python")
         assert _rel(mine["q"], ref["q"]) <= TOL["run_rel"]
         assert _rel(mine["u"], ref["u"]) <= TOL["effort_rel"]
 
@@ -263,7 +263,7 @@ def test_a_diverging_compiled_lift_raises_as_integrate():
     s = dataclasses.replace(get_scenario("crane_lift"), duration_s=5.0)
     for backend in ("auto", "python"):
         with pytest.raises(NumericalError, match="diverges") as info:
-            rollouts.run_native(s, dt=0.2, backend=backend)
+            scenario_runs.run_native(s, dt=0.2, backend=backend)
         assert 0.0 < info.value.time_s < 5.0 and len(info.value.state) == 12
 
 

@@ -12,7 +12,7 @@ from bgcrane.numerics.integrators import integrate
 from bgcrane.rigid.chain_system import ChainSystem
 from bgcrane.scenarios import get_scenario
 from validate.engines.mujoco_backend import prepare_system
-from validate.stages import rollouts
+from validate.stages import scenario_runs
 from validate.stages.diagnosis import describe, diagnose, first_departure
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
@@ -35,8 +35,8 @@ def mismatched(engine_wire_law):
     """The slack-wire run (1 s) with the native wire law that the engine does not apply."""
     s = dataclasses.replace(get_scenario("crane_slack"), duration_s=1.0)
     law = OTHER[engine_wire_law]
-    res = rollouts.compare(s, wire_semantics=law)
-    return s, law, res, rollouts.diagnose_run(res, s, method="rk4", dt=1e-3)
+    res = scenario_runs.compare(s, wire_semantics=law)
+    return s, law, res, scenario_runs.diagnose_run(res, s, method="rk4", dt=1e-3)
 
 
 def test_mismatched_wire_is_named_at_the_first_step(mismatched, engine_wire_law):
@@ -71,8 +71,8 @@ def test_a_small_mismatch_is_found_where_it_starts(engine_wire_law):
     t = 1 s, and the diagnosis places the departure within 0.1 s after that and names the
     wire, not the integrator."""
     s = dataclasses.replace(get_scenario("crane_lift"), duration_s=1.5)
-    res = rollouts.compare(s, wire_semantics=OTHER[engine_wire_law])
-    diag = rollouts.diagnose_run(res, s, method="rk4", dt=1e-3)
+    res = scenario_runs.compare(s, wire_semantics=OTHER[engine_wire_law])
+    diag = scenario_runs.diagnose_run(res, s, method="rk4", dt=1e-3)
     assert 1000 <= diag["first_step"] <= 1100
     assert diag["part"] == "wire"
     assert diag["parts"]["wire"]["difference"] < 1.0  # [N m or N]: tiny, and still found
@@ -81,10 +81,10 @@ def test_a_small_mismatch_is_found_where_it_starts(engine_wire_law):
 def test_matched_runs_have_no_departure(engine_wire_law):
     """With the probed law the slack-wire run never departs beyond round-off (1 s)."""
     s = dataclasses.replace(get_scenario("crane_slack"), duration_s=1.0)
-    res = rollouts.compare(s)
+    res = scenario_runs.compare(s)
     assert res["wire_law"] == engine_wire_law
     assert first_departure(res["native"], res["mujoco"]) is None
-    assert rollouts.diagnose_run(res, s, method="rk4", dt=1e-3) is None
+    assert scenario_runs.diagnose_run(res, s, method="rk4", dt=1e-3) is None
 
 
 def test_a_damping_mismatch_is_named_as_damping():
@@ -96,7 +96,7 @@ def test_a_damping_mismatch_is_named_as_damping():
     native = integrate(
         native_system, np.array(s.q0), np.array(s.v0), dt=1e-3, duration_s=s.duration_s
     )
-    engine = rollouts.run_mujoco(s)
+    engine = scenario_runs.run_mujoco(s)
     sys = prepare_system(s.model, dt=1e-3, damping_n_m_s=s.damping_n_m_s)
     diag = diagnose(s, native_system, sys, native, engine)
     assert diag["first_step"] == 1 and diag["part"] == "damping"

@@ -13,7 +13,7 @@ from bgcrane.errors import NumericalError
 from bgcrane.numerics.integrators import DIVERGENCE_LIMIT, integrate
 from bgcrane.scenarios import get_scenario
 from validate.cli import main
-from validate.stages.rollouts import run_native
+from validate.stages.scenario_runs import run_native
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 

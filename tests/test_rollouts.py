@@ -8,8 +8,8 @@ import pytest
 import bgcrane
 from bgcrane.scenarios import SCENARIOS, get_scenario
 from validate.results.tolerances import round_up, tolerance
-from validate.stages import rollouts
-from validate.stages.rollout import budget_key
+from validate.stages import scenario_runs
+from validate.stages.trajectories import budget_key
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 
@@ -35,7 +35,7 @@ class _Compared(dict):
     test run that selects a few tests (``-k``, the mutation check) pays only for theirs."""
 
     def __missing__(self, name: str) -> dict:
-        self[name] = rollouts.compare(name)
+        self[name] = scenario_runs.compare(name)
         return self[name]
 
 
@@ -49,7 +49,8 @@ def runs():
 def euler_runs():
     """The damped chains with semi-implicit Euler at 1 ms on both sides."""
     return {
-        name: rollouts.compare(name, method="euler") for name in ("pendulum_damped", "arm_damped")
+        name: scenario_runs.compare(name, method="euler")
+        for name in ("pendulum_damped", "arm_damped")
     }
 
 
@@ -57,7 +58,9 @@ def euler_runs():
 def references():
     """DOP853 references (rtol = atol = 1e-12) of the conservative scenarios."""
     return {
-        name: rollouts.run_reference(name) for name in SCENARIOS if get_scenario(name).conservative
+        name: scenario_runs.run_reference(name)
+        for name in SCENARIOS
+        if get_scenario(name).conservative
     }
 
 
@@ -93,7 +96,7 @@ def test_energy_drift_conservative(runs, references, name):
     native, mj = runs[name]["energy_native"], runs[name]["energy_mujoco"]
     assert native["drift_rel"] < TOL["rk4_drift_rel"]
     assert native["drift_rel"] <= 10.0 * mj["drift_rel"] + 1e-13
-    ref = rollouts.energy_metrics(references[name])
+    ref = scenario_runs.energy_metrics(references[name])
     assert ref["drift_rel"] < TOL["reference_drift_rel"]
 
 
@@ -102,7 +105,7 @@ def test_reference_close_to_rk4(runs, references, name):
     """The DOP853 reference and native RK4 agree to RK4's global error, O(dt⁴) (measured
     4.4e-11 rad on the pendulum, 3.5e-11 on the crane, over 10 s at 1 ms), bound 4e-10 rad:
     the reference is a reference for the same dynamics."""
-    err = rollouts.trajectory_errors(
+    err = scenario_runs.trajectory_errors(
         runs[name]["native"], references[name], joints=len(get_scenario(name).q0)
     )
     assert max(err["joint_max_rad"]) < 4e-10
@@ -234,7 +237,7 @@ def test_slack_wire_laws(runs, law_runs):
 @pytest.fixture(scope="module")
 def physical_lift():
     """The lift natively with the physical wire (RK4, 1 ms)."""
-    return rollouts.run_native("crane_lift", wire_semantics="physical")
+    return scenario_runs.run_native("crane_lift", wire_semantics="physical")
 
 
 def test_physical_wire_energy_budget(law_runs, physical_lift):
@@ -243,10 +246,10 @@ def test_physical_wire_energy_budget(law_runs, physical_lift):
     slack-wire run within one step's dissipation jump at the snap, c l̇² dt over the energy
     scale, computed here from the run itself (the tension jumps from 0 to c l̇ when the wire
     goes taut while lengthening; seen 1.6e-3 against ~1e-2)."""
-    lift = rollouts.energy_metrics(physical_lift)
+    lift = scenario_runs.energy_metrics(physical_lift)
     assert lift["budget_rel"] <= tolerance("budget").bound(True, "crane_lift")
     traj, series, _ = law_runs["physical"]
-    slack = rollouts.energy_metrics(traj)
+    slack = scenario_runs.energy_metrics(traj)
     system = get_scenario("crane_slack").native_system(wire_semantics="physical")
     taut = series["stretch"] > 0.0
     snaps = np.flatnonzero(taut[1:] & ~taut[:-1]) + 1  # slack at k-1, taut at k
@@ -283,10 +286,10 @@ def test_uncontrolled_mujoco_runs_equal_the_step_by_step_loop(monkeypatch, name,
     monkeypatch.setattr(
         mujoco_backend, "_rollout_in_c", lambda *a: used.append(in_c(*a)) or used[-1]
     )
-    fast = rollouts.run_mujoco(s, integrator=integrator)
+    fast = scenario_runs.run_mujoco(s, integrator=integrator)
     assert used == [True]  # the run did go through mujoco.rollout
     monkeypatch.setattr(mujoco_backend, "_rollout_in_c", lambda *a: False)
-    slow = rollouts.run_mujoco(s, integrator=integrator)
+    slow = scenario_runs.run_mujoco(s, integrator=integrator)
     for key in ("t", "q", "v", "lengths", "tendon_length", "tendon_velocity", "dissipation_w"):
         np.testing.assert_array_equal(fast[key], slow[key], err_msg=key)
     for key in slow["energy"]:

@@ -245,7 +245,7 @@ def test_a_prepared_rig_takes_the_same_stages(winch):
     controller as the vessel stage runs it in MuJoCo's loop (compiled) changes no bit."""
     from bgcrane.crane.system import ACTUATORS
     from bgcrane.offshore.heave import ahc_case
-    from validate.stages.rollouts import mujoco_controller
+    from validate.stages.scenario_runs import mujoco_controller
 
     if winch:
         case = ahc_case(duration_s=1.0)
@@ -301,7 +301,7 @@ def test_the_vessel_kernel_is_built_once_before_the_workers(monkeypatch):
     from bgcrane.sea.vessel import TABLE_KNOT_S
     from validate import runner
     from validate.runner import RunOptions
-    from validate.stages.rollouts import engine_law
+    from validate.stages.scenario_runs import engine_law
     from validate.stages.vessel import _kernel_rollout, compiled_path_available
 
     if not compiled_path_available():

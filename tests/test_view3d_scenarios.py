@@ -43,8 +43,8 @@ def _views(tmp_path):
     from bgcrane.scenarios import get_scenario
     from validate.engines.mujoco_backend import load_model
     from validate.engines.mujoco_scene import body_poses
-    from validate.stages.rollout import scenario_view
-    from validate.stages.rollouts import compare
+    from validate.stages.scenario_runs import compare
+    from validate.stages.trajectories import scenario_view
     from validate.stages.vessel import vessel_compare, vessel_poses, vessel_view
 
     Image.new("RGB", (40, 30), (200, 0, 0)).save(tmp_path / "fallback.png")
@@ -204,8 +204,8 @@ def test_without_the_library_the_section_says_so(tmp_path, monkeypatch):
 
     monkeypatch.setattr(view3d, "library", lambda: None)
     from bgcrane.scenarios import get_scenario
-    from validate.stages.rollout import scenario_view
-    from validate.stages.rollouts import compare
+    from validate.stages.scenario_runs import compare
+    from validate.stages.trajectories import scenario_view
 
     s = dataclasses.replace(get_scenario("crane_lift"), duration_s=0.5)
     res = compare(s, method="rk4", dt=1e-3)

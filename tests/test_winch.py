@@ -95,7 +95,7 @@ def test_mujoco_pays_out_the_same_wire():
     5.6e-16 rad and 4.9e-15 m with mujoco 4.2.0, 6.1e-16 rad before), not the general vessel
     bounds (1e-10 rad, 1e-8 m), 10⁵ to 10⁶ times the error."""
     from validate.engines.vessel_backend import VesselRig
-    from validate.stages.rollouts import engine_law
+    from validate.stages.scenario_runs import engine_law
 
     s = get_scenario("vessel_regular")
     _, system, q0, v0, payout = _case(law=engine_law(s))

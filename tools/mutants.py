@@ -143,7 +143,7 @@ MUTANTS = (
     ),
     Mutant(
         "budget_work_sign",
-        "validate/stages/rollouts.py",
+        "validate/stages/scenario_runs.py",
         '"residual": total - total[0] - w_act + w_diss,',
         '"residual": total - total[0] + w_act + w_diss,',
         ("tests/test_rollouts.py", "-k", "budget"),
@@ -151,7 +151,7 @@ MUTANTS = (
     ),
     Mutant(
         "budget_dissipation_trapezoid_half",
-        "validate/stages/rollouts.py",
+        "validate/stages/scenario_runs.py",
         'w_diss = _cumulative(t, np.asarray(traj["dissipation_w"]))',
         'w_diss = 0.5 * _cumulative(t, np.asarray(traj["dissipation_w"]))',
         ("tests/test_rollouts.py", "-k", "budget"),

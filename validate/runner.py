@@ -40,7 +40,7 @@ def bond_graph_stage(run: ModelRun, model, opts: RunOptions, fig_dir: Path | Non
 
 #: The stages, in order; each takes (run, model, options, figure folder or None).
 def _rollouts(run, model, opts, fig_dir, scenarios=None):
-    from .stages.rollout import rollout_stage
+    from .stages.trajectories import rollout_stage
 
     if getattr(model, "floating", False):
         from .stages.floating import floating_rollout_stage
@@ -203,7 +203,7 @@ _AUDIT_COST_S = 6.0
 
 def _jobs_for(targets, opts: RunOptions) -> list[tuple]:
     """Independent pieces of work: (target index, stage, scenario or None, cost estimate)."""
-    from .stages.rollout import model_scenarios
+    from .stages.trajectories import model_scenarios
 
     jobs = []
     for i, (model, mjcf, shipped) in enumerate(targets):

@@ -3,8 +3,9 @@
 A stage takes a :class:`validate.results.ModelRun`, the model and the run's options, appends
 its :class:`validate.results.CheckResult` rows, its JSON data and its report section:
 :mod:`.static_check` (M, C, g, ``rnea``, ``aba`` against Pinocchio), :mod:`.geometry` (URDF
-against MJCF, the cylinders), :mod:`.rollout` with :mod:`.rollouts` and :mod:`.diagnosis`
-(trajectories and energy against MuJoCo, and why two runs part), :mod:`.wire_laws`,
+against MJCF, the cylinders), :mod:`.trajectories` with :mod:`.scenario_runs` and
+:mod:`.diagnosis` (trajectories and energy against MuJoCo: the stage, a scenario run in both
+and the runs compared, and why two runs part), :mod:`.wire_laws`,
 :mod:`.speed_accuracy`, :mod:`.bond_graphs` (the seed's graphs from their own equations),
 :mod:`.floating` (a free-flyer root), :mod:`.vessel` and :mod:`.ahc` (the crane on its vessel,
 heave compensation), :mod:`.hydraulics` with :mod:`.hydraulic_checks` (the crane moved by

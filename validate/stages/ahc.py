@@ -108,7 +108,7 @@ def ahc_hold(law: str, *, duration_s: float | None = None) -> dict:
     from bgcrane.offshore.heave import AHC_HOLD, ahc_case, heave_reduction
 
     from ..engines.vessel_backend import VesselRig
-    from .rollouts import trajectory_errors
+    from .scenario_runs import trajectory_errors
     from .vessel import vessel_budget
 
     cfg = dict(AHC_HOLD)
@@ -257,7 +257,7 @@ def ahc_stage(run, model, opts, fig_dir: Path | None) -> None:
     from bgcrane.offshore.vessel_rollout import VesselRollout  # noqa: F401  (fails early without bgcrane)
 
     from ..engines.probes import engine_wire_law
-    from .rollout import measured_conditions
+    from .trajectories import measured_conditions
 
     if not (run.shipped and run.name == "crane") or run.mjcf is None:
         return

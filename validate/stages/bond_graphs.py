@@ -177,7 +177,7 @@ def compiled_vs_python(eq: Any, xs: np.ndarray, u: dict, every: int = 25) -> flo
 def _mujoco(scenario: str, dt: float) -> np.ndarray:
     from bgcrane.scenarios import get_scenario
 
-    from .rollouts import run_mujoco
+    from .scenario_runs import run_mujoco
 
     s = dataclasses.replace(get_scenario(scenario), duration_s=WINDOW_S)
     return run_mujoco(s, dt=dt)["q"]

@@ -117,8 +117,8 @@ def hydraulic_stage(run, model, opts, fig_dir: Path | None) -> None:
     from bgcrane.scenarios import hydraulic_lift_run, hydraulic_plant
 
     from . import hydraulic_checks as hc
-    from .rollout import measured_conditions
-    from .rollouts import run_native
+    from .scenario_runs import run_native
+    from .trajectories import measured_conditions
 
     if not (run.shipped and run.name == "crane"):
         return

@@ -55,7 +55,7 @@ def sweep(model_name: str, *, duration_s: float = SWEEP_DURATION_S) -> dict:
         ``dt_s``, ``error_rad`` (max joint error against the DOP853 reference on a 10 ms grid),
         ``drift_rel`` (max |E − E0| / max T) and ``wall_s`` (stepping time only).
     """
-    from .rollouts import run_mujoco, run_native, run_reference
+    from .scenario_runs import run_mujoco, run_native, run_reference
 
     s = dataclasses.replace(sweep_scenario(model_name), duration_s=duration_s)
     ref = run_reference(s)

@@ -81,7 +81,7 @@ def scenario_figure(res: dict, path: Path, *, title: str, tip=None) -> Path:
     with a payload also the wire's sway from the vertical.
 
     Args:
-        res: the result of :func:`validate.stages.rollouts.compare`.
+        res: the result of :func:`validate.stages.scenario_runs.compare`.
         path: the PNG to write.
         title: figure title.
         tip: with a payload, a function from joint angles (T, 3) to the sheave's world
@@ -172,7 +172,7 @@ def user_rollout(run, model, opts, fig_dir: Path | None) -> None:
     from bgcrane.rigid.chain_system import ChainSystem
 
     from ..engines import mujoco_backend
-    from .rollouts import _native_post, energy_metrics, integrate_native, trajectory_errors
+    from .scenario_runs import _native_post, energy_metrics, integrate_native, trajectory_errors
 
     rng = np.random.default_rng(opts.seed)
     q0 = rng.uniform(-0.5, 0.5, model.dof)
@@ -366,7 +366,7 @@ def rollout_stage(
     """
     from bgcrane.scenarios import get_scenario
 
-    from .rollouts import budget, compare, run_reference
+    from .scenario_runs import budget, compare, run_reference
 
     if run.mjcf is None:
         return
@@ -487,7 +487,7 @@ def rollout_stage(
             )
         if not all(c.passed for c in checks if "native vs MuJoCo" in c.name):
             from .diagnosis import describe
-            from .rollouts import diagnose_run
+            from .scenario_runs import diagnose_run
 
             diag = diagnose_run(res, s, method=opts.integrator, dt=opts.dt_s)
             if diag is not None:
@@ -497,7 +497,7 @@ def rollout_stage(
         if s.payload and opts.integrator == "rk4":
             # The physical wire (no engine has it) gets its own energy budget; in the
             # slack-wire run every law does, beside the engine's.
-            from .rollouts import energy_metrics, run_native
+            from .scenario_runs import energy_metrics, run_native
             from .wire_laws import wire_law_runs
 
             if name == "crane_slack":

@@ -54,15 +54,15 @@ def vessel_compare(scenario, *, dt: float, wire_semantics: str | None = None) ->
 
     Returns:
         dict: ``native``, ``mujoco`` (trajectories), ``errors``
-        (:func:`validate.stages.rollouts.trajectory_errors`), ``wire_law``, ``series`` (the native
-        wire along the run plus ``tip`` (T, 3) and ``sway_deg`` (T,) and the ``root`` (T, 3)
-        position), ``statistics`` (:func:`wire_statistics`).
+        (:func:`validate.stages.scenario_runs.trajectory_errors`), ``wire_law``, ``series``
+        (the native wire along the run plus ``tip`` (T, 3) and ``sway_deg`` (T,) and the
+        ``root`` (T, 3) position), ``statistics`` (:func:`wire_statistics`).
     """
     from bgcrane.numerics.integrators import integrate
     from bgcrane.scenarios import get_scenario
 
     from ..engines.vessel_backend import VesselRig
-    from .rollouts import engine_law, trajectory_errors
+    from .scenario_runs import engine_law, trajectory_errors
 
     s = get_scenario(scenario) if isinstance(scenario, str) else scenario
     law = engine_law(s) if wire_semantics is None else wire_semantics
@@ -143,12 +143,12 @@ def _kernel_rollout(s, law: str, vessel):
 
 def prepare_kernels() -> float:
     """Build the vessel scenarios' kernels in this process: the rollout's, and the hold
-    controller's MuJoCo's loop calls (:func:`validate.stages.rollouts.mujoco_controller`).
+    controller's MuJoCo's loop calls (:func:`validate.stages.scenario_runs.mujoco_controller`).
     The runner calls it before its workers fork, so that the two scenario jobs do not both
     compile them. Returns the seconds it took (0 without numba)."""
     from bgcrane.scenarios import VESSEL_SCENARIOS, get_scenario
 
-    from .rollouts import engine_law, mujoco_controller
+    from .scenario_runs import engine_law, mujoco_controller
 
     if not compiled_path_available():
         return 0.0
@@ -190,7 +190,7 @@ def vessel_long_compare(scenario, *, dt: float, wire_semantics: str | None = Non
     from bgcrane.sea.vessel import MotionTable
 
     from ..engines.vessel_backend import VesselRig
-    from .rollouts import engine_law, mujoco_controller, trajectory_errors
+    from .scenario_runs import engine_law, mujoco_controller, trajectory_errors
 
     s = get_scenario(scenario) if isinstance(scenario, str) else scenario
     law = engine_law(s) if wire_semantics is None else wire_semantics
@@ -489,7 +489,7 @@ def vessel_view(run, s, res: dict, fallback: Figure | None, fig_dir: Path) -> Se
     """The vessel scenario's interactive 3-D replay: the crane native solid, MuJoCo ghosted,
     on the moving deck over the sea's mean surface."""
     from ..report.view3d import LICENSE_FILE, license_text
-    from .rollout import record_view
+    from .trajectories import record_view
 
     name = s.name
     sid = f"{slug(run.name)}-{slug(name)}-3d"
@@ -524,7 +524,7 @@ def vessel_stage(run, model, opts, fig_dir: Path | None, *, scenarios=None) -> N
     """
     from bgcrane.scenarios import VESSEL_SCENARIOS, get_scenario
 
-    from .rollout import measured_conditions
+    from .trajectories import measured_conditions
 
     if not (run.shipped and run.name == "crane") or run.mjcf is None:
         return

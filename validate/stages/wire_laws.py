@@ -72,12 +72,12 @@ def wire_law_runs(scenario, *, method: str, dt: float, known: dict | None = None
         known: law → a native trajectory of this scenario already run with that law (reused).
 
     Returns:
-        dict law → (trajectory of :func:`validate.stages.rollouts.run_native`, wire series,
+        dict law → (trajectory of :func:`validate.stages.scenario_runs.run_native`, wire series,
         :func:`law_metrics`).
     """
     from bgcrane.scenarios import get_scenario
 
-    from .rollouts import run_native
+    from .scenario_runs import run_native
 
     s = get_scenario(scenario) if isinstance(scenario, str) else scenario
     out = {}
