@@ -29,6 +29,7 @@ from bgcrane.hydraulics.drive import HydraulicCrane
 from bgcrane.hydraulics.kernel import resolve_backend, simulate
 from bgcrane.paths import data_path, package_dir, run_cache_dir
 from bgcrane.rigid.chain_system import ChainSystem
+from bgcrane.rigid.shipped import load
 from bgcrane.sea.vessel import IrregularSea, Mount, RegularMotion
 from bgcrane.sea.waves import RaoTable, load_rao_csv
 
@@ -100,8 +101,6 @@ class Scenario:
             dynamics: ``'closed_form'`` or ``'model'``; see
             :data:`bgcrane.rigid.chain_system.DYNAMICS`.
         """
-        from bgcrane import load
-
         model = load(self.model)
         if self.payload:
             return CraneSystem(

@@ -70,7 +70,7 @@ def test_the_viewer_is_package_data():
 
 
 def test_the_data_is_found_through_one_function():
-    """bgcrane.data_dir is the shipped folder (models/ here, an editable install), and each
+    """bgcrane.paths.data_dir is the shipped folder (models/ here, an editable install), and each
     reader of a shipped file asks it: no module computes the folder from its own path."""
     assert data_dir() == bgcrane.MODELS_DIR == ROOT / "models"
     assert data_path("urdf", "crane.urdf") == bgcrane.model_path("crane")

@@ -17,6 +17,7 @@ from bgcrane.laws.wire import tension as wire_tension
 from bgcrane.rigid import closed_form as cf
 from bgcrane.rigid.chain_system import ClosedFormTerms, make_terms, solve_small
 from bgcrane.rigid.root_motion import cross3
+from bgcrane.rigid.shipped import load
 from bgcrane.sea.vessel import RegularMotion, motion_states
 
 __all__ = ["ACTUATORS", "WIRE_SEMANTICS", "CraneSystem"]
@@ -109,8 +110,6 @@ class CraneSystem:
         winch=None,
     ):
         if model is None:
-            from bgcrane import load
-
             model = load("crane")
         if model.dof != 3:
             raise InputError("model", "the three-joint crane", model.dof)

@@ -43,7 +43,6 @@ from typing import Any
 
 import numpy as np
 
-import bgcrane
 from bgcrane.bondgraph.core import (
     MSE,
     MSF,
@@ -59,6 +58,7 @@ from bgcrane.bondgraph.core import (
 from bgcrane.bondgraph.equations import Equation
 from bgcrane.errors import CausalityError, InputError
 from bgcrane.numerics.spatial import crf, crm
+from bgcrane.rigid.shipped import load
 
 __all__ = [
     "BASE_GRAPHS_BY_MODEL",
@@ -408,7 +408,7 @@ class MovingBaseICField(ICField):
 
 def _load(model: Any, name: str) -> Any:
     if model is None:
-        return bgcrane.load(name)
+        return load(name)
     return _check_model(model)
 
 

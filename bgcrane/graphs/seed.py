@@ -6,7 +6,6 @@ from typing import Any
 
 import numpy as np
 
-import bgcrane
 from bgcrane.bondgraph.core import (
     MSE,
     MSF,
@@ -30,6 +29,7 @@ from bgcrane.crane.winch import Winch
 from bgcrane.errors import CausalityError, InputError, ModelStructureError
 from bgcrane.io.equipment import load_equipment
 from bgcrane.laws.wire import WIRE_LAWS, check_law, damper_force
+from bgcrane.rigid.shipped import load
 
 #: How the wire behaves, as in bgcrane.crane.system: the laws of :mod:`bgcrane.laws.wire`.
 WIRE_SEMANTICS = WIRE_LAWS
@@ -53,7 +53,7 @@ __all__ = [
 
 def _load(model: Any, name: str) -> Any:
     if model is None:
-        return bgcrane.load(name)
+        return load(name)
     return model
 
 
