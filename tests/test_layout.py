@@ -48,6 +48,10 @@ def _imports(path: Path) -> list[tuple[str, int]]:
             else:
                 name = node.module or ""
             out.append((name, node.lineno))
+            for alias in node.names:  # ``from bgcrane.crane import rollout``: the module too
+                sub = ROOT.joinpath(*f"{name}.{alias.name}".split("."))
+                if sub.with_suffix(".py").is_file() or (sub / "__init__.py").is_file():
+                    out.append((f"{name}.{alias.name}", node.lineno))
         elif isinstance(node, ast.Import):
             out.extend((a.name, node.lineno) for a in node.names)
     return out
@@ -137,35 +141,113 @@ def test_bgcrane_has_no_import_cycle():
     assert _cycles(graph) == []
 
 
-def _documented_order() -> list[list[list[str]]]:
-    """ARCHITECTURE.md's order of bgcrane's modules: per chain (the package, bondgraph/), its
-    groups in order."""
+#: bgcrane's floors from the ground up (ARCHITECTURE.md draws them top down): a module may
+#: import its own folder and the floors below, never a floor above nor another folder of its
+#: own floor.
+FLOORS = (
+    ("errors",),
+    ("paths",),
+    ("numerics",),
+    ("io", "laws"),
+    ("rigid",),
+    ("bondgraph",),
+    ("sea",),
+    ("crane",),
+    ("control",),
+    ("hydraulics",),
+    ("graphs",),
+    ("scenarios",),
+    ("offshore",),
+)
+
+
+def _room(module: str) -> str | None:
+    """The floor's folder (or module) of a bgcrane module: ``bgcrane.crane.system`` → crane."""
+    parts = module.split(".")
+    return parts[1] if parts[0] == "bgcrane" and len(parts) > 1 else None
+
+
+def _against_the_floors(edges: dict[str, set[str]]) -> list[str]:
+    """Every import of ``edges`` (module → the modules it imports) that goes up a floor, to
+    another folder of the same floor, or to the package's root."""
+    floor = {room: i for i, rooms in enumerate(FLOORS) for room in rooms}
+    bad = []
+    for mod, targets in sorted(edges.items()):
+        mine = _room(mod)
+        for t in sorted(targets):
+            if t == "bgcrane":
+                bad.append(f"{mod} imports the package's root")
+                continue
+            theirs = _room(t)
+            if theirs is None or theirs == mine:
+                continue
+            if theirs not in floor or mine not in floor:
+                bad.append(f"{mod} -> {t}: {theirs if theirs not in floor else mine} on no floor")
+            elif floor[theirs] >= floor[mine]:
+                bad.append(f"{mod} imports {t}, on floor {floor[theirs]} (its own: {floor[mine]})")
+    return bad
+
+
+def _bgcrane_edges() -> dict[str, set[str]]:
+    out = {}
+    for path in sorted((ROOT / "bgcrane").rglob("*.py")):
+        rel = path.relative_to(ROOT).with_suffix("")
+        if rel.parts == ("bgcrane", "__init__"):
+            continue  # the root re-exports the public names: it stands above every floor
+        mod = ".".join(rel.parts[:-1] if rel.name == "__init__" else rel.parts)
+        out[mod] = {name for name, _ in _imports(path)}
+    return out
+
+
+def test_each_floor_imports_only_the_floors_below_it():
+    """bgcrane's folders are its layers (issue 42): no import goes up, sideways or to the root,
+    inside functions included; every folder and top-level module is on a floor."""
+    rooms = {p.stem for p in (ROOT / "bgcrane").iterdir() if p.suffix == ".py" or p.is_dir()}
+    rooms -= {"__init__", "__pycache__"}
+    assert rooms == {r for f in FLOORS for r in f}
+    edges = _bgcrane_edges()
+    assert "bgcrane.numerics.codegen" in edges["bgcrane.rigid.kernels"]  # the graph is read
+    assert _against_the_floors(edges) == []
+
+
+def test_an_upward_or_sideways_import_is_caught():
+    """The floor check on planted imports: up (the rigid core importing the crane), sideways
+    (I/O importing a law), the root, and a legal one."""
+    planted = {
+        "bgcrane.rigid.model": {"bgcrane.crane.system"},
+        "bgcrane.io.urdf": {"bgcrane.laws.wire"},
+        "bgcrane.scenarios": {"bgcrane"},
+        "bgcrane.crane.system": {"bgcrane.rigid.model", "bgcrane.crane.winch", "numpy"},
+    }
+    bad = _against_the_floors(planted)
+    assert len(bad) == 3, bad
+    assert any("bgcrane.rigid.model imports bgcrane.crane.system" in b for b in bad)
+    edges = _bgcrane_edges()
+    edges["bgcrane.numerics.spatial"] = {"bgcrane.offshore.operability"}
+    assert len(_against_the_floors(edges)) == 1
+
+
+def test_architecture_md_draws_the_floors():
+    """ARCHITECTURE.md's drawing of bgcrane: the floors top down in the order of FLOORS, each
+    folder with every module it holds."""
     text = (ROOT / "ARCHITECTURE.md").read_text(encoding="utf-8")
-    block = text.split("```text\n", 1)[1].split("```", 1)[0]
-    main, bond = block.split("validate/", 1)[0].replace("bgcrane/", "", 1).split("bondgraph/:")
-
-    def groups(chain: str, prefix: str) -> list[list[str]]:
-        chain = re.sub(r"\([^)]*\)", "", chain)
-        return [[prefix + n.strip() for n in g.split(",") if n.strip()] for g in chain.split("→")]
-
-    return [groups(main, "bgcrane."), groups(bond, "bgcrane.bondgraph.")]
-
-
-def test_architecture_md_gives_bgcranes_import_order():
-    """Every bgcrane module is in ARCHITECTURE.md's order, and imports only modules of earlier
-    groups of its chain."""
-    graph = _module_graph("bgcrane")
-    chains = _documented_order()
-    rank = {m: (c, i) for c, chain in enumerate(chains) for i, g in enumerate(chain) for m in g}
-    modules = {m for m in graph if not (ROOT / m.replace(".", "/")).is_dir()}
-    assert modules == set(rank), (modules - set(rank), set(rank) - modules)
-    bad = [
-        f"{m} imports {d}"
-        for m in modules
-        for d in graph[m]
-        if d in rank and rank[d][0] == rank[m][0] and rank[d][1] >= rank[m][1]
-    ]
-    assert not bad, bad
+    block = text.split("```text\nbgcrane/\n", 1)[1].split("validate/", 1)[0]
+    rows, current = [], None
+    for line in block.splitlines():
+        head = line[:15].strip()
+        if head:
+            current = [r.strip("/") for r in head.split()]
+            rows.append((current, line[15:]))
+        elif current:
+            rows[-1] = (current, rows[-1][1] + " " + line[15:])
+    assert [tuple(r) for r, _ in rows] == list(reversed(FLOORS))
+    for rooms, words in rows:
+        for room in rooms:
+            folder = ROOT / "bgcrane" / room
+            if folder.is_dir():
+                for module in folder.glob("*.py"):
+                    if module.stem != "__init__":
+                        assert re.search(rf"\b{module.stem}\b", words), (room, module.stem)
 
 
 def test_causality_comes_before_the_equations():
