@@ -38,7 +38,7 @@ TOL = {
     # could accumulate to ~1e-13 (seen: 1e-16); 1e-11 of the state's size [rad, m].
     "rollout_vs_integrate": 1e-11,
     # Native RK4 against MuJoCo's RK4 at 1 ms over 10 s: the harness's open-loop bounds
-    # (validate/tolerances.py "trajectory" and "payload", 1e-8 rad and 1e-8 m, the MuJoCo
+    # (validate/results/tolerances.py "trajectory" and "payload", 1e-8 rad and 1e-8 m, the MuJoCo
     # issue's), read below. The same equations, stages and held controls, so round-off only,
     # grown by the swinging payload whose wire goes slack and snaps taut (seen: 1e-11 rad and
     # 1.2e-11 m here, 1e-9 over 256 such states; 3e-12 rad for the bare crane).

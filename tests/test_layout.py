@@ -4,6 +4,7 @@ and no module is left importable at a path it left."""
 from __future__ import annotations
 
 import ast
+import importlib
 import re
 import subprocess
 import sys
@@ -367,3 +368,39 @@ def test_a_dotted_path_to_a_moved_module_is_caught():
     assert not _resolves("bgcrane", ["model", "NoSuchName"])
     assert _resolves("validate", ["engines", "probes", "probe_free_joint"])
     assert _resolves("bgcrane", ["Model"])
+
+
+def test_the_readme_says_where_each_public_name_lives():
+    """Every name of ``bgcrane.__all__`` is in the README's Public API table, with the module
+    that defines it (issue 42: module paths move, the names stay)."""
+    import inspect
+
+    import bgcrane
+
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    table = text.split("and where each lives:", 1)[1].split("\n\n", 2)[1]
+    rows = {}
+    for line in table.splitlines()[2:]:
+        names, module = line.strip("|").split("|")
+        rows.update({n: module.strip(" `") for n in re.findall(r"`(\w+)`", names)})
+    public = [n for n in bgcrane.__all__ if n != "__version__"]
+    assert sorted(rows) == sorted(public)
+    for name in public:
+        obj = getattr(bgcrane, name)
+        if inspect.isclass(obj) or inspect.isfunction(obj):
+            assert obj.__module__ == rows[name], name
+        else:
+            assert name in vars(importlib.import_module(rows[name])), name
+
+
+def test_every_file_path_written_names_a_file():
+    """As the dotted paths: a ``bgcrane/….py`` (or validate, tests, tools, benchmarks) path
+    the code and documents write names a file that exists."""
+    written = re.compile(r"(?<![\w/.-])((?:bgcrane|validate|tests|tools|benchmarks)/[\w/]+\.py)\b")
+    bad = []
+    for path in _tracked_text_files():
+        for n, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
+            for m in written.finditer(line):
+                if not (ROOT / m.group(1)).is_file():
+                    bad.append(f"{path.relative_to(ROOT)}:{n}: {m.group(1)}")
+    assert not bad, "\n".join(bad)

@@ -17,7 +17,7 @@ from .conftest import SHIPPED
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 
-#: The shipped bound of the moving-base comparison (validate/tolerances.py, "moving_base").
+#: The shipped bound of the moving-base comparison (validate/results/tolerances.py, "moving_base").
 BOUND = tolerance("moving_base").shipped
 
 

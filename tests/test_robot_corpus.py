@@ -4,8 +4,8 @@ through every static check against Pinocchio.
 
 Measured on these files (200 states, seed 0): every quantity within 1.1e-13 of Pinocchio's,
 relative (kinova's aba, cond(M) up to 1.9e4; talos_reduced, 32 joints: 6.1e-14); the checks'
-own bound is the general 1e-10 (validate/tolerances.py, "static"), which holds for cond(M) up
-to ~1e5.
+own bound is the general 1e-10 (validate/results/tolerances.py, "static"), which holds for cond(M)
+up to ~1e5.
 """
 
 from __future__ import annotations

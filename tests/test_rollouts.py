@@ -13,10 +13,10 @@ from validate.stages.trajectories import budget_key
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 
-#: Tolerances: the harness's own (validate/tolerances.py, each with its reason there), so that
-#: the suite and the report judge by one table; plus one that only the tests use.
+#: Tolerances: the harness's own (validate/results/tolerances.py, each with its reason there), so
+#: that the suite and the report judge by one table; plus one that only the tests use.
 TOL = {
-    # The shipped bounds: measured errors times a stated margin (validate/tolerances.py).
+    # The shipped bounds: measured errors times a stated margin (validate/results/tolerances.py).
     "joint_rad": tolerance("trajectory").shipped,
     "lift_joint_rad": tolerance("trajectory_lift").shipped,
     "lift_payload_m": tolerance("payload").shipped,

@@ -50,7 +50,7 @@ def _skip_if_left_out(results, model_name, label) -> None:
 @pytest.mark.parametrize("quantity", QUANTITIES)
 def test_quantity_matches_pinocchio(static_results, model_name, quantity):
     """Each native quantity equals Pinocchio's over 1000 states, within the shipped bound
-    derived from the measured round-off (validate/tolerances.py: 100 x 1.04e-14)."""
+    derived from the measured round-off (validate/results/tolerances.py: 100 x 1.04e-14)."""
     _skip_if_left_out(static_results[model_name], model_name, quantity)
     r = _find(
         static_results[model_name],

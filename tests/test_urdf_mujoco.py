@@ -1,5 +1,6 @@
 """MuJoCo from the URDF alone: without --mjcf, validate compiles the URDF with MuJoCo's own
-URDF import (validate/urdf_mujoco.py) and compares geometry and free motion as with an MJCF."""
+URDF import (validate/engines/urdf_mujoco.py) and compares geometry and free motion as with an
+MJCF."""
 
 from __future__ import annotations
 

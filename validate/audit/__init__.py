@@ -13,8 +13,7 @@ correction when it disagrees (:mod:`.search`); :mod:`.consequences` simulates wh
 equation of motion does beside the engines; :mod:`.section` is the report's section and
 :mod:`.cli` the command.
 
-The names below are the package's public interface (and were those of the single module
-``validate/audit.py`` that this package replaces).
+The names below are what the package exports.
 """
 
 from .cases import SYSTEM_MODELS, build_cases
