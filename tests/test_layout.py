@@ -404,3 +404,19 @@ def test_every_file_path_written_names_a_file():
                 if not (ROOT / m.group(1)).is_file():
                     bad.append(f"{path.relative_to(ROOT)}:{n}: {m.group(1)}")
     assert not bad, "\n".join(bad)
+
+
+def test_every_from_import_written_names_what_it_imports():
+    """``from bgcrane.<module> import <name>`` as the documents and the code's strings write it (a
+    child process's ``-c`` program, an example): each name is bound by that module."""
+    written = re.compile(r"from ((?:bgcrane|validate)(?:\.\w+)*) import ([\w ,]+)")
+    bad = []
+    for path in _tracked_text_files():
+        for n, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
+            for m in written.finditer(line):
+                top, *rest = m.group(1).split(".")
+                for part in m.group(2).split(","):
+                    name = part.split(" as ")[0].strip()
+                    if name and name != "as" and not _resolves(top, [*rest, name]):
+                        bad.append(f"{path.relative_to(ROOT)}:{n}: {m.group(1)}.{name}")
+    assert not bad, "\n".join(bad)

@@ -507,7 +507,7 @@ def test_a_seas_motion_does_not_depend_on_blas_threads():
     worker, which sets OPENBLAS_NUM_THREADS=1) and on all: the same bits (they differed when
     the sum over components was a BLAS product)."""
     code = (
-        "import hashlib; from bgcrane.control.ahc import ahc_case; "
+        "import hashlib; from bgcrane.offshore.heave import ahc_case; "
         "c = ahc_case(3.0, 10.0, duration_s=120.0, seed=12345); "
         "print(hashlib.sha256(c.system.vessel.coefficients.tobytes()).hexdigest())"
     )
