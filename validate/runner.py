@@ -5,6 +5,7 @@ fixed order so that the results do not depend on how many."""
 from __future__ import annotations
 
 import functools
+import multiprocessing
 import os
 import sys
 import threading
@@ -15,9 +16,22 @@ from pathlib import Path
 import numpy as np
 
 from bgcrane.errors import BgcraneError
+from bgcrane.scenarios import VESSEL_SCENARIOS, hydraulic_lift_run
 
+from .audit.section import run_report_audit
 from .report.html import Paragraph, Section
 from .results.model_run import ModelRun, RunOptions
+from .stages.ahc import ahc_stage
+from .stages.floating import floating_geometry_stage, floating_rollout_stage
+from .stages.fmu_import import fmu_stage
+from .stages.geometry import cylinder_stage, geometry_stage
+from .stages.hydraulics import hydraulic_stage
+from .stages.inertia import inertia_stage
+from .stages.loops import loops_stage
+from .stages.performance import performance_stage
+from .stages.speed_accuracy import speed_accuracy_stage
+from .stages.trajectories import model_scenarios, rollout_stage
+from .stages.vessel import prepare_kernels, vessel_stage
 
 __all__ = ["ModelRun", "RunOptions", "run_all"]
 
@@ -40,77 +54,62 @@ def bond_graph_stage(run: ModelRun, model, opts: RunOptions, fig_dir: Path | Non
 
 #: The stages, in order; each takes (run, model, options, figure folder or None).
 def _rollouts(run, model, opts, fig_dir, scenarios=None):
-    from .stages.trajectories import rollout_stage
 
     if getattr(model, "floating", False):
-        from .stages.floating import floating_rollout_stage
-
         floating_rollout_stage(run, model, opts, fig_dir)
         return
     rollout_stage(run, model, opts, fig_dir, scenarios=scenarios)
 
 
 def _geometry(run, model, opts, fig_dir):
-    from .stages.geometry import geometry_stage
 
     if getattr(model, "floating", False):
-        from .stages.floating import floating_geometry_stage
-
         floating_geometry_stage(run, model, opts, fig_dir)
         return
     geometry_stage(run, model, opts, fig_dir)
 
 
 def _cylinders(run, model, opts, fig_dir):
-    from .stages.geometry import cylinder_stage
 
     cylinder_stage(run, model, opts, fig_dir)
 
 
 def _speed_accuracy(run, model, opts, fig_dir):
-    from .stages.speed_accuracy import speed_accuracy_stage
 
     speed_accuracy_stage(run, model, opts, fig_dir)
 
 
 def _vessel(run, model, opts, fig_dir, scenarios=None):
-    from .stages.vessel import vessel_stage
 
     vessel_stage(run, model, opts, fig_dir, scenarios=scenarios)
 
 
 def _ahc(run, model, opts, fig_dir):
-    from .stages.ahc import ahc_stage
 
     ahc_stage(run, model, opts, fig_dir)
 
 
 def _hydraulics(run, model, opts, fig_dir):
-    from .stages.hydraulics import hydraulic_stage
 
     hydraulic_stage(run, model, opts, fig_dir)
 
 
 def _performance(run, model, opts, fig_dir):
-    from .stages.performance import performance_stage
 
     performance_stage(run, model, opts, fig_dir)
 
 
 def _inertia(run, model, opts, fig_dir):
-    from .stages.inertia import inertia_stage
 
     inertia_stage(run, model, opts, fig_dir)
 
 
 def _loops(run, model, opts, fig_dir):
-    from .stages.loops import loops_stage
 
     loops_stage(run, model, opts, fig_dir)
 
 
 def _fmu(run, model, opts, fig_dir):
-    from .stages.fmu_import import fmu_stage
 
     fmu_stage(run, model, opts, fig_dir)
 
@@ -203,7 +202,6 @@ _AUDIT_COST_S = 6.0
 
 def _jobs_for(targets, opts: RunOptions) -> list[tuple]:
     """Independent pieces of work: (target index, stage, scenario or None, cost estimate)."""
-    from .stages.trajectories import model_scenarios
 
     jobs = []
     for i, (model, mjcf, shipped) in enumerate(targets):
@@ -221,8 +219,6 @@ def _jobs_for(targets, opts: RunOptions) -> list[tuple]:
                 for sc in model_scenarios(model.name):
                     jobs.append((i, name, sc, _SCENARIO_COST_S.get(sc, 1.0)))
             elif name == "vessel" and _vessel_pieces(model, mjcf, shipped, opts):
-                from bgcrane.scenarios import VESSEL_SCENARIOS
-
                 for sc in VESSEL_SCENARIOS:
                     jobs.append((i, name, sc, _SCENARIO_COST_S.get(sc, 1.0)))
             else:
@@ -262,8 +258,6 @@ def _run_job(job: tuple):
     i, name, scenario, _ = job
     targets, opts, fig_dir = (_JOB_CONTEXT[k] for k in ("targets", "opts", "fig_dir"))
     if name == "audit":
-        from .audit.section import run_report_audit
-
         rows, paths = run_report_audit(seed=opts.seed, folder=fig_dir)
         seconds = time.perf_counter() - start
         return job, (rows, paths, seconds), seconds
@@ -316,7 +310,6 @@ def _preload() -> None:
     import matplotlib.pyplot
     import mujoco  # noqa: F401
     import pinocchio  # noqa: F401
-    import scipy.integrate  # noqa: F401
 
 
 #: The jobs that read the hydraulic lift's run (bgcrane.scenarios.hydraulic_lift_run).
@@ -337,8 +330,6 @@ def shared_work(jobs, targets) -> dict[str, float]:
         if i >= 0
     )
     if needs:
-        from bgcrane.scenarios import hydraulic_lift_run
-
         start = time.perf_counter()
         hydraulic_lift_run()
         seconds["shared: hydraulic lift run"] = time.perf_counter() - start
@@ -350,8 +341,6 @@ def shared_work(jobs, targets) -> dict[str, float]:
         for i, name, scenario, _ in jobs
         if i >= 0
     ):
-        from .stages.vessel import prepare_kernels
-
         start = time.perf_counter()
         prepare_kernels()
         seconds["shared: vessel kernels"] = time.perf_counter() - start
@@ -582,8 +571,6 @@ def run_all(targets, opts: RunOptions, fig_dir: Path | None, *, audit: bool):
                 done.append(_run_job(j))
                 progress.done(j, done[-1][2], failed=_failed(done[-1][1]))
     else:
-        import multiprocessing
-
         _preload()
         # fork: the workers inherit the loaded models and the imported engines (each would
         # otherwise import them again, ~1-2 s); heaviest pieces first for balance.

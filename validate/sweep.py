@@ -20,19 +20,31 @@ spec write identical bytes), and ``OUT/report.html`` the operability diagrams.
 
 from __future__ import annotations
 
+import argparse
+import datetime as dt
+import importlib.util
 import json
+import logging
 import math
 import os
 import re
 import shutil
 import signal
+import socket
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from bgcrane.errors import BgcraneError, EngineError, ReportError
+from bgcrane.errors import BgcraneError, EngineError, InputError, NumericalError, ReportError
+from bgcrane.offshore.operability import _rollout_for, case_seed, run_case
+
+from .options import positive_int
+from .report.html import Section
+from .report.sweep import write_report
+from .report.view3d import LICENSE_FILE, license_text
+from .stages.vessel import vessel_scene_view
 
 __all__ = [
     "SCHEDULER_ENV",
@@ -111,10 +123,6 @@ def run_batch(spec_json: str, lo: int, hi: int) -> dict:
         dict: ``lo``, ``hi``, ``values`` (name -> list, :func:`variables` and
         :data:`TIMING`), ``errors`` ([index, message] of failed cases), ``host``, ``pid``.
     """
-    import socket
-
-    from bgcrane.errors import NumericalError
-    from bgcrane.offshore.operability import case_seed, run_case
 
     spec = _spec_from_json(spec_json)
     names = [*variables(spec), *TIMING]
@@ -336,7 +344,6 @@ def check_scheduler(address: str) -> str:
     Raises:
         InputError: naming ``--scheduler`` and the address.
     """
-    from bgcrane.errors import InputError
 
     m = _ADDRESS.fullmatch(address) if isinstance(address, str) else None
     if address != INLINE and not (m and 1 <= int(m["port"]) <= 65535):
@@ -349,7 +356,6 @@ def check_scheduler(address: str) -> str:
 def _client(scheduler: str | None, workers: int | None):
     """(client, cluster or None): a LocalCluster of ``workers`` single-threaded processes,
     or a client of the scheduler at the address (EngineError if it does not answer)."""
-    import logging
 
     from distributed import Client, LocalCluster
 
@@ -411,7 +417,6 @@ class _Progress:
 
 def _require(modules) -> None:
     """EngineError naming the extra when one of the sweep's libraries is not installed."""
-    import importlib.util
 
     missing = [m for m in modules if importlib.util.find_spec(m) is None]
     if missing:
@@ -424,7 +429,6 @@ def _require(modules) -> None:
 
 def default_out(spec) -> Path:
     """``reports/sweep-<name>-<UTC date and time>``."""
-    import datetime as dt
 
     stamp = dt.datetime.now(dt.UTC).strftime("%Y%m%d-%H%M%S")
     return Path("reports") / f"sweep-{spec.name}-{stamp}"
@@ -579,8 +583,6 @@ def run_sweep(
         shutil.rmtree(out / RESULTS, ignore_errors=True)
         os.replace(tmp, out / RESULTS)
         if report:
-            from .report.sweep import write_report
-
             extra = []
             if view is not None:
                 section, info = case_view(spec, view, out)
@@ -606,7 +608,6 @@ def view_case(spec, value) -> int:
     Raises:
         InputError: not an integer index of one of the study's cases.
     """
-    from bgcrane.errors import InputError
 
     try:
         index = int(str(value), 10)
@@ -628,11 +629,6 @@ def case_view(spec, index: int, out: Path):
         the section and the view's numbers (frames, display error, bytes; None when the
         viewer library is not built: the section says so).
     """
-    from bgcrane.offshore.operability import _rollout_for
-
-    from .report.html import Section
-    from .report.view3d import LICENSE_FILE, license_text
-    from .stages.vessel import vessel_scene_view
 
     case = spec.case(index)
     c, roll, _ = _rollout_for(spec, case)
@@ -659,9 +655,6 @@ def main_sweep(argv: list[str]) -> int:
     store and the report), 2 on bad input (nothing written) or a cluster that stopped
     answering mid-sweep, 130 when interrupted (in both the finished cases are kept;
     ``--resume`` runs the rest)."""
-    import argparse
-
-    from .options import positive_int
 
     p = argparse.ArgumentParser(
         prog="validate sweep",

@@ -13,10 +13,16 @@ from collections.abc import Sequence
 
 import numpy as np
 
+import bgcrane
+from bgcrane.crane.cylinders import transformer_matrix
+from bgcrane.io.equipment import load_equipment
 from bgcrane.io.seed_published import (
     FORMULAS,
 )
 
+from ..engines.mujoco_backend import MujocoSystem
+from ..engines.mujoco_backend import load_model as load_mjcf
+from ..engines.pinocchio_backend import PinocchioModel
 from .search import Case
 
 __all__ = ["SYSTEM_MODELS", "build_cases"]
@@ -47,9 +53,6 @@ class _System:
     """Samples of one multibody model with its native and Pinocchio quantities."""
 
     def __init__(self, name: str, samples: int, rng: np.random.Generator):
-        import bgcrane
-
-        from ..engines.pinocchio_backend import PinocchioModel
 
         self.name = name
         self.model = bgcrane.load(name)
@@ -329,11 +332,6 @@ def _crane_geometry(model, equipment):
 
 
 def _crane_cases(sys_: _System) -> dict[str, Case]:
-    from bgcrane.crane.cylinders import transformer_matrix
-    from bgcrane.io.equipment import load_equipment
-
-    from ..engines.mujoco_backend import MujocoSystem
-    from ..engines.mujoco_backend import load_model as load_mjcf
 
     model = sys_.model
     chain = model.chain
@@ -525,12 +523,6 @@ def _crane_cases(sys_: _System) -> dict[str, Case]:
 
 def _wire_cases(samples: int, rng: np.random.Generator) -> dict[str, Case]:
     import mujoco
-
-    import bgcrane
-    from bgcrane.io.equipment import load_equipment
-
-    from ..engines.mujoco_backend import MujocoSystem
-    from ..engines.mujoco_backend import load_model as load_mjcf
 
     eq = load_equipment()
     wire, payload = eq.wire, eq.payload

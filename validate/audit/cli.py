@@ -10,6 +10,8 @@ from pathlib import Path
 
 from bgcrane.errors import BgcraneError, InputError
 
+from ..results.atomic import _refuse_existing, write_dir_atomically, write_file_atomically
+from .formula_file import robot_inertia
 from .search import JSON_KEYS, _fmt
 
 __all__ = ["format_table", "main_audit"]
@@ -77,7 +79,6 @@ def main_audit(argv: Sequence[str] | None = None) -> int:
     if args.out and not args.formulas:
         print("validate audit: error: --out goes with --formulas", file=sys.stderr)
         return 2
-    from ..results.atomic import _refuse_existing, write_dir_atomically, write_file_atomically
 
     try:
         if args.json:  # refuse before the work: an earlier file is never replaced unasked
@@ -116,7 +117,6 @@ def main_audit(argv: Sequence[str] | None = None) -> int:
             print(f"{head}  {r['explanation']}")
             if r["corrected"]:
                 print(f"{'':<16} corrected: {r['corrected']}")
-        from .formula_file import robot_inertia
 
         lines, _, impossible = robot_inertia(ff)
         for line in lines:

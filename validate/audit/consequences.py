@@ -8,6 +8,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
+from scipy.integrate import solve_ivp
 
 from bgcrane.errors import BgcraneError, ReportError
 from bgcrane.io.seed_published import (
@@ -16,6 +17,7 @@ from bgcrane.io.seed_published import (
     evaluate_expression,
 )
 
+from ..engines.mujoco_backend import simulate
 from .cases import _System, _trig
 
 __all__ = [
@@ -161,9 +163,6 @@ def simulate_consequence(
         dict with ``t``, ``printed``, ``pinocchio``, ``mujoco`` (each (steps, n) joint angles;
         ``printed`` stops where it diverges), or None when the formula cannot be simulated.
     """
-    from scipy.integrate import solve_ivp
-
-    from ..engines.mujoco_backend import simulate
 
     f = FORMULAS[formula_id]
     rng = np.random.default_rng(0)

@@ -34,15 +34,40 @@ from __future__ import annotations
 import ast
 import functools
 import itertools
+import json
 import math
 import re
+import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+import bgcrane
 from bgcrane.errors import BgcraneError, ModelFileError
+from bgcrane.io.seed_published import (
+    FORMULAS,
+    HELPERS,
+    Formula,
+    FormulaOverflowError,
+    as_floats,
+    evaluate_expression,
+)
+from bgcrane.io.tomlfile import read_toml
+from bgcrane.io.urdf import parse_xml_safely
+from bgcrane.numerics.integrators import rk4_step
+from bgcrane.numerics.spatial import axis_rotation, spatial_inertia_world
+from bgcrane.rigid.plausibility import check_urdf
+
+from ..engines import mujoco_backend as mb
+from ..engines.pinocchio_backend import PinocchioModel
+from ..engines.urdf_mujoco import derive
+from ..report.figures import plt, save
+from ..report.html import Figure, Paragraph, Section, Table, render_html
+from .latex import LatexError, parse_latex, to_latex
+from .mathsvg import render_math
+from .search import Case, _error, judge
 
 __all__ = [
     "FormulaFile",
@@ -215,8 +240,6 @@ def load_formula_file(path: str | Path) -> FormulaFile:
         ModelFileError: the file is missing, not TOML, lacks a key, has a wrong type, names a
             robot file that does not load, or its coordinates do not match the joints.
     """
-    import bgcrane
-    from bgcrane.io.tomlfile import read_toml
 
     path = Path(path)
     data = read_toml(path, "formula file")
@@ -354,8 +377,6 @@ def seed_file_ids(path: str | Path) -> set[str] | None:
     Raises:
         ModelFileError: the file cannot be read, or names a formula the seed does not print.
     """
-    from bgcrane.io.seed_published import FORMULAS
-    from bgcrane.io.tomlfile import read_toml
 
     path = Path(path)
     data = read_toml(path, "formula file")
@@ -413,8 +434,6 @@ def _read_formula(name, quantity, source, text, model, names, path=None) -> User
         f.problem = "tau[i] needs the accelerations: give coordinates.qdd"
         return f
     if source == "latex":
-        from .latex import LatexError, parse_latex
-
         try:
             parsed = parse_latex(text)
         except LatexError as exc:
@@ -449,8 +468,6 @@ def _read_formula(name, quantity, source, text, model, names, path=None) -> User
 def _urdf_tables(urdf: Path):
     """Raw URDF values: link → (mass, com xyz, inertia 3×3 about the COM in link axes); joint →
     (origin xyz, rpy, axis)."""
-    from bgcrane.io.urdf import parse_xml_safely
-    from bgcrane.numerics.spatial import axis_rotation
 
     root, _ = parse_xml_safely(urdf)
 
@@ -551,7 +568,6 @@ def bind(ff: FormulaFile, q, qd, qdd):
     """Every name's value and unit at the states: (values, units, problems), values arrays of
     shape (S,) or floats, units (kg, m, s) exponents or None (unknown), problems name →
     why the name has no value."""
-    from bgcrane.io.seed_published import HELPERS, FormulaOverflowError, as_floats
 
     links, joints = _urdf_tables(ff.urdf)
     values: dict[str, object] = {}
@@ -737,7 +753,6 @@ def expected_unit(quantity: str, model):
 def _references(ff: FormulaFile, q, qd, qdd, mjcf: str | None):
     """Every quantity at the states from Pinocchio, the native model and MuJoCo (None where
     it does not give it): name → dict engine → array (S, ...)."""
-    from ..engines.pinocchio_backend import PinocchioModel
 
     model = ff.model
     pin_model = PinocchioModel(model.urdf_path, model.joint_names)
@@ -763,8 +778,6 @@ def _references(ff: FormulaFile, q, qd, qdd, mjcf: str | None):
         }
     if mjcf is not None:
         import mujoco
-
-        from ..engines import mujoco_backend as mb
 
         system = mb.MujocoSystem.from_model(mb.load_model(mjcf))
         mm, dd = system.model, system.data
@@ -822,7 +835,6 @@ def _select(refs: dict, quantity: str):
 def _body_terms(ff: FormulaFile, q, qd, qdd, quantity):
     """The model's own terms the search may add: each link's translational and rotational
     share of M, T, V, g and τ (native model, per body), name → (values, description)."""
-    from bgcrane.numerics.spatial import spatial_inertia_world
 
     m = _QUANTITY.match(quantity)
     what = m["whole"] or m["energy"] or m["mat"] or m["vec"]
@@ -901,9 +913,6 @@ def audit_formulas(
         formula in the user's notation: LaTeX for a LaTeX formula), ``units`` (the dimensional
         finding, or None), ``references`` (error against each engine).
     """
-    from bgcrane.io.seed_published import Formula
-
-    from .search import Case, _error, judge
 
     model = ff.model
     rng = np.random.default_rng(seed)
@@ -1015,8 +1024,6 @@ def audit_formulas(
         if outcome.corrected_expr:
             fixed = ast.unparse(ast.parse(outcome.corrected_expr, mode="eval"))
             if f.source == "latex":
-                from .latex import to_latex
-
                 names = dict(f.names)
                 names.update(
                     {k: r"\mathrm{" + k.strip("_").replace("_", r"\_") + "}" for k in extra}
@@ -1042,9 +1049,6 @@ def _names(expr: str) -> set[str]:
 
 def _mujoco_copy(ff: FormulaFile) -> str | None:
     """MuJoCo's import of the robot file (a temporary copy), or None when it refuses it."""
-    import tempfile
-
-    from ..engines.urdf_mujoco import derive
 
     folder = Path(tempfile.mkdtemp(prefix="bgcrane-formulas-"))
     target = folder / f"{ff.urdf.stem}.mujoco.urdf"
@@ -1084,7 +1088,6 @@ def equations_of_motion(ff: FormulaFile):
     g = [by_q.get(f"g[{i + 1}]") for i in range(n)]
     if None in g or (None in cqd and None in c.values()):
         return None
-    from bgcrane.io.seed_published import evaluate_expression
 
     def qdd(q, v):
         values, _, _ = bind(ff, q[None], v[None], np.zeros((1, n)))
@@ -1122,9 +1125,6 @@ def simulate_eom(ff: FormulaFile):
     at :data:`EOM_DT_S` for :data:`EOM_DURATION_S` from 0.3 rad (0.1 m) on every joint, at
     rest; None when the file has no complete equations. Returns dict t, formulas (stops where
     it diverges), pinocchio, each (steps, n)."""
-    from bgcrane.numerics.integrators import rk4_step
-
-    from ..engines.pinocchio_backend import PinocchioModel
 
     rhs = equations_of_motion(ff)
     if rhs is None:
@@ -1157,7 +1157,6 @@ def simulate_eom(ff: FormulaFile):
 # ---------------------------------------------------------------------------- the report
 def _latex_of(row: dict, names: dict[str, str], corrected: bool = False) -> list[str]:
     """LaTeX lines for a formula (its entries, for a matrix); empty when none can be made."""
-    from .latex import to_latex
 
     if corrected:
         if not row["corrected"]:
@@ -1193,7 +1192,6 @@ def robot_inertia(ff: FormulaFile) -> tuple[list[str], list[list[object]], bool]
         (lines to print, table rows of the links that are not plausible, whether a link is
         unrealizable or impossible in its geometry: the audit then exits 1).
     """
-    from bgcrane.rigid.plausibility import check_urdf
 
     verdicts = check_urdf(ff.urdf)
     rows, bad = [], False
@@ -1218,10 +1216,6 @@ def write_formula_report(
     """The audit report (``--out``): index.html with every formula rendered as math (SVG files
     beside it), its verdict, error against each engine, dimensional finding and correction;
     results.json with the rows."""
-    import json
-
-    from ..report.html import Figure, Paragraph, Section, Table, render_html
-    from .mathsvg import render_math
 
     out.mkdir(parents=True, exist_ok=True)
     names_of = {f.name: f.names for f in ff.formulas}
@@ -1283,8 +1277,6 @@ def write_formula_report(
         sections.append(Section(f"f{k + 1}", f"{r['name']}: {r['quantity']}", blocks))
     sim = simulate_eom(ff)
     if sim is not None:
-        from ..report.figures import plt, save
-
         fig, ax = plt().subplots(figsize=(8, 3.6))
         for j in range(ff.model.dof):
             line = ax.plot(sim["t"][: len(sim["pinocchio"])], sim["pinocchio"][:, j],

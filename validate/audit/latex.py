@@ -23,6 +23,7 @@ next power (``\\sin\\theta_1``, ``\\sin^2\\theta_1``). ``\\cdot`` and ``\\times`
 
 from __future__ import annotations
 
+import ast
 import functools
 import re
 from dataclasses import dataclass, field
@@ -324,7 +325,6 @@ def parse_latex(text: str) -> ParsedLatex:
     text = text.strip().strip("$").strip()
     if not text:
         raise LatexError("the formula is empty")
-    import ast
 
     p = _Parser(text)
     expr = p.parse()
@@ -443,7 +443,6 @@ def _sympy_helpers() -> dict[str, object]:
 
 
 def _identifiers(expr: str) -> set[str]:
-    import ast
 
     return {n.id for n in ast.walk(ast.parse(expr, mode="eval")) if isinstance(n, ast.Name)} - {
         "sin",

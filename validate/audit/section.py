@@ -2,11 +2,26 @@
 
 from __future__ import annotations
 
+import ast
+import hashlib
+import json
+import os
 import re
+import shutil
+import tempfile
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
+from bgcrane.io.seed_published import FORMULAS, SECTION_TITLES, SECTIONS
+from bgcrane.paths import data_dir, run_cache_dir
+from bgcrane.scenarios import _inputs_digest
+
 from ..report.html import Figure, Heading, Image, Link, Paragraph, Section, Table
+from .consequences import audit_figures
+from .latex import to_latex
+from .mathsvg import plain_tex, render_math
 from .search import JSON_KEYS as AUDIT_KEYS
+from .seed import run_audit
 
 __all__ = [
     "AUDIT_KEYS",
@@ -27,11 +42,6 @@ def _digest(seed: int) -> str:
     the audit's and the engines' modules, every file under ``models/`` (the seed's formula
     files included), the versions of Pinocchio, MuJoCo and matplotlib (the references and the
     figures), the sample count and the seed."""
-    import hashlib
-    from importlib.metadata import PackageNotFoundError, version
-
-    from bgcrane.paths import data_dir
-    from bgcrane.scenarios import _inputs_digest
 
     root = Path(__file__).resolve().parents[2]
     h = hashlib.sha256(_inputs_digest().encode())
@@ -103,12 +113,6 @@ def audit_math(rows: list[dict], folder: Path, notes: dict[str, str]) -> list[Pa
     Returns:
         The files written (math.json last).
     """
-    import json
-
-    from bgcrane.io.seed_published import FORMULAS
-
-    from .latex import to_latex
-    from .mathsvg import plain_tex, render_math
 
     folder.mkdir(parents=True, exist_ok=True)
     written: dict[str, Path] = {}
@@ -143,7 +147,6 @@ def audit_math(rows: list[dict], folder: Path, notes: dict[str, str]) -> list[Pa
 
 
 def _identifiers(expr: str) -> set[str]:
-    import ast
 
     return {n.id for n in ast.walk(ast.parse(expr, mode="eval")) if isinstance(n, ast.Name)}
 
@@ -157,15 +160,6 @@ def run_report_audit(*, seed: int, folder: Path | None) -> tuple[list[dict], lis
     it back (its correction search alone is about 10 s). The cache is an optimisation only:
     with it off (``BGCRANE_RUN_CACHE=off``) every run computes the audit.
     """
-    import json
-    import os
-    import shutil
-    import tempfile
-
-    from bgcrane.paths import run_cache_dir
-
-    from .consequences import audit_figures
-    from .seed import run_audit
 
     cache = run_cache_dir()
     entry = None if cache is None else cache / f"audit_{_digest(seed)[:32]}"
@@ -219,9 +213,6 @@ def audit_section(rows: list[dict], paths: list[Path]) -> Section:
     """The audit as the seed's sections: per section (its title) a table of its formulas,
     disagreements first, each drawn as printed and as corrected (``audit/math.json`` among
     ``paths``, :func:`audit_math`), then the consequence figures, linked from their rows."""
-    import json
-
-    from bgcrane.io.seed_published import SECTION_TITLES, SECTIONS
 
     counts = {
         v: sum(r["verdict"] == v for r in rows) for v in ("agrees", "disagrees", "incomplete")

@@ -37,7 +37,12 @@ from xml.sax.saxutils import escape
 
 import numpy as np
 
+from bgcrane.crane.rollout import CraneRollout, _cos_sin
+from bgcrane.crane.system import CraneSystem
 from bgcrane.errors import InputError, ReportError
+from bgcrane.numerics import codegen
+from bgcrane.offshore.vessel_rollout import VesselRollout
+from bgcrane.sea.vessel import MSS_TO_Z_UP, QuadraticMotion, extrapolate
 
 __all__ = [
     "FMU_MODEL",
@@ -96,8 +101,6 @@ def _traced_rhs(rollout):
     """(inputs, lines, outputs) of the vessel rollout's right-hand side with its efforts, the
     wire's parameters, the vessel inputs (NED) and the time τ since the step's start as
     inputs, and the FMU's extra outputs (tension, the sheave in the world, the flows)."""
-    from bgcrane.numerics import codegen
-    from bgcrane.sea.vessel import MSS_TO_Z_UP, extrapolate
 
     trace = codegen.Trace()
     q = codegen.Vec(trace.var(f"q{i}") for i in range(6))
@@ -138,7 +141,6 @@ def _starts(system) -> dict[str, float]:
 
 
 def _c_source(rollout, system) -> str:
-    from bgcrane.numerics import codegen
 
     inputs, lines, outputs = _traced_rhs(rollout)
     rhs = codegen.c_function_source("bg_rhs", inputs, lines, outputs)
@@ -158,7 +160,6 @@ def _c_source(rollout, system) -> str:
 def _model_description(
     guid: str, starts: dict, *, model=FMU_MODEL, variables=VARIABLES, name="bgcrane crane"
 ) -> str:
-    from bgcrane.numerics import codegen
 
     rows = []
     model_name = name
@@ -288,14 +289,11 @@ def fmu_system(vessel=None):
     """The exported FMU's system: the shipped crane with the ``physical`` wire law on a vessel
     (default: at rest, :class:`bgcrane.sea.vessel.QuadraticMotion`; the FMU takes the motion from
     its inputs, the system only lends its mount)."""
-    from bgcrane.crane.system import CraneSystem
-    from bgcrane.sea.vessel import QuadraticMotion
 
     return CraneSystem(wire_semantics="physical", vessel=vessel or QuadraticMotion())
 
 
 def _rollout(system):
-    from bgcrane.offshore.vessel_rollout import VesselRollout
 
     return VesselRollout(system, backend="python")
 
@@ -363,8 +361,6 @@ def _traced_controller():
     """(inputs, lines, outputs) of the hold controller, :meth:`LiftController.effort` traced
     with the reference frozen at the lift's start."""
     from bgcrane.control.lift import HoldController, lift_reference
-    from bgcrane.crane.rollout import _cos_sin
-    from bgcrane.numerics import codegen
 
     trace = codegen.Trace()
     q = [trace.var(f"q{i}") for i in range(3)]
@@ -387,7 +383,6 @@ def export_controller_fmu(path, *, force: bool = False) -> Path:
     Raises:
         ReportError: the file exists without ``force``, no C compiler, the build fails.
     """
-    from bgcrane.numerics import codegen
 
     inputs, lines, outputs = _traced_controller()
     fn = codegen.c_function_source("bg_control", inputs, lines, outputs)
@@ -420,8 +415,6 @@ def write_reference(fmu_path, system=None, *, force: bool = False) -> list[Path]
         ReportError: one of them exists and ``force`` is not set.
     """
     from bgcrane.control.lift import LIFT_START, HoldController
-    from bgcrane.crane.rollout import CraneRollout
-    from bgcrane.crane.system import CraneSystem
 
     for path in reference_paths(fmu_path):
         if path.exists() and not force:

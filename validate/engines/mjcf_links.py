@@ -42,6 +42,7 @@ import warnings
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+import mujoco
 import numpy as np
 
 from bgcrane.errors import ModelFileError
@@ -258,7 +259,6 @@ def _one_line(exc: BaseException) -> str:
 
 def _compile(path: Path):
     """(model or None, MuJoCo's error message, its first warning)."""
-    import mujoco
 
     with warnings.catch_warnings(record=True) as seen:
         warnings.simplefilter("always")
@@ -272,7 +272,6 @@ def _compile(path: Path):
 def _spec_compile(path: Path, *, valid_inertia: bool):
     """The file compiled through MjSpec with free-body alignment off and, if asked, every
     body's inertia replaced by a valid one: geoms and frames as MuJoCo makes them."""
-    import mujoco
 
     spec = mujoco.MjSpec.from_file(str(path))
     spec.compiler.alignfree = False
@@ -296,7 +295,6 @@ def _spec_compile(path: Path, *, valid_inertia: bool):
 
 
 def _wants_alignment(path: Path) -> bool:
-    import mujoco
 
     spec = mujoco.MjSpec.from_file(str(path))
     return bool(spec.compiler.alignfree) or any(
@@ -318,7 +316,6 @@ def _compiled_mass(m, b: int, name: str, where: str) -> LinkMass:
 def _pair(bodies: list[_Body], m) -> dict[int, int]:
     """File body index → MuJoCo body id: by order when the counts and names agree (MuJoCo
     numbers bodies in file order, frames included: probed), else by name."""
-    import mujoco
 
     if len(bodies) == m.nbody - 1 and all(
         b.element.get("name") in (None, m.body(i + 1).name) for i, b in enumerate(bodies)
@@ -355,7 +352,6 @@ def _moments(link: LinkMass) -> str:
 
 
 def _geom_mesh(m, g: int, notes: list[str], body: str):
-    import mujoco
     import trimesh
 
     kind = int(m.geom_type[g])
@@ -396,7 +392,6 @@ def _geom_mesh(m, g: int, notes: list[str], body: str):
 def _anchor(m, b: int) -> np.ndarray | None:
     """Where body b hangs from its parent, in b's frame: its first joint's anchor, the frame's
     origin for a welded body, None for a body on a free joint."""
-    import mujoco
 
     if m.body_jntnum[b] == 0:
         return np.zeros(3)
@@ -460,7 +455,6 @@ def mjcf_links(path: str | os.PathLike) -> MjcfLinks:
         ModelFileError: the file fails :func:`bgcrane.io.urdf.parse_xml_safely` (then MuJoCo is
             not asked), or an inertial's number is not a number.
     """
-    import mujoco
 
     path = Path(path)
     root, _ = parse_xml_safely(path, kind="MJCF")

@@ -3,14 +3,18 @@
 from __future__ import annotations
 
 import os
+import time
 import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import mujoco
 import numpy as np
+from mujoco import rollout
 
 from bgcrane.errors import InputError, ModelFileError, NumericalError
+from bgcrane.io.urdf import parse_xml_safely
 from bgcrane.paths import data_path
 
 __all__ = [
@@ -61,9 +65,6 @@ def load_model(name: str | os.PathLike, *, without_payload: bool = False):
             rejects it or warns while compiling it, or it has a damped cable without
             stiffness (:func:`check_cables`).
     """
-    import mujoco
-
-    from bgcrane.io.urdf import parse_xml_safely
 
     path = mjcf_path(name)
     # Before MuJoCo reads it: no DOCTYPE/entities, no <include>, no file outside the model's
@@ -122,7 +123,6 @@ def check_cables(model, path: str | os.PathLike) -> None:
     Raises:
         ModelFileError: naming the tendon and its stiffness and damping.
     """
-    import mujoco
 
     for i in range(model.ntendon):
         lower, upper = (float(x) for x in model.tendon_lengthspring[i])
@@ -162,7 +162,6 @@ def actuator_moment_dense(model, data) -> np.ndarray:
 
 def warning_counts(data) -> dict[str, int]:
     """MuJoCo's warning counters by name (``mjWARN_*`` without the prefix), only those > 0."""
-    import mujoco
 
     if not data.warning.number.any():  # the per-step fast path (~2 us instead of ~10 us)
         return {}
@@ -203,7 +202,6 @@ class MujocoSystem:
     @classmethod
     def from_model(cls, model) -> MujocoSystem:
         """Build the coordinate map of a compiled model (hinges and at most one free joint)."""
-        import mujoco
 
         names, qidx, didx, free = [], [], [], -1
         for j in range(model.njnt):
@@ -244,7 +242,6 @@ class MujocoSystem:
     def set_state(self, q: np.ndarray, v: np.ndarray, *, time_s: float = 0.0) -> None:
         """Write bgcrane's (q, v), shapes (n,), into MuJoCo's state (payload unrotated, at rest
         in rotation), and run ``mj_forward``."""
-        import mujoco
 
         m, d = self.model, self.data
         q = np.asarray(q, dtype=float)
@@ -289,7 +286,6 @@ class MujocoSystem:
         Returns:
             M [kg m^2, kg m, kg], shape (n, n).
         """
-        import mujoco
 
         self.set_state(q, np.zeros(self.n))
         full = np.zeros((self.model.nv, self.model.nv))
@@ -307,7 +303,6 @@ class MujocoSystem:
 
     def actuator_ids(self, names: Sequence[str]) -> np.ndarray:
         """MuJoCo actuator indices of the given actuator names, shape (len(names),)."""
-        import mujoco
 
         ids = []
         for name in names:
@@ -332,7 +327,6 @@ class MujocoSystem:
             q, v: bgcrane's coordinates and rates, shapes (n,).
             ctrl: actuator index → control value; the others are zero.
         """
-        import mujoco
 
         m, d = self.model, self.data
         d.ctrl[:] = 0.0
@@ -365,7 +359,6 @@ class MujocoSystem:
         Returns:
             dict of floats [J].
         """
-        import mujoco
 
         mujoco.mj_forward(self.model, self.data)
         rec = _Recorder(self, 1)
@@ -391,7 +384,6 @@ class _Recorder:
 
     def store(self, k: int) -> None:
         """Keep the current (forwarded) state's quantities as state ``k``."""
-        import mujoco
 
         m, d = self.sys.model, self.sys.data
         self.qvel[k] = d.qvel
@@ -433,8 +425,6 @@ def _rollout_in_c(sys: MujocoSystem, steps: int, qpos: np.ndarray, qvel: np.ndar
     the states into qpos (steps+1, nq) and qvel (steps+1, nv); True if every state is finite,
     the payload does not spin and MuJoCo raised no warning. False leaves ``sys.data`` at the
     initial state, for the step-by-step loop to redo the run and report where it failed."""
-    import mujoco
-    from mujoco import rollout
 
     m, d = sys.model, sys.data
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -476,7 +466,6 @@ def prepare_system(
         InputError: an unknown integrator, a bad dt, a damping of the wrong shape.
         ModelFileError: see :func:`load_model`.
     """
-    import mujoco
 
     if integrator not in INTEGRATORS:
         raise InputError("integrator", f"one of {sorted(INTEGRATORS)}", integrator)
@@ -545,9 +534,6 @@ def simulate(
         InputError: an unknown integrator, a bad dt or shape.
         NumericalError: the state became NaN or Inf, or MuJoCo raised a warning mid-run.
     """
-    import time
-
-    import mujoco
 
     steps = round(duration_s / dt)
     sys = prepare_system(

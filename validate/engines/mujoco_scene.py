@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import mujoco
 import numpy as np
 
 __all__ = ["GeomShape", "SceneModel", "TendonPath", "body_poses", "scene_model"]
@@ -63,7 +64,6 @@ class SceneModel:
 
 def scene_model(model) -> SceneModel:
     """The geoms and spatial tendons of a ``mujoco.MjModel``, in body frames."""
-    import mujoco
 
     names = tuple(
         mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or f"body{b}"
@@ -116,7 +116,6 @@ def body_poses(model, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     Returns:
         positions [m], shape (T, nbody, 3), and orientations (w, x, y, z), shape (T, nbody, 4).
     """
-    import mujoco
 
     qpos = np.asarray(qpos, dtype=float)
     if qpos.ndim != 2 or qpos.shape[1] != model.nq:

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 
 from bgcrane.errors import EngineError, InputError
 
@@ -44,7 +45,6 @@ class PinocchioModel:
         *,
         floating: bool = False,
     ):
-        import pinocchio as pin
 
         self._pin = pin
         self.path = Path(urdf_path)
@@ -184,7 +184,6 @@ class FloatingPinocchioModel:
     """
 
     def __init__(self, urdf_path, joint_names: tuple[str, ...] | None = None):
-        import pinocchio as pin
 
         self._pin = pin
         try:

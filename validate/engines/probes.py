@@ -12,6 +12,9 @@ from __future__ import annotations
 import functools
 from dataclasses import dataclass, field
 
+import mujoco
+import numpy as np
+
 from bgcrane.errors import EngineError, ModelFileError
 from bgcrane.laws.wire import WIRE_LAWS, tension
 
@@ -132,7 +135,6 @@ def probe_wire_law(
     Raises:
         EngineError: MuJoCo applies none of the known laws (the message gives the numbers).
     """
-    import mujoco
 
     k, c = float(stiffness_n_m), float(damping_n_s_m)
     lower, upper = (float(x) for x in springlength_m)
@@ -209,7 +211,6 @@ def engine_wire_law(mjcf: str = "crane", tendon: str = "wire") -> WireLawProbe:
         ModelFileError: the model has no such tendon.
         EngineError: see :func:`probe_wire_law`.
     """
-    import mujoco
 
     model = load_model(mjcf)
     i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TENDON, tendon)
@@ -249,8 +250,6 @@ def probe_free_joint() -> dict:
     Raises:
         EngineError: the engine does neither (then nothing here can compare with it).
     """
-    import mujoco
-    import numpy as np
 
     m = mujoco.MjModel.from_xml_string(_FREE_BODY_XML)
     d = mujoco.MjData(m)

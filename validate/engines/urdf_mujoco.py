@@ -23,9 +23,14 @@ URDF's, so a change the import makes (a massless link, a limit) shows as a diffe
 
 from __future__ import annotations
 
+import tempfile
 from pathlib import Path
 
+import mujoco
+
+import bgcrane
 from bgcrane.errors import ModelFileError
+from bgcrane.io.urdf import parse_xml_safely
 
 __all__ = ["derive", "rollout_model"]
 
@@ -56,11 +61,7 @@ def derive(urdf: str | Path, out: str | Path, *, floating: bool = False) -> dict
     Raises:
         ModelFileError: MuJoCo cannot compile the copy (its message, on one line).
     """
-    import mujoco
     from lxml import etree
-
-    import bgcrane
-    from bgcrane.io.urdf import parse_xml_safely
 
     urdf, out = Path(urdf), Path(out)
     root, _ = parse_xml_safely(urdf)
@@ -186,9 +187,6 @@ def rollout_model(model, dt: float, damping):
     """MuJoCo's import of a model's URDF (:func:`derive`), compiled and set up as the
     benchmark's and the tests' generic rollouts run it: RK4 at ``dt``, joint damping
     ``damping`` (n,), contacts and joint limits off, efforts through ``qfrc_applied``."""
-    import tempfile
-
-    import mujoco
 
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "model.urdf"

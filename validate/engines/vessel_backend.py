@@ -18,9 +18,12 @@ from __future__ import annotations
 
 import math
 
+import mujoco
 import numpy as np
 
 from bgcrane.errors import InputError
+from bgcrane.rigid.root_motion import BaseState
+from bgcrane.sea.vessel import motion_states
 
 from .mujoco_backend import load_model, mjcf_path
 
@@ -57,7 +60,6 @@ def load_vessel_model(name: str = "crane", *, winch: bool = False):
     Returns:
         ``mujoco.MjModel``.
     """
-    import mujoco
 
     load_model(name)  # the file's checks (untrusted input, cables, warnings)
     spec = mujoco.MjSpec.from_file(str(mjcf_path(name)))
@@ -122,7 +124,6 @@ class VesselRig:
     time_dependent = True
 
     def __init__(self, vessel, *, damping_n_m_s=None, actuators=(), winch: bool = False):
-        import mujoco
 
         self._mj = mujoco
         m = load_vessel_model("crane", winch=winch)
@@ -202,8 +203,6 @@ class VesselRig:
         Returns:
             the number of distinct stage times tabulated.
         """
-        from bgcrane.rigid.root_motion import BaseState
-        from bgcrane.sea.vessel import motion_states
 
         steps = round(duration_s / dt)
         t = np.arange(steps + 1) * dt

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from ..audit.section import audit_section
 from ..results.document import dumps
 from .html import Paragraph, Section, Table, render_html
 
@@ -139,8 +140,6 @@ def write_report_files(
     for r in runs:
         sections.extend(r.sections)
     if audit and audit.get("rows") is not None:
-        from ..audit.section import audit_section
-
         sections.append(audit_section(audit["rows"], audit["paths"]))
     sections.append(provenance_section(prov))
     page = render_html(

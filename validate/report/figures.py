@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -11,7 +12,6 @@ __all__ = ["plt", "save", "slug", "static_error_figure"]
 
 def slug(name: str) -> str:
     """A file-name-safe form of a model or check name (letters, digits, '-', '_' only)."""
-    import re
 
     out = re.sub(r"[^A-Za-z0-9_-]+", "-", name).strip("-")
     return out[:60] or "model"

@@ -20,10 +20,19 @@ from pathlib import Path
 
 import numpy as np
 
+from bgcrane.crane.system import ACTUATORS
+from bgcrane.numerics.integrators import integrate
+from bgcrane.offshore.vessel_rollout import VesselRollout
+
+from ..engines.probes import engine_wire_law
+from ..engines.vessel_backend import VesselRig
 from ..report.figures import plt, save, slug
 from ..report.html import Figure, Paragraph, Section, Table
 from ..results.tolerances import tolerance
+from .scenario_runs import trajectory_errors
 from .static_check import CheckResult, check_table
+from .trajectories import measured_conditions
+from .vessel import vessel_budget
 
 __all__ = [
     "AHC_CHECK_S",
@@ -56,7 +65,6 @@ LOWERING_S = 50.0
 
 
 def _run(case, on: bool, duration_s: float, stride: int, **gains):
-    from bgcrane.offshore.vessel_rollout import VesselRollout
 
     c = case.controller(on, **gains)
     roll = VesselRollout(case.system, controller=c)
@@ -103,13 +111,7 @@ def ahc_hold(law: str, *, duration_s: float | None = None) -> dict:
         ``z_on``, ``check`` (errors against MuJoCo over :data:`AHC_CHECK_S`, and
         ``budget_rel``), ``sweep`` (rows of Hs, reduction, limited fraction, peak speed).
     """
-    from bgcrane.crane.system import ACTUATORS
-    from bgcrane.numerics.integrators import integrate
     from bgcrane.offshore.heave import AHC_HOLD, ahc_case, heave_reduction
-
-    from ..engines.vessel_backend import VesselRig
-    from .scenario_runs import trajectory_errors
-    from .vessel import vessel_budget
 
     cfg = dict(AHC_HOLD)
     if duration_s is not None:
@@ -254,10 +256,6 @@ def _figures(hold, low, fig_dir: Path, name: str) -> list[str]:
 
 def ahc_stage(run, model, opts, fig_dir: Path | None) -> None:
     """The shipped crane's heave compensation scenarios (RK4 only, like the vessel's)."""
-    from bgcrane.offshore.vessel_rollout import VesselRollout  # noqa: F401  (fails early without bgcrane)
-
-    from ..engines.probes import engine_wire_law
-    from .trajectories import measured_conditions
 
     if not (run.shipped and run.name == "crane") or run.mjcf is None:
         return

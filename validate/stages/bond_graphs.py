@@ -29,9 +29,22 @@ from typing import Any
 
 import numpy as np
 
+from bgcrane.bondgraph import assemble
+from bgcrane.graphs import (
+    BASE_GRAPHS_BY_MODEL,
+    arm_ic,
+    arm_plain,
+    crane_ic,
+    pendulum_ic,
+    save_diagrams,
+    summaries,
+)
+from bgcrane.scenarios import get_scenario, vessel_regular_motion
+
 from ..report.html import Figure, Paragraph, Section, Table
 from ..results.model_run import CheckResult, ModelRun, RunOptions
 from ..results.tolerances import tolerance
+from .scenario_runs import run_mujoco
 
 __all__ = [
     "DT_S",
@@ -98,7 +111,6 @@ class GraphRun:
 
 
 def _runs() -> dict[str, GraphRun]:
-    from bgcrane.graphs import arm_ic, arm_plain, crane_ic, pendulum_ic
 
     def tau(model):
         return {"tau": np.zeros(model.dof)}
@@ -145,8 +157,6 @@ RUNS: dict[str, GraphRun] = _runs()
 def _rollout(model: Any, run: GraphRun, dt: float) -> tuple[Any, np.ndarray]:
     """The graph's equations and its RK4 states (k + 1, n_states) over the window, rolled out
     by the equations' compiled kernel."""
-    from bgcrane.bondgraph import assemble
-    from bgcrane.scenarios import get_scenario
 
     s = get_scenario(run.scenario)
     eq = assemble(run.build(model, s))
@@ -175,9 +185,6 @@ def compiled_vs_python(eq: Any, xs: np.ndarray, u: dict, every: int = 25) -> flo
 
 
 def _mujoco(scenario: str, dt: float) -> np.ndarray:
-    from bgcrane.scenarios import get_scenario
-
-    from .scenario_runs import run_mujoco
 
     s = dataclasses.replace(get_scenario(scenario), duration_s=WINDOW_S)
     return run_mujoco(s, dt=dt)["q"]
@@ -214,7 +221,6 @@ def simulate_graphs(model_name: str, model: Any) -> dict[str, dict]:
         compiled rates' gap to the Python assembly's along its path
         (:func:`compiled_vs_python`).
     """
-    from bgcrane.scenarios import get_scenario
 
     out: dict[str, dict] = {}
     paths: dict[str, tuple[Any, np.ndarray]] = {}
@@ -320,8 +326,6 @@ def _simulated_graph_checks(
 def bond_graph_stage(run: ModelRun, model, opts: RunOptions, fig_dir: Path | None) -> None:
     """The seed's bond graphs of a shipped model: causality, states, simulations against
     MuJoCo (:func:`simulate_graphs`), diagrams."""
-    from bgcrane.graphs import BASE_GRAPHS_BY_MODEL, save_diagrams, summaries
-    from bgcrane.scenarios import vessel_regular_motion
 
     if not run.shipped:
         return

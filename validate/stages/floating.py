@@ -22,9 +22,14 @@ from pathlib import Path
 import numpy as np
 
 from bgcrane.errors import ModelFileError
+from bgcrane.rigid.floating import NV_ROOT, quaternion_to_rotation
 
+from ..engines import mujoco_backend as mb
+from ..engines.probes import probe_free_joint
+from ..report.figures import plt, save, slug
 from ..report.html import Figure, Paragraph, Section, Table
 from ..results.tolerances import tolerance
+from .geometry import _mujoco_body
 from .static_check import CheckResult, check_table
 
 __all__ = [
@@ -51,8 +56,6 @@ class FreeJointLayout:
 
     def __init__(self, model, m, path):
         import mujoco
-
-        from ..engines.probes import probe_free_joint
 
         self.conventions = probe_free_joint()
         if m.njnt == 0 or int(m.jnt_type[0]) != int(mujoco.mjtJoint.mjJNT_FREE):
@@ -88,7 +91,6 @@ class FreeJointLayout:
 
     def transform(self, rot: np.ndarray) -> np.ndarray:
         """T with v_mj = T v (in bgcrane's order of coordinates), shape (nv, nv)."""
-        from bgcrane.rigid.floating import NV_ROOT
 
         nv = len(self.dof_index)
         t = np.eye(nv)
@@ -100,7 +102,6 @@ class FreeJointLayout:
 
     def to_mujoco(self, q: np.ndarray, v: np.ndarray):
         """(qpos, qvel) of MuJoCo for bgcrane's (q (nq,), v (nv,))."""
-        from bgcrane.rigid.floating import quaternion_to_rotation
 
         rot = quaternion_to_rotation(q[3:7])
         qpos = np.zeros(self.nq)
@@ -111,7 +112,6 @@ class FreeJointLayout:
 
     def from_mujoco(self, qpos: np.ndarray, qvel: np.ndarray):
         """bgcrane's (q, v) for MuJoCo's (qpos, qvel)."""
-        from bgcrane.rigid.floating import quaternion_to_rotation
 
         x = qpos[self.qpos_index]
         quat = self._quat_from_mj(x[3:7])
@@ -121,7 +121,6 @@ class FreeJointLayout:
 
     def tdot_v(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Ṫ v in MuJoCo's order of bgcrane's coordinates, shape (nv,)."""
-        from bgcrane.rigid.floating import quaternion_to_rotation
 
         rot = quaternion_to_rotation(q[3:7])
         out = np.zeros(len(v))
@@ -141,11 +140,6 @@ def floating_geometry_checks(model, mjcf: str, *, samples: int = 20, seed: int =
         (checks, rows [quantity, worst element, error, tolerance, verdict], layout).
     """
     import mujoco
-
-    from bgcrane.rigid.floating import quaternion_to_rotation
-
-    from ..engines import mujoco_backend as mb
-    from .geometry import _mujoco_body
 
     m = mb.load_model(mjcf)
     d = mujoco.MjData(m)
@@ -272,8 +266,6 @@ def free_flight(model, mjcf: str, *, gravity: bool, duration_s: float, dt_s: flo
     """
     import mujoco
 
-    from ..engines import mujoco_backend as mb
-
     rng = np.random.default_rng(seed)
     q0 = model.neutral()
     quat = rng.normal(size=4)
@@ -327,7 +319,6 @@ def floating_rollout_stage(run, model, opts, fig_dir) -> None:
     native against MuJoCo."""
     if run.mjcf is None:
         return
-    from ..report.figures import plt, save, slug
 
     duration = opts.duration_s or FLIGHT_DURATION_S
     checks, entries, flights = [], [], {}

@@ -44,7 +44,17 @@ from pathlib import Path
 
 import numpy as np
 
+import bgcrane
 from bgcrane.errors import ModelFileError, NumericalError
+from bgcrane.io.tomlfile import finite_number, read_toml
+from bgcrane.numerics.integrators import rk4_step
+
+from ..engines.mujoco_backend import load_model
+from ..engines.pinocchio_backend import PinocchioModel
+from ..report.figures import plt, save, slug
+from ..report.html import Figure, Paragraph, Section
+from ..results.tolerances import tolerance
+from .static_check import CheckResult, check_table
 
 __all__ = [
     "FMU_TIMEOUT_S",
@@ -147,7 +157,6 @@ class FmuMap:
 
 
 def _number(path, where, raw, *, positive=False) -> float:
-    from bgcrane.io.tomlfile import finite_number
 
     if not finite_number(raw):
         raise ModelFileError(path, "expected a finite number", element=where, value=raw)
@@ -187,8 +196,6 @@ def load_map(
             differs from the joint's (rad, rad/s, N.m; m, m/s, N), a robot joint the map
             leaves out, a bad number.
     """
-    import bgcrane
-    from bgcrane.io.tomlfile import read_toml
 
     path = Path(path)
     raw = read_toml(path, "map file")
@@ -530,7 +537,6 @@ def _held(tau: np.ndarray) -> np.ndarray:
 
 def replay_pinocchio(pm, rec: Recorded, h: float) -> np.ndarray:
     """Pinocchio's ABA under RK4 from the FMU's initial state with its efforts, q (N+1, n)."""
-    from bgcrane.numerics.integrators import rk4_step
 
     class Driven:  # the integrators' System: Pinocchio's ABA with the efforts as u
         n = nu = len(rec.q[0])
@@ -552,8 +558,6 @@ def replay_pinocchio(pm, rec: Recorded, h: float) -> np.ndarray:
 def replay_mujoco(mjcf: Path, joint_names, rec: Recorded, h: float, gravity: float) -> np.ndarray:
     """MuJoCo (RK4, step h, the map's gravity) from the FMU's initial state, q (N+1, n)."""
     import mujoco
-
-    from ..engines.mujoco_backend import load_model
 
     m = load_model(mjcf)
     m.opt.timestep = h
@@ -599,7 +603,6 @@ def _converged(e_h: float, e_h2: float, floor: float) -> float:
 
 
 def _dynamics_checks(pm, fmap: FmuMap, rec: Recorded, label: str, CheckResult, reason):
-    from ..results.tolerances import tolerance
 
     tol = tolerance("static").value
     checks, stride = [], max(1, len(rec.t) // 200)
@@ -634,10 +637,6 @@ def _dynamics_checks(pm, fmap: FmuMap, rec: Recorded, label: str, CheckResult, r
 
 def fmu_stage(run, model, opts, fig_dir: Path | None) -> None:
     """The ``fmu`` stage: run the FMU (sandboxed), replay it in the engines, check, report."""
-    from ..engines.pinocchio_backend import PinocchioModel
-    from ..report.html import Paragraph, Section
-    from ..results.tolerances import tolerance
-    from .static_check import CheckResult, check_table
 
     fmap = opts.fmu_map
     h = fmap.step_s
@@ -766,8 +765,6 @@ def fmu_stage(run, model, opts, fig_dir: Path | None) -> None:
 
 
 def _figures(fig_dir: Path, name: str, fmap, recs, traj, bal, steps):
-    from ..report.figures import plt, save, slug
-    from ..report.html import Figure
 
     pyplot = plt()
     rec = recs[1]

@@ -4,6 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from bgcrane.crane import cylinders as cy
+from bgcrane.errors import ModelFileError
+from bgcrane.io.equipment import load_equipment
+from bgcrane.numerics.spatial import spatial_inertia_world
+
+from ..engines import mujoco_backend as mb
 from ..report.html import Paragraph, Section, Table
 from ..results.tolerances import tolerance
 from .static_check import CheckResult, check_table
@@ -74,10 +80,6 @@ def geometry_checks(
     """
     import mujoco
 
-    from bgcrane.errors import ModelFileError
-
-    from ..engines import mujoco_backend as mb
-
     mj = mb.load_model(mjcf)
     system = mb.MujocoSystem.from_model(mj)
     m, d = system.model, system.data
@@ -136,7 +138,6 @@ def geometry_checks(
     per_body = {i: [0.0, 0.0] for i in range(n)}  # largest COM [m] and inertia differences
     per_joint = {i: [0.0, 0.0] for i in range(n)}  # largest axis and anchor [m] differences
     anc = model._ancestry
-    from bgcrane.numerics.spatial import spatial_inertia_world
 
     for q in q_rand:
         x = np.zeros(system.n)
@@ -268,7 +269,6 @@ def joint_mismatch(model, mjcf: str) -> list[list[object]] | None:
     """When the MJCF lacks a URDF joint by name and the two files' moving joints differ in
     number (so they cannot be paired in order either), one row per joint that only one file
     has, by name: [element, quantity, URDF, MJCF, difference, effect on M]; else None."""
-    from ..engines import mujoco_backend as mb
 
     m = mb.load_model(mjcf)
     mj = {m.joint(i).name: _MJ_JOINT_TYPES.get(int(m.jnt_type[i]), "?") for i in range(m.njnt)}
@@ -400,10 +400,6 @@ def cylinder_stage(run, model, opts, fig_dir) -> None:
     """The crane's cylinder transmission T(θ): native vs MuJoCo and vs virtual work."""
     if not (run.shipped and run.name == "crane") or run.mjcf is None:
         return
-    from bgcrane.crane import cylinders as cy
-    from bgcrane.io.equipment import load_equipment
-
-    from ..engines import mujoco_backend as mb
 
     eq = load_equipment()
     system = mb.MujocoSystem.from_model(mb.load_model(run.mjcf))

@@ -16,10 +16,16 @@ them (:mod:`validate.stages.hydraulics`).
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 
 import numpy as np
+from scipy.optimize import fsolve
 
+from bgcrane.bondgraph import assemble
+from bgcrane.graphs.hydraulic import crane_hydraulic, cylinder_bench
+from bgcrane.hydraulics.drive import LOSSES, CylinderBench
+from bgcrane.hydraulics.kernel import simulate
 from bgcrane.numerics.codegen import ops_for
 
 __all__ = [
@@ -99,9 +105,6 @@ def graph_error(plant, *, states: int = 8, seed: int = 0) -> dict[str, float]:
     Args:
         plant: a :class:`bgcrane.hydraulics.drive.CylinderBench` or ``HydraulicCrane``.
     """
-    from bgcrane.bondgraph import assemble
-    from bgcrane.graphs.hydraulic import crane_hydraulic, cylinder_bench
-    from bgcrane.hydraulics.drive import CylinderBench
 
     rng = np.random.default_rng(seed)
     circ = plant.circuit
@@ -161,7 +164,6 @@ def instant_power_error(plant, *, states: int = 10, seed: int = 2) -> dict[str, 
     s) of :meth:`Circuit.energy` along the motion, over the largest term; ``mechanics_rate``,
     the power into the crane less its wire's damping against central differences of the
     crane system's energy (kinetic, gravity, wire) along the motion, over the same scale."""
-    from bgcrane.hydraulics.drive import LOSSES
 
     rng = np.random.default_rng(seed)
     circ = plant.circuit
@@ -228,7 +230,6 @@ def natural_frequency_error(hydraulics, cylinder: str, fractions=(0.1, 0.35, 0.6
     Returns:
         (largest relative error of |Im λ| and of |Re λ| against ω_h, [(s [m], ω_h [rad/s])]).
     """
-    from bgcrane.hydraulics.drive import CylinderBench
 
     h = locked(hydraulics)
     c = h.cylinders[cylinder]
@@ -267,10 +268,6 @@ def steady_state(hydraulics, *, duration_s: float = 7.0) -> dict[str, object]:
         ``solved`` and ``simulated``: (v [m/s], p_P, p_line, p_A, p_B [MPa]);
         ``error``: largest relative difference; ``residual``: of the solved equations.
     """
-    from scipy.optimize import fsolve
-
-    from bgcrane.hydraulics.drive import CylinderBench
-    from bgcrane.hydraulics.kernel import simulate
 
     h = hydraulics
     bench = CylinderBench(h, "boom_cylinder", BENCH_MASS_KG)
@@ -317,10 +314,6 @@ def stiff_limit(hydraulics, betas=(1.2e9, 1.2e10, 1.2e11, 1.2e12), duration_s: f
     """The bench's piston path s(t) [m] under :func:`lift_commands` at each bulk modulus
     [Pa]; returns the largest difference between successive paths [m] (one fewer than
     ``betas``)."""
-    import itertools
-
-    from bgcrane.hydraulics.drive import CylinderBench
-    from bgcrane.hydraulics.kernel import simulate
 
     paths = []
     for beta in betas:

@@ -20,10 +20,19 @@ from pathlib import Path
 
 import numpy as np
 
+from bgcrane.control.lift import HYDRAULIC_DT_S, hydraulic_lift_commands
+from bgcrane.graphs.hydraulic import crane_hydraulic, cylinder_bench
+from bgcrane.hydraulics.drive import Circuit
+from bgcrane.scenarios import hydraulic_lift_run, hydraulic_plant
+
 from ..report.figures import plt, save, slug
 from ..report.html import Figure, Paragraph, Section, Table
 from ..results.tolerances import tolerance
+from . import hydraulic_checks as hc
+from .hydraulic_checks import jacobian
+from .scenario_runs import run_native
 from .static_check import CheckResult, check_table
+from .trajectories import measured_conditions
 
 __all__ = ["explicit_step", "hydraulic_stage"]
 
@@ -37,7 +46,6 @@ def explicit_step(plant, x: np.ndarray, u: dict) -> dict[str, float]:
     """The largest eigenvalue magnitudes of the plant's Jacobian at x (central differences)
     and the steps explicit RK4 would need there to stay stable: 2.785/|λ| on the negative
     real axis, 2.828/|λ| on the imaginary axis (its stability region's extent on each)."""
-    from .hydraulic_checks import jacobian
 
     lam = np.linalg.eigvals(jacobian(lambda y: plant.rhs(0.0, y, u), x))
     real = float(np.max(-lam.real))
@@ -100,8 +108,6 @@ def _figure(r: dict, plant, fig_dir: Path, name: str) -> str:
 
 def _graph_figure(plant, fig_dir: Path, name: str) -> str:
     from bgcrane.bondgraph import assign_causality, draw
-    from bgcrane.graphs.hydraulic import cylinder_bench
-    from bgcrane.hydraulics.drive import Circuit
 
     circ = Circuit(plant.hydraulics, ["boom_cylinder"], slew=False)
     g = cylinder_bench(circ, 1.0e5)
@@ -113,12 +119,6 @@ def _graph_figure(plant, fig_dir: Path, name: str) -> str:
 
 def hydraulic_stage(run, model, opts, fig_dir: Path | None) -> None:
     """The shipped crane's hydraulic lift: the run, its physics checks, figures and JSON."""
-    from bgcrane.control.lift import HYDRAULIC_DT_S, hydraulic_lift_commands
-    from bgcrane.scenarios import hydraulic_lift_run, hydraulic_plant
-
-    from . import hydraulic_checks as hc
-    from .scenario_runs import run_native
-    from .trajectories import measured_conditions
 
     if not (run.shipped and run.name == "crane"):
         return
@@ -153,7 +153,6 @@ def hydraulic_stage(run, model, opts, fig_dir: Path | None) -> None:
     )
     pmin = min(float(np.min(r[k])) for k in r if k.startswith("pressure."))
     from bgcrane.bondgraph import assign_causality
-    from bgcrane.graphs.hydraulic import crane_hydraulic
 
     causal = assign_causality(crane_hydraulic(plant.circuit, plant.system))
     steps = [

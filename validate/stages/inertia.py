@@ -16,10 +16,12 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial import ConvexHull, QhullError
 
 from bgcrane.rigid import plausibility as pl
 
 from ..engines.mjcf_links import mjcf_links
+from ..report.figures import plt, save, slug
 from ..report.html import Figure, Paragraph, Section, Table
 from ..results.model_run import CheckResult
 
@@ -298,9 +300,6 @@ def _section(run, verdicts: list[pl.LinkVerdict], fig_dir: Path | None, opts) ->
 
 
 def _figure(run, verdicts: list[pl.LinkVerdict], fig_dir: Path) -> str | None:
-    from scipy.spatial import ConvexHull, QhullError
-
-    from ..report.figures import plt, save, slug
 
     drawn = [v for v in sorted(verdicts, key=_order) if v.plausibility.against != "nothing"]
     drawn = drawn[:MAX_DRAWN]

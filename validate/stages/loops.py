@@ -43,6 +43,7 @@ from bgcrane.rigid.loops import LoopModel
 
 from ..engines.mujoco_loops import MJ_MAXIMP, MujocoLoops
 from ..engines.pinocchio_loops import PinocchioLoops
+from ..report.figures import plt, save, slug
 from ..report.html import Figure, Paragraph, Section, Table
 from ..results.model_run import CheckResult
 from ..results.tolerances import tolerance
@@ -1022,7 +1023,6 @@ def _section(run, label, target, data, ro, fig_dir, opts) -> Section:
 
 
 def _figure(run, label, target, ro, fig_dir: Path) -> str:
-    from ..report.figures import plt, save, slug
 
     pyplot = plt()
     native, raw, m2 = ro["native"], ro["raw"], ro["mujoco"][SOFT_D2]

@@ -21,6 +21,17 @@ import time
 
 import numpy as np
 
+import bgcrane
+from bgcrane.crane import rollout as fast
+from bgcrane.crane.rollout import CraneRollout
+from bgcrane.crane.system import CraneSystem
+from bgcrane.rigid import closed_form as cf
+from validate.engines.mujoco_backend import MujocoSystem, load_model
+from validate.results.tolerances import tolerance
+
+from ..engines.probes import engine_wire_law
+from ..report.html import Paragraph, Section, Table
+
 __all__ = [
     "AGREEMENT_KEYS",
     "DT_S",
@@ -39,7 +50,6 @@ AGREEMENT_KEYS = {"joint_rad": "trajectory_random", "payload_centre_m": "payload
 
 def agreement_bounds() -> dict[str, float]:
     """The bounds of :data:`AGREEMENT_KEYS`, read from ``validate.results.tolerances``."""
-    from validate.results.tolerances import tolerance
 
     return {key: tolerance(name).value for key, name in AGREEMENT_KEYS.items()}
 
@@ -71,10 +81,6 @@ def bench_static(*, batch: int = 100_000, repeats: int = 3, seed: int = 0) -> di
     Pinocchio's (max relative difference reported).
     """
     import pinocchio as pin
-
-    import bgcrane
-    from bgcrane.crane import rollout as fast
-    from bgcrane.rigid import closed_form as cf
 
     model = bgcrane.load("crane")
     params = cf.crane_params(model.chain)
@@ -166,8 +172,6 @@ def _initial_states(system, batch: int, seed: int) -> tuple[np.ndarray, np.ndarr
 
 def _mujoco_model(*, payload: bool):
     import mujoco
-
-    from validate.engines.mujoco_backend import MujocoSystem, load_model
 
     model = load_model("crane", without_payload=not payload)
     model.opt.timestep = DT_S
@@ -269,10 +273,6 @@ def bench_rollout(
     (they must be bitwise equal), and compiled against numpy; the bare crane (no payload) is
     compared too, on ``bare_batch`` states for ``bare_steps`` steps.
     """
-    from bgcrane.crane.rollout import CraneRollout
-    from bgcrane.crane.system import CraneSystem
-
-    from ..engines.probes import engine_wire_law
 
     # The law the installed MuJoCo applies to the wire (probed), so that like meets like.
     system = CraneSystem(wire_semantics=engine_wire_law("crane").law)
@@ -385,7 +385,6 @@ REPORT_ROLLOUT = {
 def performance_stage(run, model, opts, fig_dir) -> None:
     """A quick measurement of goals 1 and 2 for the crane's report (wall-clock figures: they
     go to provenance.json's timings, not to the deterministic results)."""
-    from ..report.html import Paragraph, Section, Table
 
     if not (run.shipped and run.name == "crane") or run.mjcf is None:
         return

@@ -3,9 +3,25 @@
 from __future__ import annotations
 
 import numpy as np
+from scipy.integrate import cumulative_simpson
 
+from bgcrane.control.lift import LiftController
+from bgcrane.crane.rollout import (
+    BACKENDS,
+    CompiledController,
+    compiled_backend,
+    integrate_compiled,
+    is_time_function,
+)
+from bgcrane.errors import InputError
+from bgcrane.numerics.codegen import resolve_backend
 from bgcrane.numerics.integrators import integrate, solve_reference
 from bgcrane.scenarios import Scenario, get_scenario
+
+from ..engines import mujoco_backend
+from ..engines.mujoco_backend import prepare_system
+from ..engines.probes import engine_wire_law
+from .diagnosis import diagnose
 
 __all__ = [
     "budget",
@@ -27,7 +43,6 @@ def _scenario(s: Scenario | str) -> Scenario:
 
 def _cumulative(t: np.ndarray, y: np.ndarray) -> np.ndarray:
     """∫₀ᵗ y dt on the samples, composite Simpson where possible (scipy), shape (m,)."""
-    from scipy.integrate import cumulative_simpson
 
     if len(t) < 3:
         return np.concatenate([[0.0], np.cumsum(0.5 * np.diff(t) * (y[1:] + y[:-1]))])
@@ -68,7 +83,6 @@ def engine_law(scenario: Scenario) -> str:
     one (the law is then unused)."""
     if not scenario.payload:
         return "physical"
-    from ..engines.probes import engine_wire_law
 
     return engine_wire_law(scenario.model).law
 
@@ -121,7 +135,6 @@ def run_native(
     Raises:
         InputError: an unknown backend.
     """
-    from bgcrane.errors import InputError
 
     if backend not in NATIVE_BACKENDS:
         raise InputError("backend", f"one of {NATIVE_BACKENDS}", repr(backend))
@@ -157,7 +170,6 @@ def integrate_native(
     on the compiled kernels where they exist (:func:`bgcrane.crane.rollout.compiled_backend`), else,
     or with ``"python"``, on :func:`bgcrane.numerics.integrators.integrate`; ``backend`` in the
     result says which ran (``"numba"``, ``"c"`` or ``"python"``)."""
-    from bgcrane.crane.rollout import compiled_backend, integrate_compiled
 
     if backend == "auto" and compiled_backend(system, controller, method) is not None:
         return integrate_compiled(
@@ -208,9 +220,6 @@ def mujoco_controller(s: Scenario, dt: float, steps: int, *, backend: str = "aut
     c = s.controller
     if backend == "python" or c is None:
         return c
-    from bgcrane.control.lift import LiftController
-    from bgcrane.crane.rollout import BACKENDS, CompiledController, is_time_function
-    from bgcrane.numerics.codegen import resolve_backend
 
     if is_time_function(c):
         return _Sampled(c, dt, steps)
@@ -241,7 +250,6 @@ def run_mujoco(
     energy dict gets ``wire`` (the tendon spring energy) for symmetry with :func:`run_native`.
     The controller is the scenario's, compiled where bgcrane has it (:func:`mujoco_controller`,
     ``backend``)."""
-    from ..engines import mujoco_backend
 
     s = _scenario(scenario)
     controller = mujoco_controller(s, dt, round(s.duration_s / dt), backend=backend)
@@ -374,7 +382,6 @@ def compare(
 
 
 def _probe(s: Scenario):
-    from ..engines.probes import engine_wire_law
 
     return engine_wire_law(s.model)
 
@@ -382,8 +389,6 @@ def _probe(s: Scenario):
 def diagnose_run(res: dict, scenario: Scenario | str, *, method: str, dt: float) -> dict | None:
     """:func:`validate.stages.diagnosis.diagnose` of a :func:`compare` result: where native and
     MuJoCo part, and which generalized-force part differs most there (None if never)."""
-    from ..engines.mujoco_backend import prepare_system
-    from .diagnosis import diagnose
 
     s = _scenario(scenario)
     engine = prepare_system(

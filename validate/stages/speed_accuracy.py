@@ -8,8 +8,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..report.figures import plt, save
+from bgcrane.scenarios import get_scenario
+
+from ..report.figures import plt, save, slug
 from ..report.html import Figure, Paragraph, Section, Table
+from .scenario_runs import run_mujoco, run_native, run_reference
 
 __all__ = ["DTS_S", "SWEEP_DURATION_S", "speed_accuracy_figure", "sweep"]
 
@@ -30,7 +33,6 @@ METHODS = (
 
 def sweep_scenario(model_name: str):
     """The conservative scenario of a shipped model the sweep runs (the arm's, undamped)."""
-    from bgcrane.scenarios import get_scenario
 
     if model_name == "pendulum":
         return get_scenario("pendulum_free")
@@ -55,7 +57,6 @@ def sweep(model_name: str, *, duration_s: float = SWEEP_DURATION_S) -> dict:
         ``dt_s``, ``error_rad`` (max joint error against the DOP853 reference on a 10 ms grid),
         ``drift_rel`` (max |E − E0| / max T) and ``wall_s`` (stepping time only).
     """
-    from .scenario_runs import run_mujoco, run_native, run_reference
 
     s = dataclasses.replace(sweep_scenario(model_name), duration_s=duration_s)
     ref = run_reference(s)
@@ -138,7 +139,6 @@ def speed_accuracy_figure(result: dict, path: Path, *, title: str) -> Path:
 
 def speed_accuracy_stage(run, model, opts, fig_dir) -> None:
     """The sweep as a report section (shipped models with an MJCF)."""
-    from ..report.figures import slug
 
     if not run.shipped or run.mjcf is None:
         return

@@ -11,6 +11,7 @@ from bgcrane.rigid import closed_form
 from bgcrane.rigid.model import Model
 
 from ..engines.pinocchio_backend import PinocchioModel
+from ..report.figures import slug, static_error_figure
 from ..report.html import Figure, Paragraph, Section, Table
 from ..results.model_run import CheckResult, ModelRun, RunOptions
 from ..results.tolerances import tolerance
@@ -328,7 +329,6 @@ def check_table(checks, first: str = "check", value: str = "error", bound: str =
 
 def static_stage(run: ModelRun, model, opts: RunOptions, fig_dir: Path | None) -> None:
     """Static cross-check with Pinocchio, closed forms and properties."""
-    from ..report.figures import slug, static_error_figure
 
     skipped: list[str] = []
     checks = run_static_check(

@@ -8,10 +8,23 @@ from pathlib import Path
 
 import numpy as np
 
+from bgcrane.io.equipment import load_equipment
+from bgcrane.rigid.chain_system import ChainSystem
+
+from ..engines import mujoco_backend
+from ..engines.mujoco_backend import load_model
+from ..engines.mujoco_scene import body_poses, scene_model
+from ..engines.probes import engine_wire_law
+from ..report.animation import crane_lift_animation
 from ..report.figures import plt, save, slug
 from ..report.html import Figure, Paragraph, Section, Table
+from ..report.view3d import LICENSE_FILE, ViewTrack, license_text, not_built, view_block
 from ..results.tolerances import tolerance
+from .diagnosis import describe
+from .geometry import joint_mismatch
+from .scenario_runs import budget, compare, diagnose_run, run_reference
 from .static_check import CheckResult, check_table
+from .wire_laws import wire_law_blocks, wire_law_runs
 
 __all__ = ["rollout_stage", "scenario_figure"]
 
@@ -169,9 +182,7 @@ CHAOS_LIMIT = 1e-9
 
 def user_rollout(run, model, opts, fig_dir: Path | None) -> None:
     """A user's URDF + MJCF: free motion from a seeded random state, both sides, same step."""
-    from bgcrane.rigid.chain_system import ChainSystem
 
-    from ..engines import mujoco_backend
     from .scenario_runs import _native_post, energy_metrics, integrate_native, trajectory_errors
 
     rng = np.random.default_rng(opts.seed)
@@ -271,9 +282,6 @@ def scenario_view(
     """A scenario's interactive 3-D replay (issue 40): native solid, MuJoCo ghosted, the
     fallback figure when scripts are off or WebGL is missing. When the viewer library is not
     built (tools/build_viewer.sh) the section says so, visibly, and shows the figure."""
-    from ..engines.mujoco_backend import load_model
-    from ..engines.mujoco_scene import body_poses, scene_model
-    from ..report.view3d import LICENSE_FILE, ViewTrack, license_text, not_built, view_block
 
     what = what or VIEW_SCENARIOS.get(name, name)
     sid, title = f"{slug(run.name)}-{slug(name)}-3d", f"{run.name}: {name} in 3-D (interactive)"
@@ -366,13 +374,9 @@ def rollout_stage(
     """
     from bgcrane.scenarios import get_scenario
 
-    from .scenario_runs import budget, compare, run_reference
-
     if run.mjcf is None:
         return
     if not run.shipped:
-        from .geometry import joint_mismatch
-
         if joint_mismatch(model, run.mjcf) is not None:
             run.sections.append(
                 Section(
@@ -410,8 +414,6 @@ def rollout_stage(
         entry["energy_cross_j"] = res["energy_cross_j"]
         entry["native_backend"] = res["native"]["backend"]
         if s.payload:
-            from ..engines.probes import engine_wire_law
-
             probe = engine_wire_law(s.model)
             entry["wire_law"] = {"native": res["wire_law"], "engine": probe.law}
             run.data["engine_probes"] = {"wire": probe.as_dict()}
@@ -486,9 +488,6 @@ def rollout_stage(
                 )
             )
         if not all(c.passed for c in checks if "native vs MuJoCo" in c.name):
-            from .diagnosis import describe
-            from .scenario_runs import diagnose_run
-
             diag = diagnose_run(res, s, method=opts.integrator, dt=opts.dt_s)
             if diag is not None:
                 entry["diagnosis"] = diag
@@ -498,7 +497,6 @@ def rollout_stage(
             # The physical wire (no engine has it) gets its own energy budget; in the
             # slack-wire run every law does, beside the engine's.
             from .scenario_runs import energy_metrics, run_native
-            from .wire_laws import wire_law_runs
 
             if name == "crane_slack":
                 law_runs = wire_law_runs(
@@ -523,9 +521,6 @@ def rollout_stage(
                     )
                 )
         if name == "crane_slack" and opts.integrator == "rk4":
-            from ..engines.probes import engine_wire_law
-            from .wire_laws import wire_law_blocks
-
             runs = law_runs
             more, rows_json = wire_law_blocks(
                 runs, engine_wire_law(s.model), run_name=run.name, fig_dir=fig_dir
@@ -560,10 +555,6 @@ def rollout_stage(
                 )
             )
         if name == "crane_lift" and fig_dir is not None:
-            from bgcrane.io.equipment import load_equipment
-
-            from ..report.animation import crane_lift_animation
-
             nat = res["native"]
             gif = f"{slug(run.name)}_lift_animation.gif"
             crane_lift_animation(

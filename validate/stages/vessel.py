@@ -8,11 +8,24 @@ import time
 from pathlib import Path
 
 import numpy as np
+from scipy.integrate import cumulative_simpson
+from scipy.spatial.transform import Rotation
 
+from bgcrane.numerics.codegen import resolve_backend
+from bgcrane.numerics.integrators import integrate
+from bgcrane.offshore.vessel_rollout import BACKENDS, VesselRollout
+from bgcrane.scenarios import VESSEL_IRREGULAR, vessel_irregular
+from bgcrane.sea.vessel import MSS_SUPPLY_SIZE_M, MotionTable, motion_states
+
+from ..engines.mujoco_backend import load_model
+from ..engines.mujoco_scene import GeomShape, SceneModel, body_poses, scene_model
+from ..engines.vessel_backend import VesselRig
 from ..report.figures import plt, save, slug
 from ..report.html import Figure, Paragraph, Section, Table
+from ..report.view3d import LICENSE_FILE, ViewTrack, license_text, not_built, view_block
 from ..results.tolerances import tolerance
 from .static_check import CheckResult, check_table
+from .trajectories import measured_conditions, record_view
 
 __all__ = [
     "compiled_path_available",
@@ -58,10 +71,8 @@ def vessel_compare(scenario, *, dt: float, wire_semantics: str | None = None) ->
         (the native wire along the run plus ``tip`` (T, 3) and ``sway_deg`` (T,) and the
         ``root`` (T, 3) position), ``statistics`` (:func:`wire_statistics`).
     """
-    from bgcrane.numerics.integrators import integrate
     from bgcrane.scenarios import get_scenario
 
-    from ..engines.vessel_backend import VesselRig
     from .scenario_runs import engine_law, trajectory_errors
 
     s = get_scenario(scenario) if isinstance(scenario, str) else scenario
@@ -125,8 +136,6 @@ def table_error(table, motion, *, samples: int = 200, seed: int = 0) -> dict[str
 def compiled_path_available() -> bool:
     """Whether the compiled path runs compiled (numba imports): then every vessel scenario
     runs on it; without, a run of at most :data:`VESSEL_CHECK_S` on the reference path."""
-    from bgcrane.numerics.codegen import resolve_backend
-    from bgcrane.offshore.vessel_rollout import BACKENDS
 
     return resolve_backend("auto", BACKENDS, "python") == "numba"
 
@@ -135,7 +144,6 @@ def _kernel_rollout(s, law: str, vessel):
     """The scenario's system on ``vessel`` and its
     :class:`bgcrane.offshore.vessel_rollout.VesselRollout` (whose kernel depends on the crane, the
     wire law and the controller, not on the motion: the vessel scenarios share one)."""
-    from bgcrane.offshore.vessel_rollout import VesselRollout
 
     system = dataclasses.replace(s, vessel=vessel).native_system(wire_semantics=law)
     return system, VesselRollout(system, controller=s.controller)
@@ -163,7 +171,6 @@ def prepare_kernels() -> float:
 def _sheave_and_root(system, table, t, q) -> tuple[np.ndarray, np.ndarray]:
     """The sheave's and the crane root's world positions (T, 3) at the kept states: the
     root's motion batched (:func:`bgcrane.sea.vessel.motion_states`), p + R p_tip(θ)."""
-    from bgcrane.sea.vessel import motion_states
 
     base = motion_states(table, t)
     local = np.array([system.tip(theta)[0] for theta in q[:, :3]])
@@ -185,11 +192,8 @@ def vessel_long_compare(scenario, *, dt: float, wire_semantics: str | None = Non
         the check), ``check_s``, ``budget_s``, ``compiled``, ``table``
         (:func:`table_error`) and ``rollout_s`` (the compiled run's wall time).
     """
-    from bgcrane.numerics.integrators import integrate
     from bgcrane.scenarios import get_scenario
-    from bgcrane.sea.vessel import MotionTable
 
-    from ..engines.vessel_backend import VesselRig
     from .scenario_runs import engine_law, mujoco_controller, trajectory_errors
 
     s = get_scenario(scenario) if isinstance(scenario, str) else scenario
@@ -253,7 +257,6 @@ def vessel_budget(system, traj: dict) -> dict[str, object]:
         dict: ``residual`` (T,) [J], ``work_base`` (T,) [J], ``scale_j`` and ``budget_rel``
         (max |residual| over the largest of the kinetic energy, |W_base|, |W_act|).
     """
-    from scipy.integrate import cumulative_simpson
 
     t, q, v, u = traj["t"], traj["q"], traj["v"], traj["u"]
     n = len(u)
@@ -376,7 +379,6 @@ def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def _matrix_quat(rot: np.ndarray) -> np.ndarray:
     """Quaternions (w, x, y, z) of rotation matrices, shape (..., 3, 3) -> (..., 4)."""
-    from scipy.spatial.transform import Rotation
 
     xyzw = Rotation.from_matrix(rot.reshape(-1, 3, 3)).as_quat()
     return np.roll(xyzw, 1, axis=-1).reshape(*rot.shape[:-2], 4)
@@ -396,9 +398,6 @@ def vessel_poses(m, motion, t: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, n
     Returns:
         positions (T, nbody + 1, 3) and orientations (w, x, y, z) (T, nbody + 1, 4).
     """
-    from bgcrane.sea.vessel import motion_states
-
-    from ..engines.mujoco_scene import body_poses
 
     base = motion_states(motion, t)
     rot, p0 = base.rotation, base.position  # (T, 3, 3), (T, 3)
@@ -432,11 +431,6 @@ def vessel_scene_view(
         the blocks (a paragraph and the view, or the not-built warning and the fallback)
         and the view's numbers (:func:`validate.report.view3d.view_block`), None if not built.
     """
-    from bgcrane.sea.vessel import MSS_SUPPLY_SIZE_M
-
-    from ..engines.mujoco_backend import load_model
-    from ..engines.mujoco_scene import GeomShape, SceneModel, scene_model
-    from ..report.view3d import ViewTrack, not_built, view_block
 
     m = load_model(mjcf)
     mount = motion.mount
@@ -488,8 +482,6 @@ def vessel_scene_view(
 def vessel_view(run, s, res: dict, fallback: Figure | None, fig_dir: Path) -> Section:
     """The vessel scenario's interactive 3-D replay: the crane native solid, MuJoCo ghosted,
     on the moving deck over the sea's mean surface."""
-    from ..report.view3d import LICENSE_FILE, license_text
-    from .trajectories import record_view
 
     name = s.name
     sid = f"{slug(run.name)}-{slug(name)}-3d"
@@ -524,8 +516,6 @@ def vessel_stage(run, model, opts, fig_dir: Path | None, *, scenarios=None) -> N
     """
     from bgcrane.scenarios import VESSEL_SCENARIOS, get_scenario
 
-    from .trajectories import measured_conditions
-
     if not (run.shipped and run.name == "crane") or run.mjcf is None:
         return
     if opts.integrator != "rk4":
@@ -554,8 +544,6 @@ def vessel_stage(run, model, opts, fig_dir: Path | None, *, scenarios=None) -> N
         if name == "vessel_irregular" and (
             opts.sea is not None or opts.seed != 0 or opts.rao is not None
         ):
-            from bgcrane.scenarios import VESSEL_IRREGULAR, vessel_irregular
-
             sea = opts.sea or (VESSEL_IRREGULAR["hs_m"], VESSEL_IRREGULAR["tp_s"])
             heading = opts.heading_deg if opts.sea is not None else VESSEL_IRREGULAR["heading_deg"]
             s = vessel_irregular(

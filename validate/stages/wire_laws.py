@@ -12,9 +12,11 @@ from pathlib import Path
 import numpy as np
 
 from bgcrane.laws.wire import WIRE_LAWS
+from bgcrane.scenarios import get_scenario
 
 from ..report.figures import plt, save, slug
 from ..report.html import Figure, Paragraph, Table
+from .scenario_runs import run_native
 
 __all__ = ["WHAT_IT_IS", "law_metrics", "wire_law_blocks", "wire_law_runs"]
 
@@ -75,9 +77,6 @@ def wire_law_runs(scenario, *, method: str, dt: float, known: dict | None = None
         dict law → (trajectory of :func:`validate.stages.scenario_runs.run_native`, wire series,
         :func:`law_metrics`).
     """
-    from bgcrane.scenarios import get_scenario
-
-    from .scenario_runs import run_native
 
     s = get_scenario(scenario) if isinstance(scenario, str) else scenario
     out = {}
