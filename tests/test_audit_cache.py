@@ -28,8 +28,9 @@ def counted(monkeypatch):
         calls["figures"] += 1
         return audit_figures(rows, out, notes)
 
-    monkeypatch.setattr(seed, "run_audit", audit)
-    monkeypatch.setattr(consequences, "audit_figures", figures)
+    # where the report's audit calls them (validate.audit.section imports both by name)
+    monkeypatch.setattr(section, "run_audit", audit)
+    monkeypatch.setattr(section, "audit_figures", figures)
     return calls
 
 
@@ -50,11 +51,9 @@ def test_a_warm_audit_is_the_cold_one(tmp_path, monkeypatch, counted):
 
 
 def test_the_audit_cache_off_computes_every_time(tmp_path, monkeypatch):
-    from validate.audit import seed
-
     calls = []
     # The count, not the audit, is tested here: a stand-in audit of no rows.
-    monkeypatch.setattr(seed, "run_audit", lambda **kw: calls.append(kw) or [])
+    monkeypatch.setattr(section, "run_audit", lambda **kw: calls.append(kw) or [])
     monkeypatch.setenv(paths.RUN_CACHE_ENV, "off")
     section.run_report_audit(seed=0, folder=tmp_path)
     section.run_report_audit(seed=0, folder=tmp_path)
