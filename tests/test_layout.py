@@ -420,3 +420,20 @@ def test_every_from_import_written_names_what_it_imports():
                     if name and name != "as" and not _resolves(top, [*rest, name]):
                         bad.append(f"{path.relative_to(ROOT)}:{n}: {m.group(1)}.{name}")
     assert not bad, "\n".join(bad)
+
+
+def test_every_mutant_names_text_its_file_holds_once():
+    """tools/mutants.py edits one place of one file per mutant: after a move, each mutant's
+    file must exist and hold its text exactly once (else CI's mutation step fails late)."""
+    sys.path.insert(0, str(ROOT / "tools"))
+    try:
+        import mutants
+    finally:
+        sys.path.remove(str(ROOT / "tools"))
+    bad = [
+        f"{m.id}: {m.path}"
+        for m in mutants.MUTANTS
+        if not (ROOT / m.path).is_file()
+        or (ROOT / m.path).read_text(encoding="utf-8").count(m.old) != 1
+    ]
+    assert len(mutants.MUTANTS) > 50 and not bad, bad

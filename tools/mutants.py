@@ -425,7 +425,7 @@ MUTANTS = (
     ),
     Mutant(
         "hold_weight_of_shipped_payload",
-        "bgcrane/scenarios.py",
+        "bgcrane/control/lift.py",
         "self._weight = tuple(float(x) for x in plant.mass_kg * plant.gravity_m_s2)",
         "self._weight = tuple(float(x) for x in 20000.0 * plant.gravity_m_s2)",
         ("tests/test_sweep.py", "-k", "hold_compensates"),
