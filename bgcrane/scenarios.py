@@ -25,8 +25,8 @@ from bgcrane.control.lift import (
 )
 from bgcrane.crane.system import CraneSystem
 from bgcrane.errors import InputError
-from bgcrane.hydraulics.drive import HydraulicCrane
 from bgcrane.hydraulics.kernel import resolve_backend, simulate
+from bgcrane.hydraulics.plants import HydraulicCrane
 from bgcrane.paths import data_path, package_dir, run_cache_dir
 from bgcrane.rigid.chain_system import ChainSystem
 from bgcrane.rigid.shipped import load
@@ -225,7 +225,7 @@ def vessel_irregular(
 
 
 def hydraulic_plant():
-    """The :class:`bgcrane.hydraulics.drive.HydraulicCrane` of ``crane_hydraulic_lift`` (physical
+    """The :class:`bgcrane.hydraulics.plants.HydraulicCrane` of ``crane_hydraulic_lift`` (physical
     wire law: the wire stays taut, where every law agrees)."""
 
     return HydraulicCrane(CraneSystem(wire_semantics="physical"))
@@ -374,7 +374,7 @@ def _crane_scenarios() -> list[Scenario]:
             actuators=actuators,
             controller=RecordedEfforts(),
             joint_limits=True,
-            description="The crane moved by oil (bgcrane.hydraulics.drive): the operator's valve "
+            description="The crane moved by oil (bgcrane.hydraulics): the operator's valve "
             "commands lift, slew and lower the ball; the slew torque and cylinder forces the "
             "circuit produced drive both engines.",
         ),

@@ -45,7 +45,8 @@ from bgcrane.graphs import (
     pendulum_ic,
 )
 from bgcrane.graphs.hydraulic import crane_hydraulic, cylinder_bench
-from bgcrane.hydraulics.drive import CylinderBench, HydraulicCrane, load_hydraulics
+from bgcrane.hydraulics.loader import load_hydraulics
+from bgcrane.hydraulics.plants import CylinderBench, HydraulicCrane
 
 from .test_bondgraph_derivative import driven_mass, lever
 from .test_bondgraph_textbook import resistive_loop

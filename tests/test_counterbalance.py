@@ -9,7 +9,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bgcrane.hydraulics.drive import HydraulicCrane, load_hydraulics
+from bgcrane.hydraulics.loader import load_hydraulics
+from bgcrane.hydraulics.plants import HydraulicCrane
 
 H = load_hydraulics()
 MPA = 1e6

@@ -448,7 +448,7 @@ def test_generated_rao_csv_loads_or_raises_our_error(workdir, data):
 
 # ---------------------------------------------------------------------------- equipment
 def _equipment_bases() -> dict[str, str]:
-    from bgcrane.hydraulics.drive import hydraulics_path
+    from bgcrane.hydraulics.parameters import hydraulics_path
     from bgcrane.io.equipment import equipment_path
 
     return {"equipment": equipment_path().read_text(), "hydraulics": hydraulics_path().read_text()}
@@ -485,7 +485,7 @@ def test_mutated_hydraulics_loads_or_raises_our_error(workdir, data):
     or a BgcraneError naming the file."""
     from dataclasses import asdict
 
-    from bgcrane.hydraulics.drive import load_hydraulics
+    from bgcrane.hydraulics.loader import load_hydraulics
     from bgcrane.io.equipment import load_equipment
 
     eq = load_equipment()
@@ -632,7 +632,7 @@ def test_ordinary_scheduler_addresses_are_accepted():
 def test_every_base_input_is_accepted(workdir):
     """The fuzzers' starting points load (so a loader that refused everything would fail
     here, not pass the fuzz tests on refusals alone)."""
-    from bgcrane.hydraulics.drive import load_hydraulics
+    from bgcrane.hydraulics.loader import load_hydraulics
     from bgcrane.io.equipment import load_equipment
     from bgcrane.offshore.operability import check_cases, load_spec
     from bgcrane.sea.waves import load_rao_csv

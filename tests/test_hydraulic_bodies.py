@@ -1,5 +1,5 @@
 """bgcrane.hydraulics.bodies: the hydraulic drive acting between barrel and rod of the cylinder
-bodies. At zero cylinder mass the plant is bgcrane.hydraulics.drive.HydraulicCrane (the forces act
+bodies. At zero cylinder mass the plant is bgcrane.hydraulics.plants.HydraulicCrane (the forces act
 where the massless cylinders put them, the slides read the triangles' piston positions); with
 the equipment's masses the oil holds the cylinders' weight moment on top."""
 
@@ -14,7 +14,8 @@ from bgcrane.crane.cylinders import cylinder_moment_arms
 from bgcrane.crane.system import CraneSystem
 from bgcrane.hydraulics import bodies as hb
 from bgcrane.hydraulics.cylinder_study import LoopCrane, MtfCrane
-from bgcrane.hydraulics.drive import HydraulicCrane, simulate
+from bgcrane.hydraulics.plants import HydraulicCrane
+from bgcrane.hydraulics.solve import simulate
 from bgcrane.rigid.loops import LoopModel
 
 SEED = 20261224

@@ -12,8 +12,8 @@ from scipy.linalg import expm
 from bgcrane.control.lift import HYDRAULIC_START, hydraulic_lift_commands
 from bgcrane.errors import InputError
 from bgcrane.hydraulics import kernel as hk
-from bgcrane.hydraulics.drive import LOSSES, CylinderBench
-from bgcrane.hydraulics.drive import simulate as simulate_reference
+from bgcrane.hydraulics.plants import LOSSES, CylinderBench
+from bgcrane.hydraulics.solve import simulate as simulate_reference
 from bgcrane.numerics import codegen
 from bgcrane.numerics.compiler import c_compiler
 from bgcrane.numerics.stiff import StiffKernel
@@ -246,7 +246,7 @@ def test_bench_compiled_against_the_reference(beta):
 
 
 def _with_beta(beta):
-    from bgcrane.hydraulics.drive import load_hydraulics
+    from bgcrane.hydraulics.loader import load_hydraulics
 
     return load_hydraulics().with_bulk_modulus(beta)
 

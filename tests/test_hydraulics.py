@@ -1,7 +1,7 @@
 """The hydraulic drive (issue 19): graph = ODE, causality, power balance, hydraulic natural
 frequency, steady state, stiff-oil limit, bad parameters. No engine simulates hydraulics: the
 references are the physics (validate.stages.hydraulic_checks, written independently of
-bgcrane.hydraulics.drive)."""
+bgcrane.hydraulics)."""
 
 from __future__ import annotations
 
@@ -11,13 +11,10 @@ import pytest
 from bgcrane.bondgraph import assign_causality
 from bgcrane.errors import InputError, ModelFileError
 from bgcrane.graphs.hydraulic import crane_hydraulic
-from bgcrane.hydraulics.drive import (
-    CylinderBench,
-    HydraulicCrane,
-    hydraulics_path,
-    load_hydraulics,
-    simulate,
-)
+from bgcrane.hydraulics.loader import load_hydraulics
+from bgcrane.hydraulics.parameters import hydraulics_path
+from bgcrane.hydraulics.plants import CylinderBench, HydraulicCrane
+from bgcrane.hydraulics.solve import simulate
 from validate.stages import hydraulic_checks as hc
 
 H = load_hydraulics()

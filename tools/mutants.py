@@ -313,7 +313,7 @@ MUTANTS = (
     ),
     Mutant(
         "rod_side_area",
-        "bgcrane/hydraulics/drive.py",
+        "bgcrane/hydraulics/parameters.py",
         "return math.pi * (self.piston_diameter_m**2 - self.rod_diameter_m**2) / 4.0",
         "return math.pi * (self.piston_diameter_m**2 + self.rod_diameter_m**2) / 4.0",
         ("tests/test_hydraulics.py", "-k", "outreach"),
@@ -468,7 +468,7 @@ MUTANTS = (
     ),
     Mutant(
         "relief_opens_below_its_setting",
-        "bgcrane/hydraulics/drive.py",
+        "bgcrane/hydraulics/parameters.py",
         "opening = ops_for(drop_pa).maximum(drop_pa - crack, 0.0)",
         "opening = ops_for(drop_pa).maximum(drop_pa + crack, 0.0)",
         ("tests/test_hydraulics.py",),
@@ -554,7 +554,7 @@ MUTANTS = (
     ),
     Mutant(
         "counterbalance_pilot_on_the_chamber",
-        "bgcrane/hydraulics/drive.py",
+        "bgcrane/hydraulics/parameters.py",
         "pilot = p_a_pa + self.pilot_ratio * p_b_pa - self.cracking_pressure_pa",
         "pilot = self.pilot_ratio * p_a_pa + p_b_pa - self.cracking_pressure_pa",
         ("tests/test_counterbalance.py",),

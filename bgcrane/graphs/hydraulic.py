@@ -1,4 +1,4 @@
-"""Bond graphs of the hydraulic drive: the circuit of :class:`bgcrane.hydraulics.drive.Circuit`
+"""Bond graphs of the hydraulic drive: the circuit of :class:`bgcrane.hydraulics.circuit.Circuit`
 (pump, relief, valves, counterbalance valves, chambers, cylinders, slew motor) on a test
 bench (a cylinder lifting a mass) or on the crane of seed Figure 14.
 
@@ -9,7 +9,7 @@ its areas onto the chambers' walls, its friction R, its end stops (a modulated C
 damper R); the slew motor a TF (displacement/2π) from a 1-junction between its two lines to
 its shaft. The spools are mass-spring-damper 1-junctions driven by the command (an MSe);
 their positions modulate the orifices' areas (signals, no flow force). The laws are those of
-:mod:`bgcrane.hydraulics.drive` and :mod:`bgcrane.laws.oil`: one source.
+:mod:`bgcrane.hydraulics` and :mod:`bgcrane.laws.oil`: one source.
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ from bgcrane.bondgraph.core import (
 )
 from bgcrane.crane.cylinders import planar_triangle
 from bgcrane.graphs.seed import crane_with_wire
-from bgcrane.hydraulics.drive import check_valve_area
+from bgcrane.hydraulics.parameters import check_valve_area
 
 __all__ = ["add_circuit", "crane_hydraulic", "cylinder_bench"]
 
@@ -48,7 +48,7 @@ def _r(name: str, law) -> R:
 
 
 def add_circuit(g: BondGraph, circuit: Any, positions: dict[str, Any]) -> dict[str, OneJunction]:
-    """Add ``circuit`` (a :class:`bgcrane.hydraulics.drive.Circuit`) to ``g``.
+    """Add ``circuit`` (a :class:`bgcrane.hydraulics.circuit.Circuit`) to ``g``.
 
     Args:
         g: the graph.
@@ -299,7 +299,7 @@ def crane_hydraulic(circuit: Any, system: Any) -> BondGraph:
     the motor shaft by the MTF 'G_slew' (the slewing gear i on the slew joint's rate).
 
     Args:
-        circuit: the :class:`bgcrane.hydraulics.drive.Circuit` (all cylinders, slew motor).
+        circuit: the :class:`bgcrane.hydraulics.circuit.Circuit` (all cylinders, slew motor).
         system: the :class:`bgcrane.crane.system.CraneSystem` (model, equipment, wire law).
     """
 

@@ -1,7 +1,7 @@
 """The hydraulic drive acting between barrel and rod (issue 39, item 3): the crane of
-:class:`bgcrane.hydraulics.drive.HydraulicCrane` with its cylinders as bodies.
+:class:`bgcrane.hydraulics.plants.HydraulicCrane` with its cylinders as bodies.
 
-:class:`bgcrane.hydraulics.drive.HydraulicCrane` treats the cylinders as massless modulated
+:class:`bgcrane.hydraulics.plants.HydraulicCrane` treats the cylinders as massless modulated
 transformers (seed section 6): the piston positions come from the triangles,
 s = L(θ) − L_retracted, and the forces enter as τ = T(θ) F. Here the mechanics are those of
 ``models/mjcf/crane_cylinders.xml`` read by :class:`bgcrane.rigid.loops.LoopModel` (each cylinder a
@@ -10,7 +10,7 @@ end pinned to the rod mount), reduced to the crane's joints by the null space of
 Jacobian as :class:`bgcrane.hydraulics.cylinder_study.LoopCrane` does it (ẋ = T q̇, ẍ = T q̈ + b,
 tree M and h linear in the cylinder mass scale s):
 
-* the circuit's cylinder forces F (:meth:`bgcrane.hydraulics.drive.Circuit.evaluate`: p_A A_A −
+* the circuit's cylinder forces F (:meth:`bgcrane.hydraulics.circuit.Circuit.evaluate`: p_A A_A −
   p_B A_B − friction − end stops) act on the slide joints, the file's motors, so the joints
   receive Tᵀ S F (S the motors' columns of the tree) instead of the triangles' T(θ) F;
 * the piston position and rate are read from the slide: s = x_stroke + (L₀ − L_retracted)
@@ -40,7 +40,10 @@ from bgcrane.control.lift import HYDRAULIC_DURATION_S, HYDRAULIC_START, hydrauli
 from bgcrane.crane.cylinder_bodies import CylinderTree, crane_cylinders_path
 from bgcrane.crane.system import CraneSystem, ScalarCraneTerms
 from bgcrane.errors import InputError
-from bgcrane.hydraulics.drive import HydraulicCrane, Hydraulics, load_hydraulics, simulate
+from bgcrane.hydraulics.loader import load_hydraulics
+from bgcrane.hydraulics.parameters import Hydraulics
+from bgcrane.hydraulics.plants import HydraulicCrane
+from bgcrane.hydraulics.solve import simulate
 from bgcrane.io.equipment import Equipment, load_equipment
 from bgcrane.numerics.codegen import Var
 from bgcrane.paths import data_path
@@ -273,14 +276,14 @@ class LoopCraneSystem(CraneSystem):
 
 
 class HydraulicBodyCrane(HydraulicCrane):
-    """:class:`bgcrane.hydraulics.drive.HydraulicCrane` with the cylinders as barrel and rod bodies:
-    the same state X = (q (6), v (6), circuit), the same circuit, the mechanics of
+    """:class:`bgcrane.hydraulics.plants.HydraulicCrane` with the cylinders as barrel and rod
+    bodies: the same state X = (q (6), v (6), circuit), the same circuit, the mechanics of
     :class:`LoopCraneSystem`, the pistons read from the slides.
 
     Args:
         mass_scale: s on the cylinders' masses (1: the equipment's steel, 0: massless).
         hydraulics: the circuit's parameters (default
-        :func:`bgcrane.hydraulics.drive.load_hydraulics`). wire_semantics: the wire's law (default
+        :func:`bgcrane.hydraulics.loader.load_hydraulics`). wire_semantics: the wire's law (default
         ``"physical"``, as ``crane_hydraulic_lift``). reduced: a :class:`ReducedLoopModel` to use
         (its mass scale wins).
     """
@@ -329,11 +332,11 @@ def holding_pressures_pa(plant: HydraulicCrane, theta) -> dict[str, float]:
 @dataclass(frozen=True)
 class LiftComparison:
     """The hydraulic lift with the cylinders as bodies (s = 1 and s = 0) against
-    :class:`HydraulicCrane`, one integrator (:func:`bgcrane.hydraulics.drive.simulate`, Radau).
+    :class:`HydraulicCrane`, one integrator (:func:`bgcrane.hydraulics.solve.simulate`, Radau).
 
     Attributes:
         duration_s, rtol: the run's. runs: ``"mtf"``, ``"s0"``, ``"s1"``: each the output of
-            :func:`bgcrane.hydraulics.drive.simulate`. wall_s: the wall time of each run [s].
+            :func:`bgcrane.hydraulics.solve.simulate`. wall_s: the wall time of each run [s].
         tip_m: the sheave's world position along each run [m], shape (k, 3) per key.
     """
 
@@ -373,7 +376,7 @@ def hydraulic_lift_study(
     """The ``crane_hydraulic_lift`` scenario's commands from its start (the crane held by its
     oil at :data:`bgcrane.control.lift.HYDRAULIC_START`, the pump at its compensator pressure),
     for ``duration_s``, with :class:`HydraulicBodyCrane` at each mass scale and (``with_mtf``)
-    :class:`HydraulicCrane`; each by :func:`bgcrane.hydraulics.drive.simulate` (Radau, ``rtol``),
+    :class:`HydraulicCrane`; each by :func:`bgcrane.hydraulics.solve.simulate` (Radau, ``rtol``),
     sampled every 10 ms unless ``samples`` is given. Each plant starts from its own holding
     state (the same θ; at s = 1 the piston sides hold the cylinders' weight too)."""
     samples = round(duration_s / 0.01) + 1 if samples is None else int(samples)

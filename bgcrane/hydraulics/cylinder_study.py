@@ -31,7 +31,8 @@ import numpy as np
 from bgcrane.crane.cylinder_bodies import CylinderTree, crane_cylinders_path
 from bgcrane.crane.cylinders import cylinder_length, transformer_matrix
 from bgcrane.errors import InputError
-from bgcrane.hydraulics.drive import Hydraulics, load_hydraulics
+from bgcrane.hydraulics.loader import load_hydraulics
+from bgcrane.hydraulics.parameters import Hydraulics
 from bgcrane.io.equipment import Equipment, load_equipment
 from bgcrane.paths import data_path
 from bgcrane.rigid.loops import LoopModel

@@ -1,18 +1,18 @@
 """The hydraulic drive on compiled code: the circuit's node equations, the crane's mechanics
 and the valve commands traced into one kernel with its exact Jacobian, integrated by Rodas4P.
 
-The one source is the reference's: :meth:`bgcrane.hydraulics.drive.Circuit.equations` (every
-component law of :mod:`bgcrane.hydraulics.drive` and :mod:`bgcrane.laws.oil`), the plants' piston
+The one source is the reference's: :meth:`bgcrane.hydraulics.circuit.Circuit.equations` (every
+component law of :mod:`bgcrane.hydraulics` and :mod:`bgcrane.laws.oil`), the plants' piston
 kinematics, the operator's command function and, for the crane, the mechanics of
 :class:`bgcrane.crane.rollout.CraneRollout` (generic Newton-Euler, the wire and payload; the
 reference
-:class:`bgcrane.hydraulics.drive.HydraulicCrane` uses the closed form
+:class:`bgcrane.hydraulics.plants.HydraulicCrane` uses the closed form
 :meth:`bgcrane.crane.system.CraneSystem.acceleration`, held to it within 1e-12 by the tests).
 Each is evaluated once on tracers (:mod:`bgcrane.numerics.codegen`), differentiated by
 :func:`bgcrane.numerics.codegen.differentiate` and compiled by numba
 (:class:`bgcrane.numerics.stiff.StiffKernel`); nothing is re-typed.
 
-:func:`simulate` returns what :func:`bgcrane.hydraulics.drive.simulate` returns (the same keys,
+:func:`simulate` returns what :func:`bgcrane.hydraulics.solve.simulate` returns (the same keys,
 units and sampling), so the checks read either; ``backend="python"`` is the reference (scipy's
 Radau on the Python right-hand side, finite-difference Jacobian).
 """
@@ -25,8 +25,9 @@ import numpy as np
 
 from bgcrane.crane.rollout import CraneRollout
 from bgcrane.errors import InputError, NumericalError
-from bgcrane.hydraulics.drive import LOSSES, CylinderBench, HydraulicCrane, absolute_tolerances
-from bgcrane.hydraulics.drive import simulate as simulate_reference
+from bgcrane.hydraulics.plants import LOSSES, CylinderBench, HydraulicCrane
+from bgcrane.hydraulics.solve import absolute_tolerances
+from bgcrane.hydraulics.solve import simulate as simulate_reference
 from bgcrane.numerics.compiler import c_compiler
 from bgcrane.numerics.stiff import StiffKernel
 
@@ -58,11 +59,11 @@ class HydraulicKernel:
     compiled code with its Jacobian, and the outputs the reference run records.
 
     State y = (the plant's state (plant.n,), pump work, loss work, tank work [J]), as in
-    :func:`bgcrane.hydraulics.drive.simulate`.
+    :func:`bgcrane.hydraulics.solve.simulate`.
 
     Args:
-        plant: a :class:`bgcrane.hydraulics.drive.HydraulicCrane` (fixed base, no winch) or
-            :class:`bgcrane.hydraulics.drive.CylinderBench`.
+        plant: a :class:`bgcrane.hydraulics.plants.HydraulicCrane` (fixed base, no winch) or
+            :class:`bgcrane.hydraulics.plants.CylinderBench`.
         commands: the operator: t [s] -> dict valve -> command, written so that it traces
             (:func:`bgcrane.numerics.codegen.ops_for` for ``min``, ``max``, branches on t).
 
@@ -199,7 +200,7 @@ def simulate(
     backend: str = "auto",
 ) -> dict[str, np.ndarray]:
     """Integrate a :class:`HydraulicCrane` or :class:`CylinderBench` with the work of the
-    pump and of every loss as extra states, as :func:`bgcrane.hydraulics.drive.simulate`.
+    pump and of every loss as extra states, as :func:`bgcrane.hydraulics.solve.simulate`.
 
     Args:
         plant, x0, commands, t_final_s, samples, rtol: as the reference's (the tolerances'

@@ -396,7 +396,7 @@ TOLERANCES: dict[str, Tolerance] = {
     "hydraulic_graph": Tolerance(
         1e-12,
         "The hydraulic bond graph's state equations against the circuit's node-by-node "
-        "equations (bgcrane.hydraulics.drive.Circuit), relative: the same laws summed in another "
+        "equations (bgcrane.hydraulics.circuit.Circuit), relative: the same laws summed in another "
         "order, so round-off; the crane's joints compared as ṗ against M q̈ + Ṁ θ̇, relative "
         "to the larger term (measured 1.3e-15 oil, 3.9e-15 joints).",
         "round-off",

@@ -1,5 +1,5 @@
 """The physics references of the hydraulic drive (no engine simulates oil): each function
-measures one thing about :mod:`bgcrane.hydraulics.drive` against an independent statement of the
+measures one thing about :mod:`bgcrane.hydraulics` against an independent statement of the
 physics, and returns the number. The tests assert them; the report's hydraulics section shows
 them (:mod:`validate.stages.hydraulics`).
 
@@ -24,8 +24,8 @@ from scipy.optimize import fsolve
 
 from bgcrane.bondgraph import assemble
 from bgcrane.graphs.hydraulic import crane_hydraulic, cylinder_bench
-from bgcrane.hydraulics.drive import LOSSES, CylinderBench
 from bgcrane.hydraulics.kernel import simulate
+from bgcrane.hydraulics.plants import LOSSES, CylinderBench
 from bgcrane.numerics.codegen import ops_for
 
 __all__ = [
@@ -103,7 +103,7 @@ def graph_error(plant, *, states: int = 8, seed: int = 0) -> dict[str, float]:
     the larger of the two terms, and the payload's acceleration).
 
     Args:
-        plant: a :class:`bgcrane.hydraulics.drive.CylinderBench` or ``HydraulicCrane``.
+        plant: a :class:`bgcrane.hydraulics.plants.CylinderBench` or ``HydraulicCrane``.
     """
 
     rng = np.random.default_rng(seed)

@@ -3,7 +3,7 @@
 The operator's valve commands (:func:`bgcrane.control.lift.hydraulic_lift_commands`) lift, slew
 and lower the 20 t ball; :func:`bgcrane.hydraulics.kernel.simulate` integrates the crane with
 its circuit (Rodas4P on the compiled kernel, where a C compiler works; else scipy's Radau on
-the Python reference, :func:`bgcrane.hydraulics.drive.simulate`). No engine simulates oil, so the
+the Python reference, :func:`bgcrane.hydraulics.solve.simulate`). No engine simulates oil, so the
 checks are physics
 (:mod:`validate.stages.hydraulic_checks`): the bond graph against the node equations, the power
 balance at every instant and over the run, ω_h of a locked cylinder, the open-valve steady
@@ -22,7 +22,7 @@ import numpy as np
 
 from bgcrane.control.lift import HYDRAULIC_DT_S, hydraulic_lift_commands
 from bgcrane.graphs.hydraulic import crane_hydraulic, cylinder_bench
-from bgcrane.hydraulics.drive import Circuit
+from bgcrane.hydraulics.circuit import Circuit
 from bgcrane.scenarios import hydraulic_lift_run, hydraulic_plant
 
 from ..report.figures import plt, save, slug
@@ -270,7 +270,7 @@ def hydraulic_stage(run, model, opts, fig_dir: Path | None) -> None:
     }
     blocks = [
         Paragraph(
-            "The crane moved by oil (models/crane_hydraulics.toml; bgcrane.hydraulics.drive): a "
+            "The crane moved by oil (models/crane_hydraulics.toml; bgcrane.hydraulics): a "
             "pressure-compensated pump with a relief valve, a proportional 4/3 valve per "
             "actuator, the two cylinders behind counterbalance valves and the slew motor with "
             "cross-port reliefs and make-up valves. The operator's commands lift the boom and "
