@@ -9,7 +9,13 @@ import numpy as np
 import pytest
 
 from bgcrane.errors import InputError, NumericalError
-from bgcrane.numerics.integrators import euler_step, integrate, rk4_step, solve_reference
+from bgcrane.numerics.integrators import (
+    euler_step,
+    integrate,
+    rk4_step,
+    solve_reference,
+    step_count,
+)
 from bgcrane.scenarios import get_scenario
 from validate.engines import mujoco_backend as mb
 
@@ -137,3 +143,15 @@ def test_bad_arguments_and_divergence():
 
     with pytest.raises(NumericalError):
         integrate(Blowup(), [0.0], [0.0], dt=1e-3, duration_s=1.0)
+
+
+def test_step_count_is_a_whole_number_of_steps_or_an_error():
+    """Every rollout turns (duration_s, dt_s) into steps by one rule: 0.3 s of 0.1 s is 3
+    steps (0.3 / 0.1 = 2.9999999999999996 in floats), and a duration that is not a whole
+    number of steps is refused instead of ending the run early or late."""
+    assert step_count(0.3, 0.1) == 3
+    assert step_count(10.0, 1e-3) == 10_000
+    assert step_count(0.0, 0.01) == 0
+    for duration, dt in ((2.0, 0.003), (1.0, 0.0), (1.0, -0.1), (float("nan"), 0.1)):
+        with pytest.raises(InputError):
+            step_count(duration, dt)

@@ -19,6 +19,7 @@ __all__ = [
     "integrate",
     "rk4_step",
     "solve_reference",
+    "step_count",
 ]
 
 #: Fixed-step methods accepted by :func:`integrate`.
@@ -40,6 +41,26 @@ class System(Protocol):
         """q̈, shape (n,); with ``implicit_dt`` = h > 0 the viscous damping D is taken
         implicitly, q̈ = (M + h D)⁻¹ f(q, v, u), as MuJoCo's Euler does."""
         ...
+
+
+def step_count(duration_s: float, dt_s: float) -> int:
+    """The number of fixed steps of dt_s [s] in duration_s [s]: every rollout's one rule.
+
+    duration_s must be a whole number of steps (to 1e-6 of a step): a run never ends at a
+    time other than the one asked, nor steps at a step other than dt_s.
+
+    Raises:
+        InputError: dt_s or duration_s not positive and finite, or not a whole number of steps.
+    """
+    if not (np.isfinite(dt_s) and dt_s > 0.0):
+        raise InputError("dt_s", "a positive step [s]", dt_s)
+    if not (np.isfinite(duration_s) and duration_s >= 0.0):
+        raise InputError("duration_s", "a time [s] >= 0", duration_s)
+    ratio = duration_s / dt_s
+    steps = round(ratio)
+    if abs(ratio - steps) > 1e-6:
+        raise InputError("duration_s", f"a whole number of steps of dt_s = {dt_s:g} s", duration_s)
+    return int(steps)
 
 
 def rk4_step(
