@@ -22,6 +22,7 @@ from .audit.section import run_report_audit
 from .report.html import Paragraph, Section
 from .results.model_run import ModelRun, RunOptions
 from .stages.ahc import ahc_stage
+from .stages.bond_graphs import bond_graph_stage
 from .stages.floating import floating_geometry_stage, floating_rollout_stage
 from .stages.fmu_import import fmu_stage
 from .stages.geometry import cylinder_stage, geometry_stage
@@ -30,26 +31,11 @@ from .stages.inertia import inertia_stage
 from .stages.loops import loops_stage
 from .stages.performance import performance_stage
 from .stages.speed_accuracy import speed_accuracy_stage
+from .stages.static_check import static_stage
 from .stages.trajectories import model_scenarios, rollout_stage
 from .stages.vessel import prepare_kernels, vessel_stage
 
 __all__ = ["ModelRun", "RunOptions", "run_all"]
-
-
-def static_stage(run: ModelRun, model, opts: RunOptions, fig_dir: Path | None) -> None:
-    """Static cross-check with Pinocchio, closed forms and properties
-    (:func:`validate.stages.static_check.static_stage`)."""
-    from .stages.static_check import static_stage as stage
-
-    stage(run, model, opts, fig_dir)
-
-
-def bond_graph_stage(run: ModelRun, model, opts: RunOptions, fig_dir: Path | None) -> None:
-    """The seed's bond graphs of a shipped model
-    (:func:`validate.stages.bond_graphs.bond_graph_stage`)."""
-    from .stages.bond_graphs import bond_graph_stage as stage
-
-    stage(run, model, opts, fig_dir)
 
 
 #: The stages, in order; each takes (run, model, options, figure folder or None).

@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
+from bgcrane.offshore.operability import AXES, QUANTITIES, SEA_AXES
+
 from .figures import plt, save
 from .html import Figure, Paragraph, Section, Table, render_html
 
@@ -17,7 +19,6 @@ SLOWEST = 10
 
 def _others(ds) -> list[dict]:
     """Every combination of the lift set-up's axes (all but the sea's), as isel indexers."""
-    from bgcrane.offshore.operability import AXES, SEA_AXES
 
     rest = [a for a in AXES if a not in SEA_AXES]
     combos = [{}]
@@ -95,7 +96,6 @@ def _diagram(ds, spec, heading_index: int, path: Path) -> Path:
 def write_report(out: Path, spec, ds, timing: dict, *, extra=()) -> Path:
     """``OUT/report.html`` and one PNG per heading (``operability_heading_<deg>.png``);
     ``extra`` sections go after the others (``validate sweep --view CASE``'s 3-D view)."""
-    from bgcrane.offshore.operability import AXES, QUANTITIES
 
     out = Path(out)
     workable = ds["workable"].values

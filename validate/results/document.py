@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import json
 
+from .provenance import environment
+
 __all__ = ["SCHEMA_VERSION", "dumps", "results_document"]
 
 #: The version of ``validate/results.schema.json`` the document follows.
@@ -13,7 +15,6 @@ SCHEMA_VERSION = 1
 
 def results_document(runs, opts, audit: list[dict] | None = None) -> dict:
     """The deterministic JSON results of a run (same command and seed → same bytes)."""
-    from .provenance import environment  # here: ``validate --help`` imports this module
 
     checks = [c for r in runs for c in r.checks]
     failed = sum(not c.passed for c in checks)

@@ -22,6 +22,7 @@ import numpy as np
 
 from bgcrane.crane.system import ACTUATORS
 from bgcrane.numerics.integrators import integrate
+from bgcrane.offshore.heave import AHC_HOLD, ahc_case, heave_reduction
 from bgcrane.offshore.vessel_rollout import VesselRollout
 
 from ..engines.probes import engine_wire_law
@@ -111,7 +112,6 @@ def ahc_hold(law: str, *, duration_s: float | None = None) -> dict:
         ``z_on``, ``check`` (errors against MuJoCo over :data:`AHC_CHECK_S`, and
         ``budget_rel``), ``sweep`` (rows of Hs, reduction, limited fraction, peak speed).
     """
-    from bgcrane.offshore.heave import AHC_HOLD, ahc_case, heave_reduction
 
     cfg = dict(AHC_HOLD)
     if duration_s is not None:
@@ -177,7 +177,6 @@ def ahc_hold(law: str, *, duration_s: float | None = None) -> dict:
 def ahc_lowering(law: str) -> dict:
     """``ahc_lowering``: the ball lowered :data:`LOWERING_M_S` for :data:`LOWERING_S` with
     the compensation on; the tension's minimum against the slack-sling criterion."""
-    from bgcrane.offshore.heave import AHC_HOLD, ahc_case
 
     cfg = dict(AHC_HOLD, duration_s=LOWERING_S)
     case = ahc_case(**cfg, wire_semantics=law)

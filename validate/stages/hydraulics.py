@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from bgcrane.bondgraph import assign_causality, draw
 from bgcrane.control.lift import HYDRAULIC_DT_S, hydraulic_lift_commands
 from bgcrane.graphs.hydraulic import crane_hydraulic, cylinder_bench
 from bgcrane.hydraulics.circuit import Circuit
@@ -107,7 +108,6 @@ def _figure(r: dict, plant, fig_dir: Path, name: str) -> str:
 
 
 def _graph_figure(plant, fig_dir: Path, name: str) -> str:
-    from bgcrane.bondgraph import assign_causality, draw
 
     circ = Circuit(plant.hydraulics, ["boom_cylinder"], slew=False)
     g = cylinder_bench(circ, 1.0e5)
@@ -152,7 +152,6 @@ def hydraulic_stage(run, model, opts, fig_dir: Path | None) -> None:
         np.log2(held[HYDRAULIC_DT_S]["joint_max_rad"] / held[HYDRAULIC_DT_S / 2]["joint_max_rad"])
     )
     pmin = min(float(np.min(r[k])) for k in r if k.startswith("pressure."))
-    from bgcrane.bondgraph import assign_causality
 
     causal = assign_causality(crane_hydraulic(plant.circuit, plant.system))
     steps = [

@@ -10,6 +10,7 @@ import numpy as np
 
 from bgcrane.io.equipment import load_equipment
 from bgcrane.rigid.chain_system import ChainSystem
+from bgcrane.scenarios import get_scenario, scenario_names
 
 from ..engines import mujoco_backend
 from ..engines.mujoco_backend import load_model
@@ -22,7 +23,17 @@ from ..report.view3d import LICENSE_FILE, ViewTrack, license_text, not_built, vi
 from ..results.tolerances import tolerance
 from .diagnosis import describe
 from .geometry import joint_mismatch
-from .scenario_runs import budget, compare, diagnose_run, run_reference
+from .scenario_runs import (
+    _native_post,
+    budget,
+    compare,
+    diagnose_run,
+    energy_metrics,
+    integrate_native,
+    run_native,
+    run_reference,
+    trajectory_errors,
+)
 from .static_check import CheckResult, check_table
 from .wire_laws import wire_law_blocks, wire_law_runs
 
@@ -182,8 +193,6 @@ CHAOS_LIMIT = 1e-9
 
 def user_rollout(run, model, opts, fig_dir: Path | None) -> None:
     """A user's URDF + MJCF: free motion from a seeded random state, both sides, same step."""
-
-    from .scenario_runs import _native_post, energy_metrics, integrate_native, trajectory_errors
 
     rng = np.random.default_rng(opts.seed)
     q0 = rng.uniform(-0.5, 0.5, model.dof)
@@ -351,7 +360,6 @@ def budget_key(name: str) -> str:
 
 def model_scenarios(name: str) -> list[str]:
     """Names of the scenarios of a shipped model, in their order."""
-    from bgcrane.scenarios import get_scenario, scenario_names
 
     return [
         n
@@ -372,7 +380,6 @@ def rollout_stage(
         fig_dir: figure folder or None.
         scenarios: the scenario names (default: all of the model's).
     """
-    from bgcrane.scenarios import get_scenario
 
     if run.mjcf is None:
         return
@@ -496,7 +503,6 @@ def rollout_stage(
         if s.payload and opts.integrator == "rk4":
             # The physical wire (no engine has it) gets its own energy budget; in the
             # slack-wire run every law does, beside the engine's.
-            from .scenario_runs import energy_metrics, run_native
 
             if name == "crane_slack":
                 law_runs = wire_law_runs(
