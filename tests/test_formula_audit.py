@@ -10,7 +10,9 @@ from pathlib import Path
 import pytest
 
 from validate.audit import AGREE_TOL, main_audit
-from validate.audit.formula_file import audit_formulas, dimension_of, load_formula_file
+from validate.audit.formula_audit import audit_formulas
+from validate.audit.formula_file import load_formula_file
+from validate.audit.formula_units import dimension_of
 from validate.audit.latex import LatexError, parse_latex, to_latex
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
@@ -287,7 +289,7 @@ def test_the_equations_of_motion_of_a_file_are_run_beside_pinocchio(tmp_path):
     within a tenth of a second."""
     import numpy as np
 
-    from validate.audit.formula_file import simulate_eom
+    from validate.audit.formula_motion import simulate_eom
 
     good = simulate_eom(load_formula_file(PENDULUM))
     first = 501  # 1 s at 2 ms

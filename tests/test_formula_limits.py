@@ -13,11 +13,11 @@ from pathlib import Path
 import pytest
 
 from validate.audit import main_audit
+from validate.audit.formula_audit import audit_formulas
 from validate.audit.formula_file import (
     MAX_FORMULA_CHARS,
     MAX_FORMULA_DEPTH,
     MAX_FORMULA_NESTING,
-    audit_formulas,
     load_formula_file,
 )
 

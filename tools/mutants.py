@@ -279,7 +279,7 @@ MUTANTS = (
     ),
     Mutant(
         "formula_units_sum",
-        "validate/audit/formula_file.py",
+        "validate/audit/formula_units.py",
         "if left is not None and right is not None and left != right:",
         "if left is not None and right is not None and left != right and False:",
         ("tests/test_formula_audit.py", "-k", "dimensionally"),

@@ -5,8 +5,11 @@ Two audits on the same parts:
 * the seed audit (:mod:`.seed`: ``validate audit``, a section of every report): each formula the
   seed prints (``models/formulas/seed_*.toml``) on the cases of :mod:`.cases` (its symbols
   bound from the shipped geometry, its reference from Pinocchio, MuJoCo or the native model);
-* the formula-file audit (:mod:`.formula_file`: ``validate audit --formulas FILE``), your own
-  formulas for your robot file, written in Python or LaTeX (:mod:`.latex`).
+* the formula-file audit (``validate audit --formulas FILE``), your own formulas for your robot
+  file, written in Python or LaTeX (:mod:`.latex`): the file read and checked
+  (:mod:`.formula_file`), its units (:mod:`.formula_units`), its symbols bound
+  (:mod:`.formula_bind`), its formulas judged (:mod:`.formula_audit`), its equations of motion
+  run (:mod:`.formula_motion`), its report (:mod:`.formula_report`).
 
 Both judge a formula on a :class:`Case` with :func:`judge`, which searches the smallest
 correction when it disagrees (:mod:`.search`); :mod:`.consequences` simulates what a wrong

@@ -11,7 +11,9 @@ from pathlib import Path
 from bgcrane.errors import BgcraneError, InputError
 
 from ..results.atomic import _refuse_existing, write_dir_atomically, write_file_atomically
-from .formula_file import robot_inertia
+from .formula_audit import audit_formulas
+from .formula_file import load_formula_file, seed_file_ids
+from .formula_report import robot_inertia, write_formula_report
 from .search import JSON_KEYS, _fmt
 
 __all__ = ["format_table", "main_audit"]
@@ -87,13 +89,6 @@ def main_audit(argv: Sequence[str] | None = None) -> int:
             _refuse_existing(args.out, args.force)
         seed_ids = None
         if args.formulas:
-            from .formula_file import (
-                audit_formulas,
-                load_formula_file,
-                seed_file_ids,
-                write_formula_report,
-            )
-
             seed_ids = seed_file_ids(args.formulas)
         if args.formulas and seed_ids is None:
             ff = load_formula_file(args.formulas)

@@ -3,7 +3,7 @@
 The formulas are data (``models/formulas/seed_*.toml``, read by
 :mod:`bgcrane.io.seed_published`); :func:`run_audit` judges each on the cases of
 :mod:`.cases` with the search of :mod:`.search`. A formula file of your own goes through the
-same search (:mod:`.formula_file`).
+same search (:mod:`.formula_audit`).
 """
 
 from __future__ import annotations
