@@ -9,9 +9,10 @@ import re
 import pytest
 
 from bgcrane.io.seed_published import FORMULAS, SECTION_TITLES, SECTIONS
+from validate.audit.edits import candidate_edits
 from validate.audit.latex import to_latex
 from validate.audit.mathsvg import MARK_EDGE, _Piece, plain_tex, render_math
-from validate.audit.search import _Prepared, candidate_edits
+from validate.audit.rewrite import _Prepared
 from validate.audit.section import VERDICT_ORDER, audit_math, audit_section, seed_symbol_tex
 from validate.report.html import Heading, Image, Table
 

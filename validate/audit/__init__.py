@@ -12,9 +12,9 @@ Two audits on the same parts:
   run (:mod:`.formula_motion`), its report (:mod:`.formula_report`).
 
 Both judge a formula on a :class:`Case` with :func:`judge`, which searches the smallest
-correction when it disagrees (:mod:`.search`); :mod:`.consequences` simulates what a wrong
-equation of motion does beside the engines; :mod:`.section` is the report's section and
-:mod:`.cli` the command.
+correction when it disagrees (:mod:`.search`, on the edits of :mod:`.edits` applied by
+:mod:`.rewrite`); :mod:`.consequences` simulates what a wrong equation of motion does beside
+the engines; :mod:`.section` is the report's section and :mod:`.cli` the command.
 
 The names below are what the package exports.
 """
@@ -22,18 +22,17 @@ The names below are what the package exports.
 from .cases import SYSTEM_MODELS, build_cases
 from .cli import format_table, main_audit
 from .consequences import ROLES, SIM_DURATION_S, SIM_START, audit_figures, simulate_consequence
+from .edits import Edit, candidate_edits
+from .rewrite import _Prepared as _Prepared  # the evaluator, for its tests
+from .rewrite import apply_edits
 from .search import (
     AGREE_TOL,
     JSON_KEYS,
     Case,
-    Edit,
     Outcome,
-    apply_edits,
-    candidate_edits,
     judge,
     search_correction,
 )
-from .search import _Prepared as _Prepared  # the evaluator, for its tests
 from .seed import run_audit
 
 __all__ = [
