@@ -152,7 +152,7 @@ def test_systems_without_a_kernel_keep_the_python_path():
 
 
 def test_feedback_loop_steps_as_the_open_loop_kernel():
-    """The feedback loop is codegen's RK4 loop with each step's efforts computed in it: fed
+    """The feedback loop is emit's RK4 loop with each step's efforts computed in it: fed
     the efforts it held, the open-loop kernel repeats its run bit for bit; a batch on two
     threads equals each state run alone; the held reference equals the sampled one for the
     hold controller."""

@@ -14,7 +14,7 @@ from bgcrane.errors import InputError
 from bgcrane.hydraulics import kernel as hk
 from bgcrane.hydraulics.plants import LOSSES, CylinderBench
 from bgcrane.hydraulics.solve import simulate as simulate_reference
-from bgcrane.numerics import codegen
+from bgcrane.numerics import autodiff, codegen
 from bgcrane.numerics.compiler import c_compiler
 from bgcrane.numerics.stiff import StiffKernel
 from bgcrane.scenarios import hydraulic_plant
@@ -29,7 +29,7 @@ def _traced(fn, names):
     """``fn`` and its Jacobian as plain Python functions of floats, from one trace."""
     trace = codegen.Trace()
     outs = list(fn(*(trace.var(n) for n in names)))
-    tr, vals, jac = codegen.differentiate(trace.lines, names, outs)
+    tr, vals, jac = autodiff.differentiate(trace.lines, names, outs)
     flat = [*vals, *(x for row in jac for x in row)]
     body = [f"def g({', '.join(names)}):"]
     body += [f"    {line}" for line in codegen.live_lines(tr.lines, flat)]
@@ -86,7 +86,7 @@ def test_differentiate_gives_every_rule_exactly():
 
 def test_differentiate_refuses_a_line_it_does_not_know():
     with pytest.raises(InputError):
-        codegen.differentiate(["t0 = np.arctan(x)"], ["x"], [])
+        autodiff.differentiate(["t0 = np.arctan(x)"], ["x"], [])
 
 
 def _prothero_robinson():

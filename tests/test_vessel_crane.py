@@ -297,7 +297,7 @@ def test_the_vessel_kernel_is_built_once_before_the_workers(monkeypatch):
     in its own process before the workers fork (shared_work), so neither worker compiles
     it."""
     import bgcrane
-    from bgcrane.numerics import codegen
+    from bgcrane.numerics import numba_jit
     from bgcrane.sea.vessel import TABLE_KNOT_S
     from validate import runner
     from validate.runner import RunOptions
@@ -308,10 +308,10 @@ def test_the_vessel_kernel_is_built_once_before_the_workers(monkeypatch):
         pytest.skip("numba is not installed: no kernel to share")
     s = get_scenario("vessel_regular")
     source = _kernel_rollout(s, engine_law(s), s.vessel)[1].kernel_source(TABLE_KNOT_S)
-    monkeypatch.delitem(codegen._MODULES, source, raising=False)
+    monkeypatch.delitem(numba_jit._MODULES, source, raising=False)
 
     def reader(run, m, o, f, scenarios=None):
-        module = codegen._MODULES.get(source)
+        module = numba_jit._MODULES.get(source)
         run.data.setdefault("built", []).append(module is not None and "rollout" in module._funcs)
 
     monkeypatch.setattr(runner, "_vessel", reader)

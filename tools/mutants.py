@@ -126,7 +126,7 @@ MUTANTS = (
     ),
     Mutant(
         "compiled_rk4_weight",
-        "bgcrane/numerics/codegen.py",
+        "bgcrane/numerics/emit.py",
         'f"            y{j} = y{j} + ((((f{j} + g{j} * 2.0) + p{j} * 2.0) + r{j}) * sixth)"',
         'f"            y{j} = y{j} + ((((f{j} + g{j} * 2.0) + p{j} * 2.0) + r{j}'
         ' * 1.0000001) * sixth)"',
@@ -450,7 +450,7 @@ MUTANTS = (
     ),
     Mutant(
         "derivative_product_rule",
-        "bgcrane/numerics/codegen.py",
+        "bgcrane/numerics/autodiff.py",
         "ders[target] = combine(pa, pb, lambda p, b=b: b * p, lambda p, a=a: a * p)",
         "ders[target] = combine(pa, pb, lambda p, b=b: b * p, lambda p, a=a: p)",
         ("tests/test_hydraulic_kernel.py", "-k", "every_rule or central_differences"),

@@ -47,11 +47,10 @@ from bgcrane.numerics.codegen import (
     MINIMUM_SOURCE,
     Trace,
     _operand,
-    compile_module,
     live_lines,
-    resolve_backend,
 )
 from bgcrane.numerics.codegen import Var as _Tracer
+from bgcrane.numerics.numba_jit import compile_module, resolve_backend
 from bgcrane.rigid.kernels import _snapped
 from bgcrane.rigid.model import frame_of
 from bgcrane.rigid.newton_euler import bias, link_constants, link_frames, mass_matrix

@@ -54,7 +54,7 @@ from bgcrane.crane.cylinders import planar_triangle, triangle_arm
 from bgcrane.crane.system import CraneSystem
 from bgcrane.errors import InputError, NumericalError
 from bgcrane.laws.wire import tension as wire_tension
-from bgcrane.numerics import codegen
+from bgcrane.numerics import codegen, emit, numba_jit
 from bgcrane.numerics.compiler import c_compiler
 from bgcrane.numerics.integrators import _check_state, check_history
 from bgcrane.rigid import closed_form as cf
@@ -201,9 +201,9 @@ _CONTROL_ROWS = """def control_rows(x, out):
 """
 
 #: numba signatures of the feedback loops (the other loops:
-#: :data:`bgcrane.numerics.codegen.SIGNATURES`).
+#: :data:`bgcrane.numerics.emit.SIGNATURES`).
 _FEEDBACK_SIGNATURES = {
-    **codegen.SIGNATURES,
+    **emit.SIGNATURES,
     "rollout_feedback": (
         "void(f8[:, ::1], f8[:, ::1], b1, f8, f8, f8, i8, b1, f8[:, :, ::1], f8[:, :, ::1],"
         " f8[:, ::1], f8[:, :, ::1])"
@@ -265,22 +265,20 @@ _FEEDBACK_HEAD = (
 
 
 def _feedback_loop(source: str, n: int, nu: int) -> str:
-    """``rollout_feedback``: the RK4 loop of :func:`bgcrane.numerics.codegen.rk4_module_source` in
+    """``rollout_feedback``: the RK4 loop of :func:`bgcrane.numerics.emit.rk4_module_source` in
     ``source`` (its stages and update, unchanged), with the efforts of each step computed by
     ``control`` from the step's start state and ``ref`` row (row ``step`` if ``per_step``,
     else 0) instead of read from an array, and written to ``u_hist`` (batch, steps, nu).
 
     Raises:
-        RuntimeError: the loop is not in the form this expects (codegen changed).
+        RuntimeError: the loop is not in the form this expects (emit changed).
     """
     start = source.find(_LOOP_HEAD)
     end = source.find("\ndef ", start + 1)
     loop = source[start:] if end < 0 else source[start : end + 1]
     held = "".join(f"            u{i} = u[b, s, {i}]\n" for i in range(nu))
     if start < 0 or loop.count(held) != 1:
-        raise RuntimeError(
-            "bgcrane.numerics.codegen's rollout loop is not in the form fast expects"
-        )
+        raise RuntimeError("bgcrane.numerics.emit's rollout loop is not in the form fast expects")
     state = ", ".join(f"y{j}" for j in (*range(3), *range(n, n + 3)))
     refs = ", ".join(f"ref[s, {j}]" for j in range(REFERENCE_WIDTH))
     outs = ", ".join(f"u{i}" for i in range(nu))
@@ -289,7 +287,7 @@ def _feedback_loop(source: str, n: int, nu: int) -> str:
     )
     loop = loop.replace(held, computed).replace(_LOOP_HEAD, _FEEDBACK_HEAD)
     if "u[" in loop:
-        raise RuntimeError("bgcrane.numerics.codegen's rollout loop reads the efforts elsewhere")
+        raise RuntimeError("bgcrane.numerics.emit's rollout loop reads the efforts elsewhere")
     return loop
 
 
@@ -352,7 +350,7 @@ class CompiledController:
                 _CONTROL_ROWS,
             ]
         )
-        module = codegen.compile_module(
+        module = numba_jit.compile_module(
             source,
             signatures={"control_rows": _FEEDBACK_SIGNATURES["control_rows"]},
             helpers=("_maximum", "_minimum", "control"),
@@ -431,10 +429,10 @@ class CraneRollout:
     def __init__(
         self, system=None, *, payload: bool = True, backend: str = "auto", controller=None
     ):
-        backend = codegen.resolve_backend(backend, BACKENDS, "numpy")
+        backend = numba_jit.resolve_backend(backend, BACKENDS, "numpy")
         self.backend = backend
         self.compile_seconds = 0.0
-        self._kernels: dict[bool | str, codegen.CompiledModule] = {}
+        self._kernels: dict[bool | str, numba_jit.CompiledModule] = {}
         self.controller = _feedback_controller(controller)
         if system is None:
             system = CraneSystem(wire_semantics="smooth_cable")
@@ -684,7 +682,7 @@ class CraneRollout:
 
     def kernel_source(self, *, control: bool = True) -> str:
         """Python source of the compiled backend's module: :meth:`_rhs` traced into scalar
-        code (``rhs``), and the loops of :func:`bgcrane.numerics.codegen.rk4_module_source`.
+        code (``rhs``), and the loops of :func:`bgcrane.numerics.emit.rk4_module_source`.
 
         Args:
             control: whether the right-hand side takes the efforts (T(θ) u evaluated) or
@@ -696,7 +694,7 @@ class CraneRollout:
         u = codegen.Vec(trace.var(f"u{i}") for i in range(self.nu)) if control else None
         out = codegen.Outputs(self.n)
         self._rhs(self._trace_constants(), codegen.TRACE_OPS, q, v, u, out)
-        return codegen.rk4_module_source(
+        return emit.rk4_module_source(
             trace.lines, out.values(), n=self.n, nu=self.nu, control=control
         )
 
@@ -705,7 +703,7 @@ class CraneRollout:
         compiled on first use in this process (the time added to :attr:`compile_seconds`)."""
         module = self._kernels.get(control)
         if module is None:
-            module = self._kernels[control] = codegen.compile_module(
+            module = self._kernels[control] = numba_jit.compile_module(
                 self.kernel_source(control=control)
             )
         fn, seconds = module.function(name)
@@ -747,7 +745,7 @@ class CraneRollout:
         """The compiled loop ``name`` of :meth:`feedback_source` (compiled on first use)."""
         module = self._kernels.get("feedback")
         if module is None:
-            module = self._kernels["feedback"] = codegen.compile_module(
+            module = self._kernels["feedback"] = numba_jit.compile_module(
                 self.feedback_source(), signatures=_FEEDBACK_SIGNATURES, helpers=_FEEDBACK_HELPERS
             )
         fn, seconds = module.function(name)
@@ -1090,7 +1088,7 @@ def compiled_backend(system, controller=None, method: str = "rk4") -> str | None
                 _feedback_controller(controller)
             except InputError:
                 return None
-        if codegen.resolve_backend("auto", BACKENDS, "numpy") != "numba":
+        if numba_jit.resolve_backend("auto", BACKENDS, "numpy") != "numba":
             return None
         return "numba"
     if isinstance(system, ChainSystem) and not getattr(system.model, "floating", False):

@@ -9,7 +9,7 @@ reference
 :class:`bgcrane.hydraulics.plants.HydraulicCrane` uses the closed form
 :meth:`bgcrane.crane.system.CraneSystem.acceleration`, held to it within 1e-12 by the tests).
 Each is evaluated once on tracers (:mod:`bgcrane.numerics.codegen`), differentiated by
-:func:`bgcrane.numerics.codegen.differentiate` and compiled by numba
+:func:`bgcrane.numerics.autodiff.differentiate` and compiled by numba
 (:class:`bgcrane.numerics.stiff.StiffKernel`); nothing is re-typed.
 
 :func:`simulate` returns what :func:`bgcrane.hydraulics.solve.simulate` returns (the same keys,

@@ -36,7 +36,7 @@ from bgcrane.crane.rollout import CraneRollout, _cos_sin
 from bgcrane.crane.system import tip_terms
 from bgcrane.errors import InputError, NumericalError
 from bgcrane.laws.wire import tension as wire_tension
-from bgcrane.numerics import codegen
+from bgcrane.numerics import codegen, numba_jit
 from bgcrane.numerics.integrators import DIVERGENCE_LIMIT
 from bgcrane.rigid import closed_form as cf
 from bgcrane.rigid.newton_euler import bias, link_constants, mass_matrix, solve_mass_matrix
@@ -127,7 +127,7 @@ class VesselRollout:
 
     def __init__(self, system, *, controller=None, backend: str = "auto"):
 
-        backend = codegen.resolve_backend(backend, BACKENDS, "python")
+        backend = numba_jit.resolve_backend(backend, BACKENDS, "python")
         if getattr(system, "vessel", None) is None:
             raise InputError("system", "a CraneSystem with a vessel", system)
         winch = getattr(system, "winch", None) is not None
@@ -388,7 +388,7 @@ class VesselRollout:
         if module is None:
             source = self.kernel_source(knot_s)
             if self.backend == "numba":
-                module = codegen.compile_module(source, signatures=_SIGNATURES, helpers=_HELPERS)
+                module = numba_jit.compile_module(source, signatures=_SIGNATURES, helpers=_HELPERS)
             else:
                 namespace = {"np": np, "math": math}
                 exec(compile(source, "<bgcrane vessel kernel>", "exec"), namespace)
@@ -402,7 +402,7 @@ class VesselRollout:
         """Build the kernel now rather than at the first run (with numba: compile it, or load
         it from the on-disk cache): for motion tables of knot spacing ``knot_s`` (default
         :data:`bgcrane.sea.vessel.TABLE_KNOT_S`). The compiled module is kept per process by its
-        source (:func:`bgcrane.numerics.codegen.compile_module`), so any rollout with the same
+        source (:func:`bgcrane.numerics.numba_jit.compile_module`), so any rollout with the same
         source uses it, in this process and in processes forked after.
 
         Returns:

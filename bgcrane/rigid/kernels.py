@@ -57,16 +57,10 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from bgcrane.errors import InputError
-from bgcrane.numerics.codegen import (
-    TRACE_OPS,
-    Trace,
-    _c_expr,
-    _operand,
-    compile_module,
-    live_lines,
-    resolve_backend,
-)
+from bgcrane.numerics.codegen import TRACE_OPS, Trace, _operand, live_lines
 from bgcrane.numerics.compiler import build_c_library, c_compiler
+from bgcrane.numerics.emit import _c_expr
+from bgcrane.numerics.numba_jit import compile_module, resolve_backend
 from bgcrane.numerics.spatial import check_root_quaternions
 from bgcrane.rigid.newton_euler import (
     bias,

@@ -40,10 +40,10 @@ from bgcrane.numerics.codegen import (
     TRACE_OPS,
     Trace,
     Var,
-    c_function_source,
     live_lines,
 )
 from bgcrane.numerics.compiler import build_c_library, c_compiler
+from bgcrane.numerics.emit import c_function_source
 from bgcrane.rigid.kernels import _snapped
 from bgcrane.rigid.newton_euler import (
     bias,

@@ -3,7 +3,7 @@
 The FMU's right-hand side is C generated from the very functions the compiled rollout on a
 vessel traces (:meth:`bgcrane.offshore.vessel_rollout.VesselRollout._rhs` and ``base_terms``: crane
 by Newton-Euler on the moving deck, cylinders, slew motor, wire, payload), by
-:func:`bgcrane.numerics.codegen.c_function_source`; its ``fmi2DoStep`` runs the rollout's RK4 (the
+:func:`bgcrane.numerics.emit.c_function_source`; its ``fmi2DoStep`` runs the rollout's RK4 (the
 same stages and order of operations) with the step a parameter, the efforts held over each
 communication step and the vessel's motion extrapolated over it from its inputs at the step's
 start (:func:`bgcrane.sea.vessel.extrapolate`: position, rate and acceleration, the acceleration
@@ -40,7 +40,7 @@ import numpy as np
 from bgcrane.crane.rollout import CraneRollout, _cos_sin
 from bgcrane.crane.system import CraneSystem
 from bgcrane.errors import InputError, ReportError
-from bgcrane.numerics import codegen
+from bgcrane.numerics import codegen, emit
 from bgcrane.offshore.vessel_rollout import VesselRollout
 from bgcrane.sea.vessel import MSS_TO_Z_UP, QuadraticMotion, extrapolate
 
@@ -143,12 +143,12 @@ def _starts(system) -> dict[str, float]:
 def _c_source(rollout, system) -> str:
 
     inputs, lines, outputs = _traced_rhs(rollout)
-    rhs = codegen.c_function_source("bg_rhs", inputs, lines, outputs)
+    rhs = emit.c_function_source("bg_rhs", inputs, lines, outputs)
     starts = _starts(system)
     start_c = ", ".join(codegen.literal(float(starts.get(v[0], 0.0))) for v in VARIABLES)
     return (
         _TEMPLATE.replace("@STUBS@", _C_STUBS)
-        .replace("@HELPERS@", codegen.C_HELPERS)
+        .replace("@HELPERS@", emit.C_HELPERS)
         .replace("@RHS@", rhs)
         .replace("@NVAR@", str(len(VARIABLES)))
         .replace("@STARTS@", start_c)
@@ -385,10 +385,10 @@ def export_controller_fmu(path, *, force: bool = False) -> Path:
     """
 
     inputs, lines, outputs = _traced_controller()
-    fn = codegen.c_function_source("bg_control", inputs, lines, outputs)
+    fn = emit.c_function_source("bg_control", inputs, lines, outputs)
     source = (
         _CONTROLLER_TEMPLATE.replace("@STUBS@", _C_STUBS)
-        .replace("@HELPERS@", codegen.C_HELPERS)
+        .replace("@HELPERS@", emit.C_HELPERS)
         .replace("@FN@", fn)
         .replace("@NVAR@", str(len(CONTROLLER_VARIABLES)))
     )
@@ -585,7 +585,7 @@ static void bg_outputs(Crane *c, double tau)
 
 static void bg_rk4(Crane *c, double dt, double tau)
 {
-    /* bgcrane.numerics.codegen.rk4_module_source's stages and update, state by state. */
+    /* bgcrane.numerics.emit.rk4_module_source's stages and update, state by state. */
     double f[12], g[12], p[12], r[12], a[12], b[12], d[12];
     const double half = 0.5 * dt, sixth = dt / 6.0;
     int j;

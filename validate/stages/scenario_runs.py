@@ -14,8 +14,8 @@ from bgcrane.crane.rollout import (
     is_time_function,
 )
 from bgcrane.errors import InputError
-from bgcrane.numerics.codegen import resolve_backend
 from bgcrane.numerics.integrators import integrate, solve_reference
+from bgcrane.numerics.numba_jit import resolve_backend
 from bgcrane.scenarios import Scenario, get_scenario
 
 from ..engines import mujoco_backend

@@ -11,8 +11,8 @@ import numpy as np
 from scipy.integrate import cumulative_simpson
 from scipy.spatial.transform import Rotation
 
-from bgcrane.numerics.codegen import resolve_backend
 from bgcrane.numerics.integrators import integrate
+from bgcrane.numerics.numba_jit import resolve_backend
 from bgcrane.offshore.vessel_rollout import BACKENDS, VesselRollout
 from bgcrane.scenarios import VESSEL_IRREGULAR, vessel_irregular
 from bgcrane.sea.vessel import MSS_SUPPLY_SIZE_M, MotionTable, motion_states

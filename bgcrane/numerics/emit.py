@@ -1,0 +1,173 @@
+"""The source of the compiled kernels, emitted from a trace.
+
+:func:`rk4_module_source` writes the Python module numba compiles (the traced right-hand side
+and the RK4 loops over a batch, with their numba :data:`SIGNATURES`); :func:`c_function_source`
+writes a traced body as a C function (with :data:`C_HELPERS`). The job is the text only: the
+trace is :mod:`bgcrane.numerics.codegen`'s, the numba compilation
+:mod:`bgcrane.numerics.numba_jit`'s, the C compilation :mod:`bgcrane.numerics.compiler`'s.
+"""
+
+from __future__ import annotations
+
+import re
+
+from bgcrane.numerics.codegen import MAXIMUM_SOURCE, _operand
+
+__all__ = ["C_HELPERS", "SIGNATURES", "c_function_source", "rk4_module_source"]
+
+
+# ---------------------------------------------------------------------------- the module
+
+
+def _join(names) -> str:
+    return ", ".join(names)
+
+
+def rk4_module_source(lines: list[str], outputs: list, *, n: int, nu: int, control: bool) -> str:
+    """Python source of a module with the traced right-hand side and RK4 loops over a batch.
+
+    The module defines ``_maximum`` (:data:`MAXIMUM_SOURCE`), ``rhs(q0.., v0.., [u0..])``
+    returning the ``n`` accelerations (the traced ``lines`` and ``outputs``), and two loops
+    over the states of a batch, one state at a time:
+
+    * ``accel(q, v, u, out)``: q, v, out (batch, n), u (batch, nu) [unused without control];
+    * ``rollout(y0, u, per_step, half, dt, sixth, steps, record, q_hist, v_hist, y_end)``:
+      fixed-step RK4 from y0 (batch, 2n) = (q, v), controls u (batch, S, nu) (row ``step``
+      if ``per_step`` else row 0) held over each step, the stage states and the update in
+      the order of :func:`bgcrane.numerics.integrators.rk4_step` and of the numpy rollout:
+      y + h/2 f1, y + h/2 f2, y + h f3, then y + (((f1 + f2 2) + f3 2) + f4) (h/6), with
+      ``half`` = 0.5 h and ``sixth`` = h / 6. States after each step go to
+      q_hist, v_hist (batch, steps + 1, n) at index step + 1 if ``record`` (index 0 is the
+      initial state, always written); the last state to y_end (batch, 2n).
+
+    Args:
+        lines: the traced body (:attr:`Trace.lines`) over inputs ``q0..``, ``v0..``, ``u0..``.
+        outputs: the n values of q̈ (:class:`Var` or numbers).
+        n: coordinates. nu: controls. control: whether ``rhs`` takes the controls.
+    """
+    qs = [f"q{i}" for i in range(n)]
+    vs = [f"v{i}" for i in range(n)]
+    us = [f"u{i}" for i in range(nu)] if control else []
+    rhs = [MAXIMUM_SOURCE, f"def rhs({_join(qs + vs + us)}):"]
+    rhs += [f"    {line}" for line in lines]
+    rhs.append(f"    return ({_join(_operand(x) for x in outputs)},)")
+    acc = [f"a{i}" for i in range(n)]
+    accel = [
+        "def accel(q, v, u, out):",
+        "    for b in range(q.shape[0]):",
+        f"        {_join(acc)}, = rhs("
+        + _join(
+            [f"q[b, {i}]" for i in range(n)]
+            + [f"v[b, {i}]" for i in range(n)]
+            + [f"u[b, {i}]" for i in range(len(us))]
+        )
+        + ")",
+        *(f"        out[b, {i}] = a{i}" for i in range(n)),
+    ]
+    m = 2 * n
+
+    def stage(dst: str, f: str, h: str) -> list[str]:
+        # dst_j = y_j + f_j * h, f_j the stage derivative (v of the stage state, then q̈).
+        return [f"            {dst}{j} = y{j} + {f}{j} * {h}" for j in range(m)]
+
+    def call(k: str, src: str) -> list[str]:
+        # k_j = v_j of the stage state (j < n), k_j = q̈ (j ≥ n).
+        args = [f"{src}{j}" for j in range(m)] + us
+        out = [f"            {k}{j} = {src}{n + j}" for j in range(n)]
+        out.append(f"            {_join(f'{k}{n + j}' for j in range(n))}, = rhs({_join(args)})")
+        return out
+
+    roll = [
+        "def rollout(y_init, u, per_step, half, dt, sixth, steps, record, q_hist, v_hist, y_end):",
+        "    for b in range(y_init.shape[0]):",
+        *(f"        y{j} = y_init[b, {j}]" for j in range(m)),
+        *(f"        q_hist[b, 0, {j}] = y{j}" for j in range(n)),
+        *(f"        v_hist[b, 0, {j}] = y{n + j}" for j in range(n)),
+        "        for step in range(steps):",
+    ]
+    if control:
+        roll.append("            s = step if per_step else 0")
+        roll += [f"            u{i} = u[b, s, {i}]" for i in range(nu)]
+    roll += call("f", "y")
+    roll += stage("ya", "f", "half")
+    roll += call("g", "ya")
+    roll += stage("yb", "g", "half")
+    roll += call("p", "yb")
+    roll += stage("yc", "p", "dt")
+    roll += call("r", "yc")
+    roll += [
+        f"            y{j} = y{j} + ((((f{j} + g{j} * 2.0) + p{j} * 2.0) + r{j}) * sixth)"
+        for j in range(m)
+    ]
+    roll.append("            if record:")
+    roll += [f"                q_hist[b, step + 1, {j}] = y{j}" for j in range(n)]
+    roll += [f"                v_hist[b, step + 1, {j}] = y{n + j}" for j in range(n)]
+    roll += [f"        y_end[b, {j}] = y{j}" for j in range(m)]
+    header = [
+        f'"""RK4 kernel generated by bgcrane.numerics.emit (n = {n}, nu = {nu}, '
+        f'control = {control})."""',
+        "",
+        "import numpy as np",
+        "",
+    ]
+    return "\n".join([*header, *rhs, "", *accel, "", *roll, ""])
+
+
+#: numba signatures of the generated loops (C-contiguous float64 arrays).
+SIGNATURES = {
+    "accel": "void(f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1])",
+    "rollout": (
+        "void(f8[:, ::1], f8[:, :, ::1], b1, f8, f8, f8, i8, b1, f8[:, :, ::1], f8[:, :, ::1],"
+        " f8[:, ::1])"
+    ),
+}
+
+
+# ---------------------------------------------------------------------------- C
+
+
+#: C helpers the emitted functions call: numpy's ``maximum``/``minimum`` on doubles (the
+#: first argument when it is NaN or wins, so NaN propagates as in numpy).
+C_HELPERS = """static double bg_maximum(double a, double b) { return (a >= b || a != a) ? a : b; }
+static double bg_minimum(double a, double b) { return (a <= b || a != a) ? a : b; }
+"""
+
+
+def _c_expr(expr: str) -> str:
+    """One traced line's right-hand side in C: the hooks renamed, the ternary rewritten."""
+    if " if " in expr and " else " in expr:
+        a, rest = expr.split(" if ", 1)
+        cond, b = rest.split(" else ", 1)
+        return f"(({cond}) ? ({a}) : ({b}))"
+    for py, c in (("np.tan(", "tan("), ("np.sqrt(", "sqrt("), ("np.cos(", "cos("),
+                  ("np.sin(", "sin("), ("np.log(", "log("), ("np.exp(", "exp("),
+                  ("np.expm1(", "expm1("), ("np.log1p(", "log1p("), ("_maximum(", "bg_maximum("),
+                  ("_minimum(", "bg_minimum(")):  # fmt: skip
+        expr = expr.replace(py, c)
+    power = re.fullmatch(r"(\w+) \*\* (\(?-?[0-9.e+-]+\)?)", expr)
+    if power:
+        return f"pow({power.group(1)}, {power.group(2)})"
+    return expr
+
+
+def c_function_source(name: str, inputs: list[str], lines: list[str], outputs: list) -> str:
+    """A C function ``void name(const double *in, double *out)`` computing a traced body:
+    ``in[i]`` is the input variable ``inputs[i]``, ``out[j]`` the j-th output. Every
+    temporary is a ``const double`` (comparisons give 0 or 1), operations in the traced
+    order, so a C compiler that keeps IEEE semantics (no fast-math, no contraction into
+    fused multiply-adds: ``-ffp-contract=off``) computes what numpy computes, up to the math
+    library's last bit in ``tan``, ``cos``, ``sin``.
+
+    Args:
+        name: the C function's name.
+        inputs: the traced inputs' names, in the order of ``in``.
+        lines: :attr:`Trace.lines`. outputs: the values (:class:`Var` or numbers).
+    """
+    body = [f"static void {name}(const double *in, double *out)", "{"]
+    body += [f"    const double {x} = in[{i}];" for i, x in enumerate(inputs)]
+    for line in lines:
+        target, expr = line.split(" = ", 1)
+        body.append(f"    const double {target} = {_c_expr(expr)};")
+    body += [f"    out[{j}] = {_operand(o)};" for j, o in enumerate(outputs)]
+    body.append("}")
+    return "\n".join(body) + "\n"
