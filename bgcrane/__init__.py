@@ -12,7 +12,8 @@ from bgcrane.errors import (
     NumericalError,
     ReportError,
 )
-from bgcrane.io.urdf import Chain, load_chain
+from bgcrane.io.chain import Chain
+from bgcrane.io.urdf import load_chain
 from bgcrane.rigid.floating import FloatingModel
 from bgcrane.rigid.model import STANDARD_GRAVITY_M_S2, Model, load_model
 from bgcrane.rigid.root_motion import BaseState

@@ -18,7 +18,9 @@ import pytest
 import bgcrane
 from bgcrane import errors
 from bgcrane.errors import BgcraneError, ModelFileError, ModelStructureError
-from bgcrane.io.urdf import MAX_DOF, MAX_LINKS, load_chain, parse_xml_safely
+from bgcrane.io.urdf import load_chain
+from bgcrane.io.urdf_checks import MAX_DOF, MAX_LINKS
+from bgcrane.io.xmlfile import parse_xml_safely
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 
@@ -153,7 +155,7 @@ def test_unreadable_file(tmp_path, monkeypatch):
 
 def test_oversized_file_is_not_read(tmp_path):
     """A file above the size cap is refused from its size, before any parsing."""
-    from bgcrane.io.urdf import MAX_FILE_BYTES
+    from bgcrane.io.xmlfile import MAX_FILE_BYTES
 
     p = tmp_path / "huge.urdf"
     with p.open("wb") as f:  # a sparse file: no disk use

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 import bgcrane
 from bgcrane.errors import BgcraneError
-from bgcrane.io.urdf import parse_xml_safely
+from bgcrane.io.xmlfile import parse_xml_safely
 
 from .chains import random_chain_urdf
 from .fuzzing import edit_text

@@ -30,8 +30,10 @@ import numpy as np
 
 from bgcrane.crane.cylinders import planar_triangle
 from bgcrane.errors import InputError
+from bgcrane.io.chain import Chain
 from bgcrane.io.equipment import Cylinder, Equipment, load_equipment
-from bgcrane.io.urdf import Chain, load_chain, parse_xml_safely
+from bgcrane.io.urdf import load_chain
+from bgcrane.io.xmlfile import parse_xml_safely
 from bgcrane.numerics.spatial import axis_rotation
 from bgcrane.paths import data_path
 

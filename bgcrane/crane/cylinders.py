@@ -8,8 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from bgcrane.errors import InputError, ModelStructureError
+from bgcrane.io.chain import Chain
 from bgcrane.io.equipment import Cylinder, Equipment
-from bgcrane.io.urdf import Chain
 from bgcrane.numerics.codegen import TRACE_OPS, Var
 
 __all__ = [

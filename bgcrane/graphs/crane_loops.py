@@ -57,8 +57,8 @@ from bgcrane.bondgraph.loops import (
 )
 from bgcrane.crane.cylinder_bodies import CylinderTree
 from bgcrane.errors import InputError, ModelStructureError
+from bgcrane.io.chain import Chain
 from bgcrane.io.equipment import Equipment
-from bgcrane.io.urdf import Chain
 
 __all__ = ["CraneLoops", "crane_with_cylinders"]
 

@@ -1,6 +1,6 @@
 """Read an MJCF file with closed kinematic loops into a tree, its closures, springs and motors.
 
-bgcrane reads the file itself (lxml, :func:`bgcrane.io.urdf.parse_xml_safely`), never through an
+bgcrane reads the file itself (lxml, :func:`bgcrane.io.xmlfile.parse_xml_safely`), never through an
 engine, so that the engines' readings of the same file are independent evidence. The subset
 read is what a multibody benchmark or a machine with pinned cylinders needs; anything outside
 it is refused with the element and the value, never guessed:
@@ -13,7 +13,7 @@ it is refused with the element and the value, never guessed:
   ``stiffness``, ``damping``, ``armature`` or ``frictionloss`` other than 0: the dynamics
   here have none), an explicit ``<inertial pos quat mass diaginertia|fullinertia>``. A body
   without a joint is welded to its parent (its mass merged, its frame kept). A body's joint
-  at ``pos`` p becomes the bgcrane body frame (:class:`bgcrane.io.urdf.Joint`: the child frame
+  at ``pos`` p becomes the bgcrane body frame (:class:`bgcrane.io.chain.Joint`: the child frame
   is the joint frame at q = 0); the MJCF body frame is kept as a frame of the same name.
 * ``<site name pos quat>``: named frames.
 * ``<equality>``: ``connect`` (``body1`` ``body2`` ``anchor``: the anchor in body1's frame,
@@ -41,24 +41,17 @@ from pathlib import Path
 import numpy as np
 
 from bgcrane.errors import ModelFileError, ModelStructureError
+from bgcrane.io.chain import Body, Chain, Frame, Joint
 from bgcrane.io.tomlfile import finite_number, read_toml
-from bgcrane.io.urdf import (
-    Body,
-    Chain,
-    Frame,
-    Joint,
-    _merge,
-    _mjcf_where,
-    _numbers,
-    load_chain,
-    parse_xml_safely,
-)
+from bgcrane.io.urdf import _merge, load_chain
+from bgcrane.io.xmlfile import _mjcf_where, _numbers, parse_xml_safely
 from bgcrane.numerics.spatial import axis_rotation
 
 __all__ = ["Closure", "MjcfModel", "Motor", "Spring", "load_mjcf", "load_urdf_with_closures"]
 
 #: Most joints of a loop model: the IFToMM N-four-bar has 81 (its 40 loops' cranks and
-#: couplers); above bgcrane.io.urdf's MAX_DOF (64) for URDF trees, whose dM/dq costs n³ per state.
+#: couplers); above bgcrane.io.urdf_checks' MAX_DOF (64) for URDF trees, whose dM/dq costs n³
+#: per state.
 MAX_LOOP_DOF = 128
 #: MuJoCo's default gravity [m/s²] and timestep [s] (XML reference, ``<option>``).
 DEFAULT_GRAVITY_M_S2 = (0.0, 0.0, -9.81)

@@ -21,7 +21,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from bgcrane.errors import InputError
-from bgcrane.io.urdf import Body, Chain, Frame, Joint
+from bgcrane.io.chain import Body, Chain, Frame, Joint
 from bgcrane.rigid.model import STANDARD_GRAVITY_M_S2
 
 __all__ = [

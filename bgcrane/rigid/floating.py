@@ -35,7 +35,8 @@ from pathlib import Path
 import numpy as np
 
 from bgcrane.errors import InputError, ModelStructureError
-from bgcrane.io.urdf import Chain, load_chain
+from bgcrane.io.chain import Chain
+from bgcrane.io.urdf import load_chain
 from bgcrane.numerics.spatial import (
     QUATERNION_TOLERANCE,
     check_root_quaternions,

@@ -9,7 +9,8 @@ from pathlib import Path
 import numpy as np
 
 from bgcrane.errors import InputError, ModelStructureError, NumericalError
-from bgcrane.io.urdf import Chain, load_chain
+from bgcrane.io.chain import Chain
+from bgcrane.io.urdf import load_chain
 from bgcrane.numerics.compiler import c_compiler
 from bgcrane.numerics.spatial import axis_rotation, crf, crm, spatial_inertia_world
 from bgcrane.rigid.kernels import ModelKernels
@@ -855,7 +856,7 @@ def batch_args(qb: np.ndarray, q, others, check):
 
 
 def frame_of(chain: Chain, frame: str):
-    """The :class:`bgcrane.io.urdf.Frame` of a link name, or an InputError listing the names."""
+    """The :class:`bgcrane.io.chain.Frame` of a link name, or an InputError listing the names."""
     try:
         return chain.frames[frame]
     except KeyError:

@@ -73,7 +73,7 @@ class LinkConstants:
 
 
 def link_constants(chain) -> tuple[LinkConstants, ...]:
-    """The links of a :class:`bgcrane.io.urdf.Chain`, from its joints and bodies (base first)."""
+    """The links of a :class:`bgcrane.io.chain.Chain`, from its joints and bodies (base first)."""
     out = []
     for joint, body in zip(chain.joints, chain.bodies, strict=True):
         r0 = joint.origin[:3, :3]
@@ -156,7 +156,7 @@ def bias(links, joints, qd, omega0, alpha0, accel0, qdd=None, parents=None) -> l
             [m/s²], 3 values (−Rᵀg on a base at rest).
         qdd: joint accelerations [rad/s² or m/s²], length n, or None for zero (the bias b).
         parents: ``parents[i]`` the link joint i moves relative to (−1: the root), as
-            :attr:`bgcrane.io.urdf.Chain.parents` (a kinematic tree); None: a serial chain.
+            :attr:`bgcrane.io.chain.Chain.parents` (a kinematic tree); None: a serial chain.
 
     Each value is a float, an array (elementwise) or a tracer.
 
@@ -300,7 +300,7 @@ def _rotate_inertia(rot, inertia):
 
 
 def root_link(body) -> LinkConstants:
-    """A floating tree's root body (a :class:`bgcrane.io.urdf.Body`: mass, centre of mass and
+    """A floating tree's root body (a :class:`bgcrane.io.chain.Body`: mass, centre of mass and
     inertia in the root frame) as link constants (no joint: identity frame, no axis)."""
     return LinkConstants(
         rotation=((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)),

@@ -44,7 +44,8 @@ from pathlib import Path
 
 import numpy as np
 
-from bgcrane.io.urdf import _check_raw_tree, parse_xml_safely
+from bgcrane.io.urdf_checks import _check_raw_tree
+from bgcrane.io.xmlfile import parse_xml_safely
 
 __all__ = [
     "LinkMass",
@@ -468,7 +469,7 @@ def urdf_link_masses(path: str | os.PathLike) -> list[LinkMass]:
     """Every URDF link with an ``<inertial>``, as the file gives it (nothing merged).
 
     Args:
-        path: the URDF (read with :func:`bgcrane.io.urdf.parse_xml_safely`; a malformed one is a
+        path: the URDF (read with :func:`bgcrane.io.xmlfile.parse_xml_safely`; a malformed one is a
             :class:`bgcrane.ModelFileError`).
 
     Returns:

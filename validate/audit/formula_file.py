@@ -55,7 +55,7 @@ from bgcrane.io.seed_published import (
     evaluate_expression,
 )
 from bgcrane.io.tomlfile import read_toml
-from bgcrane.io.urdf import parse_xml_safely
+from bgcrane.io.xmlfile import parse_xml_safely
 from bgcrane.numerics.integrators import rk4_step
 from bgcrane.numerics.spatial import axis_rotation, spatial_inertia_world
 from bgcrane.rigid.plausibility import check_urdf

@@ -1,7 +1,7 @@
 """What an MJCF with loop closures says, read from the file, and the shape of an engine's reading.
 
 Both loop adapters (:mod:`.pinocchio_loops`, :mod:`.mujoco_loops`) read the file here first
-(with lxml through :func:`bgcrane.io.urdf.parse_xml_safely`, never through an engine) and refuse
+(with lxml through :func:`bgcrane.io.xmlfile.parse_xml_safely`, never through an engine) and refuse
 what neither engine can be trusted to load the same way: a joint other than ``hinge`` or
 ``slide`` (MuJoCo's default type is ``hinge``), an unnamed joint (joints are matched by name), a
 body with more than one joint, a joint on the root body, more than one root body under
@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from bgcrane.errors import ModelFileError
-from bgcrane.io.urdf import parse_xml_safely
+from bgcrane.io.xmlfile import parse_xml_safely
 
 __all__ = [
     "ConstraintReading",
@@ -278,7 +278,7 @@ def read_loop_file(path) -> LoopFile:
     Raises:
         ModelFileError: naming the file, the element and the value, for what the adapters
             refuse (see the module's docstring) and for anything
-            :func:`bgcrane.io.urdf.parse_xml_safely` refuses.
+            :func:`bgcrane.io.xmlfile.parse_xml_safely` refuses.
     """
     path = Path(path)
     root, _ = parse_xml_safely(path, kind="MJCF")

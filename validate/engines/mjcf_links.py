@@ -46,7 +46,7 @@ import mujoco
 import numpy as np
 
 from bgcrane.errors import ModelFileError
-from bgcrane.io.urdf import parse_xml_safely
+from bgcrane.io.xmlfile import parse_xml_safely
 from bgcrane.rigid.plausibility import LinkMass, LinkShape, shape_from_meshes
 
 __all__ = ["COMPILED_REL_TOL", "MjcfLinks", "mjcf_links", "orientation"]
@@ -446,13 +446,14 @@ def mjcf_links(path: str | os.PathLike) -> MjcfLinks:
     """Every body's mass, inertia and shape of an MJCF, as written and as MuJoCo compiles it.
 
     Args:
-        path: the MJCF (read with :func:`bgcrane.io.urdf.parse_xml_safely` before MuJoCo sees it).
+        path: the MJCF (read with :func:`bgcrane.io.xmlfile.parse_xml_safely` before MuJoCo sees
+            it).
 
     Returns:
         The bodies' masses and shapes, with notes and what MuJoCo did (:class:`MjcfLinks`).
 
     Raises:
-        ModelFileError: the file fails :func:`bgcrane.io.urdf.parse_xml_safely` (then MuJoCo is
+        ModelFileError: the file fails :func:`bgcrane.io.xmlfile.parse_xml_safely` (then MuJoCo is
             not asked), or an inertial's number is not a number.
     """
 

@@ -14,7 +14,7 @@ import numpy as np
 from mujoco import rollout
 
 from bgcrane.errors import InputError, ModelFileError, NumericalError
-from bgcrane.io.urdf import parse_xml_safely
+from bgcrane.io.xmlfile import parse_xml_safely
 from bgcrane.paths import data_path
 
 __all__ = [
@@ -60,7 +60,7 @@ def load_model(name: str | os.PathLike, *, without_payload: bool = False):
         ``mujoco.MjModel``.
 
     Raises:
-        ModelFileError: the file is missing, fails :func:`bgcrane.io.urdf.parse_xml_safely`
+        ModelFileError: the file is missing, fails :func:`bgcrane.io.xmlfile.parse_xml_safely`
             (DOCTYPE, ``<include>``, a file outside the model's directory, NaN/Inf), MuJoCo
             rejects it or warns while compiling it, or it has a damped cable without
             stiffness (:func:`check_cables`).

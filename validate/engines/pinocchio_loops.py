@@ -47,7 +47,7 @@ import pinocchio as pin
 from lxml import etree
 
 from bgcrane.errors import EngineError, ModelFileError
-from bgcrane.io.urdf import parse_xml_safely
+from bgcrane.io.xmlfile import parse_xml_safely
 
 from .loop_reading import ConstraintReading, JointReading, LoopsReading, read_loop_file
 

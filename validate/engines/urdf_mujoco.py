@@ -30,7 +30,7 @@ import mujoco
 
 import bgcrane
 from bgcrane.errors import ModelFileError
-from bgcrane.io.urdf import parse_xml_safely
+from bgcrane.io.xmlfile import parse_xml_safely
 
 __all__ = ["derive", "rollout_model"]
 

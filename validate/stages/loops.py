@@ -37,7 +37,7 @@ from scipy import linalg
 from bgcrane.crane.cylinder_bodies import crane_cylinders_path
 from bgcrane.errors import ModelFileError, NumericalError
 from bgcrane.hydraulics.cylinder_study import cylinder_mass_study
-from bgcrane.io.urdf import parse_xml_safely
+from bgcrane.io.xmlfile import parse_xml_safely
 from bgcrane.paths import data_dir
 from bgcrane.rigid.loops import LoopModel
 
