@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from bgcrane.io.seed_published import HELPERS, FormulaOverflowError, as_floats
-from bgcrane.io.urdf import parse_xml_safely
+from bgcrane.io.xmlfile import parse_xml_safely
 from bgcrane.numerics.spatial import axis_rotation
 
 from .formula_file import DIMENSIONLESS, FUNCTIONS, KG, M_, FormulaFile, expression_problem
