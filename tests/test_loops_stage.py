@@ -74,9 +74,9 @@ def test_a_wrong_mass_in_bgcranes_reading_is_caught(four_bar_file, monkeypatch, 
     """The checks can fail: bgcrane's reading with the coupler 1 % heavier than the file says
     differs from both engines' readings, its q̈ and Gᵀλ from Pinocchio's, MuJoCo no longer
     converges to it as its equalities stiffen, and the trajectories part; exit 1."""
-    import validate.stages.loops as stage
+    import validate.stages.loop_cases as cases  # where cli's --mjcf reads the file
 
-    real = stage.loop_target
+    real = cases.loop_target
 
     def heavier(mjcf, benchmark=None):
         target = real(mjcf, benchmark)
@@ -87,7 +87,7 @@ def test_a_wrong_mass_in_bgcranes_reading_is_caught(four_bar_file, monkeypatch, 
         target.loop = LoopModel(replace(desc, chain=chain))
         return target
 
-    monkeypatch.setattr(stage, "loop_target", heavier)
+    monkeypatch.setattr(cases, "loop_target", heavier)
     js = tmp_path / "bad.json"
     assert main(["--mjcf", str(four_bar_file), "--json", str(js), "--stages", "loops",
                  *FAST]) == 1  # fmt: skip

@@ -305,7 +305,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.benchmark and args.mjcf:
         parser.error("--benchmark brings its own MJCF")
     if args.benchmark == "list":
-        from .stages.loops import benchmark_names, load_benchmark
+        from .stages.loop_cases import benchmark_names, load_benchmark
 
         for name in benchmark_names():
             print(f"{name}: {load_benchmark(name).title}")
@@ -424,7 +424,7 @@ def _run(args, argv: list[str]) -> int:
         targets = [(model, args.mjcf, False)]
         label = Path(args.fmu).stem if args.fmu else Path(args.urdf).stem
     elif args.mjcf or args.benchmark:
-        from .stages.loops import load_benchmark, loop_target
+        from .stages.loop_cases import load_benchmark, loop_target
 
         # An MJCF with loops, or a benchmark problem: bgcrane reads the file first (a file it
         # cannot read is bad input, exit 2, before any engine sees it), then MuJoCo compiles it.
