@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 from validate.cli import main
-from validate.stages.fmu_import import load_map
+from validate.stages.fmu_map import load_map
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 

@@ -213,7 +213,7 @@ def workdir(tmp_path_factory):
         shutil.copy(OSP / name, d / name)
     # the one-off imports (fmpy, yourdfpy, scipy: ~1 s) paid here, outside the timing
     from bgcrane.offshore.operability import check_cases, load_spec
-    from validate.stages.fmu_import import load_map
+    from validate.stages.fmu_map import load_map
 
     load_map(OSP / "knuckle_boom.map.toml")
     check_cases(load_spec(ROOT / "examples" / "operability.toml"))
@@ -342,7 +342,7 @@ MAP_BASES = {"osp": (OSP / "knuckle_boom.map.toml").read_text()}
 def test_mutated_fmu_map_loads_or_raises_our_error(workdir, data):
     """Mutated maps of the OSP crane's FMU (beside it, so the map's own file names count):
     load with finite numbers, or a BgcraneError naming the map or a file it names."""
-    from validate.stages.fmu_import import load_map
+    from validate.stages.fmu_map import load_map
 
     path = workdir / "mutated.map.toml"
     path.write_bytes(data)
@@ -636,7 +636,7 @@ def test_every_base_input_is_accepted(workdir):
     from bgcrane.io.equipment import load_equipment
     from bgcrane.offshore.operability import check_cases, load_spec
     from bgcrane.sea.waves import load_rao_csv
-    from validate.stages.fmu_import import load_map
+    from validate.stages.fmu_map import load_map
 
     for name, text in SPEC_BASES.items():
         path = workdir / f"base-{name}.toml"

@@ -364,7 +364,7 @@ def _run(args, argv: list[str]) -> int:
         stages=args.stages,
     )
     if args.fmu:
-        from .stages.fmu_import import load_map
+        from .stages.fmu_map import load_map
 
         # A bad map (unknown variable, wrong causality, unit) is bad input: exit 2, now.
         fmap = load_map(args.map, fmu=args.fmu, urdf=args.urdf, mjcf=args.mjcf)

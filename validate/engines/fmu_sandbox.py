@@ -2,7 +2,7 @@
 
 An FMU is code: loading it runs its binary inside the process that loads it. ``validate``
 therefore never loads an imported FMU itself:
-:func:`validate.stages.fmu_import.run_sandboxed` starts this module in a child process with a
+:func:`validate.stages.fmu_runs.run_sandboxed` starts this module in a child process with a
 time limit, and a crash (a signal), a hang (the limit) or a NaN inside the FMU ends that child
 only. The parent reads what was recorded up to the
 fault and reports it; the rest of the run and the report go on.

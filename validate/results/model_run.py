@@ -71,7 +71,7 @@ class RunOptions:
         rao: a CSV file of the vessel's RAOs for ``vessel_irregular``, or None (the MSS
             supply vessel's).
         stages: the stages to run (``--stages``), or None for every one.
-        fmu_map: a checked :class:`validate.stages.fmu_import.FmuMap` (``--fmu``/``--map``): the
+        fmu_map: a checked :class:`validate.stages.fmu_map.FmuMap` (``--fmu``/``--map``): the
             ``fmu`` stage cross-checks that FMU; None: no such stage.
         derived_mjcf: URDF path → :func:`validate.engines.urdf_mujoco.derive`'s record (or ``from``
             and ``error`` when MuJoCo's import refused it), for the models without ``--mjcf``.

@@ -9,5 +9,8 @@ and the runs compared, and why two runs part), :mod:`.wire_laws`,
 :mod:`.speed_accuracy`, :mod:`.bond_graphs` (the seed's graphs from their own equations),
 :mod:`.floating` (a free-flyer root), :mod:`.vessel` and :mod:`.ahc` (the crane on its vessel,
 heave compensation), :mod:`.hydraulics` with :mod:`.hydraulic_checks` (the crane moved by
-oil), :mod:`.fmu_import` (someone else's FMU), :mod:`.performance` (speed against the engines).
+oil), :mod:`.fmu_import` (someone else's FMU) with :mod:`.fmu_map`, :mod:`.fmu_runs` and
+:mod:`.fmu_replays` (its map, its child process, the engines replaying it), :mod:`.loops`
+(closed loops three ways) with :mod:`.loop_cases`, :mod:`.loop_runs`, :mod:`.loop_benchmarks`
+and :mod:`.loop_report`, :mod:`.performance` (speed against the engines).
 """
