@@ -188,7 +188,8 @@ def bench_fmu(*, seconds: float = 20.0) -> dict[str, object]:
     from bgcrane.control.lift import LIFT_START, HoldController
     from bgcrane.crane.rollout import CraneRollout
     from bgcrane.crane.system import CraneSystem
-    from validate.engines.fmu_export import VARIABLES, export_crane_fmu
+    from validate.engines.fmu_export import export_crane_fmu
+    from validate.engines.fmu_variables import VARIABLES
 
     system = CraneSystem(wire_semantics="physical")
     q0, v0 = system.hanging_state(LIFT_START)

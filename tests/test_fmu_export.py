@@ -14,7 +14,7 @@ from bgcrane.control.lift import LIFT_START, HoldController
 from bgcrane.crane.rollout import CraneRollout
 from bgcrane.crane.system import CraneSystem
 from validate.cli import main
-from validate.engines.fmu_export import VARIABLES
+from validate.engines.fmu_variables import VARIABLES
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 
@@ -94,7 +94,7 @@ def _vessel_run(fmu, ned_motion, q0, v0, *, h=1e-3, steps=2000, out=None, contro
     from fmpy import extract
     from fmpy.fmi2 import FMU2Slave
 
-    from validate.engines.fmu_export import VESSEL_DOFS
+    from validate.engines.fmu_variables import VESSEL_DOFS
 
     md = read_model_description(str(fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}
@@ -218,7 +218,7 @@ def cosim_folder(fmu, tmp_path_factory):
     import shutil
 
     from validate.engines.cosim import write_system_structure
-    from validate.engines.fmu_export import export_controller_fmu
+    from validate.engines.fmu_controller import export_controller_fmu
 
     folder = tmp_path_factory.mktemp("cosim")
     shutil.copy(fmu, folder / "crane.fmu")

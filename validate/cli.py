@@ -268,7 +268,8 @@ def main_export_fmu(argv: list[str]) -> int:
     args = p.parse_args(argv)
     from bgcrane.errors import BgcraneError, ReportError
 
-    from .engines.fmu_export import export_crane_fmu, reference_paths, write_reference
+    from .engines.fmu_export import export_crane_fmu
+    from .engines.fmu_reference import reference_paths, write_reference
 
     try:
         for p_ in [Path(args.out), *reference_paths(args.out)]:

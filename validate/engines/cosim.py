@@ -2,7 +2,7 @@
 the same co-simulation run by fmpy, step for step.
 
 ``write_system_structure`` writes the ``OspSystemStructure.xml`` that connects the crane's
-joint angles and rates to the hold controller's inputs (:func:`validate.engines.fmu_export.
+joint angles and rates to the hold controller's inputs (:func:`validate.engines.fmu_controller.
 export_controller_fmu`) and its three efforts back to the crane. ``run_libcosim`` runs it with
 ``libcosimpy`` (the ``fmi`` extra); ``run_fmpy`` runs the same system with fmpy's FMU2Slave in
 libcosim's fixed-step scheme, as measured (docs/engines.md): every slave steps, then every

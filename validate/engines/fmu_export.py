@@ -22,79 +22,28 @@ torque and the cylinder forces in, the slew rate and the cylinder rates out), pl
 tension, the sheave's and the payload's positions and the full state; parameters: the payload
 mass, the wire's rest length, stiffness and damping, the internal step, the initial state.
 ``OspModelDescription.xml`` groups the bonds for OSP.
+
+This module is the crane's FMU: its right-hand side traced, its C template and its OSP
+description. Its interface (the variables) is :mod:`validate.engines.fmu_variables`'; the
+build (description, headers, compiler, zip) :mod:`validate.engines.fmu_build`'s; the hold
+controller's FMU :mod:`validate.engines.fmu_controller`'s; the reference files beside it
+:mod:`validate.engines.fmu_reference`'s.
 """
 
 from __future__ import annotations
 
-import os
-import shutil
-import subprocess
-import tempfile
-import uuid
-import zipfile
 from pathlib import Path
-from xml.sax.saxutils import escape
 
-import numpy as np
-
-from bgcrane.crane.rollout import CraneRollout, _cos_sin
+from bgcrane.control.lift import LIFT_START
 from bgcrane.crane.system import CraneSystem
-from bgcrane.errors import InputError, ReportError
 from bgcrane.numerics import codegen
 from bgcrane.offshore.vessel_rollout import VesselRollout
 from bgcrane.sea.vessel import MSS_TO_Z_UP, QuadraticMotion, extrapolate
 
-__all__ = [
-    "FMU_MODEL",
-    "REFERENCE_S",
-    "VARIABLES",
-    "export_crane_fmu",
-    "reference_paths",
-    "write_reference",
-]
+from .fmu_build import _C_STUBS, _package
+from .fmu_variables import _STATE, _VR, FMU_MODEL, VARIABLES
 
-#: Length of the reference results written beside the FMU [s].
-REFERENCE_S = 10.0
-
-#: The model identifier (the binary's name).
-FMU_MODEL = "bgcrane_crane"
-
-_STATE = ("slew", "luff", "knuckle", "payload_x", "payload_y", "payload_z")
-_UNITS = ("rad", "rad", "rad", "m", "m", "m")
-_NAMED = list(zip(_STATE, _UNITS, strict=True))
-#: The vessel-motion inputs (NED position of the ship's reference point, zyx Euler angles).
-VESSEL_DOFS = ("north", "east", "down", "roll", "pitch", "yaw")
-_VESSEL_UNITS = ("m", "m", "m", "rad", "rad", "rad")
-#: (name, causality, variability, unit, description); the value reference is the index.
-VARIABLES = (
-    ("slew_torque", "input", "continuous", "N.m", "slew motor torque (effort)"),
-    ("boom_cylinder_force", "input", "continuous", "N", "boom cylinder force (effort)"),
-    ("jib_cylinder_force", "input", "continuous", "N", "jib cylinder force (effort)"),
-    *[(f"q.{n}", "output", "continuous", u, f"coordinate {n}") for n, u in _NAMED],
-    *[(f"v.{n}", "output", "continuous", f"{u}/s", f"rate of {n}") for n, u in _NAMED],
-    ("wire_tension", "output", "continuous", "N", "wire tension"),
-    ("tip_x", "output", "continuous", "m", "sheave position x"),
-    ("tip_y", "output", "continuous", "m", "sheave position y"),
-    ("tip_z", "output", "continuous", "m", "sheave position z"),
-    ("slew_rate", "output", "continuous", "rad/s", "slew rate (flow)"),
-    ("boom_cylinder_rate", "output", "continuous", "m/s", "boom cylinder rate (flow)"),
-    ("jib_cylinder_rate", "output", "continuous", "m/s", "jib cylinder rate (flow)"),
-    ("wire_stiffness", "parameter", "fixed", "N/m", "wire stiffness k"),
-    ("wire_damping", "parameter", "fixed", "N.s/m", "wire damping c"),
-    ("wire_length", "parameter", "fixed", "m", "wire rest length l0"),
-    ("payload_mass", "parameter", "fixed", "kg", "payload mass"),
-    ("step_size", "parameter", "fixed", "s", "internal RK4 step"),
-    *[(f"start.q.{n}", "parameter", "fixed", u, f"initial {n}") for n, u in _NAMED],
-    *[(f"start.v.{n}", "parameter", "fixed", f"{u}/s", f"initial rate of {n}") for n, u in _NAMED],
-    *[(f"vessel.{n}", "input", "continuous", u, f"vessel {n} (NED; zyx Euler)")
-      for n, u in zip(VESSEL_DOFS, _VESSEL_UNITS, strict=True)],
-    *[(f"vessel.rate.{n}", "input", "continuous", f"{u}/s", f"time derivative of vessel {n}")
-      for n, u in zip(VESSEL_DOFS, _VESSEL_UNITS, strict=True)],
-    *[(f"vessel.accel.{n}", "input", "continuous", f"{u}/s2",
-       f"second time derivative of vessel {n} (held over a step)")
-      for n, u in zip(VESSEL_DOFS, _VESSEL_UNITS, strict=True)],
-)  # fmt: skip
-_VR = {name: i for i, (name, *_rest) in enumerate(VARIABLES)}
+__all__ = ["export_crane_fmu", "fmu_system"]
 
 
 def _traced_rhs(rollout):
@@ -127,8 +76,6 @@ def _starts(system) -> dict[str, float]:
     """The parameters' start values: the system's wire and payload, a 1 ms step, the payload
     hanging at rest under the sheave with the crane at the lift's start (slew 0, luff 0.5,
     knuckle −0.6 rad)."""
-    from bgcrane.control.lift import LIFT_START
-
     q0, _ = system.hanging_state(LIFT_START)
     return {
         "wire_stiffness": float(system.stiffness_n_m),
@@ -157,47 +104,6 @@ def _c_source(rollout, system) -> str:
     )
 
 
-def _model_description(
-    guid: str, starts: dict, *, model=FMU_MODEL, variables=VARIABLES, name="bgcrane crane"
-) -> str:
-
-    rows = []
-    model_name = name
-    for i, (name, causality, variability, unit, desc) in enumerate(variables):
-        attrs = f'name="{escape(name)}" valueReference="{i}" causality="{causality}" ' \
-            f'variability="{variability}" description="{escape(desc)}"'  # fmt: skip
-        if causality == "output":
-            rows.append(f'    <ScalarVariable {attrs}>\n      <Real unit="{unit}"/>\n'
-                        "    </ScalarVariable>")  # fmt: skip
-        else:
-            start = codegen.literal(float(starts.get(name, 0.0))).strip("()")
-            rows.append(
-                f'    <ScalarVariable {attrs}>\n      <Real unit="{unit}" start="{start}"/>\n'
-                "    </ScalarVariable>"
-            )
-    outputs = [i + 1 for i, v in enumerate(variables) if v[1] == "output"]
-    units = sorted({v[3] for v in variables})
-    return (
-        '<?xml version="1.0" encoding="UTF-8"?>\n'
-        f'<fmiModelDescription fmiVersion="2.0" modelName="{escape(model_name)}" '
-        f'guid="{{{guid}}}" generationTool="bgcrane validate export-fmu" '
-        f'description="{escape(model_name)} (bgcrane)" variableNamingConvention="structured" '
-        'numberOfEventIndicators="0">\n'
-        f'  <CoSimulation modelIdentifier="{model}" canHandleVariableCommunicationStepSize='
-        '"true" canNotUseMemoryManagementFunctions="true"/>\n'
-        "  <UnitDefinitions>\n"
-        + "".join(f'    <Unit name="{escape(u)}"/>\n' for u in units)
-        + "  </UnitDefinitions>\n"
-        '  <DefaultExperiment startTime="0" stopTime="10" stepSize="0.001"/>\n'
-        "  <ModelVariables>\n" + "\n".join(rows) + "\n  </ModelVariables>\n"
-        "  <ModelStructure>\n    <Outputs>\n"
-        + "".join(f'      <Unknown index="{i}"/>\n' for i in outputs)
-        + "    </Outputs>\n    <InitialUnknowns>\n"
-        + "".join(f'      <Unknown index="{i}"/>\n' for i in outputs)
-        + "    </InitialUnknowns>\n  </ModelStructure>\n</fmiModelDescription>\n"
-    )
-
-
 _OSP = """<?xml version="1.0" encoding="UTF-8"?>
 <OspModelDescription xmlns="https://open-simulation-platform.com/OspModelDescription/1.0.0"
                      version="1.0">
@@ -222,41 +128,6 @@ _OSP = """<?xml version="1.0" encoding="UTF-8"?>
   </VariableGroups>
 </OspModelDescription>
 """
-
-
-#: The controller's OSP description: the crane's measured joint state in, the three efforts
-#: out (the crane's ports' effort side; their flows do not come back to it).
-_CONTROLLER_OSP = """<?xml version="1.0" encoding="UTF-8"?>
-<OspModelDescription xmlns="https://open-simulation-platform.com/OspModelDescription/1.0.0"
-                     version="1.0">
-  <VariableGroups>
-    <Generic name="measured_joint_angles">
-      <Variable ref="q.slew"/><Variable ref="q.luff"/><Variable ref="q.knuckle"/>
-    </Generic>
-    <Generic name="measured_joint_rates">
-      <Variable ref="v.slew"/><Variable ref="v.luff"/><Variable ref="v.knuckle"/>
-    </Generic>
-    <Torque name="slew_torque"><Variable ref="slew_torque"/></Torque>
-    <Force name="cylinder_forces">
-      <Variable ref="boom_cylinder_force"/><Variable ref="jib_cylinder_force"/>
-    </Force>
-  </VariableGroups>
-</OspModelDescription>
-"""
-
-
-def fmi_headers() -> Path:
-    """The folder of the FMI 2.0 C headers (fmpy ships the standard's, BSD-licensed)."""
-    try:
-        import fmpy
-    except ImportError:
-        raise InputError(
-            "export-fmu", "fmpy installed (pip install -e '.[fmi]')", "fmpy not importable"
-        ) from None
-    folder = Path(fmpy.__file__).parent / "c-code"
-    if not (folder / "fmi2Functions.h").is_file():
-        raise ReportError(f"fmpy {fmpy.__version__} has no FMI 2.0 headers in {folder}")
-    return folder
 
 
 def export_crane_fmu(path, *, force: bool = False, system=None) -> Path:
@@ -297,231 +168,6 @@ def _rollout(system):
 
     return VesselRollout(system, backend="python")
 
-
-def _package(path, source, model, variables, starts, force, *, osp, name) -> Path:
-    """Build ``source`` into an FMU at ``path``: modelDescription.xml, the linux64 binary, the
-    sources with the FMI headers, ``extra/OspModelDescription.xml`` if ``osp``; written whole
-    (a temporary file renamed) and never over an existing file without ``force``."""
-    path = Path(path)
-    if path.exists() and not force:
-        raise ReportError(f"{path} exists; pass --force to replace it")
-    headers = fmi_headers()
-    cc = shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
-    if cc is None:
-        raise ReportError("no C compiler found (cc or gcc; set CC)")
-    guid = str(uuid.uuid5(uuid.NAMESPACE_URL, "bgcrane:" + source))
-    with tempfile.TemporaryDirectory() as tmp:
-        root = Path(tmp) / "fmu"
-        (root / "sources").mkdir(parents=True)
-        (root / "binaries" / "linux64").mkdir(parents=True)
-        src = root / "sources" / f"{model}.c"
-        src.write_text(source, encoding="utf-8")
-        for h in ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"):
-            shutil.copy(headers / h, root / "sources" / h)
-        (root / "modelDescription.xml").write_text(
-            _model_description(guid, starts, model=model, variables=variables, name=name),
-            encoding="utf-8",
-        )
-        if osp:
-            (root / "extra").mkdir()
-            (root / "extra" / "OspModelDescription.xml").write_text(osp, encoding="utf-8")
-        lib = root / "binaries" / "linux64" / f"{model}.so"
-        cmd = [cc, "-shared", "-fPIC", "-O2", "-ffp-contract=off", "-fno-fast-math",
-               f"-I{root / 'sources'}", str(src), "-o", str(lib), "-lm"]  # fmt: skip
-        done = subprocess.run(cmd, capture_output=True, text=True)
-        if done.returncode != 0:
-            raise ReportError(f"building the FMU failed: {done.stderr.strip()[-2000:]}")
-        out = Path(tmp) / "out.fmu"
-        with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as z:
-            for f in sorted(root.rglob("*")):
-                if f.is_file():
-                    z.write(f, f.relative_to(root).as_posix())
-        path.parent.mkdir(parents=True, exist_ok=True)
-        try:
-            shutil.move(str(out), str(path.with_suffix(path.suffix + ".tmp")))
-            os.replace(path.with_suffix(path.suffix + ".tmp"), path)
-        except OSError as exc:
-            raise ReportError(f"cannot write {path}: {exc}") from None
-    return path
-
-
-#: The hold controller FMU's identifier and variables (inputs: the crane's joint angles and
-#: rates; outputs: its three efforts, direct feed-through).
-CONTROLLER_MODEL = "bgcrane_hold"
-CONTROLLER_VARIABLES = (
-    *[(f"q.{n}", "input", "continuous", "rad", f"measured {n} angle") for n in _STATE[:3]],
-    *[(f"v.{n}", "input", "continuous", "rad/s", f"measured {n} rate") for n in _STATE[:3]],
-    ("slew_torque", "output", "continuous", "N.m", "slew motor torque command"),
-    ("boom_cylinder_force", "output", "continuous", "N", "boom cylinder force command"),
-    ("jib_cylinder_force", "output", "continuous", "N", "jib cylinder force command"),
-)
-
-
-def _traced_controller():
-    """(inputs, lines, outputs) of the hold controller, :meth:`LiftController.effort` traced
-    with the reference frozen at the lift's start."""
-    from bgcrane.control.lift import HoldController, lift_reference
-
-    trace = codegen.Trace()
-    q = [trace.var(f"q{i}") for i in range(3)]
-    v = [trace.var(f"v{i}") for i in range(3)]
-    (c1, c2, c3), (s1, s2, s3) = (
-        tuple(x) for x in _cos_sin(codegen.Vec(q), 0.5, 1.0, tan=codegen.TRACE_OPS.tan)
-    )
-    ref, dref, ddref = (x.tolist() for x in lift_reference(0.0))
-    u = HoldController().effort(
-        codegen.TRACE_OPS, [(c1, s1), (c2, s2), (c3, s3)], q, v, ref, dref, ddref
-    )
-    return [*(f"q{i}" for i in range(3)), *(f"v{i}" for i in range(3))], trace.lines, u
-
-
-def export_controller_fmu(path, *, force: bool = False) -> Path:
-    """The crane's hold controller (:class:`bgcrane.control.lift.HoldController`) as an FMI 2.0
-    co-simulation FMU, C generated from the function the compiled rollouts trace; its
-    outputs follow its inputs at once (direct feed-through, computed when read).
-
-    Raises:
-        ReportError: the file exists without ``force``, no C compiler, the build fails.
-    """
-
-    inputs, lines, outputs = _traced_controller()
-    fn = codegen.c_function_source("bg_control", inputs, lines, outputs)
-    source = (
-        _CONTROLLER_TEMPLATE.replace("@STUBS@", _C_STUBS)
-        .replace("@HELPERS@", codegen.C_HELPERS)
-        .replace("@FN@", fn)
-        .replace("@NVAR@", str(len(CONTROLLER_VARIABLES)))
-    )
-    return _package(path, source, CONTROLLER_MODEL, CONTROLLER_VARIABLES, {}, force,
-                    osp=_CONTROLLER_OSP, name="bgcrane hold controller")  # fmt: skip
-
-
-def reference_paths(fmu_path) -> list[Path]:
-    """The reference files :func:`write_reference` writes beside an FMU."""
-    folder = Path(fmu_path).parent
-    return [folder / f"{FMU_MODEL}{suffix}" for suffix in ("_ref.csv", "_in.csv", "_ref.opt")]
-
-
-def write_reference(fmu_path, system=None, *, force: bool = False) -> list[Path]:
-    """The FMI cross-check's reference files beside the FMU, from the native compiled rollout
-    (not from the FMU): ``<id>_ref.csv`` (time and every output), ``<id>_ref.opt`` (start,
-    stop, step, tolerance) and ``<id>_in.csv`` (the inputs: the hold controller's efforts at
-    the start, held), :data:`REFERENCE_S` from the parameters' start values.
-
-    Returns:
-        the three paths (written whole: each to a temporary name, then renamed).
-
-    Raises:
-        ReportError: one of them exists and ``force`` is not set.
-    """
-    from bgcrane.control.lift import LIFT_START, HoldController
-
-    for path in reference_paths(fmu_path):
-        if path.exists() and not force:
-            raise ReportError(f"{path} exists; pass --force to replace it")
-    system = system or CraneSystem(wire_semantics="physical")
-    q0, v0 = system.hanging_state(LIFT_START)
-    u = HoldController()(0.0, q0, v0)
-    dt = 1e-3
-    steps = round(REFERENCE_S / dt)
-    run = CraneRollout(system).rollout(q0, v0, dt=dt, steps=steps, control=u)
-    q, v = run["q"][0], run["v"][0]
-    t = np.arange(steps + 1) * dt
-    wire = system.wire_series(q, v)
-    cols = {f"q.{n}": q[:, i] for i, n in enumerate(_STATE)}
-    cols.update({f"v.{n}": v[:, i] for i, n in enumerate(_STATE)})
-    tips = np.array([system.tip(x[:3])[0] for x in q])
-    arms = np.array([np.diag(system.transformer(x[:3])) for x in q])
-    cols.update(
-        wire_tension=wire["tension"], tip_x=tips[:, 0], tip_y=tips[:, 1], tip_z=tips[:, 2],
-        slew_rate=v[:, 0] * arms[:, 0], boom_cylinder_rate=v[:, 1] * arms[:, 1],
-        jib_cylinder_rate=v[:, 2] * arms[:, 2],
-    )  # fmt: skip
-    outputs = [name for name, causality, *_ in VARIABLES if causality == "output"]
-    ref, inp, opt = reference_paths(fmu_path)
-    files = {
-        ref: _csv(["time", *outputs], [t, *(cols[o] for o in outputs)]),
-        inp: _csv(
-            ["time", "slew_torque", "boom_cylinder_force", "jib_cylinder_force"],
-            [np.array([0.0, REFERENCE_S]), *(np.full(2, x) for x in u)],
-        ),
-        opt: (
-            f"StartTime,    0.0\nStopTime,     {REFERENCE_S!r}\nStepSize,     {dt!r}\n"
-            "RelTol,       1e-12\n"
-        ),
-    }
-    for path, text in files.items():
-        tmp = path.with_name(path.name + ".tmp")
-        tmp.write_text(text, encoding="utf-8")
-        os.replace(tmp, path)
-    return list(files)
-
-
-def _csv(names: list[str], columns: list) -> str:
-    rows = [",".join(f'"{n}"' for n in names)]
-    rows += [",".join(repr(float(c[i])) for c in columns) for i in range(len(columns[0]))]
-    return "\n".join(rows) + "\n"
-
-
-#: The FMI 2.0 functions both FMUs implement alike: the unsupported ones (integer, boolean
-#: and string variables, FMU state, derivatives, statuses) and the trivial life-cycle ones;
-#: C shared by the two templates.
-_C_STUBS = r"""
-fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n,
-                          fmi2Integer v[])
-{ (void)c; (void)vr; (void)v; return n ? fmi2Error : fmi2OK; }
-fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n,
-                          fmi2Boolean v[])
-{ (void)c; (void)vr; (void)v; return n ? fmi2Error : fmi2OK; }
-fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n,
-                         fmi2String v[])
-{ (void)c; (void)vr; (void)v; return n ? fmi2Error : fmi2OK; }
-fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n,
-                          const fmi2Integer v[])
-{ (void)c; (void)vr; (void)v; return n ? fmi2Error : fmi2OK; }
-fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n,
-                          const fmi2Boolean v[])
-{ (void)c; (void)vr; (void)v; return n ? fmi2Error : fmi2OK; }
-fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n,
-                         const fmi2String v[])
-{ (void)c; (void)vr; (void)v; return n ? fmi2Error : fmi2OK; }
-fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate* s)
-{ (void)c; (void)s; return fmi2Error; }
-fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s)
-{ (void)c; (void)s; return fmi2Error; }
-fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate* s)
-{ (void)c; (void)s; return fmi2Error; }
-fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t* n)
-{ (void)c; (void)s; (void)n; return fmi2Error; }
-fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n)
-{ (void)c; (void)s; (void)b; (void)n; return fmi2Error; }
-fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n, fmi2FMUstate* s)
-{ (void)c; (void)b; (void)n; (void)s; return fmi2Error; }
-fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[], size_t nu,
-                                        const fmi2ValueReference z[], size_t nz,
-                                        const fmi2Real dv[], fmi2Real dz[])
-{ (void)c; (void)u; (void)nu; (void)z; (void)nz; (void)dv; (void)dz; return fmi2Error; }
-fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
-                                       const fmi2Integer order[], const fmi2Real v[])
-{ (void)c; (void)vr; (void)n; (void)order; (void)v; return fmi2Error; }
-fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
-                                        const fmi2Integer order[], fmi2Real v[])
-{ (void)c; (void)vr; (void)n; (void)order; (void)v; return fmi2Error; }
-void fmi2FreeInstance(fmi2Component c) { free(c); }
-fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cat[])
-{ (void)c; (void)on; (void)n; (void)cat; return fmi2OK; }
-fmi2Status fmi2EnterInitializationMode(fmi2Component c) { (void)c; return fmi2OK; }
-fmi2Status fmi2Terminate(fmi2Component c) { (void)c; return fmi2OK; }
-fmi2Status fmi2CancelStep(fmi2Component c) { (void)c; return fmi2Error; }
-fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status* v)
-{ (void)c; (void)s; (void)v; return fmi2Discard; }
-fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer* v)
-{ (void)c; (void)s; (void)v; return fmi2Discard; }
-fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean* v)
-{ (void)c; (void)s; (void)v; return fmi2Discard; }
-fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String* v)
-{ (void)c; (void)s; (void)v; return fmi2Discard; }
-"""
 
 _TEMPLATE = r"""/* The bgcrane crane as an FMI 2.0 co-simulation FMU, made by `validate export-fmu`.
  * bg_rhs is the traced right-hand side of bgcrane.offshore.vessel_rollout.VesselRollout._rhs with
@@ -686,63 +332,4 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
 }
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real* v)
 { (void)s; if (v) *v = ((Crane *)c)->time; return fmi2OK; }
-"""
-
-_CONTROLLER_TEMPLATE = r"""/* The bgcrane hold controller, an FMI 2.0 co-simulation FMU.
- * bg_control is HoldController (LiftController.effort) traced (do not edit); its outputs
- * follow its inputs at once: they are computed whenever they are read. */
-#include <math.h>
-#include <stdlib.h>
-#include <string.h>
-#include "fmi2Functions.h"
-
-#define NVAR @NVAR@
-
-@HELPERS@
-@FN@
-typedef struct { double var[NVAR]; double time; } Ctl;
-
-static void bg_update(Ctl *c) { bg_control(c->var, c->var + 6); }
-
-const char* fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
-const char* fmi2GetVersion(void) { return fmi2Version; }
-fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid,
-                              fmi2String location, const fmi2CallbackFunctions* cb,
-                              fmi2Boolean visible, fmi2Boolean logging)
-{
-    Ctl *c;
-    (void)name; (void)guid; (void)location; (void)cb; (void)visible; (void)logging;
-    if (type != fmi2CoSimulation) return NULL;
-    c = (Ctl *)calloc(1, sizeof(Ctl));
-    if (c) bg_update(c);
-    return c;
-}
-fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDefined, fmi2Real tol,
-                               fmi2Real start, fmi2Boolean stopDefined, fmi2Real stop)
-{ (void)tolDefined; (void)tol; (void)stopDefined; (void)stop; ((Ctl *)c)->time = start;
-  return fmi2OK; }
-fmi2Status fmi2ExitInitializationMode(fmi2Component c) { bg_update((Ctl *)c); return fmi2OK; }
-fmi2Status fmi2Reset(fmi2Component c)
-{ memset(((Ctl *)c)->var, 0, sizeof(((Ctl *)c)->var)); bg_update((Ctl *)c); return fmi2OK; }
-fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[])
-{
-    Ctl *k = (Ctl *)c;
-    size_t i;
-    bg_update(k);
-    for (i = 0; i < n; i++) { if (vr[i] >= NVAR) return fmi2Error; v[i] = k->var[vr[i]]; }
-    return fmi2OK;
-}
-fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
-                       const fmi2Real v[])
-{
-    Ctl *k = (Ctl *)c;
-    size_t i;
-    for (i = 0; i < n; i++) { if (vr[i] >= 6) return fmi2Error; k->var[vr[i]] = v[i]; }
-    return fmi2OK;
-}
-@STUBS@
-fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior)
-{ (void)noSetPrior; ((Ctl *)c)->time = t + h; bg_update((Ctl *)c); return fmi2OK; }
-fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real* v)
-{ (void)s; if (v) *v = ((Ctl *)c)->time; return fmi2OK; }
 """
