@@ -268,7 +268,8 @@ def main_export_fmu(argv: list[str]) -> int:
     args = p.parse_args(argv)
     from bgcrane.errors import BgcraneError, ReportError
 
-    from .engines.fmu_export import export_crane_fmu, reference_paths, write_reference
+    from .engines.fmu_export import export_crane_fmu
+    from .engines.fmu_reference import reference_paths, write_reference
 
     try:
         for p_ in [Path(args.out), *reference_paths(args.out)]:
@@ -305,7 +306,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.benchmark and args.mjcf:
         parser.error("--benchmark brings its own MJCF")
     if args.benchmark == "list":
-        from .stages.loops import benchmark_names, load_benchmark
+        from .stages.loop_cases import benchmark_names, load_benchmark
 
         for name in benchmark_names():
             print(f"{name}: {load_benchmark(name).title}")
@@ -364,7 +365,7 @@ def _run(args, argv: list[str]) -> int:
         stages=args.stages,
     )
     if args.fmu:
-        from .stages.fmu_import import load_map
+        from .stages.fmu_map import load_map
 
         # A bad map (unknown variable, wrong causality, unit) is bad input: exit 2, now.
         fmap = load_map(args.map, fmu=args.fmu, urdf=args.urdf, mjcf=args.mjcf)
@@ -424,7 +425,7 @@ def _run(args, argv: list[str]) -> int:
         targets = [(model, args.mjcf, False)]
         label = Path(args.fmu).stem if args.fmu else Path(args.urdf).stem
     elif args.mjcf or args.benchmark:
-        from .stages.loops import load_benchmark, loop_target
+        from .stages.loop_cases import load_benchmark, loop_target
 
         # An MJCF with loops, or a benchmark problem: bgcrane reads the file first (a file it
         # cannot read is bad input, exit 2, before any engine sees it), then MuJoCo compiles it.
