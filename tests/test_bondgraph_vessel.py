@@ -16,7 +16,9 @@ import bgcrane
 from bgcrane.bondgraph import (
     MSE,
     MSF,
+    BaseMotionSource,
     BondGraph,
+    MovingBaseICField,
     OneJunction,
     R,
     StateEquations,
@@ -25,8 +27,6 @@ from bgcrane.bondgraph import (
 )
 from bgcrane.errors import CausalityError, InputError
 from bgcrane.graphs import (
-    BaseMotionSource,
-    MovingBaseICField,
     arm_ic,
     arm_on_base,
     crane_ic,

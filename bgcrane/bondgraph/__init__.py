@@ -1,4 +1,5 @@
-"""Bond graphs as first-class objects: elements (:mod:`.core`), their signal flow, causality
+"""Bond graphs as first-class objects: elements (:mod:`.core`, and the moving
+base's :mod:`.moving_base_field`), their signal flow, causality
 (SCAP, :mod:`.causality`), the state equations and their compiled form (:mod:`.equations`),
 constraints by Lagrange multipliers (:mod:`.loops`) and diagrams (:mod:`.diagram`). No
 machine is built here: the seed's and the crane's graphs are :mod:`bgcrane.graphs`."""
@@ -43,6 +44,7 @@ from bgcrane.bondgraph.equations import (
     assemble,
     build_equations,
 )
+from bgcrane.bondgraph.moving_base_field import BaseMotionSource, MovingBaseICField
 
 __all__ = [
     "GY",
@@ -51,6 +53,7 @@ __all__ = [
     "MSF",
     "MTF",
     "TF",
+    "BaseMotionSource",
     "Bond",
     "BondGraph",
     "C",
@@ -66,6 +69,7 @@ __all__ = [
     "I",
     "ICField",
     "ModulatedC",
+    "MovingBaseICField",
     "NotTraceable",
     "OneJunction",
     "Port",

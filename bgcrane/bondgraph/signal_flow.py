@@ -82,7 +82,7 @@ def build_equations(graph: BondGraph, analysis: Strokes) -> tuple[list[Equation]
         own = getattr(el, "causal_equations", None)
         if own is not None:
             # An element that writes its own equations, (equations, state inputs or None):
-            # e.g. moving_base.MovingBaseICField, whose outputs read its base port's flow.
+            # e.g. moving_base_field.MovingBaseICField, whose outputs read its base port's flow.
             more, reads = own(graph, analysis)
             eqs.extend(more)
             if reads is not None:

@@ -1,7 +1,8 @@
 """The bond graphs of the seed's systems and of the crane, built on :mod:`bgcrane.bondgraph`.
 
 :mod:`.seed` (the seed's figures: pendulum, arm, crane with its IC-field, wire and winch),
-:mod:`.moving_base` (them on a moving base, with the base's IC-field), :mod:`.hydraulic` (the
+:mod:`.moving_base` (them on a moving base, with the base's IC-field of
+:mod:`bgcrane.bondgraph.moving_base_field`), :mod:`.hydraulic` (the
 cylinders' oil circuit), :mod:`.crane_loops` (the luffing crane with its cylinders as bodies,
 closed by multipliers), :mod:`.summary` (their summaries for the JSON results, and their
 diagrams). The bond-graph engine below knows none of them.
@@ -12,8 +13,6 @@ from __future__ import annotations
 from bgcrane.graphs.hydraulic import add_circuit, crane_hydraulic, cylinder_bench
 from bgcrane.graphs.moving_base import (
     BASE_GRAPHS_BY_MODEL,
-    BaseMotionSource,
-    MovingBaseICField,
     arm_on_base,
     crane_on_base,
     pendulum_on_base,
@@ -40,8 +39,6 @@ __all__ = [
     "BASE_GRAPHS_BY_MODEL",
     "GRAPHS_BY_MODEL",
     "WIRE_SEMANTICS",
-    "BaseMotionSource",
-    "MovingBaseICField",
     "WireCField",
     "add_circuit",
     "add_gravity",
