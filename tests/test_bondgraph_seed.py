@@ -18,7 +18,7 @@ from bgcrane.bondgraph import (
     ZeroJunction,
     assign_causality,
 )
-from bgcrane.bondgraph.core import MTF
+from bgcrane.bondgraph.two_ports import MTF
 from bgcrane.crane.cylinders import transformer_matrix
 from bgcrane.graphs import (
     arm_ic,

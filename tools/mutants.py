@@ -321,7 +321,7 @@ MUTANTS = (
     ),
     Mutant(
         "chamber_wall_effort",
-        "bgcrane/bondgraph/core.py",
+        "bgcrane/hydraulics/chamber.py",
         "lambda v, env: np.array([self.pressure(x_of(env), self.volume_m3(env))]),",
         "lambda v, env: np.array([self.work_pressure(x_of(env), self.volume_m3(env))]),",
         ("tests/test_hydraulics.py", "-k", "graph_equals"),

@@ -5,12 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from bgcrane.bondgraph.core import (
-    MGY,
     MSE,
     MSF,
-    MTF,
-    Bond,
-    BondGraph,
     C,
     Df,
     Element,
@@ -22,7 +18,9 @@ from bgcrane.bondgraph.core import (
     Sf,
     ZeroJunction,
 )
+from bgcrane.bondgraph.graph import Bond, BondGraph
 from bgcrane.bondgraph.signal_flow import algebraic_loops
+from bgcrane.bondgraph.two_ports import MGY, MTF
 from bgcrane.errors import CausalityError
 
 __all__ = ["CausalAnalysis", "assign_causality", "preferred_input"]
@@ -62,10 +60,11 @@ def preferred_input(element: Element, port: str = "") -> str | None:
     """What a port prefers to receive: 'e' (effort) or 'f' (flow); None if it has no preference.
 
     Sources and detectors have a fixed input (an Se receives flow, an Sf effort, a Df flow);
-    storage ports prefer integral causality (a C, a chamber's oil port and an IC's 'q' port
-    receive flow, an I and an IC's 'p' port receive effort); a non-invertible R (or one with a
-    nonlinear resistance law) can only receive flow, one with a conductance law only effort;
-    a chamber's wall and a modulated C receive flow.
+    storage ports prefer integral causality (a C, an IC's 'q' port and a port an element
+    lists in ``storage_ports`` with 'f' receive flow, an I and an IC's 'p' port receive
+    effort); a non-invertible R (or one with a nonlinear resistance law) can only receive flow,
+    one with a conductance law only effort; a modulated C and the ports an element lists in
+    ``fixed_ports`` receive what they list.
     """
     return {**_storage(element), **_fixed(element)}.get(port)
 

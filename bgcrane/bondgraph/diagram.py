@@ -6,7 +6,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from bgcrane.bondgraph.core import BondGraph, OneJunction, ZeroJunction
+from bgcrane.bondgraph.core import OneJunction, ZeroJunction
+from bgcrane.bondgraph.graph import BondGraph
 from bgcrane.errors import InputError
 
 if TYPE_CHECKING:

@@ -47,29 +47,31 @@ from typing import Any
 
 import numpy as np
 
-from bgcrane.bondgraph.causality import CausalAnalysis, assign_causality
-from bgcrane.bondgraph.core import (
-    MSE,
-    MTF,
+from bgcrane.bondgraph.arithmetic import (
     Affine,
-    BondGraph,
-    Df,
     Dual,
-    Element,
-    Env,
-    Equation,
-    I,
     NotAffine,
     NotTraceable,
-    OneJunction,
-    Se,
-    Sf,
-    ZeroJunction,
     ops_of,
     solve,
     unit_duals,
 )
+from bgcrane.bondgraph.causality import CausalAnalysis, assign_causality
+from bgcrane.bondgraph.core import (
+    MSE,
+    Df,
+    Element,
+    Env,
+    Equation,
+    I,
+    OneJunction,
+    Se,
+    Sf,
+    ZeroJunction,
+)
 from bgcrane.bondgraph.equations import _SOLVED, Eliminated, StateEquations, _der
+from bgcrane.bondgraph.graph import BondGraph
+from bgcrane.bondgraph.two_ports import MTF
 from bgcrane.errors import CausalityError, InputError, ModelStructureError, NumericalError
 
 __all__ = [

@@ -37,7 +37,8 @@ from typing import Any
 
 import numpy as np
 
-from bgcrane.bondgraph.core import MSF, BondGraph, Env, Equation, ICField
+from bgcrane.bondgraph.core import MSF, Env, Equation, ICField
+from bgcrane.bondgraph.graph import BondGraph
 from bgcrane.errors import CausalityError, InputError
 from bgcrane.numerics.spatial import crf, crm
 

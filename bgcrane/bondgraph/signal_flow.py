@@ -9,7 +9,7 @@ component is a cycle without a state in it: an algebraic loop (:func:`algebraic_
 This needs only the graph and the strokes (anything with ``receives(bond, element)``), not how
 they were chosen: the causality assignment (:mod:`.causality`) asks it for the loops it
 reports, and the state equations (:mod:`.equations`) evaluate what it builds. The order of the
-modules is graph (:mod:`.core`) → signal flow → causality → equations.
+modules is elements and graph (:mod:`.core`, :mod:`.graph`) → signal flow → causality → equations.
 """
 
 from __future__ import annotations
@@ -18,12 +18,10 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from bgcrane.bondgraph.arithmetic import solve
 from bgcrane.bondgraph.core import (
-    MGY,
     MSE,
     MSF,
-    MTF,
-    BondGraph,
     C,
     Df,
     Element,
@@ -38,8 +36,9 @@ from bgcrane.bondgraph.core import (
     ZeroJunction,
     _derivative_fn,
     derivative_output,
-    solve,
 )
+from bgcrane.bondgraph.graph import BondGraph
+from bgcrane.bondgraph.two_ports import MGY, MTF
 
 
 class Strokes(Protocol):

@@ -47,7 +47,7 @@ from typing import Any
 
 import numpy as np
 
-from bgcrane.bondgraph.core import BondGraph
+from bgcrane.bondgraph.graph import BondGraph
 from bgcrane.bondgraph.loops import (
     ConstrainedEquations,
     PlanarBody,

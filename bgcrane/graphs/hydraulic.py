@@ -2,7 +2,7 @@
 (pump, relief, valves, counterbalance valves, chambers, cylinders, slew motor) on a test
 bench (a cylinder lifting a mass) or on the crane of seed Figure 14.
 
-Every oil node is a 0-junction with its :class:`~bgcrane.bondgraph.core.Chamber`; every
+Every oil node is a 0-junction with its :class:`~bgcrane.hydraulics.chamber.Chamber`; every
 orifice, leak or relief valve a 1-junction between two nodes with a conductance R (effort in:
 the work-pressure drop; flow out); a cylinder's piston a 1-junction (rate ṡ) with the TFs of
 its areas onto the chambers' walls, its friction R, its end stops (a modulated C and its
@@ -21,11 +21,7 @@ import numpy as np
 from bgcrane.bondgraph.core import (
     MSE,
     MSF,
-    MTF,
-    TF,
-    BondGraph,
     C,
-    Chamber,
     Df,
     I,
     ModulatedC,
@@ -35,8 +31,11 @@ from bgcrane.bondgraph.core import (
     ZeroJunction,
     scalar,
 )
+from bgcrane.bondgraph.graph import BondGraph
+from bgcrane.bondgraph.two_ports import MTF, TF
 from bgcrane.crane.cylinders import planar_triangle
 from bgcrane.graphs.seed import crane_with_wire
+from bgcrane.hydraulics.chamber import Chamber
 from bgcrane.hydraulics.parameters import check_valve_area
 
 __all__ = ["add_circuit", "crane_hydraulic", "cylinder_bench"]

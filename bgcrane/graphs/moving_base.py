@@ -19,7 +19,8 @@ from typing import Any
 
 import numpy as np
 
-from bgcrane.bondgraph.core import MSE, MTF, BondGraph, Env, OneJunction, R, Se, ZeroJunction
+from bgcrane.bondgraph.core import MSE, Env, OneJunction, R, Se, ZeroJunction
+from bgcrane.bondgraph.graph import BondGraph
 from bgcrane.bondgraph.moving_base_field import (
     BaseMotionSource,
     MovingBaseICField,
@@ -28,6 +29,7 @@ from bgcrane.bondgraph.moving_base_field import (
     gravity_terms,
     potential_energy,
 )
+from bgcrane.bondgraph.two_ports import MTF
 from bgcrane.errors import InputError
 from bgcrane.rigid.shipped import load
 

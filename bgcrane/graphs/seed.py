@@ -6,14 +6,13 @@ from typing import Any
 
 import numpy as np
 
+from bgcrane.bondgraph.arithmetic import ops_of
 from bgcrane.bondgraph.core import (
     MSE,
     MSF,
-    MTF,
-    TF,
-    BondGraph,
     C,
     Df,
+    Equation,
     I,
     ICField,
     OneJunction,
@@ -21,9 +20,9 @@ from bgcrane.bondgraph.core import (
     Se,
     Sf,
     ZeroJunction,
-    ops_of,
 )
-from bgcrane.bondgraph.equations import Equation
+from bgcrane.bondgraph.graph import BondGraph
+from bgcrane.bondgraph.two_ports import MTF, TF
 from bgcrane.crane.cylinders import transformer_matrix
 from bgcrane.crane.winch import Winch
 from bgcrane.errors import CausalityError, InputError, ModelStructureError

@@ -5,6 +5,7 @@ anti-cavitation and counterbalance valves, slew motor) read by :mod:`.loader` fr
 ``models/crane_hydraulics.toml``; :mod:`.circuit` (the circuit's state equations, node by
 node); :mod:`.plants` (a cylinder bench and the crane driven by the circuit); :mod:`.solve`
 (their stiff solve); :mod:`.kernel` (the drive compiled with its exact Jacobian);
+:mod:`.chamber` (an oil volume as a bond-graph element, for :mod:`bgcrane.graphs.hydraulic`);
 :mod:`.bodies` (the oil's forces on cylinders that are bodies in a loop model);
 :mod:`.cylinder_study` (what the cylinders' masses change). Imports the control floor and
 everything below it.
