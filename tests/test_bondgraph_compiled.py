@@ -304,8 +304,8 @@ def test_compiled_rollout_equals_python_simulate(models, hydraulics, name, dt):
     (RTOL_PATH per port), with the same times."""
     eq, cases = _cases(models, hydraulics, name)
     x0, u = cases[0]
-    t_ref, x_ref = eq.simulate(x0, t_final_s=20 * dt, dt_s=dt, u=u)
-    t_got, x_got = eq.compiled().simulate(x0, t_final_s=20 * dt, dt_s=dt, u=u)
+    t_ref, x_ref = eq.simulate(x0, duration_s=20 * dt, dt_s=dt, u=u)
+    t_got, x_got = eq.compiled().simulate(x0, duration_s=20 * dt, dt_s=dt, u=u)
     np.testing.assert_array_equal(t_got, t_ref)
     assert x_got.shape == x_ref.shape == (21, eq.n_states)
     # the motion from x0 (a state's own magnitude would hide the gaps of its increments)
@@ -322,16 +322,16 @@ def test_rollout_with_inputs_of_time_and_state_and_a_batch(models):
         return {"tau": [2.0 * math.sin(5.0 * t) - 0.1 * x[1]], "F_tip": [0.0, 0.0, math.cos(t)]}
 
     x0 = np.array([0.4, -0.2])
-    t_ref, x_ref = eq.simulate(x0, t_final_s=0.03, dt_s=1e-3, u=u)
-    t_got, x_got = ce.simulate(x0, t_final_s=0.03, dt_s=1e-3, u=u)
+    t_ref, x_ref = eq.simulate(x0, duration_s=0.03, dt_s=1e-3, u=u)
+    t_got, x_got = ce.simulate(x0, duration_s=0.03, dt_s=1e-3, u=u)
     np.testing.assert_array_equal(t_got, t_ref)
     assert _port_gap(eq, x_got - x0, x_ref - x0) <= RTOL_PATH
     starts = np.array([[0.4, -0.2], [-1.0, 0.3], [2.5, 0.0]])
     const = {"tau": [0.5], "F_tip": [1.0, 0.0, -2.0]}
-    _, batch = ce.simulate(starts, t_final_s=0.02, dt_s=1e-3, u=const)
+    _, batch = ce.simulate(starts, duration_s=0.02, dt_s=1e-3, u=const)
     assert batch.shape == (3, 21, 2)
     for b in range(3):
-        _, alone = ce.simulate(starts[b], t_final_s=0.02, dt_s=1e-3, u=const)
+        _, alone = ce.simulate(starts[b], duration_s=0.02, dt_s=1e-3, u=const)
         np.testing.assert_array_equal(batch[b], alone)
 
 
@@ -407,7 +407,7 @@ def test_a_state_that_is_not_finite_is_a_numerical_error(models, hydraulics):
     with pytest.raises(NumericalError, match="not finite"):
         eq.compiled().rhs(x, u)
     with pytest.raises(NumericalError, match="step from t = 0 s gives a state that is not") as info:
-        eq.compiled().simulate(x, t_final_s=1e-4, dt_s=1e-5, u=u)
+        eq.compiled().simulate(x, duration_s=1e-4, dt_s=1e-5, u=u)
     assert info.value.time_s == 0.0
 
 

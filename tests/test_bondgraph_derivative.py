@@ -107,7 +107,7 @@ def test_fig10_arm_equals_the_ic_field_and_the_model_at_every_state(arm):
 def _plain_rollout(arm, scenario, dt):
     eq = assemble(arm_plain(arm, joint_damping_n_m_s=scenario.damping_n_m_s))
     x0 = _plain_state(arm, np.array(scenario.q0), np.array(scenario.v0))
-    _, xs = eq.simulate(x0, t_final_s=scenario.duration_s, dt_s=dt)
+    _, xs = eq.simulate(x0, duration_s=scenario.duration_s, dt_s=dt)
     return np.c_[xs[:, 1], xs[:, 3] - xs[:, 1]]
 
 
@@ -132,7 +132,7 @@ def test_fig10_arm_rollout_equals_mujoco_and_converges_to_the_ic_field(arm):
     for dt in (1e-3, 5e-4):
         ic = assemble(arm_ic(arm, joint_damping_n_m_s=sc.damping_n_m_s))
         x0 = np.r_[sc.q0, arm.mass_matrix(np.array(sc.q0)[None])[0] @ np.array(sc.v0)]
-        _, xi = ic.simulate(x0, t_final_s=sc.duration_s, dt_s=dt, u={"tau": np.zeros(2)})
+        _, xi = ic.simulate(x0, duration_s=sc.duration_s, dt_s=dt, u={"tau": np.zeros(2)})
         gaps.append(np.max(np.abs(_plain_rollout(arm, sc, dt) - xi[:, :2])))
     assert gaps[0] <= 2e-10  # 100× the measured truncation gap
     assert 2**3.5 <= gaps[0] / gaps[1] <= 2**4.5  # RK4's fourth order: the gap is truncation
@@ -314,12 +314,12 @@ def test_lever_and_series_dampers_rollouts_follow_the_exact_solutions():
         [[0.0, -j * a * ka / jeff, j * b * kb / jeff], [a / j, 0.0, 0.0], [-b / j, 0.0, 0.0]]
     )
     x0 = np.array([0.5, 0.01, -0.02])
-    _, xs = assemble(lever()).simulate(x0, t_final_s=2.0, dt_s=1e-3)
+    _, xs = assemble(lever()).simulate(x0, duration_s=2.0, dt_s=1e-3)
     ref = _exact(a_mat, np.array([j * tau / jeff, 0.0, 0.0]), x0, 2.0)
     assert np.max(np.abs(xs[-1] - ref)) <= 2.5e-8 * np.max(np.abs(ref))
 
     m1, m2, f, beff = 2.0, 3.0, 7.0, 4.0 * 12.0 / 16.0
     x0 = np.array([-1.0])
-    _, xs = assemble(series_dampers()).simulate(x0, t_final_s=2.0, dt_s=1e-3)
+    _, xs = assemble(series_dampers()).simulate(x0, duration_s=2.0, dt_s=1e-3)
     ref = _exact(np.array([[-beff / (m1 + m2)]]), np.array([m1 * f / (m1 + m2)]), x0, 2.0)
     assert np.max(np.abs(xs[-1] - ref)) <= 1.8e-13 * np.max(np.abs(ref))

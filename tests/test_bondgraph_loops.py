@@ -256,7 +256,7 @@ def _rollout(eq, alpha, t_final, h, backend=None):
     phi, w = closed_form(0.4, 2.0)
     x0 = graph_state(eq, phi, w)
     run = eq if backend is None else eq.compiled(backend=backend)
-    _, xs = run.simulate(x0, t_final_s=t_final, dt_s=h)
+    _, xs = run.simulate(x0, duration_s=t_final, dt_s=h)
     return xs, tree_rk4(phi, w, t_final, h, alpha)
 
 

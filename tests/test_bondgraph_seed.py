@@ -148,7 +148,7 @@ def test_ic_graph_rollout_equals_direct(models, name):
         v = np.linalg.solve(m.mass_matrix(q), p)
         return np.concatenate(m.ic_field_rhs(q, p, _direct_E(name, m, q, v, u)))
 
-    _, xs = eq.simulate(x0, t_final_s=0.2, dt_s=2e-3, u=u)
+    _, xs = eq.simulate(x0, duration_s=0.2, dt_s=2e-3, u=u)
     assert _close(xs[-1], _rk4(direct, x0, 2e-3, 100), RTOL_ROLLOUT)
     assert np.max(np.abs(xs[-1] - x0)) > 1e-3  # the state did move
 
@@ -258,7 +258,7 @@ def test_crane_with_wire_rollout_equals_direct(models, equipment):
     eq = StateEquations(g, assign_causality(g))
     x0 = _wire_states(m, equipment, np.random.default_rng(13), 1)[0]
     u = np.array([1e5, 2.5e6, 1.5e6])
-    _, xs = eq.simulate(x0, t_final_s=0.1, dt_s=2e-3, u={"F_act": u})
+    _, xs = eq.simulate(x0, duration_s=0.1, dt_s=2e-3, u={"F_act": u})
     ref = _rk4(lambda x: _wire_reference(m, equipment, x, u, "physical"), x0, 2e-3, 50)
     for blk in (slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12)):
         assert _close(xs[-1][blk], ref[blk], RTOL_ROLLOUT)

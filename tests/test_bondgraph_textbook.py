@@ -23,7 +23,7 @@ from bgcrane.bondgraph import (
     assemble,
     assign_causality,
 )
-from bgcrane.errors import CausalityError
+from bgcrane.errors import CausalityError, InputError
 
 # Hand-derived right-hand sides use the same few float operations as the graph; 1e-13
 # relative leaves room for a different summation order only.
@@ -202,12 +202,26 @@ def test_rlc_rollout_matches_closed_form():
 
     eq = assemble(rlc())
     x0 = np.array([0.2, -0.1])
-    t, xs = eq.simulate(x0, t_final_s=2.0, dt_s=1e-3)
+    t, xs = eq.simulate(x0, duration_s=2.0, dt_s=1e-3)
     a_mat = np.array([[0.0, 1.0 / 4.0], [-1.0 / 0.5, -3.0 / 4.0]])
     b_vec = np.array([0.0, 2.0])
     xeq = -np.linalg.solve(a_mat, b_vec)
     exact = xeq + expm(a_mat * t[-1]) @ (x0 - xeq)
     np.testing.assert_allclose(xs[-1], exact, rtol=0, atol=1e-10)
+
+
+def test_a_rollout_steps_dt_s_over_a_whole_number_of_steps():
+    """Both rollouts take the steps of numerics.integrators.step_count: dt_s itself, k of them,
+    the times k dt_s; a duration that is not a whole number of steps is refused, not
+    shortened."""
+    eq = assemble(rlc())
+    x0 = np.array([0.2, -0.1])
+    for run in (eq, eq.compiled(backend="python")):
+        t, xs = run.simulate(x0, dt_s=1e-3, duration_s=0.01)
+        assert xs.shape == (11, 2)
+        np.testing.assert_array_equal(t, np.arange(11) * 1e-3)
+        with pytest.raises(InputError, match="whole number of steps"):
+            run.simulate(x0, dt_s=1e-3, duration_s=0.0105)
 
 
 def dc_motor(*, inductance=True):

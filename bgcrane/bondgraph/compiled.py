@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from bgcrane.bondgraph.arithmetic import NotTraceable
-from bgcrane.bondgraph.rollout import rk4_rollout, rk4_steps
+from bgcrane.bondgraph.rollout import rk4_rollout
 from bgcrane.bondgraph.traced import TracedEnv
 from bgcrane.errors import InputError, NumericalError
 from bgcrane.numerics.codegen import (
@@ -23,6 +23,7 @@ from bgcrane.numerics.codegen import (
     resolve_backend,
 )
 from bgcrane.numerics.codegen import Var as _Tracer
+from bgcrane.numerics.integrators import step_count
 
 if TYPE_CHECKING:
     from bgcrane.bondgraph.equations import StateEquations
@@ -336,16 +337,17 @@ class CompiledEquations:
         self,
         x0: Any,
         *,
-        t_final_s: float,
         dt_s: float,
+        duration_s: float,
         u: Mapping[str, Any] | Callable[[float, np.ndarray], Mapping] | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Fixed-step classical RK4 rollout from x0, as :meth:`StateEquations.simulate`.
 
         Args:
             x0: initial state (n_states,), or a batch (batch, n_states).
-            t_final_s: end time [s].
-            dt_s: step [s]; the last step ends exactly at t_final_s.
+            dt_s: step [s].
+            duration_s: duration [s], a whole number of steps
+                (:func:`~bgcrane.numerics.integrators.step_count`).
             u: constant inputs (name -> value, or (batch, dim) per state of a batch): the
                 whole rollout runs in the kernel; or a function (t, x) -> inputs, called at
                 each stage as the reference path calls it (x the step's start state), with
@@ -358,13 +360,14 @@ class CompiledEquations:
         Raises:
             NumericalError: a state is not finite (with the time of the first such step).
         """
-        steps, h = rk4_steps(t_final_s, dt_s)
+        steps = step_count(duration_s, dt_s)
+        h = dt_s
         xb, single = self._states(x0, "x0")
         batch = xb.shape[0]
-        times = np.linspace(0.0, t_final_s, steps + 1)
+        times = np.arange(steps + 1) * h
         if callable(u):
             out = np.stack(
-                [rk4_rollout(self.rhs, x, t_final_s=t_final_s, dt_s=dt_s, u=u)[1] for x in xb]
+                [rk4_rollout(self.rhs, x, dt_s=dt_s, duration_s=duration_s, u=u)[1] for x in xb]
             )
         else:
             sig, table = self._inputs(u, batch)

@@ -27,9 +27,10 @@ from bgcrane.bondgraph.causality import CausalAnalysis, assign_causality
 from bgcrane.bondgraph.compiled import CompiledEquations
 from bgcrane.bondgraph.core import C, Env, Equation, I, Var, _InputGuard, as_values
 from bgcrane.bondgraph.graph import BondGraph
-from bgcrane.bondgraph.rollout import rk4_rollout, rk4_steps
+from bgcrane.bondgraph.rollout import rk4_rollout
 from bgcrane.bondgraph.signal_flow import _components, _is_cycle, build_equations
 from bgcrane.errors import CausalityError, DifferentialIndexError, InputError, NumericalError
+from bgcrane.numerics.integrators import step_count
 
 __all__ = ["COMPLEX_STEP", "Eliminated", "StateEquations", "assemble"]
 
@@ -568,23 +569,24 @@ class StateEquations:
         self,
         x0: Any,
         *,
-        t_final_s: float,
         dt_s: float,
+        duration_s: float,
         u: Mapping[str, Any] | Callable[[float, np.ndarray], Mapping] | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Fixed-step classical Runge-Kutta (RK4) rollout from x0.
 
         Args:
             x0: initial state (n_states,).
-            t_final_s: end time [s].
-            dt_s: step [s]; the last step ends exactly at t_final_s.
+            dt_s: step [s].
+            duration_s: duration [s], a whole number of steps
+                (:func:`~bgcrane.numerics.integrators.step_count`).
             u: constant inputs (name -> value), or a function (t, x) -> inputs.
 
         Returns:
             (t, X): times (k+1,) [s] and states (k+1, n_states).
         """
-        rk4_steps(t_final_s, dt_s)  # the times checked first
-        return rk4_rollout(self.rhs, self._check_x(x0), t_final_s=t_final_s, dt_s=dt_s, u=u)
+        step_count(duration_s, dt_s)  # the times checked first
+        return rk4_rollout(self.rhs, self._check_x(x0), dt_s=dt_s, duration_s=duration_s, u=u)
 
     def compiled(self, *, backend: str = "auto") -> Any:
         """These equations traced once into a compiled kernel: a

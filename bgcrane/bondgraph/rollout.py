@@ -1,6 +1,7 @@
 """The fixed-step classical Runge-Kutta (RK4) rollout of state equations ẋ = f(x, u, t): the
 reference path's :meth:`~bgcrane.bondgraph.StateEquations.simulate` and the compiled path's
-rollouts with inputs that are functions."""
+rollouts with inputs that are functions; its steps those of
+:func:`bgcrane.numerics.integrators.step_count`."""
 
 from __future__ import annotations
 
@@ -9,35 +10,31 @@ from typing import Any
 
 import numpy as np
 
-from bgcrane.errors import InputError
+from bgcrane.numerics.integrators import step_count
 
-__all__ = ["rk4_rollout", "rk4_steps"]
-
-
-def rk4_steps(t_final_s: float, dt_s: float) -> tuple[int, float]:
-    """(steps, h): the fixed steps of a rollout to t_final_s [s] no longer than dt_s [s],
-    the last ending exactly at t_final_s."""
-    if not (dt_s > 0 and t_final_s > 0):
-        raise InputError("dt_s/t_final_s", "positive times", (dt_s, t_final_s))
-    steps = int(np.ceil(t_final_s / dt_s - 1e-9))
-    return steps, t_final_s / steps
+__all__ = ["rk4_rollout"]
 
 
 def rk4_rollout(
     rhs: Callable[[np.ndarray, Any, float], np.ndarray],
     x0: np.ndarray,
     *,
-    t_final_s: float,
     dt_s: float,
+    duration_s: float,
     u: Mapping[str, Any] | Callable[[float, np.ndarray], Mapping] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Classical RK4 from x0 (n,) with ``rhs(x, u, t)``: inputs ``u`` constant or ``u(t, x)``
-    (x the step's start state) at each stage; the steps of :func:`rk4_steps`.
+    (x the step's start state) at each stage; k = duration_s / dt_s steps of dt_s [s]
+    (:func:`~bgcrane.numerics.integrators.step_count`: a whole number of them).
 
     Returns:
         (t, X): times (k+1,) [s] and states (k+1, n).
+
+    Raises:
+        InputError: dt_s not positive, duration_s negative, or not a whole number of steps.
     """
-    steps, h = rk4_steps(t_final_s, dt_s)
+    steps = step_count(duration_s, dt_s)
+    h = dt_s
     ufun = u if callable(u) else (lambda t, x: u)
     x = np.array(x0, dtype=float)
     out = np.empty((steps + 1, x.size))
@@ -50,4 +47,4 @@ def rk4_rollout(
         k4 = rhs(x + h * k3, ufun(t + h, x), t + h)
         x = x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
         out[k + 1] = x
-    return np.linspace(0.0, t_final_s, steps + 1), out
+    return np.arange(steps + 1) * h, out

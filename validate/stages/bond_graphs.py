@@ -161,7 +161,7 @@ def _rollout(model: Any, run: GraphRun, dt: float) -> tuple[Any, np.ndarray]:
     s = get_scenario(run.scenario)
     eq = assemble(run.build(model, s))
     x0 = run.state(model, np.array(s.q0), np.array(s.v0))
-    _, xs = eq.compiled().simulate(x0, t_final_s=WINDOW_S, dt_s=dt, u=run.inputs(model))
+    _, xs = eq.compiled().simulate(x0, duration_s=WINDOW_S, dt_s=dt, u=run.inputs(model))
     return eq, xs
 
 
