@@ -120,7 +120,8 @@ def bench_sweep(*, duration_s: float = 1800.0, cases: int = 8, workers: int = 2)
     worker at the end) and the projected wall time of :data:`SWEEP_STUDY_CASES` cases.
     """
     from bgcrane.offshore.operability import load_spec, run_case
-    from validate.sweep import batch_size, run_sweep
+    from validate.sweep import run_sweep
+    from validate.sweep_spec import batch_size
 
     hs = [1.5, 2.5, 3.5, 4.5]
     tp = [7.0, 9.0, 11.0, 13.0][: max(1, cases // len(hs))]

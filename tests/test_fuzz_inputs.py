@@ -610,7 +610,7 @@ def test_scheduler_address_is_checked_or_refused(address):
     """``--scheduler ADDRESS``: a well-formed address is returned unchanged, anything else
     is an InputError naming the flag, before any connection; within LOAD_S."""
     from bgcrane.errors import InputError
-    from validate.sweep import check_scheduler
+    from validate.sweep_spec import check_scheduler
 
     out = timed("--scheduler", lambda: check_scheduler(address))
     if isinstance(out, BgcraneError):
@@ -621,7 +621,7 @@ def test_scheduler_address_is_checked_or_refused(address):
 
 def test_ordinary_scheduler_addresses_are_accepted():
     """What README and the sweep's help name passes the check."""
-    from validate.sweep import check_scheduler
+    from validate.sweep_spec import check_scheduler
 
     for address in ("inline", "tcp://127.0.0.1:8786", "tcp://node-3.cluster:8786", "h:1",
                     "tcp://[::1]:8786", "ws://10.0.0.2:8786"):  # fmt: skip

@@ -113,7 +113,7 @@ def _tree_bytes(folder: Path) -> dict[str, bytes]:
 def _done(out: Path) -> int:
     """Finished cases in a sweep's store, as a resume reads them (read when no run is writing
     it; a batch whose done flags were cut off counts as not done)."""
-    from validate.sweep import open_results
+    from validate.sweep_store import open_results
 
     if not (out / "cases.zarr").exists():
         return 0
@@ -539,7 +539,7 @@ def test_a_diverging_case_is_recorded_and_the_sweep_exits_1(tmp_path):
     failed = [line for line in proc.stderr.splitlines() if "failed:" in line]
     assert len(failed) == 8 and all("NumericalError: the rollout diverges" in x for x in failed)
     assert "Traceback" not in proc.stderr and "state =" not in proc.stderr
-    from validate.sweep import open_results
+    from validate.sweep_store import open_results
 
     ds = open_results(out)
     assert bool(ds["failed"].all()) and not bool(ds["workable"].any())

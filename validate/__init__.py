@@ -12,7 +12,9 @@ The pipeline of one ``validate --model crane`` run (``ARCHITECTURE.md``):
 * :mod:`validate.runner` runs a model's stages; :mod:`validate.cli` is the command.
 
 :mod:`validate.audit` (the seed's printed formulas and your own formula files) and
-:mod:`validate.sweep` (operability studies on Dask) are pipelines of their own on the same parts.
+:mod:`validate.sweep` (operability studies on Dask; its spec's checks :mod:`validate.sweep_spec`,
+its store :mod:`validate.sweep_store`, a case's 3-D view :mod:`validate.sweep_report`) are
+pipelines of their own on the same parts.
 """
 
 from __future__ import annotations
