@@ -172,7 +172,7 @@ def _reference_case(duration_s, *, throw_up=0.0):
 def test_the_kernel_follows_the_reference_path(backend):
     """2 s in a sea with the ball thrown up (the wire goes slack and snaps taut): states,
     statistics and kept states against integrate(CraneSystem) on the same motion."""
-    from validate.stages.vessel import wire_statistics
+    from validate.stages.vessel_runs import wire_statistics
 
     system, q0, v0, ref = _reference_case(2.0, throw_up=6.0)
     roll = VesselRollout(system, controller=HoldController(), backend=backend)

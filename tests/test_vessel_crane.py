@@ -12,7 +12,7 @@ from bgcrane.scenarios import get_scenario
 from bgcrane.sea.vessel import MotionTable, RegularMotion
 from validate.engines.vessel_backend import VesselRig
 from validate.results.tolerances import tolerance
-from validate.stages.vessel import vessel_compare, wire_statistics
+from validate.stages.vessel_runs import vessel_compare, wire_statistics
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 
@@ -174,10 +174,12 @@ def test_a_long_run_is_compiled_and_checked_on_its_first_seconds(monkeypatch):
     the statistics over every step (here 2 s with a 0.5 s window)."""
     import bgcrane
     import validate.stages.vessel as vs
+    import validate.stages.vessel_runs as runs
     from validate.runner import ModelRun, RunOptions
 
-    monkeypatch.setattr(vs, "VESSEL_CHECK_S", 0.5)
-    monkeypatch.setattr(vs, "VESSEL_BUDGET_S", 0.3)
+    for module in (vs, runs):  # the stage's and the runs' binding of the window
+        monkeypatch.setattr(module, "VESSEL_CHECK_S", 0.5)
+    monkeypatch.setattr(runs, "VESSEL_BUDGET_S", 0.3)
     model = bgcrane.load("crane")
     mjcf = str(bgcrane.model_path("crane", "mjcf"))
     run = ModelRun("crane", str(model.urdf_path), mjcf, shipped=True)
@@ -273,7 +275,8 @@ def test_a_short_scenario_runs_on_the_compiled_path_with_its_checks():
     the budget) and agree at round-off; the statistics cover every step."""
     import bgcrane
     from validate.runner import ModelRun, RunOptions
-    from validate.stages.vessel import compiled_path_available, vessel_stage
+    from validate.stages.vessel import vessel_stage
+    from validate.stages.vessel_runs import compiled_path_available
 
     model = bgcrane.load("crane")
     mjcf = str(bgcrane.model_path("crane", "mjcf"))
@@ -302,7 +305,7 @@ def test_the_vessel_kernel_is_built_once_before_the_workers(monkeypatch):
     from validate import runner
     from validate.runner import RunOptions
     from validate.stages.scenario_runs import engine_law
-    from validate.stages.vessel import _kernel_rollout, compiled_path_available
+    from validate.stages.vessel_runs import _kernel_rollout, compiled_path_available
 
     if not compiled_path_available():
         pytest.skip("numba is not installed: no kernel to share")

@@ -45,7 +45,8 @@ def _views(tmp_path):
     from validate.engines.mujoco_scene import body_poses
     from validate.stages.scenario_runs import compare
     from validate.stages.trajectories import scenario_view
-    from validate.stages.vessel import vessel_compare, vessel_poses, vessel_view
+    from validate.stages.vessel import vessel_poses, vessel_view
+    from validate.stages.vessel_runs import vessel_compare
 
     Image.new("RGB", (40, 30), (200, 0, 0)).save(tmp_path / "fallback.png")
     fallback = Figure("fallback.png", "the stand-in figure")

@@ -15,7 +15,7 @@ from bgcrane.errors import InputError, NumericalError
 from bgcrane.numerics.integrators import integrate
 from bgcrane.scenarios import get_scenario
 from validate.results.tolerances import round_up
-from validate.stages.vessel import vessel_budget
+from validate.stages.vessel_energy import vessel_budget
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 

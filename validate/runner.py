@@ -31,7 +31,8 @@ from .stages.loops import loops_stage
 from .stages.performance import performance_stage
 from .stages.speed_accuracy import speed_accuracy_stage
 from .stages.trajectories import model_scenarios, rollout_stage
-from .stages.vessel import prepare_kernels, vessel_stage
+from .stages.vessel import vessel_stage
+from .stages.vessel_runs import prepare_kernels
 
 __all__ = ["ModelRun", "RunOptions", "run_all"]
 

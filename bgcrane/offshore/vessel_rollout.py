@@ -444,7 +444,7 @@ class VesselRollout:
             ``statistics`` (:data:`STAT_KEYS`, over every step: tension mean, max, min and
             standard deviation [N], the static tension m g [N], the dynamic amplification
             factor max / static, slack intervals and snaps as
-            ``validate.stages.vessel.wire_statistics`` counts them, the largest sway [deg];
+            ``validate.stages.vessel_runs.wire_statistics`` counts them, the largest sway [deg];
             with a controller also :data:`EFFORT_STAT_KEYS`, with a winch
             :data:`WINCH_STAT_KEYS`);
             ``steps``, ``counted_steps`` (the steps the statistics count), ``wall_s``

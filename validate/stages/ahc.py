@@ -32,7 +32,7 @@ from ..results.tolerances import tolerance
 from .scenario_runs import trajectory_errors
 from .static_check import CheckResult, check_table
 from .trajectories import measured_conditions
-from .vessel import vessel_budget
+from .vessel_energy import vessel_budget
 
 __all__ = [
     "AHC_CHECK_S",

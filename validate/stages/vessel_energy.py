@@ -1,0 +1,58 @@
+"""The energy budget of the crane on a moving vessel, with the deck's and the winch's work
+(:func:`vessel_budget`): what closes a native vessel run (the vessel stage, heave compensation).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.integrate import cumulative_simpson
+
+__all__ = ["vessel_budget"]
+
+
+def vessel_budget(system, traj: dict) -> dict[str, object]:
+    """The energy budget of a native run on the vessel, with the deck's work on the crane.
+
+    E(t) − E(0) − W_act − W_base − W_winch + W_diss = 0 for the exact solution of the
+    held-control system: W_act = Σ u_k · Δ(lengths) exactly; W_base = Σ ½ dt (P(t_k) +
+    P(t_{k+1})), both ends with the control u_k held over the step (the power is discontinuous
+    where the control steps, so a rule across steps would be first order), and W_winch the same
+    way; W_diss by Simpson's rule. So the residual is RK4's error plus the trapezoid's O(dt²).
+    The energies come batched (:meth:`bgcrane.crane.system.CraneSystem.vessel_energies`).
+
+    Returns:
+        dict: ``residual`` (T,) [J], ``work_base`` (T,) [J], ``scale_j`` and ``budget_rel``
+        (max |residual| over the largest of the kinetic energy, |W_base|, |W_act|).
+    """
+
+    t, q, v, u = traj["t"], traj["q"], traj["v"], traj["u"]
+    n = len(u)
+    u = np.asarray(u, float)
+    # Every state with the control of the step it starts (and the last with the last
+    # control), and every step's end with the control held over that step.
+    left = system.vessel_energies(q, v, np.concatenate([u, u[-1:]]), t)
+    right = system.vessel_energies(q[1:], v[1:], u, t[1:])
+    total = left["total"]
+    p_left, p_right = left["base_power"][:n], right["base_power"]
+    w_base = np.concatenate([[0.0], np.cumsum(0.5 * np.diff(t) * (p_left + p_right))])
+    # The winch's work, likewise (its power −F L̇₀ is continuous within a held step).
+    pw_left, pw_right = left["winch_power"][:n], right["winch_power"]
+    w_winch = np.concatenate([[0.0], np.cumsum(0.5 * np.diff(t) * (pw_left + pw_right))])
+    lengths = system.actuator_lengths(q)
+    w_act = np.concatenate([[0.0], np.cumsum(np.sum(u * np.diff(lengths, axis=0), axis=1))])
+    w_diss = cumulative_simpson(left["dissipation"], x=t, initial=0.0)
+    residual = total - total[0] - w_act - w_base - w_winch + w_diss
+    kinetic = float(np.max(left["kinetic"]))
+    scale = max(
+        kinetic,
+        float(np.max(np.abs(w_base))),
+        float(np.max(np.abs(w_act))),
+        float(np.max(np.abs(w_winch))),
+    )
+    return {
+        "residual": residual,
+        "work_base": w_base,
+        "work_winch": w_winch,
+        "scale_j": scale,
+        "budget_rel": float(np.max(np.abs(residual)) / scale),
+    }
