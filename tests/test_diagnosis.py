@@ -46,7 +46,7 @@ def test_mismatched_wire_is_named_at_the_first_step(mismatched, engine_wire_law)
     names the wire, with each side's payload force equal to its law's tension T (the wire
     hangs vertically: the force on the ball is +T along z)."""
     s, law, res, diag = mismatched
-    assert max(res["errors"]["joint_max_rad"]) > 1e-6  # the check would fail
+    assert max(res["errors"].joint_max_rad) > 1e-6  # the check would fail
     assert diag["first_step"] == 1 and diag["from_step"] == 0
     assert diag["part"] == "wire"
     system = s.native_system(wire_semantics=law)

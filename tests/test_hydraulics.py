@@ -97,9 +97,9 @@ def test_hydraulic_natural_frequency(cylinder):
 def test_steady_state_of_a_fully_open_valve():
     # Measured: 1.6e-8 after 7 s (the start's oscillation, decayed; 7e-5 after 4 s).
     r = hc.steady_state(H)
-    assert r["residual"] < 1e-9
-    assert r["error"] <= 1.6e-6
-    v, p_pump = r["solved"][:2]
+    assert r.residual < 1e-9
+    assert r.error <= 1.6e-6
+    v, p_pump = r.solved[:2]
     assert 0.05 < v < 0.2 and p_pump < H.pump.compensator_pressure_pa / 1e6  # full flow
 
 

@@ -74,7 +74,7 @@ def test_rk4_trajectories_agree(runs, name):
     measured round-off)."""
     r = runs[name]
     assert r["native"]["t"][-1] >= 10.0
-    assert max(r["errors"]["joint_max_rad"]) < TOL["joint_rad"]
+    assert max(r["errors"].joint_max_rad) < TOL["joint_rad"]
 
 
 @pytest.mark.parametrize("name", ["crane_lift", "crane_hydraulic_lift", "crane_slack"])
@@ -83,8 +83,8 @@ def test_payload_trajectories_agree(runs, name):
     payload centre agree within the shipped 'trajectory_lift' and 'payload' bounds (100 x the
     measured round-off), MuJoCo's wire semantics on both sides."""
     e = runs[name]["errors"]
-    assert max(e["joint_max_rad"]) < TOL["lift_joint_rad"]
-    assert e["payload_max_m"] < TOL["lift_payload_m"]
+    assert max(e.joint_max_rad) < TOL["lift_joint_rad"]
+    assert e.payload_max_m < TOL["lift_payload_m"]
 
 
 @pytest.mark.parametrize("name", [n for n in SCENARIOS if get_scenario(n).conservative])
@@ -108,7 +108,7 @@ def test_reference_close_to_rk4(runs, references, name):
     err = scenario_runs.trajectory_errors(
         runs[name]["native"], references[name], joints=len(get_scenario(name).q0)
     )
-    assert max(err["joint_max_rad"]) < 4e-10
+    assert max(err.joint_max_rad) < 4e-10
 
 
 @pytest.mark.parametrize("name", [n for n in SCENARIOS if not get_scenario(n).conservative])
@@ -149,7 +149,7 @@ def test_no_mujoco_warnings(runs, name):
 def test_euler_trajectories_agree(euler_runs, name):
     """Semi-implicit Euler with implicit joint damping: native and MuJoCo agree within the
     shipped 'trajectory' bound."""
-    assert max(euler_runs[name]["errors"]["joint_max_rad"]) < TOL["joint_rad"]
+    assert max(euler_runs[name]["errors"].joint_max_rad) < TOL["joint_rad"]
 
 
 def test_lift_tracks_and_swings(runs):

@@ -29,8 +29,8 @@ def test_crane_on_a_rolling_heaving_deck_agrees_with_mujoco(regular):
     the shipped bounds (100 x the measured 6.7e-16 rad and 1.1e-14 m), while the deck heaved
     the payload by more than a metre."""
     err = regular["errors"]
-    assert max(err["joint_max_rad"]) <= tolerance("vessel_trajectory").shipped
-    assert err["payload_max_m"] <= tolerance("vessel_payload").shipped
+    assert max(err.joint_max_rad) <= tolerance("vessel_trajectory").shipped
+    assert err.payload_max_m <= tolerance("vessel_payload").shipped
     z = regular["native"]["q"][:, 5]
     assert z.max() - z.min() > 1.0
 
@@ -40,8 +40,8 @@ def test_energy_budget_counts_the_decks_work(regular):
     9.2e-8, second order in dt), while the deck's work is the largest energy that moves
     (~5e5 J, ten times the actuators')."""
     b = regular["budget"]
-    assert b["budget_rel"] <= tolerance("vessel_budget").shipped
-    assert np.abs(b["work_base"]).max() > 1e5
+    assert b.budget_rel <= tolerance("vessel_budget").shipped
+    assert np.abs(b.work_base_j).max() > 1e5
 
 
 def test_the_sea_loads_the_wire(regular):

@@ -80,8 +80,8 @@ def test_the_winch_closes_the_energy_budget():
     for dt in (2e-3, 1e-3):
         traj = integrate(system, q0, v0, dt=dt, duration_s=3.0, controller=payout)
         budget = vessel_budget(system, traj)
-        rel.append(budget["budget_rel"])
-        assert abs(budget["work_winch"][-1]) > 1e4  # the winch did work worth checking
+        rel.append(budget.budget_rel)
+        assert abs(budget.work_winch_j[-1]) > 1e4  # the winch did work worth checking
     assert rel[1] < 1.5e-6
     assert 3.0 < rel[0] / rel[1] < 5.0  # second order: the rule, not luck
 

@@ -109,7 +109,9 @@ def ahc_hold(law: str, *, duration_s: float | None = None) -> dict:
     Returns:
         dict: ``case``, ``off``, ``on`` (the compiled runs), ``reduction``, ``z_off``,
         ``z_on``, ``check`` (errors against MuJoCo over :data:`AHC_CHECK_S`, and
-        ``budget_rel``), ``sweep`` (rows of Hs, reduction, limited fraction, peak speed).
+        ``budget_rel``), ``errors`` (:class:`validate.stages.scenario_runs.TrajectoryErrors`)
+        and ``payout_error_m`` (the payout, native vs MuJoCo [m]), ``sweep`` (rows of Hs,
+        reduction, limited fraction, peak speed).
     """
     from bgcrane.offshore.heave import AHC_HOLD, ahc_case, heave_reduction
 
@@ -138,7 +140,7 @@ def ahc_hold(law: str, *, duration_s: float | None = None) -> dict:
     errors = trajectory_errors(
         {"t": nat["t"], "q": nat["q"][:, :6]}, {"t": mj["t"], "q": mj["q"][:, :6]}, joints=3
     )
-    errors["payout_max_m"] = float(np.max(np.abs(nat["q"][:, 6] - mj["q"][:, 6])))
+    payout_error_m = float(np.max(np.abs(nat["q"][:, 6] - mj["q"][:, 6])))
     budget = vessel_budget(case.system, nat)
     sweep = []
     for hs in AHC_SWEEP_HS_M:
@@ -167,8 +169,9 @@ def ahc_hold(law: str, *, duration_s: float | None = None) -> dict:
         "sigma_on_m": float(np.std(z_on)),
         "check_s": check_s,
         "errors": errors,
-        "budget_rel": budget["budget_rel"],
-        "work_winch_j": float(budget["work_winch"][-1]),
+        "payout_error_m": payout_error_m,
+        "budget_rel": budget.budget_rel,
+        "work_winch_j": float(budget.work_winch_j[-1]),
         "sweep": sweep,
         "compile_s": roll.compile_seconds,
     }
@@ -289,13 +292,13 @@ def ahc_stage(run, model, opts, fig_dir: Path | None) -> None:
         ),
         (
             f"ahc_hold: joints native vs MuJoCo (first {hold['check_s']:g} s) [rad]",
-            max(err["joint_max_rad"]),
+            max(err.joint_max_rad),
             tolerance("vessel_trajectory").bound(tight),
             tolerance("vessel_trajectory").why,
         ),
         (
             f"ahc_hold: payload native vs MuJoCo (first {hold['check_s']:g} s) [m]",
-            err["payload_max_m"],
+            err.payload_max_m,
             tolerance("vessel_payload").bound(tight),
             tolerance("vessel_payload").why,
         ),
@@ -333,8 +336,8 @@ def ahc_stage(run, model, opts, fig_dir: Path | None) -> None:
             "winch_power_max_w": on["winch_power_max_w"],
             "winch_limited_steps": on["winch_limited_steps"],
             "checked_s": hold["check_s"],
-            "joint_max_error_rad": err["joint_max_rad"],
-            "payload_max_error_m": err["payload_max_m"],
+            "joint_max_error_rad": err.joint_max_rad,
+            "payload_max_error_m": err.payload_max_m,
             "budget_rel": hold["budget_rel"],
             "work_winch_j": hold["work_winch_j"],
             "sweep": hold["sweep"],

@@ -30,6 +30,7 @@ from bgcrane.numerics.codegen import ops_for
 
 __all__ = [
     "BENCH_MASS_KG",
+    "SteadyState",
     "graph_error",
     "instant_power_error",
     "jacobian",
@@ -254,7 +255,24 @@ def _work_pressure(p: float, beta: float) -> float:
     return beta * (1.0 - math.exp(-p / beta))
 
 
-def steady_state(hydraulics, *, duration_s: float = 7.0) -> dict[str, object]:
+@dataclasses.dataclass(frozen=True)
+class SteadyState:
+    """The open-valve steady state, solved and simulated (:func:`steady_state`).
+
+    Attributes:
+        solved, simulated: (v [m/s], p_P, p_line, p_A, p_B [MPa]), shape (5,).
+        error: the largest relative difference of the two [-].
+        residual: the largest of the solved equations' scaled residuals (flows [L/s], the
+            piston's force balance [MN]).
+    """
+
+    solved: np.ndarray
+    simulated: np.ndarray
+    error: float
+    residual: float
+
+
+def steady_state(hydraulics, *, duration_s: float = 7.0) -> SteadyState:
     """The bench's boom cylinder lifting :data:`BENCH_MASS_KG` with its valve fully open.
 
     Solved here: q = C_q A √(2/ρ) Δp̃ / (Δp̃² + p_l²)^¼ on each open edge (Δp̃ the
@@ -265,8 +283,8 @@ def steady_state(hydraulics, *, duration_s: float = 7.0) -> dict[str, object]:
     ``duration_s``.
 
     Returns:
-        ``solved`` and ``simulated``: (v [m/s], p_P, p_line, p_A, p_B [MPa]);
-        ``error``: largest relative difference; ``residual``: of the solved equations.
+        :class:`SteadyState`: ``solved`` and ``simulated``: (v [m/s], p_P, p_line, p_A, p_B
+        [MPa]); ``error``: largest relative difference; ``residual``: of the solved equations.
     """
 
     h = hydraulics
@@ -302,12 +320,12 @@ def steady_state(hydraulics, *, duration_s: float = 7.0) -> dict[str, object]:
     )
     nodes = ("pump", "boom_cylinder.line", "boom_cylinder.A", "boom_cylinder.B")
     sim = np.array([r["x"][-1][1], *(r[f"pressure.{k}"][-1] / 1e6 for k in nodes)])
-    return {
-        "solved": z,
-        "simulated": sim,
-        "error": float(np.max(np.abs(sim - z) / np.abs(z))),
-        "residual": float(np.max(np.abs(equations(z)))),
-    }
+    return SteadyState(
+        solved=z,
+        simulated=sim,
+        error=float(np.max(np.abs(sim - z) / np.abs(z))),
+        residual=float(np.max(np.abs(equations(z)))),
+    )
 
 
 def stiff_limit(hydraulics, betas=(1.2e9, 1.2e10, 1.2e11, 1.2e12), duration_s: float = 1.0):

@@ -172,7 +172,7 @@ def hydraulic_stage(run, model, opts, fig_dir: Path | None) -> None:
         ("energy balance over the run (of the pump's work)", closure, "hydraulic_energy"),
         ("ω_h of a locked cylinder against the linearised bench", max(w for w, _ in omega),
          "hydraulic_omega"),
-        ("open-valve steady state against the orifice and area equations", steady["error"],
+        ("open-valve steady state against the orifice and area equations", steady.error,
          "hydraulic_steady"),
         ("replayed efforts against the hydraulic run, joints [rad]", replay,
          "hydraulic_replay"),
@@ -260,9 +260,9 @@ def hydraulic_stage(run, model, opts, fig_dir: Path | None) -> None:
             for c, (w, rows_) in zip(h.cylinders, omega, strict=True)
         ],
         "steady_state": {
-            "solved": [float(x) for x in steady["solved"]],
-            "simulated": [float(x) for x in steady["simulated"]],
-            "error": steady["error"],
+            "solved": [float(x) for x in steady.solved],
+            "simulated": [float(x) for x in steady.simulated],
+            "error": steady.error,
         },
         "stiff_limit_m": stiff,
         "replay": {f"{dt:g}": v for dt, v in held.items()},

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 from scipy.integrate import cumulative_simpson
 
@@ -24,6 +26,7 @@ from ..engines.probes import engine_wire_law
 from .diagnosis import diagnose
 
 __all__ = [
+    "TrajectoryErrors",
     "budget",
     "compare",
     "diagnose_run",
@@ -270,7 +273,28 @@ def run_mujoco(
     return traj
 
 
-def trajectory_errors(a: dict, b: dict, *, joints: int) -> dict[str, object]:
+@dataclasses.dataclass(frozen=True)
+class TrajectoryErrors:
+    """Errors of one trajectory against another on the same time grid
+    (:func:`trajectory_errors`).
+
+    Attributes:
+        joint_max_rad, joint_rms_rad: per joint, lists of floats [rad].
+        joint_error_rad: the joints' difference against time, (m, joints) [rad].
+        payload_max_m, payload_rms_m: of the distance between the two payload centres [m];
+            None without a payload.
+        payload_error_m: that distance against time, (m,) [m]; None without a payload.
+    """
+
+    joint_max_rad: list[float]
+    joint_rms_rad: list[float]
+    joint_error_rad: np.ndarray
+    payload_max_m: float | None = None
+    payload_rms_m: float | None = None
+    payload_error_m: np.ndarray | None = None
+
+
+def trajectory_errors(a: dict, b: dict, *, joints: int) -> TrajectoryErrors:
     """Errors of trajectory ``a`` against ``b`` on the same time grid.
 
     Args:
@@ -279,10 +303,10 @@ def trajectory_errors(a: dict, b: dict, *, joints: int) -> dict[str, object]:
             payload position.
 
     Returns:
-        dict: ``joint_max_rad`` and ``joint_rms_rad`` (per joint, lists of floats),
-        ``joint_error_rad`` ((m, joints) array against time), and with a payload
+        :class:`TrajectoryErrors`: ``joint_max_rad`` and ``joint_rms_rad`` (per joint, lists
+        of floats), ``joint_error_rad`` ((m, joints) array against time), and with a payload
         ``payload_max_m``, ``payload_rms_m`` (floats) and ``payload_error_m`` ((m,) array of
-        the distance between the two payload centres).
+        the distance between the two payload centres; all three None without).
     """
     if len(a["t"]) != len(b["t"]) or np.max(np.abs(a["t"] - b["t"])) > 1e-9:
         raise ValueError("trajectories are not on the same time grid")
@@ -299,7 +323,7 @@ def trajectory_errors(a: dict, b: dict, *, joints: int) -> dict[str, object]:
             payload_rms_m=float(np.sqrt(np.mean(dist**2))),
             payload_error_m=dist,
         )
-    return out
+    return TrajectoryErrors(**out)
 
 
 def energy_metrics(traj: dict) -> dict[str, float]:

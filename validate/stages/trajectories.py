@@ -52,9 +52,7 @@ def _check(
     return c
 
 
-def _entry(
-    name: str, description: str, duration_s: float, opts, err: dict, en: dict, em: dict
-) -> dict:
+def _entry(name: str, description: str, duration_s: float, opts, err, en: dict, em: dict) -> dict:
     """The JSON-ready summary of one scenario run (README, "JSON results")."""
     return {
         "name": name,
@@ -62,8 +60,8 @@ def _entry(
         "duration_s": duration_s,
         "dt_s": opts.dt_s,
         "integrator": opts.integrator,
-        "joint_max_error_rad": err["joint_max_rad"],
-        "joint_rms_error_rad": err["joint_rms_rad"],
+        "joint_max_error_rad": err.joint_max_rad,
+        "joint_rms_error_rad": err.joint_rms_rad,
         "energy_native": {k: float(v) for k, v in en.items()},
         "energy_mujoco": {k: float(v) for k, v in em.items()},
     }
@@ -104,7 +102,7 @@ def scenario_figure(res: dict, path: Path, *, title: str, tip=None) -> Path:
     nat, mj = res["native"], res["mujoco"]
     t = nat["t"]
     names = list(nat.get("coordinate_names") or [f"q{i}" for i in range(nat["q"].shape[1])])
-    joints = res["errors"]["joint_error_rad"].shape[1]
+    joints = res["errors"].joint_error_rad.shape[1]
     sway = tip is not None and nat["q"].shape[1] == joints + 3
     rows = 4 if sway else 3
     fig, axes = pyplot.subplots(rows, 1, figsize=(9, 3.1 * rows + 0.2), sharex=True)
@@ -135,14 +133,14 @@ def scenario_figure(res: dict, path: Path, *, title: str, tip=None) -> Path:
     for i in range(joints):
         ax.semilogy(
             t,
-            np.maximum(np.abs(res["errors"]["joint_error_rad"][:, i]), tiny),
+            np.maximum(np.abs(res["errors"].joint_error_rad[:, i]), tiny),
             lw=1.0,
             label=f"{names[i]} [rad]",
         )
-    if "payload_error_m" in res["errors"]:
+    if res["errors"].payload_error_m is not None:
         ax.semilogy(
             t,
-            np.maximum(res["errors"]["payload_error_m"], tiny),
+            np.maximum(res["errors"].payload_error_m, tiny),
             lw=1.0,
             color="k",
             label="payload [m]",
@@ -214,13 +212,13 @@ def user_rollout(run, model, opts, fig_dir: Path | None) -> None:
     over = np.flatnonzero(apart > CHAOS_LIMIT)
     end = int(over[0]) if over.size else len(apart)
     horizon_s = float(nat["t"][end - 1])
-    judged = float(np.abs(err["joint_error_rad"][:end]).max())
+    judged = float(np.abs(err.joint_error_rad[:end]).max())
     note = (
         f"over the whole {duration:g} s"
         if end == len(apart)
         else f"over the first {horizon_s:.3g} s of {duration:g} s: then two native runs "
         f"{CHAOS_PROBE:g} rad apart are {CHAOS_LIMIT:g} rad apart (chaotic motion; error "
-        f"{max(err['joint_max_rad']):.3g} rad over the whole run)"
+        f"{max(err.joint_max_rad):.3g} rad over the whole run)"
     )
     checks = [
         _check(
@@ -419,7 +417,7 @@ def rollout_stage(
             run.data["engine_probes"] = {"wire": probe.as_dict()}
             blocks.append(Paragraph(probe.summary()))
         closed_loop = s.controller is not None and s.payload
-        jerr = max(err["joint_max_rad"])
+        jerr = max(err.joint_max_rad)
         checks = [
             _check(
                 run,
@@ -429,14 +427,14 @@ def rollout_stage(
                 tight=tight,
             )
         ]
-        if "payload_max_m" in err:
-            entry["payload_max_error_m"] = err["payload_max_m"]
-            entry["payload_rms_error_m"] = err["payload_rms_m"]
+        if err.payload_max_m is not None:
+            entry["payload_max_error_m"] = err.payload_max_m
+            entry["payload_rms_error_m"] = err.payload_rms_m
             checks.append(
                 _check(
                     run,
                     f"{name}: payload native vs MuJoCo [m]",
-                    err["payload_max_m"],
+                    err.payload_max_m,
                     "payload",
                     tight=tight,
                 )

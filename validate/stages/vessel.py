@@ -54,8 +54,8 @@ def _figure(res: dict, path: Path, title: str) -> Path:
     tiny = 1e-18
     err = res["errors"]
     for i, name in enumerate(("slew", "luff", "knuckle")):
-        ax.semilogy(t, np.maximum(np.abs(err["joint_error_rad"][:, i]), tiny), lw=1, label=name)
-    ax.semilogy(t, np.maximum(err["payload_error_m"], tiny), lw=1, color="k", label="payload [m]")
+        ax.semilogy(t, np.maximum(np.abs(err.joint_error_rad[:, i]), tiny), lw=1, label=name)
+    ax.semilogy(t, np.maximum(err.payload_error_m, tiny), lw=1, color="k", label="payload [m]")
     ax.set_ylabel("|native − MuJoCo|")
     ax.legend(fontsize=8, ncol=4)
     axes[2].plot(t, ser["sway_deg"])
@@ -86,8 +86,8 @@ def _long_figure(res: dict, path: Path, title: str) -> Path:
     tiny = 1e-18
     err, tc = res["errors"], res["native"]["t"]
     for i, name in enumerate(("slew", "luff", "knuckle")):
-        ax.semilogy(tc, np.maximum(np.abs(err["joint_error_rad"][:, i]), tiny), lw=1, label=name)
-    ax.semilogy(tc, np.maximum(err["payload_error_m"], tiny), lw=1, color="k", label="payload [m]")
+        ax.semilogy(tc, np.maximum(np.abs(err.joint_error_rad[:, i]), tiny), lw=1, label=name)
+    ax.semilogy(tc, np.maximum(err.payload_error_m, tiny), lw=1, color="k", label="payload [m]")
     ax.set_ylabel("|native − MuJoCo|")
     ax.set_xlabel(f"t [s] (the first {res['check_s']:g} s)", labelpad=0)
     ax.legend(fontsize=8, ncol=4)
@@ -313,15 +313,15 @@ def vessel_stage(run, model, opts, fig_dir: Path | None, *, scenarios=None) -> N
         rows = [
             (
                 f"joints native vs MuJoCo{window} [rad]",
-                max(err["joint_max_rad"]),
+                max(err.joint_max_rad),
                 "vessel_trajectory",
             ),
-            (f"payload native vs MuJoCo{window} [m]", err["payload_max_m"], "vessel_payload"),
+            (f"payload native vs MuJoCo{window} [m]", err.payload_max_m, "vessel_payload"),
             (
                 "energy budget with the deck's work"
                 + (f" (first {res['budget_s']:g} s)" if long else "")
                 + " (RK4, native)",
-                res["budget"]["budget_rel"],
+                res["budget"].budget_rel,
                 "vessel_budget",
             ),
         ]
@@ -352,11 +352,11 @@ def vessel_stage(run, model, opts, fig_dir: Path | None, *, scenarios=None) -> N
             "duration_s": s.duration_s,
             "dt_s": opts.dt_s,
             "wire_law": res["wire_law"],
-            "joint_max_error_rad": err["joint_max_rad"],
-            "payload_max_error_m": err["payload_max_m"],
+            "joint_max_error_rad": err.joint_max_rad,
+            "payload_max_error_m": err.payload_max_m,
             "statistics": st,
-            "budget_rel": res["budget"]["budget_rel"],
-            "work_base_j": float(res["budget"]["work_base"][-1]),
+            "budget_rel": res["budget"].budget_rel,
+            "work_base_j": float(res["budget"].work_base_j[-1]),
         }
         if long:
             entry.update(

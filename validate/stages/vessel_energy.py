@@ -1,16 +1,38 @@
 """The energy budget of the crane on a moving vessel, with the deck's and the winch's work
-(:func:`vessel_budget`): what closes a native vessel run (the vessel stage, heave compensation).
+(:func:`vessel_budget`, a :class:`VesselBudget`): what closes a native vessel run (the vessel
+stage, heave compensation).
 """
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 from scipy.integrate import cumulative_simpson
 
-__all__ = ["vessel_budget"]
+__all__ = ["VesselBudget", "vessel_budget"]
 
 
-def vessel_budget(system, traj: dict) -> dict[str, object]:
+@dataclasses.dataclass(frozen=True)
+class VesselBudget:
+    """The energy budget of a native run on the vessel (:func:`vessel_budget`).
+
+    Attributes:
+        residual_j: E(t) − E(0) − W_act − W_base − W_winch + W_diss, shape (T,) [J].
+        work_base_j: the deck's work on the crane W_base(t), (T,) [J].
+        work_winch_j: the winch's work W_winch(t), (T,) [J] (zeros without a winch).
+        scale_j: the largest of the kinetic energy, |W_base|, |W_act|, |W_winch| [J].
+        budget_rel: max |residual| / ``scale_j`` [-].
+    """
+
+    residual_j: np.ndarray
+    work_base_j: np.ndarray
+    work_winch_j: np.ndarray
+    scale_j: float
+    budget_rel: float
+
+
+def vessel_budget(system, traj: dict) -> VesselBudget:
     """The energy budget of a native run on the vessel, with the deck's work on the crane.
 
     E(t) − E(0) − W_act − W_base − W_winch + W_diss = 0 for the exact solution of the
@@ -21,8 +43,9 @@ def vessel_budget(system, traj: dict) -> dict[str, object]:
     The energies come batched (:meth:`bgcrane.crane.system.CraneSystem.vessel_energies`).
 
     Returns:
-        dict: ``residual`` (T,) [J], ``work_base`` (T,) [J], ``scale_j`` and ``budget_rel``
-        (max |residual| over the largest of the kinetic energy, |W_base|, |W_act|).
+        :class:`VesselBudget`: the residual (T,) [J], the deck's and the winch's work (T,) [J],
+        ``scale_j`` and ``budget_rel`` (max |residual| over the largest of the kinetic energy,
+        |W_base|, |W_act|, |W_winch|).
     """
 
     t, q, v, u = traj["t"], traj["q"], traj["v"], traj["u"]
@@ -49,10 +72,10 @@ def vessel_budget(system, traj: dict) -> dict[str, object]:
         float(np.max(np.abs(w_act))),
         float(np.max(np.abs(w_winch))),
     )
-    return {
-        "residual": residual,
-        "work_base": w_base,
-        "work_winch": w_winch,
-        "scale_j": scale,
-        "budget_rel": float(np.max(np.abs(residual)) / scale),
-    }
+    return VesselBudget(
+        residual_j=residual,
+        work_base_j=w_base,
+        work_winch_j=w_winch,
+        scale_j=scale,
+        budget_rel=float(np.max(np.abs(residual)) / scale),
+    )
