@@ -1,8 +1,12 @@
-"""Session fixtures: each model and its Pinocchio reference, computed once."""
+"""Session fixtures: each model and its Pinocchio reference, computed once; and the browser
+tests' headless Chromium (:func:`browser_page`, :func:`viewer_page`)."""
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
 import os
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -10,6 +14,7 @@ import pytest
 
 import bgcrane
 from bgcrane.paths import CACHE_ENV
+from validate.report.view3d import library
 
 SHIPPED = ("pendulum", "arm", "crane")
 #: Samples of the static cross-check, as the core issue asks (at least 1000).
@@ -159,3 +164,100 @@ def static_results(native_models):
 def rng() -> np.random.Generator:
     """A seeded generator, fresh for each test."""
     return np.random.default_rng(12345)
+
+
+#: Chromium's flags for the browser tests (Chromium from the Debian packages, driven by
+#: Playwright): headless, no sandbox, no GPU, no network of its own.
+CHROMIUM_FLAGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
+
+
+def _chromium() -> str | None:
+    for name in ("chromium", "chromium-browser"):
+        found = shutil.which(name)
+        if found:
+            return found
+    return None
+
+
+@dataclasses.dataclass
+class BrowserPage:
+    """A page open in headless Chromium, and what it reported while open: ``console_errors``
+    (the console's messages of type error), ``page_errors`` (uncaught exceptions) and
+    ``failed`` (the URLs of failed requests)."""
+
+    page: object
+    console_errors: list[str] = dataclasses.field(default_factory=list)
+    page_errors: list[str] = dataclasses.field(default_factory=list)
+    failed: list[str] = dataclasses.field(default_factory=list)
+
+    @property
+    def errors(self) -> list[str]:
+        """The console's errors and the page's exceptions."""
+        return [*self.console_errors, *self.page_errors]
+
+
+def _opener(exe: str):
+    """``open_page(path, *, viewport=None, flags=())``: a context manager that launches
+    headless Chromium (:data:`CHROMIUM_FLAGS` and ``flags``), opens a new page (of
+    ``viewport``, a dict of width and height, or Playwright's default), listens to its console
+    errors, page errors and failed requests, loads the file:// page of ``path`` (until its
+    ``load`` event) and yields the :class:`BrowserPage`; the browser is closed on leaving."""
+
+    @contextlib.contextmanager
+    def open_page(path: Path, *, viewport: dict | None = None, flags=()):
+        from playwright.sync_api import sync_playwright
+
+        with sync_playwright() as pw:
+            browser = pw.chromium.launch(executable_path=exe, args=[*CHROMIUM_FLAGS, *flags])
+            try:
+                page = browser.new_page(viewport=viewport) if viewport else browser.new_page()
+                opened = BrowserPage(page)
+                page.on(
+                    "console",
+                    lambda m: opened.console_errors.append(m.text) if m.type == "error" else None,
+                )
+                page.on("pageerror", lambda e: opened.page_errors.append(str(e)))
+                page.on("requestfailed", lambda r: opened.failed.append(r.url))
+                page.goto(Path(path).resolve().as_uri(), wait_until="load")
+                yield opened
+            finally:
+                browser.close()
+
+    return open_page
+
+
+@pytest.fixture
+def browser_page():
+    """Headless Chromium for a page of the report (:func:`_opener`'s ``open_page``). Without
+    Chromium on PATH the test is skipped, or fails when ``BGCRANE_REQUIRE_BROWSER=1`` (CI:
+    tools/test.sh)."""
+    exe = _chromium()
+    if exe is None:
+        if os.environ.get("BGCRANE_REQUIRE_BROWSER", "") == "1":
+            pytest.fail(
+                "BGCRANE_REQUIRE_BROWSER=1 but no chromium on PATH (tools/test.sh installs it)"
+            )
+        pytest.skip("no chromium on PATH; tools/test.sh installs it when it can")
+    return _opener(exe)
+
+
+@pytest.fixture
+def viewer_page():
+    """:func:`browser_page` for a page with the 3-D viewer: skipped (or failed when
+    ``BGCRANE_REQUIRE_BROWSER=1``) without Chromium or without the viewer's bundle
+    (tools/build_viewer.sh)."""
+    exe = _chromium()
+    if exe is None or library() is None:
+        if os.environ.get("BGCRANE_REQUIRE_BROWSER", "") == "1":
+            pytest.fail("BGCRANE_REQUIRE_BROWSER=1 but no chromium or no viewer bundle")
+        pytest.skip("no chromium on PATH, or tools/build_viewer.sh has not run")
+    return _opener(exe)

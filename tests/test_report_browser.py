@@ -3,80 +3,39 @@ loaded (Chromium from the Debian packages, driven by Playwright)."""
 
 from __future__ import annotations
 
-import os
-import shutil
-
 import pytest
 
 from validate.cli import main
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 
-CHROMIUM_FLAGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-quic",
-    "--no-first-run",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-]
-
-
-def _chromium() -> str | None:
-    for name in ("chromium", "chromium-browser"):
-        found = shutil.which(name)
-        if found:
-            return found
-    return None
-
 
 @pytest.mark.browser
-def test_report_renders_in_chromium(tmp_path):
+def test_report_renders_in_chromium(tmp_path, browser_page):
     """Every image of index.html loads, the page logs no console error and fails no request."""
-    exe = _chromium()
-    if exe is None:
-        if os.environ.get("BGCRANE_REQUIRE_BROWSER", "") == "1":
-            pytest.fail(
-                "BGCRANE_REQUIRE_BROWSER=1 but no chromium on PATH (tools/test.sh installs it)"
-            )
-        pytest.skip("no chromium on PATH; tools/test.sh installs it when it can")
-    from playwright.sync_api import sync_playwright
-
     out = tmp_path / "report"
     rc = main(["--model", "pendulum", "--out", str(out), "--samples", "50", "--quiet"])
     assert rc == 0
-    page_url = (out / "index.html").resolve().as_uri()
-    errors, failed = [], []
-    with sync_playwright() as pw:
-        browser = pw.chromium.launch(executable_path=exe, args=CHROMIUM_FLAGS)
-        try:
-            page = browser.new_page()
-            page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
-            page.on("pageerror", lambda e: errors.append(str(e)))
-            page.on("requestfailed", lambda r: failed.append(r.url))
-            page.goto(page_url, wait_until="load")
-            images = page.evaluate(
-                "Array.from(document.images).map(i => [i.getAttribute('src'), i.complete,"
-                " i.naturalWidth])"
-            )
-            audit = page.evaluate(
-                "Array.from(document.querySelectorAll('#audit img'))"
-                ".map(i => [i.getAttribute('src'),"
-                " i.complete, i.naturalWidth, i.getBoundingClientRect().width,"
-                " i.getBoundingClientRect().height])"
-            )
-            audit_headings = page.evaluate(
-                "Array.from(document.querySelectorAll('#audit h3')).map(h => h.textContent)"
-            )
-            sections = page.evaluate(
-                "Array.from(document.querySelectorAll('h2')).map(h => h.textContent)"
-            )
-        finally:
-            browser.close()
-    assert not errors, errors
-    assert not failed, failed
+    with browser_page(out / "index.html") as b:
+        page = b.page
+        images = page.evaluate(
+            "Array.from(document.images).map(i => [i.getAttribute('src'), i.complete,"
+            " i.naturalWidth])"
+        )
+        audit = page.evaluate(
+            "Array.from(document.querySelectorAll('#audit img'))"
+            ".map(i => [i.getAttribute('src'),"
+            " i.complete, i.naturalWidth, i.getBoundingClientRect().width,"
+            " i.getBoundingClientRect().height])"
+        )
+        audit_headings = page.evaluate(
+            "Array.from(document.querySelectorAll('#audit h3')).map(h => h.textContent)"
+        )
+        sections = page.evaluate(
+            "Array.from(document.querySelectorAll('h2')).map(h => h.textContent)"
+        )
+    assert not b.errors, b.errors
+    assert not b.failed, b.failed
     assert images, "the report has no image"
     broken = [src for src, complete, width in images if not (complete and width > 0)]
     assert not broken, broken

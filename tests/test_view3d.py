@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from tests.test_report_browser import CHROMIUM_FLAGS, _chromium
 from validate.engines.mujoco_backend import load_model
 from validate.engines.mujoco_scene import body_poses, scene_model
 from validate.report.html import Section, render_html
@@ -16,7 +15,6 @@ from validate.report.view3d import (
     MAX_ERROR_M,
     ViewTrack,
     display_frames,
-    library,
     license_text,
     marker_points,
     view_block,
@@ -61,49 +59,31 @@ def test_decimation_meets_its_bound():
 
 
 @pytest.mark.browser
-def test_view_draws_and_moves_in_chromium(tmp_path):
+def test_view_draws_and_moves_in_chromium(tmp_path, viewer_page):
     """From file://: the canvas draws, moving the slider changes its pixels, and at two
     instants each track's payload is drawn, in its own colour, where the data puts it."""
-    exe = _chromium()
-    if exe is None or library() is None:
-        import os
-
-        if os.environ.get("BGCRANE_REQUIRE_BROWSER", "") == "1":
-            pytest.fail("BGCRANE_REQUIRE_BROWSER=1 but no chromium or no viewer bundle")
-        pytest.skip("no chromium on PATH, or tools/build_viewer.sh has not run")
-    from playwright.sync_api import sync_playwright
-
     m, t, tracks = _tracks()
     block, info = view_block("view-test", scene_model(m), t, tracks)
     page_html = render_html(title="3-D view", passed=True, subtitle="", sections=[
         Section("view", "3-D", [block])])  # fmt: skip
     (tmp_path / "index.html").write_text(page_html, encoding="utf-8")
     (tmp_path / LICENSE_FILE).write_text(license_text(), encoding="utf-8")
-    errors, failed = [], []
     shots = {}
-    with sync_playwright() as pw:
-        browser = pw.chromium.launch(executable_path=exe, args=CHROMIUM_FLAGS)
-        try:
-            page = browser.new_page(viewport={"width": 1100, "height": 900})
-            page.on("console", lambda msg: errors.append(msg.text) if msg.type == "error" else 0)
-            page.on("pageerror", lambda e: errors.append(str(e)))
-            page.on("requestfailed", lambda r: failed.append(r.url))
-            page.goto((tmp_path / "index.html").as_uri(), wait_until="load")
-            page.wait_for_selector('.view3d[data-ready="1"]', timeout=30_000)
-            canvas = page.locator(".view3d canvas")
-            for label, value in (("start", "0"), ("late", "900")):
-                page.locator(".v3d-time").fill(value)  # an 'input' event, as a drag gives
-                path = tmp_path / f"view_{label}.png"  # kept: the test's artefacts
-                canvas.screenshot(path=str(path))
-                where = page.evaluate(
-                    "[0, 1].map(k => document.querySelector('.view3d')"
-                    f".bgcraneView.project(k, {PAYLOAD}))"
-                )
-                shots[label] = (np.asarray(Image.open(path).convert("RGB"), dtype=float), where)
-        finally:
-            browser.close()
-    assert not errors, errors
-    assert not failed, failed
+    with viewer_page(tmp_path / "index.html", viewport={"width": 1100, "height": 900}) as b:
+        page = b.page
+        page.wait_for_selector('.view3d[data-ready="1"]', timeout=30_000)
+        canvas = page.locator(".view3d canvas")
+        for label, value in (("start", "0"), ("late", "900")):
+            page.locator(".v3d-time").fill(value)  # an 'input' event, as a drag gives
+            path = tmp_path / f"view_{label}.png"  # kept: the test's artefacts
+            canvas.screenshot(path=str(path))
+            where = page.evaluate(
+                "[0, 1].map(k => document.querySelector('.view3d')"
+                f".bgcraneView.project(k, {PAYLOAD}))"
+            )
+            shots[label] = (np.asarray(Image.open(path).convert("RGB"), dtype=float), where)
+    assert not b.errors, b.errors
+    assert not b.failed, b.failed
     before, after = shots["start"][0], shots["late"][0]
     changed = np.mean(np.abs(before - after).sum(axis=-1) > 30)
     assert changed > 0.005, f"only {changed:.2%} of the pixels changed"

@@ -8,14 +8,12 @@ temporary folder."""
 from __future__ import annotations
 
 import dataclasses
-import os
 import types
 
 import numpy as np
 import pytest
 from PIL import Image
 
-from tests.test_report_browser import CHROMIUM_FLAGS, _chromium
 from validate.report.html import Figure, render_html
 from validate.report.view3d import MAX_ERROR_M, library
 
@@ -27,15 +25,6 @@ PAYLOAD = 5
 VISIBLE = 30
 #: The slider's two instants (of 1000).
 INSTANTS = ("0", "700")
-
-
-def _browser_or_skip():
-    exe = _chromium()
-    if exe is None or library() is None:
-        if os.environ.get("BGCRANE_REQUIRE_BROWSER", "") == "1":
-            pytest.fail("BGCRANE_REQUIRE_BROWSER=1 but no chromium or no viewer bundle")
-        pytest.skip("no chromium on PATH, or tools/build_viewer.sh has not run")
-    return exe
 
 
 def _views(tmp_path):
@@ -76,10 +65,7 @@ def _pixel(img, xy):
 
 
 @pytest.mark.browser
-def test_three_views_draw_move_and_put_the_bodies_where_the_data_does(tmp_path):
-    exe = _browser_or_skip()
-    from playwright.sync_api import sync_playwright
-
+def test_three_views_draw_move_and_put_the_bodies_where_the_data_does(tmp_path, viewer_page):
     run, sections, poses = _views(tmp_path)
     page_html = render_html(title="views", passed=True, subtitle="", sections=sections)
     bundle = library()[0]
@@ -88,78 +74,66 @@ def test_three_views_draw_move_and_put_the_bodies_where_the_data_does(tmp_path):
     for v in run.data["views"]:
         assert v["display_error_m"] <= MAX_ERROR_M and v["frames_kept"] < v["frames_full"]
     (tmp_path / "index.html").write_text(page_html, encoding="utf-8")
-    errors, failed = [], []
-    with sync_playwright() as pw:
-        browser = pw.chromium.launch(executable_path=exe, args=CHROMIUM_FLAGS)
-        try:
-            page = browser.new_page(viewport={"width": 1100, "height": 900})
-            page.on("console", lambda msg: errors.append(msg.text) if msg.type == "error" else 0)
-            page.on("pageerror", lambda e: errors.append(str(e)))
-            page.on("requestfailed", lambda r: failed.append(r.url))
-            page.goto((tmp_path / "index.html").as_uri(), wait_until="load")
-            page.wait_for_function(
-                "[...document.querySelectorAll('.view3d')].every(v => v.dataset.ready === '1')",
-                timeout=60_000,
-            )
-            roots = page.locator(".view3d")
-            assert roots.count() == 3
-            for i, name in enumerate(poses):
-                root = roots.nth(i)
-                canvas = root.locator("canvas")
-                root.scroll_into_view_if_needed()
-                t, full = poses[name]
-                boxes = root.locator(".v3d-track")
-                shots = []
-                for instant in INSTANTS:
-                    for k in range(boxes.count()):
-                        boxes.nth(k).check()
-                    root.locator(".v3d-time").fill(instant)
-                    path = tmp_path / f"{name}_{instant}.png"  # kept: the test's artefacts
-                    canvas.screenshot(path=str(path))
-                    shots.append(np.asarray(Image.open(path).convert("RGB"), dtype=float))
-                    view = f"document.querySelectorAll('.view3d')[{i}].bgcraneView"
-                    now = page.evaluate(f"{view}.time()")
-                    j = int(np.argmin(np.abs(t - now)))
-                    for k in range(boxes.count()):
-                        # where the page poses the payload, against the full data at that time
-                        drawn = np.array(page.evaluate(f"{view}.position({k}, {PAYLOAD})"))
-                        step = np.linalg.norm(full[k][min(j + 1, len(t) - 1), PAYLOAD]
-                                              - full[k][j, PAYLOAD])  # fmt: skip
-                        gap = np.linalg.norm(drawn - full[k][j, PAYLOAD])
-                        assert gap <= MAX_ERROR_M + step + 1e-4, (name, instant, k, gap)
-                    # and on the screen: each track alone against none, at its payload
-                    for k in range(boxes.count()):
-                        boxes.nth(k).uncheck()
-                    canvas.screenshot(path=str(tmp_path / f"{name}_{instant}_none.png"))
-                    empty = np.asarray(
-                        Image.open(tmp_path / f"{name}_{instant}_none.png").convert("RGB"), float
-                    )
-                    for k in range(boxes.count()):
-                        for other in range(boxes.count()):
-                            boxes.nth(other).set_checked(other == k)
-                        alone = tmp_path / f"{name}_{instant}_track{k}.png"
-                        canvas.screenshot(path=str(alone))
-                        img = np.asarray(Image.open(alone).convert("RGB"), dtype=float)
-                        at = page.evaluate(f"{view}.project({k}, {PAYLOAD})")
-                        diff = np.abs(_pixel(img, at) - _pixel(empty, at)).sum()
-                        assert diff > VISIBLE, (name, instant, k, at, diff)
-                        if name != "vessel_regular":  # (the deck goes with the solid track)
-                            beside = page.evaluate(f"{view}.project({k}, {PAYLOAD}, 4.0)")
-                            off = np.abs(_pixel(img, beside) - _pixel(empty, beside)).sum()
-                            assert off < VISIBLE, (name, instant, k, beside, off)
-                changed = np.mean(np.abs(shots[0] - shots[1]).sum(axis=-1) > VISIBLE)
-                assert changed > 0.005, (name, f"only {changed:.2%} of the pixels changed")
-        finally:
-            browser.close()
-    assert not errors, errors
-    assert not failed, failed
+    with viewer_page(tmp_path / "index.html", viewport={"width": 1100, "height": 900}) as b:
+        page = b.page
+        page.wait_for_function(
+            "[...document.querySelectorAll('.view3d')].every(v => v.dataset.ready === '1')",
+            timeout=60_000,
+        )
+        roots = page.locator(".view3d")
+        assert roots.count() == 3
+        for i, name in enumerate(poses):
+            root = roots.nth(i)
+            canvas = root.locator("canvas")
+            root.scroll_into_view_if_needed()
+            t, full = poses[name]
+            boxes = root.locator(".v3d-track")
+            shots = []
+            for instant in INSTANTS:
+                for k in range(boxes.count()):
+                    boxes.nth(k).check()
+                root.locator(".v3d-time").fill(instant)
+                path = tmp_path / f"{name}_{instant}.png"  # kept: the test's artefacts
+                canvas.screenshot(path=str(path))
+                shots.append(np.asarray(Image.open(path).convert("RGB"), dtype=float))
+                view = f"document.querySelectorAll('.view3d')[{i}].bgcraneView"
+                now = page.evaluate(f"{view}.time()")
+                j = int(np.argmin(np.abs(t - now)))
+                for k in range(boxes.count()):
+                    # where the page poses the payload, against the full data at that time
+                    drawn = np.array(page.evaluate(f"{view}.position({k}, {PAYLOAD})"))
+                    step = np.linalg.norm(full[k][min(j + 1, len(t) - 1), PAYLOAD]
+                                          - full[k][j, PAYLOAD])  # fmt: skip
+                    gap = np.linalg.norm(drawn - full[k][j, PAYLOAD])
+                    assert gap <= MAX_ERROR_M + step + 1e-4, (name, instant, k, gap)
+                # and on the screen: each track alone against none, at its payload
+                for k in range(boxes.count()):
+                    boxes.nth(k).uncheck()
+                canvas.screenshot(path=str(tmp_path / f"{name}_{instant}_none.png"))
+                empty = np.asarray(
+                    Image.open(tmp_path / f"{name}_{instant}_none.png").convert("RGB"), float
+                )
+                for k in range(boxes.count()):
+                    for other in range(boxes.count()):
+                        boxes.nth(other).set_checked(other == k)
+                    alone = tmp_path / f"{name}_{instant}_track{k}.png"
+                    canvas.screenshot(path=str(alone))
+                    img = np.asarray(Image.open(alone).convert("RGB"), dtype=float)
+                    at = page.evaluate(f"{view}.project({k}, {PAYLOAD})")
+                    diff = np.abs(_pixel(img, at) - _pixel(empty, at)).sum()
+                    assert diff > VISIBLE, (name, instant, k, at, diff)
+                    if name != "vessel_regular":  # (the deck goes with the solid track)
+                        beside = page.evaluate(f"{view}.project({k}, {PAYLOAD}, 4.0)")
+                        off = np.abs(_pixel(img, beside) - _pixel(empty, beside)).sum()
+                        assert off < VISIBLE, (name, instant, k, beside, off)
+            changed = np.mean(np.abs(shots[0] - shots[1]).sum(axis=-1) > VISIBLE)
+            assert changed > 0.005, (name, f"only {changed:.2%} of the pixels changed")
+    assert not b.errors, b.errors
+    assert not b.failed, b.failed
 
 
 @pytest.mark.browser
-def test_without_webgl_a_view_shows_its_figure_and_says_why(tmp_path):
-    exe = _browser_or_skip()
-    from playwright.sync_api import sync_playwright
-
+def test_without_webgl_a_view_shows_its_figure_and_says_why(tmp_path, viewer_page):
     from tests.test_view3d import _tracks
     from validate.engines.mujoco_scene import scene_model
     from validate.report.html import Section
@@ -173,25 +147,16 @@ def test_without_webgl_a_view_shows_its_figure_and_says_why(tmp_path):
     page_html = render_html(title="v", passed=True, subtitle="", sections=[
         Section("v", "v", [block])])  # fmt: skip
     (tmp_path / "index.html").write_text(page_html, encoding="utf-8")
-    errors = []
-    with sync_playwright() as pw:
-        browser = pw.chromium.launch(
-            executable_path=exe, args=[*CHROMIUM_FLAGS, "--disable-3d-apis"]
+    with viewer_page(tmp_path / "index.html", flags=["--disable-3d-apis"]) as b:
+        page = b.page
+        page.wait_for_selector('.view3d[data-ready="fallback"]', timeout=30_000)
+        message = page.locator(".v3d-nogl").inner_text()
+        loaded = page.evaluate(
+            "[...document.querySelectorAll('.view3d img')].map(i => [i.src, i.naturalWidth])"
         )
-        try:
-            page = browser.new_page()
-            page.on("pageerror", lambda e: errors.append(str(e)))
-            page.goto((tmp_path / "index.html").as_uri(), wait_until="load")
-            page.wait_for_selector('.view3d[data-ready="fallback"]', timeout=30_000)
-            message = page.locator(".v3d-nogl").inner_text()
-            loaded = page.evaluate(
-                "[...document.querySelectorAll('.view3d img')].map(i => [i.src, i.naturalWidth])"
-            )
-            controls = page.locator(".v3d-controls").count()
-            page.screenshot(path=str(tmp_path / "no_webgl.png"))
-        finally:
-            browser.close()
-    assert not errors, errors
+        controls = page.locator(".v3d-controls").count()
+        page.screenshot(path=str(tmp_path / "no_webgl.png"))
+    assert not b.page_errors, b.page_errors
     assert "WebGL" in message and "\n" not in message.strip()
     assert len(loaded) == 1 and loaded[0][0].endswith("fallback.png") and loaded[0][1] == 40
     assert controls == 0
