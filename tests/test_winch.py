@@ -15,7 +15,7 @@ from bgcrane.errors import InputError, NumericalError
 from bgcrane.numerics.integrators import integrate
 from bgcrane.scenarios import get_scenario
 from validate.results.tolerances import round_up
-from validate.stages.vessel import vessel_budget
+from validate.stages.vessel_energy import vessel_budget
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)
 
@@ -80,8 +80,8 @@ def test_the_winch_closes_the_energy_budget():
     for dt in (2e-3, 1e-3):
         traj = integrate(system, q0, v0, dt=dt, duration_s=3.0, controller=payout)
         budget = vessel_budget(system, traj)
-        rel.append(budget["budget_rel"])
-        assert abs(budget["work_winch"][-1]) > 1e4  # the winch did work worth checking
+        rel.append(budget.budget_rel)
+        assert abs(budget.work_winch_j[-1]) > 1e4  # the winch did work worth checking
     assert rel[1] < 1.5e-6
     assert 3.0 < rel[0] / rel[1] < 5.0  # second order: the rule, not luck
 

@@ -18,12 +18,11 @@ from bgcrane.numerics.codegen import (
     MINIMUM_SOURCE,
     Trace,
     _operand,
-    compile_module,
     live_lines,
-    resolve_backend,
 )
 from bgcrane.numerics.codegen import Var as _Tracer
 from bgcrane.numerics.integrators import step_count
+from bgcrane.numerics.numba_jit import compile_module, resolve_backend
 
 if TYPE_CHECKING:
     from bgcrane.bondgraph.equations import StateEquations

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from bgcrane.control.lift import HoldController, lift_reference
 from bgcrane.crane.rollout import _cos_sin
-from bgcrane.numerics import codegen
+from bgcrane.numerics import codegen, emit
 
 from .fmu_build import _C_STUBS, _package
 from .fmu_variables import _STATE
@@ -76,10 +76,10 @@ def export_controller_fmu(path, *, force: bool = False) -> Path:
     """
 
     inputs, lines, outputs = _traced_controller()
-    fn = codegen.c_function_source("bg_control", inputs, lines, outputs)
+    fn = emit.c_function_source("bg_control", inputs, lines, outputs)
     source = (
         _CONTROLLER_TEMPLATE.replace("@STUBS@", _C_STUBS)
-        .replace("@HELPERS@", codegen.C_HELPERS)
+        .replace("@HELPERS@", emit.C_HELPERS)
         .replace("@FN@", fn)
         .replace("@NVAR@", str(len(CONTROLLER_VARIABLES)))
     )

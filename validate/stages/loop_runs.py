@@ -13,7 +13,7 @@ import numpy as np
 from scipy import linalg
 
 from bgcrane.errors import NumericalError
-from bgcrane.io.urdf import parse_xml_safely
+from bgcrane.io.xmlfile import parse_xml_safely
 from bgcrane.rigid.loops import LoopModel
 
 from ..engines.mujoco_loops import MJ_MAXIMP, MujocoLoops
