@@ -294,7 +294,7 @@ def test_impossible_inertia(tmp_path, inertia, fragment, capsys):
     I1 + I2 >= I3, belongs to no rigid body. The file loads as written (Pinocchio loads it
     too, and the engines' checks still run on it); the inertia check names the link, its
     principal moments and the condition, and `validate` exits 1 (issue 38), not 2."""
-    from bgcrane.rigid.plausibility import check_urdf
+    from bgcrane.rigid.urdf_links import check_urdf
 
     p = write(tmp_path, robot(link("a", "1", f"<inertia {inertia}/>") + joint("j1", "base", "a")))
     model = bgcrane.load(p)
@@ -315,7 +315,7 @@ def test_impossible_inertia(tmp_path, inertia, fragment, capsys):
 def test_zero_mass_with_inertia(tmp_path):
     """Zero mass with non-zero rotational inertia describes no body: loaded, and reported
     by the inertia check naming the link."""
-    from bgcrane.rigid.plausibility import check_urdf
+    from bgcrane.rigid.urdf_links import check_urdf
 
     body = link("a") + joint("j1", "base", "a") + link("b", "0") + joint("j2", "a", "b", "fixed")
     p = write(tmp_path, robot(body))

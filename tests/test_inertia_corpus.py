@@ -18,7 +18,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bgcrane.rigid.plausibility import FLOOR_M, check_urdf
+from bgcrane.rigid.plausibility import FLOOR_M
+from bgcrane.rigid.urdf_links import check_urdf
 
 pytestmark = pytest.mark.engines  # validate runs Pinocchio
 
@@ -237,10 +238,10 @@ def test_pinocchio_loads_an_unrealizable_inertia_as_written(tmp_path, tensor):
 
 
 def test_a_huge_or_special_mesh_is_not_read(tmp_path):
-    """A URDF naming a mesh beyond bgcrane.rigid.plausibility.MAX_MESH_BYTES (a sparse file here) or
+    """A URDF naming a mesh beyond bgcrane.rigid.urdf_links.MAX_MESH_BYTES (a sparse file here) or
     a device (/dev/zero through file://) cannot hang the check: the mesh is not read, the report
     says why, and the link is judged on its span."""
-    from bgcrane.rigid.plausibility import MAX_MESH_BYTES
+    from bgcrane.rigid.urdf_links import MAX_MESH_BYTES
 
     big = tmp_path / "big.stl"
     with open(big, "wb") as f:

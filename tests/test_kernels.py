@@ -17,7 +17,8 @@ import pytest
 import bgcrane
 from bgcrane.errors import InputError
 from bgcrane.numerics.compiler import c_compiler
-from bgcrane.rigid.kernels import C_LIBRARIES, FUNCTIONS, ModelKernels
+from bgcrane.rigid.kernel_source import FUNCTIONS
+from bgcrane.rigid.kernels import C_LIBRARIES, ModelKernels
 
 from .chains import random_chain_urdf
 
@@ -29,7 +30,7 @@ ROBOTS = Path(__file__).parent / "data" / "robots"
 #: products in another order, measured ≤ 1.04e-15 on these models; ×100. q̈ = M⁻¹(τ − b)
 #: carries M's condition number: measured 5.0e-14 (the Z1), 8.1e-15 on the random trees; ×100.
 RTOL = {"static": 1.1e-13, "forward_dynamics": 5.1e-12}
-#: C(q, q̇) by newton_euler.coriolis_matrix (composites carried up) against the reference's
+#: C(q, q̇) by joint_space.coriolis_matrix (composites carried up) against the reference's
 #: Christoffel symbols of ∂M/∂q: measured ≤ 1.7e-15 of the largest entry (random tree 7, C
 #: backend; ≤ 6.4e-16 on the free flyers); ×100.
 RTOL["coriolis_matrix"] = 1.7e-13

@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 import trimesh
 
-from bgcrane.rigid.plausibility import check_links, realizability, urdf_link_masses
+from bgcrane.rigid.plausibility import check_links, realizability
+from bgcrane.rigid.urdf_links import urdf_link_masses
 from validate.engines.mjcf_links import mjcf_links
 
 pytestmark = pytest.mark.engines  # reaches an engine: both ranges (tests/test_ranges.py)

@@ -175,7 +175,7 @@ MUTANTS = (
     ),
     Mutant(
         "moving_base_coriolis_dropped",
-        "bgcrane/rigid/model.py",
+        "bgcrane/rigid/moving_base.py",
         "            acc = acc + _mv(crm(vel), sv)\n",
         "            acc = acc + 0.0 * _mv(crm(vel), sv)\n",
         ("tests/test_moving_base.py",),
@@ -345,7 +345,7 @@ MUTANTS = (
     ),
     Mutant(
         "composite_inertia_shift",
-        "bgcrane/rigid/newton_euler.py",
+        "bgcrane/rigid/joint_space.py",
         "moved = _mat_add(moved, _mat_add(_cross_gram(p, qh), _cross_gram(qh, p)))",
         "moved = _mat_add(moved, _cross_gram(p, qh))",
         ("tests/test_kernels.py", "-k", "reference and numpy"),
@@ -353,7 +353,7 @@ MUTANTS = (
     ),
     Mutant(
         "ltdl_back_substitution",
-        "bgcrane/rigid/newton_euler.py",
+        "bgcrane/rigid/joint_space.py",
         "            x[j] = x[j] - h[i][j] * x[i]",
         "            x[j] = x[j] + h[i][j] * x[i]",
         ("tests/test_kernels.py", "-k", "reference and numpy"),
@@ -361,7 +361,7 @@ MUTANTS = (
     ),
     Mutant(
         "floating_root_coupling_sign",
-        "bgcrane/rigid/newton_euler.py",
+        "bgcrane/rigid/joint_space.py",
         "                out[r][3 + c] = -hx[r][c]",
         "                out[r][3 + c] = hx[r][c]",
         ("tests/test_kernels.py", "-k", "floating_base_kernels and numpy"),

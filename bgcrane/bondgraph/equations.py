@@ -52,9 +52,10 @@ from bgcrane.numerics.codegen import (
     resolve_backend,
 )
 from bgcrane.numerics.codegen import Var as _Tracer
+from bgcrane.rigid.joint_space import mass_matrix
 from bgcrane.rigid.kernels import _snapped
-from bgcrane.rigid.model import frame_of
-from bgcrane.rigid.newton_euler import bias, link_constants, link_frames, mass_matrix
+from bgcrane.rigid.kinematics import frame_of
+from bgcrane.rigid.newton_euler import bias, link_constants, link_frames
 
 __all__ = [
     "KERNEL_SIGNATURES",

@@ -59,9 +59,10 @@ from bgcrane.numerics.compiler import c_compiler
 from bgcrane.numerics.integrators import _check_state, check_history
 from bgcrane.rigid import closed_form as cf
 from bgcrane.rigid.chain_system import ChainSystem
+from bgcrane.rigid.joint_space import mass_matrix, solve_mass_matrix
 from bgcrane.rigid.kernels import ModelKernels
 from bgcrane.rigid.model import Model
-from bgcrane.rigid.newton_euler import bias, link_constants, mass_matrix, solve_mass_matrix
+from bgcrane.rigid.newton_euler import bias, link_constants
 
 __all__ = [
     "BACKENDS",

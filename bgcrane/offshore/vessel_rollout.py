@@ -4,7 +4,7 @@ The right-hand side is that of :class:`bgcrane.crane.system.CraneSystem` with a 
 crane by Newton-Euler in its root frame, moving with the deck
 (:func:`bgcrane.rigid.newton_euler.bias`, the base's angular velocity and acceleration and its
 origin's acceleration entering exactly), M(θ) by the composite-rigid-body algorithm
-(:func:`bgcrane.rigid.newton_euler.mass_matrix`, solved by its sparse Lᵀ D L; the base does not
+(:func:`bgcrane.rigid.joint_space.mass_matrix`, solved by its sparse Lᵀ D L; the base does not
 change it), the payload a point mass in the world on the wire (:func:`bgcrane.laws.wire.tension`),
 the sheave where the deck carries it (:func:`bgcrane.crane.system.tip_terms`), and the hold
 controller (:meth:`bgcrane.control.lift.LiftController.effort`) held over each step. Each of those
@@ -39,7 +39,8 @@ from bgcrane.laws.wire import tension as wire_tension
 from bgcrane.numerics import codegen
 from bgcrane.numerics.integrators import DIVERGENCE_LIMIT
 from bgcrane.rigid import closed_form as cf
-from bgcrane.rigid.newton_euler import bias, link_constants, mass_matrix, solve_mass_matrix
+from bgcrane.rigid.joint_space import mass_matrix, solve_mass_matrix
+from bgcrane.rigid.newton_euler import bias, link_constants
 from bgcrane.sea.vessel import TABLE_KNOT_S, MotionTable, hermite_value, mount_terms, ship_terms
 
 __all__ = ["BACKENDS", "EFFORT_STAT_KEYS", "STAT_KEYS", "WINCH_STAT_KEYS", "VesselRollout"]

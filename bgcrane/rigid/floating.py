@@ -16,7 +16,7 @@ Coordinates (Pinocchio's ``JointModelFreeFlyer``; MuJoCo's free joint differs, s
 
 The root link (with every link welded to it) is a body of its own; the joints' bodies follow.
 Everything is computed in the root frame, where the joints' kinematics are those of the fixed
-tree (:class:`bgcrane.rigid.model.Kinematics`) and the root's six motion axes are constant.
+tree (:class:`bgcrane.rigid.kinematics.Kinematics`) and the root's six motion axes are constant.
 
 The Coriolis matrix is the one of Echeandia and Wensing (2021, "Numerical methods to compute
 the Coriolis matrix and Christoffel symbols for rigid-body systems", J. Comput. Nonlinear
@@ -44,18 +44,15 @@ from bgcrane.numerics.spatial import (
     skew,
     spatial_inertia_world,
 )
+from bgcrane.rigid.kinematics import Kinematics, _mv, frame_of, subtree_sums
 from bgcrane.rigid.model import (
-    Kinematics,
     RobotDescription,
-    _mv,
     _solve_spd,
     _sym_from_upper,
     batch_args,
     checked_batch,
-    frame_of,
     random_joints,
     regular_somewhere,
-    subtree_sums,
 )
 from bgcrane.rigid.newton_euler import configuration_rate, quaternion_rotation, unit_quaternion
 
@@ -267,7 +264,7 @@ class FloatingModel(RobotDescription):
         C v is the Coriolis, centrifugal and gyroscopic bias, Ṁ − 2C is skew-symmetric.
         Shape (nv, nv) or (batch, nv, nv); batches of
         :data:`bgcrane.rigid.model.KERNEL_BATCH` or more run the compiled kernel (the same C,
-        O(n²) in link frames: :func:`bgcrane.rigid.newton_euler.coriolis_matrix`)."""
+        O(n²) in link frames: :func:`bgcrane.rigid.joint_space.coriolis_matrix`)."""
         single, qb, (vb,) = self._args(q, ("v", v))
         fast = self._kernel(qb.shape[0])
         if fast is not None:

@@ -12,7 +12,7 @@ One source, in scalar arithmetic over the bodies (the math hooks of
   effort f = τ − h + springs and the Baumgarte-corrected γ;
 * :func:`kkt_cholesky`: the index-1 solve on given rows of G, λ = K⁻¹ (γ − G M⁻¹ f) with
   K = G M⁻¹ Gᵀ by its Cholesky factor (M⁻¹ by the tree's sparse Lᵀ D L,
-  :func:`bgcrane.rigid.newton_euler.solve_mass_matrix`), q̈ = M⁻¹ (f + Gᵀ λ).
+  :func:`bgcrane.rigid.joint_space.solve_mass_matrix`), q̈ = M⁻¹ (f + Gᵀ λ).
 
 :class:`LoopKernels` evaluates them on Python floats (the reference path, one state at a
 time) or traces them (:class:`bgcrane.numerics.codegen.Trace`) into straight-line C with the model's
@@ -44,14 +44,9 @@ from bgcrane.numerics.codegen import (
     live_lines,
 )
 from bgcrane.numerics.compiler import build_c_library, c_compiler
+from bgcrane.rigid.joint_space import mass_matrix, solve_mass_matrix
 from bgcrane.rigid.kernels import _snapped
-from bgcrane.rigid.newton_euler import (
-    bias,
-    link_constants,
-    link_frames,
-    mass_matrix,
-    solve_mass_matrix,
-)
+from bgcrane.rigid.newton_euler import bias, link_constants, link_frames
 
 __all__ = ["LoopKernels", "LoopStructure", "dynamics_terms", "kinematics", "kkt_cholesky"]
 
@@ -391,7 +386,7 @@ def _is_zero(x) -> bool:
 
 class _Zero(float):
     """A structural zero of a right-hand side: 0.0 that stays itself through the arithmetic of
-    :func:`bgcrane.rigid.newton_euler.solve_mass_matrix` (0 / d = 0, 0 · x = 0, 0 ± 0 = 0), so that
+    :func:`bgcrane.rigid.joint_space.solve_mass_matrix` (0 / d = 0, 0 · x = 0, 0 ± 0 = 0), so that
     M⁻¹ of a sparse column stays sparse in the trace; the tracer's own folding (x · 0 = 0,
     x − 0 = x, 0 − x = −x) sees it as the number 0. Exact for the nonzero pivots of a
     positive definite M (only the sign of a zero may differ)."""

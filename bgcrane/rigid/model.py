@@ -1,9 +1,13 @@
 """Native Lagrange dynamics of a kinematic tree (a serial chain, or branches): M(q), analytic
-dM/dq, Christoffel C, g, energies, Newton-Euler."""
+dM/dq, Christoffel C, g, energies, forward and inverse dynamics, the IC-field form.
+
+:class:`Model` is one class; two of its jobs are mixins in their own modules: where things
+are (frames, Jacobians: :class:`bgcrane.rigid.kinematics.TreeKinematics`) and the terms of a
+moving base (Newton-Euler in the root frame: :class:`bgcrane.rigid.moving_base.MovingBaseTerms`).
+"""
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
@@ -11,19 +15,17 @@ import numpy as np
 from bgcrane.errors import InputError, ModelStructureError, NumericalError
 from bgcrane.io.urdf import Chain, load_chain
 from bgcrane.numerics.compiler import c_compiler
-from bgcrane.numerics.spatial import axis_rotation, crf, crm, spatial_inertia_world
+from bgcrane.numerics.spatial import crf, crm
 from bgcrane.rigid.kernels import ModelKernels
-from bgcrane.rigid.newton_euler import bias, link_constants, root_terms
+from bgcrane.rigid.kinematics import Kinematics, TreeKinematics, _mv, ancestry, subtree_sums
+from bgcrane.rigid.moving_base import MovingBaseTerms
 
 __all__ = [
     "KERNEL_BATCH",
     "STANDARD_GRAVITY_M_S2",
-    "Kinematics",
     "Model",
     "RobotDescription",
-    "ancestry",
     "load_model",
-    "subtree_sums",
 ]
 
 #: Standard gravity [m/s^2], acting along -z as in Pinocchio.
@@ -34,81 +36,6 @@ DM_DOUBLES = 2**25
 #: Batches of at least this many states run :meth:`Model.kernels` (compiled; below it the
 #: reference path's numpy calls cost less than a thread split).
 KERNEL_BATCH = 2048
-
-
-def subtree_sums(x: np.ndarray, parents) -> np.ndarray:
-    """``out[:, i] = x[:, i] + Σ out[:, c]`` over the children c of body i: each body's sum
-    over its subtree, x shape (batch, n, ...). For a chain, the reversed cumulative sum."""
-    out = x.copy()
-    for i in range(len(parents) - 1, -1, -1):
-        p = parents[i]
-        if p >= 0:
-            out[:, p] = out[:, p] + out[:, i]
-    return out
-
-
-def ancestry(parents) -> np.ndarray:
-    """``A[a, b] = 1`` when body a is body b or one of its ancestors, else 0, shape (n, n).
-    For a chain, the upper triangle."""
-    n = len(parents)
-    a = np.zeros((n, n))
-    for b in range(n):
-        i = b
-        while i >= 0:
-            a[i, b] = 1.0
-            i = parents[i]
-    return a
-
-
-class Kinematics:
-    """World poses and joint motion subspaces of a tree at a batch of configurations.
-
-    Attributes:
-        rotation: body rotations in the world, shape (batch, n, 3, 3).
-        position: body frame origins in the world [m], shape (batch, n, 3).
-        axis: joint axes in world coordinates, shape (batch, n, 3).
-        S: joint motion subspaces in the world frame at the world origin, (v, ω) order,
-            shape (batch, n, 6).
-        com: body centres of mass in the world [m], shape (batch, n, 3).
-        inertia: body spatial inertias about the world origin in world axes, shape
-            (batch, n, 6, 6).
-        composite: ``composite[:, i]``, the sum of ``inertia`` over body i's subtree (for a
-            chain Σ_{l ≥ i}), shape (batch, n, 6, 6).
-    """
-
-    def __init__(self, chain: Chain, q: np.ndarray):
-        n = chain.dof
-        batch = q.shape[0]
-        self.rotation = np.empty((batch, n, 3, 3))
-        self.position = np.empty((batch, n, 3))
-        self.axis = np.empty((batch, n, 3))
-        self.S = np.empty((batch, n, 6))
-        self.com = np.empty((batch, n, 3))
-        self.inertia = np.empty((batch, n, 6, 6))
-        root_rot = np.broadcast_to(np.eye(3), (batch, 3, 3))
-        root_pos = np.zeros((batch, 3))
-        for i, (joint, body) in enumerate(zip(chain.joints, chain.bodies, strict=True)):
-            p = chain.parents[i]
-            rot, pos = (root_rot, root_pos) if p < 0 else (self.rotation[:, p], self.position[:, p])
-            r0 = joint.origin[:3, :3]
-            pos = pos + rot @ joint.origin[:3, 3]
-            rot = rot @ r0
-            axis_w = rot @ joint.axis
-            if joint.is_revolute:
-                rot = rot @ axis_rotation(joint.axis, q[:, i])
-                self.S[:, i, :3] = np.cross(pos, axis_w)
-                self.S[:, i, 3:] = axis_w
-            else:
-                pos = pos + axis_w * q[:, i, None]
-                self.S[:, i, :3] = axis_w
-                self.S[:, i, 3:] = 0.0
-            self.rotation[:, i] = rot
-            self.position[:, i] = pos
-            self.axis[:, i] = axis_w
-            self.com[:, i] = pos + rot @ body.com_m
-            i_world = rot @ body.inertia_com @ np.swapaxes(rot, -1, -2)
-            self.inertia[:, i] = spatial_inertia_world(body.mass_kg, self.com[:, i], i_world)
-        self.composite = subtree_sums(self.inertia, chain.parents)
 
 
 class RobotDescription:
@@ -184,7 +111,7 @@ class RobotDescription:
         return self._out(single, _mv(self._mass_of(qb), vb))
 
 
-class Model(RobotDescription):
+class Model(TreeKinematics, MovingBaseTerms, RobotDescription):
     """A kinematic tree's rigid-body dynamics, the seed's way (Lagrange, M = Σ Jᵢᵀ Mᵢ Jᵢ, each
     body's Jacobian over its ancestors' joints); a serial chain is the tree without branches.
 
@@ -201,7 +128,7 @@ class Model(RobotDescription):
     :meth:`inverse_dynamics` and :meth:`forward_dynamics` (fixed base) run this model's
     compiled kernels (:meth:`kernels`, :mod:`bgcrane.rigid.kernels`, when a C compiler works): the
     same quantities by Newton-Euler, CRBA, an O(n²) Coriolis matrix in link frames
-    (:func:`bgcrane.rigid.newton_euler.coriolis_matrix`) and a sparse Lᵀ D L solve, within 1.1e-13
+    (:func:`bgcrane.rigid.joint_space.coriolis_matrix`) and a sparse Lᵀ D L solve, within 1.1e-13
     of the spatial-algebra path relative to the largest entry (C: 1.7e-13; q̈: 5.1e-12, M's
     condition; ``tests/test_kernels.py``), 20-90× Pinocchio's Python loop. The first such
     call compiles them (0.3-1.6 s for an arm, then cached on disk). ``fast = False``
@@ -264,141 +191,6 @@ class Model(RobotDescription):
         if isinstance(parts[0], tuple):
             return tuple(np.concatenate(p) for p in zip(*parts, strict=True))
         return np.concatenate(parts)
-
-    def _kinematics(self, qb: np.ndarray) -> Kinematics:
-        """Kinematics at a batch qb (batch, n), kept for the last batch seen.
-
-        Callers ask for several quantities at one state (M, C, g, energies); the kinematics
-        are a pure function of q, so the last result is reused when q's values repeat. The
-        object is shared: nothing may write into it.
-        """
-        key = (qb.shape, qb.tobytes())
-        last = self._last_kinematics
-        if last is not None and last[0] == key:
-            return last[1]
-        kin = Kinematics(self.chain, qb)
-        self._last_kinematics = (key, kin)
-        return kin
-
-    def kinematics(self, q) -> Kinematics:
-        """Body poses, joint motion subspaces and inertias at q, shape (batch, n) or (n,)."""
-        return Kinematics(self.chain, self._batch("q", q))
-
-    def integrate(self, q, v, dt: float = 1.0) -> np.ndarray:
-        """q + v dt, the configuration reached with the constant velocity v after dt [s]
-        (as ``pinocchio.integrate``; a floating base needs more), shape of q."""
-        single, qb, (vb,) = self._args(q, ("v", v))
-        return self._out(single, qb + vb * float(dt))
-
-    # ------------------------------------------------------------------ frames
-    def _frame(self, frame: str):
-        return frame_of(self.chain, frame)
-
-    def _body_pose(self, kin: Kinematics, body: int, batch: int):
-        if body < 0:
-            return np.broadcast_to(np.eye(3), (batch, 3, 3)), np.zeros((batch, 3))
-        return kin.rotation[:, body], kin.position[:, body]
-
-    def point_position(self, q, link: str, point_m=(0.0, 0.0, 0.0)) -> np.ndarray:
-        """World position of a point fixed in a link [m].
-
-        Args:
-            q: configuration, shape (n,) or (batch, n).
-            link: URDF link (or fixed frame) name.
-            point_m: the point in that link's frame [m], shape (3,).
-
-        Returns:
-            Position, shape (3,) or (batch, 3).
-        """
-        single, qb, _ = self._args(q)
-        kin = self._kinematics(qb)
-        return self._out(single, self._point(kin, qb.shape[0], link, point_m))
-
-    def _point(self, kin, batch, link, point_m):
-        fr = self._frame(link)
-        rot, pos = self._body_pose(kin, fr.body, batch)
-        local = fr.placement[:3, :3] @ np.asarray(point_m, dtype=float) + fr.placement[:3, 3]
-        return pos + rot @ local
-
-    def point_jacobian(self, q, link: str, point_m=(0.0, 0.0, 0.0)) -> np.ndarray:
-        """Jacobian of the world velocity of a point fixed in a link.
-
-        Args:
-            q: configuration, shape (n,) or (batch, n).
-            link: URDF link (or fixed frame) name.
-            point_m: the point in that link's frame [m], shape (3,).
-
-        Returns:
-            ``J`` with ``ṗ = J q̇``, shape (3, n) or (batch, 3, n).
-        """
-        single, qb, _ = self._args(q)
-        kin = self._kinematics(qb)
-        batch = qb.shape[0]
-        p = self._point(kin, batch, link, point_m)
-        return self._out(single, self._linear_jacobian(kin, batch, self._frame(link).body, p))
-
-    def _linear_jacobian(self, kin, batch, body, p):
-        jac = np.zeros((batch, 3, self.dof))
-        for j in np.flatnonzero(self._ancestry[:, body]) if body >= 0 else ():
-            # Velocity of the point = v_O + ω × p with (v_O, ω) the column S_j.
-            jac[:, :, j] = kin.S[:, j, :3] + np.cross(kin.S[:, j, 3:], p)
-        return jac
-
-    def frame_position(self, q, frame: str) -> np.ndarray:
-        """World position of a frame's origin [m], shape (3,) or (batch, 3)."""
-        return self.point_position(q, frame)
-
-    def frame_placement(self, q, frame: str) -> np.ndarray:
-        """World pose of a frame, homogeneous, shape (4, 4) or (batch, 4, 4)."""
-        single, qb, _ = self._args(q)
-        kin = self._kinematics(qb)
-        fr = self._frame(frame)
-        rot, pos = self._body_pose(kin, fr.body, qb.shape[0])
-        out = np.zeros((qb.shape[0], 4, 4))
-        out[:, :3, :3] = rot @ fr.placement[:3, :3]
-        out[:, :3, 3] = pos + rot @ fr.placement[:3, 3]
-        out[:, 3, 3] = 1.0
-        return self._out(single, out)
-
-    def frame_jacobian(self, q, frame: str | None = None) -> np.ndarray:
-        """Frame Jacobian in Pinocchio's ``LOCAL_WORLD_ALIGNED`` convention.
-
-        Args:
-            q: configuration, shape (n,) or (batch, n).
-            frame: frame name (default: :attr:`tip_frame`).
-
-        Returns:
-            ``J`` with rows (velocity of the frame origin; angular velocity), world axes,
-            shape (6, n) or (batch, 6, n).
-        """
-        frame = self.tip_frame if frame is None else frame
-        single, qb, _ = self._args(q)
-        kin = self._kinematics(qb)
-        batch = qb.shape[0]
-        fr = self._frame(frame)
-        p = self._point(kin, batch, frame, (0.0, 0.0, 0.0))
-        jac = np.zeros((batch, 6, self.dof))
-        jac[:, :3] = self._linear_jacobian(kin, batch, fr.body, p)
-        for j in np.flatnonzero(self._ancestry[:, fr.body]) if fr.body >= 0 else ():
-            jac[:, 3:, j] = kin.S[:, j, 3:]
-        return self._out(single, jac)
-
-    def tip_jacobian(self, q) -> np.ndarray:
-        """Linear velocity Jacobian of the tip frame (the seed's J(θ) of section 6), (3, n)."""
-        return self.point_jacobian(q, self.tip_frame)
-
-    def com_jacobians(self, q) -> np.ndarray:
-        """Linear Jacobians of every body's centre of mass, shape (n, 3, n) or (batch, n, 3, n).
-
-        ``com_jacobians(q)[i]`` is the seed's Jᵢ(θ) (translational part) of section 4.
-        """
-        single, qb, _ = self._args(q)
-        kin = self._kinematics(qb)
-        out = np.stack(
-            [self._linear_jacobian(kin, qb.shape[0], i, kin.com[:, i]) for i in range(self.dof)],
-            axis=1,
-        )
-        return self._out(single, out)
 
     # ------------------------------------------------------------------ dynamics
     def mass_matrix(self, q) -> np.ndarray:
@@ -491,7 +283,7 @@ class Model(RobotDescription):
 
         Batches of :data:`KERNEL_BATCH` or more run the compiled kernel
         (:meth:`bgcrane.rigid.kernels.ModelKernels.coriolis_matrix`), the same C by another
-        construction: :func:`bgcrane.rigid.newton_euler.coriolis_matrix`, O(n²) in link frames
+        construction: :func:`bgcrane.rigid.joint_space.coriolis_matrix`, O(n²) in link frames
         (the Christoffel C's column j is Newton-Euler's bias made bilinear in (e_j, q̇)),
         no ∂M/∂q; ``tests/test_kernels.py`` holds it to this path.
         """
@@ -610,141 +402,6 @@ class Model(RobotDescription):
 
         return self._out(single, self._in_chunks(one, qb, vb, ab))
 
-    def base_bias(self, q, v, base) -> np.ndarray:
-        """The joint efforts that hold q̈ = 0 on a moving base, b(q, v, base) [N m or N].
-
-        Newton-Euler in the root frame: the root's twist V₀ and spatial acceleration V̇₀
-        (:meth:`bgcrane.BaseState.in_root_frame`), gravity as the root accelerating by −g
-        (in root axes, Rᵀ g), V_i = V_{i−1} + S_i v_i, A_i = A_{i−1} + V_{i−1} × S_i v_i,
-        F_i = I_i A_i + V_i ×* I_i V_i, b_i = S_iᵀ Σ_{l≥i} F_l. With the base at rest it is
-        C v + g; the base enters through V₀ (Coriolis and centrifugal terms of the moving
-        frame) and V̇₀ (its linear and Euler accelerations).
-
-        Args:
-            q, v: shapes (n,) or (batch, n).
-            base: a :class:`bgcrane.BaseState`.
-
-        Returns:
-            b, shape (n,) or (batch, n).
-        """
-        single, qb, (vb,) = self._args(q, ("v", v))
-        if qb.shape[0] == 1 and base.rotation.ndim == 2 and self._serial:  # one state: floats
-            return self._out(single, np.array([self._bias_floats(qb[0], vb[0], base)]))
-        return self._out(single, self._rnea_bias(self._kinematics(qb), vb, base, qb))
-
-    def moving_base_energy(self, q, v, qdd, base) -> dict[str, object]:
-        """Energy and the root's power on a moving base, one state (for energy budgets).
-
-        Newton-Euler with the joint accelerations ``qdd`` (:func:`bgcrane.rigid.newton_euler.
-        root_terms`, link frames, Python floats): body twists V_l,
-        body forces F_l (gravity included, as the root accelerating by −g), so that Σ F_l is
-        the wrench the root and any external force apply to the chain, at the root origin in
-        root axes, (force, moment) order.
-
-        Args:
-            q, v, qdd: shapes (n,). base: a :class:`bgcrane.BaseState` (one).
-
-        Returns:
-            dict: ``kinetic`` ½ Σ V_lᵀ I_l V_l [J] (world, absolute), ``gravity``
-            −Σ m_l g·c_l in the world [J], ``total_force`` Σ F_l (6,) [N, N m] and
-            ``root_twist`` V₀ (6,) in root axes [m/s, rad/s].
-        """
-        if not self._serial:
-            raise InputError(
-                "model", "a serial chain (the moving-base energy of a tree: not yet)", self.name
-            )
-        q, v, qdd = (np.asarray(x, float) for x in (q, v, qdd))
-        v0, a0, rt = base.in_root_frame()
-        links = self._link_constants()
-        joints = [
-            (math.cos(x), math.sin(x)) if link.revolute else x
-            for x, link in zip(q.tolist(), links, strict=True)
-        ]
-        accel = a0[:3] - rt @ self.gravity_m_s2
-        r = root_terms(
-            links, joints, v.tolist(), qdd.tolist(), v0[3:].tolist(), v0[:3].tolist(),
-            a0[3:].tolist(), accel.tolist(),
-        )  # fmt: skip
-        com_world = base.position + np.array(r["com"]) @ base.rotation.T
-        gravity = -float(self._masses @ (com_world @ self.gravity_m_s2))
-        return {
-            "kinetic": float(r["kinetic"]),
-            "gravity": gravity,
-            "total_force": np.array([*r["force"], *r["moment"]]),
-            "root_twist": v0,
-        }
-
-    def _newton_euler(self, kin: Kinematics, v: np.ndarray, qdd, base):
-        """The body twists and forces of Newton-Euler in the root frame, batched.
-
-        V_i = V_{i−1} + S_i v_i, A_i = A_{i−1} + V_{i−1} × S_i v_i + S_i q̈_i (A₀ = V̇₀ − (Rᵀg, 0)),
-        F_i = I_i A_i + V_i ×* I_i V_i, all at the root origin in root axes.
-
-        Args:
-            kin: kinematics of the batch. v: (batch, n). qdd: (batch, n) or None (zero).
-            base: a :class:`bgcrane.BaseState`.
-
-        Returns:
-            (twists (batch, n, 6), forces (batch, n, 6), V₀).
-        """
-        batch = v.shape[0]
-        v0, a0, rt = base.in_root_frame()
-        g_root = (rt @ self.gravity_m_s2[:, None])[..., 0]
-        vel_root = np.broadcast_to(v0, (batch, 6)).copy()
-        acc_root = np.broadcast_to(a0, (batch, 6)).copy()
-        acc_root[:, :3] -= g_root
-        vels = np.empty((batch, self.dof, 6))
-        accs = np.empty((batch, self.dof, 6))
-        forces = np.empty((batch, self.dof, 6))
-        for i in range(self.dof):
-            p = self._parents[i]
-            vel, acc = (vel_root, acc_root) if p < 0 else (vels[:, p], accs[:, p])
-            s = kin.S[:, i]
-            sv = s * v[:, i, None]
-            acc = acc + _mv(crm(vel), sv)
-            if qdd is not None:
-                acc = acc + s * qdd[:, i, None]
-            vel = vel + sv
-            inertia = kin.inertia[:, i]
-            vels[:, i] = vel
-            accs[:, i] = acc
-            forces[:, i] = _mv(inertia, acc) + _mv(crf(vel), _mv(inertia, vel))
-        return vels, forces, v0
-
-    def _rnea_bias(self, kin: Kinematics, v: np.ndarray, base, q: np.ndarray) -> np.ndarray:
-        if v.shape[0] == 1 and base.rotation.ndim == 2 and self._serial:
-            # One state: Newton-Euler in link frames on Python floats, the source the compiled
-            # vessel rollout traces (bgcrane.rigid.newton_euler; tests hold it to the batched one).
-            return np.array([self._bias_floats(q[0], v[0], base)])
-        _, forces, _ = self._newton_euler(kin, v, None, base)
-        total = subtree_sums(forces, self._parents)
-        return np.einsum("bix,bix->bi", kin.S, total)
-
-    def _link_constants(self):
-        """:func:`bgcrane.rigid.newton_euler.link_constants` of the chain (computed once)."""
-        links = self.__dict__.get("_links")
-        if links is None:
-            links = self.__dict__["_links"] = link_constants(self.chain)
-        return links
-
-    def _bias_floats(self, q: np.ndarray, v: np.ndarray, base) -> list[float]:
-        """:func:`bgcrane.rigid.newton_euler.bias` of one state on Python floats."""
-        links = self._link_constants()
-        rt = base.rotation.T
-        accel = rt @ (base.linear_acceleration - self.gravity_m_s2)
-        joints = [
-            (math.cos(x), math.sin(x)) if link.revolute else x
-            for x, link in zip(q.tolist(), links, strict=True)
-        ]
-        return bias(
-            links,
-            joints,
-            v.tolist(),
-            (rt @ base.angular_velocity).tolist(),
-            (rt @ base.angular_acceleration).tolist(),
-            accel.tolist(),
-        )
-
     # ------------------------------------------------------------------ IC-field form
     def ic_field_rhs(self, q, p, E) -> tuple[np.ndarray, np.ndarray]:
         """The seed's IC-field (Hamiltonian form of Lagrange's equations, section 3.1).
@@ -854,14 +511,6 @@ def batch_args(qb: np.ndarray, q, others, check):
     return single, qb, rest
 
 
-def frame_of(chain: Chain, frame: str):
-    """The :class:`bgcrane.io.urdf.Frame` of a link name, or an InputError listing the names."""
-    try:
-        return chain.frames[frame]
-    except KeyError:
-        raise InputError("frame", f"one of {sorted(chain.frames)}", repr(frame)) from None
-
-
 def random_joints(chain: Chain, rng: np.random.Generator, size: int) -> np.ndarray:
     """Random joint coordinates, shape (size, n): angles uniform in [−π, π], prismatic
     joints in [−1, 1] m."""
@@ -870,11 +519,6 @@ def random_joints(chain: Chain, rng: np.random.Generator, size: int) -> np.ndarr
         if not j.is_revolute:
             q[:, i] = rng.uniform(-1.0, 1.0, size)
     return q
-
-
-def _mv(m: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Batched matrix-vector product, shape (batch, n); the same arithmetic for any batch."""
-    return (m @ v[..., None])[..., 0]
 
 
 def _sym_from_upper(g: np.ndarray) -> np.ndarray:

@@ -58,7 +58,7 @@ from bgcrane.io.tomlfile import read_toml
 from bgcrane.io.urdf import parse_xml_safely
 from bgcrane.numerics.integrators import rk4_step
 from bgcrane.numerics.spatial import axis_rotation, spatial_inertia_world
-from bgcrane.rigid.plausibility import check_urdf
+from bgcrane.rigid.urdf_links import check_urdf
 
 from ..engines import mujoco_backend as mb
 from ..engines.pinocchio_backend import PinocchioModel

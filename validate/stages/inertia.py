@@ -19,6 +19,7 @@ import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
 from bgcrane.rigid import plausibility as pl
+from bgcrane.rigid.urdf_links import check_urdf
 
 from ..engines.mjcf_links import mjcf_links
 from ..report.figures import plt, save, slug
@@ -83,7 +84,7 @@ def inertia_stage(run, model, opts, fig_dir: Path | None) -> None:
             shapes = {k: replace(v, **bare, source="") for k, v in shapes.items()}
         verdicts = pl.check_links(links.masses, shapes)
     else:
-        verdicts = pl.check_urdf(model.urdf_path)
+        verdicts = check_urdf(model.urdf_path)
     name = model.name
     unreal = [v for v in verdicts if not v.realizability.passed]
     worst = max((v.realizability.violation for v in verdicts), default=0.0)
