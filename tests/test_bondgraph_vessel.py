@@ -167,7 +167,7 @@ def test_state_equations_match_forward_dynamics_on_the_moving_base(models, motio
     """At random states and times: with p = M θ̇ + M_qb V₀ the graph's θ̇ is θ̇; its ṗ is the
     Newton-Euler momentum rate along q̈ = Model.forward_dynamics(base=motion.at(t)); the θ̈
     the field recovers from ṗ is that q̈; the MSf's effort is the wrench the base exerts
-    (moving_base_energy's total_force); the field's T is the absolute kinetic energy."""
+    (moving_base_energy's total_force_n_nm); the field's T is the absolute kinetic energy."""
     m = models[name]
     g, eq = _graph(name, m, motion)
     ic = g.elements["IC"]
@@ -190,8 +190,8 @@ def test_state_equations_match_forward_dynamics_on_the_moving_base(models, motio
         assert _close(ic.acceleration(x, v0, a0, vals[(p_bond.index, "e")]), qdd, RTOL)
         ref = m.moving_base_energy(q, v, qdd, base)
         assert _close(vals[(base_bond.index, "f")], v0, 0.0)
-        assert _close(vals[(base_bond.index, "e")], ref["total_force"], RTOL)
-        assert abs(ic.energy(x, v0) - ref["kinetic"]) <= RTOL * ref["kinetic"]
+        assert _close(vals[(base_bond.index, "e")], ref.total_force_n_nm, RTOL)
+        assert abs(ic.energy(x, v0) - ref.kinetic_j) <= RTOL * ref.kinetic_j
 
 
 @pytest.mark.parametrize("name", list(BUILDERS))
@@ -208,7 +208,7 @@ def test_momentum_is_the_gradient_of_the_reference_kinetic_energy(models, motion
         zero = np.zeros(n)
 
         def kinetic(w, q=q, base=base, zero=zero):
-            return m.moving_base_energy(q, w, zero, base)["kinetic"]
+            return m.moving_base_energy(q, w, zero, base).kinetic_j
 
         grad = np.array([(kinetic(v + e) - kinetic(v - e)) / 2.0 for e in np.eye(n)])
         assert _close(ic.momentum(q, v, base.in_root_frame()[0]), grad, RTOL)

@@ -266,7 +266,7 @@ def test_root_terms_match_the_batched_recursion(tmp_path):
             iv = (kin.inertia[0] @ vel[0][..., None])[..., 0]
             kinetic = 0.5 * float(np.sum(vel[0] * iv))
             wrench = forces[0].sum(axis=0)
-            assert abs(got["kinetic"] - kinetic) <= NE_BOUND * max(1.0, kinetic)
+            assert abs(got.kinetic_j - kinetic) <= NE_BOUND * max(1.0, kinetic)
             scale = max(1.0, np.abs(wrench).max())
-            assert np.max(np.abs(got["total_force"] - wrench)) <= NE_BOUND * scale
-            assert np.array_equal(got["root_twist"], v0)
+            assert np.max(np.abs(got.total_force_n_nm - wrench)) <= NE_BOUND * scale
+            assert np.array_equal(got.root_twist_m_s_rad_s, v0)

@@ -24,7 +24,7 @@ joint junction (effort −∂V/∂θ, as the seed's) and 'T_g_base' onto the bas
 of the crane's spatial momentum (inertial, in root axes at the root origin),
 w = Σ_l (I_l A_l + V_l ×* I_l V_l) with A_l the bodies' spatial accelerations; at '1_V0' the
 MSf's effort is then w − W_g: the wrench the base exerts on the crane (the wrench of
-:meth:`bgcrane.Model.moving_base_energy`, ``total_force``), and its power V₀ᵀ (w − W_g) is the
+:meth:`bgcrane.Model.moving_base_energy`, ``total_force_n_nm``), and its power V₀ᵀ (w − W_g) is the
 power the deck delivers. So d/dt (T + V) = P_base + P_joint − P_dissipated, exactly.
 
 The base port takes its flow from the source, the causality of any prescribed motion: its

@@ -12,6 +12,7 @@ budgets (:meth:`MovingBaseTerms.moving_base_energy`).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -20,7 +21,27 @@ from bgcrane.numerics.spatial import crf, crm
 from bgcrane.rigid.kinematics import Kinematics, _mv, subtree_sums
 from bgcrane.rigid.newton_euler import bias, link_constants, root_terms
 
-__all__ = ["MovingBaseTerms"]
+__all__ = ["MovingBaseEnergy", "MovingBaseTerms"]
+
+
+@dataclass(frozen=True)
+class MovingBaseEnergy:
+    """One state's energy and the root's wrench and twist on a moving base
+    (:meth:`MovingBaseTerms.moving_base_energy`, for energy budgets).
+
+    Attributes:
+        kinetic_j: ½ Σ V_lᵀ I_l V_l [J], in the world, absolute.
+        potential_j: the gravity potential −Σ m_l g·c_l in the world [J] (Pinocchio's zero).
+        total_force_n_nm: Σ F_l, the wrench the root and any external force apply to the
+            chain, at the root origin in root axes, (force [N]; moment [N m]), shape (6,).
+        root_twist_m_s_rad_s: the root's twist V₀ in root axes, (linear [m/s]; angular
+            [rad/s]), shape (6,).
+    """
+
+    kinetic_j: float
+    potential_j: float
+    total_force_n_nm: np.ndarray
+    root_twist_m_s_rad_s: np.ndarray
 
 
 class MovingBaseTerms:
@@ -50,7 +71,7 @@ class MovingBaseTerms:
             return self._out(single, np.array([self._bias_floats(qb[0], vb[0], base)]))
         return self._out(single, self._rnea_bias(self._kinematics(qb), vb, base, qb))
 
-    def moving_base_energy(self, q, v, qdd, base) -> dict[str, object]:
+    def moving_base_energy(self, q, v, qdd, base) -> MovingBaseEnergy:
         """Energy and the root's power on a moving base, one state (for energy budgets).
 
         Newton-Euler with the joint accelerations ``qdd`` (:func:`bgcrane.rigid.newton_euler.
@@ -63,9 +84,9 @@ class MovingBaseTerms:
             q, v, qdd: shapes (n,). base: a :class:`bgcrane.BaseState` (one).
 
         Returns:
-            dict: ``kinetic`` ½ Σ V_lᵀ I_l V_l [J] (world, absolute), ``gravity``
-            −Σ m_l g·c_l in the world [J], ``total_force`` Σ F_l (6,) [N, N m] and
-            ``root_twist`` V₀ (6,) in root axes [m/s, rad/s].
+            :class:`MovingBaseEnergy`: ``kinetic_j`` ½ Σ V_lᵀ I_l V_l [J] (world, absolute),
+            ``potential_j`` −Σ m_l g·c_l in the world [J], ``total_force_n_nm`` Σ F_l (6,)
+            [N, N m] and ``root_twist_m_s_rad_s`` V₀ (6,) in root axes [m/s, rad/s].
         """
         if not self._serial:
             raise InputError(
@@ -85,12 +106,12 @@ class MovingBaseTerms:
         )  # fmt: skip
         com_world = base.position + np.array(r["com"]) @ base.rotation.T
         gravity = -float(self._masses @ (com_world @ self.gravity_m_s2))
-        return {
-            "kinetic": float(r["kinetic"]),
-            "gravity": gravity,
-            "total_force": np.array([*r["force"], *r["moment"]]),
-            "root_twist": v0,
-        }
+        return MovingBaseEnergy(
+            kinetic_j=float(r["kinetic"]),
+            potential_j=gravity,
+            total_force_n_nm=np.array([*r["force"], *r["moment"]]),
+            root_twist_m_s_rad_s=v0,
+        )
 
     def _newton_euler(self, kin: Kinematics, v: np.ndarray, qdd, base):
         """The body twists and forces of Newton-Euler in the root frame, batched.
