@@ -279,7 +279,9 @@ def bench_generic_rollout(
             datas = [mujoco.MjData(mj) for _ in range(threads)]
 
             def ours(kern=kern, q0=q0, v0=v0, tau=tau, damping=damping):
-                return kern.rollout(q0, v0, dt_s=DT_S, steps=steps, tau=tau, damping_n_m_s=damping)
+                return kern.rollout(
+                    q0, v0, dt_s=DT_S, duration_s=steps * DT_S, u=tau, damping_n_m_s=damping
+                )
 
             def theirs(datas=datas, mj=mj, states=states, tau=tau):
                 return mj_rollout.rollout(

@@ -228,7 +228,9 @@ def test_pinocchio_reads_the_same_loop_model():
         m = lm.model.mass_matrix(x)
         h = lm.model.nonlinear_effects(x, v)
         np.testing.assert_allclose(pin.mass_matrix(x), m, rtol=0, atol=1e-12 * np.abs(m).max())
-        np.testing.assert_allclose(pin.bias(x, v), h, rtol=0, atol=1e-12 * np.abs(h).max())
+        np.testing.assert_allclose(
+            pin.nonlinear_effects(x, v), h, rtol=0, atol=1e-12 * np.abs(h).max()
+        )
         assert np.abs(pin.constraint_residual(x)).max() < POS_TOL_M
         g = lm.jacobian(x)
         rank = np.linalg.matrix_rank(g)

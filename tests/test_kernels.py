@@ -91,14 +91,14 @@ def _states(model, batch=64, seed=3):
 def _reference(model, name, q, v, x):
     if name == "mass_matrix":
         return model.mass_matrix(q)
-    if name == "gravity":
+    if name == "gravity_torque":
         return model.gravity_torque(q)
     if name == "coriolis_matrix":
         return model.coriolis_matrix(q, v)
     c = np.einsum("bij,bj->bi", model.coriolis_matrix(q, v), v)
     if name == "coriolis_force":
         return c
-    if name == "bias":
+    if name == "nonlinear_effects":
         return c + model.gravity_torque(q)
     if name == "inverse_dynamics":
         return model.inverse_dynamics(q, v, x)
@@ -144,7 +144,9 @@ def test_static_terms_in_one_pass_and_the_crane_fast_path(models, backend):
         q, v, _ = _states(model)
         m, cv, g = k.static_terms(q, v)
         assert _error(m, k.mass_matrix(q)) <= 1e-15
-        assert _error(cv, k.coriolis_force(q, v)) <= 1e-15 and _error(g, k.gravity(q)) <= 1e-15
+        assert (
+            _error(cv, k.coriolis_force(q, v)) <= 1e-15 and _error(g, k.gravity_torque(q)) <= 1e-15
+        )
     params = closed_form.crane_params(model.chain)
     ref = closed_form.crane_dynamics(params, q, v)
     terms = fast.crane_static_terms(params, q, v)
@@ -163,8 +165,10 @@ def test_numpy_and_compiled_kernels_are_the_same_arithmetic(models):
     model = models["panda (tree: fingers)"]
     q, v, x = _states(model, batch=200)
     a, b = ModelKernels(model, backend="numpy"), ModelKernels(model, backend="c")
-    for name in ("mass_matrix", "bias", "forward_dynamics"):
-        args = (q,) if name == "mass_matrix" else (q, v) if name == "bias" else (q, v, x)
+    for name in ("mass_matrix", "nonlinear_effects", "forward_dynamics"):
+        args = (
+            (q,) if name == "mass_matrix" else (q, v) if name == "nonlinear_effects" else (q, v, x)
+        )
         ref = getattr(a, name)(*args)
         assert _error(getattr(b, name)(*args), ref) <= 1e-14
 
@@ -197,12 +201,12 @@ def test_single_states_and_bad_inputs(models):
     model = models["crane"]
     k = ModelKernels(model, backend="numpy")
     q = np.array([0.3, 0.5, -1.0])
-    assert k.mass_matrix(q).shape == (3, 3) and k.gravity(q).shape == (3,)
+    assert k.mass_matrix(q).shape == (3, 3) and k.gravity_torque(q).shape == (3,)
     assert _error(k.mass_matrix(q), model.mass_matrix(q)) <= RTOL["static"]
     with pytest.raises(InputError, match="q"):
         k.mass_matrix(np.zeros((4, 2)))
     with pytest.raises(InputError, match="batch"):
-        k.bias(np.zeros((4, 3)), np.zeros((5, 3)))
+        k.nonlinear_effects(np.zeros((4, 3)), np.zeros((5, 3)))
     with pytest.raises(InputError, match="backend"):
         ModelKernels(model, backend="fortran")
 
@@ -236,7 +240,7 @@ def test_rollout_equals_the_native_integrator(models, label):
     tau = _efforts(model, q0, steps, 6)
     damping = _damping(model)
     out = ModelKernels(model, backend=backend).rollout(
-        q0, v0, dt_s=1e-3, steps=steps, tau=tau, damping_n_m_s=damping
+        q0, v0, dt_s=1e-3, duration_s=steps * 1e-3, u=tau, damping_n_m_s=damping
     )
     system = ChainSystem(
         model, damping_n_m_s=damping, actuated_joints=list(model.joint_names), dynamics="model"
@@ -270,7 +274,7 @@ def test_rollout_equals_mujoco_on_its_import_of_the_urdf(models):
         tau = _efforts(model, q0, steps, 12)
         damping = _damping(model)
         ours = ModelKernels(model, backend=backend).rollout(
-            q0, v0, dt_s=1e-3, steps=steps, tau=tau, damping_n_m_s=damping
+            q0, v0, dt_s=1e-3, duration_s=steps * 1e-3, u=tau, damping_n_m_s=damping
         )
         mj = rollout_model(model, 1e-3, damping)
         spec = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
@@ -294,12 +298,16 @@ def test_numpy_rollout_equals_the_compiled_one():
     model = bgcrane.load("crane")
     rng = np.random.default_rng(2)
     q0, v0 = rng.uniform(-1.0, 1.0, (3, 3)), rng.uniform(-1.0, 1.0, (3, 3))
-    kw = {"dt_s": 1e-3, "steps": 50, "tau": _efforts(model, q0, 50, 3)}
+    kw = {"dt_s": 1e-3, "duration_s": 0.05, "u": _efforts(model, q0, 50, 3)}
     a = ModelKernels(model, backend="numpy").rollout(q0, v0, **kw)
     b = ModelKernels(model, backend="c").rollout(q0, v0, **kw)
     assert np.max(np.abs(a["q"] - b["q"])) <= 1e-14
-    with pytest.raises(InputError, match="tau"):
-        ModelKernels(model, backend="numpy").rollout(q0, v0, dt_s=1e-3, steps=5, tau=np.ones(3))
+    with pytest.raises(InputError, match=r"^u: "):
+        ModelKernels(model, backend="numpy").rollout(
+            q0, v0, dt_s=1e-3, duration_s=5e-3, u=np.ones(3)
+        )
+    with pytest.raises(InputError, match="duration_s"):  # not a whole number of steps
+        ModelKernels(model, backend="numpy").rollout(q0, v0, dt_s=1e-3, duration_s=5.5e-3)
 
 
 @NO_CC
@@ -315,7 +323,7 @@ def test_lanes_are_bitwise_the_scalar_loop(models):
     kerns = {
         lanes: ModelKernels(model, backend="c", threads=2, lanes=lanes) for lanes in (1, 2, 4, 8)
     }
-    assert "vector_size" in kerns[2].c_source("bias") and kerns[4].lanes == 4
+    assert "vector_size" in kerns[2].c_source("nonlinear_effects") and kerns[4].lanes == 4
     tau = 0.1 * x[:, None, :] * np.arange(1, 41)[None, :, None] / 40
     d = np.linspace(0.1, 0.9, model.dof)
     args = {"q": q, "v": v, "x": x}
@@ -334,7 +342,7 @@ def test_lanes_are_bitwise_the_scalar_loop(models):
                 else:
                     worst = max(worst, _error(a, b))
     runs = {
-        lanes: k.rollout(q, v, dt_s=1e-3, steps=40, tau=tau, damping_n_m_s=d)
+        lanes: k.rollout(q, v, dt_s=1e-3, duration_s=0.04, u=tau, damping_n_m_s=d)
         for lanes, k in kerns.items()
     }
     for key in ("q", "v", "q_end", "v_end"):
@@ -368,7 +376,7 @@ def test_each_traced_body_is_compiled_once(models):
     M, cv, g = kern.static_terms(q, v)
     assert np.array_equal(M, kern.mass_matrix(q))
     assert np.array_equal(cv, kern.coriolis_force(q, v))
-    assert np.array_equal(g, kern.gravity(q))
+    assert np.array_equal(g, kern.gravity_torque(q))
     assert len(kern.compiled) == len(C_LIBRARIES[0])  # one library built, all of its kernels
     assert kern.rollout_c_source().count("static BG_NOINLINE void blk_") == 1
 
@@ -400,7 +408,7 @@ def test_model_runs_the_kernels_on_large_batches():
         err = _error(getattr(model, method)(*args), getattr(ref, method)(*args))
         assert err <= tol, f"{method}: {err:.2e}"
     assert set(model.kernels().compiled) >= {
-        "mass_matrix", "coriolis_matrix", "gravity", "bias", "inverse_dynamics",
+        "mass_matrix", "coriolis_matrix", "gravity_torque", "nonlinear_effects", "inverse_dynamics",
         "forward_dynamics",
     }  # fmt: skip
     model.gravity_m_s2 = ref.gravity_m_s2 = np.array([0.0, -3.0, -1.62])
@@ -442,9 +450,9 @@ def test_floating_base_kernels_equal_the_reference(tmp_path, backend):
         cv = np.einsum("bij,bj->bi", model.coriolis_matrix(q, v), v)
         pairs = {
             "mass_matrix": (k.mass_matrix(q), model.mass_matrix(q)),
-            "gravity": (k.gravity(q), model.gravity_torque(q)),
+            "gravity_torque": (k.gravity_torque(q), model.gravity_torque(q)),
             "coriolis_force": (k.coriolis_force(q, v), cv),
-            "bias": (k.bias(q, v), model.nonlinear_effects(q, v)),
+            "nonlinear_effects": (k.nonlinear_effects(q, v), model.nonlinear_effects(q, v)),
             "inverse_dynamics": (k.inverse_dynamics(q, v, x), model.inverse_dynamics(q, v, x)),
             "forward_dynamics": (k.forward_dynamics(q, v, x), model.forward_dynamics(q, v, x)),
             "coriolis_matrix": (k.coriolis_matrix(q, v), model.coriolis_matrix(q, v)),
@@ -453,7 +461,9 @@ def test_floating_base_kernels_equal_the_reference(tmp_path, backend):
             err = _error(got, want)
             assert err <= RTOL.get(name, RTOL["static"]), f"{label} {backend} {name}: {err:.2e}"
         m, c, g = k.static_terms(q, v)
-        assert np.array_equal(m, pairs["mass_matrix"][0]) and np.array_equal(g, pairs["gravity"][0])
+        assert np.array_equal(m, pairs["mass_matrix"][0]) and np.array_equal(
+            g, pairs["gravity_torque"][0]
+        )
         assert np.array_equal(c, pairs["coriolis_force"][0])
     q[0, 3:7] *= 1.01
     with pytest.raises(InputError, match="quaternion"):
@@ -539,34 +549,34 @@ def test_floating_rollout_runs_the_kernel_and_equals_the_reference(tmp_path):
         q0, v0, tau = _floating_states(ref, 3, 7)
         v0, tau = 0.5 * v0, 0.05 * tau
         tau[:, :6] = 0.0  # free floating: efforts at the joints only
-        qa, va = ref.rollout(q0, v0, 1e-3, 200, tau=tau)
+        qa, va = ref.rollout(q0, v0, dt_s=1e-3, duration_s=0.2, u=tau)
         assert qa.shape == (3, 201, model.nq) and va.shape == (3, 201, model.nv)
         assert np.max(np.abs(qa[:, -1] - qa[:, 0])) > 0.3, label  # it moved
         backends = {"numpy": ModelKernels(ref, backend="numpy")}
         if c_compiler() is not None:
             backends["c"] = model.kernels()
-            model.rollout(q0[0], v0[0], 1e-3, 5, tau=tau[0])  # 20 evaluations: reference
+            model.rollout(q0[0], v0[0], dt_s=1e-3, duration_s=5e-3, u=tau[0])  # 20 evaluations
             assert "rollout" not in model.kernels().compiled
-            qb, vb = model.rollout(q0, v0, 1e-3, 200, tau=tau)  # 2400: the kernel
+            qb, vb = model.rollout(q0, v0, dt_s=1e-3, duration_s=0.2, u=tau)  # 2400: the kernel
             assert "rollout" in model.kernels().compiled
             assert np.max(np.abs(qb - qa)) <= FLOATING_ROLLOUT["q"], label
             assert _error(vb, va) <= FLOATING_ROLLOUT["v_rel"], label
-            one, _ = model.rollout(q0[1], v0[1], 1e-3, 600, tau=tau[1])
+            one, _ = model.rollout(q0[1], v0[1], dt_s=1e-3, duration_s=0.6, u=tau[1])
             assert one.shape == (601, model.nq)
             norm = np.linalg.norm(one[:, 3:7], axis=1)
             assert np.max(np.abs(norm - 1.0)) <= FLOATING_ROLLOUT["unit"], label
         for name, kern in backends.items():
-            out = kern.rollout(q0, v0, dt_s=1e-3, steps=200, tau=tau)
+            out = kern.rollout(q0, v0, dt_s=1e-3, duration_s=0.2, u=tau)
             assert np.max(np.abs(out["q"] - qa)) <= FLOATING_ROLLOUT["q"], (label, name)
             assert _error(out["v"], va) <= FLOATING_ROLLOUT["v_rel"], (label, name)
             assert np.array_equal(out["q_end"], out["q"][:, -1])
         if "c" in backends:
             damping = 2.0 * np.diag(ref.mass_matrix(ref.neutral()))
             per_step = tau[:, None, :] * np.linspace(0.5, 1.5, 40)[None, :, None]
-            kw_roll = {"dt_s": 1e-3, "steps": 40, "tau": per_step, "damping_n_m_s": damping}
+            kw_roll = {"dt_s": 1e-3, "duration_s": 0.04, "u": per_step, "damping_n_m_s": damping}
             a = backends["numpy"].rollout(q0, v0, **kw_roll)
             b = backends["c"].rollout(q0, v0, **kw_roll)
             assert np.max(np.abs(a["q"] - b["q"])) <= FLOATING_ROLLOUT["q"], label
             assert _error(b["v"], a["v"]) <= FLOATING_ROLLOUT["v_rel"], label
     with pytest.raises(InputError, match="q0/v0"):
-        ModelKernels(ref, backend="numpy").rollout(q0[:, 1:], v0, dt_s=1e-3, steps=2)
+        ModelKernels(ref, backend="numpy").rollout(q0[:, 1:], v0, dt_s=1e-3, duration_s=2e-3)

@@ -99,7 +99,7 @@ def kkt(pl: PinocchioLoops, q, v, tau):
     accelerations at q̈ = 0 (γ = −J̇v at J v = 0), not from its constraint solver."""
     model, data = pl.model, pl.data
     assert np.array_equal(pl._idx, np.arange(pl.n))  # file order = Pinocchio's here
-    mass, h = pl.mass_matrix(q), pl.bias(q, v)
+    mass, h = pl.mass_matrix(q), pl.nonlinear_effects(q, v)
     jac = pl.constraint_jacobian(q)
     pin.forwardKinematics(model, data, q, v, np.zeros(pl.n))
     gamma = []

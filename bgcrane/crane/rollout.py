@@ -1163,8 +1163,9 @@ def integrate_compiled(
         kernels = system.model.kernels()
         start = time.perf_counter()
         out = kernels.rollout(
-            q[None], v[None], dt_s=dt, steps=steps, tau=tau, damping_n_m_s=system.damping_n_m_s
-        )
+            q[None], v[None], dt_s=dt, duration_s=steps * dt, u=tau,
+            damping_n_m_s=system.damping_n_m_s,
+        )  # fmt: skip
         wall = time.perf_counter() - start
         qs, vs = out["q"][0], out["v"][0]
     if u is None:

@@ -186,7 +186,7 @@ class ReducedLoopModel:
         h = np.zeros(self.loop.n)
         h[self._crane] = h_c
         if self.s != 0.0:
-            h1 = self._kin.bias(x[None], xdot[None])[0]
+            h1 = self._kin.nonlinear_effects(x[None], xdot[None])[0]
             h = h + self.s * (h1 - h)
         out = {"xdot": xdot, "b": b, "h_red": t.T @ (p["m"] @ b + h)}
         self._at_qv = (key, out)

@@ -36,6 +36,7 @@ import numpy as np
 
 from bgcrane.errors import InputError, ModelStructureError
 from bgcrane.io.urdf import Chain, load_chain
+from bgcrane.numerics.integrators import step_count
 from bgcrane.numerics.spatial import (
     QUATERNION_TOLERANCE,
     check_root_quaternions,
@@ -294,7 +295,7 @@ class FloatingModel(RobotDescription):
         single, qb, _ = self._args(q)
         fast = self._kernel(qb.shape[0])
         if fast is not None:
-            return self._out(single, fast._run("gravity", qb, checked=True))
+            return self._out(single, fast._run("gravity_torque", qb, checked=True))
         return self._out(single, self._gravity(self._terms(qb)))
 
     def _gravity(self, terms) -> np.ndarray:
@@ -311,7 +312,7 @@ class FloatingModel(RobotDescription):
         single, qb, (vb,) = self._args(q, ("v", v))
         fast = self._kernel(qb.shape[0])
         if fast is not None:
-            return self._out(single, fast._run("bias", qb, vb, checked=True))
+            return self._out(single, fast._run("nonlinear_effects", qb, vb, checked=True))
         terms = self._terms(qb)
         return self._out(single, _mv(self._coriolis(terms, vb), vb) + self._gravity(terms))
 
@@ -442,9 +443,9 @@ class FloatingModel(RobotDescription):
         out[:, 3:7] = np.stack(unit_quaternion(*qb[:, 3:7].T, np.sqrt), axis=1)
         return out
 
-    def rollout(self, q0, v0, dt: float, steps: int, tau=None):
+    def rollout(self, q0, v0, *, dt_s: float, duration_s: float, u=None):
         """Free flight by classical RK4 on (q, v), the quaternion integrated in R⁴ and
-        normalized after each step (fourth order; the normalization changes it by O(dt⁵)).
+        normalized after each step (fourth order; the normalization changes it by O(dt_s⁵)).
 
         When ``fast`` holds, a C compiler works and the rollout evaluates the dynamics at
         least :data:`bgcrane.rigid.model.KERNEL_BATCH` times (batch × steps × 4 stages: one state
@@ -452,26 +453,29 @@ class FloatingModel(RobotDescription):
         rollout`: the same stages from the same formulas, traced), else these numpy stages.
 
         Args:
-            q0: shape (nq,) or (batch, nq). v0: shape (nv,) or (batch, nv). dt: step [s].
-            steps: number of steps.
-            tau: constant generalized efforts (nv,) or (batch, nv), default zero (free
-                floating).
+            q0: shape (nq,) or (batch, nq). v0: shape (nv,) or (batch, nv).
+            dt_s: the fixed step [s]. duration_s: the simulated time [s], a whole number of
+                steps, at least one (steps = :func:`bgcrane.numerics.integrators.step_count`
+                (duration_s, dt_s)).
+            u: the inputs held over each step, here (nu = nv) the generalized efforts τ
+                [N m, N], constant: (nv,) or (batch, nv), default zero (free floating).
 
         Returns:
             (q (steps + 1, nq), v (steps + 1, nv)), or with a batch (batch, steps + 1, nq)
             and (batch, steps + 1, nv).
         """
         single, qb, (vb,) = self._args(q0, ("v0", v0))
-        tb = np.zeros((1, self.nv)) if tau is None else self._array("tau", tau, self.nv)
-        if not (np.isfinite(dt) and dt > 0) or int(steps) < 1:
-            raise InputError("dt, steps", "dt > 0 and steps ≥ 1", f"{dt}, {steps}")
+        tb = np.zeros((1, self.nv)) if u is None else self._array("u", u, self.nv)
+        steps = step_count(duration_s, dt_s)
+        if steps < 1:
+            raise InputError("duration_s", f"at least one step of dt_s = {dt_s:g} s", duration_s)
         if tb.shape[0] not in (1, qb.shape[0]):
-            raise InputError("tau", f"shape (nv,) or ({qb.shape[0]}, nv)", tb.shape)
-        steps = int(steps)
+            raise InputError("u", f"shape (nv,) or ({qb.shape[0]}, nv)", tb.shape)
+        dt = float(dt_s)
         fast = self._kernel(qb.shape[0] * steps * 4)
         if fast is not None:
             tau_b = np.broadcast_to(tb, vb.shape)
-            out = fast.rollout(qb, vb, dt_s=float(dt), steps=steps, tau=tau_b)
+            out = fast.rollout(qb, vb, dt_s=dt, duration_s=float(duration_s), u=tau_b)
             qs, vs = out["q"], out["v"]
             return (qs[0], vs[0]) if single else (qs, vs)
         qs, vs = [qb.copy()], [vb.copy()]

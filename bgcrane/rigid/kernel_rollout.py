@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from bgcrane.errors import InputError
+from bgcrane.numerics.integrators import step_count
 from bgcrane.numerics.spatial import check_root_quaternions
 
 __all__ = ["KernelRollout"]
@@ -26,8 +27,8 @@ class KernelRollout:
         v0,
         *,
         dt_s: float,
-        steps: int,
-        tau=None,
+        duration_s: float,
+        u=None,
         damping_n_m_s=None,
         record: bool = True,
     ) -> dict[str, np.ndarray]:
@@ -43,9 +44,12 @@ class KernelRollout:
         Args:
             q0, v0: initial states (batch, nq) and (batch, n) [rad, m; rad/s, m/s] (nq = n
                 on a fixed base; a free flyer's q and v: :mod:`bgcrane.rigid.floating`).
-            dt_s: step [s]. steps: number of steps.
-            tau: efforts [N m, N]: None (zero), (batch, n) held throughout, or
-                (batch, steps, n), row k held over step k.
+            dt_s: the fixed step [s]. duration_s: the simulated time [s], a whole number of
+                steps (steps = :func:`bgcrane.numerics.integrators.step_count` (duration_s,
+                dt_s)).
+            u: the inputs held over each step, here (nu = n) the generalized efforts τ
+                [N m, N]: None (zero), (batch, n) held throughout, or (batch, steps, n), row
+                k held over step k.
             damping_n_m_s: viscous damping (n,) [N m s/rad, N s/m], each velocity's; None:
                 zero.
             record: keep every state (else only the first and last).
@@ -56,8 +60,8 @@ class KernelRollout:
             (batch, n).
 
         Raises:
-            InputError: shapes, a step not positive, negative damping, or (free flyer) a
-                root quaternion off unit norm.
+            InputError: shapes, a step not positive, a duration not a whole number of steps,
+                negative damping, or (free flyer) a root quaternion off unit norm.
         """
         q0 = np.ascontiguousarray(np.atleast_2d(np.asarray(q0, dtype=float)))
         v0 = np.ascontiguousarray(np.atleast_2d(np.asarray(v0, dtype=float)))
@@ -69,16 +73,14 @@ class KernelRollout:
             )
         if self.floating:
             check_root_quaternions(q0)
-        if not (dt_s > 0 and int(steps) >= 0):
-            raise InputError("dt_s/steps", "a positive step and a step count >= 0", (dt_s, steps))
-        steps = int(steps)
-        if tau is None:
-            tau = np.zeros((batch, 1, n))
-        tau = np.asarray(tau, dtype=float)
+        steps = step_count(duration_s, dt_s)
+        if u is None:
+            u = np.zeros((batch, 1, n))
+        tau = np.asarray(u, dtype=float)
         if tau.shape == (batch, n):
             tau = tau[:, None, :]
         if tau.shape not in ((batch, 1, n), (batch, steps, n)):
-            raise InputError("tau", f"None, ({batch}, {n}) or ({batch}, {steps}, {n})", tau.shape)
+            raise InputError("u", f"None, ({batch}, {n}) or ({batch}, {steps}, {n})", tau.shape)
         per_step = tau.shape[1] == steps and steps > 1
         tau = np.ascontiguousarray(tau)
         d = np.zeros(n) if damping_n_m_s is None else np.asarray(damping_n_m_s, dtype=float)

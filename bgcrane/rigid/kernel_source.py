@@ -24,9 +24,9 @@ __all__ = ["C_BLOCKS", "FLOATING_ROLLOUT_BLOCKS", "FUNCTIONS", "LANES", "KernelS
 #: or efforts).
 FUNCTIONS = {
     "mass_matrix": ("q",),
-    "gravity": ("q",),
+    "gravity_torque": ("q",),
     "coriolis_force": ("q", "v"),
-    "bias": ("q", "v"),
+    "nonlinear_effects": ("q", "v"),
     "inverse_dynamics": ("q", "v", "x"),
     "forward_dynamics": ("q", "v", "x"),
     "static_terms": ("q", "v"),
@@ -36,7 +36,7 @@ FUNCTIONS = {
 
 #: The blocks (traced bodies) a C kernel's loop calls, when not its own, in output order.
 C_BLOCKS = {
-    "static_terms": ("mass_matrix", "coriolis_force", "gravity"),
+    "static_terms": ("mass_matrix", "coriolis_force", "gravity_torque"),
     "rollout": ("forward_dynamics",),
 }
 

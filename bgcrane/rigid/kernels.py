@@ -21,9 +21,9 @@ two ways, from that one source:
 The functions (each over a batch, the last axis n = the model's dof):
 
 * ``mass_matrix(q)`` (batch, n, n) [kg m², kg m, kg];
-* ``gravity(q)`` g(q) (batch, n) [N m or N], so that M q̈ + C q̇ + g = τ;
+* ``gravity_torque(q)`` g(q) (batch, n) [N m or N], so that M q̈ + C q̇ + g = τ;
 * ``coriolis_force(q, v)`` C(q, q̇) q̇ (batch, n);
-* ``bias(q, v)`` C q̇ + g (batch, n);
+* ``nonlinear_effects(q, v)`` C q̇ + g (batch, n);
 * ``inverse_dynamics(q, v, a)`` τ = M a + C q̇ + g (batch, n);
 * ``forward_dynamics(q, v, tau)`` q̈ = M⁻¹ (τ − C q̇ − g) (batch, n);
 * ``static_terms(q, v)`` (M, C q̇, g) in one pass (the joint frames and their sines shared),
@@ -87,13 +87,13 @@ _SIGNATURE = "void(f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1])"
 #: The C backend's libraries: each a group of kernels compiled as one translation unit (one
 #: compiler process each, in parallel). Two groups of about equal size for two cores, and no
 #: traced body in two of them: ``static_terms`` calls the blocks of ``mass_matrix``,
-#: ``coriolis_force`` and ``gravity``, and ``rollout`` the block of ``forward_dynamics``, in
+#: ``coriolis_force`` and ``gravity_torque``, and ``rollout`` the block of ``forward_dynamics``, in
 #: the same library (:data:`bgcrane.rigid.kernel_source.C_BLOCKS`). A call compiles the
 #: library of its kernel. The Coriolis matrix, two thirds the size of either (it shares no
 #: block), is a third, so that :meth:`bgcrane.rigid.model.Model.coriolis_matrix` compiles it
 #: alone.
 C_LIBRARIES = (
-    ("mass_matrix", "gravity", "coriolis_force", "bias", "static_terms"),
+    ("mass_matrix", "gravity_torque", "coriolis_force", "nonlinear_effects", "static_terms"),
     ("inverse_dynamics", "forward_dynamics", "rollout"),
     ("coriolis_matrix",),
 )
@@ -168,11 +168,11 @@ class ModelKernels(KernelSource, KernelRollout):
         zero3 = (0.0, 0.0, 0.0)
         if name == "mass_matrix":
             return [e for row in mass_matrix(links, joints, parents) for e in row]
-        if name == "gravity":
+        if name == "gravity_torque":
             return bias(links, joints, [0.0] * n, zero3, zero3, self._accel0, None, parents)
         if name == "coriolis_force":
             return bias(links, joints, list(v), zero3, zero3, zero3, None, parents)
-        if name == "bias":
+        if name == "nonlinear_effects":
             return bias(links, joints, list(v), zero3, zero3, self._accel0, None, parents)
         if name == "inverse_dynamics":
             return bias(links, joints, list(v), zero3, zero3, self._accel0, list(x), parents)
@@ -205,11 +205,11 @@ class ModelKernels(KernelSource, KernelRollout):
 
         if name == "mass_matrix":
             return [e for row in mass() for e in row]
-        if name == "gravity":
+        if name == "gravity_torque":
             return rnea(zero, None, grav)
         if name == "coriolis_force":
             return rnea(list(v), None, None)
-        if name == "bias":
+        if name == "nonlinear_effects":
             return rnea(list(v), None, grav)
         if name == "inverse_dynamics":
             return rnea(list(v), list(x), grav)
@@ -360,17 +360,17 @@ class ModelKernels(KernelSource, KernelRollout):
         """M(q): q (n,) or (batch, n) → (n, n) or (batch, n, n)."""
         return self._run("mass_matrix", q)
 
-    def gravity(self, q) -> np.ndarray:
+    def gravity_torque(self, q) -> np.ndarray:
         """g(q) = ∂V/∂q: q (n,) or (batch, n) → the same shape [N m or N]."""
-        return self._run("gravity", q)
+        return self._run("gravity_torque", q)
 
     def coriolis_force(self, q, v) -> np.ndarray:
         """C(q, q̇) q̇: the same shapes as q [N m or N]."""
         return self._run("coriolis_force", q, v)
 
-    def bias(self, q, v) -> np.ndarray:
+    def nonlinear_effects(self, q, v) -> np.ndarray:
         """C(q, q̇) q̇ + g(q) [N m or N]."""
-        return self._run("bias", q, v)
+        return self._run("nonlinear_effects", q, v)
 
     def inverse_dynamics(self, q, v, a) -> np.ndarray:
         """τ = M(q) a + C q̇ + g [N m or N]."""

@@ -309,7 +309,7 @@ class Model(TreeKinematics, MovingBaseTerms, RobotDescription):
         single, qb, _ = self._args(q)
         fast = self._kernel(qb.shape[0])
         if fast is not None:
-            return self._out(single, fast.gravity(qb))
+            return self._out(single, fast.gravity_torque(qb))
         return self._out(single, self._gravity(self._kinematics(qb)))
 
     def _gravity(self, kin: Kinematics) -> np.ndarray:
@@ -327,7 +327,7 @@ class Model(TreeKinematics, MovingBaseTerms, RobotDescription):
         single, qb, (vb,) = self._args(q, ("v", v))
         fast = self._kernel(qb.shape[0])
         if fast is not None:
-            return self._out(single, fast.bias(qb, vb))
+            return self._out(single, fast.nonlinear_effects(qb, vb))
 
         def one(qs, vs):
             kin = self._kinematics(qs)

@@ -348,7 +348,7 @@ class PinocchioLoops:
         m = pin.crba(self.model, self.data, self._pin(q))
         return np.asarray(m)[np.ix_(self._idx, self._idx)]
 
-    def bias(self, q, v) -> np.ndarray:
+    def nonlinear_effects(self, q, v) -> np.ndarray:
         """h(q, v) (n,) = Coriolis, centrifugal and gravity (``nonLinearEffects``), file order."""
         return np.asarray(pin.nonLinearEffects(self.model, self.data, self._pin(q), self._pin(v)))[
             self._idx

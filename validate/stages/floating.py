@@ -277,7 +277,7 @@ def free_flight(model, mjcf: str, *, gravity: bool, duration_s: float, dt_s: flo
     saved = model.gravity_m_s2
     model.gravity_m_s2 = g
     try:
-        qn, vn = model.rollout(q0, v0, dt_s, steps)
+        qn, vn = model.rollout(q0, v0, dt_s=dt_s, duration_s=steps * dt_s)
     finally:
         model.gravity_m_s2 = saved
     m = mb.load_model(mjcf)
