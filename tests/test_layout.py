@@ -207,7 +207,7 @@ def test_each_floor_imports_only_the_floors_below_it():
     rooms -= {"__init__", "__pycache__"}
     assert rooms == {r for f in FLOORS for r in f}
     edges = _bgcrane_edges()
-    assert "bgcrane.numerics.codegen" in edges["bgcrane.rigid.kernels"]  # the graph is read
+    assert "bgcrane.numerics.codegen" in edges["bgcrane.rigid.kernel_source"]  # the graph is read
     assert _against_the_floors(edges) == []
 
 

@@ -59,9 +59,10 @@ from bgcrane.numerics.compiler import c_compiler
 from bgcrane.numerics.integrators import _check_state, check_history
 from bgcrane.rigid import closed_form as cf
 from bgcrane.rigid.chain_system import ChainSystem
+from bgcrane.rigid.joint_space import mass_matrix, solve_mass_matrix
 from bgcrane.rigid.kernels import ModelKernels
 from bgcrane.rigid.model import Model
-from bgcrane.rigid.newton_euler import bias, link_constants, mass_matrix, solve_mass_matrix
+from bgcrane.rigid.newton_euler import bias, link_constants
 
 __all__ = [
     "BACKENDS",
@@ -1160,8 +1161,9 @@ def integrate_compiled(
         kernels = system.model.kernels()
         start = time.perf_counter()
         out = kernels.rollout(
-            q[None], v[None], dt_s=dt, steps=steps, tau=tau, damping_n_m_s=system.damping_n_m_s
-        )
+            q[None], v[None], dt_s=dt, duration_s=steps * dt, u=tau,
+            damping_n_m_s=system.damping_n_m_s,
+        )  # fmt: skip
         wall = time.perf_counter() - start
         qs, vs = out["q"][0], out["v"][0]
     if u is None:

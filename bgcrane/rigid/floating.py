@@ -16,7 +16,7 @@ Coordinates (Pinocchio's ``JointModelFreeFlyer``; MuJoCo's free joint differs, s
 
 The root link (with every link welded to it) is a body of its own; the joints' bodies follow.
 Everything is computed in the root frame, where the joints' kinematics are those of the fixed
-tree (:class:`bgcrane.rigid.model.Kinematics`) and the root's six motion axes are constant.
+tree (:class:`bgcrane.rigid.kinematics.Kinematics`) and the root's six motion axes are constant.
 
 The Coriolis matrix is the one of Echeandia and Wensing (2021, "Numerical methods to compute
 the Coriolis matrix and Christoffel symbols for rigid-body systems", J. Comput. Nonlinear
@@ -37,6 +37,7 @@ import numpy as np
 from bgcrane.errors import InputError, ModelStructureError
 from bgcrane.io.chain import Chain
 from bgcrane.io.urdf import load_chain
+from bgcrane.numerics.integrators import step_count
 from bgcrane.numerics.spatial import (
     QUATERNION_TOLERANCE,
     check_root_quaternions,
@@ -45,18 +46,15 @@ from bgcrane.numerics.spatial import (
     skew,
     spatial_inertia_world,
 )
+from bgcrane.rigid.kinematics import Kinematics, _mv, frame_of, subtree_sums
 from bgcrane.rigid.model import (
-    Kinematics,
     RobotDescription,
-    _mv,
     _solve_spd,
     _sym_from_upper,
     batch_args,
     checked_batch,
-    frame_of,
     random_joints,
     regular_somewhere,
-    subtree_sums,
 )
 from bgcrane.rigid.newton_euler import configuration_rate, quaternion_rotation, unit_quaternion
 
@@ -268,7 +266,7 @@ class FloatingModel(RobotDescription):
         C v is the Coriolis, centrifugal and gyroscopic bias, Ṁ − 2C is skew-symmetric.
         Shape (nv, nv) or (batch, nv, nv); batches of
         :data:`bgcrane.rigid.model.KERNEL_BATCH` or more run the compiled kernel (the same C,
-        O(n²) in link frames: :func:`bgcrane.rigid.newton_euler.coriolis_matrix`)."""
+        O(n²) in link frames: :func:`bgcrane.rigid.joint_space.coriolis_matrix`)."""
         single, qb, (vb,) = self._args(q, ("v", v))
         fast = self._kernel(qb.shape[0])
         if fast is not None:
@@ -298,7 +296,7 @@ class FloatingModel(RobotDescription):
         single, qb, _ = self._args(q)
         fast = self._kernel(qb.shape[0])
         if fast is not None:
-            return self._out(single, fast._run("gravity", qb, checked=True))
+            return self._out(single, fast._run("gravity_torque", qb, checked=True))
         return self._out(single, self._gravity(self._terms(qb)))
 
     def _gravity(self, terms) -> np.ndarray:
@@ -315,7 +313,7 @@ class FloatingModel(RobotDescription):
         single, qb, (vb,) = self._args(q, ("v", v))
         fast = self._kernel(qb.shape[0])
         if fast is not None:
-            return self._out(single, fast._run("bias", qb, vb, checked=True))
+            return self._out(single, fast._run("nonlinear_effects", qb, vb, checked=True))
         terms = self._terms(qb)
         return self._out(single, _mv(self._coriolis(terms, vb), vb) + self._gravity(terms))
 
@@ -446,9 +444,9 @@ class FloatingModel(RobotDescription):
         out[:, 3:7] = np.stack(unit_quaternion(*qb[:, 3:7].T, np.sqrt), axis=1)
         return out
 
-    def rollout(self, q0, v0, dt: float, steps: int, tau=None):
+    def rollout(self, q0, v0, *, dt_s: float, duration_s: float, u=None):
         """Free flight by classical RK4 on (q, v), the quaternion integrated in R⁴ and
-        normalized after each step (fourth order; the normalization changes it by O(dt⁵)).
+        normalized after each step (fourth order; the normalization changes it by O(dt_s⁵)).
 
         When ``fast`` holds, a C compiler works and the rollout evaluates the dynamics at
         least :data:`bgcrane.rigid.model.KERNEL_BATCH` times (batch × steps × 4 stages: one state
@@ -456,26 +454,29 @@ class FloatingModel(RobotDescription):
         rollout`: the same stages from the same formulas, traced), else these numpy stages.
 
         Args:
-            q0: shape (nq,) or (batch, nq). v0: shape (nv,) or (batch, nv). dt: step [s].
-            steps: number of steps.
-            tau: constant generalized efforts (nv,) or (batch, nv), default zero (free
-                floating).
+            q0: shape (nq,) or (batch, nq). v0: shape (nv,) or (batch, nv).
+            dt_s: the fixed step [s]. duration_s: the simulated time [s], a whole number of
+                steps, at least one (steps = :func:`bgcrane.numerics.integrators.step_count`
+                (duration_s, dt_s)).
+            u: the inputs held over each step, here (nu = nv) the generalized efforts τ
+                [N m, N], constant: (nv,) or (batch, nv), default zero (free floating).
 
         Returns:
             (q (steps + 1, nq), v (steps + 1, nv)), or with a batch (batch, steps + 1, nq)
             and (batch, steps + 1, nv).
         """
         single, qb, (vb,) = self._args(q0, ("v0", v0))
-        tb = np.zeros((1, self.nv)) if tau is None else self._array("tau", tau, self.nv)
-        if not (np.isfinite(dt) and dt > 0) or int(steps) < 1:
-            raise InputError("dt, steps", "dt > 0 and steps ≥ 1", f"{dt}, {steps}")
+        tb = np.zeros((1, self.nv)) if u is None else self._array("u", u, self.nv)
+        steps = step_count(duration_s, dt_s)
+        if steps < 1:
+            raise InputError("duration_s", f"at least one step of dt_s = {dt_s:g} s", duration_s)
         if tb.shape[0] not in (1, qb.shape[0]):
-            raise InputError("tau", f"shape (nv,) or ({qb.shape[0]}, nv)", tb.shape)
-        steps = int(steps)
+            raise InputError("u", f"shape (nv,) or ({qb.shape[0]}, nv)", tb.shape)
+        dt = float(dt_s)
         fast = self._kernel(qb.shape[0] * steps * 4)
         if fast is not None:
             tau_b = np.broadcast_to(tb, vb.shape)
-            out = fast.rollout(qb, vb, dt_s=float(dt), steps=steps, tau=tau_b)
+            out = fast.rollout(qb, vb, dt_s=dt, duration_s=float(duration_s), u=tau_b)
             qs, vs = out["q"], out["v"]
             return (qs[0], vs[0]) if single else (qs, vs)
         qs, vs = [qb.copy()], [vb.copy()]

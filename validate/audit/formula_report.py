@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bgcrane.rigid.plausibility import check_urdf
+from bgcrane.rigid.urdf_links import check_urdf
 
 from ..report.figures import plt, save
 from ..report.html import Figure, Paragraph, Section, Table, render_html
