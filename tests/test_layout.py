@@ -4,6 +4,7 @@ and no module is left importable at a path it left."""
 from __future__ import annotations
 
 import ast
+import functools
 import importlib
 import re
 import subprocess
@@ -279,8 +280,10 @@ def test_the_command_line_starts_without_numpy():
 DOTTED = re.compile(r"(?<![\w./-])(bgcrane|validate)((?:\.[A-Za-z_]\w*)+)")
 
 
-def _defined_names(path: Path) -> set[str]:
-    """The names a module binds at its top level (defs, classes, assignments, imports)."""
+@functools.cache
+def _defined_names(path: Path) -> frozenset[str]:
+    """The names a module binds at its top level (defs, classes, assignments, imports); each
+    module parsed once per session (the checks below ask about thousands of paths)."""
     names = set()
     for node in ast.parse(path.read_text(encoding="utf-8")).body:
         if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
@@ -294,7 +297,7 @@ def _defined_names(path: Path) -> set[str]:
             names.update(_defined_names_of(node))
     if "__all__" in names:  # a lazy package (``__getattr__``) binds what ``__all__`` lists
         names.update(_all_names(path))
-    return names
+    return frozenset(names)
 
 
 def _all_names(path: Path) -> set[str]:
@@ -320,7 +323,12 @@ def _defined_names_of(node: ast.AST) -> set[str]:
 
 def _resolves(top: str, rest: list[str]) -> bool:
     """``top.rest...`` names a module of the repository, or a name one of them binds."""
-    if top == "bgcrane" and rest[:1] == ["data"]:
+    return _resolves_path(top, tuple(rest))
+
+
+@functools.cache
+def _resolves_path(top: str, rest: tuple[str, ...]) -> bool:
+    if top == "bgcrane" and rest[:1] == ("data",):
         return True  # the shipped models (package-dir: models/)
     folder = ROOT / top
     for i, part in enumerate(rest):
@@ -337,12 +345,13 @@ def _resolves(top: str, rest: list[str]) -> bool:
     return True
 
 
-def _tracked_text_files() -> list[Path]:
+@functools.cache
+def _tracked_text_files() -> tuple[Path, ...]:
     listed = subprocess.run(
         ["git", "ls-files", "*.py", "*.md", "*.toml", "*.json", "*.sh", "*.txt", ".ci/*"],
         capture_output=True, text=True, cwd=ROOT, check=True,
     ).stdout.split()  # fmt: skip
-    return [ROOT / f for f in listed if (ROOT / f).is_file()]
+    return tuple(ROOT / f for f in listed if (ROOT / f).is_file())
 
 
 def test_every_dotted_path_names_a_module_or_a_name():
