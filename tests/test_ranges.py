@@ -11,6 +11,7 @@ whether it starts the CLI in a subprocess."""
 from __future__ import annotations
 
 import ast
+import functools
 import re
 from pathlib import Path
 
@@ -45,9 +46,10 @@ def _repo_module(name: str) -> Path | None:
     return None
 
 
-def _imports(path: Path) -> set[str]:
+@functools.cache
+def _imports(path: Path) -> frozenset[str]:
     """Every module a file imports, absolute dotted names (``from X import y`` gives X and
-    X.y, which may be a module)."""
+    X.y, which may be a module); each file parsed once per session."""
     tree = ast.parse(path.read_text(encoding="utf-8"))
     rel = path.relative_to(ROOT).with_suffix("")
     package = list(rel.parts[:-1])
@@ -63,7 +65,7 @@ def _imports(path: Path) -> set[str]:
             out.update(f"{mod}.{a.name}" for a in node.names)
         elif isinstance(node, ast.Import):
             out.update(a.name for a in node.names)
-    return out
+    return frozenset(out)
 
 
 def reaches_an_engine(path: Path) -> list[str]:
