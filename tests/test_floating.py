@@ -171,7 +171,7 @@ def test_without_the_axes_rotation_term_accelerations_differ(solo_mujoco):
     off by R (ω × v), far beyond the tolerance."""
     import mujoco
 
-    from validate.stages.floating import FreeJointLayout
+    from validate.engines.mujoco_free_joint import FreeJointLayout
 
     model, mjcf = solo_mujoco
     m = mujoco.MjModel.from_xml_path(mjcf)

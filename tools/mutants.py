@@ -271,7 +271,7 @@ MUTANTS = (
     ),
     Mutant(
         "free_joint_axes_rate",
-        "validate/stages/floating.py",
+        "validate/engines/mujoco_free_joint.py",
         "out[:3] = rot @ np.cross(v[3:6], v[:3])",
         "out[:3] = 0.0 * rot @ np.cross(v[3:6], v[:3])",
         ("tests/test_floating.py", "-k", "free_joint_geometry"),

@@ -21,112 +21,20 @@ from pathlib import Path
 
 import numpy as np
 
-from bgcrane.errors import ModelFileError
-from bgcrane.rigid.floating import NV_ROOT, quaternion_to_rotation
+from bgcrane.rigid.floating import quaternion_to_rotation
 
-from ..engines import mujoco_backend as mb
-from ..engines.probes import probe_free_joint
+from ..engines.mujoco_free_joint import free_flight_mujoco, free_joint_terms
 from ..report.figures import plt, save, slug
 from ..report.html import Figure, Paragraph, Section, Table
 from ..results.tolerances import tolerance
-from .geometry import _mujoco_body
 from .static_check import CheckResult, check_table
 
 __all__ = [
-    "FreeJointLayout",
     "floating_geometry_checks",
     "floating_geometry_stage",
     "floating_rollout_stage",
     "free_flight",
 ]
-
-
-class FreeJointLayout:
-    """Where a FloatingModel's coordinates sit in a MuJoCo model with a free joint, and the
-    conversions (module docstring), by the probed conventions.
-
-    Args:
-        model: the :class:`bgcrane.rigid.floating.FloatingModel`.
-        m: the compiled ``mujoco.MjModel``.
-        path: its file, for messages.
-
-    Raises:
-        ModelFileError: the MJCF's first joint is not a free joint, or a URDF joint is missing.
-    """
-
-    def __init__(self, model, m, path):
-        import mujoco
-
-        self.conventions = probe_free_joint()
-        if m.njnt == 0 or int(m.jnt_type[0]) != int(mujoco.mjtJoint.mjJNT_FREE):
-            raise ModelFileError(
-                path,
-                "the MJCF has no free joint on its root body: it is not a floating-base model",
-                element="joint 0",
-            )
-        self.free_body = int(m.jnt_bodyid[0])
-        qadr, dadr = [], []
-        for name in model.joint_names:
-            j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
-            if j < 0:
-                raise ModelFileError(
-                    path, "the MJCF has no joint of this name", element=f"joint '{name}'"
-                )
-            qadr.append(int(m.jnt_qposadr[j]))
-            dadr.append(int(m.jnt_dofadr[j]))
-        q0, d0 = int(m.jnt_qposadr[0]), int(m.jnt_dofadr[0])
-        self.qpos_index = np.array([*range(q0, q0 + 7), *qadr])
-        self.dof_index = np.array([*range(d0, d0 + 6), *dadr])
-        self.nq, self.nv = m.nq, m.nv
-
-    def _quat_to_mj(self, quat_xyzw):
-        if self.conventions["quaternion"] == "wxyz":
-            return np.concatenate([quat_xyzw[..., 3:], quat_xyzw[..., :3]], -1)
-        return quat_xyzw
-
-    def _quat_from_mj(self, quat):
-        if self.conventions["quaternion"] == "wxyz":
-            return np.concatenate([quat[..., 1:], quat[..., :1]], -1)
-        return quat
-
-    def transform(self, rot: np.ndarray) -> np.ndarray:
-        """T with v_mj = T v (in bgcrane's order of coordinates), shape (nv, nv)."""
-
-        nv = len(self.dof_index)
-        t = np.eye(nv)
-        if self.conventions["linear"] == "world":
-            t[:3, :3] = rot
-        if self.conventions["angular"] == "world":
-            t[3:NV_ROOT, 3:NV_ROOT] = rot
-        return t
-
-    def to_mujoco(self, q: np.ndarray, v: np.ndarray):
-        """(qpos, qvel) of MuJoCo for bgcrane's (q (nq,), v (nv,))."""
-
-        rot = quaternion_to_rotation(q[3:7])
-        qpos = np.zeros(self.nq)
-        qvel = np.zeros(self.nv)
-        qpos[self.qpos_index] = np.concatenate([q[:3], self._quat_to_mj(q[3:7]), q[7:]])
-        qvel[self.dof_index] = self.transform(rot) @ v
-        return qpos, qvel
-
-    def from_mujoco(self, qpos: np.ndarray, qvel: np.ndarray):
-        """bgcrane's (q, v) for MuJoCo's (qpos, qvel)."""
-
-        x = qpos[self.qpos_index]
-        quat = self._quat_from_mj(x[3:7])
-        q = np.concatenate([x[:3], quat, x[7:]])
-        v = self.transform(quaternion_to_rotation(quat)).T @ qvel[self.dof_index]
-        return q, v
-
-    def tdot_v(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Ṫ v in MuJoCo's order of bgcrane's coordinates, shape (nv,)."""
-
-        rot = quaternion_to_rotation(q[3:7])
-        out = np.zeros(len(v))
-        if self.conventions["linear"] == "world":
-            out[:3] = rot @ np.cross(v[3:6], v[:3])
-        return out
 
 
 def floating_geometry_checks(model, mjcf: str, *, samples: int = 20, seed: int = 0):
@@ -139,23 +47,10 @@ def floating_geometry_checks(model, mjcf: str, *, samples: int = 20, seed: int =
     Returns:
         (checks, rows [quantity, worst element, error, tolerance, verdict], layout).
     """
-    import mujoco
-
-    m = mb.load_model(mjcf)
-    d = mujoco.MjData(m)
-    layout = FreeJointLayout(model, m, mjcf)
     bodies = [model.chain.base_body, *model.chain.bodies]
-    ids = [layout.free_body]  # the root: the body of the free joint, whatever its name
-    for b in bodies[1:]:
-        bid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, b.name)
-        if bid < 0:
-            raise ModelFileError(
-                mjcf, "the MJCF has no body for a URDF link", element=f"body '{b.name}'"
-            )
-        ids.append(bid)
     rng = np.random.default_rng(seed)
     q, v, tau = model.random_state(rng, samples)
-    full = np.zeros((m.nv, m.nv))
+    layout, m_mjs, biases, accs, mj_bodies = free_joint_terms(model, mjcf, q, v, tau)
     worst: dict[str, tuple[float, str]] = {}
 
     def note(key, err, where):
@@ -164,23 +59,17 @@ def floating_geometry_checks(model, mjcf: str, *, samples: int = 20, seed: int =
 
     mass_scale = max(b.mass_kg for b in bodies)
     for k in range(samples):
-        qpos, qvel = layout.to_mujoco(q[k], v[k])
-        d.qpos[:], d.qvel[:] = qpos, qvel
         rot = quaternion_to_rotation(q[k, 3:7])
         t = layout.transform(rot)
-        d.qfrc_applied[:] = 0.0
-        d.qfrc_applied[layout.dof_index] = t @ tau[k]
-        mujoco.mj_forward(m, d)
-        mujoco.mj_fullM(m, d, full)
-        m_mj = full[np.ix_(layout.dof_index, layout.dof_index)]
+        m_mj = m_mjs[k]
         m_nat = t @ model.mass_matrix(q[k]) @ t.T
         tdv = layout.tdot_v(q[k], v[k])
         for key, mine, theirs in (
             ("mass matrix (mj_fullM = T M Tᵀ)", m_nat, m_mj),
             ("bias (qfrc_bias = T b − M Ṫv)",
-             t @ model.nonlinear_effects(q[k], v[k]) - m_mj @ tdv, d.qfrc_bias[layout.dof_index]),
+             t @ model.nonlinear_effects(q[k], v[k]) - m_mj @ tdv, biases[k]),
             ("acceleration (qacc = T a + Ṫv)",
-             t @ model.forward_dynamics(q[k], v[k], tau[k]) + tdv, d.qacc[layout.dof_index]),
+             t @ model.forward_dynamics(q[k], v[k], tau[k]) + tdv, accs[k]),
         ):  # fmt: skip
             diff = np.abs(np.asarray(mine) - theirs)
             idx = np.unravel_index(int(np.argmax(diff)), diff.shape)
@@ -192,7 +81,7 @@ def floating_geometry_checks(model, mjcf: str, *, samples: int = 20, seed: int =
         *_, com_l, _, kin = model._terms(q[k][None])
         p = q[k, :3]
         for i, b in enumerate(bodies):
-            mass, com, inertia = _mujoco_body(m, d, ids[i])
+            mass, com, inertia = mj_bodies[k][i]
             note("body mass [kg]", abs(mass - b.mass_kg) / mass_scale, f"body '{b.name}'")
             if b.mass_kg == 0.0:
                 continue
@@ -264,8 +153,6 @@ def free_flight(model, mjcf: str, *, gravity: bool, duration_s: float, dt_s: flo
         dict: ``t`` (steps+1,), ``native`` and ``mujoco`` each with ``q`` (steps+1, nq) and
         ``v`` (steps+1, nv) in bgcrane's coordinates.
     """
-    import mujoco
-
     rng = np.random.default_rng(seed)
     q0 = model.neutral()
     quat = rng.normal(size=4)
@@ -280,26 +167,11 @@ def free_flight(model, mjcf: str, *, gravity: bool, duration_s: float, dt_s: flo
         qn, vn = model.rollout(q0, v0, dt_s, steps)
     finally:
         model.gravity_m_s2 = saved
-    m = mb.load_model(mjcf)
-    m.opt.timestep = dt_s
-    m.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4
-    m.opt.gravity[:] = g
-    m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT) | int(
-        mujoco.mjtDisableBit.mjDSBL_LIMIT
-    )
-    d = mujoco.MjData(m)
-    layout = FreeJointLayout(model, m, mjcf)
-    d.qpos[:], d.qvel[:] = layout.to_mujoco(q0, v0)
-    qm, vm = [q0], [v0]
-    for _ in range(steps):
-        mujoco.mj_step(m, d)
-        a, b = layout.from_mujoco(d.qpos.copy(), d.qvel.copy())
-        qm.append(a)
-        vm.append(b)
+    qm, vm = free_flight_mujoco(model, mjcf, q0, v0, g, dt_s, steps)
     return {
         "t": np.arange(steps + 1) * dt_s,
         "native": {"q": qn, "v": vn},
-        "mujoco": {"q": np.array(qm), "v": np.array(vm)},
+        "mujoco": {"q": qm, "v": vm},
     }
 
 

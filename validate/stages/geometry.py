@@ -10,40 +10,19 @@ from bgcrane.io.equipment import load_equipment
 from bgcrane.numerics.spatial import spatial_inertia_world
 
 from ..engines import mujoco_backend as mb
+from ..engines.mujoco_geometry import (
+    body_id,
+    full_mass_matrix,
+    joint_id,
+    mujoco_body,
+    one_dof_joints,
+    welded_subtree,
+)
 from ..report.html import Paragraph, Section, Table
 from ..results.tolerances import tolerance
 from .static_check import CheckResult, check_table
 
 __all__ = ["cylinder_stage", "geometry_checks", "geometry_stage"]
-
-
-def _welded_subtree(m, body: int) -> list[int]:
-    """The body and its descendants attached to it without any joint."""
-    out = [body]
-    for child in range(m.nbody):
-        if child != body and m.body_parentid[child] in out and m.body_jntnum[child] == 0:
-            out.append(child)
-    return out
-
-
-def _mujoco_body(m, d, body: int):
-    """(mass, world COM, world inertia about the COM) of a MuJoCo body and its welded children."""
-    parts = []
-    for b in _welded_subtree(m, body):
-        mass = float(m.body_mass[b])
-        if mass == 0.0:
-            continue
-        rot = d.ximat[b].reshape(3, 3)
-        parts.append((mass, d.xipos[b].copy(), rot @ np.diag(m.body_inertia[b]) @ rot.T))
-    total = sum(p[0] for p in parts)
-    if total == 0.0:
-        return 0.0, np.zeros(3), np.zeros((3, 3))
-    com = sum(p[0] * p[1] for p in parts) / total
-    inertia = np.zeros((3, 3))
-    for mass, c, i_c in parts:
-        dd = c - com
-        inertia += i_c + mass * (dd @ dd * np.eye(3) - np.outer(dd, dd))
-    return total, com, inertia
 
 
 def geometry_checks(
@@ -78,8 +57,6 @@ def geometry_checks(
     Raises:
         ModelFileError: the MJCF lacks a body or joint of the URDF (named).
     """
-    import mujoco
-
     mj = mb.load_model(mjcf)
     system = mb.MujocoSystem.from_model(mj)
     m, d = system.model, system.data
@@ -89,11 +66,7 @@ def geometry_checks(
     if tuple(names) != model.joint_names:
         # Two files written by different people name things differently: pair the joints in
         # order when both have the same number of 1-DOF joints (the report lists the pairs).
-        one_dof = [
-            i for i in range(m.njnt)
-            if int(m.jnt_type[i])
-            in (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
-        ]  # fmt: skip
+        one_dof = one_dof_joints(m)
         if len(one_dof) != n or m.nq != n:
             raise ModelFileError(
                 mjcf,
@@ -107,15 +80,15 @@ def geometry_checks(
     bodies = []
     for i, b in enumerate(model.chain.bodies):
         if pairing is None:
-            bid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, b.name)
+            bid = body_id(m, b.name)
         else:  # the body the paired joint moves
-            bid = int(m.jnt_bodyid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, names[i])])
+            bid = int(m.jnt_bodyid[joint_id(m, names[i])])
         if bid < 0:
             raise ModelFileError(
                 mjcf, "the MJCF has no body for a URDF link", element=f"body '{b.name}'"
             )
         bodies.append(bid)
-    joints = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j) for j in joint_names_mj]
+    joints = [joint_id(m, j) for j in joint_names_mj]
     rng = np.random.default_rng(seed)
     worst: dict[str, tuple[float, str]] = {}
 
@@ -125,7 +98,7 @@ def geometry_checks(
 
     mass_scale = max(b.mass_kg for b in model.chain.bodies)
     for i, b in enumerate(model.chain.bodies):
-        m_mj = _mujoco_body(m, d, bodies[i])[0]
+        m_mj = mujoco_body(m, d, bodies[i])[0]
         note(
             "body mass [kg]",
             abs(m_mj - b.mass_kg) / mass_scale,
@@ -145,7 +118,7 @@ def geometry_checks(
         system.set_state(x, np.zeros(system.n))
         kin = model.kinematics(q)
         m_nat = model.mass_matrix(q)
-        mujoco.mj_fullM(m, d, full)
+        full_mass_matrix(m, d, full)
         m_mj = full[np.ix_(system.dof_index[:n], system.dof_index[:n])]
         dm = np.abs(m_mj - m_nat)
         a, b_ = np.unravel_index(int(np.argmax(dm)), dm.shape)
@@ -159,7 +132,7 @@ def geometry_checks(
         scale_m = float(np.abs(m_nat).max())
         m_scale = max(m_scale, scale_m)
         for i, b in enumerate(model.chain.bodies):
-            mass_mj, com, inertia = _mujoco_body(m, d, bodies[i])
+            mass_mj, com, inertia = mujoco_body(m, d, bodies[i])
             d_inertia = spatial_inertia_world(mass_mj, com, inertia) - kin.inertia[0, i]
             cols = kin.S[0] * anc[:, i, None]
             effect[i] = max(effect[i], float(np.abs(cols @ d_inertia @ cols.T).max()) / scale_m)
@@ -228,7 +201,7 @@ def _differences(model, m, bodies, joints, effect, per_body, per_joint, m_scale,
     """The rows of :func:`geometry_checks`'s ``differences`` (see there)."""
     rows: list[list[object]] = []
     for i, b in enumerate(model.chain.bodies):
-        mass_mj = float(sum(m.body_mass[x] for x in _welded_subtree(m, bodies[i])))
+        mass_mj = float(sum(m.body_mass[x] for x in welded_subtree(m, bodies[i])))
         label = f"body '{b.name}'" + (
             "" if m.body(bodies[i]).name == b.name else f" (MJCF '{m.body(bodies[i]).name}')"
         )
