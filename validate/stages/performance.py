@@ -26,9 +26,14 @@ from bgcrane.crane import rollout as fast
 from bgcrane.crane.rollout import CraneRollout
 from bgcrane.crane.system import CraneSystem
 from bgcrane.rigid import closed_form as cf
-from validate.engines.mujoco_backend import MujocoSystem, load_model
 from validate.results.tolerances import tolerance
 
+from ..engines.benchmark_peers import (
+    MujocoStepper,
+    full_physics_states,
+    pinocchio_loops,
+    rollout_model,
+)
 from ..engines.probes import engine_wire_law
 from ..report.html import Paragraph, Section, Table
 
@@ -80,43 +85,12 @@ def bench_static(*, batch: int = 100_000, repeats: int = 3, seed: int = 0) -> di
     speedup is taken against the faster of the two. The native results are checked against
     Pinocchio's (max relative difference reported).
     """
-    import pinocchio as pin
-
     model = bgcrane.load("crane")
     params = cf.crane_params(model.chain)
     rng = np.random.default_rng(seed)
     q = rng.uniform(-np.pi, np.pi, (batch, 3))
     v = rng.uniform(-2.0, 2.0, (batch, 3))
-    pm = pin.buildModelFromUrdf(str(model.urdf_path))
-    pd = pm.createData()
-    qp = np.empty((batch, pm.nq))
-    for i in range(1, pm.njoints):
-        j = pm.joints[i]
-        if j.nq == 1:
-            qp[:, j.idx_q] = q[:, i - 1]
-        else:
-            qp[:, j.idx_q], qp[:, j.idx_q + 1] = np.cos(q[:, i - 1]), np.sin(q[:, i - 1])
-    qp_rows, v_rows = list(qp), list(v)
-
-    def pin_coriolis_loop():
-        m_out = np.empty((batch, 3, 3))
-        c_out = np.empty((batch, 3, 3))
-        g_out = np.empty((batch, 3))
-        for i, (qi, vi) in enumerate(zip(qp_rows, v_rows, strict=True)):
-            m_out[i] = pin.crba(pm, pd, qi)
-            c_out[i] = pin.computeCoriolisMatrix(pm, pd, qi, vi)
-            g_out[i] = pin.computeGeneralizedGravity(pm, pd, qi)
-        return m_out, np.einsum("bij,bj->bi", c_out, v), g_out
-
-    def pin_nle_loop():
-        m_out = np.empty((batch, 3, 3))
-        n_out = np.empty((batch, 3))
-        g_out = np.empty((batch, 3))
-        for i, (qi, vi) in enumerate(zip(qp_rows, v_rows, strict=True)):
-            m_out[i] = pin.crba(pm, pd, qi)
-            n_out[i] = pin.nonLinearEffects(pm, pd, qi, vi)
-            g_out[i] = pin.computeGeneralizedGravity(pm, pd, qi)
-        return m_out, n_out - g_out, g_out
+    pin_coriolis_loop, pin_nle_loop = pinocchio_loops(model.urdf_path, q, v)
 
     def native():
         return fast.crane_static_terms(params, q, v)
@@ -168,58 +142,6 @@ def _initial_states(system, batch: int, seed: int) -> tuple[np.ndarray, np.ndarr
         [rng.uniform(-0.2, 0.2, (batch, 3)), rng.uniform(-1.0, 1.0, (batch, 3))], axis=1
     )
     return q0, v0
-
-
-def _mujoco_model(*, payload: bool):
-    import mujoco
-
-    model = load_model("crane", without_payload=not payload)
-    model.opt.timestep = DT_S
-    model.opt.integrator = int(mujoco.mjtIntegrator.mjINT_RK4)
-    model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_LIMIT)  # native has no limits
-    return model, MujocoSystem.from_model(model)
-
-
-def _mujoco_states(model, msys, q0, v0) -> np.ndarray:
-    import mujoco
-
-    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    out = np.empty((q0.shape[0], mujoco.mj_stateSize(model, spec)))
-    for i in range(q0.shape[0]):
-        msys.set_state(q0[i], v0[i])
-        mujoco.mj_getState(model, msys.data, out[i], spec)
-    return out
-
-
-class _MujocoStepper:
-    """``mujoco.rollout`` with a persistent pool, advanced chunk by chunk (each chunk's full
-    state history stays small); the last state of a chunk starts the next."""
-
-    def __init__(self, model, msys, init: np.ndarray, nthread: int):
-        import mujoco
-        from mujoco import rollout
-
-        self.model, self.nthread = model, nthread
-        self.datas = [mujoco.MjData(model) for _ in range(max(1, nthread))]
-        self.pool = rollout.Rollout(nthread=nthread)
-        self.state = init
-        self.qpos = 1 + msys.qpos_index  # the full-physics state is (time, qpos, qvel, ...)
-        self.wall_s = 0.0
-        self.cpu_s = 0.0
-
-    def advance(self, steps: int) -> np.ndarray:
-        """Run ``steps`` steps; the coordinates after each, shape (batch, steps, n)."""
-        ctrl = np.zeros((self.state.shape[0], steps, self.model.nu))
-        wall, cpu = time.perf_counter(), time.process_time()
-        hist, _ = self.pool.rollout(self.model, self.datas, self.state, ctrl)
-        self.wall_s += time.perf_counter() - wall
-        self.cpu_s += time.process_time() - cpu
-        self.state = hist[:, -1]
-        return hist[:, :, self.qpos]
-
-    def close(self) -> None:
-        """Stop the thread pool."""
-        self.pool.close()
 
 
 class _NativeStepper:
@@ -281,13 +203,13 @@ def bench_rollout(
     numpy_path = CraneRollout(system, backend="numpy")
     threads = tuple(threads) if fast.backend == "numba" else (1,)
     q0, v0 = _initial_states(system, batch, seed)
-    model, msys = _mujoco_model(payload=True)
-    init = _mujoco_states(model, msys, q0, v0)
+    model, msys = rollout_model(payload=True, dt_s=DT_S)
+    init = full_physics_states(model, msys, q0, v0)
     for roll in (fast, numpy_path):  # warm up (the constants of this batch size, the pools)
         roll.rollout(q0, v0, dt=DT_S, steps=2, control=np.zeros(3))
     natives = {n: _NativeStepper(fast, q0, v0, n) for n in threads}
     slow = _NativeStepper(numpy_path, q0, v0) if fast.backend != "numpy" else None
-    engines = {n: _MujocoStepper(model, msys, init, n) for n in threads}
+    engines = {n: MujocoStepper(model, msys, init, n) for n in threads}
     err = dict.fromkeys(("joint", "centre", "split", "np_joint", "np_centre", "vs_np"), 0.0)
     done = 0
     try:
@@ -313,10 +235,10 @@ def bench_rollout(
 
     # The bare crane: the MuJoCo issue's 1e-8 rad over 10 s.
     bare = CraneRollout(system, payload=False, backend=fast.backend)
-    bmodel, bsys = _mujoco_model(payload=False)
+    bmodel, bsys = rollout_model(payload=False, dt_s=DT_S)
     bq0, bv0 = q0[:bare_batch, :3], v0[:bare_batch, :3]
     b_native = _NativeStepper(bare, bq0, bv0)
-    b_mj = _MujocoStepper(bmodel, bsys, _mujoco_states(bmodel, bsys, bq0, bv0), 1)
+    b_mj = MujocoStepper(bmodel, bsys, full_physics_states(bmodel, bsys, bq0, bv0), 1)
     bare_err = 0.0
     try:
         done = 0
