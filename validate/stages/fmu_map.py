@@ -14,6 +14,8 @@ import bgcrane
 from bgcrane.errors import ModelFileError
 from bgcrane.io.tomlfile import finite_number, read_toml
 
+from ..engines.fmu_description import declared_variables
+
 __all__ = ["FMU_TIMEOUT_S", "FmuMap", "JointMap", "load_map"]
 
 #: Default time limit of an imported FMU's child process [s] (``--fmu-timeout``).
@@ -175,7 +177,7 @@ def load_map(
         if (mjcf is not None or robot.get("mjcf"))
         else None
     )
-    variables = _fmu_variables(fmu_path)
+    variables = declared_variables(fmu_path)
     model = bgcrane.load(urdf_path)
     names = list(model.joint_names)
     kinds = ["prismatic" if j.type == "prismatic" else "revolute" for j in model.chain.joints]
@@ -321,20 +323,3 @@ def load_map(
         ic_effort=block("ic_effort", n),
         joint_kinds=kinds,
     )
-
-
-def _fmu_variables(fmu_path: Path) -> dict[str, tuple[str, str, str | None]]:
-    """name → (causality, type, unit or None) from the FMU's modelDescription.xml."""
-    from fmpy import read_model_description
-
-    try:
-        md = read_model_description(str(fmu_path), validate=False)
-    except Exception as exc:  # not a zip, no modelDescription.xml, bad XML
-        raise ModelFileError(fmu_path, f"not a readable FMU: {exc}") from None
-    if md.coSimulation is None:
-        raise ModelFileError(fmu_path, "no co-simulation interface (model exchange only)")
-    out = {}
-    for v in md.modelVariables:
-        unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None)
-        out[v.name] = (v.causality, v.type, unit)
-    return out

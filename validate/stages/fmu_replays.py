@@ -7,13 +7,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-import mujoco
 import numpy as np
 
-from bgcrane.errors import ModelFileError
 from bgcrane.numerics.integrators import rk4_step
 
-from ..engines.mujoco_backend import load_model
+from ..engines.mujoco_replay import replay_efforts
 from .fmu_map import FmuMap
 from .fmu_runs import SandboxRun
 
@@ -91,28 +89,8 @@ def replay_pinocchio(pm, rec: Recorded, h: float) -> np.ndarray:
 
 def replay_mujoco(mjcf: Path, joint_names, rec: Recorded, h: float, gravity: float) -> np.ndarray:
     """MuJoCo (RK4, step h, the map's gravity) from the FMU's initial state, q (N+1, n)."""
-    m = load_model(mjcf)
-    m.opt.timestep = h
-    m.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4
-    m.opt.gravity[:] = (0.0, 0.0, -gravity)
-    d = mujoco.MjData(m)
-    try:
-        qadr = [m.joint(nm).qposadr[0] for nm in joint_names]
-        dadr = [m.joint(nm).dofadr[0] for nm in joint_names]
-    except KeyError as exc:
-        raise ModelFileError(mjcf, f"no joint {exc} of the URDF") from None
-    if m.nv != len(joint_names):
-        raise ModelFileError(mjcf, f"{m.nv} degrees of freedom, the URDF has {len(joint_names)}")
-    d.qpos[qadr], d.qvel[dadr] = rec.q[0], rec.v[0]
-    mujoco.mj_forward(m, d)
     tau = _held(rec.tau_act + rec.tau_passive)
-    out = np.empty_like(rec.q)
-    out[0] = rec.q[0]
-    for k in range(len(tau)):
-        d.qfrc_applied[dadr] = tau[k]
-        mujoco.mj_step(m, d)
-        out[k + 1] = d.qpos[qadr]
-    return out
+    return replay_efforts(mjcf, joint_names, rec.q[0], rec.v[0], tau, h, gravity)
 
 
 def _cumtrapz(p: np.ndarray, h: float) -> np.ndarray:
