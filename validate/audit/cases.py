@@ -22,7 +22,8 @@ from bgcrane.io.seed_published import (
 
 from ..engines.mujoco_backend import MujocoSystem
 from ..engines.mujoco_backend import load_model as load_mjcf
-from ..engines.pinocchio_backend import PinocchioModel
+from ..engines.mujoco_terms import actuator_terms, wire_tendon
+from ..engines.pinocchio_backend import PinocchioModel, body_twists
 from .search import Case
 
 __all__ = ["SYSTEM_MODELS", "build_cases"]
@@ -117,34 +118,6 @@ class _System:
             dTv[:, k] = (pin.kinetic_energy(q, v + e) - pin.kinetic_energy(q, v - e)) / (2 * h)
         return dT, dT - dV, dTv
 
-    def pin_links(self):
-        """Per-body COM position and velocity (world), local twist at the COM and energy."""
-        import pinocchio
-
-        pm = self.pin
-        model, data = pm.model, pm.data
-        nb = model.njoints - 1
-        S = self.q.shape[0]
-        com = np.zeros((S, nb, 3))
-        vcom = np.zeros((S, nb, 3))
-        twist = np.zeros((S, nb, 6))
-        energy = np.zeros((S, nb))
-        for s in range(S):
-            pinocchio.forwardKinematics(model, data, pm.to_pin_q(self.q[s]), self.v[s])
-            for j in range(1, model.njoints):
-                oMi = data.oMi[j]
-                lever = np.array(model.inertias[j].lever)
-                vel = data.v[j]
-                w = np.array(vel.angular)
-                vl = np.array(vel.linear) + np.cross(w, lever)
-                com[s, j - 1] = np.array(oMi.act(lever))
-                vcom[s, j - 1] = np.array(oMi.rotation) @ vl
-                twist[s, j - 1, :3] = vl
-                twist[s, j - 1, 3:] = w
-                vv = np.array(vel.vector)
-                energy[s, j - 1] = 0.5 * vv @ np.array(model.inertias[j].matrix()) @ vv
-        return com, vcom, twist, energy
-
     def pin_dynamics(self):
         """Pinocchio's M, C(q, v), g, Ṁ = C + Cᵀ and the residual scale."""
         pm = self.pin
@@ -204,7 +177,7 @@ def _pendulum_cases(sys_: _System) -> dict[str, Case]:
     }
     mm, _cc, _grav, mdot, scale = sys_.pin_dynamics()
     _dT, dL, _dTv = sys_.pin_energy_gradients()
-    _com, vcom, _tw, _en = sys_.pin_links()
+    _com, vcom, _tw, _en = body_twists(sys_.pin, sys_.q, sys_.v)
     inertia_pin = np.array(sys_.pin.model.inertias[1].inertia)
     T = sys_.pin.kinetic_energy(sys_.q, sys_.v)
     src = "Pinocchio (pendulum)"
@@ -270,7 +243,7 @@ def _arm_cases(sys_: _System) -> dict[str, Case]:
     sym["Mdot_v"] = gen["Mdot_v"]
     mm, _cc, _g, mdot, scale = sys_.pin_dynamics()
     _dT, dL, _dTv = sys_.pin_energy_gradients()
-    com, vcom, _tw, _en = sys_.pin_links()
+    com, vcom, _tw, _en = body_twists(sys_.pin, sys_.q, sys_.v)
     z0 = float(chain.joints[0].origin[2, 3])
     src = "Pinocchio (arm)"
     T = sys_.pin.kinetic_energy(q, v)
@@ -422,7 +395,7 @@ def _crane_cases(sys_: _System) -> dict[str, Case]:
     # References.
     mm, cc, grav, _mdot, _scale = sys_.pin_dynamics()
     dT, _dL, dTv = sys_.pin_energy_gradients()
-    _com, _vcom, twist, energy = sys_.pin_links()
+    _com, _vcom, twist, energy = body_twists(sys_.pin, sys_.q, sys_.v)
     pin = sys_.pin
     chris_pin = np.zeros((S, 3, 3, 3))
     for k in range(3):
@@ -433,18 +406,7 @@ def _crane_cases(sys_: _System) -> dict[str, Case]:
     mdot_fd = (pin.mass_matrix(q + h * v) - pin.mass_matrix(q - h * v)) / (2 * h)
     mj = MujocoSystem.from_model(load_mjcf("crane", without_payload=True))
     ids = mj.actuator_ids(["slew_motor", "boom_cylinder_force", "jib_cylinder_force"])
-    lengths = np.zeros((S, 3))
-    moments = np.zeros((S, 3, 3))
-    qfrc = np.zeros((S, 3))
-    for s in range(S):
-        moments[s] = mj.actuator_moments(q[s])[ids].T
-        lengths[s] = mj.actuator_lengths()[ids]
-        mj.data.ctrl[:] = 0.0
-        mj.data.ctrl[ids] = force[s]
-        import mujoco
-
-        mujoco.mj_forward(mj.model, mj.data)
-        qfrc[s] = mj.data.qfrc_actuator[mj.dof_index]
+    lengths, moments, qfrc = actuator_terms(mj, ids, q, force)
     jtip = pin.frame_jacobian(q, model.tip_frame)[:, :3]
     src = "Pinocchio (crane)"
     msrc = "MuJoCo (crane)"
@@ -522,16 +484,11 @@ def _crane_cases(sys_: _System) -> dict[str, Case]:
 
 
 def _wire_cases(samples: int, rng: np.random.Generator) -> dict[str, Case]:
-    import mujoco
-
     eq = load_equipment()
     wire, payload = eq.wire, eq.payload
     mj = MujocoSystem.from_model(load_mjcf("crane"))
     m, d = mj.model, mj.data
-    tid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TENDON, "wire")
-    k_mj = float(m.tendon_stiffness[tid])
-    c_mj = float(m.tendon_damping[tid])
-    l0 = float(m.tendon_lengthspring[tid][1])
+    tid, k_mj, c_mj, l0 = wire_tendon(m)
     crane = bgcrane.load("crane")
     dz = np.zeros(samples)
     zdot = np.zeros(samples)

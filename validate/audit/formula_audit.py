@@ -13,14 +13,13 @@ import tempfile
 import time
 from pathlib import Path
 
-import mujoco
 import numpy as np
 
 from bgcrane.errors import BgcraneError, ModelFileError
 from bgcrane.io.seed_published import Formula
 from bgcrane.numerics.spatial import spatial_inertia_world
 
-from ..engines import mujoco_backend as mb
+from ..engines.mujoco_terms import joint_space_terms
 from ..engines.pinocchio_backend import PinocchioModel
 from ..engines.urdf_mujoco import derive
 from .formula_bind import _AXES, bind
@@ -62,35 +61,7 @@ def _references(ff: FormulaFile, q, qd, qdd, mjcf: str | None):
             "J": src.frame_jacobian(q, ff.tip_frame),
         }
     if mjcf is not None:
-        system = mb.MujocoSystem.from_model(mb.load_model(mjcf))
-        mm, dd = system.model, system.data
-        idx = system.dof_index[: model.dof]
-        full = np.zeros((mm.nv, mm.nv))
-        ms, gs, bs, taus = [], [], [], []
-        for k in range(len(q)):
-            x = np.zeros(system.n)
-            x[: model.dof] = q[k]
-            system.set_state(x, np.zeros(system.n))
-            mujoco.mj_forward(mm, dd)
-            mujoco.mj_fullM(mm, dd, full)
-            ms.append(full[np.ix_(idx, idx)].copy())
-            gs.append(dd.qfrc_bias[idx].copy())
-            w = np.zeros(system.n)
-            w[: model.dof] = qd[k]
-            system.set_state(x, w)
-            mujoco.mj_forward(mm, dd)
-            bs.append(dd.qfrc_bias[idx].copy())
-            dd.qacc[:] = 0.0
-            dd.qacc[idx] = acc[k]
-            mujoco.mj_inverse(mm, dd)
-            taus.append(dd.qfrc_inverse[idx].copy())
-        g_mj = np.array(gs)
-        out["mujoco"] = {
-            "M": np.array(ms),
-            "g": g_mj,
-            "Cqd": np.array(bs) - g_mj,
-            "tau": np.array(taus),
-        }
+        out["mujoco"] = joint_space_terms(mjcf, model.dof, q, qd, acc)
     return out
 
 

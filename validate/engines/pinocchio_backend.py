@@ -9,7 +9,7 @@ import pinocchio as pin
 
 from bgcrane.errors import EngineError, InputError
 
-__all__ = ["FloatingPinocchioModel", "PinocchioModel"]
+__all__ = ["FloatingPinocchioModel", "PinocchioModel", "body_twists"]
 
 
 class PinocchioModel:
@@ -242,3 +242,31 @@ class FloatingPinocchioModel:
             m = pin.crba(self.model, self.data, qp)[6:, 6:]
             out[k] = np.linalg.solve(m, tk - bias)
         return out
+
+
+def body_twists(pm: PinocchioModel, q: np.ndarray, v: np.ndarray):
+    """Per-body COM position and velocity (world), local twist at the COM and energy, at the
+    states q, v (S, n): com, vcom (S, nb, 3) [m, m/s], twist (S, nb, 6) (linear, angular) [m/s,
+    rad/s] in the body's axes, energy (S, nb) [J] (nb Pinocchio's joints but the universe)."""
+    model, data = pm.model, pm.data
+    nb = model.njoints - 1
+    S = q.shape[0]
+    com = np.zeros((S, nb, 3))
+    vcom = np.zeros((S, nb, 3))
+    twist = np.zeros((S, nb, 6))
+    energy = np.zeros((S, nb))
+    for s in range(S):
+        pin.forwardKinematics(model, data, pm.to_pin_q(q[s]), v[s])
+        for j in range(1, model.njoints):
+            oMi = data.oMi[j]
+            lever = np.array(model.inertias[j].lever)
+            vel = data.v[j]
+            w = np.array(vel.angular)
+            vl = np.array(vel.linear) + np.cross(w, lever)
+            com[s, j - 1] = np.array(oMi.act(lever))
+            vcom[s, j - 1] = np.array(oMi.rotation) @ vl
+            twist[s, j - 1, :3] = vl
+            twist[s, j - 1, 3:] = w
+            vv = np.array(vel.vector)
+            energy[s, j - 1] = 0.5 * vv @ np.array(model.inertias[j].matrix()) @ vv
+    return com, vcom, twist, energy
