@@ -295,8 +295,8 @@ def _preload() -> None:
 
     matplotlib.use("Agg", force=True)
     import matplotlib.pyplot
-    import mujoco  # noqa: F401
-    import pinocchio  # noqa: F401
+
+    from .engines import mujoco_backend, pinocchio_backend  # noqa: F401 (they import both)
 
 
 #: The jobs that read the hydraulic lift's run (bgcrane.scenarios.hydraulic_lift_run).
