@@ -1,6 +1,7 @@
 """The engines' side of the FMU check: the FMU's recorded columns in the robot's coordinates,
-Pinocchio (ABA, RK4) and MuJoCo (RK4) replaying its joint efforts open loop from its initial
-state, and the robot file's energy at the FMU's states against the work of those efforts."""
+Pinocchio (ABA, RK4) and MuJoCo (RK4, stepped by :mod:`validate.engines.mujoco_replay`)
+replaying its joint efforts open loop from its initial state, and the robot file's energy at
+the FMU's states against the work of those efforts."""
 
 from __future__ import annotations
 
