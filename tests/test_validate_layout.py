@@ -7,7 +7,9 @@ and engines/mujoco_backend ↔ engines/probes (``check_cables``).
 
 The graph and the cycle finder are ``tests/test_layout.py``'s; this file adds the edges of
 ``from package import module`` (which ``_imports`` records as the package only), and shows on
-a planted import that the check fails."""
+a planted import that the check fails. It also checks that ``validate/engines/`` holds the only
+modules of the harness that import an engine or a co-simulation tool (mujoco, pinocchio, fmpy,
+libcosimpy), at any level, again with planted imports in a copy."""
 
 from __future__ import annotations
 
@@ -115,3 +117,57 @@ def test_a_planted_upward_import_in_a_copy_fails(tmp_path, monkeypatch):
     )
     (cycle,) = layout._cycles(validate_graph())
     assert {"validate.engines.probes", "validate.runner"} <= set(cycle)
+
+
+#: The engines and co-simulation tools only ``validate/engines/`` imports.
+ENGINES = ("mujoco", "pinocchio", "fmpy", "libcosimpy")
+
+
+def engine_imports() -> list[str]:
+    """Each import of an engine by a module of ``validate/`` outside ``validate/engines/``, at
+    any level (top, function, class; ``layout._imports`` walks the whole tree), as
+    ``file:line imports name``."""
+    bad = []
+    root = layout.ROOT / "validate"
+    for path in sorted(root.rglob("*.py")):
+        if path.relative_to(root).parts[0] == "engines":
+            continue
+        for name, line in layout._imports(path):
+            if name.split(".")[0] in ENGINES:
+                bad.append(f"{path.relative_to(layout.ROOT)}:{line} imports {name}")
+    return bad
+
+
+def test_only_the_engines_import_an_engine():
+    """``validate/engines/`` holds the only modules that import an engine (its docstring,
+    ARCHITECTURE.md): a stage, the audit, the report or the runner asks an engines function."""
+    assert engine_imports() == []
+
+
+def test_a_planted_engine_import_in_a_copy_fails(tmp_path, monkeypatch):
+    """In a copy of ``validate/``, an engine imported by a stage at the top, inside a function
+    or in a class body is each caught; the same import in an engines module is not."""
+    shutil.copytree(
+        layout.ROOT / "validate", tmp_path / "validate", ignore=shutil.ignore_patterns("*.pyc")
+    )
+    monkeypatch.setattr(layout, "ROOT", tmp_path)
+    assert engine_imports() == []
+    stage = tmp_path / "validate" / "stages" / "geometry.py"
+    text = stage.read_text(encoding="utf-8")
+    for planted, name in (
+        ("import mujoco\n", "mujoco"),
+        ("def _planted():\n    import pinocchio as pin\n\n    return pin\n", "pinocchio"),
+        ("class _Planted:\n    from fmpy.fmi2 import FMU2Slave\n", "fmpy.fmi2"),
+        ("def _planted():\n    from libcosimpy.CosimExecution import CosimExecution\n",
+         "libcosimpy.CosimExecution"),
+    ):  # fmt: skip
+        stage.write_text(text + "\n\n" + planted, encoding="utf-8")
+        (found,) = engine_imports()
+        assert found.startswith("validate/stages/geometry.py:") and found.endswith(name)
+    stage.write_text(text, encoding="utf-8")
+    probes = tmp_path / "validate" / "engines" / "probes.py"
+    probes.write_text(
+        probes.read_text(encoding="utf-8") + "\n\ndef _planted():\n    import fmpy\n",
+        encoding="utf-8",
+    )
+    assert engine_imports() == []
