@@ -1,6 +1,6 @@
-"""The native rollouts of the shipped scenarios on the compiled kernels (bgcrane.crane.rollout.
-integrate_compiled: CraneRollout with the feedback controller traced into the kernel, the
-chains on ModelKernels) follow the Python integrator they stand in for
+"""The native rollouts of the shipped scenarios on the compiled kernels
+(bgcrane.crane.compiled_runs.integrate_compiled: CraneRollout with the feedback controller
+traced into the kernel, the chains on ModelKernels) follow the Python integrator they stand in for
 (bgcrane.numerics.integrators.integrate on the scenario's system), and MuJoCo's compiled controller
 is the scenario's controller.
 
@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 from bgcrane.control.lift import HoldController, TimeFunction
+from bgcrane.crane import compiled_runs, traced_control
 from bgcrane.crane import rollout as fast
 from bgcrane.errors import InputError, NumericalError
 from bgcrane.numerics.integrators import integrate
@@ -68,7 +69,7 @@ def _both(s, *, law: str = "smooth_cable", dt: float = 1e-3):
     system = s.native_system(wire_semantics=law)
     q0, v0 = np.array(s.q0), np.array(s.v0)
     kw = {"dt": dt, "duration_s": s.duration_s, "controller": s.controller}
-    return fast.integrate_compiled(system, q0, v0, **kw), integrate(system, q0, v0, **kw)
+    return compiled_runs.integrate_compiled(system, q0, v0, **kw), integrate(system, q0, v0, **kw)
 
 
 def _rel(a, b) -> float:
@@ -125,7 +126,7 @@ def test_run_native_takes_the_compiled_path_where_it_has_one():
     (``backend="python"``, and Euler, which no kernel has)."""
     for name, backend in COMPILED.items():
         s = dataclasses.replace(get_scenario(name), duration_s=0.05)
-        assert fast.compiled_backend(s.native_system(), s.controller) == backend
+        assert compiled_runs.compiled_backend(s.native_system(), s.controller) == backend
     s = dataclasses.replace(get_scenario("pendulum_torque"), duration_s=0.2)
     assert scenario_runs.run_native(s)["backend"] == "c"
     assert scenario_runs.run_native(s, backend="python")["backend"] == "python"
@@ -139,12 +140,12 @@ def test_systems_without_a_kernel_keep_the_python_path():
     and Euler have no compiled path; integrate_compiled says so."""
     lift = get_scenario("crane_lift")
     system = lift.native_system()
-    assert fast.compiled_backend(system, lambda t, q, v: np.zeros(3)) is None
-    assert fast.compiled_backend(system, lift.controller, "euler") is None
+    assert compiled_runs.compiled_backend(system, lambda t, q, v: np.zeros(3)) is None
+    assert compiled_runs.compiled_backend(system, lift.controller, "euler") is None
     vessel = get_scenario("vessel_regular")
-    assert fast.compiled_backend(vessel.native_system(), vessel.controller) is None
+    assert compiled_runs.compiled_backend(vessel.native_system(), vessel.controller) is None
     with pytest.raises(InputError, match="system"):
-        fast.integrate_compiled(
+        compiled_runs.integrate_compiled(
             vessel.native_system(), vessel.q0, vessel.v0, dt=1e-3, duration_s=0.01
         )
     with pytest.raises(InputError, match="controller"):
@@ -210,7 +211,7 @@ def test_compiled_controller_is_the_controller():
     HoldController at random states, on the sampled grid and off it."""
     rng = np.random.default_rng(3)
     for c in (get_scenario("crane_lift").controller, HoldController()):
-        compiled = fast.CompiledController(c, dt=1e-3, steps=16000)
+        compiled = traced_control.CompiledController(c, dt=1e-3, steps=16000)
         for k in rng.integers(0, 16000, 25):
             for t in (float(np.float64(k) * 1e-3), float(k) * 1e-3 + 3.7e-4):
                 q = np.concatenate([rng.uniform(-1.0, 1.0, 3), rng.normal(size=3)])
@@ -220,7 +221,7 @@ def test_compiled_controller_is_the_controller():
                     np.abs(ref)
                 )
     with pytest.raises(InputError, match="controller"):
-        fast.CompiledController(lambda t, q, v: np.zeros(3), dt=1e-3, steps=10)
+        traced_control.CompiledController(lambda t, q, v: np.zeros(3), dt=1e-3, steps=10)
 
 
 def test_mujoco_with_the_compiled_controller_is_unchanged():
@@ -250,7 +251,7 @@ def test_a_compiled_run_that_goes_bad_raises_as_integrate(name):
     q0, v0 = np.array(s.q0), np.array(s.v0)
     kw = {"dt": 1e-3, "duration_s": 0.1, "controller": _nan_from(0.05, system.nu)}
     with pytest.raises(NumericalError, match="non-finite input") as mine:
-        fast.integrate_compiled(system, q0, v0, **kw)
+        compiled_runs.integrate_compiled(system, q0, v0, **kw)
     with pytest.raises(NumericalError, match="non-finite input") as ref:
         integrate(system, q0, v0, **kw)
     assert mine.value.time_s == ref.value.time_s == pytest.approx(0.05)
@@ -270,9 +271,9 @@ def test_a_diverging_compiled_lift_raises_as_integrate():
 def test_reference_rows_sample_the_reference():
     """The sampled reference is the controller's at t_k = k dt, computed once and shared."""
     c = get_scenario("crane_lift").controller
-    rows = fast.reference_rows(c, 1e-3, 16000)
+    rows = traced_control.reference_rows(c, 1e-3, 16000)
     assert rows.shape == (16000, 9) and not rows.flags.writeable
-    assert fast.reference_rows(c, 1e-3, 16000) is rows
+    assert traced_control.reference_rows(c, 1e-3, 16000) is rows
     for k in (0, 1000, 5501, 15999):
         t = (np.arange(16000) * 1e-3)[k]
         np.testing.assert_array_equal(rows[k], np.concatenate(c.reference(float(t))))

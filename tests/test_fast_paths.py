@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import bgcrane
+from bgcrane.crane import batch_rhs, static_terms
 from bgcrane.crane import rollout as fast
 from bgcrane.crane.system import CraneSystem
 from bgcrane.errors import InputError, NumericalError
@@ -101,7 +102,7 @@ def test_half_angle_cos_sin_equal_numpy():
             [np.nextafter(np.pi, 4.0), 1e-300, -1e-12],
         ]
     )
-    c, s = fast._cos_sin(theta, 0.5, 1.0)
+    c, s = batch_rhs._cos_sin(theta, 0.5, 1.0)
     # Both are rounded results of exact values in [-1, 1]: a few ulps of 1 is 3e-16.
     assert np.max(np.abs(c - np.cos(theta))) <= 3e-16
     assert np.max(np.abs(s - np.sin(theta))) <= 3e-16
@@ -116,7 +117,7 @@ def test_static_terms_equal_closed_form(params):
     v = rng.uniform(-2.0, 2.0, (5000, 3))
     ref = cf.crane_dynamics(params, q, v)
     for chunk in (None, 777):
-        got = fast.crane_static_terms(params, q, v, chunk=chunk)
+        got = static_terms.crane_static_terms(params, q, v, chunk=chunk)
         assert got.M.shape == (5000, 3, 3) and got.Cv.shape == got.g.shape == (5000, 3)
         assert _rel(got.M, ref.M) <= TOL["closed_form_rel"]
         assert _rel(got.Cv, np.einsum("bij,bj->bi", ref.C, v)) <= TOL["closed_form_rel"]
@@ -132,7 +133,7 @@ def test_static_terms_equal_generic_model(crane, params):
     rng = np.random.default_rng(3)
     q = rng.uniform(-np.pi, np.pi, (300, 3))
     v = rng.uniform(-2.0, 2.0, (300, 3))
-    got = fast.crane_static_terms(params, q, v)
+    got = static_terms.crane_static_terms(params, q, v)
     assert _rel(got.M, crane.mass_matrix(q)) <= TOL["generic_rel"]
     cv = np.einsum("bij,bj->bi", crane.coriolis_matrix(q, v), v)
     assert _rel(got.Cv, cv) <= TOL["generic_rel"]
@@ -145,17 +146,17 @@ def test_static_terms_single_state_and_bad_input(params):
     rng = np.random.default_rng(4)
     q = rng.uniform(-np.pi, np.pi, (5, 3))
     v = rng.uniform(-1.0, 1.0, (5, 3))
-    batch = fast.crane_static_terms(params, q, v)
-    one = fast.crane_static_terms(params, q[2], v[2])
+    batch = static_terms.crane_static_terms(params, q, v)
+    one = static_terms.crane_static_terms(params, q[2], v[2])
     assert one.M.shape == (1, 3, 3)
     np.testing.assert_array_equal(one.M[0], batch.M[2])
     np.testing.assert_array_equal(one.Cv[0], batch.Cv[2])
     with pytest.raises(InputError, match="q"):
-        fast.crane_static_terms(params, np.zeros((4, 2)), np.zeros((4, 2)))
+        static_terms.crane_static_terms(params, np.zeros((4, 2)), np.zeros((4, 2)))
     with pytest.raises(InputError, match="v"):
-        fast.crane_static_terms(params, np.zeros((4, 3)), np.zeros((5, 3)))
+        static_terms.crane_static_terms(params, np.zeros((4, 3)), np.zeros((5, 3)))
     with pytest.raises(InputError, match="chunk"):
-        fast.crane_static_terms(params, q, v, chunk=0)
+        static_terms.crane_static_terms(params, q, v, chunk=0)
 
 
 # ---------------------------------------------------------------------------- right-hand side

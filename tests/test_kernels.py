@@ -134,7 +134,7 @@ def test_static_terms_in_one_pass_and_the_crane_fast_path(models, backend):
     from the Newton-Euler source) to 1e-13 relative, and so does bgcrane.crane.rollout's
     crane_static_terms, which runs these kernels for the chain of the crane's parameters
     (closed_form.crane_chain)."""
-    from bgcrane.crane import rollout as fast
+    from bgcrane.crane import static_terms as fast
     from bgcrane.rigid import closed_form
 
     for label in ("panda (tree: fingers)", "crane"):

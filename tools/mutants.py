@@ -191,7 +191,7 @@ MUTANTS = (
     ),
     Mutant(
         "vessel_kernel_midpoint_time",
-        "bgcrane/offshore/vessel_rollout.py",
+        "bgcrane/offshore/vessel_loop.py",
         "base(t + half, tab)",
         "base(t, tab)",
         ("tests/test_fast_vessel.py", "-k", "kernel_follows and numba"),
@@ -417,7 +417,7 @@ MUTANTS = (
     ),
     Mutant(
         "tension_sigma_sum",
-        "bgcrane/offshore/vessel_rollout.py",
+        "bgcrane/offshore/vessel_loop.py",
         '"d_sq += d_t * d_t",',
         '"d_sq += d_t * abs(d_t)",',
         ("tests/test_sweep.py", "-k", "reduces_to_what"),
@@ -433,7 +433,7 @@ MUTANTS = (
     ),
     Mutant(
         "stats_count_the_start_up",
-        "bgcrane/offshore/vessel_rollout.py",
+        "bgcrane/offshore/vessel_loop.py",
         'lines += ["        if k >= k_from:",',
         'lines += ["        if k >= 0:",',
         ("tests/test_sweep.py", "-k", "reduces_to_what"),

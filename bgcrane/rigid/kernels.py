@@ -27,7 +27,7 @@ The functions (each over a batch, the last axis n = the model's dof):
 * ``inverse_dynamics(q, v, a)`` τ = M a + C q̇ + g (batch, n);
 * ``forward_dynamics(q, v, tau)`` q̈ = M⁻¹ (τ − C q̇ − g) (batch, n);
 * ``static_terms(q, v)`` (M, C q̇, g) in one pass (the joint frames and their sines shared),
-  as :func:`bgcrane.crane.rollout.crane_static_terms` gives them for the crane;
+  as :func:`bgcrane.crane.static_terms.crane_static_terms` gives them for the crane;
 * ``coriolis_matrix(q, v)`` C(q, q̇) (batch, n, n): Christoffel's on a fixed base,
   Echeandia and Wensing's on a free flyer (:func:`bgcrane.rigid.newton_euler.coriolis_matrix`,
   O(n²) in link frames: the composite inertia, its rate and the subtree's momentum carried

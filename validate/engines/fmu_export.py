@@ -37,7 +37,8 @@ from xml.sax.saxutils import escape
 
 import numpy as np
 
-from bgcrane.crane.rollout import CraneRollout, _cos_sin
+from bgcrane.crane.batch_rhs import _cos_sin
+from bgcrane.crane.rollout import CraneRollout
 from bgcrane.crane.system import CraneSystem
 from bgcrane.errors import InputError, ReportError
 from bgcrane.numerics import codegen

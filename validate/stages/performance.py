@@ -1,9 +1,9 @@
 """The report's performance section: bgcrane's fast paths against Pinocchio and MuJoCo,
 measured side by side in this one process at small sizes.
 
-1. static terms: :func:`bgcrane.crane.rollout.crane_static_terms` (M, C q̇, g: the generated kernels
-   of the crane's chain) over a batch of crane configurations against Pinocchio's Python
-   per-call loop over the same configurations (:func:`bench_static`);
+1. static terms: :func:`bgcrane.crane.static_terms.crane_static_terms` (M, C q̇, g: the
+   generated kernels of the crane's chain) over a batch of crane configurations against
+   Pinocchio's Python per-call loop over the same configurations (:func:`bench_static`);
 2. rollouts: :class:`bgcrane.crane.rollout.CraneRollout` (RK4, crane with wire and payload) against
    ``mujoco.rollout`` with the same thread count, dt, model and initial states, with the
    trajectories compared (:func:`bench_rollout`).
@@ -22,8 +22,8 @@ import time
 import numpy as np
 
 import bgcrane
-from bgcrane.crane import rollout as fast
 from bgcrane.crane.rollout import CraneRollout
+from bgcrane.crane.static_terms import crane_static_terms
 from bgcrane.crane.system import CraneSystem
 from bgcrane.rigid import closed_form as cf
 from validate.engines.mujoco_backend import MujocoSystem, load_model
@@ -119,7 +119,7 @@ def bench_static(*, batch: int = 100_000, repeats: int = 3, seed: int = 0) -> di
         return m_out, n_out - g_out, g_out
 
     def native():
-        return fast.crane_static_terms(params, q, v)
+        return crane_static_terms(params, q, v)
 
     def closed_form():
         return cf.crane_dynamics(params, q, v)
@@ -400,7 +400,7 @@ def performance_stage(run, model, opts, fig_dir) -> None:
     )
     rows = [
         [
-            "M, C q̇, g of the crane (bgcrane.crane.rollout.crane_static_terms), "
+            "M, C q̇, g of the crane (bgcrane.crane.static_terms.crane_static_terms), "
             f"{st['batch']} configurations",
             f"{st['native_ns_per_config']:.0f} ns/config",
             f"Pinocchio per-call loop {pin_ns:.0f} ns/config",

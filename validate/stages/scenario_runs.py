@@ -6,13 +6,9 @@ import numpy as np
 from scipy.integrate import cumulative_simpson
 
 from bgcrane.control.lift import LiftController
-from bgcrane.crane.rollout import (
-    BACKENDS,
-    CompiledController,
-    compiled_backend,
-    integrate_compiled,
-    is_time_function,
-)
+from bgcrane.crane.compiled_runs import compiled_backend, integrate_compiled, is_time_function
+from bgcrane.crane.rollout import BACKENDS
+from bgcrane.crane.traced_control import CompiledController
 from bgcrane.errors import InputError
 from bgcrane.numerics.codegen import resolve_backend
 from bgcrane.numerics.integrators import integrate, solve_reference
@@ -119,7 +115,7 @@ def run_native(
     so that the run compares like with like.
 
     ``backend``: ``"auto"`` runs RK4 on the compiled kernels where they exist
-    (:func:`bgcrane.crane.rollout.integrate_compiled`: the crane with its wire and payload on
+    (:func:`bgcrane.crane.compiled_runs.integrate_compiled`: the crane with its wire and payload on
     :class:`bgcrane.crane.rollout.CraneRollout`, its feedback controller traced into the kernel, and
     the chains on :meth:`bgcrane.rigid.kernels.ModelKernels.rollout`), else (Euler, no numba or C
     compiler, another controller) the Python integrator; ``"python"`` always
@@ -167,9 +163,10 @@ def integrate_native(
     backend: str = "auto",
 ) -> dict:
     """One native run of ``system`` from (q0, v0), shapes (n,): with ``backend`` ``"auto"``
-    on the compiled kernels where they exist (:func:`bgcrane.crane.rollout.compiled_backend`), else,
-    or with ``"python"``, on :func:`bgcrane.numerics.integrators.integrate`; ``backend`` in the
-    result says which ran (``"numba"``, ``"c"`` or ``"python"``)."""
+    on the compiled kernels where they exist
+    (:func:`bgcrane.crane.compiled_runs.compiled_backend`), else, or with ``"python"``, on
+    :func:`bgcrane.numerics.integrators.integrate`; ``backend`` in the result says which ran
+    (``"numba"``, ``"c"`` or ``"python"``)."""
 
     if backend == "auto" and compiled_backend(system, controller, method) is not None:
         return integrate_compiled(
@@ -215,8 +212,9 @@ def run_reference(
 def mujoco_controller(s: Scenario, dt: float, steps: int, *, backend: str = "auto"):
     """The controller MuJoCo's stepping loop calls, u = controller(t, q, v): the scenario's,
     or with ``backend`` ``"auto"`` the same function faster where bgcrane has it compiled: a
-    LiftController's traced effort (:class:`bgcrane.crane.rollout.CompiledController`, numba), or a
-    pure function of time sampled once on the run's grid t_k = k dt (:class:`_Sampled`)."""
+    LiftController's traced effort (:class:`bgcrane.crane.traced_control.CompiledController`,
+    numba), or a pure function of time sampled once on the run's grid t_k = k dt
+    (:class:`_Sampled`)."""
     c = s.controller
     if backend == "python" or c is None:
         return c
