@@ -43,16 +43,18 @@ def _vessel_child(duration_s: float, seed: int) -> dict[str, object]:
     q0, v0 = np.array(s.q0, float), np.array(s.v0, float)
     roll = VesselRollout(system, controller=HoldController())
     compile_s = roll.compile_seconds
-    roll.run(q0, v0, dt=1e-3, duration_s=0.01)  # compile (or load from the kernel cache)
+    roll.run(q0, v0, dt_s=1e-3, duration_s=0.01)  # compile (or load from the kernel cache)
     compile_s = roll.compile_seconds - compile_s
     start = time.perf_counter()
-    out = roll.run(q0, v0, dt=1e-3, duration_s=duration_s, stride=1000)
+    out = roll.run(q0, v0, dt_s=1e-3, duration_s=duration_s, stride=1000)
     total = time.perf_counter() - start
     # The compiled path against the reference path on the same tabulated motion, 1 s.
     table = MotionTable(s.vessel, 2.0)
     system.vessel = table
-    ref = integrate(system, q0, v0, dt=1e-3, duration_s=1.0, controller=s.controller)
-    check = VesselRollout(system, controller=HoldController()).run(q0, v0, dt=1e-3, duration_s=1.0)
+    ref = integrate(system, q0, v0, dt_s=1e-3, duration_s=1.0, controller=s.controller)
+    check = VesselRollout(system, controller=HoldController()).run(
+        q0, v0, dt_s=1e-3, duration_s=1.0
+    )
     return {
         "duration_s": duration_s,
         "steps": out["steps"],
@@ -222,7 +224,7 @@ def bench_fmu(*, seconds: float = 20.0) -> dict[str, object]:
     roll = CraneRollout(system)
     roll.compile(control=True)
     start = time.perf_counter()
-    out = roll.rollout(q0, v0, dt=1e-3, steps=steps, control=u, record=False, threads=1)
+    out = roll.rollout(q0, v0, dt_s=1e-3, duration_s=steps * 1e-3, u=u, record=False, threads=1)
     native_s = time.perf_counter() - start
     # The kernel the FMU's C is traced from (the crane on a vessel, here at rest; no efforts:
     # the per-step cost is the same).
@@ -230,9 +232,9 @@ def bench_fmu(*, seconds: float = 20.0) -> dict[str, object]:
     from validate.engines.fmu_export import fmu_system
 
     vessel = VesselRollout(fmu_system(), controller=None)
-    vessel.run(q0, v0, dt=1e-3, duration_s=0.01)  # compile
+    vessel.run(q0, v0, dt_s=1e-3, duration_s=0.01)  # compile
     start = time.perf_counter()
-    vessel.run(q0, v0, dt=1e-3, duration_s=steps * 1e-3, stride=steps)
+    vessel.run(q0, v0, dt_s=1e-3, duration_s=steps * 1e-3, stride=steps)
     vessel_s = time.perf_counter() - start
     return {
         "steps": steps,

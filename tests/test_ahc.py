@@ -53,8 +53,8 @@ def test_the_compiled_loop_is_the_reference_loop(on):
     its acceleration limit in the start-up transient: limits included)."""
     case = ahc_case(duration_s=2.0)
     c = case.controller(on)
-    ref = integrate(case.system, case.q0, case.v0, dt=DT, duration_s=2.0, controller=c)
-    out = VesselRollout(case.system, controller=c).run(case.q0, case.v0, dt=DT, duration_s=2.0)
+    ref = integrate(case.system, case.q0, case.v0, dt_s=DT, duration_s=2.0, controller=c)
+    out = VesselRollout(case.system, controller=c).run(case.q0, case.v0, dt_s=DT, duration_s=2.0)
     assert np.max(np.abs(out["q"] - ref["q"])) < ROLLOUT_BOUND
     assert np.max(np.abs(out["v"] - ref["v"])) < ROLLOUT_BOUND
     st = out["statistics"]
@@ -110,7 +110,7 @@ def test_pure_heave_is_compensated():
     z = {}
     for on in (False, True):
         out = VesselRollout(system, controller=_controller(system, q0, on=on)).run(
-            q0, v0, dt=DT, duration_s=dur, stride=10
+            q0, v0, dt_s=DT, duration_s=dur, stride=10
         )
         z[on] = out["q"][out["t"] > 2.0 * period, 5]
     assert heave_reduction(z[False], z[True]) > 0.99
@@ -147,8 +147,8 @@ def test_the_closed_loop_follows_the_linear_model():
     for omega, bound in ((0.5, 2e-3), (0.8, 3e-3), (1.2, 1e-2)):
         system, q0, v0, period = _heave_case(omega)
         c = _controller(system, q0, accel_feedforward=False, gain_speed_1_s=3.0)
-        dur = 20.0 * period
-        out = VesselRollout(system, controller=c).run(q0, v0, dt=DT, duration_s=dur, stride=10)
+        dur = round(20.0 * period / DT) * DT  # a whole number of steps
+        out = VesselRollout(system, controller=c).run(q0, v0, dt_s=DT, duration_s=dur, stride=10)
         t, keep = out["t"], out["t"] > dur / 2.0
         tip = np.array(
             [
@@ -167,12 +167,12 @@ def test_a_saturating_winch_is_reported():
     """A winch too slow for the deck (0.3 m/s against a 0.8 m/s heave): the statistics say how
     often the drive limited its command, and the compensation falls short."""
     system, q0, v0, period = _heave_case(0.8, winch=Winch(max_speed_m_s=0.3))
-    dur = 6.0 * period
+    dur = round(6.0 * period / DT) * DT  # a whole number of steps
     z = {}
     stats = None
     for on in (False, True):
         out = VesselRollout(system, controller=_controller(system, q0, on=on)).run(
-            q0, v0, dt=DT, duration_s=dur, stride=10
+            q0, v0, dt_s=DT, duration_s=dur, stride=10
         )
         z[on] = out["q"][out["t"] > period, 5]
         stats = out["statistics"]
@@ -190,10 +190,10 @@ def test_an_unstable_gain_is_a_numerical_fault_with_its_time():
     c = _controller(system, q0, gain_speed_1_s=2500.0)
     # the oscillating payout leaves the drum's range or the state diverges: either is said
     with pytest.raises(NumericalError, match=r"diverges|drum") as info:
-        VesselRollout(system, controller=c).run(q0, v0, dt=DT, duration_s=5.0)
+        VesselRollout(system, controller=c).run(q0, v0, dt_s=DT, duration_s=5.0)
     assert 0.0 < info.value.time_s < 5.0
     with pytest.raises(NumericalError) as ref:
-        integrate(system, q0, v0, dt=DT, duration_s=5.0, controller=c)
+        integrate(system, q0, v0, dt_s=DT, duration_s=5.0, controller=c)
     assert 0.0 < ref.value.time_s < 5.0
 
 

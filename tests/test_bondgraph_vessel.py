@@ -344,7 +344,7 @@ def _rollout(name, m, motion, dt):
     v0 = rng.uniform(-1.0, 1.0, m.dof)
     tau = 0.3 * m.gravity_torque(q0) if sysg.nu else np.zeros(0)
     ctrl = (lambda t, q, v: tau) if sysg.nu else None
-    run = integrate(sysg, q0, v0, dt=dt, duration_s=0.5, method="rk4", controller=ctrl)
+    run = integrate(sysg, q0, v0, dt_s=dt, duration_s=0.5, method="rk4", controller=ctrl)
     return g, sysg, tau, ctrl, q0, v0, run
 
 
@@ -378,7 +378,7 @@ def test_rollout_and_energy_budget_on_the_vessel(models, motion, name):
         _ReferenceSystem(m, motion, _damping(name), sysg.nu),
         q0,
         v0,
-        dt=5e-3,
+        dt_s=5e-3,
         duration_s=0.5,
         controller=ctrl,
     )

@@ -68,7 +68,7 @@ def _both(s, *, law: str = "smooth_cable", dt: float = 1e-3):
     """(compiled run, Python run) of a scenario on the same system."""
     system = s.native_system(wire_semantics=law)
     q0, v0 = np.array(s.q0), np.array(s.v0)
-    kw = {"dt": dt, "duration_s": s.duration_s, "controller": s.controller}
+    kw = {"dt_s": dt, "duration_s": s.duration_s, "controller": s.controller}
     return compiled_runs.integrate_compiled(system, q0, v0, **kw), integrate(system, q0, v0, **kw)
 
 
@@ -146,7 +146,7 @@ def test_systems_without_a_kernel_keep_the_python_path():
     assert compiled_runs.compiled_backend(vessel.native_system(), vessel.controller) is None
     with pytest.raises(InputError, match="system"):
         compiled_runs.integrate_compiled(
-            vessel.native_system(), vessel.q0, vessel.v0, dt=1e-3, duration_s=0.01
+            vessel.native_system(), vessel.q0, vessel.v0, dt_s=1e-3, duration_s=0.01
         )
     with pytest.raises(InputError, match="controller"):
         fast.CraneRollout(system, controller=lambda t, q, v: np.zeros(3))
@@ -165,27 +165,29 @@ def test_feedback_loop_steps_as_the_open_loop_kernel():
     q0[1, 5] += 0.3
     v0[2, :3] = [0.05, -0.02, 0.04]
     steps = 2000
-    out = roll.rollout(q0, v0, dt=1e-3, steps=steps, threads=2)
+    out = roll.rollout(q0, v0, dt_s=1e-3, duration_s=steps * 1e-3, threads=2)
     assert out["u"].shape == (3, steps, 3)
     plain = fast.CraneRollout(system, backend="numba")
-    again = plain.rollout(q0, v0, dt=1e-3, steps=steps, control=out["u"])
+    again = plain.rollout(q0, v0, dt_s=1e-3, duration_s=steps * 1e-3, u=out["u"])
     np.testing.assert_array_equal(again["q"], out["q"])
     np.testing.assert_array_equal(again["v"], out["v"])
     for i in range(3):
-        alone = roll.rollout(q0[i], v0[i], dt=1e-3, steps=steps)
+        alone = roll.rollout(q0[i], v0[i], dt_s=1e-3, duration_s=steps * 1e-3)
         np.testing.assert_array_equal(alone["q"][0], out["q"][i])
     hold = fast.CraneRollout(system, backend="numba", controller=HoldController())
-    held = hold.rollout(q0, v0, dt=1e-3, steps=200, reference=hold.reference_rows(1e-3, 1)[0])
-    sampled = hold.rollout(q0, v0, dt=1e-3, steps=200)
+    held = hold.rollout(
+        q0, v0, dt_s=1e-3, duration_s=0.2, reference=hold.reference_rows(1e-3, 1)[0]
+    )
+    sampled = hold.rollout(q0, v0, dt_s=1e-3, duration_s=0.2)
     np.testing.assert_array_equal(held["q"], sampled["q"])
-    last = roll.rollout(q0, v0, dt=1e-3, steps=200, record=False)
+    last = roll.rollout(q0, v0, dt_s=1e-3, duration_s=0.2, record=False)
     np.testing.assert_array_equal(last["q"], out["q"][:, 200])
-    with pytest.raises(InputError, match="control"):
-        roll.rollout(q0, v0, dt=1e-3, steps=20, control=np.zeros(3))
+    with pytest.raises(InputError, match=r"^u: "):
+        roll.rollout(q0, v0, dt_s=1e-3, duration_s=0.02, u=np.zeros(3))
     with pytest.raises(InputError, match="reference"):
-        roll.rollout(q0, v0, dt=1e-3, steps=20, reference=np.zeros((19, 9)))
+        roll.rollout(q0, v0, dt_s=1e-3, duration_s=0.02, reference=np.zeros((19, 9)))
     with pytest.raises(InputError, match="reference"):
-        plain.rollout(q0, v0, dt=1e-3, steps=20, reference=np.zeros(9))
+        plain.rollout(q0, v0, dt_s=1e-3, duration_s=0.02, reference=np.zeros(9))
 
 
 def test_numpy_backend_feedback_follows_integrate():
@@ -197,9 +199,9 @@ def test_numpy_backend_feedback_follows_integrate():
     q0 = np.array([s.q0, s.q0])
     v0 = np.array([s.v0, s.v0])
     q0[1, 1] += 0.05
-    out = roll.rollout(q0, v0, dt=1e-3, steps=200)
+    out = roll.rollout(q0, v0, dt_s=1e-3, duration_s=0.2)
     for i in range(2):
-        ref = integrate(system, q0[i], v0[i], dt=1e-3, duration_s=0.2, controller=s.controller)
+        ref = integrate(system, q0[i], v0[i], dt_s=1e-3, duration_s=0.2, controller=s.controller)
         scale = np.max(np.abs(ref["q"])) + np.max(np.abs(ref["v"]))
         assert np.max(np.abs(out["q"][i] - ref["q"])) <= TOL["numpy_rel"] * scale
         assert np.max(np.abs(out["v"][i] - ref["v"])) <= TOL["numpy_rel"] * scale
@@ -211,7 +213,7 @@ def test_compiled_controller_is_the_controller():
     HoldController at random states, on the sampled grid and off it."""
     rng = np.random.default_rng(3)
     for c in (get_scenario("crane_lift").controller, HoldController()):
-        compiled = traced_control.CompiledController(c, dt=1e-3, steps=16000)
+        compiled = traced_control.CompiledController(c, dt_s=1e-3, duration_s=16.0)
         for k in rng.integers(0, 16000, 25):
             for t in (float(np.float64(k) * 1e-3), float(k) * 1e-3 + 3.7e-4):
                 q = np.concatenate([rng.uniform(-1.0, 1.0, 3), rng.normal(size=3)])
@@ -221,7 +223,7 @@ def test_compiled_controller_is_the_controller():
                     np.abs(ref)
                 )
     with pytest.raises(InputError, match="controller"):
-        traced_control.CompiledController(lambda t, q, v: np.zeros(3), dt=1e-3, steps=10)
+        traced_control.CompiledController(lambda t, q, v: np.zeros(3), dt_s=1e-3, duration_s=0.01)
 
 
 def test_mujoco_with_the_compiled_controller_is_unchanged():
@@ -249,7 +251,7 @@ def test_a_compiled_run_that_goes_bad_raises_as_integrate(name):
     s = get_scenario(name)
     system = s.native_system(wire_semantics="physical")
     q0, v0 = np.array(s.q0), np.array(s.v0)
-    kw = {"dt": 1e-3, "duration_s": 0.1, "controller": _nan_from(0.05, system.nu)}
+    kw = {"dt_s": 1e-3, "duration_s": 0.1, "controller": _nan_from(0.05, system.nu)}
     with pytest.raises(NumericalError, match="non-finite input") as mine:
         compiled_runs.integrate_compiled(system, q0, v0, **kw)
     with pytest.raises(NumericalError, match="non-finite input") as ref:

@@ -94,7 +94,7 @@ def test_a_damping_mismatch_is_named_as_damping():
     d = np.asarray(s.damping_n_m_s)
     native_system = ChainSystem(s.native_system().model, damping_n_m_s=2.0 * d)
     native = integrate(
-        native_system, np.array(s.q0), np.array(s.v0), dt=1e-3, duration_s=s.duration_s
+        native_system, np.array(s.q0), np.array(s.v0), dt_s=1e-3, duration_s=s.duration_s
     )
     engine = scenario_runs.run_mujoco(s)
     sys = prepare_system(s.model, dt=1e-3, damping_n_m_s=s.damping_n_m_s)

@@ -214,11 +214,11 @@ def test_rollout_equals_integrate(systems, backend):
     system = systems["physical"]
     roll = fast.CraneRollout(system, backend=backend)
     q0, v0, u = _states(np.random.default_rng(7), system, 3)
-    out = roll.rollout(q0, v0, dt=1e-3, steps=200, control=u)
+    out = roll.rollout(q0, v0, dt_s=1e-3, duration_s=0.2, u=u)
     assert out["q"].shape == out["v"].shape == (3, 201, 6)
     for i in range(3):
         ref = integrate(
-            system, q0[i], v0[i], dt=1e-3, duration_s=0.2, controller=lambda t, q, v, i=i: u[i]
+            system, q0[i], v0[i], dt_s=1e-3, duration_s=0.2, controller=lambda t, q, v, i=i: u[i]
         )
         scale = np.max(np.abs(ref["q"])) + np.max(np.abs(ref["v"]))
         assert np.max(np.abs(out["q"][i] - ref["q"])) <= TOL["rollout_vs_integrate"] * scale
@@ -232,24 +232,24 @@ def test_rollout_controls_and_record(systems, backend):
     system = systems["smooth_cable"]
     roll = fast.CraneRollout(system, backend=backend)
     q0, v0, u = _states(np.random.default_rng(8), system, 4)
-    held = roll.rollout(q0, v0, dt=1e-3, steps=20, control=u)
-    per_step = roll.rollout(q0, v0, dt=1e-3, steps=20, control=np.repeat(u[:, None], 20, 1))
+    held = roll.rollout(q0, v0, dt_s=1e-3, duration_s=0.02, u=u)
+    per_step = roll.rollout(q0, v0, dt_s=1e-3, duration_s=0.02, u=np.repeat(u[:, None], 20, 1))
     np.testing.assert_array_equal(held["q"], per_step["q"])
-    last = roll.rollout(q0, v0, dt=1e-3, steps=20, control=u, record=False)
+    last = roll.rollout(q0, v0, dt_s=1e-3, duration_s=0.02, u=u, record=False)
     np.testing.assert_array_equal(last["q"], held["q"][:, -1])
     np.testing.assert_array_equal(last["v"], held["v"][:, -1])
-    with pytest.raises(InputError, match="control"):
-        roll.rollout(q0, v0, dt=1e-3, steps=20, control=np.zeros((4, 19, 3)))
+    with pytest.raises(InputError, match=r"^u: "):
+        roll.rollout(q0, v0, dt_s=1e-3, duration_s=0.02, u=np.zeros((4, 19, 3)))
     with pytest.raises(InputError, match="v0"):
-        roll.rollout(q0, v0[:3], dt=1e-3, steps=20)
-    with pytest.raises(InputError, match="dt"):
-        roll.rollout(q0, v0, dt=0.0, steps=20)
-    with pytest.raises(InputError, match="steps"):
-        roll.rollout(q0, v0, dt=1e-3, steps=2.5)
+        roll.rollout(q0, v0[:3], dt_s=1e-3, duration_s=0.02)
+    with pytest.raises(InputError, match="dt_s"):
+        roll.rollout(q0, v0, dt_s=0.0, duration_s=0.02)
+    with pytest.raises(InputError, match=r"duration_s.*whole number of steps"):
+        roll.rollout(q0, v0, dt_s=1e-3, duration_s=0.0025)
     bad = q0.copy()
     bad[1, 0] = np.nan
     with pytest.raises(NumericalError):
-        roll.rollout(bad, v0, dt=1e-3, steps=5)
+        roll.rollout(bad, v0, dt_s=1e-3, duration_s=0.005)
 
 
 def _mujoco_rollout(q0, v0, steps, *, payload):
@@ -300,7 +300,7 @@ def test_rollout_matches_mujoco(mujoco_runs, backend):
     runs = mujoco_runs
     system, q0, v0, steps = runs["system"], runs["q0"], runs["v0"], runs["steps"]
     roll = fast.CraneRollout(system, backend=backend)
-    native = roll.rollout(q0, v0, dt=1e-3, steps=steps)["q"][:, 1:]
+    native = roll.rollout(q0, v0, dt_s=1e-3, duration_s=steps * 1e-3)["q"][:, 1:]
     ref = runs["payload"]
     joint_rad = tolerance("trajectory_random").shipped
     centre_m = tolerance("payload_random").shipped
@@ -309,7 +309,7 @@ def test_rollout_matches_mujoco(mujoco_runs, backend):
     # The run moved: the payload swung by metres, so agreement is not trivial.
     assert np.max(np.abs(ref[:, :, 3:] - ref[:, :1, 3:])) > 1.0
     bare = fast.CraneRollout(system, payload=False, backend=backend)
-    native = bare.rollout(q0[:, :3], v0[:, :3], dt=1e-3, steps=steps)["q"][:, 1:]
+    native = bare.rollout(q0[:, :3], v0[:, :3], dt_s=1e-3, duration_s=steps * 1e-3)["q"][:, 1:]
     ref = runs["bare"]
     assert np.max(np.abs(native - ref)) <= tolerance("trajectory").shipped
     assert np.max(np.abs(ref - ref[:, :1])) > 0.5

@@ -164,7 +164,7 @@ def _reference_case(duration_s, *, throw_up=0.0):
     system.vessel = MotionTable(s.vessel, duration_s + 1.0)
     q0, v0 = np.array(s.q0, float), np.array(s.v0, float)
     v0[5] += throw_up
-    ref = integrate(system, q0, v0, dt=1e-3, duration_s=duration_s, controller=s.controller)
+    ref = integrate(system, q0, v0, dt_s=1e-3, duration_s=duration_s, controller=s.controller)
     return system, q0, v0, ref
 
 
@@ -177,7 +177,7 @@ def test_the_kernel_follows_the_reference_path(backend):
     system, q0, v0, ref = _reference_case(2.0, throw_up=6.0)
     roll = VesselRollout(system, controller=HoldController(), backend=backend)
     assert roll.backend == backend
-    out = roll.run(q0, v0, dt=1e-3, duration_s=2.0)
+    out = roll.run(q0, v0, dt_s=1e-3, duration_s=2.0)
     assert np.max(np.abs(out["q"] - ref["q"])) < ROLLOUT_BOUND
     assert np.max(np.abs(out["v"] - ref["v"])) < ROLLOUT_BOUND
     cols = {k: [] for k in ("length", "stretch", "tension", "rate")}
@@ -211,7 +211,7 @@ def test_a_prepared_kernel_serves_every_rollout_with_its_source():
     system.vessel = MotionTable(irr.vessel, 0.2)
     other = VesselRollout(system, controller=HoldController())
     assert other.kernel_source(0.05) == first.kernel_source(0.05)
-    out = other.run(np.array(irr.q0), np.array(irr.v0), dt=1e-3, duration_s=0.1, stride=10)
+    out = other.run(np.array(irr.q0), np.array(irr.v0), dt_s=1e-3, duration_s=0.1, stride=10)
     assert other.compile_seconds == 0.0
     assert out["u"].shape == (11, 3) and np.all(np.isfinite(out["u"]))
 
@@ -219,8 +219,8 @@ def test_a_prepared_kernel_serves_every_rollout_with_its_source():
 def test_strides_and_chunks_do_not_change_the_run():
     system, q0, v0, _ = _reference_case(0.5)
     roll = VesselRollout(system, controller=HoldController())
-    full = roll.run(q0, v0, dt=1e-3, duration_s=0.5)
-    kept = roll.run(q0, v0, dt=1e-3, duration_s=0.5, stride=7, chunk_steps=33)
+    full = roll.run(q0, v0, dt_s=1e-3, duration_s=0.5)
+    kept = roll.run(q0, v0, dt_s=1e-3, duration_s=0.5, stride=7, chunk_steps=33)
     idx = np.append(np.arange(0, 501, 7), 500)
     assert np.array_equal(kept["t"], idx * 1e-3)
     assert np.array_equal(kept["q"], full["q"][idx])
@@ -237,14 +237,14 @@ def test_bad_input_is_named():
         VesselRollout(s.native_system(), backend="cuda")
     roll = VesselRollout(s.native_system(), backend="python")
     for kw, name in (
-        (dict(dt=0.0, duration_s=1.0), "dt"),
-        (dict(dt=1e-3, duration_s=-1.0), "duration_s"),
-        (dict(dt=1e-3, duration_s=1.0, stride=0), "stride"),
+        (dict(dt_s=0.0, duration_s=1.0), "dt_s"),
+        (dict(dt_s=1e-3, duration_s=-1.0), "duration_s"),
+        (dict(dt_s=1e-3, duration_s=1.0, stride=0), "stride"),
     ):
         with pytest.raises(InputError, match=name):
             roll.run(s.q0, s.v0, **kw)
     with pytest.raises(InputError, match="q0"):
-        roll.run(np.zeros(5), np.zeros(6), dt=1e-3, duration_s=0.01)
+        roll.run(np.zeros(5), np.zeros(6), dt_s=1e-3, duration_s=0.01)
     with pytest.raises(InputError, match=r"MotionTable\.knot_s"):
         MotionTable(s.vessel, 1.0, knot_s=0.0)
     with pytest.raises(InputError, match=r"MotionTable\.motion"):

@@ -73,7 +73,7 @@ def test_the_fmu_runs_the_native_rollout(fmu):
     res = simulate_fmu(
         str(fmu), stop_time=2.0, output_interval=1e-3, start_values=start, output=outputs
     )
-    native = CraneRollout(system).rollout(q0, v0, dt=1e-3, steps=2000, control=u)
+    native = CraneRollout(system).rollout(q0, v0, dt_s=1e-3, duration_s=2.0, u=u)
     q = np.column_stack([res[f"q.{n}"] for n in _STATE])
     assert q.shape == native["q"][0].shape
     assert np.max(np.abs(q - native["q"][0])) < FMU_BOUND
@@ -149,7 +149,9 @@ def test_the_fmu_on_a_moving_vessel_is_the_native_vessel_rollout(fmu):
     system = CraneSystem(wire_semantics="physical", vessel=z_up)
     q0, v0 = system.hanging_state(LIFT_START)
     got = _vessel_run(fmu, ned, q0, v0, controller=HoldController())
-    native = VesselRollout(system, controller=HoldController()).run(q0, v0, dt=1e-3, duration_s=2.0)
+    native = VesselRollout(system, controller=HoldController()).run(
+        q0, v0, dt_s=1e-3, duration_s=2.0
+    )
     assert got.shape == native["q"].shape
     assert np.max(np.abs(got - native["q"])) < FMU_BOUND
     assert np.ptp(native["q"][:, 3]) > 0.1 and np.ptp(native["q"][:, 5]) > 0.5  # it swings

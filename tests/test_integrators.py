@@ -81,7 +81,7 @@ def test_rk4_is_fourth_order():
     ref = solve_reference(system, q0, v0, duration_s=2.0, t_eval=grid, rtol=1e-13, atol=1e-13)
     errs = []
     for dt in (0.02, 0.01, 0.005):
-        tr = integrate(system, q0, v0, dt=dt, duration_s=2.0)
+        tr = integrate(system, q0, v0, dt_s=dt, duration_s=2.0)
         errs.append(np.abs(tr["q"][:: round(0.04 / dt), 0] - ref["q"][:, 0]).max())
     assert 15.0 < errs[0] / errs[1] < 17.0
     assert 15.0 < errs[1] / errs[2] < 17.0
@@ -118,7 +118,7 @@ def test_controls_are_held_over_each_step():
         return np.array([t])
 
     tr = integrate(
-        Probe(), np.array([1.0]), np.array([0.0]), dt=0.1, duration_s=0.3, controller=ctrl
+        Probe(), np.array([1.0]), np.array([0.0]), dt_s=0.1, duration_s=0.3, controller=ctrl
     )
     kinds = [c[0] for c in calls]
     assert kinds == ["c", "a", "a", "a", "a"] * 3
@@ -131,9 +131,9 @@ def test_bad_arguments_and_divergence():
     s = get_scenario("pendulum_free")
     system = s.native_system()
     with pytest.raises(InputError):
-        integrate(system, [0.0], [0.0], dt=1e-3, duration_s=1.0, method="leapfrog")
+        integrate(system, [0.0], [0.0], dt_s=1e-3, duration_s=1.0, method="leapfrog")
     with pytest.raises(InputError):
-        integrate(system, [0.0], [0.0], dt=-1.0, duration_s=1.0)
+        integrate(system, [0.0], [0.0], dt_s=-1.0, duration_s=1.0)
 
     class Blowup:
         n, nu = 1, 0
@@ -142,7 +142,7 @@ def test_bad_arguments_and_divergence():
             return np.array([math.inf])
 
     with pytest.raises(NumericalError):
-        integrate(Blowup(), [0.0], [0.0], dt=1e-3, duration_s=1.0)
+        integrate(Blowup(), [0.0], [0.0], dt_s=1e-3, duration_s=1.0)
 
 
 def test_step_count_is_a_whole_number_of_steps_or_an_error():

@@ -92,8 +92,8 @@ def test_compiled_rollout_equals_numpy(pairs, case):
     per_step = u[:, None, :] * rng.uniform(-1.0, 1.0, (6, 300, 3))
     controls = [per_step] if case == "bare" else [per_step, None, u]
     for control in controls:
-        a = jit.rollout(q0, v0, dt=1e-3, steps=300, control=control)
-        b = ref.rollout(q0, v0, dt=1e-3, steps=300, control=control)
+        a = jit.rollout(q0, v0, dt_s=1e-3, duration_s=0.3, u=control)
+        b = ref.rollout(q0, v0, dt_s=1e-3, duration_s=0.3, u=control)
         assert a["q"].shape == b["q"].shape == (6, 301, jit.n)
         np.testing.assert_array_equal(a["t"], b["t"])
         scale = np.max(np.abs(b["q"])) + np.max(np.abs(b["v"]))
@@ -109,16 +109,16 @@ def test_thread_count_does_not_change_the_result(pairs):
     states), recorded or not, give bitwise the same states."""
     jit, _ = pairs["physical"]
     q0, v0, u = _states(np.random.default_rng(13), jit.system, 7, slack_share=0.5)
-    runs = [jit.rollout(q0, v0, dt=1e-3, steps=200, control=u, threads=t) for t in (1, 2, 3)]
+    runs = [jit.rollout(q0, v0, dt_s=1e-3, duration_s=0.2, u=u, threads=t) for t in (1, 2, 3)]
     assert [r["threads"] for r in runs] == [1, 2, 3]
     for r in runs[1:]:
         np.testing.assert_array_equal(r["q"], runs[0]["q"])
         np.testing.assert_array_equal(r["v"], runs[0]["v"])
-    last = jit.rollout(q0, v0, dt=1e-3, steps=200, control=u, threads=2, record=False)
+    last = jit.rollout(q0, v0, dt_s=1e-3, duration_s=0.2, u=u, threads=2, record=False)
     np.testing.assert_array_equal(last["q"], runs[0]["q"][:, -1])
     np.testing.assert_array_equal(last["v"], runs[0]["v"][:, -1])
     # More threads than states: one per state.
-    assert jit.rollout(q0[:2], v0[:2], dt=1e-3, steps=1, threads=16)["threads"] == 2
+    assert jit.rollout(q0[:2], v0[:2], dt_s=1e-3, duration_s=0.001, threads=16)["threads"] == 2
 
 
 def test_compiled_rollout_detects_nan(pairs):
@@ -131,7 +131,7 @@ def test_compiled_rollout_detects_nan(pairs):
         errors = []
         for roll in (jit, ref):
             with pytest.raises(NumericalError) as info:
-                roll.rollout(q0, v0, dt=1e-3, steps=10, control=u, record=record)
+                roll.rollout(q0, v0, dt_s=1e-3, duration_s=0.01, u=u, record=record)
             errors.append(info.value.time_s)
         assert errors[0] == errors[1]
 
@@ -143,10 +143,10 @@ def test_threads_and_backend_are_checked(pairs, monkeypatch):
     q0, v0, _ = _states(np.random.default_rng(15), jit.system, 2)
     for bad in (0, -1, 1.5, True):
         with pytest.raises(InputError, match="threads"):
-            jit.rollout(q0, v0, dt=1e-3, steps=1, threads=bad)
+            jit.rollout(q0, v0, dt_s=1e-3, duration_s=0.001, threads=bad)
     with pytest.raises(InputError, match="threads"):
-        ref.rollout(q0, v0, dt=1e-3, steps=1, threads=2)
-    assert ref.rollout(q0, v0, dt=1e-3, steps=1, threads=1)["threads"] == 1
+        ref.rollout(q0, v0, dt_s=1e-3, duration_s=0.001, threads=2)
+    assert ref.rollout(q0, v0, dt_s=1e-3, duration_s=0.001, threads=1)["threads"] == 1
     with pytest.raises(InputError, match="backend"):
         fast.CraneRollout(jit.system, backend="cuda")
     monkeypatch.setitem(sys.modules, "numba", None)  # `import numba` raises ImportError
@@ -175,7 +175,7 @@ roll = fast.CraneRollout(CraneSystem(wire_semantics="smooth_cable", damping_n_m_
                          backend="numba")
 seconds = roll.compile()
 q0, v0 = roll.system.hanging_state((0.2, 0.6, -0.7))
-out = roll.rollout(q0, v0 + 0.1, dt=1e-3, steps=300, control=(1e4, 2e5, -1e5), record=False)
+out = roll.rollout(q0, v0 + 0.1, dt_s=1e-3, duration_s=0.3, u=(1e4, 2e5, -1e5), record=False)
 print(json.dumps({{"seconds": seconds, "cached": roll._kernels[True].cached,
                   "q": out["q"].tolist(), "v": out["v"].tolist()}}))
 """

@@ -242,7 +242,7 @@ def test_rollout_equals_the_native_integrator(models, label):
     )
     for b in range(2):
         ref = integrate(
-            system, q0[b], v0[b], dt=1e-3, duration_s=steps * 1e-3, method="rk4",
+            system, q0[b], v0[b], dt_s=1e-3, duration_s=steps * 1e-3, method="rk4",
             controller=lambda t, q, v, b=b: tau[b, min(round(t / 1e-3), steps - 1)],
         )  # fmt: skip
         assert ref["q"].shape == out["q"][b].shape

@@ -52,14 +52,16 @@ def test_nan_from_the_controller_is_reported_at_its_time():
         return np.array([np.nan if t >= 0.25 else 1.0])
 
     with pytest.raises(NumericalError, match="non-finite input") as info:
-        integrate(system, np.zeros(1), np.zeros(1), dt=1e-3, duration_s=1.0, controller=controller)
+        integrate(
+            system, np.zeros(1), np.zeros(1), dt_s=1e-3, duration_s=1.0, controller=controller
+        )
     assert info.value.time_s == pytest.approx(0.25)
 
 
 def test_singular_mass_matrix_mid_rollout_is_reported_with_time_and_state():
     """A mass matrix that turns singular mid-run: NumericalError naming when and where."""
     with pytest.raises(NumericalError, match="step failed") as info:
-        integrate(_Stub(), np.zeros(1), np.ones(1), dt=1e-2, duration_s=5.0)
+        integrate(_Stub(), np.zeros(1), np.ones(1), dt_s=1e-2, duration_s=5.0)
     assert 0.4 < info.value.time_s < 0.7
     assert info.value.state[0] == pytest.approx(0.5, abs=0.02)
 
@@ -121,7 +123,7 @@ def test_mujoco_warning_in_an_uncontrolled_run_is_reported_at_its_step():
             np.array(s.q0),
             np.array(s.v0) * 1e3,
             duration_s=20.0,
-            dt=0.8,
+            dt_s=0.8,
             integrator="rk4",
         )
     assert info.value.time_s == pytest.approx(0.8)

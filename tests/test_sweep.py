@@ -334,7 +334,7 @@ def test_a_case_reduces_to_what_the_reference_path_gives(tmp_path):
         pose_rad=(0.4, 0.7, -0.9),
     )
     ctrl = c.controller(True)
-    out = VesselRollout(c.system, controller=ctrl).run(c.q0, c.v0, dt=1e-3, duration_s=20.0)
+    out = VesselRollout(c.system, controller=ctrl).run(c.q0, c.v0, dt_s=1e-3, duration_s=20.0)
     after = slice(5000, None)  # row k is step k (stride 1): the steps from settle_s = 5 s on
     ten = out["tension_n"][after]
     assert ten.size == 15001
@@ -497,7 +497,7 @@ def test_the_hold_compensates_the_cases_payload_at_the_cases_pose():
     c = ahc_case(0.05, 8.0, duration_s=10.0, payout_m=8.0, payload_kg=30000.0, pose_rad=pose)
     assert c.system.mass_kg == 30000.0 and c.hold.pose_rad == pose
     out = VesselRollout(c.system, controller=c.controller(True)).run(
-        c.q0, c.v0, dt=1e-3, duration_s=10.0, stride=10
+        c.q0, c.v0, dt_s=1e-3, duration_s=10.0, stride=10
     )
     assert np.max(np.abs(out["q"][:, :3] - np.array(pose))) < 1e-3
 

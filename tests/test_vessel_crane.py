@@ -70,7 +70,7 @@ def test_a_vessel_at_rest_is_fixed_ground():
     native side and on the MuJoCo rig against MuJoCo's own fixed-base step."""
     still = RegularMotion((0.0,) * 6, (0.0,) * 6)
     s = dataclasses.replace(get_scenario("crane_lift"), duration_s=1.0)
-    kw = dict(dt=1e-3, duration_s=1.0, controller=s.controller)
+    kw = dict(dt_s=1e-3, duration_s=1.0, controller=s.controller)
     q0, v0 = np.array(s.q0), np.array(s.v0)
     on_deck = integrate(s.native_system(), q0, v0, **kw)
     still_s = dataclasses.replace(s, vessel=still)
@@ -257,7 +257,7 @@ def test_a_prepared_rig_takes_the_same_stages(winch):
         table = MotionTable(s.vessel, 1.0)
         q0, v0, controller, actuators = np.array(s.q0), np.array(s.v0), s.controller, s.actuators
         fast = mujoco_controller(s, 1e-3, 200)
-    kw = dict(dt=1e-3, duration_s=0.2)
+    kw = dict(dt_s=1e-3, duration_s=0.2)
     rig = VesselRig(table, actuators=actuators, winch=winch)
     plain = integrate(rig, q0, v0, controller=controller, **kw)
     rig = VesselRig(table, actuators=actuators, winch=winch)

@@ -66,9 +66,9 @@ def test_a_locked_winch_is_the_fixed_wire():
     s, system, q0, v0, _ = _case()
     hold = HoldController()
     fixed = s.native_system(wire_semantics="smooth_cable")
-    a = integrate(system, q0, v0, dt=DT, duration_s=0.5,
+    a = integrate(system, q0, v0, dt_s=DT, duration_s=0.5,
                   controller=lambda t, q, v: np.array([*hold(t, q[:6], v[:6]), 0.0]))  # fmt: skip
-    b = integrate(fixed, q0[:6], v0[:6], dt=DT, duration_s=0.5, controller=hold)
+    b = integrate(fixed, q0[:6], v0[:6], dt_s=DT, duration_s=0.5, controller=hold)
     assert np.array_equal(a["q"][:, :6], b["q"]) and np.all(a["q"][:, 6] == q0[6])
 
 
@@ -78,7 +78,7 @@ def test_the_winch_closes_the_energy_budget():
     _, system, q0, v0, payout = _case()
     rel = []
     for dt in (2e-3, 1e-3):
-        traj = integrate(system, q0, v0, dt=dt, duration_s=3.0, controller=payout)
+        traj = integrate(system, q0, v0, dt_s=dt, duration_s=3.0, controller=payout)
         budget = vessel_budget(system, traj)
         rel.append(budget["budget_rel"])
         assert abs(budget["work_winch"][-1]) > 1e4  # the winch did work worth checking
@@ -100,8 +100,8 @@ def test_mujoco_pays_out_the_same_wire():
     s = get_scenario("vessel_regular")
     _, system, q0, v0, payout = _case(law=engine_law(s))
     rig = VesselRig(s.vessel, damping_n_m_s=s.damping_n_m_s, actuators=s.actuators, winch=True)
-    a = integrate(system, q0, v0, dt=DT, duration_s=3.0, controller=payout)
-    b = integrate(rig, q0, v0, dt=DT, duration_s=3.0, controller=payout)
+    a = integrate(system, q0, v0, dt_s=DT, duration_s=3.0, controller=payout)
+    b = integrate(rig, q0, v0, dt_s=DT, duration_s=3.0, controller=payout)
     assert np.max(np.abs(a["q"][:, :3] - b["q"][:, :3])) < round_up(100 * 6.1e-16)
     assert np.max(np.abs(a["q"][:, 3:6] - b["q"][:, 3:6])) < round_up(100 * 4.9e-15)
     assert np.array_equal(a["q"][:, 6], b["q"][:, 6])
@@ -112,6 +112,6 @@ def test_paying_out_beyond_the_drum_is_a_numerical_fault_with_its_time():
     _, system, q0, v0, _ = _case(winch=Winch(capacity_m=15.2))
     hold = HoldController()
     with pytest.raises(NumericalError, match="drum") as info:
-        integrate(system, q0, v0, dt=DT, duration_s=2.0,
+        integrate(system, q0, v0, dt_s=DT, duration_s=2.0,
                   controller=lambda t, q, v: np.array([*hold(t, q[:6], v[:6]), 1.0]))  # fmt: skip
     assert 0.5 < info.value.time_s < 1.0  # ½ a t² = 0.2 m at t ≈ 0.63 s

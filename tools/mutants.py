@@ -136,7 +136,7 @@ MUTANTS = (
     Mutant(
         "euler_explicit_damping",
         "bgcrane/numerics/integrators.py",
-        "a = system.acceleration(q, v, u, implicit_dt=dt)",
+        "a = system.acceleration(q, v, u, implicit_dt=dt_s)",
         "a = system.acceleration(q, v, u)",
         ("tests/test_integrators.py",),
         "Euler treats the joint damping explicitly (MuJoCo's is implicit)",

@@ -632,7 +632,7 @@ def case_view(spec, index: int, out: Path):
 
     case = spec.case(index)
     c, roll, _ = _rollout_for(spec, case)
-    run = roll.run(c.q0, c.v0, dt=spec.dt_s, duration_s=spec.duration_s, stride=spec.stride)
+    run = roll.run(c.q0, c.v0, dt_s=spec.dt_s, duration_s=spec.duration_s, stride=spec.stride)
     where = ", ".join(f"{k} {v}" for k, v in case.items())
     blocks, info = vessel_scene_view(
         "crane",

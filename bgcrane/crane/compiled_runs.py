@@ -19,7 +19,7 @@ from bgcrane.crane.traced_control import _feedback_controller
 from bgcrane.errors import InputError
 from bgcrane.numerics import codegen
 from bgcrane.numerics.compiler import c_compiler
-from bgcrane.numerics.integrators import _check_state, check_history
+from bgcrane.numerics.integrators import _check_state, check_history, step_count
 from bgcrane.rigid.chain_system import ChainSystem
 
 __all__ = ["compiled_backend", "integrate_compiled", "is_time_function"]
@@ -67,7 +67,7 @@ def compiled_backend(system, controller=None, method: str = "rk4") -> str | None
 
 
 def integrate_compiled(
-    system, q0, v0, *, dt: float, duration_s: float, controller=None
+    system, q0, v0, *, dt_s: float, duration_s: float, controller=None
 ) -> dict[str, object]:
     """:func:`bgcrane.numerics.integrators.integrate` with RK4 on the compiled kernels: the same
     steps (MuJoCo's ``mj_RungeKutta``, controls held over each step: a feedback controller's from
@@ -81,8 +81,8 @@ def integrate_compiled(
 
     Args:
         system: see :func:`compiled_backend`.
-        q0, v0: the initial state, shapes (n,). dt: step [s]. duration_s: simulated time
-            [s]; round(duration_s / dt) steps.
+        q0, v0: the initial state, shapes (n,). dt_s: step [s]. duration_s: simulated time
+            [s], a whole number of steps (:func:`bgcrane.numerics.integrators.step_count`).
         controller: None, a LiftController, or a pure function of time (``at_times``).
 
     Returns:
@@ -90,7 +90,8 @@ def integrate_compiled(
         (steps, nu), ``wall_s`` (stepping only), and ``backend`` (:func:`compiled_backend`).
 
     Raises:
-        InputError: no compiled path for this system and controller, a bad step or shapes.
+        InputError: no compiled path for this system and controller, a bad step, duration
+            or shapes.
         NumericalError: the run diverged or became NaN, or the controller returned NaN.
     """
 
@@ -99,10 +100,9 @@ def integrate_compiled(
         raise InputError(
             "system", "a CraneSystem or ChainSystem with a compiled path", type(system).__name__
         )
-    if not (dt > 0.0 and np.isfinite(dt)):
-        raise InputError("dt", "a positive step [s]", dt)
+    steps = step_count(duration_s, dt_s)
+    dt = dt_s
     q, v = _check_state(system, q0, v0)
-    steps = round(duration_s / dt)
     t = np.arange(steps + 1) * dt
     sampled = is_time_function(controller)
     u = np.asarray(controller.at_times(t[:-1]), float) if sampled else None
@@ -112,8 +112,8 @@ def integrate_compiled(
         feedback = None if sampled else controller
         roll = CraneRollout(system, backend="numba", controller=feedback)
         out = roll.rollout(
-            q[None], v[None], dt=dt, steps=steps, threads=1, checked=False,
-            control=None if u is None else u[None],
+            q[None], v[None], dt_s=dt_s, duration_s=duration_s, threads=1, checked=False,
+            u=None if u is None else u[None],
         )  # fmt: skip
         qs, vs, wall = out["q"][0], out["v"][0], float(out["wall_s"])
         if feedback is not None:
@@ -133,5 +133,5 @@ def integrate_compiled(
         qs, vs = out["q"][0], out["v"][0]
     if u is None:
         u = np.zeros((steps, system.nu))
-    check_history(t, qs, vs, u, dt=dt)
+    check_history(t, qs, vs, u, dt_s=dt)
     return {"t": t, "q": qs, "v": vs, "u": u, "wall_s": wall, "backend": backend}

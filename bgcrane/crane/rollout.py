@@ -42,6 +42,7 @@ from bgcrane.crane.traced_control import (
 )
 from bgcrane.errors import InputError, NumericalError
 from bgcrane.numerics import codegen
+from bgcrane.numerics.integrators import step_count
 
 __all__ = ["BACKENDS", "CraneRollout"]
 
@@ -128,7 +129,7 @@ class CraneRollout(CraneEquations):
         if u.shape == (batch, steps, self.nu):
             return np.require(u, requirements=["C_CONTIGUOUS", "WRITEABLE"]), True
         raise InputError(
-            "control",
+            "u",
             f"shape ({self.nu},), ({batch}, {self.nu}) or ({batch}, {steps}, {self.nu})",
             f"shape {u.shape}",
         )
@@ -196,9 +197,9 @@ class CraneRollout(CraneEquations):
         self.compile_seconds += seconds
         return fn
 
-    def reference_rows(self, dt: float, steps: int) -> np.ndarray:
+    def reference_rows(self, dt_s: float, steps: int) -> np.ndarray:
         """The controller's reference at each step's start, (steps, 9): :func:`reference_rows`."""
-        return reference_rows(self.controller, dt, steps)
+        return reference_rows(self.controller, dt_s, steps)
 
     def _reference(self, reference, dt: float, steps: int) -> tuple[np.ndarray, bool]:
         """(rows (S, 9) C-contiguous, whether row k is step k's), from :meth:`rollout`'s
@@ -315,9 +316,9 @@ class CraneRollout(CraneEquations):
         q0,
         v0,
         *,
-        dt: float,
-        steps: int,
-        control=None,
+        dt_s: float,
+        duration_s: float,
+        u=None,
         record: bool = True,
         threads: int | None = None,
         reference=None,
@@ -331,12 +332,13 @@ class CraneRollout(CraneEquations):
 
         Args:
             q0, v0: initial states, shape (batch, n) or (n,).
-            dt: step [s].
-            steps: number of steps.
-            control: None (no effort), efforts held for the whole run, shape (3,) or
-                (batch, 3), or one row per step as ``mujoco.rollout``'s ``control``, shape
-                (batch, steps, 3). With a :attr:`controller`: None (the controller gives
-                the efforts).
+            dt_s: step [s].
+            duration_s: simulated time [s], a whole number of steps:
+                :func:`bgcrane.numerics.integrators.step_count` (duration_s, dt_s) of them.
+            u: the efforts held over each step (slew torque [N m], cylinder forces [N]):
+                None (no effort), held for the whole run, shape (3,) or (batch, 3), or one
+                row per step as ``mujoco.rollout``'s ``control``, shape (batch, steps, 3).
+                With a :attr:`controller`: None (the controller gives the efforts).
             record: keep every state (else only the last).
             threads: with the numba backend, the threads sharing the batch (each a contiguous
                 part of it; the compiled loop releases the GIL); None: one per available core,
@@ -359,33 +361,30 @@ class CraneRollout(CraneEquations):
             step (slew torque [N m], cylinder forces [N]).
 
         Raises:
-            InputError: bad shapes, step, count or thread count; efforts given with a
-                controller, or a reference without one.
+            InputError: bad shapes, step, duration (not a whole number of steps) or thread
+                count; efforts given with a controller, or a reference without one.
             NumericalError: a state became NaN or Inf (with ``checked``).
         """
-        if not (dt > 0.0 and np.isfinite(dt)):
-            raise InputError("dt", "a positive step [s]", dt)
-        if int(steps) != steps or steps < 0:
-            raise InputError("steps", "a non-negative integer", steps)
-        steps = int(steps)
+        steps = step_count(duration_s, dt_s)
+        dt = dt_s
         qb = self._batch("q0", q0)
         batch = qb.shape[0]
         vb = self._batch("v0", v0, batch)
         nthreads = self._threads(threads, batch)
         efforts = None
         if self.controller is not None:
-            if control is not None:
-                raise InputError("control", "None: the controller gives the efforts", "efforts")
+            if u is not None:
+                raise InputError("u", "None: the controller gives the efforts", "efforts")
             ref = self._reference(reference, dt, steps)
             run = self._feedback_numba if self.backend == "numba" else self._feedback_numpy
             q, v, efforts, wall = run(qb, vb, ref, dt, steps, record, nthreads)
         elif reference is not None:
             raise InputError("reference", "None without a controller", "a reference")
         elif self.backend == "numba":
-            u_rows, per_step = self._control_rows(control, batch, steps)
+            u_rows, per_step = self._control_rows(u, batch, steps)
             q, v, wall = self._rollout_numba(qb, vb, u_rows, per_step, dt, steps, record, nthreads)
         else:
-            u_all, per_step = self._controls(control, batch, steps)
+            u_all, per_step = self._controls(u, batch, steps)
             q, v, wall = self._rollout_numpy(qb, vb, u_all, per_step, dt, steps, record)
         last = (q[:, -1], v[:, -1]) if record else (q, v)
         if checked and not (np.all(np.isfinite(last[0])) and np.all(np.isfinite(last[1]))):

@@ -15,6 +15,7 @@ import numpy as np
 
 from bgcrane.errors import InputError
 from bgcrane.numerics import codegen
+from bgcrane.numerics.integrators import step_count
 
 __all__ = ["REFERENCE_WIDTH", "CompiledController", "control_source", "reference_rows"]
 
@@ -129,14 +130,15 @@ def _feedback_loop(source: str, n: int, nu: int) -> str:
 _REFERENCES: dict[tuple, tuple] = {}
 
 
-def reference_rows(controller, dt: float, steps: int) -> np.ndarray:
+def reference_rows(controller, dt_s: float, steps: int) -> np.ndarray:
     """A LiftController's reference at each step's start, shape (steps, 9): θ_ref, θ̇_ref,
     θ̈_ref [rad, rad/s, rad/s²] of :meth:`~bgcrane.control.lift.LiftController.reference` at
-    t_k = k dt as :func:`bgcrane.numerics.integrators.integrate` forms it, k < steps.
+    t_k = k dt_s as :func:`bgcrane.numerics.integrators.integrate` forms it, k < steps.
 
     The reference is a pure function of time, so it is sampled, not traced; once per
     controller, step and count in this process (read-only: shared).
     """
+    dt = dt_s
     key = (id(controller), float(dt), int(steps))
     hit = _REFERENCES.get(key)
     if hit is not None and hit[0] is controller:
@@ -160,18 +162,21 @@ class CompiledController:
 
     Args:
         controller: the :class:`bgcrane.control.lift.LiftController`.
-        dt, steps: the grid t_k = k dt, k < steps, at which the reference is sampled once
-            (:func:`reference_rows`); at any other t it is evaluated there.
+        dt_s, duration_s: the grid t_k = k dt_s [s], k < steps =
+            :func:`bgcrane.numerics.integrators.step_count` (duration_s, dt_s), at which the
+            reference is sampled once (:func:`reference_rows`); at any other t it is evaluated
+            there.
 
     Attributes:
         controller: the controller. compile_seconds: the time its compile (or load from the
             kernel cache) took [s].
 
     Raises:
-        InputError: not a LiftController, or numba missing.
+        InputError: not a LiftController, a duration not a whole number of steps, or numba
+            missing.
     """
 
-    def __init__(self, controller, *, dt: float, steps: int):
+    def __init__(self, controller, *, dt_s: float, duration_s: float):
         if _feedback_controller(controller) is None:
             raise InputError("controller", "a LiftController or a HoldController", None)
         self.controller = controller
@@ -190,8 +195,8 @@ class CompiledController:
             helpers=("_maximum", "_minimum", "control"),
         )
         self._fn, self.compile_seconds = module.function("control_rows")
-        self._dt = float(dt)
-        self._rows = reference_rows(controller, dt, steps)
+        self._dt = float(dt_s)
+        self._rows = reference_rows(controller, dt_s, step_count(duration_s, dt_s))
 
     def __call__(self, t: float, q, v) -> np.ndarray:
         """The efforts (slew torque [N m], cylinder forces [N]), shape (3,), at time t [s]

@@ -34,6 +34,7 @@ from bgcrane.errors import InputError
 from bgcrane.hydraulics.loader import load_hydraulics
 from bgcrane.hydraulics.parameters import Hydraulics
 from bgcrane.io.equipment import Equipment, load_equipment
+from bgcrane.numerics.integrators import step_count
 from bgcrane.paths import data_path
 from bgcrane.rigid.loops import LoopModel
 from bgcrane.rigid.model import Model, load_model
@@ -164,11 +165,13 @@ def forward_dynamics(model, q, v, u) -> np.ndarray:
     return np.linalg.solve(m, b @ np.asarray(u, dtype=float) - h)
 
 
-def rollout(model, q0, v0, u, duration_s: float, dt_s: float) -> np.ndarray:
-    """RK4 at the fixed step dt [s] under constant efforts u from (q0, q̇0): the positions
-    [rad] at every step, shape (steps + 1, n)."""
+def rollout(model, q0, v0, *, dt_s: float, duration_s: float, u) -> np.ndarray:
+    """RK4 at the fixed step dt_s [s] for duration_s [s] (a whole number of steps,
+    :func:`bgcrane.numerics.integrators.step_count`) under constant efforts u (slew [N m],
+    cylinder forces [N]..., shape (nu,)) from (q0, q̇0): the positions [rad] at every step,
+    shape (steps + 1, n)."""
     q, v = np.asarray(q0, dtype=float), np.asarray(v0, dtype=float)
-    steps = round(duration_s / dt_s)
+    steps = step_count(duration_s, dt_s)
     out = [q.copy()]
     for _ in range(steps):
         k1q, k1v = v, forward_dynamics(model, q, v, u)
@@ -313,7 +316,7 @@ def cylinder_mass_study(
 
     def row(model, s) -> StudyRow:
         m = model.reduced(home, zero)[0]
-        q = rollout(model, home, zero, lift_u, duration_s, dt_s)
+        q = rollout(model, home, zero, dt_s=dt_s, duration_s=duration_s, u=lift_u)
         return StudyRow(
             mass_scale=s,
             holding_u=inverse_dynamics(model, home, zero, zero),
@@ -326,7 +329,7 @@ def cylinder_mass_study(
         )
 
     rows = tuple(row(LoopCrane(s, loop=loop, mtf=mtf, tree=tree), float(s)) for s in scales)
-    steps = round(duration_s / dt_s)
+    steps = step_count(duration_s, dt_s)
     return CylinderStudy(
         mtf=row(mtf, None),
         rows=rows,

@@ -64,7 +64,7 @@ def step_count(duration_s: float, dt_s: float) -> int:
 
 
 def rk4_step(
-    system: System, q: np.ndarray, v: np.ndarray, u: np.ndarray, dt: float, t: float = 0.0
+    system: System, q: np.ndarray, v: np.ndarray, u: np.ndarray, dt_s: float, t_s: float = 0.0
 ):
     """One classical Runge-Kutta step of (q̇, v̇) = (v, q̈(q, v, u)) with u held constant.
 
@@ -75,13 +75,14 @@ def rk4_step(
         system: the system.
         q, v: state at the step start, shapes (n,).
         u: actuator efforts held over the step, shape (nu,).
-        dt: step [s].
-        t: time at the step start [s]; a system with ``time_dependent = True`` (a crane on
+        dt_s: step [s].
+        t_s: time at the step start [s]; a system with ``time_dependent = True`` (a crane on
             a moving vessel) is called with ``t=`` the stage's time.
 
     Returns:
         (q, v) at the step end, shapes (n,).
     """
+    dt, t = dt_s, t_s
     if getattr(system, "time_dependent", False):  # a moving base: stages at t, t + h/2, t + h
         th = t + 0.5 * dt
 
@@ -106,7 +107,7 @@ def rk4_step(
 
 
 def euler_step(
-    system: System, q: np.ndarray, v: np.ndarray, u: np.ndarray, dt: float, t: float = 0.0
+    system: System, q: np.ndarray, v: np.ndarray, u: np.ndarray, dt_s: float, t_s: float = 0.0
 ):
     """One semi-implicit Euler step, MuJoCo's ``mj_Euler``.
 
@@ -116,11 +117,11 @@ def euler_step(
     Args and returns: as :func:`rk4_step`.
     """
     if getattr(system, "time_dependent", False):
-        a = system.acceleration(q, v, u, implicit_dt=dt, t=t)
+        a = system.acceleration(q, v, u, implicit_dt=dt_s, t=t_s)
     else:
-        a = system.acceleration(q, v, u, implicit_dt=dt)
-    v_new = v + dt * a
-    return q + dt * v_new, v_new
+        a = system.acceleration(q, v, u, implicit_dt=dt_s)
+    v_new = v + dt_s * a
+    return q + dt_s * v_new, v_new
 
 
 _STEPS = {"rk4": rk4_step, "euler": euler_step}
@@ -148,7 +149,7 @@ def integrate(
     q0: np.ndarray,
     v0: np.ndarray,
     *,
-    dt: float,
+    dt_s: float,
     duration_s: float,
     method: str = "rk4",
     controller: Controller | None = None,
@@ -160,8 +161,9 @@ def integrate(
     Args:
         system: the system.
         q0, v0: initial state, shapes (n,).
-        dt: step [s].
-        duration_s: simulated time [s]; the number of steps is round(duration_s / dt).
+        dt_s: step [s].
+        duration_s: simulated time [s]; a whole number of steps,
+            :func:`step_count` (duration_s, dt_s) of them.
         method: ``'rk4'`` or ``'euler'``.
         controller: u = controller(t, q, v), shape (nu,); None applies zero.
 
@@ -169,16 +171,15 @@ def integrate(
         dict with ``t`` (steps+1,), ``q``, ``v`` (steps+1, n), ``u`` (steps, nu), ``wall_s``.
 
     Raises:
-        InputError: bad method, step or shapes.
+        InputError: bad method, step, duration (not a whole number of steps) or shapes.
         NumericalError: the state became NaN or Inf.
     """
     if method not in _STEPS:
         raise InputError("method", f"one of {METHODS}", method)
-    if not (dt > 0.0 and np.isfinite(dt)):
-        raise InputError("dt", "a positive step [s]", dt)
+    steps = step_count(duration_s, dt_s)
     step = _STEPS[method]
     q, v = _check_state(system, q0, v0)
-    steps = round(duration_s / dt)
+    dt = dt_s
     t = np.arange(steps + 1) * dt
     qs = np.zeros((steps + 1, system.n))
     vs = np.zeros((steps + 1, system.n))
@@ -233,7 +234,7 @@ def _check_step(q: np.ndarray, v: np.ndarray, time_s: float, dt: float) -> None:
         )
 
 
-def check_history(t, q, v, u=None, *, dt: float) -> None:
+def check_history(t_s, q, v, u=None, *, dt_s: float) -> None:
     """Raise the :class:`~bgcrane.errors.NumericalError` :func:`integrate` raises, for a
     fixed-step history computed elsewhere (a compiled rollout of the same steps, which runs
     on without stopping): at the first step whose control is not finite, or whose new state
@@ -241,9 +242,10 @@ def check_history(t, q, v, u=None, *, dt: float) -> None:
     control, then the state it leads to), with the same message, time and state.
 
     Args:
-        t: times (m,) [s]. q, v: states (m, n). u: the controls held over each step,
-            (m - 1, nu), or None. dt: the step [s] (named in the message).
+        t_s: times (m,) [s]. q, v: states (m, n). u: the controls held over each step,
+            (m - 1, nu), or None. dt_s: the step [s] (named in the message).
     """
+    t, dt = t_s, dt_s
     q, v = np.asarray(q, float), np.asarray(v, float)
     with np.errstate(invalid="ignore"):
         good = np.all(np.abs(q) <= DIVERGENCE_LIMIT, axis=1)

@@ -569,7 +569,7 @@ def run_case(spec: SweepSpec, case: dict, *, backend: str = "auto") -> dict[str,
     out = roll.run(
         c.q0,
         c.v0,
-        dt=spec.dt_s,
+        dt_s=spec.dt_s,
         duration_s=spec.duration_s,
         stride=spec.stride,
         stats_from_s=spec.settle_s,

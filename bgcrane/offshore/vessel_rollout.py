@@ -37,7 +37,7 @@ from bgcrane.crane.system import tip_terms
 from bgcrane.errors import InputError, NumericalError
 from bgcrane.laws.wire import tension as wire_tension
 from bgcrane.numerics import codegen
-from bgcrane.numerics.integrators import DIVERGENCE_LIMIT
+from bgcrane.numerics.integrators import DIVERGENCE_LIMIT, step_count
 from bgcrane.offshore.vessel_loop import (
     _AUX_COLS,
     _BASE_NAMES,
@@ -403,21 +403,22 @@ class VesselRollout:
         q0,
         v0,
         *,
-        dt: float,
+        dt_s: float,
         duration_s: float,
         stride: int = 1,
         chunk_steps: int = 200_000,
         stats_from_s: float = 0.0,
     ) -> dict[str, object]:
-        """RK4 from (q0, v0) at t = 0 for ``round(duration_s / dt)`` steps.
+        """RK4 from (q0, v0) at t = 0 for :func:`bgcrane.numerics.integrators.step_count`
+        (duration_s, dt_s) steps.
 
         Args:
             q0, v0: the state (joints [rad], payload centre [m] in the world, with a winch
                 the paid-out length [m]), shape (n,).
-            dt: step [s]. duration_s: simulated time [s].
+            dt_s: step [s]. duration_s: simulated time [s], a whole number of steps.
             stride: keep every ``stride``-th state (the first and the last always).
             chunk_steps: steps per call of the kernel (the statistics carry across).
-            stats_from_s: the statistics count the steps from ``round(stats_from_s / dt)`` on
+            stats_from_s: the statistics count the steps from ``round(stats_from_s / dt_s)`` on
                 (a start-up left out: the payload starts at rest relative to the deck, and
                 the swing that sets off is the start's, not the sea's) [s].
 
@@ -436,12 +437,13 @@ class VesselRollout:
             (stepping only) and ``table_s`` (tabulating the motion).
 
         Raises:
-            InputError: bad step, duration, stride or state shapes.
+            InputError: bad step, duration (not a whole number of steps), stride or state
+                shapes.
             NumericalError: the state diverged or became NaN or Inf, or the winch left its
                 drum's range (with the time).
         """
-        if not (isinstance(dt, int | float) and dt > 0.0 and math.isfinite(dt)):
-            raise InputError("dt", "a positive step [s]", dt)
+        if not (isinstance(dt_s, int | float) and dt_s > 0.0 and math.isfinite(dt_s)):
+            raise InputError("dt_s", "a positive step [s]", dt_s)
         if not (isinstance(duration_s, int | float) and duration_s > 0.0):
             raise InputError("duration_s", "a positive time [s]", duration_s)
         if isinstance(stride, bool) or int(stride) != stride or stride < 1:
@@ -452,7 +454,8 @@ class VesselRollout:
         y0 = np.concatenate([np.asarray(q0, float).ravel(), np.asarray(v0, float).ravel()])
         if y0.shape != (2 * n,):
             raise InputError("q0, v0", f"shapes ({n},) and ({n},)", y0.shape)
-        steps = round(duration_s / dt)
+        steps = step_count(duration_s, dt_s)
+        dt = dt_s
         start = time.perf_counter()
         table = self.system.vessel
         if not isinstance(table, MotionTable) or table.duration_s < steps * dt:

@@ -213,7 +213,7 @@ def simulate_consequence(
             q0,
             v0,
             duration_s=T,
-            dt=dt,
+            dt_s=dt,
             integrator="rk4",
             without_payload=(system == "crane"),
         )

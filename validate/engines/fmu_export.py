@@ -425,7 +425,7 @@ def write_reference(fmu_path, system=None, *, force: bool = False) -> list[Path]
     u = HoldController()(0.0, q0, v0)
     dt = 1e-3
     steps = round(REFERENCE_S / dt)
-    run = CraneRollout(system).rollout(q0, v0, dt=dt, steps=steps, control=u)
+    run = CraneRollout(system).rollout(q0, v0, dt_s=dt, duration_s=steps * dt, u=u)
     q, v = run["q"][0], run["v"][0]
     t = np.arange(steps + 1) * dt
     wire = system.wire_series(q, v)

@@ -15,6 +15,7 @@ from mujoco import rollout
 
 from bgcrane.errors import InputError, ModelFileError, NumericalError
 from bgcrane.io.urdf import parse_xml_safely
+from bgcrane.numerics.integrators import step_count
 from bgcrane.paths import data_path
 
 __all__ = [
@@ -491,8 +492,8 @@ def simulate(
     q0: np.ndarray,
     v0: np.ndarray,
     *,
+    dt_s: float,
     duration_s: float,
-    dt: float,
     integrator: str = "rk4",
     controller: Callable[[float, np.ndarray, np.ndarray], np.ndarray] | None = None,
     actuators: Sequence[str] = (),
@@ -503,15 +504,16 @@ def simulate(
     """Run one scenario in MuJoCo with controls held constant over each step.
 
     At step k the controller sees (t_k, q_k, v_k) in bgcrane's coordinates, its output is written
-    to ``ctrl`` and ``mj_step`` advances one step of ``dt``. Energies are computed afterwards,
+    to ``ctrl`` and ``mj_step`` advances one step of ``dt_s``. Energies are computed afterwards,
     state by state, after ``mj_forward`` (``mjData.energy`` after ``mj_step`` belongs to an
     earlier stage of the step).
 
     Args:
         model_name: shipped MJCF model name or path.
         q0, v0: initial coordinates and velocities, shapes (n,).
-        duration_s: simulated time [s]; the number of steps is round(duration_s / dt).
-        dt: time step [s].
+        dt_s: time step [s].
+        duration_s: simulated time [s], a whole number of steps:
+            :func:`bgcrane.numerics.integrators.step_count` (duration_s, dt_s) of them.
         integrator: a key of :data:`INTEGRATORS`.
         controller: u = controller(t, q, v), shape (len(actuators),) [N m or N]; None: no input.
         actuators: MJCF actuator names, in the controller's output order.
@@ -531,11 +533,13 @@ def simulate(
         (bool), ``wall_s`` (float), ``coordinate_names``.
 
     Raises:
-        InputError: an unknown integrator, a bad dt or shape.
+        InputError: an unknown integrator, a bad step, duration (not a whole number of
+            steps) or shape.
         NumericalError: the state became NaN or Inf, or MuJoCo raised a warning mid-run.
     """
 
-    steps = round(duration_s / dt)
+    steps = step_count(duration_s, dt_s)
+    dt = dt_s
     sys = prepare_system(
         model_name,
         dt=dt,

@@ -68,7 +68,7 @@ def _run(case, on: bool, duration_s: float, stride: int, **gains):
 
     c = case.controller(on, **gains)
     roll = VesselRollout(case.system, controller=c)
-    return roll.run(case.q0, case.v0, dt=1e-3, duration_s=duration_s, stride=stride), roll
+    return roll.run(case.q0, case.v0, dt_s=1e-3, duration_s=duration_s, stride=stride), roll
 
 
 def _welch(x, fs: float, nperseg: int) -> tuple[np.ndarray, np.ndarray]:
@@ -132,7 +132,7 @@ def ahc_hold(law: str, *, duration_s: float | None = None) -> dict:
         winch=True,
     )  # fmt: skip
     rig.prepare(1e-3, check_s)
-    mj = integrate(rig, case.q0, case.v0, dt=1e-3, duration_s=check_s, controller=c)
+    mj = integrate(rig, case.q0, case.v0, dt_s=1e-3, duration_s=check_s, controller=c)
     # the efforts the kernel held over each step (AhcController's, traced)
     nat = {"t": head["t"], "q": head["q"], "v": head["v"], "u": head["u"][:-1]}
     errors = trajectory_errors(

@@ -237,7 +237,7 @@ class _NativeStepper:
         u = np.zeros((self.q.shape[0], 3))
         wall, cpu = time.perf_counter(), time.process_time()
         out = self.fast.rollout(
-            self.q, self.v, dt=DT_S, steps=steps, control=u, threads=self.threads
+            self.q, self.v, dt_s=DT_S, duration_s=steps * DT_S, u=u, threads=self.threads
         )
         self.wall_s += time.perf_counter() - wall
         self.cpu_s += time.process_time() - cpu
@@ -284,7 +284,7 @@ def bench_rollout(
     model, msys = _mujoco_model(payload=True)
     init = _mujoco_states(model, msys, q0, v0)
     for roll in (fast, numpy_path):  # warm up (the constants of this batch size, the pools)
-        roll.rollout(q0, v0, dt=DT_S, steps=2, control=np.zeros(3))
+        roll.rollout(q0, v0, dt_s=DT_S, duration_s=2 * DT_S, u=np.zeros(3))
     natives = {n: _NativeStepper(fast, q0, v0, n) for n in threads}
     slow = _NativeStepper(numpy_path, q0, v0) if fast.backend != "numpy" else None
     engines = {n: _MujocoStepper(model, msys, init, n) for n in threads}

@@ -142,7 +142,7 @@ def run_native(
         system,
         q0,
         v0,
-        dt=dt,
+        dt_s=dt,
         duration_s=s.duration_s,
         method=method,
         controller=s.controller,
@@ -156,7 +156,7 @@ def integrate_native(
     q0,
     v0,
     *,
-    dt: float,
+    dt_s: float,
     duration_s: float,
     method: str,
     controller=None,
@@ -170,10 +170,10 @@ def integrate_native(
 
     if backend == "auto" and compiled_backend(system, controller, method) is not None:
         return integrate_compiled(
-            system, q0, v0, dt=dt, duration_s=duration_s, controller=controller
+            system, q0, v0, dt_s=dt_s, duration_s=duration_s, controller=controller
         )
     traj = integrate(
-        system, q0, v0, dt=dt, duration_s=duration_s, method=method, controller=controller
+        system, q0, v0, dt_s=dt_s, duration_s=duration_s, method=method, controller=controller
     )
     traj["backend"] = "python"
     return traj
@@ -222,7 +222,7 @@ def mujoco_controller(s: Scenario, dt: float, steps: int, *, backend: str = "aut
     if is_time_function(c):
         return _Sampled(c, dt, steps)
     if isinstance(c, LiftController) and resolve_backend("auto", BACKENDS, "numpy") == "numba":
-        return CompiledController(c, dt=dt, steps=steps)
+        return CompiledController(c, dt_s=dt, duration_s=steps * dt)
     return c
 
 
@@ -256,7 +256,7 @@ def run_mujoco(
         np.array(s.q0),
         np.array(s.v0),
         duration_s=s.duration_s,
-        dt=dt,
+        dt_s=dt,
         integrator=integrator,
         controller=controller,
         actuators=s.actuators,

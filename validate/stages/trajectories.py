@@ -195,13 +195,13 @@ def user_rollout(run, model, opts, fig_dir: Path | None) -> None:
         return _native_post(
             system,
             integrate_native(
-                system, q_start, v0, dt=opts.dt_s, duration_s=duration, method=opts.integrator
+                system, q_start, v0, dt_s=opts.dt_s, duration_s=duration, method=opts.integrator
             ),
         )
 
     nat = native(q0)
     mj = mujoco_backend.simulate(
-        run.mjcf, q0, v0, duration_s=duration, dt=opts.dt_s, integrator=opts.integrator
+        run.mjcf, q0, v0, duration_s=duration, dt_s=opts.dt_s, integrator=opts.integrator
     )
     mj["energy"]["wire"] = mj["energy"]["tendon"]
     err = trajectory_errors(nat, mj, joints=model.dof)

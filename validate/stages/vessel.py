@@ -79,7 +79,7 @@ def vessel_compare(scenario, *, dt: float, wire_semantics: str | None = None) ->
     law = engine_law(s) if wire_semantics is None else wire_semantics
     system = s.native_system(wire_semantics=law)
     q0, v0 = np.array(s.q0, float), np.array(s.v0, float)
-    kw = dict(dt=dt, duration_s=s.duration_s, controller=s.controller)
+    kw = dict(dt_s=dt, duration_s=s.duration_s, controller=s.controller)
     nat = integrate(system, q0, v0, **kw)
     rig = VesselRig(s.vessel, damping_n_m_s=s.damping_n_m_s, actuators=s.actuators)
     mj = integrate(rig, q0, v0, **kw)
@@ -202,11 +202,11 @@ def vessel_long_compare(scenario, *, dt: float, wire_semantics: str | None = Non
     system, roll = _kernel_rollout(s, law, table)
     q0, v0 = np.array(s.q0, float), np.array(s.v0, float)
     check_s = min(VESSEL_CHECK_S, s.duration_s)
-    head = roll.run(q0, v0, dt=dt, duration_s=check_s)
+    head = roll.run(q0, v0, dt_s=dt, duration_s=check_s)
     compiled = roll.backend == "numba"
     long = head
     if compiled and s.duration_s > check_s:
-        long = roll.run(q0, v0, dt=dt, duration_s=s.duration_s, stride=VESSEL_STRIDE)
+        long = roll.run(q0, v0, dt_s=dt, duration_s=s.duration_s, stride=VESSEL_STRIDE)
     n = len(head["t"])
     m = min(n, round(VESSEL_BUDGET_S / dt) + 1)
     # The efforts the kernel held over each step (the hold controller's, traced).
@@ -217,7 +217,7 @@ def vessel_long_compare(scenario, *, dt: float, wire_semantics: str | None = Non
     # The hold controller as MuJoCo's loops call it: its traced effort compiled, bitwise
     # its efforts (a Python controller per step would take ~80 us of the ~250).
     ctrl = mujoco_controller(s, dt, round(check_s / dt))
-    mj = integrate(rig, q0, v0, dt=dt, duration_s=check_s, controller=ctrl)
+    mj = integrate(rig, q0, v0, dt_s=dt, duration_s=check_s, controller=ctrl)
     tip, root = _sheave_and_root(system, table, long["t"], long["q"])
     series = {
         "tension": long["tension_n"],
