@@ -137,7 +137,7 @@ def test_rhs_equals_crane_system_with_winch(crane, equipment, law):
         xd = eq.rhs(x, inputs)
         for name, blk in BLOCKS.items():
             assert _rel(xd[blk], ref[blk]) <= RTOL_SYSTEM, (law, name, xd[blk], ref[blk])
-        tension = cs.wire_on_vessel(q7, v7, cs.vessel.at(0.0))["tension"]
+        tension = cs.wire_on_vessel(q7, v7, cs.vessel.at(0.0)).tension_n
         e_pay = float(eq.evaluate(x, inputs)[(pay, "e")][0])
         assert abs(e_pay + tension) <= RTOL_SYSTEM * max(abs(tension), 1.0), (law, e_pay)
 

@@ -56,7 +56,7 @@ def test_small_solver_equals_lapack():
 
 def test_crane_system_float_path_equals_generic_model(native_models, rng):
     """CraneSystem's float-only acceleration (closed-form crane and tip) equals the array
-    path on the generic Model (point Jacobian of the sheave, dict of wire_state, T(θ) as a
+    path on the generic Model (point Jacobian of the sheave, WireState of wire_state, T(θ) as a
     matrix, LAPACK-free solve), with either wire semantics, efforts, joint damping and the
     implicit-damping form of the Euler step: 1e-12 of the largest entry (round-off of the
     ~1e5-sized forces)."""

@@ -52,7 +52,7 @@ def test_mismatched_wire_is_named_at_the_first_step(mismatched, engine_wire_law)
     system = s.native_system(wire_semantics=law)
     q0, v0 = np.array(s.q0), np.array(s.v0)
     w = system.wire_state(q0, v0)
-    spring, damper = system.stiffness_n_m * w["stretch"], system.damping_n_s_m * w["rate"]
+    spring, damper = system.stiffness_n_m * w.stretch_m, system.damping_n_s_m * w.rate_m_s
     assert damper < -3.0 * spring  # the state where the laws differ by O(S)
     wire = diag["parts"]["wire"]
     for side, side_law in (("native", law), ("engine", engine_wire_law)):

@@ -187,7 +187,7 @@ def test_slack_states_were_drawn(systems):
     laws' slack branches are exercised."""
     system = systems["physical"]
     q, v, _ = _states(np.random.default_rng(5), system, 400)
-    stretch = [system.wire_state(q[i], v[i])["stretch"] for i in range(len(q))]
+    stretch = [system.wire_state(q[i], v[i]).stretch_m for i in range(len(q))]
     assert 50 <= sum(s == 0.0 for s in stretch) <= 350
 
 

@@ -183,8 +183,10 @@ def test_the_kernel_follows_the_reference_path(backend):
     cols = {k: [] for k in ("length", "stretch", "tension", "rate")}
     for t, q, v in zip(ref["t"], ref["q"], ref["v"], strict=True):
         w = system.wire_on_vessel(q, v, system.vessel.at(float(t)))
-        for key in cols:
-            cols[key].append(w[key])
+        for key, value in zip(
+            cols, (w.length_m, w.stretch_m, w.tension_n, w.rate_m_s), strict=True
+        ):
+            cols[key].append(value)
     series = {k: np.array(x) for k, x in cols.items()}
     st = wire_statistics(ref["t"], series, out["statistics"]["static_tension_n"])
     assert st["snaps"] >= 1 and st["slack_intervals"] >= 1  # the case has both

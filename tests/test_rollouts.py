@@ -164,7 +164,7 @@ def test_lift_tracks_and_swings(runs):
     assert np.linalg.norm(nat["q"][-1, 3:] - nat["q"][0, 3:]) > 5.0
     system = get_scenario("crane_lift").native_system()
     angles = [
-        np.arccos(-system.wire_state(q, v)["direction"][2])
+        np.arccos(-system.wire_state(q, v).direction[2])
         for q, v in zip(nat["q"][::100], nat["v"][::100], strict=True)
     ]
     assert max(angles) > 0.1

@@ -208,7 +208,7 @@ class AhcController:
             + (al[0] * r[1] - al[1] * r[0])
             + (w[0] * wr[1] - w[1] * wr[0])
         )
-        tension = s.wire_on_vessel(q, v, base)["tension"]
+        tension = s.wire_on_vessel(q, v, base).tension_n
         return float(base.position[2]) + r[2], tip_vz, tip_az, float(tension)
 
     def __call__(self, t: float, q, v) -> np.ndarray:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -20,7 +21,7 @@ from bgcrane.rigid.root_motion import cross3
 from bgcrane.rigid.shipped import load
 from bgcrane.sea.vessel import RegularMotion, motion_states
 
-__all__ = ["ACTUATORS", "WIRE_SEMANTICS", "CraneSystem"]
+__all__ = ["ACTUATORS", "WIRE_SEMANTICS", "CraneSystem", "WireState"]
 
 #: Actuator efforts, in order: slew torque [N m], boom and jib cylinder forces [N] (these names
 #: are those of models/mjcf/crane.xml).
@@ -30,6 +31,34 @@ ACTUATORS = ("slew_motor", "boom_cylinder_force", "jib_cylinder_force")
 #: pull-only combination of spring and damper) and ``'slack_damped'`` (MuJoCo < 4.1's tendon,
 #: F = k max(0, Δl) + c_d l̇, whose damper acts, and may push, slack or not).
 WIRE_SEMANTICS = WIRE_LAWS
+
+
+@dataclass(frozen=True)
+class WireState:
+    """The lifting wire at a state, as :meth:`CraneSystem.wire_state` and
+    :meth:`CraneSystem.wire_on_vessel` give it.
+
+    Attributes:
+        length_m: l, the distance from the sheave to the payload centre [m].
+        rate_m_s: l̇ = eᵀ (ẋ − ṗ_tip), its rate [m/s].
+        stretch_rate_m_s: l̇ − L̇₀, the rate the wire's damper acts on (L̇₀ a winch's payout
+            rate; l̇ without a winch) [m/s].
+        direction: e, the unit vector from the sheave to the payload centre, shape (3,).
+        stretch_m: max(0, l − l₀) [m] (l₀ the rest length, or a winch's paid-out length L₀).
+        tension_n: F [N], per the system's ``wire_semantics``.
+        tip_m: the sheave's position [m], shape (3,) (in the world on a vessel).
+        jacobian_m: the sheave's Jacobian ∂p_tip/∂θ [m/rad], shape (3, 3) (in root axes on a
+            vessel).
+    """
+
+    length_m: float
+    rate_m_s: float
+    stretch_rate_m_s: float
+    direction: np.ndarray
+    stretch_m: float
+    tension_n: float
+    tip_m: np.ndarray
+    jacobian_m: np.ndarray
 
 
 class ScalarCraneTerms(ClosedFormTerms):
@@ -208,21 +237,19 @@ class CraneSystem:
         law = self.wire_semantics
         return stretch, wire_tension(stretch, rate, self.stiffness_n_m, self.damping_n_s_m, law)
 
-    def wire_state(self, q: np.ndarray, v: np.ndarray) -> dict[str, object]:
-        """Wire geometry and force at a state.
+    def wire_state(self, q: np.ndarray, v: np.ndarray) -> WireState:
+        """Wire geometry and force at a state q, v, shapes (6,).
 
         Returns:
-            dict with ``length`` l [m], ``rate`` l̇ [m/s], ``direction`` e (3,) from the tip to
-            the payload, ``stretch`` max(0, l − l₀) [m], ``tension`` F [N] (per
-            :attr:`wire_semantics`), ``tip`` (3,) and ``jacobian`` (3, 3).
+            :class:`WireState`: length l [m], rate l̇ [m/s], direction e (3,) from the tip to
+            the payload, stretch max(0, l − l₀) [m], tension F [N] (per
+            :attr:`wire_semantics`), the tip (3,) [m] and its Jacobian (3, 3) [m/rad].
         """
         self._fixed_base_only("wire_state")
         p_tip, jac = self.tip(q[:3])
         return self._wire_between(q[3:], v[3:], p_tip, jac @ v[:3], jac)
 
-    def _wire_between(
-        self, x, xd, tip, tip_velocity, jac, rest=None, payout_rate=0.0
-    ) -> dict[str, object]:
+    def _wire_between(self, x, xd, tip, tip_velocity, jac, rest=None, payout_rate=0.0) -> WireState:
         """The wire's state from the payload centre x and velocity ẋ and the sheave's
         position and velocity (all in one frame), as :meth:`wire_state` returns it; with a
         winch, ``rest`` is the paid-out length L₀ and ``payout_rate`` L̇₀ (the damper acts
@@ -232,20 +259,21 @@ class CraneSystem:
         e = d / length
         rate = float(e @ (xd - tip_velocity))
         stretch, tension = self._tension(length, rate - payout_rate, rest)
-        return {
-            "length": length,
-            "rate": rate,
-            "stretch_rate": rate - payout_rate,
-            "direction": e,
-            "stretch": stretch,
-            "tension": tension,
-            "tip": tip,
-            "jacobian": jac,
-        }
+        return WireState(
+            length_m=length,
+            rate_m_s=rate,
+            stretch_rate_m_s=rate - payout_rate,
+            direction=e,
+            stretch_m=stretch,
+            tension_n=tension,
+            tip_m=tip,
+            jacobian_m=jac,
+        )
 
     def wire_series(self, q: np.ndarray, v: np.ndarray) -> dict[str, np.ndarray]:
-        """:meth:`wire_state`'s ``length`` [m], ``rate`` [m/s], ``stretch`` [m] and
-        ``tension`` [N] along a trajectory, q and v of shape (T, 6); arrays (T,)."""
+        """:meth:`wire_state`'s length [m], rate [m/s], stretch [m] and tension [N] as
+        ``length``, ``rate``, ``stretch`` and ``tension`` along a trajectory, q and v of
+        shape (T, 6); arrays (T,)."""
         self._fixed_base_only("wire_series")
         q, v = np.asarray(q, float), np.asarray(v, float)
         out = np.zeros((4, len(q)))
@@ -254,7 +282,7 @@ class CraneSystem:
                 _, length, rate = self._wire_floats(qi.tolist(), vi.tolist())
             else:
                 w = self.wire_state(qi, vi)
-                length, rate = w["length"], w["rate"]
+                length, rate = w.length_m, w.rate_m_s
             stretch, tension = self._tension(length, rate)
             out[:, i] = length, rate, stretch, tension
         return dict(zip(("length", "rate", "stretch", "tension"), out, strict=True))
@@ -318,15 +346,15 @@ class CraneSystem:
             joints = joints + d * (rate_i * rate_i)
         return joints + wire
 
-    def wire_on_vessel(self, q, v, base) -> dict[str, object]:
+    def wire_on_vessel(self, q, v, base) -> WireState:
         """:meth:`wire_state` with the root moving as ``base`` (a :class:`bgcrane.BaseState`):
         the payload centre q[3:] and its velocity are in world coordinates, the joints are
         relative to the root. The sheave is at p + R p_tip(θ) moving with
         ṗ + ω × R p_tip + R J θ̇.
 
         Returns:
-            as :meth:`wire_state`, with ``tip`` in the world and ``jacobian`` the sheave's in
-            root axes.
+            :class:`WireState` as :meth:`wire_state`'s, with ``tip_m`` in the world and
+            ``jacobian_m`` the sheave's in root axes.
         """
         p_tip, jac = self.tip(q[:3])
         rot = base.rotation
@@ -351,11 +379,11 @@ class CraneSystem:
         base = self.vessel.at(t)
         theta, dtheta = q[:3], v[:3]
         w = self.wire_on_vessel(q, v, base)
-        fe = w["tension"] * w["direction"]
+        fe = w.tension_n * w.direction
         tau = (
             self.transformer(theta) @ np.asarray(u, float)[:3]
             - self.damping_n_m_s * dtheta
-            + w["jacobian"].T @ (base.rotation.T @ fe)
+            + w.jacobian_m.T @ (base.rotation.T @ fe)
         )
         if isinstance(self._terms, ScalarCraneTerms):  # M does not depend on the base
             m11, m22, m23, m33, *_ = self._terms.crane_floats(
@@ -494,10 +522,10 @@ class CraneSystem:
         if self._tip is not None and isinstance(self._terms, ScalarCraneTerms):
             return self._acceleration_floats(q, v, u, implicit_dt)
         w = self.wire_state(q, v)
-        fe = w["tension"] * w["direction"]
+        fe = w.tension_n * w.direction
         m, h_term, _ = self._terms.terms(q[:3], v[:3])
         tau = (
-            self.transformer(q[:3]) @ u - h_term - self.damping_n_m_s * v[:3] + w["jacobian"].T @ fe
+            self.transformer(q[:3]) @ u - h_term - self.damping_n_m_s * v[:3] + w.jacobian_m.T @ fe
         )
         if implicit_dt:
             m = m + implicit_dt * np.diag(self.damping_n_m_s)
@@ -557,12 +585,12 @@ class CraneSystem:
         self._fixed_base_only("force_parts")
         q, v = np.asarray(q, float), np.asarray(v, float)
         w = self.wire_state(q, v)
-        fe = w["tension"] * w["direction"]
+        fe = w.tension_n * w.direction
         _, h_term, _ = self._terms.terms(q[:3], v[:3])
         _, g_term, _ = self._terms.terms(q[:3], np.zeros(3))
         parts = {key: np.zeros(6) for key in ("wire", "damping", "constraints", "gravity")}
         parts["actuators"] = self.generalized_force(q, np.asarray(u, float))
-        parts["wire"][:3], parts["wire"][3:] = w["jacobian"].T @ fe, -fe
+        parts["wire"][:3], parts["wire"][3:] = w.jacobian_m.T @ fe, -fe
         parts["damping"][:3] = -self.damping_n_m_s * v[:3]
         parts["gravity"][:3] = g_term
         parts["gravity"][3:] = -self.mass_kg * self.gravity_m_s2
@@ -578,7 +606,7 @@ class CraneSystem:
         m, _, pot = self._terms.terms(q[:3], v[:3])
         kin = 0.5 * float(v[:3] @ m @ v[:3]) + 0.5 * self.mass_kg * float(v[3:] @ v[3:])
         grav = pot - self.mass_kg * float(self.gravity_m_s2 @ q[3:])
-        stretch = self.wire_state(q, v)["stretch"]
+        stretch = self.wire_state(q, v).stretch_m
         wire = 0.5 * self.stiffness_n_m * stretch * stretch
         return {"kinetic": kin, "gravity": grav, "wire": wire, "total": kin + grav + wire}
 
@@ -624,7 +652,7 @@ class CraneSystem:
             stretch, tension = self._tension(length, rate)
         else:
             w = self.wire_state(q, v)
-            stretch, tension, rate = w["stretch"], w["tension"], w["rate"]
+            stretch, tension, rate = w.stretch_m, w.tension_n, w.rate_m_s
         return self.dissipation(v, stretch, tension, rate)
 
     def hanging_state(self, theta: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:

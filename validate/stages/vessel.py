@@ -89,9 +89,11 @@ def vessel_compare(scenario, *, dt: float, wire_semantics: str | None = None) ->
     for k, (q, v) in enumerate(zip(nat["q"], nat["v"], strict=True)):
         base = s.vessel.at(float(t[k]))
         w = system.wire_on_vessel(q, v, base)
-        for key in cols:
-            cols[key].append(w[key])
-        tip[k], root[k] = w["tip"], base.position
+        for key, value in zip(
+            cols, (w.length_m, w.stretch_m, w.tension_n, w.rate_m_s), strict=True
+        ):
+            cols[key].append(value)
+        tip[k], root[k] = w.tip_m, base.position
     series = {key: np.array(val) for key, val in cols.items()}
     d = nat["q"][:, 3:] - tip
     series.update(
