@@ -52,7 +52,7 @@ def test_mismatched_wire_is_named_at_the_first_step(mismatched, engine_wire_law)
     system = s.native_system(wire_semantics=law)
     q0, v0 = np.array(s.q0), np.array(s.v0)
     w = system.wire_state(q0, v0)
-    spring, damper = system.stiffness_n_m * w["stretch"], system.damping_n_s_m * w["rate"]
+    spring, damper = system.stiffness_n_m * w.stretch_m, system.damping_n_s_m * w.rate_m_s
     assert damper < -3.0 * spring  # the state where the laws differ by O(S)
     wire = diag["parts"]["wire"]
     for side, side_law in (("native", law), ("engine", engine_wire_law)):
@@ -94,7 +94,7 @@ def test_a_damping_mismatch_is_named_as_damping():
     d = np.asarray(s.damping_n_m_s)
     native_system = ChainSystem(s.native_system().model, damping_n_m_s=2.0 * d)
     native = integrate(
-        native_system, np.array(s.q0), np.array(s.v0), dt=1e-3, duration_s=s.duration_s
+        native_system, np.array(s.q0), np.array(s.v0), dt_s=1e-3, duration_s=s.duration_s
     )
     engine = scenario_runs.run_mujoco(s)
     sys = prepare_system(s.model, dt=1e-3, damping_n_m_s=s.damping_n_m_s)

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import bgcrane
+from bgcrane.crane import batch_rhs, static_terms
 from bgcrane.crane import rollout as fast
 from bgcrane.crane.system import CraneSystem
 from bgcrane.errors import InputError, NumericalError
@@ -101,7 +102,7 @@ def test_half_angle_cos_sin_equal_numpy():
             [np.nextafter(np.pi, 4.0), 1e-300, -1e-12],
         ]
     )
-    c, s = fast._cos_sin(theta, 0.5, 1.0)
+    c, s = batch_rhs._cos_sin(theta, 0.5, 1.0)
     # Both are rounded results of exact values in [-1, 1]: a few ulps of 1 is 3e-16.
     assert np.max(np.abs(c - np.cos(theta))) <= 3e-16
     assert np.max(np.abs(s - np.sin(theta))) <= 3e-16
@@ -116,7 +117,7 @@ def test_static_terms_equal_closed_form(params):
     v = rng.uniform(-2.0, 2.0, (5000, 3))
     ref = cf.crane_dynamics(params, q, v)
     for chunk in (None, 777):
-        got = fast.crane_static_terms(params, q, v, chunk=chunk)
+        got = static_terms.crane_static_terms(params, q, v, chunk=chunk)
         assert got.M.shape == (5000, 3, 3) and got.Cv.shape == got.g.shape == (5000, 3)
         assert _rel(got.M, ref.M) <= TOL["closed_form_rel"]
         assert _rel(got.Cv, np.einsum("bij,bj->bi", ref.C, v)) <= TOL["closed_form_rel"]
@@ -132,7 +133,7 @@ def test_static_terms_equal_generic_model(crane, params):
     rng = np.random.default_rng(3)
     q = rng.uniform(-np.pi, np.pi, (300, 3))
     v = rng.uniform(-2.0, 2.0, (300, 3))
-    got = fast.crane_static_terms(params, q, v)
+    got = static_terms.crane_static_terms(params, q, v)
     assert _rel(got.M, crane.mass_matrix(q)) <= TOL["generic_rel"]
     cv = np.einsum("bij,bj->bi", crane.coriolis_matrix(q, v), v)
     assert _rel(got.Cv, cv) <= TOL["generic_rel"]
@@ -145,17 +146,17 @@ def test_static_terms_single_state_and_bad_input(params):
     rng = np.random.default_rng(4)
     q = rng.uniform(-np.pi, np.pi, (5, 3))
     v = rng.uniform(-1.0, 1.0, (5, 3))
-    batch = fast.crane_static_terms(params, q, v)
-    one = fast.crane_static_terms(params, q[2], v[2])
+    batch = static_terms.crane_static_terms(params, q, v)
+    one = static_terms.crane_static_terms(params, q[2], v[2])
     assert one.M.shape == (1, 3, 3)
     np.testing.assert_array_equal(one.M[0], batch.M[2])
     np.testing.assert_array_equal(one.Cv[0], batch.Cv[2])
     with pytest.raises(InputError, match="q"):
-        fast.crane_static_terms(params, np.zeros((4, 2)), np.zeros((4, 2)))
+        static_terms.crane_static_terms(params, np.zeros((4, 2)), np.zeros((4, 2)))
     with pytest.raises(InputError, match="v"):
-        fast.crane_static_terms(params, np.zeros((4, 3)), np.zeros((5, 3)))
+        static_terms.crane_static_terms(params, np.zeros((4, 3)), np.zeros((5, 3)))
     with pytest.raises(InputError, match="chunk"):
-        fast.crane_static_terms(params, q, v, chunk=0)
+        static_terms.crane_static_terms(params, q, v, chunk=0)
 
 
 # ---------------------------------------------------------------------------- right-hand side
@@ -186,7 +187,7 @@ def test_slack_states_were_drawn(systems):
     laws' slack branches are exercised."""
     system = systems["physical"]
     q, v, _ = _states(np.random.default_rng(5), system, 400)
-    stretch = [system.wire_state(q[i], v[i])["stretch"] for i in range(len(q))]
+    stretch = [system.wire_state(q[i], v[i]).stretch_m for i in range(len(q))]
     assert 50 <= sum(s == 0.0 for s in stretch) <= 350
 
 
@@ -213,11 +214,11 @@ def test_rollout_equals_integrate(systems, backend):
     system = systems["physical"]
     roll = fast.CraneRollout(system, backend=backend)
     q0, v0, u = _states(np.random.default_rng(7), system, 3)
-    out = roll.rollout(q0, v0, dt=1e-3, steps=200, control=u)
+    out = roll.rollout(q0, v0, dt_s=1e-3, duration_s=0.2, u=u)
     assert out["q"].shape == out["v"].shape == (3, 201, 6)
     for i in range(3):
         ref = integrate(
-            system, q0[i], v0[i], dt=1e-3, duration_s=0.2, controller=lambda t, q, v, i=i: u[i]
+            system, q0[i], v0[i], dt_s=1e-3, duration_s=0.2, controller=lambda t, q, v, i=i: u[i]
         )
         scale = np.max(np.abs(ref["q"])) + np.max(np.abs(ref["v"]))
         assert np.max(np.abs(out["q"][i] - ref["q"])) <= TOL["rollout_vs_integrate"] * scale
@@ -231,24 +232,24 @@ def test_rollout_controls_and_record(systems, backend):
     system = systems["smooth_cable"]
     roll = fast.CraneRollout(system, backend=backend)
     q0, v0, u = _states(np.random.default_rng(8), system, 4)
-    held = roll.rollout(q0, v0, dt=1e-3, steps=20, control=u)
-    per_step = roll.rollout(q0, v0, dt=1e-3, steps=20, control=np.repeat(u[:, None], 20, 1))
+    held = roll.rollout(q0, v0, dt_s=1e-3, duration_s=0.02, u=u)
+    per_step = roll.rollout(q0, v0, dt_s=1e-3, duration_s=0.02, u=np.repeat(u[:, None], 20, 1))
     np.testing.assert_array_equal(held["q"], per_step["q"])
-    last = roll.rollout(q0, v0, dt=1e-3, steps=20, control=u, record=False)
+    last = roll.rollout(q0, v0, dt_s=1e-3, duration_s=0.02, u=u, record=False)
     np.testing.assert_array_equal(last["q"], held["q"][:, -1])
     np.testing.assert_array_equal(last["v"], held["v"][:, -1])
-    with pytest.raises(InputError, match="control"):
-        roll.rollout(q0, v0, dt=1e-3, steps=20, control=np.zeros((4, 19, 3)))
+    with pytest.raises(InputError, match=r"^u: "):
+        roll.rollout(q0, v0, dt_s=1e-3, duration_s=0.02, u=np.zeros((4, 19, 3)))
     with pytest.raises(InputError, match="v0"):
-        roll.rollout(q0, v0[:3], dt=1e-3, steps=20)
-    with pytest.raises(InputError, match="dt"):
-        roll.rollout(q0, v0, dt=0.0, steps=20)
-    with pytest.raises(InputError, match="steps"):
-        roll.rollout(q0, v0, dt=1e-3, steps=2.5)
+        roll.rollout(q0, v0[:3], dt_s=1e-3, duration_s=0.02)
+    with pytest.raises(InputError, match="dt_s"):
+        roll.rollout(q0, v0, dt_s=0.0, duration_s=0.02)
+    with pytest.raises(InputError, match=r"duration_s.*whole number of steps"):
+        roll.rollout(q0, v0, dt_s=1e-3, duration_s=0.0025)
     bad = q0.copy()
     bad[1, 0] = np.nan
     with pytest.raises(NumericalError):
-        roll.rollout(bad, v0, dt=1e-3, steps=5)
+        roll.rollout(bad, v0, dt_s=1e-3, duration_s=0.005)
 
 
 def _mujoco_rollout(q0, v0, steps, *, payload):
@@ -299,7 +300,7 @@ def test_rollout_matches_mujoco(mujoco_runs, backend):
     runs = mujoco_runs
     system, q0, v0, steps = runs["system"], runs["q0"], runs["v0"], runs["steps"]
     roll = fast.CraneRollout(system, backend=backend)
-    native = roll.rollout(q0, v0, dt=1e-3, steps=steps)["q"][:, 1:]
+    native = roll.rollout(q0, v0, dt_s=1e-3, duration_s=steps * 1e-3)["q"][:, 1:]
     ref = runs["payload"]
     joint_rad = tolerance("trajectory_random").shipped
     centre_m = tolerance("payload_random").shipped
@@ -308,7 +309,7 @@ def test_rollout_matches_mujoco(mujoco_runs, backend):
     # The run moved: the payload swung by metres, so agreement is not trivial.
     assert np.max(np.abs(ref[:, :, 3:] - ref[:, :1, 3:])) > 1.0
     bare = fast.CraneRollout(system, payload=False, backend=backend)
-    native = bare.rollout(q0[:, :3], v0[:, :3], dt=1e-3, steps=steps)["q"][:, 1:]
+    native = bare.rollout(q0[:, :3], v0[:, :3], dt_s=1e-3, duration_s=steps * 1e-3)["q"][:, 1:]
     ref = runs["bare"]
     assert np.max(np.abs(native - ref)) <= tolerance("trajectory").shipped
     assert np.max(np.abs(ref - ref[:, :1])) > 0.5

@@ -135,7 +135,7 @@ def test_static_terms_in_one_pass_and_the_crane_fast_path(models, backend):
     from the Newton-Euler source) to 1e-13 relative, and so does bgcrane.crane.rollout's
     crane_static_terms, which runs these kernels for the chain of the crane's parameters
     (closed_form.crane_chain)."""
-    from bgcrane.crane import rollout as fast
+    from bgcrane.crane import static_terms as fast
     from bgcrane.rigid import closed_form
 
     for label in ("panda (tree: fingers)", "crane"):
@@ -247,7 +247,7 @@ def test_rollout_equals_the_native_integrator(models, label):
     )
     for b in range(2):
         ref = integrate(
-            system, q0[b], v0[b], dt=1e-3, duration_s=steps * 1e-3, method="rk4",
+            system, q0[b], v0[b], dt_s=1e-3, duration_s=steps * 1e-3, method="rk4",
             controller=lambda t, q, v, b=b: tau[b, min(round(t / 1e-3), steps - 1)],
         )  # fmt: skip
         assert ref["q"].shape == out["q"][b].shape

@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from bgcrane.control.lift import HoldController, lift_reference
-from bgcrane.crane.rollout import _cos_sin
+from bgcrane.crane.batch_rhs import _cos_sin
 from bgcrane.numerics import codegen, emit
 
 from .fmu_build import _C_STUBS, _package

@@ -1,9 +1,9 @@
 """The report's performance section: bgcrane's fast paths against Pinocchio and MuJoCo,
 measured side by side in this one process at small sizes.
 
-1. static terms: :func:`bgcrane.crane.rollout.crane_static_terms` (M, C q̇, g: the generated kernels
-   of the crane's chain) over a batch of crane configurations against Pinocchio's Python
-   per-call loop over the same configurations (:func:`bench_static`);
+1. static terms: :func:`bgcrane.crane.static_terms.crane_static_terms` (M, C q̇, g: the
+   generated kernels of the crane's chain) over a batch of crane configurations against
+   Pinocchio's Python per-call loop over the same configurations (:func:`bench_static`);
 2. rollouts: :class:`bgcrane.crane.rollout.CraneRollout` (RK4, crane with wire and payload) against
    ``mujoco.rollout`` with the same thread count, dt, model and initial states, with the
    trajectories compared (:func:`bench_rollout`).
@@ -22,8 +22,8 @@ import time
 import numpy as np
 
 import bgcrane
-from bgcrane.crane import rollout as fast
 from bgcrane.crane.rollout import CraneRollout
+from bgcrane.crane.static_terms import crane_static_terms
 from bgcrane.crane.system import CraneSystem
 from bgcrane.rigid import closed_form as cf
 from validate.results.tolerances import tolerance
@@ -93,7 +93,7 @@ def bench_static(*, batch: int = 100_000, repeats: int = 3, seed: int = 0) -> di
     pin_coriolis_loop, pin_nle_loop = pinocchio_loops(model.urdf_path, q, v)
 
     def native():
-        return fast.crane_static_terms(params, q, v)
+        return crane_static_terms(params, q, v)
 
     def closed_form():
         return cf.crane_dynamics(params, q, v)
@@ -159,7 +159,7 @@ class _NativeStepper:
         u = np.zeros((self.q.shape[0], 3))
         wall, cpu = time.perf_counter(), time.process_time()
         out = self.fast.rollout(
-            self.q, self.v, dt=DT_S, steps=steps, control=u, threads=self.threads
+            self.q, self.v, dt_s=DT_S, duration_s=steps * DT_S, u=u, threads=self.threads
         )
         self.wall_s += time.perf_counter() - wall
         self.cpu_s += time.process_time() - cpu
@@ -206,7 +206,7 @@ def bench_rollout(
     model, msys = rollout_model(payload=True, dt_s=DT_S)
     init = full_physics_states(model, msys, q0, v0)
     for roll in (fast, numpy_path):  # warm up (the constants of this batch size, the pools)
-        roll.rollout(q0, v0, dt=DT_S, steps=2, control=np.zeros(3))
+        roll.rollout(q0, v0, dt_s=DT_S, duration_s=2 * DT_S, u=np.zeros(3))
     natives = {n: _NativeStepper(fast, q0, v0, n) for n in threads}
     slow = _NativeStepper(numpy_path, q0, v0) if fast.backend != "numpy" else None
     engines = {n: MujocoStepper(model, msys, init, n) for n in threads}
@@ -322,7 +322,7 @@ def performance_stage(run, model, opts, fig_dir) -> None:
     )
     rows = [
         [
-            "M, C q̇, g of the crane (bgcrane.crane.rollout.crane_static_terms), "
+            "M, C q̇, g of the crane (bgcrane.crane.static_terms.crane_static_terms), "
             f"{st['batch']} configurations",
             f"{st['native_ns_per_config']:.0f} ns/config",
             f"Pinocchio per-call loop {pin_ns:.0f} ns/config",

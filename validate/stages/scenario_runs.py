@@ -8,13 +8,9 @@ import numpy as np
 from scipy.integrate import cumulative_simpson
 
 from bgcrane.control.lift import LiftController
-from bgcrane.crane.rollout import (
-    BACKENDS,
-    CompiledController,
-    compiled_backend,
-    integrate_compiled,
-    is_time_function,
-)
+from bgcrane.crane.compiled_runs import compiled_backend, integrate_compiled, is_time_function
+from bgcrane.crane.rollout import BACKENDS
+from bgcrane.crane.traced_control import CompiledController
 from bgcrane.errors import InputError
 from bgcrane.numerics.integrators import integrate, solve_reference
 from bgcrane.numerics.numba_jit import resolve_backend
@@ -122,7 +118,7 @@ def run_native(
     so that the run compares like with like.
 
     ``backend``: ``"auto"`` runs RK4 on the compiled kernels where they exist
-    (:func:`bgcrane.crane.rollout.integrate_compiled`: the crane with its wire and payload on
+    (:func:`bgcrane.crane.compiled_runs.integrate_compiled`: the crane with its wire and payload on
     :class:`bgcrane.crane.rollout.CraneRollout`, its feedback controller traced into the kernel, and
     the chains on :meth:`bgcrane.rigid.kernels.ModelKernels.rollout`), else (Euler, no numba or C
     compiler, another controller) the Python integrator; ``"python"`` always
@@ -149,7 +145,7 @@ def run_native(
         system,
         q0,
         v0,
-        dt=dt,
+        dt_s=dt,
         duration_s=s.duration_s,
         method=method,
         controller=s.controller,
@@ -163,23 +159,24 @@ def integrate_native(
     q0,
     v0,
     *,
-    dt: float,
+    dt_s: float,
     duration_s: float,
     method: str,
     controller=None,
     backend: str = "auto",
 ) -> dict:
     """One native run of ``system`` from (q0, v0), shapes (n,): with ``backend`` ``"auto"``
-    on the compiled kernels where they exist (:func:`bgcrane.crane.rollout.compiled_backend`), else,
-    or with ``"python"``, on :func:`bgcrane.numerics.integrators.integrate`; ``backend`` in the
-    result says which ran (``"numba"``, ``"c"`` or ``"python"``)."""
+    on the compiled kernels where they exist
+    (:func:`bgcrane.crane.compiled_runs.compiled_backend`), else, or with ``"python"``, on
+    :func:`bgcrane.numerics.integrators.integrate`; ``backend`` in the result says which ran
+    (``"numba"``, ``"c"`` or ``"python"``)."""
 
     if backend == "auto" and compiled_backend(system, controller, method) is not None:
         return integrate_compiled(
-            system, q0, v0, dt=dt, duration_s=duration_s, controller=controller
+            system, q0, v0, dt_s=dt_s, duration_s=duration_s, controller=controller
         )
     traj = integrate(
-        system, q0, v0, dt=dt, duration_s=duration_s, method=method, controller=controller
+        system, q0, v0, dt_s=dt_s, duration_s=duration_s, method=method, controller=controller
     )
     traj["backend"] = "python"
     return traj
@@ -218,8 +215,9 @@ def run_reference(
 def mujoco_controller(s: Scenario, dt: float, steps: int, *, backend: str = "auto"):
     """The controller MuJoCo's stepping loop calls, u = controller(t, q, v): the scenario's,
     or with ``backend`` ``"auto"`` the same function faster where bgcrane has it compiled: a
-    LiftController's traced effort (:class:`bgcrane.crane.rollout.CompiledController`, numba), or a
-    pure function of time sampled once on the run's grid t_k = k dt (:class:`_Sampled`)."""
+    LiftController's traced effort (:class:`bgcrane.crane.traced_control.CompiledController`,
+    numba), or a pure function of time sampled once on the run's grid t_k = k dt
+    (:class:`_Sampled`)."""
     c = s.controller
     if backend == "python" or c is None:
         return c
@@ -227,7 +225,7 @@ def mujoco_controller(s: Scenario, dt: float, steps: int, *, backend: str = "aut
     if is_time_function(c):
         return _Sampled(c, dt, steps)
     if isinstance(c, LiftController) and resolve_backend("auto", BACKENDS, "numpy") == "numba":
-        return CompiledController(c, dt=dt, steps=steps)
+        return CompiledController(c, dt_s=dt, duration_s=steps * dt)
     return c
 
 
@@ -261,7 +259,7 @@ def run_mujoco(
         np.array(s.q0),
         np.array(s.v0),
         duration_s=s.duration_s,
-        dt=dt,
+        dt_s=dt,
         integrator=integrator,
         controller=controller,
         actuators=s.actuators,
