@@ -446,3 +446,107 @@ def test_every_mutant_names_text_its_file_holds_once():
         or (ROOT / m.path).read_text(encoding="utf-8").count(m.old) != 1
     ]
     assert len(mutants.MUTANTS) > 50 and not bad, bad
+
+
+#: No module of either package is longer than this (issue 42): a module over it has more than
+#: one job (the largest left, 600-700 lines, are one algorithm or one report each).
+MAX_MODULE_LINES = 700
+
+
+def _package_modules() -> list[Path]:
+    return sorted(p for pkg in ("bgcrane", "validate") for p in (ROOT / pkg).rglob("*.py"))
+
+
+def test_no_module_is_longer_than_its_one_job():
+    long = {
+        str(p.relative_to(ROOT)): n
+        for p in _package_modules()
+        if (n := len(p.read_text(encoding="utf-8").splitlines())) > MAX_MODULE_LINES
+    }
+    assert long == {}
+
+
+#: The only imports allowed inside a function, by the top-level package imported, each with
+#: its reason. Everything of bgcrane and validate is imported at the top of a module, except
+#: by the command line's lazy start (LAZY_START).
+DEFERRED_IMPORTS = {
+    # Optional extras (pyproject.toml): a function that needs one imports it when called, so
+    # bgcrane and validate import without them.
+    "fmpy": "extra 'fmi'",
+    "libcosimpy": "extra 'fmi'",
+    "dask": "extra 'sweep'",
+    "distributed": "extra 'sweep'",
+    "xarray": "extra 'sweep'",
+    "zarr": "extra 'sweep'",
+    "wavespectra": "extra 'waves'",
+    "collada": "extra 'meshes'",
+    # Required, but slow to import and needed by few functions: kept off `import bgcrane`
+    # (numpy only) and off `validate`'s start.
+    "scipy": "the solvers and the run digest",
+    "numba": "the JIT backend, chosen at run time",
+    "matplotlib": "the figures and the bond-graph diagrams",
+    "PIL": "the report's GIFs",
+    "sympy": "the audit's LaTeX",
+    "trimesh": "meshes for the inertia check",
+    "yourdfpy": "the URDF reader's cross-check",
+    "lxml": "XML schema checks",
+    "mujoco": "the engine, for the stages that run it",
+    "pinocchio": "the engine, for the stages that run it",
+    "tqdm": "the progress line on a terminal",
+}
+
+#: Modules whose function-level imports of the harness are its lazy start: `validate --help`
+#: and a subcommand import only what that subcommand runs
+#: (test_the_command_line_starts_without_numpy).
+LAZY_START = {"validate/cli.py", "validate/audit/cli.py"}
+
+
+def _function_level_imports(path: Path, root: Path) -> list[tuple[str, int]]:
+    """(top-level package, line) of every import inside a function of a module; relative
+    imports as the package they name (``validate``)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    out = []
+    for fn in ast.walk(tree):
+        if not isinstance(fn, ast.FunctionDef | ast.AsyncFunctionDef):
+            continue
+        for node in ast.walk(fn):
+            if isinstance(node, ast.Import):
+                out.extend((a.name.split(".")[0], node.lineno) for a in node.names)
+            elif isinstance(node, ast.ImportFrom):
+                top = path.relative_to(root).parts[0] if node.level else node.module.split(".")[0]
+                out.append((top, node.lineno))
+    return out
+
+
+def _deferred_against_the_rule(paths: list[Path], root: Path = ROOT) -> list[str]:
+    bad = []
+    for path in paths:
+        rel = path.relative_to(root).as_posix()
+        for top, line in _function_level_imports(path, root):
+            if top in DEFERRED_IMPORTS:
+                continue
+            if rel in LAZY_START:
+                continue
+            bad.append(f"{rel}:{line} imports {top} inside a function")
+    return bad
+
+
+def test_imports_are_at_the_top_but_for_the_listed_ones():
+    assert _deferred_against_the_rule(_package_modules()) == []
+
+
+def test_an_import_inside_a_function_is_caught(tmp_path):
+    """Imports planted in a function: of the module's own package (relative and absolute) and
+    of numpy are caught; of an optional extra is not; the CLI's lazy start may import all."""
+    planted, cli = Path("bgcrane", "crane", "planted.py"), Path("validate", "cli.py")
+    for rel in (planted, cli):
+        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / rel).write_text(
+            "def f():\n    from bgcrane.crane import system\n    from . import x\n"
+            "    import numpy\n    import fmpy\n"
+        )
+    found = _deferred_against_the_rule([tmp_path / planted, tmp_path / cli], tmp_path)
+    assert found == [
+        f"{planted.as_posix()}:{line} imports {top} inside a function"
+        for line, top in ((2, "bgcrane"), (3, "bgcrane"), (4, "numpy"))
+    ]

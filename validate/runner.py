@@ -290,13 +290,12 @@ def _merge(into: ModelRun, part: ModelRun) -> None:
 
 
 def _preload() -> None:
-    """Import what every worker needs before the workers are forked."""
+    """Import what every worker needs before the workers are forked: matplotlib (the engines
+    came with the stages this module imports)."""
     import matplotlib
 
     matplotlib.use("Agg", force=True)
     import matplotlib.pyplot
-
-    from .engines import mujoco_backend, pinocchio_backend  # noqa: F401 (they import both)
 
 
 #: The jobs that read the hydraulic lift's run (bgcrane.scenarios.hydraulic_lift_run).

@@ -4,7 +4,7 @@ The right-hand side is that of :class:`bgcrane.crane.system.CraneSystem` with a 
 crane by Newton-Euler in its root frame, moving with the deck
 (:func:`bgcrane.rigid.newton_euler.bias`, the base's angular velocity and acceleration and its
 origin's acceleration entering exactly), M(θ) by the composite-rigid-body algorithm
-(:func:`bgcrane.rigid.newton_euler.mass_matrix`, solved by its sparse Lᵀ D L; the base does not
+(:func:`bgcrane.rigid.joint_space.mass_matrix`, solved by its sparse Lᵀ D L; the base does not
 change it), the payload a point mass in the world on the wire (:func:`bgcrane.laws.wire.tension`),
 the sheave where the deck carries it (:func:`bgcrane.crane.system.tip_terms`), and the hold
 controller (:meth:`bgcrane.control.lift.LiftController.effort`) held over each step. Each of those
@@ -431,7 +431,7 @@ class VesselRollout:
             ``statistics`` (:data:`STAT_KEYS`, over every step: tension mean, max, min and
             standard deviation [N], the static tension m g [N], the dynamic amplification
             factor max / static, slack intervals and snaps as
-            ``validate.stages.vessel.wire_statistics`` counts them, the largest sway [deg];
+            ``validate.stages.vessel_runs.wire_statistics`` counts them, the largest sway [deg];
             with a controller also :data:`EFFORT_STAT_KEYS`, with a winch
             :data:`WINCH_STAT_KEYS`);
             ``steps``, ``counted_steps`` (the steps the statistics count), ``wall_s``
