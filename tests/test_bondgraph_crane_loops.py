@@ -237,7 +237,7 @@ def test_a_lift_follows_the_native_loop_model(model):
     dt = 2e-3
     kernel = eq.compiled(backend="python")
     _, xs = kernel.simulate(cl.state(eq, q0, v0), duration_s=1.0, dt_s=dt, u=inputs(forces))
-    ref = lm.simulate(q0, v0, 1.0, dt, tau=tau, stabilisation="none")
+    ref = lm.simulate(q0, v0, dt_s=dt, duration_s=1.0, u=tau, stabilisation="none")
     phi = np.array([[x[eq.layout[f"phi_{b.name}"]][0] for b in cl.bodies] for x in xs])
     # the bodies' angles are angle0 + angle_map q (full column rank on the hinges)
     q_graph = np.linalg.lstsq(cl.angle_map, (phi - cl.angle0_rad).T, rcond=None)[0].T

@@ -110,7 +110,9 @@ def test_lift_is_bgcrane_loops_rollout(parts, study):
     _, loop, tree = parts
     full = study.rows[0]
     assert full.mass_scale == 1.0
-    traj = loop.simulate(tree.qpos(study.home_rad), np.zeros(loop.n), 0.5, 0.01, ctrl=study.lift_u)
+    traj = loop.simulate(
+        tree.qpos(study.home_rad), np.zeros(loop.n), dt_s=0.01, duration_s=0.5, ctrl=study.lift_u
+    )
     np.testing.assert_allclose(traj.q[:, tree.crane_index], full.lift_q, rtol=0, atol=1e-7)
 
 

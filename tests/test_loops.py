@@ -119,8 +119,12 @@ def test_rollouts_report_drift_and_conserve_energy(four_bar, states):
     m over 2 s), projection holds it at round-off (measured 1e-13); the energy moves by RK4's
     error (measured 3e-9 J of ~30 J over 2 s) plus what the Euclidean projection takes."""
     q0, v0 = states[0][0], states[1][0]
-    raw = four_bar.simulate(q0, v0, 1.0, 1e-3, stabilisation="none", record_every=10)
-    proj = four_bar.simulate(q0, v0, 1.0, 1e-3, stabilisation="projection", record_every=10)
+    raw = four_bar.simulate(
+        q0, v0, dt_s=1e-3, duration_s=1.0, stabilisation="none", record_every=10
+    )
+    proj = four_bar.simulate(
+        q0, v0, dt_s=1e-3, duration_s=1.0, stabilisation="projection", record_every=10
+    )
     assert raw.stabilisation == "none" and proj.stabilisation == "projection"
     assert 0 < raw.residual_m.max() < 1e-9
     assert proj.residual_m.max() < 1e-12
@@ -148,7 +152,7 @@ def test_a_motor_and_a_spring_do_work(tmp_path):
     lm = LoopModel.from_mjcf(path)
     assert [m.joint for m in lm.motors] == [0] and lm.springs[0].stiffness_n_m == 50
     q0 = np.zeros(3)
-    tr = lm.simulate(q0, np.zeros(3), 0.5, 1e-3, ctrl=[1.5], record_every=50)
+    tr = lm.simulate(q0, np.zeros(3), dt_s=1e-3, duration_s=0.5, ctrl=[1.5], record_every=50)
     assert tr.work_j[-1] != 0
     assert np.ptp(tr.energy_j - tr.work_j) < 1e-6 * max(1.0, np.ptp(tr.energy_j))
 

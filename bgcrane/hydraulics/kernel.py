@@ -193,7 +193,7 @@ def simulate(
     plant,
     x0,
     commands,
-    t_final_s: float,
+    duration_s: float,
     *,
     samples: int = 401,
     rtol: float = 1e-9,
@@ -203,7 +203,7 @@ def simulate(
     pump and of every loss as extra states, as :func:`bgcrane.hydraulics.solve.simulate`.
 
     Args:
-        plant, x0, commands, t_final_s, samples, rtol: as the reference's (the tolerances'
+        plant, x0, commands, duration_s, samples, rtol: as the reference's (the tolerances'
             per-state absolute parts too).
         backend: ``"compiled"`` (Rodas4P on the traced kernel, :class:`HydraulicKernel`),
             ``"python"`` (the reference: scipy's Radau on the Python right-hand side) or
@@ -234,19 +234,19 @@ def simulate(
             kernel = None
     if backend == "python" or kernel is None:
         out = simulate_reference(
-            plant, x0, commands, t_final_s, samples=samples, method="Radau", rtol=rtol
+            plant, x0, commands, duration_s, samples=samples, method="Radau", rtol=rtol
         )
         out["integrator"] = np.array("Radau")
         return out
     circ = plant.circuit
     off = kernel.off
     circ.check_spools(x0[off:])
-    t_eval = np.linspace(0.0, float(t_final_s), int(samples))
+    t_eval = np.linspace(0.0, float(duration_s), int(samples))
     atol = absolute_tolerances(plant)
     y0 = np.concatenate([x0, np.zeros(3)])
     with np.errstate(all="ignore"):  # the state is checked below, not warned about
         run = kernel.kernel.integrate(
-            y0, float(t_final_s), t_eval, rtol=rtol, atol=atol, max_step_s=MAX_STEP_S
+            y0, float(duration_s), t_eval, rtol=rtol, atol=atol, max_step_s=MAX_STEP_S
         )
     y = run["y"]
     if not np.all(np.isfinite(y)):

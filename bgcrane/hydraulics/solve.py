@@ -59,7 +59,7 @@ def simulate(
     plant,
     x0,
     commands,
-    t_final_s: float,
+    duration_s: float,
     *,
     samples: int = 401,
     method: str = "Radau",
@@ -73,7 +73,7 @@ def simulate(
         plant: the plant.
         x0: initial state (plant.n,).
         commands: function t [s] -> valve commands (dict valve -> [-1, 1]).
-        t_final_s: duration [s].
+        duration_s: duration [s].
         samples: output times (evenly spaced, both ends included).
         method: 'Radau', 'BDF' or 'LSODA' (scipy.integrate.solve_ivp).
         rtol: relative tolerance.
@@ -110,7 +110,7 @@ def simulate(
         return np.concatenate([xdot, [w["pump"], _losses(w) + mech, w["tank"]]])
 
     atol = absolute_tolerances(plant)
-    t_eval = np.linspace(0.0, float(t_final_s), int(samples))
+    t_eval = np.linspace(0.0, float(duration_s), int(samples))
     y0 = np.concatenate([x0, np.zeros(3)])
     extra = {}
     if method != "LSODA":
@@ -125,7 +125,7 @@ def simulate(
     with np.errstate(over="ignore", invalid="ignore"):
         sol = solve_ivp(
             rhs,
-            (0.0, float(t_final_s)),
+            (0.0, float(duration_s)),
             y0,
             method=method,
             t_eval=t_eval,

@@ -386,7 +386,7 @@ class StiffKernel:
     def integrate(
         self,
         y0,
-        t_final_s: float,
+        duration_s: float,
         t_eval,
         *,
         rtol: float,
@@ -395,8 +395,8 @@ class StiffKernel:
         max_step_s: float = math.inf,
         max_steps: int = 10_000_000,
     ) -> dict[str, object]:
-        """Rodas4P from y0 (n,) at t = 0 to ``t_final_s`` [s], the solution at ``t_eval``
-        (sorted, within [0, t_final_s]).
+        """Rodas4P from y0 (n,) at t = 0 to ``duration_s`` [s], the solution at ``t_eval``
+        (sorted, within [0, duration_s]).
 
         Args:
             rtol: relative tolerance. atol: absolute tolerance, a number or one per state.
@@ -413,13 +413,15 @@ class StiffKernel:
         if y0.shape != (self.n,):
             raise InputError("y0", f"shape ({self.n},)", y0.shape)
         t_eval = np.array(t_eval, dtype=float).reshape(-1)
-        if t_eval.size and (np.any(np.diff(t_eval) < 0) or t_eval[0] < 0 or t_eval[-1] > t_final_s):
-            raise InputError("t_eval", f"sorted times within [0, {t_final_s}] s", t_eval)
+        if t_eval.size and (
+            np.any(np.diff(t_eval) < 0) or t_eval[0] < 0 or t_eval[-1] > duration_s
+        ):
+            raise InputError("t_eval", f"sorted times within [0, {duration_s}] s", t_eval)
         atol = np.array(np.broadcast_to(np.asarray(atol, dtype=float), (self.n,)))
         ys = np.full((t_eval.size, self.n), np.nan)
         stats = np.zeros(4, dtype=np.int64)
         status = self._lib.bg_integrate(
-            self.n, self._ptr(y0), 0.0, float(t_final_s), t_eval.size, self._ptr(t_eval),
+            self.n, self._ptr(y0), 0.0, float(duration_s), t_eval.size, self._ptr(t_eval),
             float(rtol), self._ptr(atol), float(first_step_s), float(max_step_s),
             int(max_steps), self._ptr(ys), self._ptr(stats, ctypes.c_long),
         )  # fmt: skip

@@ -35,6 +35,7 @@ from scipy import linalg
 
 from bgcrane.errors import InputError, NumericalError
 from bgcrane.io.mjcf import Closure, MjcfModel, Spring, load_mjcf
+from bgcrane.numerics.integrators import step_count
 from bgcrane.rigid.loop_kernels import (
     LoopKernels,
     LoopStructure,
@@ -408,10 +409,10 @@ class LoopModel:
         self,
         q0,
         v0,
-        duration_s: float,
-        dt_s: float,
         *,
-        tau=None,
+        dt_s: float,
+        duration_s: float,
+        u=None,
         ctrl=None,
         stabilisation: str = "projection",
         baumgarte: tuple[float, float] = (10.0, 10.0),
@@ -422,8 +423,10 @@ class LoopModel:
         Args:
             q0, v0: initial state, shape (n,) each (should be consistent: see
                 :meth:`assemble`, :meth:`project_velocity`).
-            duration_s: simulated time [s]. dt_s: the step [s].
-            tau: constant joint efforts, shape (n,). ctrl: constant motor controls.
+            dt_s: the step [s]. duration_s: simulated time [s], a whole number of steps
+                (:func:`bgcrane.numerics.integrators.step_count`).
+            u: constant generalized efforts τ on the tree's joints, shape (n,) [N·m or N].
+            ctrl: constant motor controls.
             stabilisation: ``'none'``, ``'baumgarte'`` (with ``baumgarte`` (α, β) [1/s]) or
                 ``'projection'``.
             record_every: keep every k-th step (and the last).
@@ -433,15 +436,12 @@ class LoopModel:
         """
         if stabilisation not in STABILISATIONS:
             raise InputError("stabilisation", f"one of {STABILISATIONS}", stabilisation)
-        if not (dt_s > 0 and duration_s >= 0 and math.isfinite(duration_s)):
-            raise InputError("dt_s, duration_s", "dt_s > 0 and a finite duration_s >= 0",
-                             (dt_s, duration_s))  # fmt: skip
-        steps = round(duration_s / dt_s)
+        steps = step_count(duration_s, dt_s)
         q = self._vec("q0", q0, self.n).copy()
         v = self._vec("v0", v0, self.n).copy()
         effort = np.zeros(self.n)
-        if tau is not None:
-            effort = effort + self._vec("tau", tau, self.n)
+        if u is not None:
+            effort = effort + self._vec("u", u, self.n)
         if ctrl is not None:
             effort = effort + self.motor_force(ctrl)
         stab = baumgarte if stabilisation == "baumgarte" else None

@@ -150,10 +150,10 @@ def _rollouts(target: LoopTarget, opts, extras: _Extras) -> dict:
     # work of MuJoCo's run take the efforts the harness reads from the file itself.
     tau = _efforts(lm, extras, ctrl) if ctrl.size else np.zeros(lm.n)
     drive = ctrl if ctrl.size else None
-    native = lm.simulate(q0, v0, duration, dt, ctrl=drive, record_every=every)
-    half = lm.simulate(q0, v0, duration, dt / 2, ctrl=drive, record_every=2 * every)
+    native = lm.simulate(q0, v0, dt_s=dt, duration_s=duration, ctrl=drive, record_every=every)
+    half = lm.simulate(q0, v0, dt_s=dt / 2, duration_s=duration, ctrl=drive, record_every=2 * every)
     try:  # the raw index-1 equations, for their drift: they may blow up at a singular position
-        raw = lm.simulate(q0, v0, duration, dt, ctrl=drive, stabilisation="none",
+        raw = lm.simulate(q0, v0, dt_s=dt, duration_s=duration, ctrl=drive, stabilisation="none",
                           record_every=every)  # fmt: skip
     except NumericalError as exc:
         raw = exc
