@@ -34,7 +34,7 @@ from bgcrane.errors import InputError
 from bgcrane.hydraulics.loader import load_hydraulics
 from bgcrane.hydraulics.parameters import Hydraulics
 from bgcrane.io.equipment import Equipment, load_equipment
-from bgcrane.numerics.integrators import step_count
+from bgcrane.numerics.integrators import rk4_stages, step_count
 from bgcrane.paths import data_path
 from bgcrane.rigid.loops import LoopModel
 from bgcrane.rigid.model import Model, load_model
@@ -173,19 +173,12 @@ def rollout(model, q0, v0, *, dt_s: float, duration_s: float, u) -> np.ndarray:
     q, v = np.asarray(q0, dtype=float), np.asarray(v0, dtype=float)
     steps = step_count(duration_s, dt_s)
     out = [q.copy()]
+
+    def acc(qs, vs, _t_s):
+        return forward_dynamics(model, qs, vs, u)
+
     for _ in range(steps):
-        k1q, k1v = v, forward_dynamics(model, q, v, u)
-        k2q, k2v = (
-            v + dt_s / 2 * k1v,
-            forward_dynamics(model, q + dt_s / 2 * k1q, v + dt_s / 2 * k1v, u),
-        )
-        k3q, k3v = (
-            v + dt_s / 2 * k2v,
-            forward_dynamics(model, q + dt_s / 2 * k2q, v + dt_s / 2 * k2v, u),
-        )
-        k4q, k4v = v + dt_s * k3v, forward_dynamics(model, q + dt_s * k3q, v + dt_s * k3v, u)
-        q = q + dt_s / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
-        v = v + dt_s / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+        q, v = rk4_stages(acc, q, v, dt_s)
         out.append(q.copy())
     return np.array(out)
 

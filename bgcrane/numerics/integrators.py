@@ -17,6 +17,7 @@ __all__ = [
     "check_history",
     "euler_step",
     "integrate",
+    "rk4_stages",
     "rk4_step",
     "solve_reference",
     "step_count",
@@ -82,18 +83,34 @@ def rk4_step(
     Returns:
         (q, v) at the step end, shapes (n,).
     """
-    dt, t = dt_s, t_s
     if getattr(system, "time_dependent", False):  # a moving base: stages at t, t + h/2, t + h
-        th = t + 0.5 * dt
 
         def acc(qs, vs, ts):
             return system.acceleration(qs, vs, u, t=ts)
     else:
-        th = t
 
         def acc(qs, vs, ts):
             return system.acceleration(qs, vs, u)
 
+    return rk4_stages(acc, q, v, dt_s, t_s)
+
+
+def rk4_stages(acc: Callable, q: np.ndarray, v: np.ndarray, dt_s: float, t_s: float = 0.0):
+    """The classical RK4 step of (q̇, v̇) = (v, q̈), written once for every second-order
+    rollout of bgcrane and of the harness: :func:`rk4_step`, ``LoopModel.simulate``, the
+    cylinder study, the loops stage's Pinocchio run.
+
+    Args:
+        acc: q̈ = acc(q, v, t) [rad/s² or m/s²], shape (n,); t the stage's time [s]
+            (t_s, t_s + h/2, t_s + h/2, t_s + h).
+        q, v: state at the step start, shapes (n,).
+        dt_s: step h [s]. t_s: time at the step start [s].
+
+    Returns:
+        (q, v) at the step end, shapes (n,).
+    """
+    dt, t = dt_s, t_s
+    th = t + 0.5 * dt
     a1 = acc(q, v, t)
     q2, v2 = q + 0.5 * dt * v, v + 0.5 * dt * a1
     a2 = acc(q2, v2, th)

@@ -35,7 +35,7 @@ from scipy import linalg
 
 from bgcrane.errors import InputError, NumericalError
 from bgcrane.io.mjcf import Closure, MjcfModel, Spring, load_mjcf
-from bgcrane.numerics.integrators import step_count
+from bgcrane.numerics.integrators import rk4_stages, step_count
 from bgcrane.rigid.loop_kernels import (
     LoopKernels,
     LoopStructure,
@@ -448,7 +448,7 @@ class LoopModel:
 
         t_now = [0.0]
 
-        def acc(qs, vs):
+        def acc(qs, vs, _t_s):
             if not (np.all(np.isfinite(qs)) and np.all(np.isfinite(vs))):
                 raise NumericalError(
                     f"{self.model.name}: the rollout ({stabilisation}) diverged at "
@@ -473,12 +473,7 @@ class LoopModel:
         for k in range(1, steps + 1):
             t_now[0] = (k - 1) * dt_s
             p0 = float(effort @ v)
-            k1q, k1v = v, acc(q, v)
-            k2q, k2v = v + 0.5 * dt_s * k1v, acc(q + 0.5 * dt_s * k1q, v + 0.5 * dt_s * k1v)
-            k3q, k3v = v + 0.5 * dt_s * k2v, acc(q + 0.5 * dt_s * k2q, v + 0.5 * dt_s * k2v)
-            k4q, k4v = v + dt_s * k3v, acc(q + dt_s * k3q, v + dt_s * k3v)
-            q = q + dt_s / 6.0 * (k1q + 2 * k2q + 2 * k3q + k4q)
-            v = v + dt_s / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v)
+            q, v = rk4_stages(acc, q, v, dt_s)
             if stabilisation == "projection":
                 q = self.assemble(q, tol=ASSEMBLY_TOL)
                 v = self.project_velocity(q, v)

@@ -14,6 +14,7 @@ from scipy import linalg
 
 from bgcrane.errors import NumericalError
 from bgcrane.io.xmlfile import parse_xml_safely
+from bgcrane.numerics.integrators import rk4_stages, step_count
 from bgcrane.rigid.loops import LoopModel
 
 from ..engines.mujoco_loops import MJ_MAXIMP, MujocoLoops
@@ -103,7 +104,7 @@ def _pinocchio_rollout(pl, extras, q0, v0, tau, duration_s, dt_s, record_every):
     bgcrane's (Newton on Pinocchio's own constraint residual and Jacobian): Pinocchio has no
     integrator of constrained motion; this is its q̈ integrated. Returns (q, v) per record."""
 
-    def acc(q, v):
+    def acc(q, v, _t_s):
         return pl.dynamics(q, v, tau + _pinocchio_force(pl, extras, q, v)).qdd
 
     def project(q, v):
@@ -117,17 +118,11 @@ def _pinocchio_rollout(pl, extras, q0, v0, tau, duration_s, dt_s, record_every):
         g = pl.constraint_jacobian(q)
         return q, v - _min_norm(g, g @ v)
 
-    steps = round(duration_s / dt_s)
+    steps = step_count(duration_s, dt_s)
     q, v = np.array(q0, dtype=float), np.array(v0, dtype=float)
     qs, vs = [q.copy()], [v.copy()]
     for k in range(1, steps + 1):
-        k1q, k1v = v, acc(q, v)
-        k2q, k2v = v + 0.5 * dt_s * k1v, acc(q + 0.5 * dt_s * k1q, v + 0.5 * dt_s * k1v)
-        k3q, k3v = v + 0.5 * dt_s * k2v, acc(q + 0.5 * dt_s * k2q, v + 0.5 * dt_s * k2v)
-        k4q, k4v = v + dt_s * k3v, acc(q + dt_s * k3q, v + dt_s * k3v)
-        q = q + dt_s / 6.0 * (k1q + 2 * k2q + 2 * k3q + k4q)
-        v = v + dt_s / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v)
-        q, v = project(q, v)
+        q, v = project(*rk4_stages(acc, q, v, dt_s))
         if k % record_every == 0 or k == steps:
             qs.append(q.copy())
             vs.append(v.copy())
