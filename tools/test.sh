@@ -71,7 +71,8 @@ for range in "${ranges[@]}"; do
   # and a worker that is idle takes tests queued for the other (worksteal), so the long
   # tests do not leave one core waiting at the end.
   workers=(-n "${BGCRANE_TEST_WORKERS:-auto}" --dist worksteal)
-  "$venv/bin/python" -m pytest --basetemp="$basetemp" "${workers[@]}" \
+  # The slowest 20 tests are listed at the end of each range: where the suite's time goes.
+  "$venv/bin/python" -m pytest --basetemp="$basetemp" "${workers[@]}" --durations=20 \
     ${select[@]+"${select[@]}"} "$@"
   rm -rf "$basetemp"
 done
