@@ -65,7 +65,7 @@ def _vessel_child(duration_s: float, seed: int) -> dict[str, object]:
         "ns_per_step": out["wall_s"] / out["steps"] * 1e9,
         "statistics": out["statistics"],
         "reference_max_difference": float(
-            max(np.max(np.abs(check["q"] - ref["q"])), np.max(np.abs(check["v"] - ref["v"])))
+            max(np.max(np.abs(check["q"] - ref.q)), np.max(np.abs(check["v"] - ref.v)))
         ),
         "backend": roll.backend,
     }

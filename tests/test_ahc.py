@@ -55,10 +55,10 @@ def test_the_compiled_loop_is_the_reference_loop(on):
     c = case.controller(on)
     ref = integrate(case.system, case.q0, case.v0, dt_s=DT, duration_s=2.0, controller=c)
     out = VesselRollout(case.system, controller=c).run(case.q0, case.v0, dt_s=DT, duration_s=2.0)
-    assert np.max(np.abs(out["q"] - ref["q"])) < ROLLOUT_BOUND
-    assert np.max(np.abs(out["v"] - ref["v"])) < ROLLOUT_BOUND
+    assert np.max(np.abs(out["q"] - ref.q)) < ROLLOUT_BOUND
+    assert np.max(np.abs(out["v"] - ref.v)) < ROLLOUT_BOUND
     st = out["statistics"]
-    assert st["winch_speed_max_m_s"] == pytest.approx(np.abs(ref["v"][:, 6]).max(), rel=1e-12)
+    assert st["winch_speed_max_m_s"] == pytest.approx(np.abs(ref.v[:, 6]).max(), rel=1e-12)
     if not on:
         assert st["winch_speed_max_m_s"] == 0.0 and np.all(out["q"][:, 6] == case.q0[6])
     mine = np.array([c(t, q, v) for t, q, v in zip(out["t"], out["q"], out["v"], strict=True)])

@@ -123,7 +123,7 @@ def test_fig10_arm_rollout_equals_mujoco_and_converges_to_the_ic_field(arm):
 
     sc = dataclasses.replace(get_scenario("arm_damped"), duration_s=0.5)
     q = _plain_rollout(arm, sc, 1e-3)
-    mj = run_mujoco(sc, dt=1e-3)["q"]
+    mj = run_mujoco(sc, dt=1e-3).q
     assert q.shape == mj.shape
     assert np.max(np.abs(q[-1] - q[0])) > 0.5  # it did fall
     assert np.max(np.abs(q - mj)) <= 1e-13  # 100× the measured round-off

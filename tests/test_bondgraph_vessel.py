@@ -353,7 +353,7 @@ def _budget(g, sysg, tau, run):
     the graph's bonds at the steps, integrated by Simpson's rule."""
     u = {"tau": tau} if sysg.nu else {}
     total, kinetic, p_net, p_base = [], [], [], []
-    for t, q, v in zip(run["t"], run["q"], run["v"], strict=True):
+    for t, q, v in zip(run.t_s, run.q, run.v, strict=True):
         x = sysg.state(q, v, float(t))
         e = stored_energy(g, x, float(t))
         total.append(e["total"])
@@ -361,8 +361,8 @@ def _budget(g, sysg, tau, run):
         pw = sysg.eq.power(sysg.eq.evaluate(x, u, float(t)))
         p_base.append(pw["base_V0"])
         p_net.append(pw["base_V0"] + pw.get("tau_qd", 0.0) - pw.get("qd_R", 0.0))
-    work = cumulative_simpson(np.array(p_net), x=run["t"], initial=0.0)
-    w_base = cumulative_simpson(np.array(p_base), x=run["t"], initial=0.0)
+    work = cumulative_simpson(np.array(p_net), x=run.t_s, initial=0.0)
+    w_base = cumulative_simpson(np.array(p_base), x=run.t_s, initial=0.0)
     residual = np.array(total) - total[0] - work
     return float(np.max(np.abs(residual))) / max(max(kinetic), float(np.max(np.abs(w_base))))
 
@@ -382,8 +382,8 @@ def test_rollout_and_energy_budget_on_the_vessel(models, motion, name):
         duration_s=0.5,
         controller=ctrl,
     )
-    assert _close(run["q"], ref["q"], RTOL_ROLLOUT) and _close(run["v"], ref["v"], RTOL_ROLLOUT)
-    assert np.max(np.abs(run["q"][-1] - q0)) > 1e-2  # it moved
+    assert _close(run.q, ref.q, RTOL_ROLLOUT) and _close(run.v, ref.v, RTOL_ROLLOUT)
+    assert np.max(np.abs(run.q[-1] - q0)) > 1e-2  # it moved
     rel = _budget(g, sysg, tau, run)
     assert rel <= RTOL_BUDGET, rel
     if name == "arm":  # the residual is truncation: fourth order in dt

@@ -77,14 +77,14 @@ def _rel(a, b) -> float:
 
 
 def _assert_follows(mine, ref) -> None:
-    assert mine["q"].shape == ref["q"].shape and mine["u"].shape == ref["u"].shape
-    np.testing.assert_array_equal(mine["t"], ref["t"])
-    assert _rel(mine["q"], ref["q"]) <= TOL["run_rel"]
-    assert _rel(mine["v"], ref["v"]) <= TOL["run_rel"]
-    if ref["u"].size and np.any(ref["u"]):
-        assert _rel(mine["u"], ref["u"]) <= TOL["effort_rel"]
+    assert mine.q.shape == ref.q.shape and mine.u.shape == ref.u.shape
+    np.testing.assert_array_equal(mine.t_s, ref.t_s)
+    assert _rel(mine.q, ref.q) <= TOL["run_rel"]
+    assert _rel(mine.v, ref.v) <= TOL["run_rel"]
+    if ref.u.size and np.any(ref.u):
+        assert _rel(mine.u, ref.u) <= TOL["effort_rel"]
     else:
-        np.testing.assert_array_equal(mine["u"], ref["u"])
+        np.testing.assert_array_equal(mine.u, ref.u)
 
 
 @pytest.mark.parametrize("name", ["crane_lift", "crane_slack"])
@@ -97,7 +97,7 @@ def test_feedback_controller_in_the_kernel_follows_integrate(name):
     if name == "crane_lift":
         s = dataclasses.replace(s, duration_s=6.0)
     mine, ref = _both(s)
-    assert mine["backend"] == "numba"
+    assert mine.backend == "numba"
     _assert_follows(mine, ref)
 
 
@@ -107,7 +107,7 @@ def test_time_function_on_the_crane_follows_integrate():
     the controller's."""
     s = dataclasses.replace(get_scenario("crane_hydraulic_lift"), duration_s=4.0)
     mine, ref = _both(s, law="physical")
-    np.testing.assert_array_equal(mine["u"], ref["u"])
+    np.testing.assert_array_equal(mine.u, ref.u)
     _assert_follows(mine, ref)
 
 
@@ -117,7 +117,7 @@ def test_chains_on_model_kernels_follow_integrate(name):
     """The chains (free, damped, driven by a function of time) on ModelKernels' compiled RK4
     against integrate on their ChainSystem, the whole scenario."""
     mine, ref = _both(get_scenario(name))
-    assert mine["backend"] == "c"
+    assert mine.backend == "c"
     _assert_follows(mine, ref)
 
 
@@ -128,9 +128,9 @@ def test_run_native_takes_the_compiled_path_where_it_has_one():
         s = dataclasses.replace(get_scenario(name), duration_s=0.05)
         assert compiled_runs.compiled_backend(s.native_system(), s.controller) == backend
     s = dataclasses.replace(get_scenario("pendulum_torque"), duration_s=0.2)
-    assert scenario_runs.run_native(s)["backend"] == "c"
-    assert scenario_runs.run_native(s, backend="python")["backend"] == "python"
-    assert scenario_runs.run_native(s, method="euler")["backend"] == "python"
+    assert scenario_runs.run_native(s).backend == "c"
+    assert scenario_runs.run_native(s, backend="python").backend == "python"
+    assert scenario_runs.run_native(s, method="euler").backend == "python"
     with pytest.raises(InputError, match="backend"):
         scenario_runs.run_native(s, backend="numba")
 
@@ -202,10 +202,10 @@ def test_numpy_backend_feedback_follows_integrate():
     out = roll.rollout(q0, v0, dt_s=1e-3, duration_s=0.2)
     for i in range(2):
         ref = integrate(system, q0[i], v0[i], dt_s=1e-3, duration_s=0.2, controller=s.controller)
-        scale = np.max(np.abs(ref["q"])) + np.max(np.abs(ref["v"]))
-        assert np.max(np.abs(out["q"][i] - ref["q"])) <= TOL["numpy_rel"] * scale
-        assert np.max(np.abs(out["v"][i] - ref["v"])) <= TOL["numpy_rel"] * scale
-        assert _rel(out["u"][i], ref["u"]) <= TOL["effort_rel"]
+        scale = np.max(np.abs(ref.q)) + np.max(np.abs(ref.v))
+        assert np.max(np.abs(out["q"][i] - ref.q)) <= TOL["numpy_rel"] * scale
+        assert np.max(np.abs(out["v"][i] - ref.v)) <= TOL["numpy_rel"] * scale
+        assert _rel(out["u"][i], ref.u) <= TOL["effort_rel"]
 
 
 def test_compiled_controller_is_the_controller():
@@ -233,8 +233,8 @@ def test_mujoco_with_the_compiled_controller_is_unchanged():
         s = dataclasses.replace(get_scenario(name), duration_s=2.0)
         mine = scenario_runs.run_mujoco(s)
         ref = scenario_runs.run_mujoco(s, backend="python")
-        assert _rel(mine["q"], ref["q"]) <= TOL["run_rel"]
-        assert _rel(mine["u"], ref["u"]) <= TOL["effort_rel"]
+        assert _rel(mine.q, ref.q) <= TOL["run_rel"]
+        assert _rel(mine.u, ref.u) <= TOL["effort_rel"]
 
 
 def _nan_from(t0: float, nu: int):

@@ -61,7 +61,7 @@ def test_mismatched_wire_is_named_at_the_first_step(mismatched, engine_wire_law)
     # The other parts agree at that state: the mismatch is the wire alone.
     for name in ("actuators", "gravity", "bias", "damping", "constraints"):
         assert diag["parts"][name]["times_roundoff"] <= 1.0, name
-    text = describe(diag, coordinate_names=res["native"]["coordinate_names"])
+    text = describe(diag, coordinate_names=res["native"].coordinate_names)
     assert "step 1 " in text and "wire" in text
 
 

@@ -220,9 +220,9 @@ def test_rollout_equals_integrate(systems, backend):
         ref = integrate(
             system, q0[i], v0[i], dt_s=1e-3, duration_s=0.2, controller=lambda t, q, v, i=i: u[i]
         )
-        scale = np.max(np.abs(ref["q"])) + np.max(np.abs(ref["v"]))
-        assert np.max(np.abs(out["q"][i] - ref["q"])) <= TOL["rollout_vs_integrate"] * scale
-        assert np.max(np.abs(out["v"][i] - ref["v"])) <= TOL["rollout_vs_integrate"] * scale
+        scale = np.max(np.abs(ref.q)) + np.max(np.abs(ref.v))
+        assert np.max(np.abs(out["q"][i] - ref.q)) <= TOL["rollout_vs_integrate"] * scale
+        assert np.max(np.abs(out["v"][i] - ref.v)) <= TOL["rollout_vs_integrate"] * scale
 
 
 @pytest.mark.parametrize("backend", BACKENDS)

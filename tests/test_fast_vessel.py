@@ -178,17 +178,17 @@ def test_the_kernel_follows_the_reference_path(backend):
     roll = VesselRollout(system, controller=HoldController(), backend=backend)
     assert roll.backend == backend
     out = roll.run(q0, v0, dt_s=1e-3, duration_s=2.0)
-    assert np.max(np.abs(out["q"] - ref["q"])) < ROLLOUT_BOUND
-    assert np.max(np.abs(out["v"] - ref["v"])) < ROLLOUT_BOUND
+    assert np.max(np.abs(out["q"] - ref.q)) < ROLLOUT_BOUND
+    assert np.max(np.abs(out["v"] - ref.v)) < ROLLOUT_BOUND
     cols = {k: [] for k in ("length", "stretch", "tension", "rate")}
-    for t, q, v in zip(ref["t"], ref["q"], ref["v"], strict=True):
+    for t, q, v in zip(ref.t_s, ref.q, ref.v, strict=True):
         w = system.wire_on_vessel(q, v, system.vessel.at(float(t)))
         for key, value in zip(
             cols, (w.length_m, w.stretch_m, w.tension_n, w.rate_m_s), strict=True
         ):
             cols[key].append(value)
     series = {k: np.array(x) for k, x in cols.items()}
-    st = wire_statistics(ref["t"], series, out["statistics"]["static_tension_n"])
+    st = wire_statistics(ref.t_s, series, out["statistics"]["static_tension_n"])
     assert st["snaps"] >= 1 and st["slack_intervals"] >= 1  # the case has both
     for key, value in st.items():
         got = out["statistics"][key]

@@ -82,7 +82,7 @@ def test_rk4_is_fourth_order():
     errs = []
     for dt in (0.02, 0.01, 0.005):
         tr = integrate(system, q0, v0, dt_s=dt, duration_s=2.0)
-        errs.append(np.abs(tr["q"][:: round(0.04 / dt), 0] - ref["q"][:, 0]).max())
+        errs.append(np.abs(tr.q[:: round(0.04 / dt), 0] - ref.q[:, 0]).max())
     assert 15.0 < errs[0] / errs[1] < 17.0
     assert 15.0 < errs[1] / errs[2] < 17.0
 
@@ -123,7 +123,7 @@ def test_controls_are_held_over_each_step():
     kinds = [c[0] for c in calls]
     assert kinds == ["c", "a", "a", "a", "a"] * 3
     assert [c[1] for c in calls if c[0] == "a"] == pytest.approx([0.0] * 4 + [0.1] * 4 + [0.2] * 4)
-    np.testing.assert_allclose(tr["u"][:, 0], [0.0, 0.1, 0.2])
+    np.testing.assert_allclose(tr.u[:, 0], [0.0, 0.1, 0.2])
 
 
 def test_bad_arguments_and_divergence():

@@ -250,10 +250,10 @@ def test_rollout_equals_the_native_integrator(models, label):
             system, q0[b], v0[b], dt_s=1e-3, duration_s=steps * 1e-3, method="rk4",
             controller=lambda t, q, v, b=b: tau[b, min(round(t / 1e-3), steps - 1)],
         )  # fmt: skip
-        assert ref["q"].shape == out["q"][b].shape
-        moved = np.max(np.abs(ref["q"] - ref["q"][0]))
+        assert ref.q.shape == out["q"][b].shape
+        moved = np.max(np.abs(ref.q - ref.q[0]))
         assert moved > 0.05
-        assert np.max(np.abs(out["q"][b] - ref["q"])) <= 3.1e-13
+        assert np.max(np.abs(out["q"][b] - ref.q)) <= 3.1e-13
 
 
 def test_rollout_equals_mujoco_on_its_import_of_the_urdf(models):

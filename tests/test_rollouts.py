@@ -73,7 +73,7 @@ def test_rk4_trajectories_agree(runs, name):
     over the whole run (at least 10 s) within the shipped 'trajectory' bound (100 x the
     measured round-off)."""
     r = runs[name]
-    assert r["native"]["t"][-1] >= 10.0
+    assert r["native"].t_s[-1] >= 10.0
     assert max(r["errors"].joint_max_rad) < TOL["joint_rad"]
 
 
@@ -129,7 +129,7 @@ def test_energy_functions_agree(runs, name):
     mjData.energy differs from it by a constant only (the welded pedestal's potential, which
     Pinocchio's zero leaves out)."""
     r = runs[name]
-    e = r["mujoco"]["energy"]
+    e = r["mujoco"].energy
     size = np.max(np.abs(e["total"])) + np.max(e["kinetic"])
     assert r["energy_cross_j"] < TOL["energy_cross_rel"] * size
     offset = e["mujoco_total"] - e["total"]
@@ -141,8 +141,8 @@ def test_no_mujoco_warnings(runs, name):
     """Every scenario simulates with no MuJoCo warning and, where limits are kept, never
     touches a joint limit (so MuJoCo and bgcrane integrate the same unconstrained ODE)."""
     r = runs[name]["mujoco"]
-    assert r["warnings"] == {}
-    assert not r["limit_active"]
+    assert r.warnings == {}
+    assert not r.limit_active
 
 
 @pytest.mark.parametrize("name", ["pendulum_damped", "arm_damped"])
@@ -159,13 +159,13 @@ def test_lift_tracks_and_swings(runs):
     from bgcrane.control.lift import lift_reference
 
     nat = runs["crane_lift"]["native"]
-    ref_end, _, _ = lift_reference(nat["t"][-1])
-    assert np.abs(nat["q"][-1, :3] - ref_end).max() < 0.1
-    assert np.linalg.norm(nat["q"][-1, 3:] - nat["q"][0, 3:]) > 5.0
+    ref_end, _, _ = lift_reference(nat.t_s[-1])
+    assert np.abs(nat.q[-1, :3] - ref_end).max() < 0.1
+    assert np.linalg.norm(nat.q[-1, 3:] - nat.q[0, 3:]) > 5.0
     system = get_scenario("crane_lift").native_system()
     angles = [
         np.arccos(-system.wire_state(q, v).direction[2])
-        for q, v in zip(nat["q"][::100], nat["v"][::100], strict=True)
+        for q, v in zip(nat.q[::100], nat.v[::100], strict=True)
     ]
     assert max(angles) > 0.1
 
@@ -184,7 +184,7 @@ def law_runs(runs):
 def _ballistic_error(traj, t0: float, t1: float) -> float:
     """Largest distance [m] between the payload and a free flight under gravity from its
     state at t0, over [t0, t1]: zero (RK4 integrates x'' = g exactly) if no force acts."""
-    t, q, v = traj["t"], traj["q"], traj["v"]
+    t, q, v = traj.t_s, traj.q, traj.v
     window = (t >= t0) & (t <= t1)
     k = int(np.flatnonzero(window)[0])
     dt = t[window] - t[k]
@@ -213,8 +213,8 @@ def test_slack_wire_laws(runs, law_runs):
     378 vs 508 kN)."""
     s = get_scenario("crane_slack")
     rest = s.native_system().rest_length_m
-    assert runs["crane_slack"]["native"]["wire_length"].min() < rest
-    assert runs["crane_slack"]["mujoco"]["tendon_length"][:, 0].min() < rest
+    assert runs["crane_slack"]["native"].wire_length.min() < rest
+    assert runs["crane_slack"]["mujoco"].tendon_length[:, 0].min() < rest
     system = s.native_system()
     for law, (traj, _, m) in law_runs.items():
         assert m["slack_time_s"] > 0.5, law
@@ -290,7 +290,7 @@ def test_uncontrolled_mujoco_runs_equal_the_step_by_step_loop(monkeypatch, name,
     assert used == [True]  # the run did go through mujoco.rollout
     monkeypatch.setattr(mujoco_backend, "_rollout_in_c", lambda *a: False)
     slow = scenario_runs.run_mujoco(s, integrator=integrator)
-    for key in ("t", "q", "v", "lengths", "tendon_length", "tendon_velocity", "dissipation_w"):
-        np.testing.assert_array_equal(fast[key], slow[key], err_msg=key)
-    for key in slow["energy"]:
-        np.testing.assert_array_equal(fast["energy"][key], slow["energy"][key], err_msg=key)
+    for key in ("t_s", "q", "v", "lengths", "tendon_length", "tendon_velocity", "dissipation_w"):
+        np.testing.assert_array_equal(getattr(fast, key), getattr(slow, key), err_msg=key)
+    for key in slow.energy:
+        np.testing.assert_array_equal(fast.energy[key], slow.energy[key], err_msg=key)

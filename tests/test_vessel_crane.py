@@ -31,7 +31,7 @@ def test_crane_on_a_rolling_heaving_deck_agrees_with_mujoco(regular):
     err = regular["errors"]
     assert max(err.joint_max_rad) <= tolerance("vessel_trajectory").shipped
     assert err.payload_max_m <= tolerance("vessel_payload").shipped
-    z = regular["native"]["q"][:, 5]
+    z = regular["native"].q[:, 5]
     assert z.max() - z.min() > 1.0
 
 
@@ -75,9 +75,9 @@ def test_a_vessel_at_rest_is_fixed_ground():
     on_deck = integrate(s.native_system(), q0, v0, **kw)
     still_s = dataclasses.replace(s, vessel=still)
     moving_path = integrate(still_s.native_system(), q0, v0, **kw)
-    assert np.abs(on_deck["q"] - moving_path["q"]).max() < 1e-11
+    assert np.abs(on_deck.q - moving_path.q).max() < 1e-11
     rig = integrate(VesselRig(still, actuators=s.actuators), q0, v0, **kw)
-    assert np.abs(rig["q"] - on_deck["q"]).max() < 1e-11
+    assert np.abs(rig.q - on_deck.q).max() < 1e-11
 
 
 def test_wire_statistics_count_slack_and_snaps():
@@ -266,7 +266,7 @@ def test_a_prepared_rig_takes_the_same_stages(winch):
     assert rig.prepare(1e-3, 0.2) > 200
     rig.vessel = _NoMotion()
     prepared = integrate(rig, q0, v0, controller=fast, **kw)
-    assert np.array_equal(plain["q"], prepared["q"]) and np.array_equal(plain["v"], prepared["v"])
+    assert np.array_equal(plain.q, prepared.q) and np.array_equal(plain.v, prepared.v)
 
 
 def test_a_short_scenario_runs_on_the_compiled_path_with_its_checks():

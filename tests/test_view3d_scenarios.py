@@ -45,16 +45,16 @@ def _views(tmp_path):
     for name in ("crane_lift", "crane_hydraulic_lift"):
         res = compare(get_scenario(name), method="rk4", dt=1e-3)
         sections.append(scenario_view(run, name, res, fallback, tmp_path))
-        q = {k: np.hstack([res[k]["q"], np.tile([1.0, 0, 0, 0], (len(res[k]["q"]), 1))])
+        q = {k: np.hstack([res[k].q, np.tile([1.0, 0, 0, 0], (len(res[k].q), 1))])
              for k in ("native", "mujoco")}  # fmt: skip
-        poses[name] = (res["native"]["t"], [body_poses(m, q[k])[0] for k in q])
+        poses[name] = (res["native"].t_s, [body_poses(m, q[k])[0] for k in q])
     s = dataclasses.replace(get_scenario("vessel_regular"), duration_s=2.0)
     res = vessel_compare(s, dt=1e-3)
     sections.append(vessel_view(run, s, res, fallback, tmp_path))
-    t = res["native"]["t"]
+    t = res["native"].t_s
     poses["vessel_regular"] = (
         t,
-        [vessel_poses(m, s.vessel, t, res[k]["q"])[0] for k in ("native", "mujoco")],
+        [vessel_poses(m, s.vessel, t, res[k].q)[0] for k in ("native", "mujoco")],
     )
     return run, sections, poses
 

@@ -69,7 +69,7 @@ def test_a_locked_winch_is_the_fixed_wire():
     a = integrate(system, q0, v0, dt_s=DT, duration_s=0.5,
                   controller=lambda t, q, v: np.array([*hold(t, q[:6], v[:6]), 0.0]))  # fmt: skip
     b = integrate(fixed, q0[:6], v0[:6], dt_s=DT, duration_s=0.5, controller=hold)
-    assert np.array_equal(a["q"][:, :6], b["q"]) and np.all(a["q"][:, 6] == q0[6])
+    assert np.array_equal(a.q[:, :6], b.q) and np.all(a.q[:, 6] == q0[6])
 
 
 def test_the_winch_closes_the_energy_budget():
@@ -102,10 +102,10 @@ def test_mujoco_pays_out_the_same_wire():
     rig = VesselRig(s.vessel, damping_n_m_s=s.damping_n_m_s, actuators=s.actuators, winch=True)
     a = integrate(system, q0, v0, dt_s=DT, duration_s=3.0, controller=payout)
     b = integrate(rig, q0, v0, dt_s=DT, duration_s=3.0, controller=payout)
-    assert np.max(np.abs(a["q"][:, :3] - b["q"][:, :3])) < round_up(100 * 6.1e-16)
-    assert np.max(np.abs(a["q"][:, 3:6] - b["q"][:, 3:6])) < round_up(100 * 4.9e-15)
-    assert np.array_equal(a["q"][:, 6], b["q"][:, 6])
-    assert np.ptp(a["q"][:, 6]) > 0.1  # the wire was paid out and hauled in
+    assert np.max(np.abs(a.q[:, :3] - b.q[:, :3])) < round_up(100 * 6.1e-16)
+    assert np.max(np.abs(a.q[:, 3:6] - b.q[:, 3:6])) < round_up(100 * 4.9e-15)
+    assert np.array_equal(a.q[:, 6], b.q[:, 6])
+    assert np.ptp(a.q[:, 6]) > 0.1  # the wire was paid out and hauled in
 
 
 def test_paying_out_beyond_the_drum_is_a_numerical_fault_with_its_time():

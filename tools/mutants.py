@@ -152,8 +152,8 @@ MUTANTS = (
     Mutant(
         "budget_dissipation_trapezoid_half",
         "validate/stages/scenario_runs.py",
-        'w_diss = _cumulative(t, np.asarray(traj["dissipation_w"]))',
-        'w_diss = 0.5 * _cumulative(t, np.asarray(traj["dissipation_w"]))',
+        "w_diss = _cumulative(t, np.asarray(traj.dissipation_w))",
+        "w_diss = 0.5 * _cumulative(t, np.asarray(traj.dissipation_w))",
         ("tests/test_rollouts.py", "-k", "budget"),
         "the energy budget counts half the dissipated work",
     ),

@@ -19,7 +19,7 @@ from bgcrane.crane.traced_control import _feedback_controller
 from bgcrane.errors import InputError
 from bgcrane.numerics import numba_jit
 from bgcrane.numerics.compiler import c_compiler
-from bgcrane.numerics.integrators import _check_state, check_history, step_count
+from bgcrane.numerics.integrators import Trajectory, _check_state, check_history, step_count
 from bgcrane.rigid.chain_system import ChainSystem
 
 __all__ = ["compiled_backend", "integrate_compiled", "is_time_function"]
@@ -68,7 +68,7 @@ def compiled_backend(system, controller=None, method: str = "rk4") -> str | None
 
 def integrate_compiled(
     system, q0, v0, *, dt_s: float, duration_s: float, controller=None
-) -> dict[str, object]:
+) -> Trajectory:
     """:func:`bgcrane.numerics.integrators.integrate` with RK4 on the compiled kernels: the same
     steps (MuJoCo's ``mj_RungeKutta``, controls held over each step: a feedback controller's from
     the step's start state, a function of time's at the step's start), the same result and
@@ -86,8 +86,9 @@ def integrate_compiled(
         controller: None, a LiftController, or a pure function of time (``at_times``).
 
     Returns:
-        dict as ``integrate``'s: ``t`` (steps + 1,), ``q``, ``v`` (steps + 1, n), ``u``
-        (steps, nu), ``wall_s`` (stepping only), and ``backend`` (:func:`compiled_backend`).
+        :class:`bgcrane.numerics.integrators.Trajectory` as ``integrate``'s: ``t_s``
+        (steps + 1,), ``q``, ``v`` (steps + 1, n), ``u`` (steps, nu), ``wall_s`` (stepping
+        only), and ``backend`` (:func:`compiled_backend`).
 
     Raises:
         InputError: no compiled path for this system and controller, a bad step, duration
@@ -135,4 +136,4 @@ def integrate_compiled(
     if u is None:
         u = np.zeros((steps, system.nu))
     check_history(t, qs, vs, u, dt_s=dt)
-    return {"t": t, "q": qs, "v": vs, "u": u, "wall_s": wall, "backend": backend}
+    return Trajectory(t, qs, vs, u, wall_s=wall, backend=backend)

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
-from collections.abc import Callable
+import types
+from collections.abc import Callable, Mapping
 from typing import Protocol
 
 import numpy as np
@@ -14,6 +16,7 @@ __all__ = [
     "METHODS",
     "Controller",
     "System",
+    "Trajectory",
     "check_history",
     "euler_step",
     "integrate",
@@ -42,6 +45,61 @@ class System(Protocol):
         """q̈, shape (n,); with ``implicit_dt`` = h > 0 the viscous damping D is taken
         implicitly, q̈ = (M + h D)⁻¹ f(q, v, u), as MuJoCo's Euler does."""
         ...
+
+
+@dataclasses.dataclass(frozen=True)
+class Trajectory:
+    """One run's history on its time grid: what :func:`integrate`, :func:`solve_reference`,
+    :func:`bgcrane.crane.compiled_runs.integrate_compiled`, the MuJoCo backend's ``simulate``
+    and the harness's runs return, and the stages, the diagnosis and the figures read.
+
+    ``m`` is the number of stored states (steps + 1 for a fixed-step run), ``n`` the
+    coordinates, ``nu`` the actuators. The fields after ``backend`` are None where the run
+    did not compute them; mappings are read-only.
+
+    Attributes:
+        t_s: the times of the states, (m,) [s].
+        q: the coordinates, (m, n) [rad or m].
+        v: the velocities, (m, n) [rad/s or m/s].
+        u: the controls held over each step, (m - 1, nu) [N m or N]; (0, nu) for a run
+            whose controls are evaluated continuously (the DOP853 reference).
+        wall_s: the stepping's wall time [s].
+        backend: the path that ran: ``"python"`` (:func:`integrate`), ``"numba"`` or
+            ``"c"`` (the compiled kernels), ``"mujoco"``, ``"dop853"`` (:func:`solve_reference`).
+        energy: energies of each state, name → (m,) [J] (``kinetic``, ``gravity``,
+            ``total``, ... as the producer names them).
+        dissipation_w: the power lost in the dampers, (m,) [W].
+        lengths: the actuator lengths (joint angle, cylinder length), (m, nu) [rad or m].
+        wire_length: the wire's length, (m,) [m] (a native run with a payload).
+        tendon_length, tendon_velocity: MuJoCo's tendons, (m, ntendon) [m, m/s].
+        warnings: MuJoCo's warning counts at the end of the run, name → count.
+        limit_active: whether a MuJoCo joint-limit constraint was active at any state.
+        coordinate_names: the names of the n coordinates.
+        nfev: the right-hand side evaluations of an adaptive solve.
+    """
+
+    t_s: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    u: np.ndarray
+    wall_s: float
+    backend: str
+    energy: Mapping[str, np.ndarray] | None = None
+    dissipation_w: np.ndarray | None = None
+    lengths: np.ndarray | None = None
+    wire_length: np.ndarray | None = None
+    tendon_length: np.ndarray | None = None
+    tendon_velocity: np.ndarray | None = None
+    warnings: Mapping[str, int] | None = None
+    limit_active: bool | None = None
+    coordinate_names: tuple[str, ...] | None = None
+    nfev: int | None = None
+
+    def __post_init__(self):
+        for name in ("energy", "warnings"):
+            value = getattr(self, name)
+            if value is not None and not isinstance(value, types.MappingProxyType):
+                object.__setattr__(self, name, types.MappingProxyType(dict(value)))
 
 
 def step_count(duration_s: float, dt_s: float) -> int:
@@ -170,7 +228,7 @@ def integrate(
     duration_s: float,
     method: str = "rk4",
     controller: Controller | None = None,
-) -> dict[str, object]:
+) -> Trajectory:
     """Fixed-step integration with controls held over each step (MuJoCo's ``ctrl`` semantics).
 
     At step k the controller sees (t_k, q_k, v_k); its output is held while the step runs.
@@ -185,7 +243,8 @@ def integrate(
         controller: u = controller(t, q, v), shape (nu,); None applies zero.
 
     Returns:
-        dict with ``t`` (steps+1,), ``q``, ``v`` (steps+1, n), ``u`` (steps, nu), ``wall_s``.
+        :class:`Trajectory`: ``t_s`` (steps+1,), ``q``, ``v`` (steps+1, n), ``u``
+        (steps, nu), ``wall_s``, ``backend`` ``"python"``.
 
     Raises:
         InputError: bad method, step, duration (not a whole number of steps) or shapes.
@@ -224,7 +283,7 @@ def integrate(
                 ) from None
             _check_step(q, v, float(t[k + 1]), dt)
             qs[k + 1], vs[k + 1] = q, v
-    return {"t": t, "q": qs, "v": vs, "u": us, "wall_s": time.perf_counter() - start}
+    return Trajectory(t, qs, vs, us, wall_s=time.perf_counter() - start, backend="python")
 
 
 #: A coordinate or rate beyond this [rad, m, rad/s, m/s] means the rollout has diverged (a
@@ -295,7 +354,7 @@ def solve_reference(
     controller: Controller | None = None,
     rtol: float = 1e-12,
     atol: float = 1e-12,
-) -> dict[str, object]:
+) -> Trajectory:
     """Adaptive high-order reference: scipy ``solve_ivp`` with DOP853 at tight tolerances.
 
     The controller, if any, is evaluated continuously (no hold), so for an actuated system this
@@ -310,7 +369,8 @@ def solve_reference(
         rtol, atol: solver tolerances.
 
     Returns:
-        dict with ``t`` (m,), ``q``, ``v`` (m, n), ``nfev``, ``wall_s``.
+        :class:`Trajectory`: ``t_s`` (m,), ``q``, ``v`` (m, n), ``u`` (0, nu) (the controls
+        are not held), ``wall_s``, ``backend`` ``"dop853"``, ``nfev``.
 
     Raises:
         NumericalError: the solver failed.
@@ -341,10 +401,12 @@ def solve_reference(
     )
     if not sol.success:
         raise NumericalError(f"DOP853 failed: {sol.message}", time_s=float(sol.t[-1]))
-    return {
-        "t": sol.t,
-        "q": sol.y[:n].T.copy(),
-        "v": sol.y[n:].T.copy(),
-        "nfev": int(sol.nfev),
-        "wall_s": time.perf_counter() - start,
-    }
+    return Trajectory(
+        sol.t,
+        sol.y[:n].T.copy(),
+        sol.y[n:].T.copy(),
+        np.zeros((0, system.nu)),
+        wall_s=time.perf_counter() - start,
+        backend="dop853",
+        nfev=int(sol.nfev),
+    )

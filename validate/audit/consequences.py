@@ -217,8 +217,8 @@ def simulate_consequence(
             integrator="rk4",
             without_payload=(system == "crane"),
         )
-        out["mujoco"] = np.asarray(mj["q"])[:, :n]
-        out["t_mujoco"] = np.asarray(mj["t"])
+        out["mujoco"] = np.asarray(mj.q)[:, :n]
+        out["t_mujoco"] = np.asarray(mj.t_s)
     except BgcraneError:
         pass
     if cache is not None:

@@ -15,7 +15,7 @@ from mujoco import rollout
 
 from bgcrane.errors import InputError, ModelFileError, NumericalError
 from bgcrane.io.xmlfile import parse_xml_safely
-from bgcrane.numerics.integrators import step_count
+from bgcrane.numerics.integrators import Trajectory, step_count
 from bgcrane.paths import data_path
 
 __all__ = [
@@ -500,7 +500,7 @@ def simulate(
     damping_n_m_s: Sequence[float] | None = None,
     joint_limits: bool = False,
     without_payload: bool = False,
-) -> dict[str, object]:
+) -> Trajectory:
     """Run one scenario in MuJoCo with controls held constant over each step.
 
     At step k the controller sees (t_k, q_k, v_k) in bgcrane's coordinates, its output is written
@@ -525,12 +525,12 @@ def simulate(
         without_payload: see :func:`load_model`.
 
     Returns:
-        dict with ``t`` (steps+1,), ``q``, ``v`` (steps+1, n), ``u`` (steps, nu), actuator
-        ``lengths`` (steps+1, nu), ``energy`` (dict of (steps+1,) arrays), ``tendon_length``
-        and ``tendon_velocity`` (steps+1, ntendon), ``dissipation_w`` (steps+1,) the power
-        −qfrc_damperᵀ qvel lost in joint and tendon dampers [W], ``warnings`` (dict),
-        ``limit_active``
-        (bool), ``wall_s`` (float), ``coordinate_names``.
+        :class:`bgcrane.numerics.integrators.Trajectory` with ``t_s`` (steps+1,), ``q``,
+        ``v`` (steps+1, n), ``u`` (steps, nu), actuator ``lengths`` (steps+1, nu), ``energy``
+        (name → (steps+1,) arrays), ``tendon_length`` and ``tendon_velocity`` (steps+1,
+        ntendon), ``dissipation_w`` (steps+1,) the power −qfrc_damperᵀ qvel lost in joint and
+        tendon dampers [W], ``warnings`` (name → count), ``limit_active`` (bool), ``wall_s``
+        (float), ``backend`` ``"mujoco"``, ``coordinate_names``.
 
     Raises:
         InputError: an unknown integrator, a bad step, duration (not a whole number of
@@ -604,18 +604,19 @@ def simulate(
     dissipation = -np.einsum("ki,ki->k", rec.damper, rec.qvel)
     lengths = rec.actuator_length[:, ids]
     ten_len, ten_vel = rec.ten_length, rec.ten_velocity
-    return {
-        "t": t,
-        "q": qs,
-        "v": vs,
-        "u": us,
-        "lengths": lengths,
-        "energy": energy,
-        "tendon_length": ten_len,
-        "tendon_velocity": ten_vel,
-        "dissipation_w": dissipation,
-        "warnings": warning_counts(d),
-        "limit_active": bool(limit_active),
-        "wall_s": wall,
-        "coordinate_names": sys.coordinate_names,
-    }
+    return Trajectory(
+        t,
+        qs,
+        vs,
+        us,
+        wall_s=wall,
+        backend="mujoco",
+        energy=energy,
+        dissipation_w=dissipation,
+        lengths=lengths,
+        tendon_length=ten_len,
+        tendon_velocity=ten_vel,
+        warnings=warning_counts(d),
+        limit_active=bool(limit_active),
+        coordinate_names=tuple(sys.coordinate_names),
+    )

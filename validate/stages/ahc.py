@@ -15,13 +15,14 @@ compensation on; the wire's tension must stay above DNV's slack-sling criterion.
 
 from __future__ import annotations
 
+import dataclasses
 import textwrap
 from pathlib import Path
 
 import numpy as np
 
 from bgcrane.crane.system import ACTUATORS
-from bgcrane.numerics.integrators import integrate
+from bgcrane.numerics.integrators import Trajectory, integrate
 from bgcrane.offshore.heave import AHC_HOLD, ahc_case, heave_reduction
 from bgcrane.offshore.vessel_rollout import VesselRollout
 
@@ -70,6 +71,12 @@ def _run(case, on: bool, duration_s: float, stride: int, **gains):
     c = case.controller(on, **gains)
     roll = VesselRollout(case.system, controller=c)
     return roll.run(case.q0, case.v0, dt_s=1e-3, duration_s=duration_s, stride=stride), roll
+
+
+def _crane_coordinates(traj: Trajectory) -> Trajectory:
+    """``traj`` of the crane with its winch with the crane's six coordinates (the three joints,
+    the payload's centre) only, the payout left out, as :func:`trajectory_errors` reads them."""
+    return dataclasses.replace(traj, q=traj.q[:, :6], v=traj.v[:, :6])
 
 
 def _welch(x, fs: float, nperseg: int) -> tuple[np.ndarray, np.ndarray]:
@@ -127,7 +134,7 @@ def ahc_hold(law: str, *, duration_s: float | None = None) -> dict:
     reduction = heave_reduction(z_off, z_on)
     # The first seconds against MuJoCo, and in the budget, on the same table.
     check_s = min(AHC_CHECK_S, dur)
-    head, _ = _run(case, True, check_s, 1)
+    head, head_roll = _run(case, True, check_s, 1)
     c = case.controller(True)
     rig = VesselRig(
         case.system.vessel, damping_n_m_s=case.system.damping_n_m_s, actuators=ACTUATORS,
@@ -136,11 +143,16 @@ def ahc_hold(law: str, *, duration_s: float | None = None) -> dict:
     rig.prepare(1e-3, check_s)
     mj = integrate(rig, case.q0, case.v0, dt_s=1e-3, duration_s=check_s, controller=c)
     # the efforts the kernel held over each step (AhcController's, traced)
-    nat = {"t": head["t"], "q": head["q"], "v": head["v"], "u": head["u"][:-1]}
-    errors = trajectory_errors(
-        {"t": nat["t"], "q": nat["q"][:, :6]}, {"t": mj["t"], "q": mj["q"][:, :6]}, joints=3
+    nat = Trajectory(
+        head["t"],
+        head["q"],
+        head["v"],
+        head["u"][:-1],
+        wall_s=head["wall_s"],
+        backend=head_roll.backend,
     )
-    payout_error_m = float(np.max(np.abs(nat["q"][:, 6] - mj["q"][:, 6])))
+    errors = trajectory_errors(_crane_coordinates(nat), _crane_coordinates(mj), joints=3)
+    payout_error_m = float(np.max(np.abs(nat.q[:, 6] - mj.q[:, 6])))
     budget = vessel_budget(case.system, nat)
     sweep = []
     for hs in AHC_SWEEP_HS_M:

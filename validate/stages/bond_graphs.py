@@ -187,7 +187,7 @@ def compiled_vs_python(eq: Any, xs: np.ndarray, u: dict, every: int = 25) -> flo
 def _mujoco(scenario: str, dt: float) -> np.ndarray:
 
     s = dataclasses.replace(get_scenario(scenario), duration_s=WINDOW_S)
-    return run_mujoco(s, dt=dt)["q"]
+    return run_mujoco(s, dt=dt).q
 
 
 def _plain_vs_ic_field(model: Any, plain_eq: Any, xs: np.ndarray, ic: Any) -> float:

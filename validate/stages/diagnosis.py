@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from bgcrane.numerics.integrators import Trajectory
+
 __all__ = ["PARTS", "ROUNDOFF_REL", "describe", "diagnose", "first_departure"]
 
 #: The generalized-force parts both sides report (``force_parts`` of the native systems and
@@ -31,11 +33,11 @@ FORCE_ROUNDOFF_REL = 1e-12
 FORCE_FLOOR_REL = 1e-14
 
 
-def first_departure(a: dict, b: dict) -> int | None:
+def first_departure(a: Trajectory, b: Trajectory) -> int | None:
     """Index of the first stored state at which trajectories ``a`` and ``b`` (``q``, ``v``
     (m, n) on the same grid) differ beyond :data:`ROUNDOFF_REL`, or None."""
-    qa, qb = np.asarray(a["q"]), np.asarray(b["q"])
-    va, vb = np.asarray(a["v"]), np.asarray(b["v"])
+    qa, qb = np.asarray(a.q), np.asarray(b.q)
+    va, vb = np.asarray(a.v), np.asarray(b.v)
     bad = (np.abs(qa - qb) > ROUNDOFF_REL * (1.0 + np.abs(qb))).any(axis=1)
     bad |= (np.abs(va - vb) > ROUNDOFF_REL * (1.0 + np.abs(vb))).any(axis=1)
     hits = np.flatnonzero(bad)
@@ -47,7 +49,9 @@ def _ctrl(engine_system, scenario, u: np.ndarray) -> dict[int, float]:
     return {int(i): float(x) for i, x in zip(ids, u, strict=True)}
 
 
-def diagnose(scenario, native_system, engine_system, native: dict, engine: dict) -> dict | None:
+def diagnose(
+    scenario, native_system, engine_system, native: Trajectory, engine: Trajectory
+) -> dict | None:
     """Locate and explain where a native trajectory departs from the engine's.
 
     Args:
@@ -55,7 +59,8 @@ def diagnose(scenario, native_system, engine_system, native: dict, engine: dict)
         native_system: the bgcrane system that ran it (with ``force_parts``).
         engine_system: a :class:`validate.engines.mujoco_backend.MujocoSystem` set up as the run
             (:func:`validate.engines.mujoco_backend.prepare_system`).
-        native, engine: the two trajectories (``t``, ``q``, ``v``, ``u``).
+        native, engine: the two :class:`bgcrane.numerics.integrators.Trajectory` runs
+            (``t_s``, ``q``, ``v``, ``u``).
 
     Returns:
         None if they never differ beyond round-off, else a JSON-ready dict: ``first_step``
@@ -71,8 +76,8 @@ def diagnose(scenario, native_system, engine_system, native: dict, engine: dict)
     if k is None:
         return None
     start = max(k - 1, 0)
-    q, v = np.asarray(native["q"][start]), np.asarray(native["v"][start])
-    u_all = np.asarray(native.get("u", np.zeros((0, 0))))
+    q, v = np.asarray(native.q[start]), np.asarray(native.v[start])
+    u_all = np.asarray(native.u)
     u = u_all[start] if len(u_all) > start and u_all.shape[1] else np.zeros(0)
     mine = native_system.force_parts(q, v, u)
     theirs = engine_system.force_parts(q, v, _ctrl(engine_system, scenario, u))
@@ -97,7 +102,7 @@ def diagnose(scenario, native_system, engine_system, native: dict, engine: dict)
             worst, worst_ratio = name, ratio
     return {
         "first_step": k,
-        "time_s": float(native["t"][k]),
+        "time_s": float(native.t_s[k]),
         "from_step": start,
         "part": worst,
         "difference": parts[worst]["difference"] if worst != "none" else 0.0,

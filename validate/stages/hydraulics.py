@@ -143,10 +143,10 @@ def hydraulic_stage(run, model, opts, fig_dir: Path | None) -> None:
     for dt in (HYDRAULIC_DT_S, HYDRAULIC_DT_S / 2):
         nat = run_native("crane_hydraulic_lift", dt=dt, wire_semantics="physical")
         x = r["x"]
-        q = np.array([np.interp(nat["t"], t, x[:, j]) for j in range(6)]).T
+        q = np.array([np.interp(nat.t_s, t, x[:, j]) for j in range(6)]).T
         held[dt] = {
-            "joint_max_rad": float(np.max(np.abs(nat["q"][:, :3] - q[:, :3]))),
-            "payload_max_m": float(np.max(np.linalg.norm(nat["q"][:, 3:] - q[:, 3:], axis=1))),
+            "joint_max_rad": float(np.max(np.abs(nat.q[:, :3] - q[:, :3]))),
+            "payload_max_m": float(np.max(np.linalg.norm(nat.q[:, 3:] - q[:, 3:], axis=1))),
         }
     order = float(
         np.log2(held[HYDRAULIC_DT_S]["joint_max_rad"] / held[HYDRAULIC_DT_S / 2]["joint_max_rad"])

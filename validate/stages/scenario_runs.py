@@ -12,7 +12,7 @@ from bgcrane.crane.compiled_runs import compiled_backend, integrate_compiled, is
 from bgcrane.crane.rollout import BACKENDS
 from bgcrane.crane.traced_control import CompiledController
 from bgcrane.errors import InputError
-from bgcrane.numerics.integrators import integrate, solve_reference
+from bgcrane.numerics.integrators import Trajectory, integrate, solve_reference
 from bgcrane.numerics.numba_jit import resolve_backend
 from bgcrane.scenarios import Scenario, get_scenario
 
@@ -48,8 +48,8 @@ def _cumulative(t: np.ndarray, y: np.ndarray) -> np.ndarray:
     return cumulative_simpson(y, x=t, initial=0.0)
 
 
-def budget(traj: dict) -> dict[str, np.ndarray]:
-    """Energy budget of a stored trajectory with ``energy``, ``u``, ``lengths``, ``dissipation_w``.
+def budget(traj: Trajectory) -> dict[str, np.ndarray]:
+    """Energy budget of a trajectory with ``energy``, ``u``, ``lengths``, ``dissipation_w``.
 
     W_act(t_k) = Σ_{i<k} u_i · (y(t_{i+1}) − y(t_i)) is exact for efforts held over each step
     (y the actuator lengths: joint angle, cylinder length); W_diss is the Simpson integral of
@@ -60,15 +60,15 @@ def budget(traj: dict) -> dict[str, np.ndarray]:
     Returns:
         dict of (m,) arrays [J]: ``work_actuators``, ``work_dissipated``, ``residual``.
     """
-    t = np.asarray(traj["t"])
-    total = np.asarray(traj["energy"]["total"])
-    u, lengths = np.asarray(traj["u"]), np.asarray(traj["lengths"])
+    t = np.asarray(traj.t_s)
+    total = np.asarray(traj.energy["total"])
+    u, lengths = np.asarray(traj.u), np.asarray(traj.lengths)
     if u.size:
         per_step = np.sum(u * np.diff(lengths, axis=0), axis=1)
         w_act = np.concatenate([[0.0], np.cumsum(per_step)])
     else:
         w_act = np.zeros_like(t)
-    w_diss = _cumulative(t, np.asarray(traj["dissipation_w"]))
+    w_diss = _cumulative(t, np.asarray(traj.dissipation_w))
     return {
         "work_actuators": w_act,
         "work_dissipated": w_diss,
@@ -86,16 +86,19 @@ def engine_law(scenario: Scenario) -> str:
     return engine_wire_law(scenario.model).law
 
 
-def _native_post(system, traj: dict) -> dict:
-    q, v = np.asarray(traj["q"]), np.asarray(traj["v"])
+def _native_post(system, traj: Trajectory) -> Trajectory:
+    """``traj`` with the energies, dissipation, actuator lengths, coordinate names and
+    (with a payload) wire length of its states on ``system``."""
+    q, v = np.asarray(traj.q), np.asarray(traj.v)
     energy = system.batch_energies(q, v)
-    if "wire_length" in energy:
-        traj["wire_length"] = energy.pop("wire_length")
-    traj["energy"] = energy
-    traj["dissipation_w"] = np.asarray(system.dissipation_power(q, v), float)  # (T,)
-    traj["lengths"] = np.asarray(system.actuator_lengths(q), float).reshape(len(q), -1)
-    traj["coordinate_names"] = tuple(system.coordinate_names)
-    return traj
+    return dataclasses.replace(
+        traj,
+        wire_length=energy.pop("wire_length", None),
+        energy=energy,
+        dissipation_w=np.asarray(system.dissipation_power(q, v), float),  # (T,)
+        lengths=np.asarray(system.actuator_lengths(q), float).reshape(len(q), -1),
+        coordinate_names=tuple(system.coordinate_names),
+    )
 
 
 #: Backends of :func:`run_native`: ``auto`` the compiled kernels where bgcrane has them, else
@@ -111,7 +114,7 @@ def run_native(
     wire_semantics: str | None = None,
     dynamics: str = "closed_form",
     backend: str = "auto",
-) -> dict:
+) -> Trajectory:
     """Integrate a scenario with bgcrane's fixed-step integrator.
 
     ``wire_semantics`` None takes the law the installed MuJoCo applies (:func:`engine_law`),
@@ -126,10 +129,10 @@ def run_native(
     hold the compiled path to.
 
     Returns:
-        dict with ``t``, ``q``, ``v``, ``u``, ``energy`` (dict of arrays: kinetic, gravity,
-        wire, total [J]), ``dissipation_w``, ``lengths``, ``wall_s``, ``backend`` (the path
-        that ran: ``"numba"``, ``"c"`` or ``"python"``) and, with a payload,
-        ``wire_length`` [m].
+        :class:`bgcrane.numerics.integrators.Trajectory` with ``t_s``, ``q``, ``v``, ``u``,
+        ``energy`` (name → array: kinetic, gravity, wire, total [J]), ``dissipation_w``,
+        ``lengths``, ``coordinate_names``, ``wall_s``, ``backend`` (the path that ran:
+        ``"numba"``, ``"c"`` or ``"python"``) and, with a payload, ``wire_length`` [m].
 
     Raises:
         InputError: an unknown backend.
@@ -164,22 +167,21 @@ def integrate_native(
     method: str,
     controller=None,
     backend: str = "auto",
-) -> dict:
+) -> Trajectory:
     """One native run of ``system`` from (q0, v0), shapes (n,): with ``backend`` ``"auto"``
     on the compiled kernels where they exist
     (:func:`bgcrane.crane.compiled_runs.compiled_backend`), else, or with ``"python"``, on
-    :func:`bgcrane.numerics.integrators.integrate`; ``backend`` in the result says which ran
+    :func:`bgcrane.numerics.integrators.integrate`: a
+    :class:`bgcrane.numerics.integrators.Trajectory` whose ``backend`` says which ran
     (``"numba"``, ``"c"`` or ``"python"``)."""
 
     if backend == "auto" and compiled_backend(system, controller, method) is not None:
         return integrate_compiled(
             system, q0, v0, dt_s=dt_s, duration_s=duration_s, controller=controller
         )
-    traj = integrate(
+    return integrate(
         system, q0, v0, dt_s=dt_s, duration_s=duration_s, method=method, controller=controller
     )
-    traj["backend"] = "python"
-    return traj
 
 
 def run_reference(
@@ -189,12 +191,13 @@ def run_reference(
     atol: float = 1e-12,
     dynamics: str = "closed_form",
     wire_semantics: str | None = None,
-) -> dict:
+) -> Trajectory:
     """The DOP853 reference of a scenario on the 1 ms grid (controls evaluated continuously);
     ``wire_semantics`` as in :func:`run_native`.
 
     Returns:
-        as :func:`run_native` (``u`` empty: the controls are not held), plus ``nfev``.
+        as :func:`run_native` (``u`` empty: the controls are not held; ``backend``
+        ``"dop853"``), plus ``nfev``.
     """
     s = _scenario(scenario)
     law = engine_law(s) if wire_semantics is None else wire_semantics
@@ -208,7 +211,6 @@ def run_reference(
         rtol=rtol,
         atol=atol,
     )
-    traj["u"] = np.zeros((0, system.nu))
     return _native_post(system, traj)
 
 
@@ -246,7 +248,7 @@ class _Sampled:
 
 def run_mujoco(
     scenario: Scenario | str, *, integrator: str = "rk4", dt: float = 1e-3, backend: str = "auto"
-) -> dict:
+) -> Trajectory:
     """Run a scenario in MuJoCo (see :func:`validate.engines.mujoco_backend.simulate`); the
     energy dict gets ``wire`` (the tendon spring energy) for symmetry with :func:`run_native`.
     The controller is the scenario's, compiled where bgcrane has it (:func:`mujoco_controller`,
@@ -267,8 +269,7 @@ def run_mujoco(
         joint_limits=s.joint_limits,
         without_payload=(s.model == "crane" and not s.payload),
     )
-    traj["energy"]["wire"] = traj["energy"]["tendon"]
-    return traj
+    return dataclasses.replace(traj, energy={**traj.energy, "wire": traj.energy["tendon"]})
 
 
 @dataclasses.dataclass(frozen=True)
@@ -292,11 +293,11 @@ class TrajectoryErrors:
     payload_error_m: np.ndarray | None = None
 
 
-def trajectory_errors(a: dict, b: dict, *, joints: int) -> TrajectoryErrors:
+def trajectory_errors(a: Trajectory, b: Trajectory, *, joints: int) -> TrajectoryErrors:
     """Errors of trajectory ``a`` against ``b`` on the same time grid.
 
     Args:
-        a, b: trajectories with ``t``, ``q`` (m, n).
+        a, b: trajectories with ``t_s`` (m,), ``q`` (m, n).
         joints: the first ``joints`` coordinates are joint angles; the rest, if three, the
             payload position.
 
@@ -306,16 +307,16 @@ def trajectory_errors(a: dict, b: dict, *, joints: int) -> TrajectoryErrors:
         ``payload_max_m``, ``payload_rms_m`` (floats) and ``payload_error_m`` ((m,) array of
         the distance between the two payload centres; all three None without).
     """
-    if len(a["t"]) != len(b["t"]) or np.max(np.abs(a["t"] - b["t"])) > 1e-9:
+    if len(a.t_s) != len(b.t_s) or np.max(np.abs(a.t_s - b.t_s)) > 1e-9:
         raise ValueError("trajectories are not on the same time grid")
-    err = a["q"][:, :joints] - b["q"][:, :joints]
+    err = a.q[:, :joints] - b.q[:, :joints]
     out: dict[str, object] = {
         "joint_max_rad": np.max(np.abs(err), axis=0).tolist(),
         "joint_rms_rad": np.sqrt(np.mean(err**2, axis=0)).tolist(),
         "joint_error_rad": err,
     }
-    if a["q"].shape[1] == joints + 3:
-        dist = np.linalg.norm(a["q"][:, joints:] - b["q"][:, joints:], axis=1)
+    if a.q.shape[1] == joints + 3:
+        dist = np.linalg.norm(a.q[:, joints:] - b.q[:, joints:], axis=1)
         out.update(
             payload_max_m=float(dist.max()),
             payload_rms_m=float(np.sqrt(np.mean(dist**2))),
@@ -324,7 +325,7 @@ def trajectory_errors(a: dict, b: dict, *, joints: int) -> TrajectoryErrors:
     return TrajectoryErrors(**out)
 
 
-def energy_metrics(traj: dict) -> dict[str, float]:
+def energy_metrics(traj: Trajectory) -> dict[str, float]:
     """Energy drift and budget residual of one trajectory.
 
     The scale is the largest energy that moves in the run, max_t max(T, |W_act|, W_diss),
@@ -335,9 +336,9 @@ def energy_metrics(traj: dict) -> dict[str, float]:
         dict of floats: ``scale_j``, ``drift_j`` = max |E − E₀|, ``drift_rel`` = drift / scale,
         ``budget_j`` = max |residual|, ``budget_rel`` = budget / scale.
     """
-    total = np.asarray(traj["energy"]["total"])
-    b = budget(traj) if "dissipation_w" in traj else None
-    scale = float(np.max(traj["energy"]["kinetic"]))
+    total = np.asarray(traj.energy["total"])
+    b = budget(traj) if traj.dissipation_w is not None else None
+    scale = float(np.max(traj.energy["kinetic"]))
     if b is not None:
         scale = max(
             scale, float(np.max(np.abs(b["work_actuators"]))), float(np.max(b["work_dissipated"]))
@@ -347,7 +348,7 @@ def energy_metrics(traj: dict) -> dict[str, float]:
     scale = max(scale, 1e-6 * float(np.max(np.abs(total))))
     drift = float(np.max(np.abs(total - total[0])))
     out = {"scale_j": scale, "drift_j": drift, "drift_rel": drift / scale}
-    if b is not None and (len(traj["u"]) or "work_actuators" in b):
+    if b is not None and (len(traj.u) or "work_actuators" in b):
         res = float(np.max(np.abs(b["residual"])))
         out.update(budget_j=res, budget_rel=res / scale)
     return out
@@ -386,7 +387,7 @@ def compare(
     system = s.native_system(wire_semantics=law)
     cross = max(
         abs(system.energies(q, v)["total"] - e)
-        for q, v, e in zip(mj["q"][::50], mj["v"][::50], mj["energy"]["total"][::50], strict=True)
+        for q, v, e in zip(mj.q[::50], mj.v[::50], mj.energy["total"][::50], strict=True)
     )
     joints = len(s.q0) - (3 if s.payload else 0)
     return {
@@ -397,7 +398,7 @@ def compare(
         "energy_native": energy_metrics(native),
         "energy_mujoco": energy_metrics(mj),
         "energy_cross_j": float(cross),
-        "wall_s": {"native": native["wall_s"], "mujoco": mj["wall_s"]},
+        "wall_s": {"native": native.wall_s, "mujoco": mj.wall_s},
         "wire_law": law,
         **({"engine_probe": _probe(s).as_dict()} if s.payload else {}),
     }

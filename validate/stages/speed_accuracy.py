@@ -61,7 +61,7 @@ def sweep(model_name: str, *, duration_s: float = SWEEP_DURATION_S) -> dict:
     s = dataclasses.replace(sweep_scenario(model_name), duration_s=duration_s)
     ref = run_reference(s)
     stride_ref = round(GRID_S / 1e-3)
-    q_ref = ref["q"][::stride_ref]
+    q_ref = ref.q[::stride_ref]
     runs = []
     for engine, method in METHODS:
         for dt in DTS_S:
@@ -75,9 +75,9 @@ def sweep(model_name: str, *, duration_s: float = SWEEP_DURATION_S) -> dict:
             stride = round(GRID_S / dt)
             if abs(stride * dt - GRID_S) > 1e-12:
                 raise ValueError(f"the step {dt} s does not divide the {GRID_S} s grid")
-            q = traj["q"][::stride]
-            e = np.asarray(traj["energy"]["total"])
-            scale = float(np.max(traj["energy"]["kinetic"]))
+            q = traj.q[::stride]
+            e = np.asarray(traj.energy["total"])
+            scale = float(np.max(traj.energy["kinetic"]))
             runs.append(
                 {
                     "engine": engine,
@@ -85,7 +85,7 @@ def sweep(model_name: str, *, duration_s: float = SWEEP_DURATION_S) -> dict:
                     "dt_s": dt,
                     "error_rad": float(np.max(np.abs(q - q_ref))),
                     "drift_rel": float(np.max(np.abs(e - e[0])) / scale),
-                    "wall_s": float(traj["wall_s"]),
+                    "wall_s": float(traj.wall_s),
                 }
             )
     return {

@@ -111,18 +111,18 @@ def scenario_figure(res: dict, path: Path, *, title: str, tip=None) -> Path:
     """
     pyplot = plt()
     nat, mj = res["native"], res["mujoco"]
-    t = nat["t"]
-    names = list(nat.get("coordinate_names") or [f"q{i}" for i in range(nat["q"].shape[1])])
+    t = nat.t_s
+    names = list(nat.coordinate_names or [f"q{i}" for i in range(nat.q.shape[1])])
     joints = res["errors"].joint_error_rad.shape[1]
-    sway = tip is not None and nat["q"].shape[1] == joints + 3
+    sway = tip is not None and nat.q.shape[1] == joints + 3
     rows = 4 if sway else 3
     fig, axes = pyplot.subplots(rows, 1, figsize=(9, 3.1 * rows + 0.2), sharex=True)
     if sway:
         ax = axes[3]
-        ax.plot(t, _sway_deg(nat["q"], tip(nat["q"][:, :joints])), lw=1.6, label="native")
+        ax.plot(t, _sway_deg(nat.q, tip(nat.q[:, :joints])), lw=1.6, label="native")
         ax.plot(
             t,
-            _sway_deg(mj["q"], tip(mj["q"][:, :joints])),
+            _sway_deg(mj.q, tip(mj.q[:, :joints])),
             lw=1.0,
             ls="--",
             color="k",
@@ -133,8 +133,8 @@ def scenario_figure(res: dict, path: Path, *, title: str, tip=None) -> Path:
         ax.legend(fontsize=8, loc="upper right")
     ax = axes[0]
     for i in range(joints):
-        ax.plot(t, nat["q"][:, i], lw=1.6, label=f"{names[i]} native")
-        ax.plot(t, mj["q"][:, i], lw=1.0, ls="--", color="k", alpha=0.7)
+        ax.plot(t, nat.q[:, i], lw=1.6, label=f"{names[i]} native")
+        ax.plot(t, mj.q[:, i], lw=1.0, ls="--", color="k", alpha=0.7)
     ax.plot([], [], ls="--", color="k", label="MuJoCo (dashed)")
     ax.set_ylabel("joint angle [rad]")
     ax.legend(fontsize=8, ncol=4, loc="upper right")
@@ -161,7 +161,7 @@ def scenario_figure(res: dict, path: Path, *, title: str, tip=None) -> Path:
     ax.legend(fontsize=8, ncol=4, loc="upper left")
     ax = axes[2]
     for traj, label, ls in ((nat, "native", "-"), (mj, "MuJoCo", "--")):
-        e = np.asarray(traj["energy"]["total"])
+        e = np.asarray(traj.energy["total"])
         ax.plot(t, e - e[0], ls=ls, label=f"E(t) − E(0), {label}")
     if "budget" in res:
         ax.plot(
@@ -210,17 +210,17 @@ def user_rollout(run, model, opts, fig_dir: Path | None) -> None:
     mj = mujoco_backend.simulate(
         run.mjcf, q0, v0, duration_s=duration, dt_s=opts.dt_s, integrator=opts.integrator
     )
-    mj["energy"]["wire"] = mj["energy"]["tendon"]
+    mj = dataclasses.replace(mj, energy={**mj.energy, "wire": mj.energy["tendon"]})
     err = trajectory_errors(nat, mj, joints=model.dof)
     en, em = energy_metrics(nat), energy_metrics(mj)
     name = "free_motion"
     # The horizon over which the two sides can be judged: until two native runs CHAOS_PROBE
     # apart separate by CHAOS_LIMIT (the whole run for a machine that is not chaotic).
     probe = native(q0 + CHAOS_PROBE * rng.choice([-1.0, 1.0], model.dof))
-    apart = np.abs(probe["q"][:, : model.dof] - nat["q"][:, : model.dof]).max(axis=1)
+    apart = np.abs(probe.q[:, : model.dof] - nat.q[:, : model.dof]).max(axis=1)
     over = np.flatnonzero(apart > CHAOS_LIMIT)
     end = int(over[0]) if over.size else len(apart)
-    horizon_s = float(nat["t"][end - 1])
+    horizon_s = float(nat.t_s[end - 1])
     judged = float(np.abs(err.joint_error_rad[:end]).max())
     note = (
         f"over the whole {duration:g} s"
@@ -242,12 +242,12 @@ def user_rollout(run, model, opts, fig_dir: Path | None) -> None:
     checks.append(_drift_ratio_check(run, name, en, em, tight=False))
     entry = _entry(name, "free motion from a seeded random state", duration, opts, err, en, em)
     entry["judged_s"] = horizon_s
-    entry["native_backend"] = nat["backend"]
+    entry["native_backend"] = nat.backend
     run.data["scenarios"] = [entry]
     blocks: list[object] = [
         Paragraph(
             f"Free motion of {run.name} for {duration:g} s from a seeded random state "
-            f"(seed {opts.seed}), natively (on the {nat['backend']} path: bgcrane's compiled "
+            f"(seed {opts.seed}), natively (on the {nat.backend} path: bgcrane's compiled "
             f"kernels, or its generic builder in Python) and in MuJoCo, with "
             f"{opts.integrator} at {opts.dt_s:g} s. Judged {note}: a second native run from "
             f"a state {CHAOS_PROBE:g} rad away measures how fast round-off alone grows, and "
@@ -297,14 +297,14 @@ def scenario_view(
     for key, label in (("native", "native"), ("mujoco", "MuJoCo")):
         if key not in res:
             continue
-        q = res[key]["q"]  # (T, 6): the three joints, the payload's centre; it does not spin
+        q = res[key].q  # (T, 6): the three joints, the payload's centre; it does not spin
         qpos = np.hstack([q, np.tile([1.0, 0.0, 0.0, 0.0], (len(q), 1))])
         tracks.append(ViewTrack(label, *body_poses(m, qpos)))
     missing = None if len(tracks) > 1 else "no MuJoCo track in this run"
     made = view_block(
         f"{sid}-view",
         scene_model(m),
-        res["native"]["t"],
+        res["native"].t_s,
         tracks,
         fallback=fallback,
         missing=missing,
@@ -417,7 +417,7 @@ def rollout_stage(
         res["budget"] = budget(res["native"])
         entry = _entry(name, s.description, s.duration_s, opts, err, en, em)
         entry["energy_cross_j"] = res["energy_cross_j"]
-        entry["native_backend"] = res["native"]["backend"]
+        entry["native_backend"] = res["native"].backend
         if s.payload:
             probe = engine_wire_law(s.model)
             entry["wire_law"] = {"native": res["wire_law"], "engine": probe.law}
@@ -459,8 +459,8 @@ def rollout_stage(
                 )
             checks.append(_drift_ratio_check(run, name, en, em, tight=tight))
             ref = run_reference(s)
-            e_ref = np.asarray(ref["energy"]["total"])
-            ref_drift = float(np.max(np.abs(e_ref - e_ref[0])) / np.max(ref["energy"]["kinetic"]))
+            e_ref = np.asarray(ref.energy["total"])
+            ref_drift = float(np.max(np.abs(e_ref - e_ref[0])) / np.max(ref.energy["kinetic"]))
             entry["reference_drift_rel"] = ref_drift
             checks.append(
                 _check(
@@ -496,7 +496,7 @@ def rollout_stage(
             diag = diagnose_run(res, s, method=opts.integrator, dt=opts.dt_s)
             if diag is not None:
                 entry["diagnosis"] = diag
-                names = res["native"].get("coordinate_names") or ()
+                names = res["native"].coordinate_names or ()
                 blocks.append(Paragraph(describe(diag, coordinate_names=names), "warn"))
         if s.payload and opts.integrator == "rk4":
             # The physical wire (no engine has it) gets its own energy budget; in the
@@ -562,7 +562,7 @@ def rollout_stage(
             nat = res["native"]
             gif = f"{slug(run.name)}_lift_animation.gif"
             crane_lift_animation(
-                model, load_equipment(), nat["t"], nat["q"][:, :3], nat["q"][:, 3:6], fig_dir / gif
+                model, load_equipment(), nat.t_s, nat.q[:, :3], nat.q[:, 3:6], fig_dir / gif
             )
             gif_figure = Figure(
                 gif,

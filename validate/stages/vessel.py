@@ -41,12 +41,12 @@ __all__ = [
 def _figure(res: dict, path: Path, title: str) -> Path:
     pyplot = plt()
     nat, ser = res["native"], res["series"]
-    t = nat["t"]
+    t = nat.t_s
     fig, axes = pyplot.subplots(4, 1, figsize=(9, 11), sharex=True)
     ax = axes[0]
     ax.plot(t, ser["root"][:, 2], label="crane root (deck) height")
     ax.plot(t, ser["tip"][:, 2] - ser["tip"][0, 2], label="sheave height − start")
-    ax.plot(t, nat["q"][:, 5] - nat["q"][0, 5], label="payload height − start")
+    ax.plot(t, nat.q[:, 5] - nat.q[0, 5], label="payload height − start")
     ax.set_ylabel("[m]")
     ax.legend(fontsize=8)
     ax.set_title(textwrap.fill(title, 95), fontsize=10)
@@ -84,7 +84,7 @@ def _long_figure(res: dict, path: Path, title: str) -> Path:
     ax.set_title(textwrap.fill(title, 95), fontsize=10)
     ax = axes[1]
     tiny = 1e-18
-    err, tc = res["errors"], res["native"]["t"]
+    err, tc = res["errors"], res["native"].t_s
     for i, name in enumerate(("slew", "luff", "knuckle")):
         ax.semilogy(tc, np.maximum(np.abs(err.joint_error_rad[:, i]), tiny), lw=1, label=name)
     ax.semilogy(tc, np.maximum(err.payload_error_m, tiny), lw=1, color="k", label="payload [m]")
@@ -232,11 +232,11 @@ def vessel_view(run, s, res: dict, fallback: Figure | None, fig_dir: Path) -> Se
 
     name = s.name
     sid = f"{slug(run.name)}-{slug(name)}-3d"
-    t = res["native"]["t"]
+    t = res["native"].t_s
     coords = {
-        label: res[key]["q"]
+        label: res[key].q
         for key, label in (("native", "native"), ("mujoco", "MuJoCo"))
-        if key in res and len(res[key]["q"]) == len(t)
+        if key in res and len(res[key].q) == len(t)
     }
     blocks, info = vessel_scene_view(
         run.mjcf,

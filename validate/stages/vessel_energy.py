@@ -10,6 +10,8 @@ import dataclasses
 import numpy as np
 from scipy.integrate import cumulative_simpson
 
+from bgcrane.numerics.integrators import Trajectory
+
 __all__ = ["VesselBudget", "vessel_budget"]
 
 
@@ -32,8 +34,9 @@ class VesselBudget:
     budget_rel: float
 
 
-def vessel_budget(system, traj: dict) -> VesselBudget:
-    """The energy budget of a native run on the vessel, with the deck's work on the crane.
+def vessel_budget(system, traj: Trajectory) -> VesselBudget:
+    """The energy budget of a native run on the vessel, with the deck's work on the crane
+    (``traj``'s ``t_s``, ``q``, ``v`` and the controls ``u`` held over each step).
 
     E(t) − E(0) − W_act − W_base − W_winch + W_diss = 0 for the exact solution of the
     held-control system: W_act = Σ u_k · Δ(lengths) exactly; W_base = Σ ½ dt (P(t_k) +
@@ -48,7 +51,7 @@ def vessel_budget(system, traj: dict) -> VesselBudget:
         |W_base|, |W_act|, |W_winch|).
     """
 
-    t, q, v, u = traj["t"], traj["q"], traj["v"], traj["u"]
+    t, q, v, u = traj.t_s, traj.q, traj.v, traj.u
     n = len(u)
     u = np.asarray(u, float)
     # Every state with the control of the step it starts (and the last with the last

@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 
-from bgcrane.numerics.integrators import integrate
+from bgcrane.numerics.integrators import Trajectory, integrate
 from bgcrane.numerics.numba_jit import resolve_backend
 from bgcrane.offshore.vessel_rollout import BACKENDS, VesselRollout
 from bgcrane.scenarios import VESSEL_SCENARIOS, get_scenario
@@ -78,10 +78,10 @@ def vessel_compare(scenario, *, dt: float, wire_semantics: str | None = None) ->
     nat = integrate(system, q0, v0, **kw)
     rig = VesselRig(s.vessel, damping_n_m_s=s.damping_n_m_s, actuators=s.actuators)
     mj = integrate(rig, q0, v0, **kw)
-    t = nat["t"]
+    t = nat.t_s
     cols = {k: [] for k in ("length", "stretch", "tension", "rate")}
     tip, root = np.empty((len(t), 3)), np.empty((len(t), 3))
-    for k, (q, v) in enumerate(zip(nat["q"], nat["v"], strict=True)):
+    for k, (q, v) in enumerate(zip(nat.q, nat.v, strict=True)):
         base = s.vessel.at(float(t[k]))
         w = system.wire_on_vessel(q, v, base)
         for key, value in zip(
@@ -90,7 +90,7 @@ def vessel_compare(scenario, *, dt: float, wire_semantics: str | None = None) ->
             cols[key].append(value)
         tip[k], root[k] = w.tip_m, base.position
     series = {key: np.array(val) for key, val in cols.items()}
-    d = nat["q"][:, 3:] - tip
+    d = nat.q[:, 3:] - tip
     series.update(
         tip=tip, root=root, sway_deg=np.degrees(np.arctan2(np.hypot(d[:, 0], d[:, 1]), -d[:, 2]))
     )
@@ -201,8 +201,12 @@ def vessel_long_compare(scenario, *, dt: float, wire_semantics: str | None = Non
     n = len(head["t"])
     m = min(n, round(VESSEL_BUDGET_S / dt) + 1)
     # The efforts the kernel held over each step (the hold controller's, traced).
-    nat = {"t": head["t"], "q": head["q"], "v": head["v"]}
-    part = {"t": nat["t"][:m], "q": nat["q"][:m], "v": nat["v"][:m], "u": head["u"][: m - 1]}
+    nat = Trajectory(
+        head["t"], head["q"], head["v"], head["u"][:-1], wall_s=head["wall_s"], backend=roll.backend
+    )
+    part = Trajectory(
+        nat.t_s[:m], nat.q[:m], nat.v[:m], nat.u[: m - 1], wall_s=nat.wall_s, backend=nat.backend
+    )
     rig = VesselRig(table, damping_n_m_s=s.damping_n_m_s, actuators=s.actuators)
     rig.prepare(dt, check_s)
     # The hold controller as MuJoCo's loops call it: its traced effort compiled, bitwise
@@ -219,7 +223,7 @@ def vessel_long_compare(scenario, *, dt: float, wire_semantics: str | None = Non
     }
     return {
         "budget": vessel_budget(system, part),
-        "budget_s": float(part["t"][-1]),
+        "budget_s": float(part.t_s[-1]),
         "native": nat,
         "mujoco": mj,
         "errors": trajectory_errors(nat, mj, joints=3),

@@ -82,8 +82,8 @@ def wire_law_runs(scenario, *, method: str, dt: float, known: dict | None = None
     out = {}
     for law in WIRE_LAWS:
         traj = (known or {}).get(law) or run_native(s, method=method, dt=dt, wire_semantics=law)
-        series = s.native_system(wire_semantics=law).wire_series(traj["q"], traj["v"])
-        out[law] = (traj, series, law_metrics(traj["t"], traj["q"], series))
+        series = s.native_system(wire_semantics=law).wire_series(traj.q, traj.v)
+        out[law] = (traj, series, law_metrics(traj.t_s, traj.q, series))
     return out
 
 
@@ -91,11 +91,11 @@ def _figure(runs: dict, engine_law: str, path: Path) -> Path:
     pyplot = plt()
     fig, (ax1, ax2) = pyplot.subplots(2, 1, figsize=(9, 6.4), sharex=True)
     for law, (traj, series, _) in runs.items():
-        t = traj["t"]
+        t = traj.t_s
         window = t <= 3.0
         label = law + (" (the engine's)" if law == engine_law else "")
         style = {"physical": "-", "smooth_cable": "--", "slack_damped": ":"}[law]
-        ax1.plot(t[window], traj["q"][window, 5] - traj["q"][0, 5], ls=style, lw=1.5, label=label)
+        ax1.plot(t[window], traj.q[window, 5] - traj.q[0, 5], ls=style, lw=1.5, label=label)
         ax2.plot(t[window], series["tension"][window] / 1e3, ls=style, lw=1.5, label=label)
     ax1.set_ylabel("payload height above start [m]")
     ax1.legend(fontsize=8)
