@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import pickle
 
 import mujoco
 import numpy as np
@@ -10,6 +11,7 @@ import pytest
 
 from bgcrane.errors import InputError, NumericalError
 from bgcrane.numerics.integrators import (
+    Trajectory,
     euler_step,
     integrate,
     rk4_step,
@@ -155,3 +157,16 @@ def test_step_count_is_a_whole_number_of_steps_or_an_error():
     for duration, dt in ((2.0, 0.003), (1.0, 0.0), (1.0, -0.1), (float("nan"), 0.1)):
         with pytest.raises(InputError):
             step_count(duration, dt)
+
+
+def test_a_trajectory_pickles_and_its_mappings_stay_read_only():
+    """A run crosses process boundaries (the runner's workers, Dask): its energies survive a
+    pickle, and no consumer can change a run's energies in place."""
+    s = get_scenario("pendulum_free")
+    run = integrate(s.native_system(), np.array(s.q0), np.array(s.v0), dt_s=1e-3, duration_s=0.01)
+    run = Trajectory(**{**vars(run), "energy": {"total": np.arange(run.t_s.size, dtype=float)}})
+    back = pickle.loads(pickle.dumps(run))
+    assert np.array_equal(back.q, run.q)
+    assert np.array_equal(back.energy["total"], run.energy["total"])
+    with pytest.raises(TypeError):
+        run.energy["total"] = np.zeros(1)

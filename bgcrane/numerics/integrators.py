@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import time
-import types
 from collections.abc import Callable, Mapping
 from typing import Protocol
 
@@ -45,6 +44,26 @@ class System(Protocol):
         """q̈, shape (n,); with ``implicit_dt`` = h > 0 the viscous damping D is taken
         implicitly, q̈ = (M + h D)⁻¹ f(q, v, u), as MuJoCo's Euler does."""
         ...
+
+
+class ReadOnlyMapping(Mapping):
+    """A copy of a mapping that cannot be changed and, unlike ``types.MappingProxyType``,
+    pickles (a trajectory crosses process boundaries: the runner's workers, Dask)."""
+
+    def __init__(self, items: Mapping):
+        self._items = dict(items)
+
+    def __getitem__(self, key):
+        return self._items[key]
+
+    def __iter__(self):
+        return iter(self._items)
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def __repr__(self) -> str:
+        return f"ReadOnlyMapping({self._items!r})"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -98,8 +117,8 @@ class Trajectory:
     def __post_init__(self):
         for name in ("energy", "warnings"):
             value = getattr(self, name)
-            if value is not None and not isinstance(value, types.MappingProxyType):
-                object.__setattr__(self, name, types.MappingProxyType(dict(value)))
+            if value is not None and not isinstance(value, ReadOnlyMapping):
+                object.__setattr__(self, name, ReadOnlyMapping(value))
 
 
 def step_count(duration_s: float, dt_s: float) -> int:
